@@ -1,0 +1,193 @@
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+
+use crate::error::{non_negative, positive};
+use crate::{Dynamics, ModelError, Vector};
+
+/// Joint friction `tau_f = b ∘ q' + c ∘ tanh(q' / v_s)`: viscous plus a
+/// Coulomb term smoothed over the velocity scale `v_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction<const N: usize> {
+    /// Viscous coefficients `b`, N m s/rad.
+    pub viscous: Vector<N>,
+    /// Coulomb levels `c`, N m.
+    pub coulomb: Vector<N>,
+    /// Smoothing velocity `v_s` of the Coulomb term, rad/s.
+    pub smoothing_velocity: f64,
+}
+
+impl<const N: usize> Friction<N> {
+    /// Friction torque at joint velocity `qd`, N m (opposes the motion when
+    /// subtracted from the applied torque).
+    pub fn torque(&self, qd: &Vector<N>) -> Vector<N> {
+        Vector::<N>::from_fn(|i, _| {
+            self.viscous[i] * qd[i] + self.coulomb[i] * (qd[i] / self.smoothing_velocity).tanh()
+        })
+    }
+}
+
+/// Zero-mean Gaussian measurement noise, seeded for reproducibility.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementNoise {
+    /// Standard deviation of the measured joint positions, rad.
+    pub position_std: f64,
+    /// Standard deviation of the measured joint velocities, rad/s.
+    pub velocity_std: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+/// Settings of the simulated plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSettings<const N: usize> {
+    /// Sampling period `T` over which each torque is held, s.
+    pub period: f64,
+    /// RK4 substeps per sampling period (10 is a good default).
+    pub substeps: usize,
+    /// Symmetric torque limits: the applied torque is clamped to
+    /// `[-limit_j, limit_j]`, N m.
+    pub torque_limit: Vector<N>,
+    /// Joint friction, if any.
+    pub friction: Option<Friction<N>>,
+    /// Measurement noise, if any.
+    pub noise: Option<MeasurementNoise>,
+}
+
+/// The simulated manipulator: the continuous dynamics (1), integrated with
+/// classical RK4, torque saturated and held constant (zero-order hold) over
+/// each sampling period.
+#[derive(Debug)]
+pub struct Plant<R, const N: usize> {
+    robot: R,
+    settings: PlantSettings<N>,
+    q: Vector<N>,
+    qd: Vector<N>,
+    time: f64,
+    noise: Option<(StdRng, Normal<f64>, Normal<f64>)>,
+}
+
+impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
+    /// Creates the plant at rest state `(q0, qd0)` at time 0.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidParameter`] for a non-positive period, zero
+    /// substeps, non-positive torque limits, negative friction, or negative
+    /// noise levels; [`ModelError::NonFiniteState`] for a non-finite
+    /// initial state.
+    pub fn new(robot: R, settings: PlantSettings<N>, q0: Vector<N>, qd0: Vector<N>) -> Result<Self, ModelError> {
+        positive("period", settings.period)?;
+        if settings.substeps == 0 {
+            return Err(ModelError::InvalidParameter {
+                name: "substeps".into(),
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        for (i, &l) in settings.torque_limit.iter().enumerate() {
+            positive(&format!("torque_limit[{i}]"), l)?;
+        }
+        if let Some(f) = &settings.friction {
+            for i in 0..N {
+                non_negative(&format!("friction.viscous[{i}]"), f.viscous[i])?;
+                non_negative(&format!("friction.coulomb[{i}]"), f.coulomb[i])?;
+            }
+            positive("friction.smoothing_velocity", f.smoothing_velocity)?;
+        }
+        let noise = match settings.noise {
+            Some(n) => {
+                non_negative("noise.position_std", n.position_std)?;
+                non_negative("noise.velocity_std", n.velocity_std)?;
+                let normal = |std: f64| Normal::new(0.0, std).expect("std validated finite and >= 0");
+                Some((StdRng::seed_from_u64(n.seed), normal(n.position_std), normal(n.velocity_std)))
+            }
+            None => None,
+        };
+        if !(q0.iter().chain(qd0.iter()).all(|v| v.is_finite())) {
+            return Err(ModelError::NonFiniteState);
+        }
+        Ok(Self { robot, settings, q: q0, qd: qd0, time: 0.0, noise })
+    }
+
+    /// The simulated robot (its parameters may differ from a controller's model).
+    pub fn robot(&self) -> &R {
+        &self.robot
+    }
+
+    /// The plant settings.
+    pub fn settings(&self) -> &PlantSettings<N> {
+        &self.settings
+    }
+
+    /// The true state `(q, q')`.
+    pub fn state(&self) -> (Vector<N>, Vector<N>) {
+        (self.q, self.qd)
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The measured state: the true state plus measurement noise, if any.
+    pub fn measure(&mut self) -> (Vector<N>, Vector<N>) {
+        match &mut self.noise {
+            None => (self.q, self.qd),
+            Some((rng, nq, nv)) => {
+                let q = self.q.map(|v| v + nq.sample(rng));
+                let qd = self.qd.map(|v| v + nv.sample(rng));
+                (q, qd)
+            }
+        }
+    }
+
+    /// Clamps a torque command to the plant's limits.
+    pub fn saturate(&self, tau: &Vector<N>) -> Vector<N> {
+        tau.zip_map(&self.settings.torque_limit, |t, l| t.clamp(-l, l))
+    }
+
+    /// Applies `tau_cmd` (saturated) for one sampling period and returns the
+    /// applied torque.
+    ///
+    /// # Errors
+    /// [`ModelError::NonFiniteTorque`] for a NaN or infinite command (the
+    /// state is left unchanged), [`ModelError::NonFiniteState`] if the
+    /// integration diverges, [`ModelError::SingularMassMatrix`] if the model
+    /// breaks down.
+    pub fn step(&mut self, tau_cmd: &Vector<N>) -> Result<Vector<N>, ModelError> {
+        if !tau_cmd.iter().all(|v| v.is_finite()) {
+            return Err(ModelError::NonFiniteTorque {
+                tau: tau_cmd.iter().copied().collect(),
+            });
+        }
+        let tau = self.saturate(tau_cmd);
+        let h = self.settings.period / self.settings.substeps as f64;
+        let (mut q, mut qd) = (self.q, self.qd);
+        for _ in 0..self.settings.substeps {
+            let k1 = self.acceleration(&q, &qd, &tau)?;
+            let (q2, v2) = (q + qd * (0.5 * h), qd + k1 * (0.5 * h));
+            let k2 = self.acceleration(&q2, &v2, &tau)?;
+            let (q3, v3) = (q + v2 * (0.5 * h), qd + k2 * (0.5 * h));
+            let k3 = self.acceleration(&q3, &v3, &tau)?;
+            let (q4, v4) = (q + v3 * h, qd + k3 * h);
+            let k4 = self.acceleration(&q4, &v4, &tau)?;
+            q += (qd + (v2 + v3) * 2.0 + v4) * (h / 6.0);
+            qd += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+        }
+        if !(q.iter().chain(qd.iter()).all(|v| v.is_finite())) {
+            return Err(ModelError::NonFiniteState);
+        }
+        self.q = q;
+        self.qd = qd;
+        self.time += self.settings.period;
+        Ok(tau)
+    }
+
+    fn acceleration(&self, q: &Vector<N>, qd: &Vector<N>, tau: &Vector<N>) -> Result<Vector<N>, ModelError> {
+        let tau_net = match &self.settings.friction {
+            Some(f) => tau - f.torque(qd),
+            None => *tau,
+        };
+        self.robot.forward_dynamics(q, qd, &tau_net)
+    }
+}
