@@ -1,0 +1,177 @@
+use cesmpc_model::Vector;
+use nalgebra::SMatrix;
+
+use crate::contour_distance::ContourDistance;
+use crate::engine::{Outcome, RunLog};
+use crate::error::{SimError, positive};
+use crate::path::Path;
+use crate::reference::Reference;
+
+/// Settings of the metrics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricSettings {
+    /// Time after which the "settled" metrics are taken, s. A run that starts
+    /// with an error has its maximum at the start; this window excludes it.
+    pub settling_window: f64,
+    /// Contour tolerance that defines the settle time, m.
+    pub contour_tolerance: f64,
+    /// Samples of the path for the exact contour error (e.g. 4096).
+    pub path_resolution: usize,
+}
+
+impl MetricSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] for a negative window, a non-positive
+    /// tolerance or a resolution below 16.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if !(self.settling_window.is_finite() && self.settling_window >= 0.0) {
+            return Err(SimError::InvalidSetting {
+                name: "metrics.settling_window".into(),
+                value: self.settling_window,
+                reason: "must be finite and >= 0",
+            });
+        }
+        positive("metrics.contour_tolerance", self.contour_tolerance)?;
+        if self.path_resolution < 16 {
+            return Err(SimError::InvalidSetting {
+                name: "metrics.path_resolution".into(),
+                value: self.path_resolution as f64,
+                reason: "must be at least 16",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Smallest and largest value of a series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Minimum.
+    pub min: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Range {
+    fn of(values: impl Iterator<Item = f64>) -> Self {
+        values.fold(Range { min: f64::NAN, max: f64::NAN }, |r, v| Range { min: v.min(r.min), max: v.max(r.max) })
+    }
+}
+
+/// The numbers that summarise one run. Lengths in m, angles in degrees,
+/// torques in N m, times in s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Metrics<const N: usize> {
+    /// Exact contour error per row, m.
+    pub contour_error: Vec<f64>,
+    /// Tangent estimate `|T_c (p - d)|` of eq. (9) per row, m.
+    pub contour_estimate: Vec<f64>,
+    /// RMS of the exact contour error over the run, m.
+    pub contour_rms: f64,
+    /// Maximum exact contour error over the run, m.
+    pub contour_max: f64,
+    /// RMS exact contour error after the settling window, m.
+    pub contour_rms_settled: f64,
+    /// Maximum exact contour error after the settling window, m.
+    pub contour_max_settled: f64,
+    /// RMS of the tangent estimate over the run, m.
+    pub estimate_rms: f64,
+    /// Maximum of the tangent estimate over the run, m.
+    pub estimate_max: f64,
+    /// First time after which the exact contour error stays within the
+    /// tolerance; `None` if it is outside at the end.
+    pub settle_time: Option<f64>,
+    /// Mean of `|q - q_r|` per joint, deg.
+    pub joint_error_mean_abs: Vector<N>,
+    /// Signed mean of `q - q_r` per joint (as the paper reports it), deg.
+    pub joint_error_mean: Vector<N>,
+    /// Maximum of `|q - q_r|` per joint, deg.
+    pub joint_error_max: Vector<N>,
+    /// Applied-torque range per joint over the first second, N m.
+    pub torque_first_second: [Range; N],
+    /// Applied-torque range per joint over the run, N m.
+    pub torque_range: [Range; N],
+    /// Total variation `sum |tau(k+1) - tau(k)|` per joint (chatter), N m.
+    pub torque_variation: Vector<N>,
+    /// Fraction of steps where some command exceeded its limit.
+    pub saturated_fraction: f64,
+    /// Mean controller step wall time, s.
+    pub step_time_mean: f64,
+    /// Largest controller step wall time, s.
+    pub step_time_max: f64,
+    /// Whether all steps ran.
+    pub completed: bool,
+}
+
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() { f64::NAN } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
+}
+
+fn max(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::NAN, f64::max)
+}
+
+impl<const N: usize> Metrics<N> {
+    /// Evaluates a run against its reference and desired path.
+    pub fn evaluate<P: Path<N>>(
+        log: &RunLog<N, N>,
+        reference: &Reference<N, N>,
+        path: &P,
+        settings: &MetricSettings,
+    ) -> Self {
+        let rows = &log.rows;
+        let nearest = ContourDistance::new(path, settings.path_resolution);
+        let contour_error: Vec<f64> = rows.iter().map(|r| nearest.distance(&r.position)).collect();
+        let contour_estimate: Vec<f64> = rows
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let task = &reference.at(k).task;
+                let t = task.tangent;
+                let tc = SMatrix::<f64, N, N>::identity() - t * t.transpose();
+                (tc * (r.position - task.position)).norm()
+            })
+            .collect();
+        let settled = rows.iter().position(|r| r.t >= settings.settling_window).unwrap_or(rows.len());
+        let settle_time = match contour_error.iter().rposition(|&e| e > settings.contour_tolerance) {
+            None => Some(0.0),
+            Some(k) if k + 1 < rows.len() => Some(rows[k + 1].t),
+            Some(_) => None,
+        };
+        let errors: Vec<Vector<N>> =
+            rows.iter().enumerate().map(|(k, r)| (r.q - reference.at(k).joint.q).map(f64::to_degrees)).collect();
+        let count = rows.len().max(1) as f64;
+        let joint_error_mean_abs = errors.iter().fold(Vector::<N>::zeros(), |a, e| a + e.abs()) / count;
+        let joint_error_mean = errors.iter().fold(Vector::<N>::zeros(), |a, e| a + e) / count;
+        let joint_error_max = errors.iter().fold(Vector::<N>::zeros(), |a, e| a.sup(&e.abs()));
+        let first_second = rows.iter().take_while(|r| r.t < 1.0);
+        let torque_first_second = std::array::from_fn(|j| Range::of(first_second.clone().map(|r| r.tau[j])));
+        let torque_range = std::array::from_fn(|j| Range::of(rows.iter().map(|r| r.tau[j])));
+        let torque_variation = rows.windows(2).fold(Vector::<N>::zeros(), |a, w| a + (w[1].tau - w[0].tau).abs());
+        let saturated = rows.iter().filter(|r| (r.tau - r.tau_command).abs().max() > 0.0).count();
+        let times: Vec<f64> = rows.iter().map(|r| r.step_time).collect();
+        Self {
+            contour_rms: rms(&contour_error),
+            contour_max: max(&contour_error),
+            contour_rms_settled: rms(&contour_error[settled..]),
+            contour_max_settled: max(&contour_error[settled..]),
+            estimate_rms: rms(&contour_estimate),
+            estimate_max: max(&contour_estimate),
+            settle_time,
+            joint_error_mean_abs,
+            joint_error_mean,
+            joint_error_max,
+            torque_first_second,
+            torque_range,
+            torque_variation,
+            saturated_fraction: saturated as f64 / count,
+            step_time_mean: times.iter().sum::<f64>() / count,
+            step_time_max: max(&times),
+            completed: log.outcome == Outcome::Completed,
+            contour_error,
+            contour_estimate,
+        }
+    }
+}

@@ -1,0 +1,167 @@
+//! Paths, time laws and the joint reference against finite differences and
+//! closed forms.
+
+use approx::assert_relative_eq;
+use cesmpc_model::{Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
+use cesmpc_sim::{ContourDistance, Path, PlanarPath, Reference, SimError, Timing, Trajectory};
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+fn shapes() -> Vec<PlanarPath> {
+    vec![
+        PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 },
+        PlanarPath::Ellipse {
+            center: Vector2::new(0.2, 0.1),
+            semi_major: 0.1,
+            semi_minor: 0.05,
+            rotation: 0.4,
+            start_angle: -0.2,
+        },
+        PlanarPath::Lemniscate { center: Vector2::new(0.25, 0.0), half_width: 0.08, half_height: 0.04 },
+        PlanarPath::Line { start: Vector2::new(0.1, 0.2), end: Vector2::new(0.3, -0.1) },
+    ]
+}
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+#[test]
+fn path_derivatives_match_finite_differences() {
+    let h = 1e-6;
+    for path in shapes() {
+        for i in 0..50 {
+            let s = 0.02 * i as f64 + 0.005;
+            let d1 = (path.point(s + h) - path.point(s - h)) / (2.0 * h);
+            let d2 = (path.tangent_vector(s + h) - path.tangent_vector(s - h)) / (2.0 * h);
+            assert_relative_eq!(d1, path.tangent_vector(s), epsilon = 1e-7);
+            assert_relative_eq!(d2, path.curvature_vector(s), epsilon = 1e-5);
+            assert!(path.tangent_vector(s).norm() > 1e-3, "regular curve");
+        }
+        if path.is_closed() {
+            assert_relative_eq!(path.point(0.0), path.point(1.0), epsilon = 1e-14);
+        }
+    }
+}
+
+#[test]
+fn timing_derivatives_are_consistent_and_bounded() {
+    let h = 1e-6;
+    for timing in [Timing::Cruise { ramp: 0.5, rate: 0.2 }, Timing::RestToRest { ramp: 0.4, duration: 2.0 }] {
+        timing.validate().unwrap();
+        let (rate, ramp) = match timing {
+            Timing::Cruise { ramp, rate } => (rate, ramp),
+            Timing::RestToRest { ramp, duration } => (1.0 / (duration - ramp), ramp),
+        };
+        for i in 0..300 {
+            let t = 0.01 * i as f64 + 0.0037;
+            let (s_p, sd_p, _) = timing.eval(t + h);
+            let (s_m, sd_m, _) = timing.eval(t - h);
+            let (_, sd, sdd) = timing.eval(t);
+            assert_relative_eq!((s_p - s_m) / (2.0 * h), sd, epsilon = 1e-8);
+            assert_relative_eq!((sd_p - sd_m) / (2.0 * h), sdd, epsilon = 1e-6);
+            assert!(sdd.abs() <= 1.5 * rate / ramp + 1e-12);
+        }
+        assert_eq!(timing.eval(0.0), (0.0, 0.0, 0.0));
+    }
+    let (s, sd, sdd) = Timing::RestToRest { ramp: 0.4, duration: 2.0 }.eval(2.0);
+    assert_relative_eq!(s, 1.0);
+    assert_relative_eq!(sd, 0.0);
+    assert_relative_eq!(sdd, 0.0);
+    assert!(Timing::RestToRest { ramp: 1.5, duration: 2.0 }.validate().is_err());
+    assert!(Timing::Cruise { ramp: -1.0, rate: 1.0 }.validate().is_err());
+    assert!(Timing::Cruise { ramp: 0.5, rate: 0.0 }.validate().is_err());
+}
+
+/// The joint reference differentiates correctly in time: q_r' and q_r'' agree
+/// with finite differences of q_r, and the arm at q_r is on the path.
+#[test]
+fn joint_reference_matches_finite_differences_in_time() {
+    let arm = arm();
+    let trajectory = Trajectory { path: shapes()[0], timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } };
+    let period = 1e-4;
+    let reference = Reference::from_inverse_kinematics(
+        &trajectory,
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        period,
+        30_000,
+    )
+    .unwrap();
+    let s = reference.samples();
+    for k in (1..s.len() - 1).step_by(997) {
+        let qd_fd = (s[k + 1].joint.q - s[k - 1].joint.q) / (2.0 * period);
+        let qdd_fd = (s[k + 1].joint.qd - s[k - 1].joint.qd) / (2.0 * period);
+        assert_relative_eq!(qd_fd, s[k].joint.qd, epsilon = 1e-6);
+        assert_relative_eq!(qdd_fd, s[k].joint.qdd, epsilon = 1e-4);
+        assert_relative_eq!(arm.position(&s[k].joint.q), s[k].task.position, epsilon = 1e-12);
+    }
+    // Continuous: no 2π jumps over more than one lap.
+    for w in s.windows(2) {
+        assert!((w[1].joint.q - w[0].joint.q).abs().max() < 0.01);
+    }
+}
+
+#[test]
+fn unreachable_and_singular_paths_are_refused() {
+    let arm = arm();
+    let build = |path: PlanarPath, margin: f64| {
+        Reference::from_inverse_kinematics(
+            &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+            &arm,
+            |p| arm.inverse_kinematics(p, Elbow::Positive),
+            |q| arm.singularity_measure(q),
+            margin,
+            0.002,
+            2750,
+        )
+    };
+    let too_far = PlanarPath::Circle { center: Vector2::new(0.3, 0.05), radius: 0.15, start_angle: 0.0 };
+    assert!(matches!(build(too_far, 0.1), Err(SimError::Unreachable { .. })));
+    // Reaches |p| = 0.395 m: reachable, but cos q2 = 0.9503, |sin q2| = 0.3113.
+    let near_edge = PlanarPath::Circle { center: Vector2::new(0.295, 0.0), radius: 0.1, start_angle: 0.0 };
+    match build(near_edge, 0.35).err() {
+        Some(SimError::NearSingularity { measure, .. }) => assert_relative_eq!(measure, 0.3113, epsilon = 1e-4),
+        other => panic!("expected NearSingularity, got {other:?}"),
+    }
+    assert!(build(near_edge, 0.1).is_ok());
+}
+
+/// Brute-force distance by very fine sampling plus golden refinement is not
+/// used here: the reference values are closed forms (circle, segment) and a
+/// 200 000-point scan (ellipse, lemniscate).
+fn brute_force(path: &PlanarPath, p: &Vector2<f64>) -> f64 {
+    let n = 200_000;
+    (0..=n).map(|i| (path.point(i as f64 / n as f64) - p).norm()).fold(f64::INFINITY, f64::min)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn contour_distance_matches_closed_forms(x in 0.0..0.5f64, y in -0.2..0.3f64) {
+        let p = Vector2::new(x, y);
+        let circle = shapes()[0];
+        let d = ContourDistance::new(&circle, 1024).distance(&p);
+        prop_assert!((d - ((p - Vector2::new(0.25, 0.05)).norm() - 0.1).abs()).abs() < 1e-12);
+
+        let (a, b) = (Vector2::new(0.1, 0.2), Vector2::new(0.3, -0.1));
+        let line = PlanarPath::Line { start: a, end: b };
+        let u = ((p - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+        let exact = (a + (b - a) * u - p).norm();
+        prop_assert!((ContourDistance::new(&line, 64).distance(&p) - exact).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contour_distance_matches_brute_force(x in 0.05..0.45f64, y in -0.1..0.2f64) {
+        let p = Vector2::new(x, y);
+        for path in &shapes()[1..3] {
+            let d = ContourDistance::new(path, 4096).distance(&p);
+            let bf = brute_force(path, &p);
+            // The scan is an upper bound that is within ~1e-10 m of the truth.
+            prop_assert!(d <= bf + 1e-12 && bf - d < 1e-9, "fast {d}, scan {bf}");
+        }
+    }
+}
