@@ -1,0 +1,46 @@
+use cesmpc_model::{Dynamics, Vector};
+use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
+
+use crate::{BaselineError, non_negative};
+
+/// Computed-torque control (paper section 4, ERRATA 16) on the controller's
+/// own model of the arm.
+#[derive(Debug, Clone)]
+pub struct ComputedTorque<R, const N: usize> {
+    model: R,
+    kp: Vector<N>,
+    kd: Vector<N>,
+}
+
+impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
+    /// CTC with per-joint stiffness `kp` (1/s²) and damping `kd` (1/s)
+    /// (paper: 300 and 20).
+    ///
+    /// # Errors
+    /// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
+    pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, BaselineError> {
+        non_negative("kp", &kp)?;
+        non_negative("kd", &kd)?;
+        Ok(Self { model, kp, kd })
+    }
+}
+
+impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for ComputedTorque<R, N> {
+    fn name(&self) -> &str {
+        "ctc"
+    }
+
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<N>,
+        reference: &Reference<N, D>,
+        _diagnostics: &mut [f64],
+    ) -> Result<Vector<N>, ControllerError> {
+        let r = &reference.at(k).joint;
+        let e = r.q - state.q;
+        let ed = r.qd - state.qd;
+        let v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
+        Ok(self.model.inverse_dynamics(&state.q, &state.qd, &v))
+    }
+}

@@ -1,0 +1,118 @@
+use cesmpc_model::{Dynamics, Matrix, Vector};
+use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
+
+use crate::{BaselineError, non_negative};
+
+/// Which form of the law of [33] to use (ERRATA 17).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mpc33Variant {
+    /// The formula exactly as printed in the paper (`e1` coefficient `Q1/T²`).
+    AsPrinted,
+    /// The exact one-step minimiser on the Taylor model (`Q1/(2T²)`).
+    OneStepMinimiser,
+}
+
+/// The one-step predictive law of the paper's reference [33].
+#[derive(Debug, Clone)]
+pub struct Mpc33<R, const N: usize> {
+    model: R,
+    variant: Mpc33Variant,
+    q1: Vector<N>,
+    q2: Vector<N>,
+    r: Vector<N>,
+    period: f64,
+}
+
+impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
+    /// The law with diagonal weights `q1` (position), `q2` (velocity, as the
+    /// paper prints it) and `r` (torque), at sampling period `period` (s).
+    ///
+    /// # Errors
+    /// [`BaselineError::InvalidParameter`] for negative or non-finite weights,
+    /// a non-positive period, or all of `q1/4 + q2` and `r` zero on a joint
+    /// (then `P̄` is singular).
+    pub fn new(
+        model: R,
+        variant: Mpc33Variant,
+        q1: Vector<N>,
+        q2: Vector<N>,
+        r: Vector<N>,
+        period: f64,
+    ) -> Result<Self, BaselineError> {
+        non_negative("q1", &q1)?;
+        non_negative("q2", &q2)?;
+        non_negative("r", &r)?;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(BaselineError::InvalidParameter {
+                name: "period".into(),
+                value: period,
+                reason: "must be finite and > 0",
+            });
+        }
+        if let Some(j) = (0..N).find(|&j| q1[j] / 4.0 + q2[j] <= 0.0 && r[j] <= 0.0) {
+            return Err(BaselineError::InvalidParameter {
+                name: format!("q1[{j}]"),
+                value: q1[j],
+                reason: "q1/4 + q2 and r are all zero on this joint: the law is undefined",
+            });
+        }
+        Ok(Self { model, variant, q1, q2, r, period })
+    }
+
+    /// The torque of the law at measured state `(q, q')` for reference
+    /// `(q_r, q_r', q_r'')`.
+    ///
+    /// # Errors
+    /// [`ControllerError`] if `M` or `P̄` is not positive definite.
+    pub fn torque(
+        &self,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        q_ref: &Vector<N>,
+        qd_ref: &Vector<N>,
+        qdd_ref: &Vector<N>,
+    ) -> Result<Vector<N>, ControllerError> {
+        let t = self.period;
+        let m = self.model.mass_matrix(q);
+        let drift = -m
+            .cholesky()
+            .ok_or_else(|| ControllerError::Numerical("mass matrix not positive definite".into()))?
+            .solve(&self.model.bias_torque(q, qd));
+        let e1 = q - q_ref;
+        let e2 = qd - qd_ref;
+        let c1 = match self.variant {
+            Mpc33Variant::AsPrinted => 1.0 / (t * t),
+            Mpc33Variant::OneStepMinimiser => 0.5 / (t * t),
+        };
+        let w_acc = self.q1 / 4.0 + self.q2;
+        let rhs = (self.q1 * c1).component_mul(&e1)
+            + ((self.q1 / 2.0 + self.q2) / t).component_mul(&e2)
+            + w_acc.component_mul(&(drift - qdd_ref));
+        let p_bar = Matrix::<N>::from_diagonal(&w_acc) + m * Matrix::<N>::from_diagonal(&self.r) * m / t.powi(4);
+        let sol = p_bar
+            .cholesky()
+            .ok_or_else(|| ControllerError::Numerical("P-bar not positive definite".into()))?
+            .solve(&rhs);
+        Ok(-(m * sol))
+    }
+}
+
+impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Mpc33<R, N> {
+    fn name(&self) -> &str {
+        match self.variant {
+            Mpc33Variant::AsPrinted => "mpc33-printed",
+            Mpc33Variant::OneStepMinimiser => "mpc33-one-step",
+        }
+    }
+
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<N>,
+        reference: &Reference<N, D>,
+        _diagnostics: &mut [f64],
+    ) -> Result<Vector<N>, ControllerError> {
+        let r = &reference.at(k).joint;
+        self.torque(&state.q, &state.qd, &r.q, &r.qd, &r.qdd)
+    }
+}

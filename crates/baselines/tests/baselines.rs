@@ -1,0 +1,150 @@
+//! The baselines against independent computations: the one-step cost
+//! minimised by a dense solve, the closed-loop error dynamics of CTC in
+//! closed form.
+
+use approx::assert_relative_eq;
+use cesmpc_baselines::{BaselineError, ComputedTorque, Mpc33, Mpc33Variant};
+use cesmpc_model::{Elbow, Plant, PlantSettings, TaylorStep, TwoLinkArm, TwoLinkParams};
+use cesmpc_sim::{Outcome, PlanarPath, Reference, Timing, Trajectory, simulate};
+use nalgebra::{Matrix2, Vector2};
+use proptest::prelude::*;
+
+const T: f64 = 0.002;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+fn v(a: f64, b: f64) -> Vector2<f64> {
+    Vector2::new(a, b)
+}
+
+/// Minimises `1/2 [e1'Q1 e1 + T² e2'Q2 e2 + tau'R tau]` at h+1 on the Taylor
+/// model by assembling the quadratic from `TaylorStep::predict` and solving
+/// its normal equations.
+#[allow(clippy::too_many_arguments)]
+fn one_step_reference_solution(
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    qr: Vector2<f64>,
+    qdr: Vector2<f64>,
+    qddr: Vector2<f64>,
+    q1: Vector2<f64>,
+    q2: Vector2<f64>,
+    r: Vector2<f64>,
+) -> Vector2<f64> {
+    let step = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
+    let qr_next = qr + qdr * T + qddr * (0.5 * T * T);
+    let qdr_next = qdr + qddr * T;
+    let err = |tau: Vector2<f64>| {
+        let (qn, vn) = step.predict(&q, &qd, &tau);
+        (qn - qr_next, vn - qdr_next)
+    };
+    let (e1_0, e2_0) = err(Vector2::zeros());
+    let mut l1 = Matrix2::zeros();
+    let mut l2 = Matrix2::zeros();
+    for j in 0..2 {
+        let (a, b) = err(Vector2::ith(j, 1.0));
+        l1.set_column(j, &(a - e1_0));
+        l2.set_column(j, &(b - e2_0));
+    }
+    let (w1, w2) = (Matrix2::from_diagonal(&q1), Matrix2::from_diagonal(&(q2 * (T * T))));
+    let h = l1.transpose() * w1 * l1 + l2.transpose() * w2 * l2 + Matrix2::from_diagonal(&r);
+    let g = l1.transpose() * w1 * e1_0 + l2.transpose() * w2 * e2_0;
+    -h.try_inverse().unwrap() * g
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn one_step_variant_is_the_exact_one_step_minimiser(
+        q in (-3.0..3.0f64, 0.3..2.8f64), qd in (-2.0..2.0f64, -2.0..2.0f64),
+        dq in (-0.05..0.05f64, -0.05..0.05f64), dqd in (-0.5..0.5f64, -0.5..0.5f64),
+        qddr in (-5.0..5.0f64, -5.0..5.0f64),
+        q1 in (0.1..100.0f64, 0.1..100.0f64), q2 in (0.0..1.0f64, 0.0..1.0f64), r in (0.0..1e-6f64, 0.0..1e-6f64),
+    ) {
+        let (q, qd) = (v(q.0, q.1), v(qd.0, qd.1));
+        let (qr, qdr, qddr) = (q + v(dq.0, dq.1), qd + v(dqd.0, dqd.1), v(qddr.0, qddr.1));
+        let (q1, q2, r) = (v(q1.0, q1.1), v(q2.0, q2.1), v(r.0, r.1));
+        let law = Mpc33::new(arm(), Mpc33Variant::OneStepMinimiser, q1, q2, r, T).unwrap();
+        let tau = law.torque(&q, &qd, &qr, &qdr, &qddr).unwrap();
+        let expected = one_step_reference_solution(q, qd, qr, qdr, qddr, q1, q2, r);
+        prop_assert!((tau - expected).norm() <= 1e-7 * (1.0 + expected.norm()), "{tau} vs {expected}");
+        // The printed variant differs whenever there is a position error.
+        let printed = Mpc33::new(arm(), Mpc33Variant::AsPrinted, q1, q2, r, T).unwrap();
+        prop_assert!((printed.torque(&q, &qd, &qr, &qdr, &qddr).unwrap() - expected).norm() > 1e-6);
+    }
+}
+
+/// With Q2 = R = 0 on the Taylor model: as printed, e1(h+1) = -e1(h) (a
+/// sustained oscillation); the one-step minimiser gives e1(h+1) = 0.
+#[test]
+fn printed_law_flips_the_position_error_and_minimiser_is_deadbeat() {
+    let (q, qd) = (v(0.4, 1.1), v(0.3, -0.2));
+    let (qr, qdr, qddr) = (v(0.43, 1.07), v(0.25, -0.1), v(1.0, -2.0));
+    let zero = Vector2::zeros();
+    let step = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
+    let qr_next = qr + qdr * T + qddr * (0.5 * T * T);
+    let e1 = q - qr;
+    for (variant, expected) in [(Mpc33Variant::AsPrinted, -e1), (Mpc33Variant::OneStepMinimiser, zero)] {
+        let law = Mpc33::new(arm(), variant, v(10.0, 10.0), zero, zero, T).unwrap();
+        let tau = law.torque(&q, &qd, &qr, &qdr, &qddr).unwrap();
+        let (qn, _) = step.predict(&q, &qd, &tau);
+        assert_relative_eq!(qn - qr_next, expected, epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn invalid_weights_are_rejected() {
+    let zero = Vector2::zeros();
+    let bad = [
+        Mpc33::new(arm(), Mpc33Variant::AsPrinted, zero, zero, zero, T).err(),
+        Mpc33::new(arm(), Mpc33Variant::AsPrinted, v(-1.0, 1.0), zero, zero, T).err(),
+        Mpc33::new(arm(), Mpc33Variant::AsPrinted, v(1.0, 1.0), zero, zero, 0.0).err(),
+    ];
+    for e in bad {
+        assert!(matches!(e, Some(BaselineError::InvalidParameter { .. })), "{e:?}");
+    }
+    assert!(ComputedTorque::new(arm(), v(300.0, f64::NAN), v(20.0, 20.0)).is_err());
+}
+
+/// On the nominal plant without saturation, CTC makes each joint error obey
+/// e'' + Kd e' + Kp e = 0. With Kp = 300, Kd = 20 the closed-form solution
+/// from e(0) = e0, e'(0) = 0 is compared along the run; sample-and-hold at
+/// T = 2 ms perturbs it by well under 3 % of e0 (measured: about 1 %).
+#[test]
+fn ctc_error_follows_the_closed_form_second_order_response() {
+    let arm = arm();
+    let trajectory = Trajectory {
+        path: PlanarPath::Circle { center: v(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+    };
+    let reference = Reference::from_inverse_kinematics(
+        &trajectory,
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        500,
+    )
+    .unwrap();
+    let offset = v(0.03, -0.03);
+    let settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: v(1e3, 1e3), friction: None, noise: None };
+    let mut plant = Plant::new(arm, settings, reference.at(0).joint.q + offset, Vector2::zeros()).unwrap();
+    let mut ctc = ComputedTorque::new(arm, v(300.0, 300.0), v(20.0, 20.0)).unwrap();
+    let log = simulate(&mut plant, &mut ctc, &reference, 500);
+    assert_eq!(log.outcome, Outcome::Completed);
+    let (kp, kd): (f64, f64) = (300.0, 20.0);
+    let (zeta_w, wd) = (kd / 2.0, (kp - kd * kd / 4.0).sqrt());
+    let closed_form = |t: f64| (-zeta_w * t).exp() * ((wd * t).cos() + zeta_w / wd * (wd * t).sin());
+    let mut worst: f64 = 0.0;
+    for (k, row) in log.rows.iter().enumerate() {
+        let e = reference.at(k).joint.q - row.q;
+        let expected = -offset * closed_form(row.t);
+        worst = worst.max((e - expected).abs().max() / 0.03);
+    }
+    assert!(worst < 0.03, "largest deviation {worst} of e0");
+}
