@@ -1,0 +1,207 @@
+use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
+use cesmpc_model::{Elbow, Friction, MeasurementNoise, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_sim::{Controller, MetricSettings, Metrics, PlanarPath, Reference, RunLog, Timing, Trajectory, simulate};
+use nalgebra::Vector2;
+
+use crate::ScenarioError;
+use crate::spec::{ControllerSpecs, ElbowSpec, PathSpec, ScenarioSpec};
+
+/// A controller as the engine runs it.
+pub type BoxedController = Box<dyn Controller<2, 2> + Send>;
+
+/// Everything a run needs, built from a validated scenario.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// Scenario name.
+    pub name: String,
+    /// The controllers' model of the arm.
+    pub model: TwoLinkArm,
+    /// The simulated arm (the model with the mismatch factors applied).
+    pub plant_arm: TwoLinkArm,
+    /// Plant settings (period, substeps, limits, friction, noise).
+    pub plant_settings: PlantSettings<2>,
+    /// The desired path.
+    pub path: PlanarPath,
+    /// The sampled reference (with look-ahead beyond the run).
+    pub reference: Reference<2, 2>,
+    /// Number of control steps.
+    pub steps: usize,
+    /// Initial joint position and velocity, rad and rad/s.
+    pub initial_state: (Vector2<f64>, Vector2<f64>),
+    /// Metric settings.
+    pub metric_settings: MetricSettings,
+    controllers: ControllerSpecs,
+}
+
+/// One controller's run and its metrics.
+#[derive(Debug, Clone)]
+pub struct ControllerRun {
+    /// Controller name.
+    pub name: String,
+    /// The recorded time series.
+    pub log: RunLog<2, 2>,
+    /// The summary numbers.
+    pub metrics: Metrics<2>,
+}
+
+fn v2(a: [f64; 2]) -> Vector2<f64> {
+    Vector2::new(a[0], a[1])
+}
+
+impl Setup {
+    pub(crate) fn new(spec: &ScenarioSpec) -> Result<Self, ScenarioError> {
+        let a = &spec.arm;
+        let params = TwoLinkParams { m1: a.m1, m2: a.m2, l1: a.l1, l2: a.l2, g: a.g };
+        let model = TwoLinkArm::new(params).map_err(ScenarioError::build)?;
+        let mm = &spec.plant.mismatch;
+        let plant_arm = TwoLinkArm::new(TwoLinkParams {
+            m1: a.m1 * mm.m1,
+            m2: a.m2 * mm.m2,
+            l1: a.l1 * mm.l1,
+            l2: a.l2 * mm.l2,
+            g: a.g,
+        })
+        .map_err(ScenarioError::build)?;
+
+        let path = match spec.path {
+            PathSpec::Circle { center, radius, start_angle } => {
+                PlanarPath::Circle { center: v2(center), radius, start_angle }
+            }
+            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle } => {
+                PlanarPath::Ellipse { center: v2(center), semi_major, semi_minor, rotation, start_angle }
+            }
+            PathSpec::Lemniscate { center, half_width, half_height } => {
+                PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
+            }
+            PathSpec::Line { start, end } => PlanarPath::Line { start: v2(start), end: v2(end) },
+        };
+        let t = &spec.timing;
+        let timing = match (t.period, t.travel_time) {
+            (Some(period), _) => Timing::Cruise { ramp: t.ramp, rate: 1.0 / period },
+            (None, Some(duration)) => Timing::RestToRest { ramp: t.ramp, duration },
+            (None, None) => return Err(ScenarioError::build("timing has neither period nor travel_time")),
+        };
+        let r = &spec.run;
+        let period = r.sample_period;
+        let steps = ((r.duration / period).round() as usize).max(1);
+        let elbow = match a.elbow {
+            ElbowSpec::Positive => Elbow::Positive,
+            ElbowSpec::Negative => Elbow::Negative,
+        };
+        let reference = Reference::from_inverse_kinematics(
+            &Trajectory { path, timing },
+            &model,
+            |p| model.inverse_kinematics(p, elbow),
+            |q| model.singularity_measure(q),
+            r.singularity_margin,
+            period,
+            steps + LOOKAHEAD,
+        )
+        .map_err(ScenarioError::build)?;
+
+        let p = &spec.plant;
+        let friction = match &p.friction {
+            Some(f) => Some(Friction {
+                viscous: v2(f.viscous.resolve("plant.friction.viscous")?),
+                coulomb: v2(f.coulomb.resolve("plant.friction.coulomb")?),
+                smoothing_velocity: f.smoothing_velocity,
+            }),
+            None => None,
+        };
+        let plant_settings = PlantSettings {
+            period,
+            substeps: p.substeps,
+            torque_limit: v2(p.torque_limit.resolve("plant.torque_limit")?),
+            friction,
+            noise: p.noise.map(|n| MeasurementNoise {
+                position_std: n.position_std,
+                velocity_std: n.velocity_std,
+                seed: n.seed,
+            }),
+        };
+        let start = reference.at(0).joint;
+        let initial_state = (start.q + v2(r.initial_error.resolve("run.initial_error")?), start.qd);
+        let mt = &spec.metrics;
+        let metric_settings = MetricSettings {
+            settling_window: mt.settling_window,
+            contour_tolerance: mt.contour_tolerance,
+            path_resolution: mt.path_resolution,
+        };
+        metric_settings.validate().map_err(ScenarioError::build)?;
+        let setup = Self {
+            name: spec.name.clone(),
+            model,
+            plant_arm,
+            plant_settings,
+            path,
+            reference,
+            steps,
+            initial_state,
+            metric_settings,
+            controllers: spec.controller.clone(),
+        };
+        // Build the plant and the controllers once, so that a bad combination
+        // fails here and not half-way through a run.
+        setup.plant()?;
+        setup.controllers()?;
+        Ok(setup)
+    }
+
+    /// A fresh plant at the initial state.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] if the plant rejects its settings.
+    pub fn plant(&self) -> Result<Plant<TwoLinkArm, 2>, ScenarioError> {
+        Plant::new(self.plant_arm, self.plant_settings, self.initial_state.0, self.initial_state.1)
+            .map_err(ScenarioError::build)
+    }
+
+    /// The scenario's controllers, in a fixed order: ctc, mpc33-printed,
+    /// mpc33-one-step.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] if a controller rejects its parameters.
+    pub fn controllers(&self) -> Result<Vec<BoxedController>, ScenarioError> {
+        let c = &self.controllers;
+        let mut out: Vec<BoxedController> = Vec::new();
+        if let Some(ctc) = &c.ctc {
+            let kp = v2(ctc.kp.resolve("controller.ctc.kp")?);
+            let kd = v2(ctc.kd.resolve("controller.ctc.kd")?);
+            out.push(Box::new(ComputedTorque::new(self.model, kp, kd).map_err(ScenarioError::build)?));
+        }
+        for (name, variant, spec) in [
+            ("mpc33-printed", Mpc33Variant::AsPrinted, &c.mpc33_printed),
+            ("mpc33-one-step", Mpc33Variant::OneStepMinimiser, &c.mpc33_one_step),
+        ] {
+            if let Some(s) = spec {
+                let w = |field: &str, v: &crate::spec::PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
+                let law = Mpc33::new(self.model, variant, w("q1", &s.q1)?, w("q2", &s.q2)?, w("r", &s.r)?, self.reference.period())
+                    .map_err(|e| ScenarioError::build(format!("controller.{name}: {e}")))?;
+                out.push(Box::new(law));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Runs one controller on a fresh plant and evaluates the metrics.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] if the plant cannot be built.
+    pub fn run(&self, controller: &mut (dyn Controller<2, 2> + Send)) -> Result<ControllerRun, ScenarioError> {
+        let mut plant = self.plant()?;
+        let log = simulate(&mut plant, controller, &self.reference, self.steps);
+        let metrics = Metrics::evaluate(&log, &self.reference, &self.path, &self.metric_settings);
+        Ok(ControllerRun { name: log.controller.clone(), log, metrics })
+    }
+
+    /// Runs every controller of the scenario.
+    ///
+    /// # Errors
+    /// As [`Setup::controllers`] and [`Setup::run`].
+    pub fn run_all(&self) -> Result<Vec<ControllerRun>, ScenarioError> {
+        self.controllers()?.iter_mut().map(|c| self.run(c.as_mut())).collect()
+    }
+}
+
+/// Reference samples beyond the last step (a prediction horizon looks ahead).
+const LOOKAHEAD: usize = 1;

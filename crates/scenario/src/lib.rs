@@ -1,0 +1,65 @@
+//! Scenario files: what to simulate, with which controllers.
+//!
+//! A scenario is a TOML file, parsed strictly (an unknown key is an error
+//! that names the key and the file) and validated (every number finite and
+//! in range, with errors that name the field, the value and the reason).
+//! [`Scenario::build`] turns it into a [`Setup`]: the controller's model, the
+//! plant (with its mismatch, friction and noise), the sampled reference and
+//! the controllers; [`Setup::run`] runs one controller on a fresh plant.
+//!
+//! The schema is documented field by field on [`spec::ScenarioSpec`] and in
+//! `docs/scenarios.md`.
+
+mod build;
+mod error;
+pub mod spec;
+
+pub use build::{ControllerRun, Setup};
+pub use error::ScenarioError;
+pub use spec::ScenarioSpec;
+
+use std::path::Path;
+
+/// A parsed and validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Where it came from (file name, or a label for built-in text).
+    pub source: String,
+    /// The parsed content.
+    pub spec: ScenarioSpec,
+}
+
+impl Scenario {
+    /// Parses and validates scenario text; `source` names it in errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] for bad TOML, unknown keys or wrong types,
+    /// [`ScenarioError::Invalid`] for values out of range.
+    pub fn from_toml(text: &str, source: &str) -> Result<Self, ScenarioError> {
+        let spec: ScenarioSpec = toml::from_str(text)
+            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        spec.validate().map_err(|e| e.in_source(source))?;
+        Ok(Self { source: source.to_owned(), spec })
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Io`] if the file cannot be read, otherwise as
+    /// [`Scenario::from_toml`].
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { source_name: source.clone(), message: e.to_string() })?;
+        Self::from_toml(&text, &source)
+    }
+
+    /// Builds the arm models, plant settings, reference and controllers.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] when the path is unreachable or passes too
+    /// close to a singularity, or a component rejects its parameters.
+    pub fn build(&self) -> Result<Setup, ScenarioError> {
+        Setup::new(&self.spec).map_err(|e| e.in_source(&self.source))
+    }
+}

@@ -1,0 +1,492 @@
+//! The scenario schema. Units: SI (kg, m, s, rad, N m).
+
+use serde::Deserialize;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+
+use crate::ScenarioError;
+
+/// Number of joints of the arms a scenario can describe today (the paper's
+/// planar two-link arm).
+pub const JOINTS: usize = 2;
+
+/// A per-joint quantity: one number for all joints, or one per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerJoint(pub Vec<f64>);
+
+impl PerJoint {
+    /// The per-joint values; a single number is used for every joint.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] when an array has the wrong length.
+    pub fn resolve(&self, field: &str) -> Result<[f64; JOINTS], ScenarioError> {
+        match self.0.as_slice() {
+            [v] => Ok([*v; JOINTS]),
+            v if v.len() == JOINTS => Ok(std::array::from_fn(|j| v[j])),
+            v => Err(ScenarioError::invalid(field, format!("{v:?}"), format!("expected one number or {JOINTS} numbers"))),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint(vec![v]))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint(vec![v as f64]))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint(vec![v as f64]))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerJoint, A::Error> {
+                let mut out = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    out.push(x);
+                }
+                Ok(PerJoint(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Short name; the output folder is `out/<name>/`.
+    pub name: String,
+    /// What the scenario is for and where its numbers come from.
+    #[serde(default)]
+    pub description: String,
+    /// The controllers' model of the arm (and the nominal plant).
+    pub arm: ArmSpec,
+    /// The simulated plant.
+    pub plant: PlantSpec,
+    /// The desired task-space path.
+    pub path: PathSpec,
+    /// The time law along the path.
+    pub timing: TimingSpec,
+    /// Sampling, duration and initial condition.
+    pub run: RunSpec,
+    /// Metric settings.
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+    /// The controllers to run, each with its parameters.
+    pub controller: ControllerSpecs,
+}
+
+/// Arm model families.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmModel {
+    /// The paper's planar two-link arm with point masses at the link tips.
+    TwoLink,
+}
+
+/// Inverse-kinematics branch: sign of the elbow angle q2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ElbowSpec {
+    /// q2 in (0, pi).
+    Positive,
+    /// q2 in (-pi, 0).
+    Negative,
+}
+
+/// `[arm]`: the arm as the controllers know it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    /// Model family (`"two-link"`).
+    pub model: ArmModel,
+    /// Tip mass of link 1, kg.
+    pub m1: f64,
+    /// Tip mass of link 2, kg.
+    pub m2: f64,
+    /// Length of link 1, m.
+    pub l1: f64,
+    /// Length of link 2, m.
+    pub l2: f64,
+    /// Gravity, m/s², along -y.
+    pub g: f64,
+    /// Inverse-kinematics branch used for the joint reference.
+    pub elbow: ElbowSpec,
+}
+
+/// `[plant]`: the simulated arm.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// Symmetric torque limits |tau_j| <= limit_j, N m.
+    pub torque_limit: PerJoint,
+    /// RK4 substeps per sampling period (default 10).
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// Joint friction (default: none).
+    pub friction: Option<FrictionSpec>,
+    /// Plant parameters as factors of the model's (default: all 1).
+    #[serde(default)]
+    pub mismatch: MismatchSpec,
+    /// Measurement noise (default: none).
+    pub noise: Option<NoiseSpec>,
+}
+
+fn default_substeps() -> usize {
+    10
+}
+
+/// `[plant.friction]`: `tau_f = viscous q' + coulomb tanh(q' / smoothing_velocity)`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Viscous coefficients, N m s/rad.
+    pub viscous: PerJoint,
+    /// Coulomb levels, N m.
+    pub coulomb: PerJoint,
+    /// Velocity scale of the smoothed Coulomb term, rad/s.
+    pub smoothing_velocity: f64,
+}
+
+/// `[plant.mismatch]`: plant parameter = model parameter x factor.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MismatchSpec {
+    /// Factor on m1.
+    pub m1: f64,
+    /// Factor on m2.
+    pub m2: f64,
+    /// Factor on l1.
+    pub l1: f64,
+    /// Factor on l2.
+    pub l2: f64,
+}
+
+impl Default for MismatchSpec {
+    fn default() -> Self {
+        Self { m1: 1.0, m2: 1.0, l1: 1.0, l2: 1.0 }
+    }
+}
+
+/// `[plant.noise]`: Gaussian measurement noise.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// Std of the measured positions, rad.
+    pub position_std: f64,
+    /// Std of the measured velocities, rad/s.
+    pub velocity_std: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// `[path]`: the geometric path, chosen by `shape`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PathSpec {
+    /// Counter-clockwise circle.
+    Circle {
+        /// Centre, m.
+        center: [f64; 2],
+        /// Radius, m.
+        radius: f64,
+        /// Angle of the start point, rad (default 0).
+        #[serde(default)]
+        start_angle: f64,
+    },
+    /// Ellipse.
+    Ellipse {
+        /// Centre, m.
+        center: [f64; 2],
+        /// Semi-axis along the rotated x axis, m.
+        semi_major: f64,
+        /// Semi-axis along the rotated y axis, m.
+        semi_minor: f64,
+        /// Rotation of the axes, rad (default 0).
+        #[serde(default)]
+        rotation: f64,
+        /// Parameter angle of the start point, rad (default 0).
+        #[serde(default)]
+        start_angle: f64,
+    },
+    /// Lemniscate of Gerono `c + (a cos θ, b sin 2θ)`.
+    Lemniscate {
+        /// Centre, m.
+        center: [f64; 2],
+        /// Half width a, m.
+        half_width: f64,
+        /// Half height b, m.
+        half_height: f64,
+    },
+    /// Straight segment, travelled rest to rest.
+    Line {
+        /// Start, m.
+        start: [f64; 2],
+        /// End, m.
+        end: [f64; 2],
+    },
+}
+
+impl PathSpec {
+    /// Whether the path is closed (then `timing.period` applies; otherwise
+    /// `timing.travel_time`).
+    pub fn is_closed(&self) -> bool {
+        !matches!(self, PathSpec::Line { .. })
+    }
+}
+
+/// `[timing]`: smooth start over `ramp`, then one lap per `period` (closed
+/// paths) or rest to rest in `travel_time` (open paths).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingSpec {
+    /// Smooth-start time, s (0: start at full speed).
+    pub ramp: f64,
+    /// Time per lap at cruise speed, s (closed paths).
+    pub period: Option<f64>,
+    /// Time from start to end, s (open paths).
+    pub travel_time: Option<f64>,
+}
+
+/// `[run]`: sampling and initial condition.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Control sampling period T, s.
+    pub sample_period: f64,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Initial joint position error q(0) - q_r(0), rad (velocity starts at q_r'(0)).
+    pub initial_error: PerJoint,
+    /// Smallest allowed singularity measure along the reference (|sin q2|), default 0.1.
+    #[serde(default = "default_margin")]
+    pub singularity_margin: f64,
+}
+
+fn default_margin() -> f64 {
+    0.1
+}
+
+/// `[metrics]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsSpec {
+    /// Settled metrics are taken after this time, s (default 1).
+    pub settling_window: f64,
+    /// Contour tolerance that defines the settle time, m (default 1e-3).
+    pub contour_tolerance: f64,
+    /// Path samples for the exact contour error (default 4096).
+    pub path_resolution: usize,
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 }
+    }
+}
+
+/// `[controller.*]`: every table present is a controller to run.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpecs {
+    /// `[controller.ctc]`: computed-torque control.
+    pub ctc: Option<CtcSpec>,
+    /// `[controller.mpc33-printed]`: the law of [33] as printed.
+    #[serde(rename = "mpc33-printed")]
+    pub mpc33_printed: Option<Mpc33Spec>,
+    /// `[controller.mpc33-one-step]`: the exact one-step minimiser.
+    #[serde(rename = "mpc33-one-step")]
+    pub mpc33_one_step: Option<Mpc33Spec>,
+}
+
+/// CTC gains.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CtcSpec {
+    /// Stiffness Kp, 1/s².
+    pub kp: PerJoint,
+    /// Damping Kd, 1/s.
+    pub kd: PerJoint,
+}
+
+/// Weights of the law of [33].
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mpc33Spec {
+    /// Position weight Q1.
+    pub q1: PerJoint,
+    /// Velocity weight Q2 (as the paper prints it).
+    pub q2: PerJoint,
+    /// Torque weight R.
+    pub r: PerJoint,
+}
+
+/// Field checks that name the field.
+struct Check;
+
+impl Check {
+    fn finite(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be a finite number")) }
+    }
+    fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and > 0")) }
+    }
+    fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and >= 0")) }
+    }
+    fn joints(
+        field: &str,
+        v: &PerJoint,
+        check: fn(&str, f64) -> Result<f64, ScenarioError>,
+    ) -> Result<[f64; JOINTS], ScenarioError> {
+        let values = v.resolve(field)?;
+        for (j, x) in values.iter().enumerate() {
+            check(&format!("{field}[{j}]"), *x)?;
+        }
+        Ok(values)
+    }
+    fn point(field: &str, p: &[f64; 2]) -> Result<(), ScenarioError> {
+        for (j, x) in p.iter().enumerate() {
+            Self::finite(&format!("{field}[{j}]"), *x)?;
+        }
+        Ok(())
+    }
+}
+
+impl ScenarioSpec {
+    /// Checks every value; the first violation is returned.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if self.name.trim().is_empty()
+            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            return Err(ScenarioError::invalid("name", &self.name, "must be non-empty, letters, digits, '-', '_' or '.'"));
+        }
+        let a = &self.arm;
+        Check::positive("arm.m1", a.m1)?;
+        Check::positive("arm.m2", a.m2)?;
+        Check::positive("arm.l1", a.l1)?;
+        Check::positive("arm.l2", a.l2)?;
+        Check::non_negative("arm.g", a.g)?;
+
+        let p = &self.plant;
+        Check::joints("plant.torque_limit", &p.torque_limit, Check::positive)?;
+        if p.substeps == 0 {
+            return Err(ScenarioError::invalid("plant.substeps", 0, "must be at least 1"));
+        }
+        if let Some(f) = &p.friction {
+            Check::joints("plant.friction.viscous", &f.viscous, Check::non_negative)?;
+            Check::joints("plant.friction.coulomb", &f.coulomb, Check::non_negative)?;
+            Check::positive("plant.friction.smoothing_velocity", f.smoothing_velocity)?;
+        }
+        let m = &p.mismatch;
+        Check::positive("plant.mismatch.m1", m.m1)?;
+        Check::positive("plant.mismatch.m2", m.m2)?;
+        Check::positive("plant.mismatch.l1", m.l1)?;
+        Check::positive("plant.mismatch.l2", m.l2)?;
+        if let Some(n) = &p.noise {
+            Check::non_negative("plant.noise.position_std", n.position_std)?;
+            Check::non_negative("plant.noise.velocity_std", n.velocity_std)?;
+        }
+
+        match &self.path {
+            PathSpec::Circle { center, radius, start_angle } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.radius", *radius)?;
+                Check::finite("path.start_angle", *start_angle)?;
+            }
+            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.semi_major", *semi_major)?;
+                Check::positive("path.semi_minor", *semi_minor)?;
+                Check::finite("path.rotation", *rotation)?;
+                Check::finite("path.start_angle", *start_angle)?;
+            }
+            PathSpec::Lemniscate { center, half_width, half_height } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.half_width", *half_width)?;
+                Check::positive("path.half_height", *half_height)?;
+            }
+            PathSpec::Line { start, end } => {
+                Check::point("path.start", start)?;
+                Check::point("path.end", end)?;
+                let length = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+                if length <= 0.0 {
+                    return Err(ScenarioError::invalid("path.end", format!("{end:?}"), "must differ from path.start"));
+                }
+            }
+        }
+
+        let t = &self.timing;
+        Check::non_negative("timing.ramp", t.ramp)?;
+        match (self.path.is_closed(), t.period, t.travel_time) {
+            (true, Some(period), None) => {
+                Check::positive("timing.period", period)?;
+            }
+            (false, None, Some(travel)) => {
+                Check::positive("timing.travel_time", travel)?;
+                if travel < 2.0 * t.ramp {
+                    return Err(ScenarioError::invalid("timing.travel_time", travel, "must be at least twice timing.ramp"));
+                }
+            }
+            (true, _, _) => {
+                return Err(ScenarioError::invalid(
+                    "timing",
+                    "(period, travel_time)",
+                    "a closed path needs `period` (time per lap) and no `travel_time`",
+                ));
+            }
+            (false, _, _) => {
+                return Err(ScenarioError::invalid(
+                    "timing",
+                    "(period, travel_time)",
+                    "a line needs `travel_time` (rest to rest) and no `period`",
+                ));
+            }
+        }
+
+        let r = &self.run;
+        Check::positive("run.sample_period", r.sample_period)?;
+        Check::positive("run.duration", r.duration)?;
+        if r.duration < r.sample_period {
+            return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
+        }
+        if r.duration / r.sample_period > 1e8 {
+            return Err(ScenarioError::invalid("run.duration", r.duration, "more than 1e8 steps"));
+        }
+        Check::joints("run.initial_error", &r.initial_error, Check::finite)?;
+        Check::non_negative("run.singularity_margin", r.singularity_margin)?;
+
+        let mt = &self.metrics;
+        Check::non_negative("metrics.settling_window", mt.settling_window)?;
+        Check::positive("metrics.contour_tolerance", mt.contour_tolerance)?;
+        if mt.path_resolution < 16 {
+            return Err(ScenarioError::invalid("metrics.path_resolution", mt.path_resolution, "must be at least 16"));
+        }
+
+        let c = &self.controller;
+        if let Some(ctc) = &c.ctc {
+            Check::joints("controller.ctc.kp", &ctc.kp, Check::non_negative)?;
+            Check::joints("controller.ctc.kd", &ctc.kd, Check::non_negative)?;
+        }
+        for (name, spec) in [("mpc33-printed", &c.mpc33_printed), ("mpc33-one-step", &c.mpc33_one_step)] {
+            if let Some(s) = spec {
+                Check::joints(&format!("controller.{name}.q1"), &s.q1, Check::non_negative)?;
+                Check::joints(&format!("controller.{name}.q2"), &s.q2, Check::non_negative)?;
+                Check::joints(&format!("controller.{name}.r"), &s.r, Check::non_negative)?;
+            }
+        }
+        if c.ctc.is_none() && c.mpc33_printed.is_none() && c.mpc33_one_step.is_none() {
+            return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
+        }
+        Ok(())
+    }
+}

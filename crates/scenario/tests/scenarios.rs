@@ -1,0 +1,105 @@
+//! Repository rule and input checks: every shipped scenario parses, validates
+//! and builds; bad input gives an error that names the problem.
+
+use std::path::PathBuf;
+
+use cesmpc_scenario::{Scenario, ScenarioError};
+
+fn scenario_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+}
+
+fn default_text() -> String {
+    std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap()
+}
+
+#[test]
+fn every_shipped_scenario_parses_validates_and_builds() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(scenario_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let file_stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+            assert_eq!(scenario.spec.name, file_stem, "name must match the file name");
+            scenario.build().unwrap_or_else(|e| panic!("{e}"));
+            count += 1;
+        }
+    }
+    assert!(count >= 5, "found {count} scenarios");
+}
+
+#[test]
+fn paper_circle_is_the_papers_setting() {
+    let s = Scenario::from_toml(&default_text(), "paper-circle.toml").unwrap();
+    let setup = s.build().unwrap();
+    assert_eq!(setup.steps, 2750);
+    assert_eq!(setup.plant_settings.torque_limit, nalgebra::Vector2::new(10.0, 1.0));
+    let e0 = setup.initial_state.0 - setup.reference.at(0).joint.q;
+    assert!((e0 - nalgebra::Vector2::new(0.03, -0.03)).norm() < 1e-15);
+}
+
+fn expect_invalid(text: &str, field: &str) -> ScenarioError {
+    match Scenario::from_toml(text, "test.toml") {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains(field) && msg.contains("test.toml"), "{msg}");
+            e
+        }
+        other => panic!("expected Invalid for {field}, got {other:?}"),
+    }
+}
+
+#[test]
+fn unknown_key_is_an_error_naming_key_and_file() {
+    let text = default_text().replace("substeps = 10", "substeps = 10\nsubstep = 5");
+    let err = Scenario::from_toml(&text, "typo.toml").unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, ScenarioError::Parse { .. }));
+    assert!(msg.contains("substep") && msg.contains("typo.toml") && msg.contains("unknown field"), "{msg}");
+    // Also inside a tagged table and for controller names.
+    let text = default_text().replace("radius = 0.1 ", "radius = 0.1\nradus = 2 ");
+    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().to_string().contains("radus"));
+    let text = default_text().replace("[controller.ctc]", "[controller.ctcc]");
+    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().to_string().contains("ctcc"));
+}
+
+#[test]
+fn out_of_range_values_name_field_value_and_reason() {
+    let e = expect_invalid(&default_text().replace("m1 = 1.0 ", "m1 = -1.0 "), "arm.m1");
+    assert!(e.to_string().contains("-1") && e.to_string().contains("> 0"), "{e}");
+    expect_invalid(&default_text().replace("sample_period = 0.002", "sample_period = 0.0"), "run.sample_period");
+    expect_invalid(&default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, -1.0]"), "plant.torque_limit[1]");
+    expect_invalid(&default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 1.0, 3.0]"), "plant.torque_limit");
+    expect_invalid(&default_text().replace("radius = 0.1 ", "radius = nan "), "path.radius");
+    expect_invalid(&default_text().replace("duration = 5.5", "duration = inf"), "run.duration");
+    expect_invalid(&default_text().replace("substeps = 10", "substeps = 0"), "plant.substeps");
+    expect_invalid(&default_text().replace("kp = 300", "kp = -300"), "controller.ctc.kp");
+    expect_invalid(&default_text().replace("period = 5.0 ", "travel_time = 5.0 "), "timing");
+}
+
+#[test]
+fn unreachable_circle_is_a_build_error() {
+    let text = default_text().replace("radius = 0.1 ", "radius = 0.2 ");
+    let s = Scenario::from_toml(&text, "far.toml").unwrap();
+    let err = s.build().unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, ScenarioError::Build { .. }));
+    assert!(msg.contains("far.toml") && msg.contains("out of reach") && msg.contains("t = "), "{msg}");
+}
+
+#[test]
+fn a_path_near_a_singularity_is_refused_with_the_measure() {
+    let text = default_text()
+        .replace("center = [0.25, 0.05]", "center = [0.295, 0.0]")
+        .replace("initial_error = [0.03, -0.03]", "initial_error = [0.03, -0.03]\nsingularity_margin = 0.35");
+    let msg = Scenario::from_toml(&text, "edge.toml").unwrap().build().unwrap_err().to_string();
+    assert!(msg.contains("singularity measure 0.311"), "{msg}");
+}
+
+#[test]
+fn missing_file_and_bad_toml_are_errors() {
+    assert!(matches!(Scenario::load(&scenario_dir().join("nope.toml")), Err(ScenarioError::Io { .. })));
+    assert!(matches!(Scenario::from_toml("name = ", "bad.toml"), Err(ScenarioError::Parse { .. })));
+    assert!(matches!(Scenario::from_toml("", "empty.toml"), Err(ScenarioError::Parse { .. })));
+}
