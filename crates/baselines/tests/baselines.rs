@@ -131,8 +131,7 @@ fn ctc_error_follows_the_closed_form_second_order_response() {
     )
     .unwrap();
     let offset = v(0.03, -0.03);
-    let settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: v(1e3, 1e3), friction: None, noise: None };
+    let settings = PlantSettings { period: T, substeps: 10, torque_limit: v(1e3, 1e3), friction: None, noise: None };
     let mut plant = Plant::new(arm, settings, reference.at(0).joint.q + offset, Vector2::zeros()).unwrap();
     let mut ctc = ComputedTorque::new(arm, v(300.0, 300.0), v(20.0, 20.0)).unwrap();
     let log = simulate(&mut plant, &mut ctc, &reference, 500);

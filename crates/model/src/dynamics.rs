@@ -36,18 +36,11 @@ pub trait Dynamics<const N: usize> {
     ///
     /// # Errors
     /// [`ModelError::SingularMassMatrix`] when `M(q)` is not positive definite.
-    fn forward_dynamics(
-        &self,
-        q: &Vector<N>,
-        qd: &Vector<N>,
-        tau: &Vector<N>,
-    ) -> Result<Vector<N>, ModelError> {
+    fn forward_dynamics(&self, q: &Vector<N>, qd: &Vector<N>, tau: &Vector<N>) -> Result<Vector<N>, ModelError> {
         let chol = self
             .mass_matrix(q)
             .cholesky()
-            .ok_or_else(|| ModelError::SingularMassMatrix {
-                q: q.iter().copied().collect(),
-            })?;
+            .ok_or_else(|| ModelError::SingularMassMatrix { q: q.iter().copied().collect() })?;
         Ok(chol.solve(&(tau - self.bias_torque(q, qd))))
     }
 

@@ -52,11 +52,7 @@ pub(crate) fn positive(name: &str, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(ModelError::InvalidParameter {
-            name: name.to_owned(),
-            value,
-            reason: "must be finite and > 0",
-        })
+        Err(ModelError::InvalidParameter { name: name.to_owned(), value, reason: "must be finite and > 0" })
     }
 }
 
@@ -65,10 +61,6 @@ pub(crate) fn non_negative(name: &str, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(ModelError::InvalidParameter {
-            name: name.to_owned(),
-            value,
-            reason: "must be finite and >= 0",
-        })
+        Err(ModelError::InvalidParameter { name: name.to_owned(), value, reason: "must be finite and >= 0" })
     }
 }

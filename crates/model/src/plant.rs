@@ -156,9 +156,7 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
     /// breaks down.
     pub fn step(&mut self, tau_cmd: &Vector<N>) -> Result<Vector<N>, ModelError> {
         if !tau_cmd.iter().all(|v| v.is_finite()) {
-            return Err(ModelError::NonFiniteTorque {
-                tau: tau_cmd.iter().copied().collect(),
-            });
+            return Err(ModelError::NonFiniteTorque { tau: tau_cmd.iter().copied().collect() });
         }
         let tau = self.saturate(tau_cmd);
         let h = self.settings.period / self.settings.substeps as f64;

@@ -37,9 +37,7 @@ impl<const N: usize> TaylorStep<N> {
         let mass_inverse = robot
             .mass_matrix(q)
             .cholesky()
-            .ok_or_else(|| ModelError::SingularMassMatrix {
-                q: q.iter().copied().collect(),
-            })?
+            .ok_or_else(|| ModelError::SingularMassMatrix { q: q.iter().copied().collect() })?
             .inverse();
         let drift = -(mass_inverse * robot.bias_torque(q, qd));
         Ok(Self { period, mass_inverse, drift })
@@ -78,12 +76,6 @@ impl<const N: usize> TaylorStep<N> {
     /// `G_p = B̄ f` (`2N`).
     pub fn gp(&self) -> DVector<f64> {
         let t = self.period;
-        DVector::from_fn(2 * N, |i, _| {
-            if i < N {
-                0.5 * t * t * self.drift[i]
-            } else {
-                t * self.drift[i - N]
-            }
-        })
+        DVector::from_fn(2 * N, |i, _| if i < N { 0.5 * t * t * self.drift[i] } else { t * self.drift[i - N] })
     }
 }

@@ -94,11 +94,7 @@ impl TwoLinkArm {
 /// Wraps an angle to `(-pi, pi]`.
 fn wrap_angle(a: f64) -> f64 {
     let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI {
-        w - std::f64::consts::TAU
-    } else {
-        w
-    }
+    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
 }
 
 impl Dynamics<2> for TwoLinkArm {
@@ -141,12 +137,7 @@ impl Kinematics<2, 2> for TwoLinkArm {
         let TwoLinkParams { l1, l2, .. } = self.p;
         let (s1, c1) = q.x.sin_cos();
         let (s12, c12) = (q.x + q.y).sin_cos();
-        Matrix2::new(
-            -l1 * s1 - l2 * s12,
-            -l2 * s12,
-            l1 * c1 + l2 * c12,
-            l2 * c12,
-        )
+        Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
     }
 
     fn jacobian_dot_qd(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Vector2<f64> {

@@ -6,6 +6,9 @@ use nalgebra::Vector2;
 use crate::ScenarioError;
 use crate::spec::{ControllerSpecs, ElbowSpec, PathSpec, ScenarioSpec};
 
+/// Reference samples beyond the last step (a prediction horizon looks ahead).
+const LOOKAHEAD: usize = 1;
+
 /// A controller as the engine runs it.
 pub type BoxedController = Box<dyn Controller<2, 2> + Send>;
 
@@ -174,9 +177,17 @@ impl Setup {
             ("mpc33-one-step", Mpc33Variant::OneStepMinimiser, &c.mpc33_one_step),
         ] {
             if let Some(s) = spec {
-                let w = |field: &str, v: &crate::spec::PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
-                let law = Mpc33::new(self.model, variant, w("q1", &s.q1)?, w("q2", &s.q2)?, w("r", &s.r)?, self.reference.period())
-                    .map_err(|e| ScenarioError::build(format!("controller.{name}: {e}")))?;
+                let w =
+                    |field: &str, v: &crate::spec::PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
+                let law = Mpc33::new(
+                    self.model,
+                    variant,
+                    w("q1", &s.q1)?,
+                    w("q2", &s.q2)?,
+                    w("r", &s.r)?,
+                    self.reference.period(),
+                )
+                .map_err(|e| ScenarioError::build(format!("controller.{name}: {e}")))?;
                 out.push(Box::new(law));
             }
         }
@@ -202,6 +213,3 @@ impl Setup {
         self.controllers()?.iter_mut().map(|c| self.run(c.as_mut())).collect()
     }
 }
-
-/// Reference samples beyond the last step (a prediction horizon looks ahead).
-const LOOKAHEAD: usize = 1;

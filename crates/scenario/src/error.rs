@@ -46,7 +46,12 @@ pub enum ScenarioError {
 impl ScenarioError {
     /// A validation error without a source yet.
     pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
-        Self::Invalid { source_name: String::new(), field: field.to_owned(), value: value.to_string(), reason: reason.into() }
+        Self::Invalid {
+            source_name: String::new(),
+            field: field.to_owned(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
 
     /// A build error without a source yet.

@@ -22,7 +22,9 @@ impl PerJoint {
         match self.0.as_slice() {
             [v] => Ok([*v; JOINTS]),
             v if v.len() == JOINTS => Ok(std::array::from_fn(|j| v[j])),
-            v => Err(ScenarioError::invalid(field, format!("{v:?}"), format!("expected one number or {JOINTS} numbers"))),
+            v => {
+                Err(ScenarioError::invalid(field, format!("{v:?}"), format!("expected one number or {JOINTS} numbers")))
+            }
         }
     }
 }
@@ -365,10 +367,12 @@ impl ScenarioSpec {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        if self.name.trim().is_empty()
-            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-        {
-            return Err(ScenarioError::invalid("name", &self.name, "must be non-empty, letters, digits, '-', '_' or '.'"));
+        if self.name.trim().is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+            return Err(ScenarioError::invalid(
+                "name",
+                &self.name,
+                "must be non-empty, letters, digits, '-', '_' or '.'",
+            ));
         }
         let a = &self.arm;
         Check::positive("arm.m1", a.m1)?;
@@ -434,7 +438,11 @@ impl ScenarioSpec {
             (false, None, Some(travel)) => {
                 Check::positive("timing.travel_time", travel)?;
                 if travel < 2.0 * t.ramp {
-                    return Err(ScenarioError::invalid("timing.travel_time", travel, "must be at least twice timing.ramp"));
+                    return Err(ScenarioError::invalid(
+                        "timing.travel_time",
+                        travel,
+                        "must be at least twice timing.ramp",
+                    ));
                 }
             }
             (true, _, _) => {

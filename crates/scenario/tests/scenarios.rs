@@ -69,8 +69,14 @@ fn out_of_range_values_name_field_value_and_reason() {
     let e = expect_invalid(&default_text().replace("m1 = 1.0 ", "m1 = -1.0 "), "arm.m1");
     assert!(e.to_string().contains("-1") && e.to_string().contains("> 0"), "{e}");
     expect_invalid(&default_text().replace("sample_period = 0.002", "sample_period = 0.0"), "run.sample_period");
-    expect_invalid(&default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, -1.0]"), "plant.torque_limit[1]");
-    expect_invalid(&default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 1.0, 3.0]"), "plant.torque_limit");
+    expect_invalid(
+        &default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, -1.0]"),
+        "plant.torque_limit[1]",
+    );
+    expect_invalid(
+        &default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 1.0, 3.0]"),
+        "plant.torque_limit",
+    );
     expect_invalid(&default_text().replace("radius = 0.1 ", "radius = nan "), "path.radius");
     expect_invalid(&default_text().replace("duration = 5.5", "duration = inf"), "run.duration");
     expect_invalid(&default_text().replace("substeps = 10", "substeps = 0"), "plant.substeps");

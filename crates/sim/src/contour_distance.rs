@@ -48,9 +48,7 @@ impl<'a, P: Path<D>, const D: usize> ContourDistance<'a, P, D> {
             }
         };
         let mut minima: Vec<usize> = (0..n)
-            .filter(|&i| {
-                [neighbour(i, false), neighbour(i, true)].iter().flatten().all(|&j| d2[i] <= d2[j])
-            })
+            .filter(|&i| [neighbour(i, false), neighbour(i, true)].iter().flatten().all(|&j| d2[i] <= d2[j]))
             .collect();
         minima.sort_by(|&a, &b| d2[a].total_cmp(&d2[b]));
         let step = self.param(1) - self.param(0);

@@ -126,11 +126,6 @@ impl<const N: usize, const D: usize> Reference<N, D> {
     pub fn at(&self, k: usize) -> &ReferenceSample<N, D> {
         &self.samples[k.min(self.samples.len() - 1)]
     }
-
-    /// The smallest singularity measure along the reference.
-    pub fn min_measure(&self, singularity: impl Fn(&Vector<N>) -> f64) -> f64 {
-        self.samples.iter().map(|s| singularity(&s.joint.q)).fold(f64::INFINITY, f64::min)
-    }
 }
 
 /// Shifts each angle of `q` by a multiple of 2π to lie within π of `prev`.

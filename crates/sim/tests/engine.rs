@@ -1,0 +1,135 @@
+//! The closed-loop engine and the metrics on small, hand-checkable cases.
+
+use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_sim::{
+    Controller, ControllerError, JointState, MetricSettings, Metrics, Outcome, PlanarPath, Reference, Timing,
+    Trajectory, simulate,
+};
+use nalgebra::Vector2;
+
+const T: f64 = 0.002;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+fn circle() -> PlanarPath {
+    PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 }
+}
+
+fn reference(count: usize) -> Reference<2, 2> {
+    let arm = arm();
+    Reference::from_inverse_kinematics(
+        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        count,
+    )
+    .unwrap()
+}
+
+fn plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
+    let settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
+}
+
+/// Feedforward of the exact reference torque, with a diagnostic and a fault
+/// injected at a chosen step.
+struct Feedforward {
+    fail_at: Option<(usize, bool)>,
+}
+
+impl Controller<2, 2> for Feedforward {
+    fn name(&self) -> &str {
+        "feedforward"
+    }
+    fn diagnostic_names(&self) -> &[&'static str] {
+        &["k [-]"]
+    }
+    fn step(
+        &mut self,
+        k: usize,
+        _state: &JointState<2>,
+        reference: &Reference<2, 2>,
+        diagnostics: &mut [f64],
+    ) -> Result<Vector<2>, ControllerError> {
+        diagnostics[0] = k as f64;
+        match self.fail_at {
+            Some((at, true)) if at == k => return Ok(Vector2::new(f64::NAN, 0.0)),
+            Some((at, false)) if at == k => return Err(ControllerError::Numerical("injected".into())),
+            _ => {}
+        }
+        let r = reference.at(k).joint;
+        Ok(arm().inverse_dynamics(&r.q, &r.qd, &r.qdd))
+    }
+}
+
+#[test]
+fn feedforward_from_the_reference_state_tracks_the_path_and_logs_diagnostics() {
+    let r = reference(251);
+    let mut p = plant(r.at(0).joint.q);
+    let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 250);
+    assert_eq!(log.outcome, Outcome::Completed);
+    assert_eq!(log.rows.len(), 250);
+    assert_eq!(log.diagnostics_of(7), &[7.0]);
+    let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
+    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    // Open loop on the exact model: only the zero-order hold separates the
+    // plant from the reference; over 0.5 s the drift stays below 1 um
+    // (measured 0.2 um; open loop is unstable and reaches 8 mm by 2 s).
+    assert!(m.contour_max < 1e-6, "{}", m.contour_max);
+    assert_eq!(m.settle_time, Some(0.0));
+    assert!(m.completed);
+    assert!(m.saturated_fraction < 1e-12);
+}
+
+#[test]
+fn non_finite_torque_and_controller_errors_stop_the_run_with_a_reason() {
+    let r = reference(101);
+    for (nan, needle) in [(true, "not finite"), (false, "injected")] {
+        let mut p = plant(r.at(0).joint.q);
+        let log = simulate(&mut p, &mut Feedforward { fail_at: Some((50, nan)) }, &r, 100);
+        assert_eq!(log.rows.len(), 50);
+        match &log.outcome {
+            Outcome::Failed { t, reason } => {
+                assert!((t - 0.1).abs() < 1e-12);
+                assert!(reason.contains(needle), "{reason}");
+            }
+            Outcome::Completed => panic!("must fail"),
+        }
+    }
+}
+
+#[test]
+fn a_short_reference_is_reported_not_a_panic() {
+    let r = reference(10);
+    let mut p = plant(r.at(0).joint.q);
+    let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 20);
+    assert_eq!(log.rows.len(), 10);
+    assert!(matches!(log.outcome, Outcome::Failed { .. }));
+}
+
+/// From an initial offset the settle time is the last exit from the
+/// tolerance tube, and the settled metrics exclude the window.
+#[test]
+fn settle_time_and_settled_metrics_follow_their_definitions() {
+    let r = reference(1001);
+    let mut p = plant(r.at(0).joint.q + Vector2::new(0.02, 0.0));
+    let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 1000);
+    let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
+    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    let last_out = m.contour_error.iter().rposition(|&e| e > 1e-3);
+    match (last_out, m.settle_time) {
+        (Some(k), Some(t)) => assert!((t - log.rows[k + 1].t).abs() < 1e-12),
+        (Some(k), None) => assert_eq!(k, log.rows.len() - 1),
+        (None, s) => assert_eq!(s, Some(0.0)),
+    }
+    let settled: Vec<f64> = m.contour_error[500..].to_vec();
+    let max = settled.iter().copied().fold(0.0, f64::max);
+    assert!((m.contour_max_settled - max).abs() < 1e-15);
+    assert!(m.contour_max >= m.contour_max_settled);
+}

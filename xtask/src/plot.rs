@@ -1,0 +1,287 @@
+//! Figures of a scenario run, each written as SVG and PNG.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Result, anyhow};
+use cesmpc_scenario::{ControllerRun, Setup};
+use cesmpc_sim::Path as _;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt),
+/// bundled so that text renders without system fonts.
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+/// Floor of the logarithmic contour-error axis, mm.
+const LOG_FLOOR_MM: f64 = 1e-5;
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bundled bytes are a valid TTF; a failure would only lose text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+trait Figure {
+    fn name(&self) -> &'static str;
+    fn size(&self) -> (u32, u32) {
+        (1000, 700)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+fn save(fig: &impl Figure, out: &Path) -> Result<()> {
+    let svg = out.join(format!("{}.svg", fig.name()));
+    let png = out.join(format!("{}.png", fig.name()));
+    {
+        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
+        fig.draw(&root).map_err(|e| anyhow!("drawing {}: {e}", svg.display()))?;
+        root.present().map_err(|e| anyhow!("writing {}: {e}", svg.display()))?;
+    }
+    let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
+    fig.draw(&root).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
+    root.present().map_err(|e| anyhow!("writing {}: {e}", png.display()))?;
+    Ok(())
+}
+
+/// Writes every figure; returns how many.
+pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
+    register_font();
+    save(&TaskPath { setup, runs }, out)?;
+    save(&ContourError { setup, runs }, out)?;
+    save(&JointError { setup, runs }, out)?;
+    save(&Torque { setup, runs }, out)?;
+    Ok(4)
+}
+
+fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+}
+
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(chart: &mut ChartContext<'a, DB, CT>) -> DrawResult<DB> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+}
+
+fn time_range(setup: &Setup) -> std::ops::Range<f64> {
+    0.0..setup.steps as f64 * setup.reference.period()
+}
+
+/// Symmetric-ish range with a margin around the values.
+fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return -1.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9);
+    (lo - pad)..(hi + pad)
+}
+
+struct TaskPath<'a> {
+    setup: &'a Setup,
+    runs: &'a [ControllerRun],
+}
+
+impl Figure for TaskPath<'_> {
+    fn name(&self) -> &'static str {
+        "path"
+    }
+    fn size(&self) -> (u32, u32) {
+        (900, 900)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let desired: Vec<(f64, f64)> = (0..=2000)
+            .map(|i| {
+                let p = self.setup.path.point(i as f64 / 2000.0);
+                (p.x, p.y)
+            })
+            .collect();
+        let all = || {
+            desired
+                .iter()
+                .copied()
+                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position.x, row.position.y))))
+        };
+        let xs = padded(all().map(|p| p.0));
+        let ys = padded(all().map(|p| p.1));
+        // Equal scale on both axes.
+        let span = (xs.end - xs.start).max(ys.end - ys.start) / 2.0;
+        let (cx, cy) = ((xs.start + xs.end) / 2.0, (ys.start + ys.end) / 2.0);
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("{}: end-effector path", self.setup.name), ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d((cx - span)..(cx + span), (cy - span)..(cy + span))?;
+        chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+        chart
+            .draw_series(LineSeries::new(desired.iter().copied(), BLACK.mix(0.35).stroke_width(6)))?
+            .label("desired path")
+            .legend(legend_entry(RGBColor(160, 160, 160)));
+        for (i, run) in self.runs.iter().enumerate().rev() {
+            let c = color(i);
+            chart
+                .draw_series(LineSeries::new(
+                    run.log.rows.iter().map(|r| (r.position.x, r.position.y)),
+                    c.stroke_width(2),
+                ))?
+                .label(&run.name)
+                .legend(legend_entry(c));
+            if let Some(first) = run.log.rows.first() {
+                chart.draw_series([Circle::new((first.position.x, first.position.y), 5, c.filled())])?;
+            }
+        }
+        legend(&mut chart)?;
+        Ok(())
+    }
+}
+
+struct ContourError<'a> {
+    setup: &'a Setup,
+    runs: &'a [ControllerRun],
+}
+
+impl Figure for ContourError<'_> {
+    fn name(&self) -> &'static str {
+        "contour_error"
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let max = self
+            .runs
+            .iter()
+            .flat_map(|r| r.metrics.contour_error.iter())
+            .fold(LOG_FLOOR_MM * 10.0, |a, &e| a.max(e * 1e3));
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("{}: exact contour error", self.setup.name), ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(75)
+            .build_cartesian_2d(time_range(self.setup), (LOG_FLOOR_MM..max * 2.0).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc("contour error [mm] (log)")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()?;
+        for (i, run) in self.runs.iter().enumerate().rev() {
+            let c = color(i);
+            let points =
+                run.log.rows.iter().zip(&run.metrics.contour_error).map(|(r, e)| (r.t, (e * 1e3).max(LOG_FLOOR_MM)));
+            chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
+        }
+        let tol = self.setup.metric_settings.contour_tolerance * 1e3;
+        let t = time_range(self.setup);
+        chart
+            .draw_series(LineSeries::new([(t.start, tol), (t.end, tol)], BLACK.mix(0.5).stroke_width(1)))?
+            .label("settle tolerance")
+            .legend(legend_entry(RGBColor(128, 128, 128)));
+        legend(&mut chart)?;
+        Ok(())
+    }
+}
+
+struct JointError<'a> {
+    setup: &'a Setup,
+    runs: &'a [ControllerRun],
+}
+
+impl Figure for JointError<'_> {
+    fn name(&self) -> &'static str {
+        "joint_error"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1000, 900)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((2, 1));
+        for (j, area) in panels.iter().enumerate() {
+            let series = |run: &'_ ControllerRun| -> Vec<(f64, f64)> {
+                run.log
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).joint.q[j]).to_degrees()))
+                    .collect()
+            };
+            let data: Vec<Vec<(f64, f64)>> = self.runs.iter().map(series).collect();
+            let ys = padded(data.iter().flatten().map(|p| p.1));
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{}: joint {} tracking error", self.setup.name, j + 1), ("sans-serif", 22))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(time_range(self.setup), ys)?;
+            chart.configure_mesh().x_desc("t [s]").y_desc(format!("q{0} - q{0}_ref [deg]", j + 1)).draw()?;
+            for (i, (run, points)) in self.runs.iter().zip(data).enumerate().rev() {
+                let c = color(i);
+                chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
+            }
+            legend(&mut chart)?;
+        }
+        Ok(())
+    }
+}
+
+struct Torque<'a> {
+    setup: &'a Setup,
+    runs: &'a [ControllerRun],
+}
+
+impl Figure for Torque<'_> {
+    fn name(&self) -> &'static str {
+        "torque"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1000, 900)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((2, 1));
+        for (j, area) in panels.iter().enumerate() {
+            let limit = self.setup.plant_settings.torque_limit[j];
+            let ys =
+                padded(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| row.tau[j])).chain([-limit, limit]));
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{}: joint {} applied torque", self.setup.name, j + 1), ("sans-serif", 22))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(time_range(self.setup), ys)?;
+            chart.configure_mesh().x_desc("t [s]").y_desc(format!("tau{} [N m]", j + 1)).draw()?;
+            for (i, run) in self.runs.iter().enumerate().rev() {
+                let c = color(i);
+                let points = run.log.rows.iter().map(|r| (r.t, r.tau[j]));
+                chart.draw_series(LineSeries::new(points, c.stroke_width(1)))?.label(&run.name).legend(legend_entry(c));
+            }
+            let t = time_range(self.setup);
+            for l in [-limit, limit] {
+                chart.draw_series(LineSeries::new([(t.start, l), (t.end, l)], BLACK.mix(0.5).stroke_width(1)))?;
+            }
+            legend(&mut chart)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,57 @@
+//! `cargo xtask run`.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use cesmpc_scenario::{ControllerRun, Scenario, Setup};
+
+use crate::{plot, table};
+
+/// The built-in default scenario (the same text as `scenarios/paper-circle.toml`).
+const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-circle.toml");
+
+/// Resolves the scenario argument: a file, or a name in `scenarios/`.
+fn load(arg: Option<&Path>) -> Result<Scenario> {
+    let Some(arg) = arg else {
+        println!("scenario: built-in default `paper-circle` (scenarios/paper-circle.toml)");
+        return Ok(Scenario::from_toml(DEFAULT_SCENARIO, "built-in paper-circle")?);
+    };
+    let named = Path::new("scenarios").join(arg).with_extension("toml");
+    let path = if !arg.exists() && named.exists() { named } else { arg.to_path_buf() };
+    println!("scenario: {}", path.display());
+    Ok(Scenario::load(&path)?)
+}
+
+pub fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
+    let scenario = load(scenario)?;
+    let setup = scenario.build()?;
+    let runs = setup.run_all()?;
+    let out: PathBuf = out.map_or_else(|| Path::new("out").join(&setup.name), Path::to_path_buf);
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+
+    println!("{}", table::header(&setup, &scenario.spec.description));
+    println!("{}", table::contour_table(&runs));
+    println!("{}", table::joint_table(&runs));
+    for run in &runs {
+        if let cesmpc_sim::Outcome::Failed { t, reason } = &run.log.outcome {
+            println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);
+        }
+    }
+    write_logs(&setup, &runs, &out)?;
+    std::fs::write(out.join("metrics.csv"), table::metrics_csv(&runs)).context("cannot write metrics.csv")?;
+    let figures = plot::all(&setup, &runs, &out)?;
+    println!("\nwrote {} CSV logs, metrics.csv and {} figures (SVG and PNG) to {}", runs.len(), figures, out.display());
+    Ok(())
+}
+
+fn write_logs(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<()> {
+    for run in runs {
+        let path = out.join(format!("{}.csv", run.name));
+        let file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        cesmpc_sim::write_csv(BufWriter::new(file), &run.log, &setup.reference, &run.metrics)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}

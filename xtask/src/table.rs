@@ -1,0 +1,161 @@
+//! Plain-text metrics tables and the summary CSV.
+
+use std::fmt::Write;
+
+use cesmpc_scenario::{ControllerRun, Setup};
+
+/// A table with a header row, right-aligned cells and a rule under the header.
+fn render(title: &str, header: &[&str], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..header.len())
+        .map(|c| rows.iter().map(|r| r[c].len()).chain([header[c].len()]).max().unwrap_or(0))
+        .collect();
+    let line = |cells: Vec<&str>| {
+        cells
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(i, (c, w))| if i == 0 { format!("{c:<w$}") } else { format!("{c:>w$}") })
+            .collect::<Vec<_>>()
+            .join("  ")
+    };
+    let mut s = format!("\n{title}\n{}\n", line(header.to_vec()));
+    s.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
+    for r in rows {
+        s.push('\n');
+        s.push_str(&line(r.iter().map(String::as_str).collect()));
+    }
+    s
+}
+
+pub fn header(setup: &Setup, description: &str) -> String {
+    let t = setup.reference.period();
+    format!(
+        "{}: {description}\n{} steps of {} ms ({:.2} s); settled = after {} s; settle time = last exit from a {} mm tube",
+        setup.name,
+        setup.steps,
+        t * 1e3,
+        setup.steps as f64 * t,
+        setup.metric_settings.settling_window,
+        setup.metric_settings.contour_tolerance * 1e3,
+    )
+}
+
+fn mm(v: f64) -> String {
+    format!("{:.3}", v * 1e3)
+}
+
+pub fn contour_table(runs: &[ControllerRun]) -> String {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let m = &r.metrics;
+            vec![
+                r.name.clone(),
+                mm(m.contour_rms),
+                mm(m.contour_max),
+                mm(m.contour_rms_settled),
+                mm(m.contour_max_settled),
+                m.settle_time.map_or("never".into(), |t| format!("{t:.3}")),
+                mm(m.estimate_rms),
+            ]
+        })
+        .collect();
+    render(
+        "Contour error (exact: distance to the nearest point of the path)",
+        &[
+            "controller",
+            "RMS [mm]",
+            "max [mm]",
+            "RMS settled [mm]",
+            "max settled [mm]",
+            "settle [s]",
+            "eq.9 estimate RMS [mm]",
+        ],
+        &rows,
+    )
+}
+
+pub fn joint_table(runs: &[ControllerRun]) -> String {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let m = &r.metrics;
+            let pair = |a: f64, b: f64, p: usize| format!("{a:.p$} / {b:.p$}");
+            let range = |j: usize| format!("{:.2}..{:.2}", m.torque_first_second[j].min, m.torque_first_second[j].max);
+            vec![
+                r.name.clone(),
+                pair(m.joint_error_mean_abs[0], m.joint_error_mean_abs[1], 3),
+                pair(m.joint_error_mean[0], m.joint_error_mean[1], 3),
+                pair(m.joint_error_max[0], m.joint_error_max[1], 3),
+                range(0),
+                range(1),
+                pair(m.torque_variation[0], m.torque_variation[1], 1),
+                format!("{:.1}", 100.0 * m.saturated_fraction),
+                format!("{:.2} / {:.1}", m.step_time_mean * 1e6, m.step_time_max * 1e6),
+            ]
+        })
+        .collect();
+    render(
+        "Joint tracking (e = q - q_r, joint 1 / joint 2) and torque",
+        &[
+            "controller",
+            "mean |e| [deg]",
+            "mean e [deg]",
+            "max |e| [deg]",
+            "tau1 first 1 s [N m]",
+            "tau2 first 1 s [N m]",
+            "variation [N m]",
+            "saturated [%]",
+            "step mean / max [us]",
+        ],
+        &rows,
+    )
+}
+
+pub fn metrics_csv(runs: &[ControllerRun]) -> String {
+    let mut s = String::from(
+        "controller,completed,contour_rms [m],contour_max [m],contour_rms_settled [m],contour_max_settled [m],\
+settle_time [s],estimate_rms [m],estimate_max [m],e1_mean_abs [deg],e2_mean_abs [deg],e1_mean [deg],e2_mean [deg],\
+e1_max [deg],e2_max [deg],tau1_min_1s [N m],tau1_max_1s [N m],tau2_min_1s [N m],tau2_max_1s [N m],\
+tau1_min [N m],tau1_max [N m],tau2_min [N m],tau2_max [N m],tau1_variation [N m],tau2_variation [N m],\
+saturated_fraction,step_time_mean [s],step_time_max [s]\n",
+    );
+    for r in runs {
+        let m = &r.metrics;
+        let settle = m.settle_time.map_or(String::new(), |t| t.to_string());
+        let values = [m.contour_rms, m.contour_max, m.contour_rms_settled, m.contour_max_settled];
+        let _ = write!(s, "{},{}", r.name, m.completed);
+        for v in values {
+            let _ = write!(s, ",{v:e}");
+        }
+        let _ = write!(s, ",{settle}");
+        let rest = [
+            m.estimate_rms,
+            m.estimate_max,
+            m.joint_error_mean_abs[0],
+            m.joint_error_mean_abs[1],
+            m.joint_error_mean[0],
+            m.joint_error_mean[1],
+            m.joint_error_max[0],
+            m.joint_error_max[1],
+            m.torque_first_second[0].min,
+            m.torque_first_second[0].max,
+            m.torque_first_second[1].min,
+            m.torque_first_second[1].max,
+            m.torque_range[0].min,
+            m.torque_range[0].max,
+            m.torque_range[1].min,
+            m.torque_range[1].max,
+            m.torque_variation[0],
+            m.torque_variation[1],
+            m.saturated_fraction,
+            m.step_time_mean,
+            m.step_time_max,
+        ];
+        for v in rest {
+            let _ = write!(s, ",{v:e}");
+        }
+        s.push('\n');
+    }
+    s
+}
