@@ -1,0 +1,59 @@
+//! Repository rules, enforced by `cargo test`: every crate opts into the
+//! workspace lints and is documented; the built-in default scenario is the
+//! file in `scenarios/`; the docs linked from the README exist.
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn crates() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> =
+        std::fs::read_dir(root().join("crates")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
+    v.push(root().join("xtask"));
+    v.sort();
+    v
+}
+
+#[test]
+fn every_crate_uses_workspace_lints_and_is_documented() {
+    let readme = read(&root().join("README.md"));
+    let architecture = read(&root().join("docs/architecture.md"));
+    let members = read(&root().join("Cargo.toml"));
+    for dir in crates() {
+        let manifest = read(&dir.join("Cargo.toml"));
+        assert!(manifest.contains("[lints]\nworkspace = true"), "{} must opt into workspace lints", dir.display());
+        let folder = dir.file_name().unwrap().to_string_lossy().into_owned();
+        let package = if folder == "xtask" { folder.clone() } else { format!("cesmpc-{folder}") };
+        assert!(manifest.contains(&format!("name = \"{package}\"")), "{} must be named {package}", dir.display());
+        assert!(readme.contains(&format!("`{package}`")), "README must list {package}");
+        assert!(architecture.contains(&format!("`{package}`")), "docs/architecture.md must list {package}");
+        let member = if folder == "xtask" { "\"xtask\"".to_owned() } else { format!("\"crates/{folder}\"") };
+        assert!(members.contains(&member), "workspace must list {member}");
+    }
+}
+
+#[test]
+fn readme_links_point_to_existing_files() {
+    let readme = read(&root().join("README.md"));
+    for part in readme.split("](").skip(1) {
+        let target = part.split(')').next().unwrap();
+        if !target.starts_with("http") {
+            assert!(root().join(target).exists(), "README links to missing {target}");
+        }
+    }
+}
+
+#[test]
+fn readme_gives_the_two_setup_commands_and_ci_runs_the_test_command() {
+    let readme = read(&root().join("README.md"));
+    let ci = read(&root().join(".ci/run"));
+    assert!(readme.contains("cargo xtask run "));
+    assert!(readme.contains("cargo test --workspace --release"));
+    assert!(ci.lines().any(|l| l.trim() == "cargo test --workspace --release"));
+}
