@@ -60,8 +60,8 @@ pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
     register_font();
     save(&TaskPath { setup, runs }, out)?;
     save(&ContourError { setup, runs }, out)?;
-    save(&JointError { setup, runs }, out)?;
-    save(&Torque { setup, runs }, out)?;
+    save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
+    save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
     Ok(4)
 }
 
@@ -202,14 +202,41 @@ impl Figure for ContourError<'_> {
     }
 }
 
-struct JointError<'a> {
-    setup: &'a Setup,
-    runs: &'a [ControllerRun],
+/// What a per-joint time figure shows.
+#[derive(Clone, Copy)]
+enum JointQuantity {
+    /// `q - q_ref` in degrees.
+    TrackingError,
+    /// Applied torque in N m, with the limits.
+    Torque,
 }
 
-impl Figure for JointError<'_> {
+/// One panel per joint of a per-joint quantity over time.
+struct JointPanels<'a> {
+    setup: &'a Setup,
+    runs: &'a [ControllerRun],
+    quantity: JointQuantity,
+}
+
+impl JointPanels<'_> {
+    fn series(&self, run: &ControllerRun, j: usize) -> Vec<(f64, f64)> {
+        let rows = run.log.rows.iter();
+        match self.quantity {
+            JointQuantity::TrackingError => rows
+                .enumerate()
+                .map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).joint.q[j]).to_degrees()))
+                .collect(),
+            JointQuantity::Torque => rows.map(|r| (r.t, r.tau[j])).collect(),
+        }
+    }
+}
+
+impl Figure for JointPanels<'_> {
     fn name(&self) -> &'static str {
-        "joint_error"
+        match self.quantity {
+            JointQuantity::TrackingError => "joint_error",
+            JointQuantity::Torque => "torque",
+        }
     }
     fn size(&self) -> (u32, u32) {
         (1000, 900)
@@ -218,66 +245,31 @@ impl Figure for JointError<'_> {
         root.fill(&WHITE)?;
         let panels = root.split_evenly((2, 1));
         for (j, area) in panels.iter().enumerate() {
-            let series = |run: &'_ ControllerRun| -> Vec<(f64, f64)> {
-                run.log
-                    .rows
-                    .iter()
-                    .enumerate()
-                    .map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).joint.q[j]).to_degrees()))
-                    .collect()
+            let data: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| self.series(r, j)).collect();
+            let (title, y_desc, limits, width) = match self.quantity {
+                JointQuantity::TrackingError => ("tracking error", format!("q{0} - q{0}_ref [deg]", j + 1), vec![], 2),
+                JointQuantity::Torque => {
+                    let l = self.setup.plant_settings.torque_limit[j];
+                    ("applied torque", format!("tau{} [N m]", j + 1), vec![-l, l], 1)
+                }
             };
-            let data: Vec<Vec<(f64, f64)>> = self.runs.iter().map(series).collect();
-            let ys = padded(data.iter().flatten().map(|p| p.1));
+            let ys = padded(data.iter().flatten().map(|p| p.1).chain(limits.iter().copied()));
             let mut chart = ChartBuilder::on(area)
-                .caption(format!("{}: joint {} tracking error", self.setup.name, j + 1), ("sans-serif", 22))
+                .caption(format!("{}: joint {} {title}", self.setup.name, j + 1), ("sans-serif", 22))
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(70)
                 .build_cartesian_2d(time_range(self.setup), ys)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc(format!("q{0} - q{0}_ref [deg]", j + 1)).draw()?;
+            chart.configure_mesh().x_desc("t [s]").y_desc(y_desc).draw()?;
             for (i, (run, points)) in self.runs.iter().zip(data).enumerate().rev() {
                 let c = color(i);
-                chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
-            }
-            legend(&mut chart)?;
-        }
-        Ok(())
-    }
-}
-
-struct Torque<'a> {
-    setup: &'a Setup,
-    runs: &'a [ControllerRun],
-}
-
-impl Figure for Torque<'_> {
-    fn name(&self) -> &'static str {
-        "torque"
-    }
-    fn size(&self) -> (u32, u32) {
-        (1000, 900)
-    }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let panels = root.split_evenly((2, 1));
-        for (j, area) in panels.iter().enumerate() {
-            let limit = self.setup.plant_settings.torque_limit[j];
-            let ys =
-                padded(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| row.tau[j])).chain([-limit, limit]));
-            let mut chart = ChartBuilder::on(area)
-                .caption(format!("{}: joint {} applied torque", self.setup.name, j + 1), ("sans-serif", 22))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(70)
-                .build_cartesian_2d(time_range(self.setup), ys)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc(format!("tau{} [N m]", j + 1)).draw()?;
-            for (i, run) in self.runs.iter().enumerate().rev() {
-                let c = color(i);
-                let points = run.log.rows.iter().map(|r| (r.t, r.tau[j]));
-                chart.draw_series(LineSeries::new(points, c.stroke_width(1)))?.label(&run.name).legend(legend_entry(c));
+                chart
+                    .draw_series(LineSeries::new(points, c.stroke_width(width)))?
+                    .label(&run.name)
+                    .legend(legend_entry(c));
             }
             let t = time_range(self.setup);
-            for l in [-limit, limit] {
+            for l in limits {
                 chart.draw_series(LineSeries::new([(t.start, l), (t.end, l)], BLACK.mix(0.5).stroke_width(1)))?;
             }
             legend(&mut chart)?;
