@@ -9,6 +9,13 @@ use crate::ScenarioError;
 /// planar two-link arm).
 pub const JOINTS: usize = 2;
 
+/// Largest number of control steps of a run (memory: about 0.5 kB per step).
+pub const MAX_STEPS: usize = 2_000_000;
+/// Largest number of RK4 substeps per period.
+pub const MAX_SUBSTEPS: usize = 10_000;
+/// Largest number of path samples for the exact contour error.
+pub const MAX_PATH_RESOLUTION: usize = 1_000_000;
+
 /// A per-joint quantity: one number for all joints, or one per joint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PerJoint(pub Vec<f64>);
@@ -383,8 +390,8 @@ impl ScenarioSpec {
 
         let p = &self.plant;
         Check::joints("plant.torque_limit", &p.torque_limit, Check::positive)?;
-        if p.substeps == 0 {
-            return Err(ScenarioError::invalid("plant.substeps", 0, "must be at least 1"));
+        if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
+            return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
         }
         if let Some(f) = &p.friction {
             Check::joints("plant.friction.viscous", &f.viscous, Check::non_negative)?;
@@ -467,8 +474,12 @@ impl ScenarioSpec {
         if r.duration < r.sample_period {
             return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
         }
-        if r.duration / r.sample_period > 1e8 {
-            return Err(ScenarioError::invalid("run.duration", r.duration, "more than 1e8 steps"));
+        if r.duration / r.sample_period > MAX_STEPS as f64 {
+            return Err(ScenarioError::invalid(
+                "run.duration",
+                r.duration,
+                format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
+            ));
         }
         Check::joints("run.initial_error", &r.initial_error, Check::finite)?;
         Check::non_negative("run.singularity_margin", r.singularity_margin)?;
@@ -476,8 +487,12 @@ impl ScenarioSpec {
         let mt = &self.metrics;
         Check::non_negative("metrics.settling_window", mt.settling_window)?;
         Check::positive("metrics.contour_tolerance", mt.contour_tolerance)?;
-        if mt.path_resolution < 16 {
-            return Err(ScenarioError::invalid("metrics.path_resolution", mt.path_resolution, "must be at least 16"));
+        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
+            return Err(ScenarioError::invalid(
+                "metrics.path_resolution",
+                mt.path_resolution,
+                format!("must be 16..={MAX_PATH_RESOLUTION}"),
+            ));
         }
 
         let c = &self.controller;

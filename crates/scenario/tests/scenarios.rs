@@ -109,3 +109,48 @@ fn missing_file_and_bad_toml_are_errors() {
     assert!(matches!(Scenario::from_toml("name = ", "bad.toml"), Err(ScenarioError::Parse { .. })));
     assert!(matches!(Scenario::from_toml("", "empty.toml"), Err(ScenarioError::Parse { .. })));
 }
+
+mod no_panic {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn values() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just("nan".to_owned()),
+            Just("inf".to_owned()),
+            Just("-inf".to_owned()),
+            Just("0".to_owned()),
+            Just("-1".to_owned()),
+            Just("1e308".to_owned()),
+            Just("\"text\"".to_owned()),
+            Just("[]".to_owned()),
+            Just("[1.0, 2.0, 3.0]".to_owned()),
+            (-1e3..1e3f64).prop_map(|v| format!("{v:e}")),
+            (0u64..100).prop_map(|v| v.to_string()),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Replacing any one value of the default scenario by anything never
+        /// panics: it parses and builds, or it is an error.
+        #[test]
+        fn any_single_value_change_is_ok_or_an_error(line in 0usize..200, value in values()) {
+            let text = default_text();
+            let lines: Vec<&str> = text.lines().collect();
+            let line = line % lines.len();
+            let mutated: Vec<String> = lines
+                .iter()
+                .enumerate()
+                .map(|(i, l)| match l.split_once(" = ") {
+                    Some((key, _)) if i == line && !l.trim_start().starts_with('#') => format!("{key} = {value}"),
+                    _ => (*l).to_owned(),
+                })
+                .collect();
+            if let Ok(s) = Scenario::from_toml(&mutated.join("\n"), "mutated.toml") {
+                let _ = s.build();
+            }
+        }
+    }
+}
