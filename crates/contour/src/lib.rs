@@ -1,0 +1,87 @@
+//! The contour side of CES-MPC (paper section 3.1).
+//!
+//! With `t` the unit tangent of the desired path at the current sample
+//! (the geometric tangent, defined also at rest; ERRATA 4), the tangent
+//! estimate of the contour error of a task-space tracking error `e_o` is
+//!
+//! $$ \varepsilon_o = T_c\, e_o, \qquad T_c = I - t t^\top \quad (9) $$
+//!
+//! and, with `e_o ≈ J e_1` (eq. 10; `J` the `D x N` position Jacobian at the
+//! measured `q`), its joint-space image, the synchronisation error, is
+//!
+//! $$ \varepsilon = J^{+} T_c J e_1 \quad (11), \qquad
+//!    J^{+} = J^\top (J J^\top + \mu^2 I)^{-1} $$
+//!
+//! with a damped least-squares inverse (ERRATA 5; `mu = 0` gives `J^{-1}`
+//! for a regular square `J`). The corrected reference of eq. (13) (ERRATA 7)
+//! is
+//!
+//! $$ x_{rc1} = \frac{x_{r1} + \lambda (q - \varepsilon)}{1 + \lambda}
+//!    = x_{r1} + \frac{\lambda}{1+\lambda}(e_1 - \varepsilon),\qquad
+//!    x_{rc2} = x_{r2}, $$
+//!
+//! so that the coupling error `δ = x - x_rc` has position part
+//! `(e_1 + λ ε)/(1 + λ)` and velocity part `e_2`. `e_1 - ε = J⁺ t tᵀ J e_1` is
+//! the tangential part of the error: the target slides along the path towards
+//! the arm; `λ = 0` is plain tracking, `λ → ∞` pure contouring.
+
+use nalgebra::{SMatrix, SVector};
+
+/// `T_c = I - t tᵀ` (eq. 9) for a unit tangent `t`.
+pub fn contour_projection<const D: usize>(tangent: &SVector<f64, D>) -> SMatrix<f64, D, D> {
+    SMatrix::<f64, D, D>::identity() - tangent * tangent.transpose()
+}
+
+/// Damped least-squares inverse `Jᵀ (J Jᵀ + μ² I)⁻¹ = (Jᵀ J + μ² I)⁻¹ Jᵀ`
+/// (ERRATA 5), evaluated through the smaller Gram matrix (the `N x N` form
+/// for a tall `J`); `None` when that matrix is singular (only possible with
+/// `μ = 0`).
+pub fn damped_pseudo_inverse<const D: usize, const N: usize>(
+    jacobian: &SMatrix<f64, D, N>,
+    damping: f64,
+) -> Option<SMatrix<f64, N, D>> {
+    let mu2 = damping * damping;
+    if D > N {
+        let gram = jacobian.transpose() * jacobian + SMatrix::<f64, N, N>::identity() * mu2;
+        gram.cholesky().map(|c| c.solve(&jacobian.transpose()))
+    } else {
+        let gram = jacobian * jacobian.transpose() + SMatrix::<f64, D, D>::identity() * mu2;
+        gram.cholesky().map(|c| c.solve(jacobian).transpose())
+    }
+}
+
+/// The synchronisation and coupling quantities at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Synchronisation<const N: usize> {
+    /// Synchronisation error `ε = J⁺ T_c J e1` (eq. 11), rad.
+    pub epsilon: SVector<f64, N>,
+    /// Tangential part `e1 - ε`, rad.
+    pub tangential: SVector<f64, N>,
+}
+
+impl<const N: usize> Synchronisation<N> {
+    /// Eq. (11) for joint position error `e1 = q - q_r`, Jacobian `J(q)` and
+    /// unit tangent `t`; `None` if the damped inverse does not exist.
+    pub fn new<const D: usize>(
+        e1: &SVector<f64, N>,
+        jacobian: &SMatrix<f64, D, N>,
+        tangent: &SVector<f64, D>,
+        damping: f64,
+    ) -> Option<Self> {
+        let j_plus = damped_pseudo_inverse(jacobian, damping)?;
+        let epsilon = j_plus * (contour_projection(tangent) * (jacobian * e1));
+        Some(Self { epsilon, tangential: e1 - epsilon })
+    }
+
+    /// Offset of the corrected position reference, `λ/(1+λ) (e1 - ε)`
+    /// (eq. 13): `x_rc1 = x_r1 + offset`.
+    pub fn reference_offset(&self, lambda: f64) -> SVector<f64, N> {
+        self.tangential * (lambda / (1.0 + lambda))
+    }
+
+    /// Corrected position reference `x_rc1 = (x_r1 + λ (q - ε)) / (1 + λ)`
+    /// (eq. 13), written literally; `q = q_r + e1`.
+    pub fn corrected_position(&self, q_ref: &SVector<f64, N>, q: &SVector<f64, N>, lambda: f64) -> SVector<f64, N> {
+        (q_ref + (q - self.epsilon) * lambda) / (1.0 + lambda)
+    }
+}
