@@ -1,0 +1,107 @@
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
+
+/// Clarabel's interior-point method on the box QP written as
+/// `min 1/2 xᵀPx + qᵀx, [I; -I] x + s = [u; -l], s >= 0`.
+///
+/// The solver is built on the first call and updated in place afterwards
+/// (`update_P`, `update_q`, `update_b`; presolve off so that updates are
+/// allowed). The returned point is clipped onto the box (an interior-point
+/// solution is within tolerance of it).
+pub struct ClarabelQp {
+    solver: Option<DefaultSolver<f64>>,
+    p_values: Vec<f64>,
+    b: Vec<f64>,
+    settings: DefaultSettings<f64>,
+}
+
+impl ClarabelQp {
+    /// A backend with tight tolerances (1e-10 on gap and feasibility).
+    pub fn new() -> Self {
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .tol_gap_abs(1e-10)
+            .tol_gap_rel(1e-10)
+            .tol_feas(1e-10)
+            .tol_ktratio(1e-8)
+            .max_iter(200)
+            .build()
+            .expect("static Clarabel settings are valid");
+        Self { solver: None, p_values: Vec::new(), b: Vec::new(), settings }
+    }
+
+    fn fill(&mut self, qp: &BoxQp) {
+        let m = qp.dim();
+        self.p_values.clear();
+        for j in 0..m {
+            for i in 0..=j {
+                self.p_values.push(qp.h[(i, j)]);
+            }
+        }
+        self.b.clear();
+        self.b.extend((0..m).map(|i| qp.upper[i]));
+        self.b.extend((0..m).map(|i| -qp.lower[i]));
+    }
+}
+
+impl Default for ClarabelQp {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BoxQpSolver for ClarabelQp {
+    fn name(&self) -> &'static str {
+        "clarabel"
+    }
+
+    fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
+        let m = qp.dim();
+        self.fill(qp);
+        let q: Vec<f64> = (0..m).map(|i| qp.f[i]).collect();
+        let fresh = match &self.solver {
+            Some(s) => s.solution.x.len() != m,
+            None => true,
+        };
+        if fresh {
+            let colptr: Vec<usize> = (0..=m).map(|j| j * (j + 1) / 2).collect();
+            let rowval: Vec<usize> = (0..m).flat_map(|j| 0..=j).collect();
+            let p = CscMatrix::new(m, m, colptr, rowval, self.p_values.clone());
+            let a_colptr: Vec<usize> = (0..=m).map(|j| 2 * j).collect();
+            let a_rowval: Vec<usize> = (0..m).flat_map(|j| [j, m + j]).collect();
+            let a_values: Vec<f64> = (0..m).flat_map(|_| [1.0, -1.0]).collect();
+            let a = CscMatrix::new(2 * m, m, a_colptr, a_rowval, a_values);
+            let cones = [SupportedConeT::NonnegativeConeT(2 * m)];
+            match DefaultSolver::new(&p, &q, &a, &self.b, &cones, self.settings.clone()) {
+                Ok(s) => self.solver = Some(s),
+                Err(_) => return QpInfo { status: QpStatus::Failed, iterations: 0 },
+            }
+        }
+        let Some(solver) = self.solver.as_mut() else {
+            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+        };
+        if !fresh
+            && (solver.update_P(&self.p_values).is_err()
+                || solver.update_q(&q).is_err()
+                || solver.update_b(&self.b).is_err())
+        {
+            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+        }
+        solver.solve();
+        let status = match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+            _ => QpStatus::Failed,
+        };
+        if status != QpStatus::Failed {
+            for (i, xi) in x.iter_mut().enumerate().take(m) {
+                *xi = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
+            }
+        }
+        QpInfo { status, iterations: solver.info.iterations as usize }
+    }
+}

@@ -1,0 +1,143 @@
+use cesmpc_model::{Matrix, TaylorStep, Vector};
+use nalgebra::DMatrix;
+
+use crate::qp::BoxQp;
+
+/// Weights of the cost (16)/(19): diagonal `Q1` (position), `Q2` (velocity),
+/// `R` (torque), and an optional terminal weight replacing `Q_t` in the last
+/// block (`2N x 2N`, ordered `[q; q']`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weights<const N: usize> {
+    /// Diagonal of `Q1`, 1/rad².
+    pub q1: Vector<N>,
+    /// Diagonal of `Q2`, s²/rad².
+    pub q2: Vector<N>,
+    /// Diagonal of `R_t`, 1/(N m)².
+    pub r: Vector<N>,
+    /// Terminal weight for `x(h+Z)`, if any.
+    pub terminal: Option<DMatrix<f64>>,
+}
+
+/// Builds the condensed QP of eq. (17)-(19) for the Taylor model.
+///
+/// With `B = B̄ M⁻¹` frozen, block `(i, j)` of the prediction matrix `G`
+/// (state `x(h+i)`, torque `τ(h+j)`, `j < i`) is `[a_ij I; T I] M⁻¹` with
+/// `a_ij = T² (i - j - 1/2)`. Hence `H = D K D + R̄` with `D = I_Z ⊗ M⁻¹` and a
+/// constant `K` (computed once here), and the free response is
+/// `q + iT q' + T² i²/2 f`, `q' + iT f`.
+#[derive(Debug, Clone)]
+pub struct Condenser<const N: usize> {
+    horizon: usize,
+    period: f64,
+    weights: Weights<N>,
+    /// `K_jk`, row-major over `(j, k)` blocks.
+    k_blocks: Vec<Matrix<N>>,
+}
+
+impl<const N: usize> Condenser<N> {
+    /// Precomputes `K` for horizon `Z >= 1` and period `T > 0` (checked by
+    /// the caller, see [`crate::MpcSettings::validate`]).
+    pub fn new(horizon: usize, period: f64, weights: Weights<N>) -> Self {
+        let z = horizon;
+        let t = period;
+        let a = |i: usize, j: usize| t * t * (i as f64 - j as f64 - 0.5);
+        let q1 = Matrix::<N>::from_diagonal(&weights.q1);
+        let q2 = Matrix::<N>::from_diagonal(&weights.q2);
+        let block = |p: &DMatrix<f64>, r: usize, c: usize| Matrix::<N>::from_fn(|i, j| p[(r * N + i, c * N + j)]);
+        let mut k_blocks = vec![Matrix::<N>::zeros(); z * z];
+        for j in 0..z {
+            for k in 0..z {
+                let mut s = Matrix::<N>::zeros();
+                for i in (j.max(k) + 1)..=z {
+                    let (aj, ak) = (a(i, j), a(i, k));
+                    match (&weights.terminal, i == z) {
+                        (Some(p), true) => {
+                            s += block(p, 0, 0) * (aj * ak)
+                                + block(p, 0, 1) * (aj * t)
+                                + block(p, 1, 0) * (t * ak)
+                                + block(p, 1, 1) * (t * t);
+                        }
+                        _ => s += q1 * (aj * ak) + q2 * (t * t),
+                    }
+                }
+                k_blocks[j * z + k] = s;
+            }
+        }
+        Self { horizon, period, weights, k_blocks }
+    }
+
+    /// Number of decision variables `N Z`.
+    pub fn dim(&self) -> usize {
+        N * self.horizon
+    }
+
+    /// Horizon `Z`.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Fills `qp.h` and `qp.f` for the current state `(q, q')`, the frozen
+    /// Taylor model `step`, and the reference `reference(i) = (q_rc, q_rc')`
+    /// at `h + i`, `i = 1..=Z`. Bounds are left to the caller.
+    pub fn build(
+        &self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        reference: impl Fn(usize) -> (Vector<N>, Vector<N>),
+        qp: &mut BoxQp,
+    ) {
+        let z = self.horizon;
+        let t = self.period;
+        let minv = &step.mass_inverse;
+        for j in 0..z {
+            for k in j..z {
+                let mut b = minv * self.k_blocks[j * z + k] * minv;
+                if j == k {
+                    for d in 0..N {
+                        b[(d, d)] += self.weights.r[d];
+                    }
+                }
+                for r in 0..N {
+                    for c in 0..N {
+                        qp.h[(j * N + r, k * N + c)] = b[(r, c)];
+                        qp.h[(k * N + c, j * N + r)] = b[(r, c)];
+                    }
+                }
+            }
+        }
+        // s_j = sum_{i > j} (a_ij w_i^q + T w_i^v), f_j = M⁻¹ s_j, with w_i
+        // the weighted residual of the free response at h + i.
+        let mut acc_a = Vector::<N>::zeros(); // sum_{i > j} w_i^q (i - 1/2)
+        let mut acc_w = Vector::<N>::zeros(); // sum_{i > j} w_i^q
+        let mut acc_v = Vector::<N>::zeros(); // sum_{i > j} w_i^v
+        for i in (1..=z).rev() {
+            let fi = i as f64;
+            let (q_rc, qd_rc) = reference(i);
+            let rq = q + qd * (fi * t) + step.drift * (0.5 * t * t * fi * fi) - q_rc;
+            let rv = qd + step.drift * (fi * t) - qd_rc;
+            let (wq, wv) = match (&self.weights.terminal, i == z) {
+                (Some(p), true) => {
+                    let top = Vector::<N>::from_fn(|r, _| {
+                        (0..N).map(|c| p[(r, c)] * rq[c] + p[(r, N + c)] * rv[c]).sum::<f64>()
+                    });
+                    let bottom = Vector::<N>::from_fn(|r, _| {
+                        (0..N).map(|c| p[(N + r, c)] * rq[c] + p[(N + r, N + c)] * rv[c]).sum::<f64>()
+                    });
+                    (top, bottom)
+                }
+                _ => (self.weights.q1.component_mul(&rq), self.weights.q2.component_mul(&rv)),
+            };
+            acc_a += wq * (fi - 0.5);
+            acc_w += wq;
+            acc_v += wv;
+            // Block j = i - 1 collects all i' >= i: a_{i'j} = T² (i' - j - 1/2).
+            let j = i - 1;
+            let sj = (acc_a - acc_w * j as f64) * (t * t) + acc_v * t;
+            let fj = minv * sj;
+            for r in 0..N {
+                qp.f[j * N + r] = fj[r];
+            }
+        }
+    }
+}

@@ -1,0 +1,174 @@
+use faer::{Col, Mat};
+
+/// A dense box-constrained convex QP
+///
+/// $$ \min_x \tfrac12 x^\top H x + f^\top x \quad \text{s.t.}\quad l \le x \le u, $$
+///
+/// with `H` symmetric positive definite (both triangles stored).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxQp {
+    /// Hessian `H` (`m x m`, symmetric).
+    pub h: Mat<f64>,
+    /// Linear term `f`.
+    pub f: Col<f64>,
+    /// Lower bounds `l`.
+    pub lower: Col<f64>,
+    /// Upper bounds `u`.
+    pub upper: Col<f64>,
+}
+
+/// How a QP solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Solved to the solver's tolerance.
+    Optimal,
+    /// Iteration limit reached; the returned point is feasible but not optimal.
+    MaxIterations,
+    /// The solver failed (numerical breakdown); the returned point is a fallback.
+    Failed,
+}
+
+impl QpStatus {
+    /// Numeric code for logs: 0 optimal, 1 iteration limit, 2 failed.
+    pub fn code(self) -> f64 {
+        match self {
+            QpStatus::Optimal => 0.0,
+            QpStatus::MaxIterations => 1.0,
+            QpStatus::Failed => 2.0,
+        }
+    }
+}
+
+/// What a solve reports besides the solution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QpInfo {
+    /// How it ended.
+    pub status: QpStatus,
+    /// Iterations taken (active-set changes, or interior-point iterations).
+    pub iterations: usize,
+}
+
+/// A solver for [`BoxQp`]. `x` holds a warm start on entry (any point; it is
+/// projected onto the box) and the solution on exit, always within bounds.
+pub trait BoxQpSolver {
+    /// Short name for logs.
+    fn name(&self) -> &'static str;
+    /// Solves `qp`, writing the solution into `x`.
+    fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo;
+}
+
+impl BoxQp {
+    /// A QP of dimension `m` with zero data and unbounded box.
+    pub fn zeros(m: usize) -> Self {
+        Self {
+            h: Mat::zeros(m, m),
+            f: Col::zeros(m),
+            lower: Col::full(m, f64::NEG_INFINITY),
+            upper: Col::full(m, f64::INFINITY),
+        }
+    }
+
+    /// Number of variables.
+    pub fn dim(&self) -> usize {
+        self.f.nrows()
+    }
+
+    /// `1/2 xᵀHx + fᵀx`.
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let m = self.dim();
+        let mut v = 0.0;
+        for j in 0..m {
+            let mut hx = 0.0;
+            for i in 0..m {
+                hx += self.h[(i, j)] * x[i];
+            }
+            v += x[j] * (0.5 * hx + self.f[j]);
+        }
+        v
+    }
+
+    /// `g = Hx + f`, written into `g`.
+    pub fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        let m = self.dim();
+        for (i, gi) in g.iter_mut().enumerate().take(m) {
+            *gi = self.f[i];
+        }
+        for j in 0..m {
+            let xj = x[j];
+            for (i, gi) in g.iter_mut().enumerate().take(m) {
+                *gi += self.h[(i, j)] * xj;
+            }
+        }
+    }
+
+    /// KKT residual of a candidate: the largest of the bound violation and
+    /// the projected-gradient norm (the gradient must vanish on free
+    /// variables, be >= 0 at a lower and <= 0 at an upper bound). A point
+    /// within `tol` of a bound counts as on it.
+    pub fn kkt_residual(&self, x: &[f64], tol: f64) -> f64 {
+        let m = self.dim();
+        let mut g = vec![0.0; m];
+        self.gradient(x, &mut g);
+        let mut r: f64 = 0.0;
+        for i in 0..m {
+            let (l, u) = (self.lower[i], self.upper[i]);
+            r = r.max(l - x[i]).max(x[i] - u);
+            let at_lower = x[i] <= l + tol;
+            let at_upper = x[i] >= u - tol;
+            let stationarity = match (at_lower, at_upper) {
+                (true, true) => 0.0,
+                (true, false) => (-g[i]).max(0.0),
+                (false, true) => g[i].max(0.0),
+                (false, false) => g[i].abs(),
+            };
+            r = r.max(stationarity);
+        }
+        r
+    }
+
+    /// Number of variables on a bound (within `tol`).
+    pub fn active_count(&self, x: &[f64], tol: f64) -> usize {
+        (0..self.dim()).filter(|&i| x[i] <= self.lower[i] + tol || x[i] >= self.upper[i] - tol).count()
+    }
+
+    /// Jacobi equilibration in place (ERRATA 10): with `d_i = 1/sqrt(H_ii)`
+    /// and `x = D z`, the problem in `z` has unit diagonal Hessian
+    /// `DHD`, linear term `Df` and bounds `l/d, u/d`. Writes `d` into
+    /// `scale`; the minimiser maps back as `x_i = d_i z_i`.
+    pub fn equilibrate(&mut self, scale: &mut [f64]) {
+        let m = self.dim();
+        for (i, s) in scale.iter_mut().enumerate().take(m) {
+            let hii = self.h[(i, i)];
+            *s = if hii > 0.0 && hii.is_finite() { 1.0 / hii.sqrt() } else { 1.0 };
+        }
+        for j in 0..m {
+            for i in 0..m {
+                self.h[(i, j)] *= scale[i] * scale[j];
+            }
+            self.f[j] *= scale[j];
+            self.lower[j] /= scale[j];
+            self.upper[j] /= scale[j];
+        }
+    }
+}
+
+/// Equilibrates `qp` in place ([`BoxQp::equilibrate`]), solves it with
+/// `solver` warm-started from the unscaled `x`, and writes the unscaled
+/// solution back into `x`. `scale` and `z` are work buffers of length `m`.
+pub fn solve_equilibrated(
+    qp: &mut BoxQp,
+    solver: &mut dyn BoxQpSolver,
+    scale: &mut [f64],
+    z: &mut [f64],
+    x: &mut [f64],
+) -> QpInfo {
+    qp.equilibrate(scale);
+    for i in 0..qp.dim() {
+        z[i] = x[i] / scale[i];
+    }
+    let info = solver.solve(qp, z);
+    for i in 0..qp.dim() {
+        x[i] = z[i] * scale[i];
+    }
+    info
+}
