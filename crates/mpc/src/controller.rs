@@ -229,8 +229,7 @@ where
         }
         let targets = &self.targets;
         self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
-        let info =
-            solve_equilibrated(&mut self.qp, self.solver.as_mut(), &mut self.scale, &mut self.z, &mut self.u);
+        let info = solve_equilibrated(&mut self.qp, self.solver.as_mut(), &mut self.scale, &mut self.z, &mut self.u);
         let qp_time = start.elapsed().as_secs_f64();
         let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);

@@ -138,7 +138,10 @@ fn check_instances(name: &str, first_move_tol: f64) {
             }
         }
     }
-    eprintln!("{name}: objective gap active-set {:e}, clarabel {:e}; first move active-set {:e}, clarabel {:e}", worst[0], worst[1], worst[2], worst[3]);
+    eprintln!(
+        "{name}: objective gap active-set {:e}, clarabel {:e}; first move active-set {:e}, clarabel {:e}",
+        worst[0], worst[1], worst[2], worst[3]
+    );
     assert!(worst[0] <= 1e-8 && worst[1] <= 1e-8, "objective gaps {worst:?}");
     assert!(worst[2] <= first_move_tol && worst[3] <= first_move_tol, "first moves {worst:?}");
 }

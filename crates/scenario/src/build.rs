@@ -1,13 +1,44 @@
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_model::{Elbow, Friction, MeasurementNoise, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
 use cesmpc_sim::{Controller, MetricSettings, Metrics, PlanarPath, Reference, RunLog, Timing, Trajectory, simulate};
 use nalgebra::Vector2;
 
 use crate::ScenarioError;
-use crate::spec::{ControllerSpecs, ElbowSpec, PathSpec, ScenarioSpec};
+use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ElbowSpec, PathSpec, PerJoint, ScenarioSpec};
 
-/// Reference samples beyond the last step (a prediction horizon looks ahead).
-const LOOKAHEAD: usize = 1;
+/// Damping of J⁺ for controllers that do not use the synchronisation error.
+const DEFAULT_DAMPING: f64 = 1e-4;
+
+/// A controller shown under the scenario's name for it.
+struct Named<C> {
+    name: String,
+    inner: C,
+}
+
+impl<C> Named<C> {
+    fn new(name: &str, inner: C) -> Self {
+        Self { name: name.to_owned(), inner }
+    }
+}
+
+impl<C: Controller<2, 2>> Controller<2, 2> for Named<C> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn diagnostic_names(&self) -> &[&'static str] {
+        self.inner.diagnostic_names()
+    }
+    fn step(
+        &mut self,
+        k: usize,
+        state: &cesmpc_sim::JointState<2>,
+        reference: &Reference<2, 2>,
+        diagnostics: &mut [f64],
+    ) -> Result<nalgebra::Vector2<f64>, cesmpc_sim::ControllerError> {
+        self.inner.step(k, state, reference, diagnostics)
+    }
+}
 
 /// A controller as the engine runs it.
 pub type BoxedController = Box<dyn Controller<2, 2> + Send>;
@@ -98,7 +129,7 @@ impl Setup {
             |q| model.singularity_measure(q),
             r.singularity_margin,
             period,
-            steps + LOOKAHEAD,
+            steps + 1 + spec.controller.max_horizon(),
         )
         .map_err(ScenarioError::build)?;
 
@@ -159,39 +190,54 @@ impl Setup {
             .map_err(ScenarioError::build)
     }
 
-    /// The scenario's controllers, in a fixed order: ctc, mpc33-printed,
-    /// mpc33-one-step.
+    /// The scenario's controllers, in file order.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] if a controller rejects its parameters.
     pub fn controllers(&self) -> Result<Vec<BoxedController>, ScenarioError> {
-        let c = &self.controllers;
-        let mut out: Vec<BoxedController> = Vec::new();
-        if let Some(ctc) = &c.ctc {
-            let kp = v2(ctc.kp.resolve("controller.ctc.kp")?);
-            let kd = v2(ctc.kd.resolve("controller.ctc.kd")?);
-            out.push(Box::new(ComputedTorque::new(self.model, kp, kd).map_err(ScenarioError::build)?));
-        }
-        for (name, variant, spec) in [
-            ("mpc33-printed", Mpc33Variant::AsPrinted, &c.mpc33_printed),
-            ("mpc33-one-step", Mpc33Variant::OneStepMinimiser, &c.mpc33_one_step),
-        ] {
-            if let Some(s) = spec {
-                let w =
-                    |field: &str, v: &crate::spec::PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
-                let law = Mpc33::new(
-                    self.model,
-                    variant,
-                    w("q1", &s.q1)?,
-                    w("q2", &s.q2)?,
-                    w("r", &s.r)?,
-                    self.reference.period(),
-                )
-                .map_err(|e| ScenarioError::build(format!("controller.{name}: {e}")))?;
-                out.push(Box::new(law));
+        self.controllers.0.iter().map(|(name, spec)| self.controller(name, spec)).collect()
+    }
+
+    fn controller(&self, name: &str, spec: &ControllerSpec) -> Result<BoxedController, ScenarioError> {
+        let w = |field: &str, v: &PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
+        let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: {e}"));
+        let period = self.reference.period();
+        let mpc33 = |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController, ScenarioError> {
+            let law =
+                Mpc33::new(self.model, variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period).map_err(|e| err(&e))?;
+            Ok(Box::new(Named::new(name, law)))
+        };
+        let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
+            let settings = MpcSettings {
+                horizon,
+                lambda,
+                weights: Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None },
+                torque_limit: self.plant_settings.torque_limit,
+                period,
+                damping,
+                backend: match backend {
+                    BackendSpec::ActiveSet => Backend::ActiveSet,
+                    BackendSpec::Clarabel => Backend::Clarabel,
+                },
+                max_iterations: 10 * 2 * horizon,
+            };
+            let c = PredictiveController::new(name, self.model, settings).map_err(|e| err(&e))?;
+            Ok::<BoxedController, ScenarioError>(Box::new(c))
+        };
+        match spec {
+            ControllerSpec::Ctc { kp, kd } => {
+                let ctc = ComputedTorque::new(self.model, w("kp", kp)?, w("kd", kd)?).map_err(|e| err(&e))?;
+                Ok(Box::new(Named::new(name, ctc)))
+            }
+            ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
+            ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend } => {
+                predictive(*lambda, *horizon, q1, q2, r, *damping, *backend)
+            }
+            ControllerSpec::Mpc { horizon, q1, q2, r, backend } => {
+                predictive(0.0, *horizon, q1, q2, r, DEFAULT_DAMPING, *backend)
             }
         }
-        Ok(out)
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.

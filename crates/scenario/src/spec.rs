@@ -300,41 +300,152 @@ impl Default for MetricsSpec {
     }
 }
 
-/// `[controller.*]`: every table present is a controller to run.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerSpecs {
-    /// `[controller.ctc]`: computed-torque control.
-    pub ctc: Option<CtcSpec>,
-    /// `[controller.mpc33-printed]`: the law of [33] as printed.
-    #[serde(rename = "mpc33-printed")]
-    pub mpc33_printed: Option<Mpc33Spec>,
-    /// `[controller.mpc33-one-step]`: the exact one-step minimiser.
-    #[serde(rename = "mpc33-one-step")]
-    pub mpc33_one_step: Option<Mpc33Spec>,
+/// `[controller.<name>]`: every table is a controller to run, in file
+/// order, shown under `<name>`. Its `kind` defaults to the name, so
+/// `[controller.ctc]` is a CTC; a variant needs an explicit kind, e.g.
+/// `[controller.ces-mpc-r0]` with `kind = "ces-mpc"`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ControllerSpecs(pub Vec<(String, ControllerSpec)>);
+
+impl<'de> Deserialize<'de> for ControllerSpecs {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let table = toml::Table::deserialize(d)?;
+        let mut out = Vec::with_capacity(table.len());
+        for (name, value) in table {
+            let toml::Value::Table(mut entry) = value else {
+                return Err(de::Error::custom(format!("controller.{name} must be a table")));
+            };
+            if !entry.contains_key("kind") {
+                entry.insert("kind".into(), toml::Value::String(name.clone()));
+            }
+            let spec = ControllerSpec::deserialize(toml::Value::Table(entry))
+                .map_err(|e| de::Error::custom(format!("controller.{name}: {}", e.message())))?;
+            out.push((name, spec));
+        }
+        Ok(Self(out))
+    }
 }
 
-/// CTC gains.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CtcSpec {
-    /// Stiffness Kp, 1/s².
-    pub kp: PerJoint,
-    /// Damping Kd, 1/s.
-    pub kd: PerJoint,
+impl ControllerSpecs {
+    /// The longest prediction horizon among the controllers (0 if none predicts).
+    pub fn max_horizon(&self) -> usize {
+        self.0
+            .iter()
+            .map(|(_, c)| match c {
+                ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } => *horizon,
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0)
+    }
 }
 
-/// Weights of the law of [33].
+/// One controller, chosen by `kind`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Mpc33Spec {
-    /// Position weight Q1.
-    pub q1: PerJoint,
-    /// Velocity weight Q2 (as the paper prints it).
-    pub q2: PerJoint,
-    /// Torque weight R.
-    pub r: PerJoint,
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// Computed-torque control.
+    Ctc {
+        /// Stiffness Kp, 1/s².
+        kp: PerJoint,
+        /// Damping Kd, 1/s.
+        kd: PerJoint,
+    },
+    /// The law of [33] as printed.
+    Mpc33Printed {
+        /// Position weight Q1.
+        q1: PerJoint,
+        /// Velocity weight Q2 (as the paper prints it).
+        q2: PerJoint,
+        /// Torque weight R.
+        r: PerJoint,
+    },
+    /// The exact one-step minimiser of the law of [33].
+    Mpc33OneStep {
+        /// Position weight Q1.
+        q1: PerJoint,
+        /// Velocity weight Q2 (as the paper prints it).
+        q2: PerJoint,
+        /// Torque weight R.
+        r: PerJoint,
+    },
+    /// CES-MPC (single mode): the condensed MPC tracking the corrected
+    /// reference of eq. (13).
+    CesMpc {
+        /// Coupling coefficient λ (default 1, the paper's).
+        #[serde(default = "default_lambda")]
+        lambda: f64,
+        /// Horizon Z (default 10, the paper's).
+        #[serde(default = "default_horizon")]
+        horizon: usize,
+        /// Position weight Q1, 1/rad² (default 10, the paper's).
+        #[serde(default = "default_q1")]
+        q1: PerJoint,
+        /// Velocity weight Q2, s²/rad² (default 0, the paper's).
+        #[serde(default = "default_zero")]
+        q2: PerJoint,
+        /// Torque weight R, 1/(N m)² (default 1e-8: recommended; the paper's is 0).
+        #[serde(default = "default_r")]
+        r: PerJoint,
+        /// Damping μ of J⁺, m (default 1e-4).
+        #[serde(default = "default_damping")]
+        damping: f64,
+        /// QP solver (default active-set).
+        #[serde(default)]
+        backend: BackendSpec,
+    },
+    /// The same condensed MPC with λ = 0 (tracks x_r).
+    Mpc {
+        /// Horizon Z (default 10).
+        #[serde(default = "default_horizon")]
+        horizon: usize,
+        /// Position weight Q1 (default 10).
+        #[serde(default = "default_q1")]
+        q1: PerJoint,
+        /// Velocity weight Q2 (default 0).
+        #[serde(default = "default_zero")]
+        q2: PerJoint,
+        /// Torque weight R (default 1e-8).
+        #[serde(default = "default_r")]
+        r: PerJoint,
+        /// QP solver (default active-set).
+        #[serde(default)]
+        backend: BackendSpec,
+    },
 }
+
+/// QP solver of a predictive controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendSpec {
+    /// The dense primal active-set method.
+    #[default]
+    ActiveSet,
+    /// Clarabel's interior-point method.
+    Clarabel,
+}
+
+fn default_lambda() -> f64 {
+    1.0
+}
+fn default_horizon() -> usize {
+    10
+}
+fn default_q1() -> PerJoint {
+    PerJoint(vec![10.0])
+}
+fn default_zero() -> PerJoint {
+    PerJoint(vec![0.0])
+}
+fn default_r() -> PerJoint {
+    PerJoint(vec![1e-8])
+}
+fn default_damping() -> f64 {
+    1e-4
+}
+
+/// Largest prediction horizon.
+pub const MAX_HORIZON: usize = 500;
 
 /// Field checks that name the field.
 struct Check;
@@ -369,6 +480,29 @@ impl Check {
 }
 
 impl ScenarioSpec {
+    fn check_predictive(
+        field: &dyn Fn(&str) -> String,
+        horizon: usize,
+        q1: &PerJoint,
+        q2: &PerJoint,
+        r: &PerJoint,
+    ) -> Result<(), ScenarioError> {
+        if !(1..=MAX_HORIZON).contains(&horizon) {
+            return Err(ScenarioError::invalid(&field("horizon"), horizon, format!("must be 1..={MAX_HORIZON}")));
+        }
+        let q1 = Check::joints(&field("q1"), q1, Check::non_negative)?;
+        Check::joints(&field("q2"), q2, Check::non_negative)?;
+        let r = Check::joints(&field("r"), r, Check::non_negative)?;
+        if let Some(j) = (0..JOINTS).find(|&j| q1[j] <= 0.0 && r[j] <= 0.0) {
+            return Err(ScenarioError::invalid(
+                &format!("{}[{j}]", field("q1")),
+                0,
+                "q1 and r are both zero on this joint",
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks every value; the first violation is returned.
     ///
     /// # Errors
@@ -495,20 +629,31 @@ impl ScenarioSpec {
             ));
         }
 
-        let c = &self.controller;
-        if let Some(ctc) = &c.ctc {
-            Check::joints("controller.ctc.kp", &ctc.kp, Check::non_negative)?;
-            Check::joints("controller.ctc.kd", &ctc.kd, Check::non_negative)?;
-        }
-        for (name, spec) in [("mpc33-printed", &c.mpc33_printed), ("mpc33-one-step", &c.mpc33_one_step)] {
-            if let Some(s) = spec {
-                Check::joints(&format!("controller.{name}.q1"), &s.q1, Check::non_negative)?;
-                Check::joints(&format!("controller.{name}.q2"), &s.q2, Check::non_negative)?;
-                Check::joints(&format!("controller.{name}.r"), &s.r, Check::non_negative)?;
-            }
-        }
-        if c.ctc.is_none() && c.mpc33_printed.is_none() && c.mpc33_one_step.is_none() {
+        if self.controller.0.is_empty() {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
+        }
+        for (name, spec) in &self.controller.0 {
+            if !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+                return Err(ScenarioError::invalid("controller", name, "names use letters, digits, '-', '_' or '.'"));
+            }
+            let field = |f: &str| format!("controller.{name}.{f}");
+            match spec {
+                ControllerSpec::Ctc { kp, kd } => {
+                    Check::joints(&field("kp"), kp, Check::non_negative)?;
+                    Check::joints(&field("kd"), kd, Check::non_negative)?;
+                }
+                ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
+                    Check::joints(&field("q1"), q1, Check::non_negative)?;
+                    Check::joints(&field("q2"), q2, Check::non_negative)?;
+                    Check::joints(&field("r"), r, Check::non_negative)?;
+                }
+                ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, .. } => {
+                    Check::non_negative(&field("lambda"), *lambda)?;
+                    Check::non_negative(&field("damping"), *damping)?;
+                    Self::check_predictive(&field, *horizon, q1, q2, r)?;
+                }
+                ControllerSpec::Mpc { horizon, q1, q2, r, .. } => Self::check_predictive(&field, *horizon, q1, q2, r)?,
+            }
         }
         Ok(())
     }

@@ -154,3 +154,34 @@ mod no_panic {
         }
     }
 }
+
+#[test]
+fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
+    let s = Scenario::from_toml(&default_text(), "paper-circle.toml").unwrap();
+    let names: Vec<&str> = s.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["ctc", "mpc33-printed", "mpc33-one-step", "mpc", "ces-mpc", "mpc-r1e-8", "ces-mpc-r1e-8"]);
+    let built: Vec<String> = s.build().unwrap().controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
+    assert_eq!(built, names);
+}
+
+#[test]
+fn controller_tables_are_strict() {
+    let with = |extra: &str| format!("{}\n{extra}\n", default_text());
+    let msg = Scenario::from_toml(&with("[controller.fancy]\nr = 1"), "t.toml").unwrap_err().to_string();
+    assert!(msg.contains("controller.fancy") && msg.contains("unknown variant"), "{msg}");
+    let msg =
+        Scenario::from_toml(&with("[controller.x]\nkind = \"mpc\"\nlambda = 1"), "t.toml").unwrap_err().to_string();
+    assert!(msg.contains("controller.x") && msg.contains("lambda"), "{msg}");
+    let msg = Scenario::from_toml(&with("[controller.y]\nkind = \"ces-mpc\"\nhorizon = 0"), "t.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("controller.y.horizon"), "{msg}");
+    let msg = Scenario::from_toml(&with("[controller.z]\nkind = \"ces-mpc\"\nq1 = 0\nr = 0"), "t.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("controller.z.q1[0]"), "{msg}");
+    let msg = Scenario::from_toml(&with("[controller.w]\nkind = \"ces-mpc\"\nbackend = \"qpoases\""), "t.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("qpoases"), "{msg}");
+}

@@ -1,0 +1,150 @@
+//! The condensed QP against a step-by-step rollout of the Taylor model, and
+//! the closed-form deadbeat of ERRATA 10.
+
+use cesmpc_model::{Dynamics, TaylorStep, TwoLinkArm, TwoLinkParams};
+use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, Condenser, QpStatus, Weights, solve_equilibrated};
+use nalgebra::{DMatrix, Vector2};
+use proptest::prelude::*;
+
+const T: f64 = 0.002;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+type Targets = Vec<(Vector2<f64>, Vector2<f64>)>;
+
+/// The cost (19) by rolling the frozen Taylor model forward step by step.
+fn rollout_cost(
+    step: &TaylorStep<2>,
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    u: &[f64],
+    targets: &Targets,
+    w: &Weights<2>,
+) -> f64 {
+    let z = targets.len();
+    let (mut qi, mut vi) = (q, qd);
+    let mut cost = 0.0;
+    for i in 0..z {
+        let tau = Vector2::new(u[2 * i], u[2 * i + 1]);
+        (qi, vi) = step.predict(&qi, &vi, &tau);
+        let (eq, ev) = (qi - targets[i].0, vi - targets[i].1);
+        cost += match (&w.terminal, i + 1 == z) {
+            (Some(p), true) => {
+                let e = nalgebra::DVector::from_column_slice(&[eq.x, eq.y, ev.x, ev.y]);
+                0.5 * (e.transpose() * p * &e)[(0, 0)]
+            }
+            _ => 0.5 * (eq.component_mul(&eq).dot(&w.q1) + ev.component_mul(&ev).dot(&w.q2)),
+        };
+        cost += 0.5 * tau.component_mul(&tau).dot(&w.r);
+    }
+    cost
+}
+
+fn quadratic(qp: &BoxQp, u: &[f64]) -> f64 {
+    qp.objective(u)
+}
+
+fn build(z: usize, w: &Weights<2>, q: Vector2<f64>, qd: Vector2<f64>, targets: &Targets) -> (TaylorStep<2>, BoxQp) {
+    let step = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
+    let condenser = Condenser::new(z, T, w.clone());
+    let mut qp = BoxQp::zeros(2 * z);
+    condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut qp);
+    (step, qp)
+}
+
+fn targets_from(seed: &[f64], z: usize, q: Vector2<f64>) -> Targets {
+    (0..z)
+        .map(|i| {
+            (
+                q + Vector2::new(seed[i % seed.len()], seed[(i + 3) % seed.len()]) * 0.01,
+                Vector2::new(seed[(i + 1) % seed.len()], -seed[(i + 2) % seed.len()]),
+            )
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// `1/2 UᵀHU + fᵀU` equals the rolled-out cost up to the constant J(0),
+    /// with and without a terminal weight.
+    #[test]
+    fn condensed_cost_equals_rollout(
+        z in 1usize..15, q in (-3.0..3.0f64, 0.3..2.8f64), qd in (-2.0..2.0f64, -2.0..2.0f64),
+        w in (0.1..100.0f64, 0.0..1.0f64, 0.0..1e-4f64), seed in proptest::collection::vec(-1.0..1.0f64, 11),
+        terminal in any::<bool>(),
+    ) {
+        let (q, qd) = (Vector2::new(q.0, q.1), Vector2::new(qd.0, qd.1));
+        let p = DMatrix::from_fn(4, 4, |i, j| seed[(i + 2 * j) % 11] + seed[(j + 2 * i) % 11] + if i == j { 8.0 } else { 0.0 });
+        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, w.2), terminal: terminal.then_some(p) };
+        let targets = targets_from(&seed, z, q);
+        let (step, qp) = build(z, &weights, q, qd, &targets);
+        let u: Vec<f64> = (0..2 * z).map(|i| 3.0 * seed[(5 * i + 1) % 11]).collect();
+        let zero = vec![0.0; 2 * z];
+        let rolled = rollout_cost(&step, q, qd, &u, &targets, &weights) - rollout_cost(&step, q, qd, &zero, &targets, &weights);
+        let condensed = quadratic(&qp, &u);
+        prop_assert!((rolled - condensed).abs() <= 1e-9 * rolled.abs().max(1e-12) + 1e-18, "{rolled} vs {condensed}");
+        for i in 0..2 * z {
+            for j in 0..2 * z {
+                prop_assert!((qp.h[(i, j)] - qp.h[(j, i)]).abs() <= 1e-15 * qp.h[(i, i)].abs().max(1e-30));
+            }
+        }
+    }
+}
+
+#[test]
+fn terminal_weight_equal_to_the_stage_weight_changes_nothing() {
+    let (q, qd) = (Vector2::new(0.4, 1.2), Vector2::new(0.3, -0.5));
+    let seed = [0.3, -0.2, 0.5, 0.1, -0.7, 0.2, 0.9];
+    let targets = targets_from(&seed, 10, q);
+    let stage = Weights {
+        q1: Vector2::new(10.0, 10.0),
+        q2: Vector2::new(0.1, 0.2),
+        r: Vector2::new(1e-8, 1e-8),
+        terminal: None,
+    };
+    let p = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&[10.0, 10.0, 0.1, 0.2]));
+    let terminal = Weights { terminal: Some(p), ..stage.clone() };
+    let (_, a) = build(10, &stage, q, qd, &targets);
+    let (_, b) = build(10, &terminal, q, qd, &targets);
+    let scale = a.h[(0, 0)];
+    for i in 0..20 {
+        assert!((a.f[i] - b.f[i]).abs() <= 1e-12 * a.f[i].abs().max(1e-30));
+        for j in 0..20 {
+            assert!((a.h[(i, j)] - b.h[(i, j)]).abs() <= 1e-12 * scale);
+        }
+    }
+}
+
+/// ERRATA 10: with Q2 = 0, R = 0 and no active bound the minimiser is a
+/// position deadbeat, tau(h) = M (2 (q_rc(h+1) - q - T q') / T² - f), for any
+/// horizon.
+#[test]
+fn first_move_is_the_deadbeat_closed_form() {
+    let arm = arm();
+    for (z, q, qd) in [
+        (1, Vector2::new(0.4, 1.2), Vector2::new(0.3, -0.5)),
+        (10, Vector2::new(-0.7, 0.9), Vector2::new(-0.2, 0.4)),
+        (25, Vector2::new(1.5, 2.2), Vector2::new(0.0, 0.1)),
+    ] {
+        let seed = [0.3, -0.2, 0.5, 0.1, -0.7, 0.2, 0.9];
+        let targets = targets_from(&seed, z, q);
+        let weights =
+            Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::zeros(), terminal: None };
+        let (step, mut qp) = build(z, &weights, q, qd, &targets);
+        let m = 2 * z;
+        for i in 0..m {
+            qp.lower[i] = -1e9;
+            qp.upper[i] = 1e9;
+        }
+        let (mut scale, mut zz, mut u) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let mut solver = ActiveSet::new(m, 10 * m);
+        let info = solve_equilibrated(&mut qp, &mut solver as &mut dyn BoxQpSolver, &mut scale, &mut zz, &mut u);
+        assert_eq!(info.status, QpStatus::Optimal);
+        let expected = arm.mass_matrix(&q) * ((targets[0].0 - q - qd * T) * (2.0 / (T * T)) - step.drift);
+        let got = Vector2::new(u[0], u[1]);
+        assert!((got - expected).norm() <= 1e-9 * expected.norm(), "Z = {z}: {got} vs {expected}");
+    }
+}
