@@ -86,6 +86,7 @@ impl BoxQpSolver for ActiveSet {
         "active-set"
     }
 
+    #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working set share the index")]
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         let m = qp.dim();
         for i in 0..m {

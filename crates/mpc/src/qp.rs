@@ -74,6 +74,7 @@ impl BoxQp {
     }
 
     /// `1/2 xᵀHx + fᵀx`.
+    #[allow(clippy::needless_range_loop, reason = "H is indexed by (i, j) alongside x")]
     pub fn objective(&self, x: &[f64]) -> f64 {
         let m = self.dim();
         let mut v = 0.0;
@@ -88,6 +89,7 @@ impl BoxQp {
     }
 
     /// `g = Hx + f`, written into `g`.
+    #[allow(clippy::needless_range_loop, reason = "H is indexed by (i, j) alongside x")]
     pub fn gradient(&self, x: &[f64], g: &mut [f64]) {
         let m = self.dim();
         for (i, gi) in g.iter_mut().enumerate().take(m) {
