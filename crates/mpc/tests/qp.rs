@@ -133,8 +133,8 @@ fn check_instances(name: &str, first_move_tol: f64) {
             worst[b] = worst[b].max(gap.abs());
             let first = (0..2).map(|i| (x[i] - inst.x[i]).abs()).fold(0.0, f64::max);
             worst[2 + b] = worst[2 + b].max(first);
-            for i in 0..m {
-                assert!(x[i] >= qp.lower[i] - 1e-9 && x[i] <= qp.upper[i] + 1e-9);
+            for (i, xi) in x.iter().enumerate() {
+                assert!(*xi >= qp.lower[i] - 1e-9 && *xi <= qp.upper[i] + 1e-9);
             }
         }
     }
