@@ -25,10 +25,10 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     let o = xtask(&["run", "--out", out.to_str().unwrap()], &workspace());
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    for needle in ["paper-circle", "RMS [mm]", "ctc", "mpc33-printed", "mpc33-one-step", "mean |e| [deg]"] {
+    for needle in ["paper-circle", "RMS [mm]", "ctc", "mpc33-printed", "mpc33-one-step", "ces-mpc", "mean |e| [deg]"] {
         assert!(stdout.contains(needle), "missing {needle} in\n{stdout}");
     }
-    for file in ["ctc.csv", "mpc33-printed.csv", "mpc33-one-step.csv", "metrics.csv"] {
+    for file in ["ctc.csv", "mpc33-printed.csv", "mpc33-one-step.csv", "mpc.csv", "ces-mpc.csv", "metrics.csv"] {
         assert!(out.join(file).is_file(), "{file}");
     }
     for fig in ["path", "contour_error", "joint_error", "torque"] {
@@ -41,6 +41,11 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with("t [s],q1_true [rad]") && header.contains("contour_error [m]"), "{header}");
     assert_eq!(csv.lines().count(), 2751);
+    let csv = std::fs::read_to_string(out.join("ces-mpc.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for column in ["qp_status", "qp_iterations [-]", "active_bounds [-]", "qp_time [us]", "sync_error_norm [rad]"] {
+        assert!(header.contains(column), "{column} missing in {header}");
+    }
     let _ = std::fs::remove_dir_all(&out);
 }
 
