@@ -12,16 +12,20 @@ use plotters::prelude::*;
 /// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt),
 /// bundled so that text renders without system fonts.
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-const PALETTE: [RGBColor; 6] = [
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
 /// Floor of the logarithmic contour-error axis, mm.
-const LOG_FLOOR_MM: f64 = 1e-5;
+const LOG_FLOOR_MM: f64 = 1e-6;
 
 fn register_font() {
     static ONCE: Once = Once::new();
@@ -178,7 +182,7 @@ impl Figure for ContourError<'_> {
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(75)
-            .build_cartesian_2d(time_range(self.setup), (LOG_FLOOR_MM..max * 2.0).log_scale())?;
+            .build_cartesian_2d(time_range(self.setup), ((LOG_FLOOR_MM * 0.5)..max * 2.0).log_scale())?;
         chart
             .configure_mesh()
             .x_desc("t [s]")
