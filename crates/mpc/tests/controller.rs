@@ -66,8 +66,8 @@ fn first_move_is_the_deadbeat_onto_the_corrected_reference() {
         let expected = arm.mass_matrix(&q) * ((target - q - qd * T) * (2.0 / (T * T)) - step.drift);
         assert!((tau - expected).norm() <= 1e-9 * expected.norm(), "lambda {lambda}: {tau} vs {expected}");
         assert!(expected.x.abs() < 10.0 && expected.y.abs() < 1.0, "no bound may be active in this test");
-        assert_eq!(diag[0], 0.0, "optimal");
-        assert_eq!(diag[2], 0.0, "no active bound");
+        assert!(diag[0].abs() < 0.5, "status {} (0 = optimal)", diag[0]);
+        assert!(diag[2].abs() < 0.5, "{} active bounds", diag[2]);
         assert!((diag[4] - sync.epsilon.norm()).abs() < 1e-15);
     }
 }
@@ -125,7 +125,7 @@ fn backends_agree_in_closed_loop() {
     }
     assert!(worst_tau < 1e-2 && worst_p < 1e-6, "torque {worst_tau} N m, position {worst_p} m");
     let statuses: Vec<f64> = (0..a.rows.len()).map(|k| a.diagnostics_of(k)[0]).collect();
-    assert!(statuses.iter().all(|&s| s == 0.0), "active-set always optimal");
+    assert!(statuses.iter().all(|&s| s.abs() < 0.5), "active-set always optimal");
 }
 
 #[test]
