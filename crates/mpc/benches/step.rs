@@ -11,7 +11,7 @@ use std::hint::black_box;
 
 use cesmpc_model::{Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{
-    ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, MpcSettings, PredictiveController, Weights, solve_equilibrated,
+    ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, MpcSettings, PredictiveController, ScaledSolve, Weights,
 };
 use cesmpc_sim::{Controller, JointState, PlanarPath, Reference, Timing, Trajectory, simulate};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -127,14 +127,14 @@ fn bench_instances(c: &mut Criterion) {
         let mut solvers: [(&str, Box<dyn BoxQpSolver>); 2] =
             [("active-set", Box::new(ActiveSet::new(m, 10 * m))), ("clarabel", Box::new(ClarabelQp::new()))];
         for (name, solver) in solvers.iter_mut() {
-            let (mut scale, mut z, mut x) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+            let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
             let mut work = base.clone();
             let mut k = 0;
             group.bench_function(*name, |b| {
                 b.iter(|| {
                     work.clone_from(&problems[k]);
                     x.fill(0.0);
-                    let info = solve_equilibrated(&mut work, solver.as_mut(), &mut scale, &mut z, &mut x);
+                    let info = scaled.solve(&mut work, solver.as_mut(), &mut x);
                     k = (k + 1) % problems.len();
                     black_box(info)
                 })

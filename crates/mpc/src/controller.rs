@@ -8,7 +8,7 @@ use thiserror::Error;
 use crate::active_set::ActiveSet;
 use crate::clarabel_backend::ClarabelQp;
 use crate::condense::{Condenser, Weights};
-use crate::qp::{BoxQp, BoxQpSolver, QpStatus, solve_equilibrated};
+use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
 /// Which QP solver a controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,8 +125,7 @@ pub struct PredictiveController<R, const N: usize> {
     condenser: Condenser<N>,
     qp: BoxQp,
     solver: Box<dyn BoxQpSolver + Send>,
-    scale: Vec<f64>,
-    z: Vec<f64>,
+    scaled: ScaledSolve,
     u: Vec<f64>,
     targets: Vec<(Vector<N>, Vector<N>)>,
     last: Option<Vector<N>>,
@@ -156,8 +155,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             condenser,
             qp,
             solver,
-            scale: vec![1.0; m],
-            z: vec![0.0; m],
+            scaled: ScaledSolve::new(m),
             u: vec![0.0; m],
             targets: vec![(Vector::<N>::zeros(), Vector::<N>::zeros()); settings.horizon],
             last: None,
@@ -229,7 +227,7 @@ where
         }
         let targets = &self.targets;
         self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
-        let info = solve_equilibrated(&mut self.qp, self.solver.as_mut(), &mut self.scale, &mut self.z, &mut self.u);
+        let info = self.scaled.solve(&mut self.qp, self.solver.as_mut(), &mut self.u);
         let qp_time = start.elapsed().as_secs_f64();
         let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);

@@ -30,4 +30,4 @@ pub use active_set::ActiveSet;
 pub use clarabel_backend::ClarabelQp;
 pub use condense::{Condenser, Weights};
 pub use controller::{Backend, MpcError, MpcSettings, PredictiveController};
-pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, solve_equilibrated};
+pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, ScaledSolve};

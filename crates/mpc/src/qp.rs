@@ -154,23 +154,42 @@ impl BoxQp {
     }
 }
 
-/// Equilibrates `qp` in place ([`BoxQp::equilibrate`]), solves it with
-/// `solver` warm-started from the unscaled `x`, and writes the unscaled
-/// solution back into `x`. `scale` and `z` are work buffers of length `m`.
-pub fn solve_equilibrated(
-    qp: &mut BoxQp,
-    solver: &mut dyn BoxQpSolver,
-    scale: &mut [f64],
-    z: &mut [f64],
-    x: &mut [f64],
-) -> QpInfo {
-    qp.equilibrate(scale);
-    for i in 0..qp.dim() {
-        z[i] = x[i] / scale[i];
+/// Solves a [`BoxQp`] after Jacobi equilibration ([`BoxQp::equilibrate`],
+/// in place) and maps the solution back, clamped onto the original bounds
+/// (unscaling a point on a scaled bound can miss the bound by one rounding).
+/// Holds its work buffers: allocation-free after construction.
+#[derive(Debug, Clone)]
+pub struct ScaledSolve {
+    scale: Vec<f64>,
+    z: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl ScaledSolve {
+    /// Buffers for QPs of dimension `m`.
+    pub fn new(m: usize) -> Self {
+        Self { scale: vec![1.0; m], z: vec![0.0; m], lower: vec![0.0; m], upper: vec![0.0; m] }
     }
-    let info = solver.solve(qp, z);
-    for i in 0..qp.dim() {
-        x[i] = z[i] * scale[i];
+
+    /// Equilibrates `qp`, solves it with `solver` warm-started from the
+    /// unscaled `x`, and writes the unscaled solution into `x`, within the
+    /// original bounds.
+    #[allow(clippy::needless_range_loop, reason = "x, the scale and the bounds share the index")]
+    pub fn solve(&mut self, qp: &mut BoxQp, solver: &mut dyn BoxQpSolver, x: &mut [f64]) -> QpInfo {
+        let m = qp.dim();
+        for i in 0..m {
+            self.lower[i] = qp.lower[i];
+            self.upper[i] = qp.upper[i];
+        }
+        qp.equilibrate(&mut self.scale);
+        for i in 0..m {
+            self.z[i] = x[i] / self.scale[i];
+        }
+        let info = solver.solve(qp, &mut self.z);
+        for i in 0..m {
+            x[i] = (self.z[i] * self.scale[i]).clamp(self.lower[i], self.upper[i]);
+        }
+        info
     }
-    info
 }

@@ -2,7 +2,7 @@
 //! the closed-form deadbeat of ERRATA 10.
 
 use cesmpc_model::{Dynamics, TaylorStep, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, Condenser, QpStatus, Weights, solve_equilibrated};
+use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, Condenser, QpStatus, ScaledSolve, Weights};
 use nalgebra::{DMatrix, Vector2};
 use proptest::prelude::*;
 
@@ -139,9 +139,9 @@ fn first_move_is_the_deadbeat_closed_form() {
             qp.lower[i] = -1e9;
             qp.upper[i] = 1e9;
         }
-        let (mut scale, mut zz, mut u) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let mut u = vec![0.0; m];
         let mut solver = ActiveSet::new(m, 10 * m);
-        let info = solve_equilibrated(&mut qp, &mut solver as &mut dyn BoxQpSolver, &mut scale, &mut zz, &mut u);
+        let info = ScaledSolve::new(m).solve(&mut qp, &mut solver as &mut dyn BoxQpSolver, &mut u);
         assert_eq!(info.status, QpStatus::Optimal);
         let expected = arm.mass_matrix(&q) * ((targets[0].0 - q - qd * T) * (2.0 / (T * T)) - step.drift);
         let got = Vector2::new(u[0], u[1]);

@@ -1,15 +1,15 @@
 //! The two QP backends against each other, against the KKT conditions, and
 //! against the shared reference instances.
 
-use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, QpStatus, solve_equilibrated};
+use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, QpStatus, ScaledSolve};
 use proptest::prelude::*;
 use serde::Deserialize;
 
 fn solve(qp: &BoxQp, solver: &mut dyn BoxQpSolver) -> (Vec<f64>, QpStatus) {
     let m = qp.dim();
     let mut scaled = qp.clone();
-    let (mut scale, mut z, mut x) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-    let info = solve_equilibrated(&mut scaled, solver, &mut scale, &mut z, &mut x);
+    let mut x = vec![0.0; m];
+    let info = ScaledSolve::new(m).solve(&mut scaled, solver, &mut x);
     (x, info.status)
 }
 

@@ -129,12 +129,25 @@ fn unreachable_and_singular_paths_are_refused() {
     assert!(build(near_edge, 0.1).is_ok());
 }
 
-/// Brute-force distance by very fine sampling plus golden refinement is not
-/// used here: the reference values are closed forms (circle, segment) and a
-/// 200 000-point scan (ellipse, lemniscate).
-fn brute_force(path: &PlanarPath, p: &Vector2<f64>) -> f64 {
-    let n = 200_000;
-    (0..=n).map(|i| (path.point(i as f64 / n as f64) - p).norm()).fold(f64::INFINITY, f64::min)
+/// Reference distance by an independent method: a 20 000-point scan, then
+/// Newton's method on the stationarity condition `(d(s) - p) · d'(s) = 0`
+/// with the analytic derivatives.
+fn scan_and_newton(path: &PlanarPath, p: &Vector2<f64>) -> f64 {
+    let n = 20_000;
+    let mut s = (0..n)
+        .map(|i| i as f64 / n as f64)
+        .min_by(|a, b| (path.point(*a) - p).norm().total_cmp(&(path.point(*b) - p).norm()))
+        .unwrap();
+    for _ in 0..30 {
+        let (r, d1, d2) = (path.point(s) - p, path.tangent_vector(s), path.curvature_vector(s));
+        let g = r.dot(&d1);
+        let dg = d1.dot(&d1) + r.dot(&d2);
+        if dg <= 0.0 {
+            break;
+        }
+        s -= g / dg;
+    }
+    (path.point(s) - p).norm()
 }
 
 proptest! {
@@ -155,13 +168,12 @@ proptest! {
     }
 
     #[test]
-    fn contour_distance_matches_brute_force(x in 0.05..0.45f64, y in -0.1..0.2f64) {
+    fn contour_distance_matches_an_independent_newton_solve(x in 0.05..0.45f64, y in -0.1..0.2f64) {
         let p = Vector2::new(x, y);
         for path in &shapes()[1..3] {
             let d = ContourDistance::new(path, 4096).distance(&p);
-            let bf = brute_force(path, &p);
-            // The scan is an upper bound that is within ~1e-10 m of the truth.
-            prop_assert!(d <= bf + 1e-12 && bf - d < 1e-9, "fast {d}, scan {bf}");
+            let reference = scan_and_newton(path, &p);
+            prop_assert!((d - reference).abs() < 1e-12, "fast {d}, reference {reference}");
         }
     }
 }
