@@ -9,38 +9,17 @@
 
 use std::hint::black_box;
 
-use cesmpc_model::{Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
 use cesmpc_mpc::{
     ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, MpcSettings, PredictiveController, ScaledSolve, Weights,
 };
-use cesmpc_sim::{Controller, JointState, PlanarPath, Reference, Timing, Trajectory, simulate};
+use cesmpc_sim::{Controller, JointState, simulate};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
-use serde::Deserialize;
 
-const T: f64 = 0.002;
-
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
-}
-
-fn reference() -> Reference<2, 2> {
-    let arm = arm();
-    let trajectory = Trajectory {
-        path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-    };
-    Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        2761,
-    )
-    .unwrap()
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{T, arm, circle_reference, load_instances};
 
 fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
     let settings = MpcSettings {
@@ -62,7 +41,7 @@ fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
 }
 
 fn bench_step(c: &mut Criterion) {
-    let reference = reference();
+    let reference = circle_reference(2761);
     let settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
     let mut plant =
@@ -85,35 +64,11 @@ fn bench_step(c: &mut Criterion) {
     group.finish();
 }
 
-#[derive(Deserialize)]
-struct Instances {
-    #[serde(rename = "H")]
-    h: Vec<Vec<f64>>,
-    lb: Vec<f64>,
-    ub: Vec<f64>,
-    instances: Vec<Instance>,
-}
-
-#[derive(Deserialize)]
-struct Instance {
-    f: Vec<f64>,
-}
-
 fn bench_instances(c: &mut Criterion) {
     for file in ["z10-r1e-8", "z10-r1e-6"] {
-        let path = format!("{}/tests/data/{file}.json", env!("CARGO_MANIFEST_DIR"));
-        let data: Instances = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        let m = data.lb.len();
-        let mut base = BoxQp::zeros(m);
-        for i in 0..m {
-            for j in 0..m {
-                base.h[(i, j)] = data.h[i][j];
-            }
-            base.lower[i] = data.lb[i];
-            base.upper[i] = data.ub[i];
-        }
-        let problems: Vec<BoxQp> = data
-            .instances
+        let (base, instances) = load_instances(&format!("{file}.json"));
+        let m = base.dim();
+        let problems: Vec<BoxQp> = instances
             .iter()
             .map(|inst| {
                 let mut qp = base.clone();

@@ -2,35 +2,14 @@
 //! the contour correction, limits always respected, both backends agree.
 
 use cesmpc_contour::Synchronisation;
-use cesmpc_model::{Dynamics, Elbow, Kinematics, Plant, PlantSettings, TaylorStep, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, TaylorStep};
 use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
-use cesmpc_sim::{Controller, JointState, Outcome, PlanarPath, Reference, Timing, Trajectory, simulate};
+use cesmpc_sim::{Controller, JointState, Outcome, simulate};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
-const T: f64 = 0.002;
-
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
-}
-
-fn reference(count: usize) -> Reference<2, 2> {
-    let arm = arm();
-    let trajectory = Trajectory {
-        path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-    };
-    Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        count,
-    )
-    .unwrap()
-}
+mod common;
+use common::{T, arm, circle_reference as reference};
 
 fn settings(lambda: f64, r: f64, backend: Backend) -> MpcSettings<2> {
     MpcSettings {

@@ -3,7 +3,9 @@
 
 use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, QpStatus, ScaledSolve};
 use proptest::prelude::*;
-use serde::Deserialize;
+
+mod common;
+use common::load_instances;
 
 fn solve(qp: &BoxQp, solver: &mut dyn BoxQpSolver) -> (Vec<f64>, QpStatus) {
     let m = qp.dim();
@@ -81,42 +83,12 @@ fn clarabel_updated_in_place_equals_a_fresh_solver() {
     assert!(d < 1e-7, "{d}");
 }
 
-#[derive(Deserialize)]
-struct Instances {
-    #[serde(rename = "H")]
-    h: Vec<Vec<f64>>,
-    lb: Vec<f64>,
-    ub: Vec<f64>,
-    instances: Vec<Instance>,
-}
-
-#[derive(Deserialize)]
-struct Instance {
-    f: Vec<f64>,
-    x: Vec<f64>,
-}
-
-fn load(name: &str) -> (BoxQp, Vec<Instance>) {
-    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
-    let data: Instances = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let m = data.lb.len();
-    let mut qp = BoxQp::zeros(m);
-    for i in 0..m {
-        for j in 0..m {
-            qp.h[(i, j)] = data.h[i][j];
-        }
-        qp.lower[i] = data.lb[i];
-        qp.upper[i] = data.ub[i];
-    }
-    (qp, data.instances)
-}
-
 /// On the 2 x 1000 shared instances both backends reach the reference
 /// objective within 1e-8 relative, never violate a bound, and give the same
 /// first move as the reference minimiser (measured worst: objective 5e-12
 /// active-set, 1e-10 Clarabel; first move 7e-7 and 8e-6 N m).
 fn check_instances(name: &str, first_move_tol: f64) {
-    let (mut qp, instances) = load(name);
+    let (mut qp, instances) = load_instances(name);
     let m = qp.dim();
     let mut active = ActiveSet::new(m, 10 * m);
     let mut clarabel = ClarabelQp::new();

@@ -1,0 +1,71 @@
+//! Fixtures shared by the tests and the benchmarks of this crate.
+#![allow(dead_code, reason = "each test binary uses a subset")]
+
+use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
+use cesmpc_mpc::BoxQp;
+use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
+use nalgebra::Vector2;
+use serde::Deserialize;
+
+/// Sampling period of the paper, s.
+pub const T: f64 = 0.002;
+
+/// The paper's arm.
+pub fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+/// The default scenario's circle (one lap per 5 s after a 0.5 s ramp),
+/// sampled at T.
+pub fn circle_reference(count: usize) -> Reference<2, 2> {
+    let arm = arm();
+    let trajectory = Trajectory {
+        path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+    };
+    Reference::from_inverse_kinematics(
+        &trajectory,
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        count,
+    )
+    .unwrap()
+}
+
+#[derive(Deserialize)]
+struct File {
+    #[serde(rename = "H")]
+    h: Vec<Vec<f64>>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    instances: Vec<Instance>,
+}
+
+/// One shared instance: linear term and reference minimiser.
+#[derive(Deserialize)]
+pub struct Instance {
+    /// Linear term.
+    pub f: Vec<f64>,
+    /// Reference minimiser.
+    pub x: Vec<f64>,
+}
+
+/// A shared instance file from `tests/data`: the QP with `f = 0` and the
+/// instances.
+pub fn load_instances(name: &str) -> (BoxQp, Vec<Instance>) {
+    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let data: File = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let m = data.lb.len();
+    let mut qp = BoxQp::zeros(m);
+    for i in 0..m {
+        for j in 0..m {
+            qp.h[(i, j)] = data.h[i][j];
+        }
+        qp.lower[i] = data.lb[i];
+        qp.upper[i] = data.ub[i];
+    }
+    (qp, data.instances)
+}
