@@ -20,6 +20,8 @@
 //! (interior point) solve it behind [`BoxQpSolver`]; [`PredictiveController`]
 //! is the controller (`lambda > 0`: CES-MPC; `lambda = 0`: plain MPC).
 
+use cesmpc_blas as _;
+
 mod active_set;
 mod clarabel_backend;
 mod condense;

@@ -1,0 +1,61 @@
+//! The terminal ingredients of the dual-mode MPC (paper section 3.3, in the
+//! corrected form of ERRATA 12-14).
+//!
+//! Inside the terminal set the local law `v = H δ` (feedback linearisation in
+//! δ coordinates, ERRATA 12) gives the linear closed loop
+//! `δ(h+1) = (A + B̄ H) δ(h)`. The terminal cost `δᵀPδ` and the terminal set
+//! `Ω = {δ : δᵀ P δ <= 1}` must satisfy the decrease inequality (ERRATA 13)
+//!
+//! $$ (A+\bar B H)^\top P (A+\bar B H) - P + Q + H^\top R H \preceq 0 $$
+//!
+//! and keep `|v_j| <= v_max_j` everywhere in Ω. With `S = P⁻¹`, `Y = H S` and
+//! γ = 1 both become linear matrix inequalities (ERRATA 14; eq. (35)-(36) as
+//! printed are not LMIs); [`synthesize`] solves them with Clarabel's PSD
+//! cones, maximising `log det S`, and certifies the answer.
+//! [`v_max_from_torque_limits`] derives the acceleration bound from the
+//! torque limits over an operating region.
+//!
+//! # System library
+//! Clarabel's SDP support needs BLAS and LAPACK; this crate links the system
+//! OpenBLAS (`apt-get install libopenblas-dev`). The build stops with that
+//! instruction when the library is missing.
+
+use cesmpc_blas as _;
+
+mod svec;
+mod synthesis;
+mod vmax;
+
+pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
+pub use synthesis::{CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, synthesize};
+pub use vmax::{OperatingRegion, v_max_from_torque_limits};
+
+use thiserror::Error;
+
+/// Errors of the synthesis.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum LmiError {
+    /// A parameter is out of range.
+    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        /// Name.
+        name: String,
+        /// Offending value.
+        value: f64,
+        /// Why.
+        reason: &'static str,
+    },
+    /// Clarabel did not solve the SDP.
+    #[error("the SDP solver failed: {0}")]
+    Solver(String),
+    /// The answer could not be certified.
+    #[error("the terminal set cannot be certified: {reason}")]
+    Uncertified {
+        /// Why.
+        reason: String,
+    },
+    /// The torque limits leave no room for the local law.
+    #[error("no acceleration margin: {0}")]
+    NoMargin(String),
+}

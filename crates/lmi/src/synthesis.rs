@@ -1,0 +1,499 @@
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DVector};
+
+use crate::LmiError;
+use crate::svec::{AffineSymmetric, svec_len};
+
+/// The data of the terminal-set synthesis (ERRATA 13-14): the linear
+/// coupling-error dynamics `δ(h+1) = A δ(h) + B v(h)` of the local law, the
+/// stage weights `Q` (on δ) and `R` (on v), and the bound `|v_j| <= v_max_j`
+/// that the local law must respect everywhere in Ω.
+///
+/// `state_scale` and `input_scale` define the change of variables
+/// `δ = diag(state_scale) δ̃`, `v = diag(input_scale) ṽ` in which the SDP is
+/// solved (an exact reformulation; it only conditions the numbers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerminalSetProblem {
+    /// `A` (`m x m`).
+    pub a: DMatrix<f64>,
+    /// `B` (`m x p`).
+    pub b: DMatrix<f64>,
+    /// `Q` (`m x m`, symmetric PSD).
+    pub q: DMatrix<f64>,
+    /// `R` (`p x p`, symmetric PSD).
+    pub r: DMatrix<f64>,
+    /// `v_max` (`p`), > 0.
+    pub v_max: DVector<f64>,
+    /// State scaling of the SDP (`m`), > 0.
+    pub state_scale: DVector<f64>,
+    /// Input scaling of the SDP (`p`), > 0.
+    pub input_scale: DVector<f64>,
+}
+
+impl TerminalSetProblem {
+    /// The local-law dynamics of the manipulator in δ coordinates (ERRATA 12):
+    /// `A = [[I, T I], [0, I]]`, `B̄ = [T²/2 I; T I]` for `n` joints, with
+    /// diagonal weights `Q = diag(q1, q2)`, `R = diag(r)` (on the
+    /// acceleration `v`, (rad/s²)⁻²) and the bound `v_max` (rad/s²). The SDP
+    /// is scaled to time units where `T = 1` and position units where the
+    /// largest position weight is 1.
+    ///
+    /// # Errors
+    /// [`LmiError::InvalidParameter`] for a non-positive period or `v_max`,
+    /// negative or non-finite weights, or slices of the wrong length.
+    pub fn double_integrator(period: f64, q1: &[f64], q2: &[f64], r: &[f64], v_max: &[f64]) -> Result<Self, LmiError> {
+        let n = q1.len();
+        let bad = |name: &str, value: f64, reason: &'static str| LmiError::InvalidParameter {
+            name: name.to_owned(),
+            value,
+            reason,
+        };
+        if !(period.is_finite() && period > 0.0) {
+            return Err(bad("period", period, "must be finite and > 0"));
+        }
+        if n == 0 || q2.len() != n || r.len() != n || v_max.len() != n {
+            return Err(bad("weights", n as f64, "q1, q2, r and v_max need one entry per joint"));
+        }
+        for (name, v) in [("q1", q1), ("q2", q2), ("r", r)] {
+            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+                return Err(bad(name, *x, "must be finite and >= 0"));
+            }
+        }
+        if let Some(x) = v_max.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(bad("v_max", *x, "must be finite and > 0"));
+        }
+        let t = period;
+        let m = 2 * n;
+        let mut a = DMatrix::identity(m, m);
+        let mut b = DMatrix::zeros(m, n);
+        for j in 0..n {
+            a[(j, n + j)] = t;
+            b[(j, j)] = 0.5 * t * t;
+            b[(n + j, j)] = t;
+        }
+        let q = DMatrix::from_diagonal(&DVector::from_iterator(m, q1.iter().chain(q2).copied()));
+        let r = DMatrix::from_diagonal(&DVector::from_column_slice(r));
+        let position = 1.0
+            / q1.iter()
+                .chain(q2.iter().map(|x| x / (t * t)).collect::<Vec<_>>().iter())
+                .fold(1e-12f64, |a, b| a.max(*b))
+                .sqrt();
+        let state_scale = DVector::from_fn(m, |i, _| if i < n { position } else { position / t });
+        let input_scale = DVector::from_element(n, position / (t * t));
+        Ok(Self { a, b, q, r, v_max: DVector::from_column_slice(v_max), state_scale, input_scale })
+    }
+}
+
+/// The certified result of the synthesis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerminalSet {
+    /// Terminal weight `P = S⁻¹` (after any back-off).
+    pub p: DMatrix<f64>,
+    /// Local gain `H = Y S⁻¹`: `v = H δ`.
+    pub h: DMatrix<f64>,
+    /// `S = P⁻¹`: `Ω = {δ : δᵀ P δ <= 1} = {S^{1/2} u : |u| <= 1}`.
+    pub s: DMatrix<f64>,
+    /// What the synthesis found and checked.
+    pub diagnostics: Diagnostics,
+}
+
+/// Diagnostics of a synthesis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// Clarabel's status, as text.
+    pub solver_status: String,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the SDP solve, s.
+    pub solve_time: f64,
+    /// Eigenvalues of `(A+BH)ᵀP(A+BH) - P + Q + HᵀRH` (all <= 0 when certified).
+    pub decrease_eigenvalues: Vec<f64>,
+    /// Spectral radius of `A + BH`.
+    pub spectral_radius: f64,
+    /// Semi-axes of the ellipsoid Ω (square roots of the eigenvalues of `S`).
+    pub semi_axes: Vec<f64>,
+    /// Half-width of Ω along each coordinate, `sqrt(S_ii)`.
+    pub half_widths: Vec<f64>,
+    /// Largest `|v_j|` of the local law over Ω, `sqrt(H_j S H_jᵀ)`.
+    pub max_input: Vec<f64>,
+    /// Factor applied to the solver's `P` so that the inequalities hold
+    /// exactly (1 when none was needed).
+    pub back_off: f64,
+}
+
+/// Slack that the certificate allows: the largest eigenvalue of the decrease
+/// matrix may be at most this times the largest eigenvalue of `P`.
+pub const CERTIFICATE_TOLERANCE: f64 = 1e-9;
+/// Largest back-off factor accepted before the result is declared uncertified.
+pub const MAX_BACK_OFF: f64 = 1.01;
+
+/// Variable layout of the SDP: `svec`-ordered entries of `S`, `Y` (row-major),
+/// `X` (upper triangle), `Z` (lower triangle, for log det), `t`.
+struct Layout {
+    m: usize,
+    p: usize,
+}
+
+impl Layout {
+    fn s(&self, i: usize, j: usize) -> usize {
+        crate::svec::svec_index(i, j)
+    }
+    fn y(&self, i: usize, j: usize) -> usize {
+        svec_len(self.m) + i * self.m + j
+    }
+    fn x(&self, i: usize, j: usize) -> usize {
+        svec_len(self.m) + self.p * self.m + crate::svec::svec_index(i, j)
+    }
+    fn z(&self, i: usize, j: usize) -> usize {
+        debug_assert!(j <= i);
+        svec_len(self.m) + self.p * self.m + svec_len(self.p) + i * (i + 1) / 2 + j
+    }
+    fn t(&self, i: usize) -> usize {
+        2 * svec_len(self.m) + self.p * self.m + svec_len(self.p) + i
+    }
+    fn count(&self) -> usize {
+        2 * svec_len(self.m) + self.p * self.m + svec_len(self.p) + self.m
+    }
+}
+
+/// Rows `F` with `Fᵀ F = W` for a symmetric PSD `W`, dropping null directions.
+fn psd_factor(w: &DMatrix<f64>) -> DMatrix<f64> {
+    let eig = w.clone().symmetric_eigen();
+    let scale = eig.eigenvalues.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let rows: Vec<usize> = (0..w.nrows()).filter(|&k| eig.eigenvalues[k] > 1e-14 * scale.max(1e-300)).collect();
+    DMatrix::from_fn(rows.len(), w.ncols(), |r, c| eig.eigenvalues[rows[r]].sqrt() * eig.eigenvectors[(c, rows[r])])
+}
+
+/// Solves the SDP of ERRATA 14 with γ = 1, maximising `log det S` (the
+/// volume of Ω):
+///
+/// ```text
+/// [ S          (AS+BY)ᵀ   S Fᵀ    Yᵀ Gᵀ ]
+/// [ AS+BY      S          0       0     ]  ⪰ 0,    [ X  Y ]  ⪰ 0,  X_jj <= v_max_j²,
+/// [ F S        0          I       0     ]          [ Yᵀ S ]
+/// [ G Y        0          0       I     ]
+/// ```
+///
+/// with `FᵀF = Q`, `GᵀG = R`, then `P = S⁻¹`, `H = Y S⁻¹`. `log det S` is
+/// represented exactly by `[S Z; Zᵀ diag(Z)] ⪰ 0` with `Z` lower triangular
+/// and `t_i <= log Z_ii` (exponential cones). The result is checked against
+/// the decrease inequality and the input bound; a small violation (solver
+/// tolerance) is removed by scaling `P` up by at most [`MAX_BACK_OFF`], which
+/// shrinks Ω and keeps both certificates valid.
+///
+/// # Errors
+/// [`LmiError::Solver`] when Clarabel does not solve the SDP,
+/// [`LmiError::Uncertified`] when the answer cannot be certified.
+pub fn synthesize(problem: &TerminalSetProblem) -> Result<TerminalSet, LmiError> {
+    validate(problem)?;
+    // Pass 1 in the problem's scaling; pass 2 rescaled so that the found Ω
+    // has unit half-widths and the input bound is 1: the SDP's numbers are
+    // then O(1) whatever T, Q and v_max are.
+    let first = solve_scaled(problem, &problem.state_scale, &problem.input_scale)?;
+    let half_widths = DVector::from_fn(first.s.nrows(), |i, _| first.s[(i, i)].max(0.0).sqrt());
+    let (s, y, status, iterations, time) = if half_widths.iter().all(|w| w.is_finite() && *w > 0.0) {
+        let second = solve_scaled(problem, &half_widths, &problem.v_max)?;
+        (second.s, second.y, second.status, first.iterations + second.iterations, first.time + second.time)
+    } else {
+        (first.s, first.y, first.status, first.iterations, first.time)
+    };
+    let p_raw = s.try_inverse().ok_or(LmiError::Uncertified { reason: "S is singular".into() })?;
+    let h = &y * &p_raw;
+    certify(problem, p_raw, h, status, iterations, time)
+}
+
+fn validate(problem: &TerminalSetProblem) -> Result<(), LmiError> {
+    let (m, p) = (problem.a.nrows(), problem.b.ncols());
+    let shapes = problem.a.ncols() == m
+        && problem.b.nrows() == m
+        && problem.q.shape() == (m, m)
+        && problem.r.shape() == (p, p)
+        && problem.v_max.len() == p
+        && problem.state_scale.len() == m
+        && problem.input_scale.len() == p;
+    if !shapes {
+        return Err(LmiError::InvalidParameter {
+            name: "dimensions".into(),
+            value: m as f64,
+            reason: "A, B, Q, R, v_max and scales do not fit",
+        });
+    }
+    let finite = |v: &DMatrix<f64>| v.iter().all(|x| x.is_finite());
+    if !(finite(&problem.a) && finite(&problem.b) && finite(&problem.q) && finite(&problem.r)) {
+        return Err(LmiError::InvalidParameter { name: "data".into(), value: f64::NAN, reason: "must be finite" });
+    }
+    for (name, v) in
+        [("v_max", &problem.v_max), ("state_scale", &problem.state_scale), ("input_scale", &problem.input_scale)]
+    {
+        if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(LmiError::InvalidParameter { name: name.into(), value: *x, reason: "must be finite and > 0" });
+        }
+    }
+    Ok(())
+}
+
+/// One solve of the SDP in the variables `δ = Ds δ̃`, `v = Dv ṽ`; returns
+/// `S` and `Y` in the original variables.
+struct Solved {
+    s: DMatrix<f64>,
+    y: DMatrix<f64>,
+    status: String,
+    iterations: u32,
+    time: f64,
+}
+
+fn solve_scaled(
+    problem: &TerminalSetProblem,
+    state_scale: &DVector<f64>,
+    input_scale: &DVector<f64>,
+) -> Result<Solved, LmiError> {
+    let (m, p) = (problem.a.nrows(), problem.b.ncols());
+    let ds = DMatrix::from_diagonal(state_scale);
+    let dv = DMatrix::from_diagonal(input_scale);
+    let ds_inv = DMatrix::from_diagonal(&state_scale.map(|x| 1.0 / x));
+    // The scaled problem.
+    let a = &ds_inv * &problem.a * &ds;
+    let b = &ds_inv * &problem.b * &dv;
+    let f = psd_factor(&(&ds * &problem.q * &ds));
+    let g = psd_factor(&(&dv * &problem.r * &dv));
+    let v_max = problem.v_max.component_mul(&input_scale.map(|x| 1.0 / x));
+    let l = Layout { m, p };
+    let nvar = l.count();
+    let (kf, kg) = (f.nrows(), g.nrows());
+
+    // Decrease LMI.
+    let mut lmi1 = AffineSymmetric::new(2 * m + kf + kg);
+    for i in 0..m {
+        for j in i..m {
+            lmi1.add_term(i, j, l.s(i, j), 1.0);
+            lmi1.add_term(m + i, m + j, l.s(i, j), 1.0);
+        }
+    }
+    for i in 0..m {
+        for j in 0..m {
+            // (AS + BY)_ij at (m + i, j).
+            for c in 0..m {
+                lmi1.add_term(m + i, j, l.s(c, j), a[(i, c)]);
+            }
+            for c in 0..p {
+                lmi1.add_term(m + i, j, l.y(c, j), b[(i, c)]);
+            }
+        }
+    }
+    for i in 0..kf {
+        for j in 0..m {
+            for c in 0..m {
+                lmi1.add_term(2 * m + i, j, l.s(c, j), f[(i, c)]);
+            }
+        }
+        lmi1.add_constant(2 * m + i, 2 * m + i, 1.0);
+    }
+    for i in 0..kg {
+        for j in 0..m {
+            for c in 0..p {
+                lmi1.add_term(2 * m + kf + i, j, l.y(c, j), g[(i, c)]);
+            }
+        }
+        lmi1.add_constant(2 * m + kf + i, 2 * m + kf + i, 1.0);
+    }
+    // Input-bound LMI [X Y; Yᵀ S].
+    let mut lmi2 = AffineSymmetric::new(p + m);
+    for i in 0..p {
+        for j in i..p {
+            lmi2.add_term(i, j, l.x(i, j), 1.0);
+        }
+        for j in 0..m {
+            lmi2.add_term(i, p + j, l.y(i, j), 1.0);
+        }
+    }
+    for i in 0..m {
+        for j in i..m {
+            lmi2.add_term(p + i, p + j, l.s(i, j), 1.0);
+        }
+    }
+    // log det: [S Z; Zᵀ diag(Z)].
+    let mut lmi3 = AffineSymmetric::new(2 * m);
+    for i in 0..m {
+        for j in i..m {
+            lmi3.add_term(i, j, l.s(i, j), 1.0);
+        }
+        for j in 0..=i {
+            lmi3.add_term(i, m + j, l.z(i, j), 1.0);
+        }
+        lmi3.add_term(m + i, m + i, l.z(i, i), 1.0);
+    }
+
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut rhs: Vec<f64> = Vec::new();
+    let mut cones = Vec::new();
+    for lmi in [&lmi1, &lmi2, &lmi3] {
+        lmi.append_to(&mut rows, &mut rhs, nvar);
+        cones.push(SupportedConeT::PSDTriangleConeT(lmi.dim()));
+    }
+    // X_jj <= v_max_j².
+    for j in 0..p {
+        let mut row = vec![0.0; nvar];
+        row[l.x(j, j)] = 1.0;
+        rows.push(row);
+        rhs.push(v_max[j] * v_max[j]);
+    }
+    cones.push(SupportedConeT::NonnegativeConeT(p));
+    // (t_i, 1, Z_ii) in the exponential cone: t_i <= log Z_ii.
+    for i in 0..m {
+        let mut r1 = vec![0.0; nvar];
+        r1[l.t(i)] = -1.0;
+        rows.push(r1);
+        rhs.push(0.0);
+        rows.push(vec![0.0; nvar]);
+        rhs.push(1.0);
+        let mut r3 = vec![0.0; nvar];
+        r3[l.z(i, i)] = -1.0;
+        rows.push(r3);
+        rhs.push(0.0);
+        cones.push(SupportedConeT::ExponentialConeT());
+    }
+    let a_csc = dense_to_csc(&rows, nvar);
+    let p_csc = CscMatrix::new(nvar, nvar, vec![0; nvar + 1], vec![], vec![]);
+    let mut q = vec![0.0; nvar];
+    for i in 0..m {
+        q[l.t(i)] = -1.0;
+    }
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(200)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .map_err(|e| LmiError::Solver(format!("settings: {e:?}")))?;
+    let start = Instant::now();
+    let mut solver =
+        DefaultSolver::new(&p_csc, &q, &a_csc, &rhs, &cones, settings).map_err(|e| LmiError::Solver(format!("{e}")))?;
+    solver.solve();
+    let solve_time = start.elapsed().as_secs_f64();
+    let status = solver.solution.status;
+    if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(LmiError::Solver(format!("Clarabel status {status:?}")));
+    }
+    let x = &solver.solution.x;
+    let s_scaled = DMatrix::from_fn(m, m, |i, j| x[l.s(i, j)]);
+    let y_scaled = DMatrix::from_fn(p, m, |i, j| x[l.y(i, j)]);
+    // Back to the original variables: S = Ds S̃ Ds, Y = Dv Ỹ Ds.
+    Ok(Solved {
+        s: &ds * s_scaled * &ds,
+        y: &dv * y_scaled * &ds,
+        status: format!("{status:?}"),
+        iterations: solver.info.iterations,
+        time: solve_time,
+    })
+}
+
+/// Checks the decrease inequality and the input bound, backing `P` off by
+/// the smallest factor >= 1 that makes both hold.
+fn certify(
+    problem: &TerminalSetProblem,
+    p: DMatrix<f64>,
+    h: DMatrix<f64>,
+    solver_status: String,
+    iterations: u32,
+    solve_time: f64,
+) -> Result<TerminalSet, LmiError> {
+    let acl = &problem.a + &problem.b * &h;
+    let n_mat = acl.transpose() * &p * &acl - &p;
+    let w = &problem.q + h.transpose() * &problem.r * &h;
+    // Scaling P by c turns the decrease matrix into c N + W (affine in c,
+    // so its largest eigenvalue is convex in c). Look for the smallest c in
+    // [1, MAX_BACK_OFF] that makes it negative semidefinite exactly; where the
+    // solver left a null direction of N with a positive W-component that no c
+    // removes, accept the residual within the tolerance.
+    let tolerance = CERTIFICATE_TOLERANCE * p.clone().symmetric_eigen().eigenvalues.max();
+    let worst = |c: f64| {
+        let d = &n_mat * c + &w;
+        ((&d + d.transpose()) * 0.5).symmetric_eigen().eigenvalues.max()
+    };
+    let bisect = |target: f64| {
+        let (mut lo, mut hi) = (1.0, MAX_BACK_OFF);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if worst(mid) <= target { hi = mid } else { lo = mid }
+        }
+        hi
+    };
+    let c_decrease = if worst(1.0) <= 0.0 {
+        1.0
+    } else if worst(MAX_BACK_OFF) <= 0.0 {
+        bisect(0.0)
+    } else if worst(MAX_BACK_OFF) <= tolerance {
+        bisect(tolerance)
+    } else {
+        return Err(LmiError::Uncertified {
+            reason: format!(
+                "the decrease inequality is violated by {:.3e} (tolerance {tolerance:.3e}) even with a back-off of {MAX_BACK_OFF}",
+                worst(1.0)
+            ),
+        });
+    };
+    let s = p.clone().try_inverse().ok_or(LmiError::Uncertified { reason: "P is singular".into() })?;
+    let c_input = (0..h.nrows())
+        .map(|j| {
+            let hj = h.row(j);
+            (hj * &s * hj.transpose())[(0, 0)] / (problem.v_max[j] * problem.v_max[j])
+        })
+        .fold(0.0f64, f64::max);
+    let back_off = c_decrease.max(c_input * (1.0 + CERTIFICATE_TOLERANCE)).max(1.0);
+    if back_off.is_nan() || back_off > MAX_BACK_OFF {
+        return Err(LmiError::Uncertified {
+            reason: format!(
+                "the solver's P needs a back-off of {back_off:.3e} (decrease {c_decrease:.3e}, input {c_input:.3e}) > {MAX_BACK_OFF}"
+            ),
+        });
+    }
+    let p = p * back_off;
+    let s = s / back_off;
+    let decrease = acl.transpose() * &p * &acl - &p + &w;
+    let decrease_eigenvalues = decrease.symmetric_eigen().eigenvalues.iter().copied().collect();
+    let spectral_radius = acl.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let semi_axes = s.clone().symmetric_eigen().eigenvalues.iter().map(|e| e.max(0.0).sqrt()).collect();
+    let half_widths = (0..s.nrows()).map(|i| s[(i, i)].sqrt()).collect();
+    let max_input = (0..h.nrows())
+        .map(|j| {
+            let hj = h.row(j);
+            (hj * &s * hj.transpose())[(0, 0)].sqrt()
+        })
+        .collect();
+    Ok(TerminalSet {
+        p,
+        h,
+        s,
+        diagnostics: Diagnostics {
+            solver_status,
+            iterations,
+            solve_time,
+            decrease_eigenvalues,
+            spectral_radius,
+            semi_axes,
+            half_widths,
+            max_input,
+            back_off,
+        },
+    })
+}
+
+fn dense_to_csc(rows: &[Vec<f64>], cols: usize) -> CscMatrix<f64> {
+    let mut colptr = vec![0usize];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in 0..cols {
+        for (r, row) in rows.iter().enumerate() {
+            if row[c].abs() > 0.0 {
+                rowval.push(r);
+                nzval.push(row[c]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(rows.len(), cols, colptr, rowval, nzval)
+}

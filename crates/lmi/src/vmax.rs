@@ -1,0 +1,93 @@
+use cesmpc_model::{Dynamics, Vector};
+
+use crate::LmiError;
+
+/// Where the local law will be used: reference states `(q_r, q_r', q_r'')`
+/// along the path, and how far the arm may be from them (the extent of Ω).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatingRegion<const N: usize> {
+    /// Reference samples `(q, q', q'')`, rad, rad/s, rad/s².
+    pub samples: Vec<(Vector<N>, Vector<N>, Vector<N>)>,
+    /// Largest position deviation from the reference inside Ω, rad.
+    pub position_margin: f64,
+    /// Largest velocity deviation from the reference inside Ω, rad/s.
+    pub velocity_margin: f64,
+    /// Fraction of the computed bound that is returned (e.g. 0.9), covering
+    /// what the corner sampling below may miss.
+    pub safety: f64,
+}
+
+/// A uniform acceleration bound `v_max` for which the local law
+/// `tau = M(q)(q''_r + v) + C(q, q') q' + G(q)` respects `|tau_j| <= limit_j`
+/// over the operating region:
+///
+/// `|tau_j| <= |(M q''_r + C q' + G)_j| + sum_k |M_jk| |v_k|`, so with
+/// `|v_k| <= α` for all k the limit holds when
+/// `α <= (limit_j - |(M q''_r + C q' + G)_j|) / sum_k |M_jk|`.
+/// The minimum is taken over every sample and every corner of the box
+/// `q_r ± position_margin`, `q_r' ± velocity_margin`, and multiplied by
+/// `safety`. This is a sampled bound, not a proof over the continuum; the
+/// controller checks the local torque online and falls back to the MPC.
+///
+/// # Errors
+/// [`LmiError::NoMargin`] when the reference torque alone reaches a limit;
+/// [`LmiError::InvalidParameter`] for bad margins or safety.
+pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
+    model: &R,
+    region: &OperatingRegion<N>,
+    torque_limit: &Vector<N>,
+) -> Result<Vector<N>, LmiError> {
+    for (name, v) in [("position_margin", region.position_margin), ("velocity_margin", region.velocity_margin)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(LmiError::InvalidParameter { name: name.into(), value: v, reason: "must be finite and >= 0" });
+        }
+    }
+    if !(region.safety > 0.0 && region.safety <= 1.0) {
+        return Err(LmiError::InvalidParameter {
+            name: "safety".into(),
+            value: region.safety,
+            reason: "must be in (0, 1]",
+        });
+    }
+    let mut alpha = f64::INFINITY;
+    let corners = 1usize << (2 * N);
+    for (q, qd, qdd) in &region.samples {
+        for corner in 0..=corners {
+            // corner == corners is the reference state itself.
+            let sign = |bit: usize| {
+                if corner == corners {
+                    0.0
+                } else if corner >> bit & 1 == 1 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            };
+            let qc = Vector::<N>::from_fn(|i, _| q[i] + sign(i) * region.position_margin);
+            let vc = Vector::<N>::from_fn(|i, _| qd[i] + sign(N + i) * region.velocity_margin);
+            let m = model.mass_matrix(&qc);
+            let bias = m * qdd + model.bias_torque(&qc, &vc);
+            for j in 0..N {
+                let room = torque_limit[j] - bias[j].abs();
+                if room <= 0.0 {
+                    return Err(LmiError::NoMargin(format!(
+                        "joint {}: the reference torque {:.4} N m reaches the limit {} N m",
+                        j + 1,
+                        bias[j],
+                        torque_limit[j]
+                    )));
+                }
+                let gain: f64 = (0..N).map(|k| m[(j, k)].abs()).sum();
+                alpha = alpha.min(room / gain);
+            }
+        }
+    }
+    if !alpha.is_finite() {
+        return Err(LmiError::InvalidParameter {
+            name: "samples".into(),
+            value: 0.0,
+            reason: "need at least one sample",
+        });
+    }
+    Ok(Vector::<N>::repeat(alpha * region.safety))
+}

@@ -1,0 +1,131 @@
+//! The terminal-set SDP: the vectorisation helper, the reference values of
+//! ERRATA 14, and the certificates the proof needs.
+
+use approx::assert_relative_eq;
+use cesmpc_lmi::{AffineSymmetric, TerminalSetProblem, smat, svec, svec_index, synthesize};
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+
+#[test]
+fn svec_is_clarabels_upper_triangle_with_sqrt2_and_preserves_the_inner_product() {
+    let order: Vec<usize> =
+        [(0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2)].iter().map(|&(i, j)| svec_index(i, j)).collect();
+    assert_eq!(order, [0, 1, 2, 3, 4, 5]);
+    assert_eq!(svec_index(2, 0), svec_index(0, 2));
+    let a = DMatrix::from_row_slice(3, 3, &[2.0, 1.0, -3.0, 1.0, 4.0, 0.5, -3.0, 0.5, 1.0]);
+    let b = DMatrix::from_row_slice(3, 3, &[1.0, -2.0, 0.0, -2.0, 3.0, 1.5, 0.0, 1.5, -1.0]);
+    assert_relative_eq!(smat(&svec(&a), 3), a, epsilon = 1e-15);
+    let dot: f64 = svec(&a).iter().zip(svec(&b)).map(|(x, y)| x * y).sum();
+    assert_relative_eq!(dot, (&a * &b).trace(), epsilon = 1e-12);
+    assert_relative_eq!(svec(&a)[1], std::f64::consts::SQRT_2);
+    let mut m = AffineSymmetric::new(3);
+    m.add_constant(1, 1, 2.0);
+    m.add_term(0, 2, 0, 3.0);
+    m.add_term(2, 0, 1, -1.0);
+    let expected =
+        DMatrix::from_row_slice(3, 3, &[0.0, 0.0, 3.0 * 0.5 - 4.0, 0.0, 2.0, 0.0, 3.0 * 0.5 - 4.0, 0.0, 0.0]);
+    assert_relative_eq!(m.evaluate(&[0.5, 4.0]), expected, epsilon = 1e-15);
+}
+
+/// ERRATA 14: Q = diag(10 I, 0), R = 0, T = 2 ms, v_max = 50 rad/s²: per
+/// joint P = [[215.8, 4.42], [4.42, 0.200]], H = [-553.2, -22.20], spectral
+/// radius 0.978, position half-width 0.092 rad (log det objective).
+#[test]
+fn reproduces_the_reference_values_of_errata_14() {
+    let problem =
+        TerminalSetProblem::double_integrator(0.002, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], &[50.0, 50.0]).unwrap();
+    let set = synthesize(&problem).unwrap();
+    let d = &set.diagnostics;
+    eprintln!("P = {}\nH = {}\n{d:?}", set.p, set.h);
+    // Each printed value must be matched to half a unit of its last printed
+    // digit (0.200 is printed to 2.5e-3 relative; the others to <= 1.1e-3).
+    let printed = |value: f64, reference: f64, unit: f64| {
+        assert!((value - reference).abs() <= 0.5 * unit, "{value} vs printed {reference}");
+    };
+    for j in 0..2 {
+        let (q, v) = (j, 2 + j);
+        printed(set.p[(q, q)], 215.8, 0.1);
+        printed(set.p[(q, v)], 4.42, 0.01);
+        printed(set.p[(v, v)], 0.200, 0.001);
+        printed(set.h[(j, q)], -553.2, 0.1);
+        printed(set.h[(j, v)], -22.20, 0.01);
+        printed(d.half_widths[q], 0.092, 0.001);
+        // Joints decouple.
+        assert!(set.p[(q, 1 - q)].abs() < 1e-6 * set.p[(q, q)]);
+    }
+    printed(d.spectral_radius, 0.978, 0.001);
+    assert!(d.decrease_eigenvalues.iter().all(|&e| e <= 1e-9 * set.p.max()), "{:?}", d.decrease_eigenvalues);
+    assert!(d.max_input.iter().all(|&v| v <= 50.0 * (1.0 + 1e-9)));
+    assert!(d.back_off >= 1.0 && d.back_off < 1.0 + 1e-6, "back-off {}", d.back_off);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// For random sane (T, Q, R, v_max) the certified set satisfies the
+    /// decrease inequality (to 1e-9 of the largest eigenvalue of P), P > 0,
+    /// and the input bound over Ω.
+    #[test]
+    fn synthesis_is_certified_for_random_problems(
+        t in 1e-3..1e-2f64, q1 in (1.0..100.0f64, 1.0..100.0f64), q2 in (0.0..1.0f64, 0.0..1.0f64),
+        r in (0.0..1e-4f64, 0.0..1e-4f64), v_max in (5.0..200.0f64, 5.0..200.0f64),
+    ) {
+        let problem = TerminalSetProblem::double_integrator(t, &[q1.0, q1.1], &[q2.0, q2.1], &[r.0, r.1], &[v_max.0, v_max.1]).unwrap();
+        let set = synthesize(&problem).unwrap();
+        let p_eig = set.p.clone().symmetric_eigen().eigenvalues;
+        prop_assert!(p_eig.min() > 0.0);
+        let acl = &problem.a + &problem.b * &set.h;
+        let d = acl.transpose() * &set.p * &acl - &set.p + &problem.q + set.h.transpose() * &problem.r * &set.h;
+        prop_assert!(d.symmetric_eigen().eigenvalues.max() <= 1e-9 * p_eig.max(), "{:?}", set.diagnostics);
+        for j in 0..2 {
+            let hj = set.h.row(j);
+            let worst = (hj * &set.s * hj.transpose())[(0, 0)].sqrt();
+            prop_assert!(worst <= problem.v_max[j] * (1.0 + 1e-12), "{worst} > {}", problem.v_max[j]);
+        }
+        prop_assert!(set.diagnostics.spectral_radius < 1.0);
+    }
+}
+
+fn reference_set() -> &'static (TerminalSetProblem, cesmpc_lmi::TerminalSet) {
+    static SET: std::sync::OnceLock<(TerminalSetProblem, cesmpc_lmi::TerminalSet)> = std::sync::OnceLock::new();
+    SET.get_or_init(|| {
+        let problem =
+            TerminalSetProblem::double_integrator(0.002, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], &[50.0, 50.0])
+                .unwrap();
+        let set = synthesize(&problem).unwrap();
+        (problem, set)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// From δ0 inside or on the boundary of Ω, the linear closed loop keeps
+    /// V = δᵀPδ non-increasing, decreasing by at least δᵀQδ per step (to
+    /// 1e-9 relative), and the local law within |v| <= v_max.
+    #[test]
+    fn closed_loop_from_inside_omega_decreases_v_and_respects_the_bound(
+        u in proptest::collection::vec(-1.0..1.0f64, 4), on_boundary in any::<bool>(), radius in 0.0..1.0f64,
+    ) {
+        let (problem, set) = reference_set();
+        let u = DVector::from_vec(u);
+        let u = if u.norm() > 0.0 { &u / u.norm() * if on_boundary { 1.0 } else { radius } } else { u };
+        let root = set.s.clone().cholesky().unwrap().l();
+        let mut delta = root * u;
+        let acl = &problem.a + &problem.b * &set.h;
+        let p_max = set.p.max();
+        for _ in 0..300 {
+            let v_now = (delta.transpose() * &set.p * &delta)[(0, 0)];
+            prop_assert!(v_now <= 1.0 + 1e-9);
+            let input = &set.h * &delta;
+            for j in 0..2 {
+                prop_assert!(input[j].abs() <= problem.v_max[j] * (1.0 + 1e-9), "v = {}", input[j]);
+            }
+            let next = &acl * &delta;
+            let v_next = (next.transpose() * &set.p * &next)[(0, 0)];
+            let stage = (delta.transpose() * &problem.q * &delta)[(0, 0)];
+            prop_assert!(v_next <= v_now - stage + 1e-9 * p_max * delta.norm_squared(), "{v_next} vs {v_now} - {stage}");
+            delta = next;
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! The acceleration bound derived from the torque limits.
+
+use cesmpc_lmi::{LmiError, OperatingRegion, v_max_from_torque_limits};
+use cesmpc_model::{Dynamics, Elbow, TwoLinkArm, TwoLinkParams};
+use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+fn region(position_margin: f64, velocity_margin: f64) -> OperatingRegion<2> {
+    let arm = arm();
+    let reference = Reference::from_inverse_kinematics(
+        &Trajectory {
+            path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+            timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+        },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        0.01,
+        551,
+    )
+    .unwrap();
+    OperatingRegion {
+        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
+        position_margin,
+        velocity_margin,
+        safety: 0.9,
+    }
+}
+
+/// On the paper's arm joint 2 binds: its limit is 1 N m, the gravity torque
+/// on it up to 0.49 N m and the second row of M sums to at most 0.03 kg m²,
+/// so v_max is about 15 rad/s² before the safety factor.
+#[test]
+fn paper_arm_bound_is_set_by_joint_two() {
+    let v = v_max_from_torque_limits(&arm(), &region(0.1, 0.5), &Vector2::new(10.0, 1.0)).unwrap();
+    assert!((v.x - v.y).abs() < 1e-12);
+    assert!(v.x > 5.0 && v.x < 20.0, "{v}");
+    assert!(matches!(
+        v_max_from_torque_limits(&arm(), &region(0.1, 0.5), &Vector2::new(10.0, 0.3)),
+        Err(LmiError::NoMargin(_))
+    ));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Any state of the region's box around a reference sample, with any
+    /// |v_k| <= v_max, gives a local-law torque within the limits.
+    #[test]
+    fn local_law_torque_stays_within_limits(
+        k in 0usize..551, dq in (-0.1..0.1f64, -0.1..0.1f64), dqd in (-0.5..0.5f64, -0.5..0.5f64),
+        v in (-1.0..1.0f64, -1.0..1.0f64),
+    ) {
+        let arm = arm();
+        let region = region(0.1, 0.5);
+        let limits = Vector2::new(10.0, 1.0);
+        let v_max = v_max_from_torque_limits(&arm, &region, &limits).unwrap();
+        let (q, qd, qdd) = region.samples[k];
+        let (q, qd) = (q + Vector2::new(dq.0, dq.1), qd + Vector2::new(dqd.0, dqd.1));
+        let accel = qdd + Vector2::new(v.0 * v_max.x, v.1 * v_max.y);
+        let tau = arm.inverse_dynamics(&q, &qd, &accel);
+        prop_assert!(tau.x.abs() <= limits.x && tau.y.abs() <= limits.y, "{tau}");
+    }
+}
