@@ -66,7 +66,13 @@ pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
     save(&ContourError { setup, runs }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
-    Ok(4)
+    let dual: Vec<&ControllerRun> =
+        runs.iter().filter(|r| crate::table::column(r, crate::table::MODE_COLUMN).is_some()).collect();
+    if dual.is_empty() {
+        return Ok(4);
+    }
+    save(&Mode { setup, runs: &dual }, out)?;
+    Ok(5)
 }
 
 fn color(i: usize) -> RGBColor {
@@ -278,6 +284,74 @@ impl Figure for JointPanels<'_> {
             }
             legend(&mut chart)?;
         }
+        Ok(())
+    }
+}
+
+/// Mode (local law or MPC) and the terminal value `δᵀPδ` over time for the
+/// dual-mode controllers.
+struct Mode<'a> {
+    setup: &'a Setup,
+    runs: &'a [&'a ControllerRun],
+}
+
+impl Figure for Mode<'_> {
+    fn name(&self) -> &'static str {
+        "mode"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1000, 800)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((2, 1));
+        let series = |run: &ControllerRun, name: &str| -> Vec<(f64, f64)> {
+            let Some(c) = crate::table::column(run, name) else { return Vec::new() };
+            run.log.rows.iter().enumerate().map(|(k, r)| (r.t, run.log.diagnostics_of(k)[c])).collect()
+        };
+        let mut chart = ChartBuilder::on(&panels[0])
+            .caption(
+                format!("{}: mode (1 = local law inside the terminal set, 0 = MPC)", self.setup.name),
+                ("sans-serif", 22),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(time_range(self.setup), -0.1..1.1)?;
+        chart.configure_mesh().x_desc("t [s]").y_desc("mode").draw()?;
+        for (i, run) in self.runs.iter().enumerate() {
+            let c = color(i + 4);
+            let offset = 0.02 * i as f64;
+            let points = series(run, crate::table::MODE_COLUMN).into_iter().map(|(t, m)| (t, m + offset));
+            chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
+        }
+        legend(&mut chart)?;
+        let values: Vec<Vec<(f64, f64)>> =
+            self.runs.iter().map(|r| series(r, "terminal_value [delta'P delta]")).collect();
+        let max = values.iter().flatten().map(|p| p.1).filter(|v| v.is_finite()).fold(10.0, f64::max);
+        let mut chart = ChartBuilder::on(&panels[1])
+            .caption("terminal value δᵀPδ (terminal set: <= 1)", ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(time_range(self.setup), (1e-6..max * 2.0).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc("δᵀPδ (log)")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()?;
+        for (i, (run, points)) in self.runs.iter().zip(values).enumerate() {
+            let c = color(i + 4);
+            let points = points.into_iter().filter(|p| p.1.is_finite()).map(|(t, v)| (t, v.max(1e-6)));
+            chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
+        }
+        let t = time_range(self.setup);
+        chart
+            .draw_series(LineSeries::new([(t.start, 1.0), (t.end, 1.0)], BLACK.mix(0.5).stroke_width(1)))?
+            .label("boundary of the terminal set")
+            .legend(legend_entry(RGBColor(128, 128, 128)));
+        legend(&mut chart)?;
         Ok(())
     }
 }

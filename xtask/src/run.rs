@@ -34,6 +34,9 @@ pub fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
     println!("{}", table::header(&setup, &scenario.spec.description));
     println!("{}", table::contour_table(&runs));
     println!("{}", table::joint_table(&runs));
+    if let Some(dual) = table::dual_mode_table(&runs) {
+        println!("{dual}");
+    }
     for run in &runs {
         if let cesmpc_sim::Outcome::Failed { t, reason } = &run.log.outcome {
             println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);

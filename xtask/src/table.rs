@@ -159,3 +159,58 @@ saturated_fraction,step_time_mean [s],step_time_max [s]\n",
     }
     s
 }
+
+/// Column names of the dual-mode diagnostics (see `cesmpc_mpc`).
+pub const MODE_COLUMN: &str = "mode [0 mpc, 1 local law]";
+const RELAXATION_COLUMN: &str = "terminal_relaxation [-]";
+
+/// Index of a diagnostic column of a run, if the controller logs it.
+pub fn column(run: &ControllerRun, name: &str) -> Option<usize> {
+    run.log.diagnostic_names.iter().position(|n| *n == name)
+}
+
+/// The dual-mode table: time in the local law, switches, terminal-constraint
+/// relaxations. `None` when no controller runs in dual mode.
+pub fn dual_mode_table(runs: &[ControllerRun]) -> Option<String> {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .filter_map(|r| {
+            let (mode, relax) = (column(r, MODE_COLUMN)?, column(r, RELAXATION_COLUMN)?);
+            let steps = r.log.rows.len();
+            let modes: Vec<f64> = (0..steps).map(|k| r.log.diagnostics_of(k)[mode]).collect();
+            let local = modes.iter().filter(|&&m| m > 0.5).count();
+            let switches = modes.windows(2).filter(|w| (w[0] > 0.5) != (w[1] > 0.5)).count();
+            let relaxations: Vec<f64> = (0..steps)
+                .filter(|&k| modes[k] < 0.5)
+                .map(|k| r.log.diagnostics_of(k)[relax])
+                .filter(|x| x.is_finite())
+                .collect();
+            let relaxed = relaxations.iter().filter(|&&x| x > 1e-6).count();
+            let worst = relaxations.iter().copied().fold(0.0, f64::max);
+            let first_local =
+                modes.iter().position(|&m| m > 0.5).map_or("never".into(), |k| format!("{:.3}", r.log.rows[k].t));
+            Some(vec![
+                r.name.clone(),
+                format!("{:.1}", 100.0 * local as f64 / steps.max(1) as f64),
+                first_local,
+                switches.to_string(),
+                format!("{} / {}", relaxed, steps - local),
+                format!("{worst:.2e}"),
+            ])
+        })
+        .collect();
+    (!rows.is_empty()).then(|| {
+        render(
+            "Dual mode (local law inside the terminal set, MPC with the terminal cone outside)",
+            &[
+                "controller",
+                "local law [%]",
+                "first local [s]",
+                "switches",
+                "relaxed / MPC steps",
+                "max relaxation [-]",
+            ],
+            &rows,
+        )
+    })
+}

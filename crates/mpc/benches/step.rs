@@ -36,6 +36,7 @@ fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
         damping: 1e-4,
         backend,
         max_iterations: 200,
+        dual_mode: None,
     };
     PredictiveController::new("ces-mpc", arm(), settings).unwrap()
 }

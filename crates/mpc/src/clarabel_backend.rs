@@ -107,3 +107,104 @@ impl BoxQpSolver for ClarabelQp {
         QpInfo { status, iterations: solver.info.iterations as usize }
     }
 }
+
+/// Clarabel on the box QP with the soft terminal constraint of the dual
+/// mode (ERRATA 11):
+///
+/// `min 1/2 xᵀHx + fᵀx + ρ ξ  s.t.  l <= x <= u,  ξ >= 0,  |C x + c| <= 1 + ξ`
+///
+/// (a second-order cone), where `|C x + c|² = δ(h+Z)ᵀ P δ(h+Z)`. `ρ ξ` is an
+/// exact penalty: when the terminal set is reachable and ρ exceeds the
+/// constraint's multiplier, `ξ = 0` and the hard constraint holds; when it is
+/// not reachable (far from the reference, short horizon) the problem stays
+/// feasible and `ξ > 0` reports by how much Ω was missed.
+pub struct ClarabelTerminalQp {
+    settings: DefaultSettings<f64>,
+}
+
+impl Default for ClarabelTerminalQp {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ClarabelTerminalQp {
+    /// A solver with the tolerances of [`ClarabelQp`].
+    pub fn new() -> Self {
+        Self { settings: ClarabelQp::new().settings }
+    }
+
+    /// Solves the problem for `qp` and the terminal rows `c_rows` (`k x m`)
+    /// and offset `c` (`k`) with penalty `rho`; writes `x` (clipped onto the
+    /// box) and returns the info and the relaxation `ξ`.
+    pub fn solve(
+        &mut self,
+        qp: &BoxQp,
+        c_rows: &nalgebra::DMatrix<f64>,
+        c: &nalgebra::DVector<f64>,
+        rho: f64,
+        x: &mut [f64],
+    ) -> (QpInfo, f64) {
+        let m = qp.dim();
+        let k = c_rows.nrows();
+        let n = m + 1;
+        let mut colptr = vec![0usize];
+        let mut rowval = Vec::new();
+        let mut p_values = Vec::new();
+        for j in 0..n {
+            if j < m {
+                for i in 0..=j {
+                    rowval.push(i);
+                    p_values.push(qp.h[(i, j)]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        let p = CscMatrix::new(n, n, colptr, rowval, p_values);
+        let mut q: Vec<f64> = (0..m).map(|i| qp.f[i]).collect();
+        q.push(rho);
+        // Rows: [0, m) upper bounds, [m, 2m) lower bounds, 2m: ξ >= 0,
+        // 2m + 1: SOC head 1 + ξ, then the k SOC rows C x + c.
+        let rows = 2 * m + 2 + k;
+        let mut a_colptr = vec![0usize];
+        let mut a_rowval = Vec::new();
+        let mut a_values = Vec::new();
+        for j in 0..m {
+            a_rowval.extend([j, m + j]);
+            a_values.extend([1.0, -1.0]);
+            for r in 0..k {
+                if c_rows[(r, j)].abs() > 0.0 {
+                    a_rowval.push(2 * m + 2 + r);
+                    a_values.push(-c_rows[(r, j)]);
+                }
+            }
+            a_colptr.push(a_rowval.len());
+        }
+        a_rowval.extend([2 * m, 2 * m + 1]);
+        a_values.extend([-1.0, -1.0]);
+        a_colptr.push(a_rowval.len());
+        let a = CscMatrix::new(rows, n, a_colptr, a_rowval, a_values);
+        let mut b: Vec<f64> = (0..m).map(|i| qp.upper[i]).collect();
+        b.extend((0..m).map(|i| -qp.lower[i]));
+        b.extend([0.0, 1.0]);
+        b.extend(c.iter().copied());
+        let cones = [SupportedConeT::NonnegativeConeT(2 * m + 1), SupportedConeT::SecondOrderConeT(1 + k)];
+        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, self.settings.clone()) else {
+            return (QpInfo { status: QpStatus::Failed, iterations: 0 }, f64::NAN);
+        };
+        solver.solve();
+        let status = match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+            _ => QpStatus::Failed,
+        };
+        let mut xi = f64::NAN;
+        if status != QpStatus::Failed {
+            for (i, xi_out) in x.iter_mut().enumerate().take(m) {
+                *xi_out = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
+            }
+            xi = solver.solution.x[m].max(0.0);
+        }
+        (QpInfo { status, iterations: solver.info.iterations as usize }, xi)
+    }
+}

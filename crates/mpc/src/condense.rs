@@ -76,6 +76,39 @@ impl<const N: usize> Condenser<N> {
         self.horizon
     }
 
+    /// The terminal coupling error as an affine function of the torques,
+    /// `δ(h+Z) = G_Z U + r_Z`, written into `g` (`2N x NZ`) and `r` (`2N`),
+    /// for the reference `(q_rc, q_rc')` at `h + Z`.
+    pub fn terminal_map(
+        &self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        target: &(Vector<N>, Vector<N>),
+        g: &mut DMatrix<f64>,
+        r: &mut nalgebra::DVector<f64>,
+    ) {
+        let z = self.horizon;
+        let t = self.period;
+        let minv = &step.mass_inverse;
+        for j in 0..z {
+            let a = t * t * (z as f64 - j as f64 - 0.5);
+            for row in 0..N {
+                for col in 0..N {
+                    g[(row, j * N + col)] = a * minv[(row, col)];
+                    g[(N + row, j * N + col)] = t * minv[(row, col)];
+                }
+            }
+        }
+        let zf = z as f64;
+        let rq = q + qd * (zf * t) + step.drift * (0.5 * t * t * zf * zf) - target.0;
+        let rv = qd + step.drift * (zf * t) - target.1;
+        for i in 0..N {
+            r[i] = rq[i];
+            r[N + i] = rv[i];
+        }
+    }
+
     /// Fills `qp.h` and `qp.f` for the current state `(q, q')`, the frozen
     /// Taylor model `step`, and the reference `reference(i) = (q_rc, q_rc')`
     /// at `h + i`, `i = 1..=Z`. Bounds are left to the caller.

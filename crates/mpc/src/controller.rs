@@ -3,10 +3,11 @@ use std::time::Instant;
 use cesmpc_contour::Synchronisation;
 use cesmpc_model::{Dynamics, Kinematics, TaylorStep, Vector};
 use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
+use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
 use crate::active_set::ActiveSet;
-use crate::clarabel_backend::ClarabelQp;
+use crate::clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 use crate::condense::{Condenser, Weights};
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
@@ -54,6 +55,22 @@ pub struct MpcSettings<const N: usize> {
     pub backend: Backend,
     /// Iteration cap of the active-set solver (working-set changes).
     pub max_iterations: usize,
+    /// Dual mode (paper section 3.3): the terminal set and local law. `None`
+    /// is the single-mode controller.
+    pub dual_mode: Option<DualMode>,
+}
+
+/// The ingredients of the dual mode, from the terminal-set synthesis
+/// (`cesmpc-lmi`): `Ω = {δ : δᵀPδ <= 1}` and the local law `v = H δ`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DualMode {
+    /// Terminal weight `P` (`2N x 2N`, SPD), also the terminal cost of the MPC.
+    pub p: DMatrix<f64>,
+    /// Local gain `H` (`N x 2N`), rad/s² per unit of δ.
+    pub h: DMatrix<f64>,
+    /// Exact-penalty weight of the terminal-constraint relaxation, relative
+    /// to the equilibrated QP (e.g. 1e4).
+    pub penalty: f64,
 }
 
 impl<const N: usize> MpcSettings<N> {
@@ -100,6 +117,21 @@ impl<const N: usize> MpcSettings<N> {
         if self.max_iterations == 0 {
             return bad("max_iterations".into(), 0.0, "must be at least 1");
         }
+        if let Some(d) = &self.dual_mode {
+            if d.p.shape() != (2 * N, 2 * N) || d.p.clone().cholesky().is_none() {
+                return bad(
+                    "dual_mode.p".into(),
+                    d.p.nrows() as f64,
+                    "must be a symmetric positive definite 2N x 2N matrix",
+                );
+            }
+            if d.h.shape() != (N, 2 * N) || d.h.iter().any(|v| !v.is_finite()) {
+                return bad("dual_mode.h".into(), d.h.nrows() as f64, "must be a finite N x 2N matrix");
+            }
+            if !(d.penalty.is_finite() && d.penalty > 0.0) {
+                return bad("dual_mode.penalty".into(), d.penalty, "must be finite and > 0");
+            }
+        }
         Ok(())
     }
 }
@@ -129,6 +161,19 @@ pub struct PredictiveController<R, const N: usize> {
     u: Vec<f64>,
     targets: Vec<(Vector<N>, Vector<N>)>,
     last: Option<Vector<N>>,
+    dual: Option<DualState>,
+}
+
+/// Work data of the dual mode, allocated once.
+struct DualState {
+    /// `Lᵀ` with `P = L Lᵀ`, so that `δᵀPδ = |Lᵀδ|²`.
+    lt: DMatrix<f64>,
+    g: DMatrix<f64>,
+    r: DVector<f64>,
+    rows: DMatrix<f64>,
+    offset: DVector<f64>,
+    delta: Vec<f64>,
+    solver: ClarabelTerminalQp,
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -136,8 +181,24 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
     ///
     /// # Errors
     /// As [`MpcSettings::validate`].
-    pub fn new(name: &str, model: R, settings: MpcSettings<N>) -> Result<Self, MpcError> {
+    pub fn new(name: &str, model: R, mut settings: MpcSettings<N>) -> Result<Self, MpcError> {
         settings.validate()?;
+        let dual = settings.dual_mode.as_ref().map(|d| {
+            let m = N * settings.horizon;
+            DualState {
+                lt: d.p.clone().cholesky().expect("validated SPD").l().transpose(),
+                g: DMatrix::zeros(2 * N, m),
+                r: DVector::zeros(2 * N),
+                rows: DMatrix::zeros(2 * N, m),
+                offset: DVector::zeros(2 * N),
+                delta: vec![0.0; 2 * N],
+                solver: ClarabelTerminalQp::new(),
+            }
+        });
+        if let Some(d) = &settings.dual_mode {
+            // The terminal cost of (21) is the terminal set's P.
+            settings.weights.terminal = Some(d.p.clone());
+        }
         let condenser = Condenser::new(settings.horizon, settings.period, settings.weights.clone());
         let m = condenser.dim();
         let solver: Box<dyn BoxQpSolver + Send> = match settings.backend {
@@ -159,6 +220,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             u: vec![0.0; m],
             targets: vec![(Vector::<N>::zeros(), Vector::<N>::zeros()); settings.horizon],
             last: None,
+            dual,
             settings,
         })
     }
@@ -179,14 +241,18 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
     }
 }
 
-/// Names of the per-step diagnostics.
-const DIAGNOSTICS: [&str; 5] = [
+/// Names of the per-step diagnostics (the dual mode adds three).
+const DIAGNOSTICS: [&str; 8] = [
     "qp_status [0 optimal, 1 iteration limit, 2 failed]",
     "qp_iterations [-]",
     "active_bounds [-]",
     "qp_time [us]",
     "sync_error_norm [rad]",
+    "mode [0 mpc, 1 local law]",
+    "terminal_value [delta'P delta]",
+    "terminal_relaxation [-]",
 ];
+const SINGLE: usize = 5;
 
 impl<R, const N: usize, const D: usize> Controller<N, D> for PredictiveController<R, N>
 where
@@ -197,7 +263,7 @@ where
     }
 
     fn diagnostic_names(&self) -> &[&'static str] {
-        &DIAGNOSTICS
+        if self.dual.is_some() { &DIAGNOSTICS } else { &DIAGNOSTICS[..SINGLE] }
     }
 
     fn step(
@@ -218,8 +284,42 @@ where
             let r = reference.at(k + i + 1).joint;
             *target = (r.q + offset, r.qd);
         }
-        let step = TaylorStep::at(&self.model, &q, &qd, self.settings.period)?;
         let start = Instant::now();
+        let mut terminal_value = f64::NAN;
+        if let (Some(dual), Some(dm)) = (self.dual.as_mut(), self.settings.dual_mode.as_ref()) {
+            // δ(h) = x - x_rc(h) (eq. 13) and V = δᵀPδ.
+            let r0 = sample.joint;
+            for i in 0..N {
+                dual.delta[i] = q[i] - (r0.q[i] + offset[i]);
+                dual.delta[N + i] = qd[i] - r0.qd[i];
+            }
+            terminal_value = quadratic_form(&dm.p, &dual.delta);
+            if terminal_value <= 1.0 {
+                // Local law (ERRATA 12): tau = M (q''_rc + H δ) + C q' + G.
+                let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| dm.h[(j, c)] * dual.delta[c]).sum::<f64>());
+                let tau = self.model.inverse_dynamics(&q, &qd, &(r0.qdd + v));
+                let limit = &self.settings.torque_limit;
+                if tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l) {
+                    let local_time = start.elapsed().as_secs_f64();
+                    self.u.copy_within(N.., 0);
+                    self.last = Some(tau);
+                    if diagnostics.len() == DIAGNOSTICS.len() {
+                        diagnostics.copy_from_slice(&[
+                            0.0,
+                            0.0,
+                            0.0,
+                            local_time * 1e6,
+                            sync.epsilon.norm(),
+                            1.0,
+                            terminal_value,
+                            0.0,
+                        ]);
+                    }
+                    return Ok(tau);
+                }
+            }
+        }
+        let step = TaylorStep::at(&self.model, &q, &qd, self.settings.period)?;
         let m = self.condenser.dim();
         for i in 0..m {
             self.qp.upper[i] = self.settings.torque_limit[i % N];
@@ -227,7 +327,27 @@ where
         }
         let targets = &self.targets;
         self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
-        let info = self.scaled.solve(&mut self.qp, self.solver.as_mut(), &mut self.u);
+        let mut relaxation = f64::NAN;
+        let info = match (self.dual.as_mut(), self.settings.dual_mode.as_ref()) {
+            (Some(dual), Some(dm)) => {
+                // Terminal constraint |Lᵀ δ(h+Z)| <= 1 (+ ξ), δ(h+Z) = G_Z U + r_Z.
+                let last = self.targets[self.settings.horizon - 1];
+                self.condenser.terminal_map(&step, &q, &qd, &last, &mut dual.g, &mut dual.r);
+                dual.rows.gemm(1.0, &dual.lt, &dual.g, 0.0);
+                dual.offset.gemv(1.0, &dual.lt, &dual.r, 0.0);
+                let (rows, offset, solver) = (&mut dual.rows, &dual.offset, &mut dual.solver);
+                let (info, xi) = self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| {
+                    for (j, s) in scale.iter().enumerate() {
+                        rows.column_mut(j).scale_mut(*s);
+                    }
+                    let f_max = (0..qp.dim()).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
+                    solver.solve(qp, rows, offset, dm.penalty * (1.0 + f_max), z)
+                });
+                relaxation = xi;
+                info
+            }
+            _ => self.scaled.solve(&mut self.qp, self.solver.as_mut(), &mut self.u),
+        };
         let qp_time = start.elapsed().as_secs_f64();
         let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);
@@ -239,15 +359,29 @@ where
         // Warm start of the next step: the sequence shifted by one sample.
         self.u.copy_within(N.., 0);
         self.last = Some(tau);
-        if diagnostics.len() == DIAGNOSTICS.len() {
-            diagnostics.copy_from_slice(&[
-                info.status.code(),
-                info.iterations as f64,
-                active as f64,
-                qp_time * 1e6,
-                sync.epsilon.norm(),
-            ]);
-        }
+        let values = [
+            info.status.code(),
+            info.iterations as f64,
+            active as f64,
+            qp_time * 1e6,
+            sync.epsilon.norm(),
+            0.0,
+            terminal_value,
+            relaxation,
+        ];
+        let count = diagnostics.len().min(values.len());
+        diagnostics[..count].copy_from_slice(&values[..count]);
         Ok(tau)
     }
+}
+
+/// `xᵀ P x` without allocation.
+fn quadratic_form(p: &DMatrix<f64>, x: &[f64]) -> f64 {
+    let mut v = 0.0;
+    for (j, xj) in x.iter().enumerate() {
+        for (i, xi) in x.iter().enumerate() {
+            v += xi * p[(i, j)] * xj;
+        }
+    }
+    v
 }

@@ -29,7 +29,7 @@ mod controller;
 mod qp;
 
 pub use active_set::ActiveSet;
-pub use clarabel_backend::ClarabelQp;
+pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use condense::{Condenser, Weights};
-pub use controller::{Backend, MpcError, MpcSettings, PredictiveController};
+pub use controller::{Backend, DualMode, MpcError, MpcSettings, PredictiveController};
 pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, ScaledSolve};

@@ -175,8 +175,21 @@ impl ScaledSolve {
     /// Equilibrates `qp`, solves it with `solver` warm-started from the
     /// unscaled `x`, and writes the unscaled solution into `x`, within the
     /// original bounds.
-    #[allow(clippy::needless_range_loop, reason = "x, the scale and the bounds share the index")]
     pub fn solve(&mut self, qp: &mut BoxQp, solver: &mut dyn BoxQpSolver, x: &mut [f64]) -> QpInfo {
+        self.solve_with(qp, x, |qp, _scale, z| solver.solve(qp, z))
+    }
+
+    /// As [`ScaledSolve::solve`], with the solve itself given as a closure
+    /// that receives the equilibrated QP, the scale `d` (`x = d z`) and `z`
+    /// (warm start in, solution out): for solvers with extra constraints that
+    /// must be scaled too.
+    #[allow(clippy::needless_range_loop, reason = "x, the scale and the bounds share the index")]
+    pub fn solve_with<T>(
+        &mut self,
+        qp: &mut BoxQp,
+        x: &mut [f64],
+        solve: impl FnOnce(&BoxQp, &[f64], &mut [f64]) -> T,
+    ) -> T {
         let m = qp.dim();
         for i in 0..m {
             self.lower[i] = qp.lower[i];
@@ -186,10 +199,10 @@ impl ScaledSolve {
         for i in 0..m {
             self.z[i] = x[i] / self.scale[i];
         }
-        let info = solver.solve(qp, &mut self.z);
+        let result = solve(qp, &self.scale, &mut self.z);
         for i in 0..m {
             x[i] = (self.z[i] * self.scale[i]).clamp(self.lower[i], self.upper[i]);
         }
-        info
+        result
     }
 }

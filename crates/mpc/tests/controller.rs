@@ -21,6 +21,7 @@ fn settings(lambda: f64, r: f64, backend: Backend) -> MpcSettings<2> {
         damping: 1e-4,
         backend,
         max_iterations: 200,
+        dual_mode: None,
     }
 }
 

@@ -1,11 +1,17 @@
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
+use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
 use cesmpc_model::{Elbow, Friction, MeasurementNoise, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
+use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController, Weights};
 use cesmpc_sim::{Controller, MetricSettings, Metrics, PlanarPath, Reference, RunLog, Timing, Trajectory, simulate};
 use nalgebra::Vector2;
 
 use crate::ScenarioError;
-use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ElbowSpec, PathSpec, PerJoint, ScenarioSpec};
+use crate::spec::{
+    BackendSpec, ControllerSpec, ControllerSpecs, ElbowSpec, ModeSpec, PathSpec, PerJoint, ScenarioSpec,
+};
+
+/// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
+const TERMINAL_PENALTY: f64 = 1e4;
 
 /// Damping of J⁺ for controllers that do not use the synchronisation error.
 const DEFAULT_DAMPING: f64 = 1e-4;
@@ -65,6 +71,8 @@ pub struct Setup {
     /// Metric settings.
     pub metric_settings: MetricSettings,
     controllers: ControllerSpecs,
+    /// Terminal sets of the dual-mode controllers, synthesised once at build.
+    terminal_sets: Vec<Option<DualMode>>,
 }
 
 /// One controller's run and its metrics.
@@ -173,7 +181,22 @@ impl Setup {
             initial_state,
             metric_settings,
             controllers: spec.controller.clone(),
+            terminal_sets: Vec::new(),
         };
+        let mut setup = setup;
+        setup.terminal_sets = spec
+            .controller
+            .0
+            .iter()
+            .map(|(name, c)| match c {
+                ControllerSpec::CesMpc { q1, q2, mode: ModeSpec::Dual, .. } => {
+                    let q1 = v2(q1.resolve(&format!("controller.{name}.q1"))?);
+                    let q2 = v2(q2.resolve(&format!("controller.{name}.q2"))?);
+                    setup.terminal_set(name, &q1, &q2).map(Some)
+                }
+                _ => Ok(None),
+            })
+            .collect::<Result<_, _>>()?;
         // Build the plant and the controllers once, so that a bad combination
         // fails here and not half-way through a run.
         setup.plant()?;
@@ -195,10 +218,20 @@ impl Setup {
     /// # Errors
     /// [`ScenarioError::Build`] if a controller rejects its parameters.
     pub fn controllers(&self) -> Result<Vec<BoxedController>, ScenarioError> {
-        self.controllers.0.iter().map(|(name, spec)| self.controller(name, spec)).collect()
+        self.controllers
+            .0
+            .iter()
+            .zip(&self.terminal_sets)
+            .map(|((name, spec), terminal)| self.controller(name, spec, terminal.as_ref()))
+            .collect()
     }
 
-    fn controller(&self, name: &str, spec: &ControllerSpec) -> Result<BoxedController, ScenarioError> {
+    fn controller(
+        &self,
+        name: &str,
+        spec: &ControllerSpec,
+        terminal: Option<&DualMode>,
+    ) -> Result<BoxedController, ScenarioError> {
         let w = |field: &str, v: &PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
         let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: {e}"));
         let period = self.reference.period();
@@ -208,10 +241,12 @@ impl Setup {
             Ok(Box::new(Named::new(name, law)))
         };
         let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
+            let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
+            let dual_mode = terminal.cloned();
             let settings = MpcSettings {
                 horizon,
                 lambda,
-                weights: Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None },
+                weights: Weights { q1, q2, r, terminal: None },
                 torque_limit: self.plant_settings.torque_limit,
                 period,
                 damping,
@@ -220,6 +255,7 @@ impl Setup {
                     BackendSpec::Clarabel => Backend::Clarabel,
                 },
                 max_iterations: 10 * 2 * horizon,
+                dual_mode,
             };
             let c = PredictiveController::new(name, self.model, settings).map_err(|e| err(&e))?;
             Ok::<BoxedController, ScenarioError>(Box::new(c))
@@ -231,13 +267,54 @@ impl Setup {
             }
             ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
             ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend } => {
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, .. } => {
                 predictive(*lambda, *horizon, q1, q2, r, *damping, *backend)
             }
             ControllerSpec::Mpc { horizon, q1, q2, r, backend } => {
                 predictive(0.0, *horizon, q1, q2, r, DEFAULT_DAMPING, *backend)
             }
         }
+    }
+
+    /// The terminal set of the dual mode for stage weights `q1`, `q2` (the
+    /// LMI's input weight on the acceleration is 0): `v_max` from the torque
+    /// limits over the reference with margins equal to the set's own
+    /// half-widths (one fixed-point pass from 0.05 rad and 1 rad/s), then the
+    /// certified SDP solution.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] when no acceleration margin remains or the
+    /// SDP cannot be solved and certified.
+    pub fn terminal_set(&self, name: &str, q1: &Vector2<f64>, q2: &Vector2<f64>) -> Result<DualMode, ScenarioError> {
+        let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: terminal set: {e}"));
+        let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect();
+        let period = self.reference.period();
+        let (mut position_margin, mut velocity_margin) = (0.05, 1.0);
+        let mut last = None;
+        for _ in 0..2 {
+            let region = OperatingRegion { samples: samples.clone(), position_margin, velocity_margin, safety: 0.9 };
+            let v_max = v_max_from_torque_limits(&self.model, &region, &self.plant_settings.torque_limit)
+                .map_err(|e| err(&e))?;
+            let problem = TerminalSetProblem::double_integrator(
+                period,
+                q1.as_slice(),
+                q2.as_slice(),
+                &[0.0, 0.0],
+                v_max.as_slice(),
+            )
+            .map_err(|e| err(&e))?;
+            let set = synthesize(&problem).map_err(|e| err(&e))?;
+            let widths = &set.diagnostics.half_widths;
+            let fits = widths[0].max(widths[1]) <= position_margin && widths[2].max(widths[3]) <= velocity_margin;
+            position_margin = position_margin.max(widths[0].max(widths[1]));
+            velocity_margin = velocity_margin.max(widths[2].max(widths[3]));
+            last = Some(set);
+            if fits {
+                break;
+            }
+        }
+        let set = last.expect("at least one pass");
+        Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY })
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.

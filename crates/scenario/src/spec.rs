@@ -390,9 +390,13 @@ pub enum ControllerSpec {
         /// Damping μ of J⁺, m (default 1e-4).
         #[serde(default = "default_damping")]
         damping: f64,
-        /// QP solver (default active-set).
+        /// QP solver of the single mode (default active-set; the dual mode's
+        /// MPC steps use Clarabel for the terminal cone).
         #[serde(default)]
         backend: BackendSpec,
+        /// `"dual"` (default: terminal set, local law inside it) or `"single"`.
+        #[serde(default)]
+        mode: ModeSpec,
     },
     /// The same condensed MPC with λ = 0 (tracks x_r).
     Mpc {
@@ -412,6 +416,18 @@ pub enum ControllerSpec {
         #[serde(default)]
         backend: BackendSpec,
     },
+}
+
+/// Single- or dual-mode CES-MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModeSpec {
+    /// Terminal cost and (soft) terminal constraint from the SDP, local law
+    /// inside the terminal set (paper section 3.3).
+    #[default]
+    Dual,
+    /// The condensed MPC alone.
+    Single,
 }
 
 /// QP solver of a predictive controller.

@@ -131,7 +131,9 @@ mod no_panic {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(256))]
+        // Each build synthesises the dual mode's terminal set (an SDP, about
+        // 0.1 s), hence the modest case count.
+        #![proptest_config(ProptestConfig::with_cases(64))]
 
         /// Replacing any one value of the default scenario by anything never
         /// panics: it parses and builds, or it is an error.
@@ -159,7 +161,10 @@ mod no_panic {
 fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
     let s = Scenario::from_toml(&default_text(), "paper-circle.toml").unwrap();
     let names: Vec<&str> = s.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["ctc", "mpc33-printed", "mpc33-one-step", "mpc", "ces-mpc", "mpc-r1e-8", "ces-mpc-r1e-8"]);
+    assert_eq!(
+        names,
+        ["ctc", "mpc33-printed", "mpc33-one-step", "mpc", "ces-mpc", "ces-mpc-single", "mpc-r1e-8", "ces-mpc-r1e-8"]
+    );
     let built: Vec<String> = s.build().unwrap().controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
     assert_eq!(built, names);
 }
