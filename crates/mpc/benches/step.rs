@@ -19,7 +19,7 @@ use nalgebra::Vector2;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-use common::{T, arm, circle_reference, load_instances};
+use common::{T, arm, circle_reference, load_instances, paper_dual_mode};
 
 fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
     let settings = MpcSettings {
@@ -103,20 +103,9 @@ fn bench_instances(c: &mut Criterion) {
 /// The dual-mode step: inside Ω (the local law) and outside (the MPC with
 /// the terminal cone, solved by Clarabel).
 fn bench_dual(c: &mut Criterion) {
-    use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
     let reference = circle_reference(2761);
-    let region = OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
-        position_margin: 0.1,
-        velocity_margin: 2.0,
-        safety: 0.9,
-    };
-    let v_max = v_max_from_torque_limits(&arm(), &region, &Vector2::new(10.0, 1.0)).unwrap();
-    let problem =
-        TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
-    let set = synthesize(&problem).unwrap();
     let mut settings = controller(Backend::ActiveSet).settings().clone();
-    settings.dual_mode = Some(cesmpc_mpc::DualMode { p: set.p, h: set.h, penalty: 1e4 });
+    settings.dual_mode = Some(paper_dual_mode());
     let mut group = c.benchmark_group("dual");
     for (name, error) in [("local-law", 0.005), ("mpc-cone", 0.15)] {
         let mut ctrl = PredictiveController::new("ces-mpc", arm(), settings.clone()).unwrap();

@@ -2,37 +2,19 @@
 //! state in the terminal set, the MPC with the terminal cone steers into it,
 //! and an unreachable terminal set is relaxed, not infeasible.
 
-use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
 use cesmpc_model::{Plant, PlantSettings};
 use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController, Weights};
 use cesmpc_sim::{Outcome, RunLog, simulate};
 use nalgebra::Vector2;
 
 mod common;
-use common::{T, arm, circle_reference};
+use common::{T, arm, circle_reference, paper_dual_mode};
 
 const LIMITS: [f64; 2] = [10.0, 1.0];
 
-/// The terminal set for the paper's weights, v_max derived over the first
-/// 2.2 s of the circle.
-fn dual_mode() -> DualMode {
-    let reference = circle_reference(1100);
-    let region = OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
-        position_margin: 0.1,
-        velocity_margin: 2.0,
-        safety: 0.9,
-    };
-    let v_max = v_max_from_torque_limits(&arm(), &region, &Vector2::from(LIMITS)).unwrap();
-    let problem =
-        TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
-    let set = synthesize(&problem).unwrap();
-    DualMode { p: set.p, h: set.h, penalty: 1e4 }
-}
-
 fn run(lambda: f64, offset: Vector2<f64>, velocity: Vector2<f64>, steps: usize) -> (RunLog<2, 2>, DualMode) {
     let reference = circle_reference(steps + 20);
-    let dual = dual_mode();
+    let dual = paper_dual_mode();
     let settings = MpcSettings {
         horizon: 10,
         lambda,
@@ -64,7 +46,7 @@ fn column(log: &RunLog<2, 2>, name: &str) -> Vec<f64> {
 /// and stays within the torque limits. Tolerance: none (V <= 1 exactly).
 #[test]
 fn local_law_keeps_the_nonlinear_plant_inside_the_terminal_set() {
-    let dual = dual_mode();
+    let dual = paper_dual_mode();
     let p = &dual.p;
     for (dir, level) in [
         ((1.0, 0.0, 0.0, 0.0), 0.5),

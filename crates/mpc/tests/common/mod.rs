@@ -1,8 +1,9 @@
 //! Fixtures shared by the tests and the benchmarks of this crate.
 #![allow(dead_code, reason = "each test binary uses a subset")]
 
+use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
 use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::BoxQp;
+use cesmpc_mpc::{BoxQp, DualMode};
 use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
 use nalgebra::Vector2;
 use serde::Deserialize;
@@ -68,4 +69,22 @@ pub fn load_instances(name: &str) -> (BoxQp, Vec<Instance>) {
         qp.upper[i] = data.ub[i];
     }
     (qp, data.instances)
+}
+
+/// The terminal set for the paper's weights (Q1 = 10, Q2 = 0) and limits
+/// (10, 1 N m), v_max derived over the first 2.2 s of the circle with margins
+/// 0.1 rad and 2 rad/s.
+pub fn paper_dual_mode() -> DualMode {
+    let reference = circle_reference(1100);
+    let region = OperatingRegion {
+        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
+        position_margin: 0.1,
+        velocity_margin: 2.0,
+        safety: 0.9,
+    };
+    let v_max = v_max_from_torque_limits(&arm(), &region, &Vector2::new(10.0, 1.0)).unwrap();
+    let problem =
+        TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
+    let set = synthesize(&problem).unwrap();
+    DualMode { p: set.p, h: set.h, penalty: 1e4 }
 }
