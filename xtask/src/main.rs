@@ -3,9 +3,15 @@
 //! * `cargo xtask run [SCENARIO] [--out DIR]`: runs every controller of a
 //!   scenario (default: the built-in `paper-circle`), prints the metrics
 //!   table, writes CSV logs and figures.
+//! * `cargo xtask sweep FILE [--threads N] [--out DIR] [--resume] [--shard K/N]`:
+//!   runs a parameter sweep in parallel into `results.csv` and `sweep.json`,
+//!   with figures.
+//! * `cargo xtask merge DIR... [--out DIR]`: merges shard outputs.
 
 mod plot;
 mod run;
+mod sweep;
+mod sweep_plot;
 mod table;
 
 use std::path::PathBuf;
@@ -30,12 +36,43 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a parameter sweep (scenarios/sweeps/*.toml) in parallel.
+    Sweep {
+        /// Sweep file.
+        file: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output folder (default: out/sweeps/<sweep name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue an interrupted sweep in the output folder.
+        #[arg(long)]
+        resume: bool,
+        /// Run shard K of N (0-based); `--shard N` takes K from
+        /// SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Merge the results of sweep shards, checking that no point is missing or duplicated.
+    Merge {
+        /// Shard output folders (each with results.csv and sweep.json).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder (default: <first>-merged).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { scenario, out } => run::run(scenario.as_deref(), out.as_deref()),
+        Command::Sweep { file, threads, out, resume, shard } => {
+            sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
+        }
+        Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

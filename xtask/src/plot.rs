@@ -27,7 +27,7 @@ const PALETTE: [RGBColor; 10] = [
 /// Floor of the logarithmic contour-error axis, mm.
 const LOG_FLOOR_MM: f64 = 1e-6;
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bundled bytes are a valid TTF; a failure would only lose text.
@@ -35,17 +35,17 @@ fn register_font() {
     });
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+pub(crate) type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-trait Figure {
-    fn name(&self) -> &'static str;
+pub(crate) trait Figure {
+    fn name(&self) -> &str;
     fn size(&self) -> (u32, u32) {
         (1000, 700)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
 }
 
-fn save(fig: &impl Figure, out: &Path) -> Result<()> {
+pub(crate) fn save(fig: &impl Figure, out: &Path) -> Result<()> {
     let svg = out.join(format!("{}.svg", fig.name()));
     let png = out.join(format!("{}.png", fig.name()));
     {
@@ -75,15 +75,17 @@ pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
     Ok(5)
 }
 
-fn color(i: usize) -> RGBColor {
+pub(crate) fn color(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+pub(crate) fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
 }
 
-fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(chart: &mut ChartContext<'a, DB, CT>) -> DrawResult<DB> {
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> DrawResult<DB> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -97,7 +99,7 @@ fn time_range(setup: &Setup) -> std::ops::Range<f64> {
 }
 
 /// Symmetric-ish range with a margin around the values.
-fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (lo, hi) =
         values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
@@ -113,7 +115,7 @@ struct TaskPath<'a> {
 }
 
 impl Figure for TaskPath<'_> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "path"
     }
     fn size(&self) -> (u32, u32) {
@@ -173,7 +175,7 @@ struct ContourError<'a> {
 }
 
 impl Figure for ContourError<'_> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "contour_error"
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -242,7 +244,7 @@ impl JointPanels<'_> {
 }
 
 impl Figure for JointPanels<'_> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         match self.quantity {
             JointQuantity::TrackingError => "joint_error",
             JointQuantity::Torque => "torque",
@@ -296,7 +298,7 @@ struct Mode<'a> {
 }
 
 impl Figure for Mode<'_> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "mode"
     }
     fn size(&self) -> (u32, u32) {

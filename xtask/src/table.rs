@@ -113,49 +113,14 @@ pub fn joint_table(runs: &[ControllerRun]) -> String {
 }
 
 pub fn metrics_csv(runs: &[ControllerRun]) -> String {
-    let mut s = String::from(
-        "controller,completed,contour_rms [m],contour_max [m],contour_rms_settled [m],contour_max_settled [m],\
-settle_time [s],estimate_rms [m],estimate_max [m],e1_mean_abs [deg],e2_mean_abs [deg],e1_mean [deg],e2_mean [deg],\
-e1_max [deg],e2_max [deg],tau1_min_1s [N m],tau1_max_1s [N m],tau2_min_1s [N m],tau2_max_1s [N m],\
-tau1_min [N m],tau1_max [N m],tau2_min [N m],tau2_max [N m],tau1_variation [N m],tau2_variation [N m],\
-saturated_fraction,step_time_mean [s],step_time_max [s]\n",
-    );
+    let mut s = String::new();
+    if let Some(first) = runs.first() {
+        let names: Vec<String> = first.metrics.named_values().into_iter().map(|(n, _)| n).collect();
+        let _ = writeln!(s, "controller,{}", names.join(","));
+    }
     for r in runs {
-        let m = &r.metrics;
-        let settle = m.settle_time.map_or(String::new(), |t| t.to_string());
-        let values = [m.contour_rms, m.contour_max, m.contour_rms_settled, m.contour_max_settled];
-        let _ = write!(s, "{},{}", r.name, m.completed);
-        for v in values {
-            let _ = write!(s, ",{v:e}");
-        }
-        let _ = write!(s, ",{settle}");
-        let rest = [
-            m.estimate_rms,
-            m.estimate_max,
-            m.joint_error_mean_abs[0],
-            m.joint_error_mean_abs[1],
-            m.joint_error_mean[0],
-            m.joint_error_mean[1],
-            m.joint_error_max[0],
-            m.joint_error_max[1],
-            m.torque_first_second[0].min,
-            m.torque_first_second[0].max,
-            m.torque_first_second[1].min,
-            m.torque_first_second[1].max,
-            m.torque_range[0].min,
-            m.torque_range[0].max,
-            m.torque_range[1].min,
-            m.torque_range[1].max,
-            m.torque_variation[0],
-            m.torque_variation[1],
-            m.saturated_fraction,
-            m.step_time_mean,
-            m.step_time_max,
-        ];
-        for v in rest {
-            let _ = write!(s, ",{v:e}");
-        }
-        s.push('\n');
+        let values: Vec<String> = r.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")).collect();
+        let _ = writeln!(s, "{},{}", r.name, values.join(","));
     }
     s
 }

@@ -189,6 +189,7 @@ fn psd_factor(w: &DMatrix<f64>) -> DMatrix<f64> {
 /// [`LmiError::Uncertified`] when the answer cannot be certified.
 pub fn synthesize(problem: &TerminalSetProblem) -> Result<TerminalSet, LmiError> {
     validate(problem)?;
+    cesmpc_blas::single_threaded();
     // Pass 1 in the problem's scaling; pass 2 rescaled so that the found Ω
     // has unit half-widths and the input bound is 1: the SDP's numbers are
     // then O(1) whatever T, Q and v_max are.

@@ -42,6 +42,19 @@ impl Scenario {
         Ok(Self { source: source.to_owned(), spec })
     }
 
+    /// Parses and validates a scenario given as a TOML table (e.g. a base
+    /// scenario with sweep overrides applied); `source` names it in errors.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_toml`].
+    pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
+        use serde::Deserialize;
+        let spec = ScenarioSpec::deserialize(toml::Value::Table(table))
+            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        spec.validate().map_err(|e| e.in_source(source))?;
+        Ok(Self { source: source.to_owned(), spec })
+    }
+
     /// Reads, parses and validates a scenario file.
     ///
     /// # Errors

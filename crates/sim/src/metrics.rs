@@ -175,3 +175,63 @@ impl<const N: usize> Metrics<N> {
         }
     }
 }
+
+impl<const N: usize> Metrics<N> {
+    /// Every scalar metric with its column name (unit in brackets), in a
+    /// fixed order: the one source for summary tables, CSV files and sweeps.
+    /// A missing settle time is NaN.
+    pub fn named_values(&self) -> Vec<(String, f64)> {
+        Self::column_names().into_iter().zip(self.values()).collect()
+    }
+
+    /// The names of [`Metrics::named_values`], without a run.
+    pub fn column_names() -> Vec<String> {
+        let mut names: Vec<String> = [
+            "completed [0/1]",
+            "contour_rms [m]",
+            "contour_max [m]",
+            "contour_rms_settled [m]",
+            "contour_max_settled [m]",
+            "settle_time [s]",
+            "estimate_rms [m]",
+            "estimate_max [m]",
+        ]
+        .map(String::from)
+        .to_vec();
+        for k in 1..=N {
+            for (name, unit) in [("mean_abs", "deg"), ("mean", "deg"), ("max", "deg")] {
+                names.push(format!("e{k}_{name} [{unit}]"));
+            }
+            for name in ["min_1s", "max_1s", "min", "max", "variation"] {
+                names.push(format!("tau{k}_{name} [N m]"));
+            }
+        }
+        names.extend(["saturated_fraction [-]", "step_time_mean [s]", "step_time_max [s]"].map(String::from));
+        names
+    }
+
+    fn values(&self) -> Vec<f64> {
+        let mut v = vec![
+            if self.completed { 1.0 } else { 0.0 },
+            self.contour_rms,
+            self.contour_max,
+            self.contour_rms_settled,
+            self.contour_max_settled,
+            self.settle_time.unwrap_or(f64::NAN),
+            self.estimate_rms,
+            self.estimate_max,
+        ];
+        for j in 0..N {
+            v.extend([self.joint_error_mean_abs[j], self.joint_error_mean[j], self.joint_error_max[j]]);
+            v.extend([
+                self.torque_first_second[j].min,
+                self.torque_first_second[j].max,
+                self.torque_range[j].min,
+                self.torque_range[j].max,
+                self.torque_variation[j],
+            ]);
+        }
+        v.extend([self.saturated_fraction, self.step_time_mean, self.step_time_max]);
+        v
+    }
+}

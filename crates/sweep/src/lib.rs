@@ -1,0 +1,79 @@
+//! Parameter sweeps over scenario fields.
+//!
+//! A sweep file names a base scenario and axes: numeric scenario fields by
+//! their dotted path (`controller.ces-mpc.lambda`, `plant.mismatch.m2`, ...)
+//! with a list, a linear or log range, or seeded random samples. The points
+//! are the Cartesian product of the axes (axes with the same `zip` group
+//! advance together), indexed in a fixed order, so that a resumed or sharded
+//! sweep runs exactly the same points. Every point's scenario is parsed and
+//! validated before anything runs. Results stream to a CSV file, one row per
+//! point and controller, each point written and flushed as it finishes.
+
+mod run;
+mod spec;
+
+pub use run::{Totals, header, merge, resume, run_point, run_points};
+pub use spec::{Axis, Point, Sweep, as_f64, set_field, value_text};
+
+use thiserror::Error;
+
+/// Errors of sweeps.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SweepError {
+    /// A file cannot be read.
+    #[error("cannot read `{file}`: {message}")]
+    Io {
+        /// File.
+        file: String,
+        /// The system's message.
+        message: String,
+    },
+    /// The sweep file does not parse.
+    #[error("sweep `{file}` does not parse: {message}")]
+    Parse {
+        /// File.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// An axis is malformed.
+    #[error("sweep `{file}`: axis `{field}`: {reason}")]
+    Axis {
+        /// File.
+        file: String,
+        /// The axis's field.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A point's scenario is invalid.
+    #[error("sweep `{file}`: point {point} ({values}): {reason}")]
+    Point {
+        /// File.
+        file: String,
+        /// Point index.
+        point: usize,
+        /// The point's values.
+        values: String,
+        /// Why.
+        reason: String,
+    },
+    /// A scenario could not be built.
+    #[error("{0}")]
+    Scenario(String),
+    /// The results file cannot be read or written, or shards do not merge.
+    #[error("results `{file}`: {message}")]
+    Results {
+        /// File.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl From<cesmpc_scenario::ScenarioError> for SweepError {
+    fn from(e: cesmpc_scenario::ScenarioError) -> Self {
+        Self::Scenario(e.to_string())
+    }
+}

@@ -1,0 +1,233 @@
+//! Running the points and the results file.
+
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use cesmpc_sim::Metrics;
+use rayon::prelude::*;
+
+use crate::SweepError;
+use crate::spec::{Point, Sweep};
+
+/// Diagnostic summaries added to each row (from the per-step diagnostics).
+const EXTRA: [&str; 4] = ["qp_failures [-]", "qp_iterations_max [-]", "local_law_fraction [-]", "relaxed_steps [-]"];
+
+/// The header of `results.csv` for a sweep.
+pub fn header(sweep: &Sweep) -> Vec<String> {
+    let mut h = vec!["point".to_owned()];
+    h.extend(sweep.axes.iter().map(|a| a.field.clone()));
+    h.extend(["controller", "status", "message", "wall_time [s]"].map(String::from));
+    h.extend(Metrics::<2>::column_names());
+    h.extend(EXTRA.map(String::from));
+    h
+}
+
+/// The rows of one point: one per controller, or one error row.
+pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
+    let prefix = || {
+        let mut r = vec![point.index.to_string()];
+        r.extend(point.values.iter().map(crate::spec::value_text));
+        r
+    };
+    let width = header(sweep).len();
+    let error_row = |message: String, wall: f64| {
+        let mut r = prefix();
+        r.extend(["-".to_owned(), "error".to_owned(), message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
+        r.resize(width, String::new());
+        r
+    };
+    let start = Instant::now();
+    let setup = match sweep.scenario(point).and_then(|s| s.build().map_err(SweepError::from)) {
+        Ok(setup) => setup,
+        Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
+    };
+    let controllers = match setup.controllers() {
+        Ok(c) => c,
+        Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
+    };
+    let mut rows = Vec::new();
+    for mut c in controllers {
+        let t0 = Instant::now();
+        let run = match setup.run(c.as_mut()) {
+            Ok(run) => run,
+            Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
+        };
+        let wall = t0.elapsed().as_secs_f64();
+        let (status, message) = match &run.log.outcome {
+            cesmpc_sim::Outcome::Completed => ("ok".to_owned(), String::new()),
+            cesmpc_sim::Outcome::Failed { t, reason } => ("failed".to_owned(), format!("at t = {t:.4} s: {reason}")),
+        };
+        let mut r = prefix();
+        r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
+        r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
+        let column = |name: &str| run.log.diagnostic_names.iter().position(|n| n.starts_with(name));
+        let series = |c: Option<usize>| -> Vec<f64> {
+            c.map(|c| (0..run.log.rows.len()).map(|k| run.log.diagnostics_of(k)[c]).collect()).unwrap_or_default()
+        };
+        let status_col = series(column("qp_status"));
+        let iterations = series(column("qp_iterations"));
+        let mode = series(column("mode"));
+        let relax = series(column("terminal_relaxation"));
+        let failures = status_col.iter().filter(|&&s| s > 1.5).count();
+        let max_iter = iterations.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
+        let local = if mode.is_empty() {
+            f64::NAN
+        } else {
+            mode.iter().filter(|&&m| m > 0.5).count() as f64 / mode.len() as f64
+        };
+        let relaxed = relax.iter().filter(|&&x| x > 1e-6).count();
+        r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
+        rows.push(r);
+    }
+    rows
+}
+
+/// Points already complete in an existing `results.csv`: the file is
+/// rewritten with the complete points only (a point is complete when all
+/// its rows are there: a truncated or partial write is dropped), so that a
+/// resumed run never duplicates a row.
+///
+/// # Errors
+/// [`SweepError::Results`] when the file has another sweep's header.
+pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
+    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
+    let head: Vec<String> = reader.headers().map_err(|e| bad(e.to_string()))?.iter().map(String::from).collect();
+    if head != header(sweep) {
+        return Err(bad("its header does not match this sweep (different axes or version)".into()));
+    }
+    let expected = sweep.controllers.as_ref().map(Vec::len);
+    let mut by_point: BTreeMap<usize, Vec<csv::StringRecord>> = BTreeMap::new();
+    for record in reader.records().flatten() {
+        if record.len() != head.len() {
+            continue;
+        }
+        if let Ok(p) = record[0].parse::<usize>() {
+            by_point.entry(p).or_default().push(record);
+        }
+    }
+    let controllers_in_base = sweep.base.get("controller").and_then(|c| c.as_table()).map_or(0, |t| t.len());
+    let want = expected.unwrap_or(controllers_in_base);
+    let status = sweep.axes.len() + 2;
+    let complete: Vec<usize> = by_point
+        .iter()
+        .filter(|(_, rows)| rows.len() == want || (rows.len() == 1 && &rows[0][status] == "error"))
+        .map(|(p, _)| *p)
+        .collect();
+    let mut writer = csv::Writer::from_path(path).map_err(|e| bad(e.to_string()))?;
+    writer.write_record(&head).map_err(|e| bad(e.to_string()))?;
+    for p in &complete {
+        for r in &by_point[p] {
+            writer.write_record(r).map_err(|e| bad(e.to_string()))?;
+        }
+    }
+    writer.flush().map_err(|e| bad(e.to_string()))?;
+    Ok(complete)
+}
+
+/// Totals of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Totals {
+    /// Points run now.
+    pub run: usize,
+    /// Points skipped because `--resume` found them complete.
+    pub skipped: usize,
+    /// Points with an error row or a failed controller.
+    pub failures: usize,
+}
+
+/// Runs `points` on the current rayon pool, appending each point's rows to
+/// `path` as one write followed by a flush (a crash loses at most the points
+/// in flight). `progress` is called after each point with the count done.
+///
+/// # Errors
+/// [`SweepError::Results`] when the file cannot be written.
+pub fn run_points(
+    sweep: &Sweep,
+    points: &[&Point],
+    path: &Path,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Totals, SweepError> {
+    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let exists = path.exists() && std::fs::metadata(path).map(|m| m.len() > 0).unwrap_or(false);
+    let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(|e| bad(e.to_string()))?;
+    if !exists {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(header(sweep)).map_err(|e| bad(e.to_string()))?;
+        file.write_all(&w.into_inner().map_err(|e| bad(e.to_string()))?).map_err(|e| bad(e.to_string()))?;
+    }
+    let file: Mutex<File> = Mutex::new(file);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::atomic::AtomicUsize::new(0);
+    points.par_iter().try_for_each(|point| -> Result<(), SweepError> {
+        let rows = run_point(sweep, point);
+        if rows.iter().any(|r| r[sweep.axes.len() + 2] != "ok") {
+            failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+        for r in &rows {
+            w.write_record(r).map_err(|e| bad(e.to_string()))?;
+        }
+        let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
+        {
+            let mut f = file.lock().map_err(|_| bad("writer poisoned".into()))?;
+            f.write_all(&bytes).and_then(|_| f.flush()).map_err(|e| bad(e.to_string()))?;
+        }
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(n);
+        Ok(())
+    })?;
+    Ok(Totals { run: done.into_inner(), skipped: 0, failures: failures.into_inner() })
+}
+
+/// Merges shard result files: checks that every point of the sweep appears
+/// exactly once and writes the union, sorted by point, to `out`. Returns the
+/// number of points.
+///
+/// # Errors
+/// [`SweepError::Results`] naming a missing or duplicated point.
+pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepError> {
+    let bad = |message: String| SweepError::Results { file: out.display().to_string(), message };
+    let mut head: Option<csv::StringRecord> = None;
+    let mut by_point: BTreeMap<usize, (usize, Vec<csv::StringRecord>)> = BTreeMap::new();
+    for (shard, input) in inputs.iter().enumerate() {
+        let mut reader = csv::Reader::from_path(input)
+            .map_err(|e| SweepError::Results { file: input.display().to_string(), message: e.to_string() })?;
+        let h = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+        match &head {
+            Some(existing) if *existing != h => return Err(bad(format!("{} has a different header", input.display()))),
+            _ => head = Some(h),
+        }
+        for record in reader.records() {
+            let record = record.map_err(|e| bad(e.to_string()))?;
+            let p: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
+            let entry = by_point.entry(p).or_insert((shard, Vec::new()));
+            if entry.0 != shard {
+                return Err(bad(format!("point {p} appears in more than one input")));
+            }
+            entry.1.push(record);
+        }
+    }
+    if let Some(missing) = (0..total).find(|p| !by_point.contains_key(p)) {
+        return Err(bad(format!("point {missing} is missing ({} of {total} present)", by_point.len())));
+    }
+    if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
+        return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));
+    }
+    let mut w = csv::Writer::from_path(out).map_err(|e| bad(e.to_string()))?;
+    if let Some(h) = &head {
+        w.write_record(h).map_err(|e| bad(e.to_string()))?;
+    }
+    for (_, rows) in by_point.values() {
+        for r in rows {
+            w.write_record(r).map_err(|e| bad(e.to_string()))?;
+        }
+    }
+    w.flush().map_err(|e| bad(e.to_string()))?;
+    Ok(total)
+}

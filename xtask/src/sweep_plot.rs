@@ -1,0 +1,214 @@
+//! Figures of a sweep: each metric against the first axis (one line per
+//! controller and value of the second axis), and heatmaps over the first two
+//! axes.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use cesmpc_sweep::Sweep;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::plot::{DrawResult, Figure, color, legend, legend_entry, padded, register_font, save};
+
+/// Metrics drawn, with the factor and unit shown.
+const METRICS: [(&str, f64, &str); 5] = [
+    ("contour_rms [m]", 1e3, "contour error RMS [mm]"),
+    ("contour_max_settled [m]", 1e3, "contour error max after settling [mm]"),
+    ("settle_time [s]", 1.0, "settle time [s]"),
+    ("e1_mean_abs [deg]", 1.0, "joint 1 mean |e| [deg]"),
+    ("tau1_variation [N m]", 1.0, "joint 1 torque variation [N m]"),
+];
+
+struct Row {
+    axes: Vec<f64>,
+    controller: String,
+    values: Vec<f64>,
+}
+
+fn read(results: &Path, sweep: &Sweep) -> Result<Vec<Row>> {
+    let mut reader = csv::Reader::from_path(results).with_context(|| format!("cannot read {}", results.display()))?;
+    let head = reader.headers()?.clone();
+    let col = |name: &str| head.iter().position(|h| h == name);
+    let metric_cols: Vec<Option<usize>> = METRICS.iter().map(|(m, _, _)| col(m)).collect();
+    let controller = col("controller").context("no controller column")?;
+    let status = col("status").context("no status column")?;
+    let mut rows = Vec::new();
+    for r in reader.records() {
+        let r = r?;
+        if &r[status] != "ok" {
+            continue;
+        }
+        let axes = (0..sweep.axes.len()).map(|i| r[1 + i].parse().unwrap_or(f64::NAN)).collect();
+        let values = metric_cols.iter().map(|c| c.and_then(|c| r[c].parse().ok()).unwrap_or(f64::NAN)).collect();
+        rows.push(Row { axes, controller: r[controller].to_owned(), values });
+    }
+    Ok(rows)
+}
+
+/// Whether the first two axes span a grid (they are not zipped together).
+fn grid_2d(sweep: &Sweep) -> bool {
+    sweep.axes.len() >= 2 && (sweep.axes[0].zip.is_none() || sweep.axes[0].zip != sweep.axes[1].zip)
+}
+
+/// A log axis when the values are positive and span more than 100x.
+fn use_log(xs: &[f64]) -> bool {
+    let (lo, hi) = xs.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    lo > 0.0 && hi / lo > 100.0
+}
+
+fn distinct(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+    v
+}
+
+struct Lines<'a> {
+    name: String,
+    sweep: &'a Sweep,
+    rows: &'a [Row],
+    metric: usize,
+}
+
+impl Figure for Lines<'_> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let (_, scale, label) = METRICS[self.metric];
+        let xs: Vec<f64> = self.rows.iter().map(|r| r.axes[0]).collect();
+        let log = use_log(&xs);
+        let tx = |x: f64| if log { x.log10() } else { x };
+        let second: Vec<f64> =
+            if grid_2d(self.sweep) { distinct(self.rows.iter().map(|r| r.axes[1]).collect()) } else { vec![f64::NAN] };
+        let mut controllers: Vec<&str> = self.rows.iter().map(|r| r.controller.as_str()).collect();
+        controllers.dedup();
+        controllers.sort();
+        controllers.dedup();
+        let xr = padded(xs.iter().map(|&x| tx(x)));
+        let yr = padded(self.rows.iter().map(|r| r.values[self.metric] * scale));
+        let x_desc =
+            if log { format!("log10({})", self.sweep.axes[0].field) } else { self.sweep.axes[0].field.clone() };
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("{}: {label}", self.sweep.name), ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(75)
+            .build_cartesian_2d(xr, yr)?;
+        chart.configure_mesh().x_desc(x_desc).y_desc(label).draw()?;
+        let mut i = 0;
+        for c in &controllers {
+            for s in &second {
+                let mut points: Vec<(f64, f64)> = self
+                    .rows
+                    .iter()
+                    .filter(|r| r.controller == *c && (s.is_nan() || (r.axes[1] - s).abs() <= 1e-12 * s.abs().max(1.0)))
+                    .map(|r| (tx(r.axes[0]), r.values[self.metric] * scale))
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let name = if s.is_nan() { c.to_string() } else { format!("{c}, {} = {s}", self.sweep.axes[1].field) };
+                let col = color(i);
+                chart
+                    .draw_series(LineSeries::new(points.iter().copied(), col.stroke_width(2)))?
+                    .label(name)
+                    .legend(legend_entry(col));
+                chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+                i += 1;
+            }
+        }
+        legend(&mut chart)
+    }
+}
+
+struct Heatmap<'a> {
+    name: String,
+    sweep: &'a Sweep,
+    rows: Vec<&'a Row>,
+    controller: String,
+}
+
+impl Figure for Heatmap<'_> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let xs = distinct(self.rows.iter().map(|r| r.axes[0]).collect());
+        let ys = distinct(self.rows.iter().map(|r| r.axes[1]).collect());
+        let values: Vec<f64> = self.rows.iter().map(|r| r.values[0] * 1e3).filter(|v| v.is_finite()).collect();
+        let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!("{}: {} contour error RMS [mm] ({lo:.4} .. {hi:.4})", self.sweep.name, self.controller),
+                ("sans-serif", 20),
+            )
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(75)
+            .build_cartesian_2d(0.0..xs.len() as f64, 0.0..ys.len() as f64)?;
+        let (xl, yl) = (xs.clone(), ys.clone());
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.sweep.axes[0].field)
+            .y_desc(&self.sweep.axes[1].field)
+            .x_labels(xs.len().min(12))
+            .y_labels(ys.len().min(12))
+            .x_label_formatter(&|v| xl.get(*v as usize).map_or(String::new(), |x| format!("{x}")))
+            .y_label_formatter(&|v| yl.get(*v as usize).map_or(String::new(), |y| format!("{y}")))
+            .draw()?;
+        let index =
+            |list: &[f64], v: f64| list.iter().position(|x| (x - v).abs() <= 1e-12 * v.abs().max(1.0)).unwrap_or(0);
+        chart.draw_series(self.rows.iter().map(|r| {
+            let (i, j) = (index(&xs, r.axes[0]), index(&ys, r.axes[1]));
+            let v = r.values[0] * 1e3;
+            let u = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+            let fill = RGBColor(
+                (40.0 + 215.0 * u) as u8,
+                (60.0 + 120.0 * (1.0 - (2.0 * u - 1.0).abs())) as u8,
+                (255.0 - 215.0 * u) as u8,
+            );
+            Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], fill.filled())
+        }))?;
+        Ok(())
+    }
+}
+
+/// Writes the figures of a finished sweep; returns how many.
+pub fn all(sweep: &Sweep, results: &Path, out: &Path) -> Result<usize> {
+    register_font();
+    let rows = read(results, sweep)?;
+    if rows.is_empty() {
+        return Ok(0);
+    }
+    let mut count = 0;
+    for (m, (name, _, _)) in METRICS.iter().enumerate() {
+        let stem = name.split(' ').next().unwrap_or(name);
+        save(
+            &Lines {
+                name: format!("{stem}-vs-{}", sweep.axes[0].field.replace('.', "_")),
+                sweep,
+                rows: &rows,
+                metric: m,
+            },
+            out,
+        )?;
+        count += 1;
+    }
+    if grid_2d(sweep) {
+        let mut controllers: Vec<String> = rows.iter().map(|r| r.controller.clone()).collect();
+        controllers.sort();
+        controllers.dedup();
+        for c in controllers {
+            let selected: Vec<&Row> = rows.iter().filter(|r| r.controller == c).collect();
+            save(
+                &Heatmap { name: format!("heatmap-{c}-contour_rms"), sweep, rows: selected, controller: c.clone() },
+                out,
+            )?;
+            count += 1;
+        }
+    }
+    Ok(count)
+}
