@@ -97,3 +97,68 @@ fn missing_file_fails_cleanly() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `cargo xtask sweep` end to end on a small sweep of the default scenario:
+/// results, sweep.json and figures; a second run refuses to overwrite, and
+/// `--resume` finds nothing left to do; shards from the scheduler's index
+/// variable merge back.
+#[test]
+fn sweep_command_runs_resumes_and_shards() {
+    let dir = temp_dir("sweep");
+    let base = workspace().join("scenarios/paper-circle.toml");
+    let file = dir.join("tiny.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"tiny\"\nbase = \"{}\"\ncontrollers = [\"ctc\"]\n[[axis]]\nfield = \"controller.ctc.kp\"\nvalues = [100, 200, 300]\n[[axis]]\nfield = \"run.duration\"\nvalues = [0.2]\n",
+            base.display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let args = ["sweep", file.to_str().unwrap(), "--threads", "2", "--out", out.to_str().unwrap()];
+    let o = xtask(&args, &dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(results.lines().count(), 4, "{results}");
+    let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(
+        info.contains("\"points_run\": 3") && info.contains("git_revision") && info.contains("\"threads\": 2"),
+        "{info}"
+    );
+    assert!(out.join("contour_rms-vs-controller_ctc_kp.png").is_file());
+    let again = xtask(&args, &dir);
+    assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("--resume"));
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    let o = xtask(&resume, &dir);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("3 already done, 0 to run"));
+    // Shards 0 and 1 of 2 from JOB_COMPLETION_INDEX, then merge.
+    for k in 0..2 {
+        let shard_out = dir.join(format!("shard{k}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(["sweep", file.to_str().unwrap(), "--shard", "2", "--out", shard_out.to_str().unwrap()])
+            .env("JOB_COMPLETION_INDEX", k.to_string())
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let merged = dir.join("merged");
+    let o = xtask(
+        &[
+            "merge",
+            dir.join("shard0").to_str().unwrap(),
+            dir.join("shard1").to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(merged.join("results.csv")).unwrap().lines().count(), 4);
+    let o = xtask(&["merge", dir.join("shard0").to_str().unwrap(), "--out", merged.to_str().unwrap()], &dir);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("missing"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -57,3 +57,18 @@ fn readme_gives_the_two_setup_commands_and_ci_runs_the_test_command() {
     assert!(readme.contains("cargo test --workspace --release"));
     assert!(ci.lines().any(|l| l.trim() == "cargo test --workspace --release"));
 }
+
+#[test]
+fn every_shipped_sweep_parses_and_validates() {
+    let dir = root().join("scenarios/sweeps");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let sweep = cesmpc_sweep::Sweep::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(sweep.name, path.file_stem().unwrap().to_string_lossy(), "name must match the file name");
+            count += 1;
+        }
+    }
+    assert!(count >= 4, "{count} sweeps");
+}

@@ -22,6 +22,7 @@ struct SweepFile {
     scenario: Option<toml::Table>,
     /// Controllers to run (default: all of the base scenario).
     controllers: Option<Vec<String>>,
+    #[serde(default)]
     axis: Vec<AxisFile>,
 }
 

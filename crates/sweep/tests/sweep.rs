@@ -1,0 +1,209 @@
+//! Sweeps end to end on a small inline scenario: results, resume after an
+//! interruption, shards merged, and clear errors for bad sweep files.
+
+use std::path::{Path, PathBuf};
+
+use cesmpc_sweep::{Point, Sweep, SweepError, merge, resume, run_points};
+
+const SWEEP: &str = r#"
+name = "small"
+controllers = ["ctc", "ces"]
+
+[scenario]
+name = "tiny"
+[scenario.arm]
+model = "two-link"
+m1 = 1.0
+m2 = 0.25
+l1 = 0.2
+l2 = 0.2
+g = 9.8
+elbow = "positive"
+[scenario.plant]
+torque_limit = [10.0, 1.0]
+[scenario.path]
+shape = "circle"
+center = [0.25, 0.05]
+radius = 0.1
+[scenario.timing]
+ramp = 0.5
+period = 5.0
+[scenario.run]
+sample_period = 0.002
+duration = 0.1
+initial_error = [0.03, -0.03]
+[scenario.controller.ctc]
+kp = 300
+kd = 20
+[scenario.controller.ces]
+kind = "ces-mpc"
+mode = "single"
+[scenario.controller.unused]
+kind = "ctc"
+kp = 1
+kd = 1
+
+[[axis]]
+field = "controller.ctc.kp"
+values = [100, 300]
+
+[[axis]]
+field = "controller.ces.lambda"
+linear = { from = 0.0, to = 2.0, count = 3 }
+"#;
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cesmpc-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn sweep() -> Sweep {
+    Sweep::from_toml(SWEEP, Path::new("small.toml")).unwrap()
+}
+
+/// Rows sorted by (point, controller), without the wall-clock columns.
+fn deterministic_rows(path: &Path) -> Vec<Vec<String>> {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let head = reader.headers().unwrap().clone();
+    let keep: Vec<usize> =
+        (0..head.len()).filter(|&i| !head[i].starts_with("wall_time") && !head[i].starts_with("step_time")).collect();
+    let mut rows: Vec<Vec<String>> =
+        reader.records().map(|r| r.unwrap()).map(|r| keep.iter().map(|&i| r[i].to_owned()).collect()).collect();
+    rows.sort_by(|a, b| (a[0].parse::<usize>().unwrap(), &a[3]).cmp(&(b[0].parse::<usize>().unwrap(), &b[3])));
+    rows
+}
+
+fn run_all(s: &Sweep, points: &[&Point], path: &Path) {
+    run_points(s, points, path, |_| {}).unwrap();
+}
+
+#[test]
+fn grid_points_are_the_cartesian_product_in_a_fixed_order() {
+    let s = sweep();
+    assert_eq!(s.points.len(), 6);
+    let text: Vec<String> = s.points.iter().map(|p| s.describe(p)).collect();
+    assert_eq!(text[0], "controller.ctc.kp = 100, controller.ces.lambda = 0");
+    assert_eq!(text[1], "controller.ctc.kp = 100, controller.ces.lambda = 1");
+    assert_eq!(text[5], "controller.ctc.kp = 300, controller.ces.lambda = 2");
+    // The point's scenario carries its values and only the chosen controllers.
+    let scenario = s.scenario(&s.points[5]).unwrap();
+    let names: Vec<&str> = scenario.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["ctc", "ces"]);
+}
+
+#[test]
+fn a_sweep_runs_end_to_end_and_writes_one_row_per_point_and_controller() {
+    let s = sweep();
+    let dir = temp("e2e");
+    let path = dir.join("results.csv");
+    let points: Vec<&Point> = s.points.iter().collect();
+    let totals = run_points(&s, &points, &path, |_| {}).unwrap();
+    assert_eq!(totals.run, 6);
+    assert_eq!(totals.failures, 0);
+    let rows = deterministic_rows(&path);
+    assert_eq!(rows.len(), 12);
+    assert!(rows.iter().all(|r| r[4] == "ok"), "{rows:?}");
+    // Sorted rows: (point 0, ces), (point 0, ctc), (point 1, ces), ...;
+    // point 3 has kp = 300, point 1 lambda = 1.
+    assert_eq!((rows[1][3].as_str(), rows[7][3].as_str()), ("ctc", "ctc"));
+    assert_ne!(rows[1][7], rows[7][7], "kp changes the CTC result");
+    assert_eq!(rows[1][7], rows[3][7], "lambda does not change the CTC result");
+    assert_ne!(rows[0][7], rows[2][7], "lambda changes the CES-MPC result");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An interrupted run (some points done, the last write cut in half) resumed
+/// gives exactly the rows of an uninterrupted run, with no duplicates.
+#[test]
+fn resume_after_an_interruption_gives_the_uninterrupted_rows() {
+    let s = sweep();
+    let dir = temp("resume");
+    let full = dir.join("full.csv");
+    run_all(&s, &s.points.iter().collect::<Vec<_>>(), &full);
+    let partial = dir.join("partial.csv");
+    run_all(&s, &s.points.iter().take(3).collect::<Vec<_>>(), &partial);
+    // A crash in the middle of the fourth point's write.
+    let mut text = std::fs::read_to_string(&partial).unwrap();
+    let line = std::fs::read_to_string(&full).unwrap().lines().find(|l| l.starts_with("3,")).unwrap().to_owned();
+    text.push_str(&line[..line.len() / 2]);
+    std::fs::write(&partial, text).unwrap();
+    let done = resume(&partial, &s).unwrap();
+    assert_eq!(done, [0, 1, 2]);
+    let rest: Vec<&Point> = s.points.iter().filter(|p| done.binary_search(&p.index).is_err()).collect();
+    run_all(&s, &rest, &partial);
+    assert_eq!(deterministic_rows(&partial), deterministic_rows(&full));
+    // Resuming a complete file runs nothing more.
+    assert_eq!(resume(&partial, &s).unwrap().len(), 6);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn three_shards_merged_equal_the_unsharded_run() {
+    let s = sweep();
+    let dir = temp("shards");
+    let full = dir.join("full.csv");
+    run_all(&s, &s.points.iter().collect::<Vec<_>>(), &full);
+    let shards: Vec<PathBuf> = (0..3).map(|k| dir.join(format!("shard{k}.csv"))).collect();
+    for (k, path) in shards.iter().enumerate() {
+        run_all(&s, &s.shard(k, 3).collect::<Vec<_>>(), path);
+    }
+    let merged = dir.join("merged.csv");
+    let inputs: Vec<&Path> = shards.iter().map(PathBuf::as_path).collect();
+    assert_eq!(merge(&inputs, &merged, 6).unwrap(), 6);
+    assert_eq!(deterministic_rows(&merged), deterministic_rows(&full));
+    // A missing shard or a duplicated one is refused.
+    assert!(merge(&inputs[..2], &merged, 6).unwrap_err().to_string().contains("missing"));
+    let dup = [inputs[0], inputs[0], inputs[1], inputs[2]];
+    assert!(merge(&dup, &merged, 6).unwrap_err().to_string().contains("more than one"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn error(text: &str) -> String {
+    let e = Sweep::from_toml(text, Path::new("bad.toml")).unwrap_err();
+    assert!(!matches!(e, SweepError::Io { .. }));
+    e.to_string()
+}
+
+#[test]
+fn invalid_sweep_files_are_reported_before_anything_runs() {
+    let with = |from: &str, to: &str| SWEEP.replacen(from, to, 1);
+    let m = error(&with("name = \"small\"", "name = \"small\"\nthreads = 4"));
+    assert!(m.contains("threads") && m.contains("bad.toml"), "{m}");
+    let m = error(&with("field = \"controller.ctc.kp\"", "field = \"controller.ctcc.kp\""));
+    assert!(m.contains("controller.ctcc") && m.contains("not in the base scenario") && m.contains("point 0"), "{m}");
+    let m = error(&with("field = \"controller.ces.lambda\"", "field = \"controller.ces.lamda\""));
+    assert!(m.contains("lamda") && m.contains("controller.ces.lamda = 0"), "{m}");
+    let m = error(&with("values = [100, 300]", "values = []"));
+    assert!(m.contains("controller.ctc.kp") && m.contains("no values"), "{m}");
+    let m = error(&with("values = [100, 300]", "values = [100, \"fast\"]"));
+    assert!(m.contains("not a finite number"), "{m}");
+    let m = error(&with("values = [100, 300]", "values = [100, -300]"));
+    assert!(m.contains("point 3") && m.contains("controller.ctc.kp = -300") && m.contains("kp"), "{m}");
+    let m = error(&with("linear = { from = 0.0, to = 2.0, count = 3 }", "values = [1, 2]\nzip = \"g\"").replacen(
+        "values = [100, 300]",
+        "values = [1, 2, 3]\nzip = \"g\"",
+        1,
+    ));
+    assert!(m.contains("same number of values"), "{m}");
+    let m = error(&with("controllers = [\"ctc\", \"ces\"]", "controllers = [\"ctc\", \"cess\"]"));
+    assert!(m.contains("cess"), "{m}");
+    let no_axes = SWEEP[..SWEEP.find("[[axis]]").unwrap()].to_owned();
+    let m = error(&no_axes);
+    assert!(m.contains("at least one [[axis]]"), "{m}");
+}
+
+#[test]
+fn random_axes_are_seeded_and_log_ranges_are_geometric() {
+    let text = SWEEP
+        .replacen("values = [100, 300]", "random = { from = 100.0, to = 300.0, count = 4, seed = 7 }", 1)
+        .replacen("linear = { from = 0.0, to = 2.0, count = 3 }", "log = { from = 0.01, to = 1.0, count = 3 }", 1);
+    let a = Sweep::from_toml(&text, Path::new("r.toml")).unwrap();
+    let b = Sweep::from_toml(&text, Path::new("r.toml")).unwrap();
+    assert_eq!(a.points, b.points);
+    let kp: Vec<f64> = a.axes[0].values.iter().map(|v| cesmpc_sweep::as_f64(v).unwrap()).collect();
+    assert!(kp.iter().all(|&k| (100.0..=300.0).contains(&k)));
+    let lambda: Vec<f64> = a.axes[1].values.iter().map(|v| cesmpc_sweep::as_f64(v).unwrap()).collect();
+    assert!((lambda[1] - 0.1).abs() < 1e-12 && (lambda[2] - 1.0).abs() < 1e-12);
+}
