@@ -1,0 +1,119 @@
+//! A control step allocates nothing on the heap after set-up: checked with a
+//! counting global allocator over 2000 closed-loop steps, for the
+//! single-mode controller (active-set backend) and the dual mode's local
+//! law.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use cesmpc_model::{Plant, PlantSettings};
+use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
+use cesmpc_sim::{Controller, JointState};
+use nalgebra::Vector2;
+
+mod common;
+use common::{T, arm, circle_reference, paper_dual_mode};
+
+struct Counting;
+
+thread_local! {
+    /// Allocations made by this thread (tests run in parallel threads).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[allow(unsafe_code, reason = "a global allocator is an unsafe trait; this one only counts and forwards")]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn settings(dual: bool) -> MpcSettings<2> {
+    MpcSettings {
+        horizon: 10,
+        lambda: 1.0,
+        weights: Weights {
+            q1: Vector2::new(10.0, 10.0),
+            q2: Vector2::zeros(),
+            r: Vector2::new(1e-8, 1e-8),
+            terminal: None,
+        },
+        torque_limit: Vector2::new(10.0, 1.0),
+        period: T,
+        damping: 1e-4,
+        backend: Backend::ActiveSet,
+        max_iterations: 200,
+        dual_mode: dual.then(paper_dual_mode),
+    }
+}
+
+/// Runs the closed loop by hand (the engine's log allocates, the step must
+/// not) and returns the allocations counted during the controller steps.
+fn allocations_per_run(dual: bool, offset: f64) -> (usize, usize) {
+    let reference = circle_reference(2100);
+    let mut c = PredictiveController::new("ces-mpc", arm(), settings(dual)).unwrap();
+    let plant_settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let start = reference.at(0).joint;
+    let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(offset, -offset), start.qd).unwrap();
+    let mut diag = [0.0; 8];
+    let names = <PredictiveController<_, 2> as Controller<2, 2>>::diagnostic_names(&c).len();
+    let mut counted = 0;
+    let mut local = 0;
+    for k in 0..2000 {
+        let (q, qd) = plant.state();
+        let before = allocations();
+        let tau = c.step(k, &JointState { q, qd }, &reference, &mut diag[..names]).unwrap();
+        let after = allocations();
+        if k >= 5 {
+            counted += after - before;
+        }
+        if dual && diag[5] > 0.5 {
+            local += 1;
+        }
+        plant.step(&tau).unwrap();
+    }
+    (counted, local)
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > before && v.len() == 16);
+}
+
+#[test]
+fn single_mode_step_allocates_nothing() {
+    let (allocations, _) = allocations_per_run(false, 0.03);
+    assert_eq!(allocations, 0, "heap allocations in 1995 steps");
+}
+
+#[test]
+fn dual_mode_local_law_allocates_nothing() {
+    let (allocations, local) = allocations_per_run(true, 0.01);
+    assert_eq!(local, 2000, "the run must stay in the local law");
+    assert_eq!(allocations, 0, "heap allocations in the local law");
+}
