@@ -91,7 +91,7 @@ pub fn joint_table(runs: &[ControllerRun]) -> String {
                 range(1),
                 pair(m.torque_variation[0], m.torque_variation[1], 1),
                 format!("{:.1}", 100.0 * m.saturated_fraction),
-                format!("{:.2} / {:.1}", m.step_time_mean * 1e6, m.step_time_max * 1e6),
+                format!("{:.2} / {:.1} / {:.1}", m.step_time_p50 * 1e6, m.step_time_p99 * 1e6, m.step_time_max * 1e6),
             ]
         })
         .collect();
@@ -106,7 +106,7 @@ pub fn joint_table(runs: &[ControllerRun]) -> String {
             "tau2 first 1 s [N m]",
             "variation [N m]",
             "saturated [%]",
-            "step mean / max [us]",
+            "step p50 / p99 / max [us]",
         ],
         &rows,
     )

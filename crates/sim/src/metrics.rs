@@ -99,6 +99,10 @@ pub struct Metrics<const N: usize> {
     pub saturated_fraction: f64,
     /// Mean controller step wall time, s.
     pub step_time_mean: f64,
+    /// Median controller step wall time, s.
+    pub step_time_p50: f64,
+    /// 99th percentile of the controller step wall time, s.
+    pub step_time_p99: f64,
     /// Largest controller step wall time, s.
     pub step_time_max: f64,
     /// Whether all steps ran.
@@ -107,6 +111,17 @@ pub struct Metrics<const N: usize> {
 
 fn rms(v: &[f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
+}
+
+/// The `p`-quantile (nearest rank) of `v`; NaN when empty.
+fn percentile(v: &[f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut sorted = v.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let rank = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
 }
 
 fn max(v: &[f64]) -> f64 {
@@ -168,6 +183,8 @@ impl<const N: usize> Metrics<N> {
             torque_variation,
             saturated_fraction: saturated as f64 / count,
             step_time_mean: times.iter().sum::<f64>() / count,
+            step_time_p50: percentile(&times, 0.5),
+            step_time_p99: percentile(&times, 0.99),
             step_time_max: max(&times),
             completed: log.outcome == Outcome::Completed,
             contour_error,
@@ -206,7 +223,16 @@ impl<const N: usize> Metrics<N> {
                 names.push(format!("tau{k}_{name} [N m]"));
             }
         }
-        names.extend(["saturated_fraction [-]", "step_time_mean [s]", "step_time_max [s]"].map(String::from));
+        names.extend(
+            [
+                "saturated_fraction [-]",
+                "step_time_mean [s]",
+                "step_time_p50 [s]",
+                "step_time_p99 [s]",
+                "step_time_max [s]",
+            ]
+            .map(String::from),
+        );
         names
     }
 
@@ -231,7 +257,13 @@ impl<const N: usize> Metrics<N> {
                 self.torque_variation[j],
             ]);
         }
-        v.extend([self.saturated_fraction, self.step_time_mean, self.step_time_max]);
+        v.extend([
+            self.saturated_fraction,
+            self.step_time_mean,
+            self.step_time_p50,
+            self.step_time_p99,
+            self.step_time_max,
+        ]);
         v
     }
 }
