@@ -71,11 +71,6 @@ impl<const N: usize> Condenser<N> {
         N * self.horizon
     }
 
-    /// Horizon `Z`.
-    pub fn horizon(&self) -> usize {
-        self.horizon
-    }
-
     /// The terminal coupling error as an affine function of the torques,
     /// `δ(h+Z) = G_Z U + r_Z`, written into `g` (`2N x NZ`) and `r` (`2N`),
     /// for the reference `(q_rc, q_rc')` at `h + Z`.

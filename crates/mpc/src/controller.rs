@@ -230,11 +230,6 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         &self.settings
     }
 
-    /// The QP of the last step, after equilibration (for inspection and tests).
-    pub fn last_qp(&self) -> &BoxQp {
-        &self.qp
-    }
-
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {
         let tau = self.last.unwrap_or_else(|| self.model.gravity(q));
         tau.zip_map(&self.settings.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })

@@ -128,11 +128,6 @@ impl BoxQp {
         r
     }
 
-    /// Number of variables on a bound (within `tol`).
-    pub fn active_count(&self, x: &[f64], tol: f64) -> usize {
-        (0..self.dim()).filter(|&i| x[i] <= self.lower[i] + tol || x[i] >= self.upper[i] - tol).count()
-    }
-
     /// Jacobi equilibration in place (ERRATA 10): with `d_i = 1/sqrt(H_ii)`
     /// and `x = D z`, the problem in `z` has unit diagonal Hessian
     /// `DHD`, linear term `Df` and bounds `l/d, u/d`. Writes `d` into
