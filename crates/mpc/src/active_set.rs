@@ -83,8 +83,14 @@ impl ActiveSet {
             return true;
         }
         let view = MatMut::from_column_major_slice_with_stride_mut(&mut self.l[..(k - 1) * self.m + k], k, k, self.m);
-        cholesky_in_place(view, LltRegularization::default(), Par::Seq, MemStack::new(&mut self.stack), Default::default())
-            .is_ok()
+        cholesky_in_place(
+            view,
+            LltRegularization::default(),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
+        )
+        .is_ok()
     }
 
     /// `y = H_FF⁻¹ (-(f_F + H_FW x_W))` with the current factor.
