@@ -174,7 +174,7 @@ impl ActiveSet {
         let hii = qp.h[(i, i)];
         let d2 = hii - (0..k).map(|a| self.v[a] * self.v[a]).sum::<f64>();
         self.free.push(i);
-        if !(d2 > 1e-12 * hii.abs()) {
+        if d2.is_nan() || d2 <= 1e-12 * hii.abs() {
             return false;
         }
         for c in 0..k {
