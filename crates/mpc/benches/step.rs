@@ -10,35 +10,17 @@
 use std::hint::black_box;
 
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
-use cesmpc_mpc::{
-    ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, MpcSettings, PredictiveController, ScaledSolve, Weights,
-};
+use cesmpc_mpc::{ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, PredictiveController, ScaledSolve};
 use cesmpc_sim::{Controller, JointState, simulate};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-use common::{T, arm, circle_reference, load_instances, paper_dual_mode};
+use common::{T, arm, circle_reference, load_instances, paper_dual_mode, paper_settings};
 
 fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
-    let settings = MpcSettings {
-        horizon: 10,
-        lambda: 1.0,
-        weights: Weights {
-            q1: Vector2::new(10.0, 10.0),
-            q2: Vector2::zeros(),
-            r: Vector2::new(1e-8, 1e-8),
-            terminal: None,
-        },
-        torque_limit: Vector2::new(10.0, 1.0),
-        period: T,
-        damping: 1e-4,
-        backend,
-        max_iterations: 200,
-        dual_mode: None,
-    };
-    PredictiveController::new("ces-mpc", arm(), settings).unwrap()
+    PredictiveController::new("ces-mpc", arm(), paper_settings(1.0, 1e-8, backend)).unwrap()
 }
 
 fn bench_step(c: &mut Criterion) {

@@ -7,12 +7,12 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
+use cesmpc_mpc::{Backend, MpcSettings, PredictiveController};
 use cesmpc_sim::{Controller, JointState};
 use nalgebra::Vector2;
 
 mod common;
-use common::{T, arm, circle_reference, paper_dual_mode};
+use common::{T, arm, circle_reference, paper_dual_mode, paper_settings};
 
 struct Counting;
 
@@ -51,22 +51,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn settings(dual: bool) -> MpcSettings<2> {
-    MpcSettings {
-        horizon: 10,
-        lambda: 1.0,
-        weights: Weights {
-            q1: Vector2::new(10.0, 10.0),
-            q2: Vector2::zeros(),
-            r: Vector2::new(1e-8, 1e-8),
-            terminal: None,
-        },
-        torque_limit: Vector2::new(10.0, 1.0),
-        period: T,
-        damping: 1e-4,
-        backend: Backend::ActiveSet,
-        max_iterations: 200,
-        dual_mode: dual.then(paper_dual_mode),
-    }
+    MpcSettings { dual_mode: dual.then(paper_dual_mode), ..paper_settings(1.0, 1e-8, Backend::ActiveSet) }
 }
 
 /// Runs the closed loop by hand (the engine's log allocates, the step must

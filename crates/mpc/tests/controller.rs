@@ -9,21 +9,7 @@ use nalgebra::Vector2;
 use proptest::prelude::*;
 
 mod common;
-use common::{T, arm, circle_reference as reference};
-
-fn settings(lambda: f64, r: f64, backend: Backend) -> MpcSettings<2> {
-    MpcSettings {
-        horizon: 10,
-        lambda,
-        weights: Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::new(r, r), terminal: None },
-        torque_limit: Vector2::new(10.0, 1.0),
-        period: T,
-        damping: 1e-4,
-        backend,
-        max_iterations: 200,
-        dual_mode: None,
-    }
-}
+use common::{T, arm, circle_reference as reference, paper_settings as settings};
 
 /// With Q2 = R = 0 and no active bound the first move is the deadbeat onto
 /// the corrected reference q_rc(h+1) = q_r(h+1) + λ/(1+λ)(e1 - ε) (eq. 13).

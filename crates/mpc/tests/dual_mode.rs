@@ -3,29 +3,19 @@
 //! and an unreachable terminal set is relaxed, not infeasible.
 
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController, Weights};
+use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController};
 use cesmpc_sim::{Outcome, RunLog, simulate};
 use nalgebra::Vector2;
 
 mod common;
-use common::{T, arm, circle_reference, paper_dual_mode};
+use common::{T, arm, circle_reference, paper_dual_mode, paper_settings};
 
 const LIMITS: [f64; 2] = [10.0, 1.0];
 
 fn run(lambda: f64, offset: Vector2<f64>, velocity: Vector2<f64>, steps: usize) -> (RunLog<2, 2>, DualMode) {
     let reference = circle_reference(steps + 20);
     let dual = paper_dual_mode();
-    let settings = MpcSettings {
-        horizon: 10,
-        lambda,
-        weights: Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::zeros(), terminal: None },
-        torque_limit: Vector2::from(LIMITS),
-        period: T,
-        damping: 1e-4,
-        backend: Backend::ActiveSet,
-        max_iterations: 200,
-        dual_mode: Some(dual.clone()),
-    };
+    let settings = MpcSettings { dual_mode: Some(dual.clone()), ..paper_settings(lambda, 0.0, Backend::ActiveSet) };
     let mut c = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
     let plant_settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::from(LIMITS), friction: None, noise: None };

@@ -3,7 +3,7 @@
 
 use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
 use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{BoxQp, DualMode};
+use cesmpc_mpc::{Backend, BoxQp, DualMode, MpcSettings, Weights};
 use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
 use nalgebra::Vector2;
 use serde::Deserialize;
@@ -87,4 +87,20 @@ pub fn paper_dual_mode() -> DualMode {
         TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
     let set = synthesize(&problem).unwrap();
     DualMode { p: set.p, h: set.h, penalty: 1e4 }
+}
+
+/// Controller settings with the paper's Z = 10, Q1 = 10, Q2 = 0, limits and
+/// T, coupling `lambda` and torque weight `r` (single mode).
+pub fn paper_settings(lambda: f64, r: f64, backend: Backend) -> MpcSettings<2> {
+    MpcSettings {
+        horizon: 10,
+        lambda,
+        weights: Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::new(r, r), terminal: None },
+        torque_limit: Vector2::new(10.0, 1.0),
+        period: T,
+        damping: 1e-4,
+        backend,
+        max_iterations: 200,
+        dual_mode: None,
+    }
 }
