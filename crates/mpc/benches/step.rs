@@ -101,5 +101,36 @@ fn bench_dual(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_instances, bench_dual);
+/// One single-mode step against the horizon Z, on the states of the same
+/// closed-loop run (R = 1e-8, active set).
+fn bench_horizon(c: &mut Criterion) {
+    let reference = circle_reference(2761 + 80);
+    let settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let mut plant =
+        Plant::new(arm(), settings, reference.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
+    let log = simulate(&mut plant, &mut controller(Backend::ActiveSet), &reference, 2750);
+    let states: Vec<JointState<2>> = log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect();
+    let mut group = c.benchmark_group("horizon");
+    for z in [5usize, 10, 20, 40, 80] {
+        let settings = cesmpc_mpc::MpcSettings {
+            horizon: z,
+            max_iterations: 20 * z,
+            ..paper_settings(1.0, 1e-8, Backend::ActiveSet)
+        };
+        let mut ctrl = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
+        let mut diag = [0.0; 5];
+        let mut k = 0;
+        group.bench_function(format!("Z={z}"), |b| {
+            b.iter(|| {
+                let tau = ctrl.step(k, &states[k], &reference, &mut diag).unwrap();
+                k = (k + 1) % states.len();
+                black_box(tau)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_instances, bench_dual, bench_horizon);
 criterion_main!(benches);
