@@ -95,8 +95,9 @@ fn bench_dual(c: &mut Criterion) {
         let k = 1000;
         let s = reference.at(k).joint;
         let state = JointState { q: s.q + Vector2::new(error, -error), qd: s.qd };
-        group.bench_function(name, |b| b.iter(|| black_box(ctrl.step(k, &state, &reference, &mut diag).unwrap())));
+        ctrl.step(k, &state, &reference, &mut diag).unwrap();
         assert!((diag[5] > 0.5) == (name == "local-law"), "{name}: mode {}", diag[5]);
+        group.bench_function(name, |b| b.iter(|| black_box(ctrl.step(k, &state, &reference, &mut diag).unwrap())));
     }
     group.finish();
 }
