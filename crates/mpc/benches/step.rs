@@ -11,8 +11,9 @@ use std::hint::black_box;
 
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
 use cesmpc_mpc::{ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, PredictiveController, ScaledSolve};
-use cesmpc_sim::{Controller, JointState, simulate};
-use criterion::{Criterion, criterion_group, criterion_main};
+use cesmpc_sim::{Controller, JointState, Reference, simulate};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 
 #[path = "../tests/common/mod.rs"]
@@ -23,26 +24,42 @@ fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
     PredictiveController::new("ces-mpc", arm(), paper_settings(1.0, 1e-8, backend)).unwrap()
 }
 
-fn bench_step(c: &mut Criterion) {
-    let reference = circle_reference(2761);
+/// The states of a closed-loop run of the default scenario (2750 steps), in
+/// order, so that a benchmark sees the warm starts of closed loop.
+fn closed_loop_states(reference: &Reference<2, 2>) -> Vec<JointState<2>> {
     let settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
     let mut plant =
         Plant::new(arm(), settings, reference.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-    let log = simulate(&mut plant, &mut controller(Backend::ActiveSet), &reference, 2750);
-    let states: Vec<JointState<2>> = log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect();
+    let log = simulate(&mut plant, &mut controller(Backend::ActiveSet), reference, 2750);
+    log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect()
+}
+
+/// Benchmarks one step per iteration, visiting `states` in order.
+fn bench_sequence(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    mut ctrl: PredictiveController<TwoLinkArm, 2>,
+    states: &[JointState<2>],
+    reference: &Reference<2, 2>,
+) {
+    let mut diag = [0.0; 5];
+    let mut k = 0;
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let tau = ctrl.step(k, &states[k], reference, &mut diag).unwrap();
+            k = (k + 1) % states.len();
+            black_box(tau)
+        })
+    });
+}
+
+fn bench_step(c: &mut Criterion) {
+    let reference = circle_reference(2761);
+    let states = closed_loop_states(&reference);
     let mut group = c.benchmark_group("step");
     for (name, backend) in [("active-set", Backend::ActiveSet), ("clarabel", Backend::Clarabel)] {
-        let mut ctrl = controller(backend);
-        let mut diag = [0.0; 5];
-        let mut k = 0;
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                let tau = ctrl.step(k, &states[k], &reference, &mut diag).unwrap();
-                k = (k + 1) % states.len();
-                black_box(tau)
-            })
-        });
+        bench_sequence(&mut group, name, controller(backend), &states, &reference);
     }
     group.finish();
 }
@@ -106,12 +123,7 @@ fn bench_dual(c: &mut Criterion) {
 /// closed-loop run (R = 1e-8, active set).
 fn bench_horizon(c: &mut Criterion) {
     let reference = circle_reference(2761 + 80);
-    let settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
-    let mut plant =
-        Plant::new(arm(), settings, reference.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-    let log = simulate(&mut plant, &mut controller(Backend::ActiveSet), &reference, 2750);
-    let states: Vec<JointState<2>> = log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect();
+    let states = closed_loop_states(&reference);
     let mut group = c.benchmark_group("horizon");
     for z in [5usize, 10, 20, 40, 80] {
         let settings = cesmpc_mpc::MpcSettings {
@@ -119,16 +131,8 @@ fn bench_horizon(c: &mut Criterion) {
             max_iterations: 20 * z,
             ..paper_settings(1.0, 1e-8, Backend::ActiveSet)
         };
-        let mut ctrl = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
-        let mut diag = [0.0; 5];
-        let mut k = 0;
-        group.bench_function(format!("Z={z}"), |b| {
-            b.iter(|| {
-                let tau = ctrl.step(k, &states[k], &reference, &mut diag).unwrap();
-                k = (k + 1) % states.len();
-                black_box(tau)
-            })
-        });
+        let ctrl = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
+        bench_sequence(&mut group, &format!("Z={z}"), ctrl, &states, &reference);
     }
     group.finish();
 }
