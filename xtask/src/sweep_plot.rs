@@ -83,7 +83,6 @@ impl Figure for Lines<'_> {
         let second: Vec<f64> =
             if grid_2d(self.sweep) { distinct(self.rows.iter().map(|r| r.axes[1]).collect()) } else { vec![f64::NAN] };
         let mut controllers: Vec<&str> = self.rows.iter().map(|r| r.controller.as_str()).collect();
-        controllers.dedup();
         controllers.sort();
         controllers.dedup();
         let xr = padded(xs.iter().map(|&x| tx(x)));
