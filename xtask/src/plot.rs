@@ -67,7 +67,7 @@ pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
     save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
     let dual: Vec<&ControllerRun> =
-        runs.iter().filter(|r| crate::table::column(r, crate::table::MODE_COLUMN).is_some()).collect();
+        runs.iter().filter(|r| crate::table::column(r, cesmpc_mpc::diagnostic::MODE).is_some()).collect();
     if dual.is_empty() {
         return Ok(4);
     }
@@ -324,12 +324,12 @@ impl Figure for Mode<'_> {
         for (i, run) in self.runs.iter().enumerate() {
             let c = color(i + 4);
             let offset = 0.02 * i as f64;
-            let points = series(run, crate::table::MODE_COLUMN).into_iter().map(|(t, m)| (t, m + offset));
+            let points = series(run, cesmpc_mpc::diagnostic::MODE).into_iter().map(|(t, m)| (t, m + offset));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
         }
         legend(&mut chart)?;
         let values: Vec<Vec<(f64, f64)>> =
-            self.runs.iter().map(|r| series(r, "terminal_value [delta'P delta]")).collect();
+            self.runs.iter().map(|r| series(r, cesmpc_mpc::diagnostic::TERMINAL_VALUE)).collect();
         let max = values.iter().flatten().map(|p| p.1).filter(|v| v.is_finite()).fold(10.0, f64::max);
         let mut chart = ChartBuilder::on(&panels[1])
             .caption("terminal value δᵀPδ (terminal set: <= 1)", ("sans-serif", 22))

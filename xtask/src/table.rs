@@ -2,6 +2,7 @@
 
 use std::fmt::Write;
 
+use cesmpc_mpc::diagnostic;
 use cesmpc_scenario::{ControllerRun, Setup};
 
 /// A table with a header row, right-aligned cells and a rule under the header.
@@ -125,10 +126,6 @@ pub fn metrics_csv(runs: &[ControllerRun]) -> String {
     s
 }
 
-/// Column names of the dual-mode diagnostics (see `cesmpc_mpc`).
-pub const MODE_COLUMN: &str = "mode [0 mpc, 1 local law]";
-const RELAXATION_COLUMN: &str = "terminal_relaxation [-]";
-
 /// Index of a diagnostic column of a run, if the controller logs it.
 pub fn column(run: &ControllerRun, name: &str) -> Option<usize> {
     run.log.diagnostic_names.iter().position(|n| *n == name)
@@ -140,7 +137,7 @@ pub fn dual_mode_table(runs: &[ControllerRun]) -> Option<String> {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .filter_map(|r| {
-            let (mode, relax) = (column(r, MODE_COLUMN)?, column(r, RELAXATION_COLUMN)?);
+            let (mode, relax) = (column(r, diagnostic::MODE)?, column(r, diagnostic::TERMINAL_RELAXATION)?);
             let steps = r.log.rows.len();
             let modes: Vec<f64> = (0..steps).map(|k| r.log.diagnostics_of(k)[mode]).collect();
             let local = modes.iter().filter(|&&m| m > 0.5).count();

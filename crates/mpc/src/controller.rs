@@ -236,16 +236,36 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
     }
 }
 
-/// Names of the per-step diagnostics (the dual mode adds three).
+/// Names of the per-step diagnostics, for the consumers of the logs.
+pub mod diagnostic {
+    /// QP status code.
+    pub const QP_STATUS: &str = "qp_status [0 optimal, 1 iteration limit, 2 failed]";
+    /// QP iterations.
+    pub const QP_ITERATIONS: &str = "qp_iterations [-]";
+    /// Torques on a limit in the solution.
+    pub const ACTIVE_BOUNDS: &str = "active_bounds [-]";
+    /// Time of the QP build and solve (or of the local law).
+    pub const QP_TIME: &str = "qp_time [us]";
+    /// Norm of the synchronisation error ε.
+    pub const SYNC_ERROR: &str = "sync_error_norm [rad]";
+    /// Dual mode: 1 in the local law, 0 in the MPC.
+    pub const MODE: &str = "mode [0 mpc, 1 local law]";
+    /// Dual mode: δᵀPδ at the sample.
+    pub const TERMINAL_VALUE: &str = "terminal_value [delta'P delta]";
+    /// Dual mode: relaxation ξ of the terminal constraint.
+    pub const TERMINAL_RELAXATION: &str = "terminal_relaxation [-]";
+}
+
+/// The per-step diagnostics in log order (the dual mode adds the last three).
 const DIAGNOSTICS: [&str; 8] = [
-    "qp_status [0 optimal, 1 iteration limit, 2 failed]",
-    "qp_iterations [-]",
-    "active_bounds [-]",
-    "qp_time [us]",
-    "sync_error_norm [rad]",
-    "mode [0 mpc, 1 local law]",
-    "terminal_value [delta'P delta]",
-    "terminal_relaxation [-]",
+    diagnostic::QP_STATUS,
+    diagnostic::QP_ITERATIONS,
+    diagnostic::ACTIVE_BOUNDS,
+    diagnostic::QP_TIME,
+    diagnostic::SYNC_ERROR,
+    diagnostic::MODE,
+    diagnostic::TERMINAL_VALUE,
+    diagnostic::TERMINAL_RELAXATION,
 ];
 const SINGLE: usize = 5;
 

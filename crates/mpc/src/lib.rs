@@ -31,5 +31,5 @@ mod qp;
 pub use active_set::ActiveSet;
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use condense::{Condenser, Weights};
-pub use controller::{Backend, DualMode, MpcError, MpcSettings, PredictiveController};
+pub use controller::{Backend, DualMode, MpcError, MpcSettings, PredictiveController, diagnostic};
 pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, ScaledSolve};

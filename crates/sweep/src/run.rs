@@ -7,6 +7,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
+use cesmpc_mpc::diagnostic;
 use cesmpc_sim::Metrics;
 use rayon::prelude::*;
 
@@ -64,14 +65,14 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
         let mut r = prefix();
         r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
         r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
-        let column = |name: &str| run.log.diagnostic_names.iter().position(|n| n.starts_with(name));
+        let column = |name: &str| run.log.diagnostic_names.iter().position(|n| *n == name);
         let series = |c: Option<usize>| -> Vec<f64> {
             c.map(|c| (0..run.log.rows.len()).map(|k| run.log.diagnostics_of(k)[c]).collect()).unwrap_or_default()
         };
-        let status_col = series(column("qp_status"));
-        let iterations = series(column("qp_iterations"));
-        let mode = series(column("mode"));
-        let relax = series(column("terminal_relaxation"));
+        let status_col = series(column(diagnostic::QP_STATUS));
+        let iterations = series(column(diagnostic::QP_ITERATIONS));
+        let mode = series(column(diagnostic::MODE));
+        let relax = series(column(diagnostic::TERMINAL_RELAXATION));
         let failures = status_col.iter().filter(|&&s| s > 1.5).count();
         let max_iter = iterations.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
         let local = if mode.is_empty() {
