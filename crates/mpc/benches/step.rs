@@ -1,16 +1,18 @@
 //! Controller step and QP solve times (criterion). Not run in CI.
 //!
-//! * `step/<backend>`: one CES-MPC control step (QP build + solve, Z = 10,
-//!   n = 2) on the states of a closed-loop run of the default scenario
-//!   (paper's arm and circle, R = 1e-8), visited in order so that warm
-//!   starts are as in closed loop.
+//! * `step/<backend>`, `step-r0/<backend>`: one CES-MPC control step (QP
+//!   build + solve, Z = 10, n = 2) on the states of a closed-loop run of the
+//!   default scenario (paper's arm and circle, R = 1e-8 and the paper's
+//!   R = 0), visited in order so that warm starts are as in closed loop.
 //! * `qp/<file>/<backend>`: one cold-start solve of a shared instance,
 //!   cycling through the 1000 instances.
 
 use std::hint::black_box;
 
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
-use cesmpc_mpc::{ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, PredictiveController, ScaledSolve};
+use cesmpc_mpc::{
+    ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, PredictiveController, ScaledSolve,
+};
 use cesmpc_sim::{Controller, JointState, Reference, simulate};
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -20,18 +22,18 @@ use nalgebra::Vector2;
 mod common;
 use common::{T, arm, circle_reference, load_instances, paper_dual_mode, paper_settings};
 
-fn controller(backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
-    PredictiveController::new("ces-mpc", arm(), paper_settings(1.0, 1e-8, backend)).unwrap()
+fn controller(r: f64, backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
+    PredictiveController::new("ces-mpc", arm(), paper_settings(1.0, r, backend)).unwrap()
 }
 
 /// The states of a closed-loop run of the default scenario (2750 steps), in
 /// order, so that a benchmark sees the warm starts of closed loop.
-fn closed_loop_states(reference: &Reference<2, 2>) -> Vec<JointState<2>> {
+fn closed_loop_states(reference: &Reference<2, 2>, r: f64) -> Vec<JointState<2>> {
     let settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
     let mut plant =
         Plant::new(arm(), settings, reference.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-    let log = simulate(&mut plant, &mut controller(Backend::ActiveSet), reference, 2750);
+    let log = simulate(&mut plant, &mut controller(r, Backend::ActiveSet), reference, 2750);
     log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect()
 }
 
@@ -56,12 +58,19 @@ fn bench_sequence(
 
 fn bench_step(c: &mut Criterion) {
     let reference = circle_reference(2761);
-    let states = closed_loop_states(&reference);
-    let mut group = c.benchmark_group("step");
-    for (name, backend) in [("active-set", Backend::ActiveSet), ("clarabel", Backend::Clarabel)] {
-        bench_sequence(&mut group, name, controller(backend), &states, &reference);
+    for (group_name, r) in [("step", 1e-8), ("step-r0", 0.0)] {
+        let states = closed_loop_states(&reference, r);
+        let mut group = c.benchmark_group(group_name);
+        let backends = [
+            ("active-set", Backend::ActiveSet),
+            ("dual-active-set", Backend::DualActiveSet),
+            ("clarabel", Backend::Clarabel),
+        ];
+        for (name, backend) in backends {
+            bench_sequence(&mut group, name, controller(r, backend), &states, &reference);
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 fn bench_instances(c: &mut Criterion) {
@@ -79,8 +88,11 @@ fn bench_instances(c: &mut Criterion) {
             })
             .collect();
         let mut group = c.benchmark_group(format!("qp/{file}"));
-        let mut solvers: [(&str, Box<dyn BoxQpSolver>); 2] =
-            [("active-set", Box::new(ActiveSet::new(m, 10 * m))), ("clarabel", Box::new(ClarabelQp::new()))];
+        let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
+            ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
+            ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
+            ("clarabel", Box::new(ClarabelQp::new())),
+        ];
         for (name, solver) in solvers.iter_mut() {
             let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
             let mut work = base.clone();
@@ -103,7 +115,7 @@ fn bench_instances(c: &mut Criterion) {
 /// the terminal cone, solved by Clarabel).
 fn bench_dual(c: &mut Criterion) {
     let reference = circle_reference(2761);
-    let mut settings = controller(Backend::ActiveSet).settings().clone();
+    let mut settings = controller(1e-8, Backend::ActiveSet).settings().clone();
     settings.dual_mode = Some(paper_dual_mode());
     let mut group = c.benchmark_group("dual");
     for (name, error) in [("local-law", 0.005), ("mpc-cone", 0.15)] {
@@ -123,7 +135,7 @@ fn bench_dual(c: &mut Criterion) {
 /// closed-loop run (R = 1e-8, active set).
 fn bench_horizon(c: &mut Criterion) {
     let reference = circle_reference(2761 + 80);
-    let states = closed_loop_states(&reference);
+    let states = closed_loop_states(&reference, 1e-8);
     let mut group = c.benchmark_group("horizon");
     for z in [5usize, 10, 20, 40, 80] {
         let settings = cesmpc_mpc::MpcSettings {

@@ -9,6 +9,7 @@ use thiserror::Error;
 use crate::active_set::ActiveSet;
 use crate::clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 use crate::condense::{Condenser, Weights};
+use crate::dual_active_set::DualActiveSet;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
 /// Which QP solver a controller uses.
@@ -16,6 +17,8 @@ use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 pub enum Backend {
     /// The dense primal active-set method ([`ActiveSet`]): exact, allocation-free.
     ActiveSet,
+    /// The dense dual active-set method ([`DualActiveSet`]): exact, allocation-free.
+    DualActiveSet,
     /// Clarabel's interior-point method ([`ClarabelQp`]).
     Clarabel,
 }
@@ -203,6 +206,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let m = condenser.dim();
         let solver: Box<dyn BoxQpSolver + Send> = match settings.backend {
             Backend::ActiveSet => Box::new(ActiveSet::new(m, 10 * m.max(settings.max_iterations / 10))),
+            Backend::DualActiveSet => Box::new(DualActiveSet::new(m, 10 * m.max(settings.max_iterations / 10))),
             Backend::Clarabel => Box::new(ClarabelQp::new()),
         };
         let mut qp = BoxQp::zeros(m);

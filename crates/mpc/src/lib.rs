@@ -26,10 +26,13 @@ mod active_set;
 mod clarabel_backend;
 mod condense;
 mod controller;
+mod dual_active_set;
+mod factor;
 mod qp;
 
 pub use active_set::ActiveSet;
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use condense::{Condenser, Weights};
 pub use controller::{Backend, DualMode, MpcError, MpcSettings, PredictiveController, diagnostic};
+pub use dual_active_set::DualActiveSet;
 pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, ScaledSolve};

@@ -46,10 +46,9 @@ proptest! {
     #[test]
     fn torque_is_finite_and_within_limits(
         dq in (-1.0..1.0f64, -1.0..1.0f64), qd in (-20.0..20.0f64, -20.0..20.0f64), k in 0usize..1000,
-        clarabel in any::<bool>(),
+        backend in prop_oneof![Just(Backend::ActiveSet), Just(Backend::DualActiveSet), Just(Backend::Clarabel)],
     ) {
         let r = reference(1100);
-        let backend = if clarabel { Backend::Clarabel } else { Backend::ActiveSet };
         let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, 1e-8, backend)).unwrap();
         let q = r.at(k).joint.q + Vector2::new(dq.0, dq.1);
         let mut diag = [0.0; 5];
@@ -59,7 +58,7 @@ proptest! {
     }
 }
 
-/// In closed loop on the default scenario's first second, the two backends
+/// In closed loop on the default scenario's first second, the three backends
 /// trace the same path (to 1 µm; measured 0.05 µm). The applied torques
 /// differ by up to 4e-3 N m (measured): with R = 1e-8 the QP is badly
 /// conditioned and the solvers' answers differ along weak directions at the
@@ -80,16 +79,23 @@ fn backends_agree_in_closed_loop() {
         let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, 1e-8, backend)).unwrap();
         simulate(&mut plant, &mut c, &r, 500)
     };
-    let (a, b) = (run(Backend::ActiveSet), run(Backend::Clarabel));
+    let a = run(Backend::ActiveSet);
     assert_eq!(a.outcome, Outcome::Completed);
-    assert_eq!(b.outcome, Outcome::Completed);
-    let mut worst_tau: f64 = 0.0;
-    let mut worst_p: f64 = 0.0;
-    for (x, y) in a.rows.iter().zip(&b.rows) {
-        worst_tau = worst_tau.max((x.tau - y.tau).abs().max());
-        worst_p = worst_p.max((x.position - y.position).norm());
+    for backend in [Backend::DualActiveSet, Backend::Clarabel] {
+        let b = run(backend);
+        assert_eq!(b.outcome, Outcome::Completed);
+        let mut worst_tau: f64 = 0.0;
+        let mut worst_p: f64 = 0.0;
+        for (x, y) in a.rows.iter().zip(&b.rows) {
+            worst_tau = worst_tau.max((x.tau - y.tau).abs().max());
+            worst_p = worst_p.max((x.position - y.position).norm());
+        }
+        assert!(worst_tau < 1e-2 && worst_p < 1e-6, "{backend:?}: torque {worst_tau} N m, position {worst_p} m");
+        let statuses: Vec<f64> = (0..b.rows.len()).map(|k| b.diagnostics_of(k)[0]).collect();
+        if backend == Backend::DualActiveSet {
+            assert!(statuses.iter().all(|&s| s.abs() < 0.5), "dual active set always optimal");
+        }
     }
-    assert!(worst_tau < 1e-2 && worst_p < 1e-6, "torque {worst_tau} N m, position {worst_p} m");
     let statuses: Vec<f64> = (0..a.rows.len()).map(|k| a.diagnostics_of(k)[0]).collect();
     assert!(statuses.iter().all(|&s| s.abs() < 0.5), "active-set always optimal");
 }

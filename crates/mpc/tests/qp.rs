@@ -1,7 +1,7 @@
-//! The two QP backends against each other, against the KKT conditions, and
-//! against the shared reference instances.
+//! The three QP backends against each other, against the KKT conditions,
+//! and against the shared reference instances.
 
-use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, QpStatus, ScaledSolve};
+use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpStatus, ScaledSolve};
 use proptest::prelude::*;
 
 mod common;
@@ -37,36 +37,95 @@ proptest! {
     #[test]
     fn backends_agree_and_satisfy_kkt(m in 2usize..25, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
-        let (xa, sa) = solve(&qp, &mut ActiveSet::new(m, 10 * m));
         let (xc, sc) = solve(&qp, &mut ClarabelQp::new());
-        prop_assert_eq!(sa, QpStatus::Optimal);
         prop_assert_eq!(sc, QpStatus::Optimal);
+        let oc = qp.objective(&xc);
         let scale = 1.0 + (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
-        prop_assert!(qp.kkt_residual(&xa, 1e-12) <= 1e-9 * scale, "active-set KKT {}", qp.kkt_residual(&xa, 1e-12));
-        let (oa, oc) = (qp.objective(&xa), qp.objective(&xc));
-        prop_assert!(oa <= oc + 1e-9 * oc.abs().max(1.0), "active set {oa} worse than clarabel {oc}");
-        prop_assert!((oa - oc).abs() <= 1e-8 * oa.abs().max(1.0), "objectives {oa} vs {oc}");
-        for i in 0..m {
-            prop_assert!(xa[i] >= qp.lower[i] && xa[i] <= qp.upper[i]);
-            prop_assert!(xc[i] >= qp.lower[i] && xc[i] <= qp.upper[i]);
+        let exact: [Box<dyn BoxQpSolver>; 2] = [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m))];
+        for mut solver in exact {
+            let (xa, sa) = solve(&qp, solver.as_mut());
+            let name = solver.name();
+            prop_assert_eq!(sa, QpStatus::Optimal, "{}", name);
+            let kkt = qp.kkt_residual(&xa, 1e-12);
+            prop_assert!(kkt <= 1e-9 * scale, "{name} KKT {kkt}");
+            let oa = qp.objective(&xa);
+            prop_assert!(oa <= oc + 1e-9 * oc.abs().max(1.0), "{name} {oa} worse than clarabel {oc}");
+            prop_assert!((oa - oc).abs() <= 1e-8 * oa.abs().max(1.0), "{name} objectives {oa} vs {oc}");
+            prop_assert!((0..m).all(|i| xa[i] >= qp.lower[i] && xa[i] <= qp.upper[i]), "{name} out of bounds");
+        }
+        prop_assert!((0..m).all(|i| xc[i] >= qp.lower[i] && xc[i] <= qp.upper[i]), "clarabel out of bounds");
+    }
+}
+
+/// A warm start anywhere (inside, outside, on the wrong bounds, on a
+/// proposed working set with wrong-signed multipliers) reaches the same
+/// minimiser, for both exact backends.
+#[test]
+fn exact_backends_do_not_depend_on_the_warm_start() {
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 37 % 17) as f64 / 8.5) - 1.0).collect();
+    let qp = random_qp(20, &seed);
+    let (reference, _) = solve(&qp, &mut ActiveSet::new(20, 200));
+    let alternating: Vec<f64> = (0..20).map(|i| if i % 2 == 0 { 100.0 } else { -100.0 }).collect();
+    for make in [
+        || Box::new(ActiveSet::new(20, 200)) as Box<dyn BoxQpSolver>,
+        || Box::new(DualActiveSet::new(20, 200)) as Box<dyn BoxQpSolver>,
+    ] {
+        for start in [
+            vec![-100.0; 20],
+            vec![-1.0; 20],
+            vec![0.0; 20],
+            vec![0.5; 20],
+            vec![100.0; 20],
+            vec![f64::NAN; 20],
+            alternating.clone(),
+            reference.clone(),
+        ] {
+            let mut solver = make();
+            let mut x = start.clone();
+            let info = solver.solve(&qp, &mut x);
+            assert_eq!(info.status, QpStatus::Optimal, "{}", solver.name());
+            let d = x.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(d < 1e-9, "{} start {:?}: {d}", solver.name(), &start[..2]);
         }
     }
 }
 
-/// A warm start anywhere (inside, outside, on the wrong bounds) reaches the
-/// same minimiser.
+/// The dual method on unbounded and one-sided boxes, and its refusal of an
+/// indefinite Hessian (a fallback within the bounds, status `Failed`).
 #[test]
-fn active_set_result_does_not_depend_on_the_warm_start() {
-    let seed: Vec<f64> = (0..31).map(|i| ((i * 37 % 17) as f64 / 8.5) - 1.0).collect();
-    let qp = random_qp(20, &seed);
-    let (reference, _) = solve(&qp, &mut ActiveSet::new(20, 200));
-    for start in [-100.0, -1.0, 0.0, 0.5, 100.0, f64::NAN] {
-        let mut x = vec![start; 20];
-        let info = ActiveSet::new(20, 200).solve(&qp, &mut x);
-        assert_eq!(info.status, QpStatus::Optimal);
-        let d = x.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(d < 1e-9, "start {start}: {d}");
+fn dual_active_set_handles_infinite_bounds_and_refuses_indefinite_hessians() {
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 13 % 23) as f64 / 11.5) - 1.0).collect();
+    let mut qp = random_qp(8, &seed);
+    for i in 0..8 {
+        if i % 2 == 0 {
+            qp.lower[i] = f64::NEG_INFINITY;
+        } else {
+            qp.upper[i] = f64::INFINITY;
+        }
     }
+    let (xp, _) = solve(&qp, &mut ActiveSet::new(8, 80));
+    let (xd, sd) = solve(&qp, &mut DualActiveSet::new(8, 80));
+    assert_eq!(sd, QpStatus::Optimal);
+    let d = xp.iter().zip(&xd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-9, "{d}");
+    qp.h[(3, 3)] = -1.0;
+    let mut x = vec![0.0; 8];
+    let info = DualActiveSet::new(8, 80).solve(&qp, &mut x);
+    assert_eq!(info.status, QpStatus::Failed);
+    assert!((0..8).all(|i| x[i] >= qp.lower[i] && x[i] <= qp.upper[i]));
+}
+
+/// An iteration cap that is too small ends with `MaxIterations` and a point
+/// within the bounds.
+#[test]
+fn dual_active_set_reports_the_iteration_cap() {
+    let (mut qp, instances) = load_instances("z10-r1e-8.json");
+    for i in 0..qp.dim() {
+        qp.f[i] = instances[0].f[i];
+    }
+    let (x, status) = solve(&qp, &mut DualActiveSet::new(qp.dim(), 3));
+    assert_eq!(status, QpStatus::MaxIterations);
+    assert!((0..qp.dim()).all(|i| x[i] >= qp.lower[i] && x[i] <= qp.upper[i]));
 }
 
 #[test]
@@ -83,39 +142,38 @@ fn clarabel_updated_in_place_equals_a_fresh_solver() {
     assert!(d < 1e-7, "{d}");
 }
 
-/// On the 2 x 1000 shared instances both backends reach the reference
+/// On the 2 x 1000 shared instances all backends reach the reference
 /// objective within 1e-8 relative, never violate a bound, and give the same
 /// first move as the reference minimiser (measured worst: objective 5e-12
-/// active-set, 1e-10 Clarabel; first move 7e-7 and 8e-6 N m).
+/// primal and dual active set, 1e-10 Clarabel; first move 7e-7, 7e-7 and
+/// 8e-6 N m).
 fn check_instances(name: &str, first_move_tol: f64) {
     let (mut qp, instances) = load_instances(name);
     let m = qp.dim();
-    let mut active = ActiveSet::new(m, 10 * m);
-    let mut clarabel = ClarabelQp::new();
-    let mut worst = [0.0f64; 4];
+    let mut solvers: [Box<dyn BoxQpSolver>; 3] =
+        [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m)), Box::new(ClarabelQp::new())];
+    let mut gap = [0.0f64; 3];
+    let mut first_move = [0.0f64; 3];
     for inst in &instances {
         for i in 0..m {
             qp.f[i] = inst.f[i];
         }
         let reference = qp.objective(&inst.x);
-        for (b, solver) in [&mut active as &mut dyn BoxQpSolver, &mut clarabel].into_iter().enumerate() {
-            let (x, status) = solve(&qp, solver);
+        for (b, solver) in solvers.iter_mut().enumerate() {
+            let (x, status) = solve(&qp, solver.as_mut());
             assert_eq!(status, QpStatus::Optimal, "{name} {}", solver.name());
-            let gap = (qp.objective(&x) - reference) / reference.abs().max(1e-300);
-            worst[b] = worst[b].max(gap.abs());
+            let g = (qp.objective(&x) - reference) / reference.abs().max(1e-300);
+            gap[b] = gap[b].max(g.abs());
             let first = (0..2).map(|i| (x[i] - inst.x[i]).abs()).fold(0.0, f64::max);
-            worst[2 + b] = worst[2 + b].max(first);
+            first_move[b] = first_move[b].max(first);
             for (i, xi) in x.iter().enumerate() {
                 assert!(*xi >= qp.lower[i] - 1e-9 && *xi <= qp.upper[i] + 1e-9);
             }
         }
     }
-    eprintln!(
-        "{name}: objective gap active-set {:e}, clarabel {:e}; first move active-set {:e}, clarabel {:e}",
-        worst[0], worst[1], worst[2], worst[3]
-    );
-    assert!(worst[0] <= 1e-8 && worst[1] <= 1e-8, "objective gaps {worst:?}");
-    assert!(worst[2] <= first_move_tol && worst[3] <= first_move_tol, "first moves {worst:?}");
+    eprintln!("{name}: objective gap (active-set, dual-active-set, clarabel) {gap:?}; first move {first_move:?}");
+    assert!(gap.iter().all(|&g| g <= 1e-8), "objective gaps {gap:?}");
+    assert!(first_move.iter().all(|&f| f <= first_move_tol), "first moves {first_move:?}");
 }
 
 #[test]

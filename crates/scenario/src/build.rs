@@ -252,6 +252,7 @@ impl Setup {
                 damping,
                 backend: match backend {
                     BackendSpec::ActiveSet => Backend::ActiveSet,
+                    BackendSpec::DualActiveSet => Backend::DualActiveSet,
                     BackendSpec::Clarabel => Backend::Clarabel,
                 },
                 max_iterations: 10 * 2 * horizon,

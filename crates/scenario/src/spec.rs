@@ -437,6 +437,8 @@ pub enum BackendSpec {
     /// The dense primal active-set method.
     #[default]
     ActiveSet,
+    /// The dense dual active-set method.
+    DualActiveSet,
     /// Clarabel's interior-point method.
     Clarabel,
 }

@@ -1,0 +1,159 @@
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
+use faer::{MatMut, MatRef, Par};
+
+/// Cholesky factor `L Lᵀ = A[I, I]` of a principal submatrix of a symmetric
+/// positive definite `A`, kept up to date as indices join and leave `I`:
+/// a join is an appended row (forward substitution), a leave is a row and
+/// column deletion followed by a rank-one update of the trailing block; both
+/// O(k²) instead of the O(k³) refactorisation. The active-set solvers keep
+/// `H_FF` (primal) or `H⁻¹_WW` (dual) this way. Allocation-free after
+/// construction.
+pub(crate) struct SubmatrixFactor {
+    m: usize,
+    /// The indices `I`, in the order of the factor.
+    index: Vec<usize>,
+    /// Lower-triangular factor, column-major with stride `m`.
+    l: Vec<f64>,
+    v: Vec<f64>,
+    stack: MemBuffer,
+}
+
+#[allow(clippy::needless_range_loop, reason = "triangular loops index the factor and the vector alike")]
+impl SubmatrixFactor {
+    /// An empty factor for submatrices of an `m x m` matrix.
+    pub(crate) fn new(m: usize) -> Self {
+        Self {
+            m,
+            index: Vec::with_capacity(m),
+            l: vec![0.0; m * m],
+            v: vec![0.0; m],
+            stack: MemBuffer::new(cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default())),
+        }
+    }
+
+    /// The indices `I`, in factor order.
+    pub(crate) fn indices(&self) -> &[usize] {
+        &self.index
+    }
+
+    fn at(&self, r: usize, c: usize) -> f64 {
+        self.l[c * self.m + r]
+    }
+
+    fn set(&mut self, r: usize, c: usize, value: f64) {
+        self.l[c * self.m + r] = value;
+    }
+
+    /// Sets `I` to `indices` and factorises `A[I, I]` from scratch; `false`
+    /// if it is not positive definite.
+    pub(crate) fn factorise(&mut self, a: MatRef<'_, f64>, indices: impl IntoIterator<Item = usize>) -> bool {
+        self.index.clear();
+        self.index.extend(indices);
+        self.refactorise(a)
+    }
+
+    /// Factorises `A[I, I]` from scratch for the current `I`.
+    pub(crate) fn refactorise(&mut self, a: MatRef<'_, f64>) -> bool {
+        let k = self.index.len();
+        for c in 0..k {
+            for r in c..k {
+                let value = a[(self.index[r], self.index[c])];
+                self.set(r, c, value);
+            }
+        }
+        if k == 0 {
+            return true;
+        }
+        let view = MatMut::from_column_major_slice_with_stride_mut(&mut self.l[..(k - 1) * self.m + k], k, k, self.m);
+        cholesky_in_place(
+            view,
+            LltRegularization::default(),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
+        )
+        .is_ok()
+    }
+
+    /// Solves `A[I, I] y = b` in place (`b` has length `|I|`).
+    pub(crate) fn solve_in_place(&self, b: &mut [f64]) {
+        let k = self.index.len();
+        for a in 0..k {
+            let mut s = b[a];
+            for c in 0..a {
+                s -= self.at(a, c) * b[c];
+            }
+            b[a] = s / self.at(a, a);
+        }
+        for a in (0..k).rev() {
+            let mut s = b[a];
+            for r in (a + 1)..k {
+                s -= self.at(r, a) * b[r];
+            }
+            b[a] = s / self.at(a, a);
+        }
+    }
+
+    /// Removes position `p` from `I` and the factor.
+    pub(crate) fn remove(&mut self, p: usize) {
+        let k = self.index.len();
+        let tail = k - p - 1;
+        for j in 0..tail {
+            self.v[j] = self.at(p + 1 + j, p);
+        }
+        // Shift: rows below p up by one in columns < p; the trailing block up
+        // and left by one.
+        for c in 0..p {
+            for r in p..(k - 1) {
+                let value = self.at(r + 1, c);
+                self.set(r, c, value);
+            }
+        }
+        for c in p..(k - 1) {
+            for r in c..(k - 1) {
+                let value = self.at(r + 1, c + 1);
+                self.set(r, c, value);
+            }
+        }
+        // Rank-one update L33 L33ᵀ + v vᵀ of the trailing block at (p, p).
+        for j in 0..tail {
+            let d = self.at(p + j, p + j);
+            let r = d.hypot(self.v[j]);
+            let (c, s) = (r / d, self.v[j] / d);
+            self.set(p + j, p + j, r);
+            for i in (j + 1)..tail {
+                let lij = (self.at(p + i, p + j) + s * self.v[i]) / c;
+                self.v[i] = c * self.v[i] - s * lij;
+                self.set(p + i, p + j, lij);
+            }
+        }
+        self.index.remove(p);
+    }
+
+    /// Appends index `i` to `I` and the factor; `false` when the new pivot
+    /// is not safely positive (`i` is appended to `I` all the same, so the
+    /// caller can [`SubmatrixFactor::refactorise`]).
+    pub(crate) fn append(&mut self, a: MatRef<'_, f64>, i: usize) -> bool {
+        let k = self.index.len();
+        for r in 0..k {
+            let mut s = a[(self.index[r], i)];
+            for c in 0..r {
+                s -= self.at(r, c) * self.v[c];
+            }
+            self.v[r] = s / self.at(r, r);
+        }
+        let aii = a[(i, i)];
+        let d2 = aii - (0..k).map(|r| self.v[r] * self.v[r]).sum::<f64>();
+        self.index.push(i);
+        if d2.is_nan() || d2 <= 1e-12 * aii.abs() {
+            return false;
+        }
+        for c in 0..k {
+            let value = self.v[c];
+            self.set(k, c, value);
+        }
+        self.set(k, k, d2.sqrt());
+        true
+    }
+}

@@ -1,0 +1,57 @@
+//! Every controller of the default scenario, and the whole scenario
+//! (criterion). Not run in CI.
+//!
+//! * `controller-step/<name>`: one control step of each controller of
+//!   `scenarios/paper-circle.toml` (CTC, both MPC-[33] readings, MPC and
+//!   CES-MPC single and dual mode, R = 0 and 1e-8), on the states of that
+//!   controller's own closed-loop run, visited in order so that warm starts
+//!   are as in closed loop.
+//! * `scenario/paper-circle`: the whole default scenario as `cargo xtask run`
+//!   computes it (parse, build with the terminal-set SDP, simulate every
+//!   controller, metrics), without writing CSV logs and figures.
+
+use std::hint::black_box;
+
+use cesmpc_scenario::Scenario;
+use cesmpc_sim::JointState;
+use criterion::{Criterion, criterion_group, criterion_main};
+
+const DEFAULT: &str = include_str!("../../../scenarios/paper-circle.toml");
+
+fn default_scenario() -> Scenario {
+    Scenario::from_toml(DEFAULT, "paper-circle.toml").expect("the default scenario is valid")
+}
+
+fn bench_controller_steps(c: &mut Criterion) {
+    let setup = default_scenario().build().unwrap();
+    let mut group = c.benchmark_group("controller-step");
+    for mut controller in setup.controllers().unwrap() {
+        let run = setup.run(controller.as_mut()).unwrap();
+        let states: Vec<JointState<2>> = run.log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect();
+        let mut diag = vec![0.0; controller.diagnostic_names().len()];
+        let mut k = 0;
+        group.bench_function(&run.name, |b| {
+            b.iter(|| {
+                let tau = controller.step(k, &states[k], &setup.reference, &mut diag).unwrap();
+                k = (k + 1) % states.len();
+                black_box(tau)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn bench_scenario(c: &mut Criterion) {
+    let mut group = c.benchmark_group("scenario");
+    group.sample_size(10);
+    group.bench_function("paper-circle", |b| {
+        b.iter(|| {
+            let setup = default_scenario().build().unwrap();
+            black_box(setup.run_all().unwrap())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_controller_steps, bench_scenario);
+criterion_main!(benches);
