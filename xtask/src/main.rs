@@ -7,7 +7,13 @@
 //!   runs a parameter sweep in parallel into `results.csv` and `sweep.json`,
 //!   with figures.
 //! * `cargo xtask merge DIR... [--out DIR]`: merges shard outputs.
+//! * `cargo xtask bench-report [--quick] [--from DIR]`: runs the criterion
+//!   benchmarks and writes the tables of `docs/performance.md` and the figure
+//!   of step time against the horizon.
 
+mod bench_plot;
+mod bench_report;
+mod bench_tables;
 mod plot;
 mod run;
 mod sweep;
@@ -63,6 +69,22 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run the criterion benchmarks and write the tables of docs/performance.md and
+    /// docs/img/step_vs_horizon.svg/png (takes about 10 minutes; --quick about 3).
+    BenchReport {
+        /// Shorter measurements (noisier).
+        #[arg(long)]
+        quick: bool,
+        /// Report the criterion results already in this folder (e.g. target/criterion) instead of running.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Markdown file to update between its bench-report markers.
+        #[arg(long, default_value = "docs/performance.md")]
+        doc: PathBuf,
+        /// Folder of the figure.
+        #[arg(long, default_value = "docs/img")]
+        img: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -73,6 +95,9 @@ fn main() -> ExitCode {
             sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
         }
         Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
+        Command::BenchReport { quick, from, doc, img } => {
+            bench_report::bench_report(&bench_report::Options { quick, from: from.as_deref(), doc: &doc, img: &img })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,7 +10,7 @@ use cesmpc_scenario::{ControllerRun, Scenario, Setup};
 use crate::{plot, table};
 
 /// The built-in default scenario (the same text as `scenarios/paper-circle.toml`).
-const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-circle.toml");
+pub(crate) const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-circle.toml");
 
 /// Resolves the scenario argument: a file, or a name in `scenarios/`.
 fn load(arg: Option<&Path>) -> Result<Scenario> {

@@ -29,7 +29,7 @@ pub fn parse_shard(arg: Option<&str>) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn utc(t: SystemTime) -> String {
+pub(crate) fn utc(t: SystemTime) -> String {
     let secs = t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let (days, rem) = (secs / 86_400, secs % 86_400);
     // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).

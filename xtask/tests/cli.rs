@@ -162,3 +162,85 @@ fn sweep_command_runs_resumes_and_shards() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("missing"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Writes one synthetic criterion result (median `ns`) under `dir`.
+fn criterion_result(dir: &Path, group: &str, function: &str, ns: f64) {
+    let d = dir.join(group.replace('/', "_")).join(function).join("new");
+    std::fs::create_dir_all(&d).unwrap();
+    let full = format!("{group}/{function}");
+    std::fs::write(
+        d.join("benchmark.json"),
+        format!(r#"{{"group_id":"{group}","function_id":"{function}","full_id":"{full}"}}"#),
+    )
+    .unwrap();
+    let ci = format!(r#"{{"lower_bound":{},"upper_bound":{}}}"#, 0.9 * ns, 1.1 * ns);
+    std::fs::write(
+        d.join("estimates.json"),
+        format!(r#"{{"median":{{"point_estimate":{ns},"confidence_interval":{ci}}}}}"#),
+    )
+    .unwrap();
+}
+
+#[test]
+fn bench_report_writes_tables_between_the_markers_and_the_figure() {
+    let dir = temp_dir("bench-report");
+    let criterion = dir.join("criterion");
+    criterion_result(&criterion, "step", "active-set", 4200.0);
+    criterion_result(&criterion, "step", "clarabel", 300_000.0);
+    criterion_result(&criterion, "qp/z10-r1e-6", "dual-active-set", 7000.0);
+    criterion_result(&criterion, "dual", "local-law", 340.0);
+    criterion_result(&criterion, "scenario", "paper-circle", 4.0e8);
+    for (z, ns) in [(5, 1000.0), (10, 3000.0), (20, 9000.0), (40, 27000.0)] {
+        criterion_result(&criterion, "horizon", &format!("Z={z}"), ns);
+    }
+    let doc = dir.join("performance.md");
+    std::fs::write(
+        &doc,
+        "# Performance\n\nhand-written text\n\n<!-- bench-report:begin -->\nold\n<!-- bench-report:end -->\n\ntail\n",
+    )
+    .unwrap();
+    let img = dir.join("img");
+    let args = [
+        "bench-report",
+        "--from",
+        criterion.to_str().unwrap(),
+        "--doc",
+        doc.to_str().unwrap(),
+        "--img",
+        img.to_str().unwrap(),
+    ];
+    let o = xtask(&args, &workspace());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&doc).unwrap();
+    assert!(
+        text.starts_with("# Performance\n\nhand-written text\n")
+            && text.ends_with("<!-- bench-report:end -->\n\ntail\n"),
+        "{text}"
+    );
+    assert!(!text.contains("\nold\n"), "the old section is replaced");
+    for needle in [
+        "| active-set | 4.20 | 3.78 .. 4.62 | 71.4 |",
+        "median <= 5 µs | 4.20 µs (active-set) | met |",
+        "faster than the C dual active-set solver (6 µs) | 7.00 µs (dual-active-set) | **not met** |",
+        "| 0.340 µs | met |",
+        "t ~ Z^1.58",
+        "| 400 ms | met |",
+        "| ces-mpc-single | dual-active-set |",
+    ] {
+        assert!(text.contains(needle), "missing {needle} in\n{text}");
+    }
+    for ext in ["svg", "png"] {
+        assert!(img.join(format!("step_vs_horizon.{ext}")).is_file());
+    }
+    // No results: a one-line error, no change to the file.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = xtask(&["bench-report", "--from", empty.to_str().unwrap(), "--doc", doc.to_str().unwrap()], &workspace());
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no criterion results"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(std::fs::read_to_string(&doc).unwrap(), text);
+}

@@ -39,6 +39,8 @@ pub struct DualActiveSet {
     x_star: Vec<f64>,
     /// `ν_W`, in factor order.
     nu: Vec<f64>,
+    /// `L⁻¹ S_Wp` (the factor row of a joining bound), in factor order.
+    v: Vec<f64>,
     /// `S_WW⁻¹ S_Wp`, in factor order.
     r: Vec<f64>,
     /// Primal direction `S_{:,p} - S_{:,W} r`.
@@ -68,6 +70,7 @@ impl DualActiveSet {
             in_set: vec![false; m],
             x_star: vec![0.0; m],
             nu: vec![0.0; m],
+            v: vec![0.0; m],
             r: vec![0.0; m],
             z: vec![0.0; m],
             max_iterations,
@@ -261,12 +264,18 @@ impl BoxQpSolver for DualActiveSet {
                     return QpInfo { status: QpStatus::MaxIterations, iterations };
                 }
                 iterations += 1;
-                // r = S_WW⁻¹ S_Wp, z = S_{:,p} - S_{:,W} r, θ = z_p > 0.
+                // v = L⁻¹ S_Wp (the factor row p would get), r = L⁻ᵀ v =
+                // S_WW⁻¹ S_Wp, θ = S_pp - |v|² > 0 (Schur complement),
+                // z = S_{:,p} - S_{:,W} r.
                 let k = self.factor.indices().len();
                 for (a, &j) in self.factor.indices().iter().enumerate() {
-                    self.r[a] = self.s[p * m + j];
+                    self.v[a] = self.s[p * m + j];
                 }
-                self.factor.solve_in_place(&mut self.r[..k]);
+                self.factor.forward_in_place(&mut self.v[..k]);
+                let s_pp = self.s[p * m + p];
+                let theta = s_pp - self.v[..k].iter().map(|x| x * x).sum::<f64>();
+                self.r[..k].copy_from_slice(&self.v[..k]);
+                self.factor.backward_in_place(&mut self.r[..k]);
                 self.z.copy_from_slice(&self.s[p * m..p * m + m]);
                 for (a, &j) in self.factor.indices().iter().enumerate() {
                     let ra = self.r[a];
@@ -274,7 +283,6 @@ impl BoxQpSolver for DualActiveSet {
                         *zi -= sij * ra;
                     }
                 }
-                let theta = self.z[p];
                 if theta.is_nan() || theta <= 0.0 {
                     fallback(x);
                     return QpInfo { status: QpStatus::Failed, iterations };
@@ -307,7 +315,7 @@ impl BoxQpSolver for DualActiveSet {
                         self.in_set[p] = true;
                         self.at_upper[p] = upper;
                         let s = MatRef::from_column_major_slice(&self.s, m, m);
-                        if !self.factor.append(s, p) && !self.factor.refactorise(s) {
+                        if !self.factor.append_row(p, &self.v[..k], theta, s_pp) && !self.factor.refactorise(s) {
                             fallback(x);
                             return QpInfo { status: QpStatus::Failed, iterations };
                         }

@@ -78,6 +78,12 @@ impl SubmatrixFactor {
 
     /// Solves `A[I, I] y = b` in place (`b` has length `|I|`).
     pub(crate) fn solve_in_place(&self, b: &mut [f64]) {
+        self.forward_in_place(b);
+        self.backward_in_place(b);
+    }
+
+    /// Solves `L y = b` in place.
+    pub(crate) fn forward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for a in 0..k {
             let mut s = b[a];
@@ -86,11 +92,14 @@ impl SubmatrixFactor {
             }
             b[a] = s / self.at(a, a);
         }
+    }
+
+    /// Solves `Lᵀ y = b` in place; each step is a contiguous column of `L`.
+    pub(crate) fn backward_in_place(&self, b: &mut [f64]) {
+        let k = self.index.len();
         for a in (0..k).rev() {
-            let mut s = b[a];
-            for r in (a + 1)..k {
-                s -= self.at(r, a) * b[r];
-            }
+            let column = &self.l[a * self.m + a + 1..a * self.m + k];
+            let s = b[a] - column.iter().zip(&b[a + 1..k]).map(|(l, y)| l * y).sum::<f64>();
             b[a] = s / self.at(a, a);
         }
     }
@@ -137,20 +146,27 @@ impl SubmatrixFactor {
     pub(crate) fn append(&mut self, a: MatRef<'_, f64>, i: usize) -> bool {
         let k = self.index.len();
         for r in 0..k {
-            let mut s = a[(self.index[r], i)];
-            for c in 0..r {
-                s -= self.at(r, c) * self.v[c];
-            }
-            self.v[r] = s / self.at(r, r);
+            self.v[r] = a[(self.index[r], i)];
         }
+        let mut v = std::mem::take(&mut self.v);
+        self.forward_in_place(&mut v[..k]);
         let aii = a[(i, i)];
-        let d2 = aii - (0..k).map(|r| self.v[r] * self.v[r]).sum::<f64>();
+        let d2 = aii - v[..k].iter().map(|x| x * x).sum::<f64>();
+        let ok = self.append_row(i, &v[..k], d2, aii);
+        self.v = v;
+        ok
+    }
+
+    /// Appends index `i` with its new factor row `v = L⁻¹ A[I, i]` and
+    /// squared pivot `d2 = A_ii - |v|²` (the Schur complement), computed by
+    /// the caller; `false` as in [`SubmatrixFactor::append`].
+    pub(crate) fn append_row(&mut self, i: usize, v: &[f64], d2: f64, aii: f64) -> bool {
+        let k = self.index.len();
         self.index.push(i);
         if d2.is_nan() || d2 <= 1e-12 * aii.abs() {
             return false;
         }
-        for c in 0..k {
-            let value = self.v[c];
+        for (c, &value) in v.iter().enumerate() {
             self.set(k, c, value);
         }
         self.set(k, k, d2.sqrt());

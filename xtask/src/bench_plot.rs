@@ -1,0 +1,79 @@
+//! The figure of `cargo xtask bench-report`: control-step time against the
+//! horizon, log-log, with the fitted power law.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::bench_report::Estimate;
+use crate::bench_tables::growth_fit;
+use crate::plot::{DrawResult, Figure, color, legend_entry};
+
+/// Median step time (µs, with its 95 % interval) against the horizon Z.
+pub(crate) struct StepVsHorizon<'a> {
+    pub points: &'a [(f64, Estimate)],
+}
+
+impl Figure for StepVsHorizon<'_> {
+    fn name(&self) -> &str {
+        "step_vs_horizon"
+    }
+    fn size(&self) -> (u32, u32) {
+        (900, 650)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let us = |ns: f64| ns / 1e3;
+        let (z_lo, z_hi) = (self.points[0].0, self.points[self.points.len() - 1].0);
+        let t_lo = self.points.iter().map(|p| us(p.1.low)).fold(f64::INFINITY, f64::min);
+        let t_hi = self.points.iter().map(|p| us(p.1.high)).fold(0.0, f64::max);
+        let mut chart = ChartBuilder::on(root)
+            .caption("CES-MPC control step against the horizon (n = 2, R = 1e-8)", ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(
+                (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(self.points.iter().map(|p| p.0).collect()),
+                (t_lo * 0.7..t_hi * 1.4).log_scale(),
+            )?;
+        chart
+            .configure_mesh()
+            .x_desc("horizon Z")
+            .y_desc("median step time [µs]")
+            .x_label_formatter(&|z| format!("{z:.0}"))
+            .y_label_formatter(&|t| format!("{t}"))
+            .draw()?;
+        let col = color(0);
+        chart
+            .draw_series(LineSeries::new(self.points.iter().map(|(z, e)| (*z, us(e.median))), col.stroke_width(2)))?
+            .label("median (criterion), bars: 95 % CI")
+            .legend(legend_entry(col));
+        chart.draw_series(self.points.iter().map(|(z, e)| Circle::new((*z, us(e.median)), 4, col.filled())))?;
+        chart.draw_series(
+            self.points
+                .iter()
+                .map(|(z, e)| PathElement::new(vec![(*z, us(e.low)), (*z, us(e.high))], col.stroke_width(2))),
+        )?;
+        let (a, p) = growth_fit(self.points);
+        let fit = |z: f64| us((a + p * z.ln()).exp());
+        let (z0, e0) = self.points[0];
+        let grey = color(8);
+        chart
+            .draw_series(LineSeries::new([z_lo, z_hi].map(|z| (z, fit(z))), grey.stroke_width(1)))?
+            .label(format!("least-squares power law, Z^{p:.2}"))
+            .legend(legend_entry(grey));
+        let red = color(1);
+        chart
+            .draw_series(LineSeries::new(
+                [z_lo, z_hi].map(|z| (z, us(e0.median) * (z / z0).powi(2))),
+                red.stroke_width(1),
+            ))?
+            .label("Z^2 through the first point")
+            .legend(legend_entry(red));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+    }
+}

@@ -1,0 +1,352 @@
+//! The Markdown that `cargo xtask bench-report` writes: machine, targets and
+//! one table per benchmark group.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+use std::time::SystemTime;
+
+use crate::bench_report::{Estimate, commands};
+
+/// Closed-loop step-time percentiles of one controller with one backend, µs.
+pub(crate) struct ClosedLoop {
+    pub controller: String,
+    pub backend: &'static str,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// What the numbers were measured on.
+pub(crate) struct Machine {
+    cpu: String,
+    cores: usize,
+    memory_gib: f64,
+    os: String,
+    rustc: String,
+    commit: String,
+    date: String,
+}
+
+fn first_line(command: &mut Command) -> Option<String> {
+    let out = command.output().ok().filter(|o| o.status.success())?;
+    Some(String::from_utf8_lossy(&out.stdout).lines().next().unwrap_or("").trim().to_owned())
+}
+
+fn proc_field(file: &str, key: &str) -> Option<String> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    Some(line.split_once([':', '='])?.1.trim().trim_matches('"').to_owned())
+}
+
+impl Machine {
+    pub(crate) fn detect(root: &Path) -> Self {
+        let unknown = || "unknown".to_owned();
+        let dirty =
+            first_line(Command::new("git").args(["status", "--porcelain", "--untracked-files=no"]).current_dir(root))
+                .is_some_and(|l| !l.is_empty());
+        let commit = first_line(Command::new("git").args(["rev-parse", "--short", "HEAD"]).current_dir(root))
+            .map_or_else(unknown, |c| if dirty { format!("{c} + uncommitted changes") } else { c });
+        let memory_gib = proc_field("/proc/meminfo", "MemTotal")
+            .and_then(|v| v.trim_end_matches("kB").trim().parse::<f64>().ok())
+            .map_or(f64::NAN, |kb| kb / 1024.0 / 1024.0);
+        Self {
+            cpu: proc_field("/proc/cpuinfo", "model name").unwrap_or_else(unknown),
+            cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
+            memory_gib,
+            os: proc_field("/etc/os-release", "PRETTY_NAME").unwrap_or_else(unknown),
+            rustc: first_line(Command::new(std::env::var_os("RUSTC").unwrap_or_else(|| "rustc".into())).arg("-V"))
+                .unwrap_or_else(unknown),
+            commit,
+            date: crate::sweep::utc(SystemTime::now()),
+        }
+    }
+}
+
+/// Microseconds with a precision that suits the size.
+fn us(ns: f64) -> String {
+    let v = ns / 1e3;
+    if v < 1.0 {
+        format!("{v:.3}")
+    } else if v < 100.0 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.0}")
+    }
+}
+
+fn ci(e: &Estimate) -> String {
+    format!("{} .. {}", us(e.low), us(e.high))
+}
+
+/// `(Z, estimate)` of the `horizon/Z=<z>` benchmarks, by Z.
+pub(crate) fn horizon_points(estimates: &BTreeMap<String, Estimate>) -> Vec<(f64, Estimate)> {
+    let mut points: Vec<(f64, Estimate)> =
+        estimates.iter().filter_map(|(id, e)| Some((id.strip_prefix("horizon/Z=")?.parse().ok()?, *e))).collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points
+}
+
+/// Least-squares fit `ln t = a + p ln Z`: `(a, p)`, t in ns.
+pub(crate) fn growth_fit(points: &[(f64, Estimate)]) -> (f64, f64) {
+    let n = points.len() as f64;
+    let (xs, ys): (Vec<f64>, Vec<f64>) = points.iter().map(|(z, e)| (z.ln(), e.median.ln())).unzip();
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    let p = sxy / sxx;
+    (my - p * mx, p)
+}
+
+/// The growth exponent `p` of [`growth_fit`].
+pub(crate) fn growth_exponent(points: &[(f64, Estimate)]) -> f64 {
+    growth_fit(points).1
+}
+
+const BACKENDS: [&str; 3] = ["active-set", "dual-active-set", "clarabel"];
+/// The reference C dual active-set solver of the performance issue,
+/// median per shared instance from a cold start, µs (not measured here).
+const C_REFERENCE_US: [(&str, f64); 2] = [("z10-r1e-8", 25.0), ("z10-r1e-6", 6.0)];
+
+struct Report<'a> {
+    e: &'a BTreeMap<String, Estimate>,
+    out: String,
+}
+
+impl Report<'_> {
+    fn get(&self, id: &str) -> Option<&Estimate> {
+        self.e.get(id)
+    }
+
+    /// The fastest of the exact backends in `group`: (backend, estimate).
+    fn best_exact(&self, group: &str) -> Option<(&'static str, Estimate)> {
+        BACKENDS[..2]
+            .iter()
+            .filter_map(|b| Some((*b, *self.get(&format!("{group}/{b}"))?)))
+            .min_by(|a, b| a.1.median.total_cmp(&b.1.median))
+    }
+
+    fn line(&mut self, s: &str) {
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn backend_table(&mut self, groups: &[(&str, &str)]) {
+        let mut header = "| backend |".to_owned();
+        let mut rule = "| --- |".to_owned();
+        for (_, label) in groups {
+            let _ = write!(header, " {label} [µs] | 95 % CI [µs] | Clarabel / this |");
+            rule.push_str(" --- | --- | --- |");
+        }
+        self.line(&header);
+        self.line(&rule);
+        for backend in BACKENDS {
+            let mut row = format!("| {backend} |");
+            for (group, _) in groups {
+                match self.get(&format!("{group}/{backend}")) {
+                    Some(e) => {
+                        let ratio = self
+                            .get(&format!("{group}/clarabel"))
+                            .map_or_else(|| "–".to_owned(), |c| format!("{:.1}", c.median / e.median));
+                        let _ = write!(row, " {} | {} | {ratio} |", us(e.median), ci(e));
+                    }
+                    None => row.push_str(" not measured | | |"),
+                }
+            }
+            self.line(&row);
+        }
+    }
+
+    fn simple_table(&mut self, title: &str, prefix: &str) {
+        let rows: Vec<(String, Estimate)> =
+            self.e.iter().filter_map(|(id, e)| Some((id.strip_prefix(prefix)?.to_owned(), *e))).collect();
+        self.line(&format!("| {title} | median [µs] | 95 % CI [µs] |"));
+        self.line("| --- | --- | --- |");
+        if rows.is_empty() {
+            self.line("| not measured | | |");
+        }
+        for (name, e) in rows {
+            self.line(&format!("| {name} | {} | {} |", us(e.median), ci(&e)));
+        }
+    }
+}
+
+fn verdict(met: Option<bool>) -> &'static str {
+    match met {
+        Some(true) => "met",
+        Some(false) => "**not met**",
+        None => "not measured",
+    }
+}
+
+/// The generated Markdown section.
+pub(crate) fn render(
+    estimates: &BTreeMap<String, Estimate>,
+    closed_loop: &[ClosedLoop],
+    machine: &Machine,
+    invocation: &str,
+    quick: bool,
+) -> String {
+    let mut r = Report { e: estimates, out: String::new() };
+    r.line("## Measured by `cargo xtask bench-report`\n");
+    r.line("Generated; edit the code in `xtask/src/bench_tables.rs`, not this section.\n");
+    r.line(&format!(
+        "- machine: {}, {} cores, {:.0} GiB, {}\n- toolchain: {}, release profile\n- commit: {}\n- date: {}\n- command: `{invocation}`{}",
+        machine.cpu,
+        machine.cores,
+        machine.memory_gib,
+        machine.os,
+        machine.rustc,
+        machine.commit,
+        machine.date,
+        if quick { " (quick: short measurements, noisier)" } else { "" }
+    ));
+    r.line("\nIt runs (when not given `--from`):\n\n```sh");
+    for c in commands(quick) {
+        r.line(&c);
+    }
+    r.line("```\n");
+    r.line(
+        "Times are criterion's medians over its samples (each sample is the mean of many iterations), with 95 % \
+         confidence intervals; closed-loop percentiles are single runs of the default scenario in this process. The \
+         machine is a shared virtual machine whose speed drifts by up to about 1.8x between minutes for the same \
+         binary: compare rows of one report, and use the Cholesky kernel rows at the end as a speed reference.\n",
+    );
+
+    // Targets.
+    r.line("### Targets of the performance issue\n");
+    r.line("| target | measured | verdict |");
+    r.line("| --- | --- | --- |");
+    let step = r.best_exact("step");
+    r.line(&format!(
+        "| CES-MPC step (Z = 10, R = 1e-8, states of the closed loop), median <= 5 µs | {} | {} |",
+        step.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
+        verdict(step.map(|(_, e)| e.median <= 5e3))
+    ));
+    for (controller, label) in [("ces-mpc-r1e-8", "R = 1e-8"), ("ces-mpc-single", "R = 0 (paper)")] {
+        let best = closed_loop
+            .iter()
+            .filter(|c| c.controller == controller && c.backend != "clarabel")
+            .min_by(|a, b| a.p99.total_cmp(&b.p99));
+        r.line(&format!(
+            "| CES-MPC step in closed loop, {label}, p99 <= 20 µs | {} | {} |",
+            best.map_or_else(
+                || "–".into(),
+                |c| format!("p99 {:.1} µs, p50 {:.2} µs, max {:.0} µs ({})", c.p99, c.p50, c.max, c.backend)
+            ),
+            verdict(best.map(|c| c.p99 <= 20.0))
+        ));
+    }
+    let local = r.get("dual/local-law").copied();
+    r.line(&format!(
+        "| Dual mode inside Ω (local law) < 1 µs | {} | {} |",
+        local.map_or_else(|| "–".into(), |e| format!("{} µs", us(e.median))),
+        verdict(local.map(|e| e.median < 1e3))
+    ));
+    let cone = r.get("dual/mpc-cone").copied();
+    r.line(&format!(
+        "| Dual mode outside Ω (MPC with the terminal cone): report | {} | reported |",
+        cone.map_or_else(|| "–".into(), |e| format!("{} µs", us(e.median)))
+    ));
+    for (file, reference) in C_REFERENCE_US {
+        let best = r.best_exact(&format!("qp/{file}"));
+        let clarabel = r.get(&format!("qp/{file}/clarabel")).copied();
+        r.line(&format!(
+            "| Shared instances {file}, cold start: faster than the C dual active-set solver ({reference} µs) | {}{} | {} |",
+            best.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
+            match (best, clarabel) {
+                (Some((_, e)), Some(c)) => format!("; Clarabel {} µs, {:.1}x slower", us(c.median), c.median / e.median),
+                _ => String::new(),
+            },
+            verdict(best.map(|(_, e)| e.median < reference * 1e3))
+        ));
+    }
+    let points = horizon_points(estimates);
+    r.line(&format!(
+        "| Cost against the horizon Z = 5 .. 80: growth exponent | {} | reported |",
+        if points.len() >= 2 { format!("t ~ Z^{:.2}", growth_exponent(&points)) } else { "–".into() }
+    ));
+    let scenario = r.get("scenario/paper-circle").copied();
+    r.line(&format!(
+        "| Whole default scenario (all controllers, SDP, metrics; no files) well under a second (<= 0.5 s) | {} | {} |",
+        scenario.map_or_else(|| "–".into(), |e| format!("{:.0} ms", e.median / 1e6)),
+        verdict(scenario.map(|e| e.median <= 0.5e9))
+    ));
+    r.line(
+        "| Zero heap allocations per control step | checked by `crates/mpc/tests/allocations.rs` (both exact \
+         backends and the local law), not a benchmark | tested |\n",
+    );
+
+    r.line("### Control step, single mode (CES-MPC, Z = 10, n = 2)\n");
+    r.line(
+        "One `PredictiveController::step` (synchronisation error, condensed QP, equilibration, solve) on the 2750 \
+         states of a closed-loop run of the default scenario, in order (warm starts as in closed loop). Benchmarks \
+         `step/*` (R = 1e-8) and `step-r0/*` (the paper's R = 0).\n",
+    );
+    r.backend_table(&[("step", "R = 1e-8"), ("step-r0", "R = 0")]);
+
+    r.line("\n### Closed loop: step-time percentiles per backend\n");
+    r.line(
+        "The default scenario's single-mode predictive controllers, each run with every backend (2750 steps, wall \
+         time of each `step` as logged by the engine).\n",
+    );
+    r.line("| controller | backend | p50 [µs] | p99 [µs] | max [µs] |");
+    r.line("| --- | --- | --- | --- | --- |");
+    for c in closed_loop {
+        r.line(&format!("| {} | {} | {:.2} | {:.1} | {:.0} |", c.controller, c.backend, c.p50, c.p99, c.max));
+    }
+
+    r.line("\n### Shared QP instances, cold start\n");
+    r.line(
+        "One solve per instance (equilibration, factorisation and solve; cycling through the 1000 instances of each \
+         file, warm start zero). The C dual active-set solver's 25 / 6 µs are the performance issue's reference on \
+         this machine, not measured by this report.\n",
+    );
+    r.backend_table(&[("qp/z10-r1e-8", "z10-r1e-8"), ("qp/z10-r1e-6", "z10-r1e-6")]);
+
+    r.line("\n### Dual mode\n");
+    r.simple_table("step", "dual/");
+
+    r.line("\n### One step of every controller of the default scenario\n");
+    r.line("On the states of that controller's own closed-loop run, in order.\n");
+    r.simple_table("controller", "controller-step/");
+
+    r.line("\n### Step time against the horizon (single mode, R = 1e-8, active set)\n");
+    r.line("| Z | median [µs] | 95 % CI [µs] | local exponent |");
+    r.line("| --- | --- | --- | --- |");
+    for (i, (z, e)) in points.iter().enumerate() {
+        let local = if i == 0 {
+            "–".to_owned()
+        } else {
+            let (z0, e0) = points[i - 1];
+            format!("{:.2}", (e.median / e0.median).ln() / (z / z0).ln())
+        };
+        r.line(&format!("| {z} | {} | {} | {local} |", us(e.median), ci(e)));
+    }
+    if points.len() >= 2 {
+        r.line(&format!(
+            "\nLeast-squares growth exponent over all Z: **{:.2}**.\n\n![step time against the horizon](img/step_vs_horizon.png)",
+            growth_exponent(&points)
+        ));
+    }
+
+    r.line("\n### Whole default scenario, terminal-set synthesis\n");
+    r.line("| what | median [ms] | 95 % CI [ms] |");
+    r.line("| --- | --- | --- |");
+    for (id, what) in [
+        ("scenario/paper-circle", "default scenario: parse, build (SDP), simulate all controllers, metrics"),
+        ("lmi/paper-weights-n2", "terminal-set SDP synthesis (Clarabel, paper weights)"),
+    ] {
+        match r.get(id).copied() {
+            Some(e) => {
+                r.line(&format!("| {what} | {:.1} | {:.1} .. {:.1} |", e.median / 1e6, e.low / 1e6, e.high / 1e6))
+            }
+            None => r.line(&format!("| {what} | not measured | |")),
+        }
+    }
+
+    r.line("\n### Cholesky kernel (speed reference)\n");
+    r.simple_table("variant / k", "cholesky/");
+    r.out
+}
