@@ -1,7 +1,8 @@
-//! The dense kernel inside every active-set iteration: the Cholesky
-//! factorisation of the free block (k x k, k <= N Z), by faer and by a plain
-//! loop, to decide with numbers which to use for the small sizes of the
-//! condensed QP. Not run in CI.
+//! The dense kernel inside every active-set solve: the Cholesky
+//! factorisation of a k x k block (k <= N Z), by faer, by the crate's
+//! right-looking kernel (`axpy`, contiguous column updates) and by a plain
+//! left-looking loop (inner products), to decide with numbers which to use
+//! for the small sizes of the condensed QP. Not run in CI.
 
 use std::hint::black_box;
 
@@ -58,6 +59,12 @@ fn bench(c: &mut Criterion) {
         });
         let flat: Vec<f64> = (0..k * k).map(|idx| a[(idx % k, idx / k)]).collect();
         let mut buf = flat.clone();
+        group.bench_with_input(BenchmarkId::new("axpy", k), &k, |b, &k| {
+            b.iter(|| {
+                buf.copy_from_slice(&flat);
+                black_box(cesmpc_mpc::kernels::cholesky_in_place(&mut buf, k, k))
+            })
+        });
         group.bench_with_input(BenchmarkId::new("plain", k), &k, |b, &k| {
             b.iter(|| {
                 buf.copy_from_slice(&flat);

@@ -1,4 +1,5 @@
 use crate::factor::SubmatrixFactor;
+use crate::kernels::axpy;
 use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,6 +29,7 @@ pub struct ActiveSet {
     /// Factor of `H_FF`; its indices are the free variables.
     factor: SubmatrixFactor,
     y: Vec<f64>,
+    /// Work vector (`H_{:,W} x_W`).
     gradient: Vec<f64>,
     max_iterations: usize,
     multiplier_tolerance: f64,
@@ -47,20 +49,42 @@ impl ActiveSet {
         }
     }
 
-    /// `y = H_FF⁻¹ (-(f_F + H_FW x_W))` with the current factor.
+    /// `y = H_FF⁻¹ (-(f_F + H_FW x_W))` with the current factor; the product
+    /// `H_{:,W} x_W` is summed column by column (contiguous updates).
     fn solve_free(&mut self, qp: &BoxQp, x: &[f64]) {
+        let m = qp.dim();
+        let t = &mut self.gradient[..m];
+        t.fill(0.0);
+        for (j, b) in self.bounds.iter().enumerate() {
+            if *b != Bound::Free {
+                axpy(t, x[j], qp.h.col_as_slice(j));
+            }
+        }
         let free = self.factor.indices();
         for (a, &i) in free.iter().enumerate() {
-            let mut r = -qp.f[i];
-            for (j, b) in self.bounds.iter().enumerate() {
-                if *b != Bound::Free {
-                    r -= qp.h[(i, j)] * x[j];
-                }
-            }
-            self.y[a] = r;
+            self.y[a] = -(qp.f[i] + t[i]);
         }
         let k = free.len();
         self.factor.solve_in_place(&mut self.y[..k]);
+    }
+
+    /// The most negative bound multiplier below `-tolerance`: `g_i = (Hx + f)_i`
+    /// (a lower bound's multiplier) or `-g_i` (an upper bound's), on the
+    /// working set only; `H` is symmetric, so row `i` is column `i`.
+    fn worst_multiplier(&self, qp: &BoxQp, x: &[f64]) -> Option<usize> {
+        let mut worst = (-self.multiplier_tolerance, None);
+        for (i, b) in self.bounds.iter().enumerate() {
+            let sign = match b {
+                Bound::Free => continue,
+                Bound::Lower => 1.0,
+                Bound::Upper => -1.0,
+            };
+            let g = qp.f[i] + qp.h.col_as_slice(i).iter().zip(x).map(|(h, x)| h * x).sum::<f64>();
+            if sign * g < worst.0 {
+                worst = (sign * g, Some(i));
+            }
+        }
+        worst.1
     }
 }
 
@@ -121,19 +145,7 @@ impl BoxQpSolver for ActiveSet {
                 continue;
             }
             // Full step: check the multipliers of the working set.
-            qp.gradient(x, &mut self.gradient);
-            let mut worst = (-self.multiplier_tolerance, None);
-            for i in 0..m {
-                let mu = match self.bounds[i] {
-                    Bound::Free => continue,
-                    Bound::Lower => self.gradient[i],
-                    Bound::Upper => -self.gradient[i],
-                };
-                if mu < worst.0 {
-                    worst = (mu, Some(i));
-                }
-            }
-            match worst.1 {
+            match self.worst_multiplier(qp, x) {
                 None => return QpInfo { status: QpStatus::Optimal, iterations: iteration + 1 },
                 Some(i) => {
                     self.bounds[i] = Bound::Free;

@@ -1,6 +1,7 @@
 use faer::MatRef;
 
 use crate::factor::SubmatrixFactor;
+use crate::kernels::{axpy, cholesky_in_place};
 use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 /// Dual active-set method (Goldfarb–Idnani) for strictly convex box QPs.
@@ -48,13 +49,6 @@ pub struct DualActiveSet {
     max_iterations: usize,
 }
 
-/// `y += a x`.
-fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
-    }
-}
-
 #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
 impl DualActiveSet {
     /// A solver for QPs of dimension `m`; `max_iterations` caps the
@@ -80,31 +74,17 @@ impl DualActiveSet {
     /// `H = L Lᵀ` (Cholesky), `W = L⁻¹`, `S = Wᵀ W` and `x* = -S f`;
     /// `false` if `H` is not (numerically) positive definite. Every inner
     /// loop is an update `y += a x` of a contiguous slice (no reductions,
-    /// which would serialise on the adder's latency).
+    /// which would serialise on the adder's latency). faer's triangular
+    /// inverse and triangular product do the same in about 1.5 times the
+    /// time at m = 20 (measured in closed loop), so they are not used here.
     fn invert(&mut self, qp: &BoxQp) -> bool {
         let m = self.m;
         let (l, w, s) = (&mut self.l, &mut self.w, &mut self.s);
-        // Right-looking Cholesky on the lower triangle, column-major.
         for j in 0..m {
             l[j * m..(j + 1) * m].copy_from_slice(qp.h.col_as_slice(j));
         }
-        for j in 0..m {
-            let d = l[j * m + j];
-            if d.is_nan() || d <= 1e-14 * qp.h[(j, j)].abs() {
-                return false;
-            }
-            let d = d.sqrt();
-            l[j * m + j] = d;
-            for v in &mut l[j * m + j + 1..(j + 1) * m] {
-                *v /= d;
-            }
-            let (done, rest) = l.split_at_mut((j + 1) * m);
-            let col = &done[j * m..];
-            for c in (j + 1)..m {
-                let a = col[c];
-                let target = &mut rest[(c - j - 1) * m + c..(c - j) * m];
-                axpy(target, -a, &col[c..m]);
-            }
+        if !cholesky_in_place(l, m, m) {
+            return false;
         }
         // W = L⁻¹ by rows (row-major): W_i = (e_i - Σ_{c<i} L_ic W_c) / L_ii.
         w.fill(0.0);

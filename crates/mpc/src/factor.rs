@@ -57,9 +57,9 @@ impl SubmatrixFactor {
     pub(crate) fn refactorise(&mut self, a: MatRef<'_, f64>) -> bool {
         let k = self.index.len();
         for c in 0..k {
+            let column = a.col(self.index[c]).try_as_col_major().expect("contiguous columns").as_slice();
             for r in c..k {
-                let value = a[(self.index[r], self.index[c])];
-                self.set(r, c, value);
+                self.l[c * self.m + r] = column[self.index[r]];
             }
         }
         if k == 0 {

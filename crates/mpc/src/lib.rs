@@ -28,6 +28,7 @@ mod condense;
 mod controller;
 mod dual_active_set;
 mod factor;
+pub mod kernels;
 mod qp;
 
 pub use active_set::ActiveSet;

@@ -139,8 +139,9 @@ impl BoxQp {
             *s = if hii > 0.0 && hii.is_finite() { 1.0 / hii.sqrt() } else { 1.0 };
         }
         for j in 0..m {
-            for i in 0..m {
-                self.h[(i, j)] *= scale[i] * scale[j];
+            let sj = scale[j];
+            for (h, si) in self.h.col_as_slice_mut(j).iter_mut().zip(scale.iter()) {
+                *h *= si * sj;
             }
             self.f[j] *= scale[j];
             self.lower[j] /= scale[j];
