@@ -1,4 +1,5 @@
 use cesmpc_model::{Matrix, TaylorStep, Vector};
+use faer::Mat;
 use nalgebra::DMatrix;
 
 use crate::qp::BoxQp;
@@ -64,6 +65,14 @@ impl<const N: usize> Condenser<N> {
             }
         }
         Self { horizon, period, weights, k_blocks }
+    }
+
+    /// The constant `K` of `H = D K D + R̄` (`N Z x N Z`), in which the
+    /// Hessian in joint-acceleration coordinates `u = D τ` is `K + D⁻¹ R̄ D⁻¹`:
+    /// state-independent exactly when `R = 0`.
+    pub fn k_matrix(&self) -> Mat<f64> {
+        let z = self.horizon;
+        Mat::from_fn(N * z, N * z, |r, c| self.k_blocks[(r / N) * z + c / N][(r % N, c % N)])
     }
 
     /// Number of decision variables `N Z`.

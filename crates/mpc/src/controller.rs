@@ -1,7 +1,7 @@
 use std::time::Instant;
 
 use cesmpc_contour::Synchronisation;
-use cesmpc_model::{Dynamics, Kinematics, TaylorStep, Vector};
+use cesmpc_model::{Dynamics, Kinematics, Matrix, TaylorStep, Vector};
 use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
@@ -10,6 +10,7 @@ use crate::active_set::ActiveSet;
 use crate::clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 use crate::condense::{Condenser, Weights};
 use crate::dual_active_set::DualActiveSet;
+use crate::kernels::spd_inverse;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
 /// Which QP solver a controller uses.
@@ -159,12 +160,23 @@ pub struct PredictiveController<R, const N: usize> {
     settings: MpcSettings<N>,
     condenser: Condenser<N>,
     qp: BoxQp,
-    solver: Box<dyn BoxQpSolver + Send>,
+    solver: Solver,
     scaled: ScaledSolve,
     u: Vec<f64>,
     targets: Vec<(Vector<N>, Vector<N>)>,
     last: Option<Vector<N>>,
     dual: Option<DualState>,
+}
+
+/// The single mode's QP solver.
+enum Solver {
+    /// Any backend, solving the QP as built.
+    Generic(Box<dyn BoxQpSolver + Send>),
+    /// The dual active set with `H⁻¹ = (I ⊗ M) K⁻¹ (I ⊗ M)`, valid for
+    /// R = 0 (then `K` is the whole Hessian in joint-acceleration
+    /// coordinates and constant): `K⁻¹` (column-major) is computed once at
+    /// set-up instead of inverting `H` every step.
+    Structured { dual: Box<DualActiveSet>, k_inverse: Vec<f64> },
 }
 
 /// Work data of the dual mode, allocated once.
@@ -204,10 +216,20 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         }
         let condenser = Condenser::new(settings.horizon, settings.period, settings.weights.clone());
         let m = condenser.dim();
-        let solver: Box<dyn BoxQpSolver + Send> = match settings.backend {
-            Backend::ActiveSet => Box::new(ActiveSet::new(m, 10 * m.max(settings.max_iterations / 10))),
-            Backend::DualActiveSet => Box::new(DualActiveSet::new(m, 10 * m.max(settings.max_iterations / 10))),
-            Backend::Clarabel => Box::new(ClarabelQp::new()),
+        let cap = 10 * m.max(settings.max_iterations / 10);
+        let solver = match settings.backend {
+            Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::DualActiveSet => {
+                let mut k_inverse = vec![0.0; m * m];
+                let (mut l, mut w) = (vec![0.0; m * m], vec![0.0; m * m]);
+                let r_zero = settings.weights.r.iter().all(|r| *r == 0.0);
+                if r_zero && spd_inverse(condenser.k_matrix().as_ref(), &mut l, &mut w, &mut k_inverse) {
+                    Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
+                } else {
+                    Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
+                }
+            }
+            Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new())),
         };
         let mut qp = BoxQp::zeros(m);
         for i in 0..m {
@@ -365,7 +387,15 @@ where
                 relaxation = xi;
                 info
             }
-            _ => self.scaled.solve(&mut self.qp, self.solver.as_mut(), &mut self.u),
+            _ => match &mut self.solver {
+                Solver::Generic(solver) => self.scaled.solve(&mut self.qp, solver.as_mut(), &mut self.u),
+                Solver::Structured { dual, k_inverse } => {
+                    let mass = self.model.mass_matrix(&q);
+                    self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| {
+                        dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
+                    })
+                }
+            },
         };
         let qp_time = start.elapsed().as_secs_f64();
         let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
@@ -391,6 +421,29 @@ where
         let count = diagnostics.len().min(values.len());
         diagnostics[..count].copy_from_slice(&values[..count]);
         Ok(tau)
+    }
+}
+
+/// `S_z = D⁻¹ (I ⊗ M) K⁻¹ (I ⊗ M) D⁻¹`, the inverse of the equilibrated
+/// Hessian `D H D` (`x = D z`, `D = diag(scale)`) when `H = (I ⊗ M⁻¹) K
+/// (I ⊗ M⁻¹)`; column-major into `out`, block by block (`N x N`).
+fn structured_inverse<const N: usize>(k_inverse: &[f64], mass: &Matrix<N>, scale: &[f64], out: &mut [f64]) {
+    let m = scale.len();
+    let z = m / N;
+    for bk in 0..z {
+        for bj in 0..=bk {
+            let block = Matrix::<N>::from_fn(|r, c| k_inverse[(bk * N + c) * m + bj * N + r]);
+            let b = mass * block * mass;
+            for c in 0..N {
+                let col = bk * N + c;
+                for r in 0..N {
+                    let row = bj * N + r;
+                    let v = b[(r, c)] / (scale[row] * scale[col]);
+                    out[col * m + row] = v;
+                    out[row * m + col] = v;
+                }
+            }
+        }
     }
 }
 

@@ -1,7 +1,7 @@
 use faer::MatRef;
 
 use crate::factor::SubmatrixFactor;
-use crate::kernels::{axpy, cholesky_in_place};
+use crate::kernels::{axpy, spd_inverse};
 use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 /// Dual active-set method (Goldfarb–Idnani) for strictly convex box QPs.
@@ -25,9 +25,8 @@ use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 /// buffers are allocated at construction.
 pub struct DualActiveSet {
     m: usize,
-    /// `L` of `H = L Lᵀ`, column-major (lower triangle).
+    /// Work buffers of the inversion.
     l: Vec<f64>,
-    /// `W = L⁻¹`, row-major (lower triangle).
     w: Vec<f64>,
     /// `S = H⁻¹ = Wᵀ W`, column-major, both triangles.
     s: Vec<f64>,
@@ -71,54 +70,30 @@ impl DualActiveSet {
         }
     }
 
-    /// `H = L Lᵀ` (Cholesky), `W = L⁻¹`, `S = Wᵀ W` and `x* = -S f`;
-    /// `false` if `H` is not (numerically) positive definite. Every inner
-    /// loop is an update `y += a x` of a contiguous slice (no reductions,
-    /// which would serialise on the adder's latency). faer's triangular
-    /// inverse and triangular product do the same in about 1.5 times the
-    /// time at m = 20 (measured in closed loop), so they are not used here.
+    /// `S = H⁻¹` ([`spd_inverse`]); `false` if `H` is not (numerically)
+    /// positive definite.
     fn invert(&mut self, qp: &BoxQp) -> bool {
+        spd_inverse(qp.h.as_ref(), &mut self.l, &mut self.w, &mut self.s)
+    }
+
+    /// `x* = -S f`; `false` if it is not finite.
+    fn unconstrained_minimiser(&mut self, qp: &BoxQp) -> bool {
         let m = self.m;
-        let (l, w, s) = (&mut self.l, &mut self.w, &mut self.s);
-        for j in 0..m {
-            l[j * m..(j + 1) * m].copy_from_slice(qp.h.col_as_slice(j));
-        }
-        if !cholesky_in_place(l, m, m) {
-            return false;
-        }
-        // W = L⁻¹ by rows (row-major): W_i = (e_i - Σ_{c<i} L_ic W_c) / L_ii.
-        w.fill(0.0);
-        for i in 0..m {
-            let (above, row) = w.split_at_mut(i * m);
-            let row = &mut row[..m];
-            row[i] = 1.0;
-            for c in 0..i {
-                axpy(&mut row[..=c], -l[c * m + i], &above[c * m..c * m + c + 1]);
-            }
-            let inv = 1.0 / l[i * m + i];
-            for v in &mut row[..=i] {
-                *v *= inv;
-            }
-        }
-        // S = Σ_c W_cᵀ W_c (rank-one updates with the rows of W) on the
-        // lower triangle, then mirrored.
-        s.fill(0.0);
-        for c in 0..m {
-            let row = &w[c * m..c * m + c + 1];
-            for (j, &a) in row.iter().enumerate() {
-                axpy(&mut s[j * m + j..j * m + c + 1], a, &row[j..]);
-            }
-        }
-        for j in 0..m {
-            for i in (j + 1)..m {
-                s[i * m + j] = s[j * m + i];
-            }
-        }
         self.x_star.fill(0.0);
         for j in 0..m {
-            axpy(&mut self.x_star, -qp.f[j], &s[j * m..(j + 1) * m]);
+            axpy(&mut self.x_star, -qp.f[j], &self.s[j * m..(j + 1) * m]);
         }
-        true
+        self.x_star.iter().all(|v| v.is_finite())
+    }
+
+    /// Solves `qp` with `H⁻¹` supplied by the caller instead of computed:
+    /// `inverse` writes `S = H⁻¹` (column-major, both triangles) into the
+    /// buffer it receives. For Hessians whose inverse has a cheap closed
+    /// form (the condensed QP with R = 0: `H⁻¹ = (I ⊗ M) K⁻¹ (I ⊗ M)` with a
+    /// constant `K`); otherwise as [`BoxQpSolver::solve`].
+    pub fn solve_with_inverse(&mut self, qp: &BoxQp, inverse: impl FnOnce(&mut [f64]), x: &mut [f64]) -> QpInfo {
+        inverse(&mut self.s);
+        self.iterate(qp, x)
     }
 
     /// Bound value of working-set member `i`.
@@ -208,13 +183,28 @@ impl BoxQpSolver for DualActiveSet {
     }
 
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
-        let m = qp.dim();
-        let fallback = |x: &mut [f64]| {
-            for i in 0..m {
-                x[i] = if x[i].is_finite() { x[i] } else { 0.0 }.clamp(qp.lower[i], qp.upper[i]);
-            }
-        };
         if !self.invert(qp) {
+            clamp_into(qp, x);
+            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+        }
+        self.iterate(qp, x)
+    }
+}
+
+/// Projects `x` onto the box (non-finite entries to the projection of 0).
+fn clamp_into(qp: &BoxQp, x: &mut [f64]) {
+    for (i, xi) in x.iter_mut().enumerate().take(qp.dim()) {
+        *xi = if xi.is_finite() { *xi } else { 0.0 }.clamp(qp.lower[i], qp.upper[i]);
+    }
+}
+
+#[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
+impl DualActiveSet {
+    /// The iterations from `S`, warm-started from `x`.
+    fn iterate(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
+        let m = qp.dim();
+        let fallback = |x: &mut [f64]| clamp_into(qp, x);
+        if !self.unconstrained_minimiser(qp) {
             fallback(x);
             return QpInfo { status: QpStatus::Failed, iterations: 0 };
         }

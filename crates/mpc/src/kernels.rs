@@ -1,5 +1,7 @@
 //! Small dense kernels of the QP solvers, public for the benchmarks.
 
+use faer::MatRef;
+
 /// `y += a x` over the common length.
 #[inline]
 pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
@@ -34,4 +36,55 @@ pub fn cholesky_in_place(a: &mut [f64], k: usize, stride: usize) -> bool {
         }
     }
     true
+}
+
+/// `S = A⁻¹` of a symmetric positive definite `m x m` matrix `A`:
+/// `A = L Lᵀ` ([`cholesky_in_place`]), `W = L⁻¹` by rows, `S = Wᵀ W` by
+/// rank-one updates with the rows of `W` (lower triangle, then mirrored).
+/// Every inner loop is an update `y += a x` of a contiguous slice (no
+/// reductions, which would serialise on the adder's latency); faer's
+/// triangular inverse and triangular product take about 1.5 times as long
+/// at m = 20 (measured in closed loop). `l` and `w` are work buffers; all
+/// three have length `m²`; `s` is column-major with both triangles.
+/// Returns `false` if `A` is not (numerically) positive definite.
+pub fn spd_inverse(a: MatRef<'_, f64>, l: &mut [f64], w: &mut [f64], s: &mut [f64]) -> bool {
+    let m = a.nrows();
+    for j in 0..m {
+        let column = &mut l[j * m..(j + 1) * m];
+        match a.col(j).try_as_col_major() {
+            Some(c) => column.copy_from_slice(c.as_slice()),
+            None => column.iter_mut().enumerate().for_each(|(i, v)| *v = a[(i, j)]),
+        }
+    }
+    if !cholesky_in_place(l, m, m) {
+        return false;
+    }
+    // W = L⁻¹ by rows (row-major): W_i = (e_i - Σ_{c<i} L_ic W_c) / L_ii.
+    w.fill(0.0);
+    for i in 0..m {
+        let (above, row) = w.split_at_mut(i * m);
+        let row = &mut row[..m];
+        row[i] = 1.0;
+        for c in 0..i {
+            axpy(&mut row[..=c], -l[c * m + i], &above[c * m..c * m + c + 1]);
+        }
+        let inv = 1.0 / l[i * m + i];
+        for v in &mut row[..=i] {
+            *v *= inv;
+        }
+    }
+    // S = Σ_c W_cᵀ W_c on the lower triangle, then mirrored.
+    s.fill(0.0);
+    for c in 0..m {
+        let row = &w[c * m..c * m + c + 1];
+        for (j, &x) in row.iter().enumerate() {
+            axpy(&mut s[j * m + j..j * m + c + 1], x, &row[j..]);
+        }
+    }
+    for j in 0..m {
+        for i in (j + 1)..m {
+            s[i * m + j] = s[j * m + i];
+        }
+    }
+    s.iter().all(|v| v.is_finite())
 }

@@ -50,15 +50,15 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn settings(dual: bool, backend: Backend) -> MpcSettings<2> {
-    MpcSettings { dual_mode: dual.then(paper_dual_mode), ..paper_settings(1.0, 1e-8, backend) }
+fn settings(dual: bool, backend: Backend, r: f64) -> MpcSettings<2> {
+    MpcSettings { dual_mode: dual.then(paper_dual_mode), ..paper_settings(1.0, r, backend) }
 }
 
 /// Runs the closed loop by hand (the engine's log allocates, the step must
 /// not) and returns the allocations counted during the controller steps.
-fn allocations_per_run(dual: bool, backend: Backend, offset: f64) -> (usize, usize) {
+fn allocations_per_run(dual: bool, backend: Backend, r: f64, offset: f64) -> (usize, usize) {
     let reference = circle_reference(2100);
-    let mut c = PredictiveController::new("ces-mpc", arm(), settings(dual, backend)).unwrap();
+    let mut c = PredictiveController::new("ces-mpc", arm(), settings(dual, backend, r)).unwrap();
     let plant_settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
     let start = reference.at(0).joint;
@@ -92,15 +92,16 @@ fn the_counter_sees_allocations() {
 
 #[test]
 fn single_mode_step_allocates_nothing() {
-    for backend in [Backend::ActiveSet, Backend::DualActiveSet] {
-        let (allocations, _) = allocations_per_run(false, backend, 0.03);
-        assert_eq!(allocations, 0, "{backend:?}: heap allocations in 1995 steps");
+    // R = 0 takes the dual active set's structured path (set-up-time K⁻¹).
+    for (backend, r) in [(Backend::ActiveSet, 1e-8), (Backend::DualActiveSet, 1e-8), (Backend::DualActiveSet, 0.0)] {
+        let (allocations, _) = allocations_per_run(false, backend, r, 0.03);
+        assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in 1995 steps");
     }
 }
 
 #[test]
 fn dual_mode_local_law_allocates_nothing() {
-    let (allocations, local) = allocations_per_run(true, Backend::ActiveSet, 0.01);
+    let (allocations, local) = allocations_per_run(true, Backend::ActiveSet, 1e-8, 0.01);
     assert_eq!(local, 2000, "the run must stay in the local law");
     assert_eq!(allocations, 0, "heap allocations in the local law");
 }

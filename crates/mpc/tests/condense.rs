@@ -148,3 +148,41 @@ fn first_move_is_the_deadbeat_closed_form() {
         assert!((got - expected).norm() <= 1e-9 * expected.norm(), "Z = {z}: {got} vs {expected}");
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// `K` of [`Condenser::k_matrix`] against the built Hessian: `H - R̄ =
+    /// (I ⊗ M⁻¹) K (I ⊗ M⁻¹)`, and with R = 0 its inverse is `(I ⊗ M) K⁻¹
+    /// (I ⊗ M)`, the identity behind the dual active set's set-up-time
+    /// inverse.
+    #[test]
+    fn hessian_is_the_mass_scaled_constant_k(
+        z in 1usize..12, q in (-3.0..3.0f64, 0.3..2.8f64), w in (0.1..100.0f64, 0.0..1.0f64, 0.0..1e-4f64),
+        terminal in any::<bool>(),
+    ) {
+        let (q, qd) = (Vector2::new(q.0, q.1), Vector2::new(0.2, -0.1));
+        let p = DMatrix::from_fn(4, 4, |i, j| if i == j { 20.0 + i as f64 } else { 1.0 / (1.0 + (i + j) as f64) });
+        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, 3.0 * w.2), terminal: terminal.then_some(p) };
+        let targets = targets_from(&[0.1, -0.3, 0.2], z, q);
+        let (step, qp) = build(z, &weights, q, qd, &targets);
+        let m = 2 * z;
+        let k = Condenser::new(z, T, weights.clone()).k_matrix();
+        let k = DMatrix::from_fn(m, m, |i, j| k[(i, j)]);
+        let minv = step.mass_inverse;
+        let d = DMatrix::from_fn(m, m, |i, j| if i / 2 == j / 2 { minv[(i % 2, j % 2)] } else { 0.0 });
+        let dkd = &d * &k * &d;
+        let scale = dkd.amax();
+        for i in 0..m {
+            for j in 0..m {
+                let r = if i == j { weights.r[i % 2] } else { 0.0 };
+                prop_assert!((qp.h[(i, j)] - r - dkd[(i, j)]).abs() <= 1e-12 * scale, "({i}, {j})");
+            }
+        }
+        let mass = arm().mass_matrix(&q);
+        let dm = DMatrix::from_fn(m, m, |i, j| if i / 2 == j / 2 { mass[(i % 2, j % 2)] } else { 0.0 });
+        let inverse = &dm * k.clone().cholesky().unwrap().inverse() * &dm;
+        let identity = &dkd * inverse;
+        prop_assert!((identity - DMatrix::identity(m, m)).amax() <= 1e-7, "H (I⊗M) K⁻¹ (I⊗M) = I");
+    }
+}

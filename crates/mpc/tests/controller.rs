@@ -122,3 +122,32 @@ fn invalid_settings_are_rejected() {
         assert!(PredictiveController::new("x", arm(), s).is_err());
     }
 }
+
+/// With the paper's R = 0 the dual active set takes `H⁻¹ = (I ⊗ M) K⁻¹
+/// (I ⊗ M)` from a set-up-time `K⁻¹` instead of inverting `H`: in closed loop
+/// it traces the primal active set's path (the QP is the same; measured:
+/// 7e-14 m in position, 5e-9 N m in torque over 500 steps).
+#[test]
+fn structured_dual_active_set_traces_the_primal_path_with_r_zero() {
+    let r = reference(520);
+    let run = |backend| {
+        let settings_p = PlantSettings {
+            period: T,
+            substeps: 10,
+            torque_limit: Vector2::new(10.0, 1.0),
+            friction: None,
+            noise: None,
+        };
+        let mut plant =
+            Plant::new(arm(), settings_p, r.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
+        let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, 0.0, backend)).unwrap();
+        simulate(&mut plant, &mut c, &r, 500)
+    };
+    let (a, b) = (run(Backend::ActiveSet), run(Backend::DualActiveSet));
+    assert_eq!(b.outcome, Outcome::Completed);
+    let worst_p = a.rows.iter().zip(&b.rows).map(|(x, y)| (x.position - y.position).norm()).fold(0.0, f64::max);
+    let worst_tau = a.rows.iter().zip(&b.rows).map(|(x, y)| (x.tau - y.tau).abs().max()).fold(0.0, f64::max);
+    eprintln!("R = 0: position {worst_p:e} m, torque {worst_tau:e} N m");
+    assert!(worst_p < 1e-9 && worst_tau < 1e-6, "position {worst_p} m, torque {worst_tau} N m");
+    assert!((0..b.rows.len()).all(|k| b.diagnostics_of(k)[0].abs() < 0.5), "always optimal");
+}

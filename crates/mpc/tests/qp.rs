@@ -185,3 +185,28 @@ fn shared_instances_r1e_8() {
 fn shared_instances_r1e_6() {
     check_instances("z10-r1e-6.json", 5e-5);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// `spd_inverse` inverts SPD matrices (A S = I to rounding times the
+    /// condition number) and refuses indefinite ones.
+    #[test]
+    fn spd_inverse_inverts(m in 1usize..30, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
+        let qp = random_qp(m, &seed);
+        let (mut l, mut w, mut s) = (vec![0.0; m * m], vec![0.0; m * m], vec![0.0; m * m]);
+        prop_assert!(cesmpc_mpc::kernels::spd_inverse(qp.h.as_ref(), &mut l, &mut w, &mut s));
+        let mut worst: f64 = 0.0;
+        for i in 0..m {
+            for j in 0..m {
+                let v: f64 = (0..m).map(|c| qp.h[(i, c)] * s[j * m + c]).sum();
+                worst = worst.max((v - if i == j { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        let h_max = (0..m).map(|i| qp.h[(i, i)]).fold(0.0, f64::max);
+        prop_assert!(worst <= 1e-13 * h_max / 0.1 * m as f64, "|A S - I| = {worst}");
+        let mut indefinite = qp.h.clone();
+        indefinite[(m / 2, m / 2)] = -1.0;
+        prop_assert!(!cesmpc_mpc::kernels::spd_inverse(indefinite.as_ref(), &mut l, &mut w, &mut s));
+    }
+}
