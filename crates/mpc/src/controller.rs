@@ -16,6 +16,11 @@ use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 /// Which QP solver a controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Backend {
+    /// The fastest exact backend for the weights (measured in
+    /// `docs/performance.md`): [`Backend::DualActiveSet`] when R = 0 (its
+    /// Hessian inverse is then computed once at set-up),
+    /// [`Backend::ActiveSet`] otherwise.
+    Auto,
     /// The dense primal active-set method ([`ActiveSet`]): exact, allocation-free.
     ActiveSet,
     /// The dense dual active-set method ([`DualActiveSet`]): exact, allocation-free.
@@ -217,12 +222,13 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let condenser = Condenser::new(settings.horizon, settings.period, settings.weights.clone());
         let m = condenser.dim();
         let cap = 10 * m.max(settings.max_iterations / 10);
+        let r_zero = settings.weights.r.iter().all(|r| *r == 0.0);
         let solver = match settings.backend {
             Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
-            Backend::DualActiveSet => {
+            Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
                 let (mut l, mut w) = (vec![0.0; m * m], vec![0.0; m * m]);
-                let r_zero = settings.weights.r.iter().all(|r| *r == 0.0);
                 if r_zero && spd_inverse(condenser.k_matrix().as_ref(), &mut l, &mut w, &mut k_inverse) {
                     Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
                 } else {

@@ -251,6 +251,7 @@ impl Setup {
                 period,
                 damping,
                 backend: match backend {
+                    BackendSpec::Auto => Backend::Auto,
                     BackendSpec::ActiveSet => Backend::ActiveSet,
                     BackendSpec::DualActiveSet => Backend::DualActiveSet,
                     BackendSpec::Clarabel => Backend::Clarabel,

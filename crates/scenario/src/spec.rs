@@ -390,7 +390,7 @@ pub enum ControllerSpec {
         /// Damping μ of J⁺, m (default 1e-4).
         #[serde(default = "default_damping")]
         damping: f64,
-        /// QP solver of the single mode (default active-set; the dual mode's
+        /// QP solver of the single mode (default auto; the dual mode's
         /// MPC steps use Clarabel for the terminal cone).
         #[serde(default)]
         backend: BackendSpec,
@@ -412,7 +412,7 @@ pub enum ControllerSpec {
         /// Torque weight R (default 1e-8).
         #[serde(default = "default_r")]
         r: PerJoint,
-        /// QP solver (default active-set).
+        /// QP solver (default auto).
         #[serde(default)]
         backend: BackendSpec,
     },
@@ -434,8 +434,11 @@ pub enum ModeSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BackendSpec {
-    /// The dense primal active-set method.
+    /// The fastest exact method for the weights: the dual active set when
+    /// R = 0, the primal active set otherwise.
     #[default]
+    Auto,
+    /// The dense primal active-set method.
     ActiveSet,
     /// The dense dual active-set method.
     DualActiveSet,
