@@ -30,8 +30,11 @@ struct Block<const D: usize> {
 
 /// Local minima refined per query.
 const CANDIDATES: usize = 3;
-/// Golden-section iterations: the bracket shrinks by 0.618^60 ≈ 3e-13.
-const GOLDEN_ITERATIONS: usize = 60;
+/// Golden-section iterations: the bracket (two grid steps) shrinks by
+/// 0.618^36 ≈ 3e-8, to below 1e-10 in the path parameter for 4096 samples;
+/// the distance is stationary at the minimum, so its error is quadratic in
+/// that (about 1e-20 m for paths of metre size).
+const GOLDEN_ITERATIONS: usize = 36;
 /// Samples per block.
 const BLOCK: usize = 64;
 
