@@ -5,11 +5,14 @@
 //!   default scenario (paper's arm and circle, R = 1e-8 and the paper's
 //!   R = 0), visited in order so that warm starts are as in closed loop.
 //! * `qp/<file>/<backend>`: one cold-start solve of a shared instance,
-//!   cycling through the 1000 instances.
+//!   cycling through the 1000 instances (equilibration, factorisation and
+//!   solve); `dual-active-set-inverse-once`: the same H for all instances
+//!   equilibrated and inverted once, per instance only the solve.
 
 use std::hint::black_box;
 
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
+use cesmpc_mpc::kernels::spd_inverse;
 use cesmpc_mpc::{
     ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, PredictiveController, ScaledSolve,
 };
@@ -107,6 +110,30 @@ fn bench_instances(c: &mut Criterion) {
                 })
             });
         }
+        // The same H for all instances: the dual active set with H⁻¹ of the
+        // equilibrated H computed once, per instance only f changes.
+        let mut scaled_base = base.clone();
+        let mut scale = vec![0.0; m];
+        scaled_base.equilibrate(&mut scale);
+        let (mut l, mut w, mut inverse) = (vec![0.0; m * m], vec![0.0; m * m], vec![0.0; m * m]);
+        assert!(spd_inverse(scaled_base.h.as_ref(), &mut l, &mut w, &mut inverse));
+        let mut dual = DualActiveSet::new(m, 10 * m);
+        let (mut z, mut x) = (vec![0.0; m], vec![0.0; m]);
+        let mut k = 0;
+        group.bench_function("dual-active-set-inverse-once", |b| {
+            b.iter(|| {
+                for i in 0..m {
+                    scaled_base.f[i] = problems[k].f[i] * scale[i];
+                }
+                z.fill(0.0);
+                let info = dual.solve_with_inverse(&scaled_base, |s| s.copy_from_slice(&inverse), &mut z);
+                for i in 0..m {
+                    x[i] = (z[i] * scale[i]).clamp(base.lower[i], base.upper[i]);
+                }
+                k = (k + 1) % problems.len();
+                black_box((info, x[0]))
+            })
+        });
         group.finish();
     }
 }

@@ -190,7 +190,8 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
     /// `spd_inverse` inverts SPD matrices (A S = I to rounding times the
-    /// condition number) and refuses indefinite ones.
+    /// condition number) and refuses indefinite ones; the dual active set
+    /// given that inverse solves as it does on its own.
     #[test]
     fn spd_inverse_inverts(m in 1usize..30, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
@@ -205,6 +206,13 @@ proptest! {
         }
         let h_max = (0..m).map(|i| qp.h[(i, i)]).fold(0.0, f64::max);
         prop_assert!(worst <= 1e-13 * h_max / 0.1 * m as f64, "|A S - I| = {worst}");
+        // The dual active set given this inverse solves the QP as without it.
+        let mut given = vec![0.0; m];
+        let info = DualActiveSet::new(m, 10 * m).solve_with_inverse(&qp, |out| out.copy_from_slice(&s), &mut given);
+        prop_assert_eq!(info.status, QpStatus::Optimal);
+        let mut own = vec![0.0; m];
+        DualActiveSet::new(m, 10 * m).solve(&qp, &mut own);
+        prop_assert!(given.iter().zip(&own).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs())));
         let mut indefinite = qp.h.clone();
         indefinite[(m / 2, m / 2)] = -1.0;
         prop_assert!(!cesmpc_mpc::kernels::spd_inverse(indefinite.as_ref(), &mut l, &mut w, &mut s));
