@@ -122,13 +122,13 @@ fn bench_instances(c: &mut Criterion) {
         let mut k = 0;
         group.bench_function("dual-active-set-inverse-once", |b| {
             b.iter(|| {
-                for i in 0..m {
-                    scaled_base.f[i] = problems[k].f[i] * scale[i];
+                for (i, d) in scale.iter().enumerate() {
+                    scaled_base.f[i] = problems[k].f[i] * d;
                 }
                 z.fill(0.0);
                 let info = dual.solve_with_inverse(&scaled_base, |s| s.copy_from_slice(&inverse), &mut z);
-                for i in 0..m {
-                    x[i] = (z[i] * scale[i]).clamp(base.lower[i], base.upper[i]);
+                for (i, (xi, d)) in x.iter_mut().zip(&scale).enumerate() {
+                    *xi = (z[i] * d).clamp(base.lower[i], base.upper[i]);
                 }
                 k = (k + 1) % problems.len();
                 black_box((info, x[0]))
