@@ -105,6 +105,8 @@ pub(crate) fn growth_exponent(points: &[(f64, Estimate)]) -> f64 {
 }
 
 const BACKENDS: [&str; 3] = ["active-set", "dual-active-set", "clarabel"];
+/// The shared-instance bench that inverts the common Hessian once.
+const INVERSE_ONCE: &str = "dual-active-set-inverse-once";
 /// The reference C dual active-set solver of the performance issue,
 /// median per shared instance from a cold start, µs (not measured here).
 const C_REFERENCE_US: [(&str, f64); 2] = [("z10-r1e-8", 25.0), ("z10-r1e-6", 6.0)];
@@ -132,7 +134,7 @@ impl Report<'_> {
         self.out.push('\n');
     }
 
-    fn backend_table(&mut self, groups: &[(&str, &str)]) {
+    fn backend_table(&mut self, groups: &[(&str, &str)], extra: &[&str]) {
         let mut header = "| backend |".to_owned();
         let mut rule = "| --- |".to_owned();
         for (_, label) in groups {
@@ -141,7 +143,7 @@ impl Report<'_> {
         }
         self.line(&header);
         self.line(&rule);
-        for backend in BACKENDS {
+        for backend in BACKENDS.iter().chain(extra) {
             let mut row = format!("| {backend} |");
             for (group, _) in groups {
                 match self.get(&format!("{group}/{backend}")) {
@@ -252,13 +254,15 @@ pub(crate) fn render(
     for (file, reference) in C_REFERENCE_US {
         let best = r.best_exact(&format!("qp/{file}"));
         let clarabel = r.get(&format!("qp/{file}/clarabel")).copied();
+        let once = r.get(&format!("qp/{file}/{INVERSE_ONCE}")).copied();
         r.line(&format!(
-            "| Shared instances {file}, cold start: faster than the C dual active-set solver ({reference} µs) | {}{} | {} |",
+            "| Shared instances {file}, cold start: faster than the C dual active-set solver ({reference} µs) | {}{}{} | {} |",
             best.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
             match (best, clarabel) {
                 (Some((_, e)), Some(c)) => format!("; Clarabel {} µs, {:.1}x slower", us(c.median), c.median / e.median),
                 _ => String::new(),
             },
+            once.map_or_else(String::new, |e| format!("; with H inverted once for all instances {} µs", us(e.median))),
             verdict(best.map(|(_, e)| e.median < reference * 1e3))
         ));
     }
@@ -284,7 +288,7 @@ pub(crate) fn render(
          states of a closed-loop run of the default scenario, in order (warm starts as in closed loop). Benchmarks \
          `step/*` (R = 1e-8) and `step-r0/*` (the paper's R = 0).\n",
     );
-    r.backend_table(&[("step", "R = 1e-8"), ("step-r0", "R = 0")]);
+    r.backend_table(&[("step", "R = 1e-8"), ("step-r0", "R = 0")], &[]);
 
     r.line("\n### Closed loop: step-time percentiles per backend\n");
     r.line(
@@ -300,10 +304,11 @@ pub(crate) fn render(
     r.line("\n### Shared QP instances, cold start\n");
     r.line(
         "One solve per instance (equilibration, factorisation and solve; cycling through the 1000 instances of each \
-         file, warm start zero). The C dual active-set solver's 25 / 6 µs are the performance issue's reference on \
-         this machine, not measured by this report.\n",
+         file, warm start zero). `dual-active-set-inverse-once`: all instances of a file share H, so H is \
+         equilibrated and inverted once and each instance costs only the solve. The C dual active-set solver's 25 / \
+         6 µs are the performance issue's reference on this machine, not measured by this report.\n",
     );
-    r.backend_table(&[("qp/z10-r1e-8", "z10-r1e-8"), ("qp/z10-r1e-6", "z10-r1e-6")]);
+    r.backend_table(&[("qp/z10-r1e-8", "z10-r1e-8"), ("qp/z10-r1e-6", "z10-r1e-6")], &[INVERSE_ONCE]);
 
     r.line("\n### Dual mode\n");
     r.simple_table("step", "dual/");

@@ -1,8 +1,9 @@
 //! The dense kernel inside every active-set solve: the Cholesky
-//! factorisation of a k x k block (k <= N Z), by faer, by the crate's
-//! right-looking kernel (`axpy`, contiguous column updates) and by a plain
-//! left-looking loop (inner products), to decide with numbers which to use
-//! for the small sizes of the condensed QP. Not run in CI.
+//! factorisation of a k x k block (k <= N Z), by faer and by a plain
+//! left-looking loop, to decide with numbers which to use for the small
+//! sizes of the condensed QP (a right-looking loop of contiguous column
+//! updates was measured too: 2.09 µs at k = 20 against faer's 1.61, and
+//! dropped). Not run in CI.
 
 use std::hint::black_box;
 
@@ -59,12 +60,7 @@ fn bench(c: &mut Criterion) {
         });
         let flat: Vec<f64> = (0..k * k).map(|idx| a[(idx % k, idx / k)]).collect();
         let mut buf = flat.clone();
-        group.bench_with_input(BenchmarkId::new("axpy", k), &k, |b, &k| {
-            b.iter(|| {
-                buf.copy_from_slice(&flat);
-                black_box(cesmpc_mpc::kernels::cholesky_in_place(&mut buf, k, k))
-            })
-        });
+
         group.bench_with_input(BenchmarkId::new("plain", k), &k, |b, &k| {
             b.iter(|| {
                 buf.copy_from_slice(&flat);

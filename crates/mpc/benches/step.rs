@@ -12,7 +12,7 @@
 use std::hint::black_box;
 
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
-use cesmpc_mpc::kernels::spd_inverse;
+use cesmpc_mpc::kernels::SpdInverse;
 use cesmpc_mpc::{
     ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, PredictiveController, ScaledSolve,
 };
@@ -115,8 +115,8 @@ fn bench_instances(c: &mut Criterion) {
         let mut scaled_base = base.clone();
         let mut scale = vec![0.0; m];
         scaled_base.equilibrate(&mut scale);
-        let (mut l, mut w, mut inverse) = (vec![0.0; m * m], vec![0.0; m * m], vec![0.0; m * m]);
-        assert!(spd_inverse(scaled_base.h.as_ref(), &mut l, &mut w, &mut inverse));
+        let mut inverse = vec![0.0; m * m];
+        assert!(SpdInverse::new(m).invert(scaled_base.h.as_ref(), &mut inverse));
         let mut dual = DualActiveSet::new(m, 10 * m);
         let (mut z, mut x) = (vec![0.0; m], vec![0.0; m]);
         let mut k = 0;

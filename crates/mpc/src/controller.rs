@@ -10,7 +10,7 @@ use crate::active_set::ActiveSet;
 use crate::clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 use crate::condense::{Condenser, Weights};
 use crate::dual_active_set::DualActiveSet;
-use crate::kernels::spd_inverse;
+use crate::kernels::SpdInverse;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
 /// Which QP solver a controller uses.
@@ -228,8 +228,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
-                let (mut l, mut w) = (vec![0.0; m * m], vec![0.0; m * m]);
-                if r_zero && spd_inverse(condenser.k_matrix().as_ref(), &mut l, &mut w, &mut k_inverse) {
+                if r_zero && SpdInverse::new(m).invert(condenser.k_matrix().as_ref(), &mut k_inverse) {
                     Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
                 } else {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))

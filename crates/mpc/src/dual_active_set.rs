@@ -1,7 +1,7 @@
 use faer::MatRef;
 
 use crate::factor::SubmatrixFactor;
-use crate::kernels::{axpy, spd_inverse};
+use crate::kernels::{SpdInverse, axpy};
 use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 /// Dual active-set method (Goldfarb–Idnani) for strictly convex box QPs.
@@ -25,9 +25,8 @@ use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 /// buffers are allocated at construction.
 pub struct DualActiveSet {
     m: usize,
-    /// Work buffers of the inversion.
-    l: Vec<f64>,
-    w: Vec<f64>,
+    /// The inversion of `H` and its buffers.
+    inverse: SpdInverse,
     /// `S = H⁻¹ = Wᵀ W`, column-major, both triangles.
     s: Vec<f64>,
     /// Factor of `S_WW`; its indices are the working set.
@@ -55,8 +54,7 @@ impl DualActiveSet {
     pub fn new(m: usize, max_iterations: usize) -> Self {
         Self {
             m,
-            l: vec![0.0; m * m],
-            w: vec![0.0; m * m],
+            inverse: SpdInverse::new(m),
             s: vec![0.0; m * m],
             factor: SubmatrixFactor::new(m),
             at_upper: vec![false; m],
@@ -70,10 +68,10 @@ impl DualActiveSet {
         }
     }
 
-    /// `S = H⁻¹` ([`spd_inverse`]); `false` if `H` is not (numerically)
+    /// `S = H⁻¹` ([`SpdInverse`]); `false` if `H` is not (numerically)
     /// positive definite.
     fn invert(&mut self, qp: &BoxQp) -> bool {
-        spd_inverse(qp.h.as_ref(), &mut self.l, &mut self.w, &mut self.s)
+        self.inverse.invert(qp.h.as_ref(), &mut self.s)
     }
 
     /// `x* = -S f`; `false` if it is not finite.

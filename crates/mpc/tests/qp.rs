@@ -189,14 +189,15 @@ fn shared_instances_r1e_6() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
-    /// `spd_inverse` inverts SPD matrices (A S = I to rounding times the
+    /// `SpdInverse` inverts SPD matrices (A S = I to rounding times the
     /// condition number) and refuses indefinite ones; the dual active set
     /// given that inverse solves as it does on its own.
     #[test]
     fn spd_inverse_inverts(m in 1usize..30, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
-        let (mut l, mut w, mut s) = (vec![0.0; m * m], vec![0.0; m * m], vec![0.0; m * m]);
-        prop_assert!(cesmpc_mpc::kernels::spd_inverse(qp.h.as_ref(), &mut l, &mut w, &mut s));
+        let mut s = vec![0.0; m * m];
+        let mut inverse = cesmpc_mpc::kernels::SpdInverse::new(m);
+        prop_assert!(inverse.invert(qp.h.as_ref(), &mut s));
         let mut worst: f64 = 0.0;
         for i in 0..m {
             for j in 0..m {
@@ -215,6 +216,6 @@ proptest! {
         prop_assert!(given.iter().zip(&own).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs())));
         let mut indefinite = qp.h.clone();
         indefinite[(m / 2, m / 2)] = -1.0;
-        prop_assert!(!cesmpc_mpc::kernels::spd_inverse(indefinite.as_ref(), &mut l, &mut w, &mut s));
+        prop_assert!(!inverse.invert(indefinite.as_ref(), &mut s));
     }
 }
