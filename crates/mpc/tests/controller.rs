@@ -4,7 +4,7 @@
 use cesmpc_contour::Synchronisation;
 use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, TaylorStep};
 use cesmpc_mpc::{Backend, MpcSettings, PredictiveController, Weights};
-use cesmpc_sim::{Controller, JointState, Outcome, simulate};
+use cesmpc_sim::{Controller, JointState, Outcome, RunLog, simulate};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
@@ -58,6 +58,18 @@ proptest! {
     }
 }
 
+/// 500 closed-loop steps of CES-MPC (torque weight `r`) on the default
+/// scenario's start, 0.03 rad off the reference.
+fn closed_loop(r: f64, backend: Backend) -> RunLog<2, 2> {
+    let reference = reference(520);
+    let plant_settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let start = reference.at(0).joint.q + Vector2::new(0.03, -0.03);
+    let mut plant = Plant::new(arm(), plant_settings, start, Vector2::zeros()).unwrap();
+    let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, r, backend)).unwrap();
+    simulate(&mut plant, &mut c, &reference, 500)
+}
+
 /// In closed loop on the default scenario's first second, the three backends
 /// trace the same path (to 1 µm; measured 0.05 µm). The applied torques
 /// differ by up to 4e-3 N m (measured): with R = 1e-8 the QP is badly
@@ -65,20 +77,7 @@ proptest! {
 /// same objective (ERRATA 10).
 #[test]
 fn backends_agree_in_closed_loop() {
-    let r = reference(520);
-    let run = |backend| {
-        let settings_p = PlantSettings {
-            period: T,
-            substeps: 10,
-            torque_limit: Vector2::new(10.0, 1.0),
-            friction: None,
-            noise: None,
-        };
-        let mut plant =
-            Plant::new(arm(), settings_p, r.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-        let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, 1e-8, backend)).unwrap();
-        simulate(&mut plant, &mut c, &r, 500)
-    };
+    let run = |backend| closed_loop(1e-8, backend);
     let a = run(Backend::ActiveSet);
     assert_eq!(a.outcome, Outcome::Completed);
     for backend in [Backend::DualActiveSet, Backend::Clarabel] {
@@ -129,21 +128,7 @@ fn invalid_settings_are_rejected() {
 /// 7e-14 m in position, 5e-9 N m in torque over 500 steps).
 #[test]
 fn structured_dual_active_set_traces_the_primal_path_with_r_zero() {
-    let r = reference(520);
-    let run = |backend| {
-        let settings_p = PlantSettings {
-            period: T,
-            substeps: 10,
-            torque_limit: Vector2::new(10.0, 1.0),
-            friction: None,
-            noise: None,
-        };
-        let mut plant =
-            Plant::new(arm(), settings_p, r.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-        let mut c = PredictiveController::new("ces-mpc", arm(), settings(1.0, 0.0, backend)).unwrap();
-        simulate(&mut plant, &mut c, &r, 500)
-    };
-    let (a, b) = (run(Backend::ActiveSet), run(Backend::DualActiveSet));
+    let (a, b) = (closed_loop(0.0, Backend::ActiveSet), closed_loop(0.0, Backend::DualActiveSet));
     assert_eq!(b.outcome, Outcome::Completed);
     let worst_p = a.rows.iter().zip(&b.rows).map(|(x, y)| (x.position - y.position).norm()).fold(0.0, f64::max);
     let worst_tau = a.rows.iter().zip(&b.rows).map(|(x, y)| (x.tau - y.tau).abs().max()).fold(0.0, f64::max);
