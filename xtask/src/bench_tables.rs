@@ -351,6 +351,10 @@ pub(crate) fn render(
         }
     }
 
+    r.line("\n### Explicit inverse of the dual active set (k x k)\n");
+    r.line("`sweep`: the shipped Gauss–Jordan sweeps of `kernels::SpdInverse`; `cholesky`: the former route (faer's Cholesky, `L⁻¹` by rows, `L⁻ᵀ L⁻¹`).\n");
+    r.simple_table("variant / k", "inverse/");
+
     r.line("\n### Cholesky kernel (speed reference)\n");
     r.simple_table("variant / k", "cholesky/");
     r.out

@@ -1,16 +1,25 @@
-//! The dense kernel inside every active-set solve: the Cholesky
-//! factorisation of a k x k block (k <= N Z), by faer and by a plain
-//! left-looking loop, to decide with numbers which to use for the small
-//! sizes of the condensed QP (a right-looking loop of contiguous column
-//! updates was measured too: 2.09 µs at k = 20 against faer's 1.61, and
-//! dropped). Not run in CI.
+//! The dense kernels of the active-set solves, to decide with numbers which
+//! to use at the small sizes of the condensed QP. Not run in CI.
+//!
+//! - `cholesky/*`: the factorisation of a k x k block (k <= N Z) by faer and
+//!   by a plain left-looking loop (a right-looking loop of contiguous column
+//!   updates was measured too: 2.09 µs at k = 20 against faer's 1.61, and
+//!   dropped).
+//! - `inverse/*`: the explicit inverse of the dual active set, by the
+//!   shipped Gauss–Jordan sweeps ([`SpdInverse`]) and by the former route,
+//!   faer's Cholesky, `W = L⁻¹` by rows and `S = Wᵀ W` by rank-one updates.
+//!   Also measured and dropped: the sweeps without run-time dispatch (SSE2
+//!   only; 4.9 µs at k = 20), on the lower triangle only (shorter rows, no
+//!   faster: 5.1 µs), and faer's triangular inverse and product (about 1.5
+//!   times the former route).
 
 use std::hint::black_box;
 
+use cesmpc_mpc::kernels::SpdInverse;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
-use faer::{Mat, Par};
+use faer::{Mat, MatMut, MatRef, Par};
 
 fn spd(k: usize) -> Mat<f64> {
     Mat::from_fn(k, k, |i, j| if i == j { k as f64 + 1.0 } else { 1.0 / (1.0 + (i + j) as f64) })
@@ -71,5 +80,85 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The former route of [`SpdInverse`]: faer's Cholesky `A = L Lᵀ`,
+/// `W = L⁻¹` by rows and `S = Wᵀ W` by rank-one updates with those rows.
+struct CholeskyInverse {
+    l: Vec<f64>,
+    w: Vec<f64>,
+    stack: MemBuffer,
+}
+
+impl CholeskyInverse {
+    fn new(m: usize) -> Self {
+        let stack = MemBuffer::new(cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default()));
+        Self { l: vec![0.0; m * m], w: vec![0.0; m * m], stack }
+    }
+
+    fn invert(&mut self, a: MatRef<'_, f64>, s: &mut [f64]) -> bool {
+        let m = a.nrows();
+        let (l, w) = (&mut self.l, &mut self.w);
+        let mut factor = MatMut::from_column_major_slice_mut(l, m, m);
+        factor.copy_from(a);
+        let stack = MemStack::new(&mut self.stack);
+        if cholesky_in_place(factor, LltRegularization::default(), Par::Seq, stack, Default::default()).is_err() {
+            return false;
+        }
+        w.fill(0.0);
+        for i in 0..m {
+            let (above, row) = w.split_at_mut(i * m);
+            let row = &mut row[..m];
+            row[i] = 1.0;
+            for c in 0..i {
+                axpy(&mut row[..=c], -l[c * m + i], &above[c * m..c * m + c + 1]);
+            }
+            let inv = 1.0 / l[i * m + i];
+            for v in &mut row[..=i] {
+                *v *= inv;
+            }
+        }
+        s.fill(0.0);
+        for c in 0..m {
+            let row = &w[c * m..c * m + c + 1];
+            for (j, &x) in row.iter().enumerate() {
+                axpy(&mut s[j * m + j..j * m + c + 1], x, &row[j..]);
+            }
+        }
+        for j in 0..m {
+            for i in (j + 1)..m {
+                s[i * m + j] = s[j * m + i];
+            }
+        }
+        true
+    }
+}
+
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+fn bench_inverse(c: &mut Criterion) {
+    let mut group = c.benchmark_group("inverse");
+    for k in [10usize, 20, 40, 80] {
+        let a = spd(k);
+        let (mut sweep, mut by_sweep) = (SpdInverse::new(k), vec![0.0; k * k]);
+        group.bench_with_input(BenchmarkId::new("sweep", k), &k, |b, _| {
+            b.iter(|| black_box(sweep.invert(&a, &mut by_sweep)))
+        });
+        let (mut cholesky, mut by_cholesky) = (CholeskyInverse::new(k), vec![0.0; k * k]);
+        group.bench_with_input(BenchmarkId::new("cholesky", k), &k, |b, _| {
+            b.iter(|| black_box(cholesky.invert(a.as_ref(), &mut by_cholesky)))
+        });
+        // Both ran unless a filter skipped one (then its output is all zero).
+        if by_sweep.iter().chain(&by_cholesky).any(|v| !v.is_normal()) {
+            continue;
+        }
+        let gap = by_sweep.iter().zip(&by_cholesky).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-12, "k = {k}: the two inverses differ by {gap:e}");
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_inverse);
 criterion_main!(benches);

@@ -116,7 +116,7 @@ fn bench_instances(c: &mut Criterion) {
         let mut scale = vec![0.0; m];
         scaled_base.equilibrate(&mut scale);
         let mut inverse = vec![0.0; m * m];
-        assert!(SpdInverse::new(m).invert(scaled_base.h.as_ref(), &mut inverse));
+        assert!(SpdInverse::new(m).invert(&scaled_base.h, &mut inverse));
         let mut dual = DualActiveSet::new(m, 10 * m);
         let (mut z, mut x) = (vec![0.0; m], vec![0.0; m]);
         let mut k = 0;

@@ -228,7 +228,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
-                if r_zero && SpdInverse::new(m).invert(condenser.k_matrix().as_ref(), &mut k_inverse) {
+                if r_zero && SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
                     Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
                 } else {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))

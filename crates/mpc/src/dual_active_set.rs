@@ -17,8 +17,8 @@ use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 /// strictly, so no working set repeats; it stops when no bound is violated
 /// by more than `1e-12 (1 + |b|)`.
 ///
-/// Per solve: one Cholesky factorisation of `H` and the explicit inverse `S`
-/// (O(m³), about m³/2 flops); per working-set change O(k² + m k), with the
+/// Per solve: the explicit inverse `S` by Gauss–Jordan sweeps (O(m³), about
+/// m³ flops, [`SpdInverse`]); per working-set change O(k² + m k), with the
 /// factor of `S_WW` kept up to date. A warm start proposes as `W` the bounds
 /// on which the projected warm start lies; proposed bounds whose multiplier
 /// has the wrong sign are dropped one at a time (the most wrong first). All
@@ -71,7 +71,7 @@ impl DualActiveSet {
     /// `S = H⁻¹` ([`SpdInverse`]); `false` if `H` is not (numerically)
     /// positive definite.
     fn invert(&mut self, qp: &BoxQp) -> bool {
-        self.inverse.invert(qp.h.as_ref(), &mut self.s)
+        self.inverse.invert(&qp.h, &mut self.s)
     }
 
     /// `x* = -S f`; `false` if it is not finite.

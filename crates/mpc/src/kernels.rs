@@ -1,8 +1,6 @@
 //! Small dense kernels of the QP solvers, public for the benchmarks.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
-use faer::{MatMut, MatRef, Par};
+use faer::Mat;
 
 /// `y += a x` over the common length.
 #[inline]
@@ -13,78 +11,91 @@ pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 }
 
 /// `S = A⁻¹` of symmetric positive definite `m x m` matrices, with its work
-/// buffers (allocation-free after construction).
+/// buffer (allocation-free after construction).
 ///
-/// `A = L Lᵀ` by faer's Cholesky factorisation (the fastest at these sizes,
-/// `cargo bench -p cesmpc-mpc --bench kernels`), then `W = L⁻¹` by rows and
-/// `S = Wᵀ W` by rank-one updates with the rows of `W` (lower triangle,
-/// then mirrored): every inner loop there is an update `y += a x` of a
-/// contiguous slice. faer's triangular inverse and triangular product take
-/// about 1.5 times as long at m = 20 (measured in closed loop), so they are
-/// not used.
+/// Gauss–Jordan sweeps on the pivots in order (no pivoting is needed: the
+/// k-th pivot is the Schur complement `L_kk²` of the Cholesky factor, so it
+/// is positive exactly when `A` is positive definite). Each sweep is a
+/// rank-one update of whole rows, `a_i -= (a_ik / a_kk) a_k`, contiguous and
+/// of full length m: about m³ flops against m³/2 of Cholesky, triangular
+/// inverse and product, but without the short loops whose overhead dominates
+/// those at m <= 80. The sweeps run in the widest instruction set the CPU
+/// offers (AVX2 where present, chosen at run time by `pulp`). Measured in
+/// `cargo bench -p cesmpc-mpc --bench kernels -- inverse`: 0.94 / 3.5 / 21 /
+/// 127 µs at m = 10 / 20 / 40 / 80 against 1.3 / 5.8 / 27 / 151 µs for
+/// faer's Cholesky followed by the triangular inverse and product.
 pub struct SpdInverse {
     m: usize,
-    l: Vec<f64>,
-    w: Vec<f64>,
-    stack: MemBuffer,
+    /// Row `k` of the matrix before sweep `k`.
+    pivot: Vec<f64>,
+    arch: pulp::Arch,
 }
 
 impl SpdInverse {
     /// Buffers for `m x m` matrices.
     pub fn new(m: usize) -> Self {
-        Self {
-            m,
-            l: vec![0.0; m * m],
-            w: vec![0.0; m * m],
-            stack: MemBuffer::new(cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default())),
-        }
+        Self { m, pivot: vec![0.0; m], arch: pulp::Arch::new() }
     }
 
-    /// Writes `A⁻¹` (column-major, both triangles) into `s` (length `m²`);
+    /// Writes `A⁻¹` (column-major, both triangles, symmetric to rounding) into
+    /// `s` (length `m²`) for a symmetric `A` with both triangles stored;
     /// `false` if `A` is not (numerically) positive definite or the inverse
     /// is not finite.
-    pub fn invert(&mut self, a: MatRef<'_, f64>, s: &mut [f64]) -> bool {
+    pub fn invert(&mut self, a: &Mat<f64>, s: &mut [f64]) -> bool {
         let m = self.m;
-        let (l, w) = (&mut self.l, &mut self.w);
-        let mut factor = MatMut::from_column_major_slice_mut(l, m, m);
-        factor.copy_from(a);
-        let factored = cholesky_in_place(
-            factor,
-            LltRegularization::default(),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-            Default::default(),
-        );
-        if factored.is_err() {
-            return false;
-        }
-        // W = L⁻¹ by rows (row-major): W_i = (e_i - Σ_{c<i} L_ic W_c) / L_ii.
-        w.fill(0.0);
-        for i in 0..m {
-            let (above, row) = w.split_at_mut(i * m);
-            let row = &mut row[..m];
-            row[i] = 1.0;
-            for c in 0..i {
-                axpy(&mut row[..=c], -l[c * m + i], &above[c * m..c * m + c + 1]);
-            }
-            let inv = 1.0 / l[i * m + i];
-            for v in &mut row[..=i] {
-                *v *= inv;
-            }
-        }
-        // S = Σ_c W_cᵀ W_c on the lower triangle, then mirrored.
-        s.fill(0.0);
-        for c in 0..m {
-            let row = &w[c * m..c * m + c + 1];
-            for (j, &x) in row.iter().enumerate() {
-                axpy(&mut s[j * m + j..j * m + c + 1], x, &row[j..]);
-            }
-        }
         for j in 0..m {
-            for i in (j + 1)..m {
-                s[i * m + j] = s[j * m + i];
+            for (to, from) in s[j * m..(j + 1) * m].iter_mut().zip(a.col_as_slice(j)) {
+                *to = *from;
             }
         }
-        s.iter().all(|v| v.is_finite())
+        self.arch.dispatch(Sweeps { a: s, m, pivot: &mut self.pivot })
+    }
+}
+
+/// The sweeps of [`SpdInverse::invert`] on a symmetric `m x m` buffer, as
+/// a `pulp` operation so that they are compiled for each instruction set.
+struct Sweeps<'a> {
+    a: &'a mut [f64],
+    m: usize,
+    pivot: &'a mut [f64],
+}
+
+impl pulp::WithSimd for Sweeps<'_> {
+    type Output = bool;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
+        let Self { a, m, pivot } = self;
+        // Sweep k: a_ij -= a_ik a_kj / d (i, j != k), a_ik = a_ik / d,
+        // a_kj = a_kj / d, a_kk = -1 / d with d = a_kk; after all m sweeps
+        // the buffer holds -A⁻¹.
+        for k in 0..m {
+            let d = a[k * m + k];
+            if d.is_nan() || d <= 0.0 {
+                return false;
+            }
+            let inv = 1.0 / d;
+            pivot.copy_from_slice(&a[k * m..(k + 1) * m]);
+            for i in 0..m {
+                if i != k {
+                    let row = &mut a[i * m..(i + 1) * m];
+                    let f = row[k] * inv;
+                    for (r, p) in row.iter_mut().zip(pivot.iter()) {
+                        *r -= f * p;
+                    }
+                    row[k] = f;
+                }
+            }
+            for (r, p) in a[k * m..(k + 1) * m].iter_mut().zip(pivot.iter()) {
+                *r = p * inv;
+            }
+            a[k * m + k] = -inv;
+        }
+        let mut finite = true;
+        for v in a.iter_mut() {
+            *v = -*v;
+            finite &= v.is_finite();
+        }
+        finite
     }
 }

@@ -186,6 +186,32 @@ fn shared_instances_r1e_6() {
     check_instances("z10-r1e-6.json", 5e-5);
 }
 
+/// The sweeps of `SpdInverse` on the badly conditioned Hessians of the
+/// shared instances (cond about 7e5 and 7e3) agree with the inverse by
+/// faer's Cholesky solve, and are symmetric, to the forward-error bound of
+/// an inversion, cond · ε ≈ 1.6e-10 of the largest entry (seen: 6e-13 and
+/// 1e-12 on z10-r1e-8).
+#[test]
+fn spd_inverse_of_the_shared_hessians() {
+    use faer::linalg::solvers::Solve;
+    for file in ["z10-r1e-8.json", "z10-r1e-6.json"] {
+        let (qp, _) = load_instances(file);
+        let m = qp.dim();
+        let mut s = vec![0.0; m * m];
+        assert!(cesmpc_mpc::kernels::SpdInverse::new(m).invert(&qp.h, &mut s));
+        let reference = qp.h.llt(faer::Side::Lower).unwrap().solve(faer::Mat::<f64>::identity(m, m));
+        let scale = (0..m * m).map(|idx| reference[(idx % m, idx / m)].abs()).fold(0.0, f64::max);
+        for i in 0..m {
+            for j in 0..m {
+                let gap = (s[j * m + i] - reference[(i, j)]).abs();
+                assert!(gap <= 1.6e-10 * scale, "{file}: S[{i},{j}] off by {gap:e} of {scale:e}");
+                let asymmetry = (s[j * m + i] - s[i * m + j]).abs();
+                assert!(asymmetry <= 1.6e-10 * scale, "{file}: S[{i},{j}] asymmetric by {asymmetry:e}");
+            }
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
@@ -197,7 +223,7 @@ proptest! {
         let qp = random_qp(m, &seed);
         let mut s = vec![0.0; m * m];
         let mut inverse = cesmpc_mpc::kernels::SpdInverse::new(m);
-        prop_assert!(inverse.invert(qp.h.as_ref(), &mut s));
+        prop_assert!(inverse.invert(&qp.h, &mut s));
         let mut worst: f64 = 0.0;
         for i in 0..m {
             for j in 0..m {
@@ -216,6 +242,6 @@ proptest! {
         prop_assert!(given.iter().zip(&own).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs())));
         let mut indefinite = qp.h.clone();
         indefinite[(m / 2, m / 2)] = -1.0;
-        prop_assert!(!inverse.invert(indefinite.as_ref(), &mut s));
+        prop_assert!(!inverse.invert(&indefinite, &mut s));
     }
 }
