@@ -118,8 +118,19 @@ impl BoxQpSolver for ClarabelQp {
 /// constraint's multiplier, `ξ = 0` and the hard constraint holds; when it is
 /// not reachable (far from the reference, short horizon) the problem stays
 /// feasible and `ξ > 0` reports by how much Ω was missed.
+///
+/// As [`ClarabelQp`], the solver is built on the first call and updated in
+/// place afterwards (`update_P`, `update_q`, `update_A`, `update_b`); `C` is
+/// stored dense, zeros included, so that the sparsity pattern never changes.
 pub struct ClarabelTerminalQp {
     settings: DefaultSettings<f64>,
+    solver: Option<DefaultSolver<f64>>,
+    /// `(m, k)` of the problem the solver was built for.
+    shape: (usize, usize),
+    p_values: Vec<f64>,
+    q: Vec<f64>,
+    a_values: Vec<f64>,
+    b: Vec<f64>,
 }
 
 impl Default for ClarabelTerminalQp {
@@ -131,7 +142,58 @@ impl Default for ClarabelTerminalQp {
 impl ClarabelTerminalQp {
     /// A solver with the tolerances of [`ClarabelQp`].
     pub fn new() -> Self {
-        Self { settings: ClarabelQp::new().settings }
+        Self {
+            settings: ClarabelQp::new().settings,
+            solver: None,
+            shape: (0, 0),
+            p_values: Vec::new(),
+            q: Vec::new(),
+            a_values: Vec::new(),
+            b: Vec::new(),
+        }
+    }
+
+    /// The problem data in the fixed pattern of [`Self::build`]: variables
+    /// `(x, ξ)`; rows `[0, m)` upper bounds, `[m, 2m)` lower bounds, `2m`:
+    /// `ξ >= 0`, `2m + 1`: the SOC head `1 + ξ`, then the `k` SOC rows
+    /// `C x + c`.
+    fn fill(&mut self, qp: &BoxQp, c_rows: &nalgebra::DMatrix<f64>, c: &nalgebra::DVector<f64>, rho: f64) {
+        let m = qp.dim();
+        self.p_values.clear();
+        for j in 0..m {
+            self.p_values.extend((0..=j).map(|i| qp.h[(i, j)]));
+        }
+        self.q.clear();
+        self.q.extend((0..m).map(|i| qp.f[i]));
+        self.q.push(rho);
+        self.a_values.clear();
+        for j in 0..m {
+            self.a_values.extend([1.0, -1.0]);
+            self.a_values.extend(c_rows.column(j).iter().map(|v| -v));
+        }
+        self.a_values.extend([-1.0, -1.0]);
+        self.b.clear();
+        self.b.extend((0..m).map(|i| qp.upper[i]));
+        self.b.extend((0..m).map(|i| -qp.lower[i]));
+        self.b.extend([0.0, 1.0]);
+        self.b.extend(c.iter().copied());
+    }
+
+    /// A fresh solver for the filled data of shape `(m, k)`.
+    fn build(&self, m: usize, k: usize) -> Option<DefaultSolver<f64>> {
+        let n = m + 1;
+        let mut colptr: Vec<usize> = (0..=m).map(|j| j * (j + 1) / 2).collect();
+        colptr.push(m * (m + 1) / 2);
+        let rowval: Vec<usize> = (0..m).flat_map(|j| 0..=j).collect();
+        let p = CscMatrix::new(n, n, colptr, rowval, self.p_values.clone());
+        let mut a_colptr: Vec<usize> = (0..=m).map(|j| j * (2 + k)).collect();
+        a_colptr.push(m * (2 + k) + 2);
+        let mut a_rowval: Vec<usize> =
+            (0..m).flat_map(|j| [j, m + j].into_iter().chain(2 * m + 2..2 * m + 2 + k)).collect();
+        a_rowval.extend([2 * m, 2 * m + 1]);
+        let a = CscMatrix::new(2 * m + 2 + k, n, a_colptr, a_rowval, self.a_values.clone());
+        let cones = [SupportedConeT::NonnegativeConeT(2 * m + 1), SupportedConeT::SecondOrderConeT(1 + k)];
+        DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()).ok()
     }
 
     /// Solves the problem for `qp` and the terminal rows `c_rows` (`k x m`)
@@ -147,49 +209,19 @@ impl ClarabelTerminalQp {
     ) -> (QpInfo, f64) {
         let m = qp.dim();
         let k = c_rows.nrows();
-        let n = m + 1;
-        let mut colptr = vec![0usize];
-        let mut rowval = Vec::new();
-        let mut p_values = Vec::new();
-        for j in 0..n {
-            if j < m {
-                for i in 0..=j {
-                    rowval.push(i);
-                    p_values.push(qp.h[(i, j)]);
-                }
-            }
-            colptr.push(rowval.len());
+        self.fill(qp, c_rows, c, rho);
+        let updated = self.shape == (m, k)
+            && self.solver.as_mut().is_some_and(|solver| {
+                solver.update_P(&self.p_values).is_ok()
+                    && solver.update_q(&self.q).is_ok()
+                    && solver.update_A(&self.a_values).is_ok()
+                    && solver.update_b(&self.b).is_ok()
+            });
+        if !updated {
+            self.solver = self.build(m, k);
+            self.shape = (m, k);
         }
-        let p = CscMatrix::new(n, n, colptr, rowval, p_values);
-        let mut q: Vec<f64> = (0..m).map(|i| qp.f[i]).collect();
-        q.push(rho);
-        // Rows: [0, m) upper bounds, [m, 2m) lower bounds, 2m: ξ >= 0,
-        // 2m + 1: SOC head 1 + ξ, then the k SOC rows C x + c.
-        let rows = 2 * m + 2 + k;
-        let mut a_colptr = vec![0usize];
-        let mut a_rowval = Vec::new();
-        let mut a_values = Vec::new();
-        for j in 0..m {
-            a_rowval.extend([j, m + j]);
-            a_values.extend([1.0, -1.0]);
-            for r in 0..k {
-                if c_rows[(r, j)].abs() > 0.0 {
-                    a_rowval.push(2 * m + 2 + r);
-                    a_values.push(-c_rows[(r, j)]);
-                }
-            }
-            a_colptr.push(a_rowval.len());
-        }
-        a_rowval.extend([2 * m, 2 * m + 1]);
-        a_values.extend([-1.0, -1.0]);
-        a_colptr.push(a_rowval.len());
-        let a = CscMatrix::new(rows, n, a_colptr, a_rowval, a_values);
-        let mut b: Vec<f64> = (0..m).map(|i| qp.upper[i]).collect();
-        b.extend((0..m).map(|i| -qp.lower[i]));
-        b.extend([0.0, 1.0]);
-        b.extend(c.iter().copied());
-        let cones = [SupportedConeT::NonnegativeConeT(2 * m + 1), SupportedConeT::SecondOrderConeT(1 + k)];
-        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, self.settings.clone()) else {
+        let Some(solver) = self.solver.as_mut() else {
             return (QpInfo { status: QpStatus::Failed, iterations: 0 }, f64::NAN);
         };
         solver.solve();

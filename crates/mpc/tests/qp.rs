@@ -142,6 +142,44 @@ fn clarabel_updated_in_place_equals_a_fresh_solver() {
     assert!(d < 1e-7, "{d}");
 }
 
+/// The terminal-cone problem of the dual mode, solved by a solver updated in
+/// place after a problem of other data (a `C` with zeros where the second
+/// has none; the cone reachable, then relaxed), equals a fresh solve to the
+/// interior-point tolerance: objectives `J + ρ ξ` within 1e-9 relative (the
+/// gap tolerance is 1e-10), minimisers within `sqrt(2 · 1e-9 |J| / λ_min)`
+/// (strong convexity, λ_min(H) >= 0.1 here).
+#[test]
+fn clarabel_terminal_qp_updated_in_place_equals_a_fresh_solver() {
+    use cesmpc_mpc::ClarabelTerminalQp;
+    use nalgebra::{DMatrix, DVector};
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 7 % 23) as f64 / 11.5) - 1.0).collect();
+    let m = 12;
+    let first = random_qp(m, &seed);
+    let second = random_qp(m, &seed.iter().rev().copied().collect::<Vec<_>>());
+    let c_first = DMatrix::from_fn(4, m, |r, j| if (r + j) % 3 == 0 { 0.0 } else { seed[(r * 5 + j) % 31] });
+    let c_second = DMatrix::from_fn(4, m, |r, j| 0.5 + seed[(r * 3 + 2 * j) % 31]);
+    let cases = [
+        (DVector::from_vec(vec![0.1, -0.2, 0.05, 0.3]), "reachable"),
+        (DVector::from_vec(vec![30.0, -20.0, 10.0, 40.0]), "relaxed"),
+    ];
+    for (offset, what) in &cases {
+        let mut reused = ClarabelTerminalQp::new();
+        let mut x = vec![0.0; m];
+        let _ = reused.solve(&first, &c_first, offset, 100.0, &mut x);
+        let (info, xi_reused) = reused.solve(&second, &c_second, offset, 100.0, &mut x);
+        assert_eq!(info.status, QpStatus::Optimal, "{what}");
+        let mut fresh = vec![0.0; m];
+        let (_, xi_fresh) = ClarabelTerminalQp::new().solve(&second, &c_second, offset, 100.0, &mut fresh);
+        let (j_reused, j_fresh) =
+            (second.objective(&x) + 100.0 * xi_reused, second.objective(&fresh) + 100.0 * xi_fresh);
+        let tol = 1e-9 * (1.0 + j_fresh.abs());
+        assert!((j_reused - j_fresh).abs() <= tol, "{what}: objectives {j_reused} and {j_fresh}");
+        let d = x.iter().zip(&fresh).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(d <= (2.0 * tol / 0.1).sqrt(), "{what}: minimisers differ by {d}");
+        assert_eq!(xi_fresh > 1e-6, *what == "relaxed", "{what}: ξ = {xi_fresh}");
+    }
+}
+
 /// On the 2 x 1000 shared instances all backends reach the reference
 /// objective within 1e-8 relative, never violate a bound, and give the same
 /// first move as the reference minimiser (measured worst: objective 5e-12
