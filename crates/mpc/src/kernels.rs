@@ -17,13 +17,13 @@ pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 /// k-th pivot is the Schur complement `L_kk²` of the Cholesky factor, so it
 /// is positive exactly when `A` is positive definite). Each sweep is a
 /// rank-one update of whole rows, `a_i -= (a_ik / a_kk) a_k`, contiguous and
-/// of full length m: about m³ flops against m³/2 of Cholesky, triangular
-/// inverse and product, but without the short loops whose overhead dominates
-/// those at m <= 80. The sweeps run in the widest instruction set the CPU
-/// offers (AVX2 where present, chosen at run time by `pulp`). Measured in
-/// `cargo bench -p cesmpc-mpc --bench kernels -- inverse`: 0.94 / 3.5 / 21 /
-/// 127 µs at m = 10 / 20 / 40 / 80 against 1.3 / 5.8 / 27 / 151 µs for
-/// faer's Cholesky followed by the triangular inverse and product.
+/// of full length m: m³ multiply-adds against m³/2 for Cholesky, triangular
+/// inverse and product, but without their short loops, whose per-call
+/// overhead dominated at these sizes. The sweeps run in the widest
+/// instruction set the CPU offers (AVX2 where present, chosen at run time by
+/// `pulp`). `cargo bench -p cesmpc-mpc --bench kernels -- inverse`: 1.3 to
+/// 1.6 times faster than the Cholesky route at m = 10, 20 and 40, about even
+/// at m = 80 (docs/performance.md).
 pub struct SpdInverse {
     m: usize,
     /// Row `k` of the matrix before sweep `k`.
