@@ -185,8 +185,11 @@ fn psd_factor(w: &DMatrix<f64>) -> DMatrix<f64> {
 /// shrinks Ω and keeps both certificates valid.
 ///
 /// # Errors
-/// [`LmiError::Solver`] when Clarabel does not solve the SDP,
-/// [`LmiError::Uncertified`] when the answer cannot be certified.
+/// [`LmiError::Solver`] when Clarabel finds the SDP infeasible or fails
+/// without an iterate, [`LmiError::Uncertified`] when the answer cannot be
+/// certified. A solve that stalls (e.g. `InsufficientProgress` on a badly
+/// scaled first pass) is not an error by itself: its iterate is used, and
+/// the certificate decides; the status is kept in the diagnostics.
 pub fn synthesize(problem: &TerminalSetProblem) -> Result<TerminalSet, LmiError> {
     validate(problem)?;
     cesmpc_blas::single_threaded();
@@ -376,10 +379,21 @@ fn solve_scaled(
     solver.solve();
     let solve_time = start.elapsed().as_secs_f64();
     let status = solver.solution.status;
-    if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+    // A stalled solve (insufficient progress, iteration or time limit) still
+    // carries its last iterate: pass 1 only needs it for the scaling, and
+    // [`certify`] checks any answer against the inequalities themselves.
+    let usable = matches!(
+        status,
+        SolverStatus::Solved
+            | SolverStatus::AlmostSolved
+            | SolverStatus::InsufficientProgress
+            | SolverStatus::MaxIterations
+            | SolverStatus::MaxTime
+    );
+    let x = &solver.solution.x;
+    if !usable || x.iter().any(|v| !v.is_finite()) {
         return Err(LmiError::Solver(format!("Clarabel status {status:?}")));
     }
-    let x = &solver.solution.x;
     let s_scaled = DMatrix::from_fn(m, m, |i, j| x[l.s(i, j)]);
     let y_scaled = DMatrix::from_fn(p, m, |i, j| x[l.y(i, j)]);
     // Back to the original variables: S = Ds S̃ Ds, Y = Dv Ỹ Ds.

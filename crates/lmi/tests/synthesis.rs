@@ -59,6 +59,28 @@ fn reproduces_the_reference_values_of_errata_14() {
     assert!(d.back_off >= 1.0 && d.back_off < 1.0 + 1e-6, "back-off {}", d.back_off);
 }
 
+/// A case found by the property test below: joints with v_max 26.5 and 182
+/// make the first pass (the problem's own scaling) stall with Clarabel's
+/// `InsufficientProgress`. Its iterate still gives the rescaling of the
+/// second pass, which solves, and the set is certified.
+#[test]
+fn a_stalled_first_pass_still_gives_a_certified_set() {
+    let problem = TerminalSetProblem::double_integrator(
+        0.00774497260105843,
+        &[28.959228672507088, 8.974685529864466],
+        &[0.8757291780612511, 0.0841611511784818],
+        &[3.7267961233663745e-5, 8.575836498926337e-5],
+        &[26.510994418861753, 182.2909800530688],
+    )
+    .unwrap();
+    let set = synthesize(&problem).unwrap();
+    let d = &set.diagnostics;
+    let p_max = set.p.clone().symmetric_eigen().eigenvalues.max();
+    assert!(d.decrease_eigenvalues.iter().all(|&e| e <= 1e-9 * p_max), "{d:?}");
+    assert!(d.max_input.iter().zip(problem.v_max.iter()).all(|(u, v)| *u <= v * (1.0 + 1e-9)), "{d:?}");
+    assert!(d.spectral_radius < 1.0 && d.back_off < 1.01, "{d:?}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(16))]
 
