@@ -15,6 +15,7 @@ use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 pub struct ClarabelQp {
     solver: Option<DefaultSolver<f64>>,
     p_values: Vec<f64>,
+    q: Vec<f64>,
     b: Vec<f64>,
     settings: DefaultSettings<f64>,
 }
@@ -22,32 +23,63 @@ pub struct ClarabelQp {
 impl ClarabelQp {
     /// A backend with tight tolerances (1e-10 on gap and feasibility).
     pub fn new() -> Self {
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .tol_gap_abs(1e-10)
-            .tol_gap_rel(1e-10)
-            .tol_feas(1e-10)
-            .tol_ktratio(1e-8)
-            .max_iter(200)
-            .build()
-            .expect("static Clarabel settings are valid");
-        Self { solver: None, p_values: Vec::new(), b: Vec::new(), settings }
+        Self { solver: None, p_values: Vec::new(), q: Vec::new(), b: Vec::new(), settings: tight_settings() }
     }
+}
 
-    fn fill(&mut self, qp: &BoxQp) {
-        let m = qp.dim();
-        self.p_values.clear();
-        for j in 0..m {
-            for i in 0..=j {
-                self.p_values.push(qp.h[(i, j)]);
-            }
-        }
-        self.b.clear();
-        self.b.extend((0..m).map(|i| qp.upper[i]));
-        self.b.extend((0..m).map(|i| -qp.lower[i]));
+/// Tolerances 1e-10 on gap and feasibility; presolve off and structural
+/// zeros kept, so that the data can be updated in place.
+fn tight_settings() -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .tol_ktratio(1e-8)
+        .max_iter(200)
+        .build()
+        .expect("static Clarabel settings are valid")
+}
+
+/// The box QP's data as Clarabel takes it: `p_values` the upper triangle of
+/// `H` by columns, `q = f`, `b = [u; -l]` for the rows `[I; -I] x <= b`.
+fn fill_box_data(qp: &BoxQp, p_values: &mut Vec<f64>, q: &mut Vec<f64>, b: &mut Vec<f64>) {
+    let m = qp.dim();
+    p_values.clear();
+    for j in 0..m {
+        p_values.extend((0..=j).map(|i| qp.h[(i, j)]));
     }
+    q.clear();
+    q.extend((0..m).map(|i| qp.f[i]));
+    b.clear();
+    b.extend((0..m).map(|i| qp.upper[i]));
+    b.extend((0..m).map(|i| -qp.lower[i]));
+}
+
+/// `n x n` CSC matrix holding `values` in the pattern of the upper triangle
+/// of its leading `m x m` block (columns from `m` on empty).
+fn upper_triangle(m: usize, n: usize, values: Vec<f64>) -> CscMatrix<f64> {
+    let colptr: Vec<usize> = (0..=n).map(|j| j.min(m) * (j.min(m) + 1) / 2).collect();
+    let rowval: Vec<usize> = (0..m).flat_map(|j| 0..=j).collect();
+    CscMatrix::new(n, n, colptr, rowval, values)
+}
+
+/// The solver's status as a [`QpStatus`], with the first `qp.dim()` entries
+/// of its point clipped onto the box into `x` unless it failed.
+fn read_solution(solver: &DefaultSolver<f64>, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
+    let status = match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+        _ => QpStatus::Failed,
+    };
+    if status != QpStatus::Failed {
+        for (i, xi) in x.iter_mut().enumerate().take(qp.dim()) {
+            *xi = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
+        }
+    }
+    QpInfo { status, iterations: solver.info.iterations as usize }
 }
 
 impl Default for ClarabelQp {
@@ -63,22 +95,19 @@ impl BoxQpSolver for ClarabelQp {
 
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         let m = qp.dim();
-        self.fill(qp);
-        let q: Vec<f64> = (0..m).map(|i| qp.f[i]).collect();
+        fill_box_data(qp, &mut self.p_values, &mut self.q, &mut self.b);
         let fresh = match &self.solver {
             Some(s) => s.solution.x.len() != m,
             None => true,
         };
         if fresh {
-            let colptr: Vec<usize> = (0..=m).map(|j| j * (j + 1) / 2).collect();
-            let rowval: Vec<usize> = (0..m).flat_map(|j| 0..=j).collect();
-            let p = CscMatrix::new(m, m, colptr, rowval, self.p_values.clone());
+            let p = upper_triangle(m, m, self.p_values.clone());
             let a_colptr: Vec<usize> = (0..=m).map(|j| 2 * j).collect();
             let a_rowval: Vec<usize> = (0..m).flat_map(|j| [j, m + j]).collect();
             let a_values: Vec<f64> = (0..m).flat_map(|_| [1.0, -1.0]).collect();
             let a = CscMatrix::new(2 * m, m, a_colptr, a_rowval, a_values);
             let cones = [SupportedConeT::NonnegativeConeT(2 * m)];
-            match DefaultSolver::new(&p, &q, &a, &self.b, &cones, self.settings.clone()) {
+            match DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()) {
                 Ok(s) => self.solver = Some(s),
                 Err(_) => return QpInfo { status: QpStatus::Failed, iterations: 0 },
             }
@@ -88,23 +117,13 @@ impl BoxQpSolver for ClarabelQp {
         };
         if !fresh
             && (solver.update_P(&self.p_values).is_err()
-                || solver.update_q(&q).is_err()
+                || solver.update_q(&self.q).is_err()
                 || solver.update_b(&self.b).is_err())
         {
             return QpInfo { status: QpStatus::Failed, iterations: 0 };
         }
         solver.solve();
-        let status = match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            _ => QpStatus::Failed,
-        };
-        if status != QpStatus::Failed {
-            for (i, xi) in x.iter_mut().enumerate().take(m) {
-                *xi = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
-            }
-        }
-        QpInfo { status, iterations: solver.info.iterations as usize }
+        read_solution(solver, qp, x)
     }
 }
 
@@ -143,7 +162,7 @@ impl ClarabelTerminalQp {
     /// A solver with the tolerances of [`ClarabelQp`].
     pub fn new() -> Self {
         Self {
-            settings: ClarabelQp::new().settings,
+            settings: tight_settings(),
             solver: None,
             shape: (0, 0),
             p_values: Vec::new(),
@@ -159,33 +178,22 @@ impl ClarabelTerminalQp {
     /// `C x + c`.
     fn fill(&mut self, qp: &BoxQp, c_rows: &nalgebra::DMatrix<f64>, c: &nalgebra::DVector<f64>, rho: f64) {
         let m = qp.dim();
-        self.p_values.clear();
-        for j in 0..m {
-            self.p_values.extend((0..=j).map(|i| qp.h[(i, j)]));
-        }
-        self.q.clear();
-        self.q.extend((0..m).map(|i| qp.f[i]));
+        fill_box_data(qp, &mut self.p_values, &mut self.q, &mut self.b);
         self.q.push(rho);
+        self.b.extend([0.0, 1.0]);
+        self.b.extend(c.iter().copied());
         self.a_values.clear();
         for j in 0..m {
             self.a_values.extend([1.0, -1.0]);
             self.a_values.extend(c_rows.column(j).iter().map(|v| -v));
         }
         self.a_values.extend([-1.0, -1.0]);
-        self.b.clear();
-        self.b.extend((0..m).map(|i| qp.upper[i]));
-        self.b.extend((0..m).map(|i| -qp.lower[i]));
-        self.b.extend([0.0, 1.0]);
-        self.b.extend(c.iter().copied());
     }
 
     /// A fresh solver for the filled data of shape `(m, k)`.
     fn build(&self, m: usize, k: usize) -> Option<DefaultSolver<f64>> {
         let n = m + 1;
-        let mut colptr: Vec<usize> = (0..=m).map(|j| j * (j + 1) / 2).collect();
-        colptr.push(m * (m + 1) / 2);
-        let rowval: Vec<usize> = (0..m).flat_map(|j| 0..=j).collect();
-        let p = CscMatrix::new(n, n, colptr, rowval, self.p_values.clone());
+        let p = upper_triangle(m, n, self.p_values.clone());
         let mut a_colptr: Vec<usize> = (0..=m).map(|j| j * (2 + k)).collect();
         a_colptr.push(m * (2 + k) + 2);
         let mut a_rowval: Vec<usize> =
@@ -225,18 +233,8 @@ impl ClarabelTerminalQp {
             return (QpInfo { status: QpStatus::Failed, iterations: 0 }, f64::NAN);
         };
         solver.solve();
-        let status = match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            _ => QpStatus::Failed,
-        };
-        let mut xi = f64::NAN;
-        if status != QpStatus::Failed {
-            for (i, xi_out) in x.iter_mut().enumerate().take(m) {
-                *xi_out = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
-            }
-            xi = solver.solution.x[m].max(0.0);
-        }
-        (QpInfo { status, iterations: solver.info.iterations as usize }, xi)
+        let info = read_solution(solver, qp, x);
+        let xi = if info.status == QpStatus::Failed { f64::NAN } else { solver.solution.x[m].max(0.0) };
+        (info, xi)
     }
 }
