@@ -69,7 +69,6 @@ fn bench(c: &mut Criterion) {
         });
         let flat: Vec<f64> = (0..k * k).map(|idx| a[(idx % k, idx / k)]).collect();
         let mut buf = flat.clone();
-
         group.bench_with_input(BenchmarkId::new("plain", k), &k, |b, &k| {
             b.iter(|| {
                 buf.copy_from_slice(&flat);
@@ -143,19 +142,16 @@ fn bench_inverse(c: &mut Criterion) {
     for k in [10usize, 20, 40, 80] {
         let a = spd(k);
         let (mut sweep, mut by_sweep) = (SpdInverse::new(k), vec![0.0; k * k]);
+        let (mut cholesky, mut by_cholesky) = (CholeskyInverse::new(k), vec![0.0; k * k]);
+        assert!(sweep.invert(&a, &mut by_sweep) && cholesky.invert(a.as_ref(), &mut by_cholesky));
+        let gap = by_sweep.iter().zip(&by_cholesky).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-12, "k = {k}: the two inverses differ by {gap:e}");
         group.bench_with_input(BenchmarkId::new("sweep", k), &k, |b, _| {
             b.iter(|| black_box(sweep.invert(&a, &mut by_sweep)))
         });
-        let (mut cholesky, mut by_cholesky) = (CholeskyInverse::new(k), vec![0.0; k * k]);
         group.bench_with_input(BenchmarkId::new("cholesky", k), &k, |b, _| {
             b.iter(|| black_box(cholesky.invert(a.as_ref(), &mut by_cholesky)))
         });
-        // Both ran unless a filter skipped one (then its output is all zero).
-        if by_sweep.iter().chain(&by_cholesky).any(|v| !v.is_normal()) {
-            continue;
-        }
-        let gap = by_sweep.iter().zip(&by_cholesky).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-        assert!(gap < 1e-12, "k = {k}: the two inverses differ by {gap:e}");
     }
     group.finish();
 }

@@ -27,7 +27,7 @@ pub struct DualActiveSet {
     m: usize,
     /// The inversion of `H` and its buffers.
     inverse: SpdInverse,
-    /// `S = H⁻¹ = Wᵀ W`, column-major, both triangles.
+    /// `S = H⁻¹`, column-major, both triangles.
     s: Vec<f64>,
     /// Factor of `S_WW`; its indices are the working set.
     factor: SubmatrixFactor,
