@@ -114,14 +114,26 @@ fn taylor_matrices_reproduce_the_prediction() {
     assert_relative_eq!(next, DVector::from_column_slice(&[qn.x, qn.y, vn.x, vn.y]), epsilon = 1e-15);
 }
 
-/// One-step error of the Taylor model against a fine RK4 solution.
-fn taylor_error(q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>, period: f64) -> (f64, f64) {
+/// One-step error (prediction minus truth) of the Taylor model against a
+/// fine RK4 solution, for the position and the velocity.
+fn taylor_error_vectors(
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    tau: Vector2<f64>,
+    period: f64,
+) -> (Vector2<f64>, Vector2<f64>) {
     let arm = paper_arm();
     let mut plant = Plant::new(arm, settings(period, 50), q, qd).unwrap();
     plant.step(&tau).unwrap();
     let (qt, vt) = plant.state();
     let (qp, vp) = TaylorStep::at(&arm, &q, &qd, period).unwrap().predict(&q, &qd, &tau);
-    ((qp - qt).norm(), (vp - vt).norm())
+    (qp - qt, vp - vt)
+}
+
+/// The norms of [`taylor_error_vectors`].
+fn taylor_error(q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>, period: f64) -> (f64, f64) {
+    let (eq, ev) = taylor_error_vectors(q, qd, tau, period);
+    (eq.norm(), ev.norm())
 }
 
 /// At a generic state the velocity error is O(T²) and the position error
@@ -137,20 +149,86 @@ fn taylor_one_step_error_has_orders_two_and_three() {
     assert_relative_eq!(eq_a / eq_b, 8.0, max_relative = 0.05);
 }
 
+/// The jerk `q‴ = ∂f/∂q q' + ∂f/∂q' q''` of the exact trajectory at
+/// `(q, q')` under constant `tau`, by central differences of the forward
+/// dynamics `f` (independent of the Taylor model), with the magnitude of its
+/// two terms, `|∂f/∂q q'| + |∂f/∂q' q''|`, as the scale it is known to.
+fn jerk(q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>) -> (Vector2<f64>, f64) {
+    let arm = paper_arm();
+    let f = |q: Vector2<f64>, qd: Vector2<f64>| arm.forward_dynamics(&q, &qd, &tau).unwrap();
+    let acc = f(q, qd);
+    let h = 1e-6;
+    let along_q = (f(q + qd * h, qd) - f(q - qd * h, qd)) / (2.0 * h);
+    let along_qd = (f(q, qd + acc * h) - f(q, qd - acc * h)) / (2.0 * h);
+    (along_q + along_qd, along_q.norm() + along_qd.norm())
+}
+
+/// Taylor's theorem with the integral remainder along the exact trajectory
+/// `x(t)` under constant `tau` gives the prediction errors of eq. (5):
+///
+/// $$ e_{q'}(T) = -\int_0^T (T-t)\, q'''(t)\, dt, \qquad
+///    e_q(T) = -\int_0^T \tfrac{(T-t)^2}{2}\, q'''(t)\, dt. $$
+///
+/// Computed by composite Simpson on 16 intervals, with `x(t)` from a fine RK4
+/// run and `q‴` from [`jerk`]. Returns the position and velocity integrals and
+/// the same integrals of the jerk's scale.
+fn remainder_integrals(
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    tau: Vector2<f64>,
+    period: f64,
+) -> ((Vector2<f64>, Vector2<f64>), (f64, f64)) {
+    const INTERVALS: usize = 16;
+    let h = period / INTERVALS as f64;
+    let mut plant = Plant::new(paper_arm(), settings(h, 10), q, qd).unwrap();
+    let (mut int_q, mut int_v, mut scale_q, mut scale_v) = (Vector2::zeros(), Vector2::zeros(), 0.0, 0.0);
+    for k in 0..=INTERVALS {
+        let (qk, vk) = plant.state();
+        let (j, scale) = jerk(qk, vk, tau);
+        let simpson = if k == 0 || k == INTERVALS {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let rest = period - k as f64 * h;
+        let (kernel_q, kernel_v) = (simpson * h / 3.0 * rest * rest / 2.0, simpson * h / 3.0 * rest);
+        int_q += j * kernel_q;
+        int_v += j * kernel_v;
+        scale_q += scale * kernel_q;
+        scale_v += scale * kernel_v;
+        plant.step(&tau).unwrap();
+    }
+    ((int_q, int_v), (scale_q, scale_v))
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
-    /// Everywhere the error shrinks at least like T² (at special states, e.g.
-    /// at rest, the leading term vanishes and it shrinks faster).
+    /// Everywhere, at the paper's T = 2 ms, the one-step errors of eq. (5)
+    /// are the integral remainders of a second-order Taylor step (see
+    /// [`remainder_integrals`]), to 1e-5 of the jerk's scale plus a round-off
+    /// floor of 64 ε per unit of state. A ratio of error norms at two periods
+    /// does not test the order everywhere: where the jerk nearly cancels
+    /// (|q‴| is down to 1.5 % of its scale in this domain) the T³ term still
+    /// dominates at T = 0.25 ms and the velocity ratio falls to 3.5 (the CI
+    /// seed in plant.proptest-regressions). Measured over 20 000 states, a
+    /// fifth of them with a joint at rest (jerk zero): at most 5 % of the
+    /// tolerance. A 0.1 % error in the drift or in the T²/2 factor fails.
     #[test]
-    fn taylor_one_step_error_shrinks_at_least_like_t_squared(
+    fn taylor_one_step_error_is_the_taylor_remainder(
         q1 in -3.0..3.0f64, q2 in 0.3..2.8f64, v1 in -3.0..3.0f64, v2 in -3.0..3.0f64,
         t1 in -3.0..3.0f64, t2 in -0.8..0.8f64,
     ) {
         let (q, qd, tau) = (Vector2::new(q1, q2), Vector2::new(v1, v2), Vector2::new(t1, t2));
-        let (eq_a, ev_a) = taylor_error(q, qd, tau, 2.5e-4);
-        let (eq_b, ev_b) = taylor_error(q, qd, tau, 1.25e-4);
-        prop_assert!(ev_a / ev_b > 3.6, "velocity ratio {}", ev_a / ev_b);
-        prop_assert!(eq_a / eq_b > 7.2, "position ratio {}", eq_a / eq_b);
+        let period = 0.002;
+        let (eq, ev) = taylor_error_vectors(q, qd, tau, period);
+        let ((int_q, int_v), (scale_q, scale_v)) = remainder_integrals(q, qd, tau, period);
+        let floor = 64.0 * f64::EPSILON;
+        let tol_q = 1e-5 * scale_q + floor * (1.0 + q.norm());
+        let tol_v = 1e-5 * scale_v + floor * (1.0 + qd.norm());
+        prop_assert!((eq + int_q).norm() <= tol_q, "position error {eq} remainder {int_q} tol {tol_q}");
+        prop_assert!((ev + int_v).norm() <= tol_v, "velocity error {ev} remainder {int_v} tol {tol_v}");
     }
 }
