@@ -214,8 +214,9 @@ proptest! {
     /// (|q‴| is down to 1.5 % of its scale in this domain) the T³ term still
     /// dominates at T = 0.25 ms and the velocity ratio falls to 3.5 (the CI
     /// seed in plant.proptest-regressions). Measured over 20 000 states, a
-    /// fifth of them with a joint at rest (jerk zero): at most 5 % of the
-    /// tolerance. A 0.1 % error in the drift or in the T²/2 factor fails.
+    /// quarter of them at rest (q' = 0, zero jerk) and half with one joint at
+    /// rest: at most 5 % of the tolerance. A 0.1 % error in the drift or in
+    /// the T²/2 factor fails.
     #[test]
     fn taylor_one_step_error_is_the_taylor_remainder(
         q1 in -3.0..3.0f64, q2 in 0.3..2.8f64, v1 in -3.0..3.0f64, v2 in -3.0..3.0f64,
