@@ -4,8 +4,9 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{Result, anyhow};
+use cesmpc_contour::Path as _;
+use cesmpc_control::DualModeReport;
 use cesmpc_scenario::{ControllerRun, Setup};
-use cesmpc_sim::Path as _;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -66,8 +67,7 @@ pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
     save(&ContourError { setup, runs }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
-    let dual: Vec<&ControllerRun> =
-        runs.iter().filter(|r| crate::table::column(r, cesmpc_mpc::diagnostic::MODE).is_some()).collect();
+    let dual: Vec<&ControllerRun> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
     if dual.is_empty() {
         return Ok(4);
     }
@@ -234,10 +234,9 @@ impl JointPanels<'_> {
     fn series(&self, run: &ControllerRun, j: usize) -> Vec<(f64, f64)> {
         let rows = run.log.rows.iter();
         match self.quantity {
-            JointQuantity::TrackingError => rows
-                .enumerate()
-                .map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).joint.q[j]).to_degrees()))
-                .collect(),
+            JointQuantity::TrackingError => {
+                rows.enumerate().map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).q[j]).to_degrees())).collect()
+            }
             JointQuantity::Torque => rows.map(|r| (r.t, r.tau[j])).collect(),
         }
     }
@@ -307,10 +306,10 @@ impl Figure for Mode<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         let panels = root.split_evenly((2, 1));
-        let series = |run: &ControllerRun, name: &str| -> Vec<(f64, f64)> {
-            let Some(c) = crate::table::column(run, name) else { return Vec::new() };
-            run.log.rows.iter().enumerate().map(|(k, r)| (r.t, run.log.diagnostics_of(k)[c])).collect()
+        let series = |run: &ControllerRun, value: fn(&DualModeReport) -> f64| -> Vec<(f64, f64)> {
+            run.log.rows.iter().map(|r| (r.t, r.report.dual_mode.as_ref().map_or(f64::NAN, value))).collect()
         };
+        let mode = |d: &DualModeReport| if d.mode == cesmpc_control::Mode::LocalLaw { 1.0 } else { 0.0 };
         let mut chart = ChartBuilder::on(&panels[0])
             .caption(
                 format!("{}: mode (1 = local law inside the terminal set, 0 = MPC)", self.setup.name),
@@ -324,12 +323,11 @@ impl Figure for Mode<'_> {
         for (i, run) in self.runs.iter().enumerate() {
             let c = color(i + 4);
             let offset = 0.02 * i as f64;
-            let points = series(run, cesmpc_mpc::diagnostic::MODE).into_iter().map(|(t, m)| (t, m + offset));
+            let points = series(run, mode).into_iter().map(|(t, m)| (t, m + offset));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
         }
         legend(&mut chart)?;
-        let values: Vec<Vec<(f64, f64)>> =
-            self.runs.iter().map(|r| series(r, cesmpc_mpc::diagnostic::TERMINAL_VALUE)).collect();
+        let values: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| series(r, |d| d.terminal_value)).collect();
         let max = values.iter().flatten().map(|p| p.1).filter(|v| v.is_finite()).fold(10.0, f64::max);
         let mut chart = ChartBuilder::on(&panels[1])
             .caption("terminal value δᵀPδ (terminal set: <= 1)", ("sans-serif", 22))

@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use cesmpc_mpc::diagnostic;
+use cesmpc_control::{DualModeReport, Mode};
 use cesmpc_scenario::{ControllerRun, Setup};
 
 /// A table with a header row, right-aligned cells and a rule under the header.
@@ -126,9 +126,15 @@ pub fn metrics_csv(runs: &[ControllerRun]) -> String {
     s
 }
 
-/// Index of a diagnostic column of a run, if the controller logs it.
-pub fn column(run: &ControllerRun, name: &str) -> Option<usize> {
-    run.log.diagnostic_names.iter().position(|n| *n == name)
+/// The dual-mode reports of a run, one per row; `None` when the controller
+/// has no dual mode.
+pub fn dual_reports(run: &ControllerRun) -> Option<Vec<Option<DualModeReport>>> {
+    run.log.report_fields.dual_mode.then(|| run.log.rows.iter().map(|r| r.report.dual_mode).collect())
+}
+
+/// Whether a dual-mode report is in the local law.
+pub fn is_local(report: &Option<DualModeReport>) -> bool {
+    report.is_some_and(|d| d.mode == Mode::LocalLaw)
 }
 
 /// The dual-mode table: time in the local law, switches, terminal-constraint
@@ -137,20 +143,20 @@ pub fn dual_mode_table(runs: &[ControllerRun]) -> Option<String> {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .filter_map(|r| {
-            let (mode, relax) = (column(r, diagnostic::MODE)?, column(r, diagnostic::TERMINAL_RELAXATION)?);
+            let modes = dual_reports(r)?;
             let steps = r.log.rows.len();
-            let modes: Vec<f64> = (0..steps).map(|k| r.log.diagnostics_of(k)[mode]).collect();
-            let local = modes.iter().filter(|&&m| m > 0.5).count();
-            let switches = modes.windows(2).filter(|w| (w[0] > 0.5) != (w[1] > 0.5)).count();
-            let relaxations: Vec<f64> = (0..steps)
-                .filter(|&k| modes[k] < 0.5)
-                .map(|k| r.log.diagnostics_of(k)[relax])
+            let local = modes.iter().filter(|m| is_local(m)).count();
+            let switches = modes.windows(2).filter(|w| is_local(&w[0]) != is_local(&w[1])).count();
+            let relaxations: Vec<f64> = modes
+                .iter()
+                .filter(|m| !is_local(m))
+                .filter_map(|m| m.map(|d| d.relaxation))
                 .filter(|x| x.is_finite())
                 .collect();
             let relaxed = relaxations.iter().filter(|&&x| x > 1e-6).count();
             let worst = relaxations.iter().copied().fold(0.0, f64::max);
             let first_local =
-                modes.iter().position(|&m| m > 0.5).map_or("never".into(), |k| format!("{:.3}", r.log.rows[k].t));
+                modes.iter().position(is_local).map_or("never".into(), |k| format!("{:.3}", r.log.rows[k].t));
             Some(vec![
                 r.name.clone(),
                 format!("{:.1}", 100.0 * local as f64 / steps.max(1) as f64),

@@ -72,3 +72,42 @@ fn every_shipped_sweep_parses_and_validates() {
     }
     assert!(count >= 4, "{count} sweeps");
 }
+
+/// The dependency table of `docs/architecture.md` (column "depends on")
+/// lists exactly the normal dependencies that `cargo metadata` reports for
+/// every workspace crate.
+#[test]
+fn architecture_dependency_table_matches_cargo_metadata() {
+    let output = std::process::Command::new(env!("CARGO"))
+        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .current_dir(root())
+        .output()
+        .expect("cargo metadata runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let metadata: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let architecture = read(&root().join("docs/architecture.md"));
+    let table: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> = architecture
+        .lines()
+        .filter(|l| l.starts_with("| `"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split(" | ").collect();
+            let name = cells[0].trim_start_matches("| ").trim_matches('`').to_owned();
+            let deps = cells[1].split(", ").filter(|d| d.starts_with('`')).map(|d| d.trim_matches('`').to_owned());
+            (name, deps.collect())
+        })
+        .collect();
+    let packages = metadata["packages"].as_array().unwrap();
+    assert_eq!(table.len(), packages.len(), "one table row per workspace crate: {:?}", table.keys());
+    for package in packages {
+        let name = package["name"].as_str().unwrap();
+        let actual: std::collections::BTreeSet<String> = package["dependencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|d| d["kind"].is_null())
+            .map(|d| d["name"].as_str().unwrap().to_owned())
+            .collect();
+        let listed = table.get(name).unwrap_or_else(|| panic!("docs/architecture.md has no row for {name}"));
+        assert_eq!(listed, &actual, "docs/architecture.md: dependencies of {name}");
+    }
+}

@@ -1,5 +1,5 @@
+use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
 use cesmpc_model::{Dynamics, Vector};
-use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
 
 use crate::{BaselineError, non_negative};
 
@@ -32,15 +32,15 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Comput
 
     fn step(
         &mut self,
-        k: usize,
+        _k: usize,
         state: &JointState<N>,
-        reference: &Reference<N, D>,
-        _diagnostics: &mut [f64],
-    ) -> Result<Vector<N>, ControllerError> {
-        let r = &reference.at(k).joint;
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
+        state.validate()?;
+        let r = window.current();
         let e = r.q - state.q;
         let ed = r.qd - state.qd;
         let v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
-        Ok(self.model.inverse_dynamics(&state.q, &state.qd, &v))
+        Ok(Step::torque(self.model.inverse_dynamics(&state.q, &state.qd, &v)))
     }
 }

@@ -30,30 +30,21 @@ pub use mpc33::{Mpc33, Mpc33Variant};
 
 use thiserror::Error;
 
+use cesmpc_model::InvalidParameter;
+
 /// Errors of the baseline controllers: invalid gains or weights.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum BaselineError {
     /// A gain or weight is out of range.
-    #[error("invalid parameter `{name}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Parameter name.
-        name: String,
-        /// Offending value.
-        value: f64,
-        /// Why.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    InvalidParameter(#[from] InvalidParameter),
 }
 
 /// Checks that every entry of a per-joint parameter is finite and >= 0.
 fn non_negative<const N: usize>(name: &str, v: &cesmpc_model::Vector<N>) -> Result<(), BaselineError> {
-    match v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
-        Some(j) => Err(BaselineError::InvalidParameter {
-            name: format!("{name}[{j}]"),
-            value: v[j],
-            reason: "must be finite and >= 0",
-        }),
-        None => Ok(()),
+    for (j, x) in v.iter().enumerate() {
+        InvalidParameter::non_negative(&format!("{name}[{j}]"), *x)?;
     }
+    Ok(())
 }

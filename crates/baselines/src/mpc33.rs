@@ -1,5 +1,5 @@
-use cesmpc_model::{Dynamics, Matrix, Vector};
-use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
+use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
+use cesmpc_model::{Dynamics, InvalidParameter, Matrix, Vector};
 
 use crate::{BaselineError, non_negative};
 
@@ -42,19 +42,14 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
         non_negative("q1", &q1)?;
         non_negative("q2", &q2)?;
         non_negative("r", &r)?;
-        if !(period.is_finite() && period > 0.0) {
-            return Err(BaselineError::InvalidParameter {
-                name: "period".into(),
-                value: period,
-                reason: "must be finite and > 0",
-            });
-        }
+        InvalidParameter::positive("period", period)?;
         if let Some(j) = (0..N).find(|&j| q1[j] / 4.0 + q2[j] <= 0.0 && r[j] <= 0.0) {
-            return Err(BaselineError::InvalidParameter {
-                name: format!("q1[{j}]"),
-                value: q1[j],
-                reason: "q1/4 + q2 and r are all zero on this joint: the law is undefined",
-            });
+            return Err(InvalidParameter::new(
+                format!("q1[{j}]"),
+                q1[j],
+                "q1/4 + q2 and r are all zero on this joint: the law is undefined",
+            )
+            .into());
         }
         Ok(Self { model, variant, q1, q2, r, period })
     }
@@ -107,12 +102,12 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Mpc33<
 
     fn step(
         &mut self,
-        k: usize,
+        _k: usize,
         state: &JointState<N>,
-        reference: &Reference<N, D>,
-        _diagnostics: &mut [f64],
-    ) -> Result<Vector<N>, ControllerError> {
-        let r = &reference.at(k).joint;
-        self.torque(&state.q, &state.qd, &r.q, &r.qd, &r.qdd)
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
+        state.validate()?;
+        let r = window.current();
+        self.torque(&state.q, &state.qd, &r.q, &r.qd, &r.qdd).map(Step::torque)
     }
 }

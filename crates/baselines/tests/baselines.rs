@@ -4,8 +4,9 @@
 
 use approx::assert_relative_eq;
 use cesmpc_baselines::{BaselineError, ComputedTorque, Mpc33, Mpc33Variant};
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{Controller, JointState, Reference};
 use cesmpc_model::{Elbow, Plant, PlantSettings, TaylorStep, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{Outcome, PlanarPath, Reference, Timing, Trajectory, simulate};
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
@@ -132,17 +133,29 @@ fn ctc_error_follows_the_closed_form_second_order_response() {
     .unwrap();
     let offset = v(0.03, -0.03);
     let settings = PlantSettings { period: T, substeps: 10, torque_limit: v(1e3, 1e3), friction: None, noise: None };
-    let mut plant = Plant::new(arm, settings, reference.at(0).joint.q + offset, Vector2::zeros()).unwrap();
+    let mut plant = Plant::new(arm, settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
     let mut ctc = ComputedTorque::new(arm, v(300.0, 300.0), v(20.0, 20.0)).unwrap();
-    let log = simulate(&mut plant, &mut ctc, &reference, 500);
-    assert_eq!(log.outcome, Outcome::Completed);
+    let mut rows = Vec::new();
+    for k in 0..500 {
+        let (q, qd) = plant.state();
+        let tau = <ComputedTorque<_, 2> as Controller<2, 2>>::step(
+            &mut ctc,
+            k,
+            &JointState { q, qd },
+            &reference.window(k, 1),
+        )
+        .unwrap()
+        .torque;
+        plant.step(&tau).unwrap();
+        rows.push((k as f64 * T, q));
+    }
     let (kp, kd): (f64, f64) = (300.0, 20.0);
     let (zeta_w, wd) = (kd / 2.0, (kp - kd * kd / 4.0).sqrt());
     let closed_form = |t: f64| (-zeta_w * t).exp() * ((wd * t).cos() + zeta_w / wd * (wd * t).sin());
     let mut worst: f64 = 0.0;
-    for (k, row) in log.rows.iter().enumerate() {
-        let e = reference.at(k).joint.q - row.q;
-        let expected = -offset * closed_form(row.t);
+    for (k, (t, q)) in rows.iter().enumerate() {
+        let e = reference.at(k).q - q;
+        let expected = -offset * closed_form(*t);
         worst = worst.max((e - expected).abs().max() / 0.03);
     }
     assert!(worst < 0.03, "largest deviation {worst} of e0");

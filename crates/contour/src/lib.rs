@@ -24,6 +24,20 @@
 //! `(e_1 + λ ε)/(1 + λ)` and velocity part `e_2`. `e_1 - ε = J⁺ t tᵀ J e_1` is
 //! the tangential part of the error: the target slides along the path towards
 //! the arm; `λ = 0` is plain tracking, `λ → ∞` pure contouring.
+//!
+//! The crate also holds what a contour is measured against, usable on any
+//! logged data: geometric [`Path`]s ([`PlanarPath`]), time laws ([`Timing`])
+//! and [`Trajectory`]s, and the exact contour error [`ContourDistance`]
+//! (distance to the nearest point of the whole path, ERRATA 6), which is the
+//! reported metric; eq. (9) is only its tangent estimate.
+
+mod contour_distance;
+mod path;
+mod timing;
+
+pub use contour_distance::ContourDistance;
+pub use path::{Path, PlanarPath};
+pub use timing::{TaskSample, Timing, Trajectory};
 
 use nalgebra::{SMatrix, SVector};
 

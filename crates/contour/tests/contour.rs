@@ -1,9 +1,8 @@
 //! Eq. (9)-(13) against their defining properties and closed forms.
 
 use approx::assert_relative_eq;
-use cesmpc_contour::{Synchronisation, contour_projection, damped_pseudo_inverse};
+use cesmpc_contour::{ContourDistance, PlanarPath, Synchronisation, contour_projection, damped_pseudo_inverse};
 use cesmpc_model::{Kinematics, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{ContourDistance, PlanarPath};
 use nalgebra::{Matrix3x2, Vector2, Vector3};
 use proptest::prelude::*;
 

@@ -13,7 +13,9 @@
 //! printed are not LMIs); [`synthesize`] solves them with Clarabel's PSD
 //! cones, maximising `log det S`, and certifies the answer.
 //! [`v_max_from_torque_limits`] derives the acceleration bound from the
-//! torque limits over an operating region.
+//! torque limits over an operating region; [`terminal_ingredients`] runs
+//! the whole procedure, from model, weights, limits and reference to a
+//! certified `(P, H, Ω)`.
 //!
 //! # System library
 //! Clarabel's SDP support needs BLAS and LAPACK; this crate links the system
@@ -22,14 +24,17 @@
 
 use cesmpc_blas as _;
 
+mod ingredients;
 mod svec;
 mod synthesis;
 mod vmax;
 
+pub use ingredients::{TerminalDesign, terminal_ingredients};
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
 pub use synthesis::{CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, synthesize};
 pub use vmax::{OperatingRegion, v_max_from_torque_limits};
 
+use cesmpc_model::InvalidParameter;
 use thiserror::Error;
 
 /// Errors of the synthesis.
@@ -37,15 +42,8 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum LmiError {
     /// A parameter is out of range.
-    #[error("invalid parameter `{name}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Name.
-        name: String,
-        /// Offending value.
-        value: f64,
-        /// Why.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    InvalidParameter(#[from] InvalidParameter),
     /// Clarabel did not solve the SDP.
     #[error("the SDP solver failed: {0}")]
     Solver(String),

@@ -4,6 +4,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
 
+use cesmpc_model::InvalidParameter;
+
 use crate::LmiError;
 use crate::svec::{AffineSymmetric, svec_len};
 
@@ -46,11 +48,8 @@ impl TerminalSetProblem {
     /// negative or non-finite weights, or slices of the wrong length.
     pub fn double_integrator(period: f64, q1: &[f64], q2: &[f64], r: &[f64], v_max: &[f64]) -> Result<Self, LmiError> {
         let n = q1.len();
-        let bad = |name: &str, value: f64, reason: &'static str| LmiError::InvalidParameter {
-            name: name.to_owned(),
-            value,
-            reason,
-        };
+        let bad =
+            |name: &str, value: f64, reason: &'static str| LmiError::from(InvalidParameter::new(name, value, reason));
         if !(period.is_finite() && period > 0.0) {
             return Err(bad("period", period, "must be finite and > 0"));
         }
@@ -219,21 +218,21 @@ fn validate(problem: &TerminalSetProblem) -> Result<(), LmiError> {
         && problem.state_scale.len() == m
         && problem.input_scale.len() == p;
     if !shapes {
-        return Err(LmiError::InvalidParameter {
-            name: "dimensions".into(),
-            value: m as f64,
-            reason: "A, B, Q, R, v_max and scales do not fit",
-        });
+        return Err(LmiError::from(InvalidParameter::new(
+            "dimensions",
+            m as f64,
+            "A, B, Q, R, v_max and scales do not fit",
+        )));
     }
     let finite = |v: &DMatrix<f64>| v.iter().all(|x| x.is_finite());
     if !(finite(&problem.a) && finite(&problem.b) && finite(&problem.q) && finite(&problem.r)) {
-        return Err(LmiError::InvalidParameter { name: "data".into(), value: f64::NAN, reason: "must be finite" });
+        return Err(LmiError::from(InvalidParameter::new("data", f64::NAN, "must be finite")));
     }
     for (name, v) in
         [("v_max", &problem.v_max), ("state_scale", &problem.state_scale), ("input_scale", &problem.input_scale)]
     {
         if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-            return Err(LmiError::InvalidParameter { name: name.into(), value: *x, reason: "must be finite and > 0" });
+            return Err(LmiError::from(InvalidParameter::new(name, *x, "must be finite and > 0")));
         }
     }
     Ok(())

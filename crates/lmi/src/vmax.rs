@@ -1,4 +1,4 @@
-use cesmpc_model::{Dynamics, Vector};
+use cesmpc_model::{Dynamics, InvalidParameter, Vector};
 
 use crate::LmiError;
 
@@ -39,15 +39,11 @@ pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
 ) -> Result<Vector<N>, LmiError> {
     for (name, v) in [("position_margin", region.position_margin), ("velocity_margin", region.velocity_margin)] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(LmiError::InvalidParameter { name: name.into(), value: v, reason: "must be finite and >= 0" });
+            return Err(LmiError::from(InvalidParameter::new(name, v, "must be finite and >= 0")));
         }
     }
     if !(region.safety > 0.0 && region.safety <= 1.0) {
-        return Err(LmiError::InvalidParameter {
-            name: "safety".into(),
-            value: region.safety,
-            reason: "must be in (0, 1]",
-        });
+        return Err(LmiError::from(InvalidParameter::new("safety", region.safety, "must be in (0, 1]")));
     }
     let mut alpha = f64::INFINITY;
     let corners = 1usize << (2 * N);
@@ -83,11 +79,7 @@ pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
         }
     }
     if !alpha.is_finite() {
-        return Err(LmiError::InvalidParameter {
-            name: "samples".into(),
-            value: 0.0,
-            reason: "need at least one sample",
-        });
+        return Err(LmiError::from(InvalidParameter::new("samples", 0.0, "need at least one sample")));
     }
     Ok(Vector::<N>::repeat(alpha * region.safety))
 }

@@ -1,8 +1,9 @@
 //! The acceleration bound derived from the torque limits.
 
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::Reference;
 use cesmpc_lmi::{LmiError, OperatingRegion, v_max_from_torque_limits};
 use cesmpc_model::{Dynamics, Elbow, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
@@ -26,7 +27,7 @@ fn region(position_margin: f64, velocity_margin: f64) -> OperatingRegion<2> {
     )
     .unwrap();
     OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
+        samples: reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect(),
         position_margin,
         velocity_margin,
         safety: 0.9,

@@ -1,19 +1,55 @@
 use thiserror::Error;
 
+/// A parameter, setting or dimension out of its valid range.
+///
+/// The one such error of the workspace: every crate's error type wraps it
+/// (`#[from]`), so a caller can match on it at any layer and always gets the
+/// name as a user would write it, the offending value and the reason.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("invalid parameter `{name}` = {value}: {reason}")]
+pub struct InvalidParameter {
+    /// Parameter name, as a user would write it (e.g. `torque_limit[1]`).
+    pub name: String,
+    /// The offending value (a count or a size as a number for dimensions).
+    pub value: f64,
+    /// Why it is invalid.
+    pub reason: &'static str,
+}
+
+impl InvalidParameter {
+    /// The error for `name` = `value`.
+    pub fn new(name: impl Into<String>, value: f64, reason: &'static str) -> Self {
+        Self { name: name.into(), value, reason }
+    }
+
+    /// `value` if it is finite and strictly positive.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming `name` otherwise.
+    pub fn positive(name: &str, value: f64) -> Result<f64, Self> {
+        if value.is_finite() && value > 0.0 { Ok(value) } else { Err(Self::new(name, value, "must be finite and > 0")) }
+    }
+
+    /// `value` if it is finite and non-negative.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming `name` otherwise.
+    pub fn non_negative(name: &str, value: f64) -> Result<f64, Self> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(Self::new(name, value, "must be finite and >= 0"))
+        }
+    }
+}
+
 /// Errors of the model crate: bad parameters and numerical breakdown.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ModelError {
     /// A physical or numerical parameter is out of its valid range.
-    #[error("invalid parameter `{name}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Parameter name, as a user would write it.
-        name: String,
-        /// The offending value.
-        value: f64,
-        /// Why it is invalid.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    InvalidParameter(#[from] InvalidParameter),
     /// The mass matrix is not positive definite at this configuration.
     #[error("mass matrix is not positive definite at q = {q:?}")]
     SingularMassMatrix {
@@ -49,18 +85,10 @@ pub enum ModelError {
 
 /// Checks that `value` is finite and strictly positive.
 pub(crate) fn positive(name: &str, value: f64) -> Result<f64, ModelError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(ModelError::InvalidParameter { name: name.to_owned(), value, reason: "must be finite and > 0" })
-    }
+    Ok(InvalidParameter::positive(name, value)?)
 }
 
 /// Checks that `value` is finite and non-negative.
 pub(crate) fn non_negative(name: &str, value: f64) -> Result<f64, ModelError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(ModelError::InvalidParameter { name: name.to_owned(), value, reason: "must be finite and >= 0" })
-    }
+    Ok(InvalidParameter::non_negative(name, value)?)
 }

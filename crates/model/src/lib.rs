@@ -31,7 +31,7 @@ mod taylor;
 mod two_link;
 
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
-pub use error::ModelError;
+pub use error::{InvalidParameter, ModelError};
 pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings};
 pub use taylor::TaylorStep;
 pub use two_link::{Elbow, TwoLinkArm, TwoLinkParams};

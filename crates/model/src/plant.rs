@@ -3,7 +3,7 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
 use crate::error::{non_negative, positive};
-use crate::{Dynamics, ModelError, Vector};
+use crate::{Dynamics, InvalidParameter, ModelError, Vector};
 
 /// Joint friction `tau_f = b ∘ q' + c ∘ tanh(q' / v_s)`: viscous plus a
 /// Coulomb term smoothed over the velocity scale `v_s`.
@@ -78,11 +78,7 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
     pub fn new(robot: R, settings: PlantSettings<N>, q0: Vector<N>, qd0: Vector<N>) -> Result<Self, ModelError> {
         positive("period", settings.period)?;
         if settings.substeps == 0 {
-            return Err(ModelError::InvalidParameter {
-                name: "substeps".into(),
-                value: 0.0,
-                reason: "must be at least 1",
-            });
+            return Err(InvalidParameter::new("substeps", 0.0, "must be at least 1").into());
         }
         for (i, &l) in settings.torque_limit.iter().enumerate() {
             positive(&format!("torque_limit[{i}]"), l)?;

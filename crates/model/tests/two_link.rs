@@ -43,7 +43,7 @@ fn invalid_parameters_are_rejected_by_name() {
         (TwoLinkParams { g: -9.8, ..good }, "g"),
     ] {
         match TwoLinkArm::new(p) {
-            Err(ModelError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            Err(ModelError::InvalidParameter(e)) => assert_eq!(e.name, name),
             other => panic!("expected InvalidParameter for {name}, got {other:?}"),
         }
     }

@@ -13,6 +13,8 @@
 //!   faster: 5.1 µs), and faer's triangular inverse and product (about 1.5
 //!   times the former route).
 
+// A workspace build's Clarabel calls BLAS (see this crate's Cargo.toml).
+use cesmpc_blas as _;
 use std::hint::black_box;
 
 use cesmpc_mpc::kernels::SpdInverse;

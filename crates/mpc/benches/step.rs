@@ -11,22 +11,22 @@
 
 use std::hint::black_box;
 
+use cesmpc_control::{Controller, JointState, Mode, Reference};
 use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
 use cesmpc_mpc::kernels::SpdInverse;
 use cesmpc_mpc::{
     ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, PredictiveController, ScaledSolve,
 };
-use cesmpc_sim::{Controller, JointState, Reference, simulate};
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-use common::{T, arm, circle_reference, load_instances, paper_dual_mode, paper_settings};
+use common::{T, arm, circle_reference, closed_loop, load_instances, paper_dual_mode, paper_problem, solver};
 
 fn controller(r: f64, backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
-    PredictiveController::new("ces-mpc", arm(), paper_settings(1.0, r, backend)).unwrap()
+    PredictiveController::new("ces-mpc", arm(), paper_problem(1.0, r), solver(backend)).unwrap()
 }
 
 /// The states of a closed-loop run of the default scenario (2750 steps), in
@@ -35,9 +35,9 @@ fn closed_loop_states(reference: &Reference<2, 2>, r: f64) -> Vec<JointState<2>>
     let settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
     let mut plant =
-        Plant::new(arm(), settings, reference.at(0).joint.q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
-    let log = simulate(&mut plant, &mut controller(r, Backend::ActiveSet), reference, 2750);
-    log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect()
+        Plant::new(arm(), settings, reference.at(0).q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
+    let (rows, _) = closed_loop(&mut plant, &mut controller(r, Backend::ActiveSet), reference, 2750);
+    rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect()
 }
 
 /// Benchmarks one step per iteration, visiting `states` in order.
@@ -48,13 +48,13 @@ fn bench_sequence(
     states: &[JointState<2>],
     reference: &Reference<2, 2>,
 ) {
-    let mut diag = [0.0; 5];
     let mut k = 0;
+    let len = ctrl.window_len();
     group.bench_function(name, |b| {
         b.iter(|| {
-            let tau = ctrl.step(k, &states[k], reference, &mut diag).unwrap();
+            let step = ctrl.step(k, &states[k], &reference.window(k, len)).unwrap();
             k = (k + 1) % states.len();
-            black_box(tau)
+            black_box(step)
         })
     });
 }
@@ -94,7 +94,7 @@ fn bench_instances(c: &mut Criterion) {
         let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
             ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
             ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
-            ("clarabel", Box::new(ClarabelQp::new())),
+            ("clarabel", Box::new(ClarabelQp::new(200))),
         ];
         for (name, solver) in solvers.iter_mut() {
             let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
@@ -142,18 +142,18 @@ fn bench_instances(c: &mut Criterion) {
 /// the terminal cone, solved by Clarabel).
 fn bench_dual(c: &mut Criterion) {
     let reference = circle_reference(2761);
-    let mut settings = controller(1e-8, Backend::ActiveSet).settings().clone();
-    settings.dual_mode = Some(paper_dual_mode());
+    let problem = cesmpc_mpc::MpcProblem { dual_mode: Some(paper_dual_mode()), ..paper_problem(1.0, 1e-8) };
     let mut group = c.benchmark_group("dual");
     for (name, error) in [("local-law", 0.005), ("mpc-cone", 0.15)] {
-        let mut ctrl = PredictiveController::new("ces-mpc", arm(), settings.clone()).unwrap();
-        let mut diag = [0.0; 8];
+        let mut ctrl =
+            PredictiveController::new("ces-mpc", arm(), problem.clone(), solver(Backend::ActiveSet)).unwrap();
         let k = 1000;
-        let s = reference.at(k).joint;
+        let s = reference.at(k);
         let state = JointState { q: s.q + Vector2::new(error, -error), qd: s.qd };
-        ctrl.step(k, &state, &reference, &mut diag).unwrap();
-        assert!((diag[5] > 0.5) == (name == "local-law"), "{name}: mode {}", diag[5]);
-        group.bench_function(name, |b| b.iter(|| black_box(ctrl.step(k, &state, &reference, &mut diag).unwrap())));
+        let window = reference.window(k, ctrl.window_len());
+        let mode = ctrl.step(k, &state, &window).unwrap().report.dual_mode.unwrap().mode;
+        assert!((mode == Mode::LocalLaw) == (name == "local-law"), "{name}: mode {mode:?}");
+        group.bench_function(name, |b| b.iter(|| black_box(ctrl.step(k, &state, &window).unwrap())));
     }
     group.finish();
 }
@@ -165,12 +165,9 @@ fn bench_horizon(c: &mut Criterion) {
     let states = closed_loop_states(&reference, 1e-8);
     let mut group = c.benchmark_group("horizon");
     for z in [5usize, 10, 20, 40, 80] {
-        let settings = cesmpc_mpc::MpcSettings {
-            horizon: z,
-            max_iterations: 20 * z,
-            ..paper_settings(1.0, 1e-8, Backend::ActiveSet)
-        };
-        let ctrl = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
+        let problem = cesmpc_mpc::MpcProblem { horizon: z, ..paper_problem(1.0, 1e-8) };
+        let settings = cesmpc_mpc::SolverSettings { max_iterations: Some(20 * z), ..solver(Backend::ActiveSet) };
+        let ctrl = PredictiveController::new("ces-mpc", arm(), problem, settings).unwrap();
         bench_sequence(&mut group, &format!("Z={z}"), ctrl, &states, &reference);
     }
     group.finish();

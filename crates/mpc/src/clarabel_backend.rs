@@ -21,15 +21,22 @@ pub struct ClarabelQp {
 }
 
 impl ClarabelQp {
-    /// A backend with tight tolerances (1e-10 on gap and feasibility).
-    pub fn new() -> Self {
-        Self { solver: None, p_values: Vec::new(), q: Vec::new(), b: Vec::new(), settings: tight_settings() }
+    /// A backend with tight tolerances (1e-10 on gap and feasibility) and at
+    /// most `max_iterations` interior-point iterations per solve.
+    pub fn new(max_iterations: usize) -> Self {
+        Self {
+            solver: None,
+            p_values: Vec::new(),
+            q: Vec::new(),
+            b: Vec::new(),
+            settings: tight_settings(max_iterations),
+        }
     }
 }
 
 /// Tolerances 1e-10 on gap and feasibility; presolve off and structural
 /// zeros kept, so that the data can be updated in place.
-fn tight_settings() -> DefaultSettings<f64> {
+fn tight_settings(max_iterations: usize) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
@@ -38,7 +45,7 @@ fn tight_settings() -> DefaultSettings<f64> {
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
         .tol_ktratio(1e-8)
-        .max_iter(200)
+        .max_iter(u32::try_from(max_iterations).unwrap_or(u32::MAX))
         .build()
         .expect("static Clarabel settings are valid")
 }
@@ -80,12 +87,6 @@ fn read_solution(solver: &DefaultSolver<f64>, qp: &BoxQp, x: &mut [f64]) -> QpIn
         }
     }
     QpInfo { status, iterations: solver.info.iterations as usize }
-}
-
-impl Default for ClarabelQp {
-    fn default() -> Self {
-        Self::new()
-    }
 }
 
 impl BoxQpSolver for ClarabelQp {
@@ -152,17 +153,12 @@ pub struct ClarabelTerminalQp {
     b: Vec<f64>,
 }
 
-impl Default for ClarabelTerminalQp {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl ClarabelTerminalQp {
-    /// A solver with the tolerances of [`ClarabelQp`].
-    pub fn new() -> Self {
+    /// A solver with the tolerances of [`ClarabelQp`] and at most
+    /// `max_iterations` interior-point iterations per solve.
+    pub fn new(max_iterations: usize) -> Self {
         Self {
-            settings: tight_settings(),
+            settings: tight_settings(max_iterations),
             solver: None,
             shape: (0, 0),
             p_values: Vec::new(),

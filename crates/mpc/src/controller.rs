@@ -1,8 +1,11 @@
 use std::time::Instant;
 
 use cesmpc_contour::Synchronisation;
-use cesmpc_model::{Dynamics, Kinematics, Matrix, TaylorStep, Vector};
-use cesmpc_sim::{Controller, ControllerError, JointState, Reference};
+use cesmpc_control::{
+    Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, ReferenceWindow, ReportFields, Step,
+    StepReport,
+};
+use cesmpc_model::{Dynamics, InvalidParameter, Kinematics, Matrix, TaylorStep, Vector};
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -14,12 +17,13 @@ use crate::kernels::SpdInverse;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 
 /// Which QP solver a controller uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Backend {
     /// The fastest exact backend for the weights (measured in
     /// `docs/performance.md`): [`Backend::DualActiveSet`] when R = 0 (its
     /// Hessian inverse is then computed once at set-up),
-    /// [`Backend::ActiveSet`] otherwise.
+    /// [`Backend::ActiveSet`] otherwise. The default.
+    #[default]
     Auto,
     /// The dense primal active-set method ([`ActiveSet`]): exact, allocation-free.
     ActiveSet,
@@ -33,40 +37,76 @@ pub enum Backend {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum MpcError {
-    /// A setting is out of range.
-    #[error("invalid MPC setting `{name}` = {value}: {reason}")]
-    InvalidParameter {
-        /// Setting name.
-        name: String,
-        /// Offending value.
-        value: f64,
-        /// Why.
-        reason: &'static str,
-    },
+    /// A setting is out of range or has the wrong dimension.
+    #[error(transparent)]
+    InvalidParameter(#[from] InvalidParameter),
 }
 
-/// Settings of the predictive controller. Units: s, rad, N m.
+/// Default prediction horizon `Z` (the paper's).
+pub const DEFAULT_HORIZON: usize = 10;
+/// Default coupling coefficient `λ` (the paper's).
+pub const DEFAULT_LAMBDA: f64 = 1.0;
+/// Default damping `μ` of `J⁺`, m.
+pub const DEFAULT_DAMPING: f64 = 1e-4;
+
+/// The control problem the predictive controller solves each step. Units:
+/// s, rad, N m.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MpcSettings<const N: usize> {
-    /// Prediction horizon `Z` (paper: 10).
-    pub horizon: usize,
-    /// Coupling coefficient `λ` of eq. (12)-(13) (paper: 1; 0 = plain MPC).
-    pub lambda: f64,
-    /// Cost weights.
-    pub weights: Weights<N>,
-    /// Symmetric torque limits, N m.
-    pub torque_limit: Vector<N>,
+pub struct MpcProblem<const N: usize> {
     /// Sampling period `T`, s.
     pub period: f64,
-    /// Damping `μ` of the least-squares inverse `J⁺` (ERRATA 5), m.
+    /// Symmetric torque limits `|τ_j| <= limit_j`, N m.
+    pub torque_limit: Vector<N>,
+    /// Cost weights.
+    pub weights: Weights<N>,
+    /// Prediction horizon `Z` (default [`DEFAULT_HORIZON`]).
+    pub horizon: usize,
+    /// Coupling coefficient `λ` of eq. (12)-(13) (default [`DEFAULT_LAMBDA`];
+    /// 0 is plain MPC).
+    pub lambda: f64,
+    /// Damping `μ` of the least-squares inverse `J⁺` (ERRATA 5), m (default
+    /// [`DEFAULT_DAMPING`]).
     pub damping: f64,
-    /// QP solver.
-    pub backend: Backend,
-    /// Iteration cap of the active-set solver (working-set changes).
-    pub max_iterations: usize,
     /// Dual mode (paper section 3.3): the terminal set and local law. `None`
-    /// is the single-mode controller.
+    /// (the default) is the single-mode controller.
     pub dual_mode: Option<DualMode>,
+}
+
+impl<const N: usize> MpcProblem<N> {
+    /// The problem for period `T`, torque limits and weights, with the
+    /// default horizon, `λ` and damping, in single mode.
+    pub fn new(period: f64, torque_limit: Vector<N>, weights: Weights<N>) -> Self {
+        Self {
+            period,
+            torque_limit,
+            weights,
+            horizon: DEFAULT_HORIZON,
+            lambda: DEFAULT_LAMBDA,
+            damping: DEFAULT_DAMPING,
+            dual_mode: None,
+        }
+    }
+}
+
+/// How the QP is solved; `SolverSettings::default()` is the fastest exact
+/// backend with the default iteration cap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SolverSettings {
+    /// QP solver (default [`Backend::Auto`]).
+    pub backend: Backend,
+    /// Cap on the iterations of one QP solve, the same for every backend:
+    /// working-set changes of the active-set methods, interior-point
+    /// iterations of Clarabel (also for the dual mode's terminal cone). A
+    /// capped solve returns its feasible iterate with status
+    /// `MaxIterations`. `None` (the default): `10 max(N Z, 20)`.
+    pub max_iterations: Option<usize>,
+}
+
+impl SolverSettings {
+    /// The iteration cap for a QP of `m = N Z` variables.
+    pub fn iteration_cap(&self, m: usize) -> usize {
+        self.max_iterations.unwrap_or(10 * m.max(20))
+    }
 }
 
 /// The ingredients of the dual mode, from the terminal-set synthesis
@@ -82,16 +122,17 @@ pub struct DualMode {
     pub penalty: f64,
 }
 
-impl<const N: usize> MpcSettings<N> {
-    /// Checks the settings.
+impl<const N: usize> MpcProblem<N> {
+    /// Checks the problem.
     ///
     /// # Errors
     /// [`MpcError::InvalidParameter`] for a zero horizon, negative or
     /// non-finite `λ`, weights or damping, non-positive limits or period, a
-    /// terminal weight of the wrong size, or all of `Q1` zero (then the cost
-    /// does not pin the position and `H` may be singular when `R = 0`).
+    /// terminal weight of the wrong size, `Q1` and `R` both zero on a joint
+    /// (then the cost does not pin the position and `H` may be singular) or
+    /// a malformed dual mode.
     pub fn validate(&self) -> Result<(), MpcError> {
-        let bad = |name: String, value: f64, reason| Err(MpcError::InvalidParameter { name, value, reason });
+        let bad = |name: String, value: f64, reason| Err(InvalidParameter::new(name, value, reason).into());
         if self.horizon == 0 {
             return bad("horizon".into(), 0.0, "must be at least 1");
         }
@@ -123,9 +164,6 @@ impl<const N: usize> MpcSettings<N> {
         {
             return bad("terminal".into(), p.nrows() as f64, "must be a finite 2N x 2N matrix");
         }
-        if self.max_iterations == 0 {
-            return bad("max_iterations".into(), 0.0, "must be at least 1");
-        }
         if let Some(d) = &self.dual_mode {
             if d.p.shape() != (2 * N, 2 * N) || d.p.clone().cholesky().is_none() {
                 return bad(
@@ -140,6 +178,19 @@ impl<const N: usize> MpcSettings<N> {
             if !(d.penalty.is_finite() && d.penalty > 0.0) {
                 return bad("dual_mode.penalty".into(), d.penalty, "must be finite and > 0");
             }
+        }
+        Ok(())
+    }
+}
+
+impl SolverSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`MpcError::InvalidParameter`] for an iteration cap of 0.
+    pub fn validate(&self) -> Result<(), MpcError> {
+        if self.max_iterations == Some(0) {
+            return Err(InvalidParameter::new("max_iterations", 0.0, "must be at least 1").into());
         }
         Ok(())
     }
@@ -162,7 +213,8 @@ impl<const N: usize> MpcSettings<N> {
 pub struct PredictiveController<R, const N: usize> {
     name: String,
     model: R,
-    settings: MpcSettings<N>,
+    problem: MpcProblem<N>,
+    solver_settings: SolverSettings,
     condenser: Condenser<N>,
     qp: BoxQp,
     solver: Solver,
@@ -197,12 +249,22 @@ struct DualState {
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
-    /// Builds the controller; `name` is shown in tables (`ces-mpc`, `mpc`).
+    /// Builds the controller for `problem` on the controller's `model` of
+    /// the arm; `name` is shown in tables (`ces-mpc`, `mpc`). Everything is
+    /// validated and allocated here, once.
     ///
     /// # Errors
-    /// As [`MpcSettings::validate`].
-    pub fn new(name: &str, model: R, mut settings: MpcSettings<N>) -> Result<Self, MpcError> {
-        settings.validate()?;
+    /// As [`MpcProblem::validate`] and [`SolverSettings::validate`].
+    pub fn new(
+        name: &str,
+        model: R,
+        problem: MpcProblem<N>,
+        solver_settings: SolverSettings,
+    ) -> Result<Self, MpcError> {
+        problem.validate()?;
+        solver_settings.validate()?;
+        let mut settings = problem;
+        let cap = solver_settings.iteration_cap(N * settings.horizon);
         let dual = settings.dual_mode.as_ref().map(|d| {
             let m = N * settings.horizon;
             DualState {
@@ -212,7 +274,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 rows: DMatrix::zeros(2 * N, m),
                 offset: DVector::zeros(2 * N),
                 delta: vec![0.0; 2 * N],
-                solver: ClarabelTerminalQp::new(),
+                solver: ClarabelTerminalQp::new(cap),
             }
         });
         if let Some(d) = &settings.dual_mode {
@@ -221,9 +283,8 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         }
         let condenser = Condenser::new(settings.horizon, settings.period, settings.weights.clone());
         let m = condenser.dim();
-        let cap = 10 * m.max(settings.max_iterations / 10);
         let r_zero = settings.weights.r.iter().all(|r| *r == 0.0);
-        let solver = match settings.backend {
+        let solver = match solver_settings.backend {
             Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet => {
@@ -234,7 +295,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
                 }
             }
-            Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new())),
+            Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new(cap))),
         };
         let mut qp = BoxQp::zeros(m);
         for i in 0..m {
@@ -252,53 +313,27 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             targets: vec![(Vector::<N>::zeros(), Vector::<N>::zeros()); settings.horizon],
             last: None,
             dual,
-            settings,
+            problem: settings,
+            solver_settings,
         })
     }
 
-    /// The settings.
-    pub fn settings(&self) -> &MpcSettings<N> {
-        &self.settings
+    /// The problem as solved: with a dual mode, its `P` is also the terminal
+    /// weight.
+    pub fn problem(&self) -> &MpcProblem<N> {
+        &self.problem
+    }
+
+    /// The solver settings.
+    pub fn solver_settings(&self) -> &SolverSettings {
+        &self.solver_settings
     }
 
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {
         let tau = self.last.unwrap_or_else(|| self.model.gravity(q));
-        tau.zip_map(&self.settings.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })
+        tau.zip_map(&self.problem.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })
     }
 }
-
-/// Names of the per-step diagnostics, for the consumers of the logs.
-pub mod diagnostic {
-    /// QP status code.
-    pub const QP_STATUS: &str = "qp_status [0 optimal, 1 iteration limit, 2 failed]";
-    /// QP iterations.
-    pub const QP_ITERATIONS: &str = "qp_iterations [-]";
-    /// Torques on a limit in the solution.
-    pub const ACTIVE_BOUNDS: &str = "active_bounds [-]";
-    /// Time of the QP build and solve (or of the local law).
-    pub const QP_TIME: &str = "qp_time [us]";
-    /// Norm of the synchronisation error ε.
-    pub const SYNC_ERROR: &str = "sync_error_norm [rad]";
-    /// Dual mode: 1 in the local law, 0 in the MPC.
-    pub const MODE: &str = "mode [0 mpc, 1 local law]";
-    /// Dual mode: δᵀPδ at the sample.
-    pub const TERMINAL_VALUE: &str = "terminal_value [delta'P delta]";
-    /// Dual mode: relaxation ξ of the terminal constraint.
-    pub const TERMINAL_RELAXATION: &str = "terminal_relaxation [-]";
-}
-
-/// The per-step diagnostics in log order (the dual mode adds the last three).
-const DIAGNOSTICS: [&str; 8] = [
-    diagnostic::QP_STATUS,
-    diagnostic::QP_ITERATIONS,
-    diagnostic::ACTIVE_BOUNDS,
-    diagnostic::QP_TIME,
-    diagnostic::SYNC_ERROR,
-    diagnostic::MODE,
-    diagnostic::TERMINAL_VALUE,
-    diagnostic::TERMINAL_RELAXATION,
-];
-const SINGLE: usize = 5;
 
 impl<R, const N: usize, const D: usize> Controller<N, D> for PredictiveController<R, N>
 where
@@ -308,33 +343,37 @@ where
         &self.name
     }
 
-    fn diagnostic_names(&self) -> &[&'static str] {
-        if self.dual.is_some() { &DIAGNOSTICS } else { &DIAGNOSTICS[..SINGLE] }
+    fn report_fields(&self) -> ReportFields {
+        ReportFields { qp: true, sync_error: true, dual_mode: self.dual.is_some() }
+    }
+
+    fn window_len(&self) -> usize {
+        self.problem.horizon + 1
     }
 
     fn step(
         &mut self,
-        k: usize,
+        _k: usize,
         state: &JointState<N>,
-        reference: &Reference<N, D>,
-        diagnostics: &mut [f64],
-    ) -> Result<Vector<N>, ControllerError> {
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
+        state.validate()?;
         let (q, qd) = (state.q, state.qd);
-        let sample = reference.at(k);
-        let e1 = q - sample.joint.q;
+        let sample = window.current();
+        let e1 = q - sample.q;
         let jacobian = self.model.jacobian(&q);
-        let sync = Synchronisation::new(&e1, &jacobian, &sample.task.tangent, self.settings.damping)
+        let sync = Synchronisation::new(&e1, &jacobian, &sample.tangent, self.problem.damping)
             .ok_or_else(|| ControllerError::Numerical("J Jᵀ is singular: set a positive damping".into()))?;
-        let offset = sync.reference_offset(self.settings.lambda);
+        let offset = sync.reference_offset(self.problem.lambda);
         for (i, target) in self.targets.iter_mut().enumerate() {
-            let r = reference.at(k + i + 1).joint;
+            let r = window.sample(i + 1);
             *target = (r.q + offset, r.qd);
         }
         let start = Instant::now();
         let mut terminal_value = f64::NAN;
-        if let (Some(dual), Some(dm)) = (self.dual.as_mut(), self.settings.dual_mode.as_ref()) {
+        if let (Some(dual), Some(dm)) = (self.dual.as_mut(), self.problem.dual_mode.as_ref()) {
             // δ(h) = x - x_rc(h) (eq. 13) and V = δᵀPδ.
-            let r0 = sample.joint;
+            let r0 = sample;
             for i in 0..N {
                 dual.delta[i] = q[i] - (r0.q[i] + offset[i]);
                 dual.delta[N + i] = qd[i] - r0.qd[i];
@@ -344,40 +383,34 @@ where
                 // Local law (ERRATA 12): tau = M (q''_rc + H δ) + C q' + G.
                 let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| dm.h[(j, c)] * dual.delta[c]).sum::<f64>());
                 let tau = self.model.inverse_dynamics(&q, &qd, &(r0.qdd + v));
-                let limit = &self.settings.torque_limit;
+                let limit = &self.problem.torque_limit;
                 if tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l) {
                     let local_time = start.elapsed().as_secs_f64();
                     self.u.copy_within(N.., 0);
                     self.last = Some(tau);
-                    if diagnostics.len() == DIAGNOSTICS.len() {
-                        diagnostics.copy_from_slice(&[
-                            0.0,
-                            0.0,
-                            0.0,
-                            local_time * 1e6,
-                            sync.epsilon.norm(),
-                            1.0,
-                            terminal_value,
-                            0.0,
-                        ]);
-                    }
-                    return Ok(tau);
+                    let report = StepReport {
+                        qp: None,
+                        solve_time: Some(local_time),
+                        sync_error: Some(sync.epsilon.norm()),
+                        dual_mode: Some(DualModeReport { mode: Mode::LocalLaw, terminal_value, relaxation: 0.0 }),
+                    };
+                    return Ok(Step { torque: tau, report });
                 }
             }
         }
-        let step = TaylorStep::at(&self.model, &q, &qd, self.settings.period)?;
+        let step = TaylorStep::at(&self.model, &q, &qd, self.problem.period)?;
         let m = self.condenser.dim();
         for i in 0..m {
-            self.qp.upper[i] = self.settings.torque_limit[i % N];
-            self.qp.lower[i] = -self.settings.torque_limit[i % N];
+            self.qp.upper[i] = self.problem.torque_limit[i % N];
+            self.qp.lower[i] = -self.problem.torque_limit[i % N];
         }
         let targets = &self.targets;
         self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
         let mut relaxation = f64::NAN;
-        let info = match (self.dual.as_mut(), self.settings.dual_mode.as_ref()) {
+        let info = match (self.dual.as_mut(), self.problem.dual_mode.as_ref()) {
             (Some(dual), Some(dm)) => {
                 // Terminal constraint |Lᵀ δ(h+Z)| <= 1 (+ ξ), δ(h+Z) = G_Z U + r_Z.
-                let last = self.targets[self.settings.horizon - 1];
+                let last = self.targets[self.problem.horizon - 1];
                 self.condenser.terminal_map(&step, &q, &qd, &last, &mut dual.g, &mut dual.r);
                 dual.rows.gemm(1.0, &dual.lt, &dual.g, 0.0);
                 dual.offset.gemv(1.0, &dual.lt, &dual.r, 0.0);
@@ -409,23 +442,17 @@ where
         } else {
             Vector::<N>::from_fn(|j, _| self.u[j])
         };
-        let active = (0..m).filter(|&i| self.u[i].abs() >= self.settings.torque_limit[i % N] * (1.0 - 1e-9)).count();
+        let active = (0..m).filter(|&i| self.u[i].abs() >= self.problem.torque_limit[i % N] * (1.0 - 1e-9)).count();
         // Warm start of the next step: the sequence shifted by one sample.
         self.u.copy_within(N.., 0);
         self.last = Some(tau);
-        let values = [
-            info.status.code(),
-            info.iterations as f64,
-            active as f64,
-            qp_time * 1e6,
-            sync.epsilon.norm(),
-            0.0,
-            terminal_value,
-            relaxation,
-        ];
-        let count = diagnostics.len().min(values.len());
-        diagnostics[..count].copy_from_slice(&values[..count]);
-        Ok(tau)
+        let report = StepReport {
+            qp: Some(QpReport { status: info.status, iterations: info.iterations, active_bounds: active }),
+            solve_time: Some(qp_time),
+            sync_error: Some(sync.epsilon.norm()),
+            dual_mode: self.dual.as_ref().map(|_| DualModeReport { mode: Mode::Mpc, terminal_value, relaxation }),
+        };
+        Ok(Step { torque: tau, report })
     }
 }
 

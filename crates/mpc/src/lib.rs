@@ -20,8 +20,6 @@
 //! (interior point) solve it behind [`BoxQpSolver`]; [`PredictiveController`]
 //! is the controller (`lambda > 0`: CES-MPC; `lambda = 0`: plain MPC).
 
-use cesmpc_blas as _;
-
 mod active_set;
 mod clarabel_backend;
 mod condense;
@@ -32,8 +30,12 @@ pub mod kernels;
 mod qp;
 
 pub use active_set::ActiveSet;
+pub use cesmpc_control::QpStatus;
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use condense::{Condenser, Weights};
-pub use controller::{Backend, DualMode, MpcError, MpcSettings, PredictiveController, diagnostic};
+pub use controller::{
+    Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcError, MpcProblem, PredictiveController,
+    SolverSettings,
+};
 pub use dual_active_set::DualActiveSet;
-pub use qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus, ScaledSolve};
+pub use qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve};

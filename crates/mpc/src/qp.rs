@@ -1,3 +1,4 @@
+pub(crate) use cesmpc_control::QpStatus;
 use faer::{Col, Mat};
 
 /// A dense box-constrained convex QP
@@ -15,28 +16,6 @@ pub struct BoxQp {
     pub lower: Col<f64>,
     /// Upper bounds `u`.
     pub upper: Col<f64>,
-}
-
-/// How a QP solve ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum QpStatus {
-    /// Solved to the solver's tolerance.
-    Optimal,
-    /// Iteration limit reached; the returned point is feasible but not optimal.
-    MaxIterations,
-    /// The solver failed (numerical breakdown); the returned point is a fallback.
-    Failed,
-}
-
-impl QpStatus {
-    /// Numeric code for logs: 0 optimal, 1 iteration limit, 2 failed.
-    pub fn code(self) -> f64 {
-        match self {
-            QpStatus::Optimal => 0.0,
-            QpStatus::MaxIterations => 1.0,
-            QpStatus::Failed => 2.0,
-        }
-    }
 }
 
 /// What a solve reports besides the solution.

@@ -1,18 +1,19 @@
 //! A control step allocates nothing on the heap after set-up: checked with a
 //! counting global allocator over 2000 closed-loop steps, for the
-//! single-mode controller (active-set backend) and the dual mode's local
-//! law.
+//! single-mode controller (every exact backend) and the dual mode's local
+//! law, with the reference streamed through a `ReferenceBuffer` (its pushes
+//! and windows are counted too).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use cesmpc_control::{Controller, JointState, Mode, ReferenceBuffer};
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, MpcSettings, PredictiveController};
-use cesmpc_sim::{Controller, JointState};
+use cesmpc_mpc::{Backend, MpcProblem, PredictiveController};
 use nalgebra::Vector2;
 
 mod common;
-use common::{T, arm, circle_reference, paper_dual_mode, paper_settings};
+use common::{T, arm, circle_reference, paper_dual_mode, paper_problem, solver};
 
 struct Counting;
 
@@ -50,35 +51,37 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn settings(dual: bool, backend: Backend, r: f64) -> MpcSettings<2> {
-    MpcSettings { dual_mode: dual.then(paper_dual_mode), ..paper_settings(1.0, r, backend) }
-}
-
-/// Runs the closed loop by hand (the engine's log allocates, the step must
-/// not) and returns the allocations counted during the controller steps.
+/// Runs the closed loop by hand, streaming the reference through a ring
+/// buffer, and returns the allocations counted during the buffer pushes,
+/// windows and controller steps.
 fn allocations_per_run(dual: bool, backend: Backend, r: f64, offset: f64) -> (usize, usize) {
     let reference = circle_reference(2100);
-    let mut c = PredictiveController::new("ces-mpc", arm(), settings(dual, backend, r)).unwrap();
+    let problem = MpcProblem { dual_mode: dual.then(paper_dual_mode), ..paper_problem(1.0, r) };
+    let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
     let plant_settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
-    let start = reference.at(0).joint;
+    let start = reference.at(0);
     let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(offset, -offset), start.qd).unwrap();
-    let mut diag = [0.0; 8];
-    let names = <PredictiveController<_, 2> as Controller<2, 2>>::diagnostic_names(&c).len();
+    let len = c.window_len();
+    let mut buffer = ReferenceBuffer::new(len).unwrap();
+    for k in 0..len - 1 {
+        buffer.push(*reference.at(k)).unwrap();
+    }
     let mut counted = 0;
     let mut local = 0;
     for k in 0..2000 {
         let (q, qd) = plant.state();
         let before = allocations();
-        let tau = c.step(k, &JointState { q, qd }, &reference, &mut diag[..names]).unwrap();
+        buffer.push(*reference.at(k + len - 1)).unwrap();
+        let step = c.step(k, &JointState { q, qd }, &buffer.window().unwrap()).unwrap();
         let after = allocations();
         if k >= 5 {
             counted += after - before;
         }
-        if dual && diag[5] > 0.5 {
+        if step.report.dual_mode.is_some_and(|d| d.mode == Mode::LocalLaw) {
             local += 1;
         }
-        plant.step(&tau).unwrap();
+        plant.step(&step.torque).unwrap();
     }
     (counted, local)
 }

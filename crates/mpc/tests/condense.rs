@@ -1,6 +1,8 @@
 //! The condensed QP against a step-by-step rollout of the Taylor model, and
 //! the closed-form deadbeat of ERRATA 10.
 
+// A workspace build's Clarabel calls BLAS (see this crate's Cargo.toml).
+use cesmpc_blas as _;
 use cesmpc_model::{Dynamics, TaylorStep, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, Condenser, QpStatus, ScaledSolve, Weights};
 use nalgebra::{DMatrix, Vector2};

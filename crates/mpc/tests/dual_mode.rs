@@ -2,31 +2,50 @@
 //! state in the terminal set, the MPC with the terminal cone steers into it,
 //! and an unreachable terminal set is relaxed, not infeasible.
 
+use cesmpc_control::{Mode, StepReport};
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController};
-use cesmpc_sim::{Outcome, RunLog, simulate};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController};
 use nalgebra::Vector2;
 
 mod common;
-use common::{T, arm, circle_reference, paper_dual_mode, paper_settings};
+use common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
 
 const LIMITS: [f64; 2] = [10.0, 1.0];
 
-fn run(lambda: f64, offset: Vector2<f64>, velocity: Vector2<f64>, steps: usize) -> (RunLog<2, 2>, DualMode) {
-    let reference = circle_reference(steps + 20);
-    let dual = paper_dual_mode();
-    let settings = MpcSettings { dual_mode: Some(dual.clone()), ..paper_settings(lambda, 0.0, Backend::ActiveSet) };
-    let mut c = PredictiveController::new("ces-mpc", arm(), settings).unwrap();
-    let plant_settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::from(LIMITS), friction: None, noise: None };
-    let start = reference.at(0).joint;
-    let mut plant = Plant::new(arm(), plant_settings, start.q + offset, start.qd + velocity).unwrap();
-    (simulate(&mut plant, &mut c, &reference, steps), dual)
+struct Log {
+    rows: Vec<Row>,
+    completed: bool,
 }
 
-fn column(log: &RunLog<2, 2>, name: &str) -> Vec<f64> {
-    let c = log.diagnostic_names.iter().position(|n| n.starts_with(name)).unwrap();
-    (0..log.rows.len()).map(|k| log.diagnostics_of(k)[c]).collect()
+fn run(lambda: f64, offset: Vector2<f64>, velocity: Vector2<f64>, steps: usize) -> (Log, DualMode) {
+    let reference = circle_reference(steps + 20);
+    let dual = paper_dual_mode();
+    let problem = MpcProblem { dual_mode: Some(dual.clone()), ..paper_problem(lambda, 0.0) };
+    let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::ActiveSet)).unwrap();
+    let plant_settings =
+        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::from(LIMITS), friction: None, noise: None };
+    let start = reference.at(0);
+    let mut plant = Plant::new(arm(), plant_settings, start.q + offset, start.qd + velocity).unwrap();
+    let (rows, completed) = closed_loop(&mut plant, &mut c, &reference, steps);
+    (Log { rows, completed }, dual)
+}
+
+/// One value of every step report.
+fn series(log: &Log, value: impl Fn(&StepReport) -> f64) -> Vec<f64> {
+    log.rows.iter().map(|r| value(&r.report)).collect()
+}
+
+/// 1 in the local law, 0 in the MPC.
+fn mode(r: &StepReport) -> f64 {
+    if r.dual_mode.unwrap().mode == Mode::LocalLaw { 1.0 } else { 0.0 }
+}
+
+fn terminal_value(r: &StepReport) -> f64 {
+    r.dual_mode.unwrap().terminal_value
+}
+
+fn relaxation(r: &StepReport) -> f64 {
+    r.dual_mode.unwrap().relaxation
 }
 
 /// Started inside Ω (V0 = 0.25 .. 0.95 in several directions of δ = e for
@@ -49,9 +68,9 @@ fn local_law_keeps_the_nonlinear_plant_inside_the_terminal_set() {
         let d = d * scale;
         for (lambda, shrink) in [(0.0, 1.0), (1.0, 0.5)] {
             let (log, _) = run(lambda, Vector2::new(d[0], d[1]) * shrink, Vector2::new(d[2], d[3]) * shrink, 1000);
-            assert_eq!(log.outcome, Outcome::Completed);
-            let modes = column(&log, "mode");
-            let values = column(&log, "terminal_value");
+            assert!(log.completed);
+            let modes = series(&log, mode);
+            let values = series(&log, terminal_value);
             if let Some(k) = modes.iter().position(|&m| m < 0.5) {
                 panic!(
                     "dir {dir:?} level {level} lambda {lambda}: left the local mode at step {k}, V = {:?}",
@@ -66,7 +85,7 @@ fn local_law_keeps_the_nonlinear_plant_inside_the_terminal_set() {
             assert!(values[0] <= 1.0, "must start inside: {}", values[0]);
             for r in &log.rows {
                 assert!(r.tau.x.abs() <= LIMITS[0] && r.tau.y.abs() <= LIMITS[1]);
-                assert!((r.tau - r.tau_command).norm() < 1e-12, "the plant had to clip");
+                assert!((r.tau - r.command).norm() < 1e-12, "the plant had to clip");
             }
         }
     }
@@ -79,16 +98,15 @@ fn local_law_keeps_the_nonlinear_plant_inside_the_terminal_set() {
 #[test]
 fn mpc_steers_into_the_terminal_set_and_switches() {
     let (log, _) = run(1.0, Vector2::new(0.15, -0.15), Vector2::zeros(), 300);
-    assert_eq!(log.outcome, Outcome::Completed);
-    let modes = column(&log, "mode");
+    assert!(log.completed);
+    let modes = series(&log, mode);
     let first_local = modes.iter().position(|&m| m > 0.5).expect("reaches the terminal set");
     assert!(first_local > 0 && first_local < 100, "{first_local}");
     assert!(modes[first_local..].iter().all(|&m| m > 0.5), "stays in the local law");
-    let relax = column(&log, "terminal_relaxation");
+    let relax = series(&log, relaxation);
     assert!(relax[0] < 1e-2, "{}", relax[0]);
     assert!(relax[1..first_local].iter().all(|&x| x < 1e-9), "{:?}", &relax[..first_local]);
-    let status = column(&log, "qp_status");
-    assert!(status.iter().all(|&s| s < 0.5));
+    assert!(log.rows.iter().all(|r| r.report.qp.is_none_or(|qp| qp.status == cesmpc_control::QpStatus::Optimal)));
 }
 
 /// A 0.8 rad error cannot reach Ω within Z T = 20 ms under the limits: the
@@ -97,9 +115,9 @@ fn mpc_steers_into_the_terminal_set_and_switches() {
 #[test]
 fn unreachable_terminal_set_is_relaxed_not_infeasible() {
     let (log, _) = run(1.0, Vector2::new(0.8, -0.8), Vector2::zeros(), 300);
-    assert_eq!(log.outcome, Outcome::Completed);
-    let modes = column(&log, "mode");
-    let relax = column(&log, "terminal_relaxation");
+    assert!(log.completed);
+    let modes = series(&log, mode);
+    let relax = series(&log, relaxation);
     let relaxed = (0..modes.len()).filter(|&k| modes[k] < 0.5 && relax[k] > 1e-6).count();
     assert!(relaxed > 0, "expected relaxed steps");
     for r in &log.rows {

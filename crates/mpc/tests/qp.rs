@@ -37,7 +37,7 @@ proptest! {
     #[test]
     fn backends_agree_and_satisfy_kkt(m in 2usize..25, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
-        let (xc, sc) = solve(&qp, &mut ClarabelQp::new());
+        let (xc, sc) = solve(&qp, &mut ClarabelQp::new(200));
         prop_assert_eq!(sc, QpStatus::Optimal);
         let oc = qp.objective(&xc);
         let scale = 1.0 + (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
@@ -134,10 +134,10 @@ fn clarabel_updated_in_place_equals_a_fresh_solver() {
     let first = random_qp(12, &seed);
     let mut second = random_qp(12, &seed.iter().rev().copied().collect::<Vec<_>>());
     second.upper[3] = 0.25;
-    let mut reused = ClarabelQp::new();
+    let mut reused = ClarabelQp::new(200);
     let _ = solve(&first, &mut reused);
     let (x_reused, _) = solve(&second, &mut reused);
-    let (x_fresh, _) = solve(&second, &mut ClarabelQp::new());
+    let (x_fresh, _) = solve(&second, &mut ClarabelQp::new(200));
     let d = x_reused.iter().zip(&x_fresh).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(d < 1e-7, "{d}");
 }
@@ -163,13 +163,13 @@ fn clarabel_terminal_qp_updated_in_place_equals_a_fresh_solver() {
         (DVector::from_vec(vec![30.0, -20.0, 10.0, 40.0]), "relaxed"),
     ];
     for (offset, what) in &cases {
-        let mut reused = ClarabelTerminalQp::new();
+        let mut reused = ClarabelTerminalQp::new(200);
         let mut x = vec![0.0; m];
         let _ = reused.solve(&first, &c_first, offset, 100.0, &mut x);
         let (info, xi_reused) = reused.solve(&second, &c_second, offset, 100.0, &mut x);
         assert_eq!(info.status, QpStatus::Optimal, "{what}");
         let mut fresh = vec![0.0; m];
-        let (_, xi_fresh) = ClarabelTerminalQp::new().solve(&second, &c_second, offset, 100.0, &mut fresh);
+        let (_, xi_fresh) = ClarabelTerminalQp::new(200).solve(&second, &c_second, offset, 100.0, &mut fresh);
         let (j_reused, j_fresh) =
             (second.objective(&x) + 100.0 * xi_reused, second.objective(&fresh) + 100.0 * xi_fresh);
         let tol = 1e-9 * (1.0 + j_fresh.abs());
@@ -189,7 +189,7 @@ fn check_instances(name: &str, first_move_tol: f64) {
     let (mut qp, instances) = load_instances(name);
     let m = qp.dim();
     let mut solvers: [Box<dyn BoxQpSolver>; 3] =
-        [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m)), Box::new(ClarabelQp::new())];
+        [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m)), Box::new(ClarabelQp::new(200))];
     let mut gap = [0.0f64; 3];
     let mut first_move = [0.0f64; 3];
     for inst in &instances {

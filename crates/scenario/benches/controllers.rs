@@ -12,8 +12,8 @@
 
 use std::hint::black_box;
 
+use cesmpc_control::JointState;
 use cesmpc_scenario::Scenario;
-use cesmpc_sim::JointState;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 const DEFAULT: &str = include_str!("../../../scenarios/paper-circle.toml");
@@ -28,13 +28,13 @@ fn bench_controller_steps(c: &mut Criterion) {
     for mut controller in setup.controllers().unwrap() {
         let run = setup.run(controller.as_mut()).unwrap();
         let states: Vec<JointState<2>> = run.log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect();
-        let mut diag = vec![0.0; controller.diagnostic_names().len()];
+        let len = controller.window_len();
         let mut k = 0;
         group.bench_function(&run.name, |b| {
             b.iter(|| {
-                let tau = controller.step(k, &states[k], &setup.reference, &mut diag).unwrap();
+                let step = controller.step(k, &states[k], &setup.reference.window(k, len)).unwrap();
                 k = (k + 1) % states.len();
-                black_box(tau)
+                black_box(step)
             })
         });
     }

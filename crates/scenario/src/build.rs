@@ -1,8 +1,10 @@
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
-use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
+use cesmpc_lmi::{TerminalDesign, terminal_ingredients};
 use cesmpc_model::{Elbow, Friction, MeasurementNoise, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{Backend, DualMode, MpcSettings, PredictiveController, Weights};
-use cesmpc_sim::{Controller, MetricSettings, Metrics, PlanarPath, Reference, RunLog, Timing, Trajectory, simulate};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, Weights};
+use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
 use nalgebra::Vector2;
 
 use crate::ScenarioError;
@@ -12,9 +14,6 @@ use crate::spec::{
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
-
-/// Damping of J⁺ for controllers that do not use the synchronisation error.
-const DEFAULT_DAMPING: f64 = 1e-4;
 
 /// A controller shown under the scenario's name for it.
 struct Named<C> {
@@ -32,17 +31,19 @@ impl<C: Controller<2, 2>> Controller<2, 2> for Named<C> {
     fn name(&self) -> &str {
         &self.name
     }
-    fn diagnostic_names(&self) -> &[&'static str] {
-        self.inner.diagnostic_names()
+    fn report_fields(&self) -> ReportFields {
+        self.inner.report_fields()
+    }
+    fn window_len(&self) -> usize {
+        self.inner.window_len()
     }
     fn step(
         &mut self,
         k: usize,
-        state: &cesmpc_sim::JointState<2>,
-        reference: &Reference<2, 2>,
-        diagnostics: &mut [f64],
-    ) -> Result<nalgebra::Vector2<f64>, cesmpc_sim::ControllerError> {
-        self.inner.step(k, state, reference, diagnostics)
+        state: &JointState<2>,
+        window: &ReferenceWindow<'_, 2, 2>,
+    ) -> Result<Step<2>, ControllerError> {
+        self.inner.step(k, state, window)
     }
 }
 
@@ -161,7 +162,7 @@ impl Setup {
                 seed: n.seed,
             }),
         };
-        let start = reference.at(0).joint;
+        let start = reference.at(0);
         let initial_state = (start.q + v2(r.initial_error.resolve("run.initial_error")?), start.qd);
         let mt = &spec.metrics;
         let metric_settings = MetricSettings {
@@ -242,24 +243,21 @@ impl Setup {
         };
         let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
             let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
-            let dual_mode = terminal.cloned();
-            let settings = MpcSettings {
+            let problem = MpcProblem {
                 horizon,
                 lambda,
-                weights: Weights { q1, q2, r, terminal: None },
-                torque_limit: self.plant_settings.torque_limit,
-                period,
                 damping,
-                backend: match backend {
-                    BackendSpec::Auto => Backend::Auto,
-                    BackendSpec::ActiveSet => Backend::ActiveSet,
-                    BackendSpec::DualActiveSet => Backend::DualActiveSet,
-                    BackendSpec::Clarabel => Backend::Clarabel,
-                },
-                max_iterations: 10 * 2 * horizon,
-                dual_mode,
+                dual_mode: terminal.cloned(),
+                ..MpcProblem::new(period, self.plant_settings.torque_limit, Weights { q1, q2, r, terminal: None })
             };
-            let c = PredictiveController::new(name, self.model, settings).map_err(|e| err(&e))?;
+            let backend = match backend {
+                BackendSpec::Auto => Backend::Auto,
+                BackendSpec::ActiveSet => Backend::ActiveSet,
+                BackendSpec::DualActiveSet => Backend::DualActiveSet,
+                BackendSpec::Clarabel => Backend::Clarabel,
+            };
+            let solver = SolverSettings { backend, ..SolverSettings::default() };
+            let c = PredictiveController::new(name, self.model, problem, solver).map_err(|e| err(&e))?;
             Ok::<BoxedController, ScenarioError>(Box::new(c))
         };
         match spec {
@@ -273,49 +271,29 @@ impl Setup {
                 predictive(*lambda, *horizon, q1, q2, r, *damping, *backend)
             }
             ControllerSpec::Mpc { horizon, q1, q2, r, backend } => {
-                predictive(0.0, *horizon, q1, q2, r, DEFAULT_DAMPING, *backend)
+                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend)
             }
         }
     }
 
-    /// The terminal set of the dual mode for stage weights `q1`, `q2` (the
-    /// LMI's input weight on the acceleration is 0): `v_max` from the torque
-    /// limits over the reference with margins equal to the set's own
-    /// half-widths (one fixed-point pass from 0.05 rad and 1 rad/s), then the
-    /// certified SDP solution.
+    /// The terminal set of the dual mode for stage weights `q1`, `q2`, the
+    /// plant's torque limits and the whole reference
+    /// ([`terminal_ingredients`]).
     ///
     /// # Errors
     /// [`ScenarioError::Build`] when no acceleration margin remains or the
     /// SDP cannot be solved and certified.
     pub fn terminal_set(&self, name: &str, q1: &Vector2<f64>, q2: &Vector2<f64>) -> Result<DualMode, ScenarioError> {
-        let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: terminal set: {e}"));
-        let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect();
-        let period = self.reference.period();
-        let (mut position_margin, mut velocity_margin) = (0.05, 1.0);
-        let mut last = None;
-        for _ in 0..2 {
-            let region = OperatingRegion { samples: samples.clone(), position_margin, velocity_margin, safety: 0.9 };
-            let v_max = v_max_from_torque_limits(&self.model, &region, &self.plant_settings.torque_limit)
-                .map_err(|e| err(&e))?;
-            let problem = TerminalSetProblem::double_integrator(
-                period,
-                q1.as_slice(),
-                q2.as_slice(),
-                &[0.0, 0.0],
-                v_max.as_slice(),
-            )
-            .map_err(|e| err(&e))?;
-            let set = synthesize(&problem).map_err(|e| err(&e))?;
-            let widths = &set.diagnostics.half_widths;
-            let fits = widths[0].max(widths[1]) <= position_margin && widths[2].max(widths[3]) <= velocity_margin;
-            position_margin = position_margin.max(widths[0].max(widths[1]));
-            velocity_margin = velocity_margin.max(widths[2].max(widths[3]));
-            last = Some(set);
-            if fits {
-                break;
-            }
-        }
-        let set = last.expect("at least one pass");
+        let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect();
+        let design = TerminalDesign {
+            period: self.reference.period(),
+            q1: *q1,
+            q2: *q2,
+            torque_limit: self.plant_settings.torque_limit,
+            reference: &samples,
+        };
+        let set = terminal_ingredients(&self.model, &design)
+            .map_err(|e| ScenarioError::build(format!("controller.{name}: terminal set: {e}")))?;
         Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY })
     }
 

@@ -35,7 +35,7 @@ fn paper_circle_is_the_papers_setting() {
     let setup = s.build().unwrap();
     assert_eq!(setup.steps, 2750);
     assert_eq!(setup.plant_settings.torque_limit, nalgebra::Vector2::new(10.0, 1.0));
-    let e0 = setup.initial_state.0 - setup.reference.at(0).joint.q;
+    let e0 = setup.initial_state.0 - setup.reference.at(0).q;
     assert!((e0 - nalgebra::Vector2::new(0.03, -0.03)).norm() < 1e-15);
 }
 

@@ -1,10 +1,8 @@
 use std::time::Instant;
 
+use cesmpc_control::{Controller, JointState, Reference, ReportFields, StepReport};
 use cesmpc_model::{Dynamics, Kinematics, Plant, Vector};
 use nalgebra::SVector;
-
-use crate::controller::{Controller, JointState};
-use crate::reference::Reference;
 
 /// One sampling instant of a closed-loop run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +23,8 @@ pub struct LogRow<const N: usize, const D: usize> {
     pub position: SVector<f64, D>,
     /// Wall-clock time of the controller step, s.
     pub step_time: f64,
+    /// What the controller reported of the step.
+    pub report: StepReport,
 }
 
 /// How a run ended.
@@ -46,26 +46,18 @@ pub enum Outcome {
 pub struct RunLog<const N: usize, const D: usize> {
     /// Controller name.
     pub controller: String,
+    /// Which parts of the step reports the controller fills.
+    pub report_fields: ReportFields,
     /// One row per completed control step.
     pub rows: Vec<LogRow<N, D>>,
-    /// Names of the per-step diagnostics.
-    pub diagnostic_names: Vec<&'static str>,
-    /// Diagnostics, row-major: `diagnostics[k * names.len() + j]`.
-    pub diagnostics: Vec<f64>,
     /// How the run ended.
     pub outcome: Outcome,
 }
 
-impl<const N: usize, const D: usize> RunLog<N, D> {
-    /// Diagnostics of row `k`.
-    pub fn diagnostics_of(&self, k: usize) -> &[f64] {
-        let m = self.diagnostic_names.len();
-        &self.diagnostics[k * m..(k + 1) * m]
-    }
-}
-
 /// Runs `steps` control periods of `controller` on `plant` (sample and hold:
-/// measure at `k T`, compute, apply the saturated torque over one period).
+/// measure at `k T`, compute from the window of
+/// [`Controller::window_len`] samples from `k`, apply the saturated torque
+/// over one period).
 ///
 /// The reference must hold at least `steps` samples. A controller error, a
 /// non-finite torque or a diverging plant stops the run; the log then ends
@@ -80,25 +72,23 @@ where
     R: Dynamics<N> + Kinematics<N, D>,
     C: Controller<N, D> + ?Sized,
 {
-    let names = controller.diagnostic_names().to_vec();
     let mut log = RunLog {
         controller: controller.name().to_owned(),
+        report_fields: controller.report_fields(),
         rows: Vec::with_capacity(steps),
-        diagnostic_names: names.clone(),
-        diagnostics: Vec::with_capacity(steps * names.len()),
         outcome: Outcome::Completed,
     };
-    let mut diag = vec![f64::NAN; names.len()];
+    let window_len = controller.window_len();
     for k in 0..steps.min(reference.len()) {
         let t = k as f64 * reference.period();
         let (q, qd) = plant.state();
         let (q_measured, qd_measured) = plant.measure();
-        diag.fill(f64::NAN);
+        let window = reference.window(k, window_len);
         let start = Instant::now();
-        let result = controller.step(k, &JointState { q: q_measured, qd: qd_measured }, reference, &mut diag);
+        let result = controller.step(k, &JointState { q: q_measured, qd: qd_measured }, &window);
         let step_time = start.elapsed().as_secs_f64();
-        let tau_command = match result {
-            Ok(tau) => tau,
+        let (tau_command, report) = match result {
+            Ok(step) => (step.torque, step.report),
             Err(e) => {
                 log.outcome = Outcome::Failed { t, reason: format!("controller error: {e}") };
                 break;
@@ -120,8 +110,8 @@ where
             tau,
             position: plant.robot().position(&q),
             step_time,
+            report,
         });
-        log.diagnostics.extend_from_slice(&diag);
     }
     if steps > reference.len() && log.outcome == Outcome::Completed {
         log.outcome = Outcome::Failed {

@@ -2,37 +2,24 @@
 //!
 //! Data flows one way:
 //!
-//! 1. a geometric [`Path`] `d(s)` and a [`Timing`] `s(t)` give the desired
-//!    end-effector motion ([`Trajectory`]);
-//! 2. inverse kinematics turn it into a sampled joint [`Reference`]
-//!    `q_r, q_r' = J⁻¹ d', q_r'' = J⁻¹ (d'' - J' q_r')` at the sampling
-//!    instants;
-//! 3. [`simulate`] closes the loop between a [`Controller`] and the
-//!    [`cesmpc_model::Plant`] with sample-and-hold at period `T`, and records
-//!    a [`RunLog`];
-//! 4. [`Metrics::evaluate`] turns the log into numbers, with the exact
+//! 1. a task-space [`cesmpc_contour::Trajectory`] is sampled into a joint
+//!    [`cesmpc_control::Reference`] by inverse kinematics;
+//! 2. [`simulate`] closes the loop between a [`cesmpc_control::Controller`]
+//!    and the [`cesmpc_model::Plant`] with sample-and-hold at period `T`,
+//!    lends the controller its reference window each step, and records a
+//!    [`RunLog`] with the typed step reports;
+//! 3. [`Metrics::evaluate`] turns the log into numbers, with the exact
 //!    contour error (distance to the nearest point of the whole path,
-//!    ERRATA 6) as the main one; [`write_csv`] writes every time series.
+//!    ERRATA 6) as the main one; [`write_csv`] writes every time series, the
+//!    step reports as columns ([`report_columns`]).
 //!
 //! Only this crate owns time: controllers see the sample index and the
-//! reference, never a clock.
+//! reference window, never a clock.
 
-mod contour_distance;
-mod controller;
 mod engine;
-mod error;
 mod log;
 mod metrics;
-mod path;
-mod reference;
-mod timing;
 
-pub use contour_distance::ContourDistance;
-pub use controller::{Controller, ControllerError, JointState};
 pub use engine::{LogRow, Outcome, RunLog, simulate};
-pub use error::SimError;
-pub use log::write_csv;
+pub use log::{report_columns, write_csv};
 pub use metrics::{MetricSettings, Metrics, Range};
-pub use path::{Path, PlanarPath};
-pub use reference::{JointSample, Reference, ReferenceSample};
-pub use timing::{TaskSample, Timing, Trajectory};

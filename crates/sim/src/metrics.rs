@@ -1,11 +1,8 @@
-use cesmpc_model::Vector;
-use nalgebra::SMatrix;
+use cesmpc_contour::{ContourDistance, Path, contour_projection};
+use cesmpc_control::Reference;
+use cesmpc_model::{InvalidParameter, Vector};
 
-use crate::contour_distance::ContourDistance;
 use crate::engine::{Outcome, RunLog};
-use crate::error::{SimError, positive};
-use crate::path::Path;
-use crate::reference::Reference;
 
 /// Settings of the metrics.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,23 +20,17 @@ impl MetricSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`SimError::InvalidSetting`] for a negative window, a non-positive
+    /// [`InvalidParameter`] for a negative window, a non-positive
     /// tolerance or a resolution below 16.
-    pub fn validate(&self) -> Result<(), SimError> {
-        if !(self.settling_window.is_finite() && self.settling_window >= 0.0) {
-            return Err(SimError::InvalidSetting {
-                name: "metrics.settling_window".into(),
-                value: self.settling_window,
-                reason: "must be finite and >= 0",
-            });
-        }
-        positive("metrics.contour_tolerance", self.contour_tolerance)?;
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        InvalidParameter::non_negative("metrics.settling_window", self.settling_window)?;
+        InvalidParameter::positive("metrics.contour_tolerance", self.contour_tolerance)?;
         if self.path_resolution < 16 {
-            return Err(SimError::InvalidSetting {
-                name: "metrics.path_resolution".into(),
-                value: self.path_resolution as f64,
-                reason: "must be at least 16",
-            });
+            return Err(InvalidParameter::new(
+                "metrics.path_resolution",
+                self.path_resolution as f64,
+                "must be at least 16",
+            ));
         }
         Ok(())
     }
@@ -130,9 +121,9 @@ fn max(v: &[f64]) -> f64 {
 
 impl<const N: usize> Metrics<N> {
     /// Evaluates a run against its reference and desired path.
-    pub fn evaluate<P: Path<N>>(
-        log: &RunLog<N, N>,
-        reference: &Reference<N, N>,
+    pub fn evaluate<P: Path<D>, const D: usize>(
+        log: &RunLog<N, D>,
+        reference: &Reference<N, D>,
         path: &P,
         settings: &MetricSettings,
     ) -> Self {
@@ -143,10 +134,8 @@ impl<const N: usize> Metrics<N> {
             .iter()
             .enumerate()
             .map(|(k, r)| {
-                let task = &reference.at(k).task;
-                let t = task.tangent;
-                let tc = SMatrix::<f64, N, N>::identity() - t * t.transpose();
-                (tc * (r.position - task.position)).norm()
+                let sample = reference.at(k);
+                (contour_projection(&sample.tangent) * (r.position - sample.position)).norm()
             })
             .collect();
         let settled = rows.iter().position(|r| r.t >= settings.settling_window).unwrap_or(rows.len());
@@ -156,7 +145,7 @@ impl<const N: usize> Metrics<N> {
             Some(_) => None,
         };
         let errors: Vec<Vector<N>> =
-            rows.iter().enumerate().map(|(k, r)| (r.q - reference.at(k).joint.q).map(f64::to_degrees)).collect();
+            rows.iter().enumerate().map(|(k, r)| (r.q - reference.at(k).q).map(f64::to_degrees)).collect();
         let count = rows.len().max(1) as f64;
         let joint_error_mean_abs = errors.iter().fold(Vector::<N>::zeros(), |a, e| a + e.abs()) / count;
         let joint_error_mean = errors.iter().fold(Vector::<N>::zeros(), |a, e| a + e) / count;

@@ -1,10 +1,12 @@
 //! The closed-loop engine and the metrics on small, hand-checkable cases.
 
-use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
-use cesmpc_sim::{
-    Controller, ControllerError, JointState, MetricSettings, Metrics, Outcome, PlanarPath, Reference, Timing,
-    Trajectory, simulate,
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{
+    Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference, ReferenceWindow,
+    ReportFields, Step, StepReport,
 };
+use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_sim::{MetricSettings, Metrics, Outcome, report_columns, simulate, write_csv};
 use nalgebra::Vector2;
 
 const T: f64 = 0.002;
@@ -37,7 +39,8 @@ fn plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
     Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
 }
 
-/// Feedforward of the exact reference torque, with a diagnostic and a fault
+/// Feedforward of the exact reference torque, with a step report (the sample
+/// index as the QP iterations, odd steps in the local law) and a fault
 /// injected at a chosen step.
 struct Feedforward {
     fail_at: Option<(usize, bool)>,
@@ -47,35 +50,45 @@ impl Controller<2, 2> for Feedforward {
     fn name(&self) -> &str {
         "feedforward"
     }
-    fn diagnostic_names(&self) -> &[&'static str] {
-        &["k [-]"]
+    fn report_fields(&self) -> ReportFields {
+        ReportFields { qp: true, sync_error: false, dual_mode: true }
     }
     fn step(
         &mut self,
         k: usize,
         _state: &JointState<2>,
-        reference: &Reference<2, 2>,
-        diagnostics: &mut [f64],
-    ) -> Result<Vector<2>, ControllerError> {
-        diagnostics[0] = k as f64;
+        window: &ReferenceWindow<'_, 2, 2>,
+    ) -> Result<Step<2>, ControllerError> {
         match self.fail_at {
-            Some((at, true)) if at == k => return Ok(Vector2::new(f64::NAN, 0.0)),
+            Some((at, true)) if at == k => return Ok(Step::torque(Vector2::new(f64::NAN, 0.0))),
             Some((at, false)) if at == k => return Err(ControllerError::Numerical("injected".into())),
             _ => {}
         }
-        let r = reference.at(k).joint;
-        Ok(arm().inverse_dynamics(&r.q, &r.qd, &r.qdd))
+        let r = window.current();
+        let local = k % 2 == 1;
+        let report = StepReport {
+            qp: (!local).then_some(QpReport { status: QpStatus::MaxIterations, iterations: k, active_bounds: 3 }),
+            solve_time: Some(1e-6),
+            sync_error: None,
+            dual_mode: Some(DualModeReport {
+                mode: if local { Mode::LocalLaw } else { Mode::Mpc },
+                terminal_value: 0.5,
+                relaxation: 0.25,
+            }),
+        };
+        Ok(Step { torque: arm().inverse_dynamics(&r.q, &r.qd, &r.qdd), report })
     }
 }
 
 #[test]
-fn feedforward_from_the_reference_state_tracks_the_path_and_logs_diagnostics() {
+fn feedforward_from_the_reference_state_tracks_the_path_and_logs_reports() {
     let r = reference(251);
-    let mut p = plant(r.at(0).joint.q);
+    let mut p = plant(r.at(0).q);
     let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 250);
     assert_eq!(log.outcome, Outcome::Completed);
     assert_eq!(log.rows.len(), 250);
-    assert_eq!(log.diagnostics_of(7), &[7.0]);
+    assert_eq!(log.rows[8].report.qp.unwrap().iterations, 8);
+    assert_eq!(log.rows[7].report.dual_mode.unwrap().mode, Mode::LocalLaw);
     let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
     let m = Metrics::evaluate(&log, &r, &circle(), &settings);
     // Open loop on the exact model: only the zero-order hold separates the
@@ -91,7 +104,7 @@ fn feedforward_from_the_reference_state_tracks_the_path_and_logs_diagnostics() {
 fn non_finite_torque_and_controller_errors_stop_the_run_with_a_reason() {
     let r = reference(101);
     for (nan, needle) in [(true, "not finite"), (false, "injected")] {
-        let mut p = plant(r.at(0).joint.q);
+        let mut p = plant(r.at(0).q);
         let log = simulate(&mut p, &mut Feedforward { fail_at: Some((50, nan)) }, &r, 100);
         assert_eq!(log.rows.len(), 50);
         match &log.outcome {
@@ -107,7 +120,7 @@ fn non_finite_torque_and_controller_errors_stop_the_run_with_a_reason() {
 #[test]
 fn a_short_reference_is_reported_not_a_panic() {
     let r = reference(10);
-    let mut p = plant(r.at(0).joint.q);
+    let mut p = plant(r.at(0).q);
     let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 20);
     assert_eq!(log.rows.len(), 10);
     assert!(matches!(log.outcome, Outcome::Failed { .. }));
@@ -118,7 +131,7 @@ fn a_short_reference_is_reported_not_a_panic() {
 #[test]
 fn settle_time_and_settled_metrics_follow_their_definitions() {
     let r = reference(1001);
-    let mut p = plant(r.at(0).joint.q + Vector2::new(0.02, 0.0));
+    let mut p = plant(r.at(0).q + Vector2::new(0.02, 0.0));
     let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 1000);
     let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
     let m = Metrics::evaluate(&log, &r, &circle(), &settings);
@@ -132,4 +145,54 @@ fn settle_time_and_settled_metrics_follow_their_definitions() {
     let max = settled.iter().copied().fold(0.0, f64::max);
     assert!((m.contour_max_settled - max).abs() < 1e-15);
     assert!(m.contour_max >= m.contour_max_settled);
+}
+
+/// The step reports become CSV columns in one place: the declared fields'
+/// columns in order, a step without a QP written as status 0 with no
+/// iterations, and an undeclared part absent.
+#[test]
+fn step_reports_become_csv_columns() {
+    let r = reference(11);
+    let mut p = plant(r.at(0).q);
+    let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 10);
+    let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 64 };
+    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    let mut out = Vec::new();
+    write_csv(&mut out, &log, &r, &m).unwrap();
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(out.as_slice());
+    let records: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let lines: Vec<Vec<&str>> = records.iter().map(|r| r.iter().collect()).collect();
+    let columns = report_columns(log.report_fields);
+    assert_eq!(columns.len(), 7, "QP (4) and dual mode (3), no synchronisation error");
+    let header = &lines[0];
+    let first = header.len() - columns.len();
+    for (i, c) in columns.iter().enumerate() {
+        assert_eq!(header[first + i], *c);
+    }
+    let mpc_step = &lines[1 + 4][first..];
+    assert_eq!(
+        mpc_step,
+        [
+            "1.000000000e0",
+            "4.000000000e0",
+            "3.000000000e0",
+            "1.000000000e0",
+            "0.000000000e0",
+            "5.000000000e-1",
+            "2.500000000e-1"
+        ]
+    );
+    let local_step = &lines[1 + 5][first..];
+    assert_eq!(
+        local_step,
+        [
+            "0.000000000e0",
+            "0.000000000e0",
+            "0.000000000e0",
+            "1.000000000e0",
+            "1.000000000e0",
+            "5.000000000e-1",
+            "2.500000000e-1"
+        ]
+    );
 }

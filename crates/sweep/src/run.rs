@@ -7,14 +7,14 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use cesmpc_mpc::diagnostic;
+use cesmpc_control::{Mode, QpStatus};
 use cesmpc_sim::Metrics;
 use rayon::prelude::*;
 
 use crate::SweepError;
 use crate::spec::{Point, Sweep};
 
-/// Diagnostic summaries added to each row (from the per-step diagnostics).
+/// Summaries of the step reports added to each row.
 const EXTRA: [&str; 4] = ["qp_failures [-]", "qp_iterations_max [-]", "local_law_fraction [-]", "relaxed_steps [-]"];
 
 /// The header of `results.csv` for a sweep.
@@ -65,22 +65,17 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
         let mut r = prefix();
         r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
         r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
-        let column = |name: &str| run.log.diagnostic_names.iter().position(|n| *n == name);
-        let series = |c: Option<usize>| -> Vec<f64> {
-            c.map(|c| (0..run.log.rows.len()).map(|k| run.log.diagnostics_of(k)[c]).collect()).unwrap_or_default()
-        };
-        let status_col = series(column(diagnostic::QP_STATUS));
-        let iterations = series(column(diagnostic::QP_ITERATIONS));
-        let mode = series(column(diagnostic::MODE));
-        let relax = series(column(diagnostic::TERMINAL_RELAXATION));
-        let failures = status_col.iter().filter(|&&s| s > 1.5).count();
-        let max_iter = iterations.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
-        let local = if mode.is_empty() {
-            f64::NAN
+        let reports = || run.log.rows.iter().map(|r| &r.report);
+        let qps = || reports().filter_map(|r| r.qp);
+        let failures = qps().filter(|qp| qp.status == QpStatus::Failed).count();
+        let max_iter = qps().map(|qp| qp.iterations).max().unwrap_or(0);
+        let duals = || reports().filter_map(|r| r.dual_mode);
+        let local = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
+            duals().filter(|d| d.mode == Mode::LocalLaw).count() as f64 / run.log.rows.len() as f64
         } else {
-            mode.iter().filter(|&&m| m > 0.5).count() as f64 / mode.len() as f64
+            f64::NAN
         };
-        let relaxed = relax.iter().filter(|&&x| x > 1e-6).count();
+        let relaxed = duals().filter(|d| d.relaxation > 1e-6).count();
         r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
         rows.push(r);
     }

@@ -1,11 +1,13 @@
 //! Fixtures shared by the tests and the benchmarks of this crate.
 #![allow(dead_code, reason = "each test binary uses a subset")]
 
-use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
-use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{Backend, BoxQp, DualMode, MpcSettings, Weights};
-use cesmpc_sim::{PlanarPath, Reference, Timing, Trajectory};
-use nalgebra::Vector2;
+// A workspace build's Clarabel calls BLAS (see Cargo.toml).
+use cesmpc_blas as _;
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{Controller, JointState, Reference, StepReport};
+use cesmpc_model::{Elbow, Kinematics, Plant, TwoLinkArm, TwoLinkParams};
+use cesmpc_mpc::{Backend, BoxQp, DualMode, MpcProblem, SolverSettings, Weights};
+use nalgebra::{DMatrix, Vector2};
 use serde::Deserialize;
 
 /// Sampling period of the paper, s.
@@ -73,34 +75,72 @@ pub fn load_instances(name: &str) -> (BoxQp, Vec<Instance>) {
 
 /// The terminal set for the paper's weights (Q1 = 10, Q2 = 0) and limits
 /// (10, 1 N m), v_max derived over the first 2.2 s of the circle with margins
-/// 0.1 rad and 2 rad/s.
+/// 0.1 rad and 2 rad/s: synthesised by `cesmpc-lmi` and stored in
+/// `tests/data/paper_dual_mode.json` (its test `fixture` checks that the file
+/// is what the synthesis gives), so that this crate needs no SDP solver.
 pub fn paper_dual_mode() -> DualMode {
-    let reference = circle_reference(1100);
-    let region = OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.joint.q, s.joint.qd, s.joint.qdd)).collect(),
-        position_margin: 0.1,
-        velocity_margin: 2.0,
-        safety: 0.9,
+    let path = format!("{}/tests/data/paper_dual_mode.json", env!("CARGO_MANIFEST_DIR"));
+    let data: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let matrix = |key: &str| {
+        let rows: Vec<Vec<f64>> = serde_json::from_value(data[key].clone()).unwrap();
+        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
     };
-    let v_max = v_max_from_torque_limits(&arm(), &region, &Vector2::new(10.0, 1.0)).unwrap();
-    let problem =
-        TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
-    let set = synthesize(&problem).unwrap();
-    DualMode { p: set.p, h: set.h, penalty: 1e4 }
+    DualMode { p: matrix("P"), h: matrix("H"), penalty: 1e4 }
 }
 
-/// Controller settings with the paper's Z = 10, Q1 = 10, Q2 = 0, limits and
-/// T, coupling `lambda` and torque weight `r` (single mode).
-pub fn paper_settings(lambda: f64, r: f64, backend: Backend) -> MpcSettings<2> {
-    MpcSettings {
-        horizon: 10,
+/// The paper's Z = 10, Q1 = 10, Q2 = 0, limits and T, coupling `lambda` and
+/// torque weight `r` (single mode).
+pub fn paper_problem(lambda: f64, r: f64) -> MpcProblem<2> {
+    MpcProblem {
         lambda,
-        weights: Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::new(r, r), terminal: None },
-        torque_limit: Vector2::new(10.0, 1.0),
-        period: T,
-        damping: 1e-4,
-        backend,
-        max_iterations: 200,
-        dual_mode: None,
+        ..MpcProblem::new(
+            T,
+            Vector2::new(10.0, 1.0),
+            Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::new(r, r), terminal: None },
+        )
     }
+}
+
+/// `backend` with a cap of 200 iterations.
+pub fn solver(backend: Backend) -> SolverSettings {
+    SolverSettings { backend, max_iterations: Some(200) }
+}
+
+/// One step of a closed loop.
+pub struct Row {
+    /// Time, s.
+    pub t: f64,
+    /// Joint positions, rad.
+    pub q: Vector2<f64>,
+    /// Joint velocities, rad/s.
+    pub qd: Vector2<f64>,
+    /// Commanded torque, N m.
+    pub command: Vector2<f64>,
+    /// Applied torque, N m.
+    pub tau: Vector2<f64>,
+    /// End-effector position, m.
+    pub position: Vector2<f64>,
+    /// The controller's report.
+    pub report: StepReport,
+}
+
+/// `steps` periods of `controller` on `plant` following `reference`, the
+/// way a user's loop drives it (no simulator); stops at the first error.
+pub fn closed_loop<C: Controller<2, 2>>(
+    plant: &mut Plant<TwoLinkArm, 2>,
+    controller: &mut C,
+    reference: &Reference<2, 2>,
+    steps: usize,
+) -> (Vec<Row>, bool) {
+    let mut rows = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let (q, qd) = plant.state();
+        let Ok(step) = controller.step(k, &JointState { q, qd }, &reference.window(k, controller.window_len())) else {
+            return (rows, false);
+        };
+        let Ok(tau) = plant.step(&step.torque) else { return (rows, false) };
+        let position = plant.robot().position(&q);
+        rows.push(Row { t: k as f64 * T, q, qd, command: step.torque, tau, position, report: step.report });
+    }
+    (rows, true)
 }

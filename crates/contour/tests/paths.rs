@@ -1,9 +1,8 @@
-//! Paths, time laws and the joint reference against finite differences and
-//! closed forms.
+//! Paths, time laws and the exact contour distance against finite
+//! differences, closed forms and an independent solve.
 
 use approx::assert_relative_eq;
-use cesmpc_model::{Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{ContourDistance, Path, PlanarPath, Reference, SimError, Timing, Trajectory};
+use cesmpc_contour::{ContourDistance, Path, PlanarPath, Timing};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
@@ -20,10 +19,6 @@ fn shapes() -> Vec<PlanarPath> {
         PlanarPath::Lemniscate { center: Vector2::new(0.25, 0.0), half_width: 0.08, half_height: 0.04 },
         PlanarPath::Line { start: Vector2::new(0.1, 0.2), end: Vector2::new(0.3, -0.1) },
     ]
-}
-
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
 }
 
 #[test]
@@ -71,62 +66,6 @@ fn timing_derivatives_are_consistent_and_bounded() {
     assert!(Timing::RestToRest { ramp: 1.5, duration: 2.0 }.validate().is_err());
     assert!(Timing::Cruise { ramp: -1.0, rate: 1.0 }.validate().is_err());
     assert!(Timing::Cruise { ramp: 0.5, rate: 0.0 }.validate().is_err());
-}
-
-/// The joint reference differentiates correctly in time: q_r' and q_r'' agree
-/// with finite differences of q_r, and the arm at q_r is on the path.
-#[test]
-fn joint_reference_matches_finite_differences_in_time() {
-    let arm = arm();
-    let trajectory = Trajectory { path: shapes()[0], timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } };
-    let period = 1e-4;
-    let reference = Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        period,
-        30_000,
-    )
-    .unwrap();
-    let s = reference.samples();
-    for k in (1..s.len() - 1).step_by(997) {
-        let qd_fd = (s[k + 1].joint.q - s[k - 1].joint.q) / (2.0 * period);
-        let qdd_fd = (s[k + 1].joint.qd - s[k - 1].joint.qd) / (2.0 * period);
-        assert_relative_eq!(qd_fd, s[k].joint.qd, epsilon = 1e-6);
-        assert_relative_eq!(qdd_fd, s[k].joint.qdd, epsilon = 1e-4);
-        assert_relative_eq!(arm.position(&s[k].joint.q), s[k].task.position, epsilon = 1e-12);
-    }
-    // Continuous: no 2π jumps over more than one lap.
-    for w in s.windows(2) {
-        assert!((w[1].joint.q - w[0].joint.q).abs().max() < 0.01);
-    }
-}
-
-#[test]
-fn unreachable_and_singular_paths_are_refused() {
-    let arm = arm();
-    let build = |path: PlanarPath, margin: f64| {
-        Reference::from_inverse_kinematics(
-            &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
-            &arm,
-            |p| arm.inverse_kinematics(p, Elbow::Positive),
-            |q| arm.singularity_measure(q),
-            margin,
-            0.002,
-            2750,
-        )
-    };
-    let too_far = PlanarPath::Circle { center: Vector2::new(0.3, 0.05), radius: 0.15, start_angle: 0.0 };
-    assert!(matches!(build(too_far, 0.1), Err(SimError::Unreachable { .. })));
-    // Reaches |p| = 0.395 m: reachable, but cos q2 = 0.9503, |sin q2| = 0.3113.
-    let near_edge = PlanarPath::Circle { center: Vector2::new(0.295, 0.0), radius: 0.1, start_angle: 0.0 };
-    match build(near_edge, 0.35).err() {
-        Some(SimError::NearSingularity { measure, .. }) => assert_relative_eq!(measure, 0.3113, epsilon = 1e-4),
-        other => panic!("expected NearSingularity, got {other:?}"),
-    }
-    assert!(build(near_edge, 0.1).is_ok());
 }
 
 /// Reference distance by an independent method: a 20 000-point scan, then

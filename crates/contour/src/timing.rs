@@ -1,6 +1,6 @@
+use cesmpc_model::InvalidParameter;
 use nalgebra::SVector;
 
-use crate::error::{SimError, positive};
 use crate::path::Path;
 
 /// Time law `s(t)` of the path parameter, with a smooth start from rest.
@@ -38,32 +38,28 @@ impl Timing {
     /// Checks the parameters.
     ///
     /// # Errors
-    /// [`SimError::InvalidSetting`] for a negative or non-finite ramp, a
+    /// [`InvalidParameter`] for a negative or non-finite ramp, a
     /// non-positive rate or duration, or a rest-to-rest duration shorter than
     /// two ramps.
-    pub fn validate(&self) -> Result<(), SimError> {
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
         let ramp = match *self {
             Timing::Cruise { ramp, rate } => {
-                positive("timing.rate", rate)?;
+                InvalidParameter::positive("timing.rate", rate)?;
                 ramp
             }
             Timing::RestToRest { ramp, duration } => {
-                positive("timing.duration", duration)?;
+                InvalidParameter::positive("timing.duration", duration)?;
                 if duration < 2.0 * ramp {
-                    return Err(SimError::InvalidSetting {
-                        name: "timing.duration".into(),
-                        value: duration,
-                        reason: "must be at least twice the ramp time",
-                    });
+                    return Err(InvalidParameter::new(
+                        "timing.duration",
+                        duration,
+                        "must be at least twice the ramp time",
+                    ));
                 }
                 ramp
             }
         };
-        if ramp.is_finite() && ramp >= 0.0 {
-            Ok(())
-        } else {
-            Err(SimError::InvalidSetting { name: "timing.ramp".into(), value: ramp, reason: "must be finite and >= 0" })
-        }
+        InvalidParameter::non_negative("timing.ramp", ramp).map(|_| ())
     }
 
     /// `(s, s', s'')` at time `t` (s); `s = 0` at rest for `t <= 0`.

@@ -1,0 +1,95 @@
+use cesmpc_model::{InvalidParameter, ModelError, Vector};
+use thiserror::Error;
+
+use crate::report::{ReportFields, StepReport};
+use crate::window::ReferenceWindow;
+
+/// The measured joint state a controller sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointState<const N: usize> {
+    /// Joint positions, rad.
+    pub q: Vector<N>,
+    /// Joint velocities, rad/s.
+    pub qd: Vector<N>,
+}
+
+impl<const N: usize> JointState<N> {
+    /// Checks that every value is finite.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming the first non-finite entry.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        for (name, v) in [("state.q", &self.q), ("state.qd", &self.qd)] {
+            if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+                return Err(InvalidParameter::new(format!("{name}[{j}]"), v[j], "must be finite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The result of one control step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step<const N: usize> {
+    /// Torque command, N m (within the controller's limits where it has any).
+    pub torque: Vector<N>,
+    /// What the controller reports of the step.
+    pub report: StepReport,
+}
+
+impl<const N: usize> Step<N> {
+    /// A torque with an empty report.
+    pub fn torque(torque: Vector<N>) -> Self {
+        Self { torque, report: StepReport::default() }
+    }
+}
+
+/// A controller could not produce a torque.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum ControllerError {
+    /// An input (state or reference window) is invalid.
+    #[error(transparent)]
+    InvalidInput(#[from] InvalidParameter),
+    /// The controller's model broke down.
+    #[error("model error: {0}")]
+    Model(#[from] ModelError),
+    /// A numerical breakdown inside the controller.
+    #[error("numerical breakdown: {0}")]
+    Numerical(String),
+}
+
+/// A discrete-time joint-torque controller, called once per sampling period
+/// `T` by the user's loop or the simulator.
+///
+/// `N` is the number of joints, `D` the task-space dimension of the path
+/// (`N >= D` for a redundant arm). A step reads the measured state and a
+/// window of the reference starting at the current instant; it never
+/// allocates in this workspace's controllers once they are built.
+pub trait Controller<const N: usize, const D: usize> {
+    /// Name shown in tables, figures and file names.
+    fn name(&self) -> &str;
+
+    /// Which parts of the [`StepReport`] this controller fills.
+    fn report_fields(&self) -> ReportFields {
+        ReportFields::NONE
+    }
+
+    /// Number of reference samples a step reads (`Z + 1` for horizon `Z`);
+    /// a shorter window holds its last sample.
+    fn window_len(&self) -> usize {
+        1
+    }
+
+    /// Torque command for sample `k` (time `k T`) from the measured state
+    /// and the reference window (`window.sample(0)` at `k T`).
+    ///
+    /// # Errors
+    /// [`ControllerError`] when no torque can be computed.
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<N>,
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError>;
+}

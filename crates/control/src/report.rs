@@ -1,0 +1,86 @@
+/// How the QP of a step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Solved to the solver's tolerance.
+    Optimal,
+    /// Iteration limit reached; the returned point is feasible but not optimal.
+    MaxIterations,
+    /// The solver failed (numerical breakdown); the torque is the fallback.
+    Failed,
+}
+
+impl QpStatus {
+    /// Numeric code for logs: 0 optimal, 1 iteration limit, 2 failed.
+    pub fn code(self) -> f64 {
+        match self {
+            QpStatus::Optimal => 0.0,
+            QpStatus::MaxIterations => 1.0,
+            QpStatus::Failed => 2.0,
+        }
+    }
+}
+
+/// The QP solved in one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QpReport {
+    /// How the solve ended.
+    pub status: QpStatus,
+    /// Iterations: working-set changes (active-set methods) or
+    /// interior-point iterations (Clarabel).
+    pub iterations: usize,
+    /// Torques of the whole planned sequence on a limit.
+    pub active_bounds: usize,
+}
+
+/// Which law of the dual mode (paper section 3.3) produced the torque.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// The local law inside the terminal set `Ω`.
+    LocalLaw,
+    /// The MPC with the terminal constraint.
+    Mpc,
+}
+
+/// The dual mode's state at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DualModeReport {
+    /// The law that produced the torque.
+    pub mode: Mode,
+    /// `δᵀPδ` at the sample (`<= 1`: inside `Ω`).
+    pub terminal_value: f64,
+    /// Relaxation `ξ` of the terminal constraint (0 when it holds, and on a
+    /// local-law step).
+    pub relaxation: f64,
+}
+
+/// What a controller reports of one step besides the torque. Each part is
+/// `None` when it does not apply to the step or the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// The QP of the step; `None` when no QP was solved (e.g. the local law).
+    pub qp: Option<QpReport>,
+    /// Wall time of the step's numerical work (QP build and solve, or the
+    /// local law), s.
+    pub solve_time: Option<f64>,
+    /// Norm of the synchronisation error `ε` of eq. (11), rad.
+    pub sync_error: Option<f64>,
+    /// The dual mode's state.
+    pub dual_mode: Option<DualModeReport>,
+}
+
+/// Which parts of [`StepReport`] a controller fills: fixed per controller,
+/// so that a log has the same columns on every row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReportFields {
+    /// `qp` and `solve_time`.
+    pub qp: bool,
+    /// `sync_error`.
+    pub sync_error: bool,
+    /// `dual_mode`.
+    pub dual_mode: bool,
+}
+
+impl ReportFields {
+    /// A controller that reports nothing but its torque.
+    pub const NONE: Self = Self { qp: false, sync_error: false, dual_mode: false };
+}

@@ -1,0 +1,99 @@
+//! The precomputed joint reference: consistent with the path in time,
+//! refused where the arm cannot follow it, and lent out as windows.
+
+use approx::assert_relative_eq;
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{Reference, ReferenceError};
+use cesmpc_model::{Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
+use nalgebra::Vector2;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+fn circle() -> PlanarPath {
+    PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 }
+}
+
+/// The joint reference differentiates correctly in time: q_r' and q_r'' agree
+/// with finite differences of q_r, and the arm at q_r is on the path.
+#[test]
+fn joint_reference_matches_finite_differences_in_time() {
+    let arm = arm();
+    let trajectory = Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } };
+    let period = 1e-4;
+    let reference = Reference::from_inverse_kinematics(
+        &trajectory,
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        period,
+        30_000,
+    )
+    .unwrap();
+    let s = reference.samples();
+    for k in (1..s.len() - 1).step_by(997) {
+        let qd_fd = (s[k + 1].q - s[k - 1].q) / (2.0 * period);
+        let qdd_fd = (s[k + 1].qd - s[k - 1].qd) / (2.0 * period);
+        assert_relative_eq!(qd_fd, s[k].qd, epsilon = 1e-6);
+        assert_relative_eq!(qdd_fd, s[k].qdd, epsilon = 1e-4);
+        assert_relative_eq!(arm.position(&s[k].q), s[k].position, epsilon = 1e-12);
+    }
+    // Continuous: no 2π jumps over more than one lap.
+    for w in s.windows(2) {
+        assert!((w[1].q - w[0].q).abs().max() < 0.01);
+    }
+}
+
+#[test]
+fn unreachable_and_singular_paths_are_refused() {
+    let arm = arm();
+    let build = |path: PlanarPath, margin: f64| {
+        Reference::from_inverse_kinematics(
+            &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+            &arm,
+            |p| arm.inverse_kinematics(p, Elbow::Positive),
+            |q| arm.singularity_measure(q),
+            margin,
+            0.002,
+            2750,
+        )
+    };
+    let too_far = PlanarPath::Circle { center: Vector2::new(0.3, 0.05), radius: 0.15, start_angle: 0.0 };
+    assert!(matches!(build(too_far, 0.1), Err(ReferenceError::Unreachable { .. })));
+    // Reaches |p| = 0.395 m: reachable, but cos q2 = 0.9503, |sin q2| = 0.3113.
+    let near_edge = PlanarPath::Circle { center: Vector2::new(0.295, 0.0), radius: 0.1, start_angle: 0.0 };
+    match build(near_edge, 0.35).err() {
+        Some(ReferenceError::NearSingularity { measure, .. }) => assert_relative_eq!(measure, 0.3113, epsilon = 1e-4),
+        other => panic!("expected NearSingularity, got {other:?}"),
+    }
+    assert!(build(near_edge, 0.1).is_ok());
+}
+
+/// A window of `len` samples of the precomputed reference is the samples
+/// `k .. k + len` (as `Reference::at`, which holds the reference's last
+/// sample), and beyond its length it holds its own last sample.
+#[test]
+fn windows_of_a_precomputed_reference_agree_with_at() {
+    let arm = arm();
+    let reference = Reference::from_inverse_kinematics(
+        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        0.002,
+        50,
+    )
+    .unwrap();
+    for k in [0, 10, 45, 49, 50, 80] {
+        for len in [1, 11] {
+            let window = reference.window(k, len);
+            assert!(window.len() >= 1 && window.len() <= len);
+            for i in 0..len + 3 {
+                assert_eq!(window.sample(i), reference.at(k + i.min(len - 1)), "k {k}, len {len}, i {i}");
+            }
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! Reference windows and the ring buffer: order, holding the last sample,
+//! validation, and agreement with the precomputed reference.
+
+use cesmpc_control::{ReferenceBuffer, ReferenceSample, ReferenceWindow};
+use nalgebra::{Vector2, Vector3};
+use proptest::prelude::*;
+
+/// A valid sample tagged by `k` (in `q[0]`), for a redundant arm (N = 3, D = 2).
+fn sample(k: usize) -> ReferenceSample<3, 2> {
+    let angle = 0.1 * k as f64;
+    ReferenceSample {
+        q: Vector3::new(k as f64, 0.0, 0.0),
+        qd: Vector3::zeros(),
+        qdd: Vector3::zeros(),
+        position: Vector2::new(angle.cos(), angle.sin()),
+        tangent: Vector2::new(-angle.sin(), angle.cos()),
+    }
+}
+
+fn tags(window: &ReferenceWindow<'_, 3, 2>, count: usize) -> Vec<usize> {
+    (0..count).map(|i| window.sample(i).q[0] as usize).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// After any number of pushes the window holds the last `capacity`
+    /// samples, oldest first, and reading beyond its end holds the newest.
+    #[test]
+    fn the_buffer_holds_the_newest_samples_in_order(capacity in 1usize..20, pushes in 1usize..60) {
+        let mut buffer = ReferenceBuffer::new(capacity).unwrap();
+        for k in 0..pushes {
+            buffer.push(sample(k)).unwrap();
+        }
+        let window = buffer.window().unwrap();
+        let first = pushes.saturating_sub(capacity);
+        let expected: Vec<usize> = (first..pushes).chain(std::iter::repeat_n(pushes - 1, 3)).collect();
+        prop_assert_eq!(window.len(), pushes - first);
+        prop_assert_eq!(tags(&window, expected.len()), expected);
+        prop_assert_eq!(window.iter().count(), window.len());
+        prop_assert_eq!(window.current().q[0] as usize, first);
+    }
+}
+
+#[test]
+fn invalid_samples_and_empty_windows_are_errors() {
+    let mut buffer = ReferenceBuffer::<3, 2>::new(4).unwrap();
+    assert!(buffer.window().is_err(), "empty buffer");
+    assert!(ReferenceBuffer::<3, 2>::new(0).is_err());
+    let mut bad = sample(0);
+    bad.tangent *= 2.0;
+    let e = buffer.push(bad).unwrap_err();
+    assert!(e.to_string().contains("tangent") && e.to_string().contains("unit"), "{e}");
+    let mut bad = sample(0);
+    bad.qdd[2] = f64::NAN;
+    let e = buffer.push(bad).unwrap_err();
+    assert!(e.to_string().contains("reference.qdd[2]"), "{e}");
+    assert!(buffer.is_empty(), "a rejected sample is not stored");
+    assert!(ReferenceWindow::<3, 2>::new(&[]).is_err());
+    let samples = [sample(0), bad];
+    let e = ReferenceWindow::new(&samples).unwrap_err();
+    assert!(e.to_string().contains("window sample 1"), "{e}");
+    let window = ReferenceWindow::from_parts(&samples[..0], &samples[..1]).unwrap();
+    assert_eq!(window.len(), 1);
+    assert_eq!(tags(&window, 2), [0, 0]);
+}

@@ -1,0 +1,74 @@
+use cesmpc_model::{Dynamics, Vector};
+
+use crate::LmiError;
+use crate::synthesis::{TerminalSet, TerminalSetProblem, synthesize};
+use crate::vmax::{OperatingRegion, v_max_from_torque_limits};
+
+/// First guess of the position half-width of Ω, rad.
+const START_POSITION_MARGIN: f64 = 0.05;
+/// First guess of the velocity half-width of Ω, rad/s.
+const START_VELOCITY_MARGIN: f64 = 1.0;
+/// Fraction of the sampled acceleration bound that is used.
+const SAFETY: f64 = 0.9;
+
+/// What the terminal ingredients of the dual mode are designed for: the
+/// stage weights of the MPC, the torque limits and the reference the arm
+/// will follow. Units: s, rad, rad/s, rad/s², N m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerminalDesign<'a, const N: usize> {
+    /// Sampling period `T`, s.
+    pub period: f64,
+    /// Diagonal of the position weight `Q1`, 1/rad².
+    pub q1: Vector<N>,
+    /// Diagonal of the velocity weight `Q2`, s²/rad².
+    pub q2: Vector<N>,
+    /// Symmetric torque limits, N m.
+    pub torque_limit: Vector<N>,
+    /// Reference samples `(q_r, q_r', q_r'')` over which the local law must
+    /// respect the limits.
+    pub reference: &'a [(Vector<N>, Vector<N>, Vector<N>)],
+}
+
+/// The certified terminal ingredients `(P, H, Ω)` of the dual mode for a
+/// design: the procedure that the scenarios run.
+///
+/// The acceleration bound `v_max` comes from the torque limits over the
+/// reference ([`v_max_from_torque_limits`], safety 0.9) with margins equal
+/// to Ω's own half-widths: from 0.05 rad and 1 rad/s, one fixed-point pass
+/// (margins grown to the first solution's half-widths and solved again when
+/// it did not fit). The SDP uses the stage weights with `R = 0` on the
+/// acceleration (the LMI's input weight) and is certified by [`synthesize`].
+///
+/// # Errors
+/// [`LmiError::NoMargin`] when the reference torque alone reaches a limit,
+/// [`LmiError::InvalidParameter`] for bad data, and the synthesis' errors
+/// when the SDP cannot be solved and certified.
+pub fn terminal_ingredients<R: Dynamics<N>, const N: usize>(
+    model: &R,
+    design: &TerminalDesign<'_, N>,
+) -> Result<TerminalSet, LmiError> {
+    let (mut position_margin, mut velocity_margin) = (START_POSITION_MARGIN, START_VELOCITY_MARGIN);
+    let samples = design.reference.to_vec();
+    let mut pass = 0;
+    loop {
+        let region = OperatingRegion { samples: samples.clone(), position_margin, velocity_margin, safety: SAFETY };
+        let v_max = v_max_from_torque_limits(model, &region, &design.torque_limit)?;
+        let problem = TerminalSetProblem::double_integrator(
+            design.period,
+            design.q1.as_slice(),
+            design.q2.as_slice(),
+            &[0.0; N],
+            v_max.as_slice(),
+        )?;
+        let set = synthesize(&problem)?;
+        let widths = &set.diagnostics.half_widths;
+        let position_width = widths[..N].iter().copied().fold(0.0, f64::max);
+        let velocity_width = widths[N..].iter().copied().fold(0.0, f64::max);
+        pass += 1;
+        if (position_width <= position_margin && velocity_width <= velocity_margin) || pass == 2 {
+            return Ok(set);
+        }
+        position_margin = position_margin.max(position_width);
+        velocity_margin = velocity_margin.max(velocity_width);
+    }
+}

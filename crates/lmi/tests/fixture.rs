@@ -1,0 +1,68 @@
+//! The terminal ingredients that `cesmpc-mpc`'s tests use as a fixture
+//! (`crates/mpc/tests/data/paper_dual_mode.json`, so that `mpc` needs no SDP
+//! solver) are what this crate synthesises for them: the paper's weights
+//! (Q1 = 10, Q2 = 0) and limits (10, 1 N m), v_max over the first 2.2 s of
+//! the default circle with margins 0.1 rad and 2 rad/s.
+//!
+//! `CESMPC_BLESS=1 cargo test -p cesmpc-lmi --test fixture` rewrites the file.
+
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::Reference;
+use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
+use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
+use nalgebra::Vector2;
+
+const T: f64 = 0.002;
+const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../mpc/tests/data/paper_dual_mode.json");
+
+#[test]
+fn the_mpc_fixture_is_the_synthesised_terminal_set() {
+    let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();
+    let reference = Reference::from_inverse_kinematics(
+        &Trajectory {
+            path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+            timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+        },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        1100,
+    )
+    .unwrap();
+    let region = OperatingRegion {
+        samples: reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect(),
+        position_margin: 0.1,
+        velocity_margin: 2.0,
+        safety: 0.9,
+    };
+    let v_max = v_max_from_torque_limits(&arm, &region, &Vector2::new(10.0, 1.0)).unwrap();
+    let problem =
+        TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();
+    let set = synthesize(&problem).unwrap();
+    let rows = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    };
+    let fresh = serde_json::json!({ "P": rows(&set.p), "H": rows(&set.h) });
+    if std::env::var_os("CESMPC_BLESS").is_some() {
+        std::fs::write(FIXTURE, serde_json::to_string_pretty(&fresh).unwrap() + "\n").unwrap();
+    }
+    let stored: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(FIXTURE).unwrap()).unwrap();
+    for key in ["P", "H"] {
+        let (a, b) = (&fresh[key], &stored[key]);
+        let flat = |v: &serde_json::Value| -> Vec<f64> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+                .collect()
+        };
+        let (a, b) = (flat(a), flat(b));
+        assert_eq!(a.len(), b.len());
+        let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() <= 1e-9 * scale, "{key}: synthesised {x}, stored {y}");
+        }
+    }
+}
