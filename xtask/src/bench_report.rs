@@ -201,16 +201,19 @@ fn closed_loop_percentiles() -> Result<Vec<ClosedLoop>> {
     }
     table.insert("controller".into(), toml::Value::Table(variants));
     let scenario = Scenario::from_table(table, "built-in paper-circle, backend variants")?;
-    let runs = scenario.build()?.run_all()?;
+    let runs = scenario.build()?.run_all_metrics()?;
+    let micros = |metrics: &[(String, f64)], name: &str| {
+        metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| v * 1e6)
+    };
     Ok(labels
         .into_iter()
         .zip(&runs)
-        .map(|((_, controller, backend), run)| ClosedLoop {
+        .map(|((_, controller, backend), (_, metrics))| ClosedLoop {
             controller,
             backend,
-            p50: run.metrics.step_time_p50 * 1e6,
-            p99: run.metrics.step_time_p99 * 1e6,
-            max: run.metrics.step_time_max * 1e6,
+            p50: micros(metrics, "step_time_p50 [s]"),
+            p99: micros(metrics, "step_time_p99 [s]"),
+            max: micros(metrics, "step_time_max [s]"),
         })
         .collect())
 }

@@ -4,7 +4,6 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{Result, anyhow};
-use cesmpc_contour::Path as _;
 use cesmpc_control::DualModeReport;
 use cesmpc_scenario::{ControllerRun, Setup};
 use plotters::coord::Shift;
@@ -61,13 +60,17 @@ pub(crate) fn save(fig: &impl Figure, out: &Path) -> Result<()> {
 }
 
 /// Writes every figure; returns how many.
-pub fn all(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<usize> {
+pub fn all<R, const N: usize, const D: usize>(
+    setup: &Setup<R, N, D>,
+    runs: &[ControllerRun<N, D>],
+    out: &Path,
+) -> Result<usize> {
     register_font();
     save(&TaskPath { setup, runs }, out)?;
     save(&ContourError { setup, runs }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
     save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
-    let dual: Vec<&ControllerRun> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
+    let dual: Vec<&ControllerRun<N, D>> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
     if dual.is_empty() {
         return Ok(4);
     }
@@ -94,7 +97,7 @@ pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .draw()
 }
 
-fn time_range(setup: &Setup) -> std::ops::Range<f64> {
+fn time_range<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> std::ops::Range<f64> {
     0.0..setup.steps as f64 * setup.reference.period()
 }
 
@@ -109,12 +112,12 @@ pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> 
     (lo - pad)..(hi + pad)
 }
 
-struct TaskPath<'a> {
-    setup: &'a Setup,
-    runs: &'a [ControllerRun],
+struct TaskPath<'a, R, const N: usize, const D: usize> {
+    setup: &'a Setup<R, N, D>,
+    runs: &'a [ControllerRun<N, D>],
 }
 
-impl Figure for TaskPath<'_> {
+impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
     fn name(&self) -> &str {
         "path"
     }
@@ -126,14 +129,14 @@ impl Figure for TaskPath<'_> {
         let desired: Vec<(f64, f64)> = (0..=2000)
             .map(|i| {
                 let p = self.setup.path.point(i as f64 / 2000.0);
-                (p.x, p.y)
+                (p[0], p[1])
             })
             .collect();
         let all = || {
             desired
                 .iter()
                 .copied()
-                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position.x, row.position.y))))
+                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position[0], row.position[1]))))
         };
         let xs = padded(all().map(|p| p.0));
         let ys = padded(all().map(|p| p.1));
@@ -155,13 +158,13 @@ impl Figure for TaskPath<'_> {
             let c = color(i);
             chart
                 .draw_series(LineSeries::new(
-                    run.log.rows.iter().map(|r| (r.position.x, r.position.y)),
+                    run.log.rows.iter().map(|r| (r.position[0], r.position[1])),
                     c.stroke_width(2),
                 ))?
                 .label(&run.name)
                 .legend(legend_entry(c));
             if let Some(first) = run.log.rows.first() {
-                chart.draw_series([Circle::new((first.position.x, first.position.y), 5, c.filled())])?;
+                chart.draw_series([Circle::new((first.position[0], first.position[1]), 5, c.filled())])?;
             }
         }
         legend(&mut chart)?;
@@ -169,12 +172,12 @@ impl Figure for TaskPath<'_> {
     }
 }
 
-struct ContourError<'a> {
-    setup: &'a Setup,
-    runs: &'a [ControllerRun],
+struct ContourError<'a, R, const N: usize, const D: usize> {
+    setup: &'a Setup<R, N, D>,
+    runs: &'a [ControllerRun<N, D>],
 }
 
-impl Figure for ContourError<'_> {
+impl<R, const N: usize, const D: usize> Figure for ContourError<'_, R, N, D> {
     fn name(&self) -> &str {
         "contour_error"
     }
@@ -224,14 +227,14 @@ enum JointQuantity {
 }
 
 /// One panel per joint of a per-joint quantity over time.
-struct JointPanels<'a> {
-    setup: &'a Setup,
-    runs: &'a [ControllerRun],
+struct JointPanels<'a, R, const N: usize, const D: usize> {
+    setup: &'a Setup<R, N, D>,
+    runs: &'a [ControllerRun<N, D>],
     quantity: JointQuantity,
 }
 
-impl JointPanels<'_> {
-    fn series(&self, run: &ControllerRun, j: usize) -> Vec<(f64, f64)> {
+impl<R, const N: usize, const D: usize> JointPanels<'_, R, N, D> {
+    fn series(&self, run: &ControllerRun<N, D>, j: usize) -> Vec<(f64, f64)> {
         let rows = run.log.rows.iter();
         match self.quantity {
             JointQuantity::TrackingError => {
@@ -242,7 +245,7 @@ impl JointPanels<'_> {
     }
 }
 
-impl Figure for JointPanels<'_> {
+impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
     fn name(&self) -> &str {
         match self.quantity {
             JointQuantity::TrackingError => "joint_error",
@@ -250,11 +253,11 @@ impl Figure for JointPanels<'_> {
         }
     }
     fn size(&self) -> (u32, u32) {
-        (1000, 900)
+        (1000, 450 * N as u32)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
-        let panels = root.split_evenly((2, 1));
+        let panels = root.split_evenly((N, 1));
         for (j, area) in panels.iter().enumerate() {
             let data: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| self.series(r, j)).collect();
             let (title, y_desc, limits, width) = match self.quantity {
@@ -291,12 +294,12 @@ impl Figure for JointPanels<'_> {
 
 /// Mode (local law or MPC) and the terminal value `δᵀPδ` over time for the
 /// dual-mode controllers.
-struct Mode<'a> {
-    setup: &'a Setup,
-    runs: &'a [&'a ControllerRun],
+struct Mode<'a, R, const N: usize, const D: usize> {
+    setup: &'a Setup<R, N, D>,
+    runs: &'a [&'a ControllerRun<N, D>],
 }
 
-impl Figure for Mode<'_> {
+impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
     fn name(&self) -> &str {
         "mode"
     }
@@ -306,7 +309,7 @@ impl Figure for Mode<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         let panels = root.split_evenly((2, 1));
-        let series = |run: &ControllerRun, value: fn(&DualModeReport) -> f64| -> Vec<(f64, f64)> {
+        let series = |run: &ControllerRun<N, D>, value: fn(&DualModeReport) -> f64| -> Vec<(f64, f64)> {
             run.log.rows.iter().map(|r| (r.t, r.report.dual_mode.as_ref().map_or(f64::NAN, value))).collect()
         };
         let mode = |d: &DualModeReport| if d.mode == cesmpc_control::Mode::LocalLaw { 1.0 } else { 0.0 };

@@ -5,7 +5,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use cesmpc_scenario::{ControllerRun, Scenario, Setup};
+use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
 
 use crate::{plot, table};
 
@@ -27,11 +27,33 @@ fn load(arg: Option<&Path>) -> Result<Scenario> {
 pub fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
     let scenario = load(scenario)?;
     let setup = scenario.build()?;
-    let runs = setup.run_all()?;
-    let out: PathBuf = out.map_or_else(|| Path::new("out").join(&setup.name), Path::to_path_buf);
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let out: PathBuf = out.map_or_else(|| Path::new("out").join(setup.name()), Path::to_path_buf);
+    setup.visit(Outputs { description: &scenario.spec.description, out: &out })
+}
 
-    println!("{}", table::header(&setup, &scenario.spec.description));
+/// Runs every controller of a setup and writes the tables, logs and figures.
+struct Outputs<'a> {
+    description: &'a str,
+    out: &'a Path,
+}
+
+impl SetupVisitor for Outputs<'_> {
+    type Output = Result<()>;
+
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Result<()> {
+        write_outputs(setup, self.description, self.out)
+    }
+}
+
+fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
+    setup: &Setup<R, N, D>,
+    description: &str,
+    out: &Path,
+) -> Result<()> {
+    let runs = setup.run_all()?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+
+    println!("{}", table::header(setup, description));
     println!("{}", table::contour_table(&runs));
     println!("{}", table::joint_table(&runs));
     if let Some(dual) = table::dual_mode_table(&runs) {
@@ -42,14 +64,18 @@ pub fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
             println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);
         }
     }
-    write_logs(&setup, &runs, &out)?;
+    write_logs(setup, &runs, out)?;
     std::fs::write(out.join("metrics.csv"), table::metrics_csv(&runs)).context("cannot write metrics.csv")?;
-    let figures = plot::all(&setup, &runs, &out)?;
+    let figures = plot::all(setup, &runs, out)?;
     println!("\nwrote {} CSV logs, metrics.csv and {} figures (SVG and PNG) to {}", runs.len(), figures, out.display());
     Ok(())
 }
 
-fn write_logs(setup: &Setup, runs: &[ControllerRun], out: &Path) -> Result<()> {
+fn write_logs<R, const N: usize, const D: usize>(
+    setup: &Setup<R, N, D>,
+    runs: &[ControllerRun<N, D>],
+    out: &Path,
+) -> Result<()> {
     for run in runs {
         let path = out.join(format!("{}.csv", run.name));
         let file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;

@@ -28,7 +28,7 @@ fn render(title: &str, header: &[&str], rows: &[Vec<String>]) -> String {
     s
 }
 
-pub fn header(setup: &Setup, description: &str) -> String {
+pub fn header<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, description: &str) -> String {
     let t = setup.reference.period();
     format!(
         "{}: {description}\n{} steps of {} ms ({:.2} s); settled = after {} s; settle time = last exit from a {} mm tube",
@@ -45,7 +45,7 @@ fn mm(v: f64) -> String {
     format!("{:.3}", v * 1e3)
 }
 
-pub fn contour_table(runs: &[ControllerRun]) -> String {
+pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -76,44 +76,36 @@ pub fn contour_table(runs: &[ControllerRun]) -> String {
     )
 }
 
-pub fn joint_table(runs: &[ControllerRun]) -> String {
+pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
             let m = &r.metrics;
-            let pair = |a: f64, b: f64, p: usize| format!("{a:.p$} / {b:.p$}");
-            let range = |j: usize| format!("{:.2}..{:.2}", m.torque_first_second[j].min, m.torque_first_second[j].max);
-            vec![
+            let joints = |v: &[f64], p: usize| v.iter().map(|x| format!("{x:.p$}")).collect::<Vec<_>>().join(" / ");
+            let mut row = vec![
                 r.name.clone(),
-                pair(m.joint_error_mean_abs[0], m.joint_error_mean_abs[1], 3),
-                pair(m.joint_error_mean[0], m.joint_error_mean[1], 3),
-                pair(m.joint_error_max[0], m.joint_error_max[1], 3),
-                range(0),
-                range(1),
-                pair(m.torque_variation[0], m.torque_variation[1], 1),
+                joints(m.joint_error_mean_abs.as_slice(), 3),
+                joints(m.joint_error_mean.as_slice(), 3),
+                joints(m.joint_error_max.as_slice(), 3),
+            ];
+            row.extend(m.torque_first_second.iter().map(|range| format!("{:.2}..{:.2}", range.min, range.max)));
+            row.extend([
+                joints(m.torque_variation.as_slice(), 1),
                 format!("{:.1}", 100.0 * m.saturated_fraction),
                 format!("{:.2} / {:.1} / {:.1}", m.step_time_p50 * 1e6, m.step_time_p99 * 1e6, m.step_time_max * 1e6),
-            ]
+            ]);
+            row
         })
         .collect();
-    render(
-        "Joint tracking (e = q - q_r, joint 1 / joint 2) and torque",
-        &[
-            "controller",
-            "mean |e| [deg]",
-            "mean e [deg]",
-            "max |e| [deg]",
-            "tau1 first 1 s [N m]",
-            "tau2 first 1 s [N m]",
-            "variation [N m]",
-            "saturated [%]",
-            "step p50 / p99 / max [us]",
-        ],
-        &rows,
-    )
+    let joint_names = (1..=N).map(|j| format!("joint {j}")).collect::<Vec<_>>().join(" / ");
+    let torque_headers: Vec<String> = (1..=N).map(|j| format!("tau{j} first 1 s [N m]")).collect();
+    let mut header = vec!["controller", "mean |e| [deg]", "mean e [deg]", "max |e| [deg]"];
+    header.extend(torque_headers.iter().map(String::as_str));
+    header.extend(["variation [N m]", "saturated [%]", "step p50 / p99 / max [us]"]);
+    render(&format!("Joint tracking (e = q - q_r, {joint_names}) and torque"), &header, &rows)
 }
 
-pub fn metrics_csv(runs: &[ControllerRun]) -> String {
+pub fn metrics_csv<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
     let mut s = String::new();
     if let Some(first) = runs.first() {
         let names: Vec<String> = first.metrics.named_values().into_iter().map(|(n, _)| n).collect();
@@ -128,7 +120,7 @@ pub fn metrics_csv(runs: &[ControllerRun]) -> String {
 
 /// The dual-mode reports of a run, one per row; `None` when the controller
 /// has no dual mode.
-pub fn dual_reports(run: &ControllerRun) -> Option<Vec<Option<DualModeReport>>> {
+pub fn dual_reports<const N: usize, const D: usize>(run: &ControllerRun<N, D>) -> Option<Vec<Option<DualModeReport>>> {
     run.log.report_fields.dual_mode.then(|| run.log.rows.iter().map(|r| r.report.dual_mode).collect())
 }
 
@@ -139,7 +131,7 @@ pub fn is_local(report: &Option<DualModeReport>) -> bool {
 
 /// The dual-mode table: time in the local law, switches, terminal-constraint
 /// relaxations. `None` when no controller runs in dual mode.
-pub fn dual_mode_table(runs: &[ControllerRun]) -> Option<String> {
+pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Option<String> {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .filter_map(|r| {

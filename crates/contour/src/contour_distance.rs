@@ -13,7 +13,7 @@ use crate::path::Path;
 /// path between samples): a block whose lower bound exceeds the best sampled
 /// distance so far cannot hold the nearest point and is skipped. Queries do
 /// not allocate.
-pub struct ContourDistance<'a, P, const D: usize> {
+pub struct ContourDistance<'a, P: ?Sized, const D: usize> {
     path: &'a P,
     grid: Vec<SVector<f64, D>>,
     blocks: Vec<Block<D>>,
@@ -38,7 +38,7 @@ const GOLDEN_ITERATIONS: usize = 36;
 /// Samples per block.
 const BLOCK: usize = 64;
 
-impl<'a, P: Path<D>, const D: usize> ContourDistance<'a, P, D> {
+impl<'a, P: Path<D> + ?Sized, const D: usize> ContourDistance<'a, P, D> {
     /// Samples `path` at `resolution` points (at least 16).
     pub fn new(path: &'a P, resolution: usize) -> Self {
         let closed = path.is_closed();

@@ -13,7 +13,7 @@
 use std::hint::black_box;
 
 use cesmpc_control::JointState;
-use cesmpc_scenario::Scenario;
+use cesmpc_scenario::{RobotSetup, Scenario};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 const DEFAULT: &str = include_str!("../../../scenarios/paper-circle.toml");
@@ -23,7 +23,7 @@ fn default_scenario() -> Scenario {
 }
 
 fn bench_controller_steps(c: &mut Criterion) {
-    let setup = default_scenario().build().unwrap();
+    let RobotSetup::TwoLink(setup) = default_scenario().build().unwrap() else { panic!("two-link") };
     let mut group = c.benchmark_group("controller-step");
     for mut controller in setup.controllers().unwrap() {
         let run = setup.run(controller.as_mut()).unwrap();
@@ -45,10 +45,7 @@ fn bench_scenario(c: &mut Criterion) {
     let mut group = c.benchmark_group("scenario");
     group.sample_size(10);
     group.bench_function("paper-circle", |b| {
-        b.iter(|| {
-            let setup = default_scenario().build().unwrap();
-            black_box(setup.run_all().unwrap())
-        })
+        b.iter(|| black_box(default_scenario().build().unwrap().run_all_metrics().unwrap()))
     });
     group.finish();
 }

@@ -1,19 +1,30 @@
+use std::sync::Arc;
+
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_contour::Path;
 use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
 use cesmpc_lmi::{TerminalDesign, terminal_ingredients};
-use cesmpc_model::{Elbow, Friction, MeasurementNoise, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Friction, Kinematics, MeasurementNoise, Plant, PlantSettings, Vector};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, Weights};
 use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
-use nalgebra::Vector2;
 
 use crate::ScenarioError;
-use crate::spec::{
-    BackendSpec, ControllerSpec, ControllerSpecs, ElbowSpec, ModeSpec, PathSpec, PerJoint, ScenarioSpec,
-};
+use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ModeSpec, PerJoint, ScenarioSpec};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
+
+/// A robot model that scenarios can run: dynamics and kinematics, cheap to
+/// clone (each controller gets its own copy) and shareable across threads.
+pub trait Robot<const N: usize, const D: usize>:
+    Dynamics<N> + Kinematics<N, D> + Clone + Send + Sync + 'static
+{
+}
+
+impl<T, const N: usize, const D: usize> Robot<N, D> for T where
+    T: Dynamics<N> + Kinematics<N, D> + Clone + Send + Sync + 'static
+{
+}
 
 /// A controller shown under the scenario's name for it.
 struct Named<C> {
@@ -27,7 +38,7 @@ impl<C> Named<C> {
     }
 }
 
-impl<C: Controller<2, 2>> Controller<2, 2> for Named<C> {
+impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Named<C> {
     fn name(&self) -> &str {
         &self.name
     }
@@ -40,35 +51,36 @@ impl<C: Controller<2, 2>> Controller<2, 2> for Named<C> {
     fn step(
         &mut self,
         k: usize,
-        state: &JointState<2>,
-        window: &ReferenceWindow<'_, 2, 2>,
-    ) -> Result<Step<2>, ControllerError> {
+        state: &JointState<N>,
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
         self.inner.step(k, state, window)
     }
 }
 
 /// A controller as the engine runs it.
-pub type BoxedController = Box<dyn Controller<2, 2> + Send>;
+pub type BoxedController<const N: usize, const D: usize> = Box<dyn Controller<N, D> + Send>;
 
-/// Everything a run needs, built from a validated scenario.
-#[derive(Debug, Clone)]
-pub struct Setup {
+/// Everything a run needs, built from a validated scenario, for a robot
+/// model `R` with `N` joints and a `D`-dimensional task space.
+#[derive(Clone)]
+pub struct Setup<R, const N: usize, const D: usize> {
     /// Scenario name.
     pub name: String,
     /// The controllers' model of the arm.
-    pub model: TwoLinkArm,
-    /// The simulated arm (the model with the mismatch factors applied).
-    pub plant_arm: TwoLinkArm,
+    pub model: R,
+    /// The simulated arm (the model with the mismatch applied).
+    pub plant_arm: R,
     /// Plant settings (period, substeps, limits, friction, noise).
-    pub plant_settings: PlantSettings<2>,
+    pub plant_settings: PlantSettings<N>,
     /// The desired path.
-    pub path: PlanarPath,
+    pub path: Arc<dyn Path<D>>,
     /// The sampled reference (with look-ahead beyond the run).
-    pub reference: Reference<2, 2>,
+    pub reference: Reference<N, D>,
     /// Number of control steps.
     pub steps: usize,
     /// Initial joint position and velocity, rad and rad/s.
-    pub initial_state: (Vector2<f64>, Vector2<f64>),
+    pub initial_state: (Vector<N>, Vector<N>),
     /// Metric settings.
     pub metric_settings: MetricSettings,
     controllers: ControllerSpecs,
@@ -76,85 +88,61 @@ pub struct Setup {
     terminal_sets: Vec<Option<DualMode>>,
 }
 
+impl<R, const N: usize, const D: usize> std::fmt::Debug for Setup<R, N, D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Setup")
+            .field("name", &self.name)
+            .field("joints", &N)
+            .field("task_dimension", &D)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
+    }
+}
+
 /// One controller's run and its metrics.
 #[derive(Debug, Clone)]
-pub struct ControllerRun {
+pub struct ControllerRun<const N: usize, const D: usize> {
     /// Controller name.
     pub name: String,
     /// The recorded time series.
-    pub log: RunLog<2, 2>,
+    pub log: RunLog<N, D>,
     /// The summary numbers.
-    pub metrics: Metrics<2>,
+    pub metrics: Metrics<N>,
 }
 
-fn v2(a: [f64; 2]) -> Vector2<f64> {
-    Vector2::new(a[0], a[1])
+/// The per-joint values of `v` as a vector (`N` values or one for all).
+pub(crate) fn per_joint<const N: usize>(field: &str, v: &PerJoint) -> Result<Vector<N>, ScenarioError> {
+    Ok(Vector::<N>::from_column_slice(&v.resolve(field, N)?))
 }
 
-impl Setup {
-    pub(crate) fn new(spec: &ScenarioSpec) -> Result<Self, ScenarioError> {
-        let a = &spec.arm;
-        let params = TwoLinkParams { m1: a.m1, m2: a.m2, l1: a.l1, l2: a.l2, g: a.g };
-        let model = TwoLinkArm::new(params).map_err(ScenarioError::build)?;
-        let mm = &spec.plant.mismatch;
-        let plant_arm = TwoLinkArm::new(TwoLinkParams {
-            m1: a.m1 * mm.m1,
-            m2: a.m2 * mm.m2,
-            l1: a.l1 * mm.l1,
-            l2: a.l2 * mm.l2,
-            g: a.g,
-        })
-        .map_err(ScenarioError::build)?;
+/// What a robot family contributes to a setup: the two models, the path
+/// and the joint reference (inverse kinematics is the robot's own).
+pub(crate) struct RobotParts<R, const N: usize, const D: usize> {
+    pub(crate) model: R,
+    pub(crate) plant_arm: R,
+    pub(crate) path: Arc<dyn Path<D>>,
+    pub(crate) reference: Reference<N, D>,
+    pub(crate) steps: usize,
+}
 
-        let path = match spec.path {
-            PathSpec::Circle { center, radius, start_angle } => {
-                PlanarPath::Circle { center: v2(center), radius, start_angle }
-            }
-            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle } => {
-                PlanarPath::Ellipse { center: v2(center), semi_major, semi_minor, rotation, start_angle }
-            }
-            PathSpec::Lemniscate { center, half_width, half_height } => {
-                PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
-            }
-            PathSpec::Line { start, end } => PlanarPath::Line { start: v2(start), end: v2(end) },
-        };
-        let t = &spec.timing;
-        let timing = match (t.period, t.travel_time) {
-            (Some(period), _) => Timing::Cruise { ramp: t.ramp, rate: 1.0 / period },
-            (None, Some(duration)) => Timing::RestToRest { ramp: t.ramp, duration },
-            (None, None) => return Err(ScenarioError::build("timing has neither period nor travel_time")),
-        };
-        let r = &spec.run;
-        let period = r.sample_period;
-        let steps = ((r.duration / period).round() as usize).max(1);
-        let elbow = match a.elbow {
-            ElbowSpec::Positive => Elbow::Positive,
-            ElbowSpec::Negative => Elbow::Negative,
-        };
-        let reference = Reference::from_inverse_kinematics(
-            &Trajectory { path, timing },
-            &model,
-            |p| model.inverse_kinematics(p, elbow),
-            |q| model.singularity_measure(q),
-            r.singularity_margin,
-            period,
-            steps + 1 + spec.controller.max_horizon(),
-        )
-        .map_err(ScenarioError::build)?;
-
+impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
+    /// The robot-independent part of building: plant settings, initial state,
+    /// metrics, terminal sets; then every controller is built once, so that
+    /// a bad combination fails here and not half-way through a run.
+    pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
         let p = &spec.plant;
         let friction = match &p.friction {
             Some(f) => Some(Friction {
-                viscous: v2(f.viscous.resolve("plant.friction.viscous")?),
-                coulomb: v2(f.coulomb.resolve("plant.friction.coulomb")?),
+                viscous: per_joint("plant.friction.viscous", &f.viscous)?,
+                coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
                 smoothing_velocity: f.smoothing_velocity,
             }),
             None => None,
         };
         let plant_settings = PlantSettings {
-            period,
+            period: spec.run.sample_period,
             substeps: p.substeps,
-            torque_limit: v2(p.torque_limit.resolve("plant.torque_limit")?),
+            torque_limit: per_joint("plant.torque_limit", &p.torque_limit)?,
             friction,
             noise: p.noise.map(|n| MeasurementNoise {
                 position_std: n.position_std,
@@ -162,8 +150,8 @@ impl Setup {
                 seed: n.seed,
             }),
         };
-        let start = reference.at(0);
-        let initial_state = (start.q + v2(r.initial_error.resolve("run.initial_error")?), start.qd);
+        let start = parts.reference.at(0);
+        let initial_state = (start.q + per_joint::<N>("run.initial_error", &spec.run.initial_error)?, start.qd);
         let mt = &spec.metrics;
         let metric_settings = MetricSettings {
             settling_window: mt.settling_window,
@@ -171,35 +159,32 @@ impl Setup {
             path_resolution: mt.path_resolution,
         };
         metric_settings.validate().map_err(ScenarioError::build)?;
-        let setup = Self {
+        let mut setup = Self {
             name: spec.name.clone(),
-            model,
-            plant_arm,
+            model: parts.model,
+            plant_arm: parts.plant_arm,
             plant_settings,
-            path,
-            reference,
-            steps,
+            path: parts.path,
+            reference: parts.reference,
+            steps: parts.steps,
             initial_state,
             metric_settings,
             controllers: spec.controller.clone(),
             terminal_sets: Vec::new(),
         };
-        let mut setup = setup;
         setup.terminal_sets = spec
             .controller
             .0
             .iter()
             .map(|(name, c)| match c {
                 ControllerSpec::CesMpc { q1, q2, mode: ModeSpec::Dual, .. } => {
-                    let q1 = v2(q1.resolve(&format!("controller.{name}.q1"))?);
-                    let q2 = v2(q2.resolve(&format!("controller.{name}.q2"))?);
+                    let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
+                    let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
                     setup.terminal_set(name, &q1, &q2).map(Some)
                 }
                 _ => Ok(None),
             })
             .collect::<Result<_, _>>()?;
-        // Build the plant and the controllers once, so that a bad combination
-        // fails here and not half-way through a run.
         setup.plant()?;
         setup.controllers()?;
         Ok(setup)
@@ -209,8 +194,8 @@ impl Setup {
     ///
     /// # Errors
     /// [`ScenarioError::Build`] if the plant rejects its settings.
-    pub fn plant(&self) -> Result<Plant<TwoLinkArm, 2>, ScenarioError> {
-        Plant::new(self.plant_arm, self.plant_settings, self.initial_state.0, self.initial_state.1)
+    pub fn plant(&self) -> Result<Plant<R, N>, ScenarioError> {
+        Plant::new(self.plant_arm.clone(), self.plant_settings, self.initial_state.0, self.initial_state.1)
             .map_err(ScenarioError::build)
     }
 
@@ -218,7 +203,7 @@ impl Setup {
     ///
     /// # Errors
     /// [`ScenarioError::Build`] if a controller rejects its parameters.
-    pub fn controllers(&self) -> Result<Vec<BoxedController>, ScenarioError> {
+    pub fn controllers(&self) -> Result<Vec<BoxedController<N, D>>, ScenarioError> {
         self.controllers
             .0
             .iter()
@@ -232,15 +217,17 @@ impl Setup {
         name: &str,
         spec: &ControllerSpec,
         terminal: Option<&DualMode>,
-    ) -> Result<BoxedController, ScenarioError> {
-        let w = |field: &str, v: &PerJoint| v.resolve(&format!("controller.{name}.{field}")).map(v2);
+    ) -> Result<BoxedController<N, D>, ScenarioError> {
+        let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
         let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: {e}"));
         let period = self.reference.period();
-        let mpc33 = |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController, ScenarioError> {
-            let law =
-                Mpc33::new(self.model, variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period).map_err(|e| err(&e))?;
-            Ok(Box::new(Named::new(name, law)))
-        };
+        let model = || self.model.clone();
+        let mpc33 =
+            |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
+                let law = Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period)
+                    .map_err(|e| err(&e))?;
+                Ok(Box::new(Named::new(name, law)))
+            };
         let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
             let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
             let problem = MpcProblem {
@@ -257,12 +244,12 @@ impl Setup {
                 BackendSpec::Clarabel => Backend::Clarabel,
             };
             let solver = SolverSettings { backend, ..SolverSettings::default() };
-            let c = PredictiveController::new(name, self.model, problem, solver).map_err(|e| err(&e))?;
-            Ok::<BoxedController, ScenarioError>(Box::new(c))
+            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(&e))?;
+            Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
         };
         match spec {
             ControllerSpec::Ctc { kp, kd } => {
-                let ctc = ComputedTorque::new(self.model, w("kp", kp)?, w("kd", kd)?).map_err(|e| err(&e))?;
+                let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(&e))?;
                 Ok(Box::new(Named::new(name, ctc)))
             }
             ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
@@ -283,7 +270,7 @@ impl Setup {
     /// # Errors
     /// [`ScenarioError::Build`] when no acceleration margin remains or the
     /// SDP cannot be solved and certified.
-    pub fn terminal_set(&self, name: &str, q1: &Vector2<f64>, q2: &Vector2<f64>) -> Result<DualMode, ScenarioError> {
+    pub fn terminal_set(&self, name: &str, q1: &Vector<N>, q2: &Vector<N>) -> Result<DualMode, ScenarioError> {
         let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect();
         let design = TerminalDesign {
             period: self.reference.period(),
@@ -301,10 +288,10 @@ impl Setup {
     ///
     /// # Errors
     /// [`ScenarioError::Build`] if the plant cannot be built.
-    pub fn run(&self, controller: &mut (dyn Controller<2, 2> + Send)) -> Result<ControllerRun, ScenarioError> {
+    pub fn run(&self, controller: &mut (dyn Controller<N, D> + Send)) -> Result<ControllerRun<N, D>, ScenarioError> {
         let mut plant = self.plant()?;
         let log = simulate(&mut plant, controller, &self.reference, self.steps);
-        let metrics = Metrics::evaluate(&log, &self.reference, &self.path, &self.metric_settings);
+        let metrics = Metrics::evaluate(&log, &self.reference, &*self.path, &self.metric_settings);
         Ok(ControllerRun { name: log.controller.clone(), log, metrics })
     }
 
@@ -312,7 +299,7 @@ impl Setup {
     ///
     /// # Errors
     /// As [`Setup::controllers`] and [`Setup::run`].
-    pub fn run_all(&self) -> Result<Vec<ControllerRun>, ScenarioError> {
+    pub fn run_all(&self) -> Result<Vec<ControllerRun<N, D>>, ScenarioError> {
         self.controllers()?.iter_mut().map(|c| self.run(c.as_mut())).collect()
     }
 }

@@ -3,19 +3,24 @@
 //! A scenario is a TOML file, parsed strictly (an unknown key is an error
 //! that names the key and the file) and validated (every number finite and
 //! in range, with errors that name the field, the value and the reason).
-//! [`Scenario::build`] turns it into a [`Setup`]: the controller's model, the
-//! plant (with its mismatch, friction and noise), the sampled reference and
-//! the controllers; [`Setup::run`] runs one controller on a fresh plant.
+//! [`Scenario::build`] turns it into a [`RobotSetup`], which holds the typed
+//! [`Setup`] of the robot that `[arm]` describes (`model = "two-link"`
+//! today): the controller's model, the plant (with its mismatch, friction
+//! and noise), the sampled reference and the controllers; [`Setup::run`]
+//! runs one controller on a fresh plant. Code written once for any number of
+//! joints reaches the typed setup through [`RobotSetup::visit`].
 //!
 //! The schema is documented field by field on [`spec::ScenarioSpec`] and in
 //! `docs/scenarios.md`.
 
 mod build;
 mod error;
+mod robots;
 pub mod spec;
 
-pub use build::{ControllerRun, Setup};
+pub use build::{BoxedController, ControllerRun, Robot, Setup};
 pub use error::ScenarioError;
+pub use robots::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
 
 use std::path::Path;
@@ -72,7 +77,7 @@ impl Scenario {
     /// # Errors
     /// [`ScenarioError::Build`] when the path is unreachable or passes too
     /// close to a singularity, or a component rejects its parameters.
-    pub fn build(&self) -> Result<Setup, ScenarioError> {
-        Setup::new(&self.spec).map_err(|e| e.in_source(&self.source))
+    pub fn build(&self) -> Result<RobotSetup, ScenarioError> {
+        RobotSetup::new(&self.spec).map_err(|e| e.in_source(&self.source))
     }
 }

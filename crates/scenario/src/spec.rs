@@ -5,10 +5,6 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::ScenarioError;
 
-/// Number of joints of the arms a scenario can describe today (the paper's
-/// planar two-link arm).
-pub const JOINTS: usize = 2;
-
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
 pub const MAX_STEPS: usize = 2_000_000;
 /// Largest number of RK4 substeps per period.
@@ -21,17 +17,20 @@ pub const MAX_PATH_RESOLUTION: usize = 1_000_000;
 pub struct PerJoint(pub Vec<f64>);
 
 impl PerJoint {
-    /// The per-joint values; a single number is used for every joint.
+    /// The values for an arm of `joints` joints; a single number is used for
+    /// every joint.
     ///
     /// # Errors
-    /// [`ScenarioError::Invalid`] when an array has the wrong length.
-    pub fn resolve(&self, field: &str) -> Result<[f64; JOINTS], ScenarioError> {
+    /// [`ScenarioError::Invalid`] when an array has another length.
+    pub fn resolve(&self, field: &str, joints: usize) -> Result<Vec<f64>, ScenarioError> {
         match self.0.as_slice() {
-            [v] => Ok([*v; JOINTS]),
-            v if v.len() == JOINTS => Ok(std::array::from_fn(|j| v[j])),
-            v => {
-                Err(ScenarioError::invalid(field, format!("{v:?}"), format!("expected one number or {JOINTS} numbers")))
-            }
+            [v] => Ok(vec![*v; joints]),
+            v if v.len() == joints => Ok(v.to_vec()),
+            v => Err(ScenarioError::invalid(
+                field,
+                format!("{v:?}"),
+                format!("expected one number or {joints} numbers (one per joint)"),
+            )),
         }
     }
 }
@@ -91,14 +90,6 @@ pub struct ScenarioSpec {
     pub controller: ControllerSpecs,
 }
 
-/// Arm model families.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ArmModel {
-    /// The paper's planar two-link arm with point masses at the link tips.
-    TwoLink,
-}
-
 /// Inverse-kinematics branch: sign of the elbow angle q2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -109,24 +100,35 @@ pub enum ElbowSpec {
     Negative,
 }
 
-/// `[arm]`: the arm as the controllers know it.
+/// `[arm]`: the arm as the controllers know it, chosen by `model`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArmSpec {
-    /// Model family (`"two-link"`).
-    pub model: ArmModel,
-    /// Tip mass of link 1, kg.
-    pub m1: f64,
-    /// Tip mass of link 2, kg.
-    pub m2: f64,
-    /// Length of link 1, m.
-    pub l1: f64,
-    /// Length of link 2, m.
-    pub l2: f64,
-    /// Gravity, m/s², along -y.
-    pub g: f64,
-    /// Inverse-kinematics branch used for the joint reference.
-    pub elbow: ElbowSpec,
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ArmSpec {
+    /// `model = "two-link"`: the paper's planar two-link arm with point
+    /// masses at the link tips (two joints, planar task space).
+    TwoLink {
+        /// Tip mass of link 1, kg.
+        m1: f64,
+        /// Tip mass of link 2, kg.
+        m2: f64,
+        /// Length of link 1, m.
+        l1: f64,
+        /// Length of link 2, m.
+        l2: f64,
+        /// Gravity, m/s², along -y.
+        g: f64,
+        /// Inverse-kinematics branch used for the joint reference.
+        elbow: ElbowSpec,
+    },
+}
+
+impl ArmSpec {
+    /// Number of joints of the arm.
+    pub fn joints(&self) -> usize {
+        match self {
+            ArmSpec::TwoLink { .. } => 2,
+        }
+    }
 }
 
 /// `[plant]`: the simulated arm.
@@ -163,7 +165,8 @@ pub struct FrictionSpec {
     pub smoothing_velocity: f64,
 }
 
-/// `[plant.mismatch]`: plant parameter = model parameter x factor.
+/// `[plant.mismatch]`: plant parameter = model parameter x factor (the
+/// two-link arm's masses and lengths).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MismatchSpec {
@@ -484,9 +487,10 @@ impl Check {
     fn joints(
         field: &str,
         v: &PerJoint,
+        joints: usize,
         check: fn(&str, f64) -> Result<f64, ScenarioError>,
-    ) -> Result<[f64; JOINTS], ScenarioError> {
-        let values = v.resolve(field)?;
+    ) -> Result<Vec<f64>, ScenarioError> {
+        let values = v.resolve(field, joints)?;
         for (j, x) in values.iter().enumerate() {
             check(&format!("{field}[{j}]"), *x)?;
         }
@@ -503,6 +507,7 @@ impl Check {
 impl ScenarioSpec {
     fn check_predictive(
         field: &dyn Fn(&str) -> String,
+        joints: usize,
         horizon: usize,
         q1: &PerJoint,
         q2: &PerJoint,
@@ -511,10 +516,10 @@ impl ScenarioSpec {
         if !(1..=MAX_HORIZON).contains(&horizon) {
             return Err(ScenarioError::invalid(&field("horizon"), horizon, format!("must be 1..={MAX_HORIZON}")));
         }
-        let q1 = Check::joints(&field("q1"), q1, Check::non_negative)?;
-        Check::joints(&field("q2"), q2, Check::non_negative)?;
-        let r = Check::joints(&field("r"), r, Check::non_negative)?;
-        if let Some(j) = (0..JOINTS).find(|&j| q1[j] <= 0.0 && r[j] <= 0.0) {
+        let q1 = Check::joints(&field("q1"), q1, joints, Check::non_negative)?;
+        Check::joints(&field("q2"), q2, joints, Check::non_negative)?;
+        let r = Check::joints(&field("r"), r, joints, Check::non_negative)?;
+        if let Some(j) = (0..joints).find(|&j| q1[j] <= 0.0 && r[j] <= 0.0) {
             return Err(ScenarioError::invalid(
                 &format!("{}[{j}]", field("q1")),
                 0,
@@ -536,21 +541,25 @@ impl ScenarioSpec {
                 "must be non-empty, letters, digits, '-', '_' or '.'",
             ));
         }
-        let a = &self.arm;
-        Check::positive("arm.m1", a.m1)?;
-        Check::positive("arm.m2", a.m2)?;
-        Check::positive("arm.l1", a.l1)?;
-        Check::positive("arm.l2", a.l2)?;
-        Check::non_negative("arm.g", a.g)?;
+        match &self.arm {
+            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
+                Check::positive("arm.m1", *m1)?;
+                Check::positive("arm.m2", *m2)?;
+                Check::positive("arm.l1", *l1)?;
+                Check::positive("arm.l2", *l2)?;
+                Check::non_negative("arm.g", *g)?;
+            }
+        }
+        let n = self.arm.joints();
 
         let p = &self.plant;
-        Check::joints("plant.torque_limit", &p.torque_limit, Check::positive)?;
+        Check::joints("plant.torque_limit", &p.torque_limit, n, Check::positive)?;
         if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
             return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
         }
         if let Some(f) = &p.friction {
-            Check::joints("plant.friction.viscous", &f.viscous, Check::non_negative)?;
-            Check::joints("plant.friction.coulomb", &f.coulomb, Check::non_negative)?;
+            Check::joints("plant.friction.viscous", &f.viscous, n, Check::non_negative)?;
+            Check::joints("plant.friction.coulomb", &f.coulomb, n, Check::non_negative)?;
             Check::positive("plant.friction.smoothing_velocity", f.smoothing_velocity)?;
         }
         let m = &p.mismatch;
@@ -636,7 +645,7 @@ impl ScenarioSpec {
                 format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
             ));
         }
-        Check::joints("run.initial_error", &r.initial_error, Check::finite)?;
+        Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
         Check::non_negative("run.singularity_margin", r.singularity_margin)?;
 
         let mt = &self.metrics;
@@ -660,20 +669,22 @@ impl ScenarioSpec {
             let field = |f: &str| format!("controller.{name}.{f}");
             match spec {
                 ControllerSpec::Ctc { kp, kd } => {
-                    Check::joints(&field("kp"), kp, Check::non_negative)?;
-                    Check::joints(&field("kd"), kd, Check::non_negative)?;
+                    Check::joints(&field("kp"), kp, n, Check::non_negative)?;
+                    Check::joints(&field("kd"), kd, n, Check::non_negative)?;
                 }
                 ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
-                    Check::joints(&field("q1"), q1, Check::non_negative)?;
-                    Check::joints(&field("q2"), q2, Check::non_negative)?;
-                    Check::joints(&field("r"), r, Check::non_negative)?;
+                    Check::joints(&field("q1"), q1, n, Check::non_negative)?;
+                    Check::joints(&field("q2"), q2, n, Check::non_negative)?;
+                    Check::joints(&field("r"), r, n, Check::non_negative)?;
                 }
                 ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, .. } => {
                     Check::non_negative(&field("lambda"), *lambda)?;
                     Check::non_negative(&field("damping"), *damping)?;
-                    Self::check_predictive(&field, *horizon, q1, q2, r)?;
+                    Self::check_predictive(&field, n, *horizon, q1, q2, r)?;
                 }
-                ControllerSpec::Mpc { horizon, q1, q2, r, .. } => Self::check_predictive(&field, *horizon, q1, q2, r)?,
+                ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {
+                    Self::check_predictive(&field, n, *horizon, q1, q2, r)?
+                }
             }
         }
         Ok(())

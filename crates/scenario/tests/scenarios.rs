@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cesmpc_scenario::{Scenario, ScenarioError};
+use cesmpc_scenario::{RobotSetup, Scenario, ScenarioError};
 
 fn scenario_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
@@ -32,7 +32,7 @@ fn every_shipped_scenario_parses_validates_and_builds() {
 #[test]
 fn paper_circle_is_the_papers_setting() {
     let s = Scenario::from_toml(&default_text(), "paper-circle.toml").unwrap();
-    let setup = s.build().unwrap();
+    let RobotSetup::TwoLink(setup) = s.build().unwrap() else { panic!("the paper's arm is the two-link arm") };
     assert_eq!(setup.steps, 2750);
     assert_eq!(setup.plant_settings.torque_limit, nalgebra::Vector2::new(10.0, 1.0));
     let e0 = setup.initial_state.0 - setup.reference.at(0).q;
@@ -165,7 +165,8 @@ fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
         names,
         ["ctc", "mpc33-printed", "mpc33-one-step", "mpc", "ces-mpc", "ces-mpc-single", "mpc-r1e-8", "ces-mpc-r1e-8"]
     );
-    let built: Vec<String> = s.build().unwrap().controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
+    let RobotSetup::TwoLink(setup) = s.build().unwrap() else { panic!("two-link") };
+    let built: Vec<String> = setup.controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
     assert_eq!(built, names);
 }
 

@@ -22,4 +22,4 @@ mod metrics;
 
 pub use engine::{LogRow, Outcome, RunLog, simulate};
 pub use log::{report_columns, write_csv};
-pub use metrics::{MetricSettings, Metrics, Range};
+pub use metrics::{MetricSettings, Metrics, Range, metric_columns};

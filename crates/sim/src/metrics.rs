@@ -121,7 +121,7 @@ fn max(v: &[f64]) -> f64 {
 
 impl<const N: usize> Metrics<N> {
     /// Evaluates a run against its reference and desired path.
-    pub fn evaluate<P: Path<D>, const D: usize>(
+    pub fn evaluate<P: Path<D> + ?Sized, const D: usize>(
         log: &RunLog<N, D>,
         reference: &Reference<N, D>,
         path: &P,
@@ -187,42 +187,7 @@ impl<const N: usize> Metrics<N> {
     /// fixed order: the one source for summary tables, CSV files and sweeps.
     /// A missing settle time is NaN.
     pub fn named_values(&self) -> Vec<(String, f64)> {
-        Self::column_names().into_iter().zip(self.values()).collect()
-    }
-
-    /// The names of [`Metrics::named_values`], without a run.
-    pub fn column_names() -> Vec<String> {
-        let mut names: Vec<String> = [
-            "completed [0/1]",
-            "contour_rms [m]",
-            "contour_max [m]",
-            "contour_rms_settled [m]",
-            "contour_max_settled [m]",
-            "settle_time [s]",
-            "estimate_rms [m]",
-            "estimate_max [m]",
-        ]
-        .map(String::from)
-        .to_vec();
-        for k in 1..=N {
-            for (name, unit) in [("mean_abs", "deg"), ("mean", "deg"), ("max", "deg")] {
-                names.push(format!("e{k}_{name} [{unit}]"));
-            }
-            for name in ["min_1s", "max_1s", "min", "max", "variation"] {
-                names.push(format!("tau{k}_{name} [N m]"));
-            }
-        }
-        names.extend(
-            [
-                "saturated_fraction [-]",
-                "step_time_mean [s]",
-                "step_time_p50 [s]",
-                "step_time_p99 [s]",
-                "step_time_max [s]",
-            ]
-            .map(String::from),
-        );
-        names
+        metric_columns(N).into_iter().zip(self.values()).collect()
     }
 
     fn values(&self) -> Vec<f64> {
@@ -255,4 +220,35 @@ impl<const N: usize> Metrics<N> {
         ]);
         v
     }
+}
+
+/// The names (unit in brackets) of [`Metrics::named_values`] for an arm of
+/// `joints` joints, without a run: the one source for summary tables, CSV
+/// files and sweeps.
+pub fn metric_columns(joints: usize) -> Vec<String> {
+    let mut names: Vec<String> = [
+        "completed [0/1]",
+        "contour_rms [m]",
+        "contour_max [m]",
+        "contour_rms_settled [m]",
+        "contour_max_settled [m]",
+        "settle_time [s]",
+        "estimate_rms [m]",
+        "estimate_max [m]",
+    ]
+    .map(String::from)
+    .to_vec();
+    for k in 1..=joints {
+        for (name, unit) in [("mean_abs", "deg"), ("mean", "deg"), ("max", "deg")] {
+            names.push(format!("e{k}_{name} [{unit}]"));
+        }
+        for name in ["min_1s", "max_1s", "min", "max", "variation"] {
+            names.push(format!("tau{k}_{name} [N m]"));
+        }
+    }
+    names.extend(
+        ["saturated_fraction [-]", "step_time_mean [s]", "step_time_p50 [s]", "step_time_p99 [s]", "step_time_max [s]"]
+            .map(String::from),
+    );
+    names
 }

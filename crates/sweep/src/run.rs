@@ -8,7 +8,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use cesmpc_control::{Mode, QpStatus};
-use cesmpc_sim::Metrics;
+use cesmpc_scenario::{Robot, Setup, SetupVisitor};
+use cesmpc_sim::metric_columns;
 use rayon::prelude::*;
 
 use crate::SweepError;
@@ -22,7 +23,7 @@ pub fn header(sweep: &Sweep) -> Vec<String> {
     let mut h = vec!["point".to_owned()];
     h.extend(sweep.axes.iter().map(|a| a.field.clone()));
     h.extend(["controller", "status", "message", "wall_time [s]"].map(String::from));
-    h.extend(Metrics::<2>::column_names());
+    h.extend(metric_columns(sweep.joints));
     h.extend(EXTRA.map(String::from));
     h
 }
@@ -46,40 +47,58 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
         Ok(setup) => setup,
         Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
     };
-    let controllers = match setup.controllers() {
-        Ok(c) => c,
-        Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
-    };
-    let mut rows = Vec::new();
-    for mut c in controllers {
-        let t0 = Instant::now();
-        let run = match setup.run(c.as_mut()) {
-            Ok(run) => run,
+    setup.visit(PointRun { prefix: &prefix, error_row: &error_row, start })
+}
+
+/// Runs every controller of a point's setup into result rows.
+struct PointRun<'a> {
+    prefix: &'a dyn Fn() -> Vec<String>,
+    error_row: &'a dyn Fn(String, f64) -> Vec<String>,
+    start: Instant,
+}
+
+impl SetupVisitor for PointRun<'_> {
+    type Output = Vec<Vec<String>>;
+
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Vec<Vec<String>> {
+        let (prefix, error_row, start) = (self.prefix, self.error_row, self.start);
+        let controllers = match setup.controllers() {
+            Ok(c) => c,
             Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
         };
-        let wall = t0.elapsed().as_secs_f64();
-        let (status, message) = match &run.log.outcome {
-            cesmpc_sim::Outcome::Completed => ("ok".to_owned(), String::new()),
-            cesmpc_sim::Outcome::Failed { t, reason } => ("failed".to_owned(), format!("at t = {t:.4} s: {reason}")),
-        };
-        let mut r = prefix();
-        r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
-        r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
-        let reports = || run.log.rows.iter().map(|r| &r.report);
-        let qps = || reports().filter_map(|r| r.qp);
-        let failures = qps().filter(|qp| qp.status == QpStatus::Failed).count();
-        let max_iter = qps().map(|qp| qp.iterations).max().unwrap_or(0);
-        let duals = || reports().filter_map(|r| r.dual_mode);
-        let local = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
-            duals().filter(|d| d.mode == Mode::LocalLaw).count() as f64 / run.log.rows.len() as f64
-        } else {
-            f64::NAN
-        };
-        let relaxed = duals().filter(|d| d.relaxation > 1e-6).count();
-        r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
-        rows.push(r);
+        let mut rows = Vec::new();
+        for mut c in controllers {
+            let t0 = Instant::now();
+            let run = match setup.run(c.as_mut()) {
+                Ok(run) => run,
+                Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
+            };
+            let wall = t0.elapsed().as_secs_f64();
+            let (status, message) = match &run.log.outcome {
+                cesmpc_sim::Outcome::Completed => ("ok".to_owned(), String::new()),
+                cesmpc_sim::Outcome::Failed { t, reason } => {
+                    ("failed".to_owned(), format!("at t = {t:.4} s: {reason}"))
+                }
+            };
+            let mut r = prefix();
+            r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
+            r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
+            let reports = || run.log.rows.iter().map(|r| &r.report);
+            let qps = || reports().filter_map(|r| r.qp);
+            let failures = qps().filter(|qp| qp.status == QpStatus::Failed).count();
+            let max_iter = qps().map(|qp| qp.iterations).max().unwrap_or(0);
+            let duals = || reports().filter_map(|r| r.dual_mode);
+            let local = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
+                duals().filter(|d| d.mode == Mode::LocalLaw).count() as f64 / run.log.rows.len() as f64
+            } else {
+                f64::NAN
+            };
+            let relaxed = duals().filter(|d| d.relaxation > 1e-6).count();
+            r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
+            rows.push(r);
+        }
+        rows
     }
-    rows
 }
 
 /// Points already complete in an existing `results.csv`: the file is

@@ -96,6 +96,9 @@ pub struct Sweep {
     pub axes: Vec<Axis>,
     /// Every point, in index order.
     pub points: Vec<Point>,
+    /// Number of joints of the base scenario's arm (the same at every
+    /// point: axes are numeric).
+    pub joints: usize,
 }
 
 fn number(v: f64, integer: bool) -> toml::Value {
@@ -246,7 +249,7 @@ impl Sweep {
             axes.push(Axis { field: a.field.clone(), values: a.values(&file)?, zip: a.zip.clone() });
         }
         let points = grid(&axes, &file)?;
-        let sweep = Self {
+        let mut sweep = Self {
             name: spec.name,
             description: spec.description,
             source: path.to_path_buf(),
@@ -254,6 +257,7 @@ impl Sweep {
             controllers: spec.controllers,
             axes,
             points,
+            joints: 0,
         };
         if let Some(names) = &sweep.controllers {
             let table = sweep.base.get("controller").and_then(|c| c.as_table());
@@ -264,14 +268,17 @@ impl Sweep {
                 });
             }
         }
+        let mut joints = 0;
         for point in &sweep.points {
-            sweep.scenario(point).map_err(|e| match e {
+            let scenario = sweep.scenario(point).map_err(|e| match e {
                 SweepError::Point { reason, .. } => {
                     SweepError::Point { file: file.clone(), point: point.index, values: sweep.describe(point), reason }
                 }
                 other => other,
             })?;
+            joints = scenario.spec.arm.joints();
         }
+        sweep.joints = joints;
         Ok(sweep)
     }
 
