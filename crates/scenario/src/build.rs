@@ -9,6 +9,7 @@ use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSett
 use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
 
 use crate::ScenarioError;
+use crate::error::BuildError;
 use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ModeSpec, PerJoint, ScenarioSpec};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
@@ -219,13 +220,14 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         terminal: Option<&DualMode>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
         let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
-        let err = |e: &dyn std::fmt::Display| ScenarioError::build(format!("controller.{name}: {e}"));
+        let context = format!("controller.{name}");
+        let err = |e: BuildError| ScenarioError::build_at(&context, e);
         let period = self.reference.period();
         let model = || self.model.clone();
         let mpc33 =
             |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
                 let law = Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period)
-                    .map_err(|e| err(&e))?;
+                    .map_err(|e| err(e.into()))?;
                 Ok(Box::new(Named::new(name, law)))
             };
         let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
@@ -244,12 +246,12 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
                 BackendSpec::Clarabel => Backend::Clarabel,
             };
             let solver = SolverSettings { backend, ..SolverSettings::default() };
-            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(&e))?;
+            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
             Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
         };
         match spec {
             ControllerSpec::Ctc { kp, kd } => {
-                let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(&e))?;
+                let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
                 Ok(Box::new(Named::new(name, ctc)))
             }
             ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
@@ -280,7 +282,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             reference: &samples,
         };
         let set = terminal_ingredients(&self.model, &design)
-            .map_err(|e| ScenarioError::build(format!("controller.{name}: terminal set: {e}")))?;
+            .map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;
         Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY })
     }
 

@@ -1,4 +1,43 @@
+use cesmpc_baselines::BaselineError;
+use cesmpc_control::ReferenceError;
+use cesmpc_lmi::LmiError;
+use cesmpc_model::{InvalidParameter, ModelError};
+use cesmpc_mpc::MpcError;
 use thiserror::Error;
+
+/// Why a valid scenario could not be built: the typed error of the component
+/// that refused, kept as the [`std::error::Error::source`] of
+/// [`ScenarioError::Build`].
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// A parameter was refused (e.g. metric settings).
+    #[error(transparent)]
+    Parameter(#[from] InvalidParameter),
+    /// The arm model or the plant refused its parameters.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The joint reference cannot be built (unreachable path, singularity).
+    #[error(transparent)]
+    Reference(#[from] ReferenceError),
+    /// A baseline controller refused its parameters.
+    #[error(transparent)]
+    Baseline(#[from] BaselineError),
+    /// A predictive controller refused its settings.
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+    /// The terminal set of a dual-mode controller cannot be synthesised and certified.
+    #[error("terminal set: {0}")]
+    TerminalSet(#[from] LmiError),
+    /// The scenario's parts do not fit together.
+    #[error("{0}")]
+    Inconsistent(&'static str),
+}
+
+/// `"context: "`, or nothing for an empty context.
+fn prefix(context: &str) -> String {
+    if context.is_empty() { String::new() } else { format!("{context}: ") }
+}
 
 /// Errors of scenario loading, validation and building. Every message names
 /// the scenario source.
@@ -34,12 +73,15 @@ pub enum ScenarioError {
         reason: String,
     },
     /// The scenario is well formed but cannot be built (e.g. unreachable path).
-    #[error("scenario `{source_name}` cannot be built: {message}")]
+    #[error("scenario `{source_name}` cannot be built: {}{source}", prefix(context))]
     Build {
         /// File name.
         source_name: String,
-        /// What failed.
-        message: String,
+        /// Where in the scenario (e.g. `controller.ces-mpc`); empty for the
+        /// scenario as a whole.
+        context: String,
+        /// The component's typed error.
+        source: BuildError,
     },
 }
 
@@ -54,9 +96,14 @@ impl ScenarioError {
         }
     }
 
-    /// A build error without a source yet.
-    pub(crate) fn build(message: impl std::fmt::Display) -> Self {
-        Self::Build { source_name: String::new(), message: message.to_string() }
+    /// A build error of the scenario as a whole, without a source yet.
+    pub(crate) fn build(cause: impl Into<BuildError>) -> Self {
+        Self::Build { source_name: String::new(), context: String::new(), source: cause.into() }
+    }
+
+    /// A build error at `context` (a field path), without a source yet.
+    pub(crate) fn build_at(context: &str, cause: impl Into<BuildError>) -> Self {
+        Self::Build { source_name: String::new(), context: context.to_owned(), source: cause.into() }
     }
 
     /// Sets the source name.

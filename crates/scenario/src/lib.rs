@@ -19,7 +19,7 @@ mod robots;
 pub mod spec;
 
 pub use build::{BoxedController, ControllerRun, Robot, Setup};
-pub use error::ScenarioError;
+pub use error::{BuildError, ScenarioError};
 pub use robots::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
 

@@ -7,6 +7,7 @@ use nalgebra::Vector2;
 
 use crate::ScenarioError;
 use crate::build::{Robot, RobotParts, Setup};
+use crate::error::BuildError;
 use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec};
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
@@ -86,7 +87,9 @@ fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
     match (t.period, t.travel_time) {
         (Some(period), _) => Ok(Timing::Cruise { ramp: t.ramp, rate: 1.0 / period }),
         (None, Some(duration)) => Ok(Timing::RestToRest { ramp: t.ramp, duration }),
-        (None, None) => Err(ScenarioError::build("timing has neither period nor travel_time")),
+        (None, None) => {
+            Err(ScenarioError::build(BuildError::Inconsistent("timing has neither period nor travel_time")))
+        }
     }
 }
 

@@ -3,7 +3,9 @@
 
 use std::path::PathBuf;
 
-use cesmpc_scenario::{RobotSetup, Scenario, ScenarioError};
+use cesmpc_control::ReferenceError;
+use cesmpc_lmi::LmiError;
+use cesmpc_scenario::{BuildError, RobotSetup, Scenario, ScenarioError};
 
 fn scenario_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
@@ -90,8 +92,34 @@ fn unreachable_circle_is_a_build_error() {
     let s = Scenario::from_toml(&text, "far.toml").unwrap();
     let err = s.build().unwrap_err();
     let msg = err.to_string();
-    assert!(matches!(err, ScenarioError::Build { .. }));
     assert!(msg.contains("far.toml") && msg.contains("out of reach") && msg.contains("t = "), "{msg}");
+    // The typed cause is kept, also as the error's source.
+    match &err {
+        ScenarioError::Build {
+            source: BuildError::Reference(ReferenceError::Unreachable { t, .. }), context, ..
+        } => {
+            assert!(*t >= 0.0 && context.is_empty(), "{t} {context}");
+        }
+        other => panic!("expected an unreachable reference, got {other:?}"),
+    }
+    assert!(std::error::Error::source(&err).is_some_and(|s| s.to_string().contains("out of reach")));
+}
+
+/// A dual-mode controller whose terminal set cannot be synthesised (the
+/// reference's own torque on joint 2 exceeds a 0.2 N m limit) is a build
+/// error at its table, with the synthesis' typed error as the cause.
+#[test]
+fn a_refused_controller_is_a_typed_build_error_at_its_table() {
+    let text = default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 0.2]");
+    let err = Scenario::from_toml(&text, "weak.toml").unwrap().build().unwrap_err();
+    match &err {
+        ScenarioError::Build { source: BuildError::TerminalSet(LmiError::NoMargin(_)), context, .. } => {
+            assert_eq!(context, "controller.ces-mpc");
+        }
+        other => panic!("expected a terminal-set error, got {other:?}"),
+    }
+    let msg = err.to_string();
+    assert!(msg.starts_with("scenario `weak.toml` cannot be built: controller.ces-mpc: terminal set: "), "{msg}");
 }
 
 #[test]
