@@ -19,10 +19,18 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
     /// # Errors
     /// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
     pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, BaselineError> {
-        non_negative("kp", &kp)?;
-        non_negative("kd", &kd)?;
+        validate_ctc_gains(&kp, &kd)?;
         Ok(Self { model, kp, kd })
     }
+}
+
+/// The checks of [`ComputedTorque::new`] on its gains, without a model.
+///
+/// # Errors
+/// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
+pub fn validate_ctc_gains<const N: usize>(kp: &Vector<N>, kd: &Vector<N>) -> Result<(), BaselineError> {
+    non_negative("kp", kp)?;
+    non_negative("kd", kd)
 }
 
 impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for ComputedTorque<R, N> {

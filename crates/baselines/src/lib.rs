@@ -25,8 +25,8 @@
 mod ctc;
 mod mpc33;
 
-pub use ctc::ComputedTorque;
-pub use mpc33::{Mpc33, Mpc33Variant};
+pub use ctc::{ComputedTorque, validate_ctc_gains};
+pub use mpc33::{Mpc33, Mpc33Variant, validate_mpc33_weights};
 
 use thiserror::Error;
 

@@ -39,18 +39,7 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
         r: Vector<N>,
         period: f64,
     ) -> Result<Self, BaselineError> {
-        non_negative("q1", &q1)?;
-        non_negative("q2", &q2)?;
-        non_negative("r", &r)?;
-        InvalidParameter::positive("period", period)?;
-        if let Some(j) = (0..N).find(|&j| q1[j] / 4.0 + q2[j] <= 0.0 && r[j] <= 0.0) {
-            return Err(InvalidParameter::new(
-                format!("q1[{j}]"),
-                q1[j],
-                "q1/4 + q2 and r are all zero on this joint: the law is undefined",
-            )
-            .into());
-        }
+        validate_mpc33_weights(&q1, &q2, &r, period)?;
         Ok(Self { model, variant, q1, q2, r, period })
     }
 
@@ -90,6 +79,31 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
             .solve(&rhs);
         Ok(-(m * sol))
     }
+}
+
+/// The checks of [`Mpc33::new`] on its weights and period, without a model.
+///
+/// # Errors
+/// As [`Mpc33::new`].
+pub fn validate_mpc33_weights<const N: usize>(
+    q1: &Vector<N>,
+    q2: &Vector<N>,
+    r: &Vector<N>,
+    period: f64,
+) -> Result<(), BaselineError> {
+    non_negative("q1", q1)?;
+    non_negative("q2", q2)?;
+    non_negative("r", r)?;
+    InvalidParameter::positive("period", period)?;
+    if let Some(j) = (0..N).find(|&j| q1[j] / 4.0 + q2[j] <= 0.0 && r[j] <= 0.0) {
+        return Err(InvalidParameter::new(
+            format!("q1[{j}]"),
+            q1[j],
+            "q1/4 + q2 and r are all zero on this joint: the law is undefined",
+        )
+        .into());
+    }
+    Ok(())
 }
 
 impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Mpc33<R, N> {

@@ -2,7 +2,6 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
-use crate::error::{non_negative, positive};
 use crate::{Dynamics, InvalidParameter, ModelError, Vector};
 
 /// Joint friction `tau_f = b ∘ q' + c ∘ tanh(q' / v_s)`: viscous plus a
@@ -54,6 +53,36 @@ pub struct PlantSettings<const N: usize> {
     pub noise: Option<MeasurementNoise>,
 }
 
+impl<const N: usize> PlantSettings<N> {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a non-positive period, zero substeps,
+    /// non-positive torque limits, negative friction or a non-positive
+    /// smoothing velocity, or negative noise levels.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        InvalidParameter::positive("period", self.period)?;
+        if self.substeps == 0 {
+            return Err(InvalidParameter::new("substeps", 0.0, "must be at least 1"));
+        }
+        for (i, &l) in self.torque_limit.iter().enumerate() {
+            InvalidParameter::positive(&format!("torque_limit[{i}]"), l)?;
+        }
+        if let Some(f) = &self.friction {
+            for i in 0..N {
+                InvalidParameter::non_negative(&format!("friction.viscous[{i}]"), f.viscous[i])?;
+                InvalidParameter::non_negative(&format!("friction.coulomb[{i}]"), f.coulomb[i])?;
+            }
+            InvalidParameter::positive("friction.smoothing_velocity", f.smoothing_velocity)?;
+        }
+        if let Some(n) = &self.noise {
+            InvalidParameter::non_negative("noise.position_std", n.position_std)?;
+            InvalidParameter::non_negative("noise.velocity_std", n.velocity_std)?;
+        }
+        Ok(())
+    }
+}
+
 /// The simulated manipulator: the continuous dynamics (1), integrated with
 /// classical RK4, torque saturated and held constant (zero-order hold) over
 /// each sampling period.
@@ -76,24 +105,9 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
     /// noise levels; [`ModelError::NonFiniteState`] for a non-finite
     /// initial state.
     pub fn new(robot: R, settings: PlantSettings<N>, q0: Vector<N>, qd0: Vector<N>) -> Result<Self, ModelError> {
-        positive("period", settings.period)?;
-        if settings.substeps == 0 {
-            return Err(InvalidParameter::new("substeps", 0.0, "must be at least 1").into());
-        }
-        for (i, &l) in settings.torque_limit.iter().enumerate() {
-            positive(&format!("torque_limit[{i}]"), l)?;
-        }
-        if let Some(f) = &settings.friction {
-            for i in 0..N {
-                non_negative(&format!("friction.viscous[{i}]"), f.viscous[i])?;
-                non_negative(&format!("friction.coulomb[{i}]"), f.coulomb[i])?;
-            }
-            positive("friction.smoothing_velocity", f.smoothing_velocity)?;
-        }
+        settings.validate()?;
         let noise = match settings.noise {
             Some(n) => {
-                non_negative("noise.position_std", n.position_std)?;
-                non_negative("noise.velocity_std", n.velocity_std)?;
                 let normal = |std: f64| Normal::new(0.0, std).expect("std validated finite and >= 0");
                 Some((StdRng::seed_from_u64(n.seed), normal(n.position_std), normal(n.velocity_std)))
             }

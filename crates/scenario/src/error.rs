@@ -6,8 +6,9 @@ use cesmpc_mpc::MpcError;
 use thiserror::Error;
 
 /// Why a valid scenario could not be built: the typed error of the component
-/// that refused, kept as the [`std::error::Error::source`] of
-/// [`ScenarioError::Build`].
+/// that refused, kept as the `cause` of [`ScenarioError::Build`] (its
+/// message is part of that error's message, so it is not repeated as the
+/// error's `source`).
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum BuildError {
@@ -73,7 +74,7 @@ pub enum ScenarioError {
         reason: String,
     },
     /// The scenario is well formed but cannot be built (e.g. unreachable path).
-    #[error("scenario `{source_name}` cannot be built: {}{source}", prefix(context))]
+    #[error("scenario `{source_name}` cannot be built: {}{cause}", prefix(context))]
     Build {
         /// File name.
         source_name: String,
@@ -81,7 +82,7 @@ pub enum ScenarioError {
         /// scenario as a whole.
         context: String,
         /// The component's typed error.
-        source: BuildError,
+        cause: BuildError,
     },
 }
 
@@ -98,12 +99,12 @@ impl ScenarioError {
 
     /// A build error of the scenario as a whole, without a source yet.
     pub(crate) fn build(cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), context: String::new(), source: cause.into() }
+        Self::Build { source_name: String::new(), context: String::new(), cause: cause.into() }
     }
 
     /// A build error at `context` (a field path), without a source yet.
     pub(crate) fn build_at(context: &str, cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), context: context.to_owned(), source: cause.into() }
+        Self::Build { source_name: String::new(), context: context.to_owned(), cause: cause.into() }
     }
 
     /// Sets the source name.

@@ -1,9 +1,16 @@
 //! The scenario schema. Units: SI (kg, m, s, rad, N m).
 
+use cesmpc_baselines::{BaselineError, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_model::{
+    Friction, InvalidParameter, MeasurementNoise, ModelError, PlantSettings, TwoLinkArm, TwoLinkParams,
+};
+use cesmpc_mpc::{MpcError, MpcProblem, Weights};
+use cesmpc_sim::MetricSettings;
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::ScenarioError;
+use crate::build::per_joint;
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
 pub const MAX_STEPS: usize = 2_000_000;
@@ -505,30 +512,6 @@ impl Check {
 }
 
 impl ScenarioSpec {
-    fn check_predictive(
-        field: &dyn Fn(&str) -> String,
-        joints: usize,
-        horizon: usize,
-        q1: &PerJoint,
-        q2: &PerJoint,
-        r: &PerJoint,
-    ) -> Result<(), ScenarioError> {
-        if !(1..=MAX_HORIZON).contains(&horizon) {
-            return Err(ScenarioError::invalid(&field("horizon"), horizon, format!("must be 1..={MAX_HORIZON}")));
-        }
-        let q1 = Check::joints(&field("q1"), q1, joints, Check::non_negative)?;
-        Check::joints(&field("q2"), q2, joints, Check::non_negative)?;
-        let r = Check::joints(&field("r"), r, joints, Check::non_negative)?;
-        if let Some(j) = (0..joints).find(|&j| q1[j] <= 0.0 && r[j] <= 0.0) {
-            return Err(ScenarioError::invalid(
-                &format!("{}[{j}]", field("q1")),
-                0,
-                "q1 and r are both zero on this joint",
-            ));
-        }
-        Ok(())
-    }
-
     /// Checks every value; the first violation is returned.
     ///
     /// # Errors
@@ -541,36 +524,16 @@ impl ScenarioSpec {
                 "must be non-empty, letters, digits, '-', '_' or '.'",
             ));
         }
-        match &self.arm {
-            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
-                Check::positive("arm.m1", *m1)?;
-                Check::positive("arm.m2", *m2)?;
-                Check::positive("arm.l1", *l1)?;
-                Check::positive("arm.l2", *l2)?;
-                Check::non_negative("arm.g", *g)?;
-            }
-        }
         let n = self.arm.joints();
-
         let p = &self.plant;
-        Check::joints("plant.torque_limit", &p.torque_limit, n, Check::positive)?;
         if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
             return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
-        }
-        if let Some(f) = &p.friction {
-            Check::joints("plant.friction.viscous", &f.viscous, n, Check::non_negative)?;
-            Check::joints("plant.friction.coulomb", &f.coulomb, n, Check::non_negative)?;
-            Check::positive("plant.friction.smoothing_velocity", f.smoothing_velocity)?;
         }
         let m = &p.mismatch;
         Check::positive("plant.mismatch.m1", m.m1)?;
         Check::positive("plant.mismatch.m2", m.m2)?;
         Check::positive("plant.mismatch.l1", m.l1)?;
         Check::positive("plant.mismatch.l2", m.l2)?;
-        if let Some(n) = &p.noise {
-            Check::non_negative("plant.noise.position_std", n.position_std)?;
-            Check::non_negative("plant.noise.velocity_std", n.velocity_std)?;
-        }
 
         match &self.path {
             PathSpec::Circle { center, radius, start_angle } => {
@@ -649,8 +612,6 @@ impl ScenarioSpec {
         Check::non_negative("run.singularity_margin", r.singularity_margin)?;
 
         let mt = &self.metrics;
-        Check::non_negative("metrics.settling_window", mt.settling_window)?;
-        Check::positive("metrics.contour_tolerance", mt.contour_tolerance)?;
         if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
             return Err(ScenarioError::invalid(
                 "metrics.path_resolution",
@@ -666,27 +627,105 @@ impl ScenarioSpec {
             if !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
                 return Err(ScenarioError::invalid("controller", name, "names use letters, digits, '-', '_' or '.'"));
             }
-            let field = |f: &str| format!("controller.{name}.{f}");
+            if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = spec
+                && *horizon > MAX_HORIZON
+            {
+                let field = format!("controller.{name}.horizon");
+                return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
+            }
+        }
+        match &self.arm {
+            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
+                TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
+                    .map_err(|e| model_error("arm", e))?;
+                self.validate_components::<2>()
+            }
+        }
+    }
+
+    /// The checks of the components the scenario builds (plant, metrics,
+    /// controllers), run by the components' own validation: written once,
+    /// in the crate that owns each rule, with the names given their field
+    /// path here.
+    fn validate_components<const N: usize>(&self) -> Result<(), ScenarioError> {
+        let p = &self.plant;
+        let plant = PlantSettings {
+            period: self.run.sample_period,
+            substeps: p.substeps,
+            torque_limit: per_joint::<N>("plant.torque_limit", &p.torque_limit)?,
+            friction: match &p.friction {
+                Some(f) => Some(Friction {
+                    viscous: per_joint("plant.friction.viscous", &f.viscous)?,
+                    coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
+                    smoothing_velocity: f.smoothing_velocity,
+                }),
+                None => None,
+            },
+            noise: p.noise.map(|n| MeasurementNoise {
+                position_std: n.position_std,
+                velocity_std: n.velocity_std,
+                seed: n.seed,
+            }),
+        };
+        plant.validate().map_err(|e| at("plant", e))?;
+        let mt = &self.metrics;
+        let metrics = MetricSettings {
+            settling_window: mt.settling_window,
+            contour_tolerance: mt.contour_tolerance,
+            path_resolution: mt.path_resolution,
+        };
+        metrics.validate().map_err(|e| at("", e))?;
+        let period = self.run.sample_period;
+        for (name, spec) in &self.controller.0 {
+            let table = format!("controller.{name}");
+            let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
+            let baseline = |e: BaselineError| match e {
+                BaselineError::InvalidParameter(e) => at(&table, e),
+                other => ScenarioError::invalid(&table, "", other.to_string()),
+            };
+            let predictive = |lambda, horizon, q1, q2, r, damping| {
+                let weights = Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None };
+                let problem =
+                    MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, plant.torque_limit, weights) };
+                problem.validate().map_err(|e| match e {
+                    MpcError::InvalidParameter(e) => at(&table, e),
+                    other => ScenarioError::invalid(&table, "", other.to_string()),
+                })
+            };
             match spec {
-                ControllerSpec::Ctc { kp, kd } => {
-                    Check::joints(&field("kp"), kp, n, Check::non_negative)?;
-                    Check::joints(&field("kd"), kd, n, Check::non_negative)?;
-                }
+                ControllerSpec::Ctc { kp, kd } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline)?,
                 ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
-                    Check::joints(&field("q1"), q1, n, Check::non_negative)?;
-                    Check::joints(&field("q2"), q2, n, Check::non_negative)?;
-                    Check::joints(&field("r"), r, n, Check::non_negative)?;
+                    validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)?
                 }
                 ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, .. } => {
-                    Check::non_negative(&field("lambda"), *lambda)?;
-                    Check::non_negative(&field("damping"), *damping)?;
-                    Self::check_predictive(&field, n, *horizon, q1, q2, r)?;
+                    predictive(*lambda, *horizon, q1, q2, r, *damping)?
                 }
                 ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {
-                    Self::check_predictive(&field, n, *horizon, q1, q2, r)?
+                    predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING)?
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// A component's refusal of parameter `e.name` under `prefix` (a table such
+/// as `plant` or `controller.ces-mpc`) as a validation error naming the
+/// field.
+fn at(prefix: &str, e: InvalidParameter) -> ScenarioError {
+    let field = match (prefix, e.name.as_str()) {
+        // The plant's and the controllers' period is the run's sampling period.
+        (_, "period") => "run.sample_period".to_owned(),
+        ("", name) => name.to_owned(),
+        (prefix, name) => format!("{prefix}.{name}"),
+    };
+    ScenarioError::invalid(&field, e.value, e.reason)
+}
+
+/// A model's refusal of its parameters under `prefix`.
+fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
+    match e {
+        ModelError::InvalidParameter(e) => at(prefix, e),
+        other => ScenarioError::invalid(prefix, "", other.to_string()),
     }
 }

@@ -93,16 +93,15 @@ fn unreachable_circle_is_a_build_error() {
     let err = s.build().unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("far.toml") && msg.contains("out of reach") && msg.contains("t = "), "{msg}");
-    // The typed cause is kept, also as the error's source.
+    // The typed cause is kept.
     match &err {
         ScenarioError::Build {
-            source: BuildError::Reference(ReferenceError::Unreachable { t, .. }), context, ..
+            cause: BuildError::Reference(ReferenceError::Unreachable { t, .. }), context, ..
         } => {
             assert!(*t >= 0.0 && context.is_empty(), "{t} {context}");
         }
         other => panic!("expected an unreachable reference, got {other:?}"),
     }
-    assert!(std::error::Error::source(&err).is_some_and(|s| s.to_string().contains("out of reach")));
 }
 
 /// A dual-mode controller whose terminal set cannot be synthesised (the
@@ -113,7 +112,7 @@ fn a_refused_controller_is_a_typed_build_error_at_its_table() {
     let text = default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 0.2]");
     let err = Scenario::from_toml(&text, "weak.toml").unwrap().build().unwrap_err();
     match &err {
-        ScenarioError::Build { source: BuildError::TerminalSet(LmiError::NoMargin(_)), context, .. } => {
+        ScenarioError::Build { cause: BuildError::TerminalSet(LmiError::NoMargin(_)), context, .. } => {
             assert_eq!(context, "controller.ces-mpc");
         }
         other => panic!("expected a terminal-set error, got {other:?}"),
