@@ -111,3 +111,17 @@ fn architecture_dependency_table_matches_cargo_metadata() {
         assert_eq!(listed, &actual, "docs/architecture.md: dependencies of {name}");
     }
 }
+
+/// The README's "Use the controller in your own loop" code is the marked
+/// part of the embedding example, verbatim (dedented), so it runs as written
+/// wherever the example does.
+#[test]
+fn readme_embedding_code_is_the_example_verbatim() {
+    let example = read(&root().join("crates/mpc/examples/closed_loop.rs"));
+    let (begin, end) = ("    // README: begin\n", "    // README: end\n");
+    let a = example.find(begin).expect("begin marker") + begin.len();
+    let b = example.find(end).expect("end marker");
+    let block: Vec<&str> = example[a..b].lines().map(|l| l.strip_prefix("    ").unwrap_or(l)).collect();
+    let readme = read(&root().join("README.md"));
+    assert!(readme.contains(&format!("```rust\n{}\n```", block.join("\n"))), "README differs from the example");
+}

@@ -57,6 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let r: f64 = args.get(1).map_or(Ok(1e-8), |s| s.parse()).map_err(|e| format!("R: {e}"))?;
 
+    // README: begin
     // The controller: the paper's arm as its model, the paper's weights,
     // torque limits and period; everything else at its default (Z = 10,
     // λ = 1). Built and validated once; a step allocates nothing.
@@ -100,6 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let p = plant.robot().position(&plant.state().0);
         squared_error += ((p - CENTER).norm() - RADIUS).powi(2);
     }
+    // README: end
     times.sort_by(f64::total_cmp);
     let pct = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
     println!("backend {backend:?}, R = {r:e}, {STEPS} steps of {PERIOD} s");
