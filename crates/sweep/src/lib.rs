@@ -15,6 +15,7 @@ mod spec;
 pub use run::{Totals, header, merge, resume, run_point, run_points};
 pub use spec::{Axis, Point, Sweep, as_f64, set_field, value_text};
 
+use cesmpc_scenario::ScenarioError;
 use thiserror::Error;
 
 /// Errors of sweeps.
@@ -58,10 +59,13 @@ pub enum SweepError {
         values: String,
         /// Why.
         reason: String,
+        /// The scenario's typed error, when the scenario refused the point
+        /// (its message is the reason).
+        scenario: Option<ScenarioError>,
     },
     /// A scenario could not be built.
-    #[error("{0}")]
-    Scenario(String),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
     /// The results file cannot be read or written, or shards do not merge.
     #[error("results `{file}`: {message}")]
     Results {
@@ -70,10 +74,4 @@ pub enum SweepError {
         /// What is wrong.
         message: String,
     },
-}
-
-impl From<cesmpc_scenario::ScenarioError> for SweepError {
-    fn from(e: cesmpc_scenario::ScenarioError) -> Self {
-        Self::Scenario(e.to_string())
-    }
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cesmpc_scenario::Scenario;
+use cesmpc_scenario::{Scenario, ScenarioError};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
@@ -271,9 +271,13 @@ impl Sweep {
         let mut joints = 0;
         for point in &sweep.points {
             let scenario = sweep.scenario(point).map_err(|e| match e {
-                SweepError::Point { reason, .. } => {
-                    SweepError::Point { file: file.clone(), point: point.index, values: sweep.describe(point), reason }
-                }
+                SweepError::Point { reason, scenario, .. } => SweepError::Point {
+                    file: file.clone(),
+                    point: point.index,
+                    values: sweep.describe(point),
+                    reason,
+                    scenario,
+                },
                 other => other,
             })?;
             joints = scenario.spec.arm.joints();
@@ -298,12 +302,14 @@ impl Sweep {
     /// [`SweepError::Point`] when a field path is wrong or the resulting
     /// scenario is invalid.
     pub fn scenario(&self, point: &Point) -> Result<Scenario, SweepError> {
-        let fail = |reason: String| SweepError::Point {
+        let fail_with = |reason: String, scenario: Option<ScenarioError>| SweepError::Point {
             file: self.source.display().to_string(),
             point: point.index,
             values: self.describe(point),
             reason,
+            scenario,
         };
+        let fail = |reason: String| fail_with(reason, None);
         let mut table = self.base.clone();
         for (axis, value) in self.axes.iter().zip(&point.values) {
             set_field(&mut table, &axis.field, value.clone())
@@ -314,7 +320,8 @@ impl Sweep {
         {
             c.retain(|k, _| names.iter().any(|n| n == k));
         }
-        Scenario::from_table(table, &format!("{} point {}", self.name, point.index)).map_err(|e| fail(e.to_string()))
+        Scenario::from_table(table, &format!("{} point {}", self.name, point.index))
+            .map_err(|e| fail_with(e.to_string(), Some(e)))
     }
 
     /// The points of shard `k` of `n` (0-based): those with `index % n == k`.
