@@ -61,7 +61,7 @@ pub enum SweepError {
         reason: String,
         /// The scenario's typed error, when the scenario refused the point
         /// (its message is the reason).
-        scenario: Option<ScenarioError>,
+        scenario: Option<Box<ScenarioError>>,
     },
     /// A scenario could not be built.
     #[error(transparent)]

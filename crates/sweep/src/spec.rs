@@ -302,7 +302,7 @@ impl Sweep {
     /// [`SweepError::Point`] when a field path is wrong or the resulting
     /// scenario is invalid.
     pub fn scenario(&self, point: &Point) -> Result<Scenario, SweepError> {
-        let fail_with = |reason: String, scenario: Option<ScenarioError>| SweepError::Point {
+        let fail_with = |reason: String, scenario: Option<Box<ScenarioError>>| SweepError::Point {
             file: self.source.display().to_string(),
             point: point.index,
             values: self.describe(point),
@@ -321,7 +321,7 @@ impl Sweep {
             c.retain(|k, _| names.iter().any(|n| n == k));
         }
         Scenario::from_table(table, &format!("{} point {}", self.name, point.index))
-            .map_err(|e| fail_with(e.to_string(), Some(e)))
+            .map_err(|e| fail_with(e.to_string(), Some(Box::new(e))))
     }
 
     /// The points of shard `k` of `n` (0-based): those with `index % n == k`.
