@@ -37,7 +37,7 @@ pub struct Condenser<const N: usize> {
 
 impl<const N: usize> Condenser<N> {
     /// Precomputes `K` for horizon `Z >= 1` and period `T > 0` (checked by
-    /// the caller, see [`crate::MpcSettings::validate`]).
+    /// the caller, see [`crate::MpcProblem::validate`]).
     pub fn new(horizon: usize, period: f64, weights: Weights<N>) -> Self {
         let z = horizon;
         let t = period;

@@ -361,7 +361,7 @@ pub enum ControllerSpec {
         /// Damping Kd, 1/s.
         kd: PerJoint,
     },
-    /// The law of [33] as printed.
+    /// The law of \[33\] as printed.
     Mpc33Printed {
         /// Position weight Q1.
         q1: PerJoint,
@@ -370,7 +370,7 @@ pub enum ControllerSpec {
         /// Torque weight R.
         r: PerJoint,
     },
-    /// The exact one-step minimiser of the law of [33].
+    /// The exact one-step minimiser of the law of \[33\].
     Mpc33OneStep {
         /// Position weight Q1.
         q1: PerJoint,
