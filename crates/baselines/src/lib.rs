@@ -5,7 +5,7 @@
 //! $$ \tau = M(q)(\ddot q_d + K_p e + K_d \dot e) + C(q,\dot q)\dot q + G(q),
 //!    \quad e = q_d - q. $$
 //!
-//! [`Mpc33`], the one-step predictive law of the paper's reference [33]
+//! [`Mpc33`], the one-step predictive law of the paper's reference \[33\]
 //! (ERRATA 17), with `e = x - x_r`:
 //!
 //! $$ \tau = -M \bar P^{-1}\Big[c_1 Q_1 e_1 + \tfrac1T(\tfrac12 Q_1 + Q_2) e_2 +

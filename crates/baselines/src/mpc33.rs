@@ -3,7 +3,7 @@ use cesmpc_model::{Dynamics, InvalidParameter, Matrix, Vector};
 
 use crate::{BaselineError, non_negative};
 
-/// Which form of the law of [33] to use (ERRATA 17).
+/// Which form of the law of \[33\] to use (ERRATA 17).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mpc33Variant {
     /// The formula exactly as printed in the paper (`e1` coefficient `Q1/T²`).
@@ -12,7 +12,7 @@ pub enum Mpc33Variant {
     OneStepMinimiser,
 }
 
-/// The one-step predictive law of the paper's reference [33].
+/// The one-step predictive law of the paper's reference \[33\].
 #[derive(Debug, Clone)]
 pub struct Mpc33<R, const N: usize> {
     model: R,
