@@ -31,7 +31,9 @@ mod vmax;
 
 pub use ingredients::{TerminalDesign, terminal_ingredients};
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
-pub use synthesis::{CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, synthesize};
+pub use synthesis::{
+    CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, certify_terminal_set, synthesize,
+};
 pub use vmax::{OperatingRegion, v_max_from_torque_limits};
 
 use cesmpc_model::InvalidParameter;

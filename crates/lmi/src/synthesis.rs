@@ -405,6 +405,34 @@ fn solve_scaled(
     })
 }
 
+/// Certifies given terminal ingredients `(P, H)` for `problem` (from
+/// another design, e.g. a Riccati solution, or a perturbed synthesis):
+/// checks the decrease inequality and the input bound over
+/// `Ω = {δᵀPδ <= 1}`, backing `P` off by the smallest factor in
+/// `[1, MAX_BACK_OFF]` that makes both hold, exactly as [`synthesize`] does
+/// with the SDP's answer.
+///
+/// # Errors
+/// [`LmiError::InvalidParameter`] for matrices of the wrong size or with
+/// non-finite entries, [`LmiError::Uncertified`] when no back-off within
+/// [`MAX_BACK_OFF`] makes both inequalities hold.
+pub fn certify_terminal_set(
+    problem: &TerminalSetProblem,
+    p: DMatrix<f64>,
+    h: DMatrix<f64>,
+) -> Result<TerminalSet, LmiError> {
+    validate(problem)?;
+    let (m, inputs) = (problem.a.nrows(), problem.b.ncols());
+    if p.shape() != (m, m) || h.shape() != (inputs, m) || p.iter().chain(h.iter()).any(|v| !v.is_finite()) {
+        return Err(LmiError::from(InvalidParameter::new(
+            "P, H",
+            p.nrows() as f64,
+            "must be finite, P m x m and H p x m for the problem's m states and p inputs",
+        )));
+    }
+    certify(problem, p, h, "given".into(), 0, 0.0)
+}
+
 /// Checks the decrease inequality and the input bound, backing `P` off by
 /// the smallest factor >= 1 that makes both hold.
 fn certify(
