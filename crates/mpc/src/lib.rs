@@ -28,6 +28,7 @@ mod dual_active_set;
 mod factor;
 pub mod kernels;
 mod qp;
+mod terminal_qp;
 
 pub use active_set::ActiveSet;
 pub use cesmpc_control::QpStatus;
@@ -39,3 +40,4 @@ pub use controller::{
 };
 pub use dual_active_set::DualActiveSet;
 pub use qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve};
+pub use terminal_qp::TerminalConstrainedQp;

@@ -1,0 +1,193 @@
+use faer::{Col, Mat};
+use nalgebra::{DMatrix, DVector};
+
+use crate::active_set::ActiveSet;
+use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
+
+/// Largest number of multiplier evaluations (each one warm-started box QP).
+const MAX_EVALUATIONS: usize = 60;
+/// Relative tolerance on the multiplier equation (`1 - r` or `μ r / ρ - 1`).
+const TOLERANCE: f64 = 1e-10;
+
+/// The box QP with one soft ellipsoidal constraint, the dual mode's and the
+/// terminal mode's problem (ERRATA 11):
+///
+/// `min 1/2 xᵀHx + fᵀx + ρ ξ  s.t.  l <= x <= u,  ξ >= 0,  |C x + c| <= 1 + ξ`,
+///
+/// solved exactly by the project's primal active-set method and a 1-D
+/// search on the multiplier, allocation-free.
+///
+/// With `x(μ)` the minimiser over the box of `1/2 xᵀHx + fᵀx + μ/2 |Cx + c|²`
+/// (a box QP with Hessian `H + μ CᵀC`) and `r(μ) = |C x(μ) + c|`, the KKT
+/// conditions of the problem are those of the box QP at the `μ` where
+/// - `r(0) <= 1`: `μ = 0`, the constraint is inactive;
+/// - otherwise, if `r(ρ) <= 1`: `r(μ) = 1` (the hard constraint is active
+///   with norm multiplier `ν = μ <= ρ`, `ξ = 0`);
+/// - otherwise: `μ r(μ) = ρ` (the penalty is exact no longer, `ν = ρ`,
+///   `ξ = r - 1 > 0`).
+///
+/// `r(μ)` is non-increasing and `μ r(μ)` (the norm multiplier as a function
+/// of the radius, which is non-increasing) non-decreasing in `μ`, so each
+/// equation has one root in `[0, ρ]`, found by false position with the
+/// Illinois safeguard to a relative tolerance of 1e-10; each evaluation is
+/// an exact box QP warm-started from the previous one. The iteration cap of
+/// the active-set method applies to each of these solves.
+pub struct TerminalConstrainedQp {
+    inner: ActiveSet,
+    /// The box QP of the current `μ`.
+    shifted: BoxQp,
+    /// `CᵀC`.
+    ctc: Mat<f64>,
+    /// `Cᵀc`.
+    ctv: Col<f64>,
+    /// `C x + c`.
+    w: Vec<f64>,
+    /// The point of the best feasible evaluation so far.
+    kept: Vec<f64>,
+}
+
+/// The inner solves of one problem: working-set changes and the worst status.
+struct Tally {
+    iterations: usize,
+    status: QpStatus,
+}
+
+impl Tally {
+    fn info(&self) -> QpInfo {
+        QpInfo { status: self.status, iterations: self.iterations }
+    }
+}
+
+impl TerminalConstrainedQp {
+    /// A solver for `m` variables and `k` constraint rows; `max_iterations`
+    /// caps each inner box-QP solve.
+    pub fn new(m: usize, k: usize, max_iterations: usize) -> Self {
+        Self {
+            inner: ActiveSet::new(m, max_iterations),
+            shifted: BoxQp::zeros(m),
+            ctc: Mat::zeros(m, m),
+            ctv: Col::zeros(m),
+            w: vec![0.0; k],
+            kept: vec![0.0; m],
+        }
+    }
+
+    /// Solves the problem for `qp`, the constraint rows `c_rows` (`k x m`),
+    /// the offset `c` (`k`) and the penalty `rho`; `x` holds a warm start on
+    /// entry and the solution (within the box) on exit. Returns the info
+    /// (iterations: all inner working-set changes) and the relaxation `ξ`.
+    pub fn solve(
+        &mut self,
+        qp: &BoxQp,
+        c_rows: &DMatrix<f64>,
+        c: &DVector<f64>,
+        rho: f64,
+        x: &mut [f64],
+    ) -> (QpInfo, f64) {
+        let m = qp.dim();
+        let k = c_rows.nrows();
+        for j in 0..m {
+            for i in 0..m {
+                self.ctc[(i, j)] = (0..k).map(|r| c_rows[(r, i)] * c_rows[(r, j)]).sum();
+            }
+            self.ctv[j] = (0..k).map(|r| c_rows[(r, j)] * c[r]).sum();
+            self.shifted.lower[j] = qp.lower[j];
+            self.shifted.upper[j] = qp.upper[j];
+        }
+        let mut tally = Tally { iterations: 0, status: QpStatus::Optimal };
+        let failed = |tally: &Tally| (QpInfo { status: QpStatus::Failed, iterations: tally.iterations }, f64::NAN);
+        let r0 = self.evaluate(qp, c_rows, c, 0.0, x, &mut tally);
+        if !r0.is_finite() || tally.status == QpStatus::Failed {
+            return failed(&tally);
+        }
+        if r0 <= 1.0 {
+            return (tally.info(), 0.0);
+        }
+        let r_rho = self.evaluate(qp, c_rows, c, rho, x, &mut tally);
+        if !r_rho.is_finite() || tally.status == QpStatus::Failed {
+            return failed(&tally);
+        }
+        // g(μ) is increasing with a root in (0, ρ]: 1 - r (hard constraint)
+        // or μ r / ρ - 1 (relaxed).
+        let hard = r_rho <= 1.0;
+        let g = |mu: f64, r: f64| if hard { 1.0 - r } else { mu * r / rho - 1.0 };
+        let (mut lo, mut g_lo) = (0.0, g(0.0, r0));
+        let (mut hi, mut g_hi) = (rho, g(rho, r_rho));
+        // The answer so far: the upper end (feasible in the hard case).
+        self.kept[..m].copy_from_slice(x);
+        let mut r_answer = r_rho;
+        let mut side = 0i8;
+        for _ in 0..MAX_EVALUATIONS {
+            if g_hi <= TOLERANCE || hi - lo <= 1e-15 * hi {
+                break;
+            }
+            let mut mu = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+            if !(mu > lo && mu < hi) {
+                mu = 0.5 * (lo + hi);
+            }
+            let r = self.evaluate(qp, c_rows, c, mu, x, &mut tally);
+            let value = g(mu, r);
+            if !value.is_finite() || tally.status == QpStatus::Failed {
+                return failed(&tally);
+            }
+            if value < 0.0 {
+                (lo, g_lo) = (mu, value);
+                if side == -1 {
+                    g_hi *= 0.5;
+                }
+                side = -1;
+                if !hard && -value <= TOLERANCE {
+                    // Relaxed case: either side of the root will do.
+                    self.kept[..m].copy_from_slice(x);
+                    r_answer = r;
+                    break;
+                }
+            } else {
+                (hi, g_hi) = (mu, value);
+                if side == 1 {
+                    g_lo *= 0.5;
+                }
+                side = 1;
+                self.kept[..m].copy_from_slice(x);
+                r_answer = r;
+            }
+        }
+        x[..m].copy_from_slice(&self.kept[..m]);
+        (tally.info(), (r_answer - 1.0).max(0.0))
+    }
+
+    /// `x(μ)` (warm-started from `x`) and `r(μ)`; the solve is tallied.
+    fn evaluate(
+        &mut self,
+        qp: &BoxQp,
+        c_rows: &DMatrix<f64>,
+        c: &DVector<f64>,
+        mu: f64,
+        x: &mut [f64],
+        tally: &mut Tally,
+    ) -> f64 {
+        let m = qp.dim();
+        for j in 0..m {
+            for i in 0..m {
+                self.shifted.h[(i, j)] = qp.h[(i, j)] + mu * self.ctc[(i, j)];
+            }
+            self.shifted.f[j] = qp.f[j] + mu * self.ctv[j];
+        }
+        let info = self.inner.solve(&self.shifted, x);
+        tally.iterations += info.iterations;
+        tally.status = worse(tally.status, info.status);
+        for (i, wi) in self.w.iter_mut().enumerate() {
+            *wi = c[i] + (0..m).map(|j| c_rows[(i, j)] * x[j]).sum::<f64>();
+        }
+        self.w.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+}
+
+/// The worse of two statuses (failed over capped over optimal).
+fn worse(a: QpStatus, b: QpStatus) -> QpStatus {
+    match (a, b) {
+        (QpStatus::Failed, _) | (_, QpStatus::Failed) => QpStatus::Failed,
+        (QpStatus::MaxIterations, _) | (_, QpStatus::MaxIterations) => QpStatus::MaxIterations,
+        _ => QpStatus::Optimal,
+    }
+}
