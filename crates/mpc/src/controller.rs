@@ -15,6 +15,7 @@ use crate::condense::{Condenser, Weights};
 use crate::dual_active_set::DualActiveSet;
 use crate::kernels::SpdInverse;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
+use crate::terminal_qp::TerminalConstrainedQp;
 
 /// Which QP solver a controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -120,6 +121,22 @@ pub struct DualMode {
     /// Exact-penalty weight of the terminal-constraint relaxation, relative
     /// to the equilibrated QP (e.g. 1e4).
     pub penalty: f64,
+    /// How the terminal ingredients are used.
+    pub policy: TerminalPolicy,
+}
+
+/// How a controller with terminal ingredients uses them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TerminalPolicy {
+    /// The paper's dual mode (section 3.3): the local law `v = H δ` inside
+    /// `Ω`, the MPC with terminal cost `P` and terminal constraint
+    /// `δ(h+Z) ∈ Ω` outside it.
+    #[default]
+    Switching,
+    /// Quasi-infinite horizon (Chen & Allgöwer): the MPC with the terminal
+    /// cost and constraint at every step; the local law only certifies the
+    /// ingredients and is the fallback when the QP fails.
+    EveryStep,
 }
 
 impl<const N: usize> MpcProblem<N> {
@@ -245,7 +262,15 @@ struct DualState {
     rows: DMatrix<f64>,
     offset: DVector<f64>,
     delta: Vec<f64>,
-    solver: ClarabelTerminalQp,
+    solver: ConeSolver,
+}
+
+/// The solver of the box QP with the terminal constraint.
+enum ConeSolver {
+    /// The primal active set with the multiplier search (exact, allocation-free).
+    ActiveSet(Box<TerminalConstrainedQp>),
+    /// Clarabel's second-order cone (when the backend is Clarabel).
+    Clarabel(Box<ClarabelTerminalQp>),
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -274,7 +299,10 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 rows: DMatrix::zeros(2 * N, m),
                 offset: DVector::zeros(2 * N),
                 delta: vec![0.0; 2 * N],
-                solver: ClarabelTerminalQp::new(cap),
+                solver: match solver_settings.backend {
+                    Backend::Clarabel => ConeSolver::Clarabel(Box::new(ClarabelTerminalQp::new(cap))),
+                    _ => ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, 2 * N, cap))),
+                },
             }
         });
         if let Some(d) = &settings.dual_mode {
@@ -379,23 +407,21 @@ where
                 dual.delta[N + i] = qd[i] - r0.qd[i];
             }
             terminal_value = quadratic_form(&dm.p, &dual.delta);
-            if terminal_value <= 1.0 {
-                // Local law (ERRATA 12): tau = M (q''_rc + H δ) + C q' + G.
-                let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| dm.h[(j, c)] * dual.delta[c]).sum::<f64>());
-                let tau = self.model.inverse_dynamics(&q, &qd, &(r0.qdd + v));
-                let limit = &self.problem.torque_limit;
-                if tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l) {
-                    let local_time = start.elapsed().as_secs_f64();
-                    self.u.copy_within(N.., 0);
-                    self.last = Some(tau);
-                    let report = StepReport {
-                        qp: None,
-                        solve_time: Some(local_time),
-                        sync_error: Some(sync.epsilon.norm()),
-                        dual_mode: Some(DualModeReport { mode: Mode::LocalLaw, terminal_value, relaxation: 0.0 }),
-                    };
-                    return Ok(Step { torque: tau, report });
-                }
+            let limit = &self.problem.torque_limit;
+            if dm.policy == TerminalPolicy::Switching
+                && terminal_value <= 1.0
+                && let Some(tau) = local_law(&self.model, dm, &dual.delta, &q, &qd, &r0.qdd, limit)
+            {
+                let local_time = start.elapsed().as_secs_f64();
+                self.u.copy_within(N.., 0);
+                self.last = Some(tau);
+                let report = StepReport {
+                    qp: None,
+                    solve_time: Some(local_time),
+                    sync_error: Some(sync.epsilon.norm()),
+                    dual_mode: Some(DualModeReport { mode: Mode::LocalLaw, terminal_value, relaxation: 0.0 }),
+                };
+                return Ok(Step { torque: tau, report });
             }
         }
         let step = TaylorStep::at(&self.model, &q, &qd, self.problem.period)?;
@@ -407,6 +433,14 @@ where
         let targets = &self.targets;
         self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
         let mut relaxation = f64::NAN;
+        // The box QP without the terminal constraint, by the single mode's solver.
+        let plain = |solver: &mut Solver, qp: &BoxQp, scale: &[f64], z: &mut [f64]| match solver {
+            Solver::Generic(solver) => solver.solve(qp, z),
+            Solver::Structured { dual, k_inverse } => {
+                let mass = self.model.mass_matrix(&q);
+                dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
+            }
+        };
         let info = match (self.dual.as_mut(), self.problem.dual_mode.as_ref()) {
             (Some(dual), Some(dm)) => {
                 // Terminal constraint |Lᵀ δ(h+Z)| <= 1 (+ ξ), δ(h+Z) = G_Z U + r_Z.
@@ -414,31 +448,41 @@ where
                 self.condenser.terminal_map(&step, &q, &qd, &last, &mut dual.g, &mut dual.r);
                 dual.rows.gemm(1.0, &dual.lt, &dual.g, 0.0);
                 dual.offset.gemv(1.0, &dual.lt, &dual.r, 0.0);
-                let (rows, offset, solver) = (&mut dual.rows, &dual.offset, &mut dual.solver);
+                let (rows, offset, cone) = (&mut dual.rows, &dual.offset, &mut dual.solver);
+                let solver = &mut self.solver;
                 let (info, xi) = self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| {
                     for (j, s) in scale.iter().enumerate() {
                         rows.column_mut(j).scale_mut(*s);
                     }
                     let f_max = (0..qp.dim()).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
-                    solver.solve(qp, rows, offset, dm.penalty * (1.0 + f_max), z)
+                    let rho = dm.penalty * (1.0 + f_max);
+                    match cone {
+                        ConeSolver::ActiveSet(cone) => {
+                            let info = plain(solver, qp, scale, z);
+                            cone.solve_from(qp, rows, offset, rho, z, info)
+                        }
+                        ConeSolver::Clarabel(cone) => cone.solve(qp, rows, offset, rho, z),
+                    }
                 });
                 relaxation = xi;
                 info
             }
-            _ => match &mut self.solver {
-                Solver::Generic(solver) => self.scaled.solve(&mut self.qp, solver.as_mut(), &mut self.u),
-                Solver::Structured { dual, k_inverse } => {
-                    let mass = self.model.mass_matrix(&q);
-                    self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| {
-                        dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
-                    })
-                }
-            },
+            _ => {
+                let solver = &mut self.solver;
+                self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| plain(solver, qp, scale, z))
+            }
         };
         let qp_time = start.elapsed().as_secs_f64();
         let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);
-            self.fallback(&q)
+            // Inside Ω the local law is the certified fallback.
+            let local = match (self.dual.as_ref(), self.problem.dual_mode.as_ref()) {
+                (Some(dual), Some(dm)) if terminal_value <= 1.0 => {
+                    local_law(&self.model, dm, &dual.delta, &q, &qd, &window.current().qdd, &self.problem.torque_limit)
+                }
+                _ => None,
+            };
+            local.unwrap_or_else(|| self.fallback(&q))
         } else {
             Vector::<N>::from_fn(|j, _| self.u[j])
         };
@@ -477,6 +521,22 @@ fn structured_inverse<const N: usize>(k_inverse: &[f64], mass: &Matrix<N>, scale
             }
         }
     }
+}
+
+/// The local law (ERRATA 12) `τ = M (q''_rc + H δ) + C q' + G`, if it is
+/// within the torque limits.
+fn local_law<R: Dynamics<N>, const N: usize>(
+    model: &R,
+    dm: &DualMode,
+    delta: &[f64],
+    q: &Vector<N>,
+    qd: &Vector<N>,
+    qdd_ref: &Vector<N>,
+    limit: &Vector<N>,
+) -> Option<Vector<N>> {
+    let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| dm.h[(j, c)] * delta[c]).sum::<f64>());
+    let tau = model.inverse_dynamics(q, qd, &(qdd_ref + v));
+    tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l).then_some(tau)
 }
 
 /// `xᵀ P x` without allocation.

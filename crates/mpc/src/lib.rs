@@ -36,7 +36,7 @@ pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use condense::{Condenser, Weights};
 pub use controller::{
     Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcError, MpcProblem, PredictiveController,
-    SolverSettings,
+    SolverSettings, TerminalPolicy,
 };
 pub use dual_active_set::DualActiveSet;
 pub use qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve};

@@ -84,7 +84,33 @@ impl TerminalConstrainedQp {
         rho: f64,
         x: &mut [f64],
     ) -> (QpInfo, f64) {
+        let info = self.inner.solve(qp, x);
+        self.solve_from(qp, c_rows, c, rho, x, info)
+    }
+
+    /// As [`TerminalConstrainedQp::solve`], given `x` already solving the box
+    /// QP without the constraint (`μ = 0`, by any exact solver, which
+    /// reported `info`): the common case where the constraint is inactive
+    /// costs only `|C x + c|`.
+    pub fn solve_from(
+        &mut self,
+        qp: &BoxQp,
+        c_rows: &DMatrix<f64>,
+        c: &DVector<f64>,
+        rho: f64,
+        x: &mut [f64],
+        info: QpInfo,
+    ) -> (QpInfo, f64) {
         let m = qp.dim();
+        let mut tally = Tally { iterations: info.iterations, status: info.status };
+        let failed = |tally: &Tally| (QpInfo { status: QpStatus::Failed, iterations: tally.iterations }, f64::NAN);
+        let r0 = self.radius(c_rows, c, x);
+        if !r0.is_finite() || tally.status == QpStatus::Failed {
+            return failed(&tally);
+        }
+        if r0 <= 1.0 {
+            return (tally.info(), 0.0);
+        }
         let k = c_rows.nrows();
         for j in 0..m {
             for i in 0..m {
@@ -93,15 +119,6 @@ impl TerminalConstrainedQp {
             self.ctv[j] = (0..k).map(|r| c_rows[(r, j)] * c[r]).sum();
             self.shifted.lower[j] = qp.lower[j];
             self.shifted.upper[j] = qp.upper[j];
-        }
-        let mut tally = Tally { iterations: 0, status: QpStatus::Optimal };
-        let failed = |tally: &Tally| (QpInfo { status: QpStatus::Failed, iterations: tally.iterations }, f64::NAN);
-        let r0 = self.evaluate(qp, c_rows, c, 0.0, x, &mut tally);
-        if !r0.is_finite() || tally.status == QpStatus::Failed {
-            return failed(&tally);
-        }
-        if r0 <= 1.0 {
-            return (tally.info(), 0.0);
         }
         let r_rho = self.evaluate(qp, c_rows, c, rho, x, &mut tally);
         if !r_rho.is_finite() || tally.status == QpStatus::Failed {
@@ -176,8 +193,13 @@ impl TerminalConstrainedQp {
         let info = self.inner.solve(&self.shifted, x);
         tally.iterations += info.iterations;
         tally.status = worse(tally.status, info.status);
+        self.radius(c_rows, c, x)
+    }
+
+    /// `r = |C x + c|`.
+    fn radius(&mut self, c_rows: &DMatrix<f64>, c: &DVector<f64>, x: &[f64]) -> f64 {
         for (i, wi) in self.w.iter_mut().enumerate() {
-            *wi = c[i] + (0..m).map(|j| c_rows[(i, j)] * x[j]).sum::<f64>();
+            *wi = c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>();
         }
         self.w.iter().map(|v| v * v).sum::<f64>().sqrt()
     }

@@ -9,7 +9,7 @@ use std::cell::Cell;
 
 use cesmpc_control::{Controller, JointState, Mode, ReferenceBuffer};
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, MpcProblem, PredictiveController};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
 mod common;
@@ -54,9 +54,10 @@ static GLOBAL: Counting = Counting;
 /// Runs the closed loop by hand, streaming the reference through a ring
 /// buffer, and returns the allocations counted during the buffer pushes,
 /// windows and controller steps.
-fn allocations_per_run(dual: bool, backend: Backend, r: f64, offset: f64) -> (usize, usize) {
+fn allocations_per_run(dual: Option<TerminalPolicy>, backend: Backend, r: f64, offset: f64) -> (usize, usize) {
     let reference = circle_reference(2100);
-    let problem = MpcProblem { dual_mode: dual.then(paper_dual_mode), ..paper_problem(1.0, r) };
+    let dual_mode = dual.map(|policy| DualMode { policy, ..paper_dual_mode() });
+    let problem = MpcProblem { dual_mode, ..paper_problem(1.0, r) };
     let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
     let plant_settings =
         PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
@@ -97,14 +98,27 @@ fn the_counter_sees_allocations() {
 fn single_mode_step_allocates_nothing() {
     // R = 0 takes the dual active set's structured path (set-up-time K⁻¹).
     for (backend, r) in [(Backend::ActiveSet, 1e-8), (Backend::DualActiveSet, 1e-8), (Backend::DualActiveSet, 0.0)] {
-        let (allocations, _) = allocations_per_run(false, backend, r, 0.03);
+        let (allocations, _) = allocations_per_run(None, backend, r, 0.03);
         assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in 1995 steps");
     }
 }
 
 #[test]
 fn dual_mode_local_law_allocates_nothing() {
-    let (allocations, local) = allocations_per_run(true, Backend::ActiveSet, 1e-8, 0.01);
+    let (allocations, local) = allocations_per_run(Some(TerminalPolicy::Switching), Backend::ActiveSet, 1e-8, 0.01);
     assert_eq!(local, 2000, "the run must stay in the local law");
     assert_eq!(allocations, 0, "heap allocations in the local law");
+}
+
+/// The terminal mode runs the MPC with the terminal constraint every step
+/// (the multiplier search after the single mode's solver): from 0.15 rad
+/// off the reference, so that the constraint is active in the first steps,
+/// nothing is allocated either, for R = 0 (structured dual) and R = 1e-8.
+#[test]
+fn terminal_mode_step_allocates_nothing() {
+    for (backend, r) in [(Backend::Auto, 0.0), (Backend::Auto, 1e-8)] {
+        let (allocations, local) = allocations_per_run(Some(TerminalPolicy::EveryStep), backend, r, 0.15);
+        assert_eq!(local, 0, "the terminal mode never uses the local law here");
+        assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in the terminal mode");
+    }
 }

@@ -4,13 +4,15 @@
 
 use cesmpc_control::{Mode, StepReport};
 use cesmpc_model::{Plant, PlantSettings};
-use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
 mod common;
 use common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
 
 const LIMITS: [f64; 2] = [10.0, 1.0];
+/// Torque weight of the terminal-mode comparison (the recommended 1e-8).
+const R_TEST: f64 = 1e-8;
 
 struct Log {
     rows: Vec<Row>,
@@ -122,5 +124,48 @@ fn unreachable_terminal_set_is_relaxed_not_infeasible() {
     assert!(relaxed > 0, "expected relaxed steps");
     for r in &log.rows {
         assert!(r.tau.x.abs() <= LIMITS[0] && r.tau.y.abs() <= LIMITS[1]);
+    }
+}
+
+/// The terminal mode (terminal cost and constraint at every step) on the
+/// nonlinear plant from a 0.15 rad error (the constraint active, and relaxed
+/// at the first step), R = 1e-8: the project's multiplier search after the
+/// single mode's solver (Auto and ActiveSet, the same here: identical paths)
+/// and Clarabel's second-order cone trace the same path to 1e-4 m (measured
+/// 2.6e-5 m). Step by step on the same states the two agree to 1e-9 N m
+/// while the bounds of the first steps are active, then differ by up to
+/// 7e-2 N m: with R = 1e-8 the QP is badly conditioned and the interior
+/// point's answer moves along its weak directions at the same objective
+/// (the objectives agree, `tests/qp.rs`); the active-set answer is exact.
+/// Every step stays in the MPC, optimal, within the limits.
+#[test]
+fn terminal_mode_backends_trace_the_same_path() {
+    let run = |backend: Backend| {
+        let reference = circle_reference(320);
+        let dual = DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() };
+        let problem = MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, R_TEST) };
+        let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
+        let plant_settings =
+            PlantSettings { period: T, substeps: 10, torque_limit: Vector2::from(LIMITS), friction: None, noise: None };
+        let start = reference.at(0);
+        let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(0.15, -0.15), start.qd).unwrap();
+        let (rows, completed) = closed_loop(&mut plant, &mut c, &reference, 300);
+        assert!(completed, "{backend:?}");
+        rows
+    };
+    let distance =
+        |a: &[Row], b: &[Row]| a.iter().zip(b).map(|(a, b)| (a.position - b.position).norm()).fold(0.0, f64::max);
+    let clarabel = run(Backend::Clarabel);
+    let (auto, active_set) = (run(Backend::Auto), run(Backend::ActiveSet));
+    assert!(distance(&auto, &active_set) < 1e-12, "Auto and ActiveSet: {} m", distance(&auto, &active_set));
+    for rows in [auto, active_set] {
+        let worst = distance(&rows, &clarabel);
+        assert!(worst < 1e-4, "positions differ from Clarabel's by {worst} m");
+        for r in &rows {
+            assert_eq!(r.report.dual_mode.unwrap().mode, Mode::Mpc);
+            assert!(r.report.qp.is_some_and(|qp| qp.status == cesmpc_control::QpStatus::Optimal));
+            assert!(r.tau.x.abs() <= LIMITS[0] && r.tau.y.abs() <= LIMITS[1]);
+        }
+        assert!(rows[0].report.dual_mode.unwrap().relaxation > 1e-3, "relaxed at the first step");
     }
 }

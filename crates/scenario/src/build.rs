@@ -5,7 +5,7 @@ use cesmpc_contour::Path;
 use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
 use cesmpc_lmi::{TerminalDesign, terminal_ingredients};
 use cesmpc_model::{Dynamics, Friction, Kinematics, MeasurementNoise, Plant, PlantSettings, Vector};
-use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, Weights};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
 
 use crate::ScenarioError;
@@ -178,10 +178,14 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             .0
             .iter()
             .map(|(name, c)| match c {
-                ControllerSpec::CesMpc { q1, q2, mode: ModeSpec::Dual, .. } => {
+                ControllerSpec::CesMpc { q1, q2, mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal), .. } => {
                     let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
                     let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
-                    setup.terminal_set(name, &q1, &q2).map(Some)
+                    let policy = match mode {
+                        ModeSpec::Terminal => TerminalPolicy::EveryStep,
+                        _ => TerminalPolicy::Switching,
+                    };
+                    setup.terminal_set(name, &q1, &q2).map(|d| Some(DualMode { policy, ..d }))
                 }
                 _ => Ok(None),
             })
@@ -267,7 +271,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
 
     /// The terminal set of the dual mode for stage weights `q1`, `q2`, the
     /// plant's torque limits and the whole reference
-    /// ([`terminal_ingredients`]).
+    /// ([`terminal_ingredients`]), with the paper's switching policy.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] when no acceleration margin remains or the
@@ -283,7 +287,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         };
         let set = terminal_ingredients(&self.model, &design)
             .map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;
-        Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY })
+        Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: TerminalPolicy::Switching })
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.

@@ -428,16 +428,20 @@ pub enum ControllerSpec {
     },
 }
 
-/// Single- or dual-mode CES-MPC.
+/// How CES-MPC uses terminal ingredients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModeSpec {
-    /// Terminal cost and (soft) terminal constraint from the SDP, local law
-    /// inside the terminal set (paper section 3.3).
+    /// The paper's dual mode (section 3.3): terminal cost and (soft)
+    /// terminal constraint from the SDP, local law inside the terminal set.
     #[default]
     Dual,
-    /// The condensed MPC alone.
+    /// The condensed MPC alone, no terminal ingredients.
     Single,
+    /// Quasi-infinite horizon: the MPC with the terminal cost and (soft)
+    /// terminal constraint at every step; the local law only as the
+    /// certified fallback.
+    Terminal,
 }
 
 /// QP solver of a predictive controller.

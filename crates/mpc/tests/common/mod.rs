@@ -6,7 +6,7 @@ use cesmpc_blas as _;
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, Reference, StepReport};
 use cesmpc_model::{Elbow, Kinematics, Plant, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{Backend, BoxQp, DualMode, MpcProblem, SolverSettings, Weights};
+use cesmpc_mpc::{Backend, BoxQp, DualMode, MpcProblem, SolverSettings, TerminalPolicy, Weights};
 use nalgebra::{DMatrix, Vector2};
 use serde::Deserialize;
 
@@ -85,7 +85,7 @@ pub fn paper_dual_mode() -> DualMode {
         let rows: Vec<Vec<f64>> = serde_json::from_value(data[key].clone()).unwrap();
         DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
     };
-    DualMode { p: matrix("P"), h: matrix("H"), penalty: 1e4 }
+    DualMode { p: matrix("P"), h: matrix("H"), penalty: 1e4, policy: TerminalPolicy::Switching }
 }
 
 /// The paper's Z = 10, Q1 = 10, Q2 = 0, limits and T, coupling `lambda` and
