@@ -8,6 +8,10 @@
 //!   cycling through the 1000 instances (equilibration, factorisation and
 //!   solve); `dual-active-set-inverse-once`: the same H for all instances
 //!   equilibrated and inverted once, per instance only the solve.
+//! * `dual/<case>`: the dual mode inside Ω and outside (active set with the
+//!   multiplier search, and Clarabel's cone).
+//! * `terminal/<mode>-<R>`: the terminal mode beside the single mode on the
+//!   same closed-loop states.
 
 use std::hint::black_box;
 
@@ -139,14 +143,19 @@ fn bench_instances(c: &mut Criterion) {
 }
 
 /// The dual-mode step: inside Ω (the local law) and outside (the MPC with
-/// the terminal cone, solved by Clarabel).
+/// the terminal constraint, by the active set and the multiplier search, and
+/// by Clarabel's cone).
 fn bench_dual(c: &mut Criterion) {
     let reference = circle_reference(2761);
     let problem = cesmpc_mpc::MpcProblem { dual_mode: Some(paper_dual_mode()), ..paper_problem(1.0, 1e-8) };
     let mut group = c.benchmark_group("dual");
-    for (name, error) in [("local-law", 0.005), ("mpc-cone", 0.15)] {
-        let mut ctrl =
-            PredictiveController::new("ces-mpc", arm(), problem.clone(), solver(Backend::ActiveSet)).unwrap();
+    let cases = [
+        ("local-law", 0.005, Backend::ActiveSet),
+        ("mpc-cone", 0.15, Backend::ActiveSet),
+        ("mpc-cone-clarabel", 0.15, Backend::Clarabel),
+    ];
+    for (name, error, backend) in cases {
+        let mut ctrl = PredictiveController::new("ces-mpc", arm(), problem.clone(), solver(backend)).unwrap();
         let k = 1000;
         let s = reference.at(k);
         let state = JointState { q: s.q + Vector2::new(error, -error), qd: s.qd };
@@ -154,6 +163,24 @@ fn bench_dual(c: &mut Criterion) {
         let mode = ctrl.step(k, &state, &window).unwrap().report.dual_mode.unwrap().mode;
         assert!((mode == Mode::LocalLaw) == (name == "local-law"), "{name}: mode {mode:?}");
         group.bench_function(name, |b| b.iter(|| black_box(ctrl.step(k, &state, &window).unwrap())));
+    }
+    group.finish();
+}
+
+/// The terminal mode (terminal cost and constraint every step) beside the
+/// single mode, on the states of the single mode's closed-loop run, in the
+/// same group so that their ratio is a same-minute measurement.
+fn bench_terminal(c: &mut Criterion) {
+    let reference = circle_reference(2761);
+    let mut group = c.benchmark_group("terminal");
+    for (label, r) in [("r1e-8", 1e-8), ("r0", 0.0)] {
+        let states = closed_loop_states(&reference, r);
+        let single = PredictiveController::new("ces-mpc", arm(), paper_problem(1.0, r), solver(Backend::Auto)).unwrap();
+        bench_sequence(&mut group, &format!("single-{label}"), single, &states, &reference);
+        let dual = cesmpc_mpc::DualMode { policy: cesmpc_mpc::TerminalPolicy::EveryStep, ..paper_dual_mode() };
+        let problem = cesmpc_mpc::MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, r) };
+        let terminal = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::Auto)).unwrap();
+        bench_sequence(&mut group, &format!("terminal-{label}"), terminal, &states, &reference);
     }
     group.finish();
 }
@@ -173,5 +200,5 @@ fn bench_horizon(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_instances, bench_dual, bench_horizon);
+criterion_group!(benches, bench_step, bench_instances, bench_dual, bench_terminal, bench_horizon);
 criterion_main!(benches);

@@ -218,3 +218,20 @@ fn controller_tables_are_strict() {
         .to_string();
     assert!(msg.contains("qpoases"), "{msg}");
 }
+
+/// `mode = "terminal"` builds CES-MPC with the terminal ingredients at every
+/// step: it runs the MPC (never the local law) with the dual-mode report.
+#[test]
+fn terminal_mode_runs_the_mpc_with_the_terminal_ingredients_every_step() {
+    let text = default_text().replace("[controller.ces-mpc]\n", "[controller.ces-mpc]\nmode = \"terminal\"\n");
+    let s = Scenario::from_toml(&text, "terminal.toml").unwrap();
+    let RobotSetup::TwoLink(setup) = s.build().unwrap() else { panic!("two-link") };
+    let mut controllers = setup.controllers().unwrap();
+    let c = controllers.iter_mut().find(|c| c.name() == "ces-mpc").unwrap();
+    let mut short = setup.clone();
+    short.steps = 200;
+    let run = short.run(c.as_mut()).unwrap();
+    assert!(run.metrics.completed);
+    assert!(run.log.rows.iter().all(|r| r.report.dual_mode.is_some_and(|d| d.mode == cesmpc_control::Mode::Mpc)));
+    assert!(run.log.rows.iter().all(|r| r.report.qp.is_some()));
+}
