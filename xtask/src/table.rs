@@ -161,7 +161,7 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
         .collect();
     (!rows.is_empty()).then(|| {
         render(
-            "Dual mode (local law inside the terminal set, MPC with the terminal cone outside)",
+            "Terminal ingredients (terminal mode: the MPC with terminal cost and constraint every step; dual mode: the local law inside the terminal set, the MPC outside)",
             &[
                 "controller",
                 "local law [%]",

@@ -1,6 +1,7 @@
 use cesmpc_model::{Dynamics, Vector};
 
 use crate::LmiError;
+use crate::lqr::lqr_terminal_set;
 use crate::synthesis::{TerminalSet, TerminalSetProblem, synthesize};
 use crate::vmax::{OperatingRegion, v_max_from_torque_limits};
 
@@ -27,6 +28,25 @@ pub struct TerminalDesign<'a, const N: usize> {
     /// Reference samples `(q_r, q_r', q_r'')` over which the local law must
     /// respect the limits.
     pub reference: &'a [(Vector<N>, Vector<N>, Vector<N>)],
+    /// How `P` and `H` are chosen.
+    pub method: TerminalMethod,
+}
+
+/// The design of the terminal cost and local gain.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum TerminalMethod {
+    /// The paper's choice: the SDP that maximises the volume of Ω
+    /// ([`synthesize`], log det).
+    #[default]
+    MaxVolume,
+    /// The local gain that is the unconstrained optimum of the stage
+    /// weights with acceleration weight `r` ((rad/s²)⁻², > 0): the LQR,
+    /// `P` its Riccati solution, Ω the largest level set meeting `v_max`
+    /// ([`lqr_terminal_set`]).
+    Lqr {
+        /// Weight on the acceleration `v` of the local law.
+        r: f64,
+    },
 }
 
 /// The certified terminal ingredients `(P, H, Ω)` of the dual mode for a
@@ -36,8 +56,9 @@ pub struct TerminalDesign<'a, const N: usize> {
 /// reference ([`v_max_from_torque_limits`], safety 0.9) with margins equal
 /// to Ω's own half-widths: from 0.05 rad and 1 rad/s, one fixed-point pass
 /// (margins grown to the first solution's half-widths and solved again when
-/// it did not fit). The SDP uses the stage weights with `R = 0` on the
-/// acceleration (the LMI's input weight) and is certified by [`synthesize`].
+/// it did not fit). The design is the maximum-volume SDP with the stage
+/// weights and `R = 0` on the acceleration, or the LQR of the same weights
+/// ([`TerminalMethod`]); either is certified.
 ///
 /// # Errors
 /// [`LmiError::NoMargin`] when the reference torque alone reaches a limit,
@@ -60,7 +81,10 @@ pub fn terminal_ingredients<R: Dynamics<N>, const N: usize>(
             &[0.0; N],
             v_max.as_slice(),
         )?;
-        let set = synthesize(&problem)?;
+        let set = match design.method {
+            TerminalMethod::MaxVolume => synthesize(&problem)?,
+            TerminalMethod::Lqr { r } => lqr_terminal_set(&problem, &[r; N])?,
+        };
         let widths = &set.diagnostics.half_widths;
         let position_width = widths[..N].iter().copied().fold(0.0, f64::max);
         let velocity_width = widths[N..].iter().copied().fold(0.0, f64::max);

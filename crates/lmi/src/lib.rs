@@ -25,11 +25,13 @@
 use cesmpc_blas as _;
 
 mod ingredients;
+mod lqr;
 mod svec;
 mod synthesis;
 mod vmax;
 
-pub use ingredients::{TerminalDesign, terminal_ingredients};
+pub use ingredients::{TerminalDesign, TerminalMethod, terminal_ingredients};
+pub use lqr::lqr_terminal_set;
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
 pub use synthesis::{
     CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, certify_terminal_set, synthesize,

@@ -87,3 +87,39 @@ fn a_p_that_needs_more_than_the_largest_back_off_is_refused() {
     }
     assert!(certify_terminal_set(&problem, DMatrix::zeros(3, 3), set.h.clone()).is_err(), "wrong size");
 }
+
+/// The LQR design: certified (both inequalities by the independent check),
+/// Ω the largest level set meeting v_max (the input bound is tight), and its
+/// gain the unconstrained optimum of the weights: the infinite-horizon cost
+/// `Σ δᵀQδ + vᵀRv` of the closed loop, by simulation, rises when the gain
+/// is perturbed in any of several directions.
+#[test]
+fn the_lqr_design_is_certified_tight_and_optimal() {
+    let problem = problem();
+    let r = [1e-6, 1e-6];
+    let set = cesmpc_lmi::lqr_terminal_set(&problem, &r).unwrap();
+    assert_certified(&problem, &set);
+    let ratio = input_ratio(&problem, &set.p, &set.h);
+    assert!((ratio - 1.0).abs() < 1e-9, "Ω is the largest level set meeting v_max: ratio {ratio}");
+    let rm = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&r));
+    let cost = |h: &DMatrix<f64>, x0: &nalgebra::DVector<f64>| {
+        let acl = &problem.a + &problem.b * h;
+        let (mut x, mut total) = (x0.clone(), 0.0);
+        for _ in 0..200_000 {
+            let v = h * &x;
+            total += (x.transpose() * &problem.q * &x)[(0, 0)] + (v.transpose() * &rm * &v)[(0, 0)];
+            x = &acl * x;
+        }
+        total
+    };
+    let x0 = nalgebra::DVector::from_column_slice(&[0.01, -0.02, 0.1, 0.05]);
+    let best = cost(&set.h, &x0);
+    for (i, j) in [(0, 0), (0, 2), (1, 1), (1, 3), (0, 1)] {
+        for sign in [-1.0, 1.0] {
+            let mut h = set.h.clone();
+            h[(i, j)] += sign * 1e-3 * set.h[(i, j)].abs().max(1.0);
+            assert!(cost(&h, &x0) >= best * (1.0 - 1e-12), "perturbing H[{i},{j}] lowered the cost");
+        }
+    }
+    assert!(cesmpc_lmi::lqr_terminal_set(&problem, &[0.0, 1e-6]).is_err(), "r must be > 0");
+}

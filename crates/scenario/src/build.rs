@@ -3,14 +3,14 @@ use std::sync::Arc;
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::Path;
 use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
-use cesmpc_lmi::{TerminalDesign, terminal_ingredients};
+use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
 use cesmpc_model::{Dynamics, Friction, Kinematics, MeasurementNoise, Plant, PlantSettings, Vector};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
 
 use crate::ScenarioError;
 use crate::error::BuildError;
-use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ModeSpec, PerJoint, ScenarioSpec};
+use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
@@ -178,14 +178,25 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             .0
             .iter()
             .map(|(name, c)| match c {
-                ControllerSpec::CesMpc { q1, q2, mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal), .. } => {
+                ControllerSpec::CesMpc {
+                    q1,
+                    q2,
+                    mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal),
+                    terminal_design,
+                    terminal_r,
+                    ..
+                } => {
                     let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
                     let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
                     let policy = match mode {
                         ModeSpec::Terminal => TerminalPolicy::EveryStep,
                         _ => TerminalPolicy::Switching,
                     };
-                    setup.terminal_set(name, &q1, &q2).map(|d| Some(DualMode { policy, ..d }))
+                    let method = match terminal_design {
+                        TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
+                        TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
+                    };
+                    setup.terminal_set(name, &q1, &q2, method).map(|d| Some(DualMode { policy, ..d }))
                 }
                 _ => Ok(None),
             })
@@ -270,13 +281,19 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     }
 
     /// The terminal set of the dual mode for stage weights `q1`, `q2`, the
-    /// plant's torque limits and the whole reference
+    /// plant's torque limits and the whole reference, by `method`
     /// ([`terminal_ingredients`]), with the paper's switching policy.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] when no acceleration margin remains or the
     /// SDP cannot be solved and certified.
-    pub fn terminal_set(&self, name: &str, q1: &Vector<N>, q2: &Vector<N>) -> Result<DualMode, ScenarioError> {
+    pub fn terminal_set(
+        &self,
+        name: &str,
+        q1: &Vector<N>,
+        q2: &Vector<N>,
+        method: TerminalMethod,
+    ) -> Result<DualMode, ScenarioError> {
         let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect();
         let design = TerminalDesign {
             period: self.reference.period(),
@@ -284,6 +301,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             q2: *q2,
             torque_limit: self.plant_settings.torque_limit,
             reference: &samples,
+            method,
         };
         let set = terminal_ingredients(&self.model, &design)
             .map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;

@@ -404,9 +404,18 @@ pub enum ControllerSpec {
         /// MPC steps use Clarabel for the terminal cone).
         #[serde(default)]
         backend: BackendSpec,
-        /// `"dual"` (default: terminal set, local law inside it) or `"single"`.
+        /// `"terminal"` (default: terminal ingredients at every step),
+        /// `"dual"` (the paper's: local law inside the terminal set) or
+        /// `"single"`.
         #[serde(default)]
         mode: ModeSpec,
+        /// Design of the terminal ingredients (dual and terminal modes):
+        /// `"max-volume"` (default, the paper's SDP) or `"lqr"`.
+        #[serde(default)]
+        terminal_design: TerminalDesignSpec,
+        /// Acceleration weight of the `"lqr"` design, (rad/s²)⁻² (default 1e-6).
+        #[serde(default = "default_terminal_r")]
+        terminal_r: f64,
     },
     /// The same condensed MPC with λ = 0 (tracks x_r).
     Mpc {
@@ -432,16 +441,33 @@ pub enum ControllerSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModeSpec {
+    /// Quasi-infinite horizon (the default: the best certified mode in
+    /// docs/results.md): the MPC with the terminal cost and (soft) terminal
+    /// constraint at every step; the local law only as the certified
+    /// fallback.
+    #[default]
+    Terminal,
     /// The paper's dual mode (section 3.3): terminal cost and (soft)
     /// terminal constraint from the SDP, local law inside the terminal set.
-    #[default]
     Dual,
     /// The condensed MPC alone, no terminal ingredients.
     Single,
-    /// Quasi-infinite horizon: the MPC with the terminal cost and (soft)
-    /// terminal constraint at every step; the local law only as the
-    /// certified fallback.
-    Terminal,
+}
+
+/// Design of the terminal cost and local gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminalDesignSpec {
+    /// The SDP that maximises the volume of the terminal set (the paper's).
+    #[default]
+    MaxVolume,
+    /// The LQR of the stage weights, its Riccati cost and the largest level
+    /// set meeting the acceleration bound.
+    Lqr,
+}
+
+fn default_terminal_r() -> f64 {
+    1e-6
 }
 
 /// QP solver of a predictive controller.
@@ -701,7 +727,8 @@ impl ScenarioSpec {
                 ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
                     validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)?
                 }
-                ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, .. } => {
+                ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, terminal_r, .. } => {
+                    InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| at(&table, e))?;
                     predictive(*lambda, *horizon, q1, q2, r, *damping)?
                 }
                 ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {

@@ -190,7 +190,17 @@ fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
     let names: Vec<&str> = s.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
         names,
-        ["ctc", "mpc33-printed", "mpc33-one-step", "mpc", "ces-mpc", "ces-mpc-single", "mpc-r1e-8", "ces-mpc-r1e-8"]
+        [
+            "ctc",
+            "mpc33-printed",
+            "mpc33-one-step",
+            "mpc",
+            "ces-mpc",
+            "ces-mpc-dual",
+            "ces-mpc-single",
+            "mpc-r1e-8",
+            "ces-mpc-r1e-8"
+        ]
     );
     let RobotSetup::TwoLink(setup) = s.build().unwrap() else { panic!("two-link") };
     let built: Vec<String> = setup.controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
