@@ -41,8 +41,10 @@ impl Scenario {
     /// [`ScenarioError::Parse`] for bad TOML, unknown keys or wrong types,
     /// [`ScenarioError::Invalid`] for values out of range.
     pub fn from_toml(text: &str, source: &str) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec = toml::from_str(text)
-            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            source_name: source.to_owned(),
+            message: locate_controller_error(text, e.message()).unwrap_or_else(|| e.to_string()),
+        })?;
         spec.validate().map_err(|e| e.in_source(source))?;
         Ok(Self { source: source.to_owned(), spec })
     }
@@ -80,4 +82,33 @@ impl Scenario {
     pub fn build(&self) -> Result<RobotSetup, ScenarioError> {
         RobotSetup::new(&self.spec).map_err(|e| e.in_source(&self.source))
     }
+}
+
+/// An error inside one `[controller.<name>]` table, located at the
+/// offending key (an unknown field) or at the table's header: the TOML
+/// parser can only place it at the first controller table, because the
+/// tables are read whole before the kind of each is known. `None` when the
+/// message is not about one controller table or the text does not parse.
+fn locate_controller_error(text: &str, message: &str) -> Option<String> {
+    let rest = message.strip_prefix("controller.")?;
+    let (name, detail) = rest.split_once(": ")?;
+    let document = toml::de::DeTable::parse(text).ok()?;
+    let controllers = document.get_ref().iter().find(|(k, _)| k.get_ref() == "controller")?.1.get_ref().as_table()?;
+    let (header, table) = controllers.iter().find(|(k, _)| k.get_ref() == name)?;
+    let unknown = detail.strip_prefix("unknown field `").and_then(|d| d.split('`').next());
+    let span = unknown
+        .and_then(|key| table.get_ref().as_table()?.iter().find(|(k, _)| k.get_ref() == key).map(|(k, _)| k.span()))
+        .unwrap_or_else(|| header.span());
+    let line = text[..span.start].matches('\n').count();
+    let line_start = text[..span.start].rfind('\n').map_or(0, |i| i + 1);
+    let column = text[line_start..span.start].chars().count();
+    let content = text.lines().nth(line).unwrap_or("");
+    let width = text[span.clone()].chars().count().clamp(1, content.chars().count().saturating_sub(column).max(1));
+    let (l, c) = (line + 1, column + 1);
+    let gutter = " ".repeat(l.to_string().len());
+    Some(format!(
+        "TOML parse error at line {l}, column {c}\n{gutter} |\n{l} | {content}\n{gutter} | {}{}\ncontroller.{name}: {detail}\n",
+        " ".repeat(column),
+        "^".repeat(width)
+    ))
 }

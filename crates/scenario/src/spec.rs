@@ -505,6 +505,14 @@ fn default_damping() -> f64 {
     1e-4
 }
 
+/// Whether `name` is safe as a file or folder name inside an output folder:
+/// non-empty, ASCII letters, digits, `-`, `_` or `.`, and starting with a
+/// letter or digit (so never `.`, `..` or a hidden name, and never a path).
+pub fn is_file_name(name: &str) -> bool {
+    name.chars().next().is_some_and(|c| c.is_ascii_alphanumeric())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}
+
 /// Largest prediction horizon.
 pub const MAX_HORIZON: usize = 500;
 
@@ -547,11 +555,11 @@ impl ScenarioSpec {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        if self.name.trim().is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+        if !is_file_name(&self.name) {
             return Err(ScenarioError::invalid(
                 "name",
                 &self.name,
-                "must be non-empty, letters, digits, '-', '_' or '.'",
+                "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
             ));
         }
         let n = self.arm.joints();
@@ -654,8 +662,12 @@ impl ScenarioSpec {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
         }
         for (name, spec) in &self.controller.0 {
-            if !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
-                return Err(ScenarioError::invalid("controller", name, "names use letters, digits, '-', '_' or '.'"));
+            if !is_file_name(name) {
+                return Err(ScenarioError::invalid(
+                    "controller",
+                    name,
+                    "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
+                ));
             }
             if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = spec
                 && *horizon > MAX_HORIZON

@@ -245,3 +245,37 @@ fn terminal_mode_runs_the_mpc_with_the_terminal_ingredients_every_step() {
     assert!(run.log.rows.iter().all(|r| r.report.dual_mode.is_some_and(|d| d.mode == cesmpc_control::Mode::Mpc)));
     assert!(run.log.rows.iter().all(|r| r.report.qp.is_some()));
 }
+
+/// An unknown key inside one controller table is reported at that key
+/// (line and column of the key), not at the first controller table; a
+/// wrongly typed value at its own table's header.
+#[test]
+fn an_unknown_controller_key_is_located_at_the_key() {
+    let text =
+        default_text().replacen("[controller.mpc]\nhorizon = 10", "[controller.mpc]\nhorizon = 10\nlambdaa = 3", 1);
+    let line = text.lines().position(|l| l == "lambdaa = 3").unwrap() + 1;
+    let msg = Scenario::from_toml(&text, "typo.toml").unwrap_err().to_string();
+    assert!(msg.contains(&format!("at line {line}, column 1")), "{msg}");
+    assert!(msg.contains("controller.mpc: unknown field `lambdaa`"), "{msg}");
+    let text = default_text().replacen("[controller.mpc]\nhorizon = 10", "[controller.mpc]\nhorizon = \"ten\"", 1);
+    let header = text.lines().position(|l| l == "[controller.mpc]").unwrap() + 1;
+    let msg = Scenario::from_toml(&text, "type.toml").unwrap_err().to_string();
+    assert!(msg.contains(&format!("at line {header}, column")), "{msg}");
+}
+
+/// A name that is not a plain file name (`.`, `..`, hidden, a path) is
+/// refused: the scenario's name is its output folder, a controller's its
+/// log file.
+#[test]
+fn names_that_would_leave_the_output_folder_are_refused() {
+    for bad in [".", "..", ".hidden", "../up", "a/b", ""] {
+        let text = default_text().replacen("name = \"paper-circle\"", &format!("name = {bad:?}"), 1);
+        let err = Scenario::from_toml(&text, "n.toml").unwrap_err().to_string();
+        assert!(err.contains("`name`"), "{bad:?}: {err}");
+    }
+    let text = default_text().replacen("[controller.ctc]", "[controller.\"..\"]\nkind = \"ctc\"", 1);
+    assert!(Scenario::from_toml(&text, "c.toml").unwrap_err().to_string().contains("controller"));
+    for good in ["paper-circle", "a.b_c-1", "9lives"] {
+        assert!(cesmpc_scenario::spec::is_file_name(good), "{good}");
+    }
+}

@@ -244,6 +244,15 @@ impl Sweep {
         if spec.axis.is_empty() {
             return Err(SweepError::Parse { file, message: "a sweep needs at least one [[axis]]".into() });
         }
+        if !cesmpc_scenario::spec::is_file_name(&spec.name) {
+            return Err(SweepError::Parse {
+                file,
+                message: format!(
+                    "`name` = {:?}: must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
+                    spec.name
+                ),
+            });
+        }
         let mut axes = Vec::new();
         for a in &spec.axis {
             axes.push(Axis { field: a.field.clone(), values: a.values(&file)?, zip: a.zip.clone() });

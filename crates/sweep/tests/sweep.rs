@@ -192,6 +192,11 @@ fn invalid_sweep_files_are_reported_before_anything_runs() {
     let no_axes = SWEEP[..SWEEP.find("[[axis]]").unwrap()].to_owned();
     let m = error(&no_axes);
     assert!(m.contains("at least one [[axis]]"), "{m}");
+    // The name is the output folder under out/sweeps: never a path.
+    for bad in ["..", ".", "../../up", "a/b"] {
+        let m = error(&with("name = \"small\"", &format!("name = {bad:?}")));
+        assert!(m.contains("`name`") && m.contains("output folder"), "{bad}: {m}");
+    }
 }
 
 #[test]
