@@ -41,6 +41,9 @@ enum Command {
         /// Output folder (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Overwrite the results of an earlier run in the output folder.
+        #[arg(long)]
+        force: bool,
     },
     /// Run a parameter sweep (scenarios/sweeps/*.toml) in parallel.
     Sweep {
@@ -90,7 +93,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out } => run::run(scenario.as_deref(), out.as_deref()),
+        Command::Run { scenario, out, force } => run::run(scenario.as_deref(), out.as_deref(), force),
         Command::Sweep { file, threads, out, resume, shard } => {
             sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
         }

@@ -24,11 +24,26 @@ fn load(arg: Option<&Path>) -> Result<Scenario> {
     Ok(Scenario::load(&path)?)
 }
 
-pub fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<()> {
+pub fn run(scenario: Option<&Path>, out: Option<&Path>, force: bool) -> Result<()> {
     let scenario = load(scenario)?;
     let setup = scenario.build()?;
     let out: PathBuf = out.map_or_else(|| Path::new("out").join(setup.name()), Path::to_path_buf);
+    refuse_to_overwrite(&out, force)?;
     setup.visit(Outputs { description: &scenario.spec.description, out: &out })
+}
+
+/// Existing results are never overwritten silently: an output folder that
+/// already holds files is refused unless `force` is given.
+fn refuse_to_overwrite(out: &Path, force: bool) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(out) else { return Ok(()) };
+    let count = entries.count();
+    if count > 0 && !force {
+        anyhow::bail!(
+            "{} already holds {count} files (an earlier run?): pass --force to overwrite them, or choose another --out",
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 /// Runs every controller of a setup and writes the tables, logs and figures.

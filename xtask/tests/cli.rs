@@ -46,6 +46,14 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     for column in ["qp_status", "qp_iterations [-]", "active_bounds [-]", "qp_time [us]", "sync_error_norm [rad]"] {
         assert!(header.contains(column), "{column} missing in {header}");
     }
+    // A second run into the same folder is refused, unless --force.
+    let before = std::fs::read(out.join("metrics.csv")).unwrap();
+    let o = xtask(&["run", "--out", out.to_str().unwrap()], &workspace());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("--force"), "{stderr}");
+    assert_eq!(std::fs::read(out.join("metrics.csv")).unwrap(), before, "nothing was written");
+    let o = xtask(&["run", "--out", out.to_str().unwrap(), "--force"], &workspace());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let _ = std::fs::remove_dir_all(&out);
 }
 
