@@ -279,3 +279,35 @@ fn names_that_would_leave_the_output_folder_are_refused() {
         assert!(cesmpc_scenario::spec::is_file_name(good), "{good}");
     }
 }
+
+/// Values that parse but are nonsense (docs/robustness.md): each is refused
+/// with a reason naming the field, or runs to the end with finite metrics.
+#[test]
+fn nonsense_values_are_refused_or_run_bounded() {
+    let refused = [
+        ("sample_period = 0.002", "sample_period = 1e-9", "run.duration"),
+        ("sample_period = 0.002", "sample_period = 10.0", "run.duration"),
+        ("horizon = 10\n", "horizon = 10000\n", "horizon"),
+        ("lambda = 1\n", "lambda = -1\n", "lambda"),
+        ("q1 = 10\n", "q1 = nan\n", "q1[0]"),
+        ("torque_limit = [10.0, 1.0]", "torque_limit = [1e-9, 1e-9]", "terminal set"),
+        ("m1 = 1.0", "m1 = 0.0", "arm.m1"),
+        ("radius = 0.1 ", "radius = 0.0 ", "path.radius"),
+        ("center = [0.25, 0.05]", "center = [0.3, 0.0]", "singularity"),
+    ];
+    for (from, to, needle) in refused {
+        let text = default_text().replacen(from, to, 1);
+        assert_ne!(text, default_text(), "{from} not found");
+        let err = Scenario::from_toml(&text, "nonsense.toml").and_then(|s| s.build().map(|_| ()));
+        let msg = err.expect_err(to).to_string();
+        assert!(msg.contains(needle) && msg.contains("nonsense.toml"), "{to}: {msg}");
+    }
+    for (from, to) in [("lambda = 1\n", "lambda = 1e12\n"), ("sample_period = 0.002", "sample_period = 0.2")] {
+        let text = default_text().replacen(from, to, 1);
+        let metrics = Scenario::from_toml(&text, "bounded.toml").unwrap().build().unwrap().run_all_metrics().unwrap();
+        for (name, values) in metrics {
+            let rms = values.iter().find(|(n, _)| n == "contour_rms [m]").unwrap().1;
+            assert!(rms.is_finite(), "{to}: {name} contour RMS {rms}");
+        }
+    }
+}
