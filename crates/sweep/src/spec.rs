@@ -228,10 +228,14 @@ impl Sweep {
         let base = match (&spec.base, &spec.scenario) {
             (Some(b), None) => {
                 let base_path = path.parent().unwrap_or(Path::new(".")).join(b);
-                let text = std::fs::read_to_string(&base_path)
-                    .map_err(|e| SweepError::Io { file: base_path.display().to_string(), message: e.to_string() })?;
-                toml::from_str::<toml::Table>(&text)
-                    .map_err(|e| SweepError::Parse { file: base_path.display().to_string(), message: e.to_string() })?
+                let text = std::fs::read_to_string(&base_path).map_err(|e| SweepError::Parse {
+                    file: file.clone(),
+                    message: format!("cannot read its base scenario `{}`: {e}", base_path.display()),
+                })?;
+                toml::from_str::<toml::Table>(&text).map_err(|e| SweepError::Parse {
+                    file: file.clone(),
+                    message: format!("its base scenario `{}` does not parse: {e}", base_path.display()),
+                })?
             }
             (None, Some(t)) => t.clone(),
             _ => {
