@@ -18,20 +18,7 @@ use cesmpc_scenario::Scenario;
 use proptest::prelude::*;
 
 mod mutate;
-use mutate::{apply, cases, mutation};
-
-/// The shipped scenario files, read from the checkout.
-fn shipped() -> Vec<(String, String)> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-    let mut files: Vec<(String, String)> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read_to_string(&p).unwrap()))
-        .collect();
-    files.sort();
-    files
-}
+use mutate::{apply, cases, mutation, shipped};
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(cases()))]
@@ -40,8 +27,9 @@ proptest! {
     /// refused with a message that names the file; it never panics.
     #[test]
     fn mutated_scenarios_are_built_or_refused_naming_the_file(file in any::<usize>(), m in mutation()) {
-        let files = shipped();
-        let (name, text) = &files[file % files.len()];
+        let files = shipped("scenarios");
+        let (path, text) = &files[file % files.len()];
+        let name = path.file_name().unwrap().to_string_lossy();
         let mutated = apply(text, &m);
         let source = format!("fuzz-{name}");
         match Scenario::from_toml(&mutated, &source).and_then(|s| s.build().map(|_| ())) {

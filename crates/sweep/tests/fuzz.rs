@@ -11,23 +11,7 @@ use proptest::prelude::*;
 
 #[path = "../../scenario/tests/mutate/mod.rs"]
 mod mutate;
-use mutate::{apply, cases, mutation};
-
-/// The shipped sweep files (path, text), read from the checkout.
-fn shipped() -> Vec<(std::path::PathBuf, String)> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/sweeps");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .map(|p| {
-            let text = std::fs::read_to_string(&p).unwrap();
-            (p, text)
-        })
-        .collect();
-    files.sort();
-    files
-}
+use mutate::{apply, cases, mutation, shipped};
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(cases()))]
@@ -36,7 +20,7 @@ proptest! {
     /// with a message that names the file; it never panics.
     #[test]
     fn mutated_sweeps_are_read_or_refused_naming_the_file(file in any::<usize>(), m in mutation()) {
-        let files = shipped();
+        let files = shipped("scenarios/sweeps");
         let (path, text) = &files[file % files.len()];
         let mutated = apply(text, &m);
         if let Err(e) = Sweep::from_toml(&mutated, path) {

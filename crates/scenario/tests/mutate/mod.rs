@@ -2,7 +2,26 @@
 //! sweep readers (shared by both crates' tests).
 #![allow(dead_code, reason = "each test binary uses a subset")]
 
+use std::path::PathBuf;
+
 use proptest::prelude::*;
+
+/// The TOML files of `folder` (relative to the checkout), as (path, text),
+/// sorted by name.
+pub fn shipped(folder: &str) -> Vec<(PathBuf, String)> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(folder);
+    let mut files: Vec<(PathBuf, String)> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect();
+    files.sort();
+    files
+}
 
 /// Replacement values: extreme, non-finite, wrongly typed.
 const VALUES: [&str; 16] = [
