@@ -32,6 +32,13 @@ pub enum ReferenceError {
         /// The configured margin.
         margin: f64,
     },
+    /// The path passes through a kinematic singularity: the Jacobian is not
+    /// invertible there (possible only with a zero margin).
+    #[error("the desired path passes through a kinematic singularity at t = {t:.4} s (the Jacobian is singular)")]
+    SingularJacobian {
+        /// Time of the sample, s.
+        t: f64,
+    },
 }
 
 /// A whole run's reference, precomputed: sampled at `t_k = k T`,
@@ -56,8 +63,9 @@ impl<const N: usize> Reference<N, N> {
     ///
     /// # Errors
     /// [`ReferenceError::Unreachable`] at the first unreachable sample,
-    /// [`ReferenceError::NearSingularity`] with the worst sample when the
-    /// margin is violated, [`ReferenceError::InvalidParameter`] for a bad
+    /// [`ReferenceError::SingularJacobian`] at a sample where the Jacobian is
+    /// singular, [`ReferenceError::NearSingularity`] with the worst sample
+    /// when the margin is violated, [`ReferenceError::InvalidParameter`] for a bad
     /// period, count, margin or timing.
     pub fn from_inverse_kinematics<P, K>(
         trajectory: &Trajectory<P>,
@@ -91,11 +99,7 @@ impl<const N: usize> Reference<N, N> {
             if measure < worst.0 {
                 worst = (measure, t);
             }
-            let j_inv = kinematics.jacobian(&q).try_inverse().ok_or(ReferenceError::NearSingularity {
-                t,
-                measure,
-                margin: singularity_margin,
-            })?;
+            let j_inv = kinematics.jacobian(&q).try_inverse().ok_or(ReferenceError::SingularJacobian { t })?;
             let qd = j_inv * task.velocity;
             let qdd = j_inv * (task.acceleration - kinematics.jacobian_dot_qd(&q, &qd));
             samples.push(ReferenceSample { q, qd, qdd, position: task.position, tangent: task.tangent });

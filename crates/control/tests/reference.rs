@@ -69,6 +69,10 @@ fn unreachable_and_singular_paths_are_refused() {
         other => panic!("expected NearSingularity, got {other:?}"),
     }
     assert!(build(near_edge, 0.1).is_ok());
+    // Through the exact singularity (|p| = l1 + l2 at the start) with a zero
+    // margin: the Jacobian is singular there, and the error says so.
+    let through = PlanarPath::Circle { center: Vector2::new(0.3, 0.0), radius: 0.1, start_angle: 0.0 };
+    assert!(matches!(build(through, 0.0), Err(ReferenceError::SingularJacobian { .. })), "{:?}", build(through, 0.0));
 }
 
 /// A window of `len` samples of the precomputed reference is the samples
