@@ -122,7 +122,7 @@ fn solve(x: &[f64; 4], set: &TerminalSet, terminal_cost: bool, constrained: bool
     let lt = set.p.clone().cholesky().unwrap().l().transpose();
     let (rows, offset) = (&lt * &g, &lt * &r);
     let mut u = vec![0.0; 2 * Z];
-    let mut solver = TerminalConstrainedQp::new(2 * Z, 4, 200);
+    let mut solver = TerminalConstrainedQp::new(2 * Z, 200);
     let xi = if constrained {
         let (info, xi) = solver.solve(&qp, &rows, &offset, 1e8, &mut u);
         assert_eq!(info.status, cesmpc_mpc::QpStatus::Optimal);

@@ -301,7 +301,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 delta: vec![0.0; 2 * N],
                 solver: match solver_settings.backend {
                     Backend::Clarabel => ConeSolver::Clarabel(Box::new(ClarabelTerminalQp::new(cap))),
-                    _ => ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, 2 * N, cap))),
+                    _ => ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, cap))),
                 },
             }
         });

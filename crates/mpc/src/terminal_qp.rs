@@ -40,8 +40,6 @@ pub struct TerminalConstrainedQp {
     ctc: Mat<f64>,
     /// `Cᵀc`.
     ctv: Col<f64>,
-    /// `C x + c`.
-    w: Vec<f64>,
     /// The point of the best feasible evaluation so far.
     kept: Vec<f64>,
 }
@@ -59,15 +57,14 @@ impl Tally {
 }
 
 impl TerminalConstrainedQp {
-    /// A solver for `m` variables and `k` constraint rows; `max_iterations`
-    /// caps each inner box-QP solve.
-    pub fn new(m: usize, k: usize, max_iterations: usize) -> Self {
+    /// A solver for `m` variables (any number of constraint rows);
+    /// `max_iterations` caps each inner box-QP solve.
+    pub fn new(m: usize, max_iterations: usize) -> Self {
         Self {
             inner: ActiveSet::new(m, max_iterations),
             shifted: BoxQp::zeros(m),
             ctc: Mat::zeros(m, m),
             ctv: Col::zeros(m),
-            w: vec![0.0; k],
             kept: vec![0.0; m],
         }
     }
@@ -197,11 +194,12 @@ impl TerminalConstrainedQp {
     }
 
     /// `r = |C x + c|`.
-    fn radius(&mut self, c_rows: &DMatrix<f64>, c: &DVector<f64>, x: &[f64]) -> f64 {
-        for (i, wi) in self.w.iter_mut().enumerate() {
-            *wi = c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>();
-        }
-        self.w.iter().map(|v| v * v).sum::<f64>().sqrt()
+    fn radius(&self, c_rows: &DMatrix<f64>, c: &DVector<f64>, x: &[f64]) -> f64 {
+        (0..c.len())
+            .map(|i| c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>())
+            .map(|w| w * w)
+            .sum::<f64>()
+            .sqrt()
     }
 }
 

@@ -311,7 +311,7 @@ proptest! {
         let rows = DMatrix::from_fn(4, m, |r, j| 0.3 + seed[(r * 5 + 3 * j + 1) % 31]);
         let offset = DVector::from_fn(4, |r, _| offset_scale * seed[(7 * r + 2) % 31]);
         let mut x_ours = vec![0.0; m];
-        let (info, xi_ours) = TerminalConstrainedQp::new(m, 4, 10 * m).solve(&qp, &rows, &offset, rho, &mut x_ours);
+        let (info, xi_ours) = TerminalConstrainedQp::new(m, 10 * m).solve(&qp, &rows, &offset, rho, &mut x_ours);
         prop_assert_eq!(info.status, QpStatus::Optimal);
         let mut x_ref = vec![0.0; m];
         let (info_ref, xi_ref) = ClarabelTerminalQp::new(200).solve(&qp, &rows, &offset, rho, &mut x_ref);

@@ -4,7 +4,7 @@ use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::Path;
 use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, Friction, Kinematics, MeasurementNoise, Plant, PlantSettings, Vector};
+use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, Vector};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
 
@@ -131,34 +131,10 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// metrics, terminal sets; then every controller is built once, so that
     /// a bad combination fails here and not half-way through a run.
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let p = &spec.plant;
-        let friction = match &p.friction {
-            Some(f) => Some(Friction {
-                viscous: per_joint("plant.friction.viscous", &f.viscous)?,
-                coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
-                smoothing_velocity: f.smoothing_velocity,
-            }),
-            None => None,
-        };
-        let plant_settings = PlantSettings {
-            period: spec.run.sample_period,
-            substeps: p.substeps,
-            torque_limit: per_joint("plant.torque_limit", &p.torque_limit)?,
-            friction,
-            noise: p.noise.map(|n| MeasurementNoise {
-                position_std: n.position_std,
-                velocity_std: n.velocity_std,
-                seed: n.seed,
-            }),
-        };
+        let plant_settings = spec.plant_settings::<N>()?;
         let start = parts.reference.at(0);
         let initial_state = (start.q + per_joint::<N>("run.initial_error", &spec.run.initial_error)?, start.qd);
-        let mt = &spec.metrics;
-        let metric_settings = MetricSettings {
-            settling_window: mt.settling_window,
-            contour_tolerance: mt.contour_tolerance,
-            path_resolution: mt.path_resolution,
-        };
+        let metric_settings = spec.metric_settings();
         metric_settings.validate().map_err(ScenarioError::build)?;
         let mut setup = Self {
             name: spec.name.clone(),

@@ -66,13 +66,6 @@ impl RobotSetup {
         }
         self.visit(Metrics)
     }
-
-    /// Number of joints of the robot.
-    pub fn joints(&self) -> usize {
-        match self {
-            Self::TwoLink(_) => 2,
-        }
-    }
 }
 
 /// A controller's name and its metrics by column name.

@@ -690,33 +690,9 @@ impl ScenarioSpec {
     /// in the crate that owns each rule, with the names given their field
     /// path here.
     fn validate_components<const N: usize>(&self) -> Result<(), ScenarioError> {
-        let p = &self.plant;
-        let plant = PlantSettings {
-            period: self.run.sample_period,
-            substeps: p.substeps,
-            torque_limit: per_joint::<N>("plant.torque_limit", &p.torque_limit)?,
-            friction: match &p.friction {
-                Some(f) => Some(Friction {
-                    viscous: per_joint("plant.friction.viscous", &f.viscous)?,
-                    coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
-                    smoothing_velocity: f.smoothing_velocity,
-                }),
-                None => None,
-            },
-            noise: p.noise.map(|n| MeasurementNoise {
-                position_std: n.position_std,
-                velocity_std: n.velocity_std,
-                seed: n.seed,
-            }),
-        };
+        let plant = self.plant_settings::<N>()?;
         plant.validate().map_err(|e| at("plant", e))?;
-        let mt = &self.metrics;
-        let metrics = MetricSettings {
-            settling_window: mt.settling_window,
-            contour_tolerance: mt.contour_tolerance,
-            path_resolution: mt.path_resolution,
-        };
-        metrics.validate().map_err(|e| at("", e))?;
+        self.metric_settings().validate().map_err(|e| at("", e))?;
         let period = self.run.sample_period;
         for (name, spec) in &self.controller.0 {
             let table = format!("controller.{name}");
@@ -749,6 +725,42 @@ impl ScenarioSpec {
             }
         }
         Ok(())
+    }
+}
+
+impl ScenarioSpec {
+    /// The plant settings of `[plant]` (period from `[run]`) for `N` joints,
+    /// as validated and as built.
+    pub(crate) fn plant_settings<const N: usize>(&self) -> Result<PlantSettings<N>, ScenarioError> {
+        let p = &self.plant;
+        Ok(PlantSettings {
+            period: self.run.sample_period,
+            substeps: p.substeps,
+            torque_limit: per_joint("plant.torque_limit", &p.torque_limit)?,
+            friction: match &p.friction {
+                Some(f) => Some(Friction {
+                    viscous: per_joint("plant.friction.viscous", &f.viscous)?,
+                    coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
+                    smoothing_velocity: f.smoothing_velocity,
+                }),
+                None => None,
+            },
+            noise: p.noise.map(|n| MeasurementNoise {
+                position_std: n.position_std,
+                velocity_std: n.velocity_std,
+                seed: n.seed,
+            }),
+        })
+    }
+
+    /// The metric settings of `[metrics]`.
+    pub(crate) fn metric_settings(&self) -> MetricSettings {
+        let mt = &self.metrics;
+        MetricSettings {
+            settling_window: mt.settling_window,
+            contour_tolerance: mt.contour_tolerance,
+            path_resolution: mt.path_resolution,
+        }
     }
 }
 
