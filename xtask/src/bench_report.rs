@@ -13,6 +13,7 @@ use cesmpc_scenario::Scenario;
 use serde_json::Value;
 
 use crate::bench_tables::{self, ClosedLoop, Machine};
+use crate::output::with_output_folder;
 use crate::{bench_plot, plot};
 
 /// The benchmarks the report runs: (package, bench target).
@@ -88,11 +89,10 @@ pub fn bench_report(opts: &Options) -> Result<()> {
     };
     let section = bench_tables::render(&estimates, &closed_loop, &machine, &invocation, opts.quick);
     splice(opts.doc, &section)?;
-    std::fs::create_dir_all(opts.img).with_context(|| format!("cannot create {}", opts.img.display()))?;
     plot::register_font();
     let horizon = bench_tables::horizon_points(&estimates);
     if horizon.len() >= 2 {
-        plot::save(&bench_plot::StepVsHorizon { points: &horizon }, opts.img)?;
+        with_output_folder(opts.img, |img| plot::save(&bench_plot::StepVsHorizon { points: &horizon }, img))?;
     }
     println!("wrote {} and {}/step_vs_horizon.svg/png", opts.doc.display(), opts.img.display());
     Ok(())

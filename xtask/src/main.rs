@@ -14,6 +14,7 @@
 mod bench_plot;
 mod bench_report;
 mod bench_tables;
+mod output;
 mod plot;
 mod run;
 mod sweep;

@@ -1,6 +1,5 @@
 //! Figures of a scenario run, each written as SVG and PNG.
 
-use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{Result, anyhow};
@@ -8,6 +7,8 @@ use cesmpc_control::DualModeReport;
 use cesmpc_scenario::{ControllerRun, Setup};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use crate::output::OutputFolder;
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt),
 /// bundled so that text renders without system fonts.
@@ -45,25 +46,25 @@ pub(crate) trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
 }
 
-pub(crate) fn save(fig: &impl Figure, out: &Path) -> Result<()> {
-    let svg = out.join(format!("{}.svg", fig.name()));
-    let png = out.join(format!("{}.png", fig.name()));
-    {
-        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|e| anyhow!("drawing {}: {e}", svg.display()))?;
-        root.present().map_err(|e| anyhow!("writing {}: {e}", svg.display()))?;
-    }
-    let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
-    fig.draw(&root).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
-    root.present().map_err(|e| anyhow!("writing {}: {e}", png.display()))?;
-    Ok(())
+/// Writes `<name>.svg` and `<name>.png` into the folder.
+pub(crate) fn save(fig: &impl Figure, out: &mut OutputFolder) -> Result<()> {
+    out.write(&format!("{}.svg", fig.name()), |svg| {
+        let root = SVGBackend::new(svg, fig.size()).into_drawing_area();
+        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))
+    })?;
+    out.write(&format!("{}.png", fig.name()), |png| {
+        let root = BitMapBackend::new(png, fig.size()).into_drawing_area();
+        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))
+    })
 }
 
 /// Writes every figure; returns how many.
 pub fn all<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
-    out: &Path,
+    out: &mut OutputFolder,
 ) -> Result<usize> {
     register_font();
     save(&TaskPath { setup, runs }, out)?;

@@ -4,9 +4,10 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
 
+use crate::output::{OutputFolder, with_output_folder};
 use crate::{plot, table};
 
 /// The built-in default scenario (the same text as `scenarios/paper-circle.toml`).
@@ -66,7 +67,6 @@ fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
     out: &Path,
 ) -> Result<()> {
     let runs = setup.run_all()?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
 
     println!("{}", table::header(setup, description));
     println!("{}", table::contour_table(&runs));
@@ -79,9 +79,11 @@ fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
             println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);
         }
     }
-    write_logs(setup, &runs, out)?;
-    std::fs::write(out.join("metrics.csv"), table::metrics_csv(&runs)).context("cannot write metrics.csv")?;
-    let figures = plot::all(setup, &runs, out)?;
+    let figures = with_output_folder(out, |folder| {
+        write_logs(setup, &runs, folder)?;
+        folder.write_bytes("metrics.csv", table::metrics_csv(&runs).as_bytes())?;
+        plot::all(setup, &runs, folder)
+    })?;
     println!("\nwrote {} CSV logs, metrics.csv and {} figures (SVG and PNG) to {}", runs.len(), figures, out.display());
     Ok(())
 }
@@ -89,13 +91,13 @@ fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
 fn write_logs<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
-    out: &Path,
+    out: &mut OutputFolder,
 ) -> Result<()> {
     for run in runs {
-        let path = out.join(format!("{}.csv", run.name));
-        let file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        cesmpc_sim::write_csv(BufWriter::new(file), &run.log, &setup.reference, &run.metrics)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        out.write(&format!("{}.csv", run.name), |path| {
+            let file = File::create(path)?;
+            Ok(cesmpc_sim::write_csv(BufWriter::new(file), &run.log, &setup.reference, &run.metrics)?)
+        })?;
     }
     Ok(())
 }

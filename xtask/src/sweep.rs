@@ -7,6 +7,8 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result, bail};
 use cesmpc_sweep::{Point, Sweep, merge, resume, run_points};
 
+use crate::output::with_output_folder;
+
 /// `--shard K/N`, with K taken from SLURM_ARRAY_TASK_ID or
 /// JOB_COMPLETION_INDEX when given as `N` alone or not at all with a count.
 pub fn parse_shard(arg: Option<&str>) -> Result<(usize, usize)> {
@@ -139,7 +141,11 @@ pub fn sweep(o: Options) -> Result<()> {
         "points_failed": totals.failures,
         "points_per_second": totals.run as f64 / wall.max(1e-9),
     });
-    std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&info)?).context("cannot write sweep.json")?;
+    let figures = with_output_folder(&out, |folder| {
+        folder.write_bytes("sweep.json", serde_json::to_string_pretty(&info)?.as_bytes())?;
+        // Figures of a whole sweep only, not of one shard.
+        if n == 1 { crate::sweep_plot::all(&sweep, &results, folder) } else { Ok(0) }
+    })?;
     println!(
         "ran {} points in {wall:.1} s ({:.2} points/s), {} with errors or failed runs; wrote {} and sweep.json",
         totals.run,
@@ -148,7 +154,6 @@ pub fn sweep(o: Options) -> Result<()> {
         results.display()
     );
     if n == 1 {
-        let figures = crate::sweep_plot::all(&sweep, &results, &out)?;
         println!("wrote {figures} figures (SVG and PNG) to {}", out.display());
     }
     Ok(())

@@ -9,6 +9,7 @@ use cesmpc_sweep::Sweep;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::output::OutputFolder;
 use crate::plot::{DrawResult, Figure, color, legend, legend_entry, padded, register_font, save};
 
 /// Metrics drawn, with the factor and unit shown.
@@ -176,7 +177,7 @@ impl Figure for Heatmap<'_> {
 }
 
 /// Writes the figures of a finished sweep; returns how many.
-pub fn all(sweep: &Sweep, results: &Path, out: &Path) -> Result<usize> {
+pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<usize> {
     register_font();
     let rows = read(results, sweep)?;
     if rows.is_empty() {

@@ -106,6 +106,44 @@ fn missing_file_fails_cleanly() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A disk that fills up during the writes (a file-size limit, which fails
+/// the same write calls with EFBIG) and a folder that cannot be created:
+/// a clear error, and no file under a result's name, partial or whole.
+#[test]
+fn a_full_disk_or_an_unwritable_folder_leaves_no_result_files() {
+    let dir = temp_dir("full");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, default_text().replace("duration = 5.5", "duration = 1.0")).unwrap();
+    let out = dir.join("out");
+    // 400 blocks of 512 bytes: the first CSV log fits, a later one does not.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 400; exec '{}' run '{}' --out '{}'",
+        env!("CARGO_BIN_EXE_xtask"),
+        file.display(),
+        out.display()
+    );
+    let o = Command::new("sh").args(["-c", &script]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{stderr}");
+    assert!(stderr.contains("cannot write") && stderr.contains("File too large"), "{stderr}");
+    assert!(stderr.contains("removed the") && !stderr.contains("removed the 0 files"), "{stderr}");
+    let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(left.is_empty(), "{left:?}");
+    // Without the limit the same run writes everything.
+    let o = xtask(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()], &dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("metrics.csv").is_file() && out.join("torque.png").is_file());
+    // An output folder below a plain file cannot be created.
+    let blocked = dir.join("short.toml").join("out");
+    let o = xtask(&["run", file.to_str().unwrap(), "--out", blocked.to_str().unwrap()], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("cannot create output folder"), "{stderr}");
+    let o = xtask(&["sweep", "scenarios/sweeps/horizon.toml", "--out", blocked.to_str().unwrap()], &workspace());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("cannot create") && stderr.contains("short.toml"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `cargo xtask sweep` end to end on a small sweep of the default scenario:
 /// results, sweep.json and figures; a second run refuses to overwrite, and
 /// `--resume` finds nothing left to do; shards from the scheduler's index

@@ -102,23 +102,32 @@ impl SetupVisitor for PointRun<'_> {
 }
 
 /// Points already complete in an existing `results.csv`: the file is
-/// rewritten with the complete points only (a point is complete when all
-/// its rows are there: a truncated or partial write is dropped), so that a
-/// resumed run never duplicates a row.
+/// replaced by one holding the complete points only, so that a resumed run
+/// never duplicates a row. A point is complete when all its rows are there,
+/// each ended by its newline: whatever follows the last newline is a write
+/// cut short by a crash and is dropped, with the rest of its point. The
+/// replacement is written beside the file and renamed over it, so that a
+/// crash during the resume itself loses nothing.
 ///
 /// # Errors
-/// [`SweepError::Results`] when the file has another sweep's header.
+/// [`SweepError::Results`] when the file has another sweep's header or
+/// cannot be replaced.
 pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
     let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
-    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
-    let head: Vec<String> = reader.headers().map_err(|e| bad(e.to_string()))?.iter().map(String::from).collect();
-    if head != header(sweep) {
-        return Err(bad("its header does not match this sweep (different axes or version)".into()));
+    let complete_lines = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let head = header(sweep);
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(complete_lines.as_bytes());
+    let mut records = reader.records();
+    if let Some(found) = records.next() {
+        let found = found.map_err(|e| bad(e.to_string()))?;
+        if found.iter().ne(head.iter().map(String::as_str)) {
+            return Err(bad("its header does not match this sweep (different axes or version)".into()));
+        }
     }
     let expected = sweep.controllers.as_ref().map(Vec::len);
     let mut by_point: BTreeMap<usize, Vec<csv::StringRecord>> = BTreeMap::new();
-    for record in reader.records().flatten() {
+    for record in records.flatten() {
         if record.len() != head.len() {
             continue;
         }
@@ -134,15 +143,32 @@ pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
         .filter(|(_, rows)| rows.len() == want || (rows.len() == 1 && &rows[0][status] == "error"))
         .map(|(p, _)| *p)
         .collect();
-    let mut writer = csv::Writer::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(&head).map_err(|e| bad(e.to_string()))?;
     for p in &complete {
         for r in &by_point[p] {
             writer.write_record(r).map_err(|e| bad(e.to_string()))?;
         }
     }
-    writer.flush().map_err(|e| bad(e.to_string()))?;
+    let bytes = writer.into_inner().map_err(|e| bad(e.to_string()))?;
+    replace_file(path, &bytes).map_err(|e| bad(e.to_string()))?;
     Ok(complete)
+}
+
+/// Writes `bytes` to a hidden file beside `path`, flushed to disk, then
+/// renames it over `path`: readers see the old file or the new one, never
+/// a part.
+fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let partial = path.with_file_name(format!(".partial-{name}"));
+    let written = File::create(&partial).and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()));
+    match written.and_then(|()| std::fs::rename(&partial, path)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(e)
+        }
+    }
 }
 
 /// Totals of a run.
@@ -201,8 +227,8 @@ pub fn run_points(
 }
 
 /// Merges shard result files: checks that every point of the sweep appears
-/// exactly once and writes the union, sorted by point, to `out`. Returns the
-/// number of points.
+/// exactly once and writes the union, sorted by point, to `out` (whole or
+/// not at all). Returns the number of points.
 ///
 /// # Errors
 /// [`SweepError::Results`] naming a missing or duplicated point.
@@ -234,7 +260,7 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
     if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
         return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));
     }
-    let mut w = csv::Writer::from_path(out).map_err(|e| bad(e.to_string()))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     if let Some(h) = &head {
         w.write_record(h).map_err(|e| bad(e.to_string()))?;
     }
@@ -243,6 +269,7 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
             w.write_record(r).map_err(|e| bad(e.to_string()))?;
         }
     }
-    w.flush().map_err(|e| bad(e.to_string()))?;
+    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
+    replace_file(out, &bytes).map_err(|e| bad(e.to_string()))?;
     Ok(total)
 }

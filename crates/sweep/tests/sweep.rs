@@ -125,9 +125,19 @@ fn resume_after_an_interruption_gives_the_uninterrupted_rows() {
     let partial = dir.join("partial.csv");
     run_all(&s, &s.points.iter().take(3).collect::<Vec<_>>(), &partial);
     // A crash in the middle of the fourth point's write.
-    let mut text = std::fs::read_to_string(&partial).unwrap();
-    let line = std::fs::read_to_string(&full).unwrap().lines().find(|l| l.starts_with("3,")).unwrap().to_owned();
-    text.push_str(&line[..line.len() / 2]);
+    let complete = std::fs::read_to_string(&partial).unwrap();
+    let point3: Vec<String> =
+        std::fs::read_to_string(&full).unwrap().lines().filter(|l| l.starts_with("3,")).map(String::from).collect();
+    let mut text = complete.clone();
+    text.push_str(&point3[0][..point3[0].len() / 2]);
+    std::fs::write(&partial, text).unwrap();
+    let done = resume(&partial, &s).unwrap();
+    assert_eq!(done, [0, 1, 2]);
+    assert_eq!(std::fs::read_to_string(&partial).unwrap(), complete, "the torn row is gone");
+    // Cut inside the last field of the point's last row: every row has all
+    // its fields, but the point's write did not end.
+    let mut text = complete.clone();
+    text.push_str(&format!("{}\n{}", point3[0], &point3[1][..point3[1].len() - 1]));
     std::fs::write(&partial, text).unwrap();
     let done = resume(&partial, &s).unwrap();
     assert_eq!(done, [0, 1, 2]);
