@@ -13,7 +13,7 @@ use cesmpc_scenario::Scenario;
 use serde_json::Value;
 
 use crate::bench_tables::{self, ClosedLoop, Machine};
-use crate::output::with_output_folder;
+use crate::output::{splice, with_output_folder};
 use crate::{bench_plot, plot};
 
 /// The benchmarks the report runs: (package, bench target).
@@ -23,8 +23,6 @@ pub(crate) const BENCHES: [(&str, &str); 4] = [
     ("cesmpc-lmi", "synthesis"),
     ("cesmpc-scenario", "controllers"),
 ];
-const BEGIN: &str = "<!-- bench-report:begin -->";
-const END: &str = "<!-- bench-report:end -->";
 
 /// Options of `cargo xtask bench-report`.
 pub struct Options<'a> {
@@ -88,7 +86,7 @@ pub fn bench_report(opts: &Options) -> Result<()> {
         "cargo xtask bench-report".to_owned()
     };
     let section = bench_tables::render(&estimates, &closed_loop, &machine, &invocation, opts.quick);
-    splice(opts.doc, &section)?;
+    splice(opts.doc, "bench-report", &section)?;
     plot::register_font();
     let horizon = bench_tables::horizon_points(&estimates);
     if horizon.len() >= 2 {
@@ -216,17 +214,4 @@ fn closed_loop_percentiles() -> Result<Vec<ClosedLoop>> {
             max: micros(metrics, "step_time_max [s]"),
         })
         .collect())
-}
-
-/// Replaces the text between the markers of `doc` with `section` (appends
-/// the markers and the section if the file has none).
-fn splice(doc: &Path, section: &str) -> Result<()> {
-    let text = std::fs::read_to_string(doc).unwrap_or_default();
-    let block = format!("{BEGIN}\n{section}\n{END}");
-    let updated = match (text.find(BEGIN), text.find(END)) {
-        (Some(b), Some(e)) if b < e => format!("{}{block}{}", &text[..b], &text[e + END.len()..]),
-        (None, None) => format!("{}{}{block}\n", text, if text.is_empty() { "" } else { "\n" }),
-        _ => bail!("{} has one bench-report marker without the other", doc.display()),
-    };
-    std::fs::write(doc, updated).with_context(|| format!("cannot write {}", doc.display()))
 }

@@ -7,6 +7,8 @@
 //!   runs a parameter sweep in parallel into `results.csv` and `sweep.json`,
 //!   with figures.
 //! * `cargo xtask merge DIR... [--out DIR]`: merges shard outputs.
+//! * `cargo xtask fault-matrix [--doc FILE]`: every injected fault on every
+//!   controller of two scenarios, into `docs/fault-matrix.md`.
 //! * `cargo xtask bench-report [--quick] [--from DIR]`: runs the criterion
 //!   benchmarks and writes the tables of `docs/performance.md` and the figure
 //!   of step time against the horizon.
@@ -14,6 +16,7 @@
 mod bench_plot;
 mod bench_report;
 mod bench_tables;
+mod fault_matrix;
 mod output;
 mod plot;
 mod run;
@@ -73,6 +76,13 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run every injected fault on every controller of the paper's and the
+    /// mismatched scenario and write the matrix into docs/fault-matrix.md.
+    FaultMatrix {
+        /// Markdown file to update between its fault-matrix markers.
+        #[arg(long, default_value = "docs/fault-matrix.md")]
+        doc: PathBuf,
+    },
     /// Run the criterion benchmarks and write the tables of docs/performance.md and
     /// docs/img/step_vs_horizon.svg/png (takes about 10 minutes; --quick about 3).
     BenchReport {
@@ -99,6 +109,7 @@ fn main() -> ExitCode {
             sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
         }
         Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
+        Command::FaultMatrix { doc } => fault_matrix::fault_matrix(&doc),
         Command::BenchReport { quick, from, doc, img } => {
             bench_report::bench_report(&bench_report::Options { quick, from: from.as_deref(), doc: &doc, img: &img })
         }

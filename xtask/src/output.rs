@@ -54,6 +54,21 @@ pub(crate) fn with_output_folder<T>(dir: &Path, body: impl FnOnce(&mut OutputFol
     })
 }
 
+/// Replaces the text between the markers `<!-- {marker}:begin -->` and
+/// `<!-- {marker}:end -->` of `doc` with `section` (appends the markers and
+/// the section if the file has none).
+pub(crate) fn splice(doc: &Path, marker: &str, section: &str) -> Result<()> {
+    let (begin, end) = (format!("<!-- {marker}:begin -->"), format!("<!-- {marker}:end -->"));
+    let text = std::fs::read_to_string(doc).unwrap_or_default();
+    let block = format!("{begin}\n{section}\n{end}");
+    let updated = match (text.find(&begin), text.find(&end)) {
+        (Some(b), Some(e)) if b < e => format!("{}{block}{}", &text[..b], &text[e + end.len()..]),
+        (None, None) => format!("{}{}{block}\n", text, if text.is_empty() { "" } else { "\n" }),
+        _ => anyhow::bail!("{} has one {marker} marker without the other", doc.display()),
+    };
+    std::fs::write(doc, updated).with_context(|| format!("cannot write {}", doc.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -74,6 +74,9 @@ fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
     if let Some(dual) = table::dual_mode_table(&runs) {
         println!("{dual}");
     }
+    if let Some(faults) = table::fault_table(setup, &runs) {
+        println!("{faults}");
+    }
     for run in &runs {
         if let cesmpc_sim::Outcome::Failed { t, reason } = &run.log.outcome {
             println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);

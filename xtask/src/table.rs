@@ -4,6 +4,7 @@ use std::fmt::Write;
 
 use cesmpc_control::{DualModeReport, Mode};
 use cesmpc_scenario::{ControllerRun, Setup};
+use cesmpc_sim::{Fault, FaultKind, FaultSummary};
 
 /// A table with a header row, right-aligned cells and a rule under the header.
 fn render(title: &str, header: &[&str], rows: &[Vec<String>]) -> String {
@@ -173,4 +174,60 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
             &rows,
         )
     })
+}
+
+/// What the guard and the solvers did under the scenario's faults, per
+/// controller. `None` when the scenario has no guard.
+pub fn fault_table<R, const N: usize, const D: usize>(
+    setup: &Setup<R, N, D>,
+    runs: &[ControllerRun<N, D>],
+) -> Option<String> {
+    setup.guard?;
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let s = FaultSummary::evaluate(&r.log, &setup.faults, &setup.plant_settings.torque_limit);
+            vec![
+                r.name.clone(),
+                s.measurement.to_string(),
+                format!("{} / {}", s.fallback - s.held, s.held),
+                s.clamped.to_string(),
+                format!("{} / {}", s.qp_capped, s.qp_failed),
+                s.relaxed.to_string(),
+                format!("{:.3}", s.max_torque_ratio),
+            ]
+        })
+        .collect();
+    let faults: Vec<String> = setup.faults.iter().map(describe_fault).collect();
+    let title = if faults.is_empty() { "no faults".to_owned() } else { faults.join("; ") };
+    Some(render(
+        &format!("Guard ({title})"),
+        &[
+            "controller",
+            "readings replaced",
+            "fallback: backup / held",
+            "clamped",
+            "QP capped / failed",
+            "relaxed",
+            "max |tau|/limit",
+        ],
+        &rows,
+    ))
+}
+
+/// One line for a fault: its kind, parameters and window.
+pub fn describe_fault(f: &Fault) -> String {
+    let kind = match f.kind {
+        FaultKind::NanMeasurement => "NaN readings".to_owned(),
+        FaultKind::InfiniteMeasurement => "infinite readings".to_owned(),
+        FaultKind::DroppedSamples => "every other sample dropped".to_owned(),
+        FaultKind::FrozenEncoder => "frozen encoder".to_owned(),
+        FaultKind::NoiseBurst { std, .. } => format!("noise burst, std {std}"),
+        FaultKind::TorqueLimitDrop { factor } => format!("torque limits x {factor}"),
+        FaultKind::ActuationDelay => "one sample of actuation delay".to_owned(),
+        FaultKind::SolverError => "every step fails".to_owned(),
+        _ => "other".to_owned(),
+    };
+    let end = if f.end.is_finite() { format!("{} s", f.end) } else { "end".to_owned() };
+    format!("{kind} from {} s to {end}", f.start)
 }

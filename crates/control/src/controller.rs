@@ -81,6 +81,18 @@ pub trait Controller<const N: usize, const D: usize> {
         1
     }
 
+    /// Adopts new torque limits (N m, e.g. a drive that derates), from the
+    /// next step on. Controllers that plan with limits replan within them;
+    /// the default ignores them (a controller without limits).
+    ///
+    /// # Errors
+    /// [`ControllerError::InvalidInput`] for a limit that is not finite and
+    /// positive.
+    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
+        let _ = limit;
+        Ok(())
+    }
+
     /// Torque command for sample `k` (time `k T`) from the measured state
     /// and the reference window (`window.sample(0)` at `k T`).
     ///
@@ -92,4 +104,33 @@ pub trait Controller<const N: usize, const D: usize> {
         state: &JointState<N>,
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError>;
+}
+
+/// A boxed controller is a controller (e.g. to wrap one chosen at run time
+/// in a [`crate::Guarded`]).
+impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N, D> for Box<C> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+
+    fn report_fields(&self) -> ReportFields {
+        (**self).report_fields()
+    }
+
+    fn window_len(&self) -> usize {
+        (**self).window_len()
+    }
+
+    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
+        (**self).set_torque_limit(limit)
+    }
+
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<N>,
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
+        (**self).step(k, state, window)
+    }
 }

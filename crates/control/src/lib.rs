@@ -16,14 +16,26 @@
 //! - [`Reference`], a whole run precomputed from a task-space trajectory by
 //!   inverse kinematics, lent out by [`Reference::window`].
 //!
+//! [`Guarded`] wraps any controller in a supervisor for faults in the loop:
+//! bad readings replaced by a prediction, a failed step by the last torque,
+//! every torque finite and within the limits.
+//!
 //! Units: SI (rad, rad/s, rad/s², m, s, N m).
 
 mod controller;
+mod guard;
 mod reference;
 mod report;
 mod window;
 
 pub use controller::{Controller, ControllerError, JointState, Step};
+pub use guard::{
+    ConstantVelocity, DEFAULT_MAX_JUMP, GuardSettings, Guarded, HoldTorque, MAX_REJECTED_JUMPS, ModelPrediction,
+    Predictor,
+};
 pub use reference::{Reference, ReferenceError};
-pub use report::{DualModeReport, Mode, QpReport, QpStatus, ReportFields, StepReport};
+pub use report::{
+    DualModeReport, Fallback, FaultCounts, FaultReport, MeasurementFault, Mode, QpReport, QpStatus, ReportFields,
+    StepReport,
+};
 pub use window::{ReferenceBuffer, ReferenceSample, ReferenceWindow, TANGENT_TOLERANCE};

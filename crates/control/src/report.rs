@@ -66,6 +66,80 @@ pub struct StepReport {
     pub sync_error: Option<f64>,
     /// The dual mode's state.
     pub dual_mode: Option<DualModeReport>,
+    /// What the guard ([`crate::Guarded`]) did at this step.
+    pub faults: Option<FaultReport>,
+}
+
+/// A measured state the guard did not pass on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeasurementFault {
+    /// A NaN or infinite entry.
+    NonFinite,
+    /// The position of the previous reading again while the arm moved.
+    Stale,
+    /// A position too far from the prediction.
+    Jump,
+}
+
+/// Why the guard did not use the controller's torque.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fallback {
+    /// The controller returned an error.
+    ControllerError,
+    /// The controller returned a NaN or infinite torque.
+    NonFiniteTorque,
+    /// No usable state yet (a non-finite first reading).
+    NoState,
+}
+
+impl MeasurementFault {
+    /// Numeric code for logs: 1 non-finite, 2 stale, 3 jump (0: none).
+    pub fn code(self) -> f64 {
+        match self {
+            MeasurementFault::NonFinite => 1.0,
+            MeasurementFault::Stale => 2.0,
+            MeasurementFault::Jump => 3.0,
+        }
+    }
+}
+
+impl Fallback {
+    /// Numeric code for logs: 1 controller error, 2 non-finite torque, 3 no
+    /// state (0: none).
+    pub fn code(self) -> f64 {
+        match self {
+            Fallback::ControllerError => 1.0,
+            Fallback::NonFiniteTorque => 2.0,
+            Fallback::NoState => 3.0,
+        }
+    }
+}
+
+/// Steps with each kind of guard action since the start of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FaultCounts {
+    /// Readings replaced by the prediction.
+    pub measurement: u32,
+    /// Steps whose torque is not the controller's (backup law or held).
+    pub fallback: u32,
+    /// Steps whose torque was clamped to the limits.
+    pub clamped: u32,
+}
+
+/// The guard's account of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultReport {
+    /// The fault of this step's reading, if any.
+    pub measurement: Option<MeasurementFault>,
+    /// Why the controller's torque was not used, if it was not.
+    pub fallback: Option<Fallback>,
+    /// Whether the last torque was held (no backup law, or it failed too);
+    /// otherwise a fallback step's torque is the backup law's.
+    pub held: bool,
+    /// Whether this step's torque was clamped to the limits.
+    pub clamped: bool,
+    /// Counts up to and including this step.
+    pub counts: FaultCounts,
 }
 
 /// Which parts of [`StepReport`] a controller fills: fixed per controller,
@@ -78,9 +152,11 @@ pub struct ReportFields {
     pub sync_error: bool,
     /// `dual_mode`.
     pub dual_mode: bool,
+    /// `faults` (a guarded controller).
+    pub faults: bool,
 }
 
 impl ReportFields {
     /// A controller that reports nothing but its torque.
-    pub const NONE: Self = Self { qp: false, sync_error: false, dual_mode: false };
+    pub const NONE: Self = Self { qp: false, sync_error: false, dual_mode: false, faults: false };
 }

@@ -151,6 +151,18 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
         }
     }
 
+    /// Changes the torque limits (a drive that derates), N m.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a limit that is not finite and positive.
+    pub fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), InvalidParameter> {
+        for (j, &l) in limit.iter().enumerate() {
+            InvalidParameter::positive(&format!("torque_limit[{j}]"), l)?;
+        }
+        self.settings.torque_limit = *limit;
+        Ok(())
+    }
+
     /// Clamps a torque command to the plant's limits.
     pub fn saturate(&self, tau: &Vector<N>) -> Vector<N> {
         tau.zip_map(&self.settings.torque_limit, |t, l| t.clamp(-l, l))

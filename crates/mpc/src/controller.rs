@@ -372,11 +372,22 @@ where
     }
 
     fn report_fields(&self) -> ReportFields {
-        ReportFields { qp: true, sync_error: true, dual_mode: self.dual.is_some() }
+        ReportFields { qp: true, sync_error: true, dual_mode: self.dual.is_some(), faults: false }
     }
 
     fn window_len(&self) -> usize {
         self.problem.horizon + 1
+    }
+
+    /// The QP's bounds and the fallback use the new limits from the next
+    /// step on. A dual mode's terminal set was certified for the old limits
+    /// and no longer is after a drop.
+    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
+        for (j, &l) in limit.iter().enumerate() {
+            InvalidParameter::positive(&format!("torque_limit[{j}]"), l)?;
+        }
+        self.problem.torque_limit = *limit;
+        Ok(())
     }
 
     fn step(
@@ -420,6 +431,7 @@ where
                     solve_time: Some(local_time),
                     sync_error: Some(sync.epsilon.norm()),
                     dual_mode: Some(DualModeReport { mode: Mode::LocalLaw, terminal_value, relaxation: 0.0 }),
+                    faults: None,
                 };
                 return Ok(Step { torque: tau, report });
             }
@@ -495,6 +507,7 @@ where
             solve_time: Some(qp_time),
             sync_error: Some(sync.epsilon.norm()),
             dual_mode: self.dual.as_ref().map(|_| DualModeReport { mode: Mode::Mpc, terminal_value, relaxation }),
+            faults: None,
         };
         Ok(Step { torque: tau, report })
     }

@@ -2,15 +2,21 @@ use std::sync::Arc;
 
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::Path;
-use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, ReportFields, Step};
+use cesmpc_control::{
+    Controller, ControllerError, GuardSettings, Guarded, HoldTorque, JointState, ModelPrediction, Reference,
+    ReferenceWindow, ReportFields, Step,
+};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
 use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, Vector};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
-use cesmpc_sim::{MetricSettings, Metrics, RunLog, simulate};
+use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
 
 use crate::ScenarioError;
 use crate::error::BuildError;
-use crate::spec::{BackendSpec, ControllerSpec, ControllerSpecs, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
+use crate::spec::{
+    BackendSpec, BackupSpec, ControllerSpec, ControllerSpecs, GuardSpec, ModeSpec, PerJoint, ScenarioSpec,
+    TerminalDesignSpec,
+};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
@@ -49,6 +55,9 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for N
     fn window_len(&self) -> usize {
         self.inner.window_len()
     }
+    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_torque_limit(limit)
+    }
     fn step(
         &mut self,
         k: usize,
@@ -84,6 +93,12 @@ pub struct Setup<R, const N: usize, const D: usize> {
     pub initial_state: (Vector<N>, Vector<N>),
     /// Metric settings.
     pub metric_settings: MetricSettings,
+    /// Faults injected into every run (`[[fault]]`).
+    pub faults: Vec<Fault>,
+    /// The supervisor every controller runs in, if any (`[guard]`, or any
+    /// fault).
+    pub guard: Option<GuardSettings<N>>,
+    guard_spec: GuardSpec,
     controllers: ControllerSpecs,
     /// Terminal sets of the dual-mode controllers, synthesised once at build.
     terminal_sets: Vec<Option<DualMode>>,
@@ -136,6 +151,12 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         let initial_state = (start.q + per_joint::<N>("run.initial_error", &spec.run.initial_error)?, start.qd);
         let metric_settings = spec.metric_settings();
         metric_settings.validate().map_err(ScenarioError::build)?;
+        let faults =
+            spec.fault.iter().enumerate().map(|(i, f)| f.to_fault(&format!("fault[{i}]"))).collect::<Result<_, _>>()?;
+        let guard = (spec.guard.is_some() || !spec.fault.is_empty()).then(|| GuardSettings {
+            max_jump: spec.guard.unwrap_or_default().max_jump,
+            ..GuardSettings::new(spec.run.sample_period, plant_settings.torque_limit)
+        });
         let mut setup = Self {
             name: spec.name.clone(),
             model: parts.model,
@@ -146,6 +167,9 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             steps: parts.steps,
             initial_state,
             metric_settings,
+            faults,
+            guard,
+            guard_spec: spec.guard.unwrap_or_default(),
             controllers: spec.controller.clone(),
             terminal_sets: Vec::new(),
         };
@@ -191,7 +215,8 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             .map_err(ScenarioError::build)
     }
 
-    /// The scenario's controllers, in file order.
+    /// The scenario's controllers, in file order; with the scenario's
+    /// solver faults injected and inside the guard, if it has them.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] if a controller rejects its parameters.
@@ -200,8 +225,33 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             .0
             .iter()
             .zip(&self.terminal_sets)
-            .map(|((name, spec), terminal)| self.controller(name, spec, terminal.as_ref()))
+            .map(|((name, spec), terminal)| {
+                let mut c = self.controller(name, spec, terminal.as_ref())?;
+                if self.faults.iter().any(|f| f.kind == FaultKind::SolverError) {
+                    c = Box::new(FailingSteps::new(c, &self.faults, self.reference.period()));
+                }
+                if let Some(guard) = self.guard {
+                    let predictor = ModelPrediction(self.model.clone());
+                    let guarded = Guarded::with_parts(c, guard, predictor, self.backup()?);
+                    c = Box::new(guarded.map_err(|e| ScenarioError::build_at("guard", e))?);
+                }
+                Ok(c)
+            })
             .collect()
+    }
+
+    /// The guard's backup law.
+    fn backup(&self) -> Result<BoxedController<N, D>, ScenarioError> {
+        let g = &self.guard_spec;
+        match g.backup {
+            BackupSpec::Hold => Ok(Box::new(HoldTorque)),
+            BackupSpec::Ctc => {
+                let ctc =
+                    ComputedTorque::new(self.model.clone(), Vector::repeat(g.backup_kp), Vector::repeat(g.backup_kd))
+                        .map_err(|e| ScenarioError::build_at("guard", e))?;
+                Ok(Box::new(ctc))
+            }
+        }
     }
 
     fn controller(
@@ -221,25 +271,26 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
                     .map_err(|e| err(e.into()))?;
                 Ok(Box::new(Named::new(name, law)))
             };
-        let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend| {
-            let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
-            let problem = MpcProblem {
-                horizon,
-                lambda,
-                damping,
-                dual_mode: terminal.cloned(),
-                ..MpcProblem::new(period, self.plant_settings.torque_limit, Weights { q1, q2, r, terminal: None })
+        let predictive =
+            |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend, max_iterations| {
+                let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
+                let problem = MpcProblem {
+                    horizon,
+                    lambda,
+                    damping,
+                    dual_mode: terminal.cloned(),
+                    ..MpcProblem::new(period, self.plant_settings.torque_limit, Weights { q1, q2, r, terminal: None })
+                };
+                let backend = match backend {
+                    BackendSpec::Auto => Backend::Auto,
+                    BackendSpec::ActiveSet => Backend::ActiveSet,
+                    BackendSpec::DualActiveSet => Backend::DualActiveSet,
+                    BackendSpec::Clarabel => Backend::Clarabel,
+                };
+                let solver = SolverSettings { backend, max_iterations };
+                let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
+                Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
             };
-            let backend = match backend {
-                BackendSpec::Auto => Backend::Auto,
-                BackendSpec::ActiveSet => Backend::ActiveSet,
-                BackendSpec::DualActiveSet => Backend::DualActiveSet,
-                BackendSpec::Clarabel => Backend::Clarabel,
-            };
-            let solver = SolverSettings { backend, ..SolverSettings::default() };
-            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
-            Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
-        };
         match spec {
             ControllerSpec::Ctc { kp, kd } => {
                 let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
@@ -247,11 +298,11 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             }
             ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
             ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, .. } => {
-                predictive(*lambda, *horizon, q1, q2, r, *damping, *backend)
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, max_iterations, .. } => {
+                predictive(*lambda, *horizon, q1, q2, r, *damping, *backend, *max_iterations)
             }
-            ControllerSpec::Mpc { horizon, q1, q2, r, backend } => {
-                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend)
+            ControllerSpec::Mpc { horizon, q1, q2, r, backend, max_iterations } => {
+                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)
             }
         }
     }
@@ -290,7 +341,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// [`ScenarioError::Build`] if the plant cannot be built.
     pub fn run(&self, controller: &mut (dyn Controller<N, D> + Send)) -> Result<ControllerRun<N, D>, ScenarioError> {
         let mut plant = self.plant()?;
-        let log = simulate(&mut plant, controller, &self.reference, self.steps);
+        let log = simulate_with_faults(&mut plant, controller, &self.reference, self.steps, &self.faults);
         let metrics = Metrics::evaluate(&log, &self.reference, &*self.path, &self.metric_settings);
         Ok(ControllerRun { name: log.controller.clone(), log, metrics })
     }

@@ -5,7 +5,7 @@ use cesmpc_model::{
     Friction, InvalidParameter, MeasurementNoise, ModelError, PlantSettings, TwoLinkArm, TwoLinkParams,
 };
 use cesmpc_mpc::{MpcError, MpcProblem, Weights};
-use cesmpc_sim::MetricSettings;
+use cesmpc_sim::{Fault, FaultKind, MetricSettings};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
@@ -95,6 +95,122 @@ pub struct ScenarioSpec {
     pub metrics: MetricsSpec,
     /// The controllers to run, each with its parameters.
     pub controller: ControllerSpecs,
+    /// `[guard]`: run every controller inside the supervisor
+    /// ([`cesmpc_control::Guarded`]); implied by any `[[fault]]`.
+    #[serde(default)]
+    pub guard: Option<GuardSpec>,
+    /// `[[fault]]`: faults injected into every controller's run.
+    #[serde(default)]
+    pub fault: Vec<FaultSpec>,
+}
+
+/// `[guard]`: the supervisor's settings (its torque limits are the
+/// plant's, its prediction the controllers' model).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuardSpec {
+    /// Largest accepted distance of a reading from its prediction, rad
+    /// (default 0.05).
+    pub max_jump: f64,
+    /// The law that takes over a failed step: `"ctc"` (default) or `"hold"`
+    /// (the last torque).
+    pub backup: BackupSpec,
+    /// Stiffness of the `"ctc"` backup, 1/s² (default 300).
+    pub backup_kp: f64,
+    /// Damping of the `"ctc"` backup, 1/s (default 20).
+    pub backup_kd: f64,
+}
+
+impl Default for GuardSpec {
+    fn default() -> Self {
+        Self { max_jump: cesmpc_control::DEFAULT_MAX_JUMP, backup: BackupSpec::Ctc, backup_kp: 300.0, backup_kd: 20.0 }
+    }
+}
+
+/// The guard's backup law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackupSpec {
+    /// Computed-torque control on the controllers' model.
+    Ctc,
+    /// Hold the last torque.
+    Hold,
+}
+
+/// The kinds of `[[fault]]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultKindSpec {
+    /// Every reading NaN.
+    NanMeasurement,
+    /// Every reading +inf.
+    InfiniteMeasurement,
+    /// Every other sample dropped (the previous reading again).
+    DroppedSamples,
+    /// Position reading frozen, velocity live.
+    FrozenEncoder,
+    /// Gaussian noise of `std` on every reading.
+    NoiseBurst,
+    /// Torque limits drop to `factor` of their value.
+    TorqueLimitDrop,
+    /// One sample of actuation delay.
+    ActuationDelay,
+    /// Every controller step fails.
+    SolverError,
+}
+
+/// `[[fault]]`: one fault over `[start, end)`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    /// What goes wrong.
+    pub kind: FaultKindSpec,
+    /// Start, s.
+    pub start: f64,
+    /// End, s (default: the end of the run).
+    pub end: Option<f64>,
+    /// Noise standard deviation, rad and rad/s (`noise-burst` only).
+    pub std: Option<f64>,
+    /// Noise seed (`noise-burst` only, default 0).
+    pub seed: Option<u64>,
+    /// Fraction of the torque limit left (`torque-limit-drop` only).
+    pub factor: Option<f64>,
+}
+
+impl FaultSpec {
+    /// The fault, checked; `field` is its place in the file (`fault[i]`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub fn to_fault(&self, field: &str) -> Result<Fault, ScenarioError> {
+        let param = |name: &str, value: Option<f64>, wanted: bool| match (value, wanted) {
+            (Some(v), true) => Ok(v),
+            (None, true) => Err(ScenarioError::invalid(&format!("{field}.{name}"), "missing", "this kind needs it")),
+            (Some(v), false) => {
+                Err(ScenarioError::invalid(&format!("{field}.{name}"), v, "applies to another kind of fault only"))
+            }
+            (None, false) => Ok(0.0),
+        };
+        let noise = self.kind == FaultKindSpec::NoiseBurst;
+        let std = param("std", self.std, noise)?;
+        let factor = param("factor", self.factor, self.kind == FaultKindSpec::TorqueLimitDrop)?;
+        if self.seed.is_some() && !noise {
+            return Err(ScenarioError::invalid(&format!("{field}.seed"), "given", "applies to noise-burst only"));
+        }
+        let kind = match self.kind {
+            FaultKindSpec::NanMeasurement => FaultKind::NanMeasurement,
+            FaultKindSpec::InfiniteMeasurement => FaultKind::InfiniteMeasurement,
+            FaultKindSpec::DroppedSamples => FaultKind::DroppedSamples,
+            FaultKindSpec::FrozenEncoder => FaultKind::FrozenEncoder,
+            FaultKindSpec::NoiseBurst => FaultKind::NoiseBurst { std, seed: self.seed.unwrap_or(0) },
+            FaultKindSpec::TorqueLimitDrop => FaultKind::TorqueLimitDrop { factor },
+            FaultKindSpec::ActuationDelay => FaultKind::ActuationDelay,
+            FaultKindSpec::SolverError => FaultKind::SolverError,
+        };
+        let fault = Fault { kind, start: self.start, end: self.end.unwrap_or(f64::INFINITY) };
+        fault.validate().map_err(|e| at(field, e))?;
+        Ok(fault)
+    }
 }
 
 /// Inverse-kinematics branch: sign of the elbow angle q2.
@@ -404,6 +520,9 @@ pub enum ControllerSpec {
         /// MPC steps use Clarabel for the terminal cone).
         #[serde(default)]
         backend: BackendSpec,
+        /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
+        #[serde(default)]
+        max_iterations: Option<usize>,
         /// `"terminal"` (default: terminal ingredients at every step),
         /// `"dual"` (the paper's: local law inside the terminal set) or
         /// `"single"`.
@@ -434,6 +553,9 @@ pub enum ControllerSpec {
         /// QP solver (default auto).
         #[serde(default)]
         backend: BackendSpec,
+        /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
+        #[serde(default)]
+        max_iterations: Option<usize>,
     },
 }
 
@@ -661,6 +783,14 @@ impl ScenarioSpec {
         if self.controller.0.is_empty() {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
         }
+        for (i, f) in self.fault.iter().enumerate() {
+            f.to_fault(&format!("fault[{i}]"))?;
+        }
+        if let Some(g) = &self.guard {
+            Check::positive("guard.max_jump", g.max_jump)?;
+            Check::positive("guard.backup_kp", g.backup_kp)?;
+            Check::positive("guard.backup_kd", g.backup_kd)?;
+        }
         for (name, spec) in &self.controller.0 {
             if !is_file_name(name) {
                 return Err(ScenarioError::invalid(
@@ -674,6 +804,12 @@ impl ScenarioSpec {
             {
                 let field = format!("controller.{name}.horizon");
                 return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
+            }
+            if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
+            | ControllerSpec::Mpc { max_iterations: Some(0), .. } = spec
+            {
+                let field = format!("controller.{name}.max_iterations");
+                return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
             }
         }
         match &self.arm {

@@ -311,3 +311,39 @@ fn nonsense_values_are_refused_or_run_bounded() {
         }
     }
 }
+
+/// `[[fault]]` and `[guard]`: each bad entry refused naming its place, a
+/// good one runs every controller inside the guard.
+#[test]
+fn fault_entries_are_checked_and_put_every_controller_in_the_guard() {
+    let with = |extra: &str| format!("{}\n{extra}\n", default_text());
+    let bad = [
+        ("[[fault]]\nkind = \"noise-burst\"\nstart = 1.0", "fault[0].std"),
+        ("[[fault]]\nkind = \"torque-limit-drop\"\nstart = 1.0\nfactor = 2.0", "fault[0].factor"),
+        ("[[fault]]\nkind = \"nan-measurement\"\nstart = 1.0\nend = 0.5", "fault[0].end"),
+        ("[[fault]]\nkind = \"nan-measurement\"\nstart = -1.0", "fault[0].start"),
+        ("[[fault]]\nkind = \"nan-measurement\"\nstart = 1.0\nstd = 0.1", "fault[0].std"),
+        ("[[fault]]\nkind = \"frozen-encoder\"\nstart = 1.0\nseed = 3", "fault[0].seed"),
+        ("[guard]\nmax_jump = 0.0", "guard.max_jump"),
+        ("[guard]\nbackup_kp = -1.0", "guard.backup_kp"),
+    ];
+    for (extra, field) in bad {
+        let msg = Scenario::from_toml(&with(extra), "faults.toml").map(|_| ()).expect_err(extra).to_string();
+        assert!(msg.contains(field) && msg.contains("faults.toml"), "{extra}: {msg}");
+    }
+    let msg = Scenario::from_toml(&with("[[fault]]\nkind = \"meteor\"\nstart = 1.0"), "faults.toml").unwrap_err();
+    assert!(msg.to_string().contains("meteor"), "{msg}");
+    let text =
+        with("[[fault]]\nkind = \"solver-error\"\nstart = 1.0\nend = 1.1").replace("duration = 5.5", "duration = 1.5");
+    let RobotSetup::TwoLink(setup) = Scenario::from_toml(&text, "faults.toml").unwrap().build().unwrap() else {
+        unreachable!()
+    };
+    assert!(setup.guard.is_some());
+    for run in setup.run_all().unwrap() {
+        assert_eq!(run.log.outcome, cesmpc_sim::Outcome::Completed, "{}", run.name);
+        assert!(run.log.report_fields.faults);
+        let last = run.log.rows.last().unwrap().report.faults.unwrap();
+        assert_eq!(last.counts.fallback, 50, "{}: the CTC backup covered every failed step", run.name);
+        assert_eq!(run.log.rows.iter().filter(|r| r.report.faults.unwrap().held).count(), 0, "{}", run.name);
+    }
+}

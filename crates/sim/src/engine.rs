@@ -1,8 +1,10 @@
 use std::time::Instant;
 
-use cesmpc_control::{Controller, JointState, Reference, ReportFields, StepReport};
+use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReportFields, StepReport};
 use cesmpc_model::{Dynamics, Kinematics, Plant, Vector};
 use nalgebra::SVector;
+
+use crate::faults::{Fault, Injector};
 
 /// One sampling instant of a closed-loop run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +74,26 @@ where
     R: Dynamics<N> + Kinematics<N, D>,
     C: Controller<N, D> + ?Sized,
 {
+    simulate_with_faults(plant, controller, reference, steps, &[])
+}
+
+/// [`simulate`] with the measurement and actuation faults of `faults`
+/// injected (a [`crate::FaultKind::SolverError`] acts through
+/// [`crate::FailingSteps`] around the controller, not here). When a
+/// [`crate::FaultKind::TorqueLimitDrop`] starts or ends, the plant's limits change
+/// and the controller is told before that step.
+pub fn simulate_with_faults<R, C, const N: usize, const D: usize>(
+    plant: &mut Plant<R, N>,
+    controller: &mut C,
+    reference: &Reference<N, D>,
+    steps: usize,
+    faults: &[Fault],
+) -> RunLog<N, D>
+where
+    R: Dynamics<N> + Kinematics<N, D>,
+    C: Controller<N, D> + ?Sized,
+{
+    let mut injector = Injector::new(faults, plant.settings().torque_limit);
     let mut log = RunLog {
         controller: controller.name().to_owned(),
         report_fields: controller.report_fields(),
@@ -83,6 +105,15 @@ where
         let t = k as f64 * reference.period();
         let (q, qd) = plant.state();
         let (q_measured, qd_measured) = plant.measure();
+        let (q_measured, qd_measured) = injector.measure(k, t, q_measured, qd_measured);
+        let limit = injector.torque_limit(t);
+        if limit != plant.settings().torque_limit {
+            let changed = plant.set_torque_limit(&limit).map_err(ControllerError::from);
+            if let Err(e) = changed.and_then(|()| controller.set_torque_limit(&limit)) {
+                log.outcome = Outcome::Failed { t, reason: format!("torque limit change: {e}") };
+                break;
+            }
+        }
         let window = reference.window(k, window_len);
         let start = Instant::now();
         let result = controller.step(k, &JointState { q: q_measured, qd: qd_measured }, &window);
@@ -94,7 +125,7 @@ where
                 break;
             }
         };
-        let tau = match plant.step(&tau_command) {
+        let tau = match plant.step(&injector.actuate(t, tau_command)) {
             Ok(tau) => tau,
             Err(e) => {
                 log.outcome = Outcome::Failed { t, reason: format!("plant: {e}") };

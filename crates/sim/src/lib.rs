@@ -13,13 +13,18 @@
 //!    ERRATA 6) as the main one; [`write_csv`] writes every time series, the
 //!    step reports as columns ([`report_columns`]).
 //!
+//! [`simulate_with_faults`] injects faults into the loop ([`Fault`]:
+//! measurement, actuation and, through [`FailingSteps`], solver faults).
+//!
 //! Only this crate owns time: controllers see the sample index and the
 //! reference window, never a clock.
 
 mod engine;
+mod faults;
 mod log;
 mod metrics;
 
-pub use engine::{LogRow, Outcome, RunLog, simulate};
+pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
+pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
 pub use log::{report_columns, write_csv};
 pub use metrics::{MetricSettings, Metrics, Range, metric_columns};

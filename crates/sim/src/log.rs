@@ -15,10 +15,18 @@ const SYNC_COLUMN: &str = "sync_error_norm [rad]";
 /// Columns of the dual-mode part of a step report.
 const DUAL_COLUMNS: [&str; 3] =
     ["mode [0 mpc, 1 local law]", "terminal_value [delta'P delta]", "terminal_relaxation [-]"];
+/// Columns of the guard's part of a step report.
+const FAULT_COLUMNS: [&str; 4] = [
+    "measurement_fault [0 none, 1 non-finite, 2 stale, 3 jump]",
+    "torque_fallback [0 none, 1 controller error, 2 non-finite torque, 3 no state]",
+    "torque_held [0/1]",
+    "torque_clamped [0/1]",
+];
 
 /// The CSV columns (unit in brackets) of the step reports of a controller
 /// that fills `fields`, in log order: QP status, iterations, active bounds,
-/// solve time; synchronisation error; mode, `δᵀPδ`, relaxation.
+/// solve time; synchronisation error; mode, `δᵀPδ`, relaxation; the
+/// guard's measurement fault, fallback and clamp.
 pub fn report_columns(fields: ReportFields) -> Vec<&'static str> {
     let mut names = Vec::new();
     if fields.qp {
@@ -29,6 +37,9 @@ pub fn report_columns(fields: ReportFields) -> Vec<&'static str> {
     }
     if fields.dual_mode {
         names.extend(DUAL_COLUMNS);
+    }
+    if fields.faults {
+        names.extend(FAULT_COLUMNS);
     }
     names
 }
@@ -56,6 +67,17 @@ fn report_values(fields: ReportFields, report: &StepReport, out: &mut Vec<f64>) 
                 d.relaxation,
             ]),
             None => out.extend([f64::NAN; 3]),
+        }
+    }
+    if fields.faults {
+        match report.faults {
+            Some(f) => out.extend([
+                f.measurement.map_or(0.0, |m| m.code()),
+                f.fallback.map_or(0.0, |b| b.code()),
+                f64::from(u8::from(f.held)),
+                f64::from(u8::from(f.clamped)),
+            ]),
+            None => out.extend([f64::NAN; 4]),
         }
     }
 }

@@ -51,7 +51,7 @@ impl Controller<2, 2> for Feedforward {
         "feedforward"
     }
     fn report_fields(&self) -> ReportFields {
-        ReportFields { qp: true, sync_error: false, dual_mode: true }
+        ReportFields { qp: true, sync_error: false, dual_mode: true, faults: false }
     }
     fn step(
         &mut self,
@@ -75,6 +75,7 @@ impl Controller<2, 2> for Feedforward {
                 terminal_value: 0.5,
                 relaxation: 0.25,
             }),
+            faults: None,
         };
         Ok(Step { torque: arm().inverse_dynamics(&r.q, &r.qd, &r.qdd), report })
     }

@@ -1,0 +1,173 @@
+//! The guard: each measurement fault detected and replaced by the
+//! prediction, each failed step replaced by the held torque, and (property)
+//! every torque finite and within the limits whatever the controller and the
+//! sensors do.
+
+use cesmpc_control::{
+    Controller, ControllerError, Fallback, GuardSettings, Guarded, JointState, MAX_REJECTED_JUMPS, MeasurementFault,
+    ReferenceSample, ReferenceWindow, Step,
+};
+use cesmpc_model::Vector;
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+const T: f64 = 0.002;
+
+/// Plays back scripted outcomes and records the states it was given.
+struct Scripted {
+    outcomes: Vec<Result<Vector<2>, ()>>,
+    seen: Vec<JointState<2>>,
+    limit: Option<Vector<2>>,
+}
+
+impl Controller<2, 2> for Scripted {
+    fn name(&self) -> &str {
+        "scripted"
+    }
+    fn set_torque_limit(&mut self, limit: &Vector<2>) -> Result<(), ControllerError> {
+        self.limit = Some(*limit);
+        Ok(())
+    }
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<2>,
+        _: &ReferenceWindow<'_, 2, 2>,
+    ) -> Result<Step<2>, ControllerError> {
+        self.seen.push(*state);
+        match self.outcomes.get(k).copied().unwrap_or(Ok(Vector2::zeros())) {
+            Ok(tau) => Ok(Step::torque(tau)),
+            Err(()) => Err(ControllerError::Numerical("scripted".into())),
+        }
+    }
+}
+
+fn sample() -> ReferenceSample<2, 2> {
+    let z = Vector2::zeros();
+    ReferenceSample { q: z, qd: z, qdd: z, position: z, tangent: Vector2::new(1.0, 0.0) }
+}
+
+fn guarded(outcomes: Vec<Result<Vector<2>, ()>>) -> Guarded<Scripted, 2> {
+    let inner = Scripted { outcomes, seen: Vec::new(), limit: None };
+    Guarded::new(inner, GuardSettings::new(T, Vector2::new(10.0, 1.0))).unwrap()
+}
+
+fn state(q: [f64; 2], qd: [f64; 2]) -> JointState<2> {
+    JointState { q: Vector2::from(q), qd: Vector2::from(qd) }
+}
+
+#[test]
+fn bad_readings_are_replaced_by_the_constant_velocity_prediction() {
+    let mut g = guarded(vec![]);
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    let good = state([0.1, 0.2], [1.0, -1.0]);
+    let step = g.step(0, &good, &w).unwrap();
+    assert_eq!(step.report.faults.unwrap().measurement, None);
+    let predicted = state([0.1 + T, 0.2 - T], [1.0, -1.0]);
+    // NaN, a repeated position while moving, a jump: each replaced by the prediction.
+    let cases = [
+        (state([f64::NAN, 0.2], [1.0, -1.0]), MeasurementFault::NonFinite),
+        (state([0.1, 0.2], [1.0, -1.0]), MeasurementFault::Stale),
+        (state([0.1 + T + 0.06, 0.2 - T], [1.0, -1.0]), MeasurementFault::Jump),
+    ];
+    for (k, (reading, fault)) in cases.into_iter().enumerate() {
+        let mut g = guarded(vec![]);
+        g.step(0, &good, &w).unwrap();
+        let step = g.step(1, &reading, &w).unwrap();
+        let report = step.report.faults.unwrap();
+        assert_eq!(report.measurement, Some(fault), "case {k}");
+        assert_eq!(report.counts.measurement, 1);
+        let seen = g.inner().seen[1];
+        assert!((seen.q - predicted.q).amax() < 1e-15 && seen.qd == predicted.qd, "case {k}: {seen:?}");
+    }
+    // A reading within the threshold passes unchanged.
+    let near = state([0.1 + T + 0.04, 0.2 - T], [1.0, -1.0]);
+    g.step(1, &near, &w).unwrap();
+    assert_eq!(g.inner().seen[1], near);
+}
+
+#[test]
+fn a_persistent_jump_is_accepted_after_the_rejection_limit() {
+    let mut g = guarded(vec![]);
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    g.step(0, &state([0.0, 0.0], [0.0, 0.0]), &w).unwrap();
+    let moved = state([0.5, 0.0], [0.0, 0.0]);
+    let faults: Vec<_> =
+        (1..=MAX_REJECTED_JUMPS as usize + 2).map(|k| g.step(k, &moved, &w).unwrap().report.faults.unwrap()).collect();
+    let rejected = faults.iter().take_while(|f| f.measurement == Some(MeasurementFault::Jump)).count();
+    assert_eq!(rejected, MAX_REJECTED_JUMPS as usize);
+    assert_eq!(faults[rejected].measurement, None, "then trusted");
+    assert_eq!(*g.inner().seen.last().unwrap(), moved);
+}
+
+#[test]
+fn a_failed_step_holds_the_last_torque_and_torques_are_clamped() {
+    let big = Vector2::new(30.0, -0.5);
+    let outcomes = vec![Ok(Vector2::new(2.0, 0.5)), Err(()), Ok(Vector2::new(f64::NAN, 0.0)), Ok(big)];
+    let mut g = guarded(outcomes);
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    let mut torques = Vec::new();
+    let mut reports = Vec::new();
+    for k in 0..4 {
+        let s = state([0.001 * k as f64, 0.0], [0.5, 0.0]);
+        let step = g.step(k, &s, &w).unwrap();
+        torques.push(step.torque);
+        reports.push(step.report.faults.unwrap());
+    }
+    assert_eq!(torques[1], Vector2::new(2.0, 0.5));
+    assert_eq!(reports[1].fallback, Some(Fallback::ControllerError));
+    assert_eq!(torques[2], Vector2::new(2.0, 0.5));
+    assert_eq!(reports[2].fallback, Some(Fallback::NonFiniteTorque));
+    assert_eq!(torques[3], Vector2::new(10.0, -0.5));
+    assert!(reports[3].clamped && reports[3].fallback.is_none());
+    assert_eq!((reports[3].counts.fallback, reports[3].counts.clamped), (2, 1));
+    // A lower limit from the drive: passed on to the controller and clamped to.
+    let low = Vector2::new(5.0, 0.2);
+    Controller::<2, 2>::set_torque_limit(&mut g, &low).unwrap();
+    assert_eq!(g.inner().limit, Some(low));
+    let step = g.step(4, &state([0.004, 0.0], [0.5, 0.0]), &w).unwrap();
+    assert_eq!(step.torque, Vector2::zeros());
+    assert!(Controller::<2, 2>::set_torque_limit(&mut g, &Vector2::new(f64::NAN, 1.0)).is_err());
+    // A first reading that is not finite: no state to predict from, zero torque.
+    let mut g = guarded(vec![]);
+    let step = g.step(0, &state([f64::NAN, 0.0], [0.0, 0.0]), &w).unwrap();
+    assert_eq!(step.torque, Vector2::zeros());
+    assert_eq!(step.report.faults.unwrap().fallback, Some(Fallback::NoState));
+    assert!(g.inner().seen.is_empty(), "the controller never saw the NaN");
+}
+
+fn value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -50.0..50.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+        1 => Just(1e300),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Whatever the controller returns and the sensors read, the guard's
+    /// torque is finite and within the limits, and the controller is only
+    /// ever given finite states.
+    #[test]
+    fn every_torque_is_finite_and_within_the_limits(
+        script in prop::collection::vec(prop::option::of((value(), value())), 1..40),
+        readings in prop::collection::vec((value(), value(), value(), value()), 1..40),
+    ) {
+        let outcomes = script.iter().map(|o| o.map(|(a, b)| Vector2::new(a, b)).ok_or(())).collect();
+        let mut g = guarded(outcomes);
+        let samples = [sample()];
+        let w = ReferenceWindow::new(&samples).unwrap();
+        for (k, (a, b, c, d)) in readings.iter().enumerate() {
+            let step = g.step(k, &state([*a, *b], [*c, *d]), &w).unwrap();
+            prop_assert!(step.torque[0].abs() <= 10.0 && step.torque[1].abs() <= 1.0, "{:?}", step.torque);
+        }
+        prop_assert!(g.inner().seen.iter().all(|s| s.validate().is_ok()));
+    }
+}
