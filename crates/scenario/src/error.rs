@@ -35,9 +35,29 @@ pub enum BuildError {
     Inconsistent(&'static str),
 }
 
-/// `"context: "`, or nothing for an empty context.
-fn prefix(context: &str) -> String {
-    if context.is_empty() { String::new() } else { format!("{context}: ") }
+/// `"context (line L, column C): "`, or nothing for an empty context.
+fn prefix(context: &str, location: &Option<Location>) -> String {
+    if context.is_empty() { String::new() } else { format!("{context}{}: ", at(location)) }
+}
+
+/// `" (line L, column C)"`, or nothing.
+fn at(location: &Option<Location>) -> String {
+    location.map_or_else(String::new, |l| format!(" ({l})"))
+}
+
+/// Where something is written in a scenario file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Location {
+    /// Line, from 1.
+    pub line: u32,
+    /// Column (characters), from 1.
+    pub column: u32,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line {}, column {}", self.line, self.column)
+    }
 }
 
 /// Errors of scenario loading, validation and building. Every message names
@@ -62,10 +82,13 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value is out of range.
-    #[error("scenario `{source_name}`: invalid `{field}` = {value}: {reason}")]
+    #[error("scenario `{source_name}`: invalid `{field}` = {value}{}: {reason}", at(location))]
     Invalid {
         /// File name.
         source_name: String,
+        /// Where the field (or its table, when the field is not written) is
+        /// in the file, when known.
+        location: Option<Location>,
         /// Field path, e.g. `arm.m1`.
         field: String,
         /// The value as written.
@@ -74,10 +97,13 @@ pub enum ScenarioError {
         reason: String,
     },
     /// The scenario is well formed but cannot be built (e.g. unreachable path).
-    #[error("scenario `{source_name}` cannot be built: {}{cause}", prefix(context))]
+    #[error("scenario `{source_name}` cannot be built: {}{cause}", prefix(context, location))]
     Build {
         /// File name.
         source_name: String,
+        /// Where the context is in the file; `None` when not known or for
+        /// the scenario as a whole.
+        location: Option<Location>,
         /// Where in the scenario (e.g. `controller.ces-mpc`); empty for the
         /// scenario as a whole.
         context: String,
@@ -91,6 +117,7 @@ impl ScenarioError {
     pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
         Self::Invalid {
             source_name: String::new(),
+            location: None,
             field: field.to_owned(),
             value: value.to_string(),
             reason: reason.into(),
@@ -99,12 +126,25 @@ impl ScenarioError {
 
     /// A build error of the scenario as a whole, without a source yet.
     pub(crate) fn build(cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), context: String::new(), cause: cause.into() }
+        Self::Build { source_name: String::new(), location: None, context: String::new(), cause: cause.into() }
     }
 
     /// A build error at `context` (a field path), without a source yet.
     pub(crate) fn build_at(context: &str, cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), context: context.to_owned(), cause: cause.into() }
+        Self::Build { source_name: String::new(), location: None, context: context.to_owned(), cause: cause.into() }
+    }
+
+    /// Locates the error's field (or build context) in the scenario text
+    /// `text`: line and column of the value, or of the nearest enclosing
+    /// key or table that is written.
+    pub(crate) fn located(mut self, text: &str) -> Self {
+        if let Self::Invalid { field: path, location, .. } | Self::Build { context: path, location, .. } = &mut self
+            && let Some((line, column)) = crate::locate::position(text, path)
+        {
+            let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+            *location = Some(Location { line: clamp(line), column: clamp(column) });
+        }
+        self
     }
 
     /// Sets the source name.

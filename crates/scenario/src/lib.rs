@@ -15,11 +15,13 @@
 
 mod build;
 mod error;
+mod locate;
 mod robots;
 pub mod spec;
 
 pub use build::{BoxedController, ControllerRun, Robot, Setup};
-pub use error::{BuildError, ScenarioError};
+pub use error::{BuildError, Location, ScenarioError};
+pub use locate::position as locate;
 pub use robots::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
 
@@ -32,6 +34,8 @@ pub struct Scenario {
     pub source: String,
     /// The parsed content.
     pub spec: ScenarioSpec,
+    /// The text it was parsed from, to locate build errors in it.
+    text: Option<String>,
 }
 
 impl Scenario {
@@ -45,8 +49,8 @@ impl Scenario {
             source_name: source.to_owned(),
             message: locate_controller_error(text, e.message()).unwrap_or_else(|| e.to_string()),
         })?;
-        spec.validate().map_err(|e| e.in_source(source))?;
-        Ok(Self { source: source.to_owned(), spec })
+        spec.validate().map_err(|e| e.in_source(source).located(text))?;
+        Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()) })
     }
 
     /// Parses and validates a scenario given as a TOML table (e.g. a base
@@ -59,7 +63,7 @@ impl Scenario {
         let spec = ScenarioSpec::deserialize(toml::Value::Table(table))
             .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
         spec.validate().map_err(|e| e.in_source(source))?;
-        Ok(Self { source: source.to_owned(), spec })
+        Ok(Self { source: source.to_owned(), spec, text: None })
     }
 
     /// Reads, parses and validates a scenario file.
@@ -80,7 +84,13 @@ impl Scenario {
     /// [`ScenarioError::Build`] when the path is unreachable or passes too
     /// close to a singularity, or a component rejects its parameters.
     pub fn build(&self) -> Result<RobotSetup, ScenarioError> {
-        RobotSetup::new(&self.spec).map_err(|e| e.in_source(&self.source))
+        RobotSetup::new(&self.spec).map_err(|e| {
+            let e = e.in_source(&self.source);
+            match &self.text {
+                Some(text) => e.located(text),
+                None => e,
+            }
+        })
     }
 }
 

@@ -118,7 +118,8 @@ fn a_refused_controller_is_a_typed_build_error_at_its_table() {
         other => panic!("expected a terminal-set error, got {other:?}"),
     }
     let msg = err.to_string();
-    assert!(msg.starts_with("scenario `weak.toml` cannot be built: controller.ces-mpc: terminal set: "), "{msg}");
+    let located = "scenario `weak.toml` cannot be built: controller.ces-mpc (line 65, column 1): terminal set: ";
+    assert!(msg.starts_with(located), "{msg}");
 }
 
 #[test]

@@ -39,20 +39,25 @@ pub enum SweepError {
         message: String,
     },
     /// An axis is malformed.
-    #[error("sweep `{file}`: axis `{field}`: {reason}")]
+    #[error("sweep `{file}`: axis `{field}`{location}: {reason}")]
     Axis {
         /// File.
         file: String,
+        /// `" (line L, column C)"` of the axis in the file, or empty.
+        location: String,
         /// The axis's field.
         field: String,
         /// What is wrong.
         reason: String,
     },
     /// A point's scenario is invalid.
-    #[error("sweep `{file}`: point {point} ({values}): {reason}")]
+    #[error("sweep `{file}`: point {point} ({values}){location}: {reason}")]
     Point {
         /// File.
         file: String,
+        /// `" (line L, column C)"` of the axis that made the point invalid,
+        /// when one did, or empty.
+        location: String,
         /// Point index.
         point: usize,
         /// The point's values.

@@ -125,7 +125,12 @@ pub fn as_f64(v: &toml::Value) -> Option<f64> {
 
 impl AxisFile {
     fn values(&self, file: &str) -> Result<Vec<toml::Value>, SweepError> {
-        let bad = |reason: String| SweepError::Axis { file: file.to_owned(), field: self.field.clone(), reason };
+        let bad = |reason: String| SweepError::Axis {
+            file: file.to_owned(),
+            location: String::new(),
+            field: self.field.clone(),
+            reason,
+        };
         let given = [self.values.is_some(), self.linear.is_some(), self.log.is_some(), self.random.is_some()];
         if given.iter().filter(|&&g| g).count() != 1 {
             return Err(bad("give exactly one of `values`, `linear`, `log`, `random`".into()));
@@ -222,6 +227,10 @@ impl Sweep {
     /// # Errors
     /// As [`Sweep::load`].
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, SweepError> {
+        Self::parse(text, path).map_err(|e| located(e, text))
+    }
+
+    fn parse(text: &str, path: &Path) -> Result<Self, SweepError> {
         let file = path.display().to_string();
         let spec: SweepFile =
             toml::from_str(text).map_err(|e| SweepError::Parse { file: file.clone(), message: e.to_string() })?;
@@ -286,6 +295,7 @@ impl Sweep {
             let scenario = sweep.scenario(point).map_err(|e| match e {
                 SweepError::Point { reason, scenario, .. } => SweepError::Point {
                     file: file.clone(),
+                    location: String::new(),
                     point: point.index,
                     values: sweep.describe(point),
                     reason,
@@ -317,6 +327,7 @@ impl Sweep {
     pub fn scenario(&self, point: &Point) -> Result<Scenario, SweepError> {
         let fail_with = |reason: String, scenario: Option<Box<ScenarioError>>| SweepError::Point {
             file: self.source.display().to_string(),
+            location: String::new(),
             point: point.index,
             values: self.describe(point),
             reason,
@@ -343,6 +354,60 @@ impl Sweep {
     }
 }
 
+/// Fills in where an error is in the sweep text: the `[[axis]]` entry of
+/// the field (for a point: the first axis whose field its message names),
+/// or the sweep's own key (`name`, `controllers`, `base`).
+fn located(mut e: SweepError, text: &str) -> SweepError {
+    let Ok(file) = toml::from_str::<SweepFile>(text) else { return e };
+    let axis_of = |pick: &dyn Fn(&str) -> bool| {
+        let i = file.axis.iter().position(|a| pick(&a.field))?;
+        let (line, column) = cesmpc_scenario::locate(text, &format!("axis[{i}].field"))?;
+        Some(format!(" (line {line}, column {column})"))
+    };
+    match &mut e {
+        SweepError::Axis { field, location, .. } => {
+            *location = axis_of(&|f| f == field).unwrap_or_default();
+        }
+        SweepError::Point { reason, scenario, location, .. } => {
+            let named = |f: &str| {
+                let in_scenario = scenario.as_deref().is_some_and(|s| match s {
+                    ScenarioError::Invalid { field, .. } => field.starts_with(f),
+                    _ => false,
+                });
+                in_scenario || reason.contains(&format!("`{f}`"))
+            };
+            // Else an axis in the table the message names (a wrongly typed
+            // value is reported at its table).
+            let in_table = |f: &str| f.rsplit_once('.').is_some_and(|(table, _)| reason.contains(&format!("{table}:")));
+            // Else the sweep's `controllers` when no controller is left.
+            let controllers = || {
+                let none_left =
+                    matches!(scenario.as_deref(), Some(ScenarioError::Invalid { field, .. }) if field == "controller");
+                let (line, column) = cesmpc_scenario::locate(text, "controllers").filter(|_| none_left)?;
+                Some(format!(" (line {line}, column {column})"))
+            };
+            *location = axis_of(&named).or_else(|| axis_of(&in_table)).or_else(controllers).unwrap_or_default();
+        }
+        // The sweep file's own keys.
+        SweepError::Parse { message, .. } if !message.contains(" line ") && !message.contains("(line ") => {
+            let key = if message.starts_with("`name`") {
+                "name"
+            } else if message.starts_with("controller `") {
+                "controllers"
+            } else if message.contains("base scenario") {
+                "base"
+            } else {
+                return e;
+            };
+            if let Some((line, column)) = cesmpc_scenario::locate(text, key) {
+                message.push_str(&format!(" (line {line}, column {column})"));
+            }
+        }
+        _ => {}
+    }
+    e
+}
+
 /// The Cartesian product of the zip groups (an axis without a group is its
 /// own group); axes of one group must have the same length. The last group
 /// varies fastest.
@@ -360,6 +425,7 @@ fn grid(axes: &[Axis], file: &str) -> Result<Vec<Point>, SweepError> {
         if let Some(&bad) = members.iter().find(|&&m| axes[m].values.len() != n) {
             return Err(SweepError::Axis {
                 file: file.to_owned(),
+                location: String::new(),
                 field: axes[bad].field.clone(),
                 reason: format!("zipped axes need the same number of values ({} vs {n})", axes[bad].values.len()),
             });

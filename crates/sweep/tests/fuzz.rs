@@ -27,6 +27,10 @@ proptest! {
             let name = path.file_name().unwrap().to_string_lossy().into_owned();
             let message = e.to_string();
             prop_assert!(message.contains(&name), "{m:?} on {name}: {message}");
+            // The place, where there is one: an axis, a key of the sweep, or
+            // the parser's line and column. Only a missing part has none.
+            let missing = message.contains("give exactly one of `base`") || message.contains("at least one [[axis]]");
+            prop_assert!(missing || message.contains(" line ") || message.contains("(line "), "{m:?} on {name}: not located: {message}");
         }
     }
 }

@@ -133,7 +133,13 @@ fn resume_after_an_interruption_gives_the_uninterrupted_rows() {
     std::fs::write(&partial, text).unwrap();
     let done = resume(&partial, &s).unwrap();
     assert_eq!(done, [0, 1, 2]);
-    assert_eq!(std::fs::read_to_string(&partial).unwrap(), complete, "the torn row is gone");
+    // The same rows (resume writes them in point order), the torn one gone.
+    let sorted = |t: &str| {
+        let mut l: Vec<String> = t.lines().map(String::from).collect();
+        l.sort();
+        l
+    };
+    assert_eq!(sorted(&std::fs::read_to_string(&partial).unwrap()), sorted(&complete), "the torn row is gone");
     // Cut inside the last field of the point's last row: every row has all
     // its fields, but the point's write did not end.
     let mut text = complete.clone();
