@@ -84,7 +84,7 @@ fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
     }
     let figures = with_output_folder(out, |folder| {
         write_logs(setup, &runs, folder)?;
-        folder.write_bytes("metrics.csv", table::metrics_csv(&runs).as_bytes())?;
+        folder.write_bytes("metrics.csv", table::metrics_csv(setup, &runs).as_bytes())?;
         plot::all(setup, &runs, folder)
     })?;
     println!("\nwrote {} CSV logs, metrics.csv and {} figures (SVG and PNG) to {}", runs.len(), figures, out.display());

@@ -106,14 +106,28 @@ pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>])
     render(&format!("Joint tracking (e = q - q_r, {joint_names}) and torque"), &header, &rows)
 }
 
-pub fn metrics_csv<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
+/// The columns `metrics.csv` adds for a guarded run (from [`FaultSummary`]).
+const GUARD_COLUMNS: [&str; 5] =
+    ["readings_replaced [-]", "fallback_steps [-]", "held_steps [-]", "clamped_steps [-]", "max_torque_ratio [-]"];
+
+/// `metrics.csv`: one row per controller, the metrics by name, and with a
+/// guard what it did.
+pub fn metrics_csv<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> String {
     let mut s = String::new();
     if let Some(first) = runs.first() {
-        let names: Vec<String> = first.metrics.named_values().into_iter().map(|(n, _)| n).collect();
+        let mut names: Vec<String> = first.metrics.named_values().into_iter().map(|(n, _)| n).collect();
+        if setup.guard.is_some() {
+            names.extend(GUARD_COLUMNS.map(String::from));
+        }
         let _ = writeln!(s, "controller,{}", names.join(","));
     }
     for r in runs {
-        let values: Vec<String> = r.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")).collect();
+        let mut values: Vec<String> = r.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")).collect();
+        if setup.guard.is_some() {
+            let f = FaultSummary::evaluate(&r.log, &setup.faults, &setup.plant_settings.torque_limit);
+            values.extend([f.measurement, f.fallback, f.held, f.clamped].map(|c| c.to_string()));
+            values.push(format!("{:e}", f.max_torque_ratio));
+        }
         let _ = writeln!(s, "{},{}", r.name, values.join(","));
     }
     s

@@ -308,3 +308,31 @@ fn fault_matrix_runs_every_fault_and_writes_the_doc() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scenario with a fault: the run prints the guard's table, and the
+/// metrics and logs say what the guard did.
+#[test]
+fn a_faulted_run_reports_the_guard_in_the_table_the_metrics_and_the_logs() {
+    let dir = temp_dir("fault-run");
+    let file = dir.join("faulted.toml");
+    let text = default_text().replace("duration = 5.5", "duration = 1.5")
+        + "\n[[fault]]\nkind = \"nan-measurement\"\nstart = 1.0\nend = 1.1\n";
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let o = xtask(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()], &dir);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("Guard (NaN readings from 1 s to 1.1 s)") && stdout.contains("readings replaced"),
+        "{stdout}"
+    );
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let head: Vec<&str> = metrics.lines().next().unwrap().split(',').collect();
+    let column = head.iter().position(|h| *h == "readings_replaced [-]").expect("guard column");
+    for row in metrics.lines().skip(1) {
+        assert_eq!(row.split(',').nth(column), Some("50"), "{row}");
+    }
+    let log = std::fs::read_to_string(out.join("ces-mpc.csv")).unwrap();
+    assert!(log.lines().next().unwrap().contains("measurement_fault [0 none"), "log columns");
+    let _ = std::fs::remove_dir_all(&dir);
+}

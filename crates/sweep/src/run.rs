@@ -16,7 +16,14 @@ use crate::SweepError;
 use crate::spec::{Point, Sweep};
 
 /// Summaries of the step reports added to each row.
-const EXTRA: [&str; 4] = ["qp_failures [-]", "qp_iterations_max [-]", "local_law_fraction [-]", "relaxed_steps [-]"];
+const EXTRA: [&str; 6] = [
+    "qp_failures [-]",
+    "qp_iterations_max [-]",
+    "local_law_fraction [-]",
+    "relaxed_steps [-]",
+    "readings_replaced [-]",
+    "fallback_steps [-]",
+];
 
 /// The header of `results.csv` for a sweep.
 pub fn header(sweep: &Sweep) -> Vec<String> {
@@ -94,7 +101,11 @@ impl SetupVisitor for PointRun<'_> {
                 f64::NAN
             };
             let relaxed = duals().filter(|d| d.relaxation > 1e-6).count();
+            let guard = || reports().filter_map(|r| r.faults);
+            let replaced = guard().filter(|f| f.measurement.is_some()).count();
+            let fallback = guard().filter(|f| f.fallback.is_some()).count();
             r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
+            r.extend([replaced.to_string(), fallback.to_string()]);
             rows.push(r);
         }
         rows
