@@ -27,7 +27,7 @@
 //! time ([`Guarded::set_torque_limit`]). Each step's [`FaultReport`] says
 //! what happened and carries the counts since the start.
 
-use cesmpc_model::{Dynamics, InvalidParameter, Vector};
+use cesmpc_model::{Dynamics, InvalidParameter, Vector, rk4_step};
 
 use crate::controller::{Controller, ControllerError, JointState, Step};
 use crate::report::{Fallback, FaultCounts, FaultReport, MeasurementFault, ReportFields};
@@ -103,21 +103,7 @@ pub struct ModelPrediction<R>(pub R);
 impl<R: Dynamics<N>, const N: usize> Predictor<N> for ModelPrediction<R> {
     fn predict(&self, state: &JointState<N>, tau: &Vector<N>, h: f64) -> JointState<N> {
         let f = |q: &Vector<N>, qd: &Vector<N>| self.0.forward_dynamics(q, qd, tau);
-        let (q, qd) = (state.q, state.qd);
-        let rk4 = || -> Result<JointState<N>, cesmpc_model::ModelError> {
-            let k1 = f(&q, &qd)?;
-            let (q2, v2) = (q + qd * (0.5 * h), qd + k1 * (0.5 * h));
-            let k2 = f(&q2, &v2)?;
-            let (q3, v3) = (q + v2 * (0.5 * h), qd + k2 * (0.5 * h));
-            let k3 = f(&q3, &v3)?;
-            let v4 = qd + k3 * h;
-            let k4 = f(&(q + v3 * h), &v4)?;
-            Ok(JointState {
-                q: q + (qd + (v2 + v3) * 2.0 + v4) * (h / 6.0),
-                qd: qd + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0),
-            })
-        };
-        match rk4() {
+        match rk4_step(f, &state.q, &state.qd, h).map(|(q, qd)| JointState { q, qd }) {
             Ok(next) if next.validate().is_ok() => next,
             _ => ConstantVelocity.predict(state, tau, h),
         }

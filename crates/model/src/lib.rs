@@ -32,6 +32,6 @@ mod two_link;
 
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
 pub use error::{InvalidParameter, ModelError};
-pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings};
+pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, rk4_step};
 pub use taylor::TaylorStep;
 pub use two_link::{Elbow, TwoLinkArm, TwoLinkParams};

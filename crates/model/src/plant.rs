@@ -83,6 +83,27 @@ impl<const N: usize> PlantSettings<N> {
     }
 }
 
+/// One classical RK4 step of length `h` of `q'' = f(q, q')` from `(q, q')`.
+///
+/// # Errors
+/// The first error of `f`.
+pub fn rk4_step<const N: usize>(
+    f: impl Fn(&Vector<N>, &Vector<N>) -> Result<Vector<N>, ModelError>,
+    q: &Vector<N>,
+    qd: &Vector<N>,
+    h: f64,
+) -> Result<(Vector<N>, Vector<N>), ModelError> {
+    let (q, qd) = (*q, *qd);
+    let k1 = f(&q, &qd)?;
+    let (q2, v2) = (q + qd * (0.5 * h), qd + k1 * (0.5 * h));
+    let k2 = f(&q2, &v2)?;
+    let (q3, v3) = (q + v2 * (0.5 * h), qd + k2 * (0.5 * h));
+    let k3 = f(&q3, &v3)?;
+    let (q4, v4) = (q + v3 * h, qd + k3 * h);
+    let k4 = f(&q4, &v4)?;
+    Ok((q + (qd + (v2 + v3) * 2.0 + v4) * (h / 6.0), qd + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)))
+}
+
 /// The simulated manipulator: the continuous dynamics (1), integrated with
 /// classical RK4, torque saturated and held constant (zero-order hold) over
 /// each sampling period.
@@ -184,15 +205,7 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
         let h = self.settings.period / self.settings.substeps as f64;
         let (mut q, mut qd) = (self.q, self.qd);
         for _ in 0..self.settings.substeps {
-            let k1 = self.acceleration(&q, &qd, &tau)?;
-            let (q2, v2) = (q + qd * (0.5 * h), qd + k1 * (0.5 * h));
-            let k2 = self.acceleration(&q2, &v2, &tau)?;
-            let (q3, v3) = (q + v2 * (0.5 * h), qd + k2 * (0.5 * h));
-            let k3 = self.acceleration(&q3, &v3, &tau)?;
-            let (q4, v4) = (q + v3 * h, qd + k3 * h);
-            let k4 = self.acceleration(&q4, &v4, &tau)?;
-            q += (qd + (v2 + v3) * 2.0 + v4) * (h / 6.0);
-            qd += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            (q, qd) = rk4_step(|q, qd| self.acceleration(q, qd, &tau), &q, &qd, h)?;
         }
         if !(q.iter().chain(qd.iter()).all(|v| v.is_finite())) {
             return Err(ModelError::NonFiniteState);
