@@ -9,7 +9,8 @@
 //! end-effector position, position Jacobian and $\dot J \dot q$ by
 //! [`Kinematics`]. Both are generic over the number of joints `N` (and the
 //! task-space dimension `D`) so that controllers written against them work for
-//! any arm. [`TwoLinkArm`] is the paper's planar arm (section 4).
+//! any arm. [`TwoLinkArm`] is the paper's planar arm (section 4);
+//! [`SerialChain`] any serial chain of revolute and prismatic joints in 3-D.
 //!
 //! [`TaylorStep`] is the prediction model of eq. (4)-(5); [`Plant`] is the
 //! accurate simulator (RK4 with substeps, saturation, friction, noise) that
@@ -27,11 +28,13 @@
 mod dynamics;
 mod error;
 mod plant;
+mod serial_chain;
 mod taylor;
 mod two_link;
 
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
 pub use error::{InvalidParameter, ModelError};
 pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, rk4_step};
+pub use serial_chain::{ChainDescription, ChainJoint, JointKind, SerialChain};
 pub use taylor::TaylorStep;
 pub use two_link::{Elbow, TwoLinkArm, TwoLinkParams};

@@ -1,0 +1,187 @@
+//! The general serial chain against independent computations: the paper's
+//! two-link arm in closed form, finite differences (Christoffel symbols of
+//! M, the gradient of V, the Jacobian and J'q' of the position), the
+//! recursive Newton–Euler formulation, and the invariants M ≻ 0 and
+//! M' - 2C skew symmetric, on random chains of revolute and prismatic
+//! joints.
+
+use cesmpc_model::{
+    ChainDescription, ChainJoint, Dynamics, JointKind, Kinematics, Matrix, SerialChain, TwoLinkArm, TwoLinkParams,
+    Vector,
+};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
+use proptest::prelude::*;
+
+fn point_mass(name: &str, origin: Vector3<f64>, mass: f64, com: Vector3<f64>) -> ChainJoint {
+    ChainJoint {
+        name: name.into(),
+        origin: Isometry3::from_parts(Translation3::from(origin), UnitQuaternion::identity()),
+        axis: Vector3::z(),
+        kind: JointKind::Revolute,
+        mass,
+        com,
+        inertia: Matrix3::zeros(),
+    }
+}
+
+#[test]
+fn the_papers_arm_as_a_chain_gives_the_closed_form() {
+    let (m1, m2, l1, l2, g) = (1.0, 0.25, 0.2, 0.2, 9.8);
+    let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).unwrap();
+    let chain = SerialChain::<2>::new(&ChainDescription {
+        joints: vec![
+            point_mass("j1", Vector3::zeros(), m1, Vector3::new(l1, 0.0, 0.0)),
+            point_mass("j2", Vector3::new(l1, 0.0, 0.0), m2, Vector3::new(l2, 0.0, 0.0)),
+        ],
+        tip: Isometry3::translation(l2, 0.0, 0.0),
+        gravity: Vector3::new(0.0, -g, 0.0),
+    })
+    .unwrap();
+    for (q, qd) in [([0.3, 1.1], [0.7, -1.3]), ([-2.0, 0.4], [2.5, 0.1]), ([1.0, -2.5], [-0.4, 3.0])] {
+        let (q, qd) = (Vector2::from(q), Vector2::from(qd));
+        assert!((chain.mass_matrix(&q) - arm.mass_matrix(&q)).amax() < 1e-14);
+        assert!((chain.coriolis_matrix(&q, &qd) - arm.coriolis_matrix(&q, &qd)).amax() < 1e-14);
+        assert!((chain.gravity(&q) - arm.gravity(&q)).amax() < 1e-13);
+        let p: Vector2<f64> = arm.position(&q);
+        let p3 = Kinematics::<2, 3>::position(&chain, &q);
+        assert!((p3 - Vector3::new(p.x, p.y, 0.0)).amax() < 1e-15);
+        let j2: nalgebra::Matrix2<f64> = arm.jacobian(&q);
+        let j3 = Kinematics::<2, 3>::jacobian(&chain, &q);
+        assert!((j3.fixed_rows::<2>(0) - j2).amax() < 1e-15 && j3.row(2).amax() < 1e-15);
+    }
+}
+
+const N: usize = 7;
+
+fn unit(v: [f64; 3]) -> Vector3<f64> {
+    let v = Vector3::from(v);
+    if v.norm() < 0.1 { Vector3::z() } else { v.normalize() }
+}
+
+prop_compose! {
+    fn joint()(
+        xyz in prop::array::uniform3(-0.3..0.3f64),
+        rpy in prop::array::uniform3(-3.0..3.0f64),
+        axis in prop::array::uniform3(-1.0..1.0f64),
+        prismatic in prop::bool::weighted(0.25),
+        mass in 0.1..3.0f64,
+        com in prop::array::uniform3(-0.2..0.2f64),
+        principal in prop::array::uniform3(0.001..0.05f64),
+        frame in prop::array::uniform3(-3.0..3.0f64),
+    ) -> ChainJoint {
+        let r = UnitQuaternion::from_euler_angles(frame[0], frame[1], frame[2]).to_rotation_matrix();
+        let inertia = r.matrix() * Matrix3::from_diagonal(&Vector3::from(principal)) * r.matrix().transpose();
+        ChainJoint {
+            name: "j".into(),
+            origin: Isometry3::from_parts(Translation3::from(Vector3::from(xyz)), UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2])),
+            axis: unit(axis),
+            kind: if prismatic { JointKind::Prismatic } else { JointKind::Revolute },
+            mass,
+            com: Vector3::from(com),
+            inertia: (inertia + inertia.transpose()) * 0.5,
+        }
+    }
+}
+
+prop_compose! {
+    fn chain()(joints in prop::collection::vec(joint(), N), tip in prop::array::uniform3(-0.2..0.2f64)) -> SerialChain<N> {
+        SerialChain::new(&ChainDescription {
+            joints,
+            tip: Isometry3::translation(tip[0], tip[1], tip[2]),
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+        })
+        .unwrap()
+    }
+}
+
+fn state() -> impl Strategy<Value = (Vector<N>, Vector<N>, Vector<N>)> {
+    let v = |r: f64| prop::array::uniform7(-r..r).prop_map(Vector::<N>::from);
+    (v(2.0), v(2.0), v(3.0))
+}
+
+/// `∂M/∂q_k` by central differences.
+fn dm(chain: &SerialChain<N>, q: &Vector<N>, k: usize) -> Matrix<N> {
+    let h = 1e-6;
+    let mut e = Vector::<N>::zeros();
+    e[k] = h;
+    (chain.mass_matrix(&(q + e)) - chain.mass_matrix(&(q - e))) / (2.0 * h)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn mass_matrix_is_symmetric_positive_definite(c in chain(), (q, _, _) in state()) {
+        let m = c.mass_matrix(&q);
+        prop_assert!((m - m.transpose()).amax() < 1e-12);
+        prop_assert!(m.symmetric_eigenvalues().min() > 0.0);
+    }
+
+    /// C is the Christoffel form: C_ij = Σ_k Γ_ijk q'_k with
+    /// Γ_ijk = (∂_k M_ij + ∂_j M_ik - ∂_i M_jk) / 2, from finite differences;
+    /// hence M' - 2C is skew symmetric.
+    #[test]
+    fn coriolis_is_the_christoffel_form_and_m_dot_minus_2c_is_skew(c in chain(), (q, qd, _) in state()) {
+        let d: Vec<Matrix<N>> = (0..N).map(|k| dm(&c, &q, k)).collect();
+        let christoffel = Matrix::<N>::from_fn(|i, j| {
+            (0..N).map(|k| 0.5 * (d[k][(i, j)] + d[j][(i, k)] - d[i][(j, k)]) * qd[k]).sum()
+        });
+        let cm = c.coriolis_matrix(&q, &qd);
+        let scale = 1.0 + christoffel.amax();
+        prop_assert!((cm - christoffel).amax() < 1e-6 * scale, "{}", (cm - christoffel).amax());
+        let m_dot: Matrix<N> = (0..N).map(|k| d[k] * qd[k]).sum();
+        let s = m_dot - cm * 2.0;
+        prop_assert!((s + s.transpose()).amax() < 1e-6 * scale);
+    }
+
+    /// The recursive Newton–Euler formulation equals M q'' + C q' + G.
+    #[test]
+    fn rnea_equals_m_qdd_plus_c_qd_plus_g(c in chain(), (q, qd, qdd) in state()) {
+        let lagrange = c.mass_matrix(&q) * qdd + c.coriolis_matrix(&q, &qd) * qd + c.gravity(&q);
+        let newton_euler = c.rnea(&q, &qd, &qdd);
+        prop_assert!((lagrange - newton_euler).amax() < 1e-10 * (1.0 + lagrange.amax()), "{lagrange} {newton_euler}");
+    }
+
+    /// G = dV/dq; J = dp/dq; J'q' = d/dt (J q') at q'' = 0.
+    #[test]
+    fn gravity_jacobian_and_jdot_qd_match_finite_differences(c in chain(), (q, qd, _) in state()) {
+        let h = 1e-6;
+        for k in 0..N {
+            let mut e = Vector::<N>::zeros();
+            e[k] = h;
+            let dv = (c.potential_energy(&(q + e)) - c.potential_energy(&(q - e))) / (2.0 * h);
+            prop_assert!((dv - c.gravity(&q)[k]).abs() < 1e-6 * (1.0 + dv.abs()));
+            let dp = (c.position(&(q + e)) - c.position(&(q - e))) / (2.0 * h);
+            prop_assert!((dp - c.jacobian(&q).column(k)).amax() < 1e-7);
+        }
+        let jd = (c.jacobian(&(q + qd * h)) - c.jacobian(&(q - qd * h))) / (2.0 * h) * qd;
+        prop_assert!((jd - c.jacobian_dot_qd(&q, &qd)).amax() < 1e-6 * (1.0 + jd.amax()));
+    }
+}
+
+#[test]
+fn bad_descriptions_are_refused_naming_the_joint() {
+    let good = point_mass("elbow", Vector3::zeros(), 1.0, Vector3::x());
+    let chain = |j: ChainJoint| {
+        SerialChain::<1>::new(&ChainDescription {
+            joints: vec![j],
+            tip: Isometry3::identity(),
+            gravity: Vector3::zeros(),
+        })
+    };
+    assert!(chain(good.clone()).is_ok());
+    let e = chain(ChainJoint { mass: -1.0, ..good.clone() }).unwrap_err().to_string();
+    assert!(e.contains("elbow") && e.contains("mass"), "{e}");
+    let e = chain(ChainJoint { axis: Vector3::zeros(), ..good.clone() }).unwrap_err().to_string();
+    assert!(e.contains("elbow") && e.contains("axis"), "{e}");
+    let e = chain(ChainJoint { inertia: Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0)), ..good.clone() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("elbow") && e.contains("inertia"), "{e}");
+    let two = SerialChain::<2>::new(&ChainDescription {
+        joints: vec![good],
+        tip: Isometry3::identity(),
+        gravity: Vector3::zeros(),
+    });
+    assert!(two.is_err());
+}
