@@ -1,0 +1,357 @@
+//! Serial chains from URDF files.
+//!
+//! [`load_chain`] reads a URDF description (with `urdf-rs`) and extracts the
+//! chain from a base link to a tip link as a
+//! [`cesmpc_model::ChainDescription`], ready for
+//! [`cesmpc_model::SerialChain::new`]:
+//!
+//! - the moving joints on the path (`revolute`, `continuous`, `prismatic`),
+//!   in order from the base; `fixed` joints on the path are merged into the
+//!   next joint's origin (or the tip frame);
+//! - each moving joint's body: its child link and every link rigidly
+//!   attached to it (through fixed joints, and through joints off the path,
+//!   which are locked at 0: e.g. a gripper's fingers), their masses, centres
+//!   of mass and inertias combined (parallel-axis theorem); links before the
+//!   first moving joint do not move and do not count;
+//! - the torque limits (`<limit effort>`) and position limits (`lower`,
+//!   `upper`; none for `continuous` joints), per moving joint.
+//!
+//! Position-only contouring is the scope: the tip is a point (the tip link's
+//! origin), its orientation is free.
+//!
+//! Errors name the element: an unknown link, a tip not below the base, an
+//! unsupported joint type on the path (floating, planar, spherical), a link
+//! with a negative mass, an inertia that is not positive semidefinite or a
+//! non-zero inertia without mass, a moving body with no mass at all (no
+//! `<inertial>` on it or on anything rigidly attached to it), a
+//! non-positive `<limit effort>`, a malformed file (the parser's message).
+//! A zero mass with a zero inertia is a massless frame link (`tool0`,
+//! `panda_link8` in the shipped descriptions) and is accepted, as is a
+//! point mass (a positive mass with a zero inertia).
+
+use std::collections::HashMap;
+
+use cesmpc_model::{ChainDescription, ChainJoint, JointKind};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use thiserror::Error;
+
+/// Errors of URDF loading, each naming the file and the element.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum UrdfError {
+    /// The file cannot be read.
+    #[error("cannot read URDF `{source_name}`: {message}")]
+    Io {
+        /// File.
+        source_name: String,
+        /// The system's message.
+        message: String,
+    },
+    /// The XML or the URDF schema is malformed.
+    #[error("URDF `{source_name}` does not parse: {message}")]
+    Parse {
+        /// File.
+        source_name: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// An element is invalid.
+    #[error("URDF `{source_name}`: {element}: {reason}")]
+    Invalid {
+        /// File.
+        source_name: String,
+        /// The element, e.g. ``link `wrist_3_link` <inertial>``.
+        element: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// A chain read from a URDF file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfChain {
+    /// The chain's joints, bodies and tip, with gravity `(0, 0, -9.81)` m/s².
+    pub description: ChainDescription,
+    /// Names of the moving joints, from the base.
+    pub joint_names: Vec<String>,
+    /// `<limit effort>` of each moving joint, N m (N for prismatic joints).
+    pub torque_limits: Vec<f64>,
+    /// `(lower, upper)` of each moving joint, rad or m; infinite for a
+    /// continuous joint.
+    pub position_limits: Vec<(f64, f64)>,
+}
+
+/// Standard gravity along -z of the base frame, m/s².
+pub const GRAVITY: f64 = 9.81;
+
+fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = p.xyz.0;
+    let [r, pitch, yaw] = p.rpy.0;
+    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pitch, yaw))
+}
+
+/// Mass, centre of mass and inertia about it, in some frame.
+#[derive(Debug, Clone, Copy)]
+struct Inertia {
+    mass: f64,
+    com: Vector3<f64>,
+    about_com: Matrix3<f64>,
+}
+
+impl Inertia {
+    const ZERO: Self = Self {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        about_com: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// `self` and `other` as one rigid body.
+    fn plus(self, other: Self) -> Self {
+        let mass = self.mass + other.mass;
+        if mass <= 0.0 {
+            return Self { about_com: self.about_com + other.about_com, ..Self::ZERO };
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        let shift = |i: &Self| {
+            let d = i.com - com;
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Self { mass, com, about_com: self.about_com + other.about_com + shift(&self) + shift(&other) }
+    }
+
+    /// Expressed in the frame where the current frame has pose `t`.
+    fn moved(self, t: &Isometry3<f64>) -> Self {
+        let r = t.rotation.to_rotation_matrix();
+        Self {
+            mass: self.mass,
+            com: (t * nalgebra::Point3::from(self.com)).coords,
+            about_com: r.matrix() * self.about_com * r.matrix().transpose(),
+        }
+    }
+}
+
+/// The parsed robot with its links and joints indexed by name.
+struct Tree<'a> {
+    source: &'a str,
+    text: &'a str,
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    /// The joint whose child is the link.
+    parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
+    /// Joints whose parent is the link.
+    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+}
+
+impl Tree<'_> {
+    fn invalid(&self, element: String, reason: impl Into<String>) -> UrdfError {
+        UrdfError::Invalid { source_name: self.source.to_owned(), element, reason: reason.into() }
+    }
+
+    /// Whether the link's element in the text has an `<inertial>`.
+    fn has_inertial(&self, link: &str) -> bool {
+        let opening = [format!("<link name=\"{link}\""), format!("<link name='{link}'")];
+        opening.iter().any(|o| {
+            self.text.find(o.as_str()).is_some_and(|start| {
+                let rest = &self.text[start + o.len()..];
+                let end = rest.find("</link>").unwrap_or(0);
+                let head_closed = rest[..rest.find('>').unwrap_or(0) + 1].ends_with("/>");
+                !head_closed && rest[..end].contains("<inertial")
+            })
+        })
+    }
+
+    /// The link's own inertia in its frame, checked.
+    fn link_inertia(&self, name: &str) -> Result<Inertia, UrdfError> {
+        let link = self.links[name];
+        if !self.has_inertial(name) {
+            return Ok(Inertia::ZERO);
+        }
+        let i = &link.inertial;
+        let element = format!("link `{name}` <inertial>");
+        let mass = i.mass.value;
+        if !(mass.is_finite() && mass >= 0.0) {
+            return Err(self.invalid(element, format!("<mass value> = {mass} must be finite and >= 0")));
+        }
+        let t = &i.inertia;
+        let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+        let smallest = tensor.symmetric_eigenvalues().min();
+        if !(tensor.iter().all(|v| v.is_finite()) && smallest >= -1e-12 * (1.0 + tensor.amax())) {
+            return Err(self.invalid(
+                element,
+                format!("<inertia> must be positive semidefinite (smallest eigenvalue {smallest:e} kg m²)"),
+            ));
+        }
+        if mass == 0.0 && tensor.amax() > 0.0 {
+            return Err(self.invalid(element, "<mass value> = 0 with a non-zero <inertia>: give the mass"));
+        }
+        Ok(Inertia { mass: i.mass.value, com: Vector3::zeros(), about_com: tensor }.moved(&pose(&i.origin)))
+    }
+
+    /// The inertia of `link` and everything hanging from it, except the
+    /// subtree through `stop` (the next joint of the chain), in `link`'s
+    /// frame; off-path joints are locked at 0.
+    fn rigid_subtree(&self, link: &str, stop: Option<&str>) -> Result<(Inertia, bool), UrdfError> {
+        let mut total = self.link_inertia(link)?;
+        let mut any_inertial = self.has_inertial(link);
+        for j in self.children.get(link).into_iter().flatten() {
+            if Some(j.name.as_str()) == stop {
+                continue;
+            }
+            let (child, has) = self.rigid_subtree(&j.child.link, None)?;
+            total = total.plus(child.moved(&pose(&j.origin)));
+            any_inertial |= has;
+        }
+        Ok((total, any_inertial))
+    }
+}
+
+/// Reads a URDF file and extracts the chain from `base` to `tip` (link
+/// names).
+///
+/// # Errors
+/// [`UrdfError::Io`] when the file cannot be read; otherwise as
+/// [`load_chain`].
+pub fn read_chain(path: &std::path::Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UrdfError::Io { source_name: source.clone(), message: e.to_string() })?;
+    load_chain(&text, &source, base, tip)
+}
+
+/// Extracts the chain from link `base` to link `tip` of the URDF `text`;
+/// `source` names it in errors.
+///
+/// # Errors
+/// [`UrdfError`] naming the element, as listed in the crate documentation.
+pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| UrdfError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+    let mut tree = Tree {
+        source,
+        text,
+        links: robot.links.iter().map(|l| (l.name.as_str(), l)).collect(),
+        parent_joint: HashMap::new(),
+        children: HashMap::new(),
+    };
+    for j in &robot.joints {
+        for link in [&j.parent.link, &j.child.link] {
+            if !tree.links.contains_key(link.as_str()) {
+                return Err(tree
+                    .invalid(format!("joint `{}`", j.name), format!("names link `{link}`, which is not in the file")));
+            }
+        }
+        if tree.parent_joint.insert(j.child.link.as_str(), j).is_some() {
+            return Err(tree.invalid(format!("link `{}`", j.child.link), "is the child of two joints"));
+        }
+        tree.children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    for name in [base, tip] {
+        if !tree.links.contains_key(name) {
+            let known: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+            return Err(
+                tree.invalid(format!("link `{name}`"), format!("is not in the file (links: {})", known.join(", ")))
+            );
+        }
+    }
+    // The path from the tip up to the base.
+    let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut link = tip;
+    while link != base {
+        let Some(j) = tree.parent_joint.get(link) else {
+            return Err(tree.invalid(format!("link `{tip}`"), format!("is not below link `{base}`")));
+        };
+        if path.len() > robot.joints.len() {
+            return Err(tree.invalid(format!("link `{tip}`"), "its parents form a cycle"));
+        }
+        path.push(j);
+        link = &j.parent.link;
+    }
+    path.reverse();
+
+    let mut joints = Vec::new();
+    let mut names = Vec::new();
+    let mut torque_limits = Vec::new();
+    let mut position_limits = Vec::new();
+    let mut fixed = Isometry3::identity();
+    let moving: Vec<usize> =
+        (0..path.len()).filter(|&k| !matches!(path[k].joint_type, urdf_rs::JointType::Fixed)).collect();
+    for (k, j) in path.iter().enumerate() {
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => {
+                fixed *= pose(&j.origin);
+                continue;
+            }
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            ref other => {
+                return Err(tree.invalid(
+                    format!("joint `{}`", j.name),
+                    format!("type {other:?} is not supported on the chain (revolute, continuous, prismatic or fixed)"),
+                ));
+            }
+        };
+        let element = format!("joint `{}`", j.name);
+        let axis = Vector3::from(j.axis.xyz.0);
+        if !(axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-12) {
+            return Err(tree.invalid(element, "<axis xyz> must be a finite non-zero vector"));
+        }
+        // The body: the child link and what is rigidly attached, up to the
+        // next moving joint of the path (fixed path joints merged).
+        // The body: the child link and what is rigidly attached, through
+        // the fixed joints of the path up to the next moving joint.
+        let end = moving.iter().find(|&&m| m > k).copied().unwrap_or(path.len());
+        let mut body = Inertia::ZERO;
+        let mut has_inertial = false;
+        let mut frame = Isometry3::identity();
+        let mut link = j.child.link.as_str();
+        for seg in k + 1..=end {
+            let (inertia, has) = tree.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
+            body = body.plus(inertia.moved(&frame));
+            has_inertial |= has;
+            if seg < end {
+                frame *= pose(&path[seg].origin);
+                link = &path[seg].child.link;
+            }
+        }
+        if !has_inertial || (body.mass <= 0.0 && body.about_com.amax() <= 0.0) {
+            return Err(tree.invalid(
+                element,
+                format!(
+                    "moves link `{}`, which (with everything rigidly attached to it) has no <inertial> with mass: its body would be massless",
+                    j.child.link
+                ),
+            ));
+        }
+        let (lower, upper) = match j.joint_type {
+            urdf_rs::JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+            _ => (j.limit.lower, j.limit.upper),
+        };
+        if !(j.limit.effort.is_finite() && j.limit.effort > 0.0) {
+            return Err(tree.invalid(
+                format!("joint `{}` <limit effort>", j.name),
+                format!("= {} must be finite and > 0", j.limit.effort),
+            ));
+        }
+        joints.push(ChainJoint {
+            name: j.name.clone(),
+            origin: fixed * pose(&j.origin),
+            axis: axis.normalize(),
+            kind,
+            mass: body.mass,
+            com: body.com,
+            inertia: body.about_com,
+        });
+        fixed = Isometry3::identity();
+        names.push(j.name.clone());
+        torque_limits.push(j.limit.effort);
+        position_limits.push((lower, upper));
+    }
+    if joints.is_empty() {
+        return Err(tree.invalid(format!("links `{base}` -> `{tip}`"), "no moving joint between them"));
+    }
+    Ok(UrdfChain {
+        description: ChainDescription { joints, tip: fixed, gravity: Vector3::new(0.0, 0.0, -GRAVITY) },
+        joint_names: names,
+        torque_limits,
+        position_limits,
+    })
+}
