@@ -14,7 +14,8 @@
 //!
 //! and
 //!
-//! - `M = Σ_b m_b Jv_bᵀ Jv_b + Jω_bᵀ I_b Jω_b`;
+//! - `M = Σ_b m_b Jv_bᵀ Jv_b + Jω_bᵀ I_b Jω_b` (computed by composite rigid
+//!   bodies, [`Dynamics::mass_matrix`] below);
 //! - `C = Σ_b m_b Jv_bᵀ J̇v_b + Jω_bᵀ I_b J̇ω_b + Jω_bᵀ B_b Jω_b`, with
 //!   `B_b = ½ ([ω_b]× I_b - I_b [ω_b]× - [I_b ω_b]×)`, so that `C q' ` is
 //!   the Coriolis and centrifugal torque and `M' - 2C` is skew symmetric
@@ -271,20 +272,39 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 impl<const N: usize> Dynamics<N> for SerialChain<N> {
+    /// Composite rigid bodies (CRBA in base-frame quantities): with `m`,
+    /// `c`, `I` the mass, centre of mass and inertia of bodies `j..N`
+    /// together, unit motion of joint `j` has linear momentum
+    /// `p = m (z_j × (c - o_j))` (revolute) or `m z_j` (prismatic) and
+    /// angular momentum about `c` `h = I z_j` (revolute) or 0; then
+    /// `M_ij = z_i · (h + (c - o_i) × p)` (revolute `i`) or `z_i · p`
+    /// (prismatic `i`), for `i <= j`. The tests hold it against the
+    /// closed form, Pinocchio's CRBA, and (the Christoffel symbols of its
+    /// finite differences against `C`, and `RNEA = M q'' + C q' + G`) the
+    /// Jacobian formulation.
     fn mass_matrix(&self, q: &Vector<N>) -> Matrix<N> {
         let f = self.frames(q, &Vector::zeros());
         let mut m = Matrix::<N>::zeros();
-        for b in 0..N {
-            for j in 0..=b {
-                let [vj, wj, _, _] = Self::columns(&f, self.joints[j].kind, j, b, &f.c[b]);
-                for k in 0..=j {
-                    let [vk, wk, _, _] = Self::columns(&f, self.joints[k].kind, k, b, &f.c[b]);
-                    let v = self.joints[b].mass * vj.dot(&vk) + wj.dot(&(f.inertia[b] * wk));
-                    m[(j, k)] += v;
-                    if j != k {
-                        m[(k, j)] += v;
-                    }
-                }
+        let (mut mass, mut com, mut inertia) = (0.0, Vector3::zeros(), Matrix3::zeros());
+        for j in (0..N).rev() {
+            // Add body j to the composite of j + 1..N (parallel-axis theorem).
+            let (mb, cb) = (self.joints[j].mass, f.c[j]);
+            let total = mass + mb;
+            let new_com = if total > 0.0 { (com * mass + cb * mb) / total } else { cb };
+            let shift = |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m;
+            inertia += f.inertia[j] + shift(mass, com - new_com) + shift(mb, cb - new_com);
+            (mass, com) = (total, new_com);
+            let (p, h) = match self.joints[j].kind {
+                JointKind::Revolute => (f.z[j].cross(&(com - f.o[j])) * mass, inertia * f.z[j]),
+                JointKind::Prismatic => (f.z[j] * mass, Vector3::zeros()),
+            };
+            for i in 0..=j {
+                let v = match self.joints[i].kind {
+                    JointKind::Revolute => f.z[i].dot(&(h + (com - f.o[i]).cross(&p))),
+                    JointKind::Prismatic => f.z[i].dot(&p),
+                };
+                m[(i, j)] = v;
+                m[(j, i)] = v;
             }
         }
         m
@@ -327,6 +347,16 @@ impl<const N: usize> Dynamics<N> for SerialChain<N> {
     fn potential_energy(&self, q: &Vector<N>) -> f64 {
         let f = self.frames(q, &Vector::zeros());
         (0..N).map(|b| -self.joints[b].mass * self.gravity.dot(&f.c[b])).sum()
+    }
+
+    /// By the recursive Newton–Euler recursion (O(N)).
+    fn inverse_dynamics(&self, q: &Vector<N>, qd: &Vector<N>, qdd: &Vector<N>) -> Vector<N> {
+        self.rnea(q, qd, qdd)
+    }
+
+    /// `C q' + G` by the recursive Newton–Euler recursion at `q'' = 0`.
+    fn bias_torque(&self, q: &Vector<N>, qd: &Vector<N>) -> Vector<N> {
+        self.rnea(q, qd, &Vector::zeros())
     }
 }
 
