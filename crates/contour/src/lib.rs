@@ -33,10 +33,12 @@
 
 mod contour_distance;
 mod path;
+mod spatial;
 mod timing;
 
 pub use contour_distance::ContourDistance;
 pub use path::{Path, PlanarPath};
+pub use spatial::SpatialPath;
 pub use timing::{TaskSample, Timing, Trajectory};
 
 use nalgebra::{SMatrix, SVector};
