@@ -33,7 +33,7 @@ pub use guard::{
     ConstantVelocity, DEFAULT_MAX_JUMP, GuardSettings, Guarded, HoldTorque, MAX_REJECTED_JUMPS, ModelPrediction,
     Predictor,
 };
-pub use reference::{Reference, ReferenceError};
+pub use reference::{IkSettings, Reference, ReferenceError};
 pub use report::{
     DualModeReport, Fallback, FaultCounts, FaultReport, MeasurementFault, Mode, QpReport, QpStatus, ReportFields,
     StepReport,
