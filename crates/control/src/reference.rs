@@ -249,13 +249,13 @@ impl<const N: usize, const D: usize> Reference<N, D> {
                 let Some(step) = jjt.cholesky().map(|c| j.transpose() * c.solve(&e)) else { break };
                 q += step;
             }
-            if !(residual <= settings.tolerance) {
+            if residual.is_nan() || residual > settings.tolerance {
                 return Err(ReferenceError::NoConvergence { t, residual });
             }
             let j = kinematics.jacobian(&q);
             // Precomputation, not the loop: a dynamic SVD is fine here.
             let sigma_min = nalgebra::DMatrix::from_column_slice(D, N, j.as_slice()).singular_values().min();
-            if !(sigma_min >= settings.singularity_margin) || sigma_min <= 0.0 {
+            if sigma_min.is_nan() || sigma_min < settings.singularity_margin || sigma_min <= 0.0 {
                 return Err(ReferenceError::NearSingularity {
                     t,
                     measure: sigma_min,
@@ -283,7 +283,7 @@ impl<const N: usize, const D: usize> Reference<N, D> {
             let qdd = pinv * (task.acceleration - kinematics.jacobian_dot_qd(&q, &qd))
                 + null * ((ahead - behind) / (2.0 * h));
             if let Some((joint, &(lower, upper))) =
-                settings.joint_limits.iter().enumerate().find(|(i, (lo, hi))| !(q[*i] >= *lo && q[*i] <= *hi))
+                settings.joint_limits.iter().enumerate().find(|(i, (lo, hi))| q[*i].is_nan() || q[*i] < *lo || q[*i] > *hi)
             {
                 return Err(ReferenceError::JointLimit { t, joint, value: q[joint], lower, upper });
             }
