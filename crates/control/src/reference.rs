@@ -282,8 +282,11 @@ impl<const N: usize, const D: usize> Reference<N, D> {
             };
             let qdd = pinv * (task.acceleration - kinematics.jacobian_dot_qd(&q, &qd))
                 + null * ((ahead - behind) / (2.0 * h));
-            if let Some((joint, &(lower, upper))) =
-                settings.joint_limits.iter().enumerate().find(|(i, (lo, hi))| q[*i].is_nan() || q[*i] < *lo || q[*i] > *hi)
+            if let Some((joint, &(lower, upper))) = settings
+                .joint_limits
+                .iter()
+                .enumerate()
+                .find(|(i, (lo, hi))| q[*i].is_nan() || q[*i] < *lo || q[*i] > *hi)
             {
                 return Err(ReferenceError::JointLimit { t, joint, value: q[joint], lower, upper });
             }
