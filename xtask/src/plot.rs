@@ -127,17 +127,24 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
-        let desired: Vec<(f64, f64)> = (0..=2000)
-            .map(|i| {
-                let p = self.setup.path.point(i as f64 / 2000.0);
-                (p[0], p[1])
-            })
-            .collect();
+        let points: Vec<_> = (0..=2000).map(|i| self.setup.path.point(i as f64 / 2000.0)).collect();
+        // The two task coordinates along which the desired path spreads
+        // most (a path in space is drawn projected on them).
+        let spread = |a: usize| {
+            let (lo, hi) =
+                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+            hi - lo
+        };
+        let mut axes: Vec<usize> = (0..D).collect();
+        axes.sort_by(|&a, &b| spread(b).total_cmp(&spread(a)).then(a.cmp(&b)));
+        let (ax, ay) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
+        let name = |a: usize| ["x", "y", "z"].get(a).copied().unwrap_or("?");
+        let desired: Vec<(f64, f64)> = points.iter().map(|p| (p[ax], p[ay])).collect();
         let all = || {
             desired
                 .iter()
                 .copied()
-                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position[0], row.position[1]))))
+                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position[ax], row.position[ay]))))
         };
         let xs = padded(all().map(|p| p.0));
         let ys = padded(all().map(|p| p.1));
@@ -150,7 +157,7 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
             .x_label_area_size(45)
             .y_label_area_size(65)
             .build_cartesian_2d((cx - span)..(cx + span), (cy - span)..(cy + span))?;
-        chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+        chart.configure_mesh().x_desc(format!("{} [m]", name(ax))).y_desc(format!("{} [m]", name(ay))).draw()?;
         chart
             .draw_series(LineSeries::new(desired.iter().copied(), BLACK.mix(0.35).stroke_width(6)))?
             .label("desired path")
@@ -159,13 +166,13 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
             let c = color(i);
             chart
                 .draw_series(LineSeries::new(
-                    run.log.rows.iter().map(|r| (r.position[0], r.position[1])),
+                    run.log.rows.iter().map(|r| (r.position[ax], r.position[ay])),
                     c.stroke_width(2),
                 ))?
                 .label(&run.name)
                 .legend(legend_entry(c));
             if let Some(first) = run.log.rows.first() {
-                chart.draw_series([Circle::new((first.position[0], first.position[1]), 5, c.filled())])?;
+                chart.draw_series([Circle::new((first.position[ax], first.position[ay]), 5, c.filled())])?;
             }
         }
         legend(&mut chart)?;

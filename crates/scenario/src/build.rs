@@ -139,6 +139,8 @@ pub(crate) struct RobotParts<R, const N: usize, const D: usize> {
     pub(crate) path: Arc<dyn Path<D>>,
     pub(crate) reference: Reference<N, D>,
     pub(crate) steps: usize,
+    /// Torque limits when `[plant]` gives none (a URDF file's efforts).
+    pub(crate) default_torque_limit: Option<Vec<f64>>,
 }
 
 impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
@@ -146,7 +148,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// metrics, terminal sets; then every controller is built once, so that
     /// a bad combination fails here and not half-way through a run.
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let plant_settings = spec.plant_settings::<N>()?;
+        let plant_settings = spec.plant_settings::<N>(parts.default_torque_limit.as_deref())?;
         let start = parts.reference.at(0);
         let initial_state = (start.q + per_joint::<N>("run.initial_error", &spec.run.initial_error)?, start.qd);
         let metric_settings = spec.metric_settings();

@@ -30,9 +30,19 @@ pub enum BuildError {
     /// The terminal set of a dual-mode controller cannot be synthesised and certified.
     #[error("terminal set: {0}")]
     TerminalSet(#[from] LmiError),
+    /// The URDF file of the arm cannot be read or its chain is refused
+    /// (boxed: the error carries the file and the element).
+    #[error(transparent)]
+    Urdf(Box<cesmpc_urdf::UrdfError>),
     /// The scenario's parts do not fit together.
     #[error("{0}")]
     Inconsistent(&'static str),
+}
+
+impl From<cesmpc_urdf::UrdfError> for BuildError {
+    fn from(e: cesmpc_urdf::UrdfError) -> Self {
+        Self::Urdf(Box::new(e))
+    }
 }
 
 /// `"context (line L, column C): "`, or nothing for an empty context.

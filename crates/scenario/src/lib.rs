@@ -45,10 +45,17 @@ impl Scenario {
     /// [`ScenarioError::Parse`] for bad TOML, unknown keys or wrong types,
     /// [`ScenarioError::Invalid`] for values out of range.
     pub fn from_toml(text: &str, source: &str) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let mut spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             source_name: source.to_owned(),
             message: locate_controller_error(text, e.message()).unwrap_or_else(|| e.to_string()),
         })?;
+        // A URDF file is found next to the scenario file.
+        if let (spec::ArmSpec::Urdf { file, .. }, Some(folder)) =
+            (&mut spec.arm, Path::new(source).parent().filter(|_| Path::new(source).is_file()))
+            && Path::new(file.as_str()).is_relative()
+        {
+            *file = folder.join(file.as_str()).display().to_string();
+        }
         spec.validate().map_err(|e| e.in_source(source).located(text))?;
         Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()) })
     }

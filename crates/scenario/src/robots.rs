@@ -1,24 +1,39 @@
 use std::sync::Arc;
 
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
-use cesmpc_control::Reference;
-use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
-use nalgebra::Vector2;
+use cesmpc_contour::{PlanarPath, SpatialPath, Timing, Trajectory};
+use cesmpc_control::{IkSettings, Reference};
+use cesmpc_model::{Elbow, SerialChain, TwoLinkArm, TwoLinkParams};
+use nalgebra::{Vector2, Vector3};
 
 use crate::ScenarioError;
 use crate::build::{Robot, RobotParts, Setup};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec};
+use crate::spec::{ArmSpec, ElbowSpec, MAX_JOINTS, PathSpec, ScenarioSpec, TimingSpec};
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
 /// fixes the number of joints `N` and the task dimension `D` at compile time;
 /// [`RobotSetup::visit`] hands the typed [`Setup`] to code written once for
 /// any `N` and `D`.
+/// Every variant is boxed: the setups are large and of different sizes.
 #[derive(Debug, Clone)]
 #[non_exhaustive]
 pub enum RobotSetup {
     /// `model = "two-link"`: the paper's planar arm (N = D = 2).
-    TwoLink(Setup<TwoLinkArm, 2, 2>),
+    TwoLink(Box<Setup<TwoLinkArm, 2, 2>>),
+    /// `model = "urdf"` with one moving joint (D = 3).
+    Chain1(Box<Setup<SerialChain<1>, 1, 3>>),
+    /// ... two moving joints.
+    Chain2(Box<Setup<SerialChain<2>, 2, 3>>),
+    /// ... three.
+    Chain3(Box<Setup<SerialChain<3>, 3, 3>>),
+    /// ... four.
+    Chain4(Box<Setup<SerialChain<4>, 4, 3>>),
+    /// ... five.
+    Chain5(Box<Setup<SerialChain<5>, 5, 3>>),
+    /// ... six (e.g. the UR5).
+    Chain6(Box<Setup<SerialChain<6>, 6, 3>>),
+    /// ... seven (e.g. the Panda).
+    Chain7(Box<Setup<SerialChain<7>, 7, 3>>),
 }
 
 /// Code that runs on a [`Setup`] of any robot.
@@ -29,26 +44,71 @@ pub trait SetupVisitor {
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output;
 }
 
+/// `$body` with `$s` bound to the typed setup of every variant.
+macro_rules! each_setup {
+    ($value:expr, $s:ident => $body:expr) => {
+        match $value {
+            RobotSetup::TwoLink(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain1(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain2(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain3(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain4(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain5(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain6(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain7(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+        }
+    };
+}
+
 impl RobotSetup {
     /// Builds the setup of a validated scenario.
     pub(crate) fn new(spec: &ScenarioSpec) -> Result<Self, ScenarioError> {
-        match &spec.arm {
-            ArmSpec::TwoLink { .. } => Ok(Self::TwoLink(Setup::assemble(spec, two_link(spec)?)?)),
+        let Some(chain) = spec.arm.urdf_chain()? else {
+            return Ok(Self::TwoLink(Box::new(Setup::assemble(spec, two_link(spec)?)?)));
+        };
+        macro_rules! chains {
+            ($($n:literal => $variant:ident),*) => {
+                match chain.joint_names.len() {
+                    $($n => Ok(Self::$variant(Box::new(Setup::assemble(spec, urdf_chain::<$n>(spec, chain)?)?))),)*
+                    n => Err(ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))),
+                }
+            };
         }
+        chains!(1 => Chain1, 2 => Chain2, 3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
     }
 
     /// Runs `visitor` on the typed setup.
     pub fn visit<V: SetupVisitor>(&self, visitor: V) -> V::Output {
-        match self {
-            Self::TwoLink(setup) => visitor.visit(setup),
-        }
+        each_setup!(self, setup => visitor.visit(setup))
     }
 
     /// The scenario name.
     pub fn name(&self) -> &str {
-        match self {
-            Self::TwoLink(setup) => &setup.name,
-        }
+        each_setup!(self, setup => &setup.name)
     }
 
     /// Runs every controller; per controller its name and its metrics by
@@ -86,9 +146,20 @@ fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
     }
 }
 
-/// A planar path of `[path]`.
-fn planar_path(path: &PathSpec) -> PlanarPath {
+/// The spatial path of `[path]` (validated: a URDF arm's path is spatial).
+fn spatial_path(path: &PathSpec) -> Result<SpatialPath, ScenarioError> {
     match *path {
+        PathSpec::SpatialCircle { center, normal, radius, start_direction } => {
+            SpatialPath::circle(Vector3::from(center), Vector3::from(normal), radius, Vector3::from(start_direction))
+                .map_err(|e| ScenarioError::build_at("path", e))
+        }
+        _ => Err(ScenarioError::build(BuildError::Inconsistent("a URDF arm needs a spatial path"))),
+    }
+}
+
+/// A planar path of `[path]` (validated: the two-link arm's path is planar).
+fn planar_path(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
+    Ok(match *path {
         PathSpec::Circle { center, radius, start_angle } => {
             PlanarPath::Circle { center: v2(center), radius, start_angle }
         }
@@ -99,20 +170,65 @@ fn planar_path(path: &PathSpec) -> PlanarPath {
             PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
         }
         PathSpec::Line { start, end } => PlanarPath::Line { start: v2(start), end: v2(end) },
+        PathSpec::SpatialCircle { .. } => {
+            return Err(ScenarioError::build(BuildError::Inconsistent("the two-link arm needs a planar path")));
+        }
+    })
+}
+
+/// A URDF chain's part of a setup: the model (the plant is the same chain),
+/// the spatial path, and the joint reference by damped least squares with
+/// the posture term (`Reference::from_task_space`) within the file's joint
+/// limits.
+fn urdf_chain<const N: usize>(
+    spec: &ScenarioSpec,
+    chain: cesmpc_urdf::UrdfChain,
+) -> Result<RobotParts<SerialChain<N>, N, 3>, ScenarioError> {
+    let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
+        return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
+    };
+    let model = SerialChain::<N>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
+    let path = spatial_path(&spec.path)?;
+    let r = &spec.run;
+    let steps = ((r.duration / r.sample_period).round() as usize).max(1);
+    let initial = crate::build::per_joint::<N>("arm.initial", initial)?;
+    let mut settings = IkSettings::new(initial);
+    settings.posture_gain = *posture_gain;
+    settings.singularity_margin = r.singularity_margin;
+    for (limit, &(lower, upper)) in settings.joint_limits.iter_mut().zip(&chain.position_limits) {
+        *limit = (lower, upper);
     }
+    let reference = Reference::from_task_space(
+        &Trajectory { path, timing: timing(&spec.timing)? },
+        &model,
+        &settings,
+        r.sample_period,
+        steps + 1 + spec.controller.max_horizon(),
+    )
+    .map_err(ScenarioError::build)?;
+    Ok(RobotParts {
+        plant_arm: model.clone(),
+        model,
+        path: Arc::new(path),
+        reference,
+        steps,
+        default_torque_limit: Some(chain.torque_limits),
+    })
 }
 
 /// The two-link arm's part of a setup: the model and the mismatched plant
 /// arm, the planar path, and the joint reference by its closed-form inverse
 /// kinematics on the chosen elbow branch.
 fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, ScenarioError> {
-    let ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } = spec.arm;
+    let ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } = spec.arm else {
+        return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
+    };
     let model = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(ScenarioError::build)?;
     let mm = &spec.plant.mismatch;
     let plant_arm =
         TwoLinkArm::new(TwoLinkParams { m1: m1 * mm.m1, m2: m2 * mm.m2, l1: l1 * mm.l1, l2: l2 * mm.l2, g })
             .map_err(ScenarioError::build)?;
-    let path = planar_path(&spec.path);
+    let path = planar_path(&spec.path)?;
     let r = &spec.run;
     let steps = ((r.duration / r.sample_period).round() as usize).max(1);
     let elbow = match elbow {
@@ -129,5 +245,5 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
-    Ok(RobotParts { model, plant_arm, path: Arc::new(path), reference, steps })
+    Ok(RobotParts { model, plant_arm, path: Arc::new(path), reference, steps, default_torque_limit: None })
 }

@@ -243,14 +243,55 @@ pub enum ArmSpec {
         /// Inverse-kinematics branch used for the joint reference.
         elbow: ElbowSpec,
     },
+    /// `model = "urdf"`: the serial chain from `base` to `tip` of a URDF
+    /// file (1 to 7 moving joints; task space: the position of the tip
+    /// link's origin in the base frame, gravity along -z).
+    Urdf {
+        /// The URDF file; a relative path is taken from the scenario file's
+        /// folder.
+        file: String,
+        /// Base link.
+        base: String,
+        /// Tip link.
+        tip: String,
+        /// Configuration the inverse kinematics starts from, and the rest
+        /// configuration of the posture term, rad.
+        initial: PerJoint,
+        /// Gain of the posture term in the null space, 1/s (default 1).
+        #[serde(default = "default_posture_gain")]
+        posture_gain: f64,
+    },
 }
 
+fn default_posture_gain() -> f64 {
+    1.0
+}
+
+/// Largest number of joints of a URDF chain.
+pub const MAX_JOINTS: usize = 7;
+
 impl ArmSpec {
-    /// Number of joints of the arm.
-    pub fn joints(&self) -> usize {
+    /// The URDF chain of a `model = "urdf"` arm (read from its file), or
+    /// `None` for the two-link arm.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] at `arm.file` when the file cannot be read
+    /// or the chain is refused.
+    pub fn urdf_chain(&self) -> Result<Option<cesmpc_urdf::UrdfChain>, ScenarioError> {
         match self {
-            ArmSpec::TwoLink { .. } => 2,
+            ArmSpec::TwoLink { .. } => Ok(None),
+            ArmSpec::Urdf { file, base, tip, .. } => cesmpc_urdf::read_chain(std::path::Path::new(file), base, tip)
+                .map(Some)
+                .map_err(|e| ScenarioError::build_at("arm.file", e)),
         }
+    }
+
+    /// Number of joints of the arm (reads a URDF file).
+    ///
+    /// # Errors
+    /// As [`ArmSpec::urdf_chain`].
+    pub fn joints(&self) -> Result<usize, ScenarioError> {
+        Ok(self.urdf_chain()?.map_or(2, |c| c.joint_names.len()))
     }
 }
 
@@ -258,8 +299,9 @@ impl ArmSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSpec {
-    /// Symmetric torque limits |tau_j| <= limit_j, N m.
-    pub torque_limit: PerJoint,
+    /// Symmetric torque limits |tau_j| <= limit_j, N m (required for the
+    /// two-link arm; a URDF arm's default is the file's `<limit effort>`).
+    pub torque_limit: Option<PerJoint>,
     /// RK4 substeps per sampling period (default 10).
     #[serde(default = "default_substeps")]
     pub substeps: usize,
@@ -365,6 +407,19 @@ pub enum PathSpec {
         start: [f64; 2],
         /// End, m.
         end: [f64; 2],
+    },
+    /// A circle in any plane in space (URDF arms), counter-clockwise about
+    /// the normal, starting at `center + radius e`, `e` the start direction
+    /// projected into the plane.
+    SpatialCircle {
+        /// Centre, m, in the base frame.
+        center: [f64; 3],
+        /// Normal of the plane.
+        normal: [f64; 3],
+        /// Radius, m.
+        radius: f64,
+        /// Direction of the start point from the centre.
+        start_direction: [f64; 3],
     },
 }
 
@@ -684,7 +739,8 @@ impl ScenarioSpec {
                 "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
             ));
         }
-        let n = self.arm.joints();
+        let chain = self.arm.urdf_chain()?;
+        let n = chain.as_ref().map_or(2, |c| c.joint_names.len());
         let p = &self.plant;
         if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
             return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
@@ -712,6 +768,11 @@ impl ScenarioSpec {
                 Check::point("path.center", center)?;
                 Check::positive("path.half_width", *half_width)?;
                 Check::positive("path.half_height", *half_height)?;
+            }
+            PathSpec::SpatialCircle { center, normal, radius, start_direction } => {
+                let v3 = |a: &[f64; 3]| nalgebra::Vector3::from(*a);
+                cesmpc_contour::SpatialPath::circle(v3(center), v3(normal), *radius, v3(start_direction))
+                    .map_err(|e| at("path", e))?;
             }
             PathSpec::Line { start, end } => {
                 Check::point("path.start", start)?;
@@ -812,12 +873,45 @@ impl ScenarioSpec {
                 return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
             }
         }
-        match &self.arm {
-            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
+        let spatial = matches!(self.path, PathSpec::SpatialCircle { .. });
+        match (&self.arm, chain) {
+            (ArmSpec::TwoLink { m1, m2, l1, l2, g, .. }, _) => {
                 TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
                     .map_err(|e| model_error("arm", e))?;
-                self.validate_components::<2>()
+                if spatial {
+                    return Err(ScenarioError::invalid("path.shape", "spatial-circle", "the two-link arm is planar"));
+                }
+                self.validate_components::<2>(None)
             }
+            (ArmSpec::Urdf { initial, posture_gain, .. }, Some(chain)) => {
+                if !spatial {
+                    return Err(ScenarioError::invalid(
+                        "path.shape",
+                        "planar",
+                        "a URDF arm works in 3-D: use shape = \"spatial-circle\"",
+                    ));
+                }
+                if *m != MismatchSpec::default() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "not 1",
+                        "the mismatch factors are the two-link arm's (a URDF arm's plant is its model)",
+                    ));
+                }
+                Check::joints("arm.initial", initial, n, Check::finite)?;
+                Check::non_negative("arm.posture_gain", *posture_gain)?;
+                let limits = &chain.torque_limits;
+                macro_rules! components {
+                    ($($n:literal)*) => {
+                        match n {
+                            $($n => self.validate_components::<$n>(Some(limits)),)*
+                            _ => Err(ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))),
+                        }
+                    };
+                }
+                components!(1 2 3 4 5 6 7)
+            }
+            (ArmSpec::Urdf { .. }, None) => unreachable!("a URDF arm has a chain"),
         }
     }
 
@@ -825,8 +919,8 @@ impl ScenarioSpec {
     /// controllers), run by the components' own validation: written once,
     /// in the crate that owns each rule, with the names given their field
     /// path here.
-    fn validate_components<const N: usize>(&self) -> Result<(), ScenarioError> {
-        let plant = self.plant_settings::<N>()?;
+    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
+        let plant = self.plant_settings::<N>(default_limits)?;
         plant.validate().map_err(|e| at("plant", e))?;
         self.metric_settings().validate().map_err(|e| at("", e))?;
         let period = self.run.sample_period;
@@ -866,13 +960,22 @@ impl ScenarioSpec {
 
 impl ScenarioSpec {
     /// The plant settings of `[plant]` (period from `[run]`) for `N` joints,
-    /// as validated and as built.
-    pub(crate) fn plant_settings<const N: usize>(&self) -> Result<PlantSettings<N>, ScenarioError> {
+    /// as validated and as built; `default_limits` (a URDF file's efforts)
+    /// stand in for a missing `torque_limit`.
+    pub(crate) fn plant_settings<const N: usize>(
+        &self,
+        default_limits: Option<&[f64]>,
+    ) -> Result<PlantSettings<N>, ScenarioError> {
         let p = &self.plant;
+        let torque_limit = match (&p.torque_limit, default_limits) {
+            (Some(limit), _) => per_joint("plant.torque_limit", limit)?,
+            (None, Some(d)) if d.len() == N => cesmpc_model::Vector::<N>::from_column_slice(d),
+            _ => return Err(ScenarioError::invalid("plant.torque_limit", "missing", "required for the two-link arm")),
+        };
         Ok(PlantSettings {
             period: self.run.sample_period,
             substeps: p.substeps,
-            torque_limit: per_joint("plant.torque_limit", &p.torque_limit)?,
+            torque_limit,
             friction: match &p.friction {
                 Some(f) => Some(Friction {
                     viscous: per_joint("plant.friction.viscous", &f.viscous)?,

@@ -241,10 +241,18 @@ impl Sweep {
                     file: file.clone(),
                     message: format!("cannot read its base scenario `{}`: {e}", base_path.display()),
                 })?;
-                toml::from_str::<toml::Table>(&text).map_err(|e| SweepError::Parse {
+                let mut table = toml::from_str::<toml::Table>(&text).map_err(|e| SweepError::Parse {
                     file: file.clone(),
                     message: format!("its base scenario `{}` does not parse: {e}", base_path.display()),
-                })?
+                })?;
+                // A URDF file is found next to the base scenario.
+                let arm = table.get_mut("arm").and_then(|a| a.as_table_mut());
+                if let Some(toml::Value::String(urdf)) = arm.and_then(|a| a.get_mut("file"))
+                    && Path::new(urdf.as_str()).is_relative()
+                {
+                    *urdf = base_path.parent().unwrap_or(Path::new(".")).join(urdf.as_str()).display().to_string();
+                }
+                table
             }
             (None, Some(t)) => t.clone(),
             _ => {
@@ -303,7 +311,9 @@ impl Sweep {
                 },
                 other => other,
             })?;
-            joints = scenario.spec.arm.joints();
+            if joints == 0 {
+                joints = scenario.spec.arm.joints()?;
+            }
         }
         sweep.joints = joints;
         Ok(sweep)

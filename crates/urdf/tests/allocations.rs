@@ -3,6 +3,7 @@
 //! the Panda), and neither does a CES-MPC step on the UR5; counted by a
 //! counting global allocator.
 
+use cesmpc_blas as _;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;

@@ -4,6 +4,7 @@
 //! Every run completes, every torque is within the limits, and every
 //! controller holds the path after the first second.
 
+use cesmpc_blas as _;
 use std::path::PathBuf;
 
 use cesmpc_baselines::ComputedTorque;
