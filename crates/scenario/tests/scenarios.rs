@@ -348,3 +348,32 @@ fn fault_entries_are_checked_and_put_every_controller_in_the_guard() {
         assert_eq!(run.log.rows.iter().filter(|r| r.report.faults.unwrap().held).count(), 0, "{}", run.name);
     }
 }
+
+/// A URDF arm: the shipped UR5 scenario runs every controller to the end
+/// within the URDF's torque limits; a bad `[arm]` is refused naming it.
+#[test]
+fn the_ur5_scenario_runs_and_bad_urdf_arms_are_refused() {
+    let path = scenario_dir().join("ur5-circle.toml");
+    let RobotSetup::Chain6(setup) = Scenario::load(&path).unwrap().build().unwrap() else {
+        panic!("the UR5 has six joints")
+    };
+    assert_eq!(setup.plant_settings.torque_limit.as_slice(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
+    for run in setup.run_all().unwrap() {
+        assert_eq!(run.log.outcome, cesmpc_sim::Outcome::Completed, "{}", run.name);
+        assert!(run.metrics.contour_rms.is_finite(), "{}", run.name);
+    }
+    let text = std::fs::read_to_string(&path).unwrap();
+    let urdf = scenario_dir().join("robots/ur5_robot.urdf").display().to_string();
+    let with = |from: &str, to: &str| text.replacen(from, to, 1).replace("robots/ur5_robot.urdf", &urdf);
+    let cases = [
+        (with("tip = \"tool0\"", "tip = \"tool9\""), "link `tool9`"),
+        (with("initial = [0.0, -1.2, 1.6, -0.4, 1.57, 0.0]", "initial = [0.0, 1.0]"), "arm.initial"),
+        (with("shape = \"spatial-circle\"", "shape = \"circle\""), "path"),
+        (with("radius = 0.1", "radius = 2.0"), "does not reach"),
+        (text.replace("robots/ur5_robot.urdf", "robots/missing.urdf"), "cannot read URDF"),
+    ];
+    for (bad, needle) in cases {
+        let e = Scenario::from_toml(&bad, "bad-ur5.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        assert!(e.contains(needle) && e.contains("bad-ur5.toml"), "{needle}: {e}");
+    }
+}
