@@ -24,7 +24,9 @@
 //! with a negative mass, an inertia that is not positive semidefinite or a
 //! non-zero inertia without mass, a moving body with no mass at all (no
 //! `<inertial>` on it or on anything rigidly attached to it), a
-//! non-positive `<limit effort>`, a malformed file (the parser's message).
+//! non-positive `<limit effort>`, joint limits with `lower > upper`, any
+//! number that is not finite or larger than [`MAX_MAGNITUDE`], a malformed
+//! file (the parser's message).
 //! A zero mass with a zero inertia is a massless frame link (`tool0`,
 //! `panda_link8` in the shipped descriptions) and is accepted, as is a
 //! point mass (a positive mass with a zero inertia).
@@ -204,6 +206,47 @@ impl Tree<'_> {
     }
 }
 
+/// Largest magnitude accepted for any number of the file (m, rad, kg,
+/// kg m², N m): beyond it a value is a typo, and its squares would overflow.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+/// Every number of the joints and links: finite and within
+/// [`MAX_MAGNITUDE`]; joint limits ordered.
+fn check_numbers(tree: &Tree<'_>, robot: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    let bounded = |element: String, what: &str, values: &[f64]| match values
+        .iter()
+        .find(|v| !(v.is_finite() && v.abs() <= MAX_MAGNITUDE))
+    {
+        Some(v) => Err(tree.invalid(element, format!("{what} = {v:e} must be finite and within ±{MAX_MAGNITUDE:e}"))),
+        None => Ok(()),
+    };
+    for j in &robot.joints {
+        let element = || format!("joint `{}`", j.name);
+        bounded(element(), "<origin xyz>", &j.origin.xyz.0)?;
+        bounded(element(), "<origin rpy>", &j.origin.rpy.0)?;
+        bounded(element(), "<axis xyz>", &j.axis.xyz.0)?;
+        if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) {
+            let (lo, hi) = (j.limit.lower, j.limit.upper);
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                return Err(tree.invalid(
+                    format!("joint `{}` <limit>", j.name),
+                    format!("lower = {lo}, upper = {hi}: need lower <= upper"),
+                ));
+            }
+        }
+    }
+    for l in &robot.links {
+        let i = &l.inertial;
+        let element = || format!("link `{}` <inertial>", l.name);
+        bounded(element(), "<origin xyz>", &i.origin.xyz.0)?;
+        bounded(element(), "<origin rpy>", &i.origin.rpy.0)?;
+        bounded(element(), "<mass value>", &[i.mass.value])?;
+        let t = &i.inertia;
+        bounded(element(), "<inertia>", &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz])?;
+    }
+    Ok(())
+}
+
 /// Reads a URDF file and extracts the chain from `base` to `tip` (link
 /// names).
 ///
@@ -244,6 +287,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         }
         tree.children.entry(j.parent.link.as_str()).or_default().push(j);
     }
+    check_numbers(&tree, &robot)?;
     for name in [base, tip] {
         if !tree.links.contains_key(name) {
             let known: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();

@@ -93,5 +93,18 @@ fn bad_files_are_refused_naming_the_element() {
         "tip",
         &["joint `tool`", "`nowhere`"],
     );
+    // Found by the fuzz test: a finite but absurd number overflowed M to NaN.
+    refused(
+        &ARM.replace(r#"<origin xyz="0.2 0 0"/><axis"#, r#"<origin xyz="0 0 1e308"/><axis"#),
+        "base",
+        "tip",
+        &["joint `elbow`", "<origin xyz>", "1e308"],
+    );
+    refused(
+        &ARM.replace(r#"lower="-3.0" upper="2.5""#, r#"lower="2.5" upper="-3.0""#),
+        "base",
+        "tip",
+        &["joint `shoulder` <limit>", "lower <= upper"],
+    );
     assert!(matches!(load_chain("", "empty.urdf", "a", "b"), Err(UrdfError::Parse { .. })));
 }
