@@ -64,11 +64,14 @@ fn cases() -> Vec<Case> {
 /// The scenario of `case` on the base `text`.
 fn scenario(text: &str, source: &str, case: &Case) -> Result<Scenario> {
     let mut table: toml::Table = format!("{text}\n{}", case.toml).parse().context("case TOML")?;
-    if let Some(controllers) = table.get_mut("controller").and_then(|c| c.as_table_mut()) {
-        for (_, c) in controllers.iter_mut() {
+    if case.iteration_cap
+        && let Some(controllers) = table.get_mut("controller").and_then(|c| c.as_table_mut())
+    {
+        for (name, c) in controllers.iter_mut() {
             let Some(c) = c.as_table_mut() else { continue };
-            let predictive = matches!(c.get("kind").and_then(|k| k.as_str()), Some("ces-mpc" | "mpc"));
-            if case.iteration_cap && predictive {
+            // A controller's kind defaults to its table's name.
+            let kind = c.get("kind").and_then(|k| k.as_str()).unwrap_or(name.as_str());
+            if matches!(kind, "ces-mpc" | "mpc") {
                 c.insert("max_iterations".into(), toml::Value::Integer(1));
             }
         }
