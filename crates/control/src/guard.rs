@@ -64,17 +64,10 @@ impl<const N: usize> GuardSettings<N> {
     /// [`InvalidParameter`] naming the first bad value.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         InvalidParameter::positive("guard.period", self.period)?;
-        validate_limit(&self.torque_limit)?;
+        InvalidParameter::positive_each("guard.torque_limit", self.torque_limit.as_slice())?;
         InvalidParameter::positive("guard.max_jump", self.max_jump)?;
         Ok(())
     }
-}
-
-fn validate_limit<const N: usize>(limit: &Vector<N>) -> Result<(), InvalidParameter> {
-    for (j, &l) in limit.iter().enumerate() {
-        InvalidParameter::positive(&format!("guard.torque_limit[{j}]"), l)?;
-    }
-    Ok(())
 }
 
 /// How the guard predicts the state one period ahead.
@@ -180,11 +173,16 @@ impl<C, const N: usize, P: Predictor<N>, B> Guarded<C, N, P, B> {
         self.counts
     }
 
-    /// The state the controller is given, and the fault of the reading.
+    /// The state the controller is given, and the fault of the reading;
+    /// remembers the reading (a non-finite one is not) and the state given.
     fn accept(&mut self, raw: &JointState<N>) -> (Option<JointState<N>>, Option<MeasurementFault>) {
         let finite = raw.validate().is_ok();
         let Some((last_raw, accepted)) = self.previous else {
-            return if finite { (Some(*raw), None) } else { (None, Some(MeasurementFault::NonFinite)) };
+            if !finite {
+                return (None, Some(MeasurementFault::NonFinite));
+            }
+            self.previous = Some((*raw, *raw));
+            return (Some(*raw), None);
         };
         let predicted = self.predictor.predict(&accepted, &self.last_torque, self.settings.period);
         let fault = if !finite {
@@ -197,7 +195,9 @@ impl<C, const N: usize, P: Predictor<N>, B> Guarded<C, N, P, B> {
             None
         };
         self.rejected_jumps = if fault == Some(MeasurementFault::Jump) { self.rejected_jumps + 1 } else { 0 };
-        (Some(if fault.is_some() { predicted } else { *raw }), fault)
+        let used = if fault.is_some() { predicted } else { *raw };
+        self.previous = Some((if finite { *raw } else { last_raw }, used));
+        (Some(used), fault)
     }
 }
 
@@ -220,7 +220,7 @@ where
     }
 
     fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        validate_limit(limit)?;
+        InvalidParameter::positive_each("guard.torque_limit", limit.as_slice())?;
         self.inner.set_torque_limit(limit)?;
         self.backup.set_torque_limit(limit)?;
         self.settings.torque_limit = *limit;
@@ -236,14 +236,6 @@ where
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
         let (used, measurement) = self.accept(state);
-        if let Some(used) = used {
-            let raw = if measurement == Some(MeasurementFault::NonFinite) {
-                self.previous.map_or(used, |(r, _)| r)
-            } else {
-                *state
-            };
-            self.previous = Some((raw, used));
-        }
         let finite = |step: &Step<N>| step.torque.iter().all(|v| v.is_finite());
         let outcome = used.map(|s| self.inner.step(k, &s, window));
         let (mut torque, mut report, fallback) = match outcome {

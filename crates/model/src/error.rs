@@ -30,6 +30,18 @@ impl InvalidParameter {
         if value.is_finite() && value > 0.0 { Ok(value) } else { Err(Self::new(name, value, "must be finite and > 0")) }
     }
 
+    /// Every entry of `values` finite and strictly positive; the first that
+    /// is not is named `name[j]`.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming the first bad entry.
+    pub fn positive_each(name: &str, values: &[f64]) -> Result<(), Self> {
+        for (j, &v) in values.iter().enumerate() {
+            Self::positive(&format!("{name}[{j}]"), v)?;
+        }
+        Ok(())
+    }
+
     /// `value` if it is finite and non-negative.
     ///
     /// # Errors

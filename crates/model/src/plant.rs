@@ -65,9 +65,7 @@ impl<const N: usize> PlantSettings<N> {
         if self.substeps == 0 {
             return Err(InvalidParameter::new("substeps", 0.0, "must be at least 1"));
         }
-        for (i, &l) in self.torque_limit.iter().enumerate() {
-            InvalidParameter::positive(&format!("torque_limit[{i}]"), l)?;
-        }
+        InvalidParameter::positive_each("torque_limit", self.torque_limit.as_slice())?;
         if let Some(f) = &self.friction {
             for i in 0..N {
                 InvalidParameter::non_negative(&format!("friction.viscous[{i}]"), f.viscous[i])?;
@@ -177,9 +175,7 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
     /// # Errors
     /// [`InvalidParameter`] for a limit that is not finite and positive.
     pub fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), InvalidParameter> {
-        for (j, &l) in limit.iter().enumerate() {
-            InvalidParameter::positive(&format!("torque_limit[{j}]"), l)?;
-        }
+        InvalidParameter::positive_each("torque_limit", limit.as_slice())?;
         self.settings.torque_limit = *limit;
         Ok(())
     }

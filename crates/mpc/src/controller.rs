@@ -383,9 +383,7 @@ where
     /// step on. A dual mode's terminal set was certified for the old limits
     /// and no longer is after a drop.
     fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        for (j, &l) in limit.iter().enumerate() {
-            InvalidParameter::positive(&format!("torque_limit[{j}]"), l)?;
-        }
+        InvalidParameter::positive_each("torque_limit", limit.as_slice())?;
         self.problem.torque_limit = *limit;
         Ok(())
     }
