@@ -7,9 +7,9 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use cesmpc_control::{Mode, QpStatus};
+use cesmpc_control::Mode;
 use cesmpc_scenario::{Robot, Setup, SetupVisitor};
-use cesmpc_sim::metric_columns;
+use cesmpc_sim::{FaultSummary, metric_columns};
 use rayon::prelude::*;
 
 use crate::SweepError;
@@ -91,21 +91,16 @@ impl SetupVisitor for PointRun<'_> {
             r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
             r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
             let reports = || run.log.rows.iter().map(|r| &r.report);
-            let qps = || reports().filter_map(|r| r.qp);
-            let failures = qps().filter(|qp| qp.status == QpStatus::Failed).count();
-            let max_iter = qps().map(|qp| qp.iterations).max().unwrap_or(0);
-            let duals = || reports().filter_map(|r| r.dual_mode);
+            let max_iter = reports().filter_map(|r| r.qp).map(|qp| qp.iterations).max().unwrap_or(0);
             let local = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
-                duals().filter(|d| d.mode == Mode::LocalLaw).count() as f64 / run.log.rows.len() as f64
+                let local_steps = reports().filter_map(|r| r.dual_mode).filter(|d| d.mode == Mode::LocalLaw).count();
+                local_steps as f64 / run.log.rows.len() as f64
             } else {
                 f64::NAN
             };
-            let relaxed = duals().filter(|d| d.relaxation > 1e-6).count();
-            let guard = || reports().filter_map(|r| r.faults);
-            let replaced = guard().filter(|f| f.measurement.is_some()).count();
-            let fallback = guard().filter(|f| f.fallback.is_some()).count();
-            r.extend([failures.to_string(), format!("{max_iter}"), format!("{local:e}"), relaxed.to_string()]);
-            r.extend([replaced.to_string(), fallback.to_string()]);
+            let s = FaultSummary::evaluate(&run.log, &setup.faults, &setup.plant_settings.torque_limit);
+            r.extend([s.qp_failed.to_string(), format!("{max_iter}"), format!("{local:e}"), s.relaxed.to_string()]);
+            r.extend([s.measurement.to_string(), s.fallback.to_string()]);
             rows.push(r);
         }
         rows
