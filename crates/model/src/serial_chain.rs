@@ -369,7 +369,11 @@ impl<const N: usize> Kinematics<N, 3> for SerialChain<N> {
     fn jacobian(&self, q: &Vector<N>) -> SMatrix<f64, 3, N> {
         let f = self.frames(q, &Vector::zeros());
         let p = (f.last * self.tip).translation.vector;
-        SMatrix::<f64, 3, N>::from_fn(|r, j| Self::columns(&f, self.joints[j].kind, j, N - 1, &p)[0][r])
+        let mut jacobian = SMatrix::<f64, 3, N>::zeros();
+        for j in 0..N {
+            jacobian.set_column(j, &Self::columns(&f, self.joints[j].kind, j, N - 1, &p)[0]);
+        }
+        jacobian
     }
 
     fn jacobian_dot_qd(&self, q: &Vector<N>, qd: &Vector<N>) -> SVector<f64, 3> {

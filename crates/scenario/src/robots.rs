@@ -8,7 +8,7 @@ use nalgebra::{Vector2, Vector3};
 use crate::ScenarioError;
 use crate::build::{Robot, RobotParts, Setup};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ElbowSpec, MAX_JOINTS, PathSpec, ScenarioSpec, TimingSpec};
+use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, unsupported_joints};
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
 /// fixes the number of joints `N` and the task dimension `D` at compile time;
@@ -94,7 +94,7 @@ impl RobotSetup {
             ($($n:literal => $variant:ident),*) => {
                 match chain.joint_names.len() {
                     $($n => Ok(Self::$variant(Box::new(Setup::assemble(spec, urdf_chain::<$n>(spec, chain)?)?))),)*
-                    n => Err(ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))),
+                    n => Err(unsupported_joints(n)),
                 }
             };
         }

@@ -270,6 +270,11 @@ fn default_posture_gain() -> f64 {
 /// Largest number of joints of a URDF chain.
 pub const MAX_JOINTS: usize = 7;
 
+/// The error for a URDF chain of `n` moving joints outside `1..=MAX_JOINTS`.
+pub(crate) fn unsupported_joints(n: usize) -> ScenarioError {
+    ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))
+}
+
 impl ArmSpec {
     /// The URDF chain of a `model = "urdf"` arm (read from its file), or
     /// `None` for the two-link arm.
@@ -874,8 +879,9 @@ impl ScenarioSpec {
             }
         }
         let spatial = matches!(self.path, PathSpec::SpatialCircle { .. });
-        match (&self.arm, chain) {
-            (ArmSpec::TwoLink { m1, m2, l1, l2, g, .. }, _) => {
+        let limits = chain.as_ref().map(|c| c.torque_limits.as_slice());
+        match &self.arm {
+            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
                 TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
                     .map_err(|e| model_error("arm", e))?;
                 if spatial {
@@ -883,7 +889,7 @@ impl ScenarioSpec {
                 }
                 self.validate_components::<2>(None)
             }
-            (ArmSpec::Urdf { initial, posture_gain, .. }, Some(chain)) => {
+            ArmSpec::Urdf { initial, posture_gain, .. } => {
                 if !spatial {
                     return Err(ScenarioError::invalid(
                         "path.shape",
@@ -900,18 +906,16 @@ impl ScenarioSpec {
                 }
                 Check::joints("arm.initial", initial, n, Check::finite)?;
                 Check::non_negative("arm.posture_gain", *posture_gain)?;
-                let limits = &chain.torque_limits;
                 macro_rules! components {
                     ($($n:literal)*) => {
                         match n {
-                            $($n => self.validate_components::<$n>(Some(limits)),)*
-                            _ => Err(ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))),
+                            $($n => self.validate_components::<$n>(limits),)*
+                            _ => Err(unsupported_joints(n)),
                         }
                     };
                 }
                 components!(1 2 3 4 5 6 7)
             }
-            (ArmSpec::Urdf { .. }, None) => unreachable!("a URDF arm has a chain"),
         }
     }
 

@@ -135,7 +135,6 @@ impl Inertia {
 /// The parsed robot with its links and joints indexed by name.
 struct Tree<'a> {
     source: &'a str,
-    text: &'a str,
     links: HashMap<&'a str, &'a urdf_rs::Link>,
     /// The joint whose child is the link.
     parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
@@ -148,26 +147,11 @@ impl Tree<'_> {
         UrdfError::Invalid { source_name: self.source.to_owned(), element, reason: reason.into() }
     }
 
-    /// Whether the link's element in the text has an `<inertial>`.
-    fn has_inertial(&self, link: &str) -> bool {
-        let opening = [format!("<link name=\"{link}\""), format!("<link name='{link}'")];
-        opening.iter().any(|o| {
-            self.text.find(o.as_str()).is_some_and(|start| {
-                let rest = &self.text[start + o.len()..];
-                let end = rest.find("</link>").unwrap_or(0);
-                let head_closed = rest[..rest.find('>').unwrap_or(0) + 1].ends_with("/>");
-                !head_closed && rest[..end].contains("<inertial")
-            })
-        })
-    }
-
-    /// The link's own inertia in its frame, checked.
+    /// The link's own inertia in its frame, checked; a link without
+    /// `<inertial>` reads as zero mass and inertia (`urdf-rs`'s default): a
+    /// massless frame.
     fn link_inertia(&self, name: &str) -> Result<Inertia, UrdfError> {
-        let link = self.links[name];
-        if !self.has_inertial(name) {
-            return Ok(Inertia::ZERO);
-        }
-        let i = &link.inertial;
+        let i = &self.links[name].inertial;
         let element = format!("link `{name}` <inertial>");
         let mass = i.mass.value;
         if !(mass.is_finite() && mass >= 0.0) {
@@ -191,18 +175,15 @@ impl Tree<'_> {
     /// The inertia of `link` and everything hanging from it, except the
     /// subtree through `stop` (the next joint of the chain), in `link`'s
     /// frame; off-path joints are locked at 0.
-    fn rigid_subtree(&self, link: &str, stop: Option<&str>) -> Result<(Inertia, bool), UrdfError> {
+    fn rigid_subtree(&self, link: &str, stop: Option<&str>) -> Result<Inertia, UrdfError> {
         let mut total = self.link_inertia(link)?;
-        let mut any_inertial = self.has_inertial(link);
         for j in self.children.get(link).into_iter().flatten() {
             if Some(j.name.as_str()) == stop {
                 continue;
             }
-            let (child, has) = self.rigid_subtree(&j.child.link, None)?;
-            total = total.plus(child.moved(&pose(&j.origin)));
-            any_inertial |= has;
+            total = total.plus(self.rigid_subtree(&j.child.link, None)?.moved(&pose(&j.origin)));
         }
-        Ok((total, any_inertial))
+        Ok(total)
     }
 }
 
@@ -270,7 +251,6 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         .map_err(|e| UrdfError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
     let mut tree = Tree {
         source,
-        text,
         links: robot.links.iter().map(|l| (l.name.as_str(), l)).collect(),
         parent_joint: HashMap::new(),
         children: HashMap::new(),
@@ -338,25 +318,21 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         if !(axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-12) {
             return Err(tree.invalid(element, "<axis xyz> must be a finite non-zero vector"));
         }
-        // The body: the child link and what is rigidly attached, up to the
-        // next moving joint of the path (fixed path joints merged).
         // The body: the child link and what is rigidly attached, through
         // the fixed joints of the path up to the next moving joint.
         let end = moving.iter().find(|&&m| m > k).copied().unwrap_or(path.len());
         let mut body = Inertia::ZERO;
-        let mut has_inertial = false;
         let mut frame = Isometry3::identity();
         let mut link = j.child.link.as_str();
         for seg in k + 1..=end {
-            let (inertia, has) = tree.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
+            let inertia = tree.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
             body = body.plus(inertia.moved(&frame));
-            has_inertial |= has;
             if seg < end {
                 frame *= pose(&path[seg].origin);
                 link = &path[seg].child.link;
             }
         }
-        if !has_inertial || (body.mass <= 0.0 && body.about_com.amax() <= 0.0) {
+        if body.mass <= 0.0 && body.about_com.amax() <= 0.0 {
             return Err(tree.invalid(
                 element,
                 format!(
