@@ -36,7 +36,7 @@ pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
 pub use synthesis::{
     CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, certify_terminal_set, synthesize,
 };
-pub use vmax::{OperatingRegion, v_max_from_torque_limits};
+pub use vmax::{ALL_CORNERS_UP_TO, OperatingRegion, SAMPLED_CORNERS, v_max_from_torque_limits};
 
 use cesmpc_model::InvalidParameter;
 use thiserror::Error;

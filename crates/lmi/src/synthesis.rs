@@ -102,8 +102,13 @@ pub struct TerminalSet {
 /// Diagnostics of a synthesis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostics {
-    /// Clarabel's status, as text.
+    /// Clarabel's status, as text (the distinct statuses of the blocks,
+    /// comma-separated, when the SDP was solved block by block).
     pub solver_status: String,
+    /// Independent SDPs solved ([`synthesize`] splits the problem into the
+    /// groups that nothing couples); 0 for a set certified by
+    /// [`certify_terminal_set`].
+    pub blocks: usize,
     /// Interior-point iterations.
     pub iterations: u32,
     /// Wall time of the SDP solve, s.
@@ -183,6 +188,14 @@ fn psd_factor(w: &DMatrix<f64>) -> DMatrix<f64> {
 /// tolerance) is removed by scaling `P` up by at most [`MAX_BACK_OFF`], which
 /// shrinks Ω and keeps both certificates valid.
 ///
+/// Groups of states and inputs that no entry of `A`, `B`, `Q`, `R` couples
+/// (each joint of the double integrator with diagonal weights) are solved as
+/// separate SDPs, which has the same optimum (a symmetry argument, at
+/// `decoupled_blocks` in the source):
+/// a 6-joint arm is six 2 x 2 problems instead of one 12 x 12 problem, whose
+/// badly scaled cones Clarabel does not solve. The certificate is checked on
+/// the assembled whole.
+///
 /// # Errors
 /// [`LmiError::Solver`] when Clarabel finds the SDP infeasible or fails
 /// without an iterate, [`LmiError::Uncertified`] when the answer cannot be
@@ -192,20 +205,141 @@ fn psd_factor(w: &DMatrix<f64>) -> DMatrix<f64> {
 pub fn synthesize(problem: &TerminalSetProblem) -> Result<TerminalSet, LmiError> {
     validate(problem)?;
     cesmpc_blas::single_threaded();
-    // Pass 1 in the problem's scaling; pass 2 rescaled so that the found Ω
-    // has unit half-widths and the input bound is 1: the SDP's numbers are
-    // then O(1) whatever T, Q and v_max are.
+    let blocks = decoupled_blocks(problem);
+    let solved = if blocks.len() > 1 && blocks.iter().all(|(states, inputs)| !states.is_empty() && !inputs.is_empty()) {
+        solve_blocks(problem, &blocks)?
+    } else {
+        solve_two_pass(problem)?
+    };
+    let p_raw = solved.s.try_inverse().ok_or(LmiError::Uncertified { reason: "S is singular".into() })?;
+    let h = &solved.y * &p_raw;
+    certify(problem, p_raw, h, solved.info)
+}
+
+/// The groups of states and inputs (indices into `δ` and `v`) that no
+/// entry of `A`, `B`, `Q` or `R` couples: the connected components of
+/// their sparsity pattern, each sorted, in order of their first state.
+///
+/// The SDP separates over these groups exactly. Flipping the sign of one
+/// group's states and inputs maps the feasible set onto itself (the input
+/// bound `X_jj <= v_max_j²` is per input) and leaves `log det S` unchanged;
+/// averaging an optimum with its flip is feasible (convexity) and no worse
+/// (concavity), and zeroes every `S`, `Y`, `X` entry between that group and
+/// the rest. With all such entries zero every LMI is block diagonal, so the
+/// problem is one independent SDP per group, with `log det S` their sum.
+pub(crate) fn decoupled_blocks(problem: &TerminalSetProblem) -> Vec<(Vec<usize>, Vec<usize>)> {
+    let (m, p) = (problem.a.nrows(), problem.b.ncols());
+    // Nodes 0..m are states, m..m+p inputs.
+    let mut parent: Vec<usize> = (0..m + p).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut join = |i: usize, j: usize| {
+        let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+        parent[a.max(b)] = a.min(b);
+    };
+    for i in 0..m {
+        for j in 0..m {
+            if problem.a[(i, j)] != 0.0 || problem.q[(i, j)] != 0.0 {
+                join(i, j);
+            }
+        }
+        for j in 0..p {
+            if problem.b[(i, j)] != 0.0 {
+                join(i, m + j);
+            }
+        }
+    }
+    for i in 0..p {
+        for j in 0..p {
+            if problem.r[(i, j)] != 0.0 {
+                join(m + i, m + j);
+            }
+        }
+    }
+    let mut groups: Vec<(usize, Vec<usize>, Vec<usize>)> = Vec::new();
+    for node in 0..m + p {
+        let r = root(&mut parent, node);
+        let k = match groups.iter().position(|g| g.0 == r) {
+            Some(k) => k,
+            None => {
+                groups.push((r, Vec::new(), Vec::new()));
+                groups.len() - 1
+            }
+        };
+        if node < m { groups[k].1.push(node) } else { groups[k].2.push(node - m) }
+    }
+    groups.into_iter().map(|(_, states, inputs)| (states, inputs)).collect()
+}
+
+/// The problem restricted to one group of states and inputs.
+fn restricted(problem: &TerminalSetProblem, states: &[usize], inputs: &[usize]) -> TerminalSetProblem {
+    let pick = |m: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    };
+    let pick_vector = |v: &DVector<f64>, idx: &[usize]| DVector::from_fn(idx.len(), |i, _| v[idx[i]]);
+    TerminalSetProblem {
+        a: pick(&problem.a, states, states),
+        b: pick(&problem.b, states, inputs),
+        q: pick(&problem.q, states, states),
+        r: pick(&problem.r, inputs, inputs),
+        v_max: pick_vector(&problem.v_max, inputs),
+        state_scale: pick_vector(&problem.state_scale, states),
+        input_scale: pick_vector(&problem.input_scale, inputs),
+    }
+}
+
+/// One SDP per decoupled group ([`decoupled_blocks`]), assembled into the
+/// block-diagonal `S` and `Y` of the whole problem.
+fn solve_blocks(problem: &TerminalSetProblem, blocks: &[(Vec<usize>, Vec<usize>)]) -> Result<Solved, LmiError> {
+    let (m, p) = (problem.a.nrows(), problem.b.ncols());
+    let mut s = DMatrix::zeros(m, m);
+    let mut y = DMatrix::zeros(p, m);
+    let mut statuses: Vec<String> = Vec::new();
+    let (mut iterations, mut time) = (0, 0.0);
+    for (states, inputs) in blocks {
+        let part = solve_two_pass(&restricted(problem, states, inputs))?;
+        for (a, &i) in states.iter().enumerate() {
+            for (b, &j) in states.iter().enumerate() {
+                s[(i, j)] = part.s[(a, b)];
+            }
+        }
+        for (a, &i) in inputs.iter().enumerate() {
+            for (b, &j) in states.iter().enumerate() {
+                y[(i, j)] = part.y[(a, b)];
+            }
+        }
+        if !statuses.contains(&part.info.status) {
+            statuses.push(part.info.status);
+        }
+        iterations += part.info.iterations;
+        time += part.info.time;
+    }
+    Ok(Solved { s, y, info: SolveInfo { status: statuses.join(", "), iterations, time, blocks: blocks.len() } })
+}
+
+/// Pass 1 in the problem's scaling; pass 2 rescaled so that the found Ω
+/// has unit half-widths and the input bound is 1: the SDP's numbers are
+/// then O(1) whatever T, Q and v_max are.
+pub(crate) fn solve_two_pass(problem: &TerminalSetProblem) -> Result<Solved, LmiError> {
     let first = solve_scaled(problem, &problem.state_scale, &problem.input_scale)?;
     let half_widths = DVector::from_fn(first.s.nrows(), |i, _| first.s[(i, i)].max(0.0).sqrt());
-    let (s, y, status, iterations, time) = if half_widths.iter().all(|w| w.is_finite() && *w > 0.0) {
-        let second = solve_scaled(problem, &half_widths, &problem.v_max)?;
-        (second.s, second.y, second.status, first.iterations + second.iterations, first.time + second.time)
-    } else {
-        (first.s, first.y, first.status, first.iterations, first.time)
-    };
-    let p_raw = s.try_inverse().ok_or(LmiError::Uncertified { reason: "S is singular".into() })?;
-    let h = &y * &p_raw;
-    certify(problem, p_raw, h, status, iterations, time)
+    if !half_widths.iter().all(|w| w.is_finite() && *w > 0.0) {
+        return Ok(first);
+    }
+    let second = solve_scaled(problem, &half_widths, &problem.v_max)?;
+    Ok(Solved {
+        info: SolveInfo {
+            iterations: first.info.iterations + second.info.iterations,
+            time: first.info.time + second.info.time,
+            ..second.info
+        },
+        ..second
+    })
 }
 
 fn validate(problem: &TerminalSetProblem) -> Result<(), LmiError> {
@@ -240,12 +374,18 @@ fn validate(problem: &TerminalSetProblem) -> Result<(), LmiError> {
 
 /// One solve of the SDP in the variables `δ = Ds δ̃`, `v = Dv ṽ`; returns
 /// `S` and `Y` in the original variables.
-struct Solved {
-    s: DMatrix<f64>,
-    y: DMatrix<f64>,
+pub(crate) struct Solved {
+    pub(crate) s: DMatrix<f64>,
+    pub(crate) y: DMatrix<f64>,
+    info: SolveInfo,
+}
+
+/// What the solver reported, for the diagnostics.
+struct SolveInfo {
     status: String,
     iterations: u32,
     time: f64,
+    blocks: usize,
 }
 
 fn solve_scaled(
@@ -399,9 +539,12 @@ fn solve_scaled(
     Ok(Solved {
         s: &ds * s_scaled * &ds,
         y: &dv * y_scaled * &ds,
-        status: format!("{status:?}"),
-        iterations: solver.info.iterations,
-        time: solve_time,
+        info: SolveInfo {
+            status: format!("{status:?}"),
+            iterations: solver.info.iterations,
+            time: solve_time,
+            blocks: 1,
+        },
     })
 }
 
@@ -430,7 +573,7 @@ pub fn certify_terminal_set(
             "must be finite, P m x m and H p x m for the problem's m states and p inputs",
         )));
     }
-    certify(problem, p, h, "given".into(), 0, 0.0)
+    certify(problem, p, h, SolveInfo { status: "given".into(), iterations: 0, time: 0.0, blocks: 0 })
 }
 
 /// Checks the decrease inequality and the input bound, backing `P` off by
@@ -439,9 +582,7 @@ fn certify(
     problem: &TerminalSetProblem,
     p: DMatrix<f64>,
     h: DMatrix<f64>,
-    solver_status: String,
-    iterations: u32,
-    solve_time: f64,
+    info: SolveInfo,
 ) -> Result<TerminalSet, LmiError> {
     let acl = &problem.a + &problem.b * &h;
     let n_mat = acl.transpose() * &p * &acl - &p;
@@ -511,9 +652,10 @@ fn certify(
         h,
         s,
         diagnostics: Diagnostics {
-            solver_status,
-            iterations,
-            solve_time,
+            solver_status: info.status,
+            iterations: info.iterations,
+            solve_time: info.time,
+            blocks: info.blocks,
             decrease_eigenvalues,
             spectral_radius,
             semi_axes,
@@ -538,4 +680,60 @@ fn dense_to_csc(rows: &[Vec<f64>], cols: usize) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(rows.len(), cols, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log_det(s: &DMatrix<f64>) -> f64 {
+        s.clone().cholesky().expect("S > 0").l().diagonal().iter().map(|d| 2.0 * d.ln()).sum()
+    }
+
+    /// The block-by-block solve reaches the optimum of the whole SDP: on
+    /// two-joint problems with unequal joints, `log det S` agrees to solver
+    /// tolerance and `S` entry by entry.
+    #[test]
+    fn the_blocks_have_the_optimum_of_the_whole_sdp() {
+        let cases = [
+            (0.002, [10.0, 10.0], [0.0, 0.0], [0.0, 0.0], [50.0, 50.0]),
+            (0.002, [10.0, 40.0], [0.1, 0.0], [0.0, 1e-5], [23.0, 180.0]),
+            (0.005, [3.0, 90.0], [0.5, 0.02], [1e-5, 0.0], [8.0, 60.0]),
+        ];
+        for (t, q1, q2, r, v_max) in cases {
+            let problem = TerminalSetProblem::double_integrator(t, &q1, &q2, &r, &v_max).unwrap();
+            let blocks = decoupled_blocks(&problem);
+            assert_eq!(blocks, vec![(vec![0, 2], vec![0]), (vec![1, 3], vec![1])]);
+            let whole = solve_two_pass(&problem).unwrap();
+            let split = solve_blocks(&problem, &blocks).unwrap();
+            let (a, b) = (log_det(&whole.s), log_det(&split.s));
+            assert!((a - b).abs() <= 1e-6, "log det S: whole {a}, blocks {b}");
+            for i in 0..4 {
+                for j in 0..4 {
+                    let scale = (whole.s[(i, i)] * whole.s[(j, j)]).sqrt();
+                    assert!((whole.s[(i, j)] - split.s[(i, j)]).abs() <= 1e-5 * scale, "S[{i},{j}]");
+                }
+            }
+        }
+    }
+
+    /// Any coupling entry joins the groups it touches.
+    #[test]
+    fn a_coupling_entry_joins_its_groups() {
+        let base = TerminalSetProblem::double_integrator(0.002, &[1.0; 3], &[0.0; 3], &[0.0; 3], &[10.0; 3]).unwrap();
+        assert_eq!(decoupled_blocks(&base).len(), 3);
+        let mut coupled_q = base.clone();
+        coupled_q.q[(0, 4)] = 0.1;
+        coupled_q.q[(4, 0)] = 0.1;
+        assert_eq!(decoupled_blocks(&coupled_q), vec![(vec![0, 1, 3, 4], vec![0, 1]), (vec![2, 5], vec![2])]);
+        let mut coupled_r = base.clone();
+        coupled_r.r[(2, 0)] = 1e-6;
+        assert_eq!(decoupled_blocks(&coupled_r), vec![(vec![0, 2, 3, 5], vec![0, 2]), (vec![1, 4], vec![1])]);
+        let mut coupled_a = base.clone();
+        coupled_a.a[(1, 5)] = 1e-3;
+        assert_eq!(decoupled_blocks(&coupled_a).len(), 2);
+        let mut coupled_b = base;
+        coupled_b.b[(3, 2)] = 1e-3;
+        assert_eq!(decoupled_blocks(&coupled_b), vec![(vec![0, 2, 3, 5], vec![0, 2]), (vec![1, 4], vec![1])]);
+    }
 }

@@ -17,6 +17,20 @@ pub struct OperatingRegion<const N: usize> {
     pub safety: f64,
 }
 
+/// Box dimensions (`2N`) up to which [`v_max_from_torque_limits`] visits
+/// every corner at every sample.
+pub const ALL_CORNERS_UP_TO: usize = 10;
+/// Corners visited per sample above [`ALL_CORNERS_UP_TO`].
+pub const SAMPLED_CORNERS: usize = 1024;
+
+/// SplitMix64: a fixed, well-mixed sequence of corner choices.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// A uniform acceleration bound `v_max` for which the local law
 /// `tau = M(q)(q''_r + v) + C(q, q') q' + G(q)` respects `|tau_j| <= limit_j`
 /// over the operating region:
@@ -24,10 +38,15 @@ pub struct OperatingRegion<const N: usize> {
 /// `|tau_j| <= |(M q''_r + C q' + G)_j| + sum_k |M_jk| |v_k|`, so with
 /// `|v_k| <= α` for all k the limit holds when
 /// `α <= (limit_j - |(M q''_r + C q' + G)_j|) / sum_k |M_jk|`.
-/// The minimum is taken over every sample and every corner of the box
-/// `q_r ± position_margin`, `q_r' ± velocity_margin`, and multiplied by
-/// `safety`. This is a sampled bound, not a proof over the continuum; the
-/// controller checks the local torque online and falls back to the MPC.
+/// The minimum is taken over every sample, at the reference state and at the
+/// corners of the box `q_r ± position_margin`, `q_r' ± velocity_margin`, and
+/// multiplied by `safety`. The box has `2N` dimensions: up to
+/// [`ALL_CORNERS_UP_TO`] (five joints) every corner of it is visited; above,
+/// each sample visits [`SAMPLED_CORNERS`] corners of a fixed pseudo-random
+/// sequence that changes from sample to sample (all 16 384 corners of a
+/// 7-joint arm at each of 1500 samples would take minutes). This is a sampled
+/// bound, not a proof over the continuum; the controller checks the local
+/// torque online and falls back to the MPC.
 ///
 /// # Errors
 /// [`LmiError::NoMargin`] when the reference torque alone reaches a limit;
@@ -46,18 +65,20 @@ pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
         return Err(LmiError::from(InvalidParameter::new("safety", region.safety, "must be in (0, 1]")));
     }
     let mut alpha = f64::INFINITY;
-    let corners = 1usize << (2 * N);
-    for (q, qd, qdd) in &region.samples {
-        for corner in 0..=corners {
-            // corner == corners is the reference state itself.
-            let sign = |bit: usize| {
-                if corner == corners {
-                    0.0
-                } else if corner >> bit & 1 == 1 {
-                    1.0
-                } else {
-                    -1.0
-                }
+    let dims = 2 * N;
+    for (index, (q, qd, qdd)) in region.samples.iter().enumerate() {
+        // `None` is the reference state itself; `Some(bits)` a corner, bit
+        // i set for + on coordinate i (positions, then velocities).
+        let all = (dims <= ALL_CORNERS_UP_TO).then(|| (0..1u64 << dims).map(Some));
+        let sampled = (dims > ALL_CORNERS_UP_TO).then(|| {
+            (0..SAMPLED_CORNERS as u64).map(move |k| Some(splitmix64((index as u64) << 32 | k) & ((1u64 << dims) - 1)))
+        });
+        let corners = std::iter::once(None).chain(all.into_iter().flatten()).chain(sampled.into_iter().flatten());
+        for corner in corners {
+            let sign = |bit: usize| match corner {
+                None => 0.0,
+                Some(bits) if bits >> bit & 1 == 1 => 1.0,
+                Some(_) => -1.0,
             };
             let qc = Vector::<N>::from_fn(|i, _| q[i] + sign(i) * region.position_margin);
             let vc = Vector::<N>::from_fn(|i, _| qd[i] + sign(N + i) * region.velocity_margin);

@@ -151,3 +151,35 @@ proptest! {
         }
     }
 }
+
+/// A 6-joint and a 7-joint arm (the UR5's and the Panda's size; the whole
+/// 12 x 12 SDP fails there with Clarabel's NumericalError) are solved joint
+/// by joint and certified, and each joint's block is the two-joint
+/// problem's block for the same data, to the solver's tolerance (the
+/// two solves start from different scalings).
+#[test]
+fn six_and_seven_joints_are_solved_joint_by_joint_and_certified() {
+    for n in [6usize, 7] {
+        let q1: Vec<f64> = (0..n).map(|j| 10.0 + 5.0 * j as f64).collect();
+        let v_max: Vec<f64> = (0..n).map(|j| 20.0 + 30.0 * j as f64).collect();
+        let problem = TerminalSetProblem::double_integrator(0.002, &q1, &vec![0.0; n], &vec![0.0; n], &v_max).unwrap();
+        let set = synthesize(&problem).unwrap();
+        let d = &set.diagnostics;
+        assert_eq!(d.blocks, n, "{d:?}");
+        let p_max = set.p.clone().symmetric_eigen().eigenvalues.max();
+        assert!(d.decrease_eigenvalues.iter().all(|&e| e <= 1e-9 * p_max), "{d:?}");
+        assert!(d.max_input.iter().zip(&v_max).all(|(u, v)| *u <= v * (1.0 + 1e-9)), "{d:?}");
+        assert!(d.spectral_radius < 1.0 && d.back_off < 1.01, "{d:?}");
+        for j in [0, n - 1] {
+            let pair =
+                TerminalSetProblem::double_integrator(0.002, &[q1[j], 1.0], &[0.0; 2], &[0.0; 2], &[v_max[j], 5.0])
+                    .unwrap();
+            let two = synthesize(&pair).unwrap();
+            for (a, b) in [(j, 0), (n + j, 2)] {
+                for (c, e) in [(j, 0), (n + j, 2)] {
+                    assert_relative_eq!(set.p[(a, c)], two.p[(b, e)], max_relative = 1e-5);
+                }
+            }
+        }
+    }
+}

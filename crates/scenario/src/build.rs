@@ -175,6 +175,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             controllers: spec.controller.clone(),
             terminal_sets: Vec::new(),
         };
+        let mut designed: Vec<((Vector<N>, Vector<N>, TerminalMethod), DualMode)> = Vec::new();
         setup.terminal_sets = spec
             .controller
             .0
@@ -198,7 +199,17 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
                         TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
                         TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
                     };
-                    setup.terminal_set(name, &q1, &q2, method).map(|d| Some(DualMode { policy, ..d }))
+                    // Controllers with the same design share one synthesis.
+                    let key = (q1, q2, method);
+                    let set = match designed.iter().find(|(k, _)| *k == key) {
+                        Some((_, set)) => set.clone(),
+                        None => {
+                            let set = setup.terminal_set(name, &q1, &q2, method)?;
+                            designed.push((key, set.clone()));
+                            set
+                        }
+                    };
+                    Ok(Some(DualMode { policy, ..set }))
                 }
                 _ => Ok(None),
             })

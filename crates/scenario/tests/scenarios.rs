@@ -350,7 +350,8 @@ fn fault_entries_are_checked_and_put_every_controller_in_the_guard() {
 }
 
 /// A URDF arm: the shipped UR5 scenario runs every controller to the end
-/// within the URDF's torque limits; a bad `[arm]` is refused naming it.
+/// (the dual and terminal modes with the six-joint terminal set) within the
+/// URDF's torque limits; a bad `[arm]` is refused naming it.
 #[test]
 fn the_ur5_scenario_runs_and_bad_urdf_arms_are_refused() {
     let path = scenario_dir().join("ur5-circle.toml");
@@ -358,7 +359,10 @@ fn the_ur5_scenario_runs_and_bad_urdf_arms_are_refused() {
         panic!("the UR5 has six joints")
     };
     assert_eq!(setup.plant_settings.torque_limit.as_slice(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
-    for run in setup.run_all().unwrap() {
+    let runs = setup.run_all().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+    assert!(names.contains(&"ces-mpc-terminal") && names.contains(&"ces-mpc-dual"), "{names:?}");
+    for run in runs {
         assert_eq!(run.log.outcome, cesmpc_sim::Outcome::Completed, "{}", run.name);
         assert!(run.metrics.contour_rms.is_finite(), "{}", run.name);
     }
