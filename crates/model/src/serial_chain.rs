@@ -70,6 +70,107 @@ pub struct ChainDescription {
     pub gravity: Vector3<f64>,
 }
 
+/// Mass, centre of mass and inertia about the centre of mass of a rigid
+/// body, in some frame: what bodies combine by (the parallel-axis theorem).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidBody {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass, m.
+    pub com: Vector3<f64>,
+    /// Inertia about the centre of mass, kg m².
+    pub about_com: Matrix3<f64>,
+}
+
+impl RigidBody {
+    /// No mass.
+    pub const ZERO: Self = Self {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        about_com: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// A point mass at `position`.
+    pub fn point(mass: f64, position: Vector3<f64>) -> Self {
+        Self { mass, com: position, about_com: Matrix3::zeros() }
+    }
+
+    /// `self` and `other` (in the same frame) as one rigid body: masses
+    /// add, the centre of mass is the mass-weighted mean, and each inertia
+    /// is shifted to it by `m (|d|² I - d dᵀ)`.
+    pub fn plus(self, other: Self) -> Self {
+        let mass = self.mass + other.mass;
+        if mass <= 0.0 {
+            return Self { about_com: self.about_com + other.about_com, ..Self::ZERO };
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        let shift = |i: &Self| {
+            let d = i.com - com;
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Self { mass, com, about_com: self.about_com + other.about_com + shift(&self) + shift(&other) }
+    }
+
+    /// The same body expressed in the frame in which the current frame has
+    /// pose `t`.
+    pub fn moved(self, t: &Isometry3<f64>) -> Self {
+        let r = t.rotation.to_rotation_matrix();
+        Self {
+            mass: self.mass,
+            com: (t * nalgebra::Point3::from(self.com)).coords,
+            about_com: r.matrix() * self.about_com * r.matrix().transpose(),
+        }
+    }
+}
+
+impl ChainJoint {
+    /// The body this joint carries, in its joint frame.
+    pub fn body(&self) -> RigidBody {
+        RigidBody { mass: self.mass, com: self.com, about_com: self.inertia }
+    }
+
+    /// Replaces the body this joint carries (in its joint frame).
+    pub fn set_body(&mut self, body: RigidBody) {
+        self.mass = body.mass;
+        self.com = body.com;
+        self.inertia = body.about_com;
+    }
+}
+
+impl ChainDescription {
+    /// The same chain with every body's mass and inertia multiplied by
+    /// `factor` (a model error that keeps the mass distribution).
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a factor that is not finite and > 0.
+    pub fn with_mass_factor(mut self, factor: f64) -> Result<Self, InvalidParameter> {
+        InvalidParameter::positive("mass factor", factor)?;
+        for j in &mut self.joints {
+            j.mass *= factor;
+            j.inertia *= factor;
+        }
+        Ok(self)
+    }
+
+    /// The same chain carrying a point mass of `mass` kg rigidly at
+    /// `offset` (m, in the tip frame): it joins the last joint's body.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a mass that is not finite and >= 0, a
+    /// non-finite offset, or a chain without joints.
+    pub fn with_payload(mut self, mass: f64, offset: Vector3<f64>) -> Result<Self, InvalidParameter> {
+        InvalidParameter::non_negative("payload mass", mass)?;
+        if !offset.iter().all(|v| v.is_finite()) {
+            return Err(InvalidParameter::new("payload offset", f64::NAN, "must be finite"));
+        }
+        let tip = self.tip;
+        let last = self.joints.last_mut().ok_or(InvalidParameter::new("joints", 0.0, "a payload needs a joint"))?;
+        let payload = RigidBody::point(mass, (tip * nalgebra::Point3::from(offset)).coords);
+        last.set_body(last.body().plus(payload));
+        Ok(self)
+    }
+}
+
 /// A serial chain of `N` moving joints: [`Dynamics`] and [`Kinematics`] of
 /// its tip frame's origin (position only). Every evaluation is
 /// allocation-free.

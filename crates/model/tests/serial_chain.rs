@@ -84,13 +84,18 @@ prop_compose! {
 }
 
 prop_compose! {
-    fn chain()(joints in prop::collection::vec(joint(), N), tip in prop::array::uniform3(-0.2..0.2f64)) -> SerialChain<N> {
-        SerialChain::new(&ChainDescription {
+    fn description()(joints in prop::collection::vec(joint(), N), tip in prop::array::uniform3(-0.2..0.2f64)) -> ChainDescription {
+        ChainDescription {
             joints,
             tip: Isometry3::translation(tip[0], tip[1], tip[2]),
             gravity: Vector3::new(0.0, 0.0, -9.81),
-        })
-        .unwrap()
+        }
+    }
+}
+
+prop_compose! {
+    fn chain()(d in description()) -> SerialChain<N> {
+        SerialChain::new(&d).unwrap()
     }
 }
 
@@ -143,6 +148,35 @@ proptest! {
     }
 
     /// G = dV/dq; J = dp/dq; J'q' = d/dt (J q') at q'' = 0.
+    #[test]
+    /// A payload is a point mass at its point: with `J` the position
+    /// Jacobian of that point, `M` gains `m JᵀJ`, `C q'` gains `m Jᵀ J'q'`
+    /// and `G` gains `-m Jᵀ g`. A mass factor scales `M`, `C` and `G`.
+    #[test]
+    fn a_payload_is_a_point_mass_at_its_point_and_a_mass_factor_scales_the_dynamics(
+        d in description(), (q, qd, _) in state(), mass in 0.1..5.0f64,
+        offset in prop::array::uniform3(-0.1..0.1f64), rpy in prop::array::uniform3(-3.0..3.0f64), factor in 0.5..2.0f64,
+    ) {
+        let mut d = d;
+        d.tip = Isometry3::from_parts(d.tip.translation, UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]));
+        let offset = Vector3::from(offset);
+        let base = SerialChain::<N>::new(&d).unwrap();
+        let loaded = SerialChain::<N>::new(&d.clone().with_payload(mass, offset).unwrap()).unwrap();
+        let point = SerialChain::<N>::new(&ChainDescription { tip: d.tip * Translation3::from(offset), ..d.clone() }).unwrap();
+        let j = Kinematics::<N, 3>::jacobian(&point, &q);
+        let jdqd = Kinematics::<N, 3>::jacobian_dot_qd(&point, &q, &qd);
+        let g = d.gravity;
+        let scale = base.mass_matrix(&q).amax() + mass * j.amax().powi(2);
+        prop_assert!((loaded.mass_matrix(&q) - base.mass_matrix(&q) - j.transpose() * j * mass).amax() <= 1e-12 * scale);
+        let c = |c: &SerialChain<N>| c.coriolis_matrix(&q, &qd) * qd;
+        prop_assert!((c(&loaded) - c(&base) - j.transpose() * jdqd * mass).amax() <= 1e-11 * (1.0 + c(&base).amax()));
+        prop_assert!((loaded.gravity(&q) - base.gravity(&q) + j.transpose() * g * mass).amax() <= 1e-11 * (1.0 + base.gravity(&q).amax()));
+        let scaled = SerialChain::<N>::new(&d.clone().with_mass_factor(factor).unwrap()).unwrap();
+        prop_assert!((scaled.mass_matrix(&q) - base.mass_matrix(&q) * factor).amax() <= 1e-12 * scale * factor);
+        prop_assert!((c(&scaled) - c(&base) * factor).amax() <= 1e-11 * (1.0 + c(&base).amax()) * factor);
+        prop_assert!((scaled.gravity(&q) - base.gravity(&q) * factor).amax() <= 1e-11 * (1.0 + base.gravity(&q).amax()) * factor);
+    }
+
     #[test]
     fn gravity_jacobian_and_jdot_qd_match_finite_differences(c in chain(), (q, qd, _) in state()) {
         let h = 1e-6;

@@ -33,7 +33,7 @@
 
 use std::collections::HashMap;
 
-use cesmpc_model::{ChainDescription, ChainJoint, JointKind};
+use cesmpc_model::{ChainDescription, ChainJoint, JointKind, RigidBody};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
@@ -92,46 +92,6 @@ fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pitch, yaw))
 }
 
-/// Mass, centre of mass and inertia about it, in some frame.
-#[derive(Debug, Clone, Copy)]
-struct Inertia {
-    mass: f64,
-    com: Vector3<f64>,
-    about_com: Matrix3<f64>,
-}
-
-impl Inertia {
-    const ZERO: Self = Self {
-        mass: 0.0,
-        com: Vector3::new(0.0, 0.0, 0.0),
-        about_com: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    };
-
-    /// `self` and `other` as one rigid body.
-    fn plus(self, other: Self) -> Self {
-        let mass = self.mass + other.mass;
-        if mass <= 0.0 {
-            return Self { about_com: self.about_com + other.about_com, ..Self::ZERO };
-        }
-        let com = (self.com * self.mass + other.com * other.mass) / mass;
-        let shift = |i: &Self| {
-            let d = i.com - com;
-            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
-        };
-        Self { mass, com, about_com: self.about_com + other.about_com + shift(&self) + shift(&other) }
-    }
-
-    /// Expressed in the frame where the current frame has pose `t`.
-    fn moved(self, t: &Isometry3<f64>) -> Self {
-        let r = t.rotation.to_rotation_matrix();
-        Self {
-            mass: self.mass,
-            com: (t * nalgebra::Point3::from(self.com)).coords,
-            about_com: r.matrix() * self.about_com * r.matrix().transpose(),
-        }
-    }
-}
-
 /// The parsed robot with its links and joints indexed by name.
 struct Tree<'a> {
     source: &'a str,
@@ -150,7 +110,7 @@ impl Tree<'_> {
     /// The link's own inertia in its frame, checked; a link without
     /// `<inertial>` reads as zero mass and inertia (`urdf-rs`'s default): a
     /// massless frame.
-    fn link_inertia(&self, name: &str) -> Result<Inertia, UrdfError> {
+    fn link_inertia(&self, name: &str) -> Result<RigidBody, UrdfError> {
         let i = &self.links[name].inertial;
         let element = format!("link `{name}` <inertial>");
         let mass = i.mass.value;
@@ -169,13 +129,13 @@ impl Tree<'_> {
         if mass == 0.0 && tensor.amax() > 0.0 {
             return Err(self.invalid(element, "<mass value> = 0 with a non-zero <inertia>: give the mass"));
         }
-        Ok(Inertia { mass: i.mass.value, com: Vector3::zeros(), about_com: tensor }.moved(&pose(&i.origin)))
+        Ok(RigidBody { mass: i.mass.value, com: Vector3::zeros(), about_com: tensor }.moved(&pose(&i.origin)))
     }
 
     /// The inertia of `link` and everything hanging from it, except the
     /// subtree through `stop` (the next joint of the chain), in `link`'s
     /// frame; off-path joints are locked at 0.
-    fn rigid_subtree(&self, link: &str, stop: Option<&str>) -> Result<Inertia, UrdfError> {
+    fn rigid_subtree(&self, link: &str, stop: Option<&str>) -> Result<RigidBody, UrdfError> {
         let mut total = self.link_inertia(link)?;
         for j in self.children.get(link).into_iter().flatten() {
             if Some(j.name.as_str()) == stop {
@@ -321,7 +281,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         // The body: the child link and what is rigidly attached, through
         // the fixed joints of the path up to the next moving joint.
         let end = moving.iter().find(|&&m| m > k).copied().unwrap_or(path.len());
-        let mut body = Inertia::ZERO;
+        let mut body = RigidBody::ZERO;
         let mut frame = Isometry3::identity();
         let mut link = j.child.link.as_str();
         for seg in k + 1..=end {
