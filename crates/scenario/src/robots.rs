@@ -176,7 +176,8 @@ fn planar_path(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
     })
 }
 
-/// A URDF chain's part of a setup: the model (the plant is the same chain),
+/// A URDF chain's part of a setup: the model and the plant chain (with the
+/// mass factor and payload of `[plant.mismatch]`),
 /// the spatial path, and the joint reference by damped least squares with
 /// the posture term (`Reference::from_task_space`) within the file's joint
 /// limits.
@@ -206,8 +207,16 @@ fn urdf_chain<const N: usize>(
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
+    let mm = &spec.plant.mismatch;
+    let plant_arm = chain
+        .description
+        .clone()
+        .with_mass_factor(mm.mass)
+        .and_then(|d| d.with_payload(mm.payload, Vector3::from(mm.payload_offset)))
+        .and_then(|d| SerialChain::<N>::new(&d))
+        .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?;
     Ok(RobotParts {
-        plant_arm: model.clone(),
+        plant_arm,
         model,
         path: Arc::new(path),
         reference,

@@ -335,24 +335,46 @@ pub struct FrictionSpec {
     pub smoothing_velocity: f64,
 }
 
-/// `[plant.mismatch]`: plant parameter = model parameter x factor (the
-/// two-link arm's masses and lengths).
+/// `[plant.mismatch]`: how the simulated arm differs from the controller's
+/// model. The two-link arm: plant parameter = model parameter x factor
+/// (`m1`, `m2`, `l1`, `l2`). A URDF arm: every body's mass and inertia x
+/// `mass`, and a `payload` point mass at `payload_offset` in the tip frame.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MismatchSpec {
-    /// Factor on m1.
+    /// Factor on m1 (two-link).
     pub m1: f64,
-    /// Factor on m2.
+    /// Factor on m2 (two-link).
     pub m2: f64,
-    /// Factor on l1.
+    /// Factor on l1 (two-link).
     pub l1: f64,
-    /// Factor on l2.
+    /// Factor on l2 (two-link).
     pub l2: f64,
+    /// Factor on every body's mass and inertia (URDF).
+    pub mass: f64,
+    /// Point mass carried at the tip, kg (URDF).
+    pub payload: f64,
+    /// Where the payload sits, m, in the tip frame (URDF).
+    pub payload_offset: [f64; 3],
 }
 
 impl Default for MismatchSpec {
     fn default() -> Self {
-        Self { m1: 1.0, m2: 1.0, l1: 1.0, l2: 1.0 }
+        Self { m1: 1.0, m2: 1.0, l1: 1.0, l2: 1.0, mass: 1.0, payload: 0.0, payload_offset: [0.0; 3] }
+    }
+}
+
+impl MismatchSpec {
+    /// Whether only the two-link arm's keys are set (the others at their defaults).
+    fn is_two_link(&self) -> bool {
+        let d = Self::default();
+        Self { m1: d.m1, m2: d.m2, l1: d.l1, l2: d.l2, ..*self } == d
+    }
+
+    /// Whether only the URDF arm's keys are set.
+    fn is_urdf(&self) -> bool {
+        let d = Self::default();
+        Self { mass: d.mass, payload: d.payload, payload_offset: d.payload_offset, ..*self } == d
     }
 }
 
@@ -755,6 +777,11 @@ impl ScenarioSpec {
         Check::positive("plant.mismatch.m2", m.m2)?;
         Check::positive("plant.mismatch.l1", m.l1)?;
         Check::positive("plant.mismatch.l2", m.l2)?;
+        Check::positive("plant.mismatch.mass", m.mass)?;
+        Check::non_negative("plant.mismatch.payload", m.payload)?;
+        if let Some(x) = m.payload_offset.iter().find(|x| !x.is_finite()) {
+            return Err(ScenarioError::invalid("plant.mismatch.payload_offset", *x, "must be finite"));
+        }
 
         match &self.path {
             PathSpec::Circle { center, radius, start_angle } => {
@@ -887,6 +914,13 @@ impl ScenarioSpec {
                 if spatial {
                     return Err(ScenarioError::invalid("path.shape", "spatial-circle", "the two-link arm is planar"));
                 }
+                if !m.is_two_link() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "mass, payload or payload_offset",
+                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
+                    ));
+                }
                 self.validate_components::<2>(None)
             }
             ArmSpec::Urdf { initial, posture_gain, .. } => {
@@ -897,11 +931,11 @@ impl ScenarioSpec {
                         "a URDF arm works in 3-D: use shape = \"spatial-circle\"",
                     ));
                 }
-                if *m != MismatchSpec::default() {
+                if !m.is_urdf() {
                     return Err(ScenarioError::invalid(
                         "plant.mismatch",
-                        "not 1",
-                        "the mismatch factors are the two-link arm's (a URDF arm's plant is its model)",
+                        "m1, m2, l1 or l2",
+                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
                     ));
                 }
                 Check::joints("arm.initial", initial, n, Check::finite)?;

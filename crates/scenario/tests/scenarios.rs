@@ -381,3 +381,36 @@ fn the_ur5_scenario_runs_and_bad_urdf_arms_are_refused() {
         assert!(e.contains(needle) && e.contains("bad-ur5.toml"), "{needle}: {e}");
     }
 }
+
+/// `[plant.mismatch]` on a URDF arm: a payload and a mass factor change the
+/// plant, not the controller's model; the two arms' keys are not mixed.
+#[test]
+fn a_urdf_plant_carries_the_payload_and_the_mass_factor_of_the_mismatch() {
+    let path = scenario_dir().join("ur5-circle.toml");
+    let urdf = scenario_dir().join("robots/ur5_robot.urdf").display().to_string();
+    let text = std::fs::read_to_string(&path).unwrap().replace("robots/ur5_robot.urdf", &urdf);
+    let settled_ctc = |mismatch: &str| {
+        let text = format!("{text}\n[plant.mismatch]\n{mismatch}\n");
+        let RobotSetup::Chain6(setup) = Scenario::from_toml(&text, "payload.toml").unwrap().build().unwrap() else {
+            panic!("six joints")
+        };
+        let run = setup.run(setup.controllers().unwrap()[0].as_mut()).unwrap();
+        assert_eq!(run.name, "ctc");
+        assert_eq!(run.log.outcome, cesmpc_sim::Outcome::Completed);
+        run.metrics.contour_max_settled
+    };
+    let exact = settled_ctc("");
+    let payload = settled_ctc("payload = 3.0\npayload_offset = [0.0, 0.0, 0.05]");
+    let heavier = settled_ctc("mass = 1.2");
+    eprintln!("CTC settled max: exact {exact:.3e}, 3 kg payload {payload:.3e}, masses x 1.2 {heavier:.3e} m");
+    assert!(payload > 10.0 * exact && heavier > 10.0 * exact, "{exact} {payload} {heavier}");
+    for (bad, needle) in [("m1 = 1.2", "two-link"), ("payload = -1.0", "payload"), ("mass = 0.0", "mass")] {
+        let e = Scenario::from_toml(&format!("{text}\n[plant.mismatch]\n{bad}\n"), "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("plant.mismatch") && e.contains(needle), "{bad}: {e}");
+    }
+    let two_link = std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap();
+    let e = Scenario::from_toml(&format!("{two_link}\n[plant.mismatch]\npayload = 1.0\n"), "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plant.mismatch") && e.contains("URDF"), "{e}");
+}
