@@ -1,6 +1,6 @@
 //! Paths in 3-D: a planar shape placed in a plane in space.
 
-use cesmpc_model::InvalidParameter;
+use cesmpc_model::{InvalidParameter, Plane};
 use nalgebra::{Vector2, Vector3};
 
 use crate::path::{Path, PlanarPath};
@@ -14,14 +14,13 @@ use crate::path::{Path, PlanarPath};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialPath {
     shape: PlanarPath,
-    origin: Vector3<f64>,
-    u: Vector3<f64>,
-    v: Vector3<f64>,
+    plane: Plane,
 }
 
 impl SpatialPath {
     /// `shape` in the plane through `origin` with unit normal along `normal`;
-    /// the shape's x axis is `x_direction` projected into the plane.
+    /// the shape's x axis is `x_direction` projected into the plane
+    /// ([`Plane::new`]).
     ///
     /// # Errors
     /// [`InvalidParameter`] for a non-finite origin, a zero or non-finite
@@ -32,21 +31,12 @@ impl SpatialPath {
         normal: Vector3<f64>,
         x_direction: Vector3<f64>,
     ) -> Result<Self, InvalidParameter> {
-        if !origin.iter().all(|v| v.is_finite()) {
-            return Err(InvalidParameter::new("origin", f64::NAN, "must be finite"));
-        }
-        let n_norm = normal.norm();
-        if !(n_norm.is_finite() && n_norm > 0.0) {
-            return Err(InvalidParameter::new("normal", n_norm, "must be a finite non-zero vector"));
-        }
-        let n = normal / n_norm;
-        let in_plane = x_direction - n * n.dot(&x_direction);
-        let size = in_plane.norm();
-        if !(size.is_finite() && size > 1e-9 * (1.0 + x_direction.norm())) {
-            return Err(InvalidParameter::new("start_direction", size, "must not be along the normal"));
-        }
-        let u = in_plane / size;
-        Ok(Self { shape, origin, u, v: n.cross(&u) })
+        Ok(Self::placed(shape, Plane::new(origin, normal, x_direction)?))
+    }
+
+    /// `shape` placed in `plane`.
+    pub fn placed(shape: PlanarPath, plane: Plane) -> Self {
+        Self { shape, plane }
     }
 
     /// The circle of `radius` about `center` in the plane with `normal`,
@@ -68,23 +58,24 @@ impl SpatialPath {
 
     /// The unit normal `u × v` of the plane.
     pub fn normal(&self) -> Vector3<f64> {
-        self.u.cross(&self.v)
+        self.plane.normal()
     }
 
-    fn place(&self, p: Vector2<f64>) -> Vector3<f64> {
-        self.u * p.x + self.v * p.y
+    /// The plane the shape lies in.
+    pub fn plane(&self) -> &Plane {
+        &self.plane
     }
 }
 
 impl Path<3> for SpatialPath {
     fn point(&self, s: f64) -> Vector3<f64> {
-        self.origin + self.place(self.shape.point(s))
+        self.plane.point(&self.shape.point(s))
     }
     fn tangent_vector(&self, s: f64) -> Vector3<f64> {
-        self.place(self.shape.tangent_vector(s))
+        self.plane.direction(&self.shape.tangent_vector(s))
     }
     fn curvature_vector(&self, s: f64) -> Vector3<f64> {
-        self.place(self.shape.curvature_vector(s))
+        self.plane.direction(&self.shape.curvature_vector(s))
     }
     fn is_closed(&self) -> bool {
         self.shape.is_closed()

@@ -27,6 +27,7 @@
 
 mod dynamics;
 mod error;
+mod in_plane;
 mod plant;
 mod serial_chain;
 mod taylor;
@@ -34,6 +35,7 @@ mod two_link;
 
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
 pub use error::{InvalidParameter, ModelError};
+pub use in_plane::{InPlane, Plane};
 pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, rk4_step};
 pub use serial_chain::{ChainDescription, ChainJoint, JointKind, RigidBody, SerialChain};
 pub use taylor::TaylorStep;

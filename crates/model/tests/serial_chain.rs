@@ -6,8 +6,8 @@
 //! joints.
 
 use cesmpc_model::{
-    ChainDescription, ChainJoint, Dynamics, JointKind, Kinematics, Matrix, SerialChain, TwoLinkArm, TwoLinkParams,
-    Vector,
+    ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, SerialChain, TwoLinkArm,
+    TwoLinkParams, Vector,
 };
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
 use proptest::prelude::*;
@@ -48,6 +48,50 @@ fn the_papers_arm_as_a_chain_gives_the_closed_form() {
         let j2: nalgebra::Matrix2<f64> = arm.jacobian(&q);
         let j3 = Kinematics::<2, 3>::jacobian(&chain, &q);
         assert!((j3.fixed_rows::<2>(0) - j2).amax() < 1e-15 && j3.row(2).amax() < 1e-15);
+    }
+}
+
+/// The paper's arm built in the x-z plane (joints about -y, gravity -z) and
+/// seen in that plane (`InPlane`, normal -y, first axis x: the plane's
+/// (x, y) is the base frame's (x, z)) is the closed-form arm, kinematics
+/// included. A plane that is tilted and offset gives the rotated and
+/// shifted coordinates.
+#[test]
+fn the_papers_arm_in_a_vertical_plane_seen_in_that_plane_is_the_closed_form() {
+    let (m1, m2, l1, l2, g) = (1.0, 0.25, 0.2, 0.2, 9.8);
+    let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).unwrap();
+    let about_minus_y = |name: &str, origin: Vector3<f64>, mass: f64| ChainJoint {
+        axis: -Vector3::y(),
+        ..point_mass(name, origin, mass, Vector3::new(l1, 0.0, 0.0))
+    };
+    let chain = SerialChain::<2>::new(&ChainDescription {
+        joints: vec![about_minus_y("j1", Vector3::zeros(), m1), about_minus_y("j2", Vector3::new(l1, 0.0, 0.0), m2)],
+        tip: Isometry3::translation(l2, 0.0, 0.0),
+        gravity: Vector3::new(0.0, 0.0, -g),
+    })
+    .unwrap();
+    let plane = Plane::new(Vector3::zeros(), -Vector3::y(), Vector3::x()).unwrap();
+    let seen = InPlane::new(chain, plane);
+    let angle = 0.4f64;
+    let tilted = InPlane::new(
+        seen.robot().clone(),
+        Plane::new(Vector3::new(0.1, 0.3, -0.2), -Vector3::y(), Vector3::new(angle.cos(), 0.0, angle.sin())).unwrap(),
+    );
+    let rotation = nalgebra::Rotation2::new(-angle);
+    for (q, qd) in [([0.3, 1.1], [0.7, -1.3]), ([-2.0, 0.4], [2.5, 0.1]), ([1.0, -2.5], [-0.4, 3.0])] {
+        let (q, qd) = (Vector2::from(q), Vector2::from(qd));
+        assert!((seen.mass_matrix(&q) - arm.mass_matrix(&q)).amax() < 1e-14);
+        assert!((seen.bias_torque(&q, &qd) - arm.bias_torque(&q, &qd)).amax() < 1e-13);
+        let p: Vector2<f64> = arm.position(&q);
+        assert!((Kinematics::<2, 2>::position(&seen, &q) - p).amax() < 1e-15);
+        let j: nalgebra::Matrix2<f64> = arm.jacobian(&q);
+        assert!((Kinematics::<2, 2>::jacobian(&seen, &q) - j).amax() < 1e-15);
+        let jd: Vector2<f64> = arm.jacobian_dot_qd(&q, &qd);
+        assert!((Kinematics::<2, 2>::jacobian_dot_qd(&seen, &q, &qd) - jd).amax() < 1e-13);
+        let shifted = rotation * (p - Vector2::new(0.1, -0.2));
+        assert!((Kinematics::<2, 2>::position(&tilted, &q) - shifted).amax() < 1e-15);
+        assert!((Kinematics::<2, 2>::jacobian(&tilted, &q) - rotation * j).amax() < 1e-15);
+        assert!((tilted.plane().height(&Kinematics::<2, 3>::position(seen.robot(), &q)) - 0.3).abs() < 1e-15);
     }
 }
 

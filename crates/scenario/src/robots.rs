@@ -1,8 +1,8 @@
 use std::sync::Arc;
 
-use cesmpc_contour::{PlanarPath, SpatialPath, Timing, Trajectory};
+use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{IkSettings, Reference};
-use cesmpc_model::{Elbow, SerialChain, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Elbow, InPlane, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
 use nalgebra::{Vector2, Vector3};
 
 use crate::ScenarioError;
@@ -20,11 +20,10 @@ use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, unsupp
 pub enum RobotSetup {
     /// `model = "two-link"`: the paper's planar arm (N = D = 2).
     TwoLink(Box<Setup<TwoLinkArm, 2, 2>>),
-    /// `model = "urdf"` with one moving joint (D = 3).
-    Chain1(Box<Setup<SerialChain<1>, 1, 3>>),
-    /// ... two moving joints.
-    Chain2(Box<Setup<SerialChain<2>, 2, 3>>),
-    /// ... three.
+    /// `model = "urdf"` with two moving joints: a planar task (D = 2), the
+    /// tip's coordinates in `[path.plane]`.
+    Chain2(Box<Setup<InPlane<SerialChain<2>>, 2, 2>>),
+    /// ... three (D = 3 from here on).
     Chain3(Box<Setup<SerialChain<3>, 3, 3>>),
     /// ... four.
     Chain4(Box<Setup<SerialChain<4>, 4, 3>>),
@@ -49,10 +48,6 @@ macro_rules! each_setup {
     ($value:expr, $s:ident => $body:expr) => {
         match $value {
             RobotSetup::TwoLink(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain1(boxed) => {
                 let $s = &**boxed;
                 $body
             }
@@ -93,12 +88,13 @@ impl RobotSetup {
         macro_rules! chains {
             ($($n:literal => $variant:ident),*) => {
                 match chain.joint_names.len() {
+                    2 => Ok(Self::Chain2(Box::new(Setup::assemble(spec, urdf_planar_chain(spec, chain)?)?))),
                     $($n => Ok(Self::$variant(Box::new(Setup::assemble(spec, urdf_chain::<$n>(spec, chain)?)?))),)*
                     n => Err(unsupported_joints(n)),
                 }
             };
         }
-        chains!(1 => Chain1, 2 => Chain2, 3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
+        chains!(3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
     }
 
     /// Runs `visitor` on the typed setup.
@@ -146,50 +142,90 @@ fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
     }
 }
 
-/// The spatial path of `[path]` (validated: a URDF arm's path is spatial).
+/// The spatial path of `[path]`: a spatial circle, or a planar shape placed
+/// in `[path.plane]` (validated: a URDF arm's path is one of them).
 fn spatial_path(path: &PathSpec) -> Result<SpatialPath, ScenarioError> {
-    match *path {
-        PathSpec::SpatialCircle { center, normal, radius, start_direction } => {
+    match (*path, path.plane()) {
+        (PathSpec::SpatialCircle { center, normal, radius, start_direction }, _) => {
             SpatialPath::circle(Vector3::from(center), Vector3::from(normal), radius, Vector3::from(start_direction))
                 .map_err(|e| ScenarioError::build_at("path", e))
         }
-        _ => Err(ScenarioError::build(BuildError::Inconsistent("a URDF arm needs a spatial path"))),
+        (_, Some(plane)) => Ok(SpatialPath::placed(planar_path(path)?, plane.plane()?)),
+        _ => Err(ScenarioError::build(BuildError::Inconsistent("a URDF arm needs a spatial path or [path.plane]"))),
     }
 }
 
-/// A planar path of `[path]` (validated: the two-link arm's path is planar).
+/// A planar path of `[path]`, in the coordinates of its plane.
 fn planar_path(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
     Ok(match *path {
-        PathSpec::Circle { center, radius, start_angle } => {
+        PathSpec::Circle { center, radius, start_angle, .. } => {
             PlanarPath::Circle { center: v2(center), radius, start_angle }
         }
-        PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle } => {
+        PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle, .. } => {
             PlanarPath::Ellipse { center: v2(center), semi_major, semi_minor, rotation, start_angle }
         }
-        PathSpec::Lemniscate { center, half_width, half_height } => {
+        PathSpec::Lemniscate { center, half_width, half_height, .. } => {
             PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
         }
-        PathSpec::Line { start, end } => PlanarPath::Line { start: v2(start), end: v2(end) },
+        PathSpec::Line { start, end, .. } => PlanarPath::Line { start: v2(start), end: v2(end) },
         PathSpec::SpatialCircle { .. } => {
-            return Err(ScenarioError::build(BuildError::Inconsistent("the two-link arm needs a planar path")));
+            return Err(ScenarioError::build(BuildError::Inconsistent("a planar task needs a planar path")));
         }
     })
 }
 
-/// A URDF chain's part of a setup: the model and the plant chain (with the
-/// mass factor and payload of `[plant.mismatch]`),
-/// the spatial path, and the joint reference by damped least squares with
-/// the posture term (`Reference::from_task_space`) within the file's joint
-/// limits.
+/// A URDF chain of three or more joints: the tip's position in 3-D on a
+/// spatial path.
 fn urdf_chain<const N: usize>(
     spec: &ScenarioSpec,
     chain: cesmpc_urdf::UrdfChain,
 ) -> Result<RobotParts<SerialChain<N>, N, 3>, ScenarioError> {
+    urdf_parts(spec, chain, spatial_path(&spec.path)?, |c| c)
+}
+
+/// A two-joint URDF chain: the tip's coordinates in `[path.plane]` on the
+/// planar shape (validated: the plane is given).
+fn urdf_planar_chain(
+    spec: &ScenarioSpec,
+    chain: cesmpc_urdf::UrdfChain,
+) -> Result<RobotParts<InPlane<SerialChain<2>>, 2, 2>, ScenarioError> {
+    let plane = spec
+        .path
+        .plane()
+        .ok_or(ScenarioError::build(BuildError::Inconsistent("a two-joint chain needs [path.plane]")))?
+        .plane()?;
+    urdf_parts(spec, chain, planar_path(&spec.path)?, |c| InPlane::new(c, plane))
+}
+
+/// A URDF chain's part of a setup: the model and the plant chain (with the
+/// mass factor and payload of `[plant.mismatch]`), each seen through
+/// `robot` (the task coordinates), the path, and the joint reference by
+/// damped least squares with the posture term (`Reference::from_task_space`)
+/// within the file's joint limits.
+fn urdf_parts<R, P, const N: usize, const D: usize>(
+    spec: &ScenarioSpec,
+    chain: cesmpc_urdf::UrdfChain,
+    path: P,
+    robot: impl Fn(SerialChain<N>) -> R,
+) -> Result<RobotParts<R, N, D>, ScenarioError>
+where
+    R: Dynamics<N> + Kinematics<N, D>,
+    P: Path<D> + Copy + 'static,
+{
     let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
         return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
     };
-    let model = SerialChain::<N>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
-    let path = spatial_path(&spec.path)?;
+    let model = robot(SerialChain::<N>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?);
+    let mm = &spec.plant.mismatch;
+    let plant_arm = robot(
+        chain
+            .description
+            .clone()
+            .with_mass_factor(mm.mass)
+            .and_then(|d| d.with_payload(mm.payload, Vector3::from(mm.payload_offset)))
+            .and_then(|d| SerialChain::<N>::new(&d))
+            .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?,
+    );
     let r = &spec.run;
     let steps = ((r.duration / r.sample_period).round() as usize).max(1);
     let initial = crate::build::per_joint::<N>("arm.initial", initial)?;
@@ -207,14 +243,6 @@ fn urdf_chain<const N: usize>(
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
-    let mm = &spec.plant.mismatch;
-    let plant_arm = chain
-        .description
-        .clone()
-        .with_mass_factor(mm.mass)
-        .and_then(|d| d.with_payload(mm.payload, Vector3::from(mm.payload_offset)))
-        .and_then(|d| SerialChain::<N>::new(&d))
-        .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?;
     Ok(RobotParts {
         plant_arm,
         model,

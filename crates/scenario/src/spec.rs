@@ -260,7 +260,16 @@ pub enum ArmSpec {
         /// Gain of the posture term in the null space, 1/s (default 1).
         #[serde(default = "default_posture_gain")]
         posture_gain: f64,
+        /// Gravity in the base frame, m/s² (default `[0, 0, -9.81]`, the
+        /// URDF convention; e.g. a wall-mounted arm has it along another
+        /// axis).
+        #[serde(default = "default_gravity")]
+        gravity: [f64; 3],
     },
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -cesmpc_urdf::GRAVITY]
 }
 
 fn default_posture_gain() -> f64 {
@@ -270,14 +279,22 @@ fn default_posture_gain() -> f64 {
 /// Largest number of joints of a URDF chain.
 pub const MAX_JOINTS: usize = 7;
 
-/// The error for a URDF chain of `n` moving joints outside `1..=MAX_JOINTS`.
+/// Fewest joints of a URDF chain: a contour needs two task coordinates.
+pub const MIN_JOINTS: usize = 2;
+
+/// The error for a URDF chain of `n` moving joints outside
+/// `MIN_JOINTS..=MAX_JOINTS`.
 pub(crate) fn unsupported_joints(n: usize) -> ScenarioError {
-    ScenarioError::invalid("arm", n, format!("the chain has {n} moving joints; 1..={MAX_JOINTS} are supported"))
+    ScenarioError::invalid(
+        "arm",
+        n,
+        format!("the chain has {n} moving joints; {MIN_JOINTS}..={MAX_JOINTS} are supported"),
+    )
 }
 
 impl ArmSpec {
-    /// The URDF chain of a `model = "urdf"` arm (read from its file), or
-    /// `None` for the two-link arm.
+    /// The URDF chain of a `model = "urdf"` arm (read from its file, with
+    /// the arm's `gravity`), or `None` for the two-link arm.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] at `arm.file` when the file cannot be read
@@ -285,9 +302,15 @@ impl ArmSpec {
     pub fn urdf_chain(&self) -> Result<Option<cesmpc_urdf::UrdfChain>, ScenarioError> {
         match self {
             ArmSpec::TwoLink { .. } => Ok(None),
-            ArmSpec::Urdf { file, base, tip, .. } => cesmpc_urdf::read_chain(std::path::Path::new(file), base, tip)
-                .map(Some)
-                .map_err(|e| ScenarioError::build_at("arm.file", e)),
+            ArmSpec::Urdf { file, base, tip, gravity, .. } => {
+                if let Some(g) = gravity.iter().find(|g| !(g.is_finite() && g.abs() <= cesmpc_urdf::MAX_MAGNITUDE)) {
+                    return Err(ScenarioError::invalid("arm.gravity", *g, "must be finite and within 1e6 m/s²"));
+                }
+                let mut chain = cesmpc_urdf::read_chain(std::path::Path::new(file), base, tip)
+                    .map_err(|e| ScenarioError::build_at("arm.file", e))?;
+                chain.description.gravity = nalgebra::Vector3::from(*gravity);
+                Ok(Some(chain))
+            }
         }
     }
 
@@ -403,6 +426,9 @@ pub enum PathSpec {
         /// Angle of the start point, rad (default 0).
         #[serde(default)]
         start_angle: f64,
+        /// The plane the shape lies in (URDF arms; `[path.plane]`).
+        #[serde(default)]
+        plane: Option<PlaneSpec>,
     },
     /// Ellipse.
     Ellipse {
@@ -418,6 +444,9 @@ pub enum PathSpec {
         /// Parameter angle of the start point, rad (default 0).
         #[serde(default)]
         start_angle: f64,
+        /// The plane the shape lies in (URDF arms; `[path.plane]`).
+        #[serde(default)]
+        plane: Option<PlaneSpec>,
     },
     /// Lemniscate of Gerono `c + (a cos θ, b sin 2θ)`.
     Lemniscate {
@@ -427,6 +456,9 @@ pub enum PathSpec {
         half_width: f64,
         /// Half height b, m.
         half_height: f64,
+        /// The plane the shape lies in (URDF arms; `[path.plane]`).
+        #[serde(default)]
+        plane: Option<PlaneSpec>,
     },
     /// Straight segment, travelled rest to rest.
     Line {
@@ -434,6 +466,9 @@ pub enum PathSpec {
         start: [f64; 2],
         /// End, m.
         end: [f64; 2],
+        /// The plane the shape lies in (URDF arms; `[path.plane]`).
+        #[serde(default)]
+        plane: Option<PlaneSpec>,
     },
     /// A circle in any plane in space (URDF arms), counter-clockwise about
     /// the normal, starting at `center + radius e`, `e` the start direction
@@ -455,6 +490,48 @@ impl PathSpec {
     /// `timing.travel_time`).
     pub fn is_closed(&self) -> bool {
         !matches!(self, PathSpec::Line { .. })
+    }
+
+    /// The plane a planar shape is placed in, if `[path.plane]` is given.
+    pub fn plane(&self) -> Option<&PlaneSpec> {
+        match self {
+            PathSpec::Circle { plane, .. }
+            | PathSpec::Ellipse { plane, .. }
+            | PathSpec::Lemniscate { plane, .. }
+            | PathSpec::Line { plane, .. } => plane.as_ref(),
+            PathSpec::SpatialCircle { .. } => None,
+        }
+    }
+}
+
+/// `[path.plane]`: where a planar shape lies for a URDF arm. The shape's
+/// coordinates `(x, y)` are the point `origin + x u + y v` of the base
+/// frame, with `u` the `x_direction` projected into the plane and
+/// `v = normal × u` (so that counter-clockwise runs counter-clockwise about
+/// the normal).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// Origin of the shape's coordinates, m, in the base frame.
+    pub origin: [f64; 3],
+    /// Normal of the plane.
+    pub normal: [f64; 3],
+    /// Direction of the shape's x axis (projected into the plane).
+    pub x_direction: [f64; 3],
+}
+
+impl PlaneSpec {
+    /// The plane.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] at `path.plane` for a non-finite origin, a
+    /// zero normal or an x direction along the normal.
+    pub fn plane(&self) -> Result<cesmpc_model::Plane, ScenarioError> {
+        let v3 = |a: &[f64; 3]| nalgebra::Vector3::from(*a);
+        cesmpc_model::Plane::new(v3(&self.origin), v3(&self.normal), v3(&self.x_direction)).map_err(|e| {
+            let key = e.name.strip_prefix("plane ").unwrap_or(&e.name).replace(' ', "_");
+            ScenarioError::invalid(&format!("path.plane.{key}"), e.value, e.reason)
+        })
     }
 }
 
@@ -784,19 +861,19 @@ impl ScenarioSpec {
         }
 
         match &self.path {
-            PathSpec::Circle { center, radius, start_angle } => {
+            PathSpec::Circle { center, radius, start_angle, .. } => {
                 Check::point("path.center", center)?;
                 Check::positive("path.radius", *radius)?;
                 Check::finite("path.start_angle", *start_angle)?;
             }
-            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle } => {
+            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle, .. } => {
                 Check::point("path.center", center)?;
                 Check::positive("path.semi_major", *semi_major)?;
                 Check::positive("path.semi_minor", *semi_minor)?;
                 Check::finite("path.rotation", *rotation)?;
                 Check::finite("path.start_angle", *start_angle)?;
             }
-            PathSpec::Lemniscate { center, half_width, half_height } => {
+            PathSpec::Lemniscate { center, half_width, half_height, .. } => {
                 Check::point("path.center", center)?;
                 Check::positive("path.half_width", *half_width)?;
                 Check::positive("path.half_height", *half_height)?;
@@ -806,7 +883,7 @@ impl ScenarioSpec {
                 cesmpc_contour::SpatialPath::circle(v3(center), v3(normal), *radius, v3(start_direction))
                     .map_err(|e| at("path", e))?;
             }
-            PathSpec::Line { start, end } => {
+            PathSpec::Line { start, end, .. } => {
                 Check::point("path.start", start)?;
                 Check::point("path.end", end)?;
                 let length = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
@@ -914,6 +991,13 @@ impl ScenarioSpec {
                 if spatial {
                     return Err(ScenarioError::invalid("path.shape", "spatial-circle", "the two-link arm is planar"));
                 }
+                if self.path.plane().is_some() {
+                    return Err(ScenarioError::invalid(
+                        "path.plane",
+                        "given",
+                        "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
+                    ));
+                }
                 if !m.is_two_link() {
                     return Err(ScenarioError::invalid(
                         "plant.mismatch",
@@ -924,12 +1008,28 @@ impl ScenarioSpec {
                 self.validate_components::<2>(None)
             }
             ArmSpec::Urdf { initial, posture_gain, .. } => {
-                if !spatial {
-                    return Err(ScenarioError::invalid(
-                        "path.shape",
-                        "planar",
-                        "a URDF arm works in 3-D: use shape = \"spatial-circle\"",
-                    ));
+                match (spatial, self.path.plane()) {
+                    (false, None) => {
+                        return Err(ScenarioError::invalid(
+                            "path.plane",
+                            "missing",
+                            "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
+                        ));
+                    }
+                    (false, Some(plane)) => {
+                        plane.plane()?;
+                    }
+                    (true, _) if n < 3 => {
+                        return Err(ScenarioError::invalid(
+                            "path.shape",
+                            "spatial-circle",
+                            format!(
+                                "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
+                                 the plane it moves in"
+                            ),
+                        ));
+                    }
+                    (true, _) => {}
                 }
                 if !m.is_urdf() {
                     return Err(ScenarioError::invalid(
@@ -948,7 +1048,7 @@ impl ScenarioSpec {
                         }
                     };
                 }
-                components!(1 2 3 4 5 6 7)
+                components!(2 3 4 5 6 7)
             }
         }
     }

@@ -414,3 +414,66 @@ fn a_urdf_plant_carries_the_payload_and_the_mass_factor_of_the_mismatch() {
         .to_string();
     assert!(e.contains("plant.mismatch") && e.contains("URDF"), "{e}");
 }
+
+/// The paper's arm read from a URDF file (`paper-urdf.toml`: built in the
+/// x-z plane, followed in that plane, reference by damped least squares)
+/// reproduces the built-in closed-form arm of `paper-circle.toml`. The
+/// references agree to the inverse kinematics' tolerance (1e-10 m), so the
+/// runs agree to what that becomes: the contour error over the run to
+/// 1e-5 relative, its settled values (nanometres for the MPCs) to 0.1 µm.
+/// The MPC of [33] as printed is excluded: it saturates and wanders
+/// chaotically, so rounding-level differences grow (contour RMS 25.6 mm
+/// against 18.6 mm; neither settles).
+#[test]
+fn the_papers_arm_from_urdf_reproduces_the_closed_form_scenario() {
+    let metrics =
+        |file: &str| Scenario::load(&scenario_dir().join(file)).unwrap().build().unwrap().run_all_metrics().unwrap();
+    let (closed, urdf) = (metrics("paper-circle.toml"), metrics("paper-urdf.toml"));
+    assert_eq!(closed.len(), urdf.len());
+    for ((name, a), (other, b)) in closed.iter().zip(&urdf) {
+        assert_eq!(name, other);
+        let value = |m: &[(String, f64)], key: &str| m.iter().find(|(k, _)| k == key).unwrap().1;
+        if name == "mpc33-printed" {
+            continue;
+        }
+        for key in ["contour_rms [m]", "contour_max [m]"] {
+            let (x, y) = (value(a, key), value(b, key));
+            assert!((x - y).abs() <= 1e-5 * x.abs(), "{name} {key}: closed form {x}, URDF {y}");
+        }
+        for key in ["contour_rms_settled [m]", "contour_max_settled [m]"] {
+            let (x, y) = (value(a, key), value(b, key));
+            assert!((x - y).abs() <= 1e-7, "{name} {key}: closed form {x}, URDF {y}");
+        }
+    }
+}
+
+/// Where a planar shape lies is refused when it is missing, misplaced or
+/// degenerate, naming the key.
+#[test]
+fn a_planar_shape_needs_its_plane_on_a_urdf_arm_and_only_there() {
+    let urdf = scenario_dir().join("robots/two_link.urdf").display().to_string();
+    let text =
+        std::fs::read_to_string(scenario_dir().join("paper-urdf.toml")).unwrap().replace("robots/two_link.urdf", &urdf);
+    let plane = text[text.find("[path.plane]").unwrap()..text.find("[timing]").unwrap()].to_owned();
+    let spatial = "[path]\nshape = \"spatial-circle\"\ncenter = [0.25, 0.0, 0.05]\nnormal = [0.0, -1.0, 0.0]\nradius = 0.1\nstart_direction = [1.0, 0.0, 0.0]\n\n";
+    let path = text[text.find("[path]").unwrap()..text.find("[timing]").unwrap()].to_owned();
+    let cases = [
+        (text.replace(&plane, ""), "path.plane", "a URDF arm needs [path.plane]"),
+        (text.replace(&path, spatial), "path.shape", "cannot follow a path in 3-D"),
+        (
+            text.replace("x_direction = [1.0, 0.0, 0.0]", "x_direction = [0.0, 2.0, 0.0]"),
+            "path.plane.x_direction",
+            "along the normal",
+        ),
+        (text.replace("normal = [0.0, -1.0, 0.0]", "normal = [0.0, 0.0, 0.0]"), "path.plane.normal", "non-zero"),
+        (text.replace("gravity = [0.0, 0.0, -9.8]", "gravity = [0.0, 0.0, inf]"), "arm.gravity", "finite"),
+    ];
+    for (bad, key, needle) in cases {
+        let e = Scenario::from_toml(&bad, "plane.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains(needle), "{key}: {e}");
+    }
+    let two_link = std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap();
+    let with_plane = two_link.replace("[timing]", &format!("{plane}[timing]"));
+    let e = Scenario::from_toml(&with_plane, "plane.toml").unwrap_err().to_string();
+    assert!(e.contains("path.plane") && e.contains("two-link arm moves in its own"), "{e}");
+}
