@@ -1,5 +1,6 @@
-//! The figure of `cargo xtask bench-report`: control-step time against the
-//! horizon, log-log, with the fitted power law.
+//! The figures of `cargo xtask bench-report`: control-step time against the
+//! horizon, log-log, with the fitted power law; and against the joint count
+//! and the horizon, one line per joint count.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -69,6 +70,67 @@ impl Figure for StepVsHorizon<'_> {
             ))?
             .label("Z^2 through the first point")
             .legend(legend_entry(red));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+    }
+}
+
+/// Median step time (µs) against the horizon Z, one line per joint count N.
+pub(crate) struct StepVsJoints<'a> {
+    pub lines: &'a [(usize, Vec<(f64, Estimate)>)],
+}
+
+impl Figure for StepVsJoints<'_> {
+    fn name(&self) -> &str {
+        "step_vs_joints"
+    }
+    fn size(&self) -> (u32, u32) {
+        (900, 650)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let us = |ns: f64| ns / 1e3;
+        let all = || self.lines.iter().flat_map(|(_, p)| p.iter());
+        let z_lo = all().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let z_hi = all().map(|p| p.0).fold(0.0, f64::max);
+        let t_lo = all().map(|p| us(p.1.low)).fold(f64::INFINITY, f64::min);
+        let t_hi = all().map(|p| us(p.1.high)).fold(0.0, f64::max);
+        let mut zs: Vec<f64> = all().map(|p| p.0).collect();
+        zs.sort_by(f64::total_cmp);
+        zs.dedup();
+        let mut chart = ChartBuilder::on(root)
+            .caption("CES-MPC control step against the joint count N and the horizon Z (R = 1e-8)", ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(
+                (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(zs),
+                (t_lo * 0.7..t_hi * 1.4).log_scale(),
+            )?;
+        chart
+            .configure_mesh()
+            .x_desc("horizon Z")
+            .y_desc("median step time [µs]")
+            .x_label_formatter(&|z| format!("{z:.0}"))
+            .y_label_formatter(&|t| format!("{t}"))
+            .draw()?;
+        for (k, (n, points)) in self.lines.iter().enumerate() {
+            let col = color(k);
+            let exponent = if points.len() >= 2 {
+                format!(", ~ Z^{:.2}", crate::bench_tables::growth_exponent(points))
+            } else {
+                String::new()
+            };
+            chart
+                .draw_series(LineSeries::new(points.iter().map(|(z, e)| (*z, us(e.median))), col.stroke_width(2)))?
+                .label(format!("N = {n} joints ({} torque variables at Z = 10){exponent}", n * 10))
+                .legend(legend_entry(col));
+            chart.draw_series(points.iter().map(|(z, e)| Circle::new((*z, us(e.median)), 4, col.filled())))?;
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)

@@ -17,11 +17,12 @@ use crate::output::{splice, with_output_folder};
 use crate::{bench_plot, plot};
 
 /// The benchmarks the report runs: (package, bench target).
-pub(crate) const BENCHES: [(&str, &str); 4] = [
+pub(crate) const BENCHES: [(&str, &str); 5] = [
     ("cesmpc-mpc", "step"),
     ("cesmpc-mpc", "kernels"),
     ("cesmpc-lmi", "synthesis"),
     ("cesmpc-scenario", "controllers"),
+    ("cesmpc-urdf", "step"),
 ];
 
 /// Options of `cargo xtask bench-report`.
@@ -76,7 +77,9 @@ pub fn bench_report(opts: &Options) -> Result<()> {
     }
     println!("collected {} benchmark results from {}", estimates.len(), dir.display());
     println!("closed loop: the default scenario's MPC controllers with every QP backend ...");
-    let closed_loop = closed_loop_percentiles()?;
+    let mut closed_loop = closed_loop_percentiles()?;
+    println!("closed loop: the UR5 scenario's predictive controllers ...");
+    closed_loop.extend(ur5_closed_loop(&root)?);
     let machine = Machine::detect(&root);
     let invocation = if opts.from.is_some() {
         format!("cargo xtask bench-report --from {}", dir.display())
@@ -89,10 +92,17 @@ pub fn bench_report(opts: &Options) -> Result<()> {
     splice(opts.doc, "bench-report", &section)?;
     plot::register_font();
     let horizon = bench_tables::horizon_points(&estimates);
-    if horizon.len() >= 2 {
-        with_output_folder(opts.img, |img| plot::save(&bench_plot::StepVsHorizon { points: &horizon }, img))?;
-    }
-    println!("wrote {} and {}/step_vs_horizon.svg/png", opts.doc.display(), opts.img.display());
+    let growth = bench_tables::growth_points(&estimates);
+    with_output_folder(opts.img, |img| {
+        if horizon.len() >= 2 {
+            plot::save(&bench_plot::StepVsHorizon { points: &horizon }, img)?;
+        }
+        if !growth.is_empty() {
+            plot::save(&bench_plot::StepVsJoints { lines: &growth }, img)?;
+        }
+        Ok(())
+    })?;
+    println!("wrote {} and the figures step_vs_horizon, step_vs_joints in {}", opts.doc.display(), opts.img.display());
     Ok(())
 }
 
@@ -171,6 +181,29 @@ fn read_result(benchmark: &Path) -> Result<(String, Estimate)> {
         high: number(&m["confidence_interval"]["upper_bound"], "upper_bound")?,
     };
     Ok((id, estimate))
+}
+
+/// The predictive controllers of `scenarios/ur5-circle.toml` (the UR5 from
+/// its URDF, Z = 10: 60 torque variables) with their own backends, run in
+/// closed loop in this process: step-time percentiles.
+fn ur5_closed_loop(root: &Path) -> Result<Vec<ClosedLoop>> {
+    let scenario = Scenario::load(&root.join("scenarios/ur5-circle.toml"))?;
+    let runs = scenario.build()?.run_all_metrics()?;
+    let micros = |metrics: &[(String, f64)], name: &str| {
+        metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| v * 1e6)
+    };
+    Ok(runs
+        .into_iter()
+        .filter(|(name, _)| name.starts_with("mpc") || name.starts_with("ces-mpc"))
+        .filter(|(name, _)| !name.starts_with("mpc33"))
+        .map(|(name, metrics)| ClosedLoop {
+            controller: format!("ur5-circle/{name}"),
+            backend: "auto",
+            p50: micros(&metrics, "step_time_p50 [s]"),
+            p99: micros(&metrics, "step_time_p99 [s]"),
+            max: micros(&metrics, "step_time_max [s]"),
+        })
+        .collect())
 }
 
 /// The default scenario's single-mode predictive controllers, each with every

@@ -80,6 +80,25 @@ fn ci(e: &Estimate) -> String {
     format!("{} .. {}", us(e.low), us(e.high))
 }
 
+/// `(N, [(Z, estimate)])` of the `growth/N=<n>/Z=<z>` benchmarks, by N
+/// and Z.
+pub(crate) fn growth_points(estimates: &BTreeMap<String, Estimate>) -> Vec<(usize, Vec<(f64, Estimate)>)> {
+    let mut by_n: BTreeMap<usize, Vec<(f64, Estimate)>> = BTreeMap::new();
+    for (id, e) in estimates {
+        let Some(rest) = id.strip_prefix("growth/N=") else { continue };
+        let Some((n, z)) = rest.split_once("/Z=") else { continue };
+        if let (Ok(n), Ok(z)) = (n.parse(), z.parse()) {
+            by_n.entry(n).or_default().push((z, *e));
+        }
+    }
+    by_n.into_iter()
+        .map(|(n, mut points)| {
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            (n, points)
+        })
+        .collect()
+}
+
 /// `(Z, estimate)` of the `horizon/Z=<z>` benchmarks, by Z.
 pub(crate) fn horizon_points(estimates: &BTreeMap<String, Estimate>) -> Vec<(f64, Estimate)> {
     let mut points: Vec<(f64, Estimate)> =
@@ -277,9 +296,30 @@ pub(crate) fn render(
         scenario.map_or_else(|| "–".into(), |e| format!("{:.0} ms", e.median / 1e6)),
         verdict(scenario.map(|e| e.median <= 0.5e9))
     ));
+    let ur5 = r.get("ur5-step/ces-mpc").copied();
+    r.line(&format!(
+        "| UR5 from URDF (Z = 10, 60 torque variables): CES-MPC step median <= 40 µs | {} | {} |",
+        ur5.map_or_else(|| "–".into(), |e| format!("{} µs", us(e.median))),
+        verdict(ur5.map(|e| e.median <= 40e3))
+    ));
+    let ur5_loop = closed_loop.iter().find(|c| c.controller == "ur5-circle/ces-mpc");
+    r.line(&format!(
+        "| UR5 CES-MPC step in closed loop (`ur5-circle.toml`): median <= 40 µs, p99 <= 100 µs | {} | {} |",
+        ur5_loop
+            .map_or_else(|| "–".into(), |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)),
+        verdict(ur5_loop.map(|c| c.p50 <= 40.0 && c.p99 <= 100.0))
+    ));
+    let ur5_qp = r.best_exact("qp/ur5-z10-r1e-8");
+    r.line(&format!(
+        "| UR5 QP sets (an H per instance), cold start: at most half of DAQP's set-up + solve, measured side by side \
+         with `anchors/run.sh` | ur5-z10-r1e-8: {}; ur5-z10-r1e-9: {} | not decided here (DAQP is not run by this \
+         report; docs/performance.md, UR5 section) |",
+        ur5_qp.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
+        r.best_exact("qp/ur5-z10-r1e-9").map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
+    ));
     r.line(
         "| Zero heap allocations per control step | checked by `crates/mpc/tests/allocations.rs` (both exact \
-         backends and the local law), not a benchmark | tested |\n",
+         backends and the local law) and `crates/urdf/tests/allocations.rs` (the UR5), not a benchmark | tested |\n",
     );
 
     r.line("### Control step, single mode (CES-MPC, Z = 10, n = 2)\n");
@@ -334,6 +374,60 @@ pub(crate) fn render(
             "\nLeast-squares growth exponent over all Z: **{:.2}**.\n\n![step time against the horizon](img/step_vs_horizon.png)",
             growth_exponent(&points)
         ));
+    }
+
+    r.line("\n### UR5 from URDF: control step (Z = 10, 60 torque variables)\n");
+    r.line(
+        "One step on the states of the controller's own closed-loop run on the circle of `ur5-circle.toml`, in \
+         order (`crates/urdf/benches/step.rs`).\n",
+    );
+    r.simple_table("controller", "ur5-step/");
+
+    r.line("\n### UR5 QP sets, cold start (an H per instance)\n");
+    r.line(
+        "20 of the shared 100 instances of each file (`crates/mpc/tests/data/ur5-*.json`), cycling; each solve \
+         equilibrates and factorises its own H.\n",
+    );
+    r.backend_table(&[("qp/ur5-z10-r1e-8", "ur5-z10-r1e-8"), ("qp/ur5-z10-r1e-9", "ur5-z10-r1e-9")], &[]);
+
+    let growth = growth_points(estimates);
+    r.line("\n### Step time against the joint count and the horizon (CES-MPC, single mode, R = 1e-8)\n");
+    r.line(
+        "N = 2: the paper's arm from URDF, followed in its plane; 3: the UR5's first three joints; 6: the UR5; 7: \
+         the Panda. Each on the states of its own closed-loop run on a circle. Median µs.\n",
+    );
+    let zs: Vec<f64> = {
+        let mut zs: Vec<f64> = growth.iter().flat_map(|(_, p)| p.iter().map(|(z, _)| *z)).collect();
+        zs.sort_by(f64::total_cmp);
+        zs.dedup();
+        zs
+    };
+    let mut header = "| N |".to_owned();
+    let mut rule = "| --- |".to_owned();
+    for z in &zs {
+        let _ = write!(header, " Z = {z} |");
+        rule.push_str(" --- |");
+    }
+    r.line(&format!("{header} exponent in Z |"));
+    r.line(&format!("{rule} --- |"));
+    if growth.is_empty() {
+        r.line("| not measured | |");
+    }
+    for (n, points) in &growth {
+        let mut row = format!("| {n} |");
+        for z in &zs {
+            match points.iter().find(|(pz, _)| pz.total_cmp(z).is_eq()) {
+                Some((_, e)) => {
+                    let _ = write!(row, " {} |", us(e.median));
+                }
+                None => row.push_str(" – |"),
+            }
+        }
+        let exponent = if points.len() >= 2 { format!("{:.2}", growth_exponent(points)) } else { "–".into() };
+        r.line(&format!("{row} {exponent} |"));
+    }
+    if !growth.is_empty() {
+        r.line("\n![step time against the joint count and the horizon](img/step_vs_joints.png)");
     }
 
     r.line("\n### Whole default scenario, terminal-set synthesis\n");

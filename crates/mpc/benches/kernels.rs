@@ -11,7 +11,9 @@
 //!   Also measured and dropped: the sweeps without run-time dispatch (SSE2
 //!   only; 4.9 µs at k = 20), on the lower triangle only (shorter rows, no
 //!   faster: 5.1 µs), and faer's triangular inverse and product (about 1.5
-//!   times the former route).
+//!   times the former route). `inverse/faer/*` is faer's whole route
+//!   (`llt::inverse`): slower up to k = 60 (29.9 against 28.2 µs), faster
+//!   at 80 (54.7 against 67.9 µs), one run on 2026-12-17.
 
 // A workspace build's Clarabel calls BLAS (see this crate's Cargo.toml).
 use cesmpc_blas as _;
@@ -52,7 +54,7 @@ fn plain_cholesky(a: &mut [f64], k: usize) -> bool {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("cholesky");
-    for k in [10usize, 20, 40, 80] {
+    for k in [10usize, 20, 40, 60, 80] {
         let a = spd(k);
         let mut work = a.clone();
         let mut stack = MemBuffer::new(cholesky_in_place_scratch::<f64>(k, Par::Seq, Default::default()));
@@ -133,6 +135,43 @@ impl CholeskyInverse {
     }
 }
 
+/// faer's own route: Cholesky, `llt::inverse` (triangular inverse and the
+/// triangular product `L⁻ᵀ L⁻¹`, lower triangle), mirrored.
+struct FaerInverse {
+    l: Mat<f64>,
+    out: Mat<f64>,
+    stack: MemBuffer,
+}
+
+impl FaerInverse {
+    fn new(m: usize) -> Self {
+        let req = cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default())
+            .or(faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(m, Par::Seq));
+        Self { l: Mat::zeros(m, m), out: Mat::zeros(m, m), stack: MemBuffer::new(req) }
+    }
+
+    fn invert(&mut self, a: MatRef<'_, f64>, s: &mut [f64]) -> bool {
+        let m = a.nrows();
+        self.l.copy_from(a);
+        let stack = MemStack::new(&mut self.stack);
+        if cholesky_in_place(self.l.as_mut(), LltRegularization::default(), Par::Seq, stack, Default::default())
+            .is_err()
+        {
+            return false;
+        }
+        let stack = MemStack::new(&mut self.stack);
+        faer::linalg::cholesky::llt::inverse::inverse(self.out.as_mut(), self.l.as_ref(), Par::Seq, stack);
+        for j in 0..m {
+            for i in j..m {
+                let v = self.out[(i, j)];
+                s[j * m + i] = v;
+                s[i * m + j] = v;
+            }
+        }
+        true
+    }
+}
+
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += a * xi;
@@ -141,7 +180,7 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 
 fn bench_inverse(c: &mut Criterion) {
     let mut group = c.benchmark_group("inverse");
-    for k in [10usize, 20, 40, 80] {
+    for k in [10usize, 20, 40, 60, 80] {
         let a = spd(k);
         let (mut sweep, mut by_sweep) = (SpdInverse::new(k), vec![0.0; k * k]);
         let (mut cholesky, mut by_cholesky) = (CholeskyInverse::new(k), vec![0.0; k * k]);
@@ -153,6 +192,13 @@ fn bench_inverse(c: &mut Criterion) {
         });
         group.bench_with_input(BenchmarkId::new("cholesky", k), &k, |b, _| {
             b.iter(|| black_box(cholesky.invert(a.as_ref(), &mut by_cholesky)))
+        });
+        let (mut faer_route, mut by_faer) = (FaerInverse::new(k), vec![0.0; k * k]);
+        assert!(faer_route.invert(a.as_ref(), &mut by_faer));
+        let gap = by_sweep.iter().zip(&by_faer).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-12, "k = {k}: faer's inverse differs by {gap:e}");
+        group.bench_with_input(BenchmarkId::new("faer", k), &k, |b, _| {
+            b.iter(|| black_box(faer_route.invert(a.as_ref(), &mut by_faer)))
         });
     }
     group.finish();

@@ -7,7 +7,9 @@
 //! * `qp/<file>/<backend>`: one cold-start solve of a shared instance,
 //!   cycling through the 1000 instances (equilibration, factorisation and
 //!   solve); `dual-active-set-inverse-once`: the same H for all instances
-//!   equilibrated and inverted once, per instance only the solve.
+//!   equilibrated and inverted once, per instance only the solve. The UR5
+//!   files (`qp/ur5-*`) have one H per instance: each solve equilibrates
+//!   and factorises its own.
 //! * `dual/<case>`: the dual mode inside Ω and outside (active set with the
 //!   multiplier search, and Clarabel's cone).
 //! * `terminal/<mode>-<R>`: the terminal mode beside the single mode on the
@@ -27,7 +29,9 @@ use nalgebra::Vector2;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-use common::{T, arm, circle_reference, closed_loop, load_instances, paper_dual_mode, paper_problem, solver};
+use common::{
+    T, arm, circle_reference, closed_loop, load_instances, load_per_instance, paper_dual_mode, paper_problem, solver,
+};
 
 fn controller(r: f64, backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
     PredictiveController::new("ces-mpc", arm(), paper_problem(1.0, r), solver(backend)).unwrap()
@@ -142,6 +146,38 @@ fn bench_instances(c: &mut Criterion) {
     }
 }
 
+/// The UR5 sets (`tests/data/ur5-*.json`, 20 of the shared 100 instances,
+/// each with its own H): one cold-start solve per iteration, cycling
+/// through the instances, including equilibration and factorisation of that
+/// instance's H, as a control step pays.
+fn bench_per_instance(c: &mut Criterion) {
+    for file in ["ur5-z10-r1e-8", "ur5-z10-r1e-9"] {
+        let problems: Vec<BoxQp> = load_per_instance(&format!("{file}.json")).into_iter().map(|(qp, _)| qp).collect();
+        let m = problems[0].dim();
+        let mut group = c.benchmark_group(format!("qp/{file}"));
+        let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
+            ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
+            ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
+            ("clarabel", Box::new(ClarabelQp::new(200))),
+        ];
+        for (name, solver) in solvers.iter_mut() {
+            let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
+            let mut work = problems[0].clone();
+            let mut k = 0;
+            group.bench_function(*name, |b| {
+                b.iter(|| {
+                    work.clone_from(&problems[k]);
+                    x.fill(0.0);
+                    let info = scaled.solve(&mut work, solver.as_mut(), &mut x);
+                    k = (k + 1) % problems.len();
+                    black_box(info)
+                })
+            });
+        }
+        group.finish();
+    }
+}
+
 /// The dual-mode step: inside Ω (the local law) and outside (the MPC with
 /// the terminal constraint, by the active set and the multiplier search, and
 /// by Clarabel's cone).
@@ -200,5 +236,5 @@ fn bench_horizon(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_instances, bench_dual, bench_terminal, bench_horizon);
+criterion_group!(benches, bench_step, bench_instances, bench_per_instance, bench_dual, bench_terminal, bench_horizon);
 criterion_main!(benches);

@@ -5,7 +5,7 @@ use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpSta
 use proptest::prelude::*;
 
 mod common;
-use common::load_instances;
+use common::{load_instances, load_per_instance};
 
 fn solve(qp: &BoxQp, solver: &mut dyn BoxQpSolver) -> (Vec<f64>, QpStatus) {
     let m = qp.dim();
@@ -222,6 +222,44 @@ fn shared_instances_r1e_8() {
 #[test]
 fn shared_instances_r1e_6() {
     check_instances("z10-r1e-6.json", 5e-5);
+}
+
+/// On the UR5 sets (60 variables, each instance with its own H; 20 of the
+/// shared 100 instances are copied into tests/data) every backend reaches
+/// the reference objective within 1e-8 relative, never violates a bound,
+/// and gives the reference's first move (the six torques of the first step)
+/// to 1e-4 N m.
+fn check_per_instance(name: &str) {
+    let instances = load_per_instance(name);
+    let m = instances[0].0.dim();
+    let mut solvers: [Box<dyn BoxQpSolver>; 3] =
+        [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m)), Box::new(ClarabelQp::new(200))];
+    let (mut gap, mut first_move) = ([0.0f64; 3], [0.0f64; 3]);
+    for (qp, reference_x) in &instances {
+        let reference = qp.objective(reference_x);
+        for (b, solver) in solvers.iter_mut().enumerate() {
+            let (x, status) = solve(qp, solver.as_mut());
+            assert_eq!(status, QpStatus::Optimal, "{name} {}", solver.name());
+            gap[b] = gap[b].max(((qp.objective(&x) - reference) / reference.abs().max(1e-300)).abs());
+            first_move[b] = first_move[b].max((0..6).map(|i| (x[i] - reference_x[i]).abs()).fold(0.0, f64::max));
+            for (i, xi) in x.iter().enumerate() {
+                assert!(*xi >= qp.lower[i] - 1e-9 && *xi <= qp.upper[i] + 1e-9);
+            }
+        }
+    }
+    eprintln!("{name}: objective gap (active-set, dual-active-set, clarabel) {gap:?}; first move {first_move:?}");
+    assert!(gap.iter().all(|&g| g <= 1e-8), "objective gaps {gap:?}");
+    assert!(first_move.iter().all(|&f| f <= 1e-4), "first moves {first_move:?}");
+}
+
+#[test]
+fn shared_ur5_instances_r1e_8() {
+    check_per_instance("ur5-z10-r1e-8.json");
+}
+
+#[test]
+fn shared_ur5_instances_r1e_9() {
+    check_per_instance("ur5-z10-r1e-9.json");
 }
 
 /// The sweeps of `SpdInverse` on the badly conditioned Hessians of the

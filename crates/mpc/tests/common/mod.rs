@@ -73,6 +73,44 @@ pub fn load_instances(name: &str) -> (BoxQp, Vec<Instance>) {
     (qp, data.instances)
 }
 
+#[derive(Deserialize)]
+struct PerInstanceFile {
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    instances: Vec<PerInstance>,
+}
+
+#[derive(Deserialize)]
+struct PerInstance {
+    #[serde(rename = "H")]
+    h: Vec<Vec<f64>>,
+    f: Vec<f64>,
+    x: Vec<f64>,
+}
+
+/// A shared file whose instances each have their own Hessian (the UR5
+/// sets): per instance the QP and its reference minimiser.
+pub fn load_per_instance(name: &str) -> Vec<(BoxQp, Vec<f64>)> {
+    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let data: PerInstanceFile = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let m = data.lb.len();
+    data.instances
+        .into_iter()
+        .map(|inst| {
+            let mut qp = BoxQp::zeros(m);
+            for i in 0..m {
+                for j in 0..m {
+                    qp.h[(i, j)] = inst.h[i][j];
+                }
+                qp.f[i] = inst.f[i];
+                qp.lower[i] = data.lb[i];
+                qp.upper[i] = data.ub[i];
+            }
+            (qp, inst.x)
+        })
+        .collect()
+}
+
 /// The terminal set for the paper's weights (Q1 = 10, Q2 = 0) and limits
 /// (10, 1 N m), v_max derived over the first 2.2 s of the circle with margins
 /// 0.1 rad and 2 rad/s: synthesised by `cesmpc-lmi` and stored in
