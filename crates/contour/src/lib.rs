@@ -26,7 +26,8 @@
 //! the arm; `λ = 0` is plain tracking, `λ → ∞` pure contouring.
 //!
 //! The crate also holds what a contour is measured against, usable on any
-//! logged data: geometric [`Path`]s ([`PlanarPath`]), time laws ([`Timing`])
+//! logged data: geometric [`Path`]s ([`PlanarPath`], [`SpatialPath`], the
+//! [`Spline`] through waypoints), time laws ([`Timing`])
 //! and [`Trajectory`]s, and the exact contour error [`ContourDistance`]
 //! (distance to the nearest point of the whole path, ERRATA 6), which is the
 //! reported metric; eq. (9) is only its tangent estimate.
@@ -34,11 +35,13 @@
 mod contour_distance;
 mod path;
 mod spatial;
+mod spline;
 mod timing;
 
 pub use contour_distance::ContourDistance;
 pub use path::{Path, PlanarPath};
 pub use spatial::SpatialPath;
+pub use spline::{MAX_WAYPOINTS, Spline};
 pub use timing::{TaskSample, Timing, Trajectory};
 
 use nalgebra::{SMatrix, SVector};

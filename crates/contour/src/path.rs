@@ -23,6 +23,26 @@ pub trait Path<const D: usize>: Send + Sync {
     }
 }
 
+/// A shared path is the path (e.g. `Arc<dyn Path<D>>`, a path chosen at
+/// run time).
+impl<P: Path<D> + ?Sized, const D: usize> Path<D> for std::sync::Arc<P> {
+    fn point(&self, s: f64) -> SVector<f64, D> {
+        (**self).point(s)
+    }
+    fn tangent_vector(&self, s: f64) -> SVector<f64, D> {
+        (**self).tangent_vector(s)
+    }
+    fn curvature_vector(&self, s: f64) -> SVector<f64, D> {
+        (**self).curvature_vector(s)
+    }
+    fn is_closed(&self) -> bool {
+        (**self).is_closed()
+    }
+    fn unit_tangent(&self, s: f64) -> SVector<f64, D> {
+        (**self).unit_tangent(s)
+    }
+}
+
 /// Planar paths in the arm's plane (m, rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlanarPath {

@@ -1,6 +1,6 @@
 use std::sync::Arc;
 
-use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
+use cesmpc_contour::{Path, PlanarPath, SpatialPath, Spline, Timing, Trajectory};
 use cesmpc_control::{IkSettings, Reference};
 use cesmpc_model::{Dynamics, Elbow, InPlane, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
 use nalgebra::{Vector2, Vector3};
@@ -8,7 +8,7 @@ use nalgebra::{Vector2, Vector3};
 use crate::ScenarioError;
 use crate::build::{Robot, RobotParts, Setup};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, unsupported_joints};
+use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, spline_of, unsupported_joints};
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
 /// fixes the number of joints `N` and the task dimension `D` at compile time;
@@ -142,21 +142,52 @@ fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
     }
 }
 
-/// The spatial path of `[path]`: a spatial circle, or a planar shape placed
-/// in `[path.plane]` (validated: a URDF arm's path is one of them).
-fn spatial_path(path: &PathSpec) -> Result<SpatialPath, ScenarioError> {
-    match (*path, path.plane()) {
-        (PathSpec::SpatialCircle { center, normal, radius, start_direction }, _) => {
-            SpatialPath::circle(Vector3::from(center), Vector3::from(normal), radius, Vector3::from(start_direction))
-                .map_err(|e| ScenarioError::build_at("path", e))
+/// The spatial path of `[path]`: a spatial circle, a spline of 3-D
+/// waypoints, or a planar shape (spline included) placed in `[path.plane]`
+/// (validated: a URDF arm's path is one of them).
+fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
+    let at = |e| ScenarioError::build_at("path", e);
+    Ok(match (path, path.plane()) {
+        (PathSpec::SpatialCircle { center, normal, radius, start_direction }, _) => Arc::new(
+            SpatialPath::circle(
+                Vector3::from(*center),
+                Vector3::from(*normal),
+                *radius,
+                Vector3::from(*start_direction),
+            )
+            .map_err(at)?,
+        ),
+        (PathSpec::Spline { waypoints, closed, .. }, None) => Arc::new(spline_of::<3>(waypoints, *closed).map_err(at)?),
+        (PathSpec::Spline { waypoints, closed, .. }, Some(plane)) => {
+            // The planar spline placed in the plane is the spline through the
+            // placed waypoints (an isometry keeps the chord lengths).
+            let plane = plane.plane()?;
+            let placed: Vec<Vector3<f64>> =
+                spline_of::<2>(waypoints, *closed).map_err(at)?.waypoints().iter().map(|p| plane.point(p)).collect();
+            Arc::new(Spline::through(&placed, *closed).map_err(at)?)
         }
-        (_, Some(plane)) => Ok(SpatialPath::placed(planar_path(path)?, plane.plane()?)),
-        _ => Err(ScenarioError::build(BuildError::Inconsistent("a URDF arm needs a spatial path or [path.plane]"))),
-    }
+        (_, Some(plane)) => Arc::new(SpatialPath::placed(planar_shape(path)?, plane.plane()?)),
+        _ => {
+            return Err(ScenarioError::build(BuildError::Inconsistent(
+                "a URDF arm needs a spatial path or [path.plane]",
+            )));
+        }
+    })
 }
 
-/// A planar path of `[path]`, in the coordinates of its plane.
-fn planar_path(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
+/// A planar path of `[path]` (a shape or a spline of 2-D waypoints), in the
+/// coordinates of its plane.
+fn planar_path(path: &PathSpec) -> Result<Arc<dyn Path<2>>, ScenarioError> {
+    Ok(match path {
+        PathSpec::Spline { waypoints, closed, .. } => {
+            Arc::new(spline_of::<2>(waypoints, *closed).map_err(|e| ScenarioError::build_at("path", e))?)
+        }
+        other => Arc::new(planar_shape(other)?),
+    })
+}
+
+/// A planar shape of `[path]`.
+fn planar_shape(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
     Ok(match *path {
         PathSpec::Circle { center, radius, start_angle, .. } => {
             PlanarPath::Circle { center: v2(center), radius, start_angle }
@@ -168,8 +199,8 @@ fn planar_path(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
             PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
         }
         PathSpec::Line { start, end, .. } => PlanarPath::Line { start: v2(start), end: v2(end) },
-        PathSpec::SpatialCircle { .. } => {
-            return Err(ScenarioError::build(BuildError::Inconsistent("a planar task needs a planar path")));
+        PathSpec::SpatialCircle { .. } | PathSpec::Spline { .. } => {
+            return Err(ScenarioError::build(BuildError::Inconsistent("not a planar shape")));
         }
     })
 }
@@ -202,15 +233,14 @@ fn urdf_planar_chain(
 /// `robot` (the task coordinates), the path, and the joint reference by
 /// damped least squares with the posture term (`Reference::from_task_space`)
 /// within the file's joint limits.
-fn urdf_parts<R, P, const N: usize, const D: usize>(
+fn urdf_parts<R, const N: usize, const D: usize>(
     spec: &ScenarioSpec,
     chain: cesmpc_urdf::UrdfChain,
-    path: P,
+    path: Arc<dyn Path<D>>,
     robot: impl Fn(SerialChain<N>) -> R,
 ) -> Result<RobotParts<R, N, D>, ScenarioError>
 where
     R: Dynamics<N> + Kinematics<N, D>,
-    P: Path<D> + Copy + 'static,
 {
     let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
         return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
@@ -236,21 +266,14 @@ where
         *limit = (lower, upper);
     }
     let reference = Reference::from_task_space(
-        &Trajectory { path, timing: timing(&spec.timing)? },
+        &Trajectory { path: path.clone(), timing: timing(&spec.timing)? },
         &model,
         &settings,
         r.sample_period,
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
-    Ok(RobotParts {
-        plant_arm,
-        model,
-        path: Arc::new(path),
-        reference,
-        steps,
-        default_torque_limit: Some(chain.torque_limits),
-    })
+    Ok(RobotParts { plant_arm, model, path, reference, steps, default_torque_limit: Some(chain.torque_limits) })
 }
 
 /// The two-link arm's part of a setup: the model and the mismatched plant
@@ -273,7 +296,7 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
         ElbowSpec::Negative => Elbow::Negative,
     };
     let reference = Reference::from_inverse_kinematics(
-        &Trajectory { path, timing: timing(&spec.timing)? },
+        &Trajectory { path: path.clone(), timing: timing(&spec.timing)? },
         &model,
         |p| model.inverse_kinematics(p, elbow),
         |q| model.singularity_measure(q),
@@ -282,5 +305,5 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
-    Ok(RobotParts { model, plant_arm, path: Arc::new(path), reference, steps, default_torque_limit: None })
+    Ok(RobotParts { model, plant_arm, path, reference, steps, default_torque_limit: None })
 }

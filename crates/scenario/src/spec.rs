@@ -414,7 +414,7 @@ pub struct NoiseSpec {
 }
 
 /// `[path]`: the geometric path, chosen by `shape`.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum PathSpec {
     /// Counter-clockwise circle.
@@ -483,13 +483,46 @@ pub enum PathSpec {
         /// Direction of the start point from the centre.
         start_direction: [f64; 3],
     },
+    /// The smooth cubic spline through waypoints (chord-length parameter):
+    /// closed (periodic) or open (natural ends, travelled rest to rest).
+    /// Waypoints of two coordinates are a planar shape (the two-link arm,
+    /// or a URDF arm with `[path.plane]`); of three, a path in the base
+    /// frame of a URDF arm.
+    Spline {
+        /// Waypoints, m: all of 2 or all of 3 coordinates.
+        waypoints: Vec<Vec<f64>>,
+        /// Whether the path returns to the first waypoint (default true).
+        #[serde(default = "default_closed")]
+        closed: bool,
+        /// The plane a planar spline lies in (URDF arms; `[path.plane]`).
+        #[serde(default)]
+        plane: Option<PlaneSpec>,
+    },
+}
+
+fn default_closed() -> bool {
+    true
 }
 
 impl PathSpec {
     /// Whether the path is closed (then `timing.period` applies; otherwise
     /// `timing.travel_time`).
     pub fn is_closed(&self) -> bool {
-        !matches!(self, PathSpec::Line { .. })
+        match self {
+            PathSpec::Line { .. } => false,
+            PathSpec::Spline { closed, .. } => *closed,
+            _ => true,
+        }
+    }
+
+    /// Whether the path is given in 3-D (a spatial circle, or a spline with
+    /// three coordinates per waypoint).
+    pub fn is_spatial(&self) -> bool {
+        match self {
+            PathSpec::SpatialCircle { .. } => true,
+            PathSpec::Spline { waypoints, .. } => waypoints.first().is_some_and(|w| w.len() == 3),
+            _ => false,
+        }
     }
 
     /// The plane a planar shape is placed in, if `[path.plane]` is given.
@@ -498,9 +531,36 @@ impl PathSpec {
             PathSpec::Circle { plane, .. }
             | PathSpec::Ellipse { plane, .. }
             | PathSpec::Lemniscate { plane, .. }
-            | PathSpec::Line { plane, .. } => plane.as_ref(),
+            | PathSpec::Line { plane, .. }
+            | PathSpec::Spline { plane, .. } => plane.as_ref(),
             PathSpec::SpatialCircle { .. } => None,
         }
+    }
+}
+
+/// The spline of `[path] shape = "spline"` in `D` coordinates (validated:
+/// every waypoint has `D`).
+///
+/// # Errors
+/// [`InvalidParameter`] as [`cesmpc_contour::Spline::through`], the
+/// waypoint named by its index.
+pub(crate) fn spline_of<const D: usize>(
+    waypoints: &[Vec<f64>],
+    closed: bool,
+) -> Result<cesmpc_contour::Spline<D>, InvalidParameter> {
+    let points: Vec<nalgebra::SVector<f64, D>> = waypoints
+        .iter()
+        .map(|w| nalgebra::SVector::<f64, D>::from_fn(|i, _| w.get(i).copied().unwrap_or(f64::NAN)))
+        .collect();
+    cesmpc_contour::Spline::through(&points, closed)
+}
+
+/// A spline's waypoints in `D` coordinates, dispatched on their count.
+fn spline_check(waypoints: &[Vec<f64>], closed: bool) -> Result<(), InvalidParameter> {
+    if waypoints.first().is_some_and(|w| w.len() == 3) {
+        spline_of::<3>(waypoints, closed).map(|_| ())
+    } else {
+        spline_of::<2>(waypoints, closed).map(|_| ())
     }
 }
 
@@ -883,6 +943,24 @@ impl ScenarioSpec {
                 cesmpc_contour::SpatialPath::circle(v3(center), v3(normal), *radius, v3(start_direction))
                     .map_err(|e| at("path", e))?;
             }
+            PathSpec::Spline { waypoints, closed, plane } => {
+                let dims = waypoints.first().map_or(2, Vec::len);
+                if let Some(k) = waypoints.iter().position(|w| w.len() != dims || !(dims == 2 || dims == 3)) {
+                    return Err(ScenarioError::invalid(
+                        &format!("path.waypoints[{k}]"),
+                        waypoints[k].len(),
+                        "every waypoint needs 2 coordinates (a planar spline) or 3 (in space), all the same",
+                    ));
+                }
+                if dims == 3 && plane.is_some() {
+                    return Err(ScenarioError::invalid(
+                        "path.plane",
+                        "given",
+                        "a spline of 3-D waypoints is already in space; [path.plane] places 2-D waypoints",
+                    ));
+                }
+                spline_check(waypoints, *closed).map_err(|e| at("path", e))?;
+            }
             PathSpec::Line { start, end, .. } => {
                 Check::point("path.start", start)?;
                 Check::point("path.end", end)?;
@@ -982,14 +1060,18 @@ impl ScenarioSpec {
                 return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
             }
         }
-        let spatial = matches!(self.path, PathSpec::SpatialCircle { .. });
+        let spatial = self.path.is_spatial();
         let limits = chain.as_ref().map(|c| c.torque_limits.as_slice());
         match &self.arm {
             ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
                 TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
                     .map_err(|e| model_error("arm", e))?;
                 if spatial {
-                    return Err(ScenarioError::invalid("path.shape", "spatial-circle", "the two-link arm is planar"));
+                    return Err(ScenarioError::invalid(
+                        "path",
+                        "3-D",
+                        "the two-link arm is planar: give a planar shape",
+                    ));
                 }
                 if self.path.plane().is_some() {
                     return Err(ScenarioError::invalid(
@@ -1021,8 +1103,8 @@ impl ScenarioSpec {
                     }
                     (true, _) if n < 3 => {
                         return Err(ScenarioError::invalid(
-                            "path.shape",
-                            "spatial-circle",
+                            "path",
+                            "3-D",
                             format!(
                                 "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
                                  the plane it moves in"

@@ -459,7 +459,7 @@ fn a_planar_shape_needs_its_plane_on_a_urdf_arm_and_only_there() {
     let path = text[text.find("[path]").unwrap()..text.find("[timing]").unwrap()].to_owned();
     let cases = [
         (text.replace(&plane, ""), "path.plane", "a URDF arm needs [path.plane]"),
-        (text.replace(&path, spatial), "path.shape", "cannot follow a path in 3-D"),
+        (text.replace(&path, spatial), "`path`", "cannot follow a path in 3-D"),
         (
             text.replace("x_direction = [1.0, 0.0, 0.0]", "x_direction = [0.0, 2.0, 0.0]"),
             "path.plane.x_direction",
@@ -476,4 +476,47 @@ fn a_planar_shape_needs_its_plane_on_a_urdf_arm_and_only_there() {
     let with_plane = two_link.replace("[timing]", &format!("{plane}[timing]"));
     let e = Scenario::from_toml(&with_plane, "plane.toml").unwrap_err().to_string();
     assert!(e.contains("path.plane") && e.contains("two-link arm moves in its own"), "{e}");
+}
+
+/// `shape = "spline"`: a closed spline through 48 points of the default
+/// circle is that circle to 1e-7 m (fourth-order convergence, tested in
+/// cesmpc-contour), and its chord-length parameter is the circle's angle
+/// parameter for evenly spaced points, so the whole scenario reproduces
+/// paper-circle: CTC's contour error to 1e-3 relative. Bad waypoints are
+/// refused naming them.
+#[test]
+fn a_spline_through_the_default_circle_reproduces_it_and_bad_waypoints_are_refused() {
+    let text = std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap();
+    let path = text[text.find("[path]").unwrap()..text.find("[timing]").unwrap()].to_owned();
+    let waypoints: Vec<String> = (0..48)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 48.0;
+            format!("[{:.17}, {:.17}]", 0.25 + 0.1 * a.cos(), 0.05 + 0.1 * a.sin())
+        })
+        .collect();
+    let spline = format!("[path]\nshape = \"spline\"\nwaypoints = [{}]\n\n", waypoints.join(", "));
+    let ctc = |text: &str| {
+        let RobotSetup::TwoLink(setup) = Scenario::from_toml(text, "spline.toml").unwrap().build().unwrap() else {
+            panic!("the two-link arm")
+        };
+        let run = setup.run(setup.controllers().unwrap()[0].as_mut()).unwrap();
+        assert_eq!(run.name, "ctc");
+        (run.metrics.contour_rms, run.metrics.contour_max_settled)
+    };
+    let (circle, through) = (ctc(&text), ctc(&text.replace(&path, &spline)));
+    eprintln!("CTC contour RMS, settled max: circle {circle:?}, spline {through:?} m");
+    assert!((circle.0 - through.0).abs() <= 1e-3 * circle.0, "{circle:?} {through:?}");
+    assert!((circle.1 - through.1).abs() <= 1e-6, "{circle:?} {through:?}");
+
+    let with_path = |p: &str| text.replace(&path, &format!("[path]\nshape = \"spline\"\n{p}\n\n"));
+    let cases = [
+        (with_path("waypoints = [[0.3, 0.05], [0.25, 0.1], [0.2, 0.05, 0.0]]"), "path.waypoints[2]"),
+        (with_path("waypoints = [[0.3, 0.05, 0.0], [0.25, 0.1, 0.0], [0.2, 0.05, 0.0]]"), "two-link arm is planar"),
+        (with_path("waypoints = [[0.3, 0.05], [0.25, 0.1], [0.25, 0.1]]"), "path.waypoints[2]"),
+        (with_path("waypoints = [[0.3, 0.05], [0.25, 0.1]]"), "3 to 1000"),
+    ];
+    for (bad, needle) in cases {
+        let e = Scenario::from_toml(&bad, "spline.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        assert!(e.contains(needle), "{needle}: {e}");
+    }
 }
