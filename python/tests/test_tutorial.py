@@ -1,0 +1,23 @@
+"""Every ```python block of docs/python.md runs as written, in order, from
+the repository's root folder (in a temporary copy of its working folder for
+the files it writes)."""
+
+import os
+import pathlib
+import re
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
+    text = (ROOT / "docs" / "python.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 3
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    for block in blocks:
+        # Files the tutorial writes go to the temporary folder.
+        code = block.replace('"contour_error.png"', repr(str(tmp_path / "contour_error.png")))
+        exec(compile(code, "docs/python.md", "exec"), namespace)
+    assert (tmp_path / "contour_error.png").stat().st_size > 10_000
+    assert os.path.exists(ROOT / "scenarios" / "paper-circle.toml")
