@@ -27,9 +27,37 @@ class Scenario:
     @property
     def controller_names(self) -> list[str]:
         """The controllers' names, in run order."""
+    def build(self) -> Built:
+        """Builds the models, the reference, the terminal sets and every controller once."""
     def run(self) -> dict[str, dict[str, Any]]:
         """Runs every controller: name -> {"log": {column: array}, "metrics": {name: float}}.
 
         Columns and metrics are named as in `cargo xtask run`'s CSV logs and
         metrics.csv, with units in brackets. The GIL is released while it runs.
+        """
+
+class Built:
+    """A built scenario: its reference and its controllers, for the user's own loop."""
+
+    def reference(self) -> dict[str, npt.NDArray[np.float64]]:
+        """The reference as arrays, one row per sample: q, qd, qdd (rad, rad/s, rad/s²), position, tangent."""
+    def controller(self, name: str) -> Controller:
+        """A fresh controller of the scenario by name (ValueError if there is none)."""
+
+class Controller:
+    """One controller of a built scenario, stepped once per sample, in order."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def joints(self) -> int: ...
+    @property
+    def samples(self) -> int:
+        """Samples of the reference it follows."""
+    def step(
+        self, k: int, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], dict[str, float]]:
+        """The torque (N m) for sample k from the measured q (rad) and qd (rad/s), and the step report.
+
+        ValueError for wrong shapes or non-finite input; CesmpcError when the controller fails.
         """

@@ -1,14 +1,18 @@
 //! The `cesmpc` Python package's native module (`cesmpc._cesmpc`): scenarios
 //! loaded from TOML files, text or dicts, run with the GIL released, their
 //! logs as numpy arrays named as the CSV columns and their metrics as dicts
-//! (the numbers of `cargo xtask run`). Every error of the Rust API becomes a
+//! (the numbers of `cargo xtask run`); a built scenario's controllers,
+//! stepped from the user's own loop with numpy arrays. Every error of the Rust API becomes a
 //! Python exception: `ValueError` for bad input (the same message), and
 //! `cesmpc.CesmpcError` for what fails later (a build or a run).
 
 use std::path::Path;
+use std::sync::Arc;
 
-use cesmpc_scenario::{Robot, RobotSetup, ScenarioError, Setup, SetupVisitor};
-use numpy::PyArray1;
+use cesmpc_control::{ControllerError, JointState, Reference};
+use cesmpc_model::Vector;
+use cesmpc_scenario::{BoxedController, Robot, RobotSetup, ScenarioError, Setup, SetupVisitor};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
@@ -89,6 +93,195 @@ impl SetupVisitor for RunAll {
     }
 }
 
+/// A controller of a built scenario with its own copy of the scenario's
+/// reference, its joint count and task dimension erased.
+trait ErasedController: Send {
+    fn name(&self) -> &str;
+    fn joints(&self) -> usize;
+    fn samples(&self) -> usize;
+    /// The torque and the report's `(column, value)` pairs for sample `k`.
+    fn step(&mut self, k: usize, q: &[f64], qd: &[f64]) -> Result<StepOutput, StepError>;
+}
+
+/// A step's torque (N m) and its report as `(column, value)` pairs.
+type StepOutput = (Vec<f64>, Vec<(&'static str, f64)>);
+
+/// Why a step gave no torque.
+enum StepError {
+    /// Bad input from Python (a `ValueError`).
+    Input(String),
+    /// The controller failed (a `CesmpcError`).
+    Controller(ControllerError),
+}
+
+struct Typed<const N: usize, const D: usize> {
+    controller: BoxedController<N, D>,
+    reference: Arc<Reference<N, D>>,
+    window_len: usize,
+}
+
+impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
+    fn name(&self) -> &str {
+        self.controller.name()
+    }
+    fn joints(&self) -> usize {
+        N
+    }
+    fn samples(&self) -> usize {
+        self.reference.len()
+    }
+    fn step(&mut self, k: usize, q: &[f64], qd: &[f64]) -> Result<StepOutput, StepError> {
+        for (what, v) in [("q", q), ("qd", qd)] {
+            if v.len() != N {
+                return Err(StepError::Input(format!("{what} has {} entries; the arm has {N} joints", v.len())));
+            }
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(StepError::Input(format!("{what} must be finite, got {x}")));
+            }
+        }
+        if k >= self.reference.len() {
+            return Err(StepError::Input(format!(
+                "sample {k} is past the reference's {} samples",
+                self.reference.len()
+            )));
+        }
+        let state = JointState { q: Vector::<N>::from_column_slice(q), qd: Vector::<N>::from_column_slice(qd) };
+        let window = self.reference.window(k, self.window_len);
+        let step = self.controller.step(k, &state, &window).map_err(StepError::Controller)?;
+        let report = cesmpc_sim::report_record(self.controller.report_fields(), &step.report);
+        Ok((step.torque.as_slice().to_vec(), report))
+    }
+}
+
+/// Builds one controller of a setup by name, with the setup's reference.
+struct BuildController<'a> {
+    name: &'a str,
+}
+
+impl SetupVisitor for BuildController<'_> {
+    type Output = Result<Option<Box<dyn ErasedController>>, ScenarioError>;
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
+        let reference = Arc::new(setup.reference.clone());
+        Ok(setup.controllers()?.into_iter().find(|c| c.name() == self.name).map(|controller| {
+            let window_len = controller.window_len();
+            Box::new(Typed { controller, reference, window_len }) as Box<dyn ErasedController>
+        }))
+    }
+}
+
+/// The reference of a setup as arrays: `(q, qd, qdd, position, tangent)`,
+/// one row per sample.
+struct ReferenceArrays;
+
+impl SetupVisitor for ReferenceArrays {
+    type Output = [Vec<Vec<f64>>; 5];
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
+        let rows = |f: &dyn Fn(&cesmpc_control::ReferenceSample<N, D>) -> Vec<f64>| {
+            setup.reference.samples().iter().map(f).collect::<Vec<_>>()
+        };
+        [
+            rows(&|s| s.q.as_slice().to_vec()),
+            rows(&|s| s.qd.as_slice().to_vec()),
+            rows(&|s| s.qdd.as_slice().to_vec()),
+            rows(&|s| s.position.as_slice().to_vec()),
+            rows(&|s| s.tangent.as_slice().to_vec()),
+        ]
+    }
+}
+
+/// A built scenario: the robot's models, the plant settings, the reference
+/// and the controllers, ready to run or to step from Python.
+#[pyclass(module = "cesmpc", frozen)]
+struct Built {
+    inner: Arc<RobotSetup>,
+}
+
+#[pymethods]
+impl Built {
+    /// The reference the controllers follow, as numpy arrays (one row per
+    /// sample of the sampling period): `q`, `qd`, `qdd` (rad, rad/s,
+    /// rad/s²), `position` and `tangent` (the desired task-space point, m,
+    /// and the path's unit tangent).
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let arrays = self.inner.visit(ReferenceArrays);
+        let out = PyDict::new(py);
+        for (key, rows) in ["q", "qd", "qdd", "position", "tangent"].into_iter().zip(arrays) {
+            out.set_item(key, PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))?)?;
+        }
+        Ok(out)
+    }
+
+    /// A fresh controller of the scenario by name, for the user's own loop.
+    fn controller(&self, name: &str) -> PyResult<Controller> {
+        match self.inner.visit(BuildController { name }).map_err(to_py)? {
+            Some(inner) => Ok(Controller { inner: std::sync::Mutex::new(inner) }),
+            None => Err(PyValueError::new_err(format!("the scenario has no controller `{name}`"))),
+        }
+    }
+}
+
+/// One controller of a built scenario, stepped from the user's loop.
+#[pyclass(module = "cesmpc", frozen)]
+struct Controller {
+    /// Locked per call (Python objects may be shared between threads).
+    inner: std::sync::Mutex<Box<dyn ErasedController>>,
+}
+
+impl Controller {
+    fn inner(&self) -> std::sync::MutexGuard<'_, Box<dyn ErasedController>> {
+        // A panic cannot leave the controller half-stepped in a way that
+        // matters more than the panic itself; keep using it.
+        self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+#[pymethods]
+impl Controller {
+    /// The controller's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner().name().to_owned()
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.inner().joints()
+    }
+
+    /// Samples of the reference it follows (the scenario's run plus the
+    /// horizon).
+    #[getter]
+    fn samples(&self) -> usize {
+        self.inner().samples()
+    }
+
+    /// The torque for sample `k` (time `k T`) from the measured joint
+    /// position `q` (rad) and velocity `qd` (rad/s), as
+    /// `(torque, report)`: a numpy array in N m and the step report as a
+    /// dict named as the CSV log's report columns. Call it once per
+    /// sample, in order: a predictive controller warm-starts from its last
+    /// step.
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        q: PyReadonlyArray1<'py, f64>,
+        qd: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let (torque, report) = match self.inner().step(k, q.as_slice()?, qd.as_slice()?) {
+            Ok(out) => out,
+            Err(StepError::Input(message)) => return Err(PyValueError::new_err(message)),
+            Err(StepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
+        };
+        let dict = PyDict::new(py);
+        for (k, v) in report {
+            dict.set_item(k, v)?;
+        }
+        Ok((PyArray1::from_vec(py, torque), dict))
+    }
+}
+
 /// A parsed and validated scenario (the TOML schema of docs/scenarios.md).
 #[pyclass(module = "cesmpc", frozen)]
 struct Scenario {
@@ -163,6 +356,14 @@ impl Scenario {
         Ok(out)
     }
 
+    /// Builds the scenario (models, reference, terminal sets, every
+    /// controller once): for `reference()` and `controller(name)`.
+    fn build(&self, py: Python<'_>) -> PyResult<Built> {
+        let inner = self.inner.clone();
+        let setup = py.detach(move || inner.build()).map_err(to_py)?;
+        Ok(Built { inner: Arc::new(setup) })
+    }
+
     fn __repr__(&self) -> String {
         format!("Scenario({:?} from {:?})", self.inner.spec.name, self.inner.source)
     }
@@ -172,6 +373,8 @@ impl Scenario {
 #[pymodule]
 fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
+    m.add_class::<Built>()?;
+    m.add_class::<Controller>()?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;
     Ok(())
 }

@@ -26,5 +26,5 @@ mod metrics;
 
 pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
 pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
-pub use log::{ColumnFormat, LogColumn, log_columns, report_columns, write_csv};
+pub use log::{ColumnFormat, LogColumn, log_columns, report_columns, report_record, write_csv};
 pub use metrics::{MetricSettings, Metrics, Range, metric_columns};

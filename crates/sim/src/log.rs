@@ -44,6 +44,14 @@ pub fn report_columns(fields: ReportFields) -> Vec<&'static str> {
     names
 }
 
+/// One step report as `(column, value)` pairs, named as [`report_columns`]
+/// (what the CSV log and the Python package show of a step).
+pub fn report_record(fields: ReportFields, report: &StepReport) -> Vec<(&'static str, f64)> {
+    let mut values = Vec::new();
+    report_values(fields, report, &mut values);
+    report_columns(fields).into_iter().zip(values).collect()
+}
+
 /// The values of [`report_columns`] for one step. A step without a QP (the
 /// dual mode's local law) writes status, iterations and active bounds as 0
 /// and its local-law time as the solve time; a part a step left out is NaN.

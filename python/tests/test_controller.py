@@ -1,0 +1,81 @@
+"""A controller stepped from Python: the same torques as the Rust run bit for
+bit, bad input raises, no memory growth over 100 000 steps, and the Python
+overhead of a step measured."""
+
+import pathlib
+import resource
+import time
+
+import numpy as np
+import pytest
+
+import cesmpc
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def joint_columns(log, fmt, n):
+    return np.stack([log[fmt.format(j + 1)] for j in range(n)], axis=1)
+
+
+@pytest.mark.parametrize("name", ["ces-mpc", "ces-mpc-dual", "mpc-r1e-8", "ctc"])
+def test_the_python_step_is_the_rust_step_bit_for_bit(name):
+    scenario = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml")
+    log = scenario.run()[name]["log"]
+    q = joint_columns(log, "q{}_true [rad]", 2)
+    qd = joint_columns(log, "qd{}_true [rad/s]", 2)
+    tau = joint_columns(log, "tau{}_command [N m]", 2)
+    controller = scenario.build().controller(name)
+    assert controller.name == name and controller.joints == 2
+    for k in range(len(q)):
+        torque, report = controller.step(k, q[k], qd[k])
+        assert np.array_equal(torque, tau[k]), f"step {k}: {torque} != {tau[k]}"
+    if name != "ctc":
+        assert "qp_status [0 optimal, 1 iteration limit, 2 failed]" in report
+
+
+def test_a_urdf_arm_steps_from_python():
+    built = cesmpc.Scenario.load(ROOT / "scenarios" / "ur5-circle.toml").build()
+    reference = built.reference()
+    assert reference["q"].shape[1] == 6 and reference["position"].shape[1] == 3
+    controller = built.controller("ces-mpc")
+    torque, report = controller.step(0, reference["q"][0], reference["qd"][0])
+    assert torque.shape == (6,) and np.all(np.isfinite(torque))
+
+
+def test_bad_input_raises():
+    built = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml").build()
+    with pytest.raises(ValueError, match="no controller `nope`"):
+        built.controller("nope")
+    controller = built.controller("ces-mpc")
+    good = np.zeros(2)
+    with pytest.raises(ValueError, match="3 entries; the arm has 2 joints"):
+        controller.step(0, np.zeros(3), good)
+    with pytest.raises(ValueError, match="finite"):
+        controller.step(0, np.array([np.nan, 0.0]), good)
+    with pytest.raises(ValueError, match="past the reference"):
+        controller.step(controller.samples, good, good)
+    with pytest.raises(TypeError):
+        controller.step(0, "q", good)
+
+
+def test_no_memory_growth_over_100000_steps_and_the_overhead():
+    built = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml").build()
+    reference = built.reference()
+    controller = built.controller("ces-mpc-r1e-8")
+    q, qd = reference["q"], reference["qd"]
+    n = 2000
+
+    def lap():
+        for k in range(n):
+            controller.step(k, q[k], qd[k])
+
+    lap()
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.perf_counter()
+    for _ in range(50):  # 100 000 steps
+        lap()
+    elapsed = time.perf_counter() - start
+    grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+    print(f"\n100 000 steps from Python: {elapsed / 1e5 * 1e6:.2f} µs per step; max RSS grew by {grown_kib} KiB")
+    assert grown_kib < 2048, f"memory grew by {grown_kib} KiB"
