@@ -11,6 +11,6 @@ Manipulator" (CES-MPC) and its baselines, implemented in Rust. From Python:
 See docs/python.md.
 """
 
-from ._cesmpc import Built, CesmpcError, Controller, Scenario
+from ._cesmpc import Built, CesmpcError, Controller, Scenario, sweep
 
-__all__ = ["Built", "CesmpcError", "Controller", "Scenario"]
+__all__ = ["Built", "CesmpcError", "Controller", "Scenario", "sweep"]

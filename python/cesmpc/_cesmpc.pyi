@@ -1,6 +1,7 @@
 """Type stubs of the native module."""
 
 from os import PathLike
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -61,3 +62,14 @@ class Controller:
 
         ValueError for wrong shapes or non-finite input; CesmpcError when the controller fails.
         """
+
+def sweep(
+    path: str | PathLike[str],
+    threads: int | None = None,
+    progress: Callable[[int, int], object] | None = None,
+) -> list[dict[str, Any]]:
+    """Runs a sweep file on `threads` workers (all cores by default), GIL released.
+
+    One record per row of `cargo xtask sweep`'s results.csv (pandas.DataFrame takes the list).
+    `progress(done, total)` is called after each point; an exception it raises stops the sweep.
+    """
