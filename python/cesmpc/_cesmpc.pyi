@@ -55,12 +55,21 @@ class Controller:
     @property
     def samples(self) -> int:
         """Samples of the reference it follows."""
+    @property
+    def window_len(self) -> int:
+        """Reference samples a step reads (Z + 1 for a horizon Z)."""
     def step(
-        self, k: int, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]
+        self,
+        k: int,
+        q: npt.NDArray[np.float64],
+        qd: npt.NDArray[np.float64],
+        window: dict[str, npt.NDArray[np.float64]] | None = None,
     ) -> tuple[npt.NDArray[np.float64], dict[str, float]]:
         """The torque (N m) for sample k from the measured q (rad) and qd (rad/s), and the step report.
 
-        ValueError for wrong shapes or non-finite input; CesmpcError when the controller fails.
+        The reference window is the scenario's at k, or `window`: arrays q, qd, qdd (L x N) and
+        position, tangent (L x D), row 0 at time k T. ValueError for wrong shapes or non-finite
+        input; CesmpcError when the controller fails.
         """
 
 def sweep(

@@ -99,8 +99,26 @@ trait ErasedController: Send {
     fn name(&self) -> &str;
     fn joints(&self) -> usize;
     fn samples(&self) -> usize;
-    /// The torque and the report's `(column, value)` pairs for sample `k`.
-    fn step(&mut self, k: usize, q: &[f64], qd: &[f64]) -> Result<StepOutput, StepError>;
+    fn window_len(&self) -> usize;
+    /// The torque and the report's `(column, value)` pairs for sample `k`,
+    /// with the window of the scenario's reference at `k`, or `window`.
+    fn step(
+        &mut self,
+        k: usize,
+        q: &[f64],
+        qd: &[f64],
+        window: Option<&WindowArrays<'_>>,
+    ) -> Result<StepOutput, StepError>;
+}
+
+/// A reference window given from Python: `L` rows of `q`, `qd`, `qdd`
+/// (`L x N`) and `position`, `tangent` (`L x D`).
+struct WindowArrays<'a> {
+    q: numpy::ndarray::ArrayView2<'a, f64>,
+    qd: numpy::ndarray::ArrayView2<'a, f64>,
+    qdd: numpy::ndarray::ArrayView2<'a, f64>,
+    position: numpy::ndarray::ArrayView2<'a, f64>,
+    tangent: numpy::ndarray::ArrayView2<'a, f64>,
 }
 
 /// A step's torque (N m) and its report as `(column, value)` pairs.
@@ -118,6 +136,44 @@ struct Typed<const N: usize, const D: usize> {
     controller: BoxedController<N, D>,
     reference: Arc<Reference<N, D>>,
     window_len: usize,
+    /// The samples of a window given from Python (reused: no allocation
+    /// once it has held a full window).
+    scratch: Vec<cesmpc_control::ReferenceSample<N, D>>,
+}
+
+impl<const N: usize, const D: usize> Typed<N, D> {
+    /// Fills `scratch` from a window given from Python, checking shapes.
+    fn fill(&mut self, w: &WindowArrays<'_>) -> Result<(), StepError> {
+        let rows = w.q.nrows();
+        if rows == 0 {
+            return Err(StepError::Input("the window needs at least one sample".into()));
+        }
+        for (what, a, cols) in [
+            ("q", &w.q, N),
+            ("qd", &w.qd, N),
+            ("qdd", &w.qdd, N),
+            ("position", &w.position, D),
+            ("tangent", &w.tangent, D),
+        ] {
+            if a.dim() != (rows, cols) {
+                return Err(StepError::Input(format!(
+                    "window {what} has shape {:?}; it needs ({rows}, {cols}) ({rows} samples of the window's q)",
+                    a.dim()
+                )));
+            }
+        }
+        self.scratch.clear();
+        for r in 0..rows {
+            self.scratch.push(cesmpc_control::ReferenceSample {
+                q: Vector::<N>::from_fn(|i, _| w.q[[r, i]]),
+                qd: Vector::<N>::from_fn(|i, _| w.qd[[r, i]]),
+                qdd: Vector::<N>::from_fn(|i, _| w.qdd[[r, i]]),
+                position: nalgebra::SVector::<f64, D>::from_fn(|i, _| w.position[[r, i]]),
+                tangent: nalgebra::SVector::<f64, D>::from_fn(|i, _| w.tangent[[r, i]]),
+            });
+        }
+        Ok(())
+    }
 }
 
 impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
@@ -130,7 +186,16 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
     fn samples(&self) -> usize {
         self.reference.len()
     }
-    fn step(&mut self, k: usize, q: &[f64], qd: &[f64]) -> Result<StepOutput, StepError> {
+    fn window_len(&self) -> usize {
+        self.window_len
+    }
+    fn step(
+        &mut self,
+        k: usize,
+        q: &[f64],
+        qd: &[f64],
+        given: Option<&WindowArrays<'_>>,
+    ) -> Result<StepOutput, StepError> {
         for (what, v) in [("q", q), ("qd", qd)] {
             if v.len() != N {
                 return Err(StepError::Input(format!("{what} has {} entries; the arm has {N} joints", v.len())));
@@ -139,15 +204,25 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
                 return Err(StepError::Input(format!("{what} must be finite, got {x}")));
             }
         }
-        if k >= self.reference.len() {
-            return Err(StepError::Input(format!(
-                "sample {k} is past the reference's {} samples",
-                self.reference.len()
-            )));
-        }
         let state = JointState { q: Vector::<N>::from_column_slice(q), qd: Vector::<N>::from_column_slice(qd) };
-        let window = self.reference.window(k, self.window_len);
-        let step = self.controller.step(k, &state, &window).map_err(StepError::Controller)?;
+        let step = match given {
+            Some(w) => {
+                self.fill(w)?;
+                let window = cesmpc_control::ReferenceWindow::new(&self.scratch)
+                    .map_err(|e| StepError::Input(format!("window: {e}")))?;
+                self.controller.step(k, &state, &window)
+            }
+            None => {
+                if k >= self.reference.len() {
+                    return Err(StepError::Input(format!(
+                        "sample {k} is past the reference's {} samples",
+                        self.reference.len()
+                    )));
+                }
+                self.controller.step(k, &state, &self.reference.window(k, self.window_len))
+            }
+        }
+        .map_err(StepError::Controller)?;
         let report = cesmpc_sim::report_record(self.controller.report_fields(), &step.report);
         Ok((step.torque.as_slice().to_vec(), report))
     }
@@ -164,7 +239,8 @@ impl SetupVisitor for BuildController<'_> {
         let reference = Arc::new(setup.reference.clone());
         Ok(setup.controllers()?.into_iter().find(|c| c.name() == self.name).map(|controller| {
             let window_len = controller.window_len();
-            Box::new(Typed { controller, reference, window_len }) as Box<dyn ErasedController>
+            let scratch = Vec::with_capacity(window_len);
+            Box::new(Typed { controller, reference, window_len, scratch }) as Box<dyn ErasedController>
         }))
     }
 }
@@ -256,20 +332,39 @@ impl Controller {
         self.inner().samples()
     }
 
+    /// Reference samples a step reads (`Z + 1` for a horizon `Z`).
+    #[getter]
+    fn window_len(&self) -> usize {
+        self.inner().window_len()
+    }
+
     /// The torque for sample `k` (time `k T`) from the measured joint
     /// position `q` (rad) and velocity `qd` (rad/s), as
     /// `(torque, report)`: a numpy array in N m and the step report as a
-    /// dict named as the CSV log's report columns. Call it once per
-    /// sample, in order: a predictive controller warm-starts from its last
-    /// step.
+    /// dict named as the CSV log's report columns. The reference window is
+    /// the scenario's at `k`, or `window`: a dict of arrays `q`, `qd`,
+    /// `qdd` (`L x N`; rad, rad/s, rad/s²), `position` and `tangent`
+    /// (`L x D`; m, unit), row 0 at time `k T` (a window shorter than
+    /// `window_len` holds its last row). Call it once per sample, in
+    /// order: a predictive controller warm-starts from its last step.
+    #[pyo3(signature = (k, q, qd, window = None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         k: usize,
         q: PyReadonlyArray1<'py, f64>,
         qd: PyReadonlyArray1<'py, f64>,
+        window: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let (torque, report) = match self.inner().step(k, q.as_slice()?, qd.as_slice()?) {
+        let arrays = window.map(window_arrays).transpose()?;
+        let views = arrays.as_ref().map(|a| WindowArrays {
+            q: a[0].as_array(),
+            qd: a[1].as_array(),
+            qdd: a[2].as_array(),
+            position: a[3].as_array(),
+            tangent: a[4].as_array(),
+        });
+        let (torque, report) = match self.inner().step(k, q.as_slice()?, qd.as_slice()?, views.as_ref()) {
             Ok(out) => out,
             Err(StepError::Input(message)) => return Err(PyValueError::new_err(message)),
             Err(StepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
@@ -280,6 +375,17 @@ impl Controller {
         }
         Ok((PyArray1::from_vec(py, torque), dict))
     }
+}
+
+/// The five arrays of a window dict, by key.
+fn window_arrays<'py>(window: &Bound<'py, PyDict>) -> PyResult<[numpy::PyReadonlyArray2<'py, f64>; 5]> {
+    let get = |key: &str| -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
+        let value = window.get_item(key)?.ok_or_else(|| {
+            PyValueError::new_err(format!("the window has no `{key}` (it needs q, qd, qdd, position, tangent)"))
+        })?;
+        value.extract().map_err(|_| PyValueError::new_err(format!("window `{key}` must be a 2-D float64 array")))
+    };
+    Ok([get("q")?, get("qd")?, get("qdd")?, get("position")?, get("tangent")?])
 }
 
 /// A parsed and validated scenario (the TOML schema of docs/scenarios.md).

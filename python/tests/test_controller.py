@@ -79,3 +79,38 @@ def test_no_memory_growth_over_100000_steps_and_the_overhead():
     grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
     print(f"\n100 000 steps from Python: {elapsed / 1e5 * 1e6:.2f} µs per step; max RSS grew by {grown_kib} KiB")
     assert grown_kib < 2048, f"memory grew by {grown_kib} KiB"
+
+
+def test_a_window_from_python_gives_the_rust_step_and_bad_windows_raise():
+    scenario = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml")
+    name = "ces-mpc-r1e-8"
+    log = scenario.run()[name]["log"]
+    q = joint_columns(log, "q{}_true [rad]", 2)
+    qd = joint_columns(log, "qd{}_true [rad/s]", 2)
+    tau = joint_columns(log, "tau{}_command [N m]", 2)
+    built = scenario.build()
+    reference = built.reference()
+    controller = built.controller(name)
+    length = controller.window_len
+    assert length == 11
+    for k in range(400):
+        window = {key: values[k : k + length] for key, values in reference.items()}
+        if k % 2:  # any memory layout
+            window["q"] = np.asfortranarray(window["q"])
+        torque, _ = controller.step(k, q[k], qd[k], window=window)
+        assert np.array_equal(torque, tau[k]), f"step {k}"
+    window = {key: values[:length] for key, values in reference.items()}
+    for change, needle in [
+        ({"tangent": None}, "no `tangent`"),
+        ({"qd": reference["qd"][:3]}, r"window qd has shape \(3, 2\)"),
+        ({"q": np.full((length, 2), np.nan)}, "window"),
+        ({"position": [[0.0, 0.0]] * length}, "2-D float64 array"),
+    ]:
+        bad = dict(window)
+        for key, value in change.items():
+            if value is None:
+                del bad[key]
+            else:
+                bad[key] = value
+        with pytest.raises(ValueError, match=needle):
+            controller.step(0, q[0], qd[0], window=bad)
