@@ -11,6 +11,6 @@ Manipulator" (CES-MPC) and its baselines, implemented in Rust. From Python:
 See docs/python.md.
 """
 
-from ._cesmpc import Built, CesmpcError, Controller, Scenario, sweep
+from ._cesmpc import CesmpcError, Controller, Scenario, Setup, sweep
 
-__all__ = ["Built", "CesmpcError", "Controller", "Scenario", "sweep"]
+__all__ = ["CesmpcError", "Controller", "Scenario", "Setup", "sweep"]

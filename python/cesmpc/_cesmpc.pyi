@@ -28,7 +28,7 @@ class Scenario:
     @property
     def controller_names(self) -> list[str]:
         """The controllers' names, in run order."""
-    def build(self) -> Built:
+    def build(self) -> Setup:
         """Builds the models, the reference, the terminal sets and every controller once."""
     def run(self) -> dict[str, dict[str, Any]]:
         """Runs every controller: name -> {"log": {column: array}, "metrics": {name: float}}.
@@ -37,7 +37,7 @@ class Scenario:
         metrics.csv, with units in brackets. The GIL is released while it runs.
         """
 
-class Built:
+class Setup:
     """A built scenario: its reference and its controllers, for the user's own loop."""
 
     def reference(self) -> dict[str, npt.NDArray[np.float64]]:

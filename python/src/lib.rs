@@ -2,9 +2,10 @@
 //! loaded from TOML files, text or dicts, run with the GIL released, their
 //! logs as numpy arrays named as the CSV columns and their metrics as dicts
 //! (the numbers of `cargo xtask run`); a built scenario's controllers,
-//! stepped from the user's own loop with numpy arrays. Every error of the Rust API becomes a
-//! Python exception: `ValueError` for bad input (the same message), and
-//! `cesmpc.CesmpcError` for what fails later (a build or a run).
+//! stepped from the user's own loop with numpy arrays; sweeps. Every error
+//! of the Rust API becomes a Python exception: `ValueError` for bad input
+//! (the same message), and `cesmpc.CesmpcError` for what fails later (a
+//! build, a run or a step).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -265,15 +266,15 @@ impl SetupVisitor for ReferenceArrays {
     }
 }
 
-/// A built scenario: the robot's models, the plant settings, the reference
-/// and the controllers, ready to run or to step from Python.
-#[pyclass(module = "cesmpc", frozen)]
-struct Built {
+/// A built scenario (`cesmpc.Setup`): the robot's models, the plant
+/// settings, the reference and the controllers, ready to step from Python.
+#[pyclass(name = "Setup", module = "cesmpc", frozen)]
+struct PySetup {
     inner: Arc<RobotSetup>,
 }
 
 #[pymethods]
-impl Built {
+impl PySetup {
     /// The reference the controllers follow, as numpy arrays (one row per
     /// sample of the sampling period): `q`, `qd`, `qdd` (rad, rad/s,
     /// rad/s²), `position` and `tangent` (the desired task-space point, m,
@@ -464,10 +465,10 @@ impl Scenario {
 
     /// Builds the scenario (models, reference, terminal sets, every
     /// controller once): for `reference()` and `controller(name)`.
-    fn build(&self, py: Python<'_>) -> PyResult<Built> {
+    fn build(&self, py: Python<'_>) -> PyResult<PySetup> {
         let inner = self.inner.clone();
         let setup = py.detach(move || inner.build()).map_err(to_py)?;
-        Ok(Built { inner: Arc::new(setup) })
+        Ok(PySetup { inner: Arc::new(setup) })
     }
 
     fn __repr__(&self) -> String {
@@ -541,7 +542,7 @@ fn sweep<'py>(
 #[pymodule]
 fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
-    m.add_class::<Built>()?;
+    m.add_class::<PySetup>()?;
     m.add_class::<Controller>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;

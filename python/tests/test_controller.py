@@ -36,6 +36,7 @@ def test_the_python_step_is_the_rust_step_bit_for_bit(name):
 
 def test_a_urdf_arm_steps_from_python():
     built = cesmpc.Scenario.load(ROOT / "scenarios" / "ur5-circle.toml").build()
+    assert isinstance(built, cesmpc.Setup)
     reference = built.reference()
     assert reference["q"].shape[1] == 6 and reference["position"].shape[1] == 3
     controller = built.controller("ces-mpc")
