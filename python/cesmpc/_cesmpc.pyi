@@ -30,11 +30,13 @@ class Scenario:
         """The controllers' names, in run order."""
     def build(self) -> Setup:
         """Builds the models, the reference, the terminal sets and every controller once."""
-    def run(self) -> dict[str, dict[str, Any]]:
+    def run(self, progress: Callable[[int, int, str], object] | None = None) -> dict[str, dict[str, Any]]:
         """Runs every controller: name -> {"log": {column: array}, "metrics": {name: float}}.
 
         Columns and metrics are named as in `cargo xtask run`'s CSV logs and
-        metrics.csv, with units in brackets. The GIL is released while it runs.
+        metrics.csv, with units in brackets. The GIL is released while it runs;
+        `progress(done, total, name)` is called after each controller (an
+        exception it raises stops the run).
         """
 
 class Setup:

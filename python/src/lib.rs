@@ -77,20 +77,34 @@ fn to_toml(value: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
 /// One controller's run: name, the log's columns, the metrics.
 type RunOutput = (String, Vec<cesmpc_sim::LogColumn>, Vec<(String, f64)>);
 
-/// Runs every controller of a setup (any robot).
-struct RunAll;
+/// Why a run stopped: the scenario's error, or the progress callback's.
+enum RunError {
+    Scenario(ScenarioError),
+    Callback(PyErr),
+}
 
-impl SetupVisitor for RunAll {
-    type Output = Result<Vec<RunOutput>, ScenarioError>;
+/// Runs every controller of a setup (any robot), one after the other,
+/// calling `progress(done, total, name)` after each.
+struct RunAll<'a> {
+    progress: Option<&'a Py<PyAny>>,
+}
+
+impl SetupVisitor for RunAll<'_> {
+    type Output = Result<Vec<RunOutput>, RunError>;
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
-        Ok(setup
-            .run_all()?
-            .into_iter()
-            .map(|run| {
-                let columns = cesmpc_sim::log_columns(&run.log, &setup.reference, &run.metrics);
-                (run.name, columns, run.metrics.named_values())
-            })
-            .collect())
+        let mut controllers = setup.controllers().map_err(RunError::Scenario)?;
+        let total = controllers.len();
+        let mut out = Vec::with_capacity(total);
+        for (done, controller) in controllers.iter_mut().enumerate() {
+            let run = setup.run(controller.as_mut()).map_err(RunError::Scenario)?;
+            if let Some(callback) = self.progress {
+                Python::attach(|py| callback.call1(py, (done + 1, total, run.name.as_str())))
+                    .map_err(RunError::Callback)?;
+            }
+            let columns = cesmpc_sim::log_columns(&run.log, &setup.reference, &run.metrics);
+            out.push((run.name, columns, run.metrics.named_values()));
+        }
+        Ok(out)
     }
 }
 
@@ -438,13 +452,20 @@ impl Scenario {
     /// {name: float}}`. Columns and metrics are named as in the CSV logs
     /// and `metrics.csv` of `cargo xtask run`, with their SI units in
     /// brackets (step times in µs in the log, in s in the metrics).
-    fn run<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    /// `progress(done, total, name)` is called after each controller; an
+    /// exception it raises stops the run and is raised here.
+    #[pyo3(signature = (progress = None))]
+    fn run<'py>(&self, py: Python<'py>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
         let inner = self.inner.clone();
-        let runs = py.detach(move || -> Result<Vec<RunOutput>, ScenarioError> {
-            let setup: RobotSetup = inner.build()?;
-            setup.visit(RunAll)
+        let runs = py.detach(move || -> Result<Vec<RunOutput>, RunError> {
+            let setup: RobotSetup = inner.build().map_err(RunError::Scenario)?;
+            setup.visit(RunAll { progress: progress.as_ref() })
         });
-        let runs = runs.map_err(to_py)?;
+        let runs = match runs {
+            Ok(runs) => runs,
+            Err(RunError::Scenario(e)) => return Err(to_py(e)),
+            Err(RunError::Callback(e)) => return Err(e),
+        };
         let out = PyDict::new(py);
         for (name, columns, metrics) in runs {
             let log = PyDict::new(py);

@@ -94,3 +94,18 @@ def test_errors_become_python_exceptions():
     with pytest.raises(cesmpc.CesmpcError, match="cannot be built"):
         far.run()
     assert issubclass(cesmpc.CesmpcError, Exception) and not issubclass(cesmpc.CesmpcError, ValueError)
+
+
+def test_run_reports_progress_per_controller_and_a_callback_error_stops_it():
+    scenario = cesmpc.Scenario.load(SCENARIOS / "paper-circle.toml")
+    seen = []
+    runs = scenario.run(progress=lambda done, total, name: seen.append((done, total, name)))
+    names = scenario.controller_names
+    assert seen == [(i + 1, len(names), name) for i, name in enumerate(names)]
+    assert list(runs) == names
+
+    def stop(done, total, name):
+        raise RuntimeError(f"stopped after {name}")
+
+    with pytest.raises(RuntimeError, match="stopped after ctc"):
+        scenario.run(progress=stop)
