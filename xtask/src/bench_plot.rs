@@ -3,11 +3,64 @@
 //! and the horizon, one line per joint count.
 
 use plotters::coord::Shift;
+use plotters::coord::combinators::WithKeyPoints;
 use plotters::prelude::*;
 
 use crate::bench_report::Estimate;
 use crate::bench_tables::growth_fit;
 use crate::plot::{DrawResult, Figure, color, legend_entry};
+
+/// Microseconds of nanoseconds.
+fn us(ns: f64) -> f64 {
+    ns / 1e3
+}
+
+/// The chart of the step-time figures: log Z with a tick at each Z, log µs.
+type StepChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<WithKeyPoints<LogCoord<f64>>, LogCoord<f64>>>;
+
+/// The log-log axes of step time (µs) against the horizon Z over all
+/// `points`, with a tick at each Z and the mesh drawn.
+fn step_chart<'a, 'p, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    caption_size: u32,
+    points: impl Iterator<Item = &'p (f64, Estimate)> + Clone,
+) -> Result<StepChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let z_lo = points.clone().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let z_hi = points.clone().map(|p| p.0).fold(0.0, f64::max);
+    let t_lo = points.clone().map(|p| us(p.1.low)).fold(f64::INFINITY, f64::min);
+    let t_hi = points.clone().map(|p| us(p.1.high)).fold(0.0, f64::max);
+    let mut zs: Vec<f64> = points.map(|p| p.0).collect();
+    zs.sort_by(f64::total_cmp);
+    zs.dedup();
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", caption_size))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(zs),
+            (t_lo * 0.7..t_hi * 1.4).log_scale(),
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc("horizon Z")
+        .y_desc("median step time [µs]")
+        .x_label_formatter(&|z| format!("{z:.0}"))
+        .y_label_formatter(&|t| format!("{t}"))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The legend box, top left.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(chart: &mut StepChart<'a, DB>) -> DrawResult<DB> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+}
 
 /// Median step time (µs, with its 95 % interval) against the horizon Z.
 pub(crate) struct StepVsHorizon<'a> {
@@ -23,26 +76,9 @@ impl Figure for StepVsHorizon<'_> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
-        let us = |ns: f64| ns / 1e3;
         let (z_lo, z_hi) = (self.points[0].0, self.points[self.points.len() - 1].0);
-        let t_lo = self.points.iter().map(|p| us(p.1.low)).fold(f64::INFINITY, f64::min);
-        let t_hi = self.points.iter().map(|p| us(p.1.high)).fold(0.0, f64::max);
-        let mut chart = ChartBuilder::on(root)
-            .caption("CES-MPC control step against the horizon (n = 2, R = 1e-8)", ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(self.points.iter().map(|p| p.0).collect()),
-                (t_lo * 0.7..t_hi * 1.4).log_scale(),
-            )?;
-        chart
-            .configure_mesh()
-            .x_desc("horizon Z")
-            .y_desc("median step time [µs]")
-            .x_label_formatter(&|z| format!("{z:.0}"))
-            .y_label_formatter(&|t| format!("{t}"))
-            .draw()?;
+        let mut chart =
+            step_chart(root, "CES-MPC control step against the horizon (n = 2, R = 1e-8)", 22, self.points.iter())?;
         let col = color(0);
         chart
             .draw_series(LineSeries::new(self.points.iter().map(|(z, e)| (*z, us(e.median))), col.stroke_width(2)))?
@@ -70,12 +106,7 @@ impl Figure for StepVsHorizon<'_> {
             ))?
             .label("Z^2 through the first point")
             .legend(legend_entry(red));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
+        draw_legend(&mut chart)
     }
 }
 
@@ -93,31 +124,12 @@ impl Figure for StepVsJoints<'_> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
-        let us = |ns: f64| ns / 1e3;
-        let all = || self.lines.iter().flat_map(|(_, p)| p.iter());
-        let z_lo = all().map(|p| p.0).fold(f64::INFINITY, f64::min);
-        let z_hi = all().map(|p| p.0).fold(0.0, f64::max);
-        let t_lo = all().map(|p| us(p.1.low)).fold(f64::INFINITY, f64::min);
-        let t_hi = all().map(|p| us(p.1.high)).fold(0.0, f64::max);
-        let mut zs: Vec<f64> = all().map(|p| p.0).collect();
-        zs.sort_by(f64::total_cmp);
-        zs.dedup();
-        let mut chart = ChartBuilder::on(root)
-            .caption("CES-MPC control step against the joint count N and the horizon Z (R = 1e-8)", ("sans-serif", 20))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(zs),
-                (t_lo * 0.7..t_hi * 1.4).log_scale(),
-            )?;
-        chart
-            .configure_mesh()
-            .x_desc("horizon Z")
-            .y_desc("median step time [µs]")
-            .x_label_formatter(&|z| format!("{z:.0}"))
-            .y_label_formatter(&|t| format!("{t}"))
-            .draw()?;
+        let mut chart = step_chart(
+            root,
+            "CES-MPC control step against the joint count N and the horizon Z (R = 1e-8)",
+            20,
+            self.lines.iter().flat_map(|(_, p)| p.iter()),
+        )?;
         for (k, (n, points)) in self.lines.iter().enumerate() {
             let col = color(k);
             let exponent = if points.len() >= 2 {
@@ -131,11 +143,6 @@ impl Figure for StepVsJoints<'_> {
                 .legend(legend_entry(col));
             chart.draw_series(points.iter().map(|(z, e)| Circle::new((*z, us(e.median)), 4, col.filled())))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
+        draw_legend(&mut chart)
     }
 }

@@ -189,21 +189,24 @@ fn read_result(benchmark: &Path) -> Result<(String, Estimate)> {
 fn ur5_closed_loop(root: &Path) -> Result<Vec<ClosedLoop>> {
     let scenario = Scenario::load(&root.join("scenarios/ur5-circle.toml"))?;
     let runs = scenario.build()?.run_all_metrics()?;
-    let micros = |metrics: &[(String, f64)], name: &str| {
-        metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| v * 1e6)
-    };
     Ok(runs
         .into_iter()
         .filter(|(name, _)| name.starts_with("mpc") || name.starts_with("ces-mpc"))
         .filter(|(name, _)| !name.starts_with("mpc33"))
-        .map(|(name, metrics)| ClosedLoop {
-            controller: format!("ur5-circle/{name}"),
-            backend: "auto",
-            p50: micros(&metrics, "step_time_p50 [s]"),
-            p99: micros(&metrics, "step_time_p99 [s]"),
-            max: micros(&metrics, "step_time_max [s]"),
-        })
+        .map(|(name, metrics)| step_percentiles(format!("ur5-circle/{name}"), "auto", &metrics))
         .collect())
+}
+
+/// The step-time percentiles (µs) of a run's metrics.
+fn step_percentiles(controller: String, backend: &'static str, metrics: &[(String, f64)]) -> ClosedLoop {
+    let micros = |name: &str| metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| v * 1e6);
+    ClosedLoop {
+        controller,
+        backend,
+        p50: micros("step_time_p50 [s]"),
+        p99: micros("step_time_p99 [s]"),
+        max: micros("step_time_max [s]"),
+    }
 }
 
 /// The default scenario's single-mode predictive controllers, each with every
@@ -233,18 +236,9 @@ fn closed_loop_percentiles() -> Result<Vec<ClosedLoop>> {
     table.insert("controller".into(), toml::Value::Table(variants));
     let scenario = Scenario::from_table(table, "built-in paper-circle, backend variants")?;
     let runs = scenario.build()?.run_all_metrics()?;
-    let micros = |metrics: &[(String, f64)], name: &str| {
-        metrics.iter().find(|(n, _)| n == name).map_or(f64::NAN, |(_, v)| v * 1e6)
-    };
     Ok(labels
         .into_iter()
         .zip(&runs)
-        .map(|((_, controller, backend), (_, metrics))| ClosedLoop {
-            controller,
-            backend,
-            p50: micros(metrics, "step_time_p50 [s]"),
-            p99: micros(metrics, "step_time_p99 [s]"),
-            max: micros(metrics, "step_time_max [s]"),
-        })
+        .map(|((_, controller, backend), (_, metrics))| step_percentiles(controller, backend, metrics))
         .collect())
 }

@@ -112,12 +112,6 @@ impl<const D: usize> Spline<D> {
         Ok(())
     }
 
-    /// The waypoints (without the repeated first of a closed spline).
-    pub fn waypoints(&self) -> &[SVector<f64, D>] {
-        let n = self.points.len() - usize::from(self.closed);
-        &self.points[..n]
-    }
-
     /// Segment index and `s` within `[0, 1]` for a parameter value.
     fn locate(&self, s: f64) -> (usize, f64) {
         let s = if self.closed { s.rem_euclid(1.0) } else { s.clamp(0.0, 1.0) };

@@ -84,6 +84,31 @@ fn bench_step(c: &mut Criterion) {
     }
 }
 
+/// One cold-start solve per iteration with each backend (equilibration,
+/// factorisation and solve), cycling through `problems`.
+fn bench_cold_starts(group: &mut BenchmarkGroup<'_, WallTime>, problems: &[BoxQp]) {
+    let m = problems[0].dim();
+    let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
+        ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
+        ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
+        ("clarabel", Box::new(ClarabelQp::new(200))),
+    ];
+    for (name, solver) in solvers.iter_mut() {
+        let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
+        let mut work = problems[0].clone();
+        let mut k = 0;
+        group.bench_function(*name, |b| {
+            b.iter(|| {
+                work.clone_from(&problems[k]);
+                x.fill(0.0);
+                let info = scaled.solve(&mut work, solver.as_mut(), &mut x);
+                k = (k + 1) % problems.len();
+                black_box(info)
+            })
+        });
+    }
+}
+
 fn bench_instances(c: &mut Criterion) {
     for file in ["z10-r1e-8", "z10-r1e-6"] {
         let (base, instances) = load_instances(&format!("{file}.json"));
@@ -99,25 +124,7 @@ fn bench_instances(c: &mut Criterion) {
             })
             .collect();
         let mut group = c.benchmark_group(format!("qp/{file}"));
-        let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
-            ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
-            ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
-            ("clarabel", Box::new(ClarabelQp::new(200))),
-        ];
-        for (name, solver) in solvers.iter_mut() {
-            let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
-            let mut work = base.clone();
-            let mut k = 0;
-            group.bench_function(*name, |b| {
-                b.iter(|| {
-                    work.clone_from(&problems[k]);
-                    x.fill(0.0);
-                    let info = scaled.solve(&mut work, solver.as_mut(), &mut x);
-                    k = (k + 1) % problems.len();
-                    black_box(info)
-                })
-            });
-        }
+        bench_cold_starts(&mut group, &problems);
         // The same H for all instances: the dual active set with H⁻¹ of the
         // equilibrated H computed once, per instance only f changes.
         let mut scaled_base = base.clone();
@@ -153,27 +160,8 @@ fn bench_instances(c: &mut Criterion) {
 fn bench_per_instance(c: &mut Criterion) {
     for file in ["ur5-z10-r1e-8", "ur5-z10-r1e-9"] {
         let problems: Vec<BoxQp> = load_per_instance(&format!("{file}.json")).into_iter().map(|(qp, _)| qp).collect();
-        let m = problems[0].dim();
         let mut group = c.benchmark_group(format!("qp/{file}"));
-        let mut solvers: [(&str, Box<dyn BoxQpSolver>); 3] = [
-            ("active-set", Box::new(ActiveSet::new(m, 10 * m))),
-            ("dual-active-set", Box::new(DualActiveSet::new(m, 10 * m))),
-            ("clarabel", Box::new(ClarabelQp::new(200))),
-        ];
-        for (name, solver) in solvers.iter_mut() {
-            let (mut scaled, mut x) = (ScaledSolve::new(m), vec![0.0; m]);
-            let mut work = problems[0].clone();
-            let mut k = 0;
-            group.bench_function(*name, |b| {
-                b.iter(|| {
-                    work.clone_from(&problems[k]);
-                    x.fill(0.0);
-                    let info = scaled.solve(&mut work, solver.as_mut(), &mut x);
-                    k = (k + 1) % problems.len();
-                    black_box(info)
-                })
-            });
-        }
+        bench_cold_starts(&mut group, &problems);
         group.finish();
     }
 }

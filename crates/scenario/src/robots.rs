@@ -8,7 +8,9 @@ use nalgebra::{Vector2, Vector3};
 use crate::ScenarioError;
 use crate::build::{Robot, RobotParts, Setup};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, spline_of, unsupported_joints};
+use crate::spec::{
+    ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, spline_of, unsupported_joints, waypoint_vectors,
+};
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
 /// fixes the number of joints `N` and the task dimension `D` at compile time;
@@ -162,8 +164,7 @@ fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
             // The planar spline placed in the plane is the spline through the
             // placed waypoints (an isometry keeps the chord lengths).
             let plane = plane.plane()?;
-            let placed: Vec<Vector3<f64>> =
-                spline_of::<2>(waypoints, *closed).map_err(at)?.waypoints().iter().map(|p| plane.point(p)).collect();
+            let placed: Vec<Vector3<f64>> = waypoint_vectors::<2>(waypoints).iter().map(|p| plane.point(p)).collect();
             Arc::new(Spline::through(&placed, *closed).map_err(at)?)
         }
         (_, Some(plane)) => Arc::new(SpatialPath::placed(planar_shape(path)?, plane.plane()?)),

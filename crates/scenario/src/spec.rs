@@ -548,11 +548,16 @@ pub(crate) fn spline_of<const D: usize>(
     waypoints: &[Vec<f64>],
     closed: bool,
 ) -> Result<cesmpc_contour::Spline<D>, InvalidParameter> {
-    let points: Vec<nalgebra::SVector<f64, D>> = waypoints
+    cesmpc_contour::Spline::through(&waypoint_vectors::<D>(waypoints), closed)
+}
+
+/// The waypoints of `[path] shape = "spline"` as `D`-vectors (a missing
+/// coordinate is NaN, which the spline refuses).
+pub(crate) fn waypoint_vectors<const D: usize>(waypoints: &[Vec<f64>]) -> Vec<nalgebra::SVector<f64, D>> {
+    waypoints
         .iter()
         .map(|w| nalgebra::SVector::<f64, D>::from_fn(|i, _| w.get(i).copied().unwrap_or(f64::NAN)))
-        .collect();
-    cesmpc_contour::Spline::through(&points, closed)
+        .collect()
 }
 
 /// A spline's waypoints in `D` coordinates, dispatched on their count.

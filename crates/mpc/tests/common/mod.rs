@@ -59,18 +59,29 @@ pub struct Instance {
 /// A shared instance file from `tests/data`: the QP with `f = 0` and the
 /// instances.
 pub fn load_instances(name: &str) -> (BoxQp, Vec<Instance>) {
+    let data: File = read_data(name);
+    (box_qp(&data.h, &data.lb, &data.ub), data.instances)
+}
+
+/// A JSON file of `tests/data`.
+fn read_data<T: serde::de::DeserializeOwned>(name: &str) -> T {
     let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
-    let data: File = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let m = data.lb.len();
-    let mut qp = BoxQp::zeros(m);
-    for i in 0..m {
-        for j in 0..m {
-            qp.h[(i, j)] = data.h[i][j];
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The box QP with Hessian `h` (rows), bounds `lb`, `ub` and `f = 0`.
+fn box_qp(h: &[Vec<f64>], lb: &[f64], ub: &[f64]) -> BoxQp {
+    let mut qp = BoxQp::zeros(lb.len());
+    for (i, row) in h.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            qp.h[(i, j)] = *v;
         }
-        qp.lower[i] = data.lb[i];
-        qp.upper[i] = data.ub[i];
     }
-    (qp, data.instances)
+    for (i, (l, u)) in lb.iter().zip(ub).enumerate() {
+        qp.lower[i] = *l;
+        qp.upper[i] = *u;
+    }
+    qp
 }
 
 #[derive(Deserialize)]
@@ -91,20 +102,13 @@ struct PerInstance {
 /// A shared file whose instances each have their own Hessian (the UR5
 /// sets): per instance the QP and its reference minimiser.
 pub fn load_per_instance(name: &str) -> Vec<(BoxQp, Vec<f64>)> {
-    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
-    let data: PerInstanceFile = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let m = data.lb.len();
+    let data: PerInstanceFile = read_data(name);
     data.instances
         .into_iter()
         .map(|inst| {
-            let mut qp = BoxQp::zeros(m);
-            for i in 0..m {
-                for j in 0..m {
-                    qp.h[(i, j)] = inst.h[i][j];
-                }
-                qp.f[i] = inst.f[i];
-                qp.lower[i] = data.lb[i];
-                qp.upper[i] = data.ub[i];
+            let mut qp = box_qp(&inst.h, &data.lb, &data.ub);
+            for (i, f) in inst.f.iter().enumerate() {
+                qp.f[i] = *f;
             }
             (qp, inst.x)
         })
@@ -117,8 +121,7 @@ pub fn load_per_instance(name: &str) -> Vec<(BoxQp, Vec<f64>)> {
 /// `tests/data/paper_dual_mode.json` (its test `fixture` checks that the file
 /// is what the synthesis gives), so that this crate needs no SDP solver.
 pub fn paper_dual_mode() -> DualMode {
-    let path = format!("{}/tests/data/paper_dual_mode.json", env!("CARGO_MANIFEST_DIR"));
-    let data: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let data: serde_json::Value = read_data("paper_dual_mode.json");
     let matrix = |key: &str| {
         let rows: Vec<Vec<f64>> = serde_json::from_value(data[key].clone()).unwrap();
         DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
