@@ -175,45 +175,27 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             controllers: spec.controller.clone(),
             terminal_sets: Vec::new(),
         };
-        let mut designed: Vec<((Vector<N>, Vector<N>, TerminalMethod), DualMode)> = Vec::new();
+        let samples = terminal_samples(&setup.reference);
+        let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
         setup.terminal_sets = spec
             .controller
             .0
             .iter()
-            .map(|(name, c)| match c {
-                ControllerSpec::CesMpc {
-                    q1,
-                    q2,
-                    mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal),
-                    terminal_design,
-                    terminal_r,
-                    ..
-                } => {
-                    let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
-                    let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
-                    let policy = match mode {
-                        ModeSpec::Terminal => TerminalPolicy::EveryStep,
-                        _ => TerminalPolicy::Switching,
-                    };
-                    let method = match terminal_design {
-                        TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
-                        TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
-                    };
-                    // Controllers with the same design share one synthesis.
-                    let key = (q1, q2, method);
-                    let set = match designed.iter().find(|(k, _)| *k == key) {
-                        Some((_, set)) => set.clone(),
-                        None => {
-                            let set = setup.terminal_set(name, &q1, &q2, method)?;
-                            designed.push((key, set.clone()));
-                            set
-                        }
-                    };
-                    Ok(Some(DualMode { policy, ..set }))
-                }
-                _ => Ok(None),
+            .map(|(name, c)| {
+                let Some((key, policy)) = terminal_request::<N>(name, c)? else { return Ok(None) };
+                // Controllers with the same design share one synthesis.
+                let set = match designed.iter().find(|(k, _)| *k == key) {
+                    Some((_, set)) => set.clone(),
+                    None => {
+                        let (period, limit) = (setup.reference.period(), setup.plant_settings.torque_limit);
+                        let set = terminal_set(&setup.model, name, &key, period, &limit, &samples)?;
+                        designed.push((key, set.clone()));
+                        set
+                    }
+                };
+                Ok(Some(DualMode { policy, ..set }))
             })
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<_, ScenarioError>>()?;
         setup.plant()?;
         setup.controllers()?;
         Ok(setup)
@@ -273,79 +255,12 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         spec: &ControllerSpec,
         terminal: Option<&DualMode>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
-        let context = format!("controller.{name}");
-        let err = |e: BuildError| ScenarioError::build_at(&context, e);
-        let period = self.reference.period();
-        let model = || self.model.clone();
-        let mpc33 =
-            |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
-                let law = Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period)
-                    .map_err(|e| err(e.into()))?;
-                Ok(Box::new(Named::new(name, law)))
-            };
-        let predictive =
-            |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend, max_iterations| {
-                let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
-                let problem = MpcProblem {
-                    horizon,
-                    lambda,
-                    damping,
-                    dual_mode: terminal.cloned(),
-                    ..MpcProblem::new(period, self.plant_settings.torque_limit, Weights { q1, q2, r, terminal: None })
-                };
-                let backend = match backend {
-                    BackendSpec::Auto => Backend::Auto,
-                    BackendSpec::ActiveSet => Backend::ActiveSet,
-                    BackendSpec::DualActiveSet => Backend::DualActiveSet,
-                    BackendSpec::Clarabel => Backend::Clarabel,
-                };
-                let solver = SolverSettings { backend, max_iterations };
-                let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
-                Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
-            };
-        match spec {
-            ControllerSpec::Ctc { kp, kd } => {
-                let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
-                Ok(Box::new(Named::new(name, ctc)))
-            }
-            ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
-            ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, max_iterations, .. } => {
-                predictive(*lambda, *horizon, q1, q2, r, *damping, *backend, *max_iterations)
-            }
-            ControllerSpec::Mpc { horizon, q1, q2, r, backend, max_iterations } => {
-                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)
-            }
-        }
-    }
-
-    /// The terminal set of the dual mode for stage weights `q1`, `q2`, the
-    /// plant's torque limits and the whole reference, by `method`
-    /// ([`terminal_ingredients`]), with the paper's switching policy.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Build`] when no acceleration margin remains or the
-    /// SDP cannot be solved and certified.
-    pub fn terminal_set(
-        &self,
-        name: &str,
-        q1: &Vector<N>,
-        q2: &Vector<N>,
-        method: TerminalMethod,
-    ) -> Result<DualMode, ScenarioError> {
-        let samples: Vec<_> = self.reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect();
-        let design = TerminalDesign {
+        let parts = ControllerParts {
+            model: &self.model,
             period: self.reference.period(),
-            q1: *q1,
-            q2: *q2,
             torque_limit: self.plant_settings.torque_limit,
-            reference: &samples,
-            method,
         };
-        let set = terminal_ingredients(&self.model, &design)
-            .map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;
-        Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: TerminalPolicy::Switching })
+        build_controller(&parts, name, spec, terminal)
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.
@@ -366,4 +281,136 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     pub fn run_all(&self) -> Result<Vec<ControllerRun<N, D>>, ScenarioError> {
         self.controllers()?.iter_mut().map(|c| self.run(c.as_mut())).collect()
     }
+}
+
+/// What every controller of one robot is built from: the controllers' model,
+/// the sampling period `T` (s) and the torque limits (N m).
+pub(crate) struct ControllerParts<'a, R, const N: usize> {
+    pub(crate) model: &'a R,
+    pub(crate) period: f64,
+    pub(crate) torque_limit: Vector<N>,
+}
+
+/// The controller a `[controller.<name>]` table describes, for `parts`,
+/// with the terminal set of its dual or terminal mode.
+///
+/// # Errors
+/// [`ScenarioError::Build`] at `controller.<name>` if it rejects its
+/// parameters.
+pub(crate) fn build_controller<R: Robot<N, D>, const N: usize, const D: usize>(
+    parts: &ControllerParts<'_, R, N>,
+    name: &str,
+    spec: &ControllerSpec,
+    terminal: Option<&DualMode>,
+) -> Result<BoxedController<N, D>, ScenarioError> {
+    let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
+    let context = format!("controller.{name}");
+    let err = |e: BuildError| ScenarioError::build_at(&context, e);
+    let period = parts.period;
+    let model = || parts.model.clone();
+    let mpc33 = |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
+        let law =
+            Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period).map_err(|e| err(e.into()))?;
+        Ok(Box::new(Named::new(name, law)))
+    };
+    let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend, max_iterations| {
+        let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
+        let problem = MpcProblem {
+            horizon,
+            lambda,
+            damping,
+            dual_mode: terminal.cloned(),
+            ..MpcProblem::new(period, parts.torque_limit, Weights { q1, q2, r, terminal: None })
+        };
+        let backend = match backend {
+            BackendSpec::Auto => Backend::Auto,
+            BackendSpec::ActiveSet => Backend::ActiveSet,
+            BackendSpec::DualActiveSet => Backend::DualActiveSet,
+            BackendSpec::Clarabel => Backend::Clarabel,
+        };
+        let solver = SolverSettings { backend, max_iterations };
+        let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
+        Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
+    };
+    match spec {
+        ControllerSpec::Ctc { kp, kd } => {
+            let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
+            Ok(Box::new(Named::new(name, ctc)))
+        }
+        ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
+        ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
+        ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, max_iterations, .. } => {
+            predictive(*lambda, *horizon, q1, q2, r, *damping, *backend, *max_iterations)
+        }
+        ControllerSpec::Mpc { horizon, q1, q2, r, backend, max_iterations } => {
+            predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)
+        }
+    }
+}
+
+/// What a terminal set is designed from: the stage weights `Q1`, `Q2` and
+/// the method. Controllers with equal keys share one design.
+pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
+
+/// The terminal-set design a controller needs and the policy it runs it
+/// with: `None` unless it is CES-MPC in the dual or terminal mode.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] when a weight has the wrong number of joints.
+pub(crate) fn terminal_request<const N: usize>(
+    name: &str,
+    spec: &ControllerSpec,
+) -> Result<Option<(TerminalKey<N>, TerminalPolicy)>, ScenarioError> {
+    let ControllerSpec::CesMpc {
+        q1,
+        q2,
+        mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal),
+        terminal_design,
+        terminal_r,
+        ..
+    } = spec
+    else {
+        return Ok(None);
+    };
+    let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
+    let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
+    let policy = match mode {
+        ModeSpec::Terminal => TerminalPolicy::EveryStep,
+        _ => TerminalPolicy::Switching,
+    };
+    let method = match terminal_design {
+        TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
+        TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
+    };
+    Ok(Some(((q1, q2, method), policy)))
+}
+
+/// The `(q, q', q'')` of every reference sample, which a terminal set is
+/// designed over.
+pub(crate) fn terminal_samples<const N: usize, const D: usize>(
+    reference: &Reference<N, D>,
+) -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
+    reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect()
+}
+
+/// The terminal set of the dual mode for the design `key`, the sampling
+/// period (s), the torque limits (N m) and the reference `samples`
+/// ([`terminal_ingredients`]), with the paper's switching policy.
+///
+/// # Errors
+/// [`ScenarioError::Build`] at `controller.<name>` when no acceleration
+/// margin remains or the SDP cannot be solved and certified.
+pub(crate) fn terminal_set<R: Dynamics<N>, const N: usize>(
+    model: &R,
+    name: &str,
+    key: &TerminalKey<N>,
+    period: f64,
+    torque_limit: &Vector<N>,
+    samples: &[(Vector<N>, Vector<N>, Vector<N>)],
+) -> Result<DualMode, ScenarioError> {
+    let (q1, q2, method) = *key;
+    let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
+    let set =
+        terminal_ingredients(model, &design).map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;
+    Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: TerminalPolicy::Switching })
 }

@@ -18,12 +18,14 @@ mod error;
 mod locate;
 mod robots;
 pub mod spec;
+mod standalone;
 
 pub use build::{BoxedController, ControllerRun, Robot, Setup};
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
 pub use robots::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
+pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples};
 
 use std::path::Path;
 

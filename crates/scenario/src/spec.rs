@@ -214,10 +214,11 @@ impl FaultSpec {
 }
 
 /// Inverse-kinematics branch: sign of the elbow angle q2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ElbowSpec {
-    /// q2 in (0, pi).
+    /// q2 in (0, pi) (the default).
+    #[default]
     Positive,
     /// q2 in (-pi, 0).
     Negative,
@@ -240,11 +241,13 @@ pub enum ArmSpec {
         l2: f64,
         /// Gravity, m/s², along -y.
         g: f64,
-        /// Inverse-kinematics branch used for the joint reference.
+        /// Inverse-kinematics branch used for the joint reference (default
+        /// positive).
+        #[serde(default)]
         elbow: ElbowSpec,
     },
     /// `model = "urdf"`: the serial chain from `base` to `tip` of a URDF
-    /// file (1 to 7 moving joints; task space: the position of the tip
+    /// file (2 to 7 moving joints; task space: the position of the tip
     /// link's origin in the base frame, gravity along -z).
     Urdf {
         /// The URDF file; a relative path is taken from the scenario file's
@@ -255,7 +258,9 @@ pub enum ArmSpec {
         /// Tip link.
         tip: String,
         /// Configuration the inverse kinematics starts from, and the rest
-        /// configuration of the posture term, rad.
+        /// configuration of the posture term, rad (default 0 for every
+        /// joint).
+        #[serde(default = "default_zero")]
         initial: PerJoint,
         /// Gain of the posture term in the null space, 1/s (default 1).
         #[serde(default = "default_posture_gain")]
@@ -1052,18 +1057,7 @@ impl ScenarioSpec {
                     "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
                 ));
             }
-            if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = spec
-                && *horizon > MAX_HORIZON
-            {
-                let field = format!("controller.{name}.horizon");
-                return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
-            }
-            if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
-            | ControllerSpec::Mpc { max_iterations: Some(0), .. } = spec
-            {
-                let field = format!("controller.{name}.max_iterations");
-                return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
-            }
+            spec.check_sizes(&format!("controller.{name}"))?;
         }
         let spatial = self.path.is_spatial();
         let limits = chain.as_ref().map(|c| c.torque_limits.as_slice());
@@ -1148,38 +1142,74 @@ impl ScenarioSpec {
         let plant = self.plant_settings::<N>(default_limits)?;
         plant.validate().map_err(|e| at("plant", e))?;
         self.metric_settings().validate().map_err(|e| at("", e))?;
-        let period = self.run.sample_period;
         for (name, spec) in &self.controller.0 {
-            let table = format!("controller.{name}");
-            let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
-            let baseline = |e: BaselineError| match e {
-                BaselineError::InvalidParameter(e) => at(&table, e),
-                other => ScenarioError::invalid(&table, "", other.to_string()),
-            };
-            let predictive = |lambda, horizon, q1, q2, r, damping| {
-                let weights = Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None };
-                let problem =
-                    MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, plant.torque_limit, weights) };
-                problem.validate().map_err(|e| match e {
-                    MpcError::InvalidParameter(e) => at(&table, e),
-                    other => ScenarioError::invalid(&table, "", other.to_string()),
-                })
-            };
-            match spec {
-                ControllerSpec::Ctc { kp, kd } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline)?,
-                ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
-                    validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)?
-                }
-                ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, terminal_r, .. } => {
-                    InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| at(&table, e))?;
-                    predictive(*lambda, *horizon, q1, q2, r, *damping)?
-                }
-                ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {
-                    predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING)?
-                }
-            }
+            spec.validate::<N>(&format!("controller.{name}"), self.run.sample_period, &plant.torque_limit)?;
         }
         Ok(())
+    }
+}
+
+impl ControllerSpec {
+    /// The checks that need no arm: the horizon and the iteration cap of
+    /// the controller table `table` (e.g. `controller.<name>`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub(crate) fn check_sizes(&self, table: &str) -> Result<(), ScenarioError> {
+        if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = self
+            && *horizon > MAX_HORIZON
+        {
+            let field = format!("{table}.horizon");
+            return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
+        }
+        if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
+        | ControllerSpec::Mpc { max_iterations: Some(0), .. } = self
+        {
+            let field = format!("{table}.max_iterations");
+            return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    /// Checks the controller table `table` for an arm of `N` joints, the sampling
+    /// period `period` (s) and the torque limits (N m) by the components'
+    /// own validation (written once, in the crate that owns each rule),
+    /// with the fields named by their path.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub(crate) fn validate<const N: usize>(
+        &self,
+        table: &str,
+        period: f64,
+        torque_limit: &cesmpc_model::Vector<N>,
+    ) -> Result<(), ScenarioError> {
+        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
+        let baseline = |e: BaselineError| match e {
+            BaselineError::InvalidParameter(e) => at(table, e),
+            other => ScenarioError::invalid(table, "", other.to_string()),
+        };
+        let predictive = |lambda, horizon, q1, q2, r, damping| {
+            let weights = Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None };
+            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
+            problem.validate().map_err(|e| match e {
+                MpcError::InvalidParameter(e) => at(table, e),
+                other => ScenarioError::invalid(table, "", other.to_string()),
+            })
+        };
+        match self {
+            ControllerSpec::Ctc { kp, kd } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
+            ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
+                validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)
+            }
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, terminal_r, .. } => {
+                InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| at(table, e))?;
+                predictive(*lambda, *horizon, q1, q2, r, *damping)
+            }
+            ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {
+                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING)
+            }
+        }
     }
 }
 
@@ -1242,7 +1272,7 @@ fn at(prefix: &str, e: InvalidParameter) -> ScenarioError {
 }
 
 /// A model's refusal of its parameters under `prefix`.
-fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
+pub(crate) fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
     match e {
         ModelError::InvalidParameter(e) => at(prefix, e),
         other => ScenarioError::invalid(prefix, "", other.to_string()),

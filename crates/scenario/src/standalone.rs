@@ -1,0 +1,229 @@
+//! One controller for a robot on its own: no path, no plant, no run. The
+//! scenario schema's `[arm]` and one controller table, built for a user's
+//! own loop, which hands it the reference window at every step (the Python
+//! package's `Controller.new`).
+
+use serde::Deserialize;
+
+use cesmpc_model::{InPlane, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_mpc::DualMode;
+
+use crate::ScenarioError;
+use crate::build::{BoxedController, ControllerParts, Robot, build_controller, terminal_request, terminal_set};
+use crate::error::BuildError;
+use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, unsupported_joints};
+
+/// A controller and the robot it is for, with the scenario schema's
+/// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
+/// table (docs/scenarios.md).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerRecipe {
+    /// Where it came from, named in errors (e.g. `<dict>`).
+    #[serde(skip)]
+    pub source: String,
+    /// The controller's name in its reports (default: its `kind`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The controllers' model of the arm.
+    pub arm: ArmSpec,
+    /// The plane a two-joint URDF chain moves in: its task coordinates are
+    /// the tip's in this plane (as `[path.plane]`). Only for such chains.
+    #[serde(default)]
+    pub plane: Option<PlaneSpec>,
+    /// Sampling period T, s (default 0.002, the paper's).
+    #[serde(default = "default_sample_period")]
+    pub sample_period: f64,
+    /// Symmetric torque limits, N m, one for all joints or one per joint
+    /// (default: a URDF file's `<limit effort>`; required for the two-link
+    /// arm).
+    #[serde(default)]
+    pub torque_limit: Option<PerJoint>,
+    /// The controller, chosen by `kind`.
+    pub controller: ControllerSpec,
+}
+
+fn default_sample_period() -> f64 {
+    0.002
+}
+
+/// The joint reference a dual- or terminal-mode controller's terminal set is
+/// designed over (its acceleration margin must hold along it): `L` samples
+/// of `q`, `q'`, `q''` (rad, rad/s, rad/s²), row after row (`L x N` values
+/// each).
+#[derive(Debug, Clone, Copy)]
+pub struct JointSamples<'a> {
+    /// Positions, rad.
+    pub q: &'a [f64],
+    /// Velocities, rad/s.
+    pub qd: &'a [f64],
+    /// Accelerations, rad/s².
+    pub qdd: &'a [f64],
+}
+
+/// Code that takes a built controller of any number of joints `N` and task
+/// dimension `D`.
+pub trait ControllerVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with the controller.
+    fn visit<const N: usize, const D: usize>(self, controller: BoxedController<N, D>) -> Self::Output;
+}
+
+/// The name a controller of kind `spec` has when the recipe gives none.
+fn kind_name(spec: &ControllerSpec) -> &'static str {
+    match spec {
+        ControllerSpec::Ctc { .. } => "ctc",
+        ControllerSpec::Mpc33Printed { .. } => "mpc33-printed",
+        ControllerSpec::Mpc33OneStep { .. } => "mpc33-one-step",
+        ControllerSpec::CesMpc { .. } => "ces-mpc",
+        ControllerSpec::Mpc { .. } => "mpc",
+    }
+}
+
+impl ControllerRecipe {
+    /// Parses a recipe from a TOML table (keys `name`, `arm`, `plane`,
+    /// `sample_period`, `torque_limit`, `controller`); `source` names it in
+    /// errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] for unknown keys or wrong types.
+    pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
+        let recipe = Self::deserialize(toml::Value::Table(table))
+            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        Ok(Self { source: source.to_owned(), ..recipe })
+    }
+
+    /// The controller's name.
+    pub fn controller_name(&self) -> &str {
+        self.name.as_deref().unwrap_or_else(|| kind_name(&self.controller))
+    }
+
+    /// Validates the recipe and builds its controller, which `visitor`
+    /// receives typed by the arm's joints and task dimension. A CES-MPC in
+    /// the dual or terminal mode designs its terminal set over `reference`,
+    /// which it then needs; the other controllers ignore it.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for a value out of range (naming the
+    /// field), a missing or misshapen `reference`, or a `plane` where none
+    /// belongs; [`ScenarioError::Build`] when the URDF file cannot be read or
+    /// the terminal set cannot be designed.
+    pub fn build<V: ControllerVisitor>(
+        &self,
+        reference: Option<JointSamples<'_>>,
+        visitor: V,
+    ) -> Result<V::Output, ScenarioError> {
+        self.build_typed(reference, visitor).map_err(|e| e.in_source(&self.source))
+    }
+
+    fn build_typed<V: ControllerVisitor>(
+        &self,
+        reference: Option<JointSamples<'_>>,
+        visitor: V,
+    ) -> Result<V::Output, ScenarioError> {
+        let chain = self.arm.urdf_chain()?;
+        let n = chain.as_ref().map(|c| c.joint_names.len());
+        if self.plane.is_some() && n != Some(2) {
+            return Err(ScenarioError::invalid(
+                "plane",
+                "given",
+                "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
+            ));
+        }
+        let Some(chain) = chain else {
+            let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = self.arm else {
+                return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
+            };
+            let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
+            return Ok(visitor.visit(self.controller_for(&arm, None, reference)?));
+        };
+        let limits = Some(chain.torque_limits.as_slice());
+        macro_rules! chains {
+            ($($n:literal)*) => {
+                match chain.joint_names.len() {
+                    2 => {
+                        let plane = self.plane.as_ref().ok_or_else(|| {
+                            ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`")
+                        })?;
+                        let model = SerialChain::<2>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
+                        let arm = InPlane::new(model, plane.plane()?);
+                        Ok(visitor.visit(self.controller_for::<_, 2, 2>(&arm, limits, reference)?))
+                    }
+                    $($n => {
+                        let arm = SerialChain::<$n>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
+                        Ok(visitor.visit(self.controller_for::<_, $n, 3>(&arm, limits, reference)?))
+                    })*
+                    n => Err(unsupported_joints(n)),
+                }
+            };
+        }
+        chains!(3 4 5 6 7)
+    }
+
+    /// The controller for the typed model `arm`, validated first; a URDF
+    /// file's efforts `default_limits` stand in for a missing torque limit.
+    fn controller_for<R: Robot<N, D>, const N: usize, const D: usize>(
+        &self,
+        arm: &R,
+        default_limits: Option<&[f64]>,
+        reference: Option<JointSamples<'_>>,
+    ) -> Result<BoxedController<N, D>, ScenarioError> {
+        let period = self.sample_period;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
+        }
+        let torque_limit = match (&self.torque_limit, default_limits) {
+            (Some(limit), _) => Vector::<N>::from_column_slice(&limit.resolve("torque_limit", N)?),
+            (None, Some(d)) => Vector::<N>::from_column_slice(d),
+            (None, None) => {
+                return Err(ScenarioError::invalid("torque_limit", "missing", "required for the two-link arm"));
+            }
+        };
+        if let Some((j, x)) = torque_limit.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x > 0.0)) {
+            return Err(ScenarioError::invalid(&format!("torque_limit[{j}]"), x, "must be finite and > 0"));
+        }
+        let name = self.controller_name();
+        self.controller.check_sizes("controller")?;
+        self.controller.validate::<N>("controller", period, &torque_limit)?;
+        let terminal = match terminal_request::<N>(name, &self.controller)? {
+            None => None,
+            Some((key, policy)) => {
+                let samples = joint_samples::<N>(reference)?;
+                let set = terminal_set(arm, name, &key, period, &torque_limit, &samples)?;
+                Some(DualMode { policy, ..set })
+            }
+        };
+        let parts = ControllerParts { model: arm, period, torque_limit };
+        build_controller(&parts, name, &self.controller, terminal.as_ref())
+    }
+}
+
+/// The samples of `reference` as vectors of `N` joints, checked.
+fn joint_samples<const N: usize>(
+    reference: Option<JointSamples<'_>>,
+) -> Result<Vec<(Vector<N>, Vector<N>, Vector<N>)>, ScenarioError> {
+    let Some(r) = reference else {
+        return Err(ScenarioError::invalid(
+            "reference",
+            "missing",
+            "the dual and terminal modes design their terminal set over the joint reference the controller will \
+             follow: give its q, qd and qdd",
+        ));
+    };
+    let rows = r.q.len() / N;
+    for (what, values) in [("q", r.q), ("qd", r.qd), ("qdd", r.qdd)] {
+        if values.is_empty() || values.len() != rows * N || r.q.len() % N != 0 {
+            return Err(ScenarioError::invalid(
+                &format!("reference.{what}"),
+                format!("{} values", values.len()),
+                format!("needs L x {N} values (L samples of {N} joints), as many samples as q"),
+            ));
+        }
+        if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+            return Err(ScenarioError::invalid(&format!("reference.{what}"), x, "must be finite"));
+        }
+    }
+    let row = |v: &[f64], k: usize| Vector::<N>::from_column_slice(&v[k * N..(k + 1) * N]);
+    Ok((0..rows).map(|k| (row(r.q, k), row(r.qd, k), row(r.qdd, k))).collect())
+}
