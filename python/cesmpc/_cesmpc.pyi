@@ -1,7 +1,7 @@
 """Type stubs of the native module."""
 
 from os import PathLike
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -48,7 +48,27 @@ class Setup:
         """A fresh controller of the scenario by name (ValueError if there is none)."""
 
 class Controller:
-    """One controller of a built scenario, stepped once per sample, in order."""
+    """A controller, stepped once per sample, in order: a built scenario's, or one built by `new`."""
+
+    @staticmethod
+    def new(
+        arm: dict[str, Any],
+        controller: dict[str, Any],
+        *,
+        name: str | None = None,
+        sample_period: float | None = None,
+        torque_limit: float | Sequence[float] | None = None,
+        plane: dict[str, Any] | None = None,
+        reference: dict[str, npt.NDArray[np.float64]] | None = None,
+    ) -> Controller:
+        """A controller for a robot without a scenario: `arm` an [arm] table, `controller` a controller table.
+
+        `sample_period` in s (default 0.002), `torque_limit` in N m (one value or one per joint;
+        default a URDF file's efforts), `plane` as [path.plane] for a two-joint URDF chain. The dual
+        and terminal modes design their terminal set over `reference`: arrays q, qd, qdd (L x N).
+        Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
+        terminal set cannot be designed.
+        """
 
     @property
     def name(self) -> str: ...
@@ -56,7 +76,7 @@ class Controller:
     def joints(self) -> int: ...
     @property
     def samples(self) -> int:
-        """Samples of the reference it follows."""
+        """Samples of the scenario's reference it follows (0 when built by `new`)."""
     @property
     def window_len(self) -> int:
         """Reference samples a step reads (Z + 1 for a horizon Z)."""

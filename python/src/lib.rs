@@ -12,7 +12,9 @@ use std::sync::Arc;
 
 use cesmpc_control::{ControllerError, JointState, Reference};
 use cesmpc_model::Vector;
-use cesmpc_scenario::{BoxedController, Robot, RobotSetup, ScenarioError, Setup, SetupVisitor};
+use cesmpc_scenario::{
+    BoxedController, ControllerVisitor, JointSamples, Robot, RobotSetup, ScenarioError, Setup, SetupVisitor,
+};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
@@ -149,7 +151,9 @@ enum StepError {
 
 struct Typed<const N: usize, const D: usize> {
     controller: BoxedController<N, D>,
-    reference: Arc<Reference<N, D>>,
+    /// The scenario's reference; `None` for a controller built from a
+    /// recipe, whose windows the user gives.
+    reference: Option<Arc<Reference<N, D>>>,
     window_len: usize,
     /// The samples of a window given from Python (reused: no allocation
     /// once it has held a full window).
@@ -199,7 +203,7 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
         N
     }
     fn samples(&self) -> usize {
-        self.reference.len()
+        self.reference.as_ref().map_or(0, |r| r.len())
     }
     fn window_len(&self) -> usize {
         self.window_len
@@ -228,13 +232,18 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
                 self.controller.step(k, &state, &window)
             }
             None => {
-                if k >= self.reference.len() {
+                let Some(reference) = &self.reference else {
+                    return Err(StepError::Input(
+                        "a controller built without a scenario has no reference of its own: give `window`".into(),
+                    ));
+                };
+                if k >= reference.len() {
                     return Err(StepError::Input(format!(
                         "sample {k} is past the reference's {} samples",
-                        self.reference.len()
+                        reference.len()
                     )));
                 }
-                self.controller.step(k, &state, &self.reference.window(k, self.window_len))
+                self.controller.step(k, &state, &reference.window(k, self.window_len))
             }
         }
         .map_err(StepError::Controller)?;
@@ -252,11 +261,27 @@ impl SetupVisitor for BuildController<'_> {
     type Output = Result<Option<Box<dyn ErasedController>>, ScenarioError>;
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
         let reference = Arc::new(setup.reference.clone());
-        Ok(setup.controllers()?.into_iter().find(|c| c.name() == self.name).map(|controller| {
-            let window_len = controller.window_len();
-            let scratch = Vec::with_capacity(window_len);
-            Box::new(Typed { controller, reference, window_len, scratch }) as Box<dyn ErasedController>
-        }))
+        Ok(setup.controllers()?.into_iter().find(|c| c.name() == self.name).map(|c| erased(c, Some(reference))))
+    }
+}
+
+/// A typed controller behind the erased interface.
+fn erased<const N: usize, const D: usize>(
+    controller: BoxedController<N, D>,
+    reference: Option<Arc<Reference<N, D>>>,
+) -> Box<dyn ErasedController> {
+    let window_len = controller.window_len();
+    let scratch = Vec::with_capacity(window_len);
+    Box::new(Typed { controller, reference, window_len, scratch })
+}
+
+/// Erases a controller built from a recipe (it has no reference).
+struct FromRecipe;
+
+impl ControllerVisitor for FromRecipe {
+    type Output = Box<dyn ErasedController>;
+    fn visit<const N: usize, const D: usize>(self, controller: BoxedController<N, D>) -> Self::Output {
+        erased::<N, D>(controller, None)
     }
 }
 
@@ -328,6 +353,50 @@ impl Controller {
 
 #[pymethods]
 impl Controller {
+    /// A controller for a robot without a scenario, for the user's own loop
+    /// (which gives the reference `window` at every step). `arm` is an
+    /// `[arm]` table and `controller` a controller table of the scenario
+    /// schema (docs/scenarios.md), as dicts; `sample_period` in s,
+    /// `torque_limit` in N m (one value or one per joint; a URDF file's
+    /// efforts by default), `plane` as `[path.plane]` for a two-joint URDF
+    /// chain. The dual and terminal modes design their terminal set over
+    /// `reference`, the joint reference the controller will follow: a dict
+    /// of `L x N` arrays `q`, `qd`, `qdd` (rad, rad/s, rad/s²).
+    #[staticmethod]
+    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        arm: &Bound<'_, PyDict>,
+        controller: &Bound<'_, PyDict>,
+        name: Option<String>,
+        sample_period: Option<f64>,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+        plane: Option<&Bound<'_, PyDict>>,
+        reference: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let mut table = toml::Table::new();
+        table.insert("arm".into(), to_toml(arm.as_any(), "arm")?);
+        table.insert("controller".into(), to_toml(controller.as_any(), "controller")?);
+        if let Some(name) = name {
+            table.insert("name".into(), toml::Value::String(name));
+        }
+        if let Some(period) = sample_period {
+            table.insert("sample_period".into(), toml::Value::Float(period));
+        }
+        if let Some(limit) = torque_limit {
+            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
+        }
+        if let Some(plane) = plane {
+            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
+        }
+        let recipe = cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)?;
+        let joints = reference.map(joint_reference).transpose()?;
+        let samples = joints.as_ref().map(|(columns, [q, qd, qdd])| JointSamples { columns: *columns, q, qd, qdd });
+        let inner = py.detach(|| recipe.build(samples, FromRecipe)).map_err(to_py)?;
+        Ok(Self { inner: std::sync::Mutex::new(inner) })
+    }
+
     /// The controller's name.
     #[getter]
     fn name(&self) -> String {
@@ -390,6 +459,32 @@ impl Controller {
         }
         Ok((PyArray1::from_vec(py, torque), dict))
     }
+}
+
+/// The `q`, `qd`, `qdd` arrays of a joint-reference dict, each laid out
+/// row after row, and their column count.
+fn joint_reference(reference: &Bound<'_, PyDict>) -> PyResult<(usize, [Vec<f64>; 3])> {
+    let get = |key: &str| -> PyResult<numpy::ndarray::Array2<f64>> {
+        let value = reference
+            .get_item(key)?
+            .ok_or_else(|| PyValueError::new_err(format!("the reference has no `{key}` (it needs q, qd, qdd)")))?;
+        let array: numpy::PyReadonlyArray2<'_, f64> = value
+            .extract()
+            .map_err(|_| PyValueError::new_err(format!("reference `{key}` must be a 2-D float64 array")))?;
+        Ok(array.as_array().to_owned())
+    };
+    let [q, qd, qdd] = [get("q")?, get("qd")?, get("qdd")?];
+    for (key, a) in [("qd", &qd), ("qdd", &qdd)] {
+        if a.dim() != q.dim() {
+            return Err(PyValueError::new_err(format!(
+                "reference `{key}` has shape {:?}; it needs the shape of `q`, {:?}",
+                a.dim(),
+                q.dim()
+            )));
+        }
+    }
+    let flat = |a: numpy::ndarray::Array2<f64>| a.iter().copied().collect::<Vec<f64>>();
+    Ok((q.ncols(), [flat(q), flat(qd), flat(qdd)]))
 }
 
 /// The five arrays of a window dict, by key.

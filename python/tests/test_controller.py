@@ -5,6 +5,7 @@ overhead of a step measured."""
 import pathlib
 import resource
 import time
+import tomllib
 
 import numpy as np
 import pytest
@@ -115,3 +116,58 @@ def test_a_window_from_python_gives_the_rust_step_and_bad_windows_raise():
                 bad[key] = value
         with pytest.raises(ValueError, match=needle):
             controller.step(0, q[0], qd[0], window=bad)
+
+
+def paper_circle_table():
+    with open(ROOT / "scenarios" / "paper-circle.toml", "rb") as f:
+        return tomllib.load(f)
+
+
+@pytest.mark.parametrize("name", ["ces-mpc", "ces-mpc-dual", "mpc", "ctc"])
+def test_a_controller_from_arguments_is_the_scenarios(name):
+    """Controller.new with the scenario's [arm] and controller table, the
+    dual and terminal modes designed over the scenario's joint reference:
+    the scenario's torques bit for bit, with windows from the user."""
+    table = paper_circle_table()
+    spec = dict(table["controller"][name])
+    spec.setdefault("kind", name)
+    scenario = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml")
+    log = scenario.run()[name]["log"]
+    reference = scenario.build().reference()
+    controller = cesmpc.Controller.new(
+        table["arm"], spec, torque_limit=[10.0, 1.0], sample_period=0.002, reference=reference, name=name
+    )
+    assert controller.name == name and controller.joints == 2 and controller.samples == 0
+    q = joint_columns(log, "q{}_true [rad]", 2)
+    qd = joint_columns(log, "qd{}_true [rad/s]", 2)
+    tau = joint_columns(log, "tau{}_command [N m]", 2)
+    length = controller.window_len
+    for k in range(len(q)):
+        window = {key: values[k : k + length] for key, values in reference.items()}
+        torque, _ = controller.step(k, q[k], qd[k], window=window)
+        assert np.array_equal(torque, tau[k]), f"step {k}: {torque} != {tau[k]}"
+
+
+def test_a_urdf_controller_from_arguments_and_bad_arguments_raise():
+    urdf = str(ROOT / "scenarios" / "robots" / "ur5_robot.urdf")
+    ur5 = cesmpc.Controller.new({"model": "urdf", "file": urdf, "base": "base_link", "tip": "tool0"}, {"kind": "mpc"})
+    assert ur5.joints == 6 and ur5.name == "mpc" and ur5.window_len == 11
+    arm = paper_circle_table()["arm"]
+    dual = {"kind": "ces-mpc", "mode": "dual"}
+    with pytest.raises(ValueError, match="`reference`"):
+        cesmpc.Controller.new(arm, dual, torque_limit=[10.0, 1.0])
+    with pytest.raises(ValueError, match="`torque_limit`"):
+        cesmpc.Controller.new(arm, {"kind": "ctc", "kp": 300, "kd": 20})
+    with pytest.raises(ValueError, match="`controller.q1"):
+        cesmpc.Controller.new(arm, {"kind": "mpc", "q1": -1.0}, torque_limit=10.0)
+    with pytest.raises(ValueError, match="unknown variant `cesmpc`"):
+        cesmpc.Controller.new(arm, {"kind": "cesmpc"}, torque_limit=10.0)
+    with pytest.raises(ValueError, match="the shape of `q`"):
+        bad = {"q": np.zeros((5, 2)), "qd": np.zeros((4, 2)), "qdd": np.zeros((5, 2))}
+        cesmpc.Controller.new(arm, dual, torque_limit=10.0, reference=bad)
+    with pytest.raises(ValueError, match="`reference.q`"):
+        wide = {key: np.zeros((5, 3)) for key in ("q", "qd", "qdd")}
+        cesmpc.Controller.new(arm, dual, torque_limit=10.0, reference=wide)
+    ctc = cesmpc.Controller.new(arm, {"kind": "ctc", "kp": 300, "kd": 20}, torque_limit=10.0)
+    with pytest.raises(ValueError, match="give `window`"):
+        ctc.step(0, np.zeros(2), np.zeros(2))

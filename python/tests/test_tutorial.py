@@ -20,4 +20,6 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
         code = block.replace('"contour_error.png"', repr(str(tmp_path / "contour_error.png")))
         exec(compile(code, "docs/python.md", "exec"), namespace)
     assert (tmp_path / "contour_error.png").stat().st_size > 10_000
+    # The loops with the user's own robot track (numbers the text implies).
+    assert namespace["swing_error"] < 1e-3, namespace["swing_error"]
     assert os.path.exists(ROOT / "scenarios" / "paper-circle.toml")

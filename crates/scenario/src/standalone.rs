@@ -53,6 +53,8 @@ fn default_sample_period() -> f64 {
 /// each).
 #[derive(Debug, Clone, Copy)]
 pub struct JointSamples<'a> {
+    /// Values per row as laid out (it must be the arm's joints).
+    pub columns: usize,
     /// Positions, rad.
     pub q: &'a [f64],
     /// Velocities, rad/s.
@@ -213,7 +215,7 @@ fn joint_samples<const N: usize>(
     };
     let rows = r.q.len() / N;
     for (what, values) in [("q", r.q), ("qd", r.qd), ("qdd", r.qdd)] {
-        if values.is_empty() || values.len() != rows * N || r.q.len() % N != 0 {
+        if r.columns != N || values.is_empty() || values.len() != rows * N || r.q.len() % N != 0 {
             return Err(ScenarioError::invalid(
                 &format!("reference.{what}"),
                 format!("{} values", values.len()),

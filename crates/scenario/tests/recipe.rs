@@ -60,7 +60,7 @@ fn a_recipe_builds_the_scenarios_controller() {
         setup.reference.samples().iter().flat_map(f).collect()
     };
     let (q, qd, qdd) = (flat(|s| s.q.into()), flat(|s| s.qd.into()), flat(|s| s.qdd.into()));
-    let reference = JointSamples { q: &q, qd: &qd, qdd: &qdd };
+    let reference = JointSamples { columns: 2, q: &q, qd: &qd, qdd: &qdd };
     let mut compared = Vec::new();
     for (name, mut from_scenario) in
         scenario.spec.controller.0.iter().map(|(n, _)| n.clone()).zip(setup.controllers().unwrap())
@@ -138,10 +138,12 @@ fn bad_recipes_are_refused_naming_the_field() {
     }
     let recipe_dual = recipe(&format!("{limit}{PAPER_ARM}{dual}")).unwrap();
     let (q, short) = (vec![0.5; 6], vec![0.0; 5]);
-    let e = build::<2, 2>(&recipe_dual, Some(JointSamples { q: &q, qd: &short, qdd: &q })).err().unwrap();
+    let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 2, q: &q, qd: &short, qdd: &q })).err().unwrap();
     assert!(e.to_string().contains("`reference.qd`"), "{e}");
+    let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 3, q: &q, qd: &q, qdd: &q })).err().unwrap();
+    assert!(e.to_string().contains("`reference.q`"), "{e}");
     let nan = vec![f64::NAN; 6];
-    let e = build::<2, 2>(&recipe_dual, Some(JointSamples { q: &q, qd: &q, qdd: &nan })).err().unwrap();
+    let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 2, q: &q, qd: &q, qdd: &nan })).err().unwrap();
     assert!(e.to_string().contains("`reference.qdd`") && e.to_string().contains("finite"), "{e}");
     let e = recipe(&format!("{limit}{PAPER_ARM}[controller]\nkind = \"mpc\"\nhorizn = 3\n")).unwrap_err();
     assert!(matches!(e, ScenarioError::Parse { .. }) && e.to_string().contains("horizn"), "{e}");
