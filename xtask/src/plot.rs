@@ -3,6 +3,7 @@
 use std::sync::Once;
 
 use anyhow::{Result, anyhow};
+use cesmpc_contour::{ContourDistance, Path};
 use cesmpc_control::DualModeReport;
 use cesmpc_scenario::{ControllerRun, Setup};
 use plotters::coord::Shift;
@@ -13,7 +14,7 @@ use crate::output::OutputFolder;
 /// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt),
 /// bundled so that text renders without system fonts.
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-const PALETTE: [RGBColor; 10] = [
+const PALETTE: [RGBColor; 16] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -24,6 +25,12 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
+    RGBColor(0, 0, 128),
+    RGBColor(0, 128, 128),
+    RGBColor(204, 153, 0),
+    RGBColor(128, 0, 64),
+    RGBColor(85, 107, 47),
+    RGBColor(60, 60, 60),
 ];
 /// Floor of the logarithmic contour-error axis, mm.
 const LOG_FLOOR_MM: f64 = 1e-6;
@@ -67,10 +74,11 @@ pub fn all<R, const N: usize, const D: usize>(
     out: &mut OutputFolder,
 ) -> Result<usize> {
     register_font();
-    save(&TaskPath { setup, runs }, out)?;
+    let apart = Apart::of(setup, runs);
+    save(&TaskPath { setup, runs, apart: &apart }, out)?;
     save(&ContourError { setup, runs }, out)?;
-    save(&JointPanels { setup, runs, quantity: JointQuantity::TrackingError }, out)?;
-    save(&JointPanels { setup, runs, quantity: JointQuantity::Torque }, out)?;
+    save(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::TrackingError }, out)?;
+    save(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::Torque }, out)?;
     let dual: Vec<&ControllerRun<N, D>> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
     if dual.is_empty() {
         return Ok(4);
@@ -81,6 +89,72 @@ pub fn all<R, const N: usize, const D: usize>(
 
 pub(crate) fn color(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
+}
+
+/// The colour of a controller, by its name: fixed for the shipped names,
+/// otherwise chosen by a hash of the name, so that a controller has the same
+/// colour in every figure of every run.
+pub(crate) fn controller_color(name: &str) -> RGBColor {
+    let fixed = match name {
+        "ctc" => Some(0),
+        "ces-mpc" => Some(1),
+        "ces-mpc-single" => Some(2),
+        "ces-mpc-dual" => Some(3),
+        "mpc" => Some(4),
+        "mpc33-one-step" => Some(6),
+        "mpc33-printed" => Some(8),
+        "ces-mpc-terminal" => Some(13),
+        "mpc-r1e-8" => Some(5),
+        "ces-mpc-r1e-8" => Some(7),
+        _ => None,
+    };
+    // FNV-1a: stable across platforms and releases (unlike std's hasher).
+    let hash =
+        || name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    let spare = [9, 10, 11, 12, 14, 15];
+    color(fixed.unwrap_or_else(|| spare[(hash() % spare.len() as u64) as usize]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Within every shipped scenario, the controllers have distinct colours.
+    #[test]
+    fn the_shipped_controllers_have_distinct_colours() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+        files.extend(std::fs::read_dir(dir.join("reproduction")).into_iter().flatten().map(|e| e.unwrap().path()));
+        let mut checked = 0;
+        for path in files.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
+            let scenario = cesmpc_scenario::Scenario::load(path).unwrap();
+            let colours: Vec<RGBColor> = scenario.spec.controller.0.iter().map(|(n, _)| controller_color(n)).collect();
+            for (i, c) in colours.iter().enumerate() {
+                let first = colours.iter().position(|x| x == c).unwrap();
+                assert_eq!(
+                    first,
+                    i,
+                    "{}: {:?}",
+                    path.display(),
+                    scenario.spec.controller.0.iter().map(|(n, _)| n).collect::<Vec<_>>()
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked >= 10, "{checked}");
+    }
+
+    #[test]
+    fn the_magnification_is_a_round_factor_that_draws_the_largest_deviation_at_most_at_8_percent() {
+        assert!((magnification(2.9e-5, 0.2) - 500.0).abs() < 1e-9);
+        assert!((magnification(1e-3, 0.2) - 10.0).abs() < 1e-9);
+        assert!((magnification(0.1, 0.2) - 1.0).abs() < 1e-9);
+        assert!((magnification(0.0, 0.2) - 1.0).abs() < 1e-9);
+        for dev in [1e-7, 3e-6, 4.4e-5, 1e-3, 0.0159] {
+            let k = magnification(dev, 0.2);
+            assert!(k * dev <= 0.016 * (1.0 + 1e-12) && k * dev > 0.016 / 2.5, "{dev}: {k}");
+        }
+    }
 }
 
 pub(crate) fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
@@ -95,6 +169,7 @@ pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
+        .label_font(("sans-serif", 15))
         .draw()
 }
 
@@ -113,23 +188,98 @@ pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> 
     (lo - pad)..(hi + pad)
 }
 
+/// `v` with three significant digits, in plain notation from 0.01 up.
+pub(crate) fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (0.01..1e4).contains(&v.abs()) { format!("{v:.3}") } else { format!("{v:.2e}") }
+}
+
+/// A diverging controller is drawn apart (on its own scale) when its run
+/// failed or its settled contour error exceeded this fraction of the path's
+/// extent.
+const DIVERGED_FRACTION: f64 = 0.1;
+
+/// The largest extent of the desired path over its task coordinates, m.
+fn path_extent<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> f64 {
+    let points: Vec<_> = (0..=2000).map(|i| setup.path.point(i as f64 / 2000.0)).collect();
+    (0..D)
+        .map(|a| {
+            let (lo, hi) =
+                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+            hi - lo
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Which runs diverge (drawn apart, on their own scale), by index.
+struct Apart {
+    diverged: Vec<bool>,
+}
+
+impl Apart {
+    fn of<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> Self {
+        let limit = DIVERGED_FRACTION * path_extent(setup);
+        let diverged = runs
+            .iter()
+            .map(|r| {
+                let settled = r.metrics.contour_max_settled;
+                !r.metrics.completed || settled.is_nan() || settled > limit
+            })
+            .collect();
+        Self { diverged }
+    }
+}
+
+/// Small multiples: `n` panels in a grid of at most three columns.
+fn grid_shape(n: usize) -> (usize, usize) {
+    let cols = match n {
+        0..=3 => n.max(1),
+        4 => 2,
+        _ => 3,
+    };
+    (n.div_ceil(cols), cols)
+}
+
+/// The panels of a figure under its title, row by row.
+fn panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    shape: (usize, usize),
+) -> Result<Vec<DrawingArea<DB, Shift>>, DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let body = root.titled(title, ("sans-serif", 24))?;
+    Ok(body.split_evenly(shape))
+}
+
+/// The step magnification of a path figure: a round factor (1, 2 or 5
+/// times a power of ten) that draws the largest deviation `max_deviation`
+/// (m) at about 8 % of the path's `extent`; at least 1.
+fn magnification(max_deviation: f64, extent: f64) -> f64 {
+    if !(max_deviation > 0.0 && extent > 0.0) {
+        return 1.0;
+    }
+    let wanted = 0.08 * extent / max_deviation;
+    if wanted <= 1.0 {
+        return 1.0;
+    }
+    let decade = 10f64.powf(wanted.log10().floor());
+    [5.0, 2.0, 1.0].into_iter().map(|m| m * decade).find(|&k| k <= wanted).unwrap_or(decade)
+}
+
+/// The end-effector path: a first panel with every controller's start at
+/// true scale (the transient from the initial error), then one panel per
+/// controller of the settled run (after the settling window) with the
+/// deviation from the nearest path point magnified by one stated factor;
+/// the diverging controllers at true scale over the whole run.
 struct TaskPath<'a, R, const N: usize, const D: usize> {
     setup: &'a Setup<R, N, D>,
     runs: &'a [ControllerRun<N, D>],
+    apart: &'a Apart,
 }
 
-impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
-    fn name(&self) -> &str {
-        "path"
-    }
-    fn size(&self) -> (u32, u32) {
-        (900, 900)
-    }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let points: Vec<_> = (0..=2000).map(|i| self.setup.path.point(i as f64 / 2000.0)).collect();
-        // The two task coordinates along which the desired path spreads
-        // most (a path in space is drawn projected on them).
+impl<R, const N: usize, const D: usize> TaskPath<'_, R, N, D> {
+    /// The two task coordinates along which the desired path spreads most
+    /// (a path in space is drawn projected on them), in order.
+    fn axes(points: &[impl std::ops::Index<usize, Output = f64>]) -> (usize, usize) {
         let spread = |a: usize| {
             let (lo, hi) =
                 points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
@@ -137,49 +287,143 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
         };
         let mut axes: Vec<usize> = (0..D).collect();
         axes.sort_by(|&a, &b| spread(b).total_cmp(&spread(a)).then(a.cmp(&b)));
-        let (ax, ay) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
-        let name = |a: usize| ["x", "y", "z"].get(a).copied().unwrap_or("?");
-        let desired: Vec<(f64, f64)> = points.iter().map(|p| (p[ax], p[ay])).collect();
-        let all = || {
-            desired
-                .iter()
-                .copied()
-                .chain(self.runs.iter().flat_map(|r| r.log.rows.iter().map(|row| (row.position[ax], row.position[ay]))))
-        };
-        let xs = padded(all().map(|p| p.0));
-        let ys = padded(all().map(|p| p.1));
-        // Equal scale on both axes.
+        (axes[0].min(axes[1]), axes[0].max(axes[1]))
+    }
+
+    /// The logged positions from time `from` on, with their deviation from
+    /// the nearest path point magnified by `k`, on the task coordinates
+    /// `(ax, ay)`.
+    fn magnified(&self, run: &ControllerRun<N, D>, from: f64, k: f64, (ax, ay): (usize, usize)) -> Vec<(f64, f64)> {
+        let nearest = ContourDistance::new(&*self.setup.path, self.setup.metric_settings.path_resolution);
+        run.log
+            .rows
+            .iter()
+            .filter(|r| r.t >= from)
+            .map(|r| {
+                let c = self.setup.path.point(nearest.nearest(&r.position).0);
+                let p = c + (r.position - c) * k;
+                (p[ax], p[ay])
+            })
+            .collect()
+    }
+
+    /// The common magnification of the settled deviation.
+    fn factor(&self) -> f64 {
+        let kept = self.runs.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d);
+        let max = kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max);
+        magnification(max, path_extent(self.setup))
+    }
+
+    /// Equal-scale axis ranges around `points`.
+    fn square(points: impl Iterator<Item = (f64, f64)> + Clone) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+        let xs = padded(points.clone().map(|p| p.0));
+        let ys = padded(points.map(|p| p.1));
         let span = (xs.end - xs.start).max(ys.end - ys.start) / 2.0;
         let (cx, cy) = ((xs.start + xs.end) / 2.0, (ys.start + ys.end) / 2.0);
-        let mut chart = ChartBuilder::on(root)
-            .caption(format!("{}: end-effector path", self.setup.name), ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .build_cartesian_2d((cx - span)..(cx + span), (cy - span)..(cy + span))?;
-        chart.configure_mesh().x_desc(format!("{} [m]", name(ax))).y_desc(format!("{} [m]", name(ay))).draw()?;
-        chart
-            .draw_series(LineSeries::new(desired.iter().copied(), BLACK.mix(0.35).stroke_width(6)))?
-            .label("desired path")
-            .legend(legend_entry(RGBColor(160, 160, 160)));
-        for (i, run) in self.runs.iter().enumerate().rev() {
-            let c = color(i);
-            chart
-                .draw_series(LineSeries::new(
-                    run.log.rows.iter().map(|r| (r.position[ax], r.position[ay])),
-                    c.stroke_width(2),
-                ))?
-                .label(&run.name)
-                .legend(legend_entry(c));
-            if let Some(first) = run.log.rows.first() {
-                chart.draw_series([Circle::new((first.position[ax], first.position[ay]), 5, c.filled())])?;
+        ((cx - span)..(cx + span), (cy - span)..(cy + span))
+    }
+}
+
+/// Axis labels of a small panel.
+fn small_mesh<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    x_desc: &str,
+    y_desc: &str,
+) -> DrawResult<DB> {
+    chart
+        .configure_mesh()
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
+        .x_labels(5)
+        .y_labels(5)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()
+}
+
+impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
+    fn name(&self) -> &str {
+        "path"
+    }
+    fn size(&self) -> (u32, u32) {
+        let (rows, cols) = grid_shape(self.runs.len() + 1);
+        (cols as u32 * 420, rows as u32 * 430 + 50)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let k = self.factor();
+        let settle = self.setup.metric_settings.settling_window;
+        let title = format!("{}: end-effector path", self.setup.name);
+        let areas = panels(root, &title, grid_shape(self.runs.len() + 1))?;
+        let points: Vec<_> = (0..=2000).map(|i| self.setup.path.point(i as f64 / 2000.0)).collect();
+        let axes = Self::axes(&points);
+        let name = |a: usize| ["x", "y", "z"].get(a).copied().unwrap_or("?");
+        let (x_desc, y_desc) = (format!("{} [m]", name(axes.0)), format!("{} [m]", name(axes.1)));
+        let desired: Vec<(f64, f64)> = points.iter().map(|p| (p[axes.0], p[axes.1])).collect();
+
+        // The start: every controller that does not diverge, true scale,
+        // until the last of them settles in the tolerance tube (within the
+        // settling window).
+        let kept = || self.runs.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d).map(|(r, _)| r);
+        let until = kept().filter_map(|r| r.metrics.settle_time).fold(0.05, f64::max).min(settle);
+        let starts: Vec<(&ControllerRun<N, D>, Vec<(f64, f64)>)> = kept()
+            .map(|r| {
+                let rows = r.log.rows.iter().filter(|row| row.t <= until);
+                (r, rows.map(|row| (row.position[axes.0], row.position[axes.1])).collect())
+            })
+            .collect();
+        let (xs, ys) = Self::square(starts.iter().flat_map(|(_, p)| p.iter().copied()));
+        let mut chart = ChartBuilder::on(&areas[0])
+            .caption(format!("start: first {until:.2} s, true scale (colours as titled)"), ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(38)
+            .y_label_area_size(62)
+            .build_cartesian_2d(xs.clone(), ys.clone())?;
+        small_mesh(&mut chart, &x_desc, &y_desc)?;
+        // The desired path inside the panel, piece by piece.
+        let inside = |p: &&(f64, f64)| xs.contains(&p.0) && ys.contains(&p.1);
+        for piece in
+            desired.chunk_by(|a, b| inside(&a) == inside(&b)).filter(|piece| piece.first().is_some_and(|p| inside(&p)))
+        {
+            chart.draw_series(LineSeries::new(piece.iter().copied(), BLACK.mix(0.25).stroke_width(5)))?;
+        }
+        for (run, points) in &starts {
+            let c = controller_color(&run.name);
+            chart.draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))?;
+            if let Some(&first) = points.first() {
+                chart.draw_series([Circle::new(first, 4, c.filled())])?;
             }
         }
-        legend(&mut chart)?;
+
+        for ((run, area), &diverged) in self.runs.iter().zip(&areas[1..]).zip(&self.apart.diverged) {
+            let (from, scale) = if diverged { (0.0, 1.0) } else { (settle, k) };
+            let drawn = self.magnified(run, from, scale, axes);
+            let (xs, ys) = Self::square(desired.iter().chain(&drawn).copied());
+            let c = controller_color(&run.name);
+            let tag = if diverged {
+                " (diverges; whole run, true scale)".to_owned()
+            } else {
+                format!(" (after {settle} s, deviation x{k})")
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{}{tag}", run.name), ("sans-serif", 16).into_font().color(&c))
+                .margin(8)
+                .x_label_area_size(38)
+                .y_label_area_size(62)
+                .build_cartesian_2d(xs, ys)?;
+            small_mesh(&mut chart, &x_desc, &y_desc)?;
+            chart.draw_series(LineSeries::new(desired.iter().copied(), BLACK.mix(0.25).stroke_width(5)))?;
+            chart.draw_series(LineSeries::new(drawn.iter().copied(), c.stroke_width(2)))?;
+        }
         Ok(())
     }
 }
 
+/// The exact contour error over time, one panel per controller on shared
+/// axes, the other controllers in grey behind it.
 struct ContourError<'a, R, const N: usize, const D: usize> {
     setup: &'a Setup<R, N, D>,
     runs: &'a [ControllerRun<N, D>],
@@ -189,38 +433,61 @@ impl<R, const N: usize, const D: usize> Figure for ContourError<'_, R, N, D> {
     fn name(&self) -> &str {
         "contour_error"
     }
+    fn size(&self) -> (u32, u32) {
+        let (rows, cols) = grid_shape(self.runs.len());
+        (cols as u32 * 480, rows as u32 * 300 + 50)
+    }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
+        let tol = self.setup.metric_settings.contour_tolerance * 1e3;
+        let title =
+            format!("{}: exact contour error [mm] (grey: the others; dashed: {tol} mm tolerance)", self.setup.name);
+        let areas = panels(root, &title, grid_shape(self.runs.len()))?;
         let max = self
             .runs
             .iter()
             .flat_map(|r| r.metrics.contour_error.iter())
             .fold(LOG_FLOOR_MM * 10.0, |a, &e| a.max(e * 1e3));
-        let mut chart = ChartBuilder::on(root)
-            .caption(format!("{}: exact contour error", self.setup.name), ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(75)
-            .build_cartesian_2d(time_range(self.setup), ((LOG_FLOOR_MM * 0.5)..max * 2.0).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("contour error [mm] (log)")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()?;
-        for (i, run) in self.runs.iter().enumerate().rev() {
-            let c = color(i);
-            let points =
-                run.log.rows.iter().zip(&run.metrics.contour_error).map(|(r, e)| (r.t, (e * 1e3).max(LOG_FLOOR_MM)));
-            chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
-        }
-        let tol = self.setup.metric_settings.contour_tolerance * 1e3;
+        let series = |run: &ControllerRun<N, D>| -> Vec<(f64, f64)> {
+            run.log
+                .rows
+                .iter()
+                .zip(&run.metrics.contour_error)
+                .map(|(r, e)| (r.t, (e * 1e3).max(LOG_FLOOR_MM)))
+                .collect()
+        };
+        let all: Vec<Vec<(f64, f64)>> = self.runs.iter().map(series).collect();
         let t = time_range(self.setup);
-        chart
-            .draw_series(LineSeries::new([(t.start, tol), (t.end, tol)], BLACK.mix(0.5).stroke_width(1)))?
-            .label("settle tolerance")
-            .legend(legend_entry(RGBColor(128, 128, 128)));
-        legend(&mut chart)?;
+        for (i, (run, area)) in self.runs.iter().zip(&areas).enumerate() {
+            let c = controller_color(&run.name);
+            let settled = run.metrics.contour_max_settled * 1e3;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{}: settled max {} mm", run.name, significant(settled)),
+                    ("sans-serif", 17).into_font().color(&c),
+                )
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(60)
+                .build_cartesian_2d(t.clone(), ((LOG_FLOOR_MM * 0.5)..max * 2.0).log_scale())?;
+            chart
+                .configure_mesh()
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .x_desc("t [s]")
+                .y_desc("contour error [mm]")
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()?;
+            for (_, other) in all.iter().enumerate().filter(|(j, _)| *j != i) {
+                chart.draw_series(LineSeries::new(other.iter().copied(), RGBColor(215, 215, 215).stroke_width(1)))?;
+            }
+            chart.draw_series(LineSeries::new(all[i].iter().copied(), c.stroke_width(2)))?;
+            chart.draw_series(DashedLineSeries::new(
+                [(t.start, tol), (t.end, tol)],
+                6,
+                4,
+                BLACK.mix(0.6).stroke_width(1),
+            ))?;
+        }
         Ok(())
     }
 }
@@ -234,10 +501,13 @@ enum JointQuantity {
     Torque,
 }
 
-/// One panel per joint of a per-joint quantity over time.
+/// A per-joint quantity over time in small multiples: a row per
+/// controller, a column per joint; the joint's column shares one axis,
+/// except for the diverging controllers (their own axis, marked).
 struct JointPanels<'a, R, const N: usize, const D: usize> {
     setup: &'a Setup<R, N, D>,
     runs: &'a [ControllerRun<N, D>],
+    apart: &'a Apart,
     quantity: JointQuantity,
 }
 
@@ -251,6 +521,11 @@ impl<R, const N: usize, const D: usize> JointPanels<'_, R, N, D> {
             JointQuantity::Torque => rows.map(|r| (r.t, r.tau[j])).collect(),
         }
     }
+
+    /// Panel size: the columns share about 1200 px.
+    fn cell() -> (u32, u32) {
+        ((1200 / N as u32).clamp(300, 520), 190)
+    }
 }
 
 impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
@@ -261,40 +536,68 @@ impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
         }
     }
     fn size(&self) -> (u32, u32) {
-        (1000, 450 * N as u32)
+        let (w, h) = Self::cell();
+        (w * N as u32, h * self.runs.len().max(1) as u32 + 50)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        root.fill(&WHITE)?;
-        let panels = root.split_evenly((N, 1));
-        for (j, area) in panels.iter().enumerate() {
-            let data: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| self.series(r, j)).collect();
-            let (title, y_desc, limits, width) = match self.quantity {
-                JointQuantity::TrackingError => ("tracking error", format!("q{0} - q{0}_ref [deg]", j + 1), vec![], 2),
-                JointQuantity::Torque => {
-                    let l = self.setup.plant_settings.torque_limit[j];
-                    ("applied torque", format!("tau{} [N m]", j + 1), vec![-l, l], 1)
-                }
-            };
-            let ys = padded(data.iter().flatten().map(|p| p.1).chain(limits.iter().copied()));
-            let mut chart = ChartBuilder::on(area)
-                .caption(format!("{}: joint {} {title}", self.setup.name, j + 1), ("sans-serif", 22))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(70)
-                .build_cartesian_2d(time_range(self.setup), ys)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc(y_desc).draw()?;
-            for (i, (run, points)) in self.runs.iter().zip(data).enumerate().rev() {
-                let c = color(i);
+        let (what, limits_note) = match self.quantity {
+            JointQuantity::TrackingError => ("joint tracking error q - q_ref [deg]", ""),
+            JointQuantity::Torque => ("applied torque [N m]", " (dashed: the limits)"),
+        };
+        let title = format!("{}: {what}{limits_note}", self.setup.name);
+        let areas = panels(root, &title, (self.runs.len().max(1), N))?;
+        let data: Vec<Vec<Vec<(f64, f64)>>> =
+            self.runs.iter().map(|r| (0..N).map(|j| self.series(r, j)).collect()).collect();
+        let limit = |j: usize| match self.quantity {
+            JointQuantity::TrackingError => vec![],
+            JointQuantity::Torque => {
+                let l = self.setup.plant_settings.torque_limit[j];
+                vec![-l, l]
+            }
+        };
+        // Each joint's axis, shared by the controllers that do not diverge.
+        let shared: Vec<std::ops::Range<f64>> = (0..N)
+            .map(|j| {
+                let kept = data.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d);
+                padded(kept.flat_map(|(d, _)| d[j].iter().map(|p| p.1)).chain(limit(j)))
+            })
+            .collect();
+        let t = time_range(self.setup);
+        for (i, (run, diverged)) in self.runs.iter().zip(&self.apart.diverged).enumerate() {
+            let c = controller_color(&run.name);
+            for j in 0..N {
+                let points = &data[i][j];
+                let ys = if *diverged { padded(points.iter().map(|p| p.1).chain(limit(j))) } else { shared[j].clone() };
+                let tag = if *diverged { " (diverges, own axis)" } else { "" };
+                let symbol = match self.quantity {
+                    JointQuantity::TrackingError => format!("e{} [deg]", j + 1),
+                    JointQuantity::Torque => format!("tau{} [N m]", j + 1),
+                };
+                let mut chart = ChartBuilder::on(&areas[i * N + j])
+                    .caption(format!("{}, joint {}{tag}", run.name, j + 1), ("sans-serif", 15).into_font().color(&c))
+                    .margin(6)
+                    .x_label_area_size(30)
+                    .y_label_area_size(62)
+                    .build_cartesian_2d(t.clone(), ys)?;
                 chart
-                    .draw_series(LineSeries::new(points, c.stroke_width(width)))?
-                    .label(&run.name)
-                    .legend(legend_entry(c));
+                    .configure_mesh()
+                    .label_style(("sans-serif", 12))
+                    .axis_desc_style(("sans-serif", 13))
+                    .x_labels(6)
+                    .y_labels(4)
+                    .x_desc("t [s]")
+                    .y_desc(symbol)
+                    .draw()?;
+                for l in limit(j) {
+                    chart.draw_series(DashedLineSeries::new(
+                        [(t.start, l), (t.end, l)],
+                        6,
+                        4,
+                        BLACK.mix(0.6).stroke_width(1),
+                    ))?;
+                }
+                chart.draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(1)))?;
             }
-            let t = time_range(self.setup);
-            for l in limits {
-                chart.draw_series(LineSeries::new([(t.start, l), (t.end, l)], BLACK.mix(0.5).stroke_width(1)))?;
-            }
-            legend(&mut chart)?;
         }
         Ok(())
     }
@@ -332,7 +635,7 @@ impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
             .build_cartesian_2d(time_range(self.setup), -0.1..1.1)?;
         chart.configure_mesh().x_desc("t [s]").y_desc("mode").draw()?;
         for (i, run) in self.runs.iter().enumerate() {
-            let c = color(i + 4);
+            let c = controller_color(&run.name);
             let offset = 0.02 * i as f64;
             let points = series(run, mode).into_iter().map(|(t, m)| (t, m + offset));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
@@ -352,8 +655,8 @@ impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
             .y_desc("δᵀPδ (log)")
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()?;
-        for (i, (run, points)) in self.runs.iter().zip(values).enumerate() {
-            let c = color(i + 4);
+        for (run, points) in self.runs.iter().zip(values) {
+            let c = controller_color(&run.name);
             let points = points.into_iter().filter(|p| p.1.is_finite()).map(|(t, v)| (t, v.max(1e-6)));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
         }

@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::output::OutputFolder;
-use crate::plot::{DrawResult, Figure, color, legend, legend_entry, padded, register_font, save};
+use crate::plot::{DrawResult, Figure, color, controller_color, legend, legend_entry, padded, register_font, save};
 
 /// Metrics drawn, with the factor and unit shown.
 const METRICS: [(&str, f64, &str); 5] = [
@@ -109,7 +109,8 @@ impl Figure for Lines<'_> {
                     .collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let name = if s.is_nan() { c.to_string() } else { format!("{c}, {} = {s}", self.sweep.axes[1].field) };
-                let col = color(i);
+                // One series per controller: its colour in every figure.
+                let col = if second.len() == 1 { controller_color(c) } else { color(i) };
                 chart
                     .draw_series(LineSeries::new(points.iter().copied(), col.stroke_width(2)))?
                     .label(name)
