@@ -59,7 +59,7 @@ impl Machine {
             rustc: first_line(Command::new(std::env::var_os("RUSTC").unwrap_or_else(|| "rustc".into())).arg("-V"))
                 .unwrap_or_else(unknown),
             commit,
-            date: crate::sweep::utc(SystemTime::now()),
+            date: crate::report::utc(SystemTime::now()),
         }
     }
 }

@@ -19,6 +19,8 @@ mod bench_tables;
 mod fault_matrix;
 mod output;
 mod plot;
+mod report;
+mod reproduce;
 mod run;
 mod sweep;
 mod sweep_plot;
@@ -83,6 +85,20 @@ enum Command {
         #[arg(long, default_value = "docs/fault-matrix.md")]
         doc: PathBuf,
     },
+    /// Reproduce the paper's experiment (section 4): two conditions, the paper's and the
+    /// recommended weights, every controller; writes the run folders and report.html, the
+    /// tables of docs/reproduction.md and its figures in docs/img/reproduction/.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "out/reproduction")]
+        out: PathBuf,
+        /// Markdown file to update between its reproduction markers.
+        #[arg(long, default_value = "docs/reproduction.md")]
+        doc: PathBuf,
+        /// Folder of the documentation's figures.
+        #[arg(long, default_value = "docs/img/reproduction")]
+        img: PathBuf,
+    },
     /// Run the criterion benchmarks and write the tables of docs/performance.md and
     /// docs/img/step_vs_horizon.svg/png (takes about 10 minutes; --quick about 3).
     BenchReport {
@@ -110,6 +126,9 @@ fn main() -> ExitCode {
         }
         Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
         Command::FaultMatrix { doc } => fault_matrix::fault_matrix(&doc),
+        Command::Reproduce { out, doc, img } => {
+            reproduce::reproduce(&reproduce::Options { out: &out, doc: &doc, img: &img })
+        }
         Command::BenchReport { quick, from, doc, img } => {
             bench_report::bench_report(&bench_report::Options { quick, from: from.as_deref(), doc: &doc, img: &img })
         }

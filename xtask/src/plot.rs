@@ -53,38 +53,51 @@ pub(crate) trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
 }
 
-/// Writes `<name>.svg` and `<name>.png` into the folder.
-pub(crate) fn save(fig: &impl Figure, out: &mut OutputFolder) -> Result<()> {
-    out.write(&format!("{}.svg", fig.name()), |svg| {
-        let root = SVGBackend::new(svg, fig.size()).into_drawing_area();
+/// Writes `<name>.svg` and `<name>.png` into the folder; returns the SVG
+/// text.
+pub(crate) fn save(fig: &impl Figure, out: &mut OutputFolder) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
         fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
-        root.present().map_err(|e| anyhow!("{e}"))
-    })?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    out.write_bytes(&format!("{}.svg", fig.name()), svg.as_bytes())?;
     out.write(&format!("{}.png", fig.name()), |png| {
         let root = BitMapBackend::new(png, fig.size()).into_drawing_area();
         fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
         root.present().map_err(|e| anyhow!("{e}"))
-    })
+    })?;
+    Ok(svg)
 }
 
-/// Writes every figure; returns how many.
+/// A written figure: its name (the file stem) and its SVG text.
+pub(crate) type Drawn = (String, String);
+
+/// Writes `fig` and returns it as [`Drawn`].
+pub(crate) fn drawn(fig: &impl Figure, out: &mut OutputFolder) -> Result<Drawn> {
+    Ok((fig.name().to_owned(), save(fig, out)?))
+}
+
+/// Writes every figure; returns them.
 pub fn all<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
     out: &mut OutputFolder,
-) -> Result<usize> {
+) -> Result<Vec<Drawn>> {
     register_font();
     let apart = Apart::of(setup, runs);
-    save(&TaskPath { setup, runs, apart: &apart }, out)?;
-    save(&ContourError { setup, runs }, out)?;
-    save(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::TrackingError }, out)?;
-    save(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::Torque }, out)?;
+    let mut figures = vec![
+        drawn(&TaskPath { setup, runs, apart: &apart }, out)?,
+        drawn(&ContourError { setup, runs }, out)?,
+        drawn(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::TrackingError }, out)?,
+        drawn(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::Torque }, out)?,
+    ];
     let dual: Vec<&ControllerRun<N, D>> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
-    if dual.is_empty() {
-        return Ok(4);
+    if !dual.is_empty() {
+        figures.push(drawn(&Mode { setup, runs: &dual }, out)?);
     }
-    save(&Mode { setup, runs: &dual }, out)?;
-    Ok(5)
+    Ok(figures)
 }
 
 pub(crate) fn color(i: usize) -> RGBColor {

@@ -8,6 +8,8 @@ use anyhow::Result;
 use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
 
 use crate::output::{OutputFolder, with_output_folder};
+use crate::report::{self, Block, Stamp};
+use crate::table::Table;
 use crate::{plot, table};
 
 /// The built-in default scenario (the same text as `scenarios/paper-circle.toml`).
@@ -30,7 +32,7 @@ pub fn run(scenario: Option<&Path>, out: Option<&Path>, force: bool) -> Result<(
     let setup = scenario.build()?;
     let out: PathBuf = out.map_or_else(|| Path::new("out").join(setup.name()), Path::to_path_buf);
     refuse_to_overwrite(&out, force)?;
-    setup.visit(Outputs { description: &scenario.spec.description, out: &out })
+    setup.visit(Outputs { scenario: &scenario, out: &out })
 }
 
 /// Existing results are never overwritten silently: an output folder that
@@ -49,7 +51,7 @@ fn refuse_to_overwrite(out: &Path, force: bool) -> Result<()> {
 
 /// Runs every controller of a setup and writes the tables, logs and figures.
 struct Outputs<'a> {
-    description: &'a str,
+    scenario: &'a Scenario,
     out: &'a Path,
 }
 
@@ -57,38 +59,71 @@ impl SetupVisitor for Outputs<'_> {
     type Output = Result<()>;
 
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Result<()> {
-        write_outputs(setup, self.description, self.out)
+        let runs = setup.run_all()?;
+        println!("{}", table::header(setup, &self.scenario.spec.description));
+        for t in tables(setup, &runs) {
+            println!("{t}");
+        }
+        for note in notes(&runs) {
+            println!("{note}");
+        }
+        let figures = write_folder(setup, &runs, self.scenario, self.out)?.len();
+        println!(
+            "\nwrote {} CSV logs, metrics.csv, {figures} figures (SVG and PNG) and report.html to {}",
+            runs.len(),
+            self.out.display()
+        );
+        Ok(())
     }
 }
 
-fn write_outputs<R: Robot<N, D>, const N: usize, const D: usize>(
+/// The tables of a run, in the order they are printed.
+pub(crate) fn tables<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
-    description: &str,
-    out: &Path,
-) -> Result<()> {
-    let runs = setup.run_all()?;
+    runs: &[ControllerRun<N, D>],
+) -> Vec<Table> {
+    let mut tables = vec![table::contour_table(runs), table::joint_table(runs)];
+    tables.extend(table::dual_mode_table(runs));
+    tables.extend(table::fault_table(setup, runs));
+    tables
+}
 
-    println!("{}", table::header(setup, description));
-    println!("{}", table::contour_table(&runs));
-    println!("{}", table::joint_table(&runs));
-    if let Some(dual) = table::dual_mode_table(&runs) {
-        println!("{dual}");
-    }
-    if let Some(faults) = table::fault_table(setup, &runs) {
-        println!("{faults}");
-    }
-    for run in &runs {
-        if let cesmpc_sim::Outcome::Failed { t, reason } = &run.log.outcome {
-            println!("note: {} stopped at t = {t:.3} s: {reason}", run.name);
-        }
-    }
-    let figures = with_output_folder(out, |folder| {
-        write_logs(setup, &runs, folder)?;
-        folder.write_bytes("metrics.csv", table::metrics_csv(setup, &runs).as_bytes())?;
-        plot::all(setup, &runs, folder)
-    })?;
-    println!("\nwrote {} CSV logs, metrics.csv and {} figures (SVG and PNG) to {}", runs.len(), figures, out.display());
-    Ok(())
+/// A line for every run that stopped early.
+fn notes<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Vec<String> {
+    runs.iter()
+        .filter_map(|run| match &run.log.outcome {
+            cesmpc_sim::Outcome::Failed { t, reason } => {
+                Some(format!("note: {} stopped at t = {t:.3} s: {reason}", run.name))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Writes a run's folder whole: the CSV logs, `metrics.csv`, the figures and
+/// `report.html`; returns the figures.
+pub(crate) fn write_folder<R, const N: usize, const D: usize>(
+    setup: &Setup<R, N, D>,
+    runs: &[ControllerRun<N, D>],
+    scenario: &Scenario,
+    out: &Path,
+) -> Result<Vec<plot::Drawn>> {
+    with_output_folder(out, |folder| {
+        write_logs(setup, runs, folder)?;
+        folder.write_bytes("metrics.csv", table::metrics_csv(setup, runs).as_bytes())?;
+        let figures = plot::all(setup, runs, folder)?;
+        let mut blocks = vec![Block::Paragraph(table::header(setup, &scenario.spec.description))];
+        blocks.extend(notes(runs).into_iter().map(Block::Paragraph));
+        blocks.push(Block::Heading("Tables".into()));
+        blocks.extend(tables(setup, runs).into_iter().map(Block::Table));
+        blocks.push(Block::Heading("Figures".into()));
+        blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name: name.clone(), svg: svg.clone() }));
+        let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec), str::to_owned);
+        blocks.push(Block::Text { title: format!("Scenario ({})", scenario.source), text });
+        let page = report::page(&format!("Run of {}", setup.name), &blocks, &Stamp::here());
+        folder.write_bytes("report.html", page.as_bytes())?;
+        Ok(figures)
+    })
 }
 
 fn write_logs<R, const N: usize, const D: usize>(

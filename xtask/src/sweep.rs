@@ -2,12 +2,14 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Instant, SystemTime};
 
 use anyhow::{Context, Result, bail};
 use cesmpc_sweep::{Point, Sweep, merge, resume, run_points};
 
 use crate::output::with_output_folder;
+use crate::report::{self, Block, Stamp, git_revision, host, utc};
+use crate::table::Table;
 
 /// `--shard K/N`, with K taken from SLURM_ARRAY_TASK_ID or
 /// JOB_COMPLETION_INDEX when given as `N` alone or not at all with a count.
@@ -29,36 +31,6 @@ pub fn parse_shard(arg: Option<&str>) -> Result<(usize, usize)> {
         bail!("--shard {k}/{n}: need 0 <= K < N (shards are numbered from 0)");
     }
     Ok((k, n))
-}
-
-pub(crate) fn utc(t: SystemTime) -> String {
-    let secs = t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
-}
-
-fn git_revision() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-        .unwrap_or_else(|| "unknown".into())
-}
-
-fn host() -> String {
-    std::fs::read_to_string("/etc/hostname").map(|h| h.trim().to_owned()).unwrap_or_else(|_| "unknown".into())
 }
 
 pub struct Options<'a> {
@@ -142,9 +114,14 @@ pub fn sweep(o: Options) -> Result<()> {
         "points_per_second": totals.run as f64 / wall.max(1e-9),
     });
     let figures = with_output_folder(&out, |folder| {
-        folder.write_bytes("sweep.json", serde_json::to_string_pretty(&info)?.as_bytes())?;
+        let json = serde_json::to_string_pretty(&info)?;
+        folder.write_bytes("sweep.json", json.as_bytes())?;
         // Figures of a whole sweep only, not of one shard.
-        if n == 1 { crate::sweep_plot::all(&sweep, &results, folder) } else { Ok(0) }
+        let figures = if n == 1 { crate::sweep_plot::all(&sweep, &results, folder)? } else { Vec::new() };
+        let count = figures.len();
+        let page = sweep_page(&sweep, o.file, &results, &json, figures)?;
+        folder.write_bytes("report.html", page.as_bytes())?;
+        Ok(count)
     })?;
     println!(
         "ran {} points in {wall:.1} s ({:.2} points/s), {} with errors or failed runs; wrote {} and sweep.json",
@@ -154,9 +131,50 @@ pub fn sweep(o: Options) -> Result<()> {
         results.display()
     );
     if n == 1 {
-        println!("wrote {figures} figures (SVG and PNG) to {}", out.display());
+        println!("wrote {figures} figures (SVG and PNG) and report.html to {}", out.display());
     }
     Ok(())
+}
+
+/// Rows of results.csv shown in report.html (the file has them all).
+const REPORT_ROWS: usize = 500;
+
+/// The sweep's `report.html`: the results table, the figures, the sweep
+/// file and the run's `sweep.json`.
+fn sweep_page(
+    sweep: &Sweep,
+    file: &Path,
+    results: &Path,
+    json: &str,
+    figures: Vec<crate::plot::Drawn>,
+) -> Result<String> {
+    let mut reader = csv::Reader::from_path(results).with_context(|| format!("cannot read {}", results.display()))?;
+    let header: Vec<String> = reader.headers()?.iter().map(str::to_owned).collect();
+    let mut rows = Vec::new();
+    let mut total = 0;
+    for record in reader.records() {
+        let record = record?;
+        total += 1;
+        if rows.len() < REPORT_ROWS {
+            rows.push(record.iter().map(str::to_owned).collect());
+        }
+    }
+    let shown = if total > rows.len() { format!(" (the first {} of {total} rows)", rows.len()) } else { String::new() };
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let mut blocks = vec![Block::Paragraph(format!(
+        "{} points of the sweep `{}` over {}; every row of results.csv is a point and a controller.",
+        sweep.points.len(),
+        sweep.name,
+        sweep.axes.iter().map(|a| a.field.as_str()).collect::<Vec<_>>().join(" x ")
+    ))];
+    blocks.push(Block::Heading("Figures".into()));
+    blocks.extend(figures.into_iter().map(|(name, svg)| Block::Figure { name, svg }));
+    blocks.push(Block::Heading("Results".into()));
+    blocks.push(Block::Table(Table::new(&format!("results.csv{shown}"), &header, rows)));
+    let text = std::fs::read_to_string(file).unwrap_or_default();
+    blocks.push(Block::Text { title: format!("Sweep file ({})", file.display()), text });
+    blocks.push(Block::Text { title: "sweep.json".into(), text: json.to_owned() });
+    Ok(report::page(&format!("Sweep {}", sweep.name), &blocks, &Stamp::here()))
 }
 
 pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {

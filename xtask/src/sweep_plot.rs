@@ -10,7 +10,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::output::OutputFolder;
-use crate::plot::{DrawResult, Figure, color, controller_color, legend, legend_entry, padded, register_font, save};
+use crate::plot::{
+    DrawResult, Drawn, Figure, color, controller_color, drawn, legend, legend_entry, padded, register_font,
+};
 
 /// Metrics drawn, with the factor and unit shown.
 const METRICS: [(&str, f64, &str); 5] = [
@@ -177,26 +179,18 @@ impl Figure for Heatmap<'_> {
     }
 }
 
-/// Writes the figures of a finished sweep; returns how many.
-pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<usize> {
+/// Writes the figures of a finished sweep; returns them.
+pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<Vec<Drawn>> {
     register_font();
     let rows = read(results, sweep)?;
+    let mut figures = Vec::new();
     if rows.is_empty() {
-        return Ok(0);
+        return Ok(figures);
     }
-    let mut count = 0;
     for (m, (name, _, _)) in METRICS.iter().enumerate() {
         let stem = name.split(' ').next().unwrap_or(name);
-        save(
-            &Lines {
-                name: format!("{stem}-vs-{}", sweep.axes[0].field.replace('.', "_")),
-                sweep,
-                rows: &rows,
-                metric: m,
-            },
-            out,
-        )?;
-        count += 1;
+        let name = format!("{stem}-vs-{}", sweep.axes[0].field.replace('.', "_"));
+        figures.push(drawn(&Lines { name, sweep, rows: &rows, metric: m }, out)?);
     }
     if grid_2d(sweep) {
         let mut controllers: Vec<String> = rows.iter().map(|r| r.controller.clone()).collect();
@@ -204,12 +198,10 @@ pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<usiz
         controllers.dedup();
         for c in controllers {
             let selected: Vec<&Row> = rows.iter().filter(|r| r.controller == c).collect();
-            save(
-                &Heatmap { name: format!("heatmap-{c}-contour_rms"), sweep, rows: selected, controller: c.clone() },
-                out,
-            )?;
-            count += 1;
+            let heatmap =
+                Heatmap { name: format!("heatmap-{c}-contour_rms"), sweep, rows: selected, controller: c.clone() };
+            figures.push(drawn(&heatmap, out)?);
         }
     }
-    Ok(count)
+    Ok(figures)
 }

@@ -6,27 +6,81 @@ use cesmpc_control::{DualModeReport, Mode};
 use cesmpc_scenario::{ControllerRun, Setup};
 use cesmpc_sim::{Fault, FaultKind, FaultSummary};
 
-/// A table with a header row, right-aligned cells and a rule under the header.
-fn render(title: &str, header: &[&str], rows: &[Vec<String>]) -> String {
-    let widths: Vec<usize> = (0..header.len())
-        .map(|c| rows.iter().map(|r| r[c].len()).chain([header[c].len()]).max().unwrap_or(0))
-        .collect();
-    let line = |cells: Vec<&str>| {
-        cells
-            .iter()
-            .zip(&widths)
-            .enumerate()
-            .map(|(i, (c, w))| if i == 0 { format!("{c:<w$}") } else { format!("{c:>w$}") })
-            .collect::<Vec<_>>()
-            .join("  ")
-    };
-    let mut s = format!("\n{title}\n{}\n", line(header.to_vec()));
-    s.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
-    for r in rows {
-        s.push('\n');
-        s.push_str(&line(r.iter().map(String::as_str).collect()));
+/// A table: a title, a header row and rows of cells, printed as text (right-
+/// aligned cells, a rule under the header), HTML or Markdown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub title: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn new(title: &str, header: &[&str], rows: Vec<Vec<String>>) -> Self {
+        Self { title: title.to_owned(), header: header.iter().map(|h| (*h).to_owned()).collect(), rows }
     }
-    s
+
+    /// The table as an HTML `<table>` with its title as the caption.
+    pub fn html(&self) -> String {
+        let mut s = format!("<table>\n<caption>{}</caption>\n<thead><tr>", escape(&self.title));
+        for h in &self.header {
+            let _ = write!(s, "<th>{}</th>", escape(h));
+        }
+        s.push_str("</tr></thead>\n<tbody>\n");
+        for r in &self.rows {
+            s.push_str("<tr>");
+            for (i, c) in r.iter().enumerate() {
+                let tag = if i == 0 { "th" } else { "td" };
+                let _ = write!(s, "<{tag}>{}</{tag}>", escape(c));
+            }
+            s.push_str("</tr>\n");
+        }
+        s.push_str("</tbody>\n</table>\n");
+        s
+    }
+
+    /// The table in Markdown (the title is not part of it).
+    pub fn markdown(&self) -> String {
+        let cells =
+            |r: &[String]| format!("| {} |", r.iter().map(|c| c.replace('|', "\\|")).collect::<Vec<_>>().join(" | "));
+        let mut s = cells(&self.header);
+        s.push('\n');
+        s.push_str(&format!("|{}", " --- |".repeat(self.header.len())));
+        for r in &self.rows {
+            s.push('\n');
+            s.push_str(&cells(r));
+        }
+        s.push('\n');
+        s
+    }
+}
+
+impl std::fmt::Display for Table {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let widths: Vec<usize> = (0..self.header.len())
+            .map(|c| self.rows.iter().map(|r| r[c].len()).chain([self.header[c].len()]).max().unwrap_or(0))
+            .collect();
+        let line = |cells: Vec<&str>| {
+            cells
+                .iter()
+                .zip(&widths)
+                .enumerate()
+                .map(|(i, (c, w))| if i == 0 { format!("{c:<w$}") } else { format!("{c:>w$}") })
+                .collect::<Vec<_>>()
+                .join("  ")
+        };
+        write!(f, "\n{}\n{}\n", self.title, line(self.header.iter().map(String::as_str).collect()))?;
+        f.write_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)))?;
+        for r in &self.rows {
+            write!(f, "\n{}", line(r.iter().map(String::as_str).collect()))?;
+        }
+        Ok(())
+    }
+}
+
+/// `text` with `&`, `<`, `>` and `"` escaped for HTML.
+pub fn escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 pub fn header<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, description: &str) -> String {
@@ -46,7 +100,7 @@ fn mm(v: f64) -> String {
     format!("{:.3}", v * 1e3)
 }
 
-pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
+pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -62,7 +116,7 @@ pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>
             ]
         })
         .collect();
-    render(
+    Table::new(
         "Contour error (exact: distance to the nearest point of the path)",
         &[
             "controller",
@@ -73,11 +127,11 @@ pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>
             "settle [s]",
             "eq.9 estimate RMS [mm]",
         ],
-        &rows,
+        rows,
     )
 }
 
-pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> String {
+pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -103,7 +157,7 @@ pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>])
     let mut header = vec!["controller", "mean |e| [deg]", "mean e [deg]", "max |e| [deg]"];
     header.extend(torque_headers.iter().map(String::as_str));
     header.extend(["variation [N m]", "saturated [%]", "step p50 / p99 / max [us]"]);
-    render(&format!("Joint tracking (e = q - q_r, {joint_names}) and torque"), &header, &rows)
+    Table::new(&format!("Joint tracking (e = q - q_r, {joint_names}) and torque"), &header, rows)
 }
 
 /// The columns `metrics.csv` adds for a guarded run (from [`FaultSummary`]).
@@ -146,7 +200,7 @@ pub fn is_local(report: &Option<DualModeReport>) -> bool {
 
 /// The dual-mode table: time in the local law, switches, terminal-constraint
 /// relaxations. `None` when no controller runs in dual mode.
-pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Option<String> {
+pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Option<Table> {
     let rows: Vec<Vec<String>> = runs
         .iter()
         .filter_map(|r| {
@@ -175,7 +229,7 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
         })
         .collect();
     (!rows.is_empty()).then(|| {
-        render(
+        Table::new(
             "Terminal ingredients (terminal mode: the MPC with terminal cost and constraint every step; dual mode: the local law inside the terminal set, the MPC outside)",
             &[
                 "controller",
@@ -185,7 +239,7 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
                 "relaxed / MPC steps",
                 "max relaxation [-]",
             ],
-            &rows,
+            rows,
         )
     })
 }
@@ -195,7 +249,7 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
 pub fn fault_table<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
-) -> Option<String> {
+) -> Option<Table> {
     setup.guard?;
     let rows: Vec<Vec<String>> = runs
         .iter()
@@ -214,7 +268,7 @@ pub fn fault_table<R, const N: usize, const D: usize>(
         .collect();
     let faults: Vec<String> = setup.faults.iter().map(describe_fault).collect();
     let title = if faults.is_empty() { "no faults".to_owned() } else { faults.join("; ") };
-    Some(render(
+    Some(Table::new(
         &format!("Guard ({title})"),
         &[
             "controller",
@@ -225,7 +279,7 @@ pub fn fault_table<R, const N: usize, const D: usize>(
             "relaxed",
             "max |tau|/limit",
         ],
-        &rows,
+        rows,
     ))
 }
 

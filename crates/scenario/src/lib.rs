@@ -87,6 +87,11 @@ impl Scenario {
         Self::from_toml(&text, &source)
     }
 
+    /// The text it was parsed from (`None` when it was given as a table).
+    pub fn text(&self) -> Option<&str> {
+        self.text.as_deref()
+    }
+
     /// Builds the arm models, plant settings, reference and controllers.
     ///
     /// # Errors

@@ -21,6 +21,10 @@ pub struct LogRow<const N: usize, const D: usize> {
     pub tau_command: Vector<N>,
     /// Applied (saturated) torque, held over `[t, t + T)`, N m.
     pub tau: Vector<N>,
+    /// Whether the drives clamped the torque they were asked for to their
+    /// limits (that torque is the command, or with an actuation delay the
+    /// previous command).
+    pub saturated: bool,
     /// True end-effector position (plant kinematics), m.
     pub position: SVector<f64, D>,
     /// Wall-clock time of the controller step, s.
@@ -125,7 +129,8 @@ where
                 break;
             }
         };
-        let tau = match plant.step(&injector.actuate(t, tau_command)) {
+        let asked = injector.actuate(t, tau_command);
+        let tau = match plant.step(&asked) {
             Ok(tau) => tau,
             Err(e) => {
                 log.outcome = Outcome::Failed { t, reason: format!("plant: {e}") };
@@ -139,6 +144,7 @@ where
             q_measured,
             tau_command,
             tau,
+            saturated: tau != asked,
             position: plant.robot().position(&q),
             step_time,
             report,

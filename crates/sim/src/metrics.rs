@@ -86,7 +86,7 @@ pub struct Metrics<const N: usize> {
     pub torque_range: [Range; N],
     /// Total variation `sum |tau(k+1) - tau(k)|` per joint (chatter), N m.
     pub torque_variation: Vector<N>,
-    /// Fraction of steps where some command exceeded its limit.
+    /// Fraction of steps where the drives clamped some torque to its limit.
     pub saturated_fraction: f64,
     /// Mean controller step wall time, s.
     pub step_time_mean: f64,
@@ -154,7 +154,7 @@ impl<const N: usize> Metrics<N> {
         let torque_first_second = std::array::from_fn(|j| Range::of(first_second.clone().map(|r| r.tau[j])));
         let torque_range = std::array::from_fn(|j| Range::of(rows.iter().map(|r| r.tau[j])));
         let torque_variation = rows.windows(2).fold(Vector::<N>::zeros(), |a, w| a + (w[1].tau - w[0].tau).abs());
-        let saturated = rows.iter().filter(|r| (r.tau - r.tau_command).abs().max() > 0.0).count();
+        let saturated = rows.iter().filter(|r| r.saturated).count();
         let times: Vec<f64> = rows.iter().map(|r| r.step_time).collect();
         Self {
             contour_rms: rms(&contour_error),

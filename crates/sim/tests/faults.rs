@@ -138,11 +138,22 @@ fn a_torque_limit_drop_saturates_the_plant_and_is_announced() {
 }
 
 #[test]
+fn a_step_is_saturated_when_the_drives_clamp_it() {
+    // Limits (2, 0.2) N m in the window, where joint 1 asks 2.5..3 N m.
+    let (log, _, _) = run(FaultKind::TorqueLimitDrop { factor: 0.2 });
+    for (k, row) in log.rows.iter().enumerate() {
+        assert_eq!(row.saturated, inside(k), "sample {k}");
+    }
+}
+
+#[test]
 fn an_actuation_delay_applies_the_previous_command() {
     let (log, _, _) = run(FaultKind::ActuationDelay);
     for k in 1..STEPS {
         let expected = if inside(k) { log.rows[k - 1].tau_command } else { log.rows[k].tau_command };
         assert_eq!(log.rows[k].tau, expected, "sample {k}");
+        // A delayed torque within the limits is not a saturated one.
+        assert!(!log.rows[k].saturated, "sample {k}");
     }
 }
 

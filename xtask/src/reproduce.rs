@@ -1,0 +1,466 @@
+//! `cargo xtask reproduce`: the paper's experiment (section 4) in one
+//! command. Two conditions (`scenarios/reproduction/`: the simulation of
+//! section 4.1, and an experiment-like stand-in for the platform of section
+//! 4.2), each with the paper's weights (R = 0) and with the recommended
+//! R = 1e-8 (ERRATA 10), every controller of the paper: CTC, the MPC of
+//! [33] as printed and as its one-step minimiser, the condensed MPC
+//! (λ = 0) and CES-MPC in its single, terminal and dual modes. Each of the
+//! four runs gets the folder of `cargo xtask run` (logs, metrics, figures,
+//! `report.html`); the paper's quantities and its claims, checked one by
+//! one, are written between the markers of `docs/reproduction.md` and into
+//! `report.html` of the output folder; the figures of the paper-weight runs
+//! go to `docs/img/reproduction/`.
+
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
+
+use crate::output::{splice, with_output_folder};
+use crate::plot::significant;
+use crate::report::{self, Block, Stamp};
+use crate::table::Table;
+
+/// The two conditions: name and scenario text.
+const CONDITIONS: [(&str, &str); 2] = [
+    ("simulation", include_str!("../../scenarios/reproduction/simulation.toml")),
+    ("experiment-like", include_str!("../../scenarios/reproduction/experiment-like.toml")),
+];
+
+/// The recommended torque weight R, 1/(N m)² (ERRATA 10: R = 0 leaves the
+/// MPC's velocity chatter undamped).
+pub const RECOMMENDED_R: f64 = 1e-8;
+
+/// The weight sets every condition runs with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Weights {
+    /// The paper's: Q1 = 10 I, Q2 = 0, R = 0.
+    Paper,
+    /// The same with R = 1e-8 for the condensed MPCs.
+    Recommended,
+}
+
+impl Weights {
+    fn label(self) -> &'static str {
+        match self {
+            Weights::Paper => "paper weights (R = 0)",
+            Weights::Recommended => "recommended (R = 1e-8)",
+        }
+    }
+    fn suffix(self) -> &'static str {
+        match self {
+            Weights::Paper => "",
+            Weights::Recommended => "-recommended",
+        }
+    }
+}
+
+/// One of the four runs: a condition with a weight set.
+struct Setting {
+    condition: &'static str,
+    weights: Weights,
+}
+
+impl Setting {
+    fn all() -> Vec<Self> {
+        CONDITIONS
+            .iter()
+            .flat_map(|(condition, _)| {
+                [Weights::Paper, Weights::Recommended].map(|weights| Setting { condition, weights })
+            })
+            .collect()
+    }
+    fn name(&self) -> String {
+        format!("{}{}", self.condition, self.weights.suffix())
+    }
+    fn label(&self) -> String {
+        format!("{}, {}", self.condition, self.weights.label())
+    }
+    /// The scenario: the condition's file, with R = 1e-8 on every MPC and
+    /// CES-MPC table for the recommended weights.
+    fn scenario(&self) -> Result<Scenario> {
+        let text = CONDITIONS.iter().find(|(c, _)| *c == self.condition).map_or("", |(_, t)| t);
+        let source = format!("scenarios/reproduction/{}.toml", self.condition);
+        if self.weights == Weights::Paper {
+            return Ok(Scenario::from_toml(text, &source)?);
+        }
+        // The text with `r = 0` replaced in the MPC and CES-MPC tables (the
+        // comments kept; checked by a test against the parsed scenario).
+        let mut text =
+            text.replacen(&format!("name = \"{}\"", self.condition), &format!("name = \"{}\"", self.name()), 1);
+        let mut pieces: Vec<String> = text.split("\n[controller.").map(str::to_owned).collect();
+        for piece in pieces.iter_mut().skip(1) {
+            let name = piece.split(']').next().unwrap_or("").to_owned();
+            let kind = piece
+                .lines()
+                .find_map(|l| l.strip_prefix("kind = \"").and_then(|k| k.split('"').next()))
+                .unwrap_or(&name)
+                .to_owned();
+            if kind == "mpc" || kind == "ces-mpc" {
+                *piece = piece.replacen("\nr = 0\n", &format!("\nr = {RECOMMENDED_R:e}  # recommended\n"), 1);
+            }
+        }
+        text = pieces.join("\n[controller.");
+        Ok(Scenario::from_toml(&text, &format!("{source} (recommended weights)"))?)
+    }
+}
+
+/// The quantities the paper reports, and what its claims need, of one
+/// controller's run.
+#[derive(Debug, Clone)]
+struct Row {
+    name: String,
+    completed: bool,
+    contour_max: f64,
+    contour_rms: f64,
+    contour_max_settled: f64,
+    settle_time: Option<f64>,
+    /// Signed mean of q - q_r per joint, deg (the paper's "mean error").
+    joint_mean: Vec<f64>,
+    /// Mean of |q - q_r| per joint, deg.
+    joint_mean_abs: Vec<f64>,
+    /// Applied torque range per joint over the first second, N m.
+    torque_first_second: Vec<(f64, f64)>,
+    /// Fraction of steps with the applied torque at its limit on some joint.
+    at_limit: f64,
+    /// Dual mode: the time from which the run stays in the terminal set
+    /// (the local law to the end), if it does.
+    stays_local_from: Option<f64>,
+}
+
+impl Row {
+    /// The row of `run` on an arm with the torque limits `limit` (N m).
+    fn of<const N: usize, const D: usize>(run: &ControllerRun<N, D>, limit: &[f64]) -> Self {
+        let m = &run.metrics;
+        let at = |tau: &[f64]| tau.iter().zip(limit).any(|(t, l)| t.abs() >= l * (1.0 - 1e-9));
+        let at_limit =
+            run.log.rows.iter().filter(|r| at(r.tau.as_slice())).count() as f64 / run.log.rows.len().max(1) as f64;
+        let stays_local_from = crate::table::dual_reports(run).and_then(|modes| {
+            let last_mpc = modes.iter().rposition(|m| !crate::table::is_local(m));
+            match last_mpc {
+                None => run.log.rows.first().map(|r| r.t),
+                Some(k) => run.log.rows.get(k + 1).map(|r| r.t),
+            }
+        });
+        Self {
+            name: run.name.clone(),
+            completed: m.completed,
+            contour_max: m.contour_max,
+            contour_rms: m.contour_rms,
+            contour_max_settled: m.contour_max_settled,
+            settle_time: m.settle_time,
+            joint_mean: m.joint_error_mean.iter().copied().collect(),
+            joint_mean_abs: m.joint_error_mean_abs.iter().copied().collect(),
+            torque_first_second: m.torque_first_second.iter().map(|r| (r.min, r.max)).collect(),
+            at_limit,
+            stays_local_from,
+        }
+    }
+}
+
+/// One setting's rows and figures.
+struct Outcome {
+    setting: Setting,
+    rows: Vec<Row>,
+    figures: Vec<crate::plot::Drawn>,
+    folder: PathBuf,
+}
+
+/// Runs a setup, writes its folder as `cargo xtask run` does, and keeps
+/// the rows.
+struct RunSetting<'a> {
+    scenario: &'a Scenario,
+    out: Option<&'a Path>,
+}
+
+impl SetupVisitor for RunSetting<'_> {
+    type Output = Result<(Vec<Row>, Vec<crate::plot::Drawn>)>;
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
+        let runs = setup.run_all()?;
+        let figures = match self.out {
+            Some(out) => crate::run::write_folder(setup, &runs, self.scenario, out)?,
+            None => Vec::new(),
+        };
+        let limit = setup.plant_settings.torque_limit;
+        Ok((runs.iter().map(|r| Row::of(r, limit.as_slice())).collect(), figures))
+    }
+}
+
+/// Runs the four settings; with `out`, writes each one's folder.
+fn run_all(out: Option<&Path>) -> Result<Vec<Outcome>> {
+    Setting::all()
+        .into_iter()
+        .map(|setting| {
+            let scenario = setting.scenario()?;
+            let folder = out.map(|o| o.join(setting.name())).unwrap_or_default();
+            let (rows, figures) = scenario
+                .build()?
+                .visit(RunSetting { scenario: &scenario, out: out.map(|_| folder.as_path()) })
+                .with_context(|| setting.label())?;
+            Ok(Outcome { setting, rows, figures, folder })
+        })
+        .collect()
+}
+
+fn mm(v: f64) -> String {
+    significant(v * 1e3)
+}
+
+fn joints4(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(" / ")
+}
+
+fn joints(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(" / ")
+}
+
+/// The paper's quantities of one setting.
+fn quantities(o: &Outcome) -> Table {
+    let rows = o
+        .rows
+        .iter()
+        .map(|r| {
+            let mut row = vec![
+                r.name.clone(),
+                mm(r.contour_max),
+                mm(r.contour_rms),
+                mm(r.contour_max_settled),
+                r.settle_time.map_or("never".into(), |t| format!("{t:.3}")),
+                joints(&r.joint_mean),
+                joints(&r.joint_mean_abs),
+            ];
+            row.extend(r.torque_first_second.iter().map(|(lo, hi)| format!("{lo:.2} to {hi:.2}")));
+            row.push(format!("{:.1}", 100.0 * r.at_limit));
+            if !r.completed {
+                row[0].push_str(" (stopped)");
+            }
+            row
+        })
+        .collect();
+    Table::new(
+        &o.setting.label(),
+        &[
+            "controller",
+            "max contour [mm]",
+            "RMS contour [mm]",
+            "max after 1 s [mm]",
+            "settle [s]",
+            "mean e, joint 1 / 2 [deg]",
+            "mean |e|, joint 1 / 2 [deg]",
+            "tau1 first 1 s [N m]",
+            "tau2 first 1 s [N m]",
+            "at a torque limit [%]",
+        ],
+        rows,
+    )
+}
+
+/// The CES-MPC modes whose claims are checked.
+const MODES: [&str; 3] = ["ces-mpc-single", "ces-mpc-terminal", "ces-mpc-dual"];
+
+/// A yes/no verdict with the numbers it rests on.
+fn verdict(holds: bool, numbers: String) -> String {
+    format!("{} ({numbers})", if holds { "yes" } else { "**no**" })
+}
+
+/// The claims of the paper checked in one setting: a row per claim and
+/// CES-MPC mode.
+fn claims(o: &Outcome) -> Vec<(String, String)> {
+    let find = |n: &str| o.rows.iter().find(|r| r.name == n);
+    let (Some(ctc), Some(mpc)) = (find("ctc"), find("mpc")) else { return Vec::new() };
+    let width = |r: &Row, j: usize| r.torque_first_second[j].1 - r.torque_first_second[j].0;
+    let settle = |r: &Row| r.settle_time.unwrap_or(f64::INFINITY);
+    let time = |r: &Row| r.settle_time.map_or("never".to_owned(), |t| format!("{t:.3} s"));
+    let mut out = Vec::new();
+    for mode in MODES {
+        let Some(ces) = find(mode) else { continue };
+        let short = mode.trim_start_matches("ces-mpc-");
+        out.push((
+            format!("contour RMS smaller than CTC's and MPC's ({short})"),
+            verdict(
+                ces.contour_rms < ctc.contour_rms && ces.contour_rms < mpc.contour_rms,
+                format!("{} vs {} / {} mm", mm(ces.contour_rms), mm(ctc.contour_rms), mm(mpc.contour_rms)),
+            ),
+        ));
+        out.push((
+            format!("max contour error smaller ({short})"),
+            verdict(
+                ces.contour_max < ctc.contour_max && ces.contour_max < mpc.contour_max,
+                format!("{} vs {} / {} mm", mm(ces.contour_max), mm(ctc.contour_max), mm(mpc.contour_max)),
+            ),
+        ));
+        out.push((
+            format!("converges faster: settles in the 1 mm tube first ({short})"),
+            verdict(
+                settle(ces) < settle(ctc) && settle(ces) < settle(mpc),
+                format!("{} vs {} / {}", time(ces), time(ctc), time(mpc)),
+            ),
+        ));
+        let larger = (0..ces.joint_mean_abs.len()).filter(|&j| ces.joint_mean_abs[j] > mpc.joint_mean_abs[j]).count();
+        out.push((
+            format!("joint tracking error larger than MPC's ({short})"),
+            verdict(
+                larger == ces.joint_mean_abs.len(),
+                format!("mean |e| {} vs {} deg", joints4(&ces.joint_mean_abs), joints4(&mpc.joint_mean_abs)),
+            ),
+        ));
+        let n = ces.torque_first_second.len();
+        let smaller = (0..n).filter(|&j| width(ces, j) < width(mpc, j)).count();
+        out.push((
+            format!("torque range in the first second smaller than MPC's ({short})"),
+            verdict(
+                smaller == n,
+                format!(
+                    "{} vs {} N m",
+                    (0..n).map(|j| format!("{:.2}", width(ces, j))).collect::<Vec<_>>().join(" / "),
+                    (0..n).map(|j| format!("{:.2}", width(mpc, j))).collect::<Vec<_>>().join(" / ")
+                ),
+            ),
+        ));
+    }
+    if let Some(dual) = find("ces-mpc-dual") {
+        let stays = dual.stays_local_from.map_or("never stays in the terminal set".to_owned(), |t| {
+            format!("in the terminal set from {t:.3} s to the end")
+        });
+        out.push((
+            "the dual mode is stable: runs to the end and stays in its terminal set once there".to_owned(),
+            verdict(
+                dual.completed && dual.stays_local_from.is_some(),
+                format!("{stays}; in the 1 mm tube from {}", time(dual)),
+            ),
+        ));
+    }
+    out
+}
+
+/// The claims of every setting side by side.
+fn claims_table(outcomes: &[Outcome]) -> Table {
+    let per: Vec<Vec<(String, String)>> = outcomes.iter().map(claims).collect();
+    let rows = per
+        .first()
+        .map(|first| {
+            first
+                .iter()
+                .enumerate()
+                .map(|(i, (claim, _))| {
+                    let mut row = vec![claim.clone()];
+                    row.extend(per.iter().map(|c| c.get(i).map_or(String::new(), |(_, v)| v.clone())));
+                    row
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let labels: Vec<String> = outcomes.iter().map(|o| o.setting.label()).collect();
+    let mut header = vec!["claim (CES-MPC mode); numbers: CES-MPC vs CTC / MPC"];
+    header.extend(labels.iter().map(String::as_str));
+    Table::new("The paper's claims, setting by setting", &header, rows)
+}
+
+/// The generated sections of docs/reproduction.md: marker name and text.
+fn sections(outcomes: &[Outcome]) -> Vec<(&'static str, String)> {
+    let mut quantities_md = String::new();
+    for o in outcomes {
+        let _ = write!(quantities_md, "\n**{}**\n\n{}", o.setting.label(), quantities(o).markdown());
+    }
+    vec![("reproduction-claims", claims_table(outcomes).markdown()), ("reproduction-quantities", quantities_md)]
+}
+
+/// The figures copied into the documentation (PNG, paper weights).
+const DOC_FIGURES: [&str; 5] = ["path", "contour_error", "joint_error", "torque", "mode"];
+
+pub struct Options<'a> {
+    pub out: &'a Path,
+    pub doc: &'a Path,
+    pub img: &'a Path,
+}
+
+pub fn reproduce(o: &Options) -> Result<()> {
+    let clock = Instant::now();
+    let outcomes = run_all(Some(o.out))?;
+    for (marker, text) in sections(&outcomes) {
+        splice(o.doc, marker, &text)?;
+    }
+    std::fs::create_dir_all(o.img).with_context(|| format!("cannot create {}", o.img.display()))?;
+    for outcome in outcomes.iter().filter(|x| x.setting.weights == Weights::Paper) {
+        for figure in DOC_FIGURES {
+            let from = outcome.folder.join(format!("{figure}.png"));
+            let to = o.img.join(format!("{}-{figure}.png", outcome.setting.name()));
+            std::fs::copy(&from, &to).with_context(|| format!("cannot copy {} to {}", from.display(), to.display()))?;
+        }
+    }
+    let mut blocks = vec![Block::Paragraph(
+        "The paper's experiment (section 4) in two conditions, each with the paper's weights and with the recommended \
+         R = 1e-8; every run's own folder (below) has its logs, metrics, figures and report.html. docs/reproduction.md \
+         explains the settings and discusses the claims."
+            .into(),
+    )];
+    blocks.push(Block::Table(claims_table(&outcomes)));
+    for outcome in &outcomes {
+        blocks.push(Block::Heading(outcome.setting.label()));
+        blocks.push(Block::Paragraph(format!("Folder: {}", outcome.folder.display())));
+        blocks.push(Block::Table(quantities(outcome)));
+        blocks.extend(outcome.figures.iter().map(|(name, svg)| Block::Figure { name: name.clone(), svg: svg.clone() }));
+    }
+    with_output_folder(o.out, |folder| {
+        folder.write_bytes("report.html", report::page("Reproduction of the paper", &blocks, &Stamp::here()).as_bytes())
+    })?;
+    println!("{}", claims_table(&outcomes));
+    for outcome in &outcomes {
+        println!("{}", quantities(outcome));
+    }
+    println!(
+        "\nwrote {} run folders and report.html to {}, the tables to {}, the figures to {} ({:.1} s)",
+        outcomes.len(),
+        o.out.display(),
+        o.doc.display(),
+        o.img.display(),
+        clock.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// docs/reproduction.md holds what `cargo xtask reproduce` writes now.
+    #[test]
+    fn the_reproduction_document_is_up_to_date() {
+        let doc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/reproduction.md");
+        let text = std::fs::read_to_string(&doc).unwrap();
+        for (marker, section) in sections(&run_all(None).unwrap()) {
+            let block = format!("<!-- {marker}:begin -->\n{section}\n<!-- {marker}:end -->");
+            assert!(
+                text.contains(&block),
+                "docs/reproduction.md: the {marker} section is stale; run `cargo xtask reproduce`"
+            );
+        }
+    }
+
+    #[test]
+    fn the_recommended_weights_change_only_the_torque_weight_of_the_condensed_mpcs() {
+        let paper = Setting { condition: "simulation", weights: Weights::Paper }.scenario().unwrap();
+        let recommended = Setting { condition: "simulation", weights: Weights::Recommended }.scenario().unwrap();
+        assert_eq!(recommended.spec.name, "simulation-recommended");
+        let (a, b) = (&paper.spec.controller.0, &recommended.spec.controller.0);
+        assert_eq!(a.len(), b.len());
+        let mut changed = 0;
+        for ((name, x), (_, y)) in a.iter().zip(b) {
+            use cesmpc_scenario::spec::ControllerSpec::{CesMpc, Mpc};
+            match (x, y) {
+                (CesMpc { r, .. } | Mpc { r, .. }, CesMpc { r: r2, .. } | Mpc { r: r2, .. }) => {
+                    assert_eq!(
+                        (r.0.as_slice(), r2.0.as_slice()),
+                        ([0.0].as_slice(), [RECOMMENDED_R].as_slice()),
+                        "{name}"
+                    );
+                    changed += 1;
+                }
+                _ => assert_eq!(x, y, "{name}"),
+            }
+        }
+        assert_eq!(changed, 4);
+    }
+}
