@@ -2,11 +2,14 @@
 //!
 //! * `cargo xtask run [SCENARIO] [--out DIR]`: runs every controller of a
 //!   scenario (default: the built-in `paper-circle`), prints the metrics
-//!   table, writes CSV logs and figures.
+//!   table, writes CSV logs, figures and `report.html`.
 //! * `cargo xtask sweep FILE [--threads N] [--out DIR] [--resume] [--shard K/N]`:
 //!   runs a parameter sweep in parallel into `results.csv` and `sweep.json`,
 //!   with figures.
 //! * `cargo xtask merge DIR... [--out DIR]`: merges shard outputs.
+//! * `cargo xtask reproduce [--out DIR] [--doc FILE] [--img DIR]`: the
+//!   paper's section 4 in two conditions and two weight sets, its claims
+//!   checked, into `docs/reproduction.md`.
 //! * `cargo xtask fault-matrix [--doc FILE]`: every injected fault on every
 //!   controller of two scenarios, into `docs/fault-matrix.md`.
 //! * `cargo xtask bench-report [--quick] [--from DIR]`: runs the criterion

@@ -123,6 +123,8 @@ struct Row {
     joint_mean_abs: Vec<f64>,
     /// Applied torque range per joint over the first second, N m.
     torque_first_second: Vec<(f64, f64)>,
+    /// Total variation of the applied torque per joint, N m.
+    variation: Vec<f64>,
     /// Fraction of steps with the applied torque at its limit on some joint.
     at_limit: f64,
     /// Dual mode: the time from which the run stays in the terminal set
@@ -154,6 +156,7 @@ impl Row {
             joint_mean: m.joint_error_mean.iter().copied().collect(),
             joint_mean_abs: m.joint_error_mean_abs.iter().copied().collect(),
             torque_first_second: m.torque_first_second.iter().map(|r| (r.min, r.max)).collect(),
+            variation: m.torque_variation.iter().copied().collect(),
             at_limit,
             stays_local_from,
         }
@@ -232,6 +235,7 @@ fn quantities(o: &Outcome) -> Table {
                 joints(&r.joint_mean_abs),
             ];
             row.extend(r.torque_first_second.iter().map(|(lo, hi)| format!("{lo:.2} to {hi:.2}")));
+            row.push(r.variation.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(" / "));
             row.push(format!("{:.1}", 100.0 * r.at_limit));
             if !r.completed {
                 row[0].push_str(" (stopped)");
@@ -251,6 +255,7 @@ fn quantities(o: &Outcome) -> Table {
             "mean |e|, joint 1 / 2 [deg]",
             "tau1 first 1 s [N m]",
             "tau2 first 1 s [N m]",
+            "torque variation, joint 1 / 2 [N m]",
             "at a torque limit [%]",
         ],
         rows,
@@ -262,7 +267,7 @@ const MODES: [&str; 3] = ["ces-mpc-single", "ces-mpc-terminal", "ces-mpc-dual"];
 
 /// A yes/no verdict with the numbers it rests on.
 fn verdict(holds: bool, numbers: String) -> String {
-    format!("{} ({numbers})", if holds { "yes" } else { "**no**" })
+    format!("{} ({numbers})", if holds { "yes" } else { "no" })
 }
 
 /// The claims of the paper checked in one setting: a row per claim and
@@ -319,6 +324,18 @@ fn claims(o: &Outcome) -> Vec<(String, String)> {
                 ),
             ),
         ));
+        let smaller = (0..n).filter(|&j| ces.variation[j] < mpc.variation[j]).count();
+        out.push((
+            format!("total torque variation smaller than MPC's ({short})"),
+            verdict(
+                smaller == n,
+                format!(
+                    "{} vs {} N m",
+                    ces.variation.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(" / "),
+                    mpc.variation.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(" / ")
+                ),
+            ),
+        ));
     }
     if let Some(dual) = find("ces-mpc-dual") {
         let stays = dual.stays_local_from.map_or("never stays in the terminal set".to_owned(), |t| {
@@ -328,7 +345,10 @@ fn claims(o: &Outcome) -> Vec<(String, String)> {
             "the dual mode is stable: runs to the end and stays in its terminal set once there".to_owned(),
             verdict(
                 dual.completed && dual.stays_local_from.is_some(),
-                format!("{stays}; in the 1 mm tube from {}", time(dual)),
+                match dual.settle_time {
+                    Some(t) => format!("{stays}; in the 1 mm tube from {t:.3} s"),
+                    None => format!("{stays}; never settles in the 1 mm tube"),
+                },
             ),
         ));
     }

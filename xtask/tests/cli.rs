@@ -46,6 +46,11 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     for column in ["qp_status", "qp_iterations [-]", "active_bounds [-]", "qp_time [us]", "sync_error_norm [rad]"] {
         assert!(header.contains(column), "{column} missing in {header}");
     }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    check_report(&html, 5, 3);
+    for needle in ["Run of paper-circle", "Contour error (exact", "[controller.ces-mpc-dual]", "commit <code>"] {
+        assert!(html.contains(needle), "{needle} missing in report.html");
+    }
     // A second run into the same folder is refused, unless --force.
     let before = std::fs::read(out.join("metrics.csv")).unwrap();
     let o = xtask(&["run", "--out", out.to_str().unwrap()], &workspace());
@@ -55,6 +60,24 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     let o = xtask(&["run", "--out", out.to_str().unwrap(), "--force"], &workspace());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The structure of a `report.html`: a whole HTML page with the stamp,
+/// `figures` inline SVG figures and at least `tables` tables, balanced
+/// tags, and nothing it would load from elsewhere.
+fn check_report(html: &str, figures: usize, tables: usize) {
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    assert!(html.contains("id=\"stamp\""));
+    for (open, close) in [("<table>", "</table>"), ("<figure", "</figure>"), ("<svg", "</svg>"), ("<pre>", "</pre>")] {
+        assert_eq!(html.matches(open).count(), html.matches(close).count(), "{open}");
+    }
+    assert_eq!(html.matches("<figure").count(), figures);
+    assert_eq!(html.matches("<svg").count(), figures);
+    assert!(html.matches("<table>").count() >= tables);
+    let without_namespace = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
+    for external in ["src=", "href=", "http://", "https://", "<script", "<link"] {
+        assert!(!without_namespace.contains(external), "report.html refers elsewhere: {external}");
+    }
 }
 
 fn expect_failure(text: &str, needles: &[&str]) {
@@ -173,6 +196,13 @@ fn sweep_command_runs_resumes_and_shards() {
         "{info}"
     );
     assert!(out.join("contour_rms-vs-controller_ctc_kp.png").is_file());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let figures = std::fs::read_dir(&out)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "svg"))
+        .count();
+    check_report(&html, figures, 1);
+    assert!(html.contains("Sweep tiny") && html.contains("controller.ctc.kp") && html.contains("points_run"));
     let again = xtask(&args, &dir);
     assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("--resume"));
     let mut resume = args.to_vec();
@@ -334,5 +364,33 @@ fn a_faulted_run_reports_the_guard_in_the_table_the_metrics_and_the_logs() {
     }
     let log = std::fs::read_to_string(out.join("ces-mpc.csv")).unwrap();
     assert!(log.lines().next().unwrap().contains("measurement_fault [0 none"), "log columns");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn reproduce_writes_the_runs_the_report_the_tables_and_the_figures() {
+    let dir = temp_dir("reproduce");
+    let (out, doc, img) = (dir.join("out"), dir.join("reproduction.md"), dir.join("img"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(&doc, "# kept\n<!-- reproduction-claims:begin -->\nold\n<!-- reproduction-claims:end -->\ntail\n")
+        .unwrap();
+    let args =
+        ["reproduce", "--out", out.to_str().unwrap(), "--doc", doc.to_str().unwrap(), "--img", img.to_str().unwrap()];
+    let o = xtask(&args, &workspace());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for run in ["simulation", "simulation-recommended", "experiment-like", "experiment-like-recommended"] {
+        let folder = out.join(run);
+        assert!(folder.join("ces-mpc-dual.csv").is_file() && folder.join("metrics.csv").is_file(), "{run}");
+        check_report(&std::fs::read_to_string(folder.join("report.html")).unwrap(), 5, 3);
+    }
+    check_report(&std::fs::read_to_string(out.join("report.html")).unwrap(), 20, 5);
+    let text = std::fs::read_to_string(&doc).unwrap();
+    assert!(text.starts_with("# kept\n") && text.contains("tail\n") && !text.contains("\nold\n"), "{text}");
+    assert!(text.contains("<!-- reproduction-quantities:begin -->") && text.contains("the dual mode is stable"));
+    for condition in ["simulation", "experiment-like"] {
+        for figure in ["path", "contour_error", "joint_error", "torque", "mode"] {
+            assert!(img.join(format!("{condition}-{figure}.png")).is_file(), "{condition}-{figure}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
