@@ -3,7 +3,7 @@
 //! section 4.1, and an experiment-like stand-in for the platform of section
 //! 4.2), each with the paper's weights (R = 0) and with the recommended
 //! R = 1e-8 (ERRATA 10), every controller of the paper: CTC, the MPC of
-//! [33] as printed and as its one-step minimiser, the condensed MPC
+//! \[33\] as printed and as its one-step minimiser, the condensed MPC
 //! (λ = 0) and CES-MPC in its single, terminal and dual modes. Each of the
 //! four runs gets the folder of `cargo xtask run` (logs, metrics, figures,
 //! `report.html`); the paper's quantities and its claims, checked one by

@@ -21,6 +21,32 @@
 //! whose velocity error flips sign every step (`e2(h+1) = -e2(h)`).
 //!
 //! Weights are diagonal, given per joint. Torque saturation is the plant's.
+//!
+//! # Example
+//!
+//! On the exact model and the reference itself, CTC gives the reference's
+//! inverse dynamics `M q_d'' + C q_d' + G`.
+//!
+//! ```
+//! use cesmpc_baselines::ComputedTorque;
+//! use cesmpc_control::{Controller, JointState, ReferenceSample, ReferenceWindow};
+//! use cesmpc_model::{Dynamics, TwoLinkArm, TwoLinkParams, Vector};
+//! use nalgebra::Vector2;
+//!
+//! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let mut ctc = ComputedTorque::new(arm, Vector::repeat(300.0), Vector::repeat(20.0))?;
+//! let reference = [ReferenceSample::<2, 2> {
+//!     q: Vector2::new(0.3, 1.2),
+//!     qd: Vector2::new(0.5, -0.4),
+//!     qdd: Vector2::new(1.0, -2.0),
+//!     position: Vector2::zeros(),
+//!     tangent: Vector2::new(1.0, 0.0),
+//! }];
+//! let r = &reference[0];
+//! let step = ctc.step(0, &JointState { q: r.q, qd: r.qd }, &ReferenceWindow::new(&reference)?)?;
+//! assert!((step.torque - arm.inverse_dynamics(&r.q, &r.qd, &r.qdd)).norm() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod ctc;
 mod mpc33;

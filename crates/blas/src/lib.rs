@@ -10,6 +10,13 @@
 //!
 //! Depend on it and write `use cesmpc_blas as _;` so that the link takes
 //! effect.
+//!
+//! # Example
+//!
+//! ```
+//! use cesmpc_blas as _; // the link
+//! cesmpc_blas::single_threaded(); // before solving SDPs on several threads
+//! ```
 
 use std::sync::Once;
 

@@ -31,6 +31,31 @@
 //! and [`Trajectory`]s, and the exact contour error [`ContourDistance`]
 //! (distance to the nearest point of the whole path, ERRATA 6), which is the
 //! reported metric; eq. (9) is only its tangent estimate.
+//!
+//! # Example
+//!
+//! `T_c` is the projection that removes the tangential part; with `J = I`
+//! the synchronisation error is the normal part of the error; the exact
+//! contour error of a point is its distance to the nearest point of the path.
+//!
+//! ```
+//! use cesmpc_contour::{ContourDistance, PlanarPath, Synchronisation, contour_projection};
+//! use nalgebra::{Matrix2, Vector2};
+//!
+//! let t = Vector2::new(0.6, 0.8);
+//! let tc = contour_projection(&t);
+//! assert!((tc * tc - tc).norm() < 1e-15 && (tc * t).norm() < 1e-15);
+//! let e1 = Vector2::new(0.01, 0.02);
+//! let sync = Synchronisation::new(&e1, &Matrix2::identity(), &t, 0.0).expect("J is regular");
+//! assert!((sync.epsilon - tc * e1).norm() < 1e-15);
+//! assert!((sync.tangential - t * t.dot(&e1)).norm() < 1e-15);
+//! // λ = 1: the target moves half the tangential error towards the arm.
+//! assert!((sync.reference_offset(1.0) - sync.tangential / 2.0).norm() < 1e-15);
+//!
+//! let circle = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 };
+//! let nearest = ContourDistance::new(&circle, 1000);
+//! assert!((nearest.distance(&Vector2::new(0.25, 0.20)) - 0.05).abs() < 1e-9);
+//! ```
 
 mod contour_distance;
 mod path;

@@ -21,6 +21,38 @@
 //! every torque finite and within the limits.
 //!
 //! Units: SI (rad, rad/s, rad/s², m, s, N m).
+//!
+//! In math: a controller is a map `τ_k = κ_k(q̃_k, q̃'_k, r_k, ..., r_{k+L-1})`
+//! from the sample index, the measured state and the `L` coming reference
+//! samples `r = (q_r, q_r', q_r'', p_d, t)` to the torque held over
+//! `[kT, (k+1)T)`; it may keep state between steps (warm starts).
+//!
+//! # Example
+//!
+//! A planner feeds a ring buffer one sample per period; the controller reads
+//! the window of the coming samples, row 0 at the current time.
+//!
+//! ```
+//! use cesmpc_control::{ReferenceBuffer, ReferenceSample};
+//! use nalgebra::Vector2;
+//!
+//! let sample = |k: usize| ReferenceSample::<2, 2> {
+//!     q: Vector2::new(0.1 * k as f64, 1.0),
+//!     qd: Vector2::new(0.1, 0.0),
+//!     qdd: Vector2::zeros(),
+//!     position: Vector2::new(0.3, 0.01 * k as f64),
+//!     tangent: Vector2::new(0.0, 1.0),
+//! };
+//! let mut buffer = ReferenceBuffer::new(3)?;
+//! for k in 0..5 {
+//!     buffer.push(sample(k))?; // the oldest sample drops out
+//! }
+//! let window = buffer.window()?;
+//! assert_eq!(window.len(), 3);
+//! assert_eq!(window.current().q, sample(2).q);
+//! assert_eq!(window.sample(2).position, sample(4).position);
+//! # Ok::<(), cesmpc_model::InvalidParameter>(())
+//! ```
 
 mod controller;
 mod guard;

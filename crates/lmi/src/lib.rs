@@ -21,6 +21,33 @@
 //! Clarabel's SDP support needs BLAS and LAPACK; this crate links the system
 //! OpenBLAS (`apt-get install libopenblas-dev`). The build stops with that
 //! instruction when the library is missing.
+//!
+//! # Example
+//!
+//! The terminal ingredients of the paper's arm for its weights and limits,
+//! along a resting reference: `P` is positive definite and the decrease
+//! inequality holds for the closed loop of the local law (certified).
+//!
+//! ```
+//! use cesmpc_blas as _;
+//! use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
+//! use cesmpc_model::{TwoLinkArm, TwoLinkParams, Vector};
+//!
+//! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let rest = (Vector::<2>::new(0.3, 1.2), Vector::<2>::zeros(), Vector::<2>::zeros()); // (q, q', q'')
+//! let design = TerminalDesign {
+//!     period: 0.002,
+//!     q1: Vector::repeat(10.0),
+//!     q2: Vector::zeros(),
+//!     torque_limit: Vector::<2>::new(10.0, 1.0),
+//!     reference: &[rest],
+//!     method: TerminalMethod::MaxVolume,
+//! };
+//! let set = terminal_ingredients(&arm, &design)?;
+//! assert_eq!((set.p.nrows(), set.h.shape()), (4, (2, 4)));
+//! assert!(set.p.clone().cholesky().is_some());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use cesmpc_blas as _;
 

@@ -24,6 +24,29 @@
 //! Constructors validate their parameters and return [`ModelError`]; no
 //! function panics on finite input. Evaluating the dynamics at a non-finite
 //! state yields non-finite numbers, which [`Plant::step`] reports as an error.
+//!
+//! # Example
+//!
+//! The paper's arm: `M(q)` is symmetric positive definite, the torque that
+//! holds the arm at rest is `G(q)`, and the forward dynamics inverts the
+//! inverse dynamics.
+//!
+//! ```
+//! use cesmpc_model::{Dynamics, Kinematics, TwoLinkArm, TwoLinkParams, Vector};
+//!
+//! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let (q, qd) = (Vector::<2>::new(0.3, 1.2), Vector::<2>::new(0.5, -0.4));
+//! let m = arm.mass_matrix(&q);
+//! assert!((m - m.transpose()).norm() < 1e-15 && m.cholesky().is_some());
+//! let hold = arm.inverse_dynamics(&q, &Vector::zeros(), &Vector::zeros());
+//! assert!((hold - arm.gravity(&q)).norm() < 1e-12);
+//! let qdd = Vector::<2>::new(1.0, -2.0);
+//! let tau = arm.inverse_dynamics(&q, &qd, &qdd);
+//! assert!((arm.forward_dynamics(&q, &qd, &tau)? - qdd).norm() < 1e-9);
+//! // The tip of a straight arm is l1 + l2 from the shoulder.
+//! assert!((arm.position(&Vector::zeros()).norm() - 0.4).abs() < 1e-15);
+//! # Ok::<(), cesmpc_model::ModelError>(())
+//! ```
 
 mod dynamics;
 mod error;

@@ -19,6 +19,31 @@
 //! [`ActiveSet`] (dense, faer, allocation-free) and [`ClarabelQp`]
 //! (interior point) solve it behind [`BoxQpSolver`]; [`PredictiveController`]
 //! is the controller (`lambda > 0`: CES-MPC; `lambda = 0`: plain MPC).
+//!
+//! # Example
+//!
+//! CES-MPC with the paper's weights, horizon and limits: at rest on a
+//! resting reference, the optimal torque sequence holds the arm, so the first
+//! torque is the gravity torque `G(q)`.
+//!
+//! ```
+//! # use cesmpc_blas as _; // links the BLAS of Clarabel's SDP support
+//! use cesmpc_control::{Controller, JointState, ReferenceSample, ReferenceWindow};
+//! use cesmpc_model::{Dynamics, Kinematics, TwoLinkArm, TwoLinkParams};
+//! use cesmpc_mpc::{MpcProblem, PredictiveController, SolverSettings, Weights};
+//! use nalgebra::Vector2;
+//!
+//! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let weights = Weights { q1: Vector2::repeat(10.0), q2: Vector2::zeros(), r: Vector2::zeros(), terminal: None };
+//! let problem = MpcProblem::new(0.002, Vector2::new(10.0, 1.0), weights); // T = 2 ms, limits in N m
+//! let mut mpc = PredictiveController::new("ces-mpc", arm, problem, SolverSettings::default())?;
+//! let q = Vector2::new(0.3, 1.2);
+//! let rest = ReferenceSample { q, qd: Vector2::zeros(), qdd: Vector2::zeros(), position: arm.position(&q), tangent: Vector2::new(0.0, 1.0) };
+//! let window = vec![rest; mpc.window_len()]; // Z + 1 = 11 samples
+//! let step = mpc.step(0, &JointState { q, qd: Vector2::zeros() }, &ReferenceWindow::new(&window)?)?;
+//! assert!((step.torque - arm.gravity(&q)).norm() < 1e-6, "{}", step.torque);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod active_set;
 mod clarabel_backend;

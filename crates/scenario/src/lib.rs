@@ -12,6 +12,58 @@
 //!
 //! The schema is documented field by field on [`spec::ScenarioSpec`] and in
 //! `docs/scenarios.md`.
+//!
+//! In math, a scenario fixes the model `(M, C, G)` of the controllers and
+//! the plant's (with its mismatch), the path `c(s)` and its time law `s(t)`,
+//! the joint reference `r_k` sampled from them at `t = kT` by inverse
+//! kinematics, the initial state `q(0) = q_r(0) + e_0`, and the controllers
+//! `κ`; a run is `K = duration / T` steps of the closed loop.
+//!
+//! # Example
+//!
+//! A scenario as text: the paper's arm on a circle, with CTC and CES-MPC;
+//! every controller runs on a fresh plant, and the metrics come by name (SI
+//! units).
+//!
+//! ```
+//! use cesmpc_scenario::Scenario;
+//!
+//! let text = r#"
+//! name = "example"
+//! [arm]
+//! model = "two-link"
+//! m1 = 1.0
+//! m2 = 0.25
+//! l1 = 0.2
+//! l2 = 0.2
+//! g = 9.8
+//! [plant]
+//! torque_limit = [10.0, 1.0]
+//! [path]
+//! shape = "circle"
+//! center = [0.25, 0.05]
+//! radius = 0.1
+//! [timing]
+//! ramp = 0.5
+//! period = 5.0
+//! [run]
+//! sample_period = 0.002
+//! duration = 1.5
+//! initial_error = [0.03, -0.03]
+//! [controller.ctc]
+//! kp = 300
+//! kd = 20
+//! [controller.ces-mpc]
+//! mode = "single"
+//! "#;
+//! let runs = Scenario::from_toml(text, "example.toml")?.build()?.run_all_metrics()?;
+//! let settled = |name: &str| {
+//!     let (_, metrics) = runs.iter().find(|(n, _)| n == name).expect("a controller of the scenario");
+//!     metrics.iter().find(|(m, _)| m == "contour_max_settled [m]").map(|(_, v)| *v).expect("a metric")
+//! };
+//! assert!(settled("ces-mpc") < settled("ctc"));
+//! # Ok::<(), cesmpc_scenario::ScenarioError>(())
+//! ```
 
 mod build;
 mod error;

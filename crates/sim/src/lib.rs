@@ -18,6 +18,64 @@
 //!
 //! Only this crate owns time: controllers see the sample index and the
 //! reference window, never a clock.
+//!
+//! In math: the plant integrates `M(q) q'' + C(q, q') q' + G(q) = τ - τ_f(q')`
+//! with `τ = sat(τ_k)` held over `[kT, (k+1)T)` (sample and hold), and the
+//! main metric is the exact contour error of every sample,
+//! `e_c(k) = min_s |p(q(kT)) - c(s)|` over the whole path `c`, with its RMS
+//! `sqrt(Σ e_c² / K)` and maximum, over the run and after the settling
+//! window.
+//!
+//! # Example
+//!
+//! A closed loop on the paper's arm: the reference of a circle by inverse
+//! kinematics, a computed-torque law written here against the
+//! [`cesmpc_control::Controller`] trait, the RK4 plant, and the metrics of
+//! the run: after the first second the exact contour error stays below
+//! 0.1 mm.
+//!
+//! ```
+//! use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+//! use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, Step};
+//! use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
+//! use cesmpc_sim::{MetricSettings, Metrics, simulate};
+//! use nalgebra::Vector2;
+//!
+//! /// τ = M (q_r'' + 300 e + 20 e') + C q' + G, e = q_r - q.
+//! struct Ctc(TwoLinkArm);
+//! impl Controller<2, 2> for Ctc {
+//!     fn name(&self) -> &str {
+//!         "ctc"
+//!     }
+//!     fn step(&mut self, _: usize, s: &JointState<2>, w: &ReferenceWindow<'_, 2, 2>) -> Result<Step<2>, ControllerError> {
+//!         let r = w.current();
+//!         let v = r.qdd + (r.q - s.q) * 300.0 + (r.qd - s.qd) * 20.0;
+//!         Ok(Step::torque(self.0.inverse_dynamics(&s.q, &s.qd, &v)))
+//!     }
+//! }
+//!
+//! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let circle = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 };
+//! let trajectory = Trajectory { path: circle, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } };
+//! let (period, steps) = (0.002, 1000); // 2 s
+//! let reference = Reference::from_inverse_kinematics(
+//!     &trajectory,
+//!     &arm,
+//!     |p| arm.inverse_kinematics(p, Elbow::Positive),
+//!     |q| arm.singularity_measure(q),
+//!     0.01,
+//!     period,
+//!     steps + 1,
+//! )?;
+//! let settings = PlantSettings { period, substeps: 10, torque_limit: Vector::<2>::new(10.0, 1.0), friction: None, noise: None };
+//! let start = reference.at(0);
+//! let mut plant = Plant::new(arm, settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
+//! let log = simulate(&mut plant, &mut Ctc(arm), &reference, steps);
+//! let settle = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 1000 };
+//! let metrics = Metrics::evaluate(&log, &reference, &circle, &settle);
+//! assert!(metrics.completed && metrics.contour_max_settled < 1e-4, "{}", metrics.contour_max_settled);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod engine;
 mod faults;

@@ -8,6 +8,40 @@
 //! sweep runs exactly the same points. Every point's scenario is parsed and
 //! validated before anything runs. Results stream to a CSV file, one row per
 //! point and controller, each point written and flushed as it finishes.
+//!
+//! In math: axes `A_1, ..., A_n` (value lists) span the points
+//! `A_1 × ... × A_n`, the axes of one zip group counted as one axis of
+//! paired values; point `i` is the `i`-th in row-major order of the axes as
+//! written.
+//!
+//! # Example
+//!
+//! Two axes give the Cartesian product of their values; every point is a
+//! validated scenario.
+//!
+//! ```
+//! use cesmpc_sweep::Sweep;
+//! use std::path::Path;
+//!
+//! // The base scenario is found next to the sweep file.
+//! let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/sweeps/example.toml");
+//! let text = r#"
+//! name = "example"
+//! base = "../paper-circle.toml"
+//! controllers = ["ces-mpc"]
+//! [[axis]]
+//! field = "controller.ces-mpc.lambda"
+//! values = [0.0, 1.0, 5.0]
+//! [[axis]]
+//! field = "controller.ces-mpc.horizon"
+//! values = [5, 10]
+//! "#;
+//! let sweep = Sweep::from_toml(text, &file)?;
+//! assert_eq!(sweep.points.len(), 3 * 2);
+//! let scenario = sweep.scenario(&sweep.points[5])?; // λ = 5, Z = 10
+//! assert_eq!(scenario.spec.name, "paper-circle");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod run;
 mod spec;

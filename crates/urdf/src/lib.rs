@@ -30,6 +30,30 @@
 //! A zero mass with a zero inertia is a massless frame link (`tool0`,
 //! `panda_link8` in the shipped descriptions) and is accepted, as is a
 //! point mass (a positive mass with a zero inertia).
+//!
+//! In math: each moving joint's body is the composite of the links rigidly
+//! attached to it, `m = Σ m_i`, `c = Σ m_i c_i / m`,
+//! `I_c = Σ (R_i I_i R_iᵀ + m_i (|d_i|² 𝟙 - d_i d_iᵀ))` with `d_i = c_i - c` (the
+//! parallel-axis theorem), all in the joint's frame; fixed joints compose
+//! their origins into the next joint's.
+//!
+//! # Example
+//!
+//! The paper's arm written as a URDF (`scenarios/robots/two_link.urdf`: point
+//! masses at the link tips) gives the closed-form model's mass matrix.
+//!
+//! ```
+//! use cesmpc_model::{Dynamics, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
+//!
+//! let text = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/robots/two_link.urdf"));
+//! let chain = cesmpc_urdf::load_chain(text, "two_link.urdf", "base", "tip")?;
+//! assert_eq!(chain.joint_names, ["shoulder", "elbow"]);
+//! let from_urdf = SerialChain::<2>::new(&chain.description)?;
+//! let closed_form = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
+//! let q = Vector::<2>::new(0.3, 1.2);
+//! assert!((from_urdf.mass_matrix(&q) - closed_form.mass_matrix(&q)).norm() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::collections::HashMap;
 
