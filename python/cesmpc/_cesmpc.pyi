@@ -90,8 +90,9 @@ class Controller:
         """The torque (N m) for sample k from the measured q (rad) and qd (rad/s), and the step report.
 
         The reference window is the scenario's at k, or `window`: arrays q, qd, qdd (L x N) and
-        position, tangent (L x D), row 0 at time k T. ValueError for wrong shapes or non-finite
-        input; CesmpcError when the controller fails.
+        position, tangent (L x D), row 0 at time k T. ValueError for wrong shapes and for input the
+        controller refuses (a non-finite reading; a guarded controller replaces it instead);
+        CesmpcError when the controller fails.
         """
 
 def sweep(

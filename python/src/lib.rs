@@ -215,12 +215,11 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
         qd: &[f64],
         given: Option<&WindowArrays<'_>>,
     ) -> Result<StepOutput, StepError> {
+        // Non-finite readings are the controller's to judge: a plain
+        // controller refuses them (a ValueError), a guarded one replaces them.
         for (what, v) in [("q", q), ("qd", qd)] {
             if v.len() != N {
                 return Err(StepError::Input(format!("{what} has {} entries; the arm has {N} joints", v.len())));
-            }
-            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-                return Err(StepError::Input(format!("{what} must be finite, got {x}")));
             }
         }
         let state = JointState { q: Vector::<N>::from_column_slice(q), qd: Vector::<N>::from_column_slice(qd) };
@@ -246,7 +245,10 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
                 self.controller.step(k, &state, &reference.window(k, self.window_len))
             }
         }
-        .map_err(StepError::Controller)?;
+        .map_err(|e| match e {
+            ControllerError::InvalidInput(e) => StepError::Input(e.to_string()),
+            other => StepError::Controller(other),
+        })?;
         let report = cesmpc_sim::report_record(self.controller.report_fields(), &step.report);
         Ok((step.torque.as_slice().to_vec(), report))
     }
@@ -431,6 +433,9 @@ impl Controller {
     /// (`L x D`; m, unit), row 0 at time `k T` (a window shorter than
     /// `window_len` holds its last row). Call it once per sample, in
     /// order: a predictive controller warm-starts from its last step.
+    /// A non-finite reading is a `ValueError` from a plain controller; a
+    /// guarded one (a scenario with `[guard]`) replaces it and says so in
+    /// the report.
     #[pyo3(signature = (k, q, qd, window = None))]
     fn step<'py>(
         &self,

@@ -171,3 +171,20 @@ def test_a_urdf_controller_from_arguments_and_bad_arguments_raise():
     ctc = cesmpc.Controller.new(arm, {"kind": "ctc", "kp": 300, "kd": 20}, torque_limit=10.0)
     with pytest.raises(ValueError, match="give `window`"):
         ctc.step(0, np.zeros(2), np.zeros(2))
+
+
+def test_a_guarded_controller_replaces_a_bad_reading_and_a_plain_one_refuses_it():
+    table = paper_circle_table()
+    table["guard"] = {}
+    built = cesmpc.Scenario.from_dict(table).build()
+    reference = built.reference()
+    guarded = built.controller("ces-mpc")
+    q, qd = reference["q"], reference["qd"]
+    guarded.step(0, q[0], qd[0])
+    torque, report = guarded.step(1, np.array([np.nan, q[1][1]]), qd[1])
+    assert np.all(np.isfinite(torque))
+    replaced = [v for k, v in report.items() if k.startswith("measurement_fault")]
+    assert replaced and replaced[0] != 0, report
+    plain = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml").build().controller("ces-mpc")
+    with pytest.raises(ValueError, match=r"state.q\[0\].*must be finite"):
+        plain.step(0, np.array([np.nan, 0.0]), qd[0])
