@@ -94,19 +94,23 @@ struct RunAll<'a> {
 impl SetupVisitor for RunAll<'_> {
     type Output = Result<Vec<RunOutput>, RunError>;
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
-        let mut controllers = setup.controllers().map_err(RunError::Scenario)?;
-        let total = controllers.len();
-        let mut out = Vec::with_capacity(total);
-        for (done, controller) in controllers.iter_mut().enumerate() {
-            let run = setup.run(controller.as_mut()).map_err(RunError::Scenario)?;
+        let mut out = Vec::new();
+        setup.run_each(|done, total, run| {
             if let Some(callback) = self.progress {
-                Python::attach(|py| callback.call1(py, (done + 1, total, run.name.as_str())))
+                Python::attach(|py| callback.call1(py, (done, total, run.name.as_str())))
                     .map_err(RunError::Callback)?;
             }
             let columns = cesmpc_sim::log_columns(&run.log, &setup.reference, &run.metrics);
             out.push((run.name, columns, run.metrics.named_values()));
-        }
+            Ok::<(), RunError>(())
+        })?;
         Ok(out)
+    }
+}
+
+impl From<ScenarioError> for RunError {
+    fn from(e: ScenarioError) -> Self {
+        Self::Scenario(e)
     }
 }
 

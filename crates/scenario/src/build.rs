@@ -279,7 +279,30 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// # Errors
     /// As [`Setup::controllers`] and [`Setup::run`].
     pub fn run_all(&self) -> Result<Vec<ControllerRun<N, D>>, ScenarioError> {
-        self.controllers()?.iter_mut().map(|c| self.run(c.as_mut())).collect()
+        let mut runs = Vec::new();
+        self.run_each(|_, _, run| {
+            runs.push(run);
+            Ok::<(), ScenarioError>(())
+        })?;
+        Ok(runs)
+    }
+
+    /// Runs every controller of the scenario, one after the other, and
+    /// hands each run to `each(done, total, run)` as it finishes (e.g. to
+    /// report progress); an error of `each` stops the remaining runs.
+    ///
+    /// # Errors
+    /// As [`Setup::controllers`] and [`Setup::run`], or the error of `each`.
+    pub fn run_each<E: From<ScenarioError>>(
+        &self,
+        mut each: impl FnMut(usize, usize, ControllerRun<N, D>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let mut controllers = self.controllers()?;
+        let total = controllers.len();
+        for (done, controller) in controllers.iter_mut().enumerate() {
+            each(done + 1, total, self.run(controller.as_mut())?)?;
+        }
+        Ok(())
     }
 }
 
