@@ -158,6 +158,19 @@ mod tests {
     }
 
     #[test]
+    fn the_envelope_keeps_every_bucket_extreme_in_time_order() {
+        let points: Vec<(f64, f64)> = (0..2750).map(|k| (k as f64 * 0.002, ((k * 37) % 101) as f64)).collect();
+        let thin = envelope(&points, 400);
+        assert!(thin.len() <= 800 && thin.windows(2).all(|w| w[0].0 <= w[1].0));
+        for run in points.chunks(7) {
+            let (lo, hi) = run.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.1), h.max(p.1)));
+            let kept: Vec<f64> =
+                thin.iter().filter(|p| run[0].0 <= p.0 && p.0 <= run[run.len() - 1].0).map(|p| p.1).collect();
+            assert!(kept.contains(&lo) && kept.contains(&hi));
+        }
+    }
+
+    #[test]
     fn the_magnification_is_a_round_factor_that_draws_the_largest_deviation_at_most_at_8_percent() {
         assert!((magnification(2.9e-5, 0.2) - 500.0).abs() < 1e-9);
         assert!((magnification(1e-3, 0.2) - 10.0).abs() < 1e-9);
@@ -199,6 +212,29 @@ pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> 
     }
     let pad = ((hi - lo) * 0.05).max(1e-9);
     (lo - pad)..(hi + pad)
+}
+
+/// Buckets of the grey context series of a small panel: about one per
+/// pixel column.
+const CONTEXT_BUCKETS: usize = 400;
+
+/// A time series thinned for drawing: split into `buckets` runs of equal
+/// length, each kept as its lowest and highest point, in time order. Drawn
+/// as a line at one bucket per pixel it looks the same as the whole series.
+fn envelope(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
+    let chunk = points.len().div_ceil(buckets.max(1)).max(1);
+    let mut out = Vec::with_capacity(2 * buckets);
+    for run in points.chunks(chunk) {
+        let (lo, hi) = run
+            .iter()
+            .fold((run[0], run[0]), |(lo, hi), &p| (if p.1 < lo.1 { p } else { lo }, if p.1 > hi.1 { p } else { hi }));
+        if lo.0 <= hi.0 {
+            out.extend([lo, hi]);
+        } else {
+            out.extend([hi, lo]);
+        }
+    }
+    out
 }
 
 /// `v` with three significant digits, in plain notation from 0.01 up.
@@ -491,7 +527,8 @@ impl<R, const N: usize, const D: usize> Figure for ContourError<'_, R, N, D> {
                 .y_label_formatter(&|v| format!("{v:.0e}"))
                 .draw()?;
             for (_, other) in all.iter().enumerate().filter(|(j, _)| *j != i) {
-                chart.draw_series(LineSeries::new(other.iter().copied(), RGBColor(215, 215, 215).stroke_width(1)))?;
+                let context = envelope(other, CONTEXT_BUCKETS);
+                chart.draw_series(LineSeries::new(context, RGBColor(215, 215, 215).stroke_width(1)))?;
             }
             chart.draw_series(LineSeries::new(all[i].iter().copied(), c.stroke_width(2)))?;
             chart.draw_series(DashedLineSeries::new(
