@@ -31,8 +31,9 @@ pub struct Stamp {
 }
 
 impl Stamp {
-    /// The stamp of this process: its command line, the checkout's commit
-    /// (marked when the tree has changes; "unknown" outside a checkout), the
+    /// The stamp of this process: its command line, the commit of the
+    /// checkout it was built from (marked when the tree has changes;
+    /// "unknown" when that checkout is gone), the
     /// CPU and core count, and the time (UTC).
     pub fn here() -> Self {
         let args: Vec<String> = std::env::args().skip(1).collect();
@@ -57,9 +58,12 @@ impl Stamp {
     }
 }
 
-/// The output of `git args` in the current folder, if it succeeds.
+/// The output of `git args` in the checkout this program was built from
+/// (not the folder it runs in), if it succeeds.
 fn git(args: &[&str]) -> Option<String> {
     std::process::Command::new("git")
+        .arg("-C")
+        .arg(env!("CARGO_MANIFEST_DIR"))
         .args(args)
         .output()
         .ok()
@@ -67,7 +71,7 @@ fn git(args: &[&str]) -> Option<String> {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
 }
 
-/// The checkout's commit, or "unknown".
+/// The commit of the checkout this program was built from, or "unknown".
 pub(crate) fn git_revision() -> String {
     git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into())
 }

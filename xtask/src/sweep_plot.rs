@@ -66,6 +66,22 @@ fn distinct(mut v: Vec<f64>) -> Vec<f64> {
     v
 }
 
+/// A tick label of `v` on an axis spanning `span`: as many digits as tell
+/// ticks a fifth of the span apart, in plain notation from 0.01 to 1e4,
+/// else scientific.
+fn tick_label(v: f64, span: f64) -> String {
+    if v == 0.0 || !v.is_finite() || span.is_nan() || span <= 0.0 {
+        return format!("{v}");
+    }
+    let step = (span / 5.0).log10().floor();
+    if (0.01..1e4).contains(&v.abs()) {
+        format!("{v:.*}", (-step).max(0.0) as usize)
+    } else {
+        let digits = (v.abs().log10().floor() - step).clamp(0.0, 8.0) as usize;
+        format!("{v:.digits$e}")
+    }
+}
+
 struct Lines<'a> {
     name: String,
     sweep: &'a Sweep,
@@ -90,6 +106,7 @@ impl Figure for Lines<'_> {
         controllers.dedup();
         let xr = padded(xs.iter().map(|&x| tx(x)));
         let yr = padded(self.rows.iter().map(|r| r.values[self.metric] * scale));
+        let span = yr.end - yr.start;
         let x_desc =
             if log { format!("log10({})", self.sweep.axes[0].field) } else { self.sweep.axes[0].field.clone() };
         let mut chart = ChartBuilder::on(root)
@@ -98,7 +115,7 @@ impl Figure for Lines<'_> {
             .x_label_area_size(45)
             .y_label_area_size(75)
             .build_cartesian_2d(xr, yr)?;
-        chart.configure_mesh().x_desc(x_desc).y_desc(label).draw()?;
+        chart.configure_mesh().x_desc(x_desc).y_desc(label).y_label_formatter(&|v| tick_label(*v, span)).draw()?;
         let mut i = 0;
         for c in &controllers {
             for s in &second {
@@ -204,4 +221,22 @@ pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<Vec<
         }
     }
     Ok(figures)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_tell_neighbouring_ticks_apart() {
+        // 3e-5 mm with ticks 2e-8 apart (the settled maximum of a λ sweep).
+        let span = 1e-7;
+        let labels: Vec<String> = (0..5).map(|k| tick_label(2.995e-5 + k as f64 * 2e-8, span)).collect();
+        let mut distinct = labels.clone();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 5, "{labels:?}");
+        assert_eq!(tick_label(0.1185, 0.002), "0.1185");
+        assert_eq!(tick_label(250.0, 400.0), "250");
+        assert_eq!(tick_label(0.0, 1.0), "0");
+    }
 }
