@@ -59,7 +59,7 @@ fn the_first_experiment_runs_as_written() {
         assert!(out(file).is_file(), "{file}");
     }
     // "both CES-MPC variants with a contour error RMS about a third of CTC's";
-    // "the two λ differ by about 1 %".
+    // "the two λ differ by about 2 %".
     let metrics = std::fs::read_to_string(out("my-ellipse/metrics.csv")).unwrap();
     let rms = |c: &str| metric(&metrics, c, "contour_rms [m]");
     for ces in ["ces-mpc", "ces-mpc-lambda5"] {
