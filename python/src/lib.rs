@@ -415,8 +415,8 @@ impl Controller {
         self.inner().joints()
     }
 
-    /// Samples of the reference it follows (the scenario's run plus the
-    /// horizon).
+    /// Samples of the scenario's reference it follows (its run plus the
+    /// horizon); 0 for a controller built by `new`.
     #[getter]
     fn samples(&self) -> usize {
         self.inner().samples()
@@ -473,16 +473,9 @@ impl Controller {
 /// The `q`, `qd`, `qdd` arrays of a joint-reference dict, each laid out
 /// row after row, and their column count.
 fn joint_reference(reference: &Bound<'_, PyDict>) -> PyResult<(usize, [Vec<f64>; 3])> {
-    let get = |key: &str| -> PyResult<numpy::ndarray::Array2<f64>> {
-        let value = reference
-            .get_item(key)?
-            .ok_or_else(|| PyValueError::new_err(format!("the reference has no `{key}` (it needs q, qd, qdd)")))?;
-        let array: numpy::PyReadonlyArray2<'_, f64> = value
-            .extract()
-            .map_err(|_| PyValueError::new_err(format!("reference `{key}` must be a 2-D float64 array")))?;
-        Ok(array.as_array().to_owned())
-    };
+    let get = |key| dict_array(reference, "reference", key, "q, qd, qdd");
     let [q, qd, qdd] = [get("q")?, get("qd")?, get("qdd")?];
+    let (q, qd, qdd) = (q.as_array(), qd.as_array(), qdd.as_array());
     for (key, a) in [("qd", &qd), ("qdd", &qdd)] {
         if a.dim() != q.dim() {
             return Err(PyValueError::new_err(format!(
@@ -492,19 +485,28 @@ fn joint_reference(reference: &Bound<'_, PyDict>) -> PyResult<(usize, [Vec<f64>;
             )));
         }
     }
-    let flat = |a: numpy::ndarray::Array2<f64>| a.iter().copied().collect::<Vec<f64>>();
-    Ok((q.ncols(), [flat(q), flat(qd), flat(qdd)]))
+    let flat = |a: &numpy::ndarray::ArrayView2<'_, f64>| a.iter().copied().collect::<Vec<f64>>();
+    Ok((q.ncols(), [flat(&q), flat(&qd), flat(&qdd)]))
 }
 
 /// The five arrays of a window dict, by key.
 fn window_arrays<'py>(window: &Bound<'py, PyDict>) -> PyResult<[numpy::PyReadonlyArray2<'py, f64>; 5]> {
-    let get = |key: &str| -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
-        let value = window.get_item(key)?.ok_or_else(|| {
-            PyValueError::new_err(format!("the window has no `{key}` (it needs q, qd, qdd, position, tangent)"))
-        })?;
-        value.extract().map_err(|_| PyValueError::new_err(format!("window `{key}` must be a 2-D float64 array")))
-    };
+    let get = |key| dict_array(window, "window", key, "q, qd, qdd, position, tangent");
     Ok([get("q")?, get("qd")?, get("qdd")?, get("position")?, get("tangent")?])
+}
+
+/// The 2-D float64 array under `key` of the dict `what` (which `needs`
+/// these keys), or a `ValueError` that says which is missing or wrong.
+fn dict_array<'py>(
+    dict: &Bound<'py, PyDict>,
+    what: &str,
+    key: &str,
+    needs: &str,
+) -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
+    let value = dict
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("the {what} has no `{key}` (it needs {needs})")))?;
+    value.extract().map_err(|_| PyValueError::new_err(format!("{what} `{key}` must be a 2-D float64 array")))
 }
 
 /// A parsed and validated scenario (the TOML schema of docs/scenarios.md).

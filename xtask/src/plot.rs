@@ -259,14 +259,17 @@ fn path_extent<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> f64
         .fold(0.0, f64::max)
 }
 
-/// Which runs diverge (drawn apart, on their own scale), by index.
+/// Which runs diverge (drawn apart, on their own scale), by index, judged
+/// against the path's extent (m).
 struct Apart {
     diverged: Vec<bool>,
+    extent: f64,
 }
 
 impl Apart {
     fn of<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> Self {
-        let limit = DIVERGED_FRACTION * path_extent(setup);
+        let extent = path_extent(setup);
+        let limit = DIVERGED_FRACTION * extent;
         let diverged = runs
             .iter()
             .map(|r| {
@@ -274,7 +277,7 @@ impl Apart {
                 !r.metrics.completed || settled.is_nan() || settled > limit
             })
             .collect();
-        Self { diverged }
+        Self { diverged, extent }
     }
 }
 
@@ -360,7 +363,7 @@ impl<R, const N: usize, const D: usize> TaskPath<'_, R, N, D> {
     fn factor(&self) -> f64 {
         let kept = self.runs.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d);
         let max = kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max);
-        magnification(max, path_extent(self.setup))
+        magnification(max, self.apart.extent)
     }
 
     /// Equal-scale axis ranges around `points`.

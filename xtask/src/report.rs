@@ -8,8 +8,9 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::table::{Table, escape};
 
-/// What the page shows, in order.
-pub enum Block {
+/// What the page shows, in order. Figures are borrowed: their SVG text is
+/// large, and it is already held by whoever wrote the files.
+pub enum Block<'a> {
     /// A section heading.
     Heading(String),
     /// A paragraph of plain text (escaped).
@@ -17,7 +18,7 @@ pub enum Block {
     /// A table.
     Table(Table),
     /// A figure: its name (the file stem of its SVG and PNG) and SVG text.
-    Figure { name: String, svg: String },
+    Figure { name: &'a str, svg: &'a str },
     /// Preformatted text under a heading (e.g. the scenario file).
     Text { title: String, text: String },
 }
@@ -106,7 +107,7 @@ figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #ee
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;font-size:0.85em}.stamp{color:#555;font-size:0.9em}";
 
 /// The page: `title`, the stamp, then the blocks.
-pub fn page(title: &str, blocks: &[Block], stamp: &Stamp) -> String {
+pub fn page(title: &str, blocks: &[Block<'_>], stamp: &Stamp) -> String {
     let mut s = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{0}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{0}</h1>\n",
         escape(title)
@@ -165,7 +166,7 @@ mod tests {
             Block::Heading("h".into()),
             Block::Paragraph("1 < 2".into()),
             Block::Table(table),
-            Block::Figure { name: "path".into(), svg: "<?xml version=\"1.0\"?>\n<svg></svg>".into() },
+            Block::Figure { name: "path", svg: "<?xml version=\"1.0\"?>\n<svg></svg>" },
             Block::Text { title: "scenario".into(), text: "name = \"<x>\"".into() },
         ];
         let html = page("run", &blocks, &stamp);

@@ -60,6 +60,8 @@ impl Weights {
 /// One of the four runs: a condition with a weight set.
 struct Setting {
     condition: &'static str,
+    /// The condition's scenario text.
+    text: &'static str,
     weights: Weights,
 }
 
@@ -67,8 +69,8 @@ impl Setting {
     fn all() -> Vec<Self> {
         CONDITIONS
             .iter()
-            .flat_map(|(condition, _)| {
-                [Weights::Paper, Weights::Recommended].map(|weights| Setting { condition, weights })
+            .flat_map(|&(condition, text)| {
+                [Weights::Paper, Weights::Recommended].map(|weights| Setting { condition, text, weights })
             })
             .collect()
     }
@@ -81,7 +83,7 @@ impl Setting {
     /// The scenario: the condition's file, with R = 1e-8 on every MPC and
     /// CES-MPC table for the recommended weights.
     fn scenario(&self) -> Result<Scenario> {
-        let text = CONDITIONS.iter().find(|(c, _)| *c == self.condition).map_or("", |(_, t)| t);
+        let text = self.text;
         let source = format!("scenarios/reproduction/{}.toml", self.condition);
         if self.weights == Weights::Paper {
             return Ok(Scenario::from_toml(text, &source)?);
@@ -379,12 +381,14 @@ fn claims_table(outcomes: &[Outcome]) -> Table {
 }
 
 /// The generated sections of docs/reproduction.md: marker name and text.
-fn sections(outcomes: &[Outcome]) -> Vec<(&'static str, String)> {
+/// The generated sections of docs/reproduction.md from the claims table
+/// and the quantities table of every setting (titled by its label).
+fn sections(claims: &Table, quantities: &[Table]) -> Vec<(&'static str, String)> {
     let mut quantities_md = String::new();
-    for o in outcomes {
-        let _ = write!(quantities_md, "\n**{}**\n\n{}", o.setting.label(), quantities(o).markdown());
+    for table in quantities {
+        let _ = write!(quantities_md, "\n**{}**\n\n{}", table.title, table.markdown());
     }
-    vec![("reproduction-claims", claims_table(outcomes).markdown()), ("reproduction-quantities", quantities_md)]
+    vec![("reproduction-claims", claims.markdown()), ("reproduction-quantities", quantities_md)]
 }
 
 /// The figures copied into the documentation (PNG, paper weights).
@@ -399,7 +403,9 @@ pub struct Options<'a> {
 pub fn reproduce(o: &Options) -> Result<()> {
     let clock = Instant::now();
     let outcomes = run_all(Some(o.out))?;
-    for (marker, text) in sections(&outcomes) {
+    let claims = claims_table(&outcomes);
+    let tables: Vec<Table> = outcomes.iter().map(quantities).collect();
+    for (marker, text) in sections(&claims, &tables) {
         splice(o.doc, marker, &text)?;
     }
     std::fs::create_dir_all(o.img).with_context(|| format!("cannot create {}", o.img.display()))?;
@@ -416,20 +422,20 @@ pub fn reproduce(o: &Options) -> Result<()> {
          explains the settings and discusses the claims."
             .into(),
     )];
-    blocks.push(Block::Table(claims_table(&outcomes)));
-    for outcome in &outcomes {
+    println!("{claims}");
+    for table in &tables {
+        println!("{table}");
+    }
+    blocks.push(Block::Table(claims));
+    for (outcome, table) in outcomes.iter().zip(tables) {
         blocks.push(Block::Heading(outcome.setting.label()));
         blocks.push(Block::Paragraph(format!("Folder: {}", outcome.folder.display())));
-        blocks.push(Block::Table(quantities(outcome)));
-        blocks.extend(outcome.figures.iter().map(|(name, svg)| Block::Figure { name: name.clone(), svg: svg.clone() }));
+        blocks.push(Block::Table(table));
+        blocks.extend(outcome.figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
     }
     with_output_folder(o.out, |folder| {
         folder.write_bytes("report.html", report::page("Reproduction of the paper", &blocks, &Stamp::here()).as_bytes())
     })?;
-    println!("{}", claims_table(&outcomes));
-    for outcome in &outcomes {
-        println!("{}", quantities(outcome));
-    }
     println!(
         "\nwrote {} run folders and report.html to {}, the tables to {}, the figures to {} ({:.1} s)",
         outcomes.len(),
@@ -450,7 +456,9 @@ mod tests {
     fn the_reproduction_document_is_up_to_date() {
         let doc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/reproduction.md");
         let text = std::fs::read_to_string(&doc).unwrap();
-        for (marker, section) in sections(&run_all(None).unwrap()) {
+        let outcomes = run_all(None).unwrap();
+        let tables: Vec<Table> = outcomes.iter().map(quantities).collect();
+        for (marker, section) in sections(&claims_table(&outcomes), &tables) {
             let block = format!("<!-- {marker}:begin -->\n{section}\n<!-- {marker}:end -->");
             assert!(
                 text.contains(&block),
@@ -461,8 +469,10 @@ mod tests {
 
     #[test]
     fn the_recommended_weights_change_only_the_torque_weight_of_the_condensed_mpcs() {
-        let paper = Setting { condition: "simulation", weights: Weights::Paper }.scenario().unwrap();
-        let recommended = Setting { condition: "simulation", weights: Weights::Recommended }.scenario().unwrap();
+        let (condition, text) = CONDITIONS[0];
+        assert_eq!(condition, "simulation");
+        let paper = Setting { condition, text, weights: Weights::Paper }.scenario().unwrap();
+        let recommended = Setting { condition, text, weights: Weights::Recommended }.scenario().unwrap();
         assert_eq!(recommended.spec.name, "simulation-recommended");
         let (a, b) = (&paper.spec.controller.0, &recommended.spec.controller.0);
         assert_eq!(a.len(), b.len());

@@ -117,7 +117,7 @@ pub(crate) fn write_folder<R, const N: usize, const D: usize>(
         blocks.push(Block::Heading("Tables".into()));
         blocks.extend(tables(setup, runs).into_iter().map(Block::Table));
         blocks.push(Block::Heading("Figures".into()));
-        blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name: name.clone(), svg: svg.clone() }));
+        blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
         let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec), str::to_owned);
         blocks.push(Block::Text { title: format!("Scenario ({})", scenario.source), text });
         let page = report::page(&format!("Run of {}", setup.name), &blocks, &Stamp::here());

@@ -118,10 +118,9 @@ pub fn sweep(o: Options) -> Result<()> {
         folder.write_bytes("sweep.json", json.as_bytes())?;
         // Figures of a whole sweep only, not of one shard.
         let figures = if n == 1 { crate::sweep_plot::all(&sweep, &results, folder)? } else { Vec::new() };
-        let count = figures.len();
-        let page = sweep_page(&sweep, o.file, &results, &json, figures)?;
+        let page = sweep_page(&sweep, o.file, &results, &json, &figures)?;
         folder.write_bytes("report.html", page.as_bytes())?;
-        Ok(count)
+        Ok(figures.len())
     })?;
     println!(
         "ran {} points in {wall:.1} s ({:.2} points/s), {} with errors or failed runs; wrote {} and sweep.json",
@@ -146,7 +145,7 @@ fn sweep_page(
     file: &Path,
     results: &Path,
     json: &str,
-    figures: Vec<crate::plot::Drawn>,
+    figures: &[crate::plot::Drawn],
 ) -> Result<String> {
     let mut reader = csv::Reader::from_path(results).with_context(|| format!("cannot read {}", results.display()))?;
     let header: Vec<String> = reader.headers()?.iter().map(str::to_owned).collect();
@@ -168,7 +167,7 @@ fn sweep_page(
         sweep.axes.iter().map(|a| a.field.as_str()).collect::<Vec<_>>().join(" x ")
     ))];
     blocks.push(Block::Heading("Figures".into()));
-    blocks.extend(figures.into_iter().map(|(name, svg)| Block::Figure { name, svg }));
+    blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
     blocks.push(Block::Heading("Results".into()));
     blocks.push(Block::Table(Table::new(&format!("results.csv{shown}"), &header, rows)));
     let text = std::fs::read_to_string(file).unwrap_or_default();

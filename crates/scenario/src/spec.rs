@@ -1222,11 +1222,7 @@ impl ScenarioSpec {
         default_limits: Option<&[f64]>,
     ) -> Result<PlantSettings<N>, ScenarioError> {
         let p = &self.plant;
-        let torque_limit = match (&p.torque_limit, default_limits) {
-            (Some(limit), _) => per_joint("plant.torque_limit", limit)?,
-            (None, Some(d)) if d.len() == N => cesmpc_model::Vector::<N>::from_column_slice(d),
-            _ => return Err(ScenarioError::invalid("plant.torque_limit", "missing", "required for the two-link arm")),
-        };
+        let torque_limit = torque_limits::<N>("plant.torque_limit", p.torque_limit.as_ref(), default_limits)?;
         Ok(PlantSettings {
             period: self.run.sample_period,
             substeps: p.substeps,
@@ -1255,6 +1251,25 @@ impl ScenarioSpec {
             contour_tolerance: mt.contour_tolerance,
             path_resolution: mt.path_resolution,
         }
+    }
+}
+
+/// The torque limits of `N` joints at `field`, N m: the given ones, or a
+/// URDF file's efforts `default` (`N` values); required otherwise (the
+/// two-link arm).
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] at `field` when they are missing or have the
+/// wrong number of joints.
+pub(crate) fn torque_limits<const N: usize>(
+    field: &str,
+    given: Option<&PerJoint>,
+    default: Option<&[f64]>,
+) -> Result<cesmpc_model::Vector<N>, ScenarioError> {
+    match (given, default) {
+        (Some(limit), _) => per_joint(field, limit),
+        (None, Some(d)) if d.len() == N => Ok(cesmpc_model::Vector::<N>::from_column_slice(d)),
+        _ => Err(ScenarioError::invalid(field, "missing", "required for the two-link arm")),
     }
 }
 

@@ -11,7 +11,7 @@ use cesmpc_mpc::DualMode;
 use crate::ScenarioError;
 use crate::build::{BoxedController, ControllerParts, Robot, build_controller, terminal_request, terminal_set};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, unsupported_joints};
+use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, torque_limits, unsupported_joints};
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
@@ -175,13 +175,7 @@ impl ControllerRecipe {
         if !(period.is_finite() && period > 0.0) {
             return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
         }
-        let torque_limit = match (&self.torque_limit, default_limits) {
-            (Some(limit), _) => Vector::<N>::from_column_slice(&limit.resolve("torque_limit", N)?),
-            (None, Some(d)) => Vector::<N>::from_column_slice(d),
-            (None, None) => {
-                return Err(ScenarioError::invalid("torque_limit", "missing", "required for the two-link arm"));
-            }
-        };
+        let torque_limit = torque_limits::<N>("torque_limit", self.torque_limit.as_ref(), default_limits)?;
         if let Some((j, x)) = torque_limit.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x > 0.0)) {
             return Err(ScenarioError::invalid(&format!("torque_limit[{j}]"), x, "must be finite and > 0"));
         }
