@@ -10,6 +10,8 @@ pub struct ComputedTorque<R, const N: usize> {
     model: R,
     kp: Vector<N>,
     kd: Vector<N>,
+    /// Estimated input disturbance torque, N m, subtracted from the law.
+    disturbance: Vector<N>,
 }
 
 impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
@@ -20,7 +22,7 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
     /// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
     pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, BaselineError> {
         validate_ctc_gains(&kp, &kd)?;
-        Ok(Self { model, kp, kd })
+        Ok(Self { model, kp, kd, disturbance: Vector::zeros() })
     }
 }
 
@@ -38,6 +40,14 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Comput
         "ctc"
     }
 
+    /// The law becomes `τ = M v + C q' + G - τ_d`: the disturbance is
+    /// cancelled like the modelled dynamics.
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        cesmpc_model::InvalidParameter::finite_each("disturbance", torque.as_slice())?;
+        self.disturbance = *torque;
+        Ok(())
+    }
+
     fn step(
         &mut self,
         _k: usize,
@@ -49,6 +59,6 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Comput
         let e = r.q - state.q;
         let ed = r.qd - state.qd;
         let v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
-        Ok(Step::torque(self.model.inverse_dynamics(&state.q, &state.qd, &v)))
+        Ok(Step::torque(self.model.inverse_dynamics(&state.q, &state.qd, &v) - self.disturbance))
     }
 }

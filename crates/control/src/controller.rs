@@ -57,6 +57,10 @@ pub enum ControllerError {
     /// A numerical breakdown inside the controller.
     #[error("numerical breakdown: {0}")]
     Numerical(String),
+    /// The controller cannot do what was asked (e.g. take a disturbance
+    /// estimate).
+    #[error("not supported by this controller: {0}")]
+    Unsupported(&'static str),
 }
 
 /// A discrete-time joint-torque controller, called once per sampling period
@@ -93,6 +97,20 @@ pub trait Controller<const N: usize, const D: usize> {
         Ok(())
     }
 
+    /// Adopts an estimate of the input disturbance torque `τ_d` (N m), the
+    /// torque that acts on the arm beside the command, `M q'' + C q' + G =
+    /// τ + τ_d` (unmodelled friction, payload, mismatch), from the next step
+    /// on. A controller that supports it plans with `τ_d` as a known input:
+    /// offset-free control with an estimator ([`crate::Estimated`]).
+    ///
+    /// # Errors
+    /// [`ControllerError::Unsupported`] by default;
+    /// [`ControllerError::InvalidInput`] for a non-finite entry.
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        let _ = torque;
+        Err(ControllerError::Unsupported("a disturbance torque estimate"))
+    }
+
     /// Torque command for sample `k` (time `k T`) from the measured state
     /// and the reference window (`window.sample(0)` at `k T`).
     ///
@@ -123,6 +141,10 @@ impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N,
 
     fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
         (**self).set_torque_limit(limit)
+    }
+
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        (**self).set_disturbance(torque)
     }
 
     fn step(

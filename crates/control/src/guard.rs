@@ -6,8 +6,9 @@
 //! sees it:
 //! - a NaN or infinite entry ([`MeasurementFault::NonFinite`]);
 //! - a position bit-identical to the previous reading while the arm was
-//!   moving ([`MeasurementFault::Stale`]: a dropped sample resent, or a
-//!   frozen encoder);
+//!   moving by more than one encoder count per period on some joint
+//!   ([`MeasurementFault::Stale`]: a dropped sample resent, or a frozen
+//!   encoder; `resolution`, 0 for a continuous sensor);
 //! - a position farther than `max_jump` from the prediction
 //!   ([`MeasurementFault::Jump`]: a noise burst or a glitch); after
 //!   [`MAX_REJECTED_JUMPS`] such readings in a row the reading is accepted
@@ -50,12 +51,16 @@ pub struct GuardSettings<const N: usize> {
     pub torque_limit: Vector<N>,
     /// Largest accepted `|q_measured - q̂|∞`, rad ([`DEFAULT_MAX_JUMP`]).
     pub max_jump: f64,
+    /// Encoder resolution per joint, rad per count (0: continuous): a
+    /// repeated position is stale only where the arm was expected to move
+    /// by more than this in one period.
+    pub resolution: Vector<N>,
 }
 
 impl<const N: usize> GuardSettings<N> {
     /// Settings with the default jump threshold.
     pub fn new(period: f64, torque_limit: Vector<N>) -> Self {
-        Self { period, torque_limit, max_jump: DEFAULT_MAX_JUMP }
+        Self { period, torque_limit, max_jump: DEFAULT_MAX_JUMP, resolution: Vector::zeros() }
     }
 
     /// Checks the period, limits and threshold.
@@ -66,6 +71,9 @@ impl<const N: usize> GuardSettings<N> {
         InvalidParameter::positive("guard.period", self.period)?;
         InvalidParameter::positive_each("guard.torque_limit", self.torque_limit.as_slice())?;
         InvalidParameter::positive("guard.max_jump", self.max_jump)?;
+        for (j, r) in self.resolution.iter().enumerate() {
+            InvalidParameter::non_negative(&format!("guard.resolution[{j}]"), *r)?;
+        }
         Ok(())
     }
 }
@@ -187,7 +195,13 @@ impl<C, const N: usize, P: Predictor<N>, B> Guarded<C, N, P, B> {
         let predicted = self.predictor.predict(&accepted, &self.last_torque, self.settings.period);
         let fault = if !finite {
             Some(MeasurementFault::NonFinite)
-        } else if raw.q == last_raw.q && accepted.qd.iter().any(|v| *v != 0.0) {
+        } else if raw.q == last_raw.q
+            && accepted
+                .qd
+                .iter()
+                .zip(self.settings.resolution.iter())
+                .any(|(v, r)| (v * self.settings.period).abs() > *r)
+        {
             Some(MeasurementFault::Stale)
         } else if (raw.q - predicted.q).amax() > self.settings.max_jump && self.rejected_jumps < MAX_REJECTED_JUMPS {
             Some(MeasurementFault::Jump)
@@ -225,6 +239,16 @@ where
         self.backup.set_torque_limit(limit)?;
         self.settings.torque_limit = *limit;
         Ok(())
+    }
+
+    /// The wrapped controller adopts the estimate; the backup law too,
+    /// where it can (a backup that cannot keeps its law).
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_disturbance(torque)?;
+        match self.backup.set_disturbance(torque) {
+            Ok(()) | Err(ControllerError::Unsupported(_)) => Ok(()),
+            Err(e) => Err(e),
+        }
     }
 
     /// Never fails: every outcome of the wrapped controller becomes a

@@ -16,6 +16,10 @@
 //! - [`Reference`], a whole run precomputed from a task-space trajectory by
 //!   inverse kinematics, lent out by [`Reference::window`].
 //!
+//! [`Estimated`] puts any controller behind a steady-state Kalman filter
+//! with disturbance states (offset-free control) and delay compensation,
+//! for noisy, quantised, delayed readings of a real arm.
+//!
 //! [`Guarded`] wraps any controller in a supervisor for faults in the loop:
 //! bad readings replaced by a prediction, a failed step by the last torque,
 //! every torque finite and within the limits.
@@ -55,16 +59,22 @@
 //! ```
 
 mod controller;
+mod estimator;
 mod guard;
+mod kalman;
 mod reference;
 mod report;
 mod window;
 
 pub use controller::{Controller, ControllerError, JointState, Step};
+pub use estimator::{
+    DEFAULT_ACCELERATION_STD, DEFAULT_DISTURBANCE_STD, Estimated, EstimatorSettings, quantisation_std,
+};
 pub use guard::{
     ConstantVelocity, DEFAULT_MAX_JUMP, GuardSettings, Guarded, HoldTorque, MAX_REJECTED_JUMPS, ModelPrediction,
     Predictor,
 };
+pub use kalman::SteadyStateKalman;
 pub use reference::{IkSettings, Reference, ReferenceError};
 pub use report::{
     DualModeReport, Fallback, FaultCounts, FaultReport, MeasurementFault, Mode, QpReport, QpStatus, ReportFields,

@@ -114,6 +114,19 @@ impl<'a, const N: usize, const D: usize> ReferenceWindow<'a, N, D> {
         }
     }
 
+    /// The window from `n` periods ahead on (`skip(n).sample(i) ==
+    /// sample(n + i)`); beyond the end, the last sample alone.
+    pub fn skip(&self, n: usize) -> Self {
+        if n < self.head.len() {
+            Self { head: &self.head[n..], tail: self.tail }
+        } else if n - self.head.len() < self.tail.len() {
+            Self { head: &self.tail[n - self.head.len()..], tail: &[] }
+        } else {
+            let last = self.sample(n);
+            Self { head: std::slice::from_ref(last), tail: &[] }
+        }
+    }
+
     /// The current sample (`i = 0`).
     pub fn current(&self) -> &'a ReferenceSample<N, D> {
         &self.head[0]

@@ -87,6 +87,46 @@ fn bad_readings_are_replaced_by_the_constant_velocity_prediction() {
     assert_eq!(g.inner().seen[1], near);
 }
 
+/// A reading repeated several times in a row while the arm moves is stale
+/// every time, and the state given advances along the prediction; a reading
+/// that moves again is accepted.
+#[test]
+fn every_repeat_of_a_stale_reading_is_detected() {
+    let mut g = guarded(vec![]);
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    let good = state([0.1, 0.2], [1.0, -1.0]);
+    g.step(0, &good, &w).unwrap();
+    for k in 1..=6 {
+        let report = g.step(k, &good, &w).unwrap().report.faults.unwrap();
+        assert_eq!(report.measurement, Some(MeasurementFault::Stale), "repeat {k}");
+        assert_eq!(report.counts.measurement, k as u32);
+        let seen = g.inner().seen[k];
+        let expected = state([0.1 + k as f64 * T, 0.2 - k as f64 * T], [1.0, -1.0]);
+        assert!((seen.q - expected.q).amax() < 1e-14, "repeat {k}: {seen:?}");
+    }
+    let fresh = state([0.1 + 7.0 * T, 0.2 - 7.0 * T], [1.0, -1.0]);
+    assert_eq!(g.step(7, &fresh, &w).unwrap().report.faults.unwrap().measurement, None);
+}
+
+/// With an encoder resolution, a repeated count of an arm moving less than
+/// a count per period is a good reading; one moving faster is stale.
+#[test]
+fn a_repeated_count_of_a_slow_arm_is_not_stale() {
+    let settings =
+        GuardSettings { resolution: Vector2::repeat(1e-3), ..GuardSettings::new(T, Vector2::new(10.0, 1.0)) };
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    for (qd, stale) in [([0.1, -0.2], false), ([0.1, -0.6], true)] {
+        let inner = Scripted { outcomes: vec![], seen: Vec::new(), limit: None };
+        let mut g = Guarded::new(inner, settings).unwrap();
+        let reading = state([0.1, 0.2], qd);
+        g.step(0, &reading, &w).unwrap();
+        let fault = g.step(1, &reading, &w).unwrap().report.faults.unwrap().measurement;
+        assert_eq!(fault.is_some(), stale, "qd = {qd:?}: {fault:?}");
+    }
+}
+
 #[test]
 fn a_persistent_jump_is_accepted_after_the_rejection_limit() {
     let mut g = guarded(vec![]);

@@ -61,8 +61,11 @@ fn the_mpc_fixture_is_the_synthesised_terminal_set() {
         let (a, b) = (flat(a), flat(b));
         assert_eq!(a.len(), b.len());
         let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // The interior-point SDP is solved to Clarabel's tolerances with the
+        // system BLAS: the same build gave entries 6e-7 (relative) apart on
+        // an Intel Xeon and on the AMD EPYC that blessed the file.
         for (x, y) in a.iter().zip(&b) {
-            assert!((x - y).abs() <= 1e-9 * scale, "{key}: synthesised {x}, stored {y}");
+            assert!((x - y).abs() <= 1e-5 * scale, "{key}: synthesised {x}, stored {y}");
         }
     }
 }

@@ -91,20 +91,44 @@ fn terminal(p: &DMatrix<f64>, s: &[f64; 4]) -> f64 {
 }
 
 /// The optimal cost of `u` from `x`, by rollout: stages `h+1 .. h+Z-1`, the
-/// terminal cost at `h+Z` (`P`, or the stage weight without terminal cost).
-fn cost(x: &[f64; 4], u: &[f64], p: Option<&DMatrix<f64>>) -> f64 {
+/// terminal cost at `h+Z` (`P`, or the stage weight without terminal cost),
+/// and the torque-rate term `½ rate Σ |τ_k - τ_{k-1}|²` from the torque
+/// `previous` applied over the last period.
+fn cost_with_rate(x: &[f64; 4], u: &[f64], p: Option<&DMatrix<f64>>, rate: f64, previous: [f64; 2]) -> f64 {
     let states = rollout(x, u);
     let last = &states[Z - 1];
-    states[..Z - 1].iter().map(stage).sum::<f64>() + p.map_or_else(|| stage(last), |p| terminal(p, last))
+    let mut before = previous;
+    let mut changes = 0.0;
+    for k in 0..Z {
+        for j in 0..2 {
+            changes += 0.5 * rate * (u[2 * k + j] - before[j]).powi(2);
+            before[j] = u[2 * k + j];
+        }
+    }
+    states[..Z - 1].iter().map(stage).sum::<f64>() + p.map_or_else(|| stage(last), |p| terminal(p, last)) + changes
 }
 
 /// Solves the MPC at `x` with the terminal cost `p` and, if `constrained`, the
 /// terminal constraint `½`-free `δ(h+Z)ᵀ P δ(h+Z) <= 1` (soft, exact penalty).
 fn solve(x: &[f64; 4], set: &TerminalSet, terminal_cost: bool, constrained: bool) -> Solution {
+    solve_with_rate(x, set, terminal_cost, constrained, 0.0, [0.0; 2])
+}
+
+/// [`solve`] with the torque-rate weight `rate` on both joints, after the
+/// torque `previous`.
+fn solve_with_rate(
+    x: &[f64; 4],
+    set: &TerminalSet,
+    terminal_cost: bool,
+    constrained: bool,
+    rate: f64,
+    previous: [f64; 2],
+) -> Solution {
     let weights = Weights {
         q1: Vector2::repeat(Q1),
         q2: Vector2::repeat(Q2),
         r: Vector2::zeros(),
+        rate: Vector2::repeat(rate),
         terminal: terminal_cost.then(|| set.p.clone()),
     };
     let condenser = Condenser::new(Z, T, weights);
@@ -116,7 +140,7 @@ fn solve(x: &[f64; 4], set: &TerminalSet, terminal_cost: bool, constrained: bool
         qp.lower[i] = -LIMITS[i % 2];
     }
     let zero = (Vector2::zeros(), Vector2::zeros());
-    condenser.build(&step, &q, &qd, |_| zero, &mut qp);
+    condenser.build(&step, &q, &qd, |_| zero, &Vector2::from(previous), &mut qp);
     let (mut g, mut r) = (DMatrix::zeros(4, 2 * Z), DVector::zeros(4));
     condenser.terminal_map(&step, &q, &qd, &zero, &mut g, &mut r);
     let lt = set.p.clone().cholesky().unwrap().l().transpose();
@@ -133,12 +157,13 @@ fn solve(x: &[f64; 4], set: &TerminalSet, terminal_cost: bool, constrained: bool
         assert_eq!(info.status, cesmpc_mpc::QpStatus::Optimal);
         0.0
     };
-    let cost_value = cost(x, &u, terminal_cost.then_some(&set.p));
+    let p = terminal_cost.then_some(&set.p);
+    let cost_value = cost_with_rate(x, &u, p, rate, previous);
     // The QP's objective and the rollout cost differ by a constant (the
     // free response's cost): checked against a second torque sequence.
     let other: Vec<f64> = u.iter().map(|v| 0.5 * v).collect();
     let shift = cost_value - qp.objective(&u);
-    let shift_other = cost(x, &other, terminal_cost.then_some(&set.p)) - qp.objective(&other);
+    let shift_other = cost_with_rate(x, &other, p, rate, previous) - qp.objective(&other);
     assert!((shift - shift_other).abs() <= 1e-9 * (1.0 + shift.abs()), "cost model: {shift} vs {shift_other}");
     Solution { u, xi, cost: cost_value }
 }
@@ -180,6 +205,26 @@ proptest! {
             then.cost <= bound + 1e-9 * (1.0 + now.cost),
             "V(x+) = {} > V(x) - ℓ(x+) = {bound} (V(x) = {})", then.cost, now.cost
         );
+    }
+
+    /// With the torque-rate weight (beyond the paper) the terminal
+    /// constraint stays recursively feasible: the argument (the shifted
+    /// sequence with the local law appended meets the constraint at `x+`)
+    /// does not involve the cost. The decrease of `V` is not claimed: the
+    /// appended local-law torque adds a rate term that `P` does not bound
+    /// (docs/paper-notes.md, "Torque-rate weight").
+    #[test]
+    fn the_terminal_constraint_stays_feasible_with_a_torque_rate_weight(
+        direction in [-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64],
+        level in 0.01..4.0f64, rate in 1e-6..1e-1f64, previous in [-10.0..10.0f64, -1.0..1.0f64],
+    ) {
+        let set = ingredients();
+        let Some(x) = state(set, direction, level) else { return Ok(()) };
+        let now = solve_with_rate(&x, set, true, true, rate, previous);
+        prop_assume!(now.xi == 0.0);
+        let x_next = next(&x, &now.u);
+        let then = solve_with_rate(&x_next, set, true, true, rate, [now.u[0], now.u[1]]);
+        prop_assert!(then.xi == 0.0, "recursive feasibility lost: ξ = {}", then.xi);
     }
 
     /// Ω is positively invariant under the local law `τ = Hδ` (reference at

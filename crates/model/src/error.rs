@@ -42,6 +42,18 @@ impl InvalidParameter {
         Ok(())
     }
 
+    /// Every entry of `values` finite; the first that is not is named
+    /// `name[j]`. Allocates only for the error.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming the first non-finite entry.
+    pub fn finite_each(name: &str, values: &[f64]) -> Result<(), Self> {
+        match values.iter().position(|v| !v.is_finite()) {
+            Some(j) => Err(Self::new(format!("{name}[{j}]"), values[j], "must be finite")),
+            None => Ok(()),
+        }
+    }
+
     /// `value` if it is finite and non-negative.
     ///
     /// # Errors

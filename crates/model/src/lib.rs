@@ -59,7 +59,7 @@ mod two_link;
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
 pub use error::{InvalidParameter, ModelError};
 pub use in_plane::{InPlane, Plane};
-pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, rk4_step};
+pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, Sensors, VelocityReading, rk4_step};
 pub use serial_chain::{ChainDescription, ChainJoint, JointKind, RigidBody, SerialChain};
 pub use taylor::TaylorStep;
 pub use two_link::{Elbow, TwoLinkArm, TwoLinkParams};

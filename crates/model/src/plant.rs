@@ -37,6 +37,40 @@ pub struct MeasurementNoise {
     pub seed: u64,
 }
 
+/// How the joint velocities are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VelocityReading {
+    /// A velocity sensor (tachometer, or the drive's own filtered
+    /// estimate): the true velocity plus the noise of
+    /// [`MeasurementNoise::velocity_std`]. The default.
+    #[default]
+    Measured,
+    /// No velocity sensor: the reading is the backward difference of the
+    /// position readings, `(q̃_k - q̃_{k-1}) / T` (0 at the first sample).
+    Differenced,
+}
+
+/// What the sensors of a real arm add to the true state, beyond the
+/// Gaussian [`MeasurementNoise`]: encoder quantisation, no velocity sensor,
+/// a measurement delay. The default is ideal sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensors<const N: usize> {
+    /// Encoder counts per revolution per joint: a position reading is the
+    /// nearest multiple of `2π / counts` (a prismatic joint's reading: of
+    /// `2π / counts` metres). `None`: no quantisation.
+    pub counts_per_revolution: Option<Vector<N>>,
+    /// How velocities are read.
+    pub velocity: VelocityReading,
+    /// Samples between taking a reading and delivering it (0: none).
+    pub delay: usize,
+}
+
+impl<const N: usize> Default for Sensors<N> {
+    fn default() -> Self {
+        Self { counts_per_revolution: None, velocity: VelocityReading::Measured, delay: 0 }
+    }
+}
+
 /// Settings of the simulated plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantSettings<const N: usize> {
@@ -49,8 +83,10 @@ pub struct PlantSettings<const N: usize> {
     pub torque_limit: Vector<N>,
     /// Joint friction, if any.
     pub friction: Option<Friction<N>>,
-    /// Measurement noise, if any.
+    /// Measurement noise, if any (added before quantisation).
     pub noise: Option<MeasurementNoise>,
+    /// Encoder quantisation, velocity reading and measurement delay.
+    pub sensors: Sensors<N>,
 }
 
 impl<const N: usize> PlantSettings<N> {
@@ -59,7 +95,8 @@ impl<const N: usize> PlantSettings<N> {
     /// # Errors
     /// [`InvalidParameter`] for a non-positive period, zero substeps,
     /// non-positive torque limits, negative friction or a non-positive
-    /// smoothing velocity, or negative noise levels.
+    /// smoothing velocity, negative noise levels, or encoder counts that
+    /// are not finite and positive.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         InvalidParameter::positive("period", self.period)?;
         if self.substeps == 0 {
@@ -76,6 +113,9 @@ impl<const N: usize> PlantSettings<N> {
         if let Some(n) = &self.noise {
             InvalidParameter::non_negative("noise.position_std", n.position_std)?;
             InvalidParameter::non_negative("noise.velocity_std", n.velocity_std)?;
+        }
+        if let Some(counts) = &self.sensors.counts_per_revolution {
+            InvalidParameter::positive_each("sensors.counts_per_revolution", counts.as_slice())?;
         }
         Ok(())
     }
@@ -113,6 +153,10 @@ pub struct Plant<R, const N: usize> {
     qd: Vector<N>,
     time: f64,
     noise: Option<(StdRng, Normal<f64>, Normal<f64>)>,
+    /// The last `delay + 1` readings `(q̃, q̃')`, by measurement index
+    /// modulo the length, and the number taken.
+    readings: Vec<(Vector<N>, Vector<N>)>,
+    taken: usize,
 }
 
 impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
@@ -135,7 +179,8 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
         if !(q0.iter().chain(qd0.iter()).all(|v| v.is_finite())) {
             return Err(ModelError::NonFiniteState);
         }
-        Ok(Self { robot, settings, q: q0, qd: qd0, time: 0.0, noise })
+        let readings = vec![(q0, qd0); settings.sensors.delay + 1];
+        Ok(Self { robot, settings, q: q0, qd: qd0, time: 0.0, noise, readings, taken: 0 })
     }
 
     /// The simulated robot (its parameters may differ from a controller's model).
@@ -158,16 +203,34 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
         self.time
     }
 
-    /// The measured state: the true state plus measurement noise, if any.
+    /// The measured state, called once per sample: the true state plus
+    /// measurement noise, if any, positions quantised to the encoder
+    /// counts, velocities measured or differenced, delivered
+    /// [`Sensors::delay`] samples late (before that many samples have
+    /// passed, the first reading).
     pub fn measure(&mut self) -> (Vector<N>, Vector<N>) {
-        match &mut self.noise {
+        let (mut q, mut qd) = match &mut self.noise {
             None => (self.q, self.qd),
-            Some((rng, nq, nv)) => {
-                let q = self.q.map(|v| v + nq.sample(rng));
-                let qd = self.qd.map(|v| v + nv.sample(rng));
-                (q, qd)
-            }
+            Some((rng, nq, nv)) => (self.q.map(|v| v + nq.sample(rng)), self.qd.map(|v| v + nv.sample(rng))),
+        };
+        let sensors = &self.settings.sensors;
+        if let Some(counts) = &sensors.counts_per_revolution {
+            q = q.zip_map(counts, |v, n| {
+                let step = std::f64::consts::TAU / n;
+                (v / step).round() * step
+            });
         }
+        let len = self.readings.len();
+        if sensors.velocity == VelocityReading::Differenced {
+            qd = match self.taken {
+                0 => Vector::zeros(),
+                i => (q - self.readings[(i - 1) % len].0) / self.settings.period,
+            };
+        }
+        self.readings[self.taken % len] = (q, qd);
+        let delivered = self.taken.saturating_sub(sensors.delay);
+        self.taken += 1;
+        self.readings[delivered % len]
     }
 
     /// Changes the torque limits (a drive that derates), N m.

@@ -2,7 +2,8 @@
 
 use approx::assert_relative_eq;
 use cesmpc_model::{
-    Dynamics, Friction, MeasurementNoise, ModelError, Plant, PlantSettings, TaylorStep, TwoLinkArm, TwoLinkParams,
+    Dynamics, Friction, MeasurementNoise, ModelError, Plant, PlantSettings, Sensors, TaylorStep, TwoLinkArm,
+    TwoLinkParams,
 };
 use nalgebra::{DVector, Vector2};
 use proptest::prelude::*;
@@ -12,7 +13,14 @@ fn paper_arm() -> TwoLinkArm {
 }
 
 fn settings(period: f64, substeps: usize) -> PlantSettings<2> {
-    PlantSettings { period, substeps, torque_limit: Vector2::new(1e6, 1e6), friction: None, noise: None }
+    PlantSettings {
+        period,
+        substeps,
+        torque_limit: Vector2::new(1e6, 1e6),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    }
 }
 
 fn energy(arm: &TwoLinkArm, q: &Vector2<f64>, qd: &Vector2<f64>) -> f64 {

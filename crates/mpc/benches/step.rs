@@ -18,7 +18,7 @@
 use std::hint::black_box;
 
 use cesmpc_control::{Controller, JointState, Mode, Reference};
-use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
+use cesmpc_model::{Plant, PlantSettings, Sensors, TwoLinkArm};
 use cesmpc_mpc::kernels::SpdInverse;
 use cesmpc_mpc::{
     ActiveSet, Backend, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, PredictiveController, ScaledSolve,
@@ -40,8 +40,14 @@ fn controller(r: f64, backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
 /// The states of a closed-loop run of the default scenario (2750 steps), in
 /// order, so that a benchmark sees the warm starts of closed loop.
 fn closed_loop_states(reference: &Reference<2, 2>, r: f64) -> Vec<JointState<2>> {
-    let settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::new(10.0, 1.0),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
     let mut plant =
         Plant::new(arm(), settings, reference.at(0).q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
     let (rows, _) = closed_loop(&mut plant, &mut controller(r, Backend::ActiveSet), reference, 2750);

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, ReferenceBuffer, ReferenceSample};
-use cesmpc_model::{Elbow, Kinematics, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, Kinematics, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, SolverSettings, Weights};
 use nalgebra::Vector2;
 
@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // λ = 1). Built and validated once; a step allocates nothing.
     let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
     let limits = Vector2::new(10.0, 1.0);
-    let weights = Weights { q1: Vector2::repeat(10.0), q2: Vector2::zeros(), r: Vector2::repeat(r), terminal: None };
+    let weights = Weights::new(Vector2::repeat(10.0), Vector2::zeros(), Vector2::repeat(r)); // Q1, Q2, R
     let problem = MpcProblem::new(PERIOD, limits, weights);
     let solver = SolverSettings { backend, ..SolverSettings::default() };
     let mut controller = PredictiveController::new("ces-mpc", arm, problem, solver)?;
@@ -84,8 +84,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // The plant stand-in, started 0.03 rad off the reference.
     let start = planner.sample(0)?;
-    let plant_settings =
-        PlantSettings { period: PERIOD, substeps: 10, torque_limit: limits, friction: None, noise: None };
+    let plant_settings = PlantSettings {
+        period: PERIOD,
+        substeps: 10,
+        torque_limit: limits,
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
     let mut plant = Plant::new(arm, plant_settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
 
     let mut times = Vec::with_capacity(STEPS);

@@ -5,8 +5,13 @@ use nalgebra::DMatrix;
 use crate::qp::BoxQp;
 
 /// Weights of the cost (16)/(19): diagonal `Q1` (position), `Q2` (velocity),
-/// `R` (torque), and an optional terminal weight replacing `Q_t` in the last
-/// block (`2N x 2N`, ordered `[q; q']`).
+/// `R` (torque), `S` (torque rate, beyond the paper), and an optional
+/// terminal weight replacing `Q_t` in the last block (`2N x 2N`, ordered
+/// `[q; q']`).
+///
+/// The torque-rate term adds `1/2 sum_{k=0}^{Z-1} |τ(h+k) - τ(h+k-1)|²_S`
+/// to the cost, with `τ(h-1)` the torque applied over the last period
+/// (docs/paper-notes.md, "Torque-rate weight").
 #[derive(Debug, Clone, PartialEq)]
 pub struct Weights<const N: usize> {
     /// Diagonal of `Q1`, 1/rad².
@@ -15,6 +20,9 @@ pub struct Weights<const N: usize> {
     pub q2: Vector<N>,
     /// Diagonal of `R_t`, 1/(N m)².
     pub r: Vector<N>,
+    /// Diagonal of the torque-rate weight `S`, 1/(N m)² (per sample of
+    /// torque change; zero: no rate term, the paper's cost).
+    pub rate: Vector<N>,
     /// Terminal weight for `x(h+Z)`, if any.
     pub terminal: Option<DMatrix<f64>>,
 }
@@ -33,6 +41,14 @@ pub struct Condenser<const N: usize> {
     weights: Weights<N>,
     /// `K_jk`, row-major over `(j, k)` blocks.
     k_blocks: Vec<Matrix<N>>,
+}
+
+impl<const N: usize> Weights<N> {
+    /// Position, velocity and torque weights, with no torque-rate term and
+    /// no terminal weight.
+    pub fn new(q1: Vector<N>, q2: Vector<N>, r: Vector<N>) -> Self {
+        Self { q1, q2, r, rate: Vector::zeros(), terminal: None }
+    }
 }
 
 impl<const N: usize> Condenser<N> {
@@ -114,14 +130,22 @@ impl<const N: usize> Condenser<N> {
     }
 
     /// Fills `qp.h` and `qp.f` for the current state `(q, q')`, the frozen
-    /// Taylor model `step`, and the reference `reference(i) = (q_rc, q_rc')`
-    /// at `h + i`, `i = 1..=Z`. Bounds are left to the caller.
+    /// Taylor model `step`, the reference `reference(i) = (q_rc, q_rc')` at
+    /// `h + i`, `i = 1..=Z`, and the torque `previous = τ(h-1)` applied over
+    /// the last period (read only by the torque-rate term). Bounds are left
+    /// to the caller.
+    ///
+    /// The rate term `1/2 sum_k |τ_k - τ_{k-1}|²_S = 1/2 |L U - e_0 ⊗ τ(h-1)|²_S`
+    /// (`L` the block difference matrix) adds `Lᵀ S̄ L` to `H` (`2S` on the
+    /// diagonal blocks but the last, `S` on the last, `-S` beside the
+    /// diagonal) and `-S τ(h-1)` to the first block of `f`.
     pub fn build(
         &self,
         step: &TaylorStep<N>,
         q: &Vector<N>,
         qd: &Vector<N>,
         reference: impl Fn(usize) -> (Vector<N>, Vector<N>),
+        previous: &Vector<N>,
         qp: &mut BoxQp,
     ) {
         let z = self.horizon;
@@ -130,9 +154,15 @@ impl<const N: usize> Condenser<N> {
         for j in 0..z {
             for k in j..z {
                 let mut b = minv * self.k_blocks[j * z + k] * minv;
+                let s = &self.weights.rate;
                 if j == k {
+                    let rate_blocks = if j + 1 < z { 2.0 } else { 1.0 };
                     for d in 0..N {
-                        b[(d, d)] += self.weights.r[d];
+                        b[(d, d)] += self.weights.r[d] + rate_blocks * s[d];
+                    }
+                } else if k == j + 1 {
+                    for d in 0..N {
+                        b[(d, d)] -= s[d];
                     }
                 }
                 for r in 0..N {
@@ -171,7 +201,10 @@ impl<const N: usize> Condenser<N> {
             // Block j = i - 1 collects all i' >= i: a_{i'j} = T² (i' - j - 1/2).
             let j = i - 1;
             let sj = (acc_a - acc_w * j as f64) * (t * t) + acc_v * t;
-            let fj = minv * sj;
+            let mut fj = minv * sj;
+            if j == 0 {
+                fj -= self.weights.rate.component_mul(previous);
+            }
             for r in 0..N {
                 qp.f[j * N + r] = fj[r];
             }

@@ -144,10 +144,10 @@ impl<const N: usize> MpcProblem<N> {
     ///
     /// # Errors
     /// [`MpcError::InvalidParameter`] for a zero horizon, negative or
-    /// non-finite `λ`, weights or damping, non-positive limits or period, a
-    /// terminal weight of the wrong size, `Q1` and `R` both zero on a joint
-    /// (then the cost does not pin the position and `H` may be singular) or
-    /// a malformed dual mode.
+    /// non-finite `λ`, weights (`rate` included) or damping, non-positive
+    /// limits or period, a terminal weight of the wrong size, `Q1`, `R` and
+    /// `S` all zero on a joint (then the cost does not pin the position and
+    /// `H` may be singular) or a malformed dual mode.
     pub fn validate(&self) -> Result<(), MpcError> {
         let bad = |name: String, value: f64, reason| Err(InvalidParameter::new(name, value, reason).into());
         if self.horizon == 0 {
@@ -163,13 +163,14 @@ impl<const N: usize> MpcProblem<N> {
             return bad("damping".into(), self.damping, "must be finite and >= 0");
         }
         for j in 0..N {
-            for (name, v) in [("q1", self.weights.q1[j]), ("q2", self.weights.q2[j]), ("r", self.weights.r[j])] {
+            let w = &self.weights;
+            for (name, v) in [("q1", w.q1[j]), ("q2", w.q2[j]), ("r", w.r[j]), ("rate", w.rate[j])] {
                 if !(v.is_finite() && v >= 0.0) {
                     return bad(format!("{name}[{j}]"), v, "must be finite and >= 0");
                 }
             }
-            if !(self.weights.q1[j] > 0.0 || self.weights.r[j] > 0.0) {
-                return bad(format!("q1[{j}]"), self.weights.q1[j], "q1 and r are both zero on this joint");
+            if !(w.q1[j] > 0.0 || w.r[j] > 0.0 || w.rate[j] > 0.0) {
+                return bad(format!("q1[{j}]"), w.q1[j], "q1, r and rate are all zero on this joint");
             }
             let l = self.torque_limit[j];
             if !(l.is_finite() && l > 0.0) {
@@ -239,6 +240,8 @@ pub struct PredictiveController<R, const N: usize> {
     u: Vec<f64>,
     targets: Vec<(Vector<N>, Vector<N>)>,
     last: Option<Vector<N>>,
+    /// Estimated input disturbance torque `τ_d`, N m (zero unless set).
+    disturbance: Vector<N>,
     dual: Option<DualState>,
 }
 
@@ -311,7 +314,8 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         }
         let condenser = Condenser::new(settings.horizon, settings.period, settings.weights.clone());
         let m = condenser.dim();
-        let r_zero = settings.weights.r.iter().all(|r| *r == 0.0);
+        // The structured inverse needs H = D K D exactly: no R and no rate term.
+        let r_zero = settings.weights.r.iter().chain(settings.weights.rate.iter()).all(|r| *r == 0.0);
         let solver = match solver_settings.backend {
             Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
@@ -340,6 +344,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             u: vec![0.0; m],
             targets: vec![(Vector::<N>::zeros(), Vector::<N>::zeros()); settings.horizon],
             last: None,
+            disturbance: Vector::zeros(),
             dual,
             problem: settings,
             solver_settings,
@@ -388,6 +393,14 @@ where
         Ok(())
     }
 
+    /// The disturbance enters the prediction as a known input (the Taylor
+    /// drift becomes `M⁻¹(τ_d - C q' - G)`) and the local law subtracts it.
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        InvalidParameter::finite_each("disturbance", torque.as_slice())?;
+        self.disturbance = *torque;
+        Ok(())
+    }
+
     fn step(
         &mut self,
         _k: usize,
@@ -419,7 +432,7 @@ where
             let limit = &self.problem.torque_limit;
             if dm.policy == TerminalPolicy::Switching
                 && terminal_value <= 1.0
-                && let Some(tau) = local_law(&self.model, dm, &dual.delta, &q, &qd, &r0.qdd, limit)
+                && let Some(tau) = local_law(&self.model, dm, &dual.delta, &q, &qd, &r0.qdd, &self.disturbance, limit)
             {
                 let local_time = start.elapsed().as_secs_f64();
                 self.u.copy_within(N.., 0);
@@ -434,14 +447,16 @@ where
                 return Ok(Step { torque: tau, report });
             }
         }
-        let step = TaylorStep::at(&self.model, &q, &qd, self.problem.period)?;
+        let mut step = TaylorStep::at(&self.model, &q, &qd, self.problem.period)?;
+        step.drift += step.mass_inverse * self.disturbance;
+        let previous = self.last.unwrap_or_else(|| self.fallback(&q));
         let m = self.condenser.dim();
         for i in 0..m {
             self.qp.upper[i] = self.problem.torque_limit[i % N];
             self.qp.lower[i] = -self.problem.torque_limit[i % N];
         }
         let targets = &self.targets;
-        self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut self.qp);
+        self.condenser.build(&step, &q, &qd, |i| targets[i - 1], &previous, &mut self.qp);
         let mut relaxation = f64::NAN;
         // The box QP without the terminal constraint, by the single mode's solver.
         let plain = |solver: &mut Solver, qp: &BoxQp, scale: &[f64], z: &mut [f64]| match solver {
@@ -488,7 +503,8 @@ where
             // Inside Ω the local law is the certified fallback.
             let local = match (self.dual.as_ref(), self.problem.dual_mode.as_ref()) {
                 (Some(dual), Some(dm)) if terminal_value <= 1.0 => {
-                    local_law(&self.model, dm, &dual.delta, &q, &qd, &window.current().qdd, &self.problem.torque_limit)
+                    let (qdd, limit) = (&window.current().qdd, &self.problem.torque_limit);
+                    local_law(&self.model, dm, &dual.delta, &q, &qd, qdd, &self.disturbance, limit)
                 }
                 _ => None,
             };
@@ -534,8 +550,9 @@ fn structured_inverse<const N: usize>(k_inverse: &[f64], mass: &Matrix<N>, scale
     }
 }
 
-/// The local law (ERRATA 12) `τ = M (q''_rc + H δ) + C q' + G`, if it is
-/// within the torque limits.
+/// The local law (ERRATA 12) `τ = M (q''_rc + H δ) + C q' + G - τ_d`, if it
+/// is within the torque limits.
+#[allow(clippy::too_many_arguments, reason = "the law's inputs, each named")]
 fn local_law<R: Dynamics<N>, const N: usize>(
     model: &R,
     dm: &DualMode,
@@ -543,10 +560,11 @@ fn local_law<R: Dynamics<N>, const N: usize>(
     q: &Vector<N>,
     qd: &Vector<N>,
     qdd_ref: &Vector<N>,
+    disturbance: &Vector<N>,
     limit: &Vector<N>,
 ) -> Option<Vector<N>> {
     let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| dm.h[(j, c)] * delta[c]).sum::<f64>());
-    let tau = model.inverse_dynamics(q, qd, &(qdd_ref + v));
+    let tau = model.inverse_dynamics(q, qd, &(qdd_ref + v)) - disturbance;
     tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l).then_some(tau)
 }
 

@@ -34,7 +34,7 @@
 //! use nalgebra::Vector2;
 //!
 //! let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })?;
-//! let weights = Weights { q1: Vector2::repeat(10.0), q2: Vector2::zeros(), r: Vector2::zeros(), terminal: None };
+//! let weights = Weights { q1: Vector2::repeat(10.0), q2: Vector2::zeros(), r: Vector2::zeros(), rate: Vector2::zeros(), terminal: None };
 //! let problem = MpcProblem::new(0.002, Vector2::new(10.0, 1.0), weights); // T = 2 ms, limits in N m
 //! let mut mpc = PredictiveController::new("ces-mpc", arm, problem, SolverSettings::default())?;
 //! let q = Vector2::new(0.3, 1.2);

@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cesmpc_control::{Controller, JointState, Mode, ReferenceBuffer};
-use cesmpc_model::{Plant, PlantSettings};
+use cesmpc_model::{Plant, PlantSettings, Sensors};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
@@ -59,8 +59,14 @@ fn allocations_per_run(dual: Option<TerminalPolicy>, backend: Backend, r: f64, o
     let dual_mode = dual.map(|policy| DualMode { policy, ..paper_dual_mode() });
     let problem = MpcProblem { dual_mode, ..paper_problem(1.0, r) };
     let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
-    let plant_settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let plant_settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::new(10.0, 1.0),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
     let start = reference.at(0);
     let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(offset, -offset), start.qd).unwrap();
     let len = c.window_len();

@@ -24,12 +24,17 @@ fn rollout_cost(
     u: &[f64],
     targets: &Targets,
     w: &Weights<2>,
+    previous: Vector2<f64>,
 ) -> f64 {
     let z = targets.len();
     let (mut qi, mut vi) = (q, qd);
     let mut cost = 0.0;
+    let mut last = previous;
     for i in 0..z {
         let tau = Vector2::new(u[2 * i], u[2 * i + 1]);
+        let change = tau - last;
+        cost += 0.5 * change.component_mul(&change).dot(&w.rate);
+        last = tau;
         (qi, vi) = step.predict(&qi, &vi, &tau);
         let (eq, ev) = (qi - targets[i].0, vi - targets[i].1);
         cost += match (&w.terminal, i + 1 == z) {
@@ -49,10 +54,22 @@ fn quadratic(qp: &BoxQp, u: &[f64]) -> f64 {
 }
 
 fn build(z: usize, w: &Weights<2>, q: Vector2<f64>, qd: Vector2<f64>, targets: &Targets) -> (TaylorStep<2>, BoxQp) {
+    build_after(z, w, q, qd, targets, Vector2::zeros())
+}
+
+/// [`build`] with the torque `previous` applied over the last period.
+fn build_after(
+    z: usize,
+    w: &Weights<2>,
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    targets: &Targets,
+    previous: Vector2<f64>,
+) -> (TaylorStep<2>, BoxQp) {
     let step = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
     let condenser = Condenser::new(z, T, w.clone());
     let mut qp = BoxQp::zeros(2 * z);
-    condenser.build(&step, &q, &qd, |i| targets[i - 1], &mut qp);
+    condenser.build(&step, &q, &qd, |i| targets[i - 1], &previous, &mut qp);
     (step, qp)
 }
 
@@ -71,21 +88,24 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
     /// `1/2 UᵀHU + fᵀU` equals the rolled-out cost up to the constant J(0),
-    /// with and without a terminal weight.
+    /// with and without a terminal weight, with and without the torque-rate
+    /// term (from a random previous torque).
     #[test]
     fn condensed_cost_equals_rollout(
         z in 1usize..15, q in (-3.0..3.0f64, 0.3..2.8f64), qd in (-2.0..2.0f64, -2.0..2.0f64),
         w in (0.1..100.0f64, 0.0..1.0f64, 0.0..1e-4f64), seed in proptest::collection::vec(-1.0..1.0f64, 11),
-        terminal in any::<bool>(),
+        terminal in any::<bool>(), rate in prop_oneof![Just(0.0), 1e-6..1e-2f64],
     ) {
         let (q, qd) = (Vector2::new(q.0, q.1), Vector2::new(qd.0, qd.1));
         let p = DMatrix::from_fn(4, 4, |i, j| seed[(i + 2 * j) % 11] + seed[(j + 2 * i) % 11] + if i == j { 8.0 } else { 0.0 });
-        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, w.2), terminal: terminal.then_some(p) };
+        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, w.2), rate: Vector2::new(rate, 3.0 * rate), terminal: terminal.then_some(p) };
         let targets = targets_from(&seed, z, q);
-        let (step, qp) = build(z, &weights, q, qd, &targets);
+        let previous = Vector2::new(2.0 * seed[4], -5.0 * seed[7]);
+        let (step, qp) = build_after(z, &weights, q, qd, &targets, previous);
         let u: Vec<f64> = (0..2 * z).map(|i| 3.0 * seed[(5 * i + 1) % 11]).collect();
         let zero = vec![0.0; 2 * z];
-        let rolled = rollout_cost(&step, q, qd, &u, &targets, &weights) - rollout_cost(&step, q, qd, &zero, &targets, &weights);
+        let cost = |u: &[f64]| rollout_cost(&step, q, qd, u, &targets, &weights, previous);
+        let rolled = cost(&u) - cost(&zero);
         let condensed = quadratic(&qp, &u);
         prop_assert!((rolled - condensed).abs() <= 1e-9 * rolled.abs().max(1e-12) + 1e-18, "{rolled} vs {condensed}");
         for i in 0..2 * z {
@@ -105,6 +125,7 @@ fn terminal_weight_equal_to_the_stage_weight_changes_nothing() {
         q1: Vector2::new(10.0, 10.0),
         q2: Vector2::new(0.1, 0.2),
         r: Vector2::new(1e-8, 1e-8),
+        rate: Vector2::zeros(),
         terminal: None,
     };
     let p = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&[10.0, 10.0, 0.1, 0.2]));
@@ -133,8 +154,13 @@ fn first_move_is_the_deadbeat_closed_form() {
     ] {
         let seed = [0.3, -0.2, 0.5, 0.1, -0.7, 0.2, 0.9];
         let targets = targets_from(&seed, z, q);
-        let weights =
-            Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::zeros(), terminal: None };
+        let weights = Weights {
+            q1: Vector2::new(10.0, 10.0),
+            q2: Vector2::zeros(),
+            r: Vector2::zeros(),
+            rate: Vector2::zeros(),
+            terminal: None,
+        };
         let (step, mut qp) = build(z, &weights, q, qd, &targets);
         let m = 2 * z;
         for i in 0..m {
@@ -165,7 +191,7 @@ proptest! {
     ) {
         let (q, qd) = (Vector2::new(q.0, q.1), Vector2::new(0.2, -0.1));
         let p = DMatrix::from_fn(4, 4, |i, j| if i == j { 20.0 + i as f64 } else { 1.0 / (1.0 + (i + j) as f64) });
-        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, 3.0 * w.2), terminal: terminal.then_some(p) };
+        let weights = Weights { q1: Vector2::new(w.0, 2.0 * w.0), q2: Vector2::new(w.1, 0.5 * w.1), r: Vector2::new(w.2, 3.0 * w.2), rate: Vector2::zeros(), terminal: terminal.then_some(p) };
         let targets = targets_from(&[0.1, -0.3, 0.2], z, q);
         let (step, qp) = build(z, &weights, q, qd, &targets);
         let m = 2 * z;
@@ -186,5 +212,50 @@ proptest! {
         let inverse = &dm * k.clone().cholesky().unwrap().inverse() * &dm;
         let identity = &dkd * inverse;
         prop_assert!((identity - DMatrix::identity(m, m)).amax() <= 1e-7, "H (I⊗M) K⁻¹ (I⊗M) = I");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// With the torque-rate term the QP stays a convex box QP: its Hessian is
+    /// positive definite even with Q1 = R = 0 (the rate term alone pins the
+    /// sequence to the previous torque), and the exact solver's answer meets
+    /// the KKT conditions (gradient zero on free variables, pointing out of
+    /// the box on the bounds).
+    #[test]
+    fn the_rate_term_keeps_a_convex_box_qp_solved_exactly(
+        z in 1usize..12, q in (-3.0..3.0f64, 0.3..2.8f64), rate in 1e-6..1e-2f64, q1 in prop_oneof![Just(0.0), 0.1..100.0f64],
+        previous in (-12.0..12.0f64, -1.5..1.5f64), seed in proptest::collection::vec(-1.0..1.0f64, 11),
+    ) {
+        let (q, qd) = (Vector2::new(q.0, q.1), Vector2::new(0.3, -0.2));
+        let weights = Weights { rate: Vector2::new(rate, 2.0 * rate), ..Weights::new(Vector2::repeat(q1), Vector2::zeros(), Vector2::zeros()) };
+        let targets = targets_from(&seed, z, q);
+        let (_, mut qp) = build_after(z, &weights, q, qd, &targets, Vector2::new(previous.0, previous.1));
+        let m = 2 * z;
+        let dense = DMatrix::from_fn(2 * z, 2 * z, |i, j| qp.h[(i, j)]);
+        prop_assert!(dense.cholesky().is_some(), "H not positive definite");
+        for i in 0..m {
+            qp.upper[i] = [10.0, 1.0][i % 2];
+            qp.lower[i] = -qp.upper[i];
+        }
+        let mut u = vec![0.0; m];
+        let mut solver = ActiveSet::new(m, 20 * m);
+        let mut equilibrated = qp.clone(); // equilibrated in place by the solve
+        let info = ScaledSolve::new(m).solve(&mut equilibrated, &mut solver as &mut dyn BoxQpSolver, &mut u);
+        prop_assert_eq!(info.status, QpStatus::Optimal);
+        let scale = (0..m).map(|i| qp.f[i].abs() + (0..m).map(|j| (qp.h[(i, j)] * u[j]).abs()).sum::<f64>()).fold(1e-300, f64::max);
+        for i in 0..m {
+            let g = qp.f[i] + (0..m).map(|j| qp.h[(i, j)] * u[j]).sum::<f64>();
+            let tol = 1e-9 * scale;
+            prop_assert!(u[i] >= qp.lower[i] - 1e-12 && u[i] <= qp.upper[i] + 1e-12);
+            if u[i] >= qp.upper[i] - 1e-12 {
+                prop_assert!(g <= tol, "upper bound {i}: gradient {g}");
+            } else if u[i] <= qp.lower[i] + 1e-12 {
+                prop_assert!(g >= -tol, "lower bound {i}: gradient {g}");
+            } else {
+                prop_assert!(g.abs() <= tol, "free {i}: gradient {g}");
+            }
+        }
     }
 }

@@ -3,7 +3,7 @@ use std::sync::Arc;
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::Path;
 use cesmpc_control::{
-    Controller, ControllerError, GuardSettings, Guarded, HoldTorque, JointState, ModelPrediction, Reference,
+    Controller, ControllerError, Estimated, GuardSettings, Guarded, HoldTorque, JointState, ModelPrediction, Reference,
     ReferenceWindow, ReportFields, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
@@ -15,7 +15,7 @@ use crate::ScenarioError;
 use crate::error::BuildError;
 use crate::spec::{
     BackendSpec, BackupSpec, ControllerSpec, ControllerSpecs, GuardSpec, ModeSpec, PerJoint, ScenarioSpec,
-    TerminalDesignSpec,
+    TerminalDesignSpec, estimator_settings,
 };
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
@@ -57,6 +57,9 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for N
     }
     fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
         self.inner.set_torque_limit(limit)
+    }
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_disturbance(torque)
     }
     fn step(
         &mut self,
@@ -255,11 +258,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         spec: &ControllerSpec,
         terminal: Option<&DualMode>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let parts = ControllerParts {
-            model: &self.model,
-            period: self.reference.period(),
-            torque_limit: self.plant_settings.torque_limit,
-        };
+        let parts = ControllerParts { model: &self.model, plant: &self.plant_settings };
         build_controller(&parts, name, spec, terminal)
     }
 
@@ -306,12 +305,12 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     }
 }
 
-/// What every controller of one robot is built from: the controllers' model,
-/// the sampling period `T` (s) and the torque limits (N m).
+/// What every controller of one robot is built from: the controllers' model
+/// and the plant's settings (the sampling period `T`, s, the torque limits,
+/// N m, and the sensors and noise an estimator's defaults derive from).
 pub(crate) struct ControllerParts<'a, R, const N: usize> {
     pub(crate) model: &'a R,
-    pub(crate) period: f64,
-    pub(crate) torque_limit: Vector<N>,
+    pub(crate) plant: &'a PlantSettings<N>,
 }
 
 /// The controller a `[controller.<name>]` table describes, for `parts`,
@@ -329,46 +328,55 @@ pub(crate) fn build_controller<R: Robot<N, D>, const N: usize, const D: usize>(
     let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
     let context = format!("controller.{name}");
     let err = |e: BuildError| ScenarioError::build_at(&context, e);
-    let period = parts.period;
+    let period = parts.plant.period;
     let model = || parts.model.clone();
+    let estimated = |c: BoxedController<N, D>| -> Result<BoxedController<N, D>, ScenarioError> {
+        let Some(e) = spec.estimator() else { return Ok(c) };
+        let settings = estimator_settings::<N>(&format!("{context}.estimator"), e, parts.plant)?;
+        let estimator = Estimated::new(c, model(), settings)
+            .map_err(|e| ScenarioError::build_at(&format!("{context}.estimator"), BuildError::from(e)))?;
+        Ok(Box::new(estimator))
+    };
     let mpc33 = |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
         let law =
             Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period).map_err(|e| err(e.into()))?;
         Ok(Box::new(Named::new(name, law)))
     };
-    let predictive = |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, damping, backend, max_iterations| {
-        let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
-        let problem = MpcProblem {
-            horizon,
-            lambda,
-            damping,
-            dual_mode: terminal.cloned(),
-            ..MpcProblem::new(period, parts.torque_limit, Weights { q1, q2, r, terminal: None })
+    let predictive =
+        |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, rate, damping, backend, max_iterations| {
+            let (q1, q2, r, rate) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?, w("rate", rate)?);
+            let problem = MpcProblem {
+                horizon,
+                lambda,
+                damping,
+                dual_mode: terminal.cloned(),
+                ..MpcProblem::new(period, parts.plant.torque_limit, Weights { q1, q2, r, rate, terminal: None })
+            };
+            let backend = match backend {
+                BackendSpec::Auto => Backend::Auto,
+                BackendSpec::ActiveSet => Backend::ActiveSet,
+                BackendSpec::DualActiveSet => Backend::DualActiveSet,
+                BackendSpec::Clarabel => Backend::Clarabel,
+            };
+            let solver = SolverSettings { backend, max_iterations };
+            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
+            Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
         };
-        let backend = match backend {
-            BackendSpec::Auto => Backend::Auto,
-            BackendSpec::ActiveSet => Backend::ActiveSet,
-            BackendSpec::DualActiveSet => Backend::DualActiveSet,
-            BackendSpec::Clarabel => Backend::Clarabel,
-        };
-        let solver = SolverSettings { backend, max_iterations };
-        let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
-        Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
-    };
-    match spec {
-        ControllerSpec::Ctc { kp, kd } => {
+    let controller = match spec {
+        ControllerSpec::Ctc { kp, kd, .. } => {
             let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
-            Ok(Box::new(Named::new(name, ctc)))
+            Box::new(Named::new(name, ctc))
         }
-        ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r),
-        ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r),
-        ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, backend, max_iterations, .. } => {
-            predictive(*lambda, *horizon, q1, q2, r, *damping, *backend, *max_iterations)
+        ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?,
+        ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?,
+        ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, backend, max_iterations, .. } => {
+            predictive(*lambda, *horizon, q1, q2, r, rate, *damping, *backend, *max_iterations)?
         }
-        ControllerSpec::Mpc { horizon, q1, q2, r, backend, max_iterations } => {
-            predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)
+        ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, .. } => {
+            predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)?
         }
-    }
+    };
+    estimated(controller)
 }
 
 /// What a terminal set is designed from: the stage weights `Q1`, `Q2` and

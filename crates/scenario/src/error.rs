@@ -1,5 +1,5 @@
 use cesmpc_baselines::BaselineError;
-use cesmpc_control::ReferenceError;
+use cesmpc_control::{ControllerError, ReferenceError};
 use cesmpc_lmi::LmiError;
 use cesmpc_model::{InvalidParameter, ModelError};
 use cesmpc_mpc::MpcError;
@@ -34,9 +34,20 @@ pub enum BuildError {
     /// (boxed: the error carries the file and the element).
     #[error(transparent)]
     Urdf(Box<cesmpc_urdf::UrdfError>),
+    /// A controller refused to be put together (e.g. an estimator in front
+    /// of a law that takes no disturbance estimate; boxed: the error is
+    /// large).
+    #[error(transparent)]
+    Controller(Box<ControllerError>),
     /// The scenario's parts do not fit together.
     #[error("{0}")]
     Inconsistent(&'static str),
+}
+
+impl From<ControllerError> for BuildError {
+    fn from(e: ControllerError) -> Self {
+        Self::Controller(Box::new(e))
+    }
 }
 
 impl From<cesmpc_urdf::UrdfError> for BuildError {

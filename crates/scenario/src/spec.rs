@@ -1,8 +1,10 @@
 //! The scenario schema. Units: SI (kg, m, s, rad, N m).
 
 use cesmpc_baselines::{BaselineError, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_control::{EstimatorSettings, quantisation_std};
 use cesmpc_model::{
-    Friction, InvalidParameter, MeasurementNoise, ModelError, PlantSettings, TwoLinkArm, TwoLinkParams,
+    Friction, InvalidParameter, MeasurementNoise, ModelError, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams,
+    VelocityReading,
 };
 use cesmpc_mpc::{MpcError, MpcProblem, Weights};
 use cesmpc_sim::{Fault, FaultKind, MetricSettings};
@@ -345,6 +347,75 @@ pub struct PlantSpec {
     pub mismatch: MismatchSpec,
     /// Measurement noise (default: none).
     pub noise: Option<NoiseSpec>,
+    /// Encoders, velocity reading and measurement delay (default: ideal).
+    pub sensors: Option<SensorsSpec>,
+}
+
+/// `[plant.sensors]`: what a real arm's sensors deliver beyond
+/// `[plant.noise]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorsSpec {
+    /// Encoder counts per revolution, per joint or one for all (default:
+    /// no quantisation).
+    pub counts_per_revolution: Option<PerJoint>,
+    /// `"measured"` (default: a velocity sensor, with `[plant.noise]
+    /// velocity_std`) or `"none"` (the reading is the backward difference
+    /// of the position readings).
+    #[serde(default)]
+    pub velocity: VelocitySpec,
+    /// Samples between taking a reading and delivering it (default 0).
+    #[serde(default)]
+    pub delay: usize,
+}
+
+/// Whether the joint velocities are measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocitySpec {
+    /// A velocity sensor.
+    #[default]
+    Measured,
+    /// No velocity sensor.
+    None,
+}
+
+/// `[controller.<name>.estimator]`: a steady-state Kalman filter with
+/// disturbance states in front of the controller
+/// ([`cesmpc_control::Estimated`]). Defaults derive from the sensors of
+/// `[plant.sensors]` and `[plant.noise]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// `"measured"` or `"none"` (positions only); default: as
+    /// `[plant.sensors] velocity`.
+    pub velocity: Option<VelocitySpec>,
+    /// Std of a position reading, rad; default: the encoder quantisation
+    /// `2π / counts / √12` and `[plant.noise] position_std` combined.
+    pub position_std: Option<PerJoint>,
+    /// Std of a velocity reading, rad/s; default `[plant.noise]
+    /// velocity_std`.
+    pub velocity_std: Option<PerJoint>,
+    /// Process noise on the accelerations, rad/s² (default 1).
+    #[serde(default = "default_acceleration_std")]
+    pub acceleration_std: PerJoint,
+    /// Random-walk step of the disturbance acceleration per sample, rad/s²
+    /// (default 0.1).
+    #[serde(default = "default_disturbance_std")]
+    pub disturbance_std: PerJoint,
+    /// Samples between a reading and the instant it shows; default
+    /// `[plant.sensors] delay`.
+    pub measurement_delay: Option<usize>,
+    /// Samples between a command and the instant it acts (default 0).
+    #[serde(default)]
+    pub actuation_delay: usize,
+}
+
+fn default_acceleration_std() -> PerJoint {
+    PerJoint(vec![cesmpc_control::DEFAULT_ACCELERATION_STD])
+}
+fn default_disturbance_std() -> PerJoint {
+    PerJoint(vec![cesmpc_control::DEFAULT_DISTURBANCE_STD])
 }
 
 fn default_substeps() -> usize {
@@ -682,13 +753,19 @@ impl<'de> Deserialize<'de> for ControllerSpecs {
 }
 
 impl ControllerSpecs {
-    /// The longest prediction horizon among the controllers (0 if none predicts).
+    /// The longest look-ahead among the controllers, in samples beyond the
+    /// current one: the prediction horizon plus an estimator's actuation
+    /// delay (0 if none looks ahead).
     pub fn max_horizon(&self) -> usize {
         self.0
             .iter()
-            .map(|(_, c)| match c {
-                ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } => *horizon,
-                _ => 0,
+            .map(|(_, c)| {
+                let delay = c.estimator().map_or(0, |e| e.actuation_delay);
+                delay
+                    + match c {
+                        ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } => *horizon,
+                        _ => 0,
+                    }
             })
             .max()
             .unwrap_or(0)
@@ -705,6 +782,8 @@ pub enum ControllerSpec {
         kp: PerJoint,
         /// Damping Kd, 1/s.
         kd: PerJoint,
+        /// State estimator in front of the law (default: none).
+        estimator: Option<EstimatorSpec>,
     },
     /// The law of \[33\] as printed.
     Mpc33Printed {
@@ -742,6 +821,11 @@ pub enum ControllerSpec {
         /// Torque weight R, 1/(N m)² (default 1e-8: recommended; the paper's is 0).
         #[serde(default = "default_r")]
         r: PerJoint,
+        /// Torque-rate weight S, 1/(N m)² per sample (default 0, the paper's).
+        #[serde(default = "default_zero")]
+        rate: PerJoint,
+        /// State estimator in front of the controller (default: none).
+        estimator: Option<EstimatorSpec>,
         /// Damping μ of J⁺, m (default 1e-4).
         #[serde(default = "default_damping")]
         damping: f64,
@@ -779,6 +863,11 @@ pub enum ControllerSpec {
         /// Torque weight R (default 1e-8).
         #[serde(default = "default_r")]
         r: PerJoint,
+        /// Torque-rate weight S, 1/(N m)² per sample (default 0).
+        #[serde(default = "default_zero")]
+        rate: PerJoint,
+        /// State estimator in front of the controller (default: none).
+        estimator: Option<EstimatorSpec>,
         /// QP solver (default auto).
         #[serde(default)]
         backend: BackendSpec,
@@ -1141,9 +1230,25 @@ impl ScenarioSpec {
     fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
         let plant = self.plant_settings::<N>(default_limits)?;
         plant.validate().map_err(|e| at("plant", e))?;
+        let steps = (self.run.duration / self.run.sample_period).round() as usize;
+        if let Some(s) = &self.plant.sensors
+            && s.delay >= steps
+        {
+            return Err(ScenarioError::invalid("plant.sensors.delay", s.delay, "must be shorter than the run"));
+        }
+        if let Some(n) = &self.plant.noise
+            && n.velocity_std > 0.0
+            && plant.sensors.velocity == VelocityReading::Differenced
+        {
+            return Err(ScenarioError::invalid(
+                "plant.noise.velocity_std",
+                n.velocity_std,
+                "velocities are not measured ([plant.sensors] velocity = \"none\"): set it to 0",
+            ));
+        }
         self.metric_settings().validate().map_err(|e| at("", e))?;
         for (name, spec) in &self.controller.0 {
-            spec.validate::<N>(&format!("controller.{name}"), self.run.sample_period, &plant.torque_limit)?;
+            spec.validate::<N>(&format!("controller.{name}"), &plant, steps)?;
         }
         Ok(())
     }
@@ -1181,16 +1286,26 @@ impl ControllerSpec {
     pub(crate) fn validate<const N: usize>(
         &self,
         table: &str,
-        period: f64,
-        torque_limit: &cesmpc_model::Vector<N>,
+        plant: &PlantSettings<N>,
+        steps: usize,
     ) -> Result<(), ScenarioError> {
+        let (period, torque_limit) = (plant.period, &plant.torque_limit);
+        if let Some(e) = self.estimator() {
+            let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
+            let delay = settings.measurement_delay + settings.actuation_delay;
+            if delay >= steps {
+                let field = format!("{table}.estimator.actuation_delay");
+                return Err(ScenarioError::invalid(&field, delay, "measurement and actuation delay exceed the run"));
+            }
+        }
         let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
         let baseline = |e: BaselineError| match e {
             BaselineError::InvalidParameter(e) => at(table, e),
             other => ScenarioError::invalid(table, "", other.to_string()),
         };
-        let predictive = |lambda, horizon, q1, q2, r, damping| {
-            let weights = Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, terminal: None };
+        let predictive = |lambda, horizon, q1, q2, r, rate, damping| {
+            let weights =
+                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
             let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
             problem.validate().map_err(|e| match e {
                 MpcError::InvalidParameter(e) => at(table, e),
@@ -1198,19 +1313,99 @@ impl ControllerSpec {
             })
         };
         match self {
-            ControllerSpec::Ctc { kp, kd } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
+            ControllerSpec::Ctc { kp, kd, .. } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
             ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
                 validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)
             }
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, damping, terminal_r, .. } => {
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, terminal_r, .. } => {
                 InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| at(table, e))?;
-                predictive(*lambda, *horizon, q1, q2, r, *damping)
+                predictive(*lambda, *horizon, q1, q2, r, rate, *damping)
             }
-            ControllerSpec::Mpc { horizon, q1, q2, r, .. } => {
-                predictive(0.0, *horizon, q1, q2, r, cesmpc_mpc::DEFAULT_DAMPING)
+            ControllerSpec::Mpc { horizon, q1, q2, r, rate, .. } => {
+                predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING)
             }
         }
     }
+
+    /// The controller's `estimator` table, if it has one.
+    pub(crate) fn estimator(&self) -> Option<&EstimatorSpec> {
+        match self {
+            ControllerSpec::Ctc { estimator, .. }
+            | ControllerSpec::CesMpc { estimator, .. }
+            | ControllerSpec::Mpc { estimator, .. } => estimator.as_ref(),
+            ControllerSpec::Mpc33Printed { .. } | ControllerSpec::Mpc33OneStep { .. } => None,
+        }
+    }
+}
+
+/// The estimator settings of the table `table` (`controller.<name>.estimator`)
+/// for the plant's sensors, noise, period and torque limits, checked.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] naming the field: a standard deviation that
+/// is not finite and positive, or one that the sensors do not give (exact
+/// readings) and the table does not either.
+pub(crate) fn estimator_settings<const N: usize>(
+    table: &str,
+    spec: &EstimatorSpec,
+    plant: &PlantSettings<N>,
+) -> Result<EstimatorSettings<N>, ScenarioError> {
+    let field = |name: &str| format!("{table}.{name}");
+    let noise = plant.noise;
+    let sensors = &plant.sensors;
+    let position_std = match &spec.position_std {
+        Some(v) => per_joint::<N>(&field("position_std"), v)?,
+        None => {
+            let quantum = |j: usize| sensors.counts_per_revolution.map_or(0.0, |c| quantisation_std(c[j]));
+            let white = noise.map_or(0.0, |n| n.position_std);
+            let std = cesmpc_model::Vector::<N>::from_fn(|j, _| quantum(j).hypot(white));
+            if std.iter().any(|v| *v <= 0.0) {
+                return Err(ScenarioError::invalid(
+                    &field("position_std"),
+                    "missing",
+                    "the position readings are exact ([plant.sensors] and [plant.noise] give no noise): set it",
+                ));
+            }
+            std
+        }
+    };
+    let measured = match spec.velocity.unwrap_or(match sensors.velocity {
+        VelocityReading::Measured => VelocitySpec::Measured,
+        VelocityReading::Differenced => VelocitySpec::None,
+    }) {
+        VelocitySpec::Measured => true,
+        VelocitySpec::None => false,
+    };
+    let velocity_std = match (&spec.velocity_std, measured) {
+        (Some(v), true) => Some(per_joint::<N>(&field("velocity_std"), v)?),
+        (Some(_), false) => {
+            return Err(ScenarioError::invalid(&field("velocity_std"), "given", "velocities are not measured"));
+        }
+        (None, false) => None,
+        (None, true) => match noise.map(|n| n.velocity_std) {
+            Some(std) if std > 0.0 => Some(cesmpc_model::Vector::<N>::repeat(std)),
+            _ => {
+                return Err(ScenarioError::invalid(
+                    &field("velocity_std"),
+                    "missing",
+                    "the velocity readings are exact ([plant.noise] gives no velocity noise): set it, or velocity = \"none\"",
+                ));
+            }
+        },
+    };
+    let settings = EstimatorSettings {
+        velocity_std,
+        acceleration_std: per_joint::<N>(&field("acceleration_std"), &spec.acceleration_std)?,
+        disturbance_std: per_joint::<N>(&field("disturbance_std"), &spec.disturbance_std)?,
+        measurement_delay: spec.measurement_delay.unwrap_or(sensors.delay),
+        actuation_delay: spec.actuation_delay,
+        ..EstimatorSettings::new(plant.period, plant.torque_limit, position_std)
+    };
+    settings.validate().map_err(|e| {
+        let name = e.name.strip_prefix("estimator.").unwrap_or(&e.name).to_owned();
+        at(table, InvalidParameter { name, ..e })
+    })?;
+    Ok(settings)
 }
 
 impl ScenarioSpec {
@@ -1240,6 +1435,20 @@ impl ScenarioSpec {
                 velocity_std: n.velocity_std,
                 seed: n.seed,
             }),
+            sensors: match &p.sensors {
+                Some(s) => Sensors {
+                    counts_per_revolution: match &s.counts_per_revolution {
+                        Some(c) => Some(per_joint("plant.sensors.counts_per_revolution", c)?),
+                        None => None,
+                    },
+                    velocity: match s.velocity {
+                        VelocitySpec::Measured => VelocityReading::Measured,
+                        VelocitySpec::None => VelocityReading::Differenced,
+                    },
+                    delay: s.delay,
+                },
+                None => Sensors::default(),
+            },
         })
     }
 

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{InPlane, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{InPlane, PlantSettings, Sensors, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_mpc::DualMode;
 
 use crate::ScenarioError;
@@ -181,7 +181,17 @@ impl ControllerRecipe {
         }
         let name = self.controller_name();
         self.controller.check_sizes("controller")?;
-        self.controller.validate::<N>("controller", period, &torque_limit)?;
+        // No plant: the sensors are the user's, so an estimator's noise
+        // levels are given in its table (ideal sensors give no defaults).
+        let plant = PlantSettings {
+            period,
+            substeps: 1,
+            torque_limit,
+            friction: None,
+            noise: None,
+            sensors: Sensors::default(),
+        };
+        self.controller.validate::<N>("controller", &plant, usize::MAX)?;
         let terminal = match terminal_request::<N>(name, &self.controller)? {
             None => None,
             Some((key, policy)) => {
@@ -190,7 +200,7 @@ impl ControllerRecipe {
                 Some(DualMode { policy, ..set })
             }
         };
-        let parts = ControllerParts { model: arm, period, torque_limit };
+        let parts = ControllerParts { model: arm, plant: &plant };
         build_controller(&parts, name, &self.controller, terminal.as_ref())
     }
 }

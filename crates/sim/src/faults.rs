@@ -260,6 +260,10 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for F
         self.inner.set_torque_limit(limit)
     }
 
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_disturbance(torque)
+    }
+
     fn step(
         &mut self,
         k: usize,

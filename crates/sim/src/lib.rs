@@ -37,7 +37,7 @@
 //! ```
 //! use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 //! use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, Step};
-//! use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
+//! use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 //! use cesmpc_sim::{MetricSettings, Metrics, simulate};
 //! use nalgebra::Vector2;
 //!
@@ -67,7 +67,7 @@
 //!     period,
 //!     steps + 1,
 //! )?;
-//! let settings = PlantSettings { period, substeps: 10, torque_limit: Vector::<2>::new(10.0, 1.0), friction: None, noise: None };
+//! let settings = PlantSettings { period, substeps: 10, torque_limit: Vector::<2>::new(10.0, 1.0), friction: None, noise: None, sensors: Sensors::default() };
 //! let start = reference.at(0);
 //! let mut plant = Plant::new(arm, settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
 //! let log = simulate(&mut plant, &mut Ctc(arm), &reference, steps);

@@ -5,7 +5,7 @@ use cesmpc_control::{
     Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference, ReferenceWindow,
     ReportFields, Step, StepReport,
 };
-use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
 use cesmpc_sim::{MetricSettings, Metrics, Outcome, report_columns, simulate, write_csv};
 use nalgebra::Vector2;
 
@@ -34,8 +34,14 @@ fn reference(count: usize) -> Reference<2, 2> {
 }
 
 fn plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
-    let settings =
-        PlantSettings { period: T, substeps: 10, torque_limit: Vector2::new(10.0, 1.0), friction: None, noise: None };
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::new(10.0, 1.0),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
     Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
 }
 

@@ -17,7 +17,7 @@ use cesmpc_blas as _;
 use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, JointState, Reference};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, InPlane, Kinematics, Plane, Plant, PlantSettings, SerialChain, Vector};
+use cesmpc_model::{Dynamics, InPlane, Kinematics, Plane, Plant, PlantSettings, Sensors, SerialChain, Vector};
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::simulate;
 use criterion::measurement::WallTime;
@@ -106,7 +106,7 @@ where
     R: Dynamics<N> + Kinematics<N, D> + Clone,
 {
     let q1 = Vector::<N>::repeat(10.0);
-    let weights = Weights { q1, q2: Vector::zeros(), r: Vector::repeat(1e-8), terminal: None };
+    let weights = Weights { q1, q2: Vector::zeros(), r: Vector::repeat(1e-8), rate: Vector::zeros(), terminal: None };
     let dual_mode = terminal.then(|| {
         let samples: Vec<_> = a.reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect();
         let design = TerminalDesign {
@@ -134,7 +134,14 @@ fn closed_loop_states<R, const N: usize, const D: usize>(
 where
     R: Dynamics<N> + Kinematics<N, D> + Clone,
 {
-    let settings = PlantSettings { period: T, substeps: 4, torque_limit: a.limits, friction: None, noise: None };
+    let settings = PlantSettings {
+        period: T,
+        substeps: 4,
+        torque_limit: a.limits,
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
     let start = a.reference.at(0);
     let mut plant = Plant::new(a.model.clone(), settings, start.q + Vector::<N>::repeat(0.02), start.qd).unwrap();
     let log = simulate(&mut plant, ctrl, &a.reference, STEPS);

@@ -75,7 +75,13 @@ fn a_ur5_control_step_allocates_nothing() {
     let circle = SpatialPath::circle(start - Vector3::z() * 0.1, Vector3::x(), 0.1, Vector3::z()).unwrap();
     let trajectory = Trajectory { path: circle, timing: Timing::Cruise { ramp: 0.5, rate: 0.5 } };
     let reference = Reference::from_task_space(&trajectory, &model, &IkSettings::new(guess), 0.002, 400).unwrap();
-    let weights = Weights { q1: Vector::repeat(10.0), q2: Vector::zeros(), r: Vector::repeat(1e-8), terminal: None };
+    let weights = Weights {
+        q1: Vector::repeat(10.0),
+        q2: Vector::zeros(),
+        r: Vector::repeat(1e-8),
+        rate: Vector::zeros(),
+        terminal: None,
+    };
     let limits = Vector::<6>::from_column_slice(&chain.torque_limits);
     let problem = MpcProblem::new(0.002, limits, weights);
     let mut c = PredictiveController::new("ces-mpc", model, problem, SolverSettings::default()).unwrap();

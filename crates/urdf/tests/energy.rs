@@ -26,6 +26,7 @@ fn balance<const N: usize>(m: &SerialChain<N>, q0: Vector<N>, tau: Vector<N>) ->
         torque_limit: Vector::<N>::repeat(1e3),
         friction: None,
         noise: None,
+        sensors: Default::default(),
     };
     let qd0 = Vector::<N>::from_fn(|i, _| 0.3 * (i as f64 - 2.0));
     let mut plant = Plant::new(m.clone(), settings, q0, qd0).unwrap();

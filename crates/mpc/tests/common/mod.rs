@@ -137,7 +137,13 @@ pub fn paper_problem(lambda: f64, r: f64) -> MpcProblem<2> {
         ..MpcProblem::new(
             T,
             Vector2::new(10.0, 1.0),
-            Weights { q1: Vector2::new(10.0, 10.0), q2: Vector2::zeros(), r: Vector2::new(r, r), terminal: None },
+            Weights {
+                q1: Vector2::new(10.0, 10.0),
+                q2: Vector2::zeros(),
+                r: Vector2::new(r, r),
+                rate: Vector2::zeros(),
+                terminal: None,
+            },
         )
     }
 }
