@@ -119,6 +119,9 @@ pub(crate) fn controller_color(name: &str) -> RGBColor {
         "ces-mpc-terminal" => Some(13),
         "mpc-r1e-8" => Some(5),
         "ces-mpc-r1e-8" => Some(7),
+        "ctc-deployable" => Some(9),
+        "mpc-deployable" => Some(10),
+        "ces-mpc-deployable" => Some(11),
         _ => None,
     };
     // FNV-1a: stable across platforms and releases (unlike std's hasher).

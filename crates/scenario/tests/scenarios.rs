@@ -520,3 +520,66 @@ fn a_spline_through_the_default_circle_reproduces_it_and_bad_waypoints_are_refus
         assert!(e.contains(needle), "{needle}: {e}");
     }
 }
+
+/// The keys of real sensors, the estimator and the torque-rate weight
+/// refuse bad values with the field and its line (issue 21).
+#[test]
+fn sensor_estimator_and_rate_keys_refuse_bad_values_at_their_line() {
+    let experiment = std::fs::read_to_string(scenario_dir().join("reproduction/experiment-like.toml")).unwrap();
+    let located = |text: &str, field: &str, key_line: &str| {
+        let e = expect_invalid(text, field);
+        let line = text.lines().position(|l| l.contains(key_line)).unwrap() + 1;
+        assert!(e.to_string().contains(&format!("line {line}")), "{field}: expected line {line}: {e}");
+    };
+    let deployable = "[controller.ces-mpc-deployable]";
+    let with = |old: &str, new: &str| {
+        let at = experiment.find(deployable).unwrap();
+        let (head, tail) = experiment.split_at(at);
+        format!("{head}{}", tail.replacen(old, new, 1))
+    };
+    located(&with("rate = 2e-2", "rate = -1"), "controller.ces-mpc-deployable.rate[0]", "rate = -1");
+    located(&with("rate = 2e-2", "rate = nan"), "controller.ces-mpc-deployable.rate[0]", "rate = nan");
+    let table = "estimator = { actuation_delay = 1, position_std = 0 }";
+    located(
+        &with("estimator = { actuation_delay = 1 }", table),
+        "controller.ces-mpc-deployable.estimator.position_std[0]",
+        table,
+    );
+    let table = "estimator = { actuation_delay = 1, disturbance_std = -0.1 }";
+    located(
+        &with("estimator = { actuation_delay = 1 }", table),
+        "controller.ces-mpc-deployable.estimator.disturbance_std[0]",
+        table,
+    );
+    let table = "estimator = { actuation_delay = 3000 }";
+    located(
+        &with("estimator = { actuation_delay = 1 }", table),
+        "controller.ces-mpc-deployable.estimator.actuation_delay",
+        table,
+    );
+    // Exact sensors give no default noise level.
+    let exact = experiment.replace("position_std = 5e-5          # rad", "position_std = 0.0");
+    expect_invalid(&exact, "controller.ctc-deployable.estimator.position_std");
+    let sensors = "[plant.sensors]\ncounts_per_revolution = [32768, 0]\n\n[plant.noise]";
+    located(
+        &experiment.replacen("\n[plant.noise]\n", &format!("\n{sensors}\n"), 1),
+        "plant.sensors.counts_per_revolution[1]",
+        "counts_per_revolution",
+    );
+    let sensors = "[plant.sensors]\ndelay = 5000\n\n[plant.noise]";
+    located(
+        &experiment.replacen("\n[plant.noise]\n", &format!("\n{sensors}\n"), 1),
+        "plant.sensors.delay",
+        "delay = 5000",
+    );
+    // A law that takes no disturbance estimate cannot sit behind the estimator.
+    let mpc33 = experiment
+        .replace("[controller.mpc33-one-step]\nq1 = 10", "[controller.mpc33-one-step]\nestimator = {}\nq1 = 10");
+    assert!(Scenario::from_toml(&mpc33, "test.toml").is_err());
+    // With quantised encoders and no velocity sensor the run goes through.
+    let sensors = "[plant.sensors]\ncounts_per_revolution = 32768\nvelocity = \"none\"\n\n[plant.noise]";
+    let quantised = experiment
+        .replacen("\n[plant.noise]\n", &format!("\n{sensors}\n"), 1)
+        .replace("velocity_std = 5e-3          # rad/s", "velocity_std = 0.0");
+    Scenario::from_toml(&quantised, "test.toml").unwrap();
+}
