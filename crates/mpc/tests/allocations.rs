@@ -7,8 +7,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use cesmpc_control::{Controller, JointState, Mode, ReferenceBuffer};
-use cesmpc_model::{Plant, PlantSettings, Sensors};
+use cesmpc_control::{Controller, Estimated, EstimatorSettings, JointState, Mode, ReferenceBuffer};
+use cesmpc_model::{MeasurementNoise, Plant, PlantSettings, Sensors, VelocityReading};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
@@ -55,17 +55,28 @@ static GLOBAL: Counting = Counting;
 /// buffer, and returns the allocations counted during the buffer pushes,
 /// windows and controller steps.
 fn allocations_per_run(dual: Option<TerminalPolicy>, backend: Backend, r: f64, offset: f64) -> (usize, usize) {
-    let reference = circle_reference(2100);
     let dual_mode = dual.map(|policy| DualMode { policy, ..paper_dual_mode() });
     let problem = MpcProblem { dual_mode, ..paper_problem(1.0, r) };
     let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
+    count_run(&mut c, offset, Sensors::default(), None)
+}
+
+/// [`allocations_per_run`] for any controller, with the plant's `sensors`
+/// and `noise`.
+fn count_run<C: Controller<2, 2>>(
+    c: &mut C,
+    offset: f64,
+    sensors: Sensors<2>,
+    noise: Option<MeasurementNoise>,
+) -> (usize, usize) {
+    let reference = circle_reference(2100);
     let plant_settings = PlantSettings {
         period: T,
         substeps: 10,
         torque_limit: Vector2::new(10.0, 1.0),
         friction: None,
-        noise: None,
-        sensors: Sensors::default(),
+        noise,
+        sensors,
     };
     let start = reference.at(0);
     let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(offset, -offset), start.qd).unwrap();
@@ -77,7 +88,7 @@ fn allocations_per_run(dual: Option<TerminalPolicy>, backend: Backend, r: f64, o
     let mut counted = 0;
     let mut local = 0;
     for k in 0..2000 {
-        let (q, qd) = plant.state();
+        let (q, qd) = plant.measure();
         let before = allocations();
         buffer.push(*reference.at(k + len - 1)).unwrap();
         let step = c.step(k, &JointState { q, qd }, &buffer.window().unwrap()).unwrap();
@@ -127,4 +138,29 @@ fn terminal_mode_step_allocates_nothing() {
         assert_eq!(local, 0, "the terminal mode never uses the local law here");
         assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in the terminal mode");
     }
+}
+
+/// The deployable configuration: the terminal mode with a torque-rate
+/// weight behind the estimator (positions only, one sample of measurement
+/// and of actuation delay predicted forward), on quantised, noisy readings.
+#[test]
+fn estimated_rate_weighted_terminal_mode_allocates_nothing() {
+    let dual_mode = Some(DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
+    let mut problem = MpcProblem { dual_mode, ..paper_problem(1.0, 1e-8) };
+    problem.weights.rate = Vector2::repeat(2e-2);
+    let inner = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::Auto)).unwrap();
+    let settings = EstimatorSettings {
+        measurement_delay: 1,
+        actuation_delay: 1,
+        ..EstimatorSettings::new(T, Vector2::new(10.0, 1.0), Vector2::repeat(1e-4))
+    };
+    let mut c = Estimated::new(inner, arm(), settings).unwrap();
+    let sensors = Sensors {
+        counts_per_revolution: Some(Vector2::repeat(32768.0)),
+        velocity: VelocityReading::Differenced,
+        delay: 1,
+    };
+    let noise = Some(MeasurementNoise { position_std: 5e-5, velocity_std: 0.0, seed: 3 });
+    let (allocations, _) = count_run(&mut c, 0.05, sensors, noise);
+    assert_eq!(allocations, 0, "heap allocations behind the estimator");
 }
