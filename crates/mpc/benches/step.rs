@@ -14,6 +14,11 @@
 //!   multiplier search, and Clarabel's cone).
 //! * `terminal/<mode>-<R>`: the terminal mode beside the single mode on the
 //!   same closed-loop states.
+//! * `deployable/<controller>`: on the noisy readings (5e-5 rad, 5e-3
+//!   rad/s) of a closed loop with friction and a 20 % heavier tip, the
+//!   terminal mode (R = 1e-8) reading them raw, and the deployable
+//!   configuration (torque-rate weight 2e-2, behind the estimator with one
+//!   sample of actuation delay) on the same readings.
 
 use std::hint::black_box;
 
@@ -58,7 +63,7 @@ fn closed_loop_states(reference: &Reference<2, 2>, r: f64) -> Vec<JointState<2>>
 fn bench_sequence(
     group: &mut BenchmarkGroup<'_, WallTime>,
     name: &str,
-    mut ctrl: PredictiveController<TwoLinkArm, 2>,
+    mut ctrl: impl Controller<2, 2>,
     states: &[JointState<2>],
     reference: &Reference<2, 2>,
 ) {
@@ -230,5 +235,72 @@ fn bench_horizon(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_instances, bench_per_instance, bench_dual, bench_terminal, bench_horizon);
+/// Readings of a closed loop of the deployable controller on a plant with
+/// friction, a 20 % heavier tip and measurement noise.
+fn noisy_readings(reference: &Reference<2, 2>, steps: usize) -> Vec<JointState<2>> {
+    let heavier = TwoLinkArm::new(cesmpc_model::TwoLinkParams { m1: 1.05, m2: 0.3, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::new(10.0, 1.0),
+        friction: Some(cesmpc_model::Friction {
+            viscous: Vector2::new(0.05, 0.01),
+            coulomb: Vector2::new(0.1, 0.02),
+            smoothing_velocity: 0.01,
+        }),
+        noise: Some(cesmpc_model::MeasurementNoise { position_std: 5e-5, velocity_std: 5e-3, seed: 7 }),
+        sensors: Sensors::default(),
+    };
+    let mut plant =
+        Plant::new(heavier, settings, reference.at(0).q + Vector2::new(0.05, -0.05), Vector2::zeros()).unwrap();
+    let mut controller = deployable();
+    let len = controller.window_len();
+    (0..steps)
+        .map(|k| {
+            let (q, qd) = plant.measure();
+            let reading = JointState { q, qd };
+            let step = controller.step(k, &reading, &reference.window(k, len)).unwrap();
+            plant.step(&step.torque).unwrap();
+            reading
+        })
+        .collect()
+}
+
+/// The terminal mode with the torque-rate weight 2e-2 behind the estimator
+/// (noise levels of the readings, one sample of actuation delay).
+fn deployable() -> cesmpc_control::Estimated<PredictiveController<TwoLinkArm, 2>, TwoLinkArm, 2> {
+    let dual = cesmpc_mpc::DualMode { policy: cesmpc_mpc::TerminalPolicy::EveryStep, ..paper_dual_mode() };
+    let mut problem = cesmpc_mpc::MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, 1e-8) };
+    problem.weights.rate = Vector2::repeat(2e-2);
+    let inner = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::Auto)).unwrap();
+    let settings = cesmpc_control::EstimatorSettings {
+        velocity_std: Some(Vector2::repeat(5e-3)),
+        actuation_delay: 1,
+        ..cesmpc_control::EstimatorSettings::new(T, Vector2::new(10.0, 1.0), Vector2::repeat(5e-5))
+    };
+    cesmpc_control::Estimated::new(inner, arm(), settings).unwrap()
+}
+
+fn bench_deployable(c: &mut Criterion) {
+    let reference = circle_reference(2761);
+    let readings = noisy_readings(&reference, 2750);
+    let mut group = c.benchmark_group("deployable");
+    let dual = cesmpc_mpc::DualMode { policy: cesmpc_mpc::TerminalPolicy::EveryStep, ..paper_dual_mode() };
+    let problem = cesmpc_mpc::MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, 1e-8) };
+    let raw = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::Auto)).unwrap();
+    bench_sequence(&mut group, "terminal-raw", raw, &readings, &reference);
+    bench_sequence(&mut group, "terminal-rate-estimated", deployable(), &readings, &reference);
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_step,
+    bench_instances,
+    bench_per_instance,
+    bench_dual,
+    bench_terminal,
+    bench_horizon,
+    bench_deployable
+);
 criterion_main!(benches);
