@@ -1,6 +1,7 @@
 //! Figures of a sweep: each metric against the first axis (one line per
-//! controller and value of the second axis), and heatmaps over the first two
-//! axes.
+//! controller and value of the second axis), heatmaps over the first two
+//! axes, and the trade-off of settled contour error against torque
+//! variation (one curve per controller, in the order of the points).
 
 use std::path::Path;
 
@@ -11,7 +12,7 @@ use plotters::prelude::*;
 
 use crate::output::OutputFolder;
 use crate::plot::{
-    DrawResult, Drawn, Figure, color, controller_color, drawn, legend, legend_entry, padded, register_font,
+    DrawResult, Drawn, Figure, color, controller_color, drawn, legend, legend_at, legend_entry, padded, register_font,
 };
 
 /// Metrics drawn, with the factor and unit shown.
@@ -27,6 +28,9 @@ struct Row {
     axes: Vec<f64>,
     controller: String,
     values: Vec<f64>,
+    /// Settled contour RMS (m) and the torque variation summed over the
+    /// joints (N m).
+    trade_off: (f64, f64),
 }
 
 fn read(results: &Path, sweep: &Sweep) -> Result<Vec<Row>> {
@@ -36,6 +40,13 @@ fn read(results: &Path, sweep: &Sweep) -> Result<Vec<Row>> {
     let metric_cols: Vec<Option<usize>> = METRICS.iter().map(|(m, _, _)| col(m)).collect();
     let controller = col("controller").context("no controller column")?;
     let status = col("status").context("no status column")?;
+    let settled = col("contour_rms_settled [m]");
+    let variations: Vec<usize> = head
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| h.starts_with("tau") && h.ends_with("_variation [N m]"))
+        .map(|(i, _)| i)
+        .collect();
     let mut rows = Vec::new();
     for r in reader.records() {
         let r = r?;
@@ -44,7 +55,9 @@ fn read(results: &Path, sweep: &Sweep) -> Result<Vec<Row>> {
         }
         let axes = (0..sweep.axes.len()).map(|i| r[1 + i].parse().unwrap_or(f64::NAN)).collect();
         let values = metric_cols.iter().map(|c| c.and_then(|c| r[c].parse().ok()).unwrap_or(f64::NAN)).collect();
-        rows.push(Row { axes, controller: r[controller].to_owned(), values });
+        let number = |c: usize| r[c].parse::<f64>().unwrap_or(f64::NAN);
+        let trade_off = (settled.map_or(f64::NAN, number), variations.iter().map(|&c| number(c)).sum());
+        rows.push(Row { axes, controller: r[controller].to_owned(), values, trade_off });
     }
     Ok(rows)
 }
@@ -196,6 +209,74 @@ impl Figure for Heatmap<'_> {
     }
 }
 
+/// Settled contour RMS against the total torque variation, log-log, one
+/// curve per controller through its points in the order of the axes.
+struct TradeOff<'a> {
+    sweep: &'a Sweep,
+    rows: &'a [Row],
+}
+
+impl Figure for TradeOff<'_> {
+    fn name(&self) -> &str {
+        "trade-off"
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let points: Vec<(f64, f64)> = self
+            .rows
+            .iter()
+            .map(|r| (r.trade_off.1, r.trade_off.0 * 1e3))
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
+            .collect();
+        let span = |v: &mut dyn Iterator<Item = f64>| v.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+        let (x0, x1) = span(&mut points.iter().map(|p| p.0));
+        let (y0, y1) = span(&mut points.iter().map(|p| p.1));
+        let (x0, x1) = if x0.is_finite() { (x0 / 1.5, x1 * 1.5) } else { (1.0, 10.0) };
+        let (y0, y1) = if y0.is_finite() { (y0 / 1.5, y1 * 1.5) } else { (1e-3, 1.0) };
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("{}: contour error against torque variation", self.sweep.name), ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(75)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("torque variation, all joints [N m]")
+            .y_desc("contour error RMS after settling [mm]")
+            .draw()?;
+        let mut controllers: Vec<&str> = self.rows.iter().map(|r| r.controller.as_str()).collect();
+        controllers.dedup();
+        controllers.sort_unstable();
+        controllers.dedup();
+        for c in controllers {
+            let style = controller_color(c);
+            // In the order of the axes' values (results arrive in the
+            // order the points finish).
+            let mut own: Vec<&Row> = self.rows.iter().filter(|r| r.controller == c).collect();
+            own.sort_by(|a, b| {
+                a.axes
+                    .iter()
+                    .zip(&b.axes)
+                    .map(|(x, y)| x.total_cmp(y))
+                    .find(|o| o.is_ne())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            let curve: Vec<(f64, f64)> = own
+                .iter()
+                .map(|r| (r.trade_off.1, r.trade_off.0 * 1e3))
+                .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
+                .collect();
+            chart.draw_series(LineSeries::new(curve.clone(), style.stroke_width(2)))?;
+            chart
+                .draw_series(curve.iter().map(|p| Circle::new(*p, 4, style.filled())))?
+                .label(c)
+                .legend(legend_entry(style));
+        }
+        // Upper left: the costly, inaccurate corner is the upper right.
+        legend_at(&mut chart, SeriesLabelPosition::UpperLeft)
+    }
+}
+
 /// Writes the figures of a finished sweep; returns them.
 pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<Vec<Drawn>> {
     register_font();
@@ -209,6 +290,7 @@ pub fn all(sweep: &Sweep, results: &Path, out: &mut OutputFolder) -> Result<Vec<
         let name = format!("{stem}-vs-{}", sweep.axes[0].field.replace('.', "_"));
         figures.push(drawn(&Lines { name, sweep, rows: &rows, metric: m }, out)?);
     }
+    figures.push(drawn(&TradeOff { sweep, rows: &rows }, out)?);
     if grid_2d(sweep) {
         let mut controllers: Vec<String> = rows.iter().map(|r| r.controller.clone()).collect();
         controllers.sort();
