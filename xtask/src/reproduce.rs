@@ -118,6 +118,7 @@ struct Row {
     contour_max: f64,
     contour_rms: f64,
     contour_max_settled: f64,
+    contour_rms_settled: f64,
     settle_time: Option<f64>,
     /// Signed mean of q - q_r per joint, deg (the paper's "mean error").
     joint_mean: Vec<f64>,
@@ -129,6 +130,8 @@ struct Row {
     variation: Vec<f64>,
     /// Fraction of steps with the applied torque at its limit on some joint.
     at_limit: f64,
+    /// The same over the steps from [`TRANSIENT`] on.
+    at_limit_after_transient: f64,
     /// Dual mode: the time from which the run stays in the terminal set
     /// (the local law to the end), if it does.
     stays_local_from: Option<f64>,
@@ -139,8 +142,12 @@ impl Row {
     fn of<const N: usize, const D: usize>(run: &ControllerRun<N, D>, limit: &[f64]) -> Self {
         let m = &run.metrics;
         let at = |tau: &[f64]| tau.iter().zip(limit).any(|(t, l)| t.abs() >= l * (1.0 - 1e-9));
-        let at_limit =
-            run.log.rows.iter().filter(|r| at(r.tau.as_slice())).count() as f64 / run.log.rows.len().max(1) as f64;
+        let fraction = |rows: &[&cesmpc_sim::LogRow<N, D>]| {
+            rows.iter().filter(|r| at(r.tau.as_slice())).count() as f64 / rows.len().max(1) as f64
+        };
+        let all: Vec<_> = run.log.rows.iter().collect();
+        let after: Vec<_> = run.log.rows.iter().filter(|r| r.t >= TRANSIENT).collect();
+        let (at_limit, at_limit_after_transient) = (fraction(&all), fraction(&after));
         let stays_local_from = crate::table::dual_reports(run).and_then(|modes| {
             let last_mpc = modes.iter().rposition(|m| !crate::table::is_local(m));
             match last_mpc {
@@ -154,12 +161,14 @@ impl Row {
             contour_max: m.contour_max,
             contour_rms: m.contour_rms,
             contour_max_settled: m.contour_max_settled,
+            contour_rms_settled: m.contour_rms_settled,
             settle_time: m.settle_time,
             joint_mean: m.joint_error_mean.iter().copied().collect(),
             joint_mean_abs: m.joint_error_mean_abs.iter().copied().collect(),
             torque_first_second: m.torque_first_second.iter().map(|r| (r.min, r.max)).collect(),
             variation: m.torque_variation.iter().copied().collect(),
             at_limit,
+            at_limit_after_transient,
             stays_local_from,
         }
     }
@@ -357,6 +366,78 @@ fn claims(o: &Outcome) -> Vec<(String, String)> {
     out
 }
 
+/// The start transient excluded from the bound count of the deployable
+/// claims, s (issue 21).
+const TRANSIENT: f64 = 0.5;
+
+/// The targets of issue 21 for the deployable CES-MPC, checked in every
+/// setting that has the deployable rows: settled contour RMS at most
+/// 0.25 mm, torque variation at most twice CTC's on every joint, a torque at
+/// its bound in at most 1 % of the steps after 0.5 s, and a settled contour
+/// RMS below CTC's and the deployable MPC's.
+fn deployable_table(outcomes: &[Outcome]) -> Table {
+    let with: Vec<&Outcome> =
+        outcomes.iter().filter(|o| o.rows.iter().any(|r| r.name == "ces-mpc-deployable")).collect();
+    let per: Vec<Vec<(String, String)>> = with
+        .iter()
+        .map(|o| {
+            let find = |n: &str| o.rows.iter().find(|r| r.name == n);
+            let (Some(ces), Some(ctc), Some(mpc)) = (find("ces-mpc-deployable"), find("ctc"), find("mpc-deployable"))
+            else {
+                return Vec::new();
+            };
+            let list = |v: &[f64]| v.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>().join(" / ");
+            let within = (0..ces.variation.len()).all(|j| ces.variation[j] <= 2.0 * ctc.variation[j]);
+            vec![
+                (
+                    "settled contour RMS at most 0.25 mm".to_owned(),
+                    verdict(ces.contour_rms_settled <= 0.25e-3, format!("{} mm", mm(ces.contour_rms_settled))),
+                ),
+                (
+                    "torque variation at most twice CTC's on every joint".to_owned(),
+                    verdict(within, format!("{} vs {} N m", list(&ces.variation), list(&ctc.variation))),
+                ),
+                (
+                    format!("a torque at its bound in at most 1 % of the steps after {TRANSIENT} s"),
+                    verdict(
+                        ces.at_limit_after_transient <= 0.01,
+                        format!("{:.1} %", 100.0 * ces.at_limit_after_transient),
+                    ),
+                ),
+                (
+                    "settled contour RMS below CTC's and the deployable MPC's".to_owned(),
+                    verdict(
+                        ces.contour_rms_settled < ctc.contour_rms_settled
+                            && ces.contour_rms_settled < mpc.contour_rms_settled,
+                        format!(
+                            "{} vs {} / {} mm",
+                            mm(ces.contour_rms_settled),
+                            mm(ctc.contour_rms_settled),
+                            mm(mpc.contour_rms_settled)
+                        ),
+                    ),
+                ),
+            ]
+        })
+        .collect();
+    let rows = per
+        .first()
+        .map(|first| {
+            (0..first.len())
+                .map(|i| {
+                    let mut row = vec![first[i].0.clone()];
+                    row.extend(per.iter().map(|c| c.get(i).map_or(String::new(), |(_, v)| v.clone())));
+                    row
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let labels: Vec<String> = with.iter().map(|o| o.setting.label()).collect();
+    let mut header = vec!["target (ces-mpc-deployable); numbers: CES-MPC vs CTC (raw readings) / deployable MPC"];
+    header.extend(labels.iter().map(String::as_str));
+    Table::new("The deployable configuration against the targets of issue 21", &header, rows)
+}
+
 /// The claims of every setting side by side.
 fn claims_table(outcomes: &[Outcome]) -> Table {
     let per: Vec<Vec<(String, String)>> = outcomes.iter().map(claims).collect();
@@ -383,12 +464,16 @@ fn claims_table(outcomes: &[Outcome]) -> Table {
 /// The generated sections of docs/reproduction.md: marker name and text.
 /// The generated sections of docs/reproduction.md from the claims table
 /// and the quantities table of every setting (titled by its label).
-fn sections(claims: &Table, quantities: &[Table]) -> Vec<(&'static str, String)> {
+fn sections(claims: &Table, deployable: &Table, quantities: &[Table]) -> Vec<(&'static str, String)> {
     let mut quantities_md = String::new();
     for table in quantities {
         let _ = write!(quantities_md, "\n**{}**\n\n{}", table.title, table.markdown());
     }
-    vec![("reproduction-claims", claims.markdown()), ("reproduction-quantities", quantities_md)]
+    vec![
+        ("reproduction-claims", claims.markdown()),
+        ("reproduction-deployable", deployable.markdown()),
+        ("reproduction-quantities", quantities_md),
+    ]
 }
 
 /// The figures copied into the documentation (PNG, paper weights).
@@ -404,8 +489,9 @@ pub fn reproduce(o: &Options) -> Result<()> {
     let clock = Instant::now();
     let outcomes = run_all(Some(o.out))?;
     let claims = claims_table(&outcomes);
+    let deployable = deployable_table(&outcomes);
     let tables: Vec<Table> = outcomes.iter().map(quantities).collect();
-    for (marker, text) in sections(&claims, &tables) {
+    for (marker, text) in sections(&claims, &deployable, &tables) {
         splice(o.doc, marker, &text)?;
     }
     std::fs::create_dir_all(o.img).with_context(|| format!("cannot create {}", o.img.display()))?;
@@ -423,10 +509,12 @@ pub fn reproduce(o: &Options) -> Result<()> {
             .into(),
     )];
     println!("{claims}");
+    println!("{deployable}");
     for table in &tables {
         println!("{table}");
     }
     blocks.push(Block::Table(claims));
+    blocks.push(Block::Table(deployable));
     for (outcome, table) in outcomes.iter().zip(tables) {
         blocks.push(Block::Heading(outcome.setting.label()));
         blocks.push(Block::Paragraph(format!("Folder: {}", outcome.folder.display())));
@@ -458,7 +546,7 @@ mod tests {
         let text = std::fs::read_to_string(&doc).unwrap();
         let outcomes = run_all(None).unwrap();
         let tables: Vec<Table> = outcomes.iter().map(quantities).collect();
-        for (marker, section) in sections(&claims_table(&outcomes), &tables) {
+        for (marker, section) in sections(&claims_table(&outcomes), &deployable_table(&outcomes), &tables) {
             let block = format!("<!-- {marker}:begin -->\n{section}\n<!-- {marker}:end -->");
             assert!(
                 text.contains(&block),
