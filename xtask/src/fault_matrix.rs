@@ -1,7 +1,9 @@
 //! `cargo xtask fault-matrix`: every fault of the injection catalogue on
-//! every controller of two base scenarios (exact model; model mismatch with
-//! friction and noise), inside the guard; the matrix of outcomes is written
-//! between the `fault-matrix` markers of `docs/fault-matrix.md`.
+//! every controller of three base scenarios (exact model; model mismatch
+//! with friction and noise; the experiment-like condition with the
+//! deployable configurations behind the estimator), inside the guard; the
+//! matrix of outcomes is written between the `fault-matrix` markers of
+//! `docs/fault-matrix.md`.
 
 use std::fmt::Write;
 use std::path::Path;
@@ -13,9 +15,20 @@ use cesmpc_sim::{FaultSummary, Outcome};
 
 use crate::output::splice;
 
-/// The base scenarios: the paper's setting (exact model) and the
-/// experiment-like one (payload mismatch, friction, measurement noise).
-const BASES: [&str; 2] = ["scenarios/paper-circle.toml", "scenarios/lemniscate-mismatch.toml"];
+/// The base scenarios and the controllers kept (`None`: all): the paper's
+/// setting (exact model), the lemniscate with payload mismatch, friction
+/// and measurement noise, and the experiment-like condition with CTC, the
+/// terminal mode reading raw and the deployable CTC and CES-MPC behind the
+/// estimator (issue 21; the deployable MPC, unstable without any fault,
+/// is left out).
+const BASES: [(&str, Option<&[&str]>); 3] = [
+    ("scenarios/paper-circle.toml", None),
+    ("scenarios/lemniscate-mismatch.toml", None),
+    (
+        "scenarios/reproduction/experiment-like.toml",
+        Some(&["ctc", "ces-mpc-terminal", "ctc-deployable", "ces-mpc-deployable"]),
+    ),
+];
 
 /// When the timed faults act, s: after the initial transient, inside the
 /// settled window.
@@ -62,8 +75,13 @@ fn cases() -> Vec<Case> {
 }
 
 /// The scenario of `case` on the base `text`.
-fn scenario(text: &str, source: &str, case: &Case) -> Result<Scenario> {
+fn scenario(text: &str, source: &str, case: &Case, keep: Option<&[&str]>) -> Result<Scenario> {
     let mut table: toml::Table = format!("{text}\n{}", case.toml).parse().context("case TOML")?;
+    if let Some(keep) = keep
+        && let Some(controllers) = table.get_mut("controller").and_then(|c| c.as_table_mut())
+    {
+        controllers.retain(|name, _| keep.contains(&name));
+    }
     if case.iteration_cap
         && let Some(controllers) = table.get_mut("controller").and_then(|c| c.as_table_mut())
     {
@@ -129,12 +147,12 @@ pub fn fault_matrix(doc: &Path) -> Result<()> {
     let clock = Instant::now();
     let mut section = String::new();
     let mut violations = Vec::new();
-    for base in BASES {
+    for (base, keep) in BASES {
         let text = std::fs::read_to_string(root.join(base)).with_context(|| format!("cannot read {base}"))?;
         let mut header: Option<Vec<String>> = None;
         let mut rows = String::new();
         for case in cases() {
-            let cells = scenario(&text, base, &case)?.build()?.visit(Cells)?;
+            let cells = scenario(&text, base, &case, keep)?.build()?.visit(Cells)?;
             let names: Vec<String> = cells.iter().map(|(n, _)| n.clone()).collect();
             header.get_or_insert(names);
             let _ = writeln!(

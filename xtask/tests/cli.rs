@@ -321,8 +321,9 @@ fn bench_report_writes_tables_between_the_markers_and_the_figure() {
     assert_eq!(std::fs::read_to_string(&doc).unwrap(), text);
 }
 
-/// `cargo xtask fault-matrix`: every fault on every controller of both base
-/// scenarios completes with every torque within its limits (the command
+/// `cargo xtask fault-matrix`: every fault on every controller of the base
+/// scenarios (the deployable configurations behind the estimator included)
+/// completes with every torque within its limits (the command
 /// fails otherwise), and the matrix lands between the markers.
 #[test]
 fn fault_matrix_runs_every_fault_and_writes_the_doc() {
@@ -333,7 +334,14 @@ fn fault_matrix_runs_every_fault_and_writes_the_doc() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&doc).unwrap();
     assert!(text.starts_with("# kept\n") && text.ends_with("tail\n") && !text.contains("stale"), "{text}");
-    for needle in ["paper-circle.toml", "lemniscate-mismatch.toml", "frozen encoder", "Every run completed"] {
+    for needle in [
+        "paper-circle.toml",
+        "lemniscate-mismatch.toml",
+        "experiment-like.toml",
+        "ces-mpc-deployable",
+        "frozen encoder",
+        "Every run completed",
+    ] {
         assert!(text.contains(needle), "{needle} missing");
     }
     let _ = std::fs::remove_dir_all(&dir);
