@@ -188,3 +188,26 @@ def test_a_guarded_controller_replaces_a_bad_reading_and_a_plain_one_refuses_it(
     plain = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml").build().controller("ces-mpc")
     with pytest.raises(ValueError, match=r"state.q\[0\].*must be finite"):
         plain.step(0, np.array([np.nan, 0.0]), qd[0])
+
+
+def test_a_controller_behind_the_estimator_from_python():
+    """The estimator and the torque-rate weight (issue 21) from Python: a
+    controller table with `rate` and `estimator` builds and tracks a reading
+    that sits at the reference; bad noise levels and rates raise naming the
+    field."""
+    arm = paper_circle_table()["arm"]
+    spec = {"kind": "mpc", "r": 1e-8, "rate": 2e-2, "estimator": {"position_std": 1e-4, "velocity": "none", "actuation_delay": 1}}
+    controller = cesmpc.Controller.new(arm, spec, torque_limit=[10.0, 1.0])
+    assert controller.window_len == 12  # Z + 1, and one sample of actuation delay
+    q = np.array([0.3, 1.2])
+    rest = {"q": np.tile(q, (12, 1)), "qd": np.zeros((12, 2)), "qdd": np.zeros((12, 2)),
+            "position": np.tile([0.25, 0.15], (12, 1)), "tangent": np.tile([0.0, 1.0], (12, 1))}
+    for k in range(50):
+        torque, _ = controller.step(k, q, np.zeros(2), window=rest)
+        assert np.all(np.isfinite(torque)) and abs(torque[0]) <= 10.0 and abs(torque[1]) <= 1.0
+    with pytest.raises(ValueError, match=r"controller.estimator.position_std\[0\]"):
+        cesmpc.Controller.new(arm, {"kind": "mpc", "estimator": {"position_std": 0.0, "velocity": "none"}}, torque_limit=10.0)
+    with pytest.raises(ValueError, match=r"controller.estimator.position_std"):
+        cesmpc.Controller.new(arm, {"kind": "mpc", "estimator": {}}, torque_limit=10.0)
+    with pytest.raises(ValueError, match=r"controller.rate\[1\]"):
+        cesmpc.Controller.new(arm, {"kind": "mpc", "rate": [1e-2, -1.0]}, torque_limit=10.0)
