@@ -420,35 +420,25 @@ fn deployable_table(outcomes: &[Outcome]) -> Table {
             ]
         })
         .collect();
-    let rows = per
-        .first()
-        .map(|first| {
-            (0..first.len())
-                .map(|i| {
-                    let mut row = vec![first[i].0.clone()];
-                    row.extend(per.iter().map(|c| c.get(i).map_or(String::new(), |(_, v)| v.clone())));
-                    row
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let labels: Vec<String> = with.iter().map(|o| o.setting.label()).collect();
-    let mut header = vec!["target (ces-mpc-deployable); numbers: CES-MPC vs CTC (raw readings) / deployable MPC"];
-    header.extend(labels.iter().map(String::as_str));
-    Table::new("The deployable configuration against the targets of issue 21", &header, rows)
+    side_by_side(
+        "The deployable configuration against the targets of issue 21",
+        "target (ces-mpc-deployable); numbers: CES-MPC vs CTC (raw readings) / deployable MPC",
+        &with,
+        &per,
+    )
 }
 
-/// The claims of every setting side by side.
-fn claims_table(outcomes: &[Outcome]) -> Table {
-    let per: Vec<Vec<(String, String)>> = outcomes.iter().map(claims).collect();
+/// Verdicts of several settings side by side: a row per statement (named
+/// as in the first setting), a column per setting.
+fn side_by_side(title: &str, first_column: &str, outcomes: &[&Outcome], per: &[Vec<(String, String)>]) -> Table {
     let rows = per
         .first()
         .map(|first| {
             first
                 .iter()
                 .enumerate()
-                .map(|(i, (claim, _))| {
-                    let mut row = vec![claim.clone()];
+                .map(|(i, (statement, _))| {
+                    let mut row = vec![statement.clone()];
                     row.extend(per.iter().map(|c| c.get(i).map_or(String::new(), |(_, v)| v.clone())));
                     row
                 })
@@ -456,9 +446,21 @@ fn claims_table(outcomes: &[Outcome]) -> Table {
         })
         .unwrap_or_default();
     let labels: Vec<String> = outcomes.iter().map(|o| o.setting.label()).collect();
-    let mut header = vec!["claim (CES-MPC mode); numbers: CES-MPC vs CTC / MPC"];
+    let mut header = vec![first_column];
     header.extend(labels.iter().map(String::as_str));
-    Table::new("The paper's claims, setting by setting", &header, rows)
+    Table::new(title, &header, rows)
+}
+
+/// The claims of every setting side by side.
+fn claims_table(outcomes: &[Outcome]) -> Table {
+    let per: Vec<Vec<(String, String)>> = outcomes.iter().map(claims).collect();
+    let all: Vec<&Outcome> = outcomes.iter().collect();
+    side_by_side(
+        "The paper's claims, setting by setting",
+        "claim (CES-MPC mode); numbers: CES-MPC vs CTC / MPC",
+        &all,
+        &per,
+    )
 }
 
 /// The generated sections of docs/reproduction.md: marker name and text.
