@@ -142,12 +142,17 @@ impl Row {
     fn of<const N: usize, const D: usize>(run: &ControllerRun<N, D>, limit: &[f64]) -> Self {
         let m = &run.metrics;
         let at = |tau: &[f64]| tau.iter().zip(limit).any(|(t, l)| t.abs() >= l * (1.0 - 1e-9));
-        let fraction = |rows: &[&cesmpc_sim::LogRow<N, D>]| {
-            rows.iter().filter(|r| at(r.tau.as_slice())).count() as f64 / rows.len().max(1) as f64
+        // The fraction of the steps from `from` (s) on with a torque at its limit.
+        let fraction = |from: f64| {
+            let (at_limit, steps) = run
+                .log
+                .rows
+                .iter()
+                .filter(|r| r.t >= from)
+                .fold((0, 0), |(n, all), r| (n + usize::from(at(r.tau.as_slice())), all + 1));
+            at_limit as f64 / steps.max(1) as f64
         };
-        let all: Vec<_> = run.log.rows.iter().collect();
-        let after: Vec<_> = run.log.rows.iter().filter(|r| r.t >= TRANSIENT).collect();
-        let (at_limit, at_limit_after_transient) = (fraction(&all), fraction(&after));
+        let (at_limit, at_limit_after_transient) = (fraction(f64::NEG_INFINITY), fraction(TRANSIENT));
         let stays_local_from = crate::table::dual_reports(run).and_then(|modes| {
             let last_mpc = modes.iter().rposition(|m| !crate::table::is_local(m));
             match last_mpc {

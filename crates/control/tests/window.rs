@@ -64,3 +64,29 @@ fn invalid_samples_and_empty_windows_are_errors() {
     assert_eq!(window.len(), 1);
     assert_eq!(tags(&window, 2), [0, 0]);
 }
+
+/// `skip(n)` is the window from `n` periods ahead: its samples are the
+/// window's from `n` on, across the two halves of a ring buffer and beyond
+/// the end (the last sample held).
+#[test]
+fn a_skipped_window_is_the_window_from_n_on() {
+    let sample = |k: usize| ReferenceSample::<2, 2> {
+        q: Vector2::new(k as f64, 0.0),
+        qd: Vector2::zeros(),
+        qdd: Vector2::zeros(),
+        position: Vector2::zeros(),
+        tangent: Vector2::new(1.0, 0.0),
+    };
+    let mut buffer = ReferenceBuffer::new(5).unwrap();
+    for k in 0..8 {
+        buffer.push(sample(k)).unwrap(); // wraps: the window spans both halves
+    }
+    let window = buffer.window().unwrap();
+    for n in 0..8 {
+        let skipped = window.skip(n);
+        assert_eq!(skipped.len(), window.len().saturating_sub(n).max(1), "n = {n}");
+        for i in 0..6 {
+            assert_eq!(skipped.sample(i).q, window.sample(n + i).q, "n = {n}, i = {i}");
+        }
+    }
+}

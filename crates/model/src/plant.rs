@@ -65,6 +65,14 @@ pub struct Sensors<const N: usize> {
     pub delay: usize,
 }
 
+impl<const N: usize> Sensors<N> {
+    /// The position resolution per joint, `2π / counts` (rad, or m for a
+    /// prismatic joint, per count); zero without quantisation.
+    pub fn resolution(&self) -> Vector<N> {
+        self.counts_per_revolution.map_or_else(Vector::zeros, |c| c.map(|n| std::f64::consts::TAU / n))
+    }
+}
+
 impl<const N: usize> Default for Sensors<N> {
     fn default() -> Self {
         Self { counts_per_revolution: None, velocity: VelocityReading::Measured, delay: 0 }
@@ -214,11 +222,8 @@ impl<R: Dynamics<N>, const N: usize> Plant<R, N> {
             Some((rng, nq, nv)) => (self.q.map(|v| v + nq.sample(rng)), self.qd.map(|v| v + nv.sample(rng))),
         };
         let sensors = &self.settings.sensors;
-        if let Some(counts) = &sensors.counts_per_revolution {
-            q = q.zip_map(counts, |v, n| {
-                let step = std::f64::consts::TAU / n;
-                (v / step).round() * step
-            });
+        if sensors.counts_per_revolution.is_some() {
+            q = q.zip_map(&sensors.resolution(), |v, step| (v / step).round() * step);
         }
         let len = self.readings.len();
         if sensors.velocity == VelocityReading::Differenced {

@@ -158,8 +158,11 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
         metric_settings.validate().map_err(ScenarioError::build)?;
         let faults =
             spec.fault.iter().enumerate().map(|(i, f)| f.to_fault(&format!("fault[{i}]"))).collect::<Result<_, _>>()?;
+        // The guard knows the encoders: a repeated count of a slow joint is
+        // not a stale reading.
         let guard = (spec.guard.is_some() || !spec.fault.is_empty()).then(|| GuardSettings {
             max_jump: spec.guard.unwrap_or_default().max_jump,
+            resolution: plant_settings.sensors.resolution(),
             ..GuardSettings::new(spec.run.sample_period, plant_settings.torque_limit)
         });
         let mut setup = Self {

@@ -258,7 +258,7 @@ where
             .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?,
     );
     let r = &spec.run;
-    let steps = ((r.duration / r.sample_period).round() as usize).max(1);
+    let steps = r.steps();
     let initial = crate::build::per_joint::<N>("arm.initial", initial)?;
     let mut settings = IkSettings::new(initial);
     settings.posture_gain = *posture_gain;
@@ -291,7 +291,7 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
             .map_err(ScenarioError::build)?;
     let path = planar_path(&spec.path)?;
     let r = &spec.run;
-    let steps = ((r.duration / r.sample_period).round() as usize).max(1);
+    let steps = r.steps();
     let elbow = match elbow {
         ElbowSpec::Positive => Elbow::Positive,
         ElbowSpec::Negative => Elbow::Negative,

@@ -708,6 +708,14 @@ fn default_margin() -> f64 {
     0.1
 }
 
+impl RunSpec {
+    /// The number of control steps, `duration / sample_period` rounded (at
+    /// least 1).
+    pub fn steps(&self) -> usize {
+        ((self.duration / self.sample_period).round() as usize).max(1)
+    }
+}
+
 /// `[metrics]`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -1230,7 +1238,7 @@ impl ScenarioSpec {
     fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
         let plant = self.plant_settings::<N>(default_limits)?;
         plant.validate().map_err(|e| at("plant", e))?;
-        let steps = (self.run.duration / self.run.sample_period).round() as usize;
+        let steps = self.run.steps();
         if let Some(s) = &self.plant.sensors
             && s.delay >= steps
         {
@@ -1369,12 +1377,9 @@ pub(crate) fn estimator_settings<const N: usize>(
             std
         }
     };
-    let measured = match spec.velocity.unwrap_or(match sensors.velocity {
-        VelocityReading::Measured => VelocitySpec::Measured,
-        VelocityReading::Differenced => VelocitySpec::None,
-    }) {
-        VelocitySpec::Measured => true,
-        VelocitySpec::None => false,
+    let measured = match spec.velocity {
+        Some(v) => v == VelocitySpec::Measured,
+        None => sensors.velocity == VelocityReading::Measured,
     };
     let velocity_std = match (&spec.velocity_std, measured) {
         (Some(v), true) => Some(per_joint::<N>(&field("velocity_std"), v)?),
