@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Compares two trees of `cargo xtask run` outputs (CSV logs and metrics.csv):
 every value equal, or within 1e-12 relative, except the wall-clock columns
-(step_time*, qp_time). Usage: tools/compare-outputs.py BEFORE_DIR AFTER_DIR.
+(step_time*, qp_time, wall_time). Usage: tools/compare-outputs.py BEFORE_DIR AFTER_DIR.
 Exit status 1 on any difference. Used to show that a refactoring preserves behaviour."""
 import csv, sys, os, math
 before, after = sys.argv[1], sys.argv[2]
-TIMING = ("step_time", "qp_time")
+TIMING = ("step_time", "qp_time", "wall_time")
 bad = 0; files = 0; worst = 0.0
 for root, _, names in os.walk(before):
     for n in sorted(names):

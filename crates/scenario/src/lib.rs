@@ -65,6 +65,7 @@
 //! # Ok::<(), cesmpc_scenario::ScenarioError>(())
 //! ```
 
+mod arm;
 mod build;
 mod error;
 mod locate;
@@ -72,6 +73,7 @@ mod robots;
 pub mod spec;
 mod standalone;
 
+pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
 pub use build::{BoxedController, ControllerRun, Robot, Setup};
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
@@ -90,6 +92,8 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// The text it was parsed from, to locate build errors in it.
     text: Option<String>,
+    /// The files `[arm]` names, read once.
+    files: ArmFiles,
 }
 
 impl Scenario {
@@ -110,8 +114,10 @@ impl Scenario {
         {
             *file = folder.join(file.as_str()).display().to_string();
         }
-        spec.validate().map_err(|e| e.in_source(source).located(text))?;
-        Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()) })
+        let located = |e: ScenarioError| e.in_source(source).located(text);
+        let files = ArmFiles::read(&spec.arm, None).map_err(located)?;
+        spec.validate(&files).map_err(located)?;
+        Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()), files })
     }
 
     /// Parses and validates a scenario given as a TOML table (e.g. a base
@@ -120,11 +126,26 @@ impl Scenario {
     /// # Errors
     /// As [`Scenario::from_toml`].
     pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
+        Self::from_table_with(table, source, None)
+    }
+
+    /// As [`Scenario::from_table`], taking the files of `known` (e.g. the
+    /// first point of a sweep) instead of reading them again where `table`
+    /// names the same ones: the URDF chain of the same file, base and tip.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_toml`].
+    pub fn from_table_reusing(table: toml::Table, source: &str, known: &Scenario) -> Result<Self, ScenarioError> {
+        Self::from_table_with(table, source, Some(&known.files))
+    }
+
+    fn from_table_with(table: toml::Table, source: &str, known: Option<&ArmFiles>) -> Result<Self, ScenarioError> {
         use serde::Deserialize;
         let spec = ScenarioSpec::deserialize(toml::Value::Table(table))
             .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
-        spec.validate().map_err(|e| e.in_source(source))?;
-        Ok(Self { source: source.to_owned(), spec, text: None })
+        let files = ArmFiles::read(&spec.arm, known).map_err(|e| e.in_source(source))?;
+        spec.validate(&files).map_err(|e| e.in_source(source))?;
+        Ok(Self { source: source.to_owned(), spec, text: None, files })
     }
 
     /// Reads, parses and validates a scenario file.
@@ -139,6 +160,11 @@ impl Scenario {
         Self::from_toml(&text, &source)
     }
 
+    /// The files `[arm]` names, as read when the scenario was loaded.
+    pub fn arm_files(&self) -> &ArmFiles {
+        &self.files
+    }
+
     /// The text it was parsed from (`None` when it was given as a table).
     pub fn text(&self) -> Option<&str> {
         self.text.as_deref()
@@ -150,7 +176,7 @@ impl Scenario {
     /// [`ScenarioError::Build`] when the path is unreachable or passes too
     /// close to a singularity, or a component rejects its parameters.
     pub fn build(&self) -> Result<RobotSetup, ScenarioError> {
-        RobotSetup::new(&self.spec).map_err(|e| {
+        RobotSetup::new(&self.spec, &self.files).map_err(|e| {
             let e = e.in_source(&self.source);
             match &self.text {
                 Some(text) => e.located(text),

@@ -6,11 +6,11 @@ use cesmpc_model::{Dynamics, Elbow, InPlane, Kinematics, SerialChain, TwoLinkArm
 use nalgebra::{Vector2, Vector3};
 
 use crate::ScenarioError;
+use crate::arm::{ArmFiles, ChainTask, ChainVisitor, visit_chain};
 use crate::build::{Robot, RobotParts, Setup};
 use crate::error::BuildError;
-use crate::spec::{
-    ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, spline_of, unsupported_joints, waypoint_vectors,
-};
+use crate::spec::{ArmSpec, ElbowSpec, PathSpec, ScenarioSpec, TimingSpec, spline_of, waypoint_vectors};
+use cesmpc_urdf::UrdfChain;
 
 /// A built scenario, for whichever robot its `[arm]` describes. The robot
 /// fixes the number of joints `N` and the task dimension `D` at compile time;
@@ -82,21 +82,28 @@ macro_rules! each_setup {
 }
 
 impl RobotSetup {
-    /// Builds the setup of a validated scenario.
-    pub(crate) fn new(spec: &ScenarioSpec) -> Result<Self, ScenarioError> {
-        let Some(chain) = spec.arm.urdf_chain()? else {
+    /// Builds the setup of a validated scenario with the arm's files.
+    pub(crate) fn new(spec: &ScenarioSpec, files: &ArmFiles) -> Result<Self, ScenarioError> {
+        let Some(chain) = files.chain() else {
             return Ok(Self::TwoLink(Box::new(Setup::assemble(spec, two_link(spec)?)?)));
         };
-        macro_rules! chains {
-            ($($n:literal => $variant:ident),*) => {
-                match chain.joint_names.len() {
-                    2 => Ok(Self::Chain2(Box::new(Setup::assemble(spec, urdf_planar_chain(spec, chain)?)?))),
-                    $($n => Ok(Self::$variant(Box::new(Setup::assemble(spec, urdf_chain::<$n>(spec, chain)?)?))),)*
-                    n => Err(unsupported_joints(n)),
-                }
-            };
+        /// The setup of a chain, in the variant of its number of joints.
+        struct Build<'a>(&'a ScenarioSpec, &'a UrdfChain);
+        impl ChainVisitor for Build<'_> {
+            type Output = RobotSetup;
+            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                self,
+                task: ChainTask<'_, R, N, D>,
+            ) -> Result<RobotSetup, ScenarioError> {
+                let setup = Setup::assemble(self.0, urdf_parts(self.0, self.1, &task)?)?;
+                Ok((task.setup)(Box::new(setup)))
+            }
         }
-        chains!(3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
+        let plane = || {
+            let missing = || ScenarioError::build(BuildError::Inconsistent("a two-joint chain needs [path.plane]"));
+            spec.path.plane().ok_or_else(missing)?.plane()
+        };
+        visit_chain(chain.joint_names.len(), plane, Build(spec, chain))
     }
 
     /// Runs `visitor` on the typed setup.
@@ -147,7 +154,7 @@ fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
 /// The spatial path of `[path]`: a spatial circle, a spline of 3-D
 /// waypoints, or a planar shape (spline included) placed in `[path.plane]`
 /// (validated: a URDF arm's path is one of them).
-fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
+pub(crate) fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
     let at = |e| ScenarioError::build_at("path", e);
     Ok(match (path, path.plane()) {
         (PathSpec::SpatialCircle { center, normal, radius, start_direction }, _) => Arc::new(
@@ -178,7 +185,7 @@ fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
 
 /// A planar path of `[path]` (a shape or a spline of 2-D waypoints), in the
 /// coordinates of its plane.
-fn planar_path(path: &PathSpec) -> Result<Arc<dyn Path<2>>, ScenarioError> {
+pub(crate) fn planar_path(path: &PathSpec) -> Result<Arc<dyn Path<2>>, ScenarioError> {
     Ok(match path {
         PathSpec::Spline { waypoints, closed, .. } => {
             Arc::new(spline_of::<2>(waypoints, *closed).map_err(|e| ScenarioError::build_at("path", e))?)
@@ -206,29 +213,6 @@ fn planar_shape(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
     })
 }
 
-/// A URDF chain of three or more joints: the tip's position in 3-D on a
-/// spatial path.
-fn urdf_chain<const N: usize>(
-    spec: &ScenarioSpec,
-    chain: cesmpc_urdf::UrdfChain,
-) -> Result<RobotParts<SerialChain<N>, N, 3>, ScenarioError> {
-    urdf_parts(spec, chain, spatial_path(&spec.path)?, |c| c)
-}
-
-/// A two-joint URDF chain: the tip's coordinates in `[path.plane]` on the
-/// planar shape (validated: the plane is given).
-fn urdf_planar_chain(
-    spec: &ScenarioSpec,
-    chain: cesmpc_urdf::UrdfChain,
-) -> Result<RobotParts<InPlane<SerialChain<2>>, 2, 2>, ScenarioError> {
-    let plane = spec
-        .path
-        .plane()
-        .ok_or(ScenarioError::build(BuildError::Inconsistent("a two-joint chain needs [path.plane]")))?
-        .plane()?;
-    urdf_parts(spec, chain, planar_path(&spec.path)?, |c| InPlane::new(c, plane))
-}
-
 /// A URDF chain's part of a setup: the model and the plant chain (with the
 /// mass factor and payload of `[plant.mismatch]`), each seen through
 /// `robot` (the task coordinates), the path, and the joint reference by
@@ -236,13 +220,13 @@ fn urdf_planar_chain(
 /// within the file's joint limits.
 fn urdf_parts<R, const N: usize, const D: usize>(
     spec: &ScenarioSpec,
-    chain: cesmpc_urdf::UrdfChain,
-    path: Arc<dyn Path<D>>,
-    robot: impl Fn(SerialChain<N>) -> R,
+    chain: &UrdfChain,
+    task: &ChainTask<'_, R, N, D>,
 ) -> Result<RobotParts<R, N, D>, ScenarioError>
 where
     R: Dynamics<N> + Kinematics<N, D>,
 {
+    let (robot, path) = (task.robot, (task.path)(&spec.path)?);
     let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
         return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
     };
@@ -274,7 +258,7 @@ where
         steps + 1 + spec.controller.max_horizon(),
     )
     .map_err(ScenarioError::build)?;
-    Ok(RobotParts { plant_arm, model, path, reference, steps, default_torque_limit: Some(chain.torque_limits) })
+    Ok(RobotParts { plant_arm, model, path, reference, steps, default_torque_limit: Some(chain.torque_limits.clone()) })
 }
 
 /// The two-link arm's part of a setup: the model and the mismatched plant

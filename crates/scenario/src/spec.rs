@@ -12,7 +12,8 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::ScenarioError;
-use crate::build::per_joint;
+use crate::arm::{ArmFiles, ChainTask, ChainVisitor, visit_chain};
+use crate::build::{Robot, per_joint};
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
 pub const MAX_STEPS: usize = 2_000_000;
@@ -281,53 +282,6 @@ fn default_gravity() -> [f64; 3] {
 
 fn default_posture_gain() -> f64 {
     1.0
-}
-
-/// Largest number of joints of a URDF chain.
-pub const MAX_JOINTS: usize = 7;
-
-/// Fewest joints of a URDF chain: a contour needs two task coordinates.
-pub const MIN_JOINTS: usize = 2;
-
-/// The error for a URDF chain of `n` moving joints outside
-/// `MIN_JOINTS..=MAX_JOINTS`.
-pub(crate) fn unsupported_joints(n: usize) -> ScenarioError {
-    ScenarioError::invalid(
-        "arm",
-        n,
-        format!("the chain has {n} moving joints; {MIN_JOINTS}..={MAX_JOINTS} are supported"),
-    )
-}
-
-impl ArmSpec {
-    /// The URDF chain of a `model = "urdf"` arm (read from its file, with
-    /// the arm's `gravity`), or `None` for the two-link arm.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Build`] at `arm.file` when the file cannot be read
-    /// or the chain is refused.
-    pub fn urdf_chain(&self) -> Result<Option<cesmpc_urdf::UrdfChain>, ScenarioError> {
-        match self {
-            ArmSpec::TwoLink { .. } => Ok(None),
-            ArmSpec::Urdf { file, base, tip, gravity, .. } => {
-                if let Some(g) = gravity.iter().find(|g| !(g.is_finite() && g.abs() <= cesmpc_urdf::MAX_MAGNITUDE)) {
-                    return Err(ScenarioError::invalid("arm.gravity", *g, "must be finite and within 1e6 m/s²"));
-                }
-                let mut chain = cesmpc_urdf::read_chain(std::path::Path::new(file), base, tip)
-                    .map_err(|e| ScenarioError::build_at("arm.file", e))?;
-                chain.description.gravity = nalgebra::Vector3::from(*gravity);
-                Ok(Some(chain))
-            }
-        }
-    }
-
-    /// Number of joints of the arm (reads a URDF file).
-    ///
-    /// # Errors
-    /// As [`ArmSpec::urdf_chain`].
-    pub fn joints(&self) -> Result<usize, ScenarioError> {
-        Ok(self.urdf_chain()?.map_or(2, |c| c.joint_names.len()))
-    }
 }
 
 /// `[plant]`: the simulated arm.
@@ -998,11 +952,12 @@ impl Check {
 }
 
 impl ScenarioSpec {
-    /// Checks every value; the first violation is returned.
+    /// Checks every value, with the arm's files as read ([`ArmFiles::read`]);
+    /// the first violation is returned.
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
-    pub fn validate(&self) -> Result<(), ScenarioError> {
+    pub fn validate(&self, files: &ArmFiles) -> Result<(), ScenarioError> {
         if !is_file_name(&self.name) {
             return Err(ScenarioError::invalid(
                 "name",
@@ -1010,8 +965,8 @@ impl ScenarioSpec {
                 "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
             ));
         }
-        let chain = self.arm.urdf_chain()?;
-        let n = chain.as_ref().map_or(2, |c| c.joint_names.len());
+        let chain = files.chain();
+        let n = files.joints();
         let p = &self.plant;
         if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
             return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
@@ -1157,7 +1112,7 @@ impl ScenarioSpec {
             spec.check_sizes(&format!("controller.{name}"))?;
         }
         let spatial = self.path.is_spatial();
-        let limits = chain.as_ref().map(|c| c.torque_limits.as_slice());
+        let limits = chain.map(|c| c.torque_limits.as_slice());
         match &self.arm {
             ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
                 TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
@@ -1218,15 +1173,22 @@ impl ScenarioSpec {
                 }
                 Check::joints("arm.initial", initial, n, Check::finite)?;
                 Check::non_negative("arm.posture_gain", *posture_gain)?;
-                macro_rules! components {
-                    ($($n:literal)*) => {
-                        match n {
-                            $($n => self.validate_components::<$n>(limits),)*
-                            _ => Err(unsupported_joints(n)),
-                        }
-                    };
+                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
+                impl ChainVisitor for Components<'_> {
+                    type Output = ();
+                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                        self,
+                        _: ChainTask<'_, R, N, D>,
+                    ) -> Result<(), ScenarioError> {
+                        self.0.validate_components::<N>(self.1)
+                    }
                 }
-                components!(2 3 4 5 6 7)
+                let plane = || {
+                    let missing =
+                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
+                    self.path.plane().ok_or_else(missing)?.plane()
+                };
+                visit_chain(n, plane, Components(self, limits))
             }
         }
     }

@@ -5,13 +5,14 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{InPlane, PlantSettings, Sensors, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{PlantSettings, Sensors, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_mpc::DualMode;
 
 use crate::ScenarioError;
+use crate::arm::{ArmFiles, ChainTask, ChainVisitor, visit_chain};
 use crate::build::{BoxedController, ControllerParts, Robot, build_controller, terminal_request, terminal_set};
 use crate::error::BuildError;
-use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, torque_limits, unsupported_joints};
+use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, torque_limits};
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
@@ -124,43 +125,47 @@ impl ControllerRecipe {
         reference: Option<JointSamples<'_>>,
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
-        let chain = self.arm.urdf_chain()?;
-        let n = chain.as_ref().map(|c| c.joint_names.len());
-        if self.plane.is_some() && n != Some(2) {
-            return Err(ScenarioError::invalid(
-                "plane",
-                "given",
-                "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
-            ));
-        }
-        let Some(chain) = chain else {
+        let files = ArmFiles::read(&self.arm, None)?;
+        let Some(chain) = files.chain() else {
+            if self.plane.is_some() {
+                return Err(plane_not_taken());
+            }
             let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = self.arm else {
                 return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
             };
             let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
             return Ok(visitor.visit(self.controller_for(&arm, None, reference)?));
         };
-        let limits = Some(chain.torque_limits.as_slice());
-        macro_rules! chains {
-            ($($n:literal)*) => {
-                match chain.joint_names.len() {
-                    2 => {
-                        let plane = self.plane.as_ref().ok_or_else(|| {
-                            ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`")
-                        })?;
-                        let model = SerialChain::<2>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
-                        let arm = InPlane::new(model, plane.plane()?);
-                        Ok(visitor.visit(self.controller_for::<_, 2, 2>(&arm, limits, reference)?))
-                    }
-                    $($n => {
-                        let arm = SerialChain::<$n>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?;
-                        Ok(visitor.visit(self.controller_for::<_, $n, 3>(&arm, limits, reference)?))
-                    })*
-                    n => Err(unsupported_joints(n)),
-                }
-            };
+        let joints = chain.joint_names.len();
+        if self.plane.is_some() && joints != 2 {
+            return Err(plane_not_taken());
         }
-        chains!(3 4 5 6 7)
+        /// The controller for the chain, typed by its number of joints.
+        struct Build<'a, V> {
+            recipe: &'a ControllerRecipe,
+            chain: &'a cesmpc_urdf::UrdfChain,
+            reference: Option<JointSamples<'a>>,
+            visitor: V,
+        }
+        impl<V: ControllerVisitor> ChainVisitor for Build<'_, V> {
+            type Output = V::Output;
+            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                self,
+                task: ChainTask<'_, R, N, D>,
+            ) -> Result<V::Output, ScenarioError> {
+                let model = SerialChain::<N>::new(&self.chain.description)
+                    .map_err(|e| ScenarioError::build_at("arm.file", e))?;
+                let limits = Some(self.chain.torque_limits.as_slice());
+                let controller = self.recipe.controller_for::<_, N, D>(&(task.robot)(model), limits, self.reference)?;
+                Ok(self.visitor.visit(controller))
+            }
+        }
+        let plane = || {
+            let missing =
+                || ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`");
+            self.plane.as_ref().ok_or_else(missing)?.plane()
+        };
+        visit_chain(joints, plane, Build { recipe: self, chain, reference, visitor })
     }
 
     /// The controller for the typed model `arm`, validated first; a URDF
@@ -203,6 +208,15 @@ impl ControllerRecipe {
         let parts = ControllerParts { model: arm, plant: &plant };
         build_controller(&parts, name, &self.controller, terminal.as_ref())
     }
+}
+
+/// The error for a `plane` given to an arm that does not take one.
+fn plane_not_taken() -> ScenarioError {
+    ScenarioError::invalid(
+        "plane",
+        "given",
+        "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
+    )
 }
 
 /// The samples of `reference` as vectors of `N` joints, checked.

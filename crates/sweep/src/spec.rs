@@ -99,6 +99,9 @@ pub struct Sweep {
     /// Number of joints of the base scenario's arm (the same at every
     /// point: axes are numeric).
     pub joints: usize,
+    /// The first point's scenario, whose files (a URDF chain) every point
+    /// reuses: a sweep reads them once.
+    first: Option<Box<Scenario>>,
 }
 
 fn number(v: f64, integer: bool) -> toml::Value {
@@ -288,6 +291,7 @@ impl Sweep {
             axes,
             points,
             joints: 0,
+            first: None,
         };
         if let Some(names) = &sweep.controllers {
             let table = sweep.base.get("controller").and_then(|c| c.as_table());
@@ -298,7 +302,6 @@ impl Sweep {
                 });
             }
         }
-        let mut joints = 0;
         for point in &sweep.points {
             let scenario = sweep.scenario(point).map_err(|e| match e {
                 SweepError::Point { reason, scenario, .. } => SweepError::Point {
@@ -311,11 +314,11 @@ impl Sweep {
                 },
                 other => other,
             })?;
-            if joints == 0 {
-                joints = scenario.spec.arm.joints()?;
+            if sweep.first.is_none() {
+                sweep.joints = scenario.arm_files().joints();
+                sweep.first = Some(Box::new(scenario));
             }
         }
-        sweep.joints = joints;
         Ok(sweep)
     }
 
@@ -354,8 +357,12 @@ impl Sweep {
         {
             c.retain(|k, _| names.iter().any(|n| n == k));
         }
-        Scenario::from_table(table, &format!("{} point {}", self.name, point.index))
-            .map_err(|e| fail_with(e.to_string(), Some(Box::new(e))))
+        let source = format!("{} point {}", self.name, point.index);
+        match &self.first {
+            Some(first) => Scenario::from_table_reusing(table, &source, first),
+            None => Scenario::from_table(table, &source),
+        }
+        .map_err(|e| fail_with(e.to_string(), Some(Box::new(e))))
     }
 
     /// The points of shard `k` of `n` (0-based): those with `index % n == k`.

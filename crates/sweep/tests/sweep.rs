@@ -228,3 +228,28 @@ fn random_axes_are_seeded_and_log_ranges_are_geometric() {
     let lambda: Vec<f64> = a.axes[1].values.iter().map(|v| cesmpc_sweep::as_f64(v).unwrap()).collect();
     assert!((lambda[1] - 0.1).abs() < 1e-12 && (lambda[2] - 1.0).abs() < 1e-12);
 }
+
+/// A sweep reads its base scenario's URDF file once, when it is loaded:
+/// its points (validated at load, built and run later) take the chain that
+/// was read, so they run after the file is gone. Checked to fail when a
+/// point reads the file again (`Scenario::from_table` in `Sweep::scenario`).
+#[test]
+fn a_sweep_reads_its_urdf_file_once() {
+    let dir = temp("urdf-once");
+    let robots = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/robots/two_link.urdf");
+    std::fs::copy(robots, dir.join("arm.urdf")).unwrap();
+    let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-urdf.toml"))
+        .unwrap()
+        .replace("robots/two_link.urdf", "arm.urdf")
+        .replace("duration = 5.5 ", "duration = 0.1 ");
+    std::fs::write(dir.join("base.toml"), base).unwrap();
+    let text = "name = \"urdf-once\"\nbase = \"base.toml\"\ncontrollers = [\"ctc\", \"ces-mpc\"]\n\
+                [[axis]]\nfield = \"controller.ctc.kp\"\nvalues = [100, 200, 300]\n";
+    let sweep = Sweep::from_toml(text, &dir.join("sweep.toml")).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::remove_file(dir.join("arm.urdf")).unwrap();
+    let rows: Vec<Vec<String>> = sweep.points.iter().flat_map(|p| cesmpc_sweep::run_point(&sweep, p)).collect();
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    assert!(rows.iter().all(|r| r[3] != "error"), "a point read the file again: {rows:?}");
+    // Reading it again would fail: the file is gone.
+    assert!(cesmpc_scenario::Scenario::load(&dir.join("base.toml")).is_err());
+}

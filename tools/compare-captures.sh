@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Compares two captures of tools/capture-outputs.sh: every CSV value (logs,
+# metrics.csv, sweep results.csv) by tools/compare-outputs.py, and the
+# printed tables, the reproduction tables and the sweep reports as text with
+# the wall-clock figures masked (step times, wall times, "(7.5 s)").
+# Usage: tools/compare-captures.sh BEFORE AFTER
+set -uo pipefail
+cd "$(dirname "$0")/.."
+before=${1:?usage: tools/compare-captures.sh BEFORE AFTER}
+after=${2:?usage: tools/compare-captures.sh BEFORE AFTER}
+status=0
+python3 tools/compare-outputs.py "$before" "$after" || status=1
+for f in "$before"/*.txt "$before"/reproduction.md; do
+  name=$(basename "$f")
+  if ! python3 tools/mask-timing.py "$before" < "$f" | diff -q - <(python3 tools/mask-timing.py "$after" < "$after/$name") > /dev/null; then
+    echo "text differs beyond timing: $name"
+    status=1
+  fi
+done
+exit $status
