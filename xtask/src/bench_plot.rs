@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::coord::combinators::WithKeyPoints;
 use plotters::prelude::*;
 
-use crate::bench_report::Estimate;
+use crate::bench_results::Estimate;
 use crate::bench_tables::growth_fit;
 use crate::plot::{DrawResult, Figure, color, legend_entry};
 

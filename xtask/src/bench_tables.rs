@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::SystemTime;
 
-use crate::bench_report::{Estimate, commands};
+use crate::bench_results::{Estimate, commands};
 
 /// Closed-loop step-time percentiles of one controller with one backend, µs.
 pub(crate) struct ClosedLoop {

@@ -18,6 +18,7 @@
 
 mod bench_plot;
 mod bench_report;
+mod bench_results;
 mod bench_tables;
 mod fault_matrix;
 mod output;

@@ -73,18 +73,23 @@ fn every_shipped_sweep_parses_and_validates() {
     assert!(count >= 4, "{count} sweeps");
 }
 
-/// The dependency table of `docs/architecture.md` (column "depends on")
-/// lists exactly the normal dependencies that `cargo metadata` reports for
-/// every workspace crate.
-#[test]
-fn architecture_dependency_table_matches_cargo_metadata() {
+/// `cargo metadata` of the workspace's own packages.
+fn workspace_metadata() -> serde_json::Value {
     let output = std::process::Command::new(env!("CARGO"))
         .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
         .current_dir(root())
         .output()
         .expect("cargo metadata runs");
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    let metadata: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+/// The dependency table of `docs/architecture.md` (column "depends on")
+/// lists exactly the normal dependencies that `cargo metadata` reports for
+/// every workspace crate.
+#[test]
+fn architecture_dependency_table_matches_cargo_metadata() {
+    let metadata = workspace_metadata();
     let architecture = read(&root().join("docs/architecture.md"));
     let table: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> = architecture
         .lines()
@@ -124,4 +129,186 @@ fn readme_embedding_code_is_the_example_verbatim() {
     let block: Vec<&str> = example[a..b].lines().map(|l| l.strip_prefix("    ").unwrap_or(l)).collect();
     let readme = read(&root().join("README.md"));
     assert!(readme.contains(&format!("```rust\n{}\n```", block.join("\n"))), "README differs from the example");
+}
+
+/// The sibling modules a module file refers to: every `crate::<module>`
+/// path and every item of a `use crate::{...}` group, outside comments.
+fn module_edges(text: &str, modules: &std::collections::BTreeSet<String>) -> std::collections::BTreeSet<String> {
+    let code: String = text
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let mut edges = std::collections::BTreeSet::new();
+    let mut rest = code.as_str();
+    while let Some(i) = rest.find("crate::") {
+        rest = &rest[i + "crate::".len()..];
+        let heads: Vec<String> = if let Some(group) = rest.strip_prefix('{') {
+            // The first path segment of each item at the group's top level.
+            let (mut depth, mut item, mut items) = (0, String::new(), Vec::new());
+            for c in group.chars() {
+                match c {
+                    '{' => depth += 1,
+                    '}' if depth == 0 => break,
+                    '}' => depth -= 1,
+                    ',' if depth == 0 => items.push(std::mem::take(&mut item)),
+                    _ => {}
+                }
+                if depth == 0 && c != ',' {
+                    item.push(c);
+                }
+            }
+            items.push(item);
+            items.iter().map(|i| i.trim().split("::").next().unwrap_or("").to_owned()).collect()
+        } else {
+            vec![rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect()]
+        };
+        edges.extend(heads.into_iter().filter(|h| modules.contains(h)));
+    }
+    edges
+}
+
+/// A cycle among the modules of `graph`, as a path that returns to its
+/// start, if there is one (depth-first search).
+fn find_cycle(graph: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>) -> Option<Vec<String>> {
+    fn visit(
+        node: &str,
+        graph: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut std::collections::BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(i) = path.iter().position(|p| p == node) {
+            let mut cycle = path[i..].to_vec();
+            cycle.push(node.to_owned());
+            return Some(cycle);
+        }
+        if done.contains(node) {
+            return None;
+        }
+        path.push(node.to_owned());
+        for next in graph.get(node).into_iter().flatten() {
+            if let Some(c) = visit(next, graph, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(node.to_owned());
+        None
+    }
+    let mut done = std::collections::BTreeSet::new();
+    graph.keys().find_map(|n| visit(n, graph, &mut Vec::new(), &mut done))
+}
+
+/// No two modules of a crate refer to each other, directly or through
+/// others: each crate's modules form a layered graph (the crate root, which
+/// declares and re-exports them, is not a module of the graph).
+#[test]
+fn no_crate_has_a_module_cycle() {
+    let mut dirs: Vec<PathBuf> = crates().into_iter().map(|d| d.join("src")).collect();
+    dirs.push(root().join("python/src"));
+    for dir in dirs {
+        let files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+            .filter(|p| !p.ends_with("lib.rs") && !p.ends_with("main.rs"))
+            .collect();
+        let modules: std::collections::BTreeSet<String> =
+            files.iter().map(|p| p.file_stem().unwrap().to_string_lossy().into_owned()).collect();
+        let graph = files
+            .iter()
+            .map(|p| {
+                let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+                let mut edges = module_edges(&read(p), &modules);
+                edges.remove(&name);
+                (name, edges)
+            })
+            .collect();
+        if let Some(cycle) = find_cycle(&graph) {
+            panic!("{}: module cycle {}", dir.display(), cycle.join(" -> "));
+        }
+    }
+}
+
+#[test]
+fn the_module_cycle_check_finds_a_cycle() {
+    let modules: std::collections::BTreeSet<String> = ["a", "b", "c"].map(String::from).into();
+    let a = module_edges("use crate::{b::X, error};\n// crate::c in a comment\nfn f() { crate::b::y() }", &modules);
+    assert_eq!(a, ["b".to_owned()].into());
+    let b = module_edges("use crate::{\n    c::{Y, Z},\n    lib,\n};", &modules);
+    assert_eq!(b, ["c".to_owned()].into());
+    let mut graph: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> =
+        [("a".to_owned(), a), ("b".to_owned(), b), ("c".to_owned(), Default::default())].into();
+    assert_eq!(find_cycle(&graph), None);
+    graph.get_mut("c").unwrap().insert("a".to_owned());
+    assert_eq!(find_cycle(&graph).unwrap(), ["a", "b", "c", "a"]);
+}
+
+/// The layering of the crates, as edges that must not exist (normal and
+/// optional dependencies, from `cargo metadata`): the model knows no other
+/// crate of the workspace; nothing below the simulator knows it, the
+/// scenarios or the sweeps; only the SDP links BLAS; only xtask uses the
+/// application's crates (anyhow, clap, plotters, indicatif).
+#[test]
+fn no_crate_depends_on_a_layer_above_it() {
+    let metadata = workspace_metadata();
+    let application =
+        ["cesmpc-sim", "cesmpc-scenario", "cesmpc-sweep", "xtask", "anyhow", "clap", "plotters", "indicatif"];
+    let core = [
+        "cesmpc-model",
+        "cesmpc-contour",
+        "cesmpc-control",
+        "cesmpc-mpc",
+        "cesmpc-baselines",
+        "cesmpc-lmi",
+        "cesmpc-urdf",
+    ];
+    for package in metadata["packages"].as_array().unwrap() {
+        let name = package["name"].as_str().unwrap();
+        let deps: Vec<&str> = package["dependencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|d| d["kind"].is_null())
+            .map(|d| d["name"].as_str().unwrap())
+            .collect();
+        let forbid = |what: &[&str], why: &str| {
+            if let Some(d) = deps.iter().find(|d| what.contains(d)) {
+                panic!("{name} must not depend on {d}: {why}");
+            }
+        };
+        if name == "cesmpc-model" {
+            forbid(&core, "the model is the bottom layer");
+        }
+        if core.contains(&name) {
+            forbid(&application, "the libraries know nothing about simulation, files of scenarios or the command line");
+        }
+        if name != "cesmpc-lmi" && name != "xtask" && !application.contains(&name) {
+            forbid(&["cesmpc-blas"], "only the SDP of cesmpc-lmi needs BLAS");
+        }
+        if name != "xtask" {
+            forbid(&["anyhow", "clap", "plotters", "indicatif"], "libraries return typed errors and draw nothing");
+        }
+    }
+}
+
+/// `cesmpc-mpc`, as a user depends on it, pulls in no simulator, scenario,
+/// SDP or BLAS crate (`cargo tree -p cesmpc-mpc -e normal`).
+#[test]
+fn the_mpc_crate_alone_links_no_simulator_and_no_blas() {
+    let output = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "-p", "cesmpc-mpc", "-e", "normal", "--prefix", "none", "--offline"])
+        .current_dir(root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let tree = String::from_utf8_lossy(&output.stdout);
+    let names: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    assert!(names.contains(&"faer") && names.contains(&"cesmpc-control"), "{tree}");
+    for forbidden in
+        ["cesmpc-sim", "cesmpc-scenario", "cesmpc-lmi", "cesmpc-blas", "blas-src", "openblas-src", "lapack-src"]
+    {
+        assert!(!names.contains(&forbidden), "cesmpc-mpc pulls in {forbidden}:\n{tree}");
+    }
 }

@@ -37,8 +37,10 @@ pub struct MeasurementNoise {
     pub seed: u64,
 }
 
-/// How the joint velocities are read.
+/// How the joint velocities are read (`"measured"` or `"none"` in a
+/// configuration file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum VelocityReading {
     /// A velocity sensor (tachometer, or the drive's own filtered
     /// estimate): the true velocity plus the noise of
@@ -47,6 +49,7 @@ pub enum VelocityReading {
     Measured,
     /// No velocity sensor: the reading is the backward difference of the
     /// position readings, `(q̃_k - q̃_{k-1}) / T` (0 at the first sample).
+    #[cfg_attr(feature = "serde", serde(rename = "none"))]
     Differenced,
 }
 

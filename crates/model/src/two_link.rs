@@ -21,10 +21,13 @@ pub struct TwoLinkParams {
     pub g: f64,
 }
 
-/// Branch of the inverse kinematics: the sign of the elbow angle `q2`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Branch of the inverse kinematics: the sign of the elbow angle `q2`
+/// (`"positive"` or `"negative"` in a configuration file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum Elbow {
-    /// `0 < q2 < pi`.
+    /// `0 < q2 < pi` (the default).
+    #[default]
     Positive,
     /// `-pi < q2 < 0`.
     Negative,

@@ -17,8 +17,10 @@ use crate::kernels::SpdInverse;
 use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
 use crate::terminal_qp::TerminalConstrainedQp;
 
-/// Which QP solver a controller uses.
+/// Which QP solver a controller uses (`"auto"`, `"active-set"`,
+/// `"dual-active-set"` or `"clarabel"` in a configuration file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum Backend {
     /// The fastest exact backend for the weights (measured in
     /// `docs/performance.md`): [`Backend::DualActiveSet`] when R = 0 (its

@@ -7,31 +7,19 @@ use cesmpc_control::{
     ReferenceWindow, ReportFields, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, Vector};
-use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_model::{Dynamics, Plant, PlantSettings, Vector};
+use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
 
-use crate::ScenarioError;
-use crate::error::BuildError;
+use crate::error::{BuildError, ScenarioError};
+use crate::robot::Robot;
+use crate::settings::{estimator_settings, per_joint};
 use crate::spec::{
-    BackendSpec, BackupSpec, ControllerSpec, ControllerSpecs, GuardSpec, ModeSpec, PerJoint, ScenarioSpec,
-    TerminalDesignSpec, estimator_settings,
+    BackupSpec, ControllerSpec, ControllerSpecs, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec,
 };
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
-
-/// A robot model that scenarios can run: dynamics and kinematics, cheap to
-/// clone (each controller gets its own copy) and shareable across threads.
-pub trait Robot<const N: usize, const D: usize>:
-    Dynamics<N> + Kinematics<N, D> + Clone + Send + Sync + 'static
-{
-}
-
-impl<T, const N: usize, const D: usize> Robot<N, D> for T where
-    T: Dynamics<N> + Kinematics<N, D> + Clone + Send + Sync + 'static
-{
-}
 
 /// A controller shown under the scenario's name for it.
 struct Named<C> {
@@ -127,11 +115,6 @@ pub struct ControllerRun<const N: usize, const D: usize> {
     pub log: RunLog<N, D>,
     /// The summary numbers.
     pub metrics: Metrics<N>,
-}
-
-/// The per-joint values of `v` as a vector (`N` values or one for all).
-pub(crate) fn per_joint<const N: usize>(field: &str, v: &PerJoint) -> Result<Vector<N>, ScenarioError> {
-    Ok(Vector::<N>::from_column_slice(&v.resolve(field, N)?))
 }
 
 /// What a robot family contributes to a setup: the two models, the path
@@ -354,12 +337,6 @@ pub(crate) fn build_controller<R: Robot<N, D>, const N: usize, const D: usize>(
                 damping,
                 dual_mode: terminal.cloned(),
                 ..MpcProblem::new(period, parts.plant.torque_limit, Weights { q1, q2, r, rate, terminal: None })
-            };
-            let backend = match backend {
-                BackendSpec::Auto => Backend::Auto,
-                BackendSpec::ActiveSet => Backend::ActiveSet,
-                BackendSpec::DualActiveSet => Backend::DualActiveSet,
-                BackendSpec::Clarabel => Backend::Clarabel,
             };
             let solver = SolverSettings { backend, max_iterations };
             let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;

@@ -179,3 +179,24 @@ impl ScenarioError {
         self
     }
 }
+
+/// A component's refusal of parameter `e.name` under `prefix` (a table such
+/// as `plant` or `controller.ces-mpc`) as a validation error naming the
+/// field.
+pub(crate) fn field_error(prefix: &str, e: InvalidParameter) -> ScenarioError {
+    let field = match (prefix, e.name.as_str()) {
+        // The plant's and the controllers' period is the run's sampling period.
+        (_, "period") => "run.sample_period".to_owned(),
+        ("", name) => name.to_owned(),
+        (prefix, name) => format!("{prefix}.{name}"),
+    };
+    ScenarioError::invalid(&field, e.value, e.reason)
+}
+
+/// A model's refusal of its parameters under `prefix`.
+pub(crate) fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
+    match e {
+        ModelError::InvalidParameter(e) => field_error(prefix, e),
+        other => ScenarioError::invalid(prefix, "", other.to_string()),
+    }
+}

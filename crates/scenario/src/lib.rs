@@ -68,16 +68,23 @@
 mod arm;
 mod build;
 mod error;
+mod joints;
 mod locate;
+mod paths;
+mod robot;
+mod robot_setup;
 mod robots;
+mod settings;
 pub mod spec;
 mod standalone;
+mod validate;
 
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
-pub use build::{BoxedController, ControllerRun, Robot, Setup};
+pub use build::{BoxedController, ControllerRun, Setup};
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
-pub use robots::{NamedMetrics, RobotSetup, SetupVisitor};
+pub use robot::Robot;
+pub use robot_setup::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples};
 

@@ -1,19 +1,11 @@
 //! The scenario schema. Units: SI (kg, m, s, rad, N m).
 
-use cesmpc_baselines::{BaselineError, validate_ctc_gains, validate_mpc33_weights};
-use cesmpc_control::{EstimatorSettings, quantisation_std};
-use cesmpc_model::{
-    Friction, InvalidParameter, MeasurementNoise, ModelError, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams,
-    VelocityReading,
-};
-use cesmpc_mpc::{MpcError, MpcProblem, Weights};
-use cesmpc_sim::{Fault, FaultKind, MetricSettings};
+use cesmpc_model::{Elbow, VelocityReading};
+use cesmpc_mpc::Backend;
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
-use crate::ScenarioError;
-use crate::arm::{ArmFiles, ChainTask, ChainVisitor, visit_chain};
-use crate::build::{Robot, per_joint};
+use crate::error::ScenarioError;
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
 pub const MAX_STEPS: usize = 2_000_000;
@@ -180,53 +172,6 @@ pub struct FaultSpec {
     pub factor: Option<f64>,
 }
 
-impl FaultSpec {
-    /// The fault, checked; `field` is its place in the file (`fault[i]`).
-    ///
-    /// # Errors
-    /// [`ScenarioError::Invalid`] naming the field.
-    pub fn to_fault(&self, field: &str) -> Result<Fault, ScenarioError> {
-        let param = |name: &str, value: Option<f64>, wanted: bool| match (value, wanted) {
-            (Some(v), true) => Ok(v),
-            (None, true) => Err(ScenarioError::invalid(&format!("{field}.{name}"), "missing", "this kind needs it")),
-            (Some(v), false) => {
-                Err(ScenarioError::invalid(&format!("{field}.{name}"), v, "applies to another kind of fault only"))
-            }
-            (None, false) => Ok(0.0),
-        };
-        let noise = self.kind == FaultKindSpec::NoiseBurst;
-        let std = param("std", self.std, noise)?;
-        let factor = param("factor", self.factor, self.kind == FaultKindSpec::TorqueLimitDrop)?;
-        if self.seed.is_some() && !noise {
-            return Err(ScenarioError::invalid(&format!("{field}.seed"), "given", "applies to noise-burst only"));
-        }
-        let kind = match self.kind {
-            FaultKindSpec::NanMeasurement => FaultKind::NanMeasurement,
-            FaultKindSpec::InfiniteMeasurement => FaultKind::InfiniteMeasurement,
-            FaultKindSpec::DroppedSamples => FaultKind::DroppedSamples,
-            FaultKindSpec::FrozenEncoder => FaultKind::FrozenEncoder,
-            FaultKindSpec::NoiseBurst => FaultKind::NoiseBurst { std, seed: self.seed.unwrap_or(0) },
-            FaultKindSpec::TorqueLimitDrop => FaultKind::TorqueLimitDrop { factor },
-            FaultKindSpec::ActuationDelay => FaultKind::ActuationDelay,
-            FaultKindSpec::SolverError => FaultKind::SolverError,
-        };
-        let fault = Fault { kind, start: self.start, end: self.end.unwrap_or(f64::INFINITY) };
-        fault.validate().map_err(|e| at(field, e))?;
-        Ok(fault)
-    }
-}
-
-/// Inverse-kinematics branch: sign of the elbow angle q2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ElbowSpec {
-    /// q2 in (0, pi) (the default).
-    #[default]
-    Positive,
-    /// q2 in (-pi, 0).
-    Negative,
-}
-
 /// `[arm]`: the arm as the controllers know it, chosen by `model`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
@@ -247,7 +192,7 @@ pub enum ArmSpec {
         /// Inverse-kinematics branch used for the joint reference (default
         /// positive).
         #[serde(default)]
-        elbow: ElbowSpec,
+        elbow: Elbow,
     },
     /// `model = "urdf"`: the serial chain from `base` to `tip` of a URDF
     /// file (2 to 7 moving joints; task space: the position of the tip
@@ -317,21 +262,10 @@ pub struct SensorsSpec {
     /// velocity_std`) or `"none"` (the reading is the backward difference
     /// of the position readings).
     #[serde(default)]
-    pub velocity: VelocitySpec,
+    pub velocity: VelocityReading,
     /// Samples between taking a reading and delivering it (default 0).
     #[serde(default)]
     pub delay: usize,
-}
-
-/// Whether the joint velocities are measured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum VelocitySpec {
-    /// A velocity sensor.
-    #[default]
-    Measured,
-    /// No velocity sensor.
-    None,
 }
 
 /// `[controller.<name>.estimator]`: a steady-state Kalman filter with
@@ -343,7 +277,7 @@ pub enum VelocitySpec {
 pub struct EstimatorSpec {
     /// `"measured"` or `"none"` (positions only); default: as
     /// `[plant.sensors] velocity`.
-    pub velocity: Option<VelocitySpec>,
+    pub velocity: Option<VelocityReading>,
     /// Std of a position reading, rad; default: the encoder quantisation
     /// `2π / counts / √12` and `[plant.noise] position_std` combined.
     pub position_std: Option<PerJoint>,
@@ -419,13 +353,13 @@ impl Default for MismatchSpec {
 
 impl MismatchSpec {
     /// Whether only the two-link arm's keys are set (the others at their defaults).
-    fn is_two_link(&self) -> bool {
+    pub(crate) fn is_two_link(&self) -> bool {
         let d = Self::default();
         Self { m1: d.m1, m2: d.m2, l1: d.l1, l2: d.l2, ..*self } == d
     }
 
     /// Whether only the URDF arm's keys are set.
-    fn is_urdf(&self) -> bool {
+    pub(crate) fn is_urdf(&self) -> bool {
         let d = Self::default();
         Self { mass: d.mass, payload: d.payload, payload_offset: d.payload_offset, ..*self } == d
     }
@@ -565,37 +499,6 @@ impl PathSpec {
             | PathSpec::Spline { plane, .. } => plane.as_ref(),
             PathSpec::SpatialCircle { .. } => None,
         }
-    }
-}
-
-/// The spline of `[path] shape = "spline"` in `D` coordinates (validated:
-/// every waypoint has `D`).
-///
-/// # Errors
-/// [`InvalidParameter`] as [`cesmpc_contour::Spline::through`], the
-/// waypoint named by its index.
-pub(crate) fn spline_of<const D: usize>(
-    waypoints: &[Vec<f64>],
-    closed: bool,
-) -> Result<cesmpc_contour::Spline<D>, InvalidParameter> {
-    cesmpc_contour::Spline::through(&waypoint_vectors::<D>(waypoints), closed)
-}
-
-/// The waypoints of `[path] shape = "spline"` as `D`-vectors (a missing
-/// coordinate is NaN, which the spline refuses).
-pub(crate) fn waypoint_vectors<const D: usize>(waypoints: &[Vec<f64>]) -> Vec<nalgebra::SVector<f64, D>> {
-    waypoints
-        .iter()
-        .map(|w| nalgebra::SVector::<f64, D>::from_fn(|i, _| w.get(i).copied().unwrap_or(f64::NAN)))
-        .collect()
-}
-
-/// A spline's waypoints in `D` coordinates, dispatched on their count.
-fn spline_check(waypoints: &[Vec<f64>], closed: bool) -> Result<(), InvalidParameter> {
-    if waypoints.first().is_some_and(|w| w.len() == 3) {
-        spline_of::<3>(waypoints, closed).map(|_| ())
-    } else {
-        spline_of::<2>(waypoints, closed).map(|_| ())
     }
 }
 
@@ -794,7 +697,7 @@ pub enum ControllerSpec {
         /// QP solver of the single mode (default auto; the dual mode's
         /// MPC steps use Clarabel for the terminal cone).
         #[serde(default)]
-        backend: BackendSpec,
+        backend: Backend,
         /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
         #[serde(default)]
         max_iterations: Option<usize>,
@@ -832,7 +735,7 @@ pub enum ControllerSpec {
         estimator: Option<EstimatorSpec>,
         /// QP solver (default auto).
         #[serde(default)]
-        backend: BackendSpec,
+        backend: Backend,
         /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
         #[serde(default)]
         max_iterations: Option<usize>,
@@ -872,27 +775,11 @@ fn default_terminal_r() -> f64 {
     1e-6
 }
 
-/// QP solver of a predictive controller.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum BackendSpec {
-    /// The fastest exact method for the weights: the dual active set when
-    /// R = 0, the primal active set otherwise.
-    #[default]
-    Auto,
-    /// The dense primal active-set method.
-    ActiveSet,
-    /// The dense dual active-set method.
-    DualActiveSet,
-    /// Clarabel's interior-point method.
-    Clarabel,
-}
-
 fn default_lambda() -> f64 {
-    1.0
+    cesmpc_mpc::DEFAULT_LAMBDA
 }
 fn default_horizon() -> usize {
-    10
+    cesmpc_mpc::DEFAULT_HORIZON
 }
 fn default_q1() -> PerJoint {
     PerJoint(vec![10.0])
@@ -904,7 +791,7 @@ fn default_r() -> PerJoint {
     PerJoint(vec![1e-8])
 }
 fn default_damping() -> f64 {
-    1e-4
+    cesmpc_mpc::DEFAULT_DAMPING
 }
 
 /// Whether `name` is safe as a file or folder name inside an output folder:
@@ -917,555 +804,3 @@ pub fn is_file_name(name: &str) -> bool {
 
 /// Largest prediction horizon.
 pub const MAX_HORIZON: usize = 500;
-
-/// Field checks that name the field.
-struct Check;
-
-impl Check {
-    fn finite(field: &str, v: f64) -> Result<f64, ScenarioError> {
-        if v.is_finite() { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be a finite number")) }
-    }
-    fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and > 0")) }
-    }
-    fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and >= 0")) }
-    }
-    fn joints(
-        field: &str,
-        v: &PerJoint,
-        joints: usize,
-        check: fn(&str, f64) -> Result<f64, ScenarioError>,
-    ) -> Result<Vec<f64>, ScenarioError> {
-        let values = v.resolve(field, joints)?;
-        for (j, x) in values.iter().enumerate() {
-            check(&format!("{field}[{j}]"), *x)?;
-        }
-        Ok(values)
-    }
-    fn point(field: &str, p: &[f64; 2]) -> Result<(), ScenarioError> {
-        for (j, x) in p.iter().enumerate() {
-            Self::finite(&format!("{field}[{j}]"), *x)?;
-        }
-        Ok(())
-    }
-}
-
-impl ScenarioSpec {
-    /// Checks every value, with the arm's files as read ([`ArmFiles::read`]);
-    /// the first violation is returned.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
-    pub fn validate(&self, files: &ArmFiles) -> Result<(), ScenarioError> {
-        if !is_file_name(&self.name) {
-            return Err(ScenarioError::invalid(
-                "name",
-                &self.name,
-                "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
-            ));
-        }
-        let chain = files.chain();
-        let n = files.joints();
-        let p = &self.plant;
-        if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
-            return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
-        }
-        let m = &p.mismatch;
-        Check::positive("plant.mismatch.m1", m.m1)?;
-        Check::positive("plant.mismatch.m2", m.m2)?;
-        Check::positive("plant.mismatch.l1", m.l1)?;
-        Check::positive("plant.mismatch.l2", m.l2)?;
-        Check::positive("plant.mismatch.mass", m.mass)?;
-        Check::non_negative("plant.mismatch.payload", m.payload)?;
-        if let Some(x) = m.payload_offset.iter().find(|x| !x.is_finite()) {
-            return Err(ScenarioError::invalid("plant.mismatch.payload_offset", *x, "must be finite"));
-        }
-
-        match &self.path {
-            PathSpec::Circle { center, radius, start_angle, .. } => {
-                Check::point("path.center", center)?;
-                Check::positive("path.radius", *radius)?;
-                Check::finite("path.start_angle", *start_angle)?;
-            }
-            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle, .. } => {
-                Check::point("path.center", center)?;
-                Check::positive("path.semi_major", *semi_major)?;
-                Check::positive("path.semi_minor", *semi_minor)?;
-                Check::finite("path.rotation", *rotation)?;
-                Check::finite("path.start_angle", *start_angle)?;
-            }
-            PathSpec::Lemniscate { center, half_width, half_height, .. } => {
-                Check::point("path.center", center)?;
-                Check::positive("path.half_width", *half_width)?;
-                Check::positive("path.half_height", *half_height)?;
-            }
-            PathSpec::SpatialCircle { center, normal, radius, start_direction } => {
-                let v3 = |a: &[f64; 3]| nalgebra::Vector3::from(*a);
-                cesmpc_contour::SpatialPath::circle(v3(center), v3(normal), *radius, v3(start_direction))
-                    .map_err(|e| at("path", e))?;
-            }
-            PathSpec::Spline { waypoints, closed, plane } => {
-                let dims = waypoints.first().map_or(2, Vec::len);
-                if let Some(k) = waypoints.iter().position(|w| w.len() != dims || !(dims == 2 || dims == 3)) {
-                    return Err(ScenarioError::invalid(
-                        &format!("path.waypoints[{k}]"),
-                        waypoints[k].len(),
-                        "every waypoint needs 2 coordinates (a planar spline) or 3 (in space), all the same",
-                    ));
-                }
-                if dims == 3 && plane.is_some() {
-                    return Err(ScenarioError::invalid(
-                        "path.plane",
-                        "given",
-                        "a spline of 3-D waypoints is already in space; [path.plane] places 2-D waypoints",
-                    ));
-                }
-                spline_check(waypoints, *closed).map_err(|e| at("path", e))?;
-            }
-            PathSpec::Line { start, end, .. } => {
-                Check::point("path.start", start)?;
-                Check::point("path.end", end)?;
-                let length = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
-                if length <= 0.0 {
-                    return Err(ScenarioError::invalid("path.end", format!("{end:?}"), "must differ from path.start"));
-                }
-            }
-        }
-
-        let t = &self.timing;
-        Check::non_negative("timing.ramp", t.ramp)?;
-        match (self.path.is_closed(), t.period, t.travel_time) {
-            (true, Some(period), None) => {
-                Check::positive("timing.period", period)?;
-            }
-            (false, None, Some(travel)) => {
-                Check::positive("timing.travel_time", travel)?;
-                if travel < 2.0 * t.ramp {
-                    return Err(ScenarioError::invalid(
-                        "timing.travel_time",
-                        travel,
-                        "must be at least twice timing.ramp",
-                    ));
-                }
-            }
-            (true, _, _) => {
-                return Err(ScenarioError::invalid(
-                    "timing",
-                    "(period, travel_time)",
-                    "a closed path needs `period` (time per lap) and no `travel_time`",
-                ));
-            }
-            (false, _, _) => {
-                return Err(ScenarioError::invalid(
-                    "timing",
-                    "(period, travel_time)",
-                    "a line needs `travel_time` (rest to rest) and no `period`",
-                ));
-            }
-        }
-
-        let r = &self.run;
-        Check::positive("run.sample_period", r.sample_period)?;
-        Check::positive("run.duration", r.duration)?;
-        if r.duration < r.sample_period {
-            return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
-        }
-        if r.duration / r.sample_period > MAX_STEPS as f64 {
-            return Err(ScenarioError::invalid(
-                "run.duration",
-                r.duration,
-                format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
-            ));
-        }
-        Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
-        Check::non_negative("run.singularity_margin", r.singularity_margin)?;
-
-        let mt = &self.metrics;
-        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
-            return Err(ScenarioError::invalid(
-                "metrics.path_resolution",
-                mt.path_resolution,
-                format!("must be 16..={MAX_PATH_RESOLUTION}"),
-            ));
-        }
-
-        if self.controller.0.is_empty() {
-            return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
-        }
-        for (i, f) in self.fault.iter().enumerate() {
-            f.to_fault(&format!("fault[{i}]"))?;
-        }
-        if let Some(g) = &self.guard {
-            Check::positive("guard.max_jump", g.max_jump)?;
-            Check::positive("guard.backup_kp", g.backup_kp)?;
-            Check::positive("guard.backup_kd", g.backup_kd)?;
-        }
-        for (name, spec) in &self.controller.0 {
-            if !is_file_name(name) {
-                return Err(ScenarioError::invalid(
-                    "controller",
-                    name,
-                    "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
-                ));
-            }
-            spec.check_sizes(&format!("controller.{name}"))?;
-        }
-        let spatial = self.path.is_spatial();
-        let limits = chain.map(|c| c.torque_limits.as_slice());
-        match &self.arm {
-            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
-                TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
-                    .map_err(|e| model_error("arm", e))?;
-                if spatial {
-                    return Err(ScenarioError::invalid(
-                        "path",
-                        "3-D",
-                        "the two-link arm is planar: give a planar shape",
-                    ));
-                }
-                if self.path.plane().is_some() {
-                    return Err(ScenarioError::invalid(
-                        "path.plane",
-                        "given",
-                        "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
-                    ));
-                }
-                if !m.is_two_link() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "mass, payload or payload_offset",
-                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
-                    ));
-                }
-                self.validate_components::<2>(None)
-            }
-            ArmSpec::Urdf { initial, posture_gain, .. } => {
-                match (spatial, self.path.plane()) {
-                    (false, None) => {
-                        return Err(ScenarioError::invalid(
-                            "path.plane",
-                            "missing",
-                            "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
-                        ));
-                    }
-                    (false, Some(plane)) => {
-                        plane.plane()?;
-                    }
-                    (true, _) if n < 3 => {
-                        return Err(ScenarioError::invalid(
-                            "path",
-                            "3-D",
-                            format!(
-                                "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
-                                 the plane it moves in"
-                            ),
-                        ));
-                    }
-                    (true, _) => {}
-                }
-                if !m.is_urdf() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "m1, m2, l1 or l2",
-                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
-                    ));
-                }
-                Check::joints("arm.initial", initial, n, Check::finite)?;
-                Check::non_negative("arm.posture_gain", *posture_gain)?;
-                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
-                impl ChainVisitor for Components<'_> {
-                    type Output = ();
-                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
-                        self,
-                        _: ChainTask<'_, R, N, D>,
-                    ) -> Result<(), ScenarioError> {
-                        self.0.validate_components::<N>(self.1)
-                    }
-                }
-                let plane = || {
-                    let missing =
-                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
-                    self.path.plane().ok_or_else(missing)?.plane()
-                };
-                visit_chain(n, plane, Components(self, limits))
-            }
-        }
-    }
-
-    /// The checks of the components the scenario builds (plant, metrics,
-    /// controllers), run by the components' own validation: written once,
-    /// in the crate that owns each rule, with the names given their field
-    /// path here.
-    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
-        let plant = self.plant_settings::<N>(default_limits)?;
-        plant.validate().map_err(|e| at("plant", e))?;
-        let steps = self.run.steps();
-        if let Some(s) = &self.plant.sensors
-            && s.delay >= steps
-        {
-            return Err(ScenarioError::invalid("plant.sensors.delay", s.delay, "must be shorter than the run"));
-        }
-        if let Some(n) = &self.plant.noise
-            && n.velocity_std > 0.0
-            && plant.sensors.velocity == VelocityReading::Differenced
-        {
-            return Err(ScenarioError::invalid(
-                "plant.noise.velocity_std",
-                n.velocity_std,
-                "velocities are not measured ([plant.sensors] velocity = \"none\"): set it to 0",
-            ));
-        }
-        self.metric_settings().validate().map_err(|e| at("", e))?;
-        for (name, spec) in &self.controller.0 {
-            spec.validate::<N>(&format!("controller.{name}"), &plant, steps)?;
-        }
-        Ok(())
-    }
-}
-
-impl ControllerSpec {
-    /// The checks that need no arm: the horizon and the iteration cap of
-    /// the controller table `table` (e.g. `controller.<name>`).
-    ///
-    /// # Errors
-    /// [`ScenarioError::Invalid`] naming the field.
-    pub(crate) fn check_sizes(&self, table: &str) -> Result<(), ScenarioError> {
-        if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = self
-            && *horizon > MAX_HORIZON
-        {
-            let field = format!("{table}.horizon");
-            return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
-        }
-        if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
-        | ControllerSpec::Mpc { max_iterations: Some(0), .. } = self
-        {
-            let field = format!("{table}.max_iterations");
-            return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
-        }
-        Ok(())
-    }
-
-    /// Checks the controller table `table` for an arm of `N` joints, the sampling
-    /// period `period` (s) and the torque limits (N m) by the components'
-    /// own validation (written once, in the crate that owns each rule),
-    /// with the fields named by their path.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Invalid`] naming the field.
-    pub(crate) fn validate<const N: usize>(
-        &self,
-        table: &str,
-        plant: &PlantSettings<N>,
-        steps: usize,
-    ) -> Result<(), ScenarioError> {
-        let (period, torque_limit) = (plant.period, &plant.torque_limit);
-        if let Some(e) = self.estimator() {
-            let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
-            let delay = settings.measurement_delay + settings.actuation_delay;
-            if delay >= steps {
-                let field = format!("{table}.estimator.actuation_delay");
-                return Err(ScenarioError::invalid(&field, delay, "measurement and actuation delay exceed the run"));
-            }
-        }
-        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
-        let baseline = |e: BaselineError| match e {
-            BaselineError::InvalidParameter(e) => at(table, e),
-            other => ScenarioError::invalid(table, "", other.to_string()),
-        };
-        let predictive = |lambda, horizon, q1, q2, r, rate, damping| {
-            let weights =
-                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
-            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
-            problem.validate().map_err(|e| match e {
-                MpcError::InvalidParameter(e) => at(table, e),
-                other => ScenarioError::invalid(table, "", other.to_string()),
-            })
-        };
-        match self {
-            ControllerSpec::Ctc { kp, kd, .. } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
-            ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
-                validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)
-            }
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, terminal_r, .. } => {
-                InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| at(table, e))?;
-                predictive(*lambda, *horizon, q1, q2, r, rate, *damping)
-            }
-            ControllerSpec::Mpc { horizon, q1, q2, r, rate, .. } => {
-                predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING)
-            }
-        }
-    }
-
-    /// The controller's `estimator` table, if it has one.
-    pub(crate) fn estimator(&self) -> Option<&EstimatorSpec> {
-        match self {
-            ControllerSpec::Ctc { estimator, .. }
-            | ControllerSpec::CesMpc { estimator, .. }
-            | ControllerSpec::Mpc { estimator, .. } => estimator.as_ref(),
-            ControllerSpec::Mpc33Printed { .. } | ControllerSpec::Mpc33OneStep { .. } => None,
-        }
-    }
-}
-
-/// The estimator settings of the table `table` (`controller.<name>.estimator`)
-/// for the plant's sensors, noise, period and torque limits, checked.
-///
-/// # Errors
-/// [`ScenarioError::Invalid`] naming the field: a standard deviation that
-/// is not finite and positive, or one that the sensors do not give (exact
-/// readings) and the table does not either.
-pub(crate) fn estimator_settings<const N: usize>(
-    table: &str,
-    spec: &EstimatorSpec,
-    plant: &PlantSettings<N>,
-) -> Result<EstimatorSettings<N>, ScenarioError> {
-    let field = |name: &str| format!("{table}.{name}");
-    let noise = plant.noise;
-    let sensors = &plant.sensors;
-    let position_std = match &spec.position_std {
-        Some(v) => per_joint::<N>(&field("position_std"), v)?,
-        None => {
-            let quantum = |j: usize| sensors.counts_per_revolution.map_or(0.0, |c| quantisation_std(c[j]));
-            let white = noise.map_or(0.0, |n| n.position_std);
-            let std = cesmpc_model::Vector::<N>::from_fn(|j, _| quantum(j).hypot(white));
-            if std.iter().any(|v| *v <= 0.0) {
-                return Err(ScenarioError::invalid(
-                    &field("position_std"),
-                    "missing",
-                    "the position readings are exact ([plant.sensors] and [plant.noise] give no noise): set it",
-                ));
-            }
-            std
-        }
-    };
-    let measured = match spec.velocity {
-        Some(v) => v == VelocitySpec::Measured,
-        None => sensors.velocity == VelocityReading::Measured,
-    };
-    let velocity_std = match (&spec.velocity_std, measured) {
-        (Some(v), true) => Some(per_joint::<N>(&field("velocity_std"), v)?),
-        (Some(_), false) => {
-            return Err(ScenarioError::invalid(&field("velocity_std"), "given", "velocities are not measured"));
-        }
-        (None, false) => None,
-        (None, true) => match noise.map(|n| n.velocity_std) {
-            Some(std) if std > 0.0 => Some(cesmpc_model::Vector::<N>::repeat(std)),
-            _ => {
-                return Err(ScenarioError::invalid(
-                    &field("velocity_std"),
-                    "missing",
-                    "the velocity readings are exact ([plant.noise] gives no velocity noise): set it, or velocity = \"none\"",
-                ));
-            }
-        },
-    };
-    let settings = EstimatorSettings {
-        velocity_std,
-        acceleration_std: per_joint::<N>(&field("acceleration_std"), &spec.acceleration_std)?,
-        disturbance_std: per_joint::<N>(&field("disturbance_std"), &spec.disturbance_std)?,
-        measurement_delay: spec.measurement_delay.unwrap_or(sensors.delay),
-        actuation_delay: spec.actuation_delay,
-        ..EstimatorSettings::new(plant.period, plant.torque_limit, position_std)
-    };
-    settings.validate().map_err(|e| {
-        let name = e.name.strip_prefix("estimator.").unwrap_or(&e.name).to_owned();
-        at(table, InvalidParameter { name, ..e })
-    })?;
-    Ok(settings)
-}
-
-impl ScenarioSpec {
-    /// The plant settings of `[plant]` (period from `[run]`) for `N` joints,
-    /// as validated and as built; `default_limits` (a URDF file's efforts)
-    /// stand in for a missing `torque_limit`.
-    pub(crate) fn plant_settings<const N: usize>(
-        &self,
-        default_limits: Option<&[f64]>,
-    ) -> Result<PlantSettings<N>, ScenarioError> {
-        let p = &self.plant;
-        let torque_limit = torque_limits::<N>("plant.torque_limit", p.torque_limit.as_ref(), default_limits)?;
-        Ok(PlantSettings {
-            period: self.run.sample_period,
-            substeps: p.substeps,
-            torque_limit,
-            friction: match &p.friction {
-                Some(f) => Some(Friction {
-                    viscous: per_joint("plant.friction.viscous", &f.viscous)?,
-                    coulomb: per_joint("plant.friction.coulomb", &f.coulomb)?,
-                    smoothing_velocity: f.smoothing_velocity,
-                }),
-                None => None,
-            },
-            noise: p.noise.map(|n| MeasurementNoise {
-                position_std: n.position_std,
-                velocity_std: n.velocity_std,
-                seed: n.seed,
-            }),
-            sensors: match &p.sensors {
-                Some(s) => Sensors {
-                    counts_per_revolution: match &s.counts_per_revolution {
-                        Some(c) => Some(per_joint("plant.sensors.counts_per_revolution", c)?),
-                        None => None,
-                    },
-                    velocity: match s.velocity {
-                        VelocitySpec::Measured => VelocityReading::Measured,
-                        VelocitySpec::None => VelocityReading::Differenced,
-                    },
-                    delay: s.delay,
-                },
-                None => Sensors::default(),
-            },
-        })
-    }
-
-    /// The metric settings of `[metrics]`.
-    pub(crate) fn metric_settings(&self) -> MetricSettings {
-        let mt = &self.metrics;
-        MetricSettings {
-            settling_window: mt.settling_window,
-            contour_tolerance: mt.contour_tolerance,
-            path_resolution: mt.path_resolution,
-        }
-    }
-}
-
-/// The torque limits of `N` joints at `field`, N m: the given ones, or a
-/// URDF file's efforts `default` (`N` values); required otherwise (the
-/// two-link arm).
-///
-/// # Errors
-/// [`ScenarioError::Invalid`] at `field` when they are missing or have the
-/// wrong number of joints.
-pub(crate) fn torque_limits<const N: usize>(
-    field: &str,
-    given: Option<&PerJoint>,
-    default: Option<&[f64]>,
-) -> Result<cesmpc_model::Vector<N>, ScenarioError> {
-    match (given, default) {
-        (Some(limit), _) => per_joint(field, limit),
-        (None, Some(d)) if d.len() == N => Ok(cesmpc_model::Vector::<N>::from_column_slice(d)),
-        _ => Err(ScenarioError::invalid(field, "missing", "required for the two-link arm")),
-    }
-}
-
-/// A component's refusal of parameter `e.name` under `prefix` (a table such
-/// as `plant` or `controller.ces-mpc`) as a validation error naming the
-/// field.
-fn at(prefix: &str, e: InvalidParameter) -> ScenarioError {
-    let field = match (prefix, e.name.as_str()) {
-        // The plant's and the controllers' period is the run's sampling period.
-        (_, "period") => "run.sample_period".to_owned(),
-        ("", name) => name.to_owned(),
-        (prefix, name) => format!("{prefix}.{name}"),
-    };
-    ScenarioError::invalid(&field, e.value, e.reason)
-}
-
-/// A model's refusal of its parameters under `prefix`.
-pub(crate) fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
-    match e {
-        ModelError::InvalidParameter(e) => at(prefix, e),
-        other => ScenarioError::invalid(prefix, "", other.to_string()),
-    }
-}

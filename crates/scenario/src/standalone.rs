@@ -8,11 +8,13 @@ use serde::Deserialize;
 use cesmpc_model::{PlantSettings, Sensors, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_mpc::DualMode;
 
-use crate::ScenarioError;
-use crate::arm::{ArmFiles, ChainTask, ChainVisitor, visit_chain};
-use crate::build::{BoxedController, ControllerParts, Robot, build_controller, terminal_request, terminal_set};
-use crate::error::BuildError;
-use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec, model_error, torque_limits};
+use crate::arm::ArmFiles;
+use crate::build::{BoxedController, ControllerParts, build_controller, terminal_request, terminal_set};
+use crate::error::{BuildError, ScenarioError, model_error};
+use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::robot::Robot;
+use crate::settings::torque_limits;
+use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec};
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`

@@ -1,0 +1,107 @@
+//! A built scenario of any robot, and code written once for every robot
+//! type (`SetupVisitor`).
+
+use crate::build::Setup;
+use crate::error::ScenarioError;
+use crate::robot::Robot;
+use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
+
+/// A built scenario, for whichever robot its `[arm]` describes. The robot
+/// fixes the number of joints `N` and the task dimension `D` at compile time;
+/// [`RobotSetup::visit`] hands the typed [`Setup`] to code written once for
+/// any `N` and `D`.
+/// Every variant is boxed: the setups are large and of different sizes.
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub enum RobotSetup {
+    /// `model = "two-link"`: the paper's planar arm (N = D = 2).
+    TwoLink(Box<Setup<TwoLinkArm, 2, 2>>),
+    /// `model = "urdf"` with two moving joints: a planar task (D = 2), the
+    /// tip's coordinates in `[path.plane]`.
+    Chain2(Box<Setup<InPlane<SerialChain<2>>, 2, 2>>),
+    /// ... three (D = 3 from here on).
+    Chain3(Box<Setup<SerialChain<3>, 3, 3>>),
+    /// ... four.
+    Chain4(Box<Setup<SerialChain<4>, 4, 3>>),
+    /// ... five.
+    Chain5(Box<Setup<SerialChain<5>, 5, 3>>),
+    /// ... six (e.g. the UR5).
+    Chain6(Box<Setup<SerialChain<6>, 6, 3>>),
+    /// ... seven (e.g. the Panda).
+    Chain7(Box<Setup<SerialChain<7>, 7, 3>>),
+}
+
+/// Code that runs on a [`Setup`] of any robot.
+pub trait SetupVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with the typed setup.
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output;
+}
+
+/// `$body` with `$s` bound to the typed setup of every variant.
+macro_rules! each_setup {
+    ($value:expr, $s:ident => $body:expr) => {
+        match $value {
+            RobotSetup::TwoLink(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain2(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain3(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain4(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain5(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain6(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+            RobotSetup::Chain7(boxed) => {
+                let $s = &**boxed;
+                $body
+            }
+        }
+    };
+}
+
+impl RobotSetup {
+    /// Runs `visitor` on the typed setup.
+    pub fn visit<V: SetupVisitor>(&self, visitor: V) -> V::Output {
+        each_setup!(self, setup => visitor.visit(setup))
+    }
+
+    /// The scenario name.
+    pub fn name(&self) -> &str {
+        each_setup!(self, setup => &setup.name)
+    }
+
+    /// Runs every controller; per controller its name and its metrics by
+    /// column name (as in `metrics.csv`, SI units).
+    ///
+    /// # Errors
+    /// As [`Setup::run_all`].
+    pub fn run_all_metrics(&self) -> Result<Vec<NamedMetrics>, ScenarioError> {
+        struct Metrics;
+        impl SetupVisitor for Metrics {
+            type Output = Result<Vec<NamedMetrics>, ScenarioError>;
+            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
+                Ok(setup.run_all()?.into_iter().map(|run| (run.name, run.metrics.named_values())).collect())
+            }
+        }
+        self.visit(Metrics)
+    }
+}
+
+/// A controller's name and its metrics by column name.
+pub type NamedMetrics = (String, Vec<(String, f64)>);

@@ -1,0 +1,417 @@
+//! Validation of a parsed scenario: every value checked, with the field
+//! path named; the components' own rules run through their validation
+//! (written once, in the crate that owns each rule).
+
+use cesmpc_baselines::{BaselineError, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_model::{InvalidParameter, PlantSettings, TwoLinkArm, TwoLinkParams, VelocityReading};
+use cesmpc_mpc::{MpcError, MpcProblem, Weights};
+
+use crate::arm::ArmFiles;
+use crate::error::{ScenarioError, field_error, model_error};
+use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::paths::spline_of;
+use crate::robot::Robot;
+use crate::settings::{estimator_settings, per_joint};
+use crate::spec::{
+    ArmSpec, ControllerSpec, EstimatorSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec,
+    PerJoint, ScenarioSpec, is_file_name,
+};
+
+/// A spline's waypoints in `D` coordinates, dispatched on their count.
+fn spline_check(waypoints: &[Vec<f64>], closed: bool) -> Result<(), InvalidParameter> {
+    if waypoints.first().is_some_and(|w| w.len() == 3) {
+        spline_of::<3>(waypoints, closed).map(|_| ())
+    } else {
+        spline_of::<2>(waypoints, closed).map(|_| ())
+    }
+}
+
+/// Field checks that name the field.
+struct Check;
+
+impl Check {
+    fn finite(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be a finite number")) }
+    }
+    fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and > 0")) }
+    }
+    fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and >= 0")) }
+    }
+    fn joints(
+        field: &str,
+        v: &PerJoint,
+        joints: usize,
+        check: fn(&str, f64) -> Result<f64, ScenarioError>,
+    ) -> Result<Vec<f64>, ScenarioError> {
+        let values = v.resolve(field, joints)?;
+        for (j, x) in values.iter().enumerate() {
+            check(&format!("{field}[{j}]"), *x)?;
+        }
+        Ok(values)
+    }
+    fn point(field: &str, p: &[f64; 2]) -> Result<(), ScenarioError> {
+        for (j, x) in p.iter().enumerate() {
+            Self::finite(&format!("{field}[{j}]"), *x)?;
+        }
+        Ok(())
+    }
+}
+
+impl ScenarioSpec {
+    /// Checks every value, with the arm's files as read ([`ArmFiles::read`]);
+    /// the first violation is returned.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
+    pub fn validate(&self, files: &ArmFiles) -> Result<(), ScenarioError> {
+        if !is_file_name(&self.name) {
+            return Err(ScenarioError::invalid(
+                "name",
+                &self.name,
+                "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
+            ));
+        }
+        let chain = files.chain();
+        let n = files.joints();
+        let p = &self.plant;
+        if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
+            return Err(ScenarioError::invalid("plant.substeps", p.substeps, format!("must be 1..={MAX_SUBSTEPS}")));
+        }
+        let m = &p.mismatch;
+        Check::positive("plant.mismatch.m1", m.m1)?;
+        Check::positive("plant.mismatch.m2", m.m2)?;
+        Check::positive("plant.mismatch.l1", m.l1)?;
+        Check::positive("plant.mismatch.l2", m.l2)?;
+        Check::positive("plant.mismatch.mass", m.mass)?;
+        Check::non_negative("plant.mismatch.payload", m.payload)?;
+        if let Some(x) = m.payload_offset.iter().find(|x| !x.is_finite()) {
+            return Err(ScenarioError::invalid("plant.mismatch.payload_offset", *x, "must be finite"));
+        }
+
+        match &self.path {
+            PathSpec::Circle { center, radius, start_angle, .. } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.radius", *radius)?;
+                Check::finite("path.start_angle", *start_angle)?;
+            }
+            PathSpec::Ellipse { center, semi_major, semi_minor, rotation, start_angle, .. } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.semi_major", *semi_major)?;
+                Check::positive("path.semi_minor", *semi_minor)?;
+                Check::finite("path.rotation", *rotation)?;
+                Check::finite("path.start_angle", *start_angle)?;
+            }
+            PathSpec::Lemniscate { center, half_width, half_height, .. } => {
+                Check::point("path.center", center)?;
+                Check::positive("path.half_width", *half_width)?;
+                Check::positive("path.half_height", *half_height)?;
+            }
+            PathSpec::SpatialCircle { center, normal, radius, start_direction } => {
+                let v3 = |a: &[f64; 3]| nalgebra::Vector3::from(*a);
+                cesmpc_contour::SpatialPath::circle(v3(center), v3(normal), *radius, v3(start_direction))
+                    .map_err(|e| field_error("path", e))?;
+            }
+            PathSpec::Spline { waypoints, closed, plane } => {
+                let dims = waypoints.first().map_or(2, Vec::len);
+                if let Some(k) = waypoints.iter().position(|w| w.len() != dims || !(dims == 2 || dims == 3)) {
+                    return Err(ScenarioError::invalid(
+                        &format!("path.waypoints[{k}]"),
+                        waypoints[k].len(),
+                        "every waypoint needs 2 coordinates (a planar spline) or 3 (in space), all the same",
+                    ));
+                }
+                if dims == 3 && plane.is_some() {
+                    return Err(ScenarioError::invalid(
+                        "path.plane",
+                        "given",
+                        "a spline of 3-D waypoints is already in space; [path.plane] places 2-D waypoints",
+                    ));
+                }
+                spline_check(waypoints, *closed).map_err(|e| field_error("path", e))?;
+            }
+            PathSpec::Line { start, end, .. } => {
+                Check::point("path.start", start)?;
+                Check::point("path.end", end)?;
+                let length = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+                if length <= 0.0 {
+                    return Err(ScenarioError::invalid("path.end", format!("{end:?}"), "must differ from path.start"));
+                }
+            }
+        }
+
+        let t = &self.timing;
+        Check::non_negative("timing.ramp", t.ramp)?;
+        match (self.path.is_closed(), t.period, t.travel_time) {
+            (true, Some(period), None) => {
+                Check::positive("timing.period", period)?;
+            }
+            (false, None, Some(travel)) => {
+                Check::positive("timing.travel_time", travel)?;
+                if travel < 2.0 * t.ramp {
+                    return Err(ScenarioError::invalid(
+                        "timing.travel_time",
+                        travel,
+                        "must be at least twice timing.ramp",
+                    ));
+                }
+            }
+            (true, _, _) => {
+                return Err(ScenarioError::invalid(
+                    "timing",
+                    "(period, travel_time)",
+                    "a closed path needs `period` (time per lap) and no `travel_time`",
+                ));
+            }
+            (false, _, _) => {
+                return Err(ScenarioError::invalid(
+                    "timing",
+                    "(period, travel_time)",
+                    "a line needs `travel_time` (rest to rest) and no `period`",
+                ));
+            }
+        }
+
+        let r = &self.run;
+        Check::positive("run.sample_period", r.sample_period)?;
+        Check::positive("run.duration", r.duration)?;
+        if r.duration < r.sample_period {
+            return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
+        }
+        if r.duration / r.sample_period > MAX_STEPS as f64 {
+            return Err(ScenarioError::invalid(
+                "run.duration",
+                r.duration,
+                format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
+            ));
+        }
+        Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
+        Check::non_negative("run.singularity_margin", r.singularity_margin)?;
+
+        let mt = &self.metrics;
+        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
+            return Err(ScenarioError::invalid(
+                "metrics.path_resolution",
+                mt.path_resolution,
+                format!("must be 16..={MAX_PATH_RESOLUTION}"),
+            ));
+        }
+
+        if self.controller.0.is_empty() {
+            return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
+        }
+        for (i, f) in self.fault.iter().enumerate() {
+            f.to_fault(&format!("fault[{i}]"))?;
+        }
+        if let Some(g) = &self.guard {
+            Check::positive("guard.max_jump", g.max_jump)?;
+            Check::positive("guard.backup_kp", g.backup_kp)?;
+            Check::positive("guard.backup_kd", g.backup_kd)?;
+        }
+        for (name, spec) in &self.controller.0 {
+            if !is_file_name(name) {
+                return Err(ScenarioError::invalid(
+                    "controller",
+                    name,
+                    "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
+                ));
+            }
+            spec.check_sizes(&format!("controller.{name}"))?;
+        }
+        let spatial = self.path.is_spatial();
+        let limits = chain.map(|c| c.torque_limits.as_slice());
+        match &self.arm {
+            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
+                TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
+                    .map_err(|e| model_error("arm", e))?;
+                if spatial {
+                    return Err(ScenarioError::invalid(
+                        "path",
+                        "3-D",
+                        "the two-link arm is planar: give a planar shape",
+                    ));
+                }
+                if self.path.plane().is_some() {
+                    return Err(ScenarioError::invalid(
+                        "path.plane",
+                        "given",
+                        "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
+                    ));
+                }
+                if !m.is_two_link() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "mass, payload or payload_offset",
+                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
+                    ));
+                }
+                self.validate_components::<2>(None)
+            }
+            ArmSpec::Urdf { initial, posture_gain, .. } => {
+                match (spatial, self.path.plane()) {
+                    (false, None) => {
+                        return Err(ScenarioError::invalid(
+                            "path.plane",
+                            "missing",
+                            "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
+                        ));
+                    }
+                    (false, Some(plane)) => {
+                        plane.plane()?;
+                    }
+                    (true, _) if n < 3 => {
+                        return Err(ScenarioError::invalid(
+                            "path",
+                            "3-D",
+                            format!(
+                                "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
+                                 the plane it moves in"
+                            ),
+                        ));
+                    }
+                    (true, _) => {}
+                }
+                if !m.is_urdf() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "m1, m2, l1 or l2",
+                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
+                    ));
+                }
+                Check::joints("arm.initial", initial, n, Check::finite)?;
+                Check::non_negative("arm.posture_gain", *posture_gain)?;
+                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
+                impl ChainVisitor for Components<'_> {
+                    type Output = ();
+                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                        self,
+                        _: ChainTask<'_, R, N, D>,
+                    ) -> Result<(), ScenarioError> {
+                        self.0.validate_components::<N>(self.1)
+                    }
+                }
+                let plane = || {
+                    let missing =
+                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
+                    self.path.plane().ok_or_else(missing)?.plane()
+                };
+                visit_chain(n, plane, Components(self, limits))
+            }
+        }
+    }
+
+    /// The checks of the components the scenario builds (plant, metrics,
+    /// controllers), run by the components' own validation: written once,
+    /// in the crate that owns each rule, with the names given their field
+    /// path here.
+    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
+        let plant = self.plant_settings::<N>(default_limits)?;
+        plant.validate().map_err(|e| field_error("plant", e))?;
+        let steps = self.run.steps();
+        if let Some(s) = &self.plant.sensors
+            && s.delay >= steps
+        {
+            return Err(ScenarioError::invalid("plant.sensors.delay", s.delay, "must be shorter than the run"));
+        }
+        if let Some(n) = &self.plant.noise
+            && n.velocity_std > 0.0
+            && plant.sensors.velocity == VelocityReading::Differenced
+        {
+            return Err(ScenarioError::invalid(
+                "plant.noise.velocity_std",
+                n.velocity_std,
+                "velocities are not measured ([plant.sensors] velocity = \"none\"): set it to 0",
+            ));
+        }
+        self.metric_settings().validate().map_err(|e| field_error("", e))?;
+        for (name, spec) in &self.controller.0 {
+            spec.validate::<N>(&format!("controller.{name}"), &plant, steps)?;
+        }
+        Ok(())
+    }
+}
+
+impl ControllerSpec {
+    /// The checks that need no arm: the horizon and the iteration cap of
+    /// the controller table `table` (e.g. `controller.<name>`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub(crate) fn check_sizes(&self, table: &str) -> Result<(), ScenarioError> {
+        if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = self
+            && *horizon > MAX_HORIZON
+        {
+            let field = format!("{table}.horizon");
+            return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
+        }
+        if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
+        | ControllerSpec::Mpc { max_iterations: Some(0), .. } = self
+        {
+            let field = format!("{table}.max_iterations");
+            return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    /// Checks the controller table `table` for an arm of `N` joints, the sampling
+    /// period `period` (s) and the torque limits (N m) by the components'
+    /// own validation (written once, in the crate that owns each rule),
+    /// with the fields named by their path.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub(crate) fn validate<const N: usize>(
+        &self,
+        table: &str,
+        plant: &PlantSettings<N>,
+        steps: usize,
+    ) -> Result<(), ScenarioError> {
+        let (period, torque_limit) = (plant.period, &plant.torque_limit);
+        if let Some(e) = self.estimator() {
+            let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
+            let delay = settings.measurement_delay + settings.actuation_delay;
+            if delay >= steps {
+                let field = format!("{table}.estimator.actuation_delay");
+                return Err(ScenarioError::invalid(&field, delay, "measurement and actuation delay exceed the run"));
+            }
+        }
+        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
+        let baseline = |e: BaselineError| match e {
+            BaselineError::InvalidParameter(e) => field_error(table, e),
+            other => ScenarioError::invalid(table, "", other.to_string()),
+        };
+        let predictive = |lambda, horizon, q1, q2, r, rate, damping| {
+            let weights =
+                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
+            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
+            problem.validate().map_err(|e| match e {
+                MpcError::InvalidParameter(e) => field_error(table, e),
+                other => ScenarioError::invalid(table, "", other.to_string()),
+            })
+        };
+        match self {
+            ControllerSpec::Ctc { kp, kd, .. } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
+            ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
+                validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)
+            }
+            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, terminal_r, .. } => {
+                InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| field_error(table, e))?;
+                predictive(*lambda, *horizon, q1, q2, r, rate, *damping)
+            }
+            ControllerSpec::Mpc { horizon, q1, q2, r, rate, .. } => {
+                predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING)
+            }
+        }
+    }
+
+    /// The controller's `estimator` table, if it has one.
+    pub(crate) fn estimator(&self) -> Option<&EstimatorSpec> {
+        match self {
+            ControllerSpec::Ctc { estimator, .. }
+            | ControllerSpec::CesMpc { estimator, .. }
+            | ControllerSpec::Mpc { estimator, .. } => estimator.as_ref(),
+            ControllerSpec::Mpc33Printed { .. } | ControllerSpec::Mpc33OneStep { .. } => None,
+        }
+    }
+}
