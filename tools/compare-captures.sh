@@ -12,7 +12,9 @@ status=0
 python3 tools/compare-outputs.py "$before" "$after" || status=1
 for f in "$before"/*.txt "$before"/reproduction.md; do
   name=$(basename "$f")
-  if ! python3 tools/mask-timing.py "$before" < "$f" | diff -q - <(python3 tools/mask-timing.py "$after" < "$after/$name") > /dev/null; then
+  python3 tools/mask-timing.py "$before" < "$f" > "$f.masked"
+  python3 tools/mask-timing.py "$after" < "$after/$name" > "$after/$name.masked"
+  if ! cmp -s "$f.masked" "$after/$name.masked"; then
     echo "text differs beyond timing: $name"
     status=1
   fi

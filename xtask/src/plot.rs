@@ -248,11 +248,6 @@ fn envelope(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
     out
 }
 
-/// `v` with three significant digits, in plain notation from 0.01 up.
-pub(crate) fn significant(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (0.01..1e4).contains(&v.abs()) { format!("{v:.3}") } else { format!("{v:.2e}") }
-}
-
 /// A diverging controller is drawn apart (on its own scale) when its run
 /// failed or its settled contour error exceeded this fraction of the path's
 /// extent.
@@ -525,7 +520,7 @@ impl<R, const N: usize, const D: usize> Figure for ContourError<'_, R, N, D> {
             let settled = run.metrics.contour_max_settled * 1e3;
             let mut chart = ChartBuilder::on(area)
                 .caption(
-                    format!("{}: settled max {} mm", run.name, significant(settled)),
+                    format!("{}: settled max {} mm", run.name, crate::table::significant(settled)),
                     ("sans-serif", 17).into_font().color(&c),
                 )
                 .margin(8)

@@ -19,9 +19,9 @@ use anyhow::{Context, Result};
 use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
 
 use crate::output::{splice, with_output_folder};
-use crate::plot::significant;
 use crate::report::{self, Block, Stamp};
 use crate::table::Table;
+use crate::table::significant;
 
 /// The two conditions: name and scenario text.
 const CONDITIONS: [(&str, &str); 2] = [
@@ -232,7 +232,7 @@ fn joints4(v: &[f64]) -> String {
 }
 
 fn joints(v: &[f64]) -> String {
-    v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(" / ")
+    v.iter().map(|x| significant(*x)).collect::<Vec<_>>().join(" / ")
 }
 
 /// The paper's quantities of one setting.
@@ -250,9 +250,11 @@ fn quantities(o: &Outcome) -> Table {
                 joints(&r.joint_mean),
                 joints(&r.joint_mean_abs),
             ];
-            row.extend(r.torque_first_second.iter().map(|(lo, hi)| format!("{lo:.2} to {hi:.2}")));
-            row.push(r.variation.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(" / "));
-            row.push(format!("{:.1}", 100.0 * r.at_limit));
+            row.extend(
+                r.torque_first_second.iter().map(|(lo, hi)| format!("{} to {}", significant(*lo), significant(*hi))),
+            );
+            row.push(joints(&r.variation));
+            row.push(significant(100.0 * r.at_limit));
             if !r.completed {
                 row[0].push_str(" (stopped)");
             }

@@ -82,7 +82,7 @@ pub(crate) fn tables<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
 ) -> Vec<Table> {
-    let mut tables = vec![table::contour_table(runs), table::joint_table(runs)];
+    let mut tables = vec![table::contour_table(runs), table::joint_table(runs), table::step_table(runs)];
     tables.extend(table::dual_mode_table(runs));
     tables.extend(table::fault_table(setup, runs));
     tables

@@ -13,11 +13,19 @@ pub struct Table {
     pub title: String,
     pub header: Vec<String>,
     pub rows: Vec<Vec<String>>,
+    /// Leading columns of labels, left-aligned in text (the rest are
+    /// numbers, right-aligned).
+    pub labels: usize,
 }
 
 impl Table {
     pub fn new(title: &str, header: &[&str], rows: Vec<Vec<String>>) -> Self {
-        Self { title: title.to_owned(), header: header.iter().map(|h| (*h).to_owned()).collect(), rows }
+        Self { title: title.to_owned(), header: header.iter().map(|h| (*h).to_owned()).collect(), rows, labels: 1 }
+    }
+
+    /// The table with `labels` leading label columns.
+    pub fn with_labels(self, labels: usize) -> Self {
+        Self { labels, ..self }
     }
 
     /// The table as an HTML `<table>` with its title as the caption.
@@ -65,7 +73,7 @@ impl std::fmt::Display for Table {
                 .iter()
                 .zip(&widths)
                 .enumerate()
-                .map(|(i, (c, w))| if i == 0 { format!("{c:<w$}") } else { format!("{c:>w$}") })
+                .map(|(i, (c, w))| if i < self.labels { format!("{c:<w$}") } else { format!("{c:>w$}") })
                 .collect::<Vec<_>>()
                 .join("  ")
         };
@@ -83,11 +91,29 @@ pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// `text` broken into lines of at most `width` characters at spaces (a
+/// longer word stays whole).
+fn wrap(text: &str, width: usize) -> String {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split_whitespace() {
+        match lines.last_mut() {
+            Some(line) if line.chars().count() + 1 + word.chars().count() <= width => {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_owned()),
+        }
+    }
+    lines.join("\n")
+}
+
+/// The scenario's name and description (wrapped at 100 characters), the
+/// run's length and the metrics' settings.
 pub fn header<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, description: &str) -> String {
     let t = setup.reference.period();
     format!(
-        "{}: {description}\n{} steps of {} ms ({:.2} s); settled = after {} s; settle time = last exit from a {} mm tube",
-        setup.name,
+        "{}\n{} steps of {} ms ({:.2} s); settled = after {} s; settle time = last exit from a {} mm tube",
+        wrap(&format!("{}: {description}", setup.name), 100),
         setup.steps,
         t * 1e3,
         setup.steps as f64 * t,
@@ -96,8 +122,24 @@ pub fn header<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, descrip
     )
 }
 
+/// `v` with at least three significant digits: fixed notation with the
+/// decimals that shows them (`0.000123`, `1.23`, `1234`), scientific below
+/// 1e-4 (`1.23e-5`); zero, infinities and NaN as Rust prints them.
+pub fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if magnitude < -4 {
+        return format!("{v:.2e}");
+    }
+    let decimals = (2 - magnitude).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A length in m as mm, with at least three significant digits.
 fn mm(v: f64) -> String {
-    format!("{:.3}", v * 1e3)
+    significant(v * 1e3)
 }
 
 pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
@@ -131,33 +173,52 @@ pub fn contour_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>
     )
 }
 
+/// The per-joint metrics, one column per joint and one row per quantity,
+/// in a block per controller (so that a 7-joint arm fits 160 columns).
 pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
-    let rows: Vec<Vec<String>> = runs
+    let mut rows = Vec::new();
+    for r in runs {
+        let m = &r.metrics;
+        let each = |v: &[f64]| v.iter().map(|x| significant(*x)).collect::<Vec<_>>();
+        let quantities: [(&str, Vec<String>); 5] = [
+            ("mean |e| [deg]", each(m.joint_error_mean_abs.as_slice())),
+            ("mean e [deg]", each(m.joint_error_mean.as_slice())),
+            ("max |e| [deg]", each(m.joint_error_max.as_slice())),
+            (
+                "tau first 1 s [N m]",
+                m.torque_first_second
+                    .iter()
+                    .map(|t| format!("{}..{}", significant(t.min), significant(t.max)))
+                    .collect(),
+            ),
+            ("variation [N m]", each(m.torque_variation.as_slice())),
+        ];
+        for (i, (quantity, values)) in quantities.into_iter().enumerate() {
+            let name = if i == 0 { r.name.clone() } else { String::new() };
+            rows.push([name, quantity.to_owned()].into_iter().chain(values).collect());
+        }
+    }
+    let joints: Vec<String> = (1..=N).map(|j| format!("joint {j}")).collect();
+    let mut header = vec!["controller", "quantity"];
+    header.extend(joints.iter().map(String::as_str));
+    Table::new("Joint tracking (e = q - q_r) and torque", &header, rows).with_labels(2)
+}
+
+/// The share of steps with a torque at its bound and the step-time
+/// percentiles.
+pub fn step_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
+    let rows = runs
         .iter()
         .map(|r| {
             let m = &r.metrics;
-            let joints = |v: &[f64], p: usize| v.iter().map(|x| format!("{x:.p$}")).collect::<Vec<_>>().join(" / ");
-            let mut row = vec![
+            vec![
                 r.name.clone(),
-                joints(m.joint_error_mean_abs.as_slice(), 3),
-                joints(m.joint_error_mean.as_slice(), 3),
-                joints(m.joint_error_max.as_slice(), 3),
-            ];
-            row.extend(m.torque_first_second.iter().map(|range| format!("{:.2}..{:.2}", range.min, range.max)));
-            row.extend([
-                joints(m.torque_variation.as_slice(), 1),
-                format!("{:.1}", 100.0 * m.saturated_fraction),
+                significant(100.0 * m.saturated_fraction),
                 format!("{:.2} / {:.1} / {:.1}", m.step_time_p50 * 1e6, m.step_time_p99 * 1e6, m.step_time_max * 1e6),
-            ]);
-            row
+            ]
         })
         .collect();
-    let joint_names = (1..=N).map(|j| format!("joint {j}")).collect::<Vec<_>>().join(" / ");
-    let torque_headers: Vec<String> = (1..=N).map(|j| format!("tau{j} first 1 s [N m]")).collect();
-    let mut header = vec!["controller", "mean |e| [deg]", "mean e [deg]", "max |e| [deg]"];
-    header.extend(torque_headers.iter().map(String::as_str));
-    header.extend(["variation [N m]", "saturated [%]", "step p50 / p99 / max [us]"]);
-    Table::new(&format!("Joint tracking (e = q - q_r, {joint_names}) and torque"), &header, rows)
+    Table::new("Torque bounds and step time", &["controller", "saturated [%]", "step p50 / p99 / max [us]"], rows)
 }
 
 /// The columns `metrics.csv` adds for a guarded run (from [`FaultSummary`]).
@@ -298,4 +359,33 @@ pub fn describe_fault(f: &Fault) -> String {
     };
     let end = if f.end.is_finite() { format!("{} s", f.end) } else { "end".to_owned() };
     format!("{kind} from {} s to {end}", f.start)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::significant;
+
+    #[test]
+    fn descriptions_wrap_at_spaces() {
+        assert_eq!(super::wrap("a bb ccc dddd", 6), "a bb\nccc\ndddd");
+        assert_eq!(super::wrap("abcdefgh ij", 4), "abcdefgh\nij");
+    }
+
+    #[test]
+    fn figures_keep_three_significant_digits() {
+        let cases = [
+            (0.0, "0"),
+            (1.23456e-4, "0.000123"),
+            (1.23456e-5, "1.23e-5"),
+            (0.0123456, "0.0123"),
+            (1.23456, "1.23"),
+            (-12.3456, "-12.3"),
+            (123.456, "123"),
+            (71436.2, "71436"),
+            (f64::NAN, "NaN"),
+        ];
+        for (v, text) in cases {
+            assert_eq!(significant(v), text, "{v}");
+        }
+    }
 }

@@ -402,3 +402,40 @@ fn reproduce_writes_the_runs_the_report_the_tables_and_the_figures() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The output of a 7-joint arm fits a 160-column terminal, and every contour
+/// error shows three significant digits (no `0.000` for a small error).
+/// Checked to fail with the joint table of one row per controller (430
+/// columns on the Panda) and with three fixed decimals.
+#[test]
+fn a_seven_joint_run_prints_tables_that_fit_160_columns() {
+    let dir = temp_dir("panda");
+    let text = std::fs::read_to_string(workspace().join("scenarios/panda-circle.toml")).unwrap();
+    let mut pieces: Vec<&str> = text.split("\n[controller.").collect();
+    pieces
+        .retain(|p| !p.starts_with(|c: char| c.is_ascii_lowercase()) || p.starts_with("ctc]") || p.starts_with("mpc]"));
+    let urdf = workspace().join("scenarios/robots/panda.urdf");
+    let text = pieces.join("\n[controller.").replace("robots/panda.urdf", &urdf.display().to_string());
+    let (before, after) = text.split_once("duration = ").unwrap();
+    let after = after.split_once('\n').unwrap().1;
+    let file = dir.join("panda.toml");
+    std::fs::write(&file, format!("{before}duration = 1.2\n{after}")).unwrap();
+    let o = xtask(&["run", file.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()], &dir);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("joint 7") && stdout.contains("mean |e| [deg]"), "{stdout}");
+    // Every line but those naming the (temporary) files.
+    let lines: Vec<&str> =
+        stdout.lines().filter(|l| !l.starts_with("wrote ") && !l.starts_with("scenario: ")).collect();
+    if let Some(wide) = lines.iter().find(|l| l.chars().count() > 160) {
+        panic!("{} columns: {wide}", wide.chars().count());
+    }
+    let contour = stdout.lines().skip_while(|l| !l.starts_with("Contour error")).skip(3).take(2);
+    for row in contour {
+        // Lengths in mm; the settle time (column 5) has the sampling's resolution.
+        for (i, cell) in row.split_whitespace().skip(1).enumerate().filter(|(i, _)| *i != 4) {
+            let digits = cell.trim_start_matches(['-', '0', '.']).chars().filter(char::is_ascii_digit).count();
+            assert!(cell == "never" || cell.contains('e') || digits >= 3, "column {i}: `{cell}` in {row}");
+        }
+    }
+}
