@@ -2,7 +2,8 @@
 # Compares two captures of tools/capture-outputs.sh: every CSV value (logs,
 # metrics.csv, sweep results.csv) by tools/compare-outputs.py, and the
 # printed tables, the reproduction tables and the sweep reports as text with
-# the wall-clock figures masked (step times, wall times, "(7.5 s)").
+# the wall-clock figures masked (step times, wall times, "(7.5 s)"), and the
+# SVG figures byte for byte.
 # Usage: tools/compare-captures.sh BEFORE AFTER
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -16,6 +17,14 @@ for f in "$before"/*.txt "$before"/reproduction.md; do
   python3 tools/mask-timing.py "$after" < "$after/$name" > "$after/$name.masked"
   if ! cmp -s "$f.masked" "$after/$name.masked"; then
     echo "text differs beyond timing: $name"
+    status=1
+  fi
+done
+# The figures as SVG text, byte for byte (a sweep's heatmaps are left out:
+# their cells are drawn in the order the points completed).
+for f in $(cd "$before" && find . -name '*.svg' ! -name 'heatmap-*' | sort); do
+  if ! cmp -s "$before/$f" "$after/$f"; then
+    echo "figure differs: $f"
     status=1
   fi
 done

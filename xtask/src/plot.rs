@@ -79,23 +79,24 @@ pub(crate) fn drawn(fig: &impl Figure, out: &mut OutputFolder) -> Result<Drawn> 
     Ok((fig.name().to_owned(), save(fig, out)?))
 }
 
-/// Writes every figure; returns them.
+/// Writes every figure; returns them. Only [`Scene::of`] is generic in the
+/// robot: the drawing code is compiled once, not per robot type.
 pub fn all<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
     out: &mut OutputFolder,
 ) -> Result<Vec<Drawn>> {
     register_font();
-    let apart = Apart::of(setup, runs);
+    let scene = Scene::of(setup, runs);
     let mut figures = vec![
-        drawn(&TaskPath { setup, runs, apart: &apart }, out)?,
-        drawn(&ContourError { setup, runs }, out)?,
-        drawn(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::TrackingError }, out)?,
-        drawn(&JointPanels { setup, runs, apart: &apart, quantity: JointQuantity::Torque }, out)?,
+        drawn(&TaskPath { scene: &scene }, out)?,
+        drawn(&ContourError { scene: &scene }, out)?,
+        drawn(&JointPanels { scene: &scene, quantity: JointQuantity::TrackingError }, out)?,
+        drawn(&JointPanels { scene: &scene, quantity: JointQuantity::Torque }, out)?,
     ];
-    let dual: Vec<&ControllerRun<N, D>> = runs.iter().filter(|r| r.log.report_fields.dual_mode).collect();
+    let dual: Vec<&RunData> = scene.runs.iter().filter(|r| r.dual.is_some()).collect();
     if !dual.is_empty() {
-        figures.push(drawn(&Mode { setup, runs: &dual }, out)?);
+        figures.push(drawn(&Mode { scene: &scene, runs: &dual }, out)?);
     }
     Ok(figures)
 }
@@ -210,10 +211,6 @@ pub(crate) fn legend_at<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .draw()
 }
 
-fn time_range<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> std::ops::Range<f64> {
-    0.0..setup.steps as f64 * setup.reference.period()
-}
-
 /// Symmetric-ish range with a margin around the values.
 pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (lo, hi) =
@@ -253,37 +250,138 @@ fn envelope(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
 /// extent.
 const DIVERGED_FRACTION: f64 = 0.1;
 
-/// The largest extent of the desired path over its task coordinates, m.
-fn path_extent<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> f64 {
-    let points: Vec<_> = (0..=2000).map(|i| setup.path.point(i as f64 / 2000.0)).collect();
-    (0..D)
-        .map(|a| {
+/// What the figures draw of a scenario's runs, taken from the typed setup
+/// and runs once.
+struct Scene {
+    /// Scenario name.
+    name: String,
+    /// Time axis of the run, s.
+    time: std::ops::Range<f64>,
+    /// The settling window, s.
+    settle: f64,
+    /// The contour tolerance, mm.
+    tolerance_mm: f64,
+    /// Number of joints.
+    joints: usize,
+    /// The plant's torque limits, N m.
+    torque_limit: Vec<f64>,
+    /// The desired path on the drawn task coordinates.
+    desired: Vec<(f64, f64)>,
+    /// The drawn task coordinates (the two along which the path spreads most).
+    axes: (usize, usize),
+    /// The magnification of the settled deviation in the path figure.
+    magnification: f64,
+    runs: Vec<RunData>,
+}
+
+/// One run as the figures draw it.
+struct RunData {
+    name: String,
+    /// Drawn apart, on its own scale: the run failed or its settled contour
+    /// error exceeded [`DIVERGED_FRACTION`] of the path's extent.
+    diverged: bool,
+    contour_max_settled: f64,
+    settle_time: Option<f64>,
+    /// Time of each logged step, s.
+    t: Vec<f64>,
+    /// The tip's position on the drawn coordinates, m.
+    position: Vec<(f64, f64)>,
+    /// The path-figure panel: the positions from the settling window on
+    /// (the whole run when diverged), their deviation from the nearest path
+    /// point magnified (true scale when diverged).
+    magnified: Vec<(f64, f64)>,
+    /// The exact contour error, m.
+    contour_error: Vec<f64>,
+    /// `q - q_ref` per joint, deg.
+    joint_error: Vec<Vec<f64>>,
+    /// The applied torque per joint, N m.
+    torque: Vec<Vec<f64>>,
+    /// Per step: in the local law, and the terminal value; `None` without
+    /// a dual mode (a step without a report: NaN).
+    dual: Option<Vec<(f64, f64)>>,
+}
+
+impl Scene {
+    fn of<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> Self {
+        let points: Vec<_> = (0..=2000).map(|i| setup.path.point(i as f64 / 2000.0)).collect();
+        let spread = |a: usize| {
             let (lo, hi) =
                 points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
             hi - lo
-        })
-        .fold(0.0, f64::max)
-}
-
-/// Which runs diverge (drawn apart, on their own scale), by index, judged
-/// against the path's extent (m).
-struct Apart {
-    diverged: Vec<bool>,
-    extent: f64,
-}
-
-impl Apart {
-    fn of<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> Self {
-        let extent = path_extent(setup);
+        };
+        let extent = (0..D).map(spread).fold(0.0, f64::max);
+        let mut order: Vec<usize> = (0..D).collect();
+        order.sort_by(|&a, &b| spread(b).total_cmp(&spread(a)).then(a.cmp(&b)));
+        let axes = (order[0].min(order[1]), order[0].max(order[1]));
         let limit = DIVERGED_FRACTION * extent;
-        let diverged = runs
+        let diverged: Vec<bool> = runs
             .iter()
             .map(|r| {
                 let settled = r.metrics.contour_max_settled;
                 !r.metrics.completed || settled.is_nan() || settled > limit
             })
             .collect();
-        Self { diverged, extent }
+        let kept = runs.iter().zip(&diverged).filter(|(_, d)| !**d);
+        let k = magnification(kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max), extent);
+        let settle = setup.metric_settings.settling_window;
+        let nearest = ContourDistance::new(&*setup.path, setup.metric_settings.path_resolution);
+        let data = runs
+            .iter()
+            .zip(&diverged)
+            .map(|(run, &diverged)| {
+                let rows = &run.log.rows;
+                let (from, scale) = if diverged { (0.0, 1.0) } else { (settle, k) };
+                let magnified = rows
+                    .iter()
+                    .filter(|r| r.t >= from)
+                    .map(|r| {
+                        let c = setup.path.point(nearest.nearest(&r.position).0);
+                        let p = c + (r.position - c) * scale;
+                        (p[axes.0], p[axes.1])
+                    })
+                    .collect();
+                let dual = run.log.report_fields.dual_mode.then(|| {
+                    let local = |d: &DualModeReport| if d.mode == cesmpc_control::Mode::LocalLaw { 1.0 } else { 0.0 };
+                    rows.iter()
+                        .map(|r| {
+                            r.report.dual_mode.as_ref().map_or((f64::NAN, f64::NAN), |d| (local(d), d.terminal_value))
+                        })
+                        .collect()
+                });
+                RunData {
+                    name: run.name.clone(),
+                    diverged,
+                    contour_max_settled: run.metrics.contour_max_settled,
+                    settle_time: run.metrics.settle_time,
+                    t: rows.iter().map(|r| r.t).collect(),
+                    position: rows.iter().map(|r| (r.position[axes.0], r.position[axes.1])).collect(),
+                    magnified,
+                    contour_error: run.metrics.contour_error.clone(),
+                    joint_error: (0..N)
+                        .map(|j| {
+                            rows.iter()
+                                .enumerate()
+                                .map(|(k, r)| (r.q[j] - setup.reference.at(k).q[j]).to_degrees())
+                                .collect()
+                        })
+                        .collect(),
+                    torque: (0..N).map(|j| rows.iter().map(|r| r.tau[j]).collect()).collect(),
+                    dual,
+                }
+            })
+            .collect();
+        Self {
+            name: setup.name.clone(),
+            time: 0.0..setup.steps as f64 * setup.reference.period(),
+            settle,
+            tolerance_mm: setup.metric_settings.contour_tolerance * 1e3,
+            joints: N,
+            torque_limit: setup.plant_settings.torque_limit.iter().copied().collect(),
+            desired: points.iter().map(|p| (p[axes.0], p[axes.1])).collect(),
+            axes,
+            magnification: k,
+            runs: data,
+        }
     }
 }
 
@@ -328,58 +426,17 @@ fn magnification(max_deviation: f64, extent: f64) -> f64 {
 /// controller of the settled run (after the settling window) with the
 /// deviation from the nearest path point magnified by one stated factor;
 /// the diverging controllers at true scale over the whole run.
-struct TaskPath<'a, R, const N: usize, const D: usize> {
-    setup: &'a Setup<R, N, D>,
-    runs: &'a [ControllerRun<N, D>],
-    apart: &'a Apart,
+struct TaskPath<'a> {
+    scene: &'a Scene,
 }
 
-impl<R, const N: usize, const D: usize> TaskPath<'_, R, N, D> {
-    /// The two task coordinates along which the desired path spreads most
-    /// (a path in space is drawn projected on them), in order.
-    fn axes(points: &[impl std::ops::Index<usize, Output = f64>]) -> (usize, usize) {
-        let spread = |a: usize| {
-            let (lo, hi) =
-                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
-            hi - lo
-        };
-        let mut axes: Vec<usize> = (0..D).collect();
-        axes.sort_by(|&a, &b| spread(b).total_cmp(&spread(a)).then(a.cmp(&b)));
-        (axes[0].min(axes[1]), axes[0].max(axes[1]))
-    }
-
-    /// The logged positions from time `from` on, with their deviation from
-    /// the nearest path point magnified by `k`, on the task coordinates
-    /// `(ax, ay)`.
-    fn magnified(&self, run: &ControllerRun<N, D>, from: f64, k: f64, (ax, ay): (usize, usize)) -> Vec<(f64, f64)> {
-        let nearest = ContourDistance::new(&*self.setup.path, self.setup.metric_settings.path_resolution);
-        run.log
-            .rows
-            .iter()
-            .filter(|r| r.t >= from)
-            .map(|r| {
-                let c = self.setup.path.point(nearest.nearest(&r.position).0);
-                let p = c + (r.position - c) * k;
-                (p[ax], p[ay])
-            })
-            .collect()
-    }
-
-    /// The common magnification of the settled deviation.
-    fn factor(&self) -> f64 {
-        let kept = self.runs.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d);
-        let max = kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max);
-        magnification(max, self.apart.extent)
-    }
-
-    /// Equal-scale axis ranges around `points`.
-    fn square(points: impl Iterator<Item = (f64, f64)> + Clone) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
-        let xs = padded(points.clone().map(|p| p.0));
-        let ys = padded(points.map(|p| p.1));
-        let span = (xs.end - xs.start).max(ys.end - ys.start) / 2.0;
-        let (cx, cy) = ((xs.start + xs.end) / 2.0, (ys.start + ys.end) / 2.0);
-        ((cx - span)..(cx + span), (cy - span)..(cy + span))
-    }
+/// Equal-scale axis ranges around `points`.
+fn square(points: impl Iterator<Item = (f64, f64)> + Clone) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let xs = padded(points.clone().map(|p| p.0));
+    let ys = padded(points.map(|p| p.1));
+    let span = (xs.end - xs.start).max(ys.end - ys.start) / 2.0;
+    let (cx, cy) = ((xs.start + xs.end) / 2.0, (ys.start + ys.end) / 2.0);
+    ((cx - span)..(cx + span), (cy - span)..(cy + span))
 }
 
 /// Axis labels of a small panel.
@@ -403,37 +460,35 @@ fn small_mesh<'a, DB: DrawingBackend + 'a>(
         .draw()
 }
 
-impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
+impl Figure for TaskPath<'_> {
     fn name(&self) -> &str {
         "path"
     }
     fn size(&self) -> (u32, u32) {
-        let (rows, cols) = grid_shape(self.runs.len() + 1);
+        let (rows, cols) = grid_shape(self.scene.runs.len() + 1);
         (cols as u32 * 420, rows as u32 * 430 + 50)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let k = self.factor();
-        let settle = self.setup.metric_settings.settling_window;
-        let title = format!("{}: end-effector path", self.setup.name);
-        let areas = panels(root, &title, grid_shape(self.runs.len() + 1))?;
-        let points: Vec<_> = (0..=2000).map(|i| self.setup.path.point(i as f64 / 2000.0)).collect();
-        let axes = Self::axes(&points);
+        let scene = self.scene;
+        let (k, settle, axes) = (scene.magnification, scene.settle, scene.axes);
+        let title = format!("{}: end-effector path", scene.name);
+        let areas = panels(root, &title, grid_shape(scene.runs.len() + 1))?;
         let name = |a: usize| ["x", "y", "z"].get(a).copied().unwrap_or("?");
         let (x_desc, y_desc) = (format!("{} [m]", name(axes.0)), format!("{} [m]", name(axes.1)));
-        let desired: Vec<(f64, f64)> = points.iter().map(|p| (p[axes.0], p[axes.1])).collect();
+        let desired = &scene.desired;
 
         // The start: every controller that does not diverge, true scale,
         // until the last of them settles in the tolerance tube (within the
         // settling window).
-        let kept = || self.runs.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d).map(|(r, _)| r);
-        let until = kept().filter_map(|r| r.metrics.settle_time).fold(0.05, f64::max).min(settle);
-        let starts: Vec<(&ControllerRun<N, D>, Vec<(f64, f64)>)> = kept()
+        let kept = || scene.runs.iter().filter(|r| !r.diverged);
+        let until = kept().filter_map(|r| r.settle_time).fold(0.05, f64::max).min(settle);
+        let starts: Vec<(&RunData, Vec<(f64, f64)>)> = kept()
             .map(|r| {
-                let rows = r.log.rows.iter().filter(|row| row.t <= until);
-                (r, rows.map(|row| (row.position[axes.0], row.position[axes.1])).collect())
+                let rows = r.t.iter().zip(&r.position).filter(|(t, _)| **t <= until);
+                (r, rows.map(|(_, p)| *p).collect())
             })
             .collect();
-        let (xs, ys) = Self::square(starts.iter().flat_map(|(_, p)| p.iter().copied()));
+        let (xs, ys) = square(starts.iter().flat_map(|(_, p)| p.iter().copied()));
         let mut chart = ChartBuilder::on(&areas[0])
             .caption(format!("start: first {until:.2} s, true scale (colours as titled)"), ("sans-serif", 18))
             .margin(8)
@@ -456,12 +511,11 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
             }
         }
 
-        for ((run, area), &diverged) in self.runs.iter().zip(&areas[1..]).zip(&self.apart.diverged) {
-            let (from, scale) = if diverged { (0.0, 1.0) } else { (settle, k) };
-            let drawn = self.magnified(run, from, scale, axes);
-            let (xs, ys) = Self::square(desired.iter().chain(&drawn).copied());
+        for (run, area) in scene.runs.iter().zip(&areas[1..]) {
+            let drawn = &run.magnified;
+            let (xs, ys) = square(desired.iter().chain(drawn).copied());
             let c = controller_color(&run.name);
-            let tag = if diverged {
+            let tag = if run.diverged {
                 " (diverges; whole run, true scale)".to_owned()
             } else {
                 format!(" (after {settle} s, deviation x{k})")
@@ -482,42 +536,33 @@ impl<R, const N: usize, const D: usize> Figure for TaskPath<'_, R, N, D> {
 
 /// The exact contour error over time, one panel per controller on shared
 /// axes, the other controllers in grey behind it.
-struct ContourError<'a, R, const N: usize, const D: usize> {
-    setup: &'a Setup<R, N, D>,
-    runs: &'a [ControllerRun<N, D>],
+struct ContourError<'a> {
+    scene: &'a Scene,
 }
 
-impl<R, const N: usize, const D: usize> Figure for ContourError<'_, R, N, D> {
+impl Figure for ContourError<'_> {
     fn name(&self) -> &str {
         "contour_error"
     }
     fn size(&self) -> (u32, u32) {
-        let (rows, cols) = grid_shape(self.runs.len());
+        let (rows, cols) = grid_shape(self.scene.runs.len());
         (cols as u32 * 480, rows as u32 * 300 + 50)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let tol = self.setup.metric_settings.contour_tolerance * 1e3;
-        let title =
-            format!("{}: exact contour error [mm] (grey: the others; dashed: {tol} mm tolerance)", self.setup.name);
-        let areas = panels(root, &title, grid_shape(self.runs.len()))?;
-        let max = self
-            .runs
-            .iter()
-            .flat_map(|r| r.metrics.contour_error.iter())
-            .fold(LOG_FLOOR_MM * 10.0, |a, &e| a.max(e * 1e3));
-        let series = |run: &ControllerRun<N, D>| -> Vec<(f64, f64)> {
-            run.log
-                .rows
-                .iter()
-                .zip(&run.metrics.contour_error)
-                .map(|(r, e)| (r.t, (e * 1e3).max(LOG_FLOOR_MM)))
-                .collect()
+        let scene = self.scene;
+        let tol = scene.tolerance_mm;
+        let title = format!("{}: exact contour error [mm] (grey: the others; dashed: {tol} mm tolerance)", scene.name);
+        let areas = panels(root, &title, grid_shape(scene.runs.len()))?;
+        let max =
+            scene.runs.iter().flat_map(|r| r.contour_error.iter()).fold(LOG_FLOOR_MM * 10.0, |a, &e| a.max(e * 1e3));
+        let series = |run: &RunData| -> Vec<(f64, f64)> {
+            run.t.iter().zip(&run.contour_error).map(|(t, e)| (*t, (e * 1e3).max(LOG_FLOOR_MM))).collect()
         };
-        let all: Vec<Vec<(f64, f64)>> = self.runs.iter().map(series).collect();
-        let t = time_range(self.setup);
-        for (i, (run, area)) in self.runs.iter().zip(&areas).enumerate() {
+        let all: Vec<Vec<(f64, f64)>> = scene.runs.iter().map(series).collect();
+        let t = scene.time.clone();
+        for (i, (run, area)) in scene.runs.iter().zip(&areas).enumerate() {
             let c = controller_color(&run.name);
-            let settled = run.metrics.contour_max_settled * 1e3;
+            let settled = run.contour_max_settled * 1e3;
             let mut chart = ChartBuilder::on(area)
                 .caption(
                     format!("{}: settled max {} mm", run.name, crate::table::significant(settled)),
@@ -563,31 +608,27 @@ enum JointQuantity {
 /// A per-joint quantity over time in small multiples: a row per
 /// controller, a column per joint; the joint's column shares one axis,
 /// except for the diverging controllers (their own axis, marked).
-struct JointPanels<'a, R, const N: usize, const D: usize> {
-    setup: &'a Setup<R, N, D>,
-    runs: &'a [ControllerRun<N, D>],
-    apart: &'a Apart,
+struct JointPanels<'a> {
+    scene: &'a Scene,
     quantity: JointQuantity,
 }
 
-impl<R, const N: usize, const D: usize> JointPanels<'_, R, N, D> {
-    fn series(&self, run: &ControllerRun<N, D>, j: usize) -> Vec<(f64, f64)> {
-        let rows = run.log.rows.iter();
-        match self.quantity {
-            JointQuantity::TrackingError => {
-                rows.enumerate().map(|(k, r)| (r.t, (r.q[j] - self.setup.reference.at(k).q[j]).to_degrees())).collect()
-            }
-            JointQuantity::Torque => rows.map(|r| (r.t, r.tau[j])).collect(),
-        }
+impl JointPanels<'_> {
+    fn series(&self, run: &RunData, j: usize) -> Vec<(f64, f64)> {
+        let values = match self.quantity {
+            JointQuantity::TrackingError => &run.joint_error[j],
+            JointQuantity::Torque => &run.torque[j],
+        };
+        run.t.iter().copied().zip(values.iter().copied()).collect()
     }
 
     /// Panel size: the columns share about 1200 px.
-    fn cell() -> (u32, u32) {
-        ((1200 / N as u32).clamp(300, 520), 190)
+    fn cell(&self) -> (u32, u32) {
+        ((1200 / self.scene.joints as u32).clamp(300, 520), 190)
     }
 }
 
-impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
+impl Figure for JointPanels<'_> {
     fn name(&self) -> &str {
         match self.quantity {
             JointQuantity::TrackingError => "joint_error",
@@ -595,44 +636,46 @@ impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
         }
     }
     fn size(&self) -> (u32, u32) {
-        let (w, h) = Self::cell();
-        (w * N as u32, h * self.runs.len().max(1) as u32 + 50)
+        let (w, h) = self.cell();
+        (w * self.scene.joints as u32, h * self.scene.runs.len().max(1) as u32 + 50)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let (scene, n) = (self.scene, self.scene.joints);
         let (what, limits_note) = match self.quantity {
             JointQuantity::TrackingError => ("joint tracking error q - q_ref [deg]", ""),
             JointQuantity::Torque => ("applied torque [N m]", " (dashed: the limits)"),
         };
-        let title = format!("{}: {what}{limits_note}", self.setup.name);
-        let areas = panels(root, &title, (self.runs.len().max(1), N))?;
+        let title = format!("{}: {what}{limits_note}", scene.name);
+        let areas = panels(root, &title, (scene.runs.len().max(1), n))?;
         let data: Vec<Vec<Vec<(f64, f64)>>> =
-            self.runs.iter().map(|r| (0..N).map(|j| self.series(r, j)).collect()).collect();
+            scene.runs.iter().map(|r| (0..n).map(|j| self.series(r, j)).collect()).collect();
         let limit = |j: usize| match self.quantity {
             JointQuantity::TrackingError => vec![],
             JointQuantity::Torque => {
-                let l = self.setup.plant_settings.torque_limit[j];
+                let l = scene.torque_limit[j];
                 vec![-l, l]
             }
         };
         // Each joint's axis, shared by the controllers that do not diverge.
-        let shared: Vec<std::ops::Range<f64>> = (0..N)
+        let shared: Vec<std::ops::Range<f64>> = (0..n)
             .map(|j| {
-                let kept = data.iter().zip(&self.apart.diverged).filter(|(_, d)| !**d);
+                let kept = data.iter().zip(&scene.runs).filter(|(_, r)| !r.diverged);
                 padded(kept.flat_map(|(d, _)| d[j].iter().map(|p| p.1)).chain(limit(j)))
             })
             .collect();
-        let t = time_range(self.setup);
-        for (i, (run, diverged)) in self.runs.iter().zip(&self.apart.diverged).enumerate() {
+        let t = scene.time.clone();
+        for (i, run) in scene.runs.iter().enumerate() {
             let c = controller_color(&run.name);
-            for j in 0..N {
+            for j in 0..n {
                 let points = &data[i][j];
-                let ys = if *diverged { padded(points.iter().map(|p| p.1).chain(limit(j))) } else { shared[j].clone() };
-                let tag = if *diverged { " (diverges, own axis)" } else { "" };
+                let ys =
+                    if run.diverged { padded(points.iter().map(|p| p.1).chain(limit(j))) } else { shared[j].clone() };
+                let tag = if run.diverged { " (diverges, own axis)" } else { "" };
                 let symbol = match self.quantity {
                     JointQuantity::TrackingError => format!("e{} [deg]", j + 1),
                     JointQuantity::Torque => format!("tau{} [N m]", j + 1),
                 };
-                let mut chart = ChartBuilder::on(&areas[i * N + j])
+                let mut chart = ChartBuilder::on(&areas[i * n + j])
                     .caption(format!("{}, joint {}{tag}", run.name, j + 1), ("sans-serif", 15).into_font().color(&c))
                     .margin(6)
                     .x_label_area_size(30)
@@ -664,12 +707,12 @@ impl<R, const N: usize, const D: usize> Figure for JointPanels<'_, R, N, D> {
 
 /// Mode (local law or MPC) and the terminal value `δᵀPδ` over time for the
 /// dual-mode controllers.
-struct Mode<'a, R, const N: usize, const D: usize> {
-    setup: &'a Setup<R, N, D>,
-    runs: &'a [&'a ControllerRun<N, D>],
+struct Mode<'a> {
+    scene: &'a Scene,
+    runs: &'a [&'a RunData],
 }
 
-impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
+impl Figure for Mode<'_> {
     fn name(&self) -> &str {
         "mode"
     }
@@ -679,35 +722,35 @@ impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         let panels = root.split_evenly((2, 1));
-        let series = |run: &ControllerRun<N, D>, value: fn(&DualModeReport) -> f64| -> Vec<(f64, f64)> {
-            run.log.rows.iter().map(|r| (r.t, r.report.dual_mode.as_ref().map_or(f64::NAN, value))).collect()
+        let series = |run: &RunData, value: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
+            run.t.iter().zip(run.dual.iter().flatten()).map(|(t, d)| (*t, value(d))).collect()
         };
-        let mode = |d: &DualModeReport| if d.mode == cesmpc_control::Mode::LocalLaw { 1.0 } else { 0.0 };
+        let time = || self.scene.time.clone();
         let mut chart = ChartBuilder::on(&panels[0])
             .caption(
-                format!("{}: mode (1 = local law inside the terminal set, 0 = MPC)", self.setup.name),
+                format!("{}: mode (1 = local law inside the terminal set, 0 = MPC)", self.scene.name),
                 ("sans-serif", 22),
             )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(70)
-            .build_cartesian_2d(time_range(self.setup), -0.1..1.1)?;
+            .build_cartesian_2d(time(), -0.1..1.1)?;
         chart.configure_mesh().x_desc("t [s]").y_desc("mode").draw()?;
         for (i, run) in self.runs.iter().enumerate() {
             let c = controller_color(&run.name);
             let offset = 0.02 * i as f64;
-            let points = series(run, mode).into_iter().map(|(t, m)| (t, m + offset));
+            let points = series(run, |d| d.0).into_iter().map(|(t, m)| (t, m + offset));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
         }
         legend(&mut chart)?;
-        let values: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| series(r, |d| d.terminal_value)).collect();
+        let values: Vec<Vec<(f64, f64)>> = self.runs.iter().map(|r| series(r, |d| d.1)).collect();
         let max = values.iter().flatten().map(|p| p.1).filter(|v| v.is_finite()).fold(10.0, f64::max);
         let mut chart = ChartBuilder::on(&panels[1])
             .caption("terminal value δᵀPδ (terminal set: <= 1)", ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(70)
-            .build_cartesian_2d(time_range(self.setup), (1e-6..max * 2.0).log_scale())?;
+            .build_cartesian_2d(time(), (1e-6..max * 2.0).log_scale())?;
         chart
             .configure_mesh()
             .x_desc("t [s]")
@@ -719,7 +762,7 @@ impl<R, const N: usize, const D: usize> Figure for Mode<'_, R, N, D> {
             let points = points.into_iter().filter(|p| p.1.is_finite()).map(|(t, v)| (t, v.max(1e-6)));
             chart.draw_series(LineSeries::new(points, c.stroke_width(2)))?.label(&run.name).legend(legend_entry(c));
         }
-        let t = time_range(self.setup);
+        let t = time();
         chart
             .draw_series(LineSeries::new([(t.start, 1.0), (t.end, 1.0)], BLACK.mix(0.5).stroke_width(1)))?
             .label("boundary of the terminal set")

@@ -77,6 +77,7 @@ mod robots;
 mod settings;
 pub mod spec;
 mod standalone;
+mod summary;
 mod validate;
 
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
@@ -87,6 +88,7 @@ pub use robot::Robot;
 pub use robot_setup::{NamedMetrics, RobotSetup, SetupVisitor};
 pub use spec::ScenarioSpec;
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples};
+pub use summary::RunSummary;
 
 use std::path::Path;
 

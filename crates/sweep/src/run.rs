@@ -7,9 +7,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use cesmpc_control::Mode;
-use cesmpc_scenario::{Robot, Setup, SetupVisitor};
-use cesmpc_sim::{FaultSummary, metric_columns};
+use cesmpc_sim::{Outcome, metric_columns};
 use rayon::prelude::*;
 
 use crate::SweepError;
@@ -50,61 +48,31 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
         r
     };
     let start = Instant::now();
-    let setup = match sweep.scenario(point).and_then(|s| s.build().map_err(SweepError::from)) {
-        Ok(setup) => setup,
+    let runs = sweep.scenario(point).and_then(|s| Ok(s.build()?.run_summaries()?));
+    let runs = match runs {
+        Ok(runs) => runs,
         Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
     };
-    setup.visit(PointRun { prefix: &prefix, error_row: &error_row, start })
-}
-
-/// Runs every controller of a point's setup into result rows.
-struct PointRun<'a> {
-    prefix: &'a dyn Fn() -> Vec<String>,
-    error_row: &'a dyn Fn(String, f64) -> Vec<String>,
-    start: Instant,
-}
-
-impl SetupVisitor for PointRun<'_> {
-    type Output = Vec<Vec<String>>;
-
-    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Vec<Vec<String>> {
-        let (prefix, error_row, start) = (self.prefix, self.error_row, self.start);
-        let controllers = match setup.controllers() {
-            Ok(c) => c,
-            Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
-        };
-        let mut rows = Vec::new();
-        for mut c in controllers {
-            let t0 = Instant::now();
-            let run = match setup.run(c.as_mut()) {
-                Ok(run) => run,
-                Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
-            };
-            let wall = t0.elapsed().as_secs_f64();
-            let (status, message) = match &run.log.outcome {
-                cesmpc_sim::Outcome::Completed => ("ok".to_owned(), String::new()),
-                cesmpc_sim::Outcome::Failed { t, reason } => {
-                    ("failed".to_owned(), format!("at t = {t:.4} s: {reason}"))
-                }
+    runs.iter()
+        .map(|run| {
+            let (status, message) = match &run.outcome {
+                Outcome::Completed => ("ok".to_owned(), String::new()),
+                Outcome::Failed { t, reason } => ("failed".to_owned(), format!("at t = {t:.4} s: {reason}")),
             };
             let mut r = prefix();
-            r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{wall:.6}")]);
-            r.extend(run.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")));
-            let reports = || run.log.rows.iter().map(|r| &r.report);
-            let max_iter = reports().filter_map(|r| r.qp).map(|qp| qp.iterations).max().unwrap_or(0);
-            let local = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
-                let local_steps = reports().filter_map(|r| r.dual_mode).filter(|d| d.mode == Mode::LocalLaw).count();
-                local_steps as f64 / run.log.rows.len() as f64
-            } else {
-                f64::NAN
-            };
-            let s = FaultSummary::evaluate(&run.log, &setup.faults, &setup.plant_settings.torque_limit);
-            r.extend([s.qp_failed.to_string(), format!("{max_iter}"), format!("{local:e}"), s.relaxed.to_string()]);
+            r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{:.6}", run.wall_time)]);
+            r.extend(run.metrics.iter().map(|(_, v)| format!("{v:e}")));
+            let s = &run.faults;
+            r.extend([
+                s.qp_failed.to_string(),
+                run.qp_iterations_max.to_string(),
+                format!("{:e}", run.local_law_fraction),
+                s.relaxed.to_string(),
+            ]);
             r.extend([s.measurement.to_string(), s.fallback.to_string()]);
-            rows.push(r);
-        }
-        rows
-    }
+            r
+        })
+        .collect()
 }
 
 /// Points already complete in an existing `results.csv`: the file is
