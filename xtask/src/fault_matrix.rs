@@ -10,7 +10,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
+use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 use cesmpc_sim::{FaultSummary, Outcome};
 
 use crate::output::splice;
@@ -110,13 +110,15 @@ struct Cell {
 
 struct Cells;
 
-impl SetupVisitor for Cells {
-    type Output = Result<Vec<(String, Cell)>>;
+impl RunsVisitor for Cells {
+    type Output = Vec<(String, Cell)>;
 
-    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
-        let runs: Vec<ControllerRun<N, D>> = setup.run_all()?;
-        Ok(runs
-            .iter()
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        self,
+        setup: &Setup<R, N, D>,
+        runs: &[ControllerRun<N, D>],
+    ) -> Self::Output {
+        runs.iter()
             .map(|r| {
                 let s = FaultSummary::evaluate(&r.log, &setup.faults, &setup.plant_settings.torque_limit);
                 let mut text = format!("{:.2}", r.metrics.contour_max_settled * 1e3);
@@ -138,7 +140,7 @@ impl SetupVisitor for Cells {
                 }
                 (r.name.clone(), Cell { text, within_limits: s.max_torque_ratio <= 1.0 + 1e-12, completed })
             })
-            .collect())
+            .collect()
     }
 }
 
@@ -152,7 +154,7 @@ pub fn fault_matrix(doc: &Path) -> Result<()> {
         let mut header: Option<Vec<String>> = None;
         let mut rows = String::new();
         for case in cases() {
-            let cells = scenario(&text, base, &case, keep)?.build()?.visit(Cells)?;
+            let cells = scenario(&text, base, &case, keep)?.build()?.run_all_visit(Cells)?;
             let names: Vec<String> = cells.iter().map(|(n, _)| n.clone()).collect();
             header.get_or_insert(names);
             let _ = writeln!(

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
+use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 
 use crate::output::{splice, with_output_folder};
 use crate::report::{self, Block, Stamp};
@@ -194,12 +194,15 @@ struct RunSetting<'a> {
     out: Option<&'a Path>,
 }
 
-impl SetupVisitor for RunSetting<'_> {
+impl RunsVisitor for RunSetting<'_> {
     type Output = Result<(Vec<Row>, Vec<crate::plot::Drawn>)>;
-    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
-        let runs = setup.run_all()?;
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        self,
+        setup: &Setup<R, N, D>,
+        runs: &[ControllerRun<N, D>],
+    ) -> Self::Output {
         let figures = match self.out {
-            Some(out) => crate::run::write_folder(setup, &runs, self.scenario, out)?,
+            Some(out) => crate::run::write_folder(setup, runs, self.scenario, out)?,
             None => Vec::new(),
         };
         let limit = setup.plant_settings.torque_limit;
@@ -216,7 +219,7 @@ fn run_all(out: Option<&Path>) -> Result<Vec<Outcome>> {
             let folder = out.map(|o| o.join(setting.name())).unwrap_or_default();
             let (rows, figures) = scenario
                 .build()?
-                .visit(RunSetting { scenario: &scenario, out: out.map(|_| folder.as_path()) })
+                .run_all_visit(RunSetting { scenario: &scenario, out: out.map(|_| folder.as_path()) })?
                 .with_context(|| setting.label())?;
             Ok(Outcome { setting, rows, figures, folder })
         })

@@ -5,7 +5,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use cesmpc_scenario::{ControllerRun, Robot, Scenario, Setup, SetupVisitor};
+use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 
 use crate::output::{OutputFolder, with_output_folder};
 use crate::report::{self, Block, Stamp};
@@ -32,7 +32,7 @@ pub fn run(scenario: Option<&Path>, out: Option<&Path>, force: bool) -> Result<(
     let setup = scenario.build()?;
     let out: PathBuf = out.map_or_else(|| Path::new("out").join(setup.name()), Path::to_path_buf);
     refuse_to_overwrite(&out, force)?;
-    setup.visit(Outputs { scenario: &scenario, out: &out })
+    setup.run_all_visit(Outputs { scenario: &scenario, out: &out })?
 }
 
 /// Existing results are never overwritten silently: an output folder that
@@ -55,19 +55,22 @@ struct Outputs<'a> {
     out: &'a Path,
 }
 
-impl SetupVisitor for Outputs<'_> {
+impl RunsVisitor for Outputs<'_> {
     type Output = Result<()>;
 
-    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Result<()> {
-        let runs = setup.run_all()?;
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        self,
+        setup: &Setup<R, N, D>,
+        runs: &[ControllerRun<N, D>],
+    ) -> Result<()> {
         println!("{}", table::header(setup, &self.scenario.spec.description));
-        for t in tables(setup, &runs) {
+        for t in tables(setup, runs) {
             println!("{t}");
         }
-        for note in notes(&runs) {
+        for note in notes(runs) {
             println!("{note}");
         }
-        let figures = write_folder(setup, &runs, self.scenario, self.out)?.len();
+        let figures = write_folder(setup, runs, self.scenario, self.out)?.len();
         println!(
             "\nwrote {} CSV logs, metrics.csv, {figures} figures (SVG and PNG) and report.html to {}",
             runs.len(),

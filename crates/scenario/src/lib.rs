@@ -85,7 +85,7 @@ pub use build::{BoxedController, ControllerRun, Setup};
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
 pub use robot::Robot;
-pub use robot_setup::{NamedMetrics, RobotSetup, SetupVisitor};
+pub use robot_setup::{NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
 pub use spec::ScenarioSpec;
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples};
 pub use summary::RunSummary;

@@ -1,8 +1,10 @@
 //! A built scenario of any robot, and code written once for every robot
 //! type (`SetupVisitor`).
 
-use crate::build::Setup;
-use crate::error::ScenarioError;
+use std::any::Any;
+
+use crate::build::{ControllerRun, Setup};
+use crate::error::{BuildError, ScenarioError};
 use crate::robot::Robot;
 use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
 
@@ -37,6 +39,29 @@ pub trait SetupVisitor {
     type Output;
     /// Called with the typed setup.
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output;
+}
+
+/// Code that runs on a [`Setup`] of any robot and the runs of all its
+/// controllers ([`RobotSetup::run_all_visit`]).
+pub trait RunsVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with the typed setup and its runs, in file order.
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        self,
+        setup: &Setup<R, N, D>,
+        runs: &[ControllerRun<N, D>],
+    ) -> Self::Output;
+}
+
+/// The runs of `any` as the runs of `setup`'s robot.
+fn typed_runs<'a, R, const N: usize, const D: usize>(
+    _: &Setup<R, N, D>,
+    any: &'a dyn Any,
+) -> Result<&'a [ControllerRun<N, D>], ScenarioError> {
+    any.downcast_ref::<Vec<ControllerRun<N, D>>>()
+        .map(Vec::as_slice)
+        .ok_or(ScenarioError::build(BuildError::Inconsistent("the runs are of another robot")))
 }
 
 /// `$body` with `$s` bound to the typed setup of every variant.
@@ -79,6 +104,26 @@ impl RobotSetup {
     /// Runs `visitor` on the typed setup.
     pub fn visit<V: SetupVisitor>(&self, visitor: V) -> V::Output {
         each_setup!(self, setup => visitor.visit(setup))
+    }
+
+    /// Runs every controller of the scenario, one after the other (as
+    /// [`Setup::run_all`]), and hands the typed setup and the runs to
+    /// `visitor`. The simulation is compiled here, once per robot type,
+    /// whatever the visitor: only the visitor's own code is compiled where it
+    /// is written.
+    ///
+    /// # Errors
+    /// As [`Setup::run_all`].
+    pub fn run_all_visit<V: RunsVisitor>(&self, visitor: V) -> Result<V::Output, ScenarioError> {
+        let runs = self.run_all_erased()?;
+        each_setup!(self, setup => Ok(visitor.visit(setup, typed_runs(setup, &*runs)?)))
+    }
+
+    /// [`Setup::run_all`] of the typed setup, its runs behind `dyn Any` (a
+    /// function that is not generic, so that its callers do not compile the
+    /// simulation again).
+    fn run_all_erased(&self) -> Result<Box<dyn Any>, ScenarioError> {
+        each_setup!(self, setup => Ok(Box::new(setup.run_all()?) as Box<dyn Any>))
     }
 
     /// The scenario name.
