@@ -10,12 +10,14 @@ cd "$(dirname "$0")/.."
 before=${1:?usage: tools/compare-captures.sh BEFORE AFTER}
 after=${2:?usage: tools/compare-captures.sh BEFORE AFTER}
 status=0
+masked=$(mktemp -d)
+trap 'rm -rf "$masked"' EXIT
 python3 tools/compare-outputs.py "$before" "$after" || status=1
 for f in "$before"/*.txt "$before"/reproduction.md; do
   name=$(basename "$f")
-  python3 tools/mask-timing.py "$before" < "$f" > "$f.masked"
-  python3 tools/mask-timing.py "$after" < "$after/$name" > "$after/$name.masked"
-  if ! cmp -s "$f.masked" "$after/$name.masked"; then
+  python3 tools/mask-timing.py "$before" < "$f" > "$masked/before-$name"
+  python3 tools/mask-timing.py "$after" < "$after/$name" > "$masked/after-$name"
+  if ! cmp -s "$masked/before-$name" "$masked/after-$name"; then
     echo "text differs beyond timing: $name"
     status=1
   fi

@@ -67,35 +67,14 @@ fn typed_runs<'a, R, const N: usize, const D: usize>(
 /// `$body` with `$s` bound to the typed setup of every variant.
 macro_rules! each_setup {
     ($value:expr, $s:ident => $body:expr) => {
+        each_setup!(@match $value, $s => $body; TwoLink Chain2 Chain3 Chain4 Chain5 Chain6 Chain7)
+    };
+    (@match $value:expr, $s:ident => $body:expr; $($variant:ident)*) => {
         match $value {
-            RobotSetup::TwoLink(boxed) => {
+            $(RobotSetup::$variant(boxed) => {
                 let $s = &**boxed;
                 $body
-            }
-            RobotSetup::Chain2(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain3(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain4(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain5(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain6(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
-            RobotSetup::Chain7(boxed) => {
-                let $s = &**boxed;
-                $body
-            }
+            })*
         }
     };
 }

@@ -128,20 +128,20 @@ impl ControllerRecipe {
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
         let files = ArmFiles::read(&self.arm, None)?;
+        if self.plane.is_some() && files.chain().map(|c| c.joint_names.len()) != Some(2) {
+            return Err(ScenarioError::invalid(
+                "plane",
+                "given",
+                "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
+            ));
+        }
         let Some(chain) = files.chain() else {
-            if self.plane.is_some() {
-                return Err(plane_not_taken());
-            }
             let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = self.arm else {
                 return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
             };
             let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
             return Ok(visitor.visit(self.controller_for(&arm, None, reference)?));
         };
-        let joints = chain.joint_names.len();
-        if self.plane.is_some() && joints != 2 {
-            return Err(plane_not_taken());
-        }
         /// The controller for the chain, typed by its number of joints.
         struct Build<'a, V> {
             recipe: &'a ControllerRecipe,
@@ -167,7 +167,7 @@ impl ControllerRecipe {
                 || ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`");
             self.plane.as_ref().ok_or_else(missing)?.plane()
         };
-        visit_chain(joints, plane, Build { recipe: self, chain, reference, visitor })
+        visit_chain(chain.joint_names.len(), plane, Build { recipe: self, chain, reference, visitor })
     }
 
     /// The controller for the typed model `arm`, validated first; a URDF
@@ -210,15 +210,6 @@ impl ControllerRecipe {
         let parts = ControllerParts { model: arm, plant: &plant };
         build_controller(&parts, name, &self.controller, terminal.as_ref())
     }
-}
-
-/// The error for a `plane` given to an arm that does not take one.
-fn plane_not_taken() -> ScenarioError {
-    ScenarioError::invalid(
-        "plane",
-        "given",
-        "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
-    )
 }
 
 /// The samples of `reference` as vectors of `N` joints, checked.
