@@ -253,7 +253,7 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
             ControllerError::InvalidInput(e) => StepError::Input(e.to_string()),
             other => StepError::Controller(other),
         })?;
-        let report = cesmpc_sim::report_record(self.controller.report_fields(), &step.report);
+        let report = step.report.record(self.controller.report_fields());
         Ok((step.torque.as_slice().to_vec(), report))
     }
 }

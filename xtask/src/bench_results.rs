@@ -9,9 +9,10 @@ use anyhow::{Context, Result, bail};
 use serde_json::Value;
 
 /// The benchmarks the report runs: (package, bench target).
-pub(crate) const BENCHES: [(&str, &str); 5] = [
+pub(crate) const BENCHES: [(&str, &str); 6] = [
     ("cesmpc-mpc", "step"),
-    ("cesmpc-mpc", "kernels"),
+    ("cesmpc-qp", "solve"),
+    ("cesmpc-qp", "kernels"),
     ("cesmpc-lmi", "synthesis"),
     ("cesmpc-scenario", "controllers"),
     ("cesmpc-urdf", "step"),

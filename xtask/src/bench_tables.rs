@@ -385,7 +385,7 @@ pub(crate) fn render(
 
     r.line("\n### UR5 QP sets, cold start (an H per instance)\n");
     r.line(
-        "20 of the shared 100 instances of each file (`crates/mpc/tests/data/ur5-*.json`), cycling; each solve \
+        "20 of the shared 100 instances of each file (`crates/qp/tests/data/ur5-*.json`), cycling; each solve \
          equilibrates and factorises its own H.\n",
     );
     r.backend_table(&[("qp/ur5-z10-r1e-8", "ur5-z10-r1e-8"), ("qp/ur5-z10-r1e-9", "ur5-z10-r1e-9")], &[]);

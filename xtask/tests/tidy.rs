@@ -247,7 +247,8 @@ fn the_module_cycle_check_finds_a_cycle() {
 
 /// The layering of the crates, as edges that must not exist (normal and
 /// optional dependencies, from `cargo metadata`): the model knows no other
-/// crate of the workspace; nothing below the simulator knows it, the
+/// crate of the workspace, and neither do the QP solvers (no edge from a
+/// solver to `cesmpc-control`); nothing below the simulator knows it, the
 /// scenarios or the sweeps; only the SDP links BLAS; only xtask uses the
 /// application's crates (anyhow, clap, plotters, indicatif).
 #[test]
@@ -258,6 +259,7 @@ fn no_crate_depends_on_a_layer_above_it() {
     let core = [
         "cesmpc-model",
         "cesmpc-contour",
+        "cesmpc-qp",
         "cesmpc-control",
         "cesmpc-mpc",
         "cesmpc-baselines",
@@ -280,6 +282,9 @@ fn no_crate_depends_on_a_layer_above_it() {
         };
         if name == "cesmpc-model" {
             forbid(&core, "the model is the bottom layer");
+        }
+        if name == "cesmpc-qp" {
+            forbid(&core, "the QP solvers know nothing of controllers, models or their reports");
         }
         if core.contains(&name) {
             forbid(&application, "the libraries know nothing about simulation, files of scenarios or the command line");

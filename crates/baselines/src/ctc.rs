@@ -1,7 +1,7 @@
 use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
-use cesmpc_model::{Dynamics, Vector};
+use cesmpc_model::{Dynamics, InvalidParameter, Vector};
 
-use crate::{BaselineError, non_negative};
+use crate::non_negative;
 
 /// Computed-torque control (paper section 4, ERRATA 16) on the controller's
 /// own model of the arm.
@@ -19,8 +19,8 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
     /// (paper: 300 and 20).
     ///
     /// # Errors
-    /// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
-    pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, BaselineError> {
+    /// [`InvalidParameter`] for a negative or non-finite gain.
+    pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, InvalidParameter> {
         validate_ctc_gains(&kp, &kd)?;
         Ok(Self { model, kp, kd, disturbance: Vector::zeros() })
     }
@@ -29,8 +29,8 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
 /// The checks of [`ComputedTorque::new`] on its gains, without a model.
 ///
 /// # Errors
-/// [`BaselineError::InvalidParameter`] for a negative or non-finite gain.
-pub fn validate_ctc_gains<const N: usize>(kp: &Vector<N>, kd: &Vector<N>) -> Result<(), BaselineError> {
+/// [`InvalidParameter`] for a negative or non-finite gain.
+pub fn validate_ctc_gains<const N: usize>(kp: &Vector<N>, kd: &Vector<N>) -> Result<(), InvalidParameter> {
     non_negative("kp", kp)?;
     non_negative("kd", kd)
 }

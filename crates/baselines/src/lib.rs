@@ -54,21 +54,10 @@ mod mpc33;
 pub use ctc::{ComputedTorque, validate_ctc_gains};
 pub use mpc33::{Mpc33, Mpc33Variant, validate_mpc33_weights};
 
-use thiserror::Error;
-
 use cesmpc_model::InvalidParameter;
 
-/// Errors of the baseline controllers: invalid gains or weights.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum BaselineError {
-    /// A gain or weight is out of range.
-    #[error(transparent)]
-    InvalidParameter(#[from] InvalidParameter),
-}
-
 /// Checks that every entry of a per-joint parameter is finite and >= 0.
-fn non_negative<const N: usize>(name: &str, v: &cesmpc_model::Vector<N>) -> Result<(), BaselineError> {
+fn non_negative<const N: usize>(name: &str, v: &cesmpc_model::Vector<N>) -> Result<(), InvalidParameter> {
     for (j, x) in v.iter().enumerate() {
         InvalidParameter::non_negative(&format!("{name}[{j}]"), *x)?;
     }

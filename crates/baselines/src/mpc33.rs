@@ -1,7 +1,7 @@
-use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
+use cesmpc_control::{Breakdown, Controller, ControllerError, JointState, ReferenceWindow, Step};
 use cesmpc_model::{Dynamics, InvalidParameter, Matrix, Vector};
 
-use crate::{BaselineError, non_negative};
+use crate::non_negative;
 
 /// Which form of the law of \[33\] to use (ERRATA 17).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,7 +28,7 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
     /// paper prints it) and `r` (torque), at sampling period `period` (s).
     ///
     /// # Errors
-    /// [`BaselineError::InvalidParameter`] for negative or non-finite weights,
+    /// [`InvalidParameter`] for negative or non-finite weights,
     /// a non-positive period, or all of `q1/4 + q2` and `r` zero on a joint
     /// (then `P̄` is singular).
     pub fn new(
@@ -38,7 +38,7 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
         q2: Vector<N>,
         r: Vector<N>,
         period: f64,
-    ) -> Result<Self, BaselineError> {
+    ) -> Result<Self, InvalidParameter> {
         validate_mpc33_weights(&q1, &q2, &r, period)?;
         Ok(Self { model, variant, q1, q2, r, period })
     }
@@ -60,7 +60,7 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
         let m = self.model.mass_matrix(q);
         let drift = -m
             .cholesky()
-            .ok_or_else(|| ControllerError::Numerical("mass matrix not positive definite".into()))?
+            .ok_or(ControllerError::Numerical(Breakdown::MassMatrix))?
             .solve(&self.model.bias_torque(q, qd));
         let e1 = q - q_ref;
         let e2 = qd - qd_ref;
@@ -73,10 +73,7 @@ impl<R: Dynamics<N>, const N: usize> Mpc33<R, N> {
             + ((self.q1 / 2.0 + self.q2) / t).component_mul(&e2)
             + w_acc.component_mul(&(drift - qdd_ref));
         let p_bar = Matrix::<N>::from_diagonal(&w_acc) + m * Matrix::<N>::from_diagonal(&self.r) * m / t.powi(4);
-        let sol = p_bar
-            .cholesky()
-            .ok_or_else(|| ControllerError::Numerical("P-bar not positive definite".into()))?
-            .solve(&rhs);
+        let sol = p_bar.cholesky().ok_or(ControllerError::Numerical(Breakdown::Hessian("P-bar")))?.solve(&rhs);
         Ok(-(m * sol))
     }
 }
@@ -90,7 +87,7 @@ pub fn validate_mpc33_weights<const N: usize>(
     q2: &Vector<N>,
     r: &Vector<N>,
     period: f64,
-) -> Result<(), BaselineError> {
+) -> Result<(), InvalidParameter> {
     non_negative("q1", q1)?;
     non_negative("q2", q2)?;
     non_negative("r", r)?;
@@ -100,8 +97,7 @@ pub fn validate_mpc33_weights<const N: usize>(
             format!("q1[{j}]"),
             q1[j],
             "q1/4 + q2 and r are all zero on this joint: the law is undefined",
-        )
-        .into());
+        ));
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 //! closed form.
 
 use approx::assert_relative_eq;
-use cesmpc_baselines::{BaselineError, ComputedTorque, Mpc33, Mpc33Variant};
+use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, Reference};
 use cesmpc_model::{Elbow, Plant, PlantSettings, Sensors, TaylorStep, TwoLinkArm, TwoLinkParams};
@@ -104,9 +104,8 @@ fn invalid_weights_are_rejected() {
         Mpc33::new(arm(), Mpc33Variant::AsPrinted, v(-1.0, 1.0), zero, zero, T).err(),
         Mpc33::new(arm(), Mpc33Variant::AsPrinted, v(1.0, 1.0), zero, zero, 0.0).err(),
     ];
-    for e in bad {
-        assert!(matches!(e, Some(BaselineError::InvalidParameter { .. })), "{e:?}");
-    }
+    let names: Vec<String> = bad.into_iter().map(|e| e.expect("refused").name).collect();
+    assert_eq!(names, ["q1[0]", "q1[0]", "period"]);
     assert!(ComputedTorque::new(arm(), v(300.0, f64::NAN), v(20.0, 20.0)).is_err());
 }
 

@@ -44,6 +44,34 @@ impl<const N: usize> Step<N> {
     }
 }
 
+/// The numerical breakdown behind [`ControllerError::Numerical`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[non_exhaustive]
+pub enum Breakdown {
+    /// `J Jᵀ` is singular at the measured state and the damping of `J⁺` is
+    /// zero.
+    #[error("J Jᵀ is singular: set a positive damping")]
+    SingularJacobian,
+    /// The model's mass matrix is not positive definite at the state.
+    #[error("mass matrix not positive definite")]
+    MassMatrix,
+    /// A controller's own Hessian (e.g. MPC-[33]'s `P̄`) is not positive
+    /// definite.
+    #[error("{0} not positive definite")]
+    Hessian(&'static str),
+    /// No law at all: [`crate::HoldTorque`], the guard's "hold the last
+    /// torque".
+    #[error("no backup law")]
+    NoLaw,
+    /// A failure injected on purpose at step `step` (fault injection in a
+    /// simulation or a test).
+    #[error("injected solver failure at step {step}")]
+    Injected {
+        /// The failed step.
+        step: usize,
+    },
+}
+
 /// A controller could not produce a torque.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
@@ -56,7 +84,7 @@ pub enum ControllerError {
     Model(#[from] ModelError),
     /// A numerical breakdown inside the controller.
     #[error("numerical breakdown: {0}")]
-    Numerical(String),
+    Numerical(Breakdown),
     /// The controller cannot do what was asked (e.g. take a disturbance
     /// estimate).
     #[error("not supported by this controller: {0}")]

@@ -30,7 +30,7 @@
 
 use cesmpc_model::{Dynamics, InvalidParameter, Vector, rk4_step};
 
-use crate::controller::{Controller, ControllerError, JointState, Step};
+use crate::controller::{Breakdown, Controller, ControllerError, JointState, Step};
 use crate::report::{Fallback, FaultCounts, FaultReport, MeasurementFault, ReportFields};
 use crate::window::ReferenceWindow;
 
@@ -121,7 +121,7 @@ impl<const N: usize, const D: usize> Controller<N, D> for HoldTorque {
     }
 
     fn step(&mut self, _: usize, _: &JointState<N>, _: &ReferenceWindow<'_, N, D>) -> Result<Step<N>, ControllerError> {
-        Err(ControllerError::Numerical("no backup law".into()))
+        Err(ControllerError::Numerical(Breakdown::NoLaw))
     }
 }
 

@@ -66,7 +66,7 @@ mod reference;
 mod report;
 mod window;
 
-pub use controller::{Controller, ControllerError, JointState, Step};
+pub use controller::{Breakdown, Controller, ControllerError, JointState, Step};
 pub use estimator::{
     DEFAULT_ACCELERATION_STD, DEFAULT_DISTURBANCE_STD, Estimated, EstimatorSettings, quantisation_std,
 };

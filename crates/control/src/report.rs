@@ -160,3 +160,97 @@ impl ReportFields {
     /// A controller that reports nothing but its torque.
     pub const NONE: Self = Self { qp: false, sync_error: false, dual_mode: false, faults: false };
 }
+
+impl Mode {
+    /// Numeric code for logs: 0 MPC, 1 local law.
+    pub fn code(self) -> f64 {
+        match self {
+            Mode::Mpc => 0.0,
+            Mode::LocalLaw => 1.0,
+        }
+    }
+}
+
+/// Columns of the QP part of a step report.
+const QP_COLUMNS: [&str; 4] =
+    ["qp_status [0 optimal, 1 iteration limit, 2 failed]", "qp_iterations [-]", "active_bounds [-]", "qp_time [us]"];
+/// Column of the synchronisation error.
+const SYNC_COLUMN: &str = "sync_error_norm [rad]";
+/// Columns of the dual-mode part of a step report.
+const DUAL_COLUMNS: [&str; 3] =
+    ["mode [0 mpc, 1 local law]", "terminal_value [delta'P delta]", "terminal_relaxation [-]"];
+/// Columns of the guard's part of a step report.
+const FAULT_COLUMNS: [&str; 4] = [
+    "measurement_fault [0 none, 1 non-finite, 2 stale, 3 jump]",
+    "torque_fallback [0 none, 1 controller error, 2 non-finite torque, 3 no state]",
+    "torque_held [0/1]",
+    "torque_clamped [0/1]",
+];
+
+impl ReportFields {
+    /// The columns (name, then unit or codes in brackets) of the step
+    /// reports of a controller that fills these fields, in log order: QP
+    /// status, iterations, active bounds, solve time; synchronisation error;
+    /// mode, `δᵀPδ`, relaxation; the guard's measurement fault, fallback,
+    /// hold and clamp. The one schema of a step report, which the CSV log
+    /// and the Python package use; [`StepReport::write_values`] gives the
+    /// values.
+    pub fn columns(self) -> Vec<&'static str> {
+        let mut names = Vec::new();
+        if self.qp {
+            names.extend(QP_COLUMNS);
+        }
+        if self.sync_error {
+            names.push(SYNC_COLUMN);
+        }
+        if self.dual_mode {
+            names.extend(DUAL_COLUMNS);
+        }
+        if self.faults {
+            names.extend(FAULT_COLUMNS);
+        }
+        names
+    }
+}
+
+impl StepReport {
+    /// Appends the values of `fields.columns()` for this step to `out`. A
+    /// step without a QP (the dual mode's local law) writes status,
+    /// iterations and active bounds as 0 and its local-law time as the solve
+    /// time (µs); a part this step left out is NaN.
+    pub fn write_values(&self, fields: ReportFields, out: &mut Vec<f64>) {
+        if fields.qp {
+            let (status, iterations, active) =
+                self.qp.map_or((0.0, 0.0, 0.0), |qp| (qp.status.code(), qp.iterations as f64, qp.active_bounds as f64));
+            out.extend([status, iterations, active, self.solve_time.map_or(f64::NAN, |t| t * 1e6)]);
+        }
+        if fields.sync_error {
+            out.push(self.sync_error.unwrap_or(f64::NAN));
+        }
+        if fields.dual_mode {
+            match self.dual_mode {
+                Some(d) => out.extend([d.mode.code(), d.terminal_value, d.relaxation]),
+                None => out.extend([f64::NAN; 3]),
+            }
+        }
+        if fields.faults {
+            match self.faults {
+                Some(f) => out.extend([
+                    f.measurement.map_or(0.0, |m| m.code()),
+                    f.fallback.map_or(0.0, |b| b.code()),
+                    f64::from(u8::from(f.held)),
+                    f64::from(u8::from(f.clamped)),
+                ]),
+                None => out.extend([f64::NAN; 4]),
+            }
+        }
+    }
+
+    /// This step as `(column, value)` pairs of `fields.columns()` (what the
+    /// Python package shows of a step).
+    pub fn record(&self, fields: ReportFields) -> Vec<(&'static str, f64)> {
+        let mut values = Vec::new();
+        self.write_values(fields, &mut values);
+        fields.columns().into_iter().zip(values).collect()
+    }
+}

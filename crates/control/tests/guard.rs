@@ -4,8 +4,8 @@
 //! sensors do.
 
 use cesmpc_control::{
-    Controller, ControllerError, Fallback, GuardSettings, Guarded, JointState, MAX_REJECTED_JUMPS, MeasurementFault,
-    ReferenceSample, ReferenceWindow, Step,
+    Breakdown, Controller, ControllerError, Fallback, GuardSettings, Guarded, JointState, MAX_REJECTED_JUMPS,
+    MeasurementFault, ReferenceSample, ReferenceWindow, Step,
 };
 use cesmpc_model::Vector;
 use nalgebra::Vector2;
@@ -37,7 +37,7 @@ impl Controller<2, 2> for Scripted {
         self.seen.push(*state);
         match self.outcomes.get(k).copied().unwrap_or(Ok(Vector2::zeros())) {
             Ok(tau) => Ok(Step::torque(tau)),
-            Err(()) => Err(ControllerError::Numerical("scripted".into())),
+            Err(()) => Err(ControllerError::Numerical(Breakdown::Injected { step: k })),
         }
     }
 }

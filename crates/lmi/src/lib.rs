@@ -69,15 +69,21 @@ use cesmpc_model::InvalidParameter;
 use thiserror::Error;
 
 /// Errors of the synthesis.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum LmiError {
     /// A parameter is out of range.
     #[error(transparent)]
     InvalidParameter(#[from] InvalidParameter),
-    /// Clarabel did not solve the SDP.
+    /// Clarabel ended the SDP with this status and no usable iterate.
+    #[error("the SDP solver failed: Clarabel status {0:?}")]
+    Solver(clarabel::solver::SolverStatus),
+    /// Clarabel refused the SDP's data.
     #[error("the SDP solver failed: {0}")]
-    Solver(String),
+    SolverSetup(Box<clarabel::solver::SolverError>),
+    /// Clarabel refused its settings.
+    #[error("the SDP solver failed: settings: {0}")]
+    SolverSettings(Box<clarabel::solver::DefaultSettingsBuilderError>),
     /// The answer could not be certified.
     #[error("the terminal set cannot be certified: {reason}")]
     Uncertified {

@@ -102,9 +102,10 @@ pub struct TerminalSet {
 /// Diagnostics of a synthesis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostics {
-    /// Clarabel's status, as text (the distinct statuses of the blocks,
-    /// comma-separated, when the SDP was solved block by block).
-    pub solver_status: String,
+    /// Clarabel's status at the end of each solve, distinct ones only, in
+    /// the order of the blocks (one when the SDP was solved whole); empty
+    /// for a set certified by [`certify_terminal_set`].
+    pub solver_statuses: Vec<SolverStatus>,
     /// Independent SDPs solved ([`synthesize`] splits the problem into the
     /// groups that nothing couples); 0 for a set certified by
     /// [`certify_terminal_set`].
@@ -299,7 +300,7 @@ fn solve_blocks(problem: &TerminalSetProblem, blocks: &[(Vec<usize>, Vec<usize>)
     let (m, p) = (problem.a.nrows(), problem.b.ncols());
     let mut s = DMatrix::zeros(m, m);
     let mut y = DMatrix::zeros(p, m);
-    let mut statuses: Vec<String> = Vec::new();
+    let mut statuses: Vec<SolverStatus> = Vec::new();
     let (mut iterations, mut time) = (0, 0.0);
     for (states, inputs) in blocks {
         let part = solve_two_pass(&restricted(problem, states, inputs))?;
@@ -313,13 +314,15 @@ fn solve_blocks(problem: &TerminalSetProblem, blocks: &[(Vec<usize>, Vec<usize>)
                 y[(i, j)] = part.y[(a, b)];
             }
         }
-        if !statuses.contains(&part.info.status) {
-            statuses.push(part.info.status);
+        for status in part.info.statuses {
+            if !statuses.contains(&status) {
+                statuses.push(status);
+            }
         }
         iterations += part.info.iterations;
         time += part.info.time;
     }
-    Ok(Solved { s, y, info: SolveInfo { status: statuses.join(", "), iterations, time, blocks: blocks.len() } })
+    Ok(Solved { s, y, info: SolveInfo { statuses, iterations, time, blocks: blocks.len() } })
 }
 
 /// Pass 1 in the problem's scaling; pass 2 rescaled so that the found Ω
@@ -382,7 +385,7 @@ pub(crate) struct Solved {
 
 /// What the solver reported, for the diagnostics.
 struct SolveInfo {
-    status: String,
+    statuses: Vec<SolverStatus>,
     iterations: u32,
     time: f64,
     blocks: usize,
@@ -511,10 +514,10 @@ fn solve_scaled(
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
         .build()
-        .map_err(|e| LmiError::Solver(format!("settings: {e:?}")))?;
+        .map_err(|e| LmiError::SolverSettings(Box::new(e)))?;
     let start = Instant::now();
-    let mut solver =
-        DefaultSolver::new(&p_csc, &q, &a_csc, &rhs, &cones, settings).map_err(|e| LmiError::Solver(format!("{e}")))?;
+    let mut solver = DefaultSolver::new(&p_csc, &q, &a_csc, &rhs, &cones, settings)
+        .map_err(|e| LmiError::SolverSetup(Box::new(e)))?;
     solver.solve();
     let solve_time = start.elapsed().as_secs_f64();
     let status = solver.solution.status;
@@ -531,7 +534,7 @@ fn solve_scaled(
     );
     let x = &solver.solution.x;
     if !usable || x.iter().any(|v| !v.is_finite()) {
-        return Err(LmiError::Solver(format!("Clarabel status {status:?}")));
+        return Err(LmiError::Solver(status));
     }
     let s_scaled = DMatrix::from_fn(m, m, |i, j| x[l.s(i, j)]);
     let y_scaled = DMatrix::from_fn(p, m, |i, j| x[l.y(i, j)]);
@@ -539,12 +542,7 @@ fn solve_scaled(
     Ok(Solved {
         s: &ds * s_scaled * &ds,
         y: &dv * y_scaled * &ds,
-        info: SolveInfo {
-            status: format!("{status:?}"),
-            iterations: solver.info.iterations,
-            time: solve_time,
-            blocks: 1,
-        },
+        info: SolveInfo { statuses: vec![status], iterations: solver.info.iterations, time: solve_time, blocks: 1 },
     })
 }
 
@@ -573,7 +571,7 @@ pub fn certify_terminal_set(
             "must be finite, P m x m and H p x m for the problem's m states and p inputs",
         )));
     }
-    certify(problem, p, h, SolveInfo { status: "given".into(), iterations: 0, time: 0.0, blocks: 0 })
+    certify(problem, p, h, SolveInfo { statuses: Vec::new(), iterations: 0, time: 0.0, blocks: 0 })
 }
 
 /// Checks the decrease inequality and the input bound, backing `P` off by
@@ -652,7 +650,7 @@ fn certify(
         h,
         s,
         diagnostics: Diagnostics {
-            solver_status: info.status,
+            solver_statuses: info.statuses,
             iterations: info.iterations,
             solve_time: info.time,
             blocks: info.blocks,

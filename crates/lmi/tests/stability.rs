@@ -20,7 +20,8 @@
 
 use cesmpc_lmi::{TerminalSet, TerminalSetProblem, synthesize};
 use cesmpc_model::{Dynamics, Matrix, TaylorStep, Vector};
-use cesmpc_mpc::{BoxQp, Condenser, TerminalConstrainedQp, Weights};
+use cesmpc_mpc::qp::{BoxQp, SolveStatus, TerminalConstrainedQp};
+use cesmpc_mpc::{Condenser, Weights};
 use nalgebra::{DMatrix, DVector, Vector2};
 use proptest::prelude::*;
 
@@ -145,16 +146,18 @@ fn solve_with_rate(
     condenser.terminal_map(&step, &q, &qd, &zero, &mut g, &mut r);
     let lt = set.p.clone().cholesky().unwrap().l().transpose();
     let (rows, offset) = (&lt * &g, &lt * &r);
+    let rows = faer::MatRef::from_column_major_slice(rows.as_slice(), rows.nrows(), rows.ncols());
     let mut u = vec![0.0; 2 * Z];
     let mut solver = TerminalConstrainedQp::new(2 * Z, 200);
     let xi = if constrained {
-        let (info, xi) = solver.solve(&qp, &rows, &offset, 1e8, &mut u);
-        assert_eq!(info.status, cesmpc_mpc::QpStatus::Optimal);
+        let (info, xi) = solver.solve(&qp, rows, offset.as_slice(), 1e8, &mut u);
+        assert_eq!(info.status, SolveStatus::Optimal);
         xi
     } else {
-        let far = DVector::from_element(4, 0.0);
-        let (info, _) = solver.solve(&qp, &(&rows * 0.0), &far, 1e8, &mut u);
-        assert_eq!(info.status, cesmpc_mpc::QpStatus::Optimal);
+        // No constraint rows: the box QP alone.
+        let none = faer::MatRef::from_column_major_slice(&[], 0, 2 * Z);
+        let (info, _) = solver.solve(&qp, none, &[], 1e8, &mut u);
+        assert_eq!(info.status, SolveStatus::Optimal);
         0.0
     };
     let p = terminal_cost.then_some(&set.p);

@@ -2,7 +2,7 @@ use cesmpc_model::{Matrix, TaylorStep, Vector};
 use faer::Mat;
 use nalgebra::DMatrix;
 
-use crate::qp::BoxQp;
+use cesmpc_qp::BoxQp;
 
 /// Weights of the cost (16)/(19): diagonal `Q1` (position), `Q2` (velocity),
 /// `R` (torque), `S` (torque rate, beyond the paper), and an optional

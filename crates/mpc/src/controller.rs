@@ -2,20 +2,20 @@ use std::time::Instant;
 
 use cesmpc_contour::Synchronisation;
 use cesmpc_control::{
-    Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, ReferenceWindow, ReportFields, Step,
-    StepReport,
+    Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, ReferenceWindow,
+    ReportFields, Step, StepReport,
 };
 use cesmpc_model::{Dynamics, InvalidParameter, Kinematics, Matrix, TaylorStep, Vector};
+use faer::MatRef;
 use nalgebra::{DMatrix, DVector};
-use thiserror::Error;
 
-use crate::active_set::ActiveSet;
-use crate::clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
+use cesmpc_qp::kernels::SpdInverse;
+use cesmpc_qp::{
+    ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, ClarabelTerminalQp, DualActiveSet, ScaledSolve, SolveStatus,
+    TerminalConstrainedQp,
+};
+
 use crate::condense::{Condenser, Weights};
-use crate::dual_active_set::DualActiveSet;
-use crate::kernels::SpdInverse;
-use crate::qp::{BoxQp, BoxQpSolver, QpStatus, ScaledSolve};
-use crate::terminal_qp::TerminalConstrainedQp;
 
 /// Which QP solver a controller uses (`"auto"`, `"active-set"`,
 /// `"dual-active-set"` or `"clarabel"` in a configuration file).
@@ -34,15 +34,6 @@ pub enum Backend {
     DualActiveSet,
     /// Clarabel's interior-point method ([`ClarabelQp`]).
     Clarabel,
-}
-
-/// Invalid controller settings.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum MpcError {
-    /// A setting is out of range or has the wrong dimension.
-    #[error(transparent)]
-    InvalidParameter(#[from] InvalidParameter),
 }
 
 /// Default prediction horizon `Z` (the paper's).
@@ -145,13 +136,13 @@ impl<const N: usize> MpcProblem<N> {
     /// Checks the problem.
     ///
     /// # Errors
-    /// [`MpcError::InvalidParameter`] for a zero horizon, negative or
+    /// [`InvalidParameter`] for a zero horizon, negative or
     /// non-finite `λ`, weights (`rate` included) or damping, non-positive
     /// limits or period, a terminal weight of the wrong size, `Q1`, `R` and
     /// `S` all zero on a joint (then the cost does not pin the position and
     /// `H` may be singular) or a malformed dual mode.
-    pub fn validate(&self) -> Result<(), MpcError> {
-        let bad = |name: String, value: f64, reason| Err(InvalidParameter::new(name, value, reason).into());
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        let bad = |name: String, value: f64, reason| Err(InvalidParameter::new(name, value, reason));
         if self.horizon == 0 {
             return bad("horizon".into(), 0.0, "must be at least 1");
         }
@@ -207,10 +198,10 @@ impl SolverSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`MpcError::InvalidParameter`] for an iteration cap of 0.
-    pub fn validate(&self) -> Result<(), MpcError> {
+    /// [`InvalidParameter`] for an iteration cap of 0.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
         if self.max_iterations == Some(0) {
-            return Err(InvalidParameter::new("max_iterations", 0.0, "must be at least 1").into());
+            return Err(InvalidParameter::new("max_iterations", 0.0, "must be at least 1"));
         }
         Ok(())
     }
@@ -290,7 +281,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         model: R,
         problem: MpcProblem<N>,
         solver_settings: SolverSettings,
-    ) -> Result<Self, MpcError> {
+    ) -> Result<Self, InvalidParameter> {
         problem.validate()?;
         solver_settings.validate()?;
         let mut settings = problem;
@@ -415,7 +406,7 @@ where
         let e1 = q - sample.q;
         let jacobian = self.model.jacobian(&q);
         let sync = Synchronisation::new(&e1, &jacobian, &sample.tangent, self.problem.damping)
-            .ok_or_else(|| ControllerError::Numerical("J Jᵀ is singular: set a positive damping".into()))?;
+            .ok_or(ControllerError::Numerical(Breakdown::SingularJacobian))?;
         let offset = sync.reference_offset(self.problem.lambda);
         for (i, target) in self.targets.iter_mut().enumerate() {
             let r = window.sample(i + 1);
@@ -475,7 +466,7 @@ where
                 self.condenser.terminal_map(&step, &q, &qd, &last, &mut dual.g, &mut dual.r);
                 dual.rows.gemm(1.0, &dual.lt, &dual.g, 0.0);
                 dual.offset.gemv(1.0, &dual.lt, &dual.r, 0.0);
-                let (rows, offset, cone) = (&mut dual.rows, &dual.offset, &mut dual.solver);
+                let (rows, offset, cone) = (&mut dual.rows, dual.offset.as_slice(), &mut dual.solver);
                 let solver = &mut self.solver;
                 let (info, xi) = self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| {
                     for (j, s) in scale.iter().enumerate() {
@@ -483,6 +474,7 @@ where
                     }
                     let f_max = (0..qp.dim()).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
                     let rho = dm.penalty * (1.0 + f_max);
+                    let rows = MatRef::from_column_major_slice(rows.as_slice(), rows.nrows(), rows.ncols());
                     match cone {
                         ConeSolver::ActiveSet(cone) => {
                             let info = plain(solver, qp, scale, z);
@@ -500,7 +492,7 @@ where
             }
         };
         let qp_time = start.elapsed().as_secs_f64();
-        let tau = if info.status == QpStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
+        let tau = if info.status == SolveStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);
             // Inside Ω the local law is the certified fallback.
             let local = match (self.dual.as_ref(), self.problem.dual_mode.as_ref()) {
@@ -519,13 +511,26 @@ where
         self.u.copy_within(N.., 0);
         self.last = Some(tau);
         let report = StepReport {
-            qp: Some(QpReport { status: info.status, iterations: info.iterations, active_bounds: active }),
+            qp: Some(QpReport {
+                status: report_status(info.status),
+                iterations: info.iterations,
+                active_bounds: active,
+            }),
             solve_time: Some(qp_time),
             sync_error: Some(sync.epsilon.norm()),
             dual_mode: self.dual.as_ref().map(|_| DualModeReport { mode: Mode::Mpc, terminal_value, relaxation }),
             faults: None,
         };
         Ok(Step { torque: tau, report })
+    }
+}
+
+/// The report's status of a solve.
+fn report_status(status: SolveStatus) -> QpStatus {
+    match status {
+        SolveStatus::Optimal => QpStatus::Optimal,
+        SolveStatus::MaxIterations => QpStatus::MaxIterations,
+        SolveStatus::Failed => QpStatus::Failed,
     }
 }
 

@@ -15,10 +15,10 @@
 //!    f = G^\top \bar Q (S x + C_p - X_{rc}),\quad \tau_{min} \le U \le \tau_{max}, $$
 //!
 //! solved exactly (ERRATA 9; eq. (20) is only its unconstrained minimiser),
-//! after Jacobi scaling (ERRATA 10). [`Condenser`] builds `H` and `f`;
-//! [`ActiveSet`] (dense, faer, allocation-free) and [`ClarabelQp`]
-//! (interior point) solve it behind [`BoxQpSolver`]; [`PredictiveController`]
-//! is the controller (`lambda > 0`: CES-MPC; `lambda = 0`: plain MPC).
+//! after Jacobi scaling (ERRATA 10). [`Condenser`] builds `H` and `f`; the
+//! solvers of the `cesmpc-qp` crate ([`qp`]) solve it;
+//! [`PredictiveController`] is the controller (`lambda > 0`: CES-MPC;
+//! `lambda = 0`: plain MPC).
 //!
 //! # Example
 //!
@@ -45,24 +45,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-mod active_set;
-mod clarabel_backend;
 mod condense;
 mod controller;
-mod dual_active_set;
-mod factor;
-pub mod kernels;
-mod qp;
-mod terminal_qp;
 
-pub use active_set::ActiveSet;
-pub use cesmpc_control::QpStatus;
-pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
+/// The QP solvers (the `cesmpc-qp` crate), for [`Condenser`]'s [`qp::BoxQp`].
+pub use cesmpc_qp as qp;
 pub use condense::{Condenser, Weights};
 pub use controller::{
-    Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcError, MpcProblem, PredictiveController,
+    Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, PredictiveController,
     SolverSettings, TerminalPolicy,
 };
-pub use dual_active_set::DualActiveSet;
-pub use qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve};
-pub use terminal_qp::TerminalConstrainedQp;

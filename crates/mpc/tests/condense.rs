@@ -4,7 +4,8 @@
 // A workspace build's Clarabel calls BLAS (see this crate's Cargo.toml).
 use cesmpc_blas as _;
 use cesmpc_model::{Dynamics, TaylorStep, TwoLinkArm, TwoLinkParams};
-use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, Condenser, QpStatus, ScaledSolve, Weights};
+use cesmpc_mpc::qp::{ActiveSet, BoxQp, BoxQpSolver, ScaledSolve, SolveStatus};
+use cesmpc_mpc::{Condenser, Weights};
 use nalgebra::{DMatrix, Vector2};
 use proptest::prelude::*;
 
@@ -170,7 +171,7 @@ fn first_move_is_the_deadbeat_closed_form() {
         let mut u = vec![0.0; m];
         let mut solver = ActiveSet::new(m, 10 * m);
         let info = ScaledSolve::new(m).solve(&mut qp, &mut solver as &mut dyn BoxQpSolver, &mut u);
-        assert_eq!(info.status, QpStatus::Optimal);
+        assert_eq!(info.status, SolveStatus::Optimal);
         let expected = arm.mass_matrix(&q) * ((targets[0].0 - q - qd * T) * (2.0 / (T * T)) - step.drift);
         let got = Vector2::new(u[0], u[1]);
         assert!((got - expected).norm() <= 1e-9 * expected.norm(), "Z = {z}: {got} vs {expected}");
@@ -243,7 +244,7 @@ proptest! {
         let mut solver = ActiveSet::new(m, 20 * m);
         let mut equilibrated = qp.clone(); // equilibrated in place by the solve
         let info = ScaledSolve::new(m).solve(&mut equilibrated, &mut solver as &mut dyn BoxQpSolver, &mut u);
-        prop_assert_eq!(info.status, QpStatus::Optimal);
+        prop_assert_eq!(info.status, SolveStatus::Optimal);
         let scale = (0..m).map(|i| qp.f[i].abs() + (0..m).map(|j| (qp.h[(i, j)] * u[j]).abs()).sum::<f64>()).fold(1e-300, f64::max);
         for i in 0..m {
             let g = qp.f[i] + (0..m).map(|j| qp.h[(i, j)] * u[j]).sum::<f64>();

@@ -1,18 +1,17 @@
-use cesmpc_baselines::BaselineError;
 use cesmpc_control::{ControllerError, ReferenceError};
 use cesmpc_lmi::LmiError;
 use cesmpc_model::{InvalidParameter, ModelError};
-use cesmpc_mpc::MpcError;
 use thiserror::Error;
 
 /// Why a valid scenario could not be built: the typed error of the component
 /// that refused, kept as the `cause` of [`ScenarioError::Build`] (its
 /// message is part of that error's message, so it is not repeated as the
 /// error's `source`).
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum BuildError {
-    /// A parameter was refused (e.g. metric settings).
+    /// A parameter was refused (e.g. metric settings, or a controller's
+    /// gains and weights).
     #[error(transparent)]
     Parameter(#[from] InvalidParameter),
     /// The arm model or the plant refused its parameters.
@@ -21,12 +20,6 @@ pub enum BuildError {
     /// The joint reference cannot be built (unreachable path, singularity).
     #[error(transparent)]
     Reference(#[from] ReferenceError),
-    /// A baseline controller refused its parameters.
-    #[error(transparent)]
-    Baseline(#[from] BaselineError),
-    /// A predictive controller refused its settings.
-    #[error(transparent)]
-    Mpc(#[from] MpcError),
     /// The terminal set of a dual-mode controller cannot be synthesised and certified.
     #[error("terminal set: {0}")]
     TerminalSet(#[from] LmiError),
@@ -83,16 +76,16 @@ impl std::fmt::Display for Location {
 
 /// Errors of scenario loading, validation and building. Every message names
 /// the scenario source.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("cannot read scenario `{source_name}`: {message}")]
+    #[error("cannot read scenario `{source_name}`: {cause}")]
     Io {
         /// File name.
         source_name: String,
-        /// The operating system's message.
-        message: String,
+        /// The operating system's error.
+        cause: std::io::Error,
     },
     /// The TOML is malformed, has an unknown key or a wrongly typed value.
     #[error("scenario `{source_name}` does not parse: {message}")]

@@ -164,8 +164,8 @@ impl Scenario {
     /// [`Scenario::from_toml`].
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { source_name: source.clone(), message: e.to_string() })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|cause| ScenarioError::Io { source_name: source.clone(), cause })?;
         Self::from_toml(&text, &source)
     }
 

@@ -2,9 +2,9 @@
 //! path named; the components' own rules run through their validation
 //! (written once, in the crate that owns each rule).
 
-use cesmpc_baselines::{BaselineError, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_baselines::{validate_ctc_gains, validate_mpc33_weights};
 use cesmpc_model::{InvalidParameter, PlantSettings, TwoLinkArm, TwoLinkParams, VelocityReading};
-use cesmpc_mpc::{MpcError, MpcProblem, Weights};
+use cesmpc_mpc::{MpcProblem, Weights};
 
 use crate::arm::ArmFiles;
 use crate::error::{ScenarioError, field_error, model_error};
@@ -377,18 +377,12 @@ impl ControllerSpec {
             }
         }
         let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
-        let baseline = |e: BaselineError| match e {
-            BaselineError::InvalidParameter(e) => field_error(table, e),
-            other => ScenarioError::invalid(table, "", other.to_string()),
-        };
+        let baseline = |e: InvalidParameter| field_error(table, e);
         let predictive = |lambda, horizon, q1, q2, r, rate, damping| {
             let weights =
                 Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
             let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
-            problem.validate().map_err(|e| match e {
-                MpcError::InvalidParameter(e) => field_error(table, e),
-                other => ScenarioError::invalid(table, "", other.to_string()),
-            })
+            problem.validate().map_err(|e| field_error(table, e))
         };
         match self {
             ControllerSpec::Ctc { kp, kd, .. } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),

@@ -6,7 +6,7 @@
 //! solver faults are injected into the controller itself by
 //! [`FailingSteps`], so that a supervisor around it sees them.
 
-use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, ReportFields, Step};
+use cesmpc_control::{Breakdown, Controller, ControllerError, JointState, ReferenceWindow, ReportFields, Step};
 use cesmpc_model::{InvalidParameter, Vector};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -272,7 +272,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for F
     ) -> Result<Step<N>, ControllerError> {
         let step = self.inner.step(k, state, window);
         if self.windows.iter().any(|&(a, b)| k >= a && k < b) {
-            return Err(ControllerError::Numerical(format!("injected solver failure at step {k}")));
+            return Err(ControllerError::Numerical(Breakdown::Injected { step: k }));
         }
         step
     }

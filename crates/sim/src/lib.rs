@@ -11,7 +11,7 @@
 //! 3. [`Metrics::evaluate`] turns the log into numbers, with the exact
 //!    contour error (distance to the nearest point of the whole path,
 //!    ERRATA 6) as the main one; [`write_csv`] writes every time series, the
-//!    step reports as columns ([`report_columns`]).
+//!    step reports as columns ([`cesmpc_control::ReportFields::columns`]).
 //!
 //! [`simulate_with_faults`] injects faults into the loop ([`Fault`]:
 //! measurement, actuation and, through [`FailingSteps`], solver faults).
@@ -84,5 +84,5 @@ mod metrics;
 
 pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
 pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
-pub use log::{ColumnFormat, LogColumn, log_columns, report_columns, report_record, write_csv};
+pub use log::{ColumnFormat, LogColumn, log_columns, write_csv};
 pub use metrics::{MetricSettings, Metrics, Range, metric_columns};

@@ -2,11 +2,11 @@
 
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{
-    Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference, ReferenceWindow,
-    ReportFields, Step, StepReport,
+    Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference,
+    ReferenceWindow, ReportFields, Step, StepReport,
 };
 use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{MetricSettings, Metrics, Outcome, report_columns, simulate, write_csv};
+use cesmpc_sim::{MetricSettings, Metrics, Outcome, simulate, write_csv};
 use nalgebra::Vector2;
 
 const T: f64 = 0.002;
@@ -67,7 +67,7 @@ impl Controller<2, 2> for Feedforward {
     ) -> Result<Step<2>, ControllerError> {
         match self.fail_at {
             Some((at, true)) if at == k => return Ok(Step::torque(Vector2::new(f64::NAN, 0.0))),
-            Some((at, false)) if at == k => return Err(ControllerError::Numerical("injected".into())),
+            Some((at, false)) if at == k => return Err(ControllerError::Numerical(Breakdown::Injected { step: k })),
             _ => {}
         }
         let r = window.current();
@@ -169,7 +169,7 @@ fn step_reports_become_csv_columns() {
     let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(out.as_slice());
     let records: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
     let lines: Vec<Vec<&str>> = records.iter().map(|r| r.iter().collect()).collect();
-    let columns = report_columns(log.report_fields);
+    let columns = log.report_fields.columns();
     assert_eq!(columns.len(), 7, "QP (4) and dual mode (3), no synchronisation error");
     let header = &lines[0];
     let first = header.len() - columns.len();

@@ -53,16 +53,16 @@ use cesmpc_scenario::ScenarioError;
 use thiserror::Error;
 
 /// Errors of sweeps.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum SweepError {
     /// A file cannot be read.
-    #[error("cannot read `{file}`: {message}")]
+    #[error("cannot read `{file}`: {cause}")]
     Io {
         /// File.
         file: String,
-        /// The system's message.
-        message: String,
+        /// The system's error.
+        cause: std::io::Error,
     },
     /// The sweep file does not parse.
     #[error("sweep `{file}` does not parse: {message}")]

@@ -220,8 +220,7 @@ impl Sweep {
     /// [`SweepError`] naming the file, the axis and the value at fault.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
         let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| SweepError::Io { file: file.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|cause| SweepError::Io { file: file.clone(), cause })?;
         Self::from_toml(&text, path)
     }
 

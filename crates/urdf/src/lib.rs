@@ -62,24 +62,24 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
 /// Errors of URDF loading, each naming the file and the element.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum UrdfError {
     /// The file cannot be read.
-    #[error("cannot read URDF `{source_name}`: {message}")]
+    #[error("cannot read URDF `{source_name}`: {cause}")]
     Io {
         /// File.
         source_name: String,
-        /// The system's message.
-        message: String,
+        /// The system's error.
+        cause: std::io::Error,
     },
     /// The XML or the URDF schema is malformed.
-    #[error("URDF `{source_name}` does not parse: {message}")]
+    #[error("URDF `{source_name}` does not parse: {cause}")]
     Parse {
         /// File.
         source_name: String,
-        /// The parser's message.
-        message: String,
+        /// The parser's error (urdf-rs).
+        cause: Box<urdf_rs::UrdfError>,
     },
     /// An element is invalid.
     #[error("URDF `{source_name}`: {element}: {reason}")]
@@ -220,8 +220,7 @@ fn check_numbers(tree: &Tree<'_>, robot: &urdf_rs::Robot) -> Result<(), UrdfErro
 /// [`load_chain`].
 pub fn read_chain(path: &std::path::Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
     let source = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UrdfError::Io { source_name: source.clone(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|cause| UrdfError::Io { source_name: source.clone(), cause })?;
     load_chain(&text, &source, base, tip)
 }
 
@@ -232,7 +231,7 @@ pub fn read_chain(path: &std::path::Path, base: &str, tip: &str) -> Result<UrdfC
 /// [`UrdfError`] naming the element, as listed in the crate documentation.
 pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
     let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| UrdfError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        .map_err(|e| UrdfError::Parse { source_name: source.to_owned(), cause: Box::new(e) })?;
     let mut tree = Tree {
         source,
         links: robot.links.iter().map(|l| (l.name.as_str(), l)).collect(),

@@ -1,6 +1,6 @@
+use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 use crate::factor::SubmatrixFactor;
 use crate::kernels::axpy;
-use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Bound {
@@ -109,7 +109,7 @@ impl BoxQpSolver for ActiveSet {
         }
         let bounds = &self.bounds;
         if !self.factor.factorise(qp.h.as_ref(), (0..m).filter(|&i| bounds[i] == Bound::Free)) {
-            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         for iteration in 0..self.max_iterations {
             self.solve_free(qp, x);
@@ -146,15 +146,15 @@ impl BoxQpSolver for ActiveSet {
             }
             // Full step: check the multipliers of the working set.
             match self.worst_multiplier(qp, x) {
-                None => return QpInfo { status: QpStatus::Optimal, iterations: iteration + 1 },
+                None => return QpInfo { status: SolveStatus::Optimal, iterations: iteration + 1 },
                 Some(i) => {
                     self.bounds[i] = Bound::Free;
                     if !self.factor.append(qp.h.as_ref(), i) && !self.factor.refactorise(qp.h.as_ref()) {
-                        return QpInfo { status: QpStatus::Failed, iterations: iteration + 1 };
+                        return QpInfo { status: SolveStatus::Failed, iterations: iteration + 1 };
                     }
                 }
             }
         }
-        QpInfo { status: QpStatus::MaxIterations, iterations: self.max_iterations }
+        QpInfo { status: SolveStatus::MaxIterations, iterations: self.max_iterations }
     }
 }

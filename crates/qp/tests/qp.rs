@@ -1,13 +1,13 @@
 //! The three QP backends against each other, against the KKT conditions,
 //! and against the shared reference instances.
 
-use cesmpc_mpc::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpStatus, ScaledSolve};
+use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, ScaledSolve, SolveStatus};
 use proptest::prelude::*;
 
 mod common;
 use common::{load_instances, load_per_instance};
 
-fn solve(qp: &BoxQp, solver: &mut dyn BoxQpSolver) -> (Vec<f64>, QpStatus) {
+fn solve(qp: &BoxQp, solver: &mut dyn BoxQpSolver) -> (Vec<f64>, SolveStatus) {
     let m = qp.dim();
     let mut scaled = qp.clone();
     let mut x = vec![0.0; m];
@@ -38,14 +38,14 @@ proptest! {
     fn backends_agree_and_satisfy_kkt(m in 2usize..25, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
         let (xc, sc) = solve(&qp, &mut ClarabelQp::new(200));
-        prop_assert_eq!(sc, QpStatus::Optimal);
+        prop_assert_eq!(sc, SolveStatus::Optimal);
         let oc = qp.objective(&xc);
         let scale = 1.0 + (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
         let exact: [Box<dyn BoxQpSolver>; 2] = [Box::new(ActiveSet::new(m, 10 * m)), Box::new(DualActiveSet::new(m, 10 * m))];
         for mut solver in exact {
             let (xa, sa) = solve(&qp, solver.as_mut());
             let name = solver.name();
-            prop_assert_eq!(sa, QpStatus::Optimal, "{}", name);
+            prop_assert_eq!(sa, SolveStatus::Optimal, "{}", name);
             let kkt = qp.kkt_residual(&xa, 1e-12);
             prop_assert!(kkt <= 1e-9 * scale, "{name} KKT {kkt}");
             let oa = qp.objective(&xa);
@@ -83,7 +83,7 @@ fn exact_backends_do_not_depend_on_the_warm_start() {
             let mut solver = make();
             let mut x = start.clone();
             let info = solver.solve(&qp, &mut x);
-            assert_eq!(info.status, QpStatus::Optimal, "{}", solver.name());
+            assert_eq!(info.status, SolveStatus::Optimal, "{}", solver.name());
             let d = x.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             assert!(d < 1e-9, "{} start {:?}: {d}", solver.name(), &start[..2]);
         }
@@ -105,13 +105,13 @@ fn dual_active_set_handles_infinite_bounds_and_refuses_indefinite_hessians() {
     }
     let (xp, _) = solve(&qp, &mut ActiveSet::new(8, 80));
     let (xd, sd) = solve(&qp, &mut DualActiveSet::new(8, 80));
-    assert_eq!(sd, QpStatus::Optimal);
+    assert_eq!(sd, SolveStatus::Optimal);
     let d = xp.iter().zip(&xd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(d < 1e-9, "{d}");
     qp.h[(3, 3)] = -1.0;
     let mut x = vec![0.0; 8];
     let info = DualActiveSet::new(8, 80).solve(&qp, &mut x);
-    assert_eq!(info.status, QpStatus::Failed);
+    assert_eq!(info.status, SolveStatus::Failed);
     assert!((0..8).all(|i| x[i] >= qp.lower[i] && x[i] <= qp.upper[i]));
 }
 
@@ -124,7 +124,7 @@ fn dual_active_set_reports_the_iteration_cap() {
         qp.f[i] = instances[0].f[i];
     }
     let (x, status) = solve(&qp, &mut DualActiveSet::new(qp.dim(), 3));
-    assert_eq!(status, QpStatus::MaxIterations);
+    assert_eq!(status, SolveStatus::MaxIterations);
     assert!((0..qp.dim()).all(|i| x[i] >= qp.lower[i] && x[i] <= qp.upper[i]));
 }
 
@@ -150,26 +150,23 @@ fn clarabel_updated_in_place_equals_a_fresh_solver() {
 /// (strong convexity, λ_min(H) >= 0.1 here).
 #[test]
 fn clarabel_terminal_qp_updated_in_place_equals_a_fresh_solver() {
-    use cesmpc_mpc::ClarabelTerminalQp;
-    use nalgebra::{DMatrix, DVector};
+    use cesmpc_qp::ClarabelTerminalQp;
+    use faer::Mat;
     let seed: Vec<f64> = (0..31).map(|i| ((i * 7 % 23) as f64 / 11.5) - 1.0).collect();
     let m = 12;
     let first = random_qp(m, &seed);
     let second = random_qp(m, &seed.iter().rev().copied().collect::<Vec<_>>());
-    let c_first = DMatrix::from_fn(4, m, |r, j| if (r + j) % 3 == 0 { 0.0 } else { seed[(r * 5 + j) % 31] });
-    let c_second = DMatrix::from_fn(4, m, |r, j| 0.5 + seed[(r * 3 + 2 * j) % 31]);
-    let cases = [
-        (DVector::from_vec(vec![0.1, -0.2, 0.05, 0.3]), "reachable"),
-        (DVector::from_vec(vec![30.0, -20.0, 10.0, 40.0]), "relaxed"),
-    ];
+    let c_first = Mat::from_fn(4, m, |r, j| if (r + j) % 3 == 0 { 0.0 } else { seed[(r * 5 + j) % 31] });
+    let c_second = Mat::from_fn(4, m, |r, j| 0.5 + seed[(r * 3 + 2 * j) % 31]);
+    let cases = [(vec![0.1, -0.2, 0.05, 0.3], "reachable"), (vec![30.0, -20.0, 10.0, 40.0], "relaxed")];
     for (offset, what) in &cases {
         let mut reused = ClarabelTerminalQp::new(200);
         let mut x = vec![0.0; m];
-        let _ = reused.solve(&first, &c_first, offset, 100.0, &mut x);
-        let (info, xi_reused) = reused.solve(&second, &c_second, offset, 100.0, &mut x);
-        assert_eq!(info.status, QpStatus::Optimal, "{what}");
+        let _ = reused.solve(&first, c_first.as_ref(), offset, 100.0, &mut x);
+        let (info, xi_reused) = reused.solve(&second, c_second.as_ref(), offset, 100.0, &mut x);
+        assert_eq!(info.status, SolveStatus::Optimal, "{what}");
         let mut fresh = vec![0.0; m];
-        let (_, xi_fresh) = ClarabelTerminalQp::new(200).solve(&second, &c_second, offset, 100.0, &mut fresh);
+        let (_, xi_fresh) = ClarabelTerminalQp::new(200).solve(&second, c_second.as_ref(), offset, 100.0, &mut fresh);
         let (j_reused, j_fresh) =
             (second.objective(&x) + 100.0 * xi_reused, second.objective(&fresh) + 100.0 * xi_fresh);
         let tol = 1e-9 * (1.0 + j_fresh.abs());
@@ -199,7 +196,7 @@ fn check_instances(name: &str, first_move_tol: f64) {
         let reference = qp.objective(&inst.x);
         for (b, solver) in solvers.iter_mut().enumerate() {
             let (x, status) = solve(&qp, solver.as_mut());
-            assert_eq!(status, QpStatus::Optimal, "{name} {}", solver.name());
+            assert_eq!(status, SolveStatus::Optimal, "{name} {}", solver.name());
             let g = (qp.objective(&x) - reference) / reference.abs().max(1e-300);
             gap[b] = gap[b].max(g.abs());
             let first = (0..2).map(|i| (x[i] - inst.x[i]).abs()).fold(0.0, f64::max);
@@ -239,7 +236,7 @@ fn check_per_instance(name: &str) {
         let reference = qp.objective(reference_x);
         for (b, solver) in solvers.iter_mut().enumerate() {
             let (x, status) = solve(qp, solver.as_mut());
-            assert_eq!(status, QpStatus::Optimal, "{name} {}", solver.name());
+            assert_eq!(status, SolveStatus::Optimal, "{name} {}", solver.name());
             gap[b] = gap[b].max(((qp.objective(&x) - reference) / reference.abs().max(1e-300)).abs());
             first_move[b] = first_move[b].max((0..6).map(|i| (x[i] - reference_x[i]).abs()).fold(0.0, f64::max));
             for (i, xi) in x.iter().enumerate() {
@@ -274,7 +271,7 @@ fn spd_inverse_of_the_shared_hessians() {
         let (qp, _) = load_instances(file);
         let m = qp.dim();
         let mut s = vec![0.0; m * m];
-        assert!(cesmpc_mpc::kernels::SpdInverse::new(m).invert(&qp.h, &mut s));
+        assert!(cesmpc_qp::kernels::SpdInverse::new(m).invert(&qp.h, &mut s));
         let reference = qp.h.llt(faer::Side::Lower).unwrap().solve(faer::Mat::<f64>::identity(m, m));
         let scale = (0..m * m).map(|idx| reference[(idx % m, idx / m)].abs()).fold(0.0, f64::max);
         for i in 0..m {
@@ -298,7 +295,7 @@ proptest! {
     fn spd_inverse_inverts(m in 1usize..30, seed in proptest::collection::vec(-1.0..1.0f64, 31)) {
         let qp = random_qp(m, &seed);
         let mut s = vec![0.0; m * m];
-        let mut inverse = cesmpc_mpc::kernels::SpdInverse::new(m);
+        let mut inverse = cesmpc_qp::kernels::SpdInverse::new(m);
         prop_assert!(inverse.invert(&qp.h, &mut s));
         let mut worst: f64 = 0.0;
         for i in 0..m {
@@ -312,7 +309,7 @@ proptest! {
         // The dual active set given this inverse solves the QP as without it.
         let mut given = vec![0.0; m];
         let info = DualActiveSet::new(m, 10 * m).solve_with_inverse(&qp, |out| out.copy_from_slice(&s), &mut given);
-        prop_assert_eq!(info.status, QpStatus::Optimal);
+        prop_assert_eq!(info.status, SolveStatus::Optimal);
         let mut own = vec![0.0; m];
         DualActiveSet::new(m, 10 * m).solve(&qp, &mut own);
         prop_assert!(given.iter().zip(&own).all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs())));
@@ -340,21 +337,24 @@ proptest! {
         rho in prop_oneof![Just(10.0), Just(1e3)],
         f_scale in prop_oneof![Just(0.0), Just(1.0)],
     ) {
-        use cesmpc_mpc::{ClarabelTerminalQp, TerminalConstrainedQp};
-        use nalgebra::{DMatrix, DVector};
+        use cesmpc_qp::{ClarabelTerminalQp, TerminalConstrainedQp};
+        use faer::Mat;
         let mut qp = random_qp(m, &seed);
         for i in 0..m {
             qp.f[i] *= f_scale;
         }
-        let rows = DMatrix::from_fn(4, m, |r, j| 0.3 + seed[(r * 5 + 3 * j + 1) % 31]);
-        let offset = DVector::from_fn(4, |r, _| offset_scale * seed[(7 * r + 2) % 31]);
+        let rows = Mat::from_fn(4, m, |r, j| 0.3 + seed[(r * 5 + 3 * j + 1) % 31]);
+        let offset: Vec<f64> = (0..4).map(|r| offset_scale * seed[(7 * r + 2) % 31]).collect();
         let mut x_ours = vec![0.0; m];
-        let (info, xi_ours) = TerminalConstrainedQp::new(m, 10 * m).solve(&qp, &rows, &offset, rho, &mut x_ours);
-        prop_assert_eq!(info.status, QpStatus::Optimal);
+        let (info, xi_ours) = TerminalConstrainedQp::new(m, 10 * m).solve(&qp, rows.as_ref(), &offset, rho, &mut x_ours);
+        prop_assert_eq!(info.status, SolveStatus::Optimal);
         let mut x_ref = vec![0.0; m];
-        let (info_ref, xi_ref) = ClarabelTerminalQp::new(200).solve(&qp, &rows, &offset, rho, &mut x_ref);
-        prop_assert_eq!(info_ref.status, QpStatus::Optimal);
-        let norm = |x: &[f64]| (&rows * DVector::from_column_slice(x) + &offset).norm();
+        let (info_ref, xi_ref) = ClarabelTerminalQp::new(200).solve(&qp, rows.as_ref(), &offset, rho, &mut x_ref);
+        prop_assert_eq!(info_ref.status, SolveStatus::Optimal);
+        let norm = |x: &[f64]| {
+            let row = |r: usize| offset[r] + (0..m).map(|j| rows[(r, j)] * x[j]).sum::<f64>();
+            (0..4).map(|r| row(r).powi(2)).sum::<f64>().sqrt()
+        };
         for (i, x) in x_ours.iter().enumerate() {
             prop_assert!(*x >= qp.lower[i] && *x <= qp.upper[i]);
         }

@@ -19,7 +19,7 @@
 use cesmpc_blas as _;
 use std::hint::black_box;
 
-use cesmpc_mpc::kernels::SpdInverse;
+use cesmpc_qp::kernels::SpdInverse;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};

@@ -1,5 +1,29 @@
-pub(crate) use cesmpc_control::QpStatus;
 use faer::{Col, Mat};
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// Solved to the solver's tolerance.
+    Optimal,
+    /// Iteration limit reached; the returned point is feasible (within the
+    /// box) but not optimal.
+    MaxIterations,
+    /// The solver failed (numerical breakdown, or a non-finite input); the
+    /// returned point is within the box but meaningless.
+    Failed,
+}
+
+impl SolveStatus {
+    /// The worse of two statuses (failed over capped over optimal): the
+    /// status of a solve made of several.
+    pub fn worse(self, other: Self) -> Self {
+        match (self, other) {
+            (SolveStatus::Failed, _) | (_, SolveStatus::Failed) => SolveStatus::Failed,
+            (SolveStatus::MaxIterations, _) | (_, SolveStatus::MaxIterations) => SolveStatus::MaxIterations,
+            _ => SolveStatus::Optimal,
+        }
+    }
+}
 
 /// A dense box-constrained convex QP
 ///
@@ -22,7 +46,7 @@ pub struct BoxQp {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct QpInfo {
     /// How it ended.
-    pub status: QpStatus,
+    pub status: SolveStatus,
     /// Iterations taken (active-set changes, or interior-point iterations).
     pub iterations: usize,
 }

@@ -3,7 +3,9 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
+use faer::MatRef;
+
+use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 
 /// Clarabel's interior-point method on the box QP written as
 /// `min 1/2 xᵀPx + qᵀx, [I; -I] x + s = [u; -l], s >= 0`.
@@ -73,15 +75,15 @@ fn upper_triangle(m: usize, n: usize, values: Vec<f64>) -> CscMatrix<f64> {
     CscMatrix::new(n, n, colptr, rowval, values)
 }
 
-/// The solver's status as a [`QpStatus`], with the first `qp.dim()` entries
+/// The solver's status as a [`SolveStatus`], with the first `qp.dim()` entries
 /// of its point clipped onto the box into `x` unless it failed.
 fn read_solution(solver: &DefaultSolver<f64>, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
     let status = match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Optimal,
-        SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-        _ => QpStatus::Failed,
+        SolverStatus::Solved | SolverStatus::AlmostSolved => SolveStatus::Optimal,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::MaxIterations,
+        _ => SolveStatus::Failed,
     };
-    if status != QpStatus::Failed {
+    if status != SolveStatus::Failed {
         for (i, xi) in x.iter_mut().enumerate().take(qp.dim()) {
             *xi = solver.solution.x[i].clamp(qp.lower[i], qp.upper[i]);
         }
@@ -110,18 +112,18 @@ impl BoxQpSolver for ClarabelQp {
             let cones = [SupportedConeT::NonnegativeConeT(2 * m)];
             match DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()) {
                 Ok(s) => self.solver = Some(s),
-                Err(_) => return QpInfo { status: QpStatus::Failed, iterations: 0 },
+                Err(_) => return QpInfo { status: SolveStatus::Failed, iterations: 0 },
             }
         }
         let Some(solver) = self.solver.as_mut() else {
-            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         };
         if !fresh
             && (solver.update_P(&self.p_values).is_err()
                 || solver.update_q(&self.q).is_err()
                 || solver.update_b(&self.b).is_err())
         {
-            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         solver.solve();
         read_solution(solver, qp, x)
@@ -172,7 +174,7 @@ impl ClarabelTerminalQp {
     /// `(x, ξ)`; rows `[0, m)` upper bounds, `[m, 2m)` lower bounds, `2m`:
     /// `ξ >= 0`, `2m + 1`: the SOC head `1 + ξ`, then the `k` SOC rows
     /// `C x + c`.
-    fn fill(&mut self, qp: &BoxQp, c_rows: &nalgebra::DMatrix<f64>, c: &nalgebra::DVector<f64>, rho: f64) {
+    fn fill(&mut self, qp: &BoxQp, c_rows: MatRef<'_, f64>, c: &[f64], rho: f64) {
         let m = qp.dim();
         fill_box_data(qp, &mut self.p_values, &mut self.q, &mut self.b);
         self.q.push(rho);
@@ -181,7 +183,7 @@ impl ClarabelTerminalQp {
         self.a_values.clear();
         for j in 0..m {
             self.a_values.extend([1.0, -1.0]);
-            self.a_values.extend(c_rows.column(j).iter().map(|v| -v));
+            self.a_values.extend(c_rows.col(j).iter().map(|v| -v));
         }
         self.a_values.extend([-1.0, -1.0]);
     }
@@ -203,14 +205,7 @@ impl ClarabelTerminalQp {
     /// Solves the problem for `qp` and the terminal rows `c_rows` (`k x m`)
     /// and offset `c` (`k`) with penalty `rho`; writes `x` (clipped onto the
     /// box) and returns the info and the relaxation `ξ`.
-    pub fn solve(
-        &mut self,
-        qp: &BoxQp,
-        c_rows: &nalgebra::DMatrix<f64>,
-        c: &nalgebra::DVector<f64>,
-        rho: f64,
-        x: &mut [f64],
-    ) -> (QpInfo, f64) {
+    pub fn solve(&mut self, qp: &BoxQp, c_rows: MatRef<'_, f64>, c: &[f64], rho: f64, x: &mut [f64]) -> (QpInfo, f64) {
         let m = qp.dim();
         let k = c_rows.nrows();
         self.fill(qp, c_rows, c, rho);
@@ -226,11 +221,11 @@ impl ClarabelTerminalQp {
             self.shape = (m, k);
         }
         let Some(solver) = self.solver.as_mut() else {
-            return (QpInfo { status: QpStatus::Failed, iterations: 0 }, f64::NAN);
+            return (QpInfo { status: SolveStatus::Failed, iterations: 0 }, f64::NAN);
         };
         solver.solve();
         let info = read_solution(solver, qp, x);
-        let xi = if info.status == QpStatus::Failed { f64::NAN } else { solver.solution.x[m].max(0.0) };
+        let xi = if info.status == SolveStatus::Failed { f64::NAN } else { solver.solution.x[m].max(0.0) };
         (info, xi)
     }
 }

@@ -1,8 +1,7 @@
-use faer::{Col, Mat};
-use nalgebra::{DMatrix, DVector};
+use faer::{Col, Mat, MatRef};
 
 use crate::active_set::ActiveSet;
-use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
+use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 
 /// Largest number of multiplier evaluations (each one warm-started box QP).
 const MAX_EVALUATIONS: usize = 60;
@@ -47,7 +46,7 @@ pub struct TerminalConstrainedQp {
 /// The inner solves of one problem: working-set changes and the worst status.
 struct Tally {
     iterations: usize,
-    status: QpStatus,
+    status: SolveStatus,
 }
 
 impl Tally {
@@ -73,14 +72,7 @@ impl TerminalConstrainedQp {
     /// the offset `c` (`k`) and the penalty `rho`; `x` holds a warm start on
     /// entry and the solution (within the box) on exit. Returns the info
     /// (iterations: all inner working-set changes) and the relaxation `ξ`.
-    pub fn solve(
-        &mut self,
-        qp: &BoxQp,
-        c_rows: &DMatrix<f64>,
-        c: &DVector<f64>,
-        rho: f64,
-        x: &mut [f64],
-    ) -> (QpInfo, f64) {
+    pub fn solve(&mut self, qp: &BoxQp, c_rows: MatRef<'_, f64>, c: &[f64], rho: f64, x: &mut [f64]) -> (QpInfo, f64) {
         let info = self.inner.solve(qp, x);
         self.solve_from(qp, c_rows, c, rho, x, info)
     }
@@ -92,17 +84,17 @@ impl TerminalConstrainedQp {
     pub fn solve_from(
         &mut self,
         qp: &BoxQp,
-        c_rows: &DMatrix<f64>,
-        c: &DVector<f64>,
+        c_rows: MatRef<'_, f64>,
+        c: &[f64],
         rho: f64,
         x: &mut [f64],
         info: QpInfo,
     ) -> (QpInfo, f64) {
         let m = qp.dim();
         let mut tally = Tally { iterations: info.iterations, status: info.status };
-        let failed = |tally: &Tally| (QpInfo { status: QpStatus::Failed, iterations: tally.iterations }, f64::NAN);
+        let failed = |tally: &Tally| (QpInfo { status: SolveStatus::Failed, iterations: tally.iterations }, f64::NAN);
         let r0 = self.radius(c_rows, c, x);
-        if !r0.is_finite() || tally.status == QpStatus::Failed {
+        if !r0.is_finite() || tally.status == SolveStatus::Failed {
             return failed(&tally);
         }
         if r0 <= 1.0 {
@@ -118,7 +110,7 @@ impl TerminalConstrainedQp {
             self.shifted.upper[j] = qp.upper[j];
         }
         let r_rho = self.evaluate(qp, c_rows, c, rho, x, &mut tally);
-        if !r_rho.is_finite() || tally.status == QpStatus::Failed {
+        if !r_rho.is_finite() || tally.status == SolveStatus::Failed {
             return failed(&tally);
         }
         // g(μ) is increasing with a root in (0, ρ]: 1 - r (hard constraint)
@@ -141,7 +133,7 @@ impl TerminalConstrainedQp {
             }
             let r = self.evaluate(qp, c_rows, c, mu, x, &mut tally);
             let value = g(mu, r);
-            if !value.is_finite() || tally.status == QpStatus::Failed {
+            if !value.is_finite() || tally.status == SolveStatus::Failed {
                 return failed(&tally);
             }
             if value < 0.0 {
@@ -174,8 +166,8 @@ impl TerminalConstrainedQp {
     fn evaluate(
         &mut self,
         qp: &BoxQp,
-        c_rows: &DMatrix<f64>,
-        c: &DVector<f64>,
+        c_rows: MatRef<'_, f64>,
+        c: &[f64],
         mu: f64,
         x: &mut [f64],
         tally: &mut Tally,
@@ -189,25 +181,16 @@ impl TerminalConstrainedQp {
         }
         let info = self.inner.solve(&self.shifted, x);
         tally.iterations += info.iterations;
-        tally.status = worse(tally.status, info.status);
+        tally.status = tally.status.worse(info.status);
         self.radius(c_rows, c, x)
     }
 
     /// `r = |C x + c|`.
-    fn radius(&self, c_rows: &DMatrix<f64>, c: &DVector<f64>, x: &[f64]) -> f64 {
+    fn radius(&self, c_rows: MatRef<'_, f64>, c: &[f64], x: &[f64]) -> f64 {
         (0..c.len())
             .map(|i| c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>())
             .map(|w| w * w)
             .sum::<f64>()
             .sqrt()
-    }
-}
-
-/// The worse of two statuses (failed over capped over optimal).
-fn worse(a: QpStatus, b: QpStatus) -> QpStatus {
-    match (a, b) {
-        (QpStatus::Failed, _) | (_, QpStatus::Failed) => QpStatus::Failed,
-        (QpStatus::MaxIterations, _) | (_, QpStatus::MaxIterations) => QpStatus::MaxIterations,
-        _ => QpStatus::Optimal,
     }
 }

@@ -1,8 +1,8 @@
 use faer::MatRef;
 
+use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 use crate::factor::SubmatrixFactor;
 use crate::kernels::{SpdInverse, axpy};
-use crate::qp::{BoxQp, BoxQpSolver, QpInfo, QpStatus};
 
 /// Dual active-set method (Goldfarb–Idnani) for strictly convex box QPs.
 ///
@@ -183,7 +183,7 @@ impl BoxQpSolver for DualActiveSet {
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         if !self.invert(qp) {
             clamp_into(qp, x);
-            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         self.iterate(qp, x)
     }
@@ -204,7 +204,7 @@ impl DualActiveSet {
         let fallback = |x: &mut [f64]| clamp_into(qp, x);
         if !self.unconstrained_minimiser(qp) {
             fallback(x);
-            return QpInfo { status: QpStatus::Failed, iterations: 0 };
+            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         // Proposed working set: the bounds the projected warm start lies on.
         for i in 0..m {
@@ -229,7 +229,7 @@ impl DualActiveSet {
             loop {
                 if iterations >= self.max_iterations {
                     fallback(x);
-                    return QpInfo { status: QpStatus::MaxIterations, iterations };
+                    return QpInfo { status: SolveStatus::MaxIterations, iterations };
                 }
                 iterations += 1;
                 // v = L⁻¹ S_Wp (the factor row p would get), r = L⁻ᵀ v =
@@ -253,7 +253,7 @@ impl DualActiveSet {
                 }
                 if theta.is_nan() || theta <= 0.0 {
                     fallback(x);
-                    return QpInfo { status: QpStatus::Failed, iterations };
+                    return QpInfo { status: SolveStatus::Failed, iterations };
                 }
                 // Raising |ν_p| by t moves x by -sign t z and ν_W by -sign t r.
                 let full = (x[p] - target).abs() / theta;
@@ -285,7 +285,7 @@ impl DualActiveSet {
                         let s = MatRef::from_column_major_slice(&self.s, m, m);
                         if !self.factor.append_row(p, &self.v[..k], theta, s_pp) && !self.factor.refactorise(s) {
                             fallback(x);
-                            return QpInfo { status: QpStatus::Failed, iterations };
+                            return QpInfo { status: SolveStatus::Failed, iterations };
                         }
                         self.nu[k] = nu_p;
                         break;
@@ -299,6 +299,6 @@ impl DualActiveSet {
             x[i] = self.bound(qp, i);
         }
         fallback(x);
-        QpInfo { status: QpStatus::Optimal, iterations }
+        QpInfo { status: SolveStatus::Optimal, iterations }
     }
 }

@@ -21,7 +21,7 @@ pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 /// inverse and product, but without their short loops, whose per-call
 /// overhead dominated at these sizes. The sweeps run in the widest
 /// instruction set the CPU offers (AVX2 where present, chosen at run time by
-/// `pulp`). `cargo bench -p cesmpc-mpc --bench kernels -- inverse`: 1.3 to
+/// `pulp`). `cargo bench -p cesmpc-qp --bench kernels -- inverse`: 1.3 to
 /// 1.6 times faster than the Cholesky route at m = 10, 20 and 40, about even
 /// at m = 80 (docs/performance.md).
 pub struct SpdInverse {
