@@ -47,11 +47,14 @@
 
 mod condense;
 mod controller;
+mod dual_mode;
+mod problem;
+mod qp_solver;
 
 /// The QP solvers (the `cesmpc-qp` crate), for [`Condenser`]'s [`qp::BoxQp`].
 pub use cesmpc_qp as qp;
 pub use condense::{Condenser, Weights};
-pub use controller::{
-    Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, PredictiveController,
-    SolverSettings, TerminalPolicy,
+pub use controller::PredictiveController;
+pub use problem::{
+    Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, SolverSettings, TerminalPolicy,
 };

@@ -114,6 +114,7 @@ fn backends_agree_in_closed_loop() {
 #[test]
 fn invalid_settings_are_rejected() {
     let good = || paper_problem(1.0, 0.0);
+    let mut names = Vec::new();
     for p in [
         MpcProblem { horizon: 0, ..good() },
         MpcProblem { lambda: -1.0, ..good() },
@@ -132,8 +133,9 @@ fn invalid_settings_are_rejected() {
         },
         MpcProblem { weights: Weights { terminal: Some(nalgebra::DMatrix::zeros(3, 3)), ..good().weights }, ..good() },
     ] {
-        assert!(PredictiveController::new("x", arm(), p, SolverSettings::default()).is_err());
+        names.push(PredictiveController::new("x", arm(), p, SolverSettings::default()).err().expect("refused").name);
     }
+    assert_eq!(names, ["horizon", "lambda", "period", "torque_limit[1]", "damping", "q1[0]", "terminal"]);
     let capped = SolverSettings { max_iterations: Some(0), ..SolverSettings::default() };
     assert!(PredictiveController::new("x", arm(), good(), capped).is_err());
     assert!(PredictiveController::new("x", arm(), good(), SolverSettings::default()).is_ok());

@@ -181,3 +181,22 @@ fn terminal_mode_backends_trace_the_same_path() {
         assert!(rows[0].report.dual_mode.unwrap().relaxation > 1e-3, "relaxed at the first step");
     }
 }
+
+/// With a dual mode the terminal weight is the terminal set's `P` (eq. 21):
+/// a different one set by hand is refused, not silently replaced, and `P`
+/// itself (as [`PredictiveController::problem`] gives it back) is accepted.
+#[test]
+fn a_terminal_weight_other_than_the_dual_modes_p_is_refused() {
+    let dual = paper_dual_mode();
+    let with = |terminal: Option<nalgebra::DMatrix<f64>>| {
+        let base = paper_problem(1.0, R_TEST);
+        let weights = cesmpc_mpc::Weights { terminal, ..base.weights.clone() };
+        let problem = MpcProblem { dual_mode: Some(dual.clone()), weights, ..base };
+        PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::ActiveSet))
+    };
+    let e = with(Some(2.0 * &dual.p)).err().expect("refused");
+    assert_eq!(e.name, "terminal", "{e}");
+    let built = with(None).unwrap();
+    assert_eq!(built.problem().weights.terminal.as_ref(), Some(&dual.p));
+    assert!(with(built.problem().weights.terminal.clone()).is_ok());
+}

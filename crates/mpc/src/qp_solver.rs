@@ -1,0 +1,103 @@
+//! The single mode's QP solver: a backend of `cesmpc-qp` chosen by the
+//! settings, or the dual active set on the structured inverse of the
+//! Hessian when R = 0.
+
+use cesmpc_control::QpStatus;
+use cesmpc_model::Matrix;
+use cesmpc_qp::kernels::SpdInverse;
+use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpInfo, SolveStatus};
+
+use crate::condense::{Condenser, Weights};
+use crate::problem::Backend;
+
+/// The box QP's solver, without the terminal constraint.
+pub(crate) enum Solver {
+    /// Any backend, solving the QP as built.
+    Generic(Box<dyn BoxQpSolver + Send>),
+    /// The dual active set with `H⁻¹ = (I ⊗ M) K⁻¹ (I ⊗ M)`, valid for
+    /// R = 0 (then `K` is the whole Hessian in joint-acceleration
+    /// coordinates and constant): `K⁻¹` (column-major) is computed once at
+    /// set-up instead of inverting `H` every step.
+    Structured { dual: Box<DualActiveSet>, k_inverse: Vec<f64> },
+}
+
+impl Solver {
+    /// The solver `backend` names for the condensed QP of `condenser` with
+    /// `weights`, each solve capped at `cap` iterations. [`Backend::Auto`] takes the
+    /// structured dual active set when the weights allow it (no R and no
+    /// rate term: then `H = D K D` exactly), the primal active set
+    /// otherwise.
+    pub(crate) fn new<const N: usize>(
+        backend: Backend,
+        condenser: &Condenser<N>,
+        weights: &Weights<N>,
+        cap: usize,
+    ) -> Self {
+        let m = condenser.dim();
+        let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
+        match backend {
+            Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::Auto | Backend::DualActiveSet => {
+                let mut k_inverse = vec![0.0; m * m];
+                if r_zero && SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
+                    Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
+                } else {
+                    Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
+                }
+            }
+            Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new(cap))),
+        }
+    }
+
+    /// Solves the equilibrated `qp` (`x = D z`, `D = diag(scale)`) into `z`
+    /// (warm start in, solution out); `mass` gives `M(q)` for the structured
+    /// inverse.
+    pub(crate) fn solve<const N: usize>(
+        &mut self,
+        qp: &BoxQp,
+        scale: &[f64],
+        z: &mut [f64],
+        mass: impl FnOnce() -> Matrix<N>,
+    ) -> QpInfo {
+        match self {
+            Solver::Generic(solver) => solver.solve(qp, z),
+            Solver::Structured { dual, k_inverse } => {
+                let mass = mass();
+                dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
+            }
+        }
+    }
+}
+
+/// The step report's status of a solve.
+pub(crate) fn report_status(status: SolveStatus) -> QpStatus {
+    match status {
+        SolveStatus::Optimal => QpStatus::Optimal,
+        SolveStatus::MaxIterations => QpStatus::MaxIterations,
+        SolveStatus::Failed => QpStatus::Failed,
+    }
+}
+
+/// `S_z = D⁻¹ (I ⊗ M) K⁻¹ (I ⊗ M) D⁻¹`, the inverse of the equilibrated
+/// Hessian `D H D` (`x = D z`, `D = diag(scale)`) when `H = (I ⊗ M⁻¹) K
+/// (I ⊗ M⁻¹)`; column-major into `out`, block by block (`N x N`).
+fn structured_inverse<const N: usize>(k_inverse: &[f64], mass: &Matrix<N>, scale: &[f64], out: &mut [f64]) {
+    let m = scale.len();
+    let z = m / N;
+    for bk in 0..z {
+        for bj in 0..=bk {
+            let block = Matrix::<N>::from_fn(|r, c| k_inverse[(bk * N + c) * m + bj * N + r]);
+            let b = mass * block * mass;
+            for c in 0..N {
+                let col = bk * N + c;
+                for r in 0..N {
+                    let row = bj * N + r;
+                    let v = b[(r, c)] / (scale[row] * scale[col]);
+                    out[col * m + row] = v;
+                    out[row * m + col] = v;
+                }
+            }
+        }
+    }
+}
