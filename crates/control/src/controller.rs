@@ -55,7 +55,7 @@ pub enum Breakdown {
     /// The model's mass matrix is not positive definite at the state.
     #[error("mass matrix not positive definite")]
     MassMatrix,
-    /// A controller's own Hessian (e.g. MPC-[33]'s `P̄`) is not positive
+    /// A controller's own Hessian (e.g. MPC-\[33\]'s `P̄`) is not positive
     /// definite.
     #[error("{0} not positive definite")]
     Hessian(&'static str),

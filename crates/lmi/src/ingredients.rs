@@ -1,8 +1,10 @@
 use cesmpc_model::{Dynamics, Vector};
 
 use crate::LmiError;
+use crate::certificate::TerminalSet;
 use crate::lqr::lqr_terminal_set;
-use crate::synthesis::{TerminalSet, TerminalSetProblem, synthesize};
+use crate::problem::TerminalSetProblem;
+use crate::synthesis::synthesize;
 use crate::vmax::{OperatingRegion, v_max_from_torque_limits};
 
 /// First guess of the position half-width of Ω, rad.

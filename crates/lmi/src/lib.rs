@@ -51,18 +51,22 @@
 
 use cesmpc_blas as _;
 
+mod blocks;
+mod certificate;
 mod ingredients;
 mod lqr;
+mod problem;
+mod sdp;
 mod svec;
 mod synthesis;
 mod vmax;
 
+pub use certificate::{CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, certify_terminal_set};
 pub use ingredients::{TerminalDesign, TerminalMethod, terminal_ingredients};
 pub use lqr::lqr_terminal_set;
+pub use problem::TerminalSetProblem;
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
-pub use synthesis::{
-    CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, TerminalSetProblem, certify_terminal_set, synthesize,
-};
+pub use synthesis::synthesize;
 pub use vmax::{ALL_CORNERS_UP_TO, OperatingRegion, SAMPLED_CORNERS, v_max_from_torque_limits};
 
 use cesmpc_model::InvalidParameter;

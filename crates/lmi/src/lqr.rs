@@ -1,7 +1,8 @@
 use nalgebra::DMatrix;
 
 use crate::LmiError;
-use crate::synthesis::{TerminalSet, TerminalSetProblem, certify_terminal_set};
+use crate::certificate::{TerminalSet, certify_terminal_set};
+use crate::problem::TerminalSetProblem;
 use cesmpc_model::InvalidParameter;
 
 /// Largest number of Riccati iterations.
