@@ -9,6 +9,7 @@ use std::time::SystemTime;
 
 use crate::bench_results::{BENCHES, collect, criterion_args};
 use crate::bench_tables::{self, ClosedLoop, Machine};
+use crate::console::say;
 use crate::output::{splice, with_output_folder};
 use crate::{bench_plot, plot};
 use anyhow::{Context, Result, bail};
@@ -40,10 +41,10 @@ pub fn bench_report(opts: &Options) -> Result<()> {
     if estimates.is_empty() {
         bail!("no criterion results in {} (run without --from to measure)", dir.display());
     }
-    println!("collected {} benchmark results from {}", estimates.len(), dir.display());
-    println!("closed loop: the default scenario's MPC controllers with every QP backend ...");
+    say!("collected {} benchmark results from {}", estimates.len(), dir.display())?;
+    say!("closed loop: the default scenario's MPC controllers with every QP backend ...")?;
     let mut closed_loop = closed_loop_percentiles()?;
-    println!("closed loop: the UR5 scenario's predictive controllers ...");
+    say!("closed loop: the UR5 scenario's predictive controllers ...")?;
     closed_loop.extend(ur5_closed_loop(&root)?);
     let machine = Machine::detect(&root);
     let invocation = if opts.from.is_some() {
@@ -67,7 +68,7 @@ pub fn bench_report(opts: &Options) -> Result<()> {
         }
         Ok(())
     })?;
-    println!("wrote {} and the figures step_vs_horizon, step_vs_joints in {}", opts.doc.display(), opts.img.display());
+    say!("wrote {} and the figures step_vs_horizon, step_vs_joints in {}", opts.doc.display(), opts.img.display())?;
     Ok(())
 }
 
@@ -78,7 +79,7 @@ fn target_dir(root: &Path) -> PathBuf {
 fn run_benches(root: &Path, quick: bool) -> Result<()> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     for (package, bench) in BENCHES {
-        println!("running cargo bench -p {package} --bench {bench}");
+        say!("running cargo bench -p {package} --bench {bench}")?;
         let status = Command::new(&cargo)
             .args(["bench", "-p", package, "--bench", bench, "--"])
             .args(criterion_args(quick))

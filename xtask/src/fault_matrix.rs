@@ -13,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 use cesmpc_sim::{FaultSummary, Outcome};
 
+use crate::console::say;
 use crate::output::splice;
 
 /// The base scenarios and the controllers kept (`None`: all): the paper's
@@ -187,8 +188,8 @@ pub fn fault_matrix(doc: &Path) -> Result<()> {
         clock.elapsed().as_secs_f64()
     );
     splice(doc, "fault-matrix", section.trim())?;
-    println!("{section}");
-    println!("wrote {}", doc.display());
+    say!("{section}")?;
+    say!("wrote {}", doc.display())?;
     if !violations.is_empty() {
         bail!("{} runs stopped or exceeded their torque limits", violations.len());
     }

@@ -20,6 +20,7 @@ mod bench_plot;
 mod bench_report;
 mod bench_results;
 mod bench_tables;
+mod console;
 mod fault_matrix;
 mod output;
 mod plot;

@@ -18,6 +18,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 
+use crate::console::say;
 use crate::output::{splice, with_output_folder};
 use crate::report::{self, Block, Stamp};
 use crate::table::Table;
@@ -520,10 +521,10 @@ pub fn reproduce(o: &Options) -> Result<()> {
          explains the settings and discusses the claims."
             .into(),
     )];
-    println!("{claims}");
-    println!("{deployable}");
+    say!("{claims}")?;
+    say!("{deployable}")?;
     for table in &tables {
-        println!("{table}");
+        say!("{table}")?;
     }
     blocks.push(Block::Table(claims));
     blocks.push(Block::Table(deployable));
@@ -536,14 +537,14 @@ pub fn reproduce(o: &Options) -> Result<()> {
     with_output_folder(o.out, |folder| {
         folder.write_bytes("report.html", report::page("Reproduction of the paper", &blocks, &Stamp::here()).as_bytes())
     })?;
-    println!(
+    say!(
         "\nwrote {} run folders and report.html to {}, the tables to {}, the figures to {} ({:.1} s)",
         outcomes.len(),
         o.out.display(),
         o.doc.display(),
         o.img.display(),
         clock.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }
 

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use cesmpc_scenario::{ControllerRun, Robot, RunsVisitor, Scenario, Setup};
 
+use crate::console::say;
 use crate::output::{OutputFolder, with_output_folder};
 use crate::report::{self, Block, Stamp};
 use crate::table::Table;
@@ -18,12 +19,12 @@ pub(crate) const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-ci
 /// Resolves the scenario argument: a file, or a name in `scenarios/`.
 fn load(arg: Option<&Path>) -> Result<Scenario> {
     let Some(arg) = arg else {
-        println!("scenario: built-in default `paper-circle` (scenarios/paper-circle.toml)");
+        say!("scenario: built-in default `paper-circle` (scenarios/paper-circle.toml)")?;
         return Ok(Scenario::from_toml(DEFAULT_SCENARIO, "built-in paper-circle")?);
     };
     let named = Path::new("scenarios").join(arg).with_extension("toml");
     let path = if !arg.exists() && named.exists() { named } else { arg.to_path_buf() };
-    println!("scenario: {}", path.display());
+    say!("scenario: {}", path.display())?;
     Ok(Scenario::load(&path)?)
 }
 
@@ -63,19 +64,19 @@ impl RunsVisitor for Outputs<'_> {
         setup: &Setup<R, N, D>,
         runs: &[ControllerRun<N, D>],
     ) -> Result<()> {
-        println!("{}", table::header(setup, &self.scenario.spec.description));
+        say!("{}", table::header(setup, &self.scenario.spec.description))?;
         for t in tables(setup, runs) {
-            println!("{t}");
+            say!("{t}")?;
         }
         for note in notes(runs) {
-            println!("{note}");
+            say!("{note}")?;
         }
         let figures = write_folder(setup, runs, self.scenario, self.out)?.len();
-        println!(
+        say!(
             "\nwrote {} CSV logs, metrics.csv, {figures} figures (SVG and PNG) and report.html to {}",
             runs.len(),
             self.out.display()
-        );
+        )?;
         Ok(())
     }
 }

@@ -7,6 +7,7 @@ use std::time::{Instant, SystemTime};
 use anyhow::{Context, Result, bail};
 use cesmpc_sweep::{Point, Sweep, merge, resume, run_points};
 
+use crate::console::say;
 use crate::output::with_output_folder;
 use crate::report::{self, Block, Stamp, git_revision, host, utc};
 use crate::table::Table;
@@ -55,7 +56,7 @@ pub fn sweep(o: Options) -> Result<()> {
     let in_shard = sweep.shard(k, n).count();
     let threads = o.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start the thread pool")?;
-    println!(
+    say!(
         "sweep {}: {} points in total, {} in shard {k}/{n}, {} already done, {} to run on {threads} threads -> {}",
         sweep.name,
         sweep.points.len(),
@@ -63,7 +64,7 @@ pub fn sweep(o: Options) -> Result<()> {
         in_shard - points.len(),
         points.len(),
         results.display()
-    );
+    )?;
     let started = SystemTime::now();
     let clock = Instant::now();
     let total = points.len();
@@ -122,15 +123,15 @@ pub fn sweep(o: Options) -> Result<()> {
         folder.write_bytes("report.html", page.as_bytes())?;
         Ok(figures.len())
     })?;
-    println!(
+    say!(
         "ran {} points in {wall:.1} s ({:.2} points/s), {} with errors or failed runs; wrote {} and sweep.json",
         totals.run,
         totals.run as f64 / wall.max(1e-9),
         totals.failures,
         results.display()
-    );
+    )?;
     if n == 1 {
-        println!("wrote {figures} figures (SVG and PNG) and report.html to {}", out.display());
+        say!("wrote {figures} figures (SVG and PNG) and report.html to {}", out.display())?;
     }
     Ok(())
 }
@@ -196,6 +197,6 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
     let refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     merge(&refs, &out.join("results.csv"), total)?;
-    println!("merged {} shards: all {total} points present once -> {}", dirs.len(), out.join("results.csv").display());
+    say!("merged {} shards: all {total} points present once -> {}", dirs.len(), out.join("results.csv").display())?;
     Ok(())
 }

@@ -439,3 +439,23 @@ fn a_seven_joint_run_prints_tables_that_fit_160_columns() {
         }
     }
 }
+
+/// `cargo xtask run | head`: standard output closed before the first line.
+/// The run still finishes, writes its files and exits with success, without
+/// a panic (before, the first line panicked and no file was written).
+#[test]
+fn a_closed_standard_output_is_not_a_failure() {
+    let out = temp_dir("closed-stdout");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["run", "--out", out.to_str().unwrap()])
+        .current_dir(workspace())
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.join("metrics.csv").is_file() && out.join("report.html").is_file());
+}
