@@ -267,7 +267,7 @@ pub fn dual_mode_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, 
         .filter_map(|r| {
             let modes = dual_reports(r)?;
             let steps = r.log.rows.len();
-            let local = modes.iter().filter(|m| is_local(m)).count();
+            let local = r.log.local_law_steps().unwrap_or(0);
             let switches = modes.windows(2).filter(|w| is_local(&w[0]) != is_local(&w[1])).count();
             let relaxations: Vec<f64> = modes
                 .iter()

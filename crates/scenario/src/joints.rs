@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use cesmpc_contour::Path;
-use cesmpc_model::{InPlane, Plane, SerialChain};
+use cesmpc_model::{ChainDescription, InPlane, Plane, SerialChain};
 
 use crate::arm::{MAX_JOINTS, MIN_JOINTS};
 use crate::build::Setup;
@@ -31,6 +31,18 @@ pub(crate) struct ChainTask<'a, R, const N: usize, const D: usize> {
     pub(crate) path: fn(&crate::spec::PathSpec) -> Result<Arc<dyn Path<D>>, ScenarioError>,
     /// The variant of [`RobotSetup`] that holds its setup.
     pub(crate) setup: fn(Box<Setup<R, N, D>>) -> RobotSetup,
+}
+
+impl<R, const N: usize, const D: usize> ChainTask<'_, R, N, D> {
+    /// The chain `description` (of `N` moving joints) as this task's robot.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] at `context` when the model refuses the
+    /// description.
+    pub(crate) fn model(&self, description: &ChainDescription, context: &str) -> Result<R, ScenarioError> {
+        let chain = SerialChain::<N>::new(description).map_err(|e| ScenarioError::build_at(context, e))?;
+        Ok((self.robot)(chain))
+    }
 }
 
 /// Code written once for a URDF chain of any supported number of joints.

@@ -3,7 +3,7 @@
 
 use cesmpc_contour::Trajectory;
 use cesmpc_control::{IkSettings, Reference};
-use cesmpc_model::{Dynamics, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Kinematics, TwoLinkArm, TwoLinkParams};
 use cesmpc_urdf::UrdfChain;
 use nalgebra::Vector3;
 
@@ -56,21 +56,16 @@ fn urdf_parts<R, const N: usize, const D: usize>(
 where
     R: Dynamics<N> + Kinematics<N, D>,
 {
-    let (robot, path) = (task.robot, (task.path)(&spec.path)?);
+    let path = (task.path)(&spec.path)?;
     let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
         return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
     };
-    let model = robot(SerialChain::<N>::new(&chain.description).map_err(|e| ScenarioError::build_at("arm.file", e))?);
+    let model = task.model(&chain.description, "arm.file")?;
     let mm = &spec.plant.mismatch;
-    let plant_arm = robot(
-        chain
-            .description
-            .clone()
-            .with_mass_factor(mm.mass)
-            .and_then(|d| d.with_payload(mm.payload, Vector3::from(mm.payload_offset)))
-            .and_then(|d| SerialChain::<N>::new(&d))
-            .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?,
-    );
+    let plant_chain = (chain.description.clone().with_mass_factor(mm.mass))
+        .and_then(|d| d.with_payload(mm.payload, Vector3::from(mm.payload_offset)))
+        .map_err(|e| ScenarioError::build_at("plant.mismatch", e))?;
+    let plant_arm = task.model(&plant_chain, "plant.mismatch")?;
     let r = &spec.run;
     let steps = r.steps();
     let initial = per_joint::<N>("arm.initial", initial)?;

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{PlantSettings, Sensors, SerialChain, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_mpc::DualMode;
 
 use crate::arm::ArmFiles;
@@ -155,10 +155,9 @@ impl ControllerRecipe {
                 self,
                 task: ChainTask<'_, R, N, D>,
             ) -> Result<V::Output, ScenarioError> {
-                let model = SerialChain::<N>::new(&self.chain.description)
-                    .map_err(|e| ScenarioError::build_at("arm.file", e))?;
+                let model = task.model(&self.chain.description, "arm.file")?;
                 let limits = Some(self.chain.torque_limits.as_slice());
-                let controller = self.recipe.controller_for::<_, N, D>(&(task.robot)(model), limits, self.reference)?;
+                let controller = self.recipe.controller_for::<_, N, D>(&model, limits, self.reference)?;
                 Ok(self.visitor.visit(controller))
             }
         }

@@ -4,7 +4,6 @@
 
 use std::time::Instant;
 
-use cesmpc_control::Mode;
 use cesmpc_sim::{FaultSummary, Outcome};
 
 use crate::build::{ControllerRun, Setup};
@@ -40,11 +39,9 @@ impl RunSummary {
         wall_time: f64,
     ) -> Self {
         let reports = || run.log.rows.iter().map(|r| &r.report);
-        let local_law_fraction = if run.log.report_fields.dual_mode && !run.log.rows.is_empty() {
-            let local = reports().filter_map(|r| r.dual_mode).filter(|d| d.mode == Mode::LocalLaw).count();
-            local as f64 / run.log.rows.len() as f64
-        } else {
-            f64::NAN
+        let local_law_fraction = match run.log.local_law_steps() {
+            Some(local) if !run.log.rows.is_empty() => local as f64 / run.log.rows.len() as f64,
+            _ => f64::NAN,
         };
         Self {
             name: run.name.clone(),

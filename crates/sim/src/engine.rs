@@ -1,6 +1,6 @@
 use std::time::Instant;
 
-use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReportFields, StepReport};
+use cesmpc_control::{Controller, ControllerError, JointState, Mode, Reference, ReportFields, StepReport};
 use cesmpc_model::{Dynamics, Kinematics, Plant, Vector};
 use nalgebra::SVector;
 
@@ -58,6 +58,15 @@ pub struct RunLog<const N: usize, const D: usize> {
     pub rows: Vec<LogRow<N, D>>,
     /// How the run ended.
     pub outcome: Outcome,
+}
+
+impl<const N: usize, const D: usize> RunLog<N, D> {
+    /// Steps whose torque is the dual mode's local law; `None` for a
+    /// controller without a dual mode.
+    pub fn local_law_steps(&self) -> Option<usize> {
+        let local = |r: &&LogRow<N, D>| r.report.dual_mode.is_some_and(|d| d.mode == Mode::LocalLaw);
+        self.report_fields.dual_mode.then(|| self.rows.iter().filter(local).count())
+    }
 }
 
 /// Runs `steps` control periods of `controller` on `plant` (sample and hold:

@@ -171,6 +171,7 @@ fn step_reports_become_csv_columns() {
     let lines: Vec<Vec<&str>> = records.iter().map(|r| r.iter().collect()).collect();
     let columns = log.report_fields.columns();
     assert_eq!(columns.len(), 7, "QP (4) and dual mode (3), no synchronisation error");
+    assert_eq!(log.local_law_steps(), Some(5), "the odd steps of ten");
     let header = &lines[0];
     let first = header.len() - columns.len();
     for (i, c) in columns.iter().enumerate() {
