@@ -66,25 +66,19 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let mut problem = problem;
         let m = N * problem.horizon;
         let cap = solver_settings.iteration_cap(m);
-        let dual = match &problem.dual_mode {
-            Some(d) => Some(DualState::new(d, N, m, solver_settings.backend, cap)?),
-            None => None,
-        };
+        let mut dual = None;
         if let Some(d) = &problem.dual_mode {
+            dual = Some(DualState::new(d, N, m, solver_settings.backend, cap)?);
             problem.weights.terminal = Some(d.p.clone());
         }
         let condenser = Condenser::new(problem.horizon, problem.period, problem.weights.clone());
         let solver = Solver::new(solver_settings.backend, &condenser, &problem.weights, cap);
-        let mut qp = BoxQp::zeros(m);
-        for i in 0..m {
-            qp.upper[i] = problem.torque_limit[i % N];
-            qp.lower[i] = -problem.torque_limit[i % N];
-        }
         Ok(Self {
             name: name.to_owned(),
             model,
             condenser,
-            qp,
+            // Its bounds are set from the current limits at every step.
+            qp: BoxQp::zeros(m),
             solver,
             scaled: ScaledSolve::new(m),
             u: vec![0.0; m],
