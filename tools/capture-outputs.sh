@@ -3,12 +3,12 @@
 # OUT (a fresh folder), with the xtask binary already built in release mode,
 # so that two captures (before and after a change) can be compared with
 # tools/compare-outputs.py and a plain diff of the tables.
-# Usage: tools/capture-outputs.sh OUT
+# Usage: tools/capture-outputs.sh OUT (XTASK=path picks another built binary)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:?usage: tools/capture-outputs.sh OUT}
 mkdir -p "$out"
-bin=target/release/xtask
+bin=${XTASK:-target/release/xtask}
 for s in scenarios/*.toml scenarios/reproduction/*.toml; do
   name=$(basename "$s" .toml)
   "$bin" run "$s" --out "$out/run/$name" > "$out/run-$name.txt"

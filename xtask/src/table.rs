@@ -231,14 +231,14 @@ pub fn metrics_csv<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, ru
     let mut s = String::new();
     if let Some(first) = runs.first() {
         let mut names: Vec<String> = first.metrics.named_values().into_iter().map(|(n, _)| n).collect();
-        if setup.guard.is_some() {
+        if setup.guard().is_some() {
             names.extend(GUARD_COLUMNS.map(String::from));
         }
         let _ = writeln!(s, "controller,{}", names.join(","));
     }
     for r in runs {
         let mut values: Vec<String> = r.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")).collect();
-        if setup.guard.is_some() {
+        if setup.guard().is_some() {
             let f = FaultSummary::evaluate(&r.log, &setup.faults, &setup.plant_settings.torque_limit);
             values.extend([f.measurement, f.fallback, f.held, f.clamped].map(|c| c.to_string()));
             values.push(format!("{:e}", f.max_torque_ratio));
@@ -311,7 +311,7 @@ pub fn fault_table<R, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
 ) -> Option<Table> {
-    setup.guard?;
+    setup.guard()?;
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {

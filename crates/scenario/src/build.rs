@@ -1,66 +1,15 @@
 use std::sync::Arc;
 
-use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::Path;
-use cesmpc_control::{
-    Controller, ControllerError, Estimated, GuardSettings, Guarded, HoldTorque, JointState, ModelPrediction, Reference,
-    ReferenceWindow, ReportFields, Step,
-};
-use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, Plant, PlantSettings, Vector};
-use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_control::{Controller, GuardSettings, Reference};
+use cesmpc_model::{Plant, PlantSettings, Vector};
+use cesmpc_mpc::DualMode;
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
 
-use crate::error::{BuildError, ScenarioError};
+use crate::config::{BoxedController, Components, ControllerConfig, GuardConfig, TerminalKey};
+use crate::error::ScenarioError;
 use crate::robot::Robot;
-use crate::settings::{estimator_settings, per_joint};
-use crate::spec::{
-    BackupSpec, ControllerSpec, ControllerSpecs, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec,
-};
-
-/// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
-const TERMINAL_PENALTY: f64 = 1e4;
-
-/// A controller shown under the scenario's name for it.
-struct Named<C> {
-    name: String,
-    inner: C,
-}
-
-impl<C> Named<C> {
-    fn new(name: &str, inner: C) -> Self {
-        Self { name: name.to_owned(), inner }
-    }
-}
-
-impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Named<C> {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn report_fields(&self) -> ReportFields {
-        self.inner.report_fields()
-    }
-    fn window_len(&self) -> usize {
-        self.inner.window_len()
-    }
-    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_torque_limit(limit)
-    }
-    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_disturbance(torque)
-    }
-    fn step(
-        &mut self,
-        k: usize,
-        state: &JointState<N>,
-        window: &ReferenceWindow<'_, N, D>,
-    ) -> Result<Step<N>, ControllerError> {
-        self.inner.step(k, state, window)
-    }
-}
-
-/// A controller as the engine runs it.
-pub type BoxedController<const N: usize, const D: usize> = Box<dyn Controller<N, D> + Send>;
+use crate::spec::ScenarioSpec;
 
 /// Everything a run needs, built from a validated scenario, for a robot
 /// model `R` with `N` joints and a `D`-dimensional task space.
@@ -88,11 +37,17 @@ pub struct Setup<R, const N: usize, const D: usize> {
     pub faults: Vec<Fault>,
     /// The supervisor every controller runs in, if any (`[guard]`, or any
     /// fault).
-    pub guard: Option<GuardSettings<N>>,
-    guard_spec: GuardSpec,
-    controllers: ControllerSpecs,
-    /// Terminal sets of the dual-mode controllers, synthesised once at build.
-    terminal_sets: Vec<Option<DualMode>>,
+    guard: Option<GuardConfig<N>>,
+    /// The controllers, resolved, with their terminal sets designed.
+    controllers: Vec<ControllerConfig<N>>,
+}
+
+impl<R, const N: usize, const D: usize> Setup<R, N, D> {
+    /// The settings of the guard every controller runs in, if any
+    /// (`[guard]`, or any fault).
+    pub fn guard(&self) -> Option<&GuardSettings<N>> {
+        self.guard.as_ref().map(|g| &g.settings)
+    }
 }
 
 impl<R, const N: usize, const D: usize> std::fmt::Debug for Setup<R, N, D> {
@@ -130,63 +85,45 @@ pub(crate) struct RobotParts<R, const N: usize, const D: usize> {
 }
 
 impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
-    /// The robot-independent part of building: plant settings, initial state,
-    /// metrics, terminal sets; then every controller is built once, so that
-    /// a bad combination fails here and not half-way through a run.
+    /// The robot-independent part of building: the scenario's components
+    /// resolved for `N` joints, the initial state and the terminal sets of
+    /// the dual- and terminal-mode controllers (one synthesis per design).
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let plant_settings = spec.plant_settings::<N>(parts.default_torque_limit.as_deref())?;
+        let Components { plant, metrics, faults, guard, initial_error, mut controllers } =
+            spec.components::<N>(parts.default_torque_limit.as_deref())?;
         let start = parts.reference.at(0);
-        let initial_state = (start.q + per_joint::<N>("run.initial_error", &spec.run.initial_error)?, start.qd);
-        let metric_settings = spec.metric_settings();
-        metric_settings.validate().map_err(ScenarioError::build)?;
-        let faults =
-            spec.fault.iter().enumerate().map(|(i, f)| f.to_fault(&format!("fault[{i}]"))).collect::<Result<_, _>>()?;
-        // The guard knows the encoders: a repeated count of a slow joint is
-        // not a stale reading.
-        let guard = (spec.guard.is_some() || !spec.fault.is_empty()).then(|| GuardSettings {
-            max_jump: spec.guard.unwrap_or_default().max_jump,
-            resolution: plant_settings.sensors.resolution(),
-            ..GuardSettings::new(spec.run.sample_period, plant_settings.torque_limit)
-        });
-        let mut setup = Self {
+        let initial_state = (start.q + initial_error, start.qd);
+        let samples = terminal_samples(&parts.reference);
+        let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
+        for config in &mut controllers {
+            let Some(request) = config.terminal_request() else { continue };
+            // Controllers with the same design share one synthesis.
+            let set = match designed.iter().find(|(key, _)| *key == request.key) {
+                Some((_, set)) => set.clone(),
+                None => {
+                    let period = parts.reference.period();
+                    let set = request.design(&parts.model, config.table(), period, &plant.torque_limit, &samples)?;
+                    designed.push((request.key, set.clone()));
+                    set
+                }
+            };
+            config.set_terminal_set(set);
+        }
+        let setup = Self {
             name: spec.name.clone(),
             model: parts.model,
             plant_arm: parts.plant_arm,
-            plant_settings,
+            plant_settings: plant,
             path: parts.path,
             reference: parts.reference,
             steps: parts.steps,
             initial_state,
-            metric_settings,
+            metric_settings: metrics,
             faults,
             guard,
-            guard_spec: spec.guard.unwrap_or_default(),
-            controllers: spec.controller.clone(),
-            terminal_sets: Vec::new(),
+            controllers,
         };
-        let samples = terminal_samples(&setup.reference);
-        let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
-        setup.terminal_sets = spec
-            .controller
-            .0
-            .iter()
-            .map(|(name, c)| {
-                let Some((key, policy)) = terminal_request::<N>(name, c)? else { return Ok(None) };
-                // Controllers with the same design share one synthesis.
-                let set = match designed.iter().find(|(k, _)| *k == key) {
-                    Some((_, set)) => set.clone(),
-                    None => {
-                        let (period, limit) = (setup.reference.period(), setup.plant_settings.torque_limit);
-                        let set = terminal_set(&setup.model, name, &key, period, &limit, &samples)?;
-                        designed.push((key, set.clone()));
-                        set
-                    }
-                };
-                Ok(Some(DualMode { policy, ..set }))
-            })
-            .collect::<Result<_, ScenarioError>>()?;
         setup.plant()?;
-        setup.controllers()?;
         Ok(setup)
     }
 
@@ -199,53 +136,29 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             .map_err(ScenarioError::build)
     }
 
-    /// The scenario's controllers, in file order; with the scenario's
-    /// solver faults injected and inside the guard, if it has them.
+    /// The scenario's controllers, in file order, instantiated from their
+    /// resolved configuration; with the scenario's solver faults injected
+    /// and inside the guard, if it has them.
     ///
     /// # Errors
-    /// [`ScenarioError::Build`] if a controller rejects its parameters.
+    /// [`ScenarioError::Build`] if a controller breaks down numerically
+    /// while it is put together (its parameters were checked when the
+    /// scenario was resolved).
     pub fn controllers(&self) -> Result<Vec<BoxedController<N, D>>, ScenarioError> {
+        let solver_faults = self.faults.iter().any(|f| f.kind == FaultKind::SolverError);
         self.controllers
-            .0
             .iter()
-            .zip(&self.terminal_sets)
-            .map(|((name, spec), terminal)| {
-                let mut c = self.controller(name, spec, terminal.as_ref())?;
-                if self.faults.iter().any(|f| f.kind == FaultKind::SolverError) {
+            .map(|config| {
+                let mut c = config.instantiate(&self.model)?;
+                if solver_faults {
                     c = Box::new(FailingSteps::new(c, &self.faults, self.reference.period()));
                 }
-                if let Some(guard) = self.guard {
-                    let predictor = ModelPrediction(self.model.clone());
-                    let guarded = Guarded::with_parts(c, guard, predictor, self.backup()?);
-                    c = Box::new(guarded.map_err(|e| ScenarioError::build_at("guard", e))?);
+                match &self.guard {
+                    Some(guard) => guard.wrap(c, &self.model),
+                    None => Ok(c),
                 }
-                Ok(c)
             })
             .collect()
-    }
-
-    /// The guard's backup law.
-    fn backup(&self) -> Result<BoxedController<N, D>, ScenarioError> {
-        let g = &self.guard_spec;
-        match g.backup {
-            BackupSpec::Hold => Ok(Box::new(HoldTorque)),
-            BackupSpec::Ctc => {
-                let ctc =
-                    ComputedTorque::new(self.model.clone(), Vector::repeat(g.backup_kp), Vector::repeat(g.backup_kd))
-                        .map_err(|e| ScenarioError::build_at("guard", e))?;
-                Ok(Box::new(ctc))
-            }
-        }
-    }
-
-    fn controller(
-        &self,
-        name: &str,
-        spec: &ControllerSpec,
-        terminal: Option<&DualMode>,
-    ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let parts = ControllerParts { model: &self.model, plant: &self.plant_settings };
-        build_controller(&parts, name, spec, terminal)
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.
@@ -291,137 +204,10 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     }
 }
 
-/// What every controller of one robot is built from: the controllers' model
-/// and the plant's settings (the sampling period `T`, s, the torque limits,
-/// N m, and the sensors and noise an estimator's defaults derive from).
-pub(crate) struct ControllerParts<'a, R, const N: usize> {
-    pub(crate) model: &'a R,
-    pub(crate) plant: &'a PlantSettings<N>,
-}
-
-/// The controller a `[controller.<name>]` table describes, for `parts`,
-/// with the terminal set of its dual or terminal mode.
-///
-/// # Errors
-/// [`ScenarioError::Build`] at `controller.<name>` if it rejects its
-/// parameters.
-pub(crate) fn build_controller<R: Robot<N, D>, const N: usize, const D: usize>(
-    parts: &ControllerParts<'_, R, N>,
-    name: &str,
-    spec: &ControllerSpec,
-    terminal: Option<&DualMode>,
-) -> Result<BoxedController<N, D>, ScenarioError> {
-    let w = |field: &str, v: &PerJoint| per_joint::<N>(&format!("controller.{name}.{field}"), v);
-    let context = format!("controller.{name}");
-    let err = |e: BuildError| ScenarioError::build_at(&context, e);
-    let period = parts.plant.period;
-    let model = || parts.model.clone();
-    let estimated = |c: BoxedController<N, D>| -> Result<BoxedController<N, D>, ScenarioError> {
-        let Some(e) = spec.estimator() else { return Ok(c) };
-        let settings = estimator_settings::<N>(&format!("{context}.estimator"), e, parts.plant)?;
-        let estimator = Estimated::new(c, model(), settings)
-            .map_err(|e| ScenarioError::build_at(&format!("{context}.estimator"), BuildError::from(e)))?;
-        Ok(Box::new(estimator))
-    };
-    let mpc33 = |variant, q1: &PerJoint, q2: &PerJoint, r: &PerJoint| -> Result<BoxedController<N, D>, ScenarioError> {
-        let law =
-            Mpc33::new(model(), variant, w("q1", q1)?, w("q2", q2)?, w("r", r)?, period).map_err(|e| err(e.into()))?;
-        Ok(Box::new(Named::new(name, law)))
-    };
-    let predictive =
-        |lambda, horizon, q1: &PerJoint, q2: &PerJoint, r: &PerJoint, rate, damping, backend, max_iterations| {
-            let (q1, q2, r, rate) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?, w("rate", rate)?);
-            let problem = MpcProblem {
-                horizon,
-                lambda,
-                damping,
-                dual_mode: terminal.cloned(),
-                ..MpcProblem::new(period, parts.plant.torque_limit, Weights { q1, q2, r, rate, terminal: None })
-            };
-            let solver = SolverSettings { backend, max_iterations };
-            let c = PredictiveController::new(name, model(), problem, solver).map_err(|e| err(e.into()))?;
-            Ok::<BoxedController<N, D>, ScenarioError>(Box::new(c))
-        };
-    let controller = match spec {
-        ControllerSpec::Ctc { kp, kd, .. } => {
-            let ctc = ComputedTorque::new(model(), w("kp", kp)?, w("kd", kd)?).map_err(|e| err(e.into()))?;
-            Box::new(Named::new(name, ctc))
-        }
-        ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?,
-        ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?,
-        ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, backend, max_iterations, .. } => {
-            predictive(*lambda, *horizon, q1, q2, r, rate, *damping, *backend, *max_iterations)?
-        }
-        ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, .. } => {
-            predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING, *backend, *max_iterations)?
-        }
-    };
-    estimated(controller)
-}
-
-/// What a terminal set is designed from: the stage weights `Q1`, `Q2` and
-/// the method. Controllers with equal keys share one design.
-pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
-
-/// The terminal-set design a controller needs and the policy it runs it
-/// with: `None` unless it is CES-MPC in the dual or terminal mode.
-///
-/// # Errors
-/// [`ScenarioError::Invalid`] when a weight has the wrong number of joints.
-pub(crate) fn terminal_request<const N: usize>(
-    name: &str,
-    spec: &ControllerSpec,
-) -> Result<Option<(TerminalKey<N>, TerminalPolicy)>, ScenarioError> {
-    let ControllerSpec::CesMpc {
-        q1,
-        q2,
-        mode: mode @ (ModeSpec::Dual | ModeSpec::Terminal),
-        terminal_design,
-        terminal_r,
-        ..
-    } = spec
-    else {
-        return Ok(None);
-    };
-    let q1 = per_joint(&format!("controller.{name}.q1"), q1)?;
-    let q2 = per_joint(&format!("controller.{name}.q2"), q2)?;
-    let policy = match mode {
-        ModeSpec::Terminal => TerminalPolicy::EveryStep,
-        _ => TerminalPolicy::Switching,
-    };
-    let method = match terminal_design {
-        TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
-        TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
-    };
-    Ok(Some(((q1, q2, method), policy)))
-}
-
 /// The `(q, q', q'')` of every reference sample, which a terminal set is
 /// designed over.
 pub(crate) fn terminal_samples<const N: usize, const D: usize>(
     reference: &Reference<N, D>,
 ) -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
     reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect()
-}
-
-/// The terminal set of the dual mode for the design `key`, the sampling
-/// period (s), the torque limits (N m) and the reference `samples`
-/// ([`terminal_ingredients`]), with the paper's switching policy.
-///
-/// # Errors
-/// [`ScenarioError::Build`] at `controller.<name>` when no acceleration
-/// margin remains or the SDP cannot be solved and certified.
-pub(crate) fn terminal_set<R: Dynamics<N>, const N: usize>(
-    model: &R,
-    name: &str,
-    key: &TerminalKey<N>,
-    period: f64,
-    torque_limit: &Vector<N>,
-    samples: &[(Vector<N>, Vector<N>, Vector<N>)],
-) -> Result<DualMode, ScenarioError> {
-    let (q1, q2, method) = *key;
-    let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
-    let set =
-        terminal_ingredients(model, &design).map_err(|e| ScenarioError::build_at(&format!("controller.{name}"), e))?;
-    Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: TerminalPolicy::Switching })
 }

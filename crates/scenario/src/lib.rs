@@ -67,6 +67,7 @@
 
 mod arm;
 mod build;
+mod config;
 mod error;
 mod joints;
 mod locate;
@@ -81,7 +82,8 @@ mod summary;
 mod validate;
 
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
-pub use build::{BoxedController, ControllerRun, Setup};
+pub use build::{ControllerRun, Setup};
+pub use config::BoxedController;
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
 pub use robot::Robot;

@@ -6,10 +6,9 @@
 use serde::Deserialize;
 
 use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
-use cesmpc_mpc::DualMode;
 
 use crate::arm::ArmFiles;
-use crate::build::{BoxedController, ControllerParts, build_controller, terminal_request, terminal_set};
+use crate::config::{BoxedController, ControllerConfig};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
@@ -197,17 +196,13 @@ impl ControllerRecipe {
             noise: None,
             sensors: Sensors::default(),
         };
-        self.controller.validate::<N>("controller", &plant, usize::MAX)?;
-        let terminal = match terminal_request::<N>(name, &self.controller)? {
-            None => None,
-            Some((key, policy)) => {
-                let samples = joint_samples::<N>(reference)?;
-                let set = terminal_set(arm, name, &key, period, &torque_limit, &samples)?;
-                Some(DualMode { policy, ..set })
-            }
-        };
-        let parts = ControllerParts { model: arm, plant: &plant };
-        build_controller(&parts, name, &self.controller, terminal.as_ref())
+        let mut config = ControllerConfig::resolve(name, "controller", &self.controller, &plant, usize::MAX)?;
+        if let Some(request) = config.terminal_request() {
+            let samples = joint_samples::<N>(reference)?;
+            let set = request.design(arm, config.table(), period, &torque_limit, &samples)?;
+            config.set_terminal_set(set);
+        }
+        config.instantiate(arm)
     }
 }
 

@@ -2,16 +2,13 @@
 //! path named; the components' own rules run through their validation
 //! (written once, in the crate that owns each rule).
 
-use cesmpc_baselines::{validate_ctc_gains, validate_mpc33_weights};
-use cesmpc_model::{InvalidParameter, PlantSettings, TwoLinkArm, TwoLinkParams, VelocityReading};
-use cesmpc_mpc::{MpcProblem, Weights};
+use cesmpc_model::{InvalidParameter, TwoLinkArm, TwoLinkParams};
 
 use crate::arm::ArmFiles;
 use crate::error::{ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::spline_of;
 use crate::robot::Robot;
-use crate::settings::{estimator_settings, per_joint};
 use crate::spec::{
     ArmSpec, ControllerSpec, EstimatorSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec,
     PerJoint, ScenarioSpec, is_file_name,
@@ -60,7 +57,7 @@ impl Check {
 }
 
 impl ScenarioSpec {
-    /// Checks every value, with the arm's files as read ([`ArmFiles::read`]);
+    /// Checks every value, with the arm's files as read;
     /// the first violation is returned.
     ///
     /// # Errors
@@ -302,33 +299,10 @@ impl ScenarioSpec {
     }
 
     /// The checks of the components the scenario builds (plant, metrics,
-    /// controllers), run by the components' own validation: written once,
-    /// in the crate that owns each rule, with the names given their field
-    /// path here.
+    /// faults, guard, controllers): resolving them for `N` joints
+    /// ([`ScenarioSpec::components`]) runs the components' own validation.
     fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
-        let plant = self.plant_settings::<N>(default_limits)?;
-        plant.validate().map_err(|e| field_error("plant", e))?;
-        let steps = self.run.steps();
-        if let Some(s) = &self.plant.sensors
-            && s.delay >= steps
-        {
-            return Err(ScenarioError::invalid("plant.sensors.delay", s.delay, "must be shorter than the run"));
-        }
-        if let Some(n) = &self.plant.noise
-            && n.velocity_std > 0.0
-            && plant.sensors.velocity == VelocityReading::Differenced
-        {
-            return Err(ScenarioError::invalid(
-                "plant.noise.velocity_std",
-                n.velocity_std,
-                "velocities are not measured ([plant.sensors] velocity = \"none\"): set it to 0",
-            ));
-        }
-        self.metric_settings().validate().map_err(|e| field_error("", e))?;
-        for (name, spec) in &self.controller.0 {
-            spec.validate::<N>(&format!("controller.{name}"), &plant, steps)?;
-        }
-        Ok(())
+        self.components::<N>(default_limits).map(drop)
     }
 }
 
@@ -352,51 +326,6 @@ impl ControllerSpec {
             return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
         }
         Ok(())
-    }
-
-    /// Checks the controller table `table` for an arm of `N` joints, the sampling
-    /// period `period` (s) and the torque limits (N m) by the components'
-    /// own validation (written once, in the crate that owns each rule),
-    /// with the fields named by their path.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Invalid`] naming the field.
-    pub(crate) fn validate<const N: usize>(
-        &self,
-        table: &str,
-        plant: &PlantSettings<N>,
-        steps: usize,
-    ) -> Result<(), ScenarioError> {
-        let (period, torque_limit) = (plant.period, &plant.torque_limit);
-        if let Some(e) = self.estimator() {
-            let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
-            let delay = settings.measurement_delay + settings.actuation_delay;
-            if delay >= steps {
-                let field = format!("{table}.estimator.actuation_delay");
-                return Err(ScenarioError::invalid(&field, delay, "measurement and actuation delay exceed the run"));
-            }
-        }
-        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
-        let baseline = |e: InvalidParameter| field_error(table, e);
-        let predictive = |lambda, horizon, q1, q2, r, rate, damping| {
-            let weights =
-                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
-            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, *torque_limit, weights) };
-            problem.validate().map_err(|e| field_error(table, e))
-        };
-        match self {
-            ControllerSpec::Ctc { kp, kd, .. } => validate_ctc_gains(&w("kp", kp)?, &w("kd", kd)?).map_err(baseline),
-            ControllerSpec::Mpc33Printed { q1, q2, r } | ControllerSpec::Mpc33OneStep { q1, q2, r } => {
-                validate_mpc33_weights(&w("q1", q1)?, &w("q2", q2)?, &w("r", r)?, period).map_err(baseline)
-            }
-            ControllerSpec::CesMpc { lambda, horizon, q1, q2, r, rate, damping, terminal_r, .. } => {
-                InvalidParameter::positive("terminal_r", *terminal_r).map_err(|e| field_error(table, e))?;
-                predictive(*lambda, *horizon, q1, q2, r, rate, *damping)
-            }
-            ControllerSpec::Mpc { horizon, q1, q2, r, rate, .. } => {
-                predictive(0.0, *horizon, q1, q2, r, rate, cesmpc_mpc::DEFAULT_DAMPING)
-            }
-        }
     }
 
     /// The controller's `estimator` table, if it has one.

@@ -339,7 +339,7 @@ fn fault_entries_are_checked_and_put_every_controller_in_the_guard() {
     let RobotSetup::TwoLink(setup) = Scenario::from_toml(&text, "faults.toml").unwrap().build().unwrap() else {
         unreachable!()
     };
-    assert!(setup.guard.is_some());
+    assert!(setup.guard().is_some());
     for run in setup.run_all().unwrap() {
         assert_eq!(run.log.outcome, cesmpc_sim::Outcome::Completed, "{}", run.name);
         assert!(run.log.report_fields.faults);

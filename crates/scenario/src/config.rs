@@ -1,0 +1,444 @@
+//! The typed configuration a scenario's tables resolve to for an arm of `N`
+//! joints: the plant, metrics, faults, guard and every controller as library
+//! values, converted once and checked by the libraries' own validation (each
+//! rule written once, in the crate that owns it), with the fields named by
+//! their path. Validation resolves it; a [`Setup`](crate::Setup) keeps it,
+//! and a controller is then only instantiated from it.
+
+use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_control::{
+    Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque, JointState,
+    ModelPrediction, ReferenceWindow, ReportFields, Step,
+};
+use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
+use cesmpc_model::{Dynamics, InvalidParameter, PlantSettings, Vector, VelocityReading};
+use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_sim::{Fault, MetricSettings};
+
+use crate::error::{BuildError, ScenarioError, field_error};
+use crate::robot::Robot;
+use crate::settings::{estimator_settings, per_joint};
+use crate::spec::{BackupSpec, ControllerSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
+
+/// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
+const TERMINAL_PENALTY: f64 = 1e4;
+
+/// A controller as the engine runs it.
+pub type BoxedController<const N: usize, const D: usize> = Box<dyn Controller<N, D> + Send>;
+
+/// Everything of a scenario that a setup needs besides the robot, resolved
+/// for `N` joints.
+pub(crate) struct Components<const N: usize> {
+    /// `[plant]` with the run's period.
+    pub(crate) plant: PlantSettings<N>,
+    /// `[metrics]`.
+    pub(crate) metrics: MetricSettings,
+    /// `[[fault]]`.
+    pub(crate) faults: Vec<Fault>,
+    /// The supervisor every controller runs in: `[guard]`, or its defaults
+    /// when there is any fault.
+    pub(crate) guard: Option<GuardConfig<N>>,
+    /// `run.initial_error`, rad.
+    pub(crate) initial_error: Vector<N>,
+    /// Every `[controller.<name>]`, in file order.
+    pub(crate) controllers: Vec<ControllerConfig<N>>,
+}
+
+impl ScenarioSpec {
+    /// The scenario's components for `N` joints, checked; `default_limits`
+    /// (a URDF file's efforts) stand in for a missing torque limit.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the first bad field.
+    pub(crate) fn components<const N: usize>(
+        &self,
+        default_limits: Option<&[f64]>,
+    ) -> Result<Components<N>, ScenarioError> {
+        let plant = self.plant_settings::<N>(default_limits)?;
+        plant.validate().map_err(|e| field_error("plant", e))?;
+        let steps = self.run.steps();
+        if let Some(s) = &self.plant.sensors
+            && s.delay >= steps
+        {
+            return Err(ScenarioError::invalid("plant.sensors.delay", s.delay, "must be shorter than the run"));
+        }
+        if let Some(n) = &self.plant.noise
+            && n.velocity_std > 0.0
+            && plant.sensors.velocity == VelocityReading::Differenced
+        {
+            return Err(ScenarioError::invalid(
+                "plant.noise.velocity_std",
+                n.velocity_std,
+                "velocities are not measured ([plant.sensors] velocity = \"none\"): set it to 0",
+            ));
+        }
+        let metrics = self.metric_settings();
+        metrics.validate().map_err(|e| field_error("", e))?;
+        let controllers = (self.controller.0.iter())
+            .map(|(name, spec)| ControllerConfig::resolve(name, &format!("controller.{name}"), spec, &plant, steps))
+            .collect::<Result<_, _>>()?;
+        let faults =
+            self.fault.iter().enumerate().map(|(i, f)| f.to_fault(&format!("fault[{i}]"))).collect::<Result<_, _>>()?;
+        let guard = (self.guard.is_some() || !self.fault.is_empty()).then(|| GuardConfig::new(self, &plant));
+        let initial_error = per_joint::<N>("run.initial_error", &self.run.initial_error)?;
+        Ok(Components { plant, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
+    }
+}
+
+/// The guard of `[guard]`: its settings and its backup law.
+#[derive(Debug, Clone)]
+pub(crate) struct GuardConfig<const N: usize> {
+    pub(crate) settings: GuardSettings<N>,
+    backup: Backup<N>,
+}
+
+/// The law the guard falls back to.
+#[derive(Debug, Clone, Copy)]
+enum Backup<const N: usize> {
+    /// Hold the last torque.
+    Hold,
+    /// Computed-torque control with these gains, 1/s² and 1/s.
+    Ctc { kp: Vector<N>, kd: Vector<N> },
+}
+
+impl<const N: usize> GuardConfig<N> {
+    /// `[guard]` (its defaults when absent) for the plant's period, limits
+    /// and encoders: a repeated count of a slow joint is not a stale reading.
+    fn new(spec: &ScenarioSpec, plant: &PlantSettings<N>) -> Result<Self, ScenarioError> {
+        let g = spec.guard.unwrap_or_default();
+        let settings = GuardSettings {
+            max_jump: g.max_jump,
+            resolution: plant.sensors.resolution(),
+            ..GuardSettings::new(plant.period, plant.torque_limit)
+        };
+        settings.validate().map_err(|e| field_error("", e))?;
+        let backup = match g.backup {
+            BackupSpec::Hold => Backup::Hold,
+            BackupSpec::Ctc => Backup::Ctc { kp: Vector::repeat(g.backup_kp), kd: Vector::repeat(g.backup_kd) },
+        };
+        Ok(Self { settings, backup })
+    }
+
+    /// `inner` inside the guard, which predicts with and falls back on the
+    /// controllers' `model`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] at `guard` if a part refuses its settings.
+    pub(crate) fn wrap<R: Robot<N, D>, const D: usize>(
+        &self,
+        inner: BoxedController<N, D>,
+        model: &R,
+    ) -> Result<BoxedController<N, D>, ScenarioError> {
+        let at = |e: InvalidParameter| ScenarioError::build_at("guard", e);
+        let backup: BoxedController<N, D> = match self.backup {
+            Backup::Hold => Box::new(HoldTorque),
+            Backup::Ctc { kp, kd } => Box::new(ComputedTorque::new(model.clone(), kp, kd).map_err(at)?),
+        };
+        let guarded = Guarded::with_parts(inner, self.settings, ModelPrediction(model.clone()), backup).map_err(at)?;
+        Ok(Box::new(guarded))
+    }
+}
+
+/// A resolved `[controller.<name>]` table: the law with its library
+/// parameters and the estimator in front of it.
+#[derive(Debug, Clone)]
+pub(crate) struct ControllerConfig<const N: usize> {
+    /// The name in reports.
+    name: String,
+    /// Where its fields are (`controller.<name>`), for errors.
+    table: String,
+    law: Law<N>,
+    estimator: Option<EstimatorSettings<N>>,
+}
+
+/// The law of a controller table.
+#[derive(Debug, Clone)]
+enum Law<const N: usize> {
+    /// Computed-torque control, gains 1/s² and 1/s.
+    Ctc { kp: Vector<N>, kd: Vector<N> },
+    /// The law of \[33\].
+    Mpc33 { variant: Mpc33Variant, q1: Vector<N>, q2: Vector<N>, r: Vector<N>, period: f64 },
+    /// CES-MPC or the MPC (λ = 0); a dual or terminal mode asks for its
+    /// terminal set, which `problem.dual_mode` holds once designed.
+    Predictive { problem: MpcProblem<N>, solver: SolverSettings, terminal: Option<TerminalRequest<N>> },
+}
+
+/// What a terminal set is designed from: the stage weights `Q1`, `Q2` and
+/// the method. Controllers with equal keys share one design.
+pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
+
+/// The terminal-set design a CES-MPC in the dual or terminal mode needs,
+/// and the policy it runs it with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TerminalRequest<const N: usize> {
+    pub(crate) key: TerminalKey<N>,
+    policy: TerminalPolicy,
+}
+
+impl<const N: usize> ControllerConfig<N> {
+    /// The controller `name` of the table at `table` for the plant's period,
+    /// torque limits and sensors (an estimator's defaults derive from them)
+    /// and a run of `steps` control steps.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field.
+    pub(crate) fn resolve(
+        name: &str,
+        table: &str,
+        spec: &ControllerSpec,
+        plant: &PlantSettings<N>,
+        steps: usize,
+    ) -> Result<Self, ScenarioError> {
+        let (period, torque_limit) = (plant.period, plant.torque_limit);
+        let estimator = match spec.estimator() {
+            None => None,
+            Some(e) => {
+                let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
+                let delay = settings.measurement_delay + settings.actuation_delay;
+                if delay >= steps {
+                    let field = format!("{table}.estimator.actuation_delay");
+                    return Err(ScenarioError::invalid(
+                        &field,
+                        delay,
+                        "measurement and actuation delay exceed the run",
+                    ));
+                }
+                Some(settings)
+            }
+        };
+        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
+        let at = |e: InvalidParameter| field_error(table, e);
+        let mpc33 = |variant, q1, q2, r| {
+            let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
+            validate_mpc33_weights(&q1, &q2, &r, period).map_err(at)?;
+            Ok::<_, ScenarioError>(Law::Mpc33 { variant, q1, q2, r, period })
+        };
+        let predictive = |lambda, horizon, (q1, q2, r, rate), damping, solver, method: Option<(ModeSpec, _)>| {
+            let weights =
+                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
+            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, torque_limit, weights) };
+            problem.validate().map_err(at)?;
+            let terminal = method.and_then(|(mode, method)| {
+                let policy = match mode {
+                    ModeSpec::Terminal => TerminalPolicy::EveryStep,
+                    ModeSpec::Dual => TerminalPolicy::Switching,
+                    ModeSpec::Single => return None,
+                };
+                Some(TerminalRequest { key: (problem.weights.q1, problem.weights.q2, method), policy })
+            });
+            Ok::<_, ScenarioError>(Law::Predictive { problem, solver, terminal })
+        };
+        let law = match spec {
+            ControllerSpec::Ctc { kp, kd, .. } => {
+                let (kp, kd) = (w("kp", kp)?, w("kd", kd)?);
+                validate_ctc_gains(&kp, &kd).map_err(at)?;
+                Law::Ctc { kp, kd }
+            }
+            ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?,
+            ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?,
+            ControllerSpec::CesMpc {
+                lambda,
+                horizon,
+                q1,
+                q2,
+                r,
+                rate,
+                damping,
+                backend,
+                max_iterations,
+                mode,
+                terminal_design,
+                terminal_r,
+                ..
+            } => {
+                InvalidParameter::positive("terminal_r", *terminal_r).map_err(at)?;
+                let method = match terminal_design {
+                    TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
+                    TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
+                };
+                let solver = SolverSettings { backend: *backend, max_iterations: *max_iterations };
+                predictive(*lambda, *horizon, (q1, q2, r, rate), *damping, solver, Some((*mode, method)))?
+            }
+            ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, .. } => {
+                let solver = SolverSettings { backend: *backend, max_iterations: *max_iterations };
+                predictive(0.0, *horizon, (q1, q2, r, rate), cesmpc_mpc::DEFAULT_DAMPING, solver, None)?
+            }
+        };
+        Ok(Self { name: name.to_owned(), table: table.to_owned(), law, estimator })
+    }
+
+    /// Where its fields are (`controller.<name>`).
+    pub(crate) fn table(&self) -> &str {
+        &self.table
+    }
+
+    /// The terminal set it needs designed, if any.
+    pub(crate) fn terminal_request(&self) -> Option<&TerminalRequest<N>> {
+        match &self.law {
+            Law::Predictive { terminal, .. } => terminal.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// Gives the controller its designed terminal set (from
+    /// [`TerminalRequest::design`]), run with its own policy.
+    pub(crate) fn set_terminal_set(&mut self, set: DualMode) {
+        if let Law::Predictive { problem, terminal: Some(request), .. } = &mut self.law {
+            problem.dual_mode = Some(DualMode { policy: request.policy, ..set });
+        }
+    }
+
+    /// The controller on the controllers' `model` of the arm, behind its
+    /// estimator if it has one.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] at the controller's table when a part
+    /// refuses (a numerical breakdown: the parameters were checked when
+    /// resolved), or when its terminal set was not designed.
+    pub(crate) fn instantiate<R: Robot<N, D>, const D: usize>(
+        &self,
+        model: &R,
+    ) -> Result<BoxedController<N, D>, ScenarioError> {
+        let at = |e: BuildError| ScenarioError::build_at(&self.table, e);
+        let name = self.name.as_str();
+        let law: BoxedController<N, D> = match &self.law {
+            Law::Ctc { kp, kd } => {
+                let ctc = ComputedTorque::new(model.clone(), *kp, *kd).map_err(|e| at(e.into()))?;
+                Box::new(Named::new(name, ctc))
+            }
+            Law::Mpc33 { variant, q1, q2, r, period } => {
+                let law = Mpc33::new(model.clone(), *variant, *q1, *q2, *r, *period).map_err(|e| at(e.into()))?;
+                Box::new(Named::new(name, law))
+            }
+            Law::Predictive { problem, terminal: Some(_), .. } if problem.dual_mode.is_none() => {
+                return Err(at(BuildError::Inconsistent("the terminal set of the dual mode was not designed")));
+            }
+            Law::Predictive { problem, solver, .. } => {
+                let c = PredictiveController::new(name, model.clone(), problem.clone(), *solver);
+                Box::new(c.map_err(|e| at(e.into()))?)
+            }
+        };
+        let Some(settings) = self.estimator else { return Ok(law) };
+        let estimated = Estimated::new(law, model.clone(), settings)
+            .map_err(|e| ScenarioError::build_at(&format!("{}.estimator", self.table), BuildError::from(e)))?;
+        Ok(Box::new(estimated))
+    }
+}
+
+impl<const N: usize> TerminalRequest<N> {
+    /// The terminal set for the sampling period (s), the torque limits
+    /// (N m) and the reference `samples` `(q, q', q'')` it must hold along
+    /// ([`terminal_ingredients`]); `table` names the controller in errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Build`] at `table` when no acceleration margin
+    /// remains or the SDP cannot be solved and certified.
+    pub(crate) fn design<R: Dynamics<N>>(
+        &self,
+        model: &R,
+        table: &str,
+        period: f64,
+        torque_limit: &Vector<N>,
+        samples: &[(Vector<N>, Vector<N>, Vector<N>)],
+    ) -> Result<DualMode, ScenarioError> {
+        let (q1, q2, method) = self.key;
+        let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
+        let set = terminal_ingredients(model, &design).map_err(|e| ScenarioError::build_at(table, e))?;
+        Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: self.policy })
+    }
+}
+
+/// A controller shown under the scenario's name for it.
+struct Named<C> {
+    name: String,
+    inner: C,
+}
+
+impl<C> Named<C> {
+    fn new(name: &str, inner: C) -> Self {
+        Self { name: name.to_owned(), inner }
+    }
+}
+
+impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Named<C> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn report_fields(&self) -> ReportFields {
+        self.inner.report_fields()
+    }
+    fn window_len(&self) -> usize {
+        self.inner.window_len()
+    }
+    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_torque_limit(limit)
+    }
+    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
+        self.inner.set_disturbance(torque)
+    }
+    fn step(
+        &mut self,
+        k: usize,
+        state: &JointState<N>,
+        window: &ReferenceWindow<'_, N, D>,
+    ) -> Result<Step<N>, ControllerError> {
+        self.inner.step(k, state, window)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use cesmpc_model::{Sensors, TwoLinkArm, TwoLinkParams};
+
+    use super::*;
+
+    fn plant() -> PlantSettings<2> {
+        let torque_limit = Vector::<2>::new(10.0, 1.0);
+        PlantSettings {
+            period: 0.002,
+            substeps: 1,
+            torque_limit,
+            friction: None,
+            noise: None,
+            sensors: Sensors::default(),
+        }
+    }
+
+    fn resolved(table: &str) -> ControllerConfig<2> {
+        let spec: ControllerSpec = toml::from_str(table).expect("a controller table");
+        ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100).expect("valid")
+    }
+
+    /// A dual- or terminal-mode controller asks for its terminal set and is
+    /// not instantiated without it (it would silently be a single-mode MPC);
+    /// the single mode asks for none.
+    #[test]
+    fn the_terminal_modes_need_their_designed_set() {
+        let params = TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 };
+        let arm = TwoLinkArm::new(params).expect("the paper's arm");
+        for mode in ["terminal", "dual"] {
+            let config = resolved(&format!("kind = \"ces-mpc\"\nmode = \"{mode}\""));
+            assert!(config.terminal_request().is_some(), "{mode}");
+            match config.instantiate::<_, 2>(&arm) {
+                Err(ScenarioError::Build { cause: BuildError::Inconsistent(_), context, .. }) => {
+                    assert_eq!(context, "controller.c");
+                }
+                Err(e) => panic!("{mode}: {e}"),
+                Ok(_) => panic!("{mode}: built without its terminal set"),
+            }
+        }
+        let single = resolved("kind = \"ces-mpc\"\nmode = \"single\"");
+        assert!(single.terminal_request().is_none());
+        assert!(single.instantiate::<_, 2>(&arm).is_ok());
+    }
+
+    /// A bad value is refused when the table is resolved, at its field.
+    #[test]
+    fn resolving_names_the_bad_field() {
+        let spec: ControllerSpec = toml::from_str("kind = \"ctc\"\nkp = [300, -1]\nkd = 20").expect("a table");
+        match ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100) {
+            Err(ScenarioError::Invalid { field, .. }) => assert_eq!(field, "controller.c.kp[1]"),
+            other => panic!("expected the field kp[1], got {other:?}"),
+        }
+    }
+}
