@@ -131,9 +131,8 @@ fn main() -> ExitCode {
         }
         Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
         Command::FaultMatrix { doc } => fault_matrix::fault_matrix(&doc),
-        Command::Reproduce { out, doc, img } => {
-            reproduce::reproduce(&reproduce::Options { out: &out, doc: &doc, img: &img })
-        }
+        Command::Reproduce { out, doc, img } => reproduce::with_pinned_blas()
+            .and_then(|()| reproduce::reproduce(&reproduce::Options { out: &out, doc: &doc, img: &img })),
         Command::BenchReport { quick, from, doc, img } => {
             bench_report::bench_report(&bench_report::Options { quick, from: from.as_deref(), doc: &doc, img: &img })
         }

@@ -8,7 +8,7 @@ use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, SolverSettings, Weig
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
-mod common;
+use crate::common;
 use common::{Row, T, arm, circle_reference as reference, closed_loop as run_loop, paper_problem, solver};
 
 fn controller(lambda: f64, r: f64, backend: Backend) -> PredictiveController<cesmpc_model::TwoLinkArm, 2> {

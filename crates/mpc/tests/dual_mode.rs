@@ -7,7 +7,7 @@ use cesmpc_model::{Plant, PlantSettings, Sensors};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
-mod common;
+use crate::common;
 use common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
 
 const LIMITS: [f64; 2] = [10.0, 1.0];

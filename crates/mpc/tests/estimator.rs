@@ -3,7 +3,7 @@
 //! (offset-free), and the delay compensation hands the controller the state
 //! at the instant its command acts.
 
-mod common;
+use crate::common;
 
 use cesmpc_control::{
     Controller, ControllerError, Estimated, EstimatorSettings, JointState, ReferenceSample, ReferenceWindow, Step,

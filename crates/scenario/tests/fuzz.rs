@@ -17,7 +17,7 @@
 use cesmpc_scenario::{Scenario, ScenarioError};
 use proptest::prelude::*;
 
-mod mutate;
+use crate::mutate;
 use mutate::{apply, cases, mutation, shipped};
 
 proptest! {

@@ -9,8 +9,7 @@
 use cesmpc_sweep::Sweep;
 use proptest::prelude::*;
 
-#[path = "../../scenario/tests/mutate/mod.rs"]
-mod mutate;
+use crate::mutate;
 use mutate::{apply, cases, mutation, shipped};
 
 proptest! {

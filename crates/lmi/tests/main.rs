@@ -1,0 +1,8 @@
+//! The integration tests of `cesmpc-lmi`, one module per file, in one test
+//! binary: one build and one link instead of one per file.
+
+mod certificate;
+mod fixture;
+mod stability;
+mod synthesis;
+mod vmax;

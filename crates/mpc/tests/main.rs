@@ -1,0 +1,8 @@
+//! The integration tests of `cesmpc-mpc`, one module per file, in one test
+//! binary: one build and one link instead of one per file.
+
+mod common;
+mod condense;
+mod controller;
+mod dual_mode;
+mod estimator;

@@ -1,0 +1,8 @@
+//! The integration tests of `cesmpc-scenario`, one module per file, in one test
+//! binary: one build and one link instead of one per file.
+
+mod deployable;
+mod fuzz;
+mod mutate;
+mod recipe;
+mod scenarios;

@@ -1,0 +1,9 @@
+//! The integration tests of `xtask`, one module per file, in one test
+//! binary: one build and one link instead of one per file.
+
+mod cli;
+mod kill_resume;
+mod reproduction;
+mod system_library;
+mod tidy;
+mod tutorial;
