@@ -7,9 +7,9 @@ use nalgebra::DMatrix;
 
 use cesmpc_model::InvalidParameter;
 
-use crate::LmiError;
 use crate::problem::{TerminalSetProblem, validate};
 use crate::sdp::SolveInfo;
+use crate::{LmiError, Uncertified};
 
 /// The certified result of the synthesis.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,14 +124,9 @@ pub(crate) fn certify(
     } else if worst(MAX_BACK_OFF) <= tolerance {
         bisect(tolerance)
     } else {
-        return Err(LmiError::Uncertified {
-            reason: format!(
-                "the decrease inequality is violated by {:.3e} (tolerance {tolerance:.3e}) even with a back-off of {MAX_BACK_OFF}",
-                worst(1.0)
-            ),
-        });
+        return Err(LmiError::Uncertified(Uncertified::Decrease { violation: worst(1.0), tolerance }));
     };
-    let s = p.clone().try_inverse().ok_or(LmiError::Uncertified { reason: "P is singular".into() })?;
+    let s = p.clone().try_inverse().ok_or(LmiError::Uncertified(Uncertified::Singular("P")))?;
     let c_input = (0..h.nrows())
         .map(|j| {
             let hj = h.row(j);
@@ -140,11 +135,7 @@ pub(crate) fn certify(
         .fold(0.0f64, f64::max);
     let back_off = c_decrease.max(c_input * (1.0 + CERTIFICATE_TOLERANCE)).max(1.0);
     if back_off.is_nan() || back_off > MAX_BACK_OFF {
-        return Err(LmiError::Uncertified {
-            reason: format!(
-                "the solver's P needs a back-off of {back_off:.3e} (decrease {c_decrease:.3e}, input {c_input:.3e}) > {MAX_BACK_OFF}"
-            ),
-        });
+        return Err(LmiError::Uncertified(Uncertified::BackOff { back_off, decrease: c_decrease, input: c_input }));
     }
     let p = p * back_off;
     let s = s / back_off;

@@ -89,12 +89,66 @@ pub enum LmiError {
     #[error("the SDP solver failed: settings: {0}")]
     SolverSettings(Box<clarabel::solver::DefaultSettingsBuilderError>),
     /// The answer could not be certified.
-    #[error("the terminal set cannot be certified: {reason}")]
-    Uncertified {
-        /// Why.
-        reason: String,
+    #[error("the terminal set cannot be certified: {0}")]
+    Uncertified(Uncertified),
+    /// The torque limits leave no room for the local law: on joint `joint`
+    /// (from 0) the torque the reference needs at a corner of the operating
+    /// region, N m, reaches the limit, N m.
+    #[error("no acceleration margin: joint {}: the reference torque {torque:.4} N m reaches the limit {limit} N m", .joint + 1)]
+    NoMargin {
+        /// The joint, from 0.
+        joint: usize,
+        /// The reference torque at the corner, N m.
+        torque: f64,
+        /// Its limit, N m.
+        limit: f64,
     },
-    /// The torque limits leave no room for the local law.
-    #[error("no acceleration margin: {0}")]
-    NoMargin(String),
+}
+
+/// Why a terminal set could not be certified.
+#[derive(Debug, Clone, Copy, Error)]
+#[non_exhaustive]
+pub enum Uncertified {
+    /// A matrix that must be invertible is singular: the SDP's `S` or the
+    /// terminal cost `P`.
+    #[error("{0} is singular")]
+    Singular(&'static str),
+    /// `R + BᵀPB` of the LQR design is not positive definite.
+    #[error("R + BᵀPB is not positive definite")]
+    NotPositiveDefinite,
+    /// The LQR design's Riccati iteration did not converge.
+    #[error("the Riccati iteration did not converge")]
+    NoRiccatiFixedPoint,
+    /// No level set of the LQR cost meets the acceleration bound `v_max`.
+    #[error("no level set meets v_max (level {level:e})")]
+    NoLevelSet {
+        /// The largest level meeting the bound on every input.
+        level: f64,
+    },
+    /// The decrease inequality is violated by more than the tolerance
+    /// even with the largest back-off of `P`.
+    #[error(
+        "the decrease inequality is violated by {violation:.3e} (tolerance {tolerance:.3e}) even with a back-off of {}",
+        MAX_BACK_OFF
+    )]
+    Decrease {
+        /// The worst violation without back-off.
+        violation: f64,
+        /// The tolerance of the certificate.
+        tolerance: f64,
+    },
+    /// `P` needs a larger back-off than [`MAX_BACK_OFF`] to certify both
+    /// inequalities.
+    #[error(
+        "the solver's P needs a back-off of {back_off:.3e} (decrease {decrease:.3e}, input {input:.3e}) > {}",
+        MAX_BACK_OFF
+    )]
+    BackOff {
+        /// The back-off needed.
+        back_off: f64,
+        /// The back-off the decrease inequality needs.
+        decrease: f64,
+        /// The back-off the input bound needs.
+        input: f64,
+    },
 }

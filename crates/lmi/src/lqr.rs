@@ -1,8 +1,8 @@
 use nalgebra::DMatrix;
 
-use crate::LmiError;
 use crate::certificate::{TerminalSet, certify_terminal_set};
 use crate::problem::TerminalSetProblem;
+use crate::{LmiError, Uncertified};
 use cesmpc_model::InvalidParameter;
 
 /// Largest number of Riccati iterations.
@@ -44,7 +44,7 @@ pub fn lqr_terminal_set(problem: &TerminalSetProblem, r: &[f64]) -> Result<Termi
     for _ in 0..MAX_RICCATI_ITERATIONS {
         let btp = b.transpose() * &p;
         let s = &rm + &btp * b;
-        let k = s.cholesky().ok_or(LmiError::Uncertified { reason: "R + BᵀPB is not positive definite".into() })?;
+        let k = s.cholesky().ok_or(LmiError::Uncertified(Uncertified::NotPositiveDefinite))?;
         let gain = k.solve(&(&btp * a));
         let next = q + a.transpose() * &p * a - (a.transpose() * &btp.transpose()) * gain;
         let next = (&next + next.transpose()) * 0.5;
@@ -56,20 +56,17 @@ pub fn lqr_terminal_set(problem: &TerminalSetProblem, r: &[f64]) -> Result<Termi
         }
     }
     if !converged || p.iter().any(|v| !v.is_finite()) {
-        return Err(LmiError::Uncertified { reason: "the Riccati iteration did not converge".into() });
+        return Err(LmiError::Uncertified(Uncertified::NoRiccatiFixedPoint));
     }
     let btp = b.transpose() * &p;
     let s = &rm + &btp * b;
-    let h = -s
-        .cholesky()
-        .ok_or(LmiError::Uncertified { reason: "R + BᵀPB is not positive definite".into() })?
-        .solve(&(&btp * a));
-    let p_inverse = p.clone().try_inverse().ok_or(LmiError::Uncertified { reason: "P is singular".into() })?;
+    let h = -s.cholesky().ok_or(LmiError::Uncertified(Uncertified::NotPositiveDefinite))?.solve(&(&btp * a));
+    let p_inverse = p.clone().try_inverse().ok_or(LmiError::Uncertified(Uncertified::Singular("P")))?;
     let level = (0..inputs)
         .map(|j| problem.v_max[j] * problem.v_max[j] / (h.row(j) * &p_inverse * h.row(j).transpose())[(0, 0)])
         .fold(f64::INFINITY, f64::min);
     if !(level.is_finite() && level > 0.0) {
-        return Err(LmiError::Uncertified { reason: format!("no level set meets v_max (level {level:e})") });
+        return Err(LmiError::Uncertified(Uncertified::NoLevelSet { level }));
     }
     certify_terminal_set(problem, p / level.min(1.0), h)
 }

@@ -2,11 +2,11 @@
 //! the SDP into the groups nothing couples (`blocks`), solves each (`sdp`)
 //! and certifies the assembled answer (`certificate`).
 
-use crate::LmiError;
 use crate::blocks::{decoupled_blocks, solve_blocks};
 use crate::certificate::{TerminalSet, certify};
 use crate::problem::{TerminalSetProblem, validate};
 use crate::sdp::solve_two_pass;
+use crate::{LmiError, Uncertified};
 
 /// Solves the SDP of ERRATA 14 with γ = 1, maximising `log det S` (the
 /// volume of Ω):
@@ -48,7 +48,7 @@ pub fn synthesize(problem: &TerminalSetProblem) -> Result<TerminalSet, LmiError>
     } else {
         solve_two_pass(problem)?
     };
-    let p_raw = solved.s.try_inverse().ok_or(LmiError::Uncertified { reason: "S is singular".into() })?;
+    let p_raw = solved.s.try_inverse().ok_or(LmiError::Uncertified(Uncertified::Singular("S")))?;
     let h = &solved.y * &p_raw;
     certify(problem, p_raw, h, solved.info)
 }

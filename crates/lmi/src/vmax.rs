@@ -87,12 +87,7 @@ pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
             for j in 0..N {
                 let room = torque_limit[j] - bias[j].abs();
                 if room <= 0.0 {
-                    return Err(LmiError::NoMargin(format!(
-                        "joint {}: the reference torque {:.4} N m reaches the limit {} N m",
-                        j + 1,
-                        bias[j],
-                        torque_limit[j]
-                    )));
+                    return Err(LmiError::NoMargin { joint: j, torque: bias[j], limit: torque_limit[j] });
                 }
                 let gain: f64 = (0..N).map(|k| m[(j, k)].abs()).sum();
                 alpha = alpha.min(room / gain);

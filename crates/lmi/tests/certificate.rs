@@ -3,7 +3,9 @@
 //! than `MAX_BACK_OFF` is refused, and every returned set satisfies both
 //! inequalities by an independent check.
 
-use cesmpc_lmi::{CERTIFICATE_TOLERANCE, LmiError, TerminalSet, TerminalSetProblem, certify_terminal_set, synthesize};
+use cesmpc_lmi::{
+    CERTIFICATE_TOLERANCE, LmiError, TerminalSet, TerminalSetProblem, Uncertified, certify_terminal_set, synthesize,
+};
 use nalgebra::DMatrix;
 
 /// The paper's setting: T = 2 ms, Q1 = 10, Q2 = 0, R = 0, v_max = 26.5 rad/s².
@@ -71,18 +73,21 @@ fn the_decrease_inequality_alone_forces_a_back_off() {
     assert_certified(&roomy, &backed);
 }
 
-/// Scaled down by 5 %, P needs a back-off of about 1.05 > MAX_BACK_OFF: refused.
+/// Scaled down by 5 %, P violates the decrease inequality by more than the
+/// tolerance even at the largest back-off (`MAX_BACK_OFF`): refused.
 #[test]
 fn a_p_that_needs_more_than_the_largest_back_off_is_refused() {
     let problem = problem();
     let set = synthesize(&problem).unwrap();
     match certify_terminal_set(&problem, &set.p * 0.95, set.h.clone()) {
-        Err(LmiError::Uncertified { reason }) => assert!(reason.contains("back-off"), "{reason}"),
+        Err(LmiError::Uncertified(Uncertified::Decrease { violation, tolerance })) => {
+            assert!(violation > tolerance && tolerance > 0.0, "violation {violation}, tolerance {tolerance}");
+        }
         other => panic!("expected a refusal, got {other:?}"),
     }
     // A destabilising gain cannot be certified by any P.
     match certify_terminal_set(&problem, set.p.clone(), -&set.h) {
-        Err(LmiError::Uncertified { .. }) => {}
+        Err(LmiError::Uncertified(_)) => {}
         other => panic!("expected a refusal, got {other:?}"),
     }
     assert!(certify_terminal_set(&problem, DMatrix::zeros(3, 3), set.h.clone()).is_err(), "wrong size");

@@ -42,10 +42,11 @@ fn paper_arm_bound_is_set_by_joint_two() {
     let v = v_max_from_torque_limits(&arm(), &region(0.1, 0.5), &Vector2::new(10.0, 1.0)).unwrap();
     assert!((v.x - v.y).abs() < 1e-12);
     assert!(v.x > 5.0 && v.x < 20.0, "{v}");
-    assert!(matches!(
-        v_max_from_torque_limits(&arm(), &region(0.1, 0.5), &Vector2::new(10.0, 0.3)),
-        Err(LmiError::NoMargin(_))
-    ));
+    let refused = v_max_from_torque_limits(&arm(), &region(0.1, 0.5), &Vector2::new(10.0, 0.3));
+    let Err(e @ LmiError::NoMargin { joint: 1, .. }) = refused else { panic!("expected no margin, got {refused:?}") };
+    let msg = e.to_string();
+    let (start, end) = ("no acceleration margin: joint 2: the reference torque ", " N m reaches the limit 0.3 N m");
+    assert!(msg.starts_with(start) && msg.ends_with(end), "{msg}");
 }
 
 proptest! {

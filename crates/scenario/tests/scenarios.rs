@@ -112,7 +112,7 @@ fn a_refused_controller_is_a_typed_build_error_at_its_table() {
     let text = default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, 0.2]");
     let err = Scenario::from_toml(&text, "weak.toml").unwrap().build().unwrap_err();
     match &err {
-        ScenarioError::Build { cause: BuildError::TerminalSet(LmiError::NoMargin(_)), context, .. } => {
+        ScenarioError::Build { cause: BuildError::TerminalSet(LmiError::NoMargin { .. }), context, .. } => {
             assert_eq!(context, "controller.ces-mpc");
         }
         other => panic!("expected a terminal-set error, got {other:?}"),
