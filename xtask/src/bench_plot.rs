@@ -8,7 +8,8 @@ use plotters::prelude::*;
 
 use crate::bench_results::Estimate;
 use crate::bench_tables::growth_fit;
-use crate::plot::{DrawResult, Figure, color, legend_entry};
+use crate::figure::{DrawResult, Figure};
+use crate::style::{color, legend_entry};
 
 /// Microseconds of nanoseconds.
 fn us(ns: f64) -> f64 {

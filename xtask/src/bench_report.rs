@@ -11,7 +11,7 @@ use crate::bench_results::{BENCHES, collect, criterion_args};
 use crate::bench_tables::{self, ClosedLoop, Machine};
 use crate::console::say;
 use crate::output::{splice, with_output_folder};
-use crate::{bench_plot, plot};
+use crate::{bench_plot, figure};
 use anyhow::{Context, Result, bail};
 use cesmpc_scenario::Scenario;
 
@@ -56,15 +56,15 @@ pub fn bench_report(opts: &Options) -> Result<()> {
     };
     let section = bench_tables::render(&estimates, &closed_loop, &machine, &invocation, opts.quick);
     splice(opts.doc, "bench-report", &section)?;
-    plot::register_font();
+    figure::register_font();
     let horizon = bench_tables::horizon_points(&estimates);
     let growth = bench_tables::growth_points(&estimates);
     with_output_folder(opts.img, |img| {
         if horizon.len() >= 2 {
-            plot::save(&bench_plot::StepVsHorizon { points: &horizon }, img)?;
+            figure::save(&bench_plot::StepVsHorizon { points: &horizon }, img)?;
         }
         if !growth.is_empty() {
-            plot::save(&bench_plot::StepVsJoints { lines: &growth }, img)?;
+            figure::save(&bench_plot::StepVsJoints { lines: &growth }, img)?;
         }
         Ok(())
     })?;

@@ -1,83 +1,17 @@
 //! Figures of a scenario run, each written as SVG and PNG.
 
-use std::sync::Once;
-
-use anyhow::{Result, anyhow};
-use cesmpc_contour::{ContourDistance, Path};
-use cesmpc_control::DualModeReport;
+use anyhow::Result;
 use cesmpc_scenario::{ControllerRun, Setup};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::figure::{DrawResult, Drawn, Figure, drawn, register_font};
 use crate::output::OutputFolder;
+use crate::scene::{RunData, Scene};
+use crate::style::{controller_color, grid_shape, legend, legend_entry, padded, panels};
 
-/// DejaVu Sans (Bitstream Vera licence, see assets/DejaVuSans-LICENSE.txt),
-/// bundled so that text renders without system fonts.
-const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-const PALETTE: [RGBColor; 16] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(0, 0, 128),
-    RGBColor(0, 128, 128),
-    RGBColor(204, 153, 0),
-    RGBColor(128, 0, 64),
-    RGBColor(85, 107, 47),
-    RGBColor(60, 60, 60),
-];
 /// Floor of the logarithmic contour-error axis, mm.
 const LOG_FLOOR_MM: f64 = 1e-6;
-
-pub(crate) fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // The bundled bytes are a valid TTF; a failure would only lose text.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
-
-pub(crate) type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
-
-pub(crate) trait Figure {
-    fn name(&self) -> &str;
-    fn size(&self) -> (u32, u32) {
-        (1000, 700)
-    }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
-}
-
-/// Writes `<name>.svg` and `<name>.png` into the folder; returns the SVG
-/// text.
-pub(crate) fn save(fig: &impl Figure, out: &mut OutputFolder) -> Result<String> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    out.write_bytes(&format!("{}.svg", fig.name()), svg.as_bytes())?;
-    out.write(&format!("{}.png", fig.name()), |png| {
-        let root = BitMapBackend::new(png, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
-        root.present().map_err(|e| anyhow!("{e}"))
-    })?;
-    Ok(svg)
-}
-
-/// A written figure: its name (the file stem) and its SVG text.
-pub(crate) type Drawn = (String, String);
-
-/// Writes `fig` and returns it as [`Drawn`].
-pub(crate) fn drawn(fig: &impl Figure, out: &mut OutputFolder) -> Result<Drawn> {
-    Ok((fig.name().to_owned(), save(fig, out)?))
-}
 
 /// Writes every figure; returns them. Only [`Scene::of`] is generic in the
 /// robot: the drawing code is compiled once, not per robot type.
@@ -101,127 +35,6 @@ pub fn all<R, const N: usize, const D: usize>(
     Ok(figures)
 }
 
-pub(crate) fn color(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
-}
-
-/// The colour of a controller, by its name: fixed for the shipped names,
-/// otherwise chosen by a hash of the name, so that a controller has the same
-/// colour in every figure of every run.
-pub(crate) fn controller_color(name: &str) -> RGBColor {
-    let fixed = match name {
-        "ctc" => Some(0),
-        "ces-mpc" => Some(1),
-        "ces-mpc-single" => Some(2),
-        "ces-mpc-dual" => Some(3),
-        "mpc" => Some(4),
-        "mpc33-one-step" => Some(6),
-        "mpc33-printed" => Some(8),
-        "ces-mpc-terminal" => Some(13),
-        "mpc-r1e-8" => Some(5),
-        "ces-mpc-r1e-8" => Some(7),
-        "ctc-deployable" => Some(9),
-        "mpc-deployable" => Some(10),
-        "ces-mpc-deployable" => Some(11),
-        _ => None,
-    };
-    // FNV-1a: stable across platforms and releases (unlike std's hasher).
-    let hash =
-        || name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
-    let spare = [9, 10, 11, 12, 14, 15];
-    color(fixed.unwrap_or_else(|| spare[(hash() % spare.len() as u64) as usize]))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Within every shipped scenario, the controllers have distinct colours.
-    #[test]
-    fn the_shipped_controllers_have_distinct_colours() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-        let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
-        files.extend(std::fs::read_dir(dir.join("reproduction")).into_iter().flatten().map(|e| e.unwrap().path()));
-        let mut checked = 0;
-        for path in files.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
-            let scenario = cesmpc_scenario::Scenario::load(path).unwrap();
-            let colours: Vec<RGBColor> = scenario.spec.controller.0.iter().map(|(n, _)| controller_color(n)).collect();
-            for (i, c) in colours.iter().enumerate() {
-                let first = colours.iter().position(|x| x == c).unwrap();
-                assert_eq!(
-                    first,
-                    i,
-                    "{}: {:?}",
-                    path.display(),
-                    scenario.spec.controller.0.iter().map(|(n, _)| n).collect::<Vec<_>>()
-                );
-            }
-            checked += 1;
-        }
-        assert!(checked >= 10, "{checked}");
-    }
-
-    #[test]
-    fn the_envelope_keeps_every_bucket_extreme_in_time_order() {
-        let points: Vec<(f64, f64)> = (0..2750).map(|k| (k as f64 * 0.002, ((k * 37) % 101) as f64)).collect();
-        let thin = envelope(&points, 400);
-        assert!(thin.len() <= 800 && thin.windows(2).all(|w| w[0].0 <= w[1].0));
-        for run in points.chunks(7) {
-            let (lo, hi) = run.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.1), h.max(p.1)));
-            let kept: Vec<f64> =
-                thin.iter().filter(|p| run[0].0 <= p.0 && p.0 <= run[run.len() - 1].0).map(|p| p.1).collect();
-            assert!(kept.contains(&lo) && kept.contains(&hi));
-        }
-    }
-
-    #[test]
-    fn the_magnification_is_a_round_factor_that_draws_the_largest_deviation_at_most_at_8_percent() {
-        assert!((magnification(2.9e-5, 0.2) - 500.0).abs() < 1e-9);
-        assert!((magnification(1e-3, 0.2) - 10.0).abs() < 1e-9);
-        assert!((magnification(0.1, 0.2) - 1.0).abs() < 1e-9);
-        assert!((magnification(0.0, 0.2) - 1.0).abs() < 1e-9);
-        for dev in [1e-7, 3e-6, 4.4e-5, 1e-3, 0.0159] {
-            let k = magnification(dev, 0.2);
-            assert!(k * dev <= 0.016 * (1.0 + 1e-12) && k * dev > 0.016 / 2.5, "{dev}: {k}");
-        }
-    }
-}
-
-pub(crate) fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
-    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-}
-
-pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-) -> DrawResult<DB> {
-    legend_at(chart, SeriesLabelPosition::UpperRight)
-}
-
-/// [`legend`] at `position`.
-pub(crate) fn legend_at<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    position: SeriesLabelPosition,
-) -> DrawResult<DB> {
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-}
-
-/// Symmetric-ish range with a margin around the values.
-pub(crate) fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
-    let (lo, hi) =
-        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if !lo.is_finite() {
-        return -1.0..1.0;
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad)..(hi + pad)
-}
-
 /// Buckets of the grey context series of a small panel: about one per
 /// pixel column.
 const CONTEXT_BUCKETS: usize = 400;
@@ -243,182 +56,6 @@ fn envelope(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
         }
     }
     out
-}
-
-/// A diverging controller is drawn apart (on its own scale) when its run
-/// failed or its settled contour error exceeded this fraction of the path's
-/// extent.
-const DIVERGED_FRACTION: f64 = 0.1;
-
-/// What the figures draw of a scenario's runs, taken from the typed setup
-/// and runs once.
-struct Scene {
-    /// Scenario name.
-    name: String,
-    /// Time axis of the run, s.
-    time: std::ops::Range<f64>,
-    /// The settling window, s.
-    settle: f64,
-    /// The contour tolerance, mm.
-    tolerance_mm: f64,
-    /// Number of joints.
-    joints: usize,
-    /// The plant's torque limits, N m.
-    torque_limit: Vec<f64>,
-    /// The desired path on the drawn task coordinates.
-    desired: Vec<(f64, f64)>,
-    /// The drawn task coordinates (the two along which the path spreads most).
-    axes: (usize, usize),
-    /// The magnification of the settled deviation in the path figure.
-    magnification: f64,
-    runs: Vec<RunData>,
-}
-
-/// One run as the figures draw it.
-struct RunData {
-    name: String,
-    /// Drawn apart, on its own scale: the run failed or its settled contour
-    /// error exceeded [`DIVERGED_FRACTION`] of the path's extent.
-    diverged: bool,
-    contour_max_settled: f64,
-    settle_time: Option<f64>,
-    /// Time of each logged step, s.
-    t: Vec<f64>,
-    /// The tip's position on the drawn coordinates, m.
-    position: Vec<(f64, f64)>,
-    /// The path-figure panel: the positions from the settling window on
-    /// (the whole run when diverged), their deviation from the nearest path
-    /// point magnified (true scale when diverged).
-    magnified: Vec<(f64, f64)>,
-    /// The exact contour error, m.
-    contour_error: Vec<f64>,
-    /// `q - q_ref` per joint, deg.
-    joint_error: Vec<Vec<f64>>,
-    /// The applied torque per joint, N m.
-    torque: Vec<Vec<f64>>,
-    /// Per step: in the local law, and the terminal value; `None` without
-    /// a dual mode (a step without a report: NaN).
-    dual: Option<Vec<(f64, f64)>>,
-}
-
-impl Scene {
-    fn of<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, runs: &[ControllerRun<N, D>]) -> Self {
-        let points: Vec<_> = (0..=2000).map(|i| setup.path.point(i as f64 / 2000.0)).collect();
-        let spread = |a: usize| {
-            let (lo, hi) =
-                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[a]), h.max(p[a])));
-            hi - lo
-        };
-        let extent = (0..D).map(spread).fold(0.0, f64::max);
-        let mut order: Vec<usize> = (0..D).collect();
-        order.sort_by(|&a, &b| spread(b).total_cmp(&spread(a)).then(a.cmp(&b)));
-        let axes = (order[0].min(order[1]), order[0].max(order[1]));
-        let limit = DIVERGED_FRACTION * extent;
-        let diverged: Vec<bool> = runs
-            .iter()
-            .map(|r| {
-                let settled = r.metrics.contour_max_settled;
-                !r.metrics.completed || settled.is_nan() || settled > limit
-            })
-            .collect();
-        let kept = runs.iter().zip(&diverged).filter(|(_, d)| !**d);
-        let k = magnification(kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max), extent);
-        let settle = setup.metric_settings.settling_window;
-        let nearest = ContourDistance::new(&*setup.path, setup.metric_settings.path_resolution);
-        let data = runs
-            .iter()
-            .zip(&diverged)
-            .map(|(run, &diverged)| {
-                let rows = &run.log.rows;
-                let (from, scale) = if diverged { (0.0, 1.0) } else { (settle, k) };
-                let magnified = rows
-                    .iter()
-                    .filter(|r| r.t >= from)
-                    .map(|r| {
-                        let c = setup.path.point(nearest.nearest(&r.position).0);
-                        let p = c + (r.position - c) * scale;
-                        (p[axes.0], p[axes.1])
-                    })
-                    .collect();
-                let dual = run.log.report_fields.dual_mode.then(|| {
-                    let local = |d: &DualModeReport| if d.mode == cesmpc_control::Mode::LocalLaw { 1.0 } else { 0.0 };
-                    rows.iter()
-                        .map(|r| {
-                            r.report.dual_mode.as_ref().map_or((f64::NAN, f64::NAN), |d| (local(d), d.terminal_value))
-                        })
-                        .collect()
-                });
-                RunData {
-                    name: run.name.clone(),
-                    diverged,
-                    contour_max_settled: run.metrics.contour_max_settled,
-                    settle_time: run.metrics.settle_time,
-                    t: rows.iter().map(|r| r.t).collect(),
-                    position: rows.iter().map(|r| (r.position[axes.0], r.position[axes.1])).collect(),
-                    magnified,
-                    contour_error: run.metrics.contour_error.clone(),
-                    joint_error: (0..N)
-                        .map(|j| {
-                            rows.iter()
-                                .enumerate()
-                                .map(|(k, r)| (r.q[j] - setup.reference.at(k).q[j]).to_degrees())
-                                .collect()
-                        })
-                        .collect(),
-                    torque: (0..N).map(|j| rows.iter().map(|r| r.tau[j]).collect()).collect(),
-                    dual,
-                }
-            })
-            .collect();
-        Self {
-            name: setup.name.clone(),
-            time: 0.0..setup.steps as f64 * setup.reference.period(),
-            settle,
-            tolerance_mm: setup.metric_settings.contour_tolerance * 1e3,
-            joints: N,
-            torque_limit: setup.plant_settings.torque_limit.iter().copied().collect(),
-            desired: points.iter().map(|p| (p[axes.0], p[axes.1])).collect(),
-            axes,
-            magnification: k,
-            runs: data,
-        }
-    }
-}
-
-/// Small multiples: `n` panels in a grid of at most three columns.
-fn grid_shape(n: usize) -> (usize, usize) {
-    let cols = match n {
-        0..=3 => n.max(1),
-        4 => 2,
-        _ => 3,
-    };
-    (n.div_ceil(cols), cols)
-}
-
-/// The panels of a figure under its title, row by row.
-fn panels<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
-    shape: (usize, usize),
-) -> Result<Vec<DrawingArea<DB, Shift>>, DrawingAreaErrorKind<DB::ErrorType>> {
-    root.fill(&WHITE)?;
-    let body = root.titled(title, ("sans-serif", 24))?;
-    Ok(body.split_evenly(shape))
-}
-
-/// The step magnification of a path figure: a round factor (1, 2 or 5
-/// times a power of ten) that draws the largest deviation `max_deviation`
-/// (m) at about 8 % of the path's `extent`; at least 1.
-fn magnification(max_deviation: f64, extent: f64) -> f64 {
-    if !(max_deviation > 0.0 && extent > 0.0) {
-        return 1.0;
-    }
-    let wanted = 0.08 * extent / max_deviation;
-    if wanted <= 1.0 {
-        return 1.0;
-    }
-    let decade = 10f64.powf(wanted.log10().floor());
-    [5.0, 2.0, 1.0].into_iter().map(|m| m * decade).find(|&k| k <= wanted).unwrap_or(decade)
 }
 
 /// The end-effector path: a first panel with every controller's start at
@@ -769,5 +406,23 @@ impl Figure for Mode<'_> {
             .legend(legend_entry(RGBColor(128, 128, 128)));
         legend(&mut chart)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_envelope_keeps_every_bucket_extreme_in_time_order() {
+        let points: Vec<(f64, f64)> = (0..2750).map(|k| (k as f64 * 0.002, ((k * 37) % 101) as f64)).collect();
+        let thin = envelope(&points, 400);
+        assert!(thin.len() <= 800 && thin.windows(2).all(|w| w[0].0 <= w[1].0));
+        for run in points.chunks(7) {
+            let (lo, hi) = run.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.1), h.max(p.1)));
+            let kept: Vec<f64> =
+                thin.iter().filter(|p| run[0].0 <= p.0 && p.0 <= run[run.len() - 1].0).map(|p| p.1).collect();
+            assert!(kept.contains(&lo) && kept.contains(&hi));
+        }
     }
 }

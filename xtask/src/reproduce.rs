@@ -184,7 +184,7 @@ impl Row {
 struct Outcome {
     setting: Setting,
     rows: Vec<Row>,
-    figures: Vec<crate::plot::Drawn>,
+    figures: Vec<crate::figure::Drawn>,
     folder: PathBuf,
 }
 
@@ -196,7 +196,7 @@ struct RunSetting<'a> {
 }
 
 impl RunsVisitor for RunSetting<'_> {
-    type Output = Result<(Vec<Row>, Vec<crate::plot::Drawn>)>;
+    type Output = Result<(Vec<Row>, Vec<crate::figure::Drawn>)>;
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
         self,
         setup: &Setup<R, N, D>,

@@ -11,7 +11,7 @@ use crate::console::say;
 use crate::output::{OutputFolder, with_output_folder};
 use crate::report::{self, Block, Stamp};
 use crate::table::Table;
-use crate::{plot, table};
+use crate::{figure, plot, table};
 
 /// The built-in default scenario (the same text as `scenarios/paper-circle.toml`).
 pub(crate) const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-circle.toml");
@@ -111,7 +111,7 @@ pub(crate) fn write_folder<R, const N: usize, const D: usize>(
     runs: &[ControllerRun<N, D>],
     scenario: &Scenario,
     out: &Path,
-) -> Result<Vec<plot::Drawn>> {
+) -> Result<Vec<figure::Drawn>> {
     with_output_folder(out, |folder| {
         write_logs(setup, runs, folder)?;
         folder.write_bytes("metrics.csv", table::metrics_csv(setup, runs).as_bytes())?;

@@ -146,7 +146,7 @@ fn sweep_page(
     file: &Path,
     results: &Path,
     json: &str,
-    figures: &[crate::plot::Drawn],
+    figures: &[crate::figure::Drawn],
 ) -> Result<String> {
     let mut reader = csv::Reader::from_path(results).with_context(|| format!("cannot read {}", results.display()))?;
     let header: Vec<String> = reader.headers()?.iter().map(str::to_owned).collect();

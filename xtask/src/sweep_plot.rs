@@ -10,10 +10,9 @@ use cesmpc_sweep::Sweep;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::figure::{DrawResult, Drawn, Figure, drawn, register_font};
 use crate::output::OutputFolder;
-use crate::plot::{
-    DrawResult, Drawn, Figure, color, controller_color, drawn, legend, legend_at, legend_entry, padded, register_font,
-};
+use crate::style::{color, controller_color, legend, legend_at, legend_entry, padded};
 
 /// Metrics drawn, with the factor and unit shown.
 const METRICS: [(&str, f64, &str); 5] = [
