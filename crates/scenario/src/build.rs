@@ -145,20 +145,29 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// while it is put together (its parameters were checked when the
     /// scenario was resolved).
     pub fn controllers(&self) -> Result<Vec<BoxedController<N, D>>, ScenarioError> {
-        let solver_faults = self.faults.iter().any(|f| f.kind == FaultKind::SolverError);
-        self.controllers
-            .iter()
-            .map(|config| {
-                let mut c = config.instantiate(&self.model)?;
-                if solver_faults {
-                    c = Box::new(FailingSteps::new(c, &self.faults, self.reference.period()));
-                }
-                match &self.guard {
-                    Some(guard) => guard.wrap(c, &self.model),
-                    None => Ok(c),
-                }
-            })
-            .collect()
+        self.controllers.iter().map(|config| self.instantiate(config)).collect()
+    }
+
+    /// The scenario's controller `name` alone, as [`Setup::controllers`]
+    /// makes it; `None` when the scenario has no controller of that name.
+    ///
+    /// # Errors
+    /// As [`Setup::controllers`].
+    pub fn controller(&self, name: &str) -> Result<Option<BoxedController<N, D>>, ScenarioError> {
+        self.controllers.iter().find(|c| c.name() == name).map(|config| self.instantiate(config)).transpose()
+    }
+
+    /// One controller from its configuration, with the scenario's solver
+    /// faults and guard.
+    fn instantiate(&self, config: &ControllerConfig<N>) -> Result<BoxedController<N, D>, ScenarioError> {
+        let mut c = config.instantiate(&self.model)?;
+        if self.faults.iter().any(|f| f.kind == FaultKind::SolverError) {
+            c = Box::new(FailingSteps::new(c, &self.faults, self.reference.period()));
+        }
+        match &self.guard {
+            Some(guard) => guard.wrap(c, &self.model),
+            None => Ok(c),
+        }
     }
 
     /// Runs one controller on a fresh plant and evaluates the metrics.

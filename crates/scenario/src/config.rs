@@ -267,6 +267,11 @@ impl<const N: usize> ControllerConfig<N> {
         Ok(Self { name: name.to_owned(), table: table.to_owned(), law, estimator })
     }
 
+    /// The name in reports.
+    pub(crate) fn name(&self) -> &str {
+        &self.name
+    }
+
     /// Where its fields are (`controller.<name>`).
     pub(crate) fn table(&self) -> &str {
         &self.table

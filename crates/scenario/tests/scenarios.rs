@@ -583,3 +583,18 @@ fn sensor_estimator_and_rate_keys_refuse_bad_values_at_their_line() {
         .replace("velocity_std = 5e-3          # rad/s", "velocity_std = 0.0");
     Scenario::from_toml(&quantised, "test.toml").unwrap();
 }
+
+/// One controller is made by its name, as the whole list makes it; an
+/// unknown name is `None`.
+#[test]
+fn one_controller_is_made_by_name() {
+    use cesmpc_control::Controller;
+    let setup = Scenario::from_toml(&default_text(), "default.toml").unwrap().build().unwrap();
+    let RobotSetup::TwoLink(setup) = setup else { panic!("the two-link arm") };
+    let names: Vec<String> = setup.controllers().unwrap().iter().map(|c| c.name().to_owned()).collect();
+    assert!(names.len() >= 2, "{names:?}");
+    for name in &names {
+        assert_eq!(setup.controller(name).unwrap().expect("a controller of the scenario").name(), name);
+    }
+    assert!(setup.controller("no-such-controller").unwrap().is_none());
+}

@@ -1,0 +1,145 @@
+//! `cesmpc.Controller`: one controller, from a scenario or a recipe,
+//! stepped from the user's own loop.
+
+use cesmpc_scenario::JointSamples;
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{joint_reference, to_toml, window_arrays};
+use crate::erased::{ErasedController, FromRecipe, StepError, WindowArrays};
+use crate::{CesmpcError, to_py};
+
+/// One controller of a built scenario, stepped from the user's loop.
+#[pyclass(module = "cesmpc", frozen)]
+pub(crate) struct Controller {
+    /// Locked per call (Python objects may be shared between threads).
+    inner: std::sync::Mutex<Box<dyn ErasedController>>,
+}
+
+impl Controller {
+    /// The Python object of an erased controller.
+    pub(crate) fn of(inner: Box<dyn ErasedController>) -> Self {
+        Self { inner: std::sync::Mutex::new(inner) }
+    }
+
+    fn inner(&self) -> std::sync::MutexGuard<'_, Box<dyn ErasedController>> {
+        // A panic cannot leave the controller half-stepped in a way that
+        // matters more than the panic itself; keep using it.
+        self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+#[pymethods]
+impl Controller {
+    /// A controller for a robot without a scenario, for the user's own loop
+    /// (which gives the reference `window` at every step). `arm` is an
+    /// `[arm]` table and `controller` a controller table of the scenario
+    /// schema (docs/scenarios.md), as dicts; `sample_period` in s,
+    /// `torque_limit` in N m (one value or one per joint; a URDF file's
+    /// efforts by default), `plane` as `[path.plane]` for a two-joint URDF
+    /// chain. The dual and terminal modes design their terminal set over
+    /// `reference`, the joint reference the controller will follow: a dict
+    /// of `L x N` arrays `q`, `qd`, `qdd` (rad, rad/s, rad/s²).
+    #[staticmethod]
+    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        arm: &Bound<'_, PyDict>,
+        controller: &Bound<'_, PyDict>,
+        name: Option<String>,
+        sample_period: Option<f64>,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+        plane: Option<&Bound<'_, PyDict>>,
+        reference: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let mut table = toml::Table::new();
+        table.insert("arm".into(), to_toml(arm.as_any(), "arm")?);
+        table.insert("controller".into(), to_toml(controller.as_any(), "controller")?);
+        if let Some(name) = name {
+            table.insert("name".into(), toml::Value::String(name));
+        }
+        if let Some(period) = sample_period {
+            table.insert("sample_period".into(), toml::Value::Float(period));
+        }
+        if let Some(limit) = torque_limit {
+            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
+        }
+        if let Some(plane) = plane {
+            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
+        }
+        let recipe = cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)?;
+        let joints = reference.map(joint_reference).transpose()?;
+        let samples = joints.as_ref().map(|(columns, [q, qd, qdd])| JointSamples { columns: *columns, q, qd, qdd });
+        let inner = py.detach(|| recipe.build(samples, FromRecipe)).map_err(to_py)?;
+        Ok(Self::of(inner))
+    }
+
+    /// The controller's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner().name().to_owned()
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.inner().joints()
+    }
+
+    /// Samples of the scenario's reference it follows (its run plus the
+    /// horizon); 0 for a controller built by `new`.
+    #[getter]
+    fn samples(&self) -> usize {
+        self.inner().samples()
+    }
+
+    /// Reference samples a step reads (`Z + 1` for a horizon `Z`).
+    #[getter]
+    fn window_len(&self) -> usize {
+        self.inner().window_len()
+    }
+
+    /// The torque for sample `k` (time `k T`) from the measured joint
+    /// position `q` (rad) and velocity `qd` (rad/s), as
+    /// `(torque, report)`: a numpy array in N m and the step report as a
+    /// dict named as the CSV log's report columns. The reference window is
+    /// the scenario's at `k`, or `window`: a dict of arrays `q`, `qd`,
+    /// `qdd` (`L x N`; rad, rad/s, rad/s²), `position` and `tangent`
+    /// (`L x D`; m, unit), row 0 at time `k T` (a window shorter than
+    /// `window_len` holds its last row). Call it once per sample, in
+    /// order: a predictive controller warm-starts from its last step.
+    /// A non-finite reading is a `ValueError` from a plain controller; a
+    /// guarded one (a scenario with `[guard]`) replaces it and says so in
+    /// the report.
+    #[pyo3(signature = (k, q, qd, window = None))]
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        q: PyReadonlyArray1<'py, f64>,
+        qd: PyReadonlyArray1<'py, f64>,
+        window: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let arrays = window.map(window_arrays).transpose()?;
+        let views = arrays.as_ref().map(|a| WindowArrays {
+            q: a[0].as_array(),
+            qd: a[1].as_array(),
+            qdd: a[2].as_array(),
+            position: a[3].as_array(),
+            tangent: a[4].as_array(),
+        });
+        let (torque, report) = match self.inner().step(k, q.as_slice()?, qd.as_slice()?, views.as_ref()) {
+            Ok(out) => out,
+            Err(StepError::Input(message)) => return Err(PyValueError::new_err(message)),
+            Err(StepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
+        };
+        let dict = PyDict::new(py);
+        for (k, v) in report {
+            dict.set_item(k, v)?;
+        }
+        Ok((PyArray1::from_vec(py, torque), dict))
+    }
+}

@@ -1,0 +1,88 @@
+//! Python values as the Rust API takes them: scenario dicts as TOML, and
+//! the arrays of reference and window dicts.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+/// A Python value of a scenario dict as TOML.
+pub(crate) fn to_toml(value: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
+    if value.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(value.extract()?));
+    }
+    if value.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(value.extract()?));
+    }
+    if value.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(value.extract()?));
+    }
+    if value.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(value.extract()?));
+    }
+    if let Ok(dict) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in dict.iter() {
+            let key: String =
+                k.extract().map_err(|_| PyValueError::new_err(format!("{at}: keys must be strings, not {k}")))?;
+            let inner = if at.is_empty() { key.clone() } else { format!("{at}.{key}") };
+            table.insert(key, to_toml(&v, &inner)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        let items: Vec<Bound<'_, PyAny>> = value.try_iter()?.collect::<PyResult<_>>()?;
+        return items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| to_toml(v, &format!("{at}[{i}]")))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    // numpy scalars and arrays: as floats or lists of them.
+    if let Ok(list) = value.call_method0("tolist") {
+        return to_toml(&list, at);
+    }
+    Err(PyValueError::new_err(format!(
+        "{at}: a scenario value must be a bool, number, string, list or dict, not {}",
+        value.get_type()
+    )))
+}
+
+/// The `q`, `qd`, `qdd` arrays of a joint-reference dict, each laid out
+/// row after row, and their column count.
+pub(crate) fn joint_reference(reference: &Bound<'_, PyDict>) -> PyResult<(usize, [Vec<f64>; 3])> {
+    let get = |key| dict_array(reference, "reference", key, "q, qd, qdd");
+    let [q, qd, qdd] = [get("q")?, get("qd")?, get("qdd")?];
+    let (q, qd, qdd) = (q.as_array(), qd.as_array(), qdd.as_array());
+    for (key, a) in [("qd", &qd), ("qdd", &qdd)] {
+        if a.dim() != q.dim() {
+            return Err(PyValueError::new_err(format!(
+                "reference `{key}` has shape {:?}; it needs the shape of `q`, {:?}",
+                a.dim(),
+                q.dim()
+            )));
+        }
+    }
+    let flat = |a: &numpy::ndarray::ArrayView2<'_, f64>| a.iter().copied().collect::<Vec<f64>>();
+    Ok((q.ncols(), [flat(&q), flat(&qd), flat(&qdd)]))
+}
+
+/// The five arrays of a window dict, by key.
+pub(crate) fn window_arrays<'py>(window: &Bound<'py, PyDict>) -> PyResult<[numpy::PyReadonlyArray2<'py, f64>; 5]> {
+    let get = |key| dict_array(window, "window", key, "q, qd, qdd, position, tangent");
+    Ok([get("q")?, get("qd")?, get("qdd")?, get("position")?, get("tangent")?])
+}
+
+/// The 2-D float64 array under `key` of the dict `what` (which `needs`
+/// these keys), or a `ValueError` that says which is missing or wrong.
+fn dict_array<'py>(
+    dict: &Bound<'py, PyDict>,
+    what: &str,
+    key: &str,
+    needs: &str,
+) -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
+    let value = dict
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("the {what} has no `{key}` (it needs {needs})")))?;
+    value.extract().map_err(|_| PyValueError::new_err(format!("{what} `{key}` must be a 2-D float64 array")))
+}
