@@ -317,3 +317,38 @@ fn the_mpc_crate_alone_links_no_simulator_and_no_blas() {
         assert!(!names.contains(&forbidden), "cesmpc-mpc pulls in {forbidden}:\n{tree}");
     }
 }
+
+/// The `(package, feature)` pairs `cargo tree` resolves with the edges
+/// `edges` for `selection` (e.g. `-p xtask`).
+fn resolved_features(selection: &[&str], edges: &str) -> std::collections::BTreeSet<(String, String)> {
+    let output = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "-e", edges, "--prefix", "none", "--offline"])
+        .args(selection)
+        .current_dir(root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .filter(|l| !l.contains("(command-line)"))
+        .filter_map(|l| {
+            let (package, rest) = l.split_once(" feature \"")?;
+            Some((package.to_owned(), rest.split('"').next()?.to_owned()))
+        })
+        .collect()
+}
+
+/// The README's test command, run after `cargo xtask run`, builds only the
+/// test targets and the dev-dependencies: no dev-dependency turns on a
+/// feature of a crate that xtask's own build uses (else cargo compiles that
+/// crate, and every crate above it, a second time: rand, serde and approx
+/// did, which rebuilt the whole workspace).
+#[test]
+fn the_tests_turn_on_no_feature_of_the_commands_dependencies() {
+    let normal = resolved_features(&["-p", "xtask"], "normal,build,features");
+    let packages: std::collections::BTreeSet<&str> = normal.iter().map(|(p, _)| p.as_str()).collect();
+    let all = resolved_features(&["--workspace"], "all,features");
+    let extra: Vec<_> = all.difference(&normal).filter(|(p, _)| packages.contains(p.as_str())).collect();
+    assert!(packages.len() > 50, "{packages:?}");
+    assert!(extra.is_empty(), "features only the tests turn on (give them to the workspace's dependency): {extra:?}");
+}
