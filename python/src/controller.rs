@@ -1,14 +1,15 @@
 //! `cesmpc.Controller`: one controller, from a scenario or a recipe,
 //! stepped from the user's own loop.
 
-use cesmpc_scenario::JointSamples;
+use std::borrow::Cow;
+
+use cesmpc_scenario::{ErasedController, ErasedStepError, JointSamples, WindowSlices};
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{joint_reference, to_toml, window_arrays};
-use crate::erased::{ErasedController, FromRecipe, StepError, WindowArrays};
 use crate::{CesmpcError, to_py};
 
 /// One controller of a built scenario, stepped from the user's loop.
@@ -73,7 +74,7 @@ impl Controller {
         let recipe = cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)?;
         let joints = reference.map(joint_reference).transpose()?;
         let samples = joints.as_ref().map(|(columns, [q, qd, qdd])| JointSamples { columns: *columns, q, qd, qdd });
-        let inner = py.detach(|| recipe.build(samples, FromRecipe)).map_err(to_py)?;
+        let inner = py.detach(|| recipe.build_erased(samples)).map_err(to_py)?;
         Ok(Self::of(inner))
     }
 
@@ -123,18 +124,29 @@ impl Controller {
         qd: PyReadonlyArray1<'py, f64>,
         window: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let mut inner = self.inner();
         let arrays = window.map(window_arrays).transpose()?;
-        let views = arrays.as_ref().map(|a| WindowArrays {
-            q: a[0].as_array(),
-            qd: a[1].as_array(),
-            qdd: a[2].as_array(),
-            position: a[3].as_array(),
-            tangent: a[4].as_array(),
+        // Copied row after row only where numpy's layout is another.
+        let rows = arrays.as_ref().map(|a| {
+            a.each_ref().map(|array| {
+                // ndarray's `to_slice` is row after row or `None`
+                // (numpy's also takes a column-major array as it lies).
+                let view = array.as_array();
+                match view.to_slice() {
+                    Some(values) => Cow::Borrowed(values),
+                    None => Cow::Owned(view.iter().copied().collect()),
+                }
+            })
         });
-        let (torque, report) = match self.inner().step(k, q.as_slice()?, qd.as_slice()?, views.as_ref()) {
-            Ok(out) => out,
-            Err(StepError::Input(message)) => return Err(PyValueError::new_err(message)),
-            Err(StepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
+        let window = match (&arrays, &rows) {
+            (Some(arrays), Some(rows)) => Some(window_slices(&**inner, arrays, rows)?),
+            _ => None,
+        };
+        let mut torque = vec![0.0; inner.joints()];
+        let report = match inner.step(k, q.as_slice()?, qd.as_slice()?, window.as_ref(), &mut torque) {
+            Ok(report) => report.record(inner.report_fields()),
+            Err(ErasedStepError::Input(message)) => return Err(PyValueError::new_err(message)),
+            Err(ErasedStepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
         };
         let dict = PyDict::new(py);
         for (k, v) in report {
@@ -142,4 +154,26 @@ impl Controller {
         }
         Ok((PyArray1::from_vec(py, torque), dict))
     }
+}
+
+/// The window of `arrays` (`q`, `qd`, `qdd`, `position`, `tangent`) and
+/// their row-major values `rows` as slices, its shapes checked against the
+/// controller's joints and task dimension.
+fn window_slices<'a>(
+    controller: &dyn ErasedController,
+    arrays: &[numpy::PyReadonlyArray2<'_, f64>; 5],
+    rows: &'a [Cow<'_, [f64]>; 5],
+) -> PyResult<WindowSlices<'a>> {
+    let (n, d) = (controller.joints(), controller.task_dimension());
+    let samples = arrays[0].as_array().nrows();
+    for ((what, array), cols) in ["q", "qd", "qdd", "position", "tangent"].iter().zip(arrays).zip([n, n, n, d, d]) {
+        let shape = array.as_array().dim();
+        if samples > 0 && shape != (samples, cols) {
+            return Err(PyValueError::new_err(format!(
+                "window {what} has shape {shape:?}; it needs ({samples}, {cols}) ({samples} samples of the window's q)"
+            )));
+        }
+    }
+    let [q, qd, qdd, position, tangent] = rows;
+    Ok(WindowSlices { rows: samples, q, qd, qdd, position, tangent })
 }

@@ -9,7 +9,6 @@
 
 mod controller;
 mod convert;
-mod erased;
 mod scenario;
 mod sweep;
 

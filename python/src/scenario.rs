@@ -12,7 +12,6 @@ use pyo3::types::PyDict;
 
 use crate::controller::Controller;
 use crate::convert::to_toml;
-use crate::erased::BuildController;
 use crate::to_py;
 
 /// One controller's run: name, the log's columns, the metrics.
@@ -192,7 +191,7 @@ impl PySetup {
 
     /// A fresh controller of the scenario by name, for the user's own loop.
     fn controller(&self, name: &str) -> PyResult<Controller> {
-        match self.inner.visit(BuildController { name }).map_err(to_py)? {
+        match self.inner.erased_controller(name).map_err(to_py)? {
             Some(inner) => Ok(Controller::of(inner)),
             None => Err(PyValueError::new_err(format!("the scenario has no controller `{name}`"))),
         }

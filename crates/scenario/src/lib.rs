@@ -68,6 +68,7 @@
 mod arm;
 mod build;
 mod config;
+mod erased;
 mod error;
 mod joints;
 mod locate;
@@ -84,6 +85,7 @@ mod validate;
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
 pub use build::{ControllerRun, Setup};
 pub use config::BoxedController;
+pub use erased::{ErasedController, ErasedStepError, WindowSlices, erase};
 pub use error::{BuildError, Location, ScenarioError};
 pub use locate::position as locate;
 pub use robot::Robot;

@@ -4,6 +4,7 @@
 use std::any::Any;
 
 use crate::build::{ControllerRun, Setup};
+use crate::erased::{ErasedController, erase};
 use crate::error::{BuildError, ScenarioError};
 use crate::robot::Robot;
 use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
@@ -103,6 +104,19 @@ impl RobotSetup {
     /// simulation again).
     fn run_all_erased(&self) -> Result<Box<dyn Any>, ScenarioError> {
         each_setup!(self, setup => Ok(Box::new(setup.run_all()?) as Box<dyn Any>))
+    }
+
+    /// The scenario's controller `name` with its joint count and task
+    /// dimension erased, following the scenario's reference (a copy of
+    /// it); `None` when the scenario has no controller of that name.
+    ///
+    /// # Errors
+    /// As [`Setup::controllers`].
+    pub fn erased_controller(&self, name: &str) -> Result<Option<Box<dyn ErasedController>>, ScenarioError> {
+        each_setup!(self, setup => {
+            let reference = std::sync::Arc::new(setup.reference.clone());
+            Ok(setup.controller(name)?.map(|c| erase(c, Some(reference))))
+        })
     }
 
     /// The scenario name.

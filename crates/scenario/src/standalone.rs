@@ -9,6 +9,7 @@ use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 
 use crate::arm::ArmFiles;
 use crate::config::{BoxedController, ControllerConfig};
+use crate::erased::{ErasedController, erase};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
@@ -119,6 +120,26 @@ impl ControllerRecipe {
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
         self.build_typed(reference, visitor).map_err(|e| e.in_source(&self.source))
+    }
+
+    /// [`ControllerRecipe::build`] with the controller's joint count and task
+    /// dimension erased ([`ErasedController`]); it has no reference of its
+    /// own, so every step is given its window.
+    ///
+    /// # Errors
+    /// As [`ControllerRecipe::build`].
+    pub fn build_erased(
+        &self,
+        reference: Option<JointSamples<'_>>,
+    ) -> Result<Box<dyn ErasedController>, ScenarioError> {
+        struct Erase;
+        impl ControllerVisitor for Erase {
+            type Output = Box<dyn ErasedController>;
+            fn visit<const N: usize, const D: usize>(self, controller: BoxedController<N, D>) -> Self::Output {
+                erase(controller, None)
+            }
+        }
+        self.build(reference, Erase)
     }
 
     fn build_typed<V: ControllerVisitor>(

@@ -598,3 +598,50 @@ fn one_controller_is_made_by_name() {
     }
     assert!(setup.controller("no-such-controller").unwrap().is_none());
 }
+
+/// The erased controller of a scenario steps as the typed one, bit for
+/// bit, with its own reference or with the window given as slices; wrong
+/// lengths are input errors, not panics.
+#[test]
+fn an_erased_controller_steps_as_the_typed_one() {
+    use cesmpc_control::{Controller, JointState};
+    use cesmpc_scenario::{ErasedStepError, WindowSlices};
+    let built = Scenario::from_toml(&default_text(), "default.toml").unwrap().build().unwrap();
+    let mut own = built.erased_controller("ces-mpc").unwrap().expect("a controller of the scenario");
+    let mut given = built.erased_controller("ces-mpc").unwrap().unwrap();
+    assert!(built.erased_controller("no-such-controller").unwrap().is_none());
+    let RobotSetup::TwoLink(setup) = &built else { panic!("the two-link arm") };
+    let mut typed = setup.controller("ces-mpc").unwrap().unwrap();
+    let len = typed.window_len();
+    assert_eq!(
+        (own.joints(), own.task_dimension(), own.window_len(), given.samples()),
+        (2, 2, len, setup.reference.len())
+    );
+    let bits = |t: &[f64]| t.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    for k in 0..25 {
+        let r = setup.reference.at(k);
+        let state = JointState { q: r.q + nalgebra::Vector2::new(0.01, -0.02), qd: r.qd };
+        let expected = typed.step(k, &state, &setup.reference.window(k, len)).unwrap().torque;
+        let (q, qd) = (state.q.as_slice(), state.qd.as_slice());
+        let mut torque = [0.0; 2];
+        own.step(k, q, qd, None, &mut torque).unwrap();
+        assert_eq!(bits(&torque), bits(expected.as_slice()), "own reference, step {k}");
+        let samples: Vec<_> = (k..k + len).map(|i| setup.reference.at(i)).collect();
+        let flat = |f: fn(&cesmpc_control::ReferenceSample<2, 2>) -> &[f64]| -> Vec<f64> {
+            samples.iter().flat_map(|s| f(s).to_vec()).collect()
+        };
+        let (wq, wqd, wqdd) = (flat(|s| s.q.as_slice()), flat(|s| s.qd.as_slice()), flat(|s| s.qdd.as_slice()));
+        let (wp, wt) = (flat(|s| s.position.as_slice()), flat(|s| s.tangent.as_slice()));
+        let window = WindowSlices { rows: len, q: &wq, qd: &wqd, qdd: &wqdd, position: &wp, tangent: &wt };
+        given.step(k, q, qd, Some(&window), &mut torque).unwrap();
+        assert_eq!(bits(&torque), bits(expected.as_slice()), "given window, step {k}");
+    }
+    let mut torque = [0.0; 2];
+    let short = own.step(0, &[0.0], &[0.0, 0.0], None, &mut torque);
+    assert!(matches!(&short, Err(ErasedStepError::Input(m)) if m.contains("q has 1 entries")), "{short:?}");
+    let empty = WindowSlices { rows: 1, q: &[0.0], qd: &[], qdd: &[], position: &[], tangent: &[] };
+    let bad = own.step(0, &[0.0; 2], &[0.0; 2], Some(&empty), &mut torque);
+    assert!(matches!(&bad, Err(ErasedStepError::Input(m)) if m.contains("window q has 1 values")), "{bad:?}");
+    let past = own.step(setup.reference.len(), &[0.0; 2], &[0.0; 2], None, &mut torque);
+    assert!(matches!(&past, Err(ErasedStepError::Input(m)) if m.contains("past the reference")), "{past:?}");
+}
