@@ -173,15 +173,27 @@ impl ScenarioError {
     }
 }
 
-/// A component's refusal of parameter `e.name` under `prefix` (a table such
-/// as `plant` or `controller.ces-mpc`) as a validation error naming the
-/// field.
-pub(crate) fn field_error(prefix: &str, e: InvalidParameter) -> ScenarioError {
-    let field = match (prefix, e.name.as_str()) {
-        // The plant's and the controllers' period is the run's sampling period.
-        (_, "period") => "run.sample_period".to_owned(),
-        ("", name) => name.to_owned(),
-        (prefix, name) => format!("{prefix}.{name}"),
+/// The parameters the components take from the run and the plant rather
+/// than from their own table, by their name in the components (bare, or
+/// under the component's prefix: `guard.period`), and the field of the file
+/// that gives them: the sampling period, and the torque limits of the
+/// controllers, estimators and guard.
+const SHARED_FIELDS: [(&str, &str); 2] = [("period", "run.sample_period"), ("torque_limit", "plant.torque_limit")];
+
+/// A component's refusal of parameter `e.name` under `table` (such as
+/// `plant` or `controller.ces-mpc`; empty when the name is already the
+/// field's path) as a validation error naming the field: a parameter of
+/// [`SHARED_FIELDS`] is named where the file gives it, with its index.
+pub(crate) fn field_error(table: &str, e: InvalidParameter) -> ScenarioError {
+    let (root, index) = e.name.split_at(e.name.find('[').unwrap_or(e.name.len()));
+    let shared = SHARED_FIELDS
+        .iter()
+        .find(|(name, _)| root == *name || root.strip_suffix(name).is_some_and(|p| p.ends_with('.')))
+        .map(|(_, field)| format!("{field}{index}"));
+    let field = match (shared, table) {
+        (Some(field), _) => field,
+        (None, "") => e.name.clone(),
+        (None, table) => format!("{table}.{}", e.name),
     };
     ScenarioError::invalid(&field, e.value, e.reason)
 }
@@ -191,5 +203,39 @@ pub(crate) fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
     match e {
         ModelError::InvalidParameter(e) => field_error(prefix, e),
         other => ScenarioError::invalid(prefix, "", other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field(table: &str, name: &str) -> String {
+        match field_error(table, InvalidParameter::new(name, -1.0, "must be > 0")) {
+            ScenarioError::Invalid { field, .. } => field,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// A component's own parameters are named under its table; the period
+    /// and torque limits it takes from the run and the plant are named
+    /// there, with their index, whatever the component's prefix.
+    #[test]
+    fn parameters_are_named_where_the_file_gives_them() {
+        assert_eq!(field("controller.c", "q1[1]"), "controller.c.q1[1]");
+        assert_eq!(field("plant", "friction.smoothing_velocity"), "plant.friction.smoothing_velocity");
+        assert_eq!(field("", "guard.max_jump"), "guard.max_jump");
+        assert_eq!(field("", "metrics.contour_tolerance"), "metrics.contour_tolerance");
+        assert_eq!(field("plant", "period"), "run.sample_period");
+        assert_eq!(field("controller.c", "period"), "run.sample_period");
+        assert_eq!(field("", "guard.period"), "run.sample_period");
+        assert_eq!(field("controller.c", "torque_limit[1]"), "plant.torque_limit[1]");
+        assert_eq!(field("", "guard.torque_limit[0]"), "plant.torque_limit[0]");
+        assert_eq!(field("plant", "torque_limit[0]"), "plant.torque_limit[0]");
+        assert_eq!(
+            field("controller.c", "max_torque_limit"),
+            "controller.c.max_torque_limit",
+            "a name that only ends so"
+        );
     }
 }
