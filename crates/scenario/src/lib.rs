@@ -4,11 +4,13 @@
 //! that names the key and the file) and validated (every number finite and
 //! in range, with errors that name the field, the value and the reason).
 //! [`Scenario::build`] turns it into a [`RobotSetup`], which holds the typed
-//! [`Setup`] of the robot that `[arm]` describes (`model = "two-link"`
-//! today): the controller's model, the plant (with its mismatch, friction
-//! and noise), the sampled reference and the controllers; [`Setup::run`]
-//! runs one controller on a fresh plant. Code written once for any number of
-//! joints reaches the typed setup through [`RobotSetup::visit`].
+//! [`Setup`] of the robot that `[arm]` describes (the paper's two-link arm
+//! or a URDF chain of 2 to 7 moving joints): the controllers' model, the
+//! plant (with its mismatch, friction and noise), the sampled reference and
+//! the controllers' resolved configuration; [`Setup::controllers`] makes
+//! the controllers and [`Setup::run`] runs one on a fresh plant. Code
+//! written once for any number of joints reaches the typed setup through
+//! [`RobotSetup::visit`]; bindings hold an [`ErasedController`].
 //!
 //! The schema is documented field by field on [`spec::ScenarioSpec`] and in
 //! `docs/scenarios.md`.
@@ -183,7 +185,9 @@ impl Scenario {
         self.text.as_deref()
     }
 
-    /// Builds the arm models, plant settings, reference and controllers.
+    /// Builds the arm models, plant settings, reference and terminal sets,
+    /// and keeps the controllers' resolved configuration, from which
+    /// [`Setup::controllers`] and [`Setup::controller`] make them when asked.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] when the path is unreachable or passes too
