@@ -12,7 +12,7 @@ mod convert;
 mod scenario;
 mod sweep;
 
-use cesmpc_scenario::ScenarioError;
+use cesmpc_scenario::{BuildError, ScenarioError};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
@@ -22,11 +22,13 @@ use scenario::{PySetup, Scenario};
 
 create_exception!(cesmpc, CesmpcError, PyException, "A scenario that cannot be built or run.");
 
-/// Bad input (unreadable, unparsable or invalid scenarios) is a
-/// `ValueError`; a scenario that is valid but cannot be built is a
-/// `CesmpcError`. The message is the Rust error's.
+/// Bad input (unreadable, unparsable or invalid scenarios, and a URDF file
+/// that cannot be read or parsed or whose chain is refused, e.g. an unknown
+/// link) is a `ValueError`; a scenario that is valid but cannot be built is
+/// a `CesmpcError`. The message is the Rust error's.
 pub(crate) fn to_py(e: ScenarioError) -> PyErr {
     match e {
+        ScenarioError::Build { cause: BuildError::Urdf(_), .. } => PyValueError::new_err(e.to_string()),
         ScenarioError::Build { .. } => CesmpcError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }

@@ -152,6 +152,13 @@ def test_a_urdf_controller_from_arguments_and_bad_arguments_raise():
     urdf = str(ROOT / "scenarios" / "robots" / "ur5_robot.urdf")
     ur5 = cesmpc.Controller.new({"model": "urdf", "file": urdf, "base": "base_link", "tip": "tool0"}, {"kind": "mpc"})
     assert ur5.joints == 6 and ur5.name == "mpc" and ur5.window_len == 11
+    # A URDF file that does not give the chain is bad input, as the docs say.
+    unknown = {"model": "urdf", "file": urdf, "base": "base_link", "tip": "no-such-link"}
+    with pytest.raises(ValueError, match="no-such-link"):
+        cesmpc.Controller.new(unknown, {"kind": "mpc"})
+    missing = {"model": "urdf", "file": urdf + ".missing", "base": "a", "tip": "b"}
+    with pytest.raises(ValueError, match="missing"):
+        cesmpc.Controller.new(missing, {"kind": "mpc"})
     arm = paper_circle_table()["arm"]
     dual = {"kind": "ces-mpc", "mode": "dual"}
     with pytest.raises(ValueError, match="`reference`"):
