@@ -16,7 +16,8 @@ done
 for s in scenarios/sweeps/*.toml; do
   name=$(basename "$s" .toml)
   "$bin" sweep "$s" --out "$out/sweep/$name" > "$out/sweep-$name.txt" 2>&1
-  # Rows arrive in completion order: sort by point index for comparison.
+  # Sorted by point index for comparison (a sweep now sorts them itself;
+  # older binaries wrote them in completion order).
   f="$out/sweep/$name/results.csv"
   { head -n 1 "$f"; tail -n +2 "$f" | sort -s -t, -k1,1n; } > "$f.sorted" && mv "$f.sorted" "$f"
 done

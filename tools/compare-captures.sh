@@ -22,9 +22,11 @@ for f in "$before"/*.txt "$before"/reproduction.md; do
     status=1
   fi
 done
-# The figures as SVG text, byte for byte (a sweep's heatmaps are left out:
-# their cells are drawn in the order the points completed).
-for f in $(cd "$before" && find . -name '*.svg' ! -name 'heatmap-*' | sort); do
+# The figures as SVG text, byte for byte (a sweep's heatmaps too: their
+# cells are drawn in point order since results.csv is sorted; a capture of
+# an older binary, which drew them in completion order, needs
+# COMPARE_HEATMAPS=0).
+for f in $(cd "$before" && find . -name '*.svg' $([ "${COMPARE_HEATMAPS:-1}" = 0 ] && echo "! -name heatmap-*") | sort); do
   if ! cmp -s "$before/$f" "$after/$f"; then
     echo "figure differs: $f"
     status=1

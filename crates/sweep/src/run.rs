@@ -158,7 +158,10 @@ pub struct Totals {
 
 /// Runs `points` on the current rayon pool, appending each point's rows to
 /// `path` as one write followed by a flush (a crash loses at most the points
-/// in flight). `progress` is called after each point with the count done.
+/// in flight), then rewrites the file with its rows in point order (whole or
+/// not at all; a point's rows keep the scenario's controller order), so
+/// that runs with any thread count, resumed or not, compare with `diff`.
+/// `progress` is called after each point with the count done.
 ///
 /// # Errors
 /// [`SweepError::Results`] when the file cannot be written.
@@ -197,7 +200,34 @@ pub fn run_points(
         progress(n);
         Ok(())
     })?;
+    drop(file);
+    sort_by_point(path)?;
     Ok(Totals { run: done.into_inner(), skipped: 0, failures: failures.into_inner() })
+}
+
+/// Rewrites the results file `path` with its rows in point order (a stable
+/// sort: a point's rows keep their order), whole or not at all.
+fn sort_by_point(path: &Path) -> Result<(), SweepError> {
+    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let head = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| bad(e.to_string()))?;
+        let point: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
+        rows.push((point, record));
+    }
+    if rows.windows(2).all(|w| w[0].0 <= w[1].0) {
+        return Ok(());
+    }
+    rows.sort_by_key(|(point, _)| *point);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&head).map_err(|e| bad(e.to_string()))?;
+    for (_, r) in &rows {
+        w.write_record(r).map_err(|e| bad(e.to_string()))?;
+    }
+    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
+    replace_file(path, &bytes).map_err(|e| bad(e.to_string()))
 }
 
 /// Merges shard result files: checks that every point of the sweep appears

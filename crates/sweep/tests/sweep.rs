@@ -102,6 +102,13 @@ fn a_sweep_runs_end_to_end_and_writes_one_row_per_point_and_controller() {
     let totals = run_points(&s, &points, &path, |_| {}).unwrap();
     assert_eq!(totals.run, 6);
     assert_eq!(totals.failures, 0);
+    // As written (on this test's threads): in point order, each point's
+    // rows in the scenario's controller order.
+    let mut reader = csv::Reader::from_path(&path).unwrap();
+    let written: Vec<(usize, String)> =
+        reader.records().map(|r| r.unwrap()).map(|r| (r[0].parse().unwrap(), r[3].to_owned())).collect();
+    let expected: Vec<(usize, String)> = (0..6).flat_map(|p| [(p, "ctc".to_owned()), (p, "ces".to_owned())]).collect();
+    assert_eq!(written, expected);
     let rows = deterministic_rows(&path);
     assert_eq!(rows.len(), 12);
     assert!(rows.iter().all(|r| r[4] == "ok"), "{rows:?}");
