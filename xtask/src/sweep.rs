@@ -179,10 +179,15 @@ fn sweep_page(
 
 pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let Some(first) = dirs.first() else { bail!("name at least one shard folder") };
-    let info: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(first.join("sweep.json"))
-            .with_context(|| format!("cannot read {}/sweep.json", first.display()))?,
-    )?;
+    // A shard writes sweep.json when it ends: any ended shard gives the
+    // sweep's size (a cancelled one has none).
+    let Some(info) = dirs.iter().find_map(|d| std::fs::read_to_string(d.join("sweep.json")).ok()) else {
+        bail!(
+            "none of the {} shard folders holds a sweep.json (a shard writes it when it ends): no shard has ended",
+            dirs.len()
+        )
+    };
+    let info: serde_json::Value = serde_json::from_str(&info).context("a shard's sweep.json does not parse")?;
     let total = info["points_total"].as_u64().context("sweep.json has no points_total")? as usize;
     let out: PathBuf = out.map_or_else(
         || {

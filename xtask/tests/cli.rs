@@ -236,6 +236,27 @@ fn sweep_command_runs_resumes_and_shards() {
     assert_eq!(std::fs::read_to_string(merged.join("results.csv")).unwrap().lines().count(), 4);
     let o = xtask(&["merge", dir.join("shard0").to_str().unwrap(), "--out", merged.to_str().unwrap()], &dir);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("missing"));
+    // Shard 0 cancelled before it ended (no sweep.json, no rows): the merge
+    // takes the sweep's size from shard 1 and names the missing point.
+    let cancelled = dir.join("cancelled");
+    std::fs::create_dir_all(&cancelled).unwrap();
+    std::fs::write(
+        cancelled.join("results.csv"),
+        std::fs::read_to_string(dir.join("shard0/results.csv")).unwrap().lines().next().unwrap().to_owned() + "\n",
+    )
+    .unwrap();
+    let o = xtask(
+        &[
+            "merge",
+            cancelled.to_str().unwrap(),
+            dir.join("shard1").to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("missing (1 of 3 present)"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

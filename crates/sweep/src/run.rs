@@ -258,8 +258,12 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
             entry.1.push(record);
         }
     }
-    if let Some(missing) = (0..total).find(|p| !by_point.contains_key(p)) {
-        return Err(bad(format!("point {missing} is missing ({} of {total} present)", by_point.len())));
+    let missing: Vec<usize> = (0..total).filter(|p| !by_point.contains_key(p)).collect();
+    if !missing.is_empty() {
+        let (n, ranges) = (missing.len(), ranges(&missing));
+        let what = if n == 1 { format!("point {ranges} is") } else { format!("{n} points are") };
+        let list = if n == 1 { String::new() } else { format!(": {ranges}") };
+        return Err(bad(format!("{what} missing ({} of {total} present){list}", by_point.len())));
     }
     if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
         return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));
@@ -276,4 +280,19 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
     let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
     replace_file(out, &bytes).map_err(|e| bad(e.to_string()))?;
     Ok(total)
+}
+
+/// Sorted indices as ranges: `3, 7-9, 12`.
+fn ranges(sorted: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < sorted.len() {
+        let mut j = i;
+        while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j { sorted[i].to_string() } else { format!("{}-{}", sorted[i], sorted[j]) });
+        i = j + 1;
+    }
+    parts.join(", ")
 }

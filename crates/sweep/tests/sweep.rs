@@ -177,7 +177,11 @@ fn three_shards_merged_equal_the_unsharded_run() {
     assert_eq!(merge(&inputs, &merged, 6).unwrap(), 6);
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&full));
     // A missing shard or a duplicated one is refused.
-    assert!(merge(&inputs[..2], &merged, 6).unwrap_err().to_string().contains("missing"));
+    // Shard 2 of 3 holds points 2 and 5: both named.
+    let missing = merge(&inputs[..2], &merged, 6).unwrap_err().to_string();
+    assert!(missing.contains("2 points are missing (4 of 6 present): 2, 5"), "{missing}");
+    let one_shard = merge(&inputs[..1], &merged, 6).unwrap_err().to_string();
+    assert!(one_shard.contains("4 points are missing (2 of 6 present): 1-2, 4-5"), "{one_shard}");
     let dup = [inputs[0], inputs[0], inputs[1], inputs[2]];
     assert!(merge(&dup, &merged, 6).unwrap_err().to_string().contains("more than one"));
     let _ = std::fs::remove_dir_all(&dir);
