@@ -181,13 +181,20 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let Some(first) = dirs.first() else { bail!("name at least one shard folder") };
     // A shard writes sweep.json when it ends: any ended shard gives the
     // sweep's size (a cancelled one has none).
-    let Some(info) = dirs.iter().find_map(|d| std::fs::read_to_string(d.join("sweep.json")).ok()) else {
+    let mut shards = Vec::new();
+    for dir in dirs {
+        if let Ok(text) = std::fs::read_to_string(dir.join("sweep.json")) {
+            let info: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("{}/sweep.json does not parse", dir.display()))?;
+            shards.push(info);
+        }
+    }
+    let Some(info) = shards.first().cloned() else {
         bail!(
             "none of the {} shard folders holds a sweep.json (a shard writes it when it ends): no shard has ended",
             dirs.len()
         )
     };
-    let info: serde_json::Value = serde_json::from_str(&info).context("a shard's sweep.json does not parse")?;
     let total = info["points_total"].as_u64().context("sweep.json has no points_total")? as usize;
     let out: PathBuf = out.map_or_else(
         || {
@@ -201,7 +208,37 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     std::fs::create_dir_all(&out)?;
     let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
     let refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    merge(&refs, &out.join("results.csv"), total)?;
-    say!("merged {} shards: all {total} points present once -> {}", dirs.len(), out.join("results.csv").display())?;
+    let results = out.join("results.csv");
+    merge(&refs, &results, total)?;
+    say!("merged {} shards: all {total} points present once -> {}", dirs.len(), results.display())?;
+    // The merged folder as a whole sweep's: sweep.json with every shard's
+    // provenance and, when the sweep file is found from here, the figures
+    // and report.html.
+    let merged = serde_json::json!({
+        "sweep": info["sweep"],
+        "sweep_file": info["sweep_file"],
+        "points_total": total,
+        "merged_from": dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "shards": shards,
+    });
+    let file = PathBuf::from(info["sweep_file"].as_str().unwrap_or_default());
+    let sweep = Sweep::load(&file).ok();
+    let figures = with_output_folder(&out, |folder| {
+        let json = serde_json::to_string_pretty(&merged)?;
+        folder.write_bytes("sweep.json", json.as_bytes())?;
+        let Some(sweep) = &sweep else { return Ok(None) };
+        let figures = crate::sweep_plot::all(sweep, &results, folder)?;
+        let page = sweep_page(sweep, &file, &results, &json, &figures)?;
+        folder.write_bytes("report.html", page.as_bytes())?;
+        Ok(Some(figures.len()))
+    })?;
+    match figures {
+        Some(n) => say!("wrote sweep.json, {n} figures (SVG and PNG) and report.html to {}", out.display())?,
+        None => say!(
+            "wrote sweep.json to {}; the sweep file {} is not found from here, so no figures or report.html",
+            out.display(),
+            file.display()
+        )?,
+    }
     Ok(())
 }

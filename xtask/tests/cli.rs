@@ -234,6 +234,14 @@ fn sweep_command_runs_resumes_and_shards() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(merged.join("results.csv")).unwrap().lines().count(), 4);
+    // The merged folder is a whole sweep's: both shards' provenance, the
+    // figures and the report.
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(merged.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(info["shards"].as_array().map(Vec::len), Some(2), "{info}");
+    assert_eq!(info["points_total"], 3);
+    assert!(std::fs::read_to_string(merged.join("report.html")).unwrap().contains("Sweep tiny"));
+    assert!(std::fs::read_dir(&merged).unwrap().any(|e| e.unwrap().path().extension().is_some_and(|x| x == "svg")));
     let o = xtask(&["merge", dir.join("shard0").to_str().unwrap(), "--out", merged.to_str().unwrap()], &dir);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("missing"));
     // Shard 0 cancelled before it ended (no sweep.json, no rows): the merge
