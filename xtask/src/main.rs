@@ -6,7 +6,8 @@
 //! * `cargo xtask sweep FILE [--threads N] [--out DIR] [--resume] [--shard K/N]`:
 //!   runs a parameter sweep in parallel into `results.csv` and `sweep.json`,
 //!   with figures.
-//! * `cargo xtask merge DIR... [--out DIR]`: merges shard outputs.
+//! * `cargo xtask merge DIR... [--out DIR] [--check]`: merges shard outputs
+//!   (or only checks that every point is present once).
 //! * `cargo xtask reproduce [--out DIR] [--doc FILE] [--img DIR]`: the
 //!   paper's section 4 in two conditions and two weight sets, its claims
 //!   checked, into `docs/reproduction.md`.
@@ -85,6 +86,9 @@ enum Command {
         /// Output folder (default: <first>-merged).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Only check that every point is present once; write nothing.
+        #[arg(long)]
+        check: bool,
     },
     /// Run every injected fault on every controller of the paper's and the
     /// mismatched scenario and write the matrix into docs/fault-matrix.md.
@@ -132,7 +136,7 @@ fn main() -> ExitCode {
         Command::Sweep { file, threads, out, resume, shard } => {
             sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
         }
-        Command::Merge { dirs, out } => sweep::merge_dirs(&dirs, out.as_deref()),
+        Command::Merge { dirs, out, check } => sweep::merge_dirs(&dirs, out.as_deref(), check),
         Command::FaultMatrix { doc } => fault_matrix::fault_matrix(&doc),
         Command::Reproduce { out, doc, img } => reproduce::with_pinned_blas()
             .and_then(|()| reproduce::reproduce(&reproduce::Options { out: &out, doc: &doc, img: &img })),

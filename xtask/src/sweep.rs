@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime};
 
 use anyhow::{Context, Result, bail};
-use cesmpc_sweep::{Point, Sweep, merge, resume, run_points};
+use cesmpc_sweep::{Point, Sweep, check_shards, merge, resume, run_points};
 
 use crate::console::say;
 use crate::output::with_output_folder;
@@ -177,7 +177,7 @@ fn sweep_page(
     Ok(report::page(&format!("Sweep {}", sweep.name), &blocks, &Stamp::here()))
 }
 
-pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
+pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>, check: bool) -> Result<()> {
     let Some(first) = dirs.first() else { bail!("name at least one shard folder") };
     // A shard writes sweep.json when it ends: any ended shard gives the
     // sweep's size (a cancelled one has none).
@@ -196,6 +196,12 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>) -> Result<()> {
         )
     };
     let total = info["points_total"].as_u64().context("sweep.json has no points_total")? as usize;
+    if check {
+        let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
+        check_shards(&inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), total)?;
+        say!("{} shards: all {total} points present once", dirs.len())?;
+        return Ok(());
+    }
     let out: PathBuf = out.map_or_else(
         || {
             first.with_file_name(format!(

@@ -265,6 +265,14 @@ fn sweep_command_runs_resumes_and_shards() {
     );
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("missing (1 of 3 present)"), "{stderr}");
+    // --check reports completeness and writes nothing.
+    let shard = |k: usize| dir.join(format!("shard{k}")).to_str().unwrap().to_owned();
+    let unwritten = dir.join("unwritten");
+    let o = xtask(&["merge", &shard(0), &shard(1), "--check", "--out", unwritten.to_str().unwrap()], &dir);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("all 3 points present once"));
+    assert!(!unwritten.exists(), "--check wrote {}", unwritten.display());
+    let o = xtask(&["merge", &shard(1), "--check"], &dir);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("2 points are missing"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -231,13 +231,46 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
 }
 
 /// Merges shard result files: checks that every point of the sweep appears
-/// exactly once and writes the union, sorted by point, to `out` (whole or
-/// not at all). Returns the number of points.
+/// exactly once ([`check_shards`]) and writes the union, sorted by point, to
+/// `out` (whole or not at all). Returns the number of points.
 ///
 /// # Errors
-/// [`SweepError::Results`] naming a missing or duplicated point.
+/// As [`check_shards`]; [`SweepError::Results`] when `out` cannot be
+/// written.
 pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepError> {
     let bad = |message: String| SweepError::Results { file: out.display().to_string(), message };
+    let (head, by_point) = read_shards(inputs, total, &bad)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    if let Some(h) = &head {
+        w.write_record(h).map_err(|e| bad(e.to_string()))?;
+    }
+    for (_, rows) in by_point.values() {
+        for r in rows {
+            w.write_record(r).map_err(|e| bad(e.to_string()))?;
+        }
+    }
+    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
+    replace_file(out, &bytes).map_err(|e| bad(e.to_string()))?;
+    Ok(total)
+}
+
+/// Checks shard result files without writing anything: every point of a
+/// sweep of `total` points appears in exactly one input. Returns the number
+/// of points.
+///
+/// # Errors
+/// [`SweepError::Results`] naming every missing point, or a duplicated one,
+/// a point beyond the sweep, a different header or an unreadable file.
+pub fn check_shards(inputs: &[&Path], total: usize) -> Result<usize, SweepError> {
+    let first = inputs.first().map_or_else(String::new, |p| p.display().to_string());
+    read_shards(inputs, total, &|message| SweepError::Results { file: first.clone(), message })?;
+    Ok(total)
+}
+
+/// The header and the rows by point of shard result files, checked.
+type Shards = (Option<csv::StringRecord>, BTreeMap<usize, (usize, Vec<csv::StringRecord>)>);
+
+fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepError) -> Result<Shards, SweepError> {
     let mut head: Option<csv::StringRecord> = None;
     let mut by_point: BTreeMap<usize, (usize, Vec<csv::StringRecord>)> = BTreeMap::new();
     for (shard, input) in inputs.iter().enumerate() {
@@ -268,18 +301,7 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
     if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
         return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));
     }
-    let mut w = csv::Writer::from_writer(Vec::new());
-    if let Some(h) = &head {
-        w.write_record(h).map_err(|e| bad(e.to_string()))?;
-    }
-    for (_, rows) in by_point.values() {
-        for r in rows {
-            w.write_record(r).map_err(|e| bad(e.to_string()))?;
-        }
-    }
-    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
-    replace_file(out, &bytes).map_err(|e| bad(e.to_string()))?;
-    Ok(total)
+    Ok((head, by_point))
 }
 
 /// Sorted indices as ranges: `3, 7-9, 12`.
