@@ -196,9 +196,10 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>, check: bool) -> Result<(
         )
     };
     let total = info["points_total"].as_u64().context("sweep.json has no points_total")? as usize;
+    let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
+    let refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     if check {
-        let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
-        check_shards(&inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), total)?;
+        check_shards(&refs, total)?;
         say!("{} shards: all {total} points present once", dirs.len())?;
         return Ok(());
     }
@@ -212,8 +213,6 @@ pub fn merge_dirs(dirs: &[PathBuf], out: Option<&Path>, check: bool) -> Result<(
         Path::to_path_buf,
     );
     std::fs::create_dir_all(&out)?;
-    let inputs: Vec<PathBuf> = dirs.iter().map(|d| d.join("results.csv")).collect();
-    let refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     let results = out.join("results.csv");
     merge(&refs, &results, total)?;
     say!("merged {} shards: all {total} points present once -> {}", dirs.len(), results.display())?;

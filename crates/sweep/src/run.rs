@@ -117,16 +117,30 @@ pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
         .filter(|(_, rows)| rows.len() == want || (rows.len() == 1 && &rows[0][status] == "error"))
         .map(|(p, _)| *p)
         .collect();
-    let mut writer = csv::Writer::from_writer(Vec::new());
-    writer.write_record(&head).map_err(|e| bad(e.to_string()))?;
-    for p in &complete {
-        for r in &by_point[p] {
-            writer.write_record(r).map_err(|e| bad(e.to_string()))?;
-        }
-    }
-    let bytes = writer.into_inner().map_err(|e| bad(e.to_string()))?;
-    replace_file(path, &bytes).map_err(|e| bad(e.to_string()))?;
+    replace_with_rows(path, Some(&head), complete.iter().flat_map(|p| &by_point[p])).map_err(bad)?;
     Ok(complete)
+}
+
+/// Replaces `path` ([`replace_file`]) with the CSV file of `head` (none:
+/// no header line) and `rows`.
+fn replace_with_rows<'a, H>(
+    path: &Path,
+    head: Option<H>,
+    rows: impl IntoIterator<Item = &'a csv::StringRecord>,
+) -> Result<(), String>
+where
+    H: IntoIterator,
+    H::Item: AsRef<[u8]>,
+{
+    let mut w = csv::Writer::from_writer(Vec::new());
+    if let Some(h) = head {
+        w.write_record(h).map_err(|e| e.to_string())?;
+    }
+    for r in rows {
+        w.write_record(r).map_err(|e| e.to_string())?;
+    }
+    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    replace_file(path, &bytes).map_err(|e| e.to_string())
 }
 
 /// Writes `bytes` to a hidden file beside `path`, flushed to disk, then
@@ -221,13 +235,7 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
         return Ok(());
     }
     rows.sort_by_key(|(point, _)| *point);
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(&head).map_err(|e| bad(e.to_string()))?;
-    for (_, r) in &rows {
-        w.write_record(r).map_err(|e| bad(e.to_string()))?;
-    }
-    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
-    replace_file(path, &bytes).map_err(|e| bad(e.to_string()))
+    replace_with_rows(path, Some(&head), rows.iter().map(|(_, r)| r)).map_err(bad)
 }
 
 /// Merges shard result files: checks that every point of the sweep appears
@@ -240,17 +248,7 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
 pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepError> {
     let bad = |message: String| SweepError::Results { file: out.display().to_string(), message };
     let (head, by_point) = read_shards(inputs, total, &bad)?;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    if let Some(h) = &head {
-        w.write_record(h).map_err(|e| bad(e.to_string()))?;
-    }
-    for (_, rows) in by_point.values() {
-        for r in rows {
-            w.write_record(r).map_err(|e| bad(e.to_string()))?;
-        }
-    }
-    let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
-    replace_file(out, &bytes).map_err(|e| bad(e.to_string()))?;
+    replace_with_rows(out, head.as_ref(), by_point.values().flat_map(|(_, rows)| rows)).map_err(bad)?;
     Ok(total)
 }
 
