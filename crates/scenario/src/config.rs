@@ -213,11 +213,17 @@ impl<const N: usize> ControllerConfig<N> {
             validate_mpc33_weights(&q1, &q2, &r, period).map_err(at)?;
             Ok::<_, ScenarioError>(Law::Mpc33 { variant, q1, q2, r, period })
         };
-        let predictive = |lambda, horizon, (q1, q2, r, rate), damping, solver, method: Option<(ModeSpec, _)>| {
+        let predictive = |lambda,
+                          horizon,
+                          (q1, q2, r, rate),
+                          damping,
+                          solver: SolverSettings,
+                          method: Option<(ModeSpec, _)>| {
             let weights =
                 Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
             let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, torque_limit, weights) };
             problem.validate().map_err(at)?;
+            solver.validate().map_err(at)?;
             let terminal = method.and_then(|(mode, method)| {
                 let policy = match mode {
                     ModeSpec::Terminal => TerminalPolicy::EveryStep,
@@ -440,10 +446,19 @@ mod tests {
     /// A bad value is refused when the table is resolved, at its field.
     #[test]
     fn resolving_names_the_bad_field() {
-        let spec: ControllerSpec = toml::from_str("kind = \"ctc\"\nkp = [300, -1]\nkd = 20").expect("a table");
-        match ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100) {
-            Err(ScenarioError::Invalid { field, .. }) => assert_eq!(field, "controller.c.kp[1]"),
-            other => panic!("expected the field kp[1], got {other:?}"),
+        for (table, expected) in [
+            ("kind = \"ctc\"\nkp = [300, -1]\nkd = 20", "controller.c.kp[1]"),
+            ("kind = \"mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
+            ("kind = \"ces-mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
+        ] {
+            let spec: ControllerSpec = toml::from_str(table).expect("a table");
+            match ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100) {
+                Err(ScenarioError::Invalid { field, value, .. }) => {
+                    assert_eq!(field, expected);
+                    assert!(value == "0" || field.ends_with("kp[1]"), "{value}");
+                }
+                other => panic!("expected the field {expected}, got {other:?}"),
+            }
         }
     }
 }

@@ -307,8 +307,10 @@ impl ScenarioSpec {
 }
 
 impl ControllerSpec {
-    /// The checks that need no arm: the horizon and the iteration cap of
-    /// the controller table `table` (e.g. `controller.<name>`).
+    /// The check that needs no arm: the horizon of the controller table
+    /// `table` (e.g. `controller.<name>`), which sizes the reference's
+    /// look-ahead (the iteration cap is `SolverSettings::validate`'s, run
+    /// when the table is resolved).
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
@@ -318,12 +320,6 @@ impl ControllerSpec {
         {
             let field = format!("{table}.horizon");
             return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
-        }
-        if let ControllerSpec::CesMpc { max_iterations: Some(0), .. }
-        | ControllerSpec::Mpc { max_iterations: Some(0), .. } = self
-        {
-            let field = format!("{table}.max_iterations");
-            return Err(ScenarioError::invalid(&field, 0, "must be at least 1"));
         }
         Ok(())
     }
