@@ -3,7 +3,7 @@
 # metrics.csv, sweep results.csv) by tools/compare-outputs.py, and the
 # printed tables, the reproduction tables and the sweep reports as text with
 # the wall-clock figures masked (step times, wall times, "(7.5 s)"), and the
-# SVG figures byte for byte.
+# figures (SVG and PNG) byte for byte.
 # Usage: tools/compare-captures.sh BEFORE AFTER
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -22,11 +22,11 @@ for f in "$before"/*.txt "$before"/reproduction.md; do
     status=1
   fi
 done
-# The figures as SVG text, byte for byte (a sweep's heatmaps too: their
+# The figures as SVG text and PNG files, byte for byte (a sweep's heatmaps too: their
 # cells are drawn in point order since results.csv is sorted; a capture of
 # an older binary, which drew them in completion order, needs
 # COMPARE_HEATMAPS=0).
-for f in $(cd "$before" && find . -name '*.svg' $([ "${COMPARE_HEATMAPS:-1}" = 0 ] && echo "! -name heatmap-*") | sort); do
+for f in $(cd "$before" && find . \( -name '*.svg' -o -name '*.png' \) $([ "${COMPARE_HEATMAPS:-1}" = 0 ] && echo "! -name heatmap-*") | sort); do
   if ! cmp -s "$before/$f" "$after/$f"; then
     echo "figure differs: $f"
     status=1

@@ -39,12 +39,32 @@ pub(crate) fn save(fig: &impl Figure, out: &mut OutputFolder) -> Result<String> 
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     out.write_bytes(&format!("{}.svg", fig.name()), svg.as_bytes())?;
-    out.write(&format!("{}.png", fig.name()), |png| {
-        let root = BitMapBackend::new(png, fig.size()).into_drawing_area();
-        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
-        root.present().map_err(|e| anyhow!("{e}"))
-    })?;
+    let png = png_bytes(fig)?;
+    out.write_bytes(&format!("{}.png", fig.name()), &png)?;
     Ok(svg)
+}
+
+/// The figure as an 8-bit RGB PNG file. Encoded with the `png` crate
+/// directly, at the settings plotters' own PNG writer used (the `image`
+/// crate's defaults: fast compression, adaptive filter), so the files are
+/// byte for byte those it wrote, without compiling the `image` crate.
+fn png_bytes(fig: &impl Figure) -> Result<Vec<u8>> {
+    let (width, height) = fig.size();
+    let mut pixels = vec![0_u8; 3 * width as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        fig.draw(&root).map_err(|e| anyhow!("drawing: {e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    let mut file = Vec::new();
+    let mut encoder = png::Encoder::new(&mut file, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder.write_header()?.write_image_data(&pixels)?;
+    Ok(file)
 }
 
 /// A written figure: its name (the file stem) and its SVG text.
