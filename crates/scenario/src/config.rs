@@ -15,6 +15,7 @@ use cesmpc_model::{Dynamics, InvalidParameter, PlantSettings, Vector, VelocityRe
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{Fault, MetricSettings};
 
+use crate::FieldPath;
 use crate::error::{BuildError, ScenarioError, field_error};
 use crate::robot::Robot;
 use crate::settings::{estimator_settings, per_joint};
@@ -75,10 +76,16 @@ impl ScenarioSpec {
         let metrics = self.metric_settings();
         metrics.validate().map_err(|e| field_error("", e))?;
         let controllers = (self.controller.0.iter())
-            .map(|(name, spec)| ControllerConfig::resolve(name, &format!("controller.{name}"), spec, &plant, steps))
+            .map(|(name, spec)| {
+                ControllerConfig::resolve(name, &FieldPath::parse("controller").key(name), spec, &plant, steps)
+            })
             .collect::<Result<_, _>>()?;
-        let faults =
-            self.fault.iter().enumerate().map(|(i, f)| f.to_fault(&format!("fault[{i}]"))).collect::<Result<_, _>>()?;
+        let faults = self
+            .fault
+            .iter()
+            .enumerate()
+            .map(|(i, f)| f.to_fault(&FieldPath::parse("fault").index(i)))
+            .collect::<Result<_, _>>()?;
         let guard = (self.guard.is_some() || !self.fault.is_empty()).then(|| GuardConfig::new(self, &plant));
         let initial_error = per_joint::<N>("run.initial_error", &self.run.initial_error)?;
         Ok(Components { plant, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
@@ -146,7 +153,7 @@ pub(crate) struct ControllerConfig<const N: usize> {
     /// The name in reports.
     name: String,
     /// Where its fields are (`controller.<name>`), for errors.
-    table: String,
+    table: FieldPath,
     law: Law<N>,
     estimator: Option<EstimatorSettings<N>>,
 }
@@ -184,7 +191,7 @@ impl<const N: usize> ControllerConfig<N> {
     /// [`ScenarioError::Invalid`] naming the field.
     pub(crate) fn resolve(
         name: &str,
-        table: &str,
+        table: &FieldPath,
         spec: &ControllerSpec,
         plant: &PlantSettings<N>,
         steps: usize,
@@ -193,12 +200,11 @@ impl<const N: usize> ControllerConfig<N> {
         let estimator = match spec.estimator() {
             None => None,
             Some(e) => {
-                let settings = estimator_settings::<N>(&format!("{table}.estimator"), e, plant)?;
+                let settings = estimator_settings::<N>(&table.key("estimator"), e, plant)?;
                 let delay = settings.measurement_delay + settings.actuation_delay;
                 if delay >= steps {
-                    let field = format!("{table}.estimator.actuation_delay");
                     return Err(ScenarioError::invalid(
-                        &field,
+                        table.key("estimator").key("actuation_delay"),
                         delay,
                         "measurement and actuation delay exceed the run",
                     ));
@@ -206,7 +212,7 @@ impl<const N: usize> ControllerConfig<N> {
                 Some(settings)
             }
         };
-        let w = |f: &str, v: &PerJoint| per_joint::<N>(&format!("{table}.{f}"), v);
+        let w = |f: &str, v: &PerJoint| per_joint::<N>(table.key(f), v);
         let at = |e: InvalidParameter| field_error(table, e);
         let mpc33 = |variant, q1, q2, r| {
             let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
@@ -270,7 +276,7 @@ impl<const N: usize> ControllerConfig<N> {
                 predictive(0.0, *horizon, (q1, q2, r, rate), cesmpc_mpc::DEFAULT_DAMPING, solver, None)?
             }
         };
-        Ok(Self { name: name.to_owned(), table: table.to_owned(), law, estimator })
+        Ok(Self { name: name.to_owned(), table: table.clone(), law, estimator })
     }
 
     /// The name in reports.
@@ -279,7 +285,7 @@ impl<const N: usize> ControllerConfig<N> {
     }
 
     /// Where its fields are (`controller.<name>`).
-    pub(crate) fn table(&self) -> &str {
+    pub(crate) fn table(&self) -> &FieldPath {
         &self.table
     }
 
@@ -331,7 +337,7 @@ impl<const N: usize> ControllerConfig<N> {
         };
         let Some(settings) = self.estimator else { return Ok(law) };
         let estimated = Estimated::new(law, model.clone(), settings)
-            .map_err(|e| ScenarioError::build_at(&format!("{}.estimator", self.table), BuildError::from(e)))?;
+            .map_err(|e| ScenarioError::build_at(self.table.key("estimator"), BuildError::from(e)))?;
         Ok(Box::new(estimated))
     }
 }
@@ -347,7 +353,7 @@ impl<const N: usize> TerminalRequest<N> {
     pub(crate) fn design<R: Dynamics<N>>(
         &self,
         model: &R,
-        table: &str,
+        table: &FieldPath,
         period: f64,
         torque_limit: &Vector<N>,
         samples: &[(Vector<N>, Vector<N>, Vector<N>)],
@@ -417,7 +423,7 @@ mod tests {
 
     fn resolved(table: &str) -> ControllerConfig<2> {
         let spec: ControllerSpec = toml::from_str(table).expect("a controller table");
-        ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100).expect("valid")
+        ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, &plant(), 100).expect("valid")
     }
 
     /// A dual- or terminal-mode controller asks for its terminal set and is
@@ -432,7 +438,7 @@ mod tests {
             assert!(config.terminal_request().is_some(), "{mode}");
             match config.instantiate::<_, 2>(&arm) {
                 Err(ScenarioError::Build { cause: BuildError::Inconsistent(_), context, .. }) => {
-                    assert_eq!(context, "controller.c");
+                    assert_eq!(context.to_string(), "controller.c");
                 }
                 Err(e) => panic!("{mode}: {e}"),
                 Ok(_) => panic!("{mode}: built without its terminal set"),
@@ -452,10 +458,10 @@ mod tests {
             ("kind = \"ces-mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
         ] {
             let spec: ControllerSpec = toml::from_str(table).expect("a table");
-            match ControllerConfig::resolve("c", "controller.c", &spec, &plant(), 100) {
+            match ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, &plant(), 100) {
                 Err(ScenarioError::Invalid { field, value, .. }) => {
-                    assert_eq!(field, expected);
-                    assert!(value == "0" || field.ends_with("kp[1]"), "{value}");
+                    assert_eq!(field.to_string(), expected);
+                    assert!(value == "0" || field.to_string().ends_with("kp[1]"), "{value}");
                 }
                 other => panic!("expected the field {expected}, got {other:?}"),
             }

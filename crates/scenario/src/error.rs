@@ -3,6 +3,8 @@ use cesmpc_lmi::LmiError;
 use cesmpc_model::{InvalidParameter, ModelError};
 use thiserror::Error;
 
+use crate::field::{FieldPath, Segment};
+
 /// Why a valid scenario could not be built: the typed error of the component
 /// that refused, kept as the `cause` of [`ScenarioError::Build`] (its
 /// message is part of that error's message, so it is not repeated as the
@@ -50,7 +52,7 @@ impl From<cesmpc_urdf::UrdfError> for BuildError {
 }
 
 /// `"context (line L, column C): "`, or nothing for an empty context.
-fn prefix(context: &str, location: &Option<Location>) -> String {
+fn prefix(context: &FieldPath, location: &Option<Location>) -> String {
     if context.is_empty() { String::new() } else { format!("{context}{}: ", at(location)) }
 }
 
@@ -103,8 +105,8 @@ pub enum ScenarioError {
         /// Where the field (or its table, when the field is not written) is
         /// in the file, when known.
         location: Option<Location>,
-        /// Field path, e.g. `arm.m1`.
-        field: String,
+        /// The field, e.g. `arm.m1`.
+        field: FieldPath,
         /// The value as written.
         value: String,
         /// Why it is invalid.
@@ -120,7 +122,7 @@ pub enum ScenarioError {
         location: Option<Location>,
         /// Where in the scenario (e.g. `controller.ces-mpc`); empty for the
         /// scenario as a whole.
-        context: String,
+        context: FieldPath,
         /// The component's typed error.
         cause: BuildError,
     },
@@ -128,11 +130,15 @@ pub enum ScenarioError {
 
 impl ScenarioError {
     /// A validation error without a source yet.
-    pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
+    pub(crate) fn invalid(
+        field: impl Into<FieldPath>,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
         Self::Invalid {
             source_name: String::new(),
             location: None,
-            field: field.to_owned(),
+            field: field.into(),
             value: value.to_string(),
             reason: reason.into(),
         }
@@ -140,12 +146,12 @@ impl ScenarioError {
 
     /// A build error of the scenario as a whole, without a source yet.
     pub(crate) fn build(cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), location: None, context: String::new(), cause: cause.into() }
+        Self::Build { source_name: String::new(), location: None, context: FieldPath::root(), cause: cause.into() }
     }
 
     /// A build error at `context` (a field path), without a source yet.
-    pub(crate) fn build_at(context: &str, cause: impl Into<BuildError>) -> Self {
-        Self::Build { source_name: String::new(), location: None, context: context.to_owned(), cause: cause.into() }
+    pub(crate) fn build_at(context: impl Into<FieldPath>, cause: impl Into<BuildError>) -> Self {
+        Self::Build { source_name: String::new(), location: None, context: context.into(), cause: cause.into() }
     }
 
     /// Locates the error's field (or build context) in the scenario text
@@ -181,28 +187,34 @@ impl ScenarioError {
 const SHARED_FIELDS: [(&str, &str); 2] = [("period", "run.sample_period"), ("torque_limit", "plant.torque_limit")];
 
 /// A component's refusal of parameter `e.name` under `table` (such as
-/// `plant` or `controller.ces-mpc`; empty when the name is already the
+/// `plant` or `controller.ces-mpc`; the root when the name is already the
 /// field's path) as a validation error naming the field: a parameter of
 /// [`SHARED_FIELDS`] is named where the file gives it, with its index.
-pub(crate) fn field_error(table: &str, e: InvalidParameter) -> ScenarioError {
-    let (root, index) = e.name.split_at(e.name.find('[').unwrap_or(e.name.len()));
-    let shared = SHARED_FIELDS
-        .iter()
-        .find(|(name, _)| root == *name || root.strip_suffix(name).is_some_and(|p| p.ends_with('.')))
-        .map(|(_, field)| format!("{field}{index}"));
-    let field = match (shared, table) {
-        (Some(field), _) => field,
-        (None, "") => e.name.clone(),
-        (None, table) => format!("{table}.{}", e.name),
-    };
-    ScenarioError::invalid(&field, e.value, e.reason)
+pub(crate) fn field_error(table: impl Into<FieldPath>, e: InvalidParameter) -> ScenarioError {
+    let name = FieldPath::parse(&e.name);
+    let segments = name.segments();
+    let last_key = segments.iter().rposition(|s| matches!(s, Segment::Key(_)));
+    let shared = last_key.and_then(|k| {
+        let Segment::Key(key) = &segments[k] else { return None };
+        let (_, file_field) = SHARED_FIELDS.iter().find(|(shared, _)| shared == key)?;
+        // Only indices follow the last key.
+        let indices = segments[k + 1..].iter().filter_map(|s| match s {
+            Segment::Index(i) => Some(*i),
+            Segment::Key(_) => None,
+        });
+        Some(indices.fold(FieldPath::parse(file_field), |path, i| path.index(i)))
+    });
+    let field = shared.unwrap_or_else(|| table.into().join(&e.name));
+    ScenarioError::invalid(field, e.value, e.reason)
 }
 
-/// A model's refusal of its parameters under `prefix`.
-pub(crate) fn model_error(prefix: &str, e: ModelError) -> ScenarioError {
+/// A model's refusal of its parameters under `prefix`: a refused parameter
+/// names its field; any other model error is kept, typed, as a build error
+/// there.
+pub(crate) fn model_error(prefix: impl Into<FieldPath>, e: ModelError) -> ScenarioError {
     match e {
         ModelError::InvalidParameter(e) => field_error(prefix, e),
-        other => ScenarioError::invalid(prefix, "", other.to_string()),
+        other => ScenarioError::build_at(prefix, other),
     }
 }
 
@@ -212,7 +224,7 @@ mod tests {
 
     fn field(table: &str, name: &str) -> String {
         match field_error(table, InvalidParameter::new(name, -1.0, "must be > 0")) {
-            ScenarioError::Invalid { field, .. } => field,
+            ScenarioError::Invalid { field, .. } => field.to_string(),
             other => panic!("{other:?}"),
         }
     }

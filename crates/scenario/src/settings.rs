@@ -6,6 +6,7 @@ use cesmpc_control::{EstimatorSettings, quantisation_std};
 use cesmpc_model::{Friction, InvalidParameter, MeasurementNoise, PlantSettings, Sensors, Vector, VelocityReading};
 use cesmpc_sim::{Fault, FaultKind, MetricSettings};
 
+use crate::FieldPath;
 use crate::error::{ScenarioError, field_error};
 use crate::spec::{EstimatorSpec, FaultKindSpec, FaultSpec, PerJoint, ScenarioSpec};
 
@@ -17,22 +18,22 @@ use crate::spec::{EstimatorSpec, FaultKindSpec, FaultSpec, PerJoint, ScenarioSpe
 /// is not finite and positive, or one that the sensors do not give (exact
 /// readings) and the table does not either.
 pub(crate) fn estimator_settings<const N: usize>(
-    table: &str,
+    table: &FieldPath,
     spec: &EstimatorSpec,
     plant: &PlantSettings<N>,
 ) -> Result<EstimatorSettings<N>, ScenarioError> {
-    let field = |name: &str| format!("{table}.{name}");
+    let field = |name: &str| table.key(name);
     let noise = plant.noise;
     let sensors = &plant.sensors;
     let position_std = match &spec.position_std {
-        Some(v) => per_joint::<N>(&field("position_std"), v)?,
+        Some(v) => per_joint::<N>(field("position_std"), v)?,
         None => {
             let quantum = |j: usize| sensors.counts_per_revolution.map_or(0.0, |c| quantisation_std(c[j]));
             let white = noise.map_or(0.0, |n| n.position_std);
             let std = cesmpc_model::Vector::<N>::from_fn(|j, _| quantum(j).hypot(white));
             if std.iter().any(|v| *v <= 0.0) {
                 return Err(ScenarioError::invalid(
-                    &field("position_std"),
+                    field("position_std"),
                     "missing",
                     "the position readings are exact ([plant.sensors] and [plant.noise] give no noise): set it",
                 ));
@@ -45,16 +46,16 @@ pub(crate) fn estimator_settings<const N: usize>(
         None => sensors.velocity == VelocityReading::Measured,
     };
     let velocity_std = match (&spec.velocity_std, measured) {
-        (Some(v), true) => Some(per_joint::<N>(&field("velocity_std"), v)?),
+        (Some(v), true) => Some(per_joint::<N>(field("velocity_std"), v)?),
         (Some(_), false) => {
-            return Err(ScenarioError::invalid(&field("velocity_std"), "given", "velocities are not measured"));
+            return Err(ScenarioError::invalid(field("velocity_std"), "given", "velocities are not measured"));
         }
         (None, false) => None,
         (None, true) => match noise.map(|n| n.velocity_std) {
             Some(std) if std > 0.0 => Some(cesmpc_model::Vector::<N>::repeat(std)),
             _ => {
                 return Err(ScenarioError::invalid(
-                    &field("velocity_std"),
+                    field("velocity_std"),
                     "missing",
                     "the velocity readings are exact ([plant.noise] gives no velocity noise): set it, or velocity = \"none\"",
                 ));
@@ -63,8 +64,8 @@ pub(crate) fn estimator_settings<const N: usize>(
     };
     let settings = EstimatorSettings {
         velocity_std,
-        acceleration_std: per_joint::<N>(&field("acceleration_std"), &spec.acceleration_std)?,
-        disturbance_std: per_joint::<N>(&field("disturbance_std"), &spec.disturbance_std)?,
+        acceleration_std: per_joint::<N>(field("acceleration_std"), &spec.acceleration_std)?,
+        disturbance_std: per_joint::<N>(field("disturbance_std"), &spec.disturbance_std)?,
         measurement_delay: spec.measurement_delay.unwrap_or(sensors.delay),
         actuation_delay: spec.actuation_delay,
         ..EstimatorSettings::new(plant.period, plant.torque_limit, position_std)
@@ -136,7 +137,7 @@ impl ScenarioSpec {
 /// [`ScenarioError::Invalid`] at `field` when they are missing or have the
 /// wrong number of joints.
 pub(crate) fn torque_limits<const N: usize>(
-    field: &str,
+    field: impl Into<FieldPath>,
     given: Option<&PerJoint>,
     default: Option<&[f64]>,
 ) -> Result<cesmpc_model::Vector<N>, ScenarioError> {
@@ -152,12 +153,12 @@ impl FaultSpec {
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
-    pub fn to_fault(&self, field: &str) -> Result<Fault, ScenarioError> {
+    pub fn to_fault(&self, field: &FieldPath) -> Result<Fault, ScenarioError> {
         let param = |name: &str, value: Option<f64>, wanted: bool| match (value, wanted) {
             (Some(v), true) => Ok(v),
-            (None, true) => Err(ScenarioError::invalid(&format!("{field}.{name}"), "missing", "this kind needs it")),
+            (None, true) => Err(ScenarioError::invalid(field.key(name), "missing", "this kind needs it")),
             (Some(v), false) => {
-                Err(ScenarioError::invalid(&format!("{field}.{name}"), v, "applies to another kind of fault only"))
+                Err(ScenarioError::invalid(field.key(name), v, "applies to another kind of fault only"))
             }
             (None, false) => Ok(0.0),
         };
@@ -165,7 +166,7 @@ impl FaultSpec {
         let std = param("std", self.std, noise)?;
         let factor = param("factor", self.factor, self.kind == FaultKindSpec::TorqueLimitDrop)?;
         if self.seed.is_some() && !noise {
-            return Err(ScenarioError::invalid(&format!("{field}.seed"), "given", "applies to noise-burst only"));
+            return Err(ScenarioError::invalid(field.key("seed"), "given", "applies to noise-burst only"));
         }
         let kind = match self.kind {
             FaultKindSpec::NanMeasurement => FaultKind::NanMeasurement,
@@ -184,6 +185,6 @@ impl FaultSpec {
 }
 
 /// The per-joint values of `v` as a vector (`N` values or one for all).
-pub(crate) fn per_joint<const N: usize>(field: &str, v: &PerJoint) -> Result<Vector<N>, ScenarioError> {
+pub(crate) fn per_joint<const N: usize>(field: impl Into<FieldPath>, v: &PerJoint) -> Result<Vector<N>, ScenarioError> {
     Ok(Vector::<N>::from_column_slice(&v.resolve(field, N)?))
 }

@@ -5,6 +5,7 @@ use cesmpc_mpc::Backend;
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
+use crate::FieldPath;
 use crate::error::ScenarioError;
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
@@ -24,7 +25,7 @@ impl PerJoint {
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] when an array has another length.
-    pub fn resolve(&self, field: &str, joints: usize) -> Result<Vec<f64>, ScenarioError> {
+    pub fn resolve(&self, field: impl Into<FieldPath>, joints: usize) -> Result<Vec<f64>, ScenarioError> {
         match self.0.as_slice() {
             [v] => Ok(vec![*v; joints]),
             v if v.len() == joints => Ok(v.to_vec()),
@@ -528,7 +529,7 @@ impl PlaneSpec {
         let v3 = |a: &[f64; 3]| nalgebra::Vector3::from(*a);
         cesmpc_model::Plane::new(v3(&self.origin), v3(&self.normal), v3(&self.x_direction)).map_err(|e| {
             let key = e.name.strip_prefix("plane ").unwrap_or(&e.name).replace(' ', "_");
-            ScenarioError::invalid(&format!("path.plane.{key}"), e.value, e.reason)
+            ScenarioError::invalid(FieldPath::parse("path.plane").key(&key), e.value, e.reason)
         })
     }
 }

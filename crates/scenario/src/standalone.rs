@@ -7,6 +7,7 @@ use serde::Deserialize;
 
 use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 
+use crate::FieldPath;
 use crate::arm::ArmFiles;
 use crate::config::{BoxedController, ControllerConfig};
 use crate::erased::{ErasedController, erase};
@@ -203,10 +204,10 @@ impl ControllerRecipe {
         }
         let torque_limit = torque_limits::<N>("torque_limit", self.torque_limit.as_ref(), default_limits)?;
         if let Some((j, x)) = torque_limit.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x > 0.0)) {
-            return Err(ScenarioError::invalid(&format!("torque_limit[{j}]"), x, "must be finite and > 0"));
+            return Err(ScenarioError::invalid(FieldPath::parse("torque_limit").index(j), x, "must be finite and > 0"));
         }
         let name = self.controller_name();
-        self.controller.check_sizes("controller")?;
+        self.controller.check_sizes(&FieldPath::parse("controller"))?;
         // No plant: the sensors are the user's, so an estimator's noise
         // levels are given in its table (ideal sensors give no defaults).
         let plant = PlantSettings {
@@ -217,7 +218,8 @@ impl ControllerRecipe {
             noise: None,
             sensors: Sensors::default(),
         };
-        let mut config = ControllerConfig::resolve(name, "controller", &self.controller, &plant, usize::MAX)?;
+        let mut config =
+            ControllerConfig::resolve(name, &FieldPath::parse("controller"), &self.controller, &plant, usize::MAX)?;
         if let Some(request) = config.terminal_request() {
             let samples = joint_samples::<N>(reference)?;
             let set = request.design(arm, config.table(), period, &torque_limit, &samples)?;
@@ -243,13 +245,13 @@ fn joint_samples<const N: usize>(
     for (what, values) in [("q", r.q), ("qd", r.qd), ("qdd", r.qdd)] {
         if r.columns != N || values.is_empty() || values.len() != rows * N || r.q.len() % N != 0 {
             return Err(ScenarioError::invalid(
-                &format!("reference.{what}"),
+                FieldPath::parse("reference").key(what),
                 format!("{} values", values.len()),
                 format!("needs L x {N} values (L samples of {N} joints), as many samples as q"),
             ));
         }
         if let Some(x) = values.iter().find(|x| !x.is_finite()) {
-            return Err(ScenarioError::invalid(&format!("reference.{what}"), x, "must be finite"));
+            return Err(ScenarioError::invalid(FieldPath::parse("reference").key(what), x, "must be finite"));
         }
     }
     let row = |v: &[f64], k: usize| Vector::<N>::from_column_slice(&v[k * N..(k + 1) * N]);

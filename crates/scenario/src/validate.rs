@@ -4,6 +4,7 @@
 
 use cesmpc_model::{InvalidParameter, TwoLinkArm, TwoLinkParams};
 
+use crate::FieldPath;
 use crate::arm::ArmFiles;
 use crate::error::{ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
@@ -27,30 +28,31 @@ fn spline_check(waypoints: &[Vec<f64>], closed: bool) -> Result<(), InvalidParam
 struct Check;
 
 impl Check {
-    fn finite(field: &str, v: f64) -> Result<f64, ScenarioError> {
+    fn finite(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be a finite number")) }
     }
-    fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
+    fn positive(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() && v > 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and > 0")) }
     }
-    fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
+    fn non_negative(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and >= 0")) }
     }
     fn joints(
         field: &str,
         v: &PerJoint,
         joints: usize,
-        check: fn(&str, f64) -> Result<f64, ScenarioError>,
+        check: fn(FieldPath, f64) -> Result<f64, ScenarioError>,
     ) -> Result<Vec<f64>, ScenarioError> {
-        let values = v.resolve(field, joints)?;
+        let field = FieldPath::parse(field);
+        let values = v.resolve(&field, joints)?;
         for (j, x) in values.iter().enumerate() {
-            check(&format!("{field}[{j}]"), *x)?;
+            check(field.index(j), *x)?;
         }
         Ok(values)
     }
     fn point(field: &str, p: &[f64; 2]) -> Result<(), ScenarioError> {
         for (j, x) in p.iter().enumerate() {
-            Self::finite(&format!("{field}[{j}]"), *x)?;
+            Self::finite(FieldPath::parse(field).index(j), *x)?;
         }
         Ok(())
     }
@@ -114,7 +116,7 @@ impl ScenarioSpec {
                 let dims = waypoints.first().map_or(2, Vec::len);
                 if let Some(k) = waypoints.iter().position(|w| w.len() != dims || !(dims == 2 || dims == 3)) {
                     return Err(ScenarioError::invalid(
-                        &format!("path.waypoints[{k}]"),
+                        FieldPath::parse("path.waypoints").index(k),
                         waypoints[k].len(),
                         "every waypoint needs 2 coordinates (a planar spline) or 3 (in space), all the same",
                     ));
@@ -199,7 +201,7 @@ impl ScenarioSpec {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
         }
         for (i, f) in self.fault.iter().enumerate() {
-            f.to_fault(&format!("fault[{i}]"))?;
+            f.to_fault(&FieldPath::parse("fault").index(i))?;
         }
         if let Some(g) = &self.guard {
             Check::positive("guard.max_jump", g.max_jump)?;
@@ -214,7 +216,7 @@ impl ScenarioSpec {
                     "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
                 ));
             }
-            spec.check_sizes(&format!("controller.{name}"))?;
+            spec.check_sizes(&FieldPath::parse("controller").key(name))?;
         }
         let spatial = self.path.is_spatial();
         let limits = chain.map(|c| c.torque_limits.as_slice());
@@ -314,12 +316,11 @@ impl ControllerSpec {
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
-    pub(crate) fn check_sizes(&self, table: &str) -> Result<(), ScenarioError> {
+    pub(crate) fn check_sizes(&self, table: &FieldPath) -> Result<(), ScenarioError> {
         if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = self
             && *horizon > MAX_HORIZON
         {
-            let field = format!("{table}.horizon");
-            return Err(ScenarioError::invalid(&field, horizon, format!("must be 1..={MAX_HORIZON}")));
+            return Err(ScenarioError::invalid(table.key("horizon"), horizon, format!("must be 1..={MAX_HORIZON}")));
         }
         Ok(())
     }

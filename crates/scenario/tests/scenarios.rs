@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use cesmpc_control::ReferenceError;
 use cesmpc_lmi::LmiError;
-use cesmpc_scenario::{BuildError, RobotSetup, Scenario, ScenarioError};
+use cesmpc_scenario::{BuildError, FieldPath, Location, RobotSetup, Scenario, ScenarioError, Segment};
 
 fn scenario_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
@@ -86,6 +86,26 @@ fn out_of_range_values_name_field_value_and_reason() {
     expect_invalid(&default_text().replace("period = 5.0 ", "travel_time = 5.0 "), "timing");
 }
 
+/// A refused field is data: the keys and indices that lead to it, so that
+/// a controller name holding a dot stays one key, and the error is located
+/// at that controller's value, not at another table whose name is a prefix.
+#[test]
+fn a_refused_field_is_its_keys_and_indices() {
+    let text =
+        default_text().replace("[controller.ctc]\nkp = 300", "[controller.\"ctc.v2\"]\nkind = \"ctc\"\nkp = [300, -3]");
+    let line = text.lines().position(|l| l == "kp = [300, -3]").unwrap() + 1;
+    match Scenario::from_toml(&text, "dotted.toml") {
+        Err(ScenarioError::Invalid { field, location, .. }) => {
+            let key = |k: &str| Segment::Key(k.to_owned());
+            assert_eq!(field.segments(), [key("controller"), key("ctc.v2"), key("kp"), Segment::Index(1)]);
+            assert_eq!(field, FieldPath::parse("controller").key("ctc.v2").join("kp[1]"));
+            assert_eq!(field.to_string(), "controller.ctc.v2.kp[1]");
+            assert_eq!(location, Some(Location { line: line as u32, column: 12 }));
+        }
+        other => panic!("expected Invalid, got {other:?}"),
+    }
+}
+
 #[test]
 fn unreachable_circle_is_a_build_error() {
     let text = default_text().replace("radius = 0.1 ", "radius = 0.2 ");
@@ -113,7 +133,7 @@ fn a_refused_controller_is_a_typed_build_error_at_its_table() {
     let err = Scenario::from_toml(&text, "weak.toml").unwrap().build().unwrap_err();
     match &err {
         ScenarioError::Build { cause: BuildError::TerminalSet(LmiError::NoMargin { .. }), context, .. } => {
-            assert_eq!(context, "controller.ces-mpc");
+            assert_eq!(context.to_string(), "controller.ces-mpc");
         }
         other => panic!("expected a terminal-set error, got {other:?}"),
     }

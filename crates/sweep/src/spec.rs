@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cesmpc_scenario::{Scenario, ScenarioError};
+use cesmpc_scenario::{FieldPath, Scenario, ScenarioError};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
@@ -377,7 +377,7 @@ fn located(mut e: SweepError, text: &str) -> SweepError {
     let Ok(file) = toml::from_str::<SweepFile>(text) else { return e };
     let axis_of = |pick: &dyn Fn(&str) -> bool| {
         let i = file.axis.iter().position(|a| pick(&a.field))?;
-        let (line, column) = cesmpc_scenario::locate(text, &format!("axis[{i}].field"))?;
+        let (line, column) = cesmpc_scenario::locate(text, &FieldPath::parse("axis").index(i).key("field"))?;
         Some(format!(" (line {line}, column {column})"))
     };
     match &mut e {
@@ -387,7 +387,7 @@ fn located(mut e: SweepError, text: &str) -> SweepError {
         SweepError::Point { reason, scenario, location, .. } => {
             let named = |f: &str| {
                 let in_scenario = scenario.as_deref().is_some_and(|s| match s {
-                    ScenarioError::Invalid { field, .. } => field.starts_with(f),
+                    ScenarioError::Invalid { field, .. } => field.to_string().starts_with(f),
                     _ => false,
                 });
                 in_scenario || reason.contains(&format!("`{f}`"))
@@ -397,9 +397,9 @@ fn located(mut e: SweepError, text: &str) -> SweepError {
             let in_table = |f: &str| f.rsplit_once('.').is_some_and(|(table, _)| reason.contains(&format!("{table}:")));
             // Else the sweep's `controllers` when no controller is left.
             let controllers = || {
-                let none_left =
-                    matches!(scenario.as_deref(), Some(ScenarioError::Invalid { field, .. }) if field == "controller");
-                let (line, column) = cesmpc_scenario::locate(text, "controllers").filter(|_| none_left)?;
+                let none_left = matches!(scenario.as_deref(), Some(ScenarioError::Invalid { field, .. }) if *field == FieldPath::parse("controller"));
+                let (line, column) =
+                    cesmpc_scenario::locate(text, &FieldPath::parse("controllers")).filter(|_| none_left)?;
                 Some(format!(" (line {line}, column {column})"))
             };
             *location = axis_of(&named).or_else(|| axis_of(&in_table)).or_else(controllers).unwrap_or_default();
@@ -415,7 +415,7 @@ fn located(mut e: SweepError, text: &str) -> SweepError {
             } else {
                 return e;
             };
-            if let Some((line, column)) = cesmpc_scenario::locate(text, key) {
+            if let Some((line, column)) = cesmpc_scenario::locate(text, &FieldPath::parse(key)) {
                 message.push_str(&format!(" (line {line}, column {column})"));
             }
         }
