@@ -105,7 +105,8 @@ pub enum SweepError {
     /// A scenario could not be built.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    /// The results file cannot be read or written, or shards do not merge.
+    /// A results file's content is not this sweep's, or shards do not
+    /// merge (a header, a point index, a missing or duplicated point).
     #[error("results `{file}`: {message}")]
     Results {
         /// File.
@@ -113,4 +114,24 @@ pub enum SweepError {
         /// What is wrong.
         message: String,
     },
+    /// A results file cannot be read or written.
+    #[error("results `{file}`: {cause}")]
+    ResultsFile {
+        /// File.
+        file: String,
+        /// The system's or the CSV reader's error.
+        cause: FileError,
+    },
+}
+
+/// Why a results file cannot be read or written.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum FileError {
+    /// The system's error.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// The CSV reader's or writer's error.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
 }

@@ -10,8 +10,8 @@ use std::time::Instant;
 use cesmpc_sim::{Outcome, metric_columns};
 use rayon::prelude::*;
 
-use crate::SweepError;
 use crate::spec::{Point, Sweep};
+use crate::{FileError, SweepError};
 
 /// Summaries of the step reports added to each row.
 const EXTRA: [&str; 6] = [
@@ -84,8 +84,8 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
 /// crash during the resume itself loses nothing.
 ///
 /// # Errors
-/// [`SweepError::Results`] when the file has another sweep's header or
-/// cannot be replaced.
+/// [`SweepError::Results`] when the file has another sweep's header,
+/// [`SweepError::ResultsFile`] when it cannot be replaced.
 pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
     let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
@@ -94,7 +94,7 @@ pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
     let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(complete_lines.as_bytes());
     let mut records = reader.records();
     if let Some(found) = records.next() {
-        let found = found.map_err(|e| bad(e.to_string()))?;
+        let found = found.map_err(|e| file_error(path, e))?;
         if found.iter().ne(head.iter().map(String::as_str)) {
             return Err(bad("its header does not match this sweep (different axes or version)".into()));
         }
@@ -117,7 +117,8 @@ pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
         .filter(|(_, rows)| rows.len() == want || (rows.len() == 1 && &rows[0][status] == "error"))
         .map(|(p, _)| *p)
         .collect();
-    replace_with_rows(path, Some(&head), complete.iter().flat_map(|p| &by_point[p])).map_err(bad)?;
+    replace_with_rows(path, Some(&head), complete.iter().flat_map(|p| &by_point[p]))
+        .map_err(|e| file_error(path, e))?;
     Ok(complete)
 }
 
@@ -127,20 +128,25 @@ fn replace_with_rows<'a, H>(
     path: &Path,
     head: Option<H>,
     rows: impl IntoIterator<Item = &'a csv::StringRecord>,
-) -> Result<(), String>
+) -> Result<(), FileError>
 where
     H: IntoIterator,
     H::Item: AsRef<[u8]>,
 {
     let mut w = csv::Writer::from_writer(Vec::new());
     if let Some(h) = head {
-        w.write_record(h).map_err(|e| e.to_string())?;
+        w.write_record(h)?;
     }
     for r in rows {
-        w.write_record(r).map_err(|e| e.to_string())?;
+        w.write_record(r)?;
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
-    replace_file(path, &bytes).map_err(|e| e.to_string())
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    Ok(replace_file(path, &bytes)?)
+}
+
+/// [`SweepError::ResultsFile`] for `path`.
+fn file_error(path: &Path, cause: impl Into<FileError>) -> SweepError {
+    SweepError::ResultsFile { file: path.display().to_string(), cause: cause.into() }
 }
 
 /// Writes `bytes` to a hidden file beside `path`, flushed to disk, then
@@ -178,7 +184,7 @@ pub struct Totals {
 /// `progress` is called after each point with the count done.
 ///
 /// # Errors
-/// [`SweepError::Results`] when the file cannot be written.
+/// [`SweepError::ResultsFile`] when the file cannot be written.
 pub fn run_points(
     sweep: &Sweep,
     points: &[&Point],
@@ -187,11 +193,12 @@ pub fn run_points(
 ) -> Result<Totals, SweepError> {
     let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
     let exists = path.exists() && std::fs::metadata(path).map(|m| m.len() > 0).unwrap_or(false);
-    let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(|e| bad(e.to_string()))?;
+    let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(|e| file_error(path, e))?;
     if !exists {
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(header(sweep)).map_err(|e| bad(e.to_string()))?;
-        file.write_all(&w.into_inner().map_err(|e| bad(e.to_string()))?).map_err(|e| bad(e.to_string()))?;
+        w.write_record(header(sweep)).map_err(|e| file_error(path, e))?;
+        file.write_all(&w.into_inner().map_err(|e| file_error(path, e.into_error()))?)
+            .map_err(|e| file_error(path, e))?;
     }
     let file: Mutex<File> = Mutex::new(file);
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -203,12 +210,12 @@ pub fn run_points(
         }
         let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
         for r in &rows {
-            w.write_record(r).map_err(|e| bad(e.to_string()))?;
+            w.write_record(r).map_err(|e| file_error(path, e))?;
         }
-        let bytes = w.into_inner().map_err(|e| bad(e.to_string()))?;
+        let bytes = w.into_inner().map_err(|e| file_error(path, e.into_error()))?;
         {
             let mut f = file.lock().map_err(|_| bad("writer poisoned".into()))?;
-            f.write_all(&bytes).and_then(|_| f.flush()).map_err(|e| bad(e.to_string()))?;
+            f.write_all(&bytes).and_then(|_| f.flush()).map_err(|e| file_error(path, e))?;
         }
         let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         progress(n);
@@ -223,11 +230,11 @@ pub fn run_points(
 /// sort: a point's rows keep their order), whole or not at all.
 fn sort_by_point(path: &Path) -> Result<(), SweepError> {
     let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
-    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-    let head = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let mut reader = csv::Reader::from_path(path).map_err(|e| file_error(path, e))?;
+    let head = reader.headers().map_err(|e| file_error(path, e))?.clone();
     let mut rows = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|e| bad(e.to_string()))?;
+        let record = record.map_err(|e| file_error(path, e))?;
         let point: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
         rows.push((point, record));
     }
@@ -235,7 +242,7 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
         return Ok(());
     }
     rows.sort_by_key(|(point, _)| *point);
-    replace_with_rows(path, Some(&head), rows.iter().map(|(_, r)| r)).map_err(bad)
+    replace_with_rows(path, Some(&head), rows.iter().map(|(_, r)| r)).map_err(|e| file_error(path, e))
 }
 
 /// Merges shard result files: checks that every point of the sweep appears
@@ -243,12 +250,13 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
 /// `out` (whole or not at all). Returns the number of points.
 ///
 /// # Errors
-/// As [`check_shards`]; [`SweepError::Results`] when `out` cannot be
+/// As [`check_shards`]; [`SweepError::ResultsFile`] when `out` cannot be
 /// written.
 pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepError> {
     let bad = |message: String| SweepError::Results { file: out.display().to_string(), message };
     let (head, by_point) = read_shards(inputs, total, &bad)?;
-    replace_with_rows(out, head.as_ref(), by_point.values().flat_map(|(_, rows)| rows)).map_err(bad)?;
+    replace_with_rows(out, head.as_ref(), by_point.values().flat_map(|(_, rows)| rows))
+        .map_err(|e| file_error(out, e))?;
     Ok(total)
 }
 
@@ -258,7 +266,8 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
 ///
 /// # Errors
 /// [`SweepError::Results`] naming every missing point, or a duplicated one,
-/// a point beyond the sweep, a different header or an unreadable file.
+/// a point beyond the sweep or a different header;
+/// [`SweepError::ResultsFile`] for an unreadable file.
 pub fn check_shards(inputs: &[&Path], total: usize) -> Result<usize, SweepError> {
     let first = inputs.first().map_or_else(String::new, |p| p.display().to_string());
     read_shards(inputs, total, &|message| SweepError::Results { file: first.clone(), message })?;
@@ -272,15 +281,14 @@ fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepErro
     let mut head: Option<csv::StringRecord> = None;
     let mut by_point: BTreeMap<usize, (usize, Vec<csv::StringRecord>)> = BTreeMap::new();
     for (shard, input) in inputs.iter().enumerate() {
-        let mut reader = csv::Reader::from_path(input)
-            .map_err(|e| SweepError::Results { file: input.display().to_string(), message: e.to_string() })?;
-        let h = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+        let mut reader = csv::Reader::from_path(input).map_err(|e| file_error(input, e))?;
+        let h = reader.headers().map_err(|e| file_error(input, e))?.clone();
         match &head {
             Some(existing) if *existing != h => return Err(bad(format!("{} has a different header", input.display()))),
             _ => head = Some(h),
         }
         for record in reader.records() {
-            let record = record.map_err(|e| bad(e.to_string()))?;
+            let record = record.map_err(|e| file_error(input, e))?;
             let p: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
             let entry = by_point.entry(p).or_insert((shard, Vec::new()));
             if entry.0 != shard {

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cesmpc_sweep::{Point, Sweep, SweepError, merge, resume, run_points};
+use cesmpc_sweep::{FileError, Point, Sweep, SweepError, merge, resume, run_points};
 
 const SWEEP: &str = r#"
 name = "small"
@@ -184,6 +184,24 @@ fn three_shards_merged_equal_the_unsharded_run() {
     assert!(one_shard.contains("4 points are missing (2 of 6 present): 1-2, 4-5"), "{one_shard}");
     let dup = [inputs[0], inputs[0], inputs[1], inputs[2]];
     assert!(merge(&dup, &merged, 6).unwrap_err().to_string().contains("more than one"));
+    // An input that cannot be read is that file's typed error, not text.
+    let absent = dir.join("absent.csv");
+    match merge(&[inputs[0], &absent], &merged, 6) {
+        Err(SweepError::ResultsFile { file, cause: FileError::Csv(e) }) => {
+            assert_eq!(file, absent.display().to_string());
+            assert!(e.is_io_error(), "{e}");
+        }
+        other => panic!("expected the absent shard's file error, got {other:?}"),
+    }
+    // A results file that cannot be written (its folder is missing) is the
+    // system's error.
+    let unwritable = dir.join("no-such-folder").join("merged.csv");
+    match merge(&inputs, &unwritable, 6) {
+        Err(SweepError::ResultsFile { cause: FileError::Io(e), .. }) => {
+            assert_eq!(e.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("expected the output's file error, got {other:?}"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
