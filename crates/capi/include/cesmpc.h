@@ -57,6 +57,21 @@ typedef enum CesmpcStatus {
 typedef struct CesmpcController CesmpcController;
 
 /**
+ * The project's simulation of a scenario's arm (opaque): the true model
+ * with the scenario's mismatch, friction, sensors and noise. Freed by
+ * `cesmpc_plant_free`.
+ */
+typedef struct CesmpcPlant CesmpcPlant;
+
+/**
+ * A scenario file, built (its reference, models and terminal sets), from
+ * which controllers and plants are made (opaque). Freed by
+ * `cesmpc_scenario_free`; the controllers and plants made from it live on
+ * their own.
+ */
+typedef struct CesmpcScenario CesmpcScenario;
+
+/**
  * The joint reference a dual- or terminal-mode CES-MPC designs its
  * terminal set over: `rows` samples of `joints` values each, row after
  * row, of `q`, `qd`, `qdd` (rad, rad/s, rad/s²).
@@ -317,6 +332,103 @@ const char *cesmpc_controller_name(const struct CesmpcController *controller);
  * `controller` is null or a live handle made by this library, freed once.
  */
 void cesmpc_controller_free(struct CesmpcController *controller);
+
+/**
+ * Loads and builds the scenario file at `path` (docs/scenarios.md), once:
+ * make its controllers and plants from it. Building designs the terminal
+ * sets, so it can take a while; do it before the control loop.
+ *
+ * # Safety
+ * `path` is a NUL-terminated string; `out` is valid for one pointer write.
+ */
+enum CesmpcStatus cesmpc_scenario_load(const char *path, struct CesmpcScenario **out);
+
+/**
+ * The scenario's controller `name`, following the scenario's reference:
+ * step it with `window` null and `k` from 0 to `cesmpc_scenario_steps()`.
+ *
+ * # Safety
+ * `scenario` is a live scenario handle; `name` a NUL-terminated string;
+ * `out` valid for one pointer write.
+ */
+enum CesmpcStatus cesmpc_scenario_controller(const struct CesmpcScenario *scenario,
+                                             const char *name,
+                                             struct CesmpcController **out);
+
+/**
+ * A fresh plant of the scenario at its initial state.
+ *
+ * # Safety
+ * `scenario` is a live scenario handle; `out` valid for one pointer write.
+ */
+enum CesmpcStatus cesmpc_scenario_plant(const struct CesmpcScenario *scenario,
+                                        struct CesmpcPlant **out);
+
+/**
+ * Control steps of the scenario's run (its duration over the sampling
+ * period); 0 for a null handle.
+ *
+ * # Safety
+ * `scenario` is null or a live scenario handle.
+ */
+size_t cesmpc_scenario_steps(const struct CesmpcScenario *scenario);
+
+/**
+ * Frees the scenario handle (null: nothing).
+ *
+ * # Safety
+ * `scenario` is null or a live scenario handle, freed once.
+ */
+void cesmpc_scenario_free(struct CesmpcScenario *scenario);
+
+/**
+ * The plant's number of joints; 0 for a null handle.
+ *
+ * # Safety
+ * `plant` is null or a live plant handle.
+ */
+size_t cesmpc_plant_joints(const struct CesmpcPlant *plant);
+
+/**
+ * Writes the plant's true state, `q` (rad) and `qd` (rad/s).
+ *
+ * # Safety
+ * `plant` is a live plant handle; `q` and `qd` hold `joints` writable
+ * numbers.
+ */
+enum CesmpcStatus cesmpc_plant_state(struct CesmpcPlant *plant, double *q, double *qd);
+
+/**
+ * Writes what the sensors read at this sample, `q` (rad) and `qd`
+ * (rad/s): the true state with the scenario's noise, quantisation and
+ * delay. Call it once per sample, before the step.
+ *
+ * # Safety
+ * As `cesmpc_plant_state`.
+ */
+enum CesmpcStatus cesmpc_plant_measure(struct CesmpcPlant *plant, double *q, double *qd);
+
+/**
+ * Applies `torque` (N m) for one sampling period as the drives do
+ * (saturated at the torque limits) and writes the torque applied into
+ * `applied` (null: not written). `CESMPC_STATUS_INVALID_INPUT` for a
+ * non-finite torque or a diverged state.
+ *
+ * # Safety
+ * `plant` is a live plant handle; `torque` holds `joints` numbers;
+ * `applied` is null or holds `joints` writable numbers.
+ */
+enum CesmpcStatus cesmpc_plant_step(struct CesmpcPlant *plant,
+                                    const double *torque,
+                                    double *applied);
+
+/**
+ * Frees the plant handle (null: nothing).
+ *
+ * # Safety
+ * `plant` is null or a live plant handle, freed once.
+ */
+void cesmpc_plant_free(struct CesmpcPlant *plant);
 
 /**
  * The message of this thread's last failed call (empty before any

@@ -2,9 +2,8 @@
 //! stepped with plain arrays, freed by the caller.
 
 use std::ffi::{CStr, CString, c_char};
-use std::path::Path;
 
-use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, JointSamples, Scenario, WindowSlices};
+use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, JointSamples, WindowSlices};
 
 use crate::report::CesmpcStepReport;
 use crate::status::{CesmpcStatus, Failure, guard};
@@ -61,7 +60,7 @@ pub struct CesmpcJointSamples {
 ///
 /// # Safety
 /// `p` is null or a NUL-terminated string that outlives the call.
-unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
+pub(crate) unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
     if p.is_null() {
         return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
     }
@@ -75,7 +74,7 @@ unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
 ///
 /// # Safety
 /// `p` is null or points to `len` numbers that outlive the call.
-unsafe fn numbers<'a>(p: *const f64, len: usize, what: &str) -> Result<&'a [f64], Failure> {
+pub(crate) unsafe fn numbers<'a>(p: *const f64, len: usize, what: &str) -> Result<&'a [f64], Failure> {
     if p.is_null() {
         return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
     }
@@ -83,11 +82,27 @@ unsafe fn numbers<'a>(p: *const f64, len: usize, what: &str) -> Result<&'a [f64]
     Ok(unsafe { std::slice::from_raw_parts(p, len) })
 }
 
+/// The `len` writable numbers at `p`.
+///
+/// # Safety
+/// `p` is null or points to `len` numbers that nothing else reads or
+/// writes during the call.
+pub(crate) unsafe fn numbers_mut<'a>(p: *mut f64, len: usize, what: &str) -> Result<&'a mut [f64], Failure> {
+    if p.is_null() {
+        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
+    }
+    // SAFETY: non-null, `len` values long and not aliased by the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
+}
+
 /// Stores the new handle at `out`.
 ///
 /// # Safety
 /// `out` is null or valid for one pointer write.
-unsafe fn hand_out(out: *mut *mut CesmpcController, inner: Box<dyn ErasedController>) -> Result<(), Failure> {
+pub(crate) unsafe fn hand_out(
+    out: *mut *mut CesmpcController,
+    inner: Box<dyn ErasedController>,
+) -> Result<(), Failure> {
     let name = CString::new(inner.name().replace('\0', "")).unwrap_or_default();
     let handle = Box::into_raw(Box::new(CesmpcController { inner, name }));
     // SAFETY: checked non-null by the callers before building; valid by contract.
@@ -95,14 +110,14 @@ unsafe fn hand_out(out: *mut *mut CesmpcController, inner: Box<dyn ErasedControl
     Ok(())
 }
 
-fn null_out(out: *mut *mut CesmpcController) -> Result<(), Failure> {
+pub(crate) fn null_out(out: *mut *mut CesmpcController) -> Result<(), Failure> {
     if out.is_null() {
         return Err(Failure::new(CesmpcStatus::InvalidArgument, "`out` is null"));
     }
     Ok(())
 }
 
-fn configuration(e: impl std::fmt::Display) -> Failure {
+pub(crate) fn configuration(e: impl std::fmt::Display) -> Failure {
     Failure::new(CesmpcStatus::InvalidConfiguration, e)
 }
 
@@ -145,19 +160,7 @@ pub unsafe extern "C" fn cesmpc_controller_from_scenario(
         null_out(out)?;
         // SAFETY: by the caller's contract.
         let (path, name) = unsafe { (text(path, "path")?, text(name, "name")?) };
-        let scenario = Scenario::load(Path::new(path)).map_err(configuration)?;
-        let names: Vec<&str> = scenario.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
-        if !names.contains(&name) {
-            return Err(configuration(format!(
-                "scenario `{path}` has no controller `{name}`; it has {}",
-                names.join(", ")
-            )));
-        }
-        let setup = scenario.build().map_err(configuration)?;
-        let controller = setup
-            .erased_controller(name)
-            .map_err(configuration)?
-            .ok_or_else(|| configuration(format!("scenario `{path}` has no controller `{name}`")))?;
+        let controller = crate::scenario::load(path, Some(name))?.controller(name)?;
         // SAFETY: `out` checked non-null; valid by contract.
         unsafe { hand_out(out, controller) }
     })
@@ -268,11 +271,8 @@ pub unsafe extern "C" fn cesmpc_controller_step(
         let (n, d) = (c.inner.joints(), c.inner.task_dimension());
         // SAFETY: `q`, `qd` hold `n` numbers by contract.
         let (q, qd) = unsafe { (numbers(q, n, "q")?, numbers(qd, n, "qd")?) };
-        if torque.is_null() {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`torque` is null"));
-        }
         // SAFETY: `torque` holds `n` numbers, written by this call only.
-        let torque = unsafe { std::slice::from_raw_parts_mut(torque, n) };
+        let torque = unsafe { numbers_mut(torque, n, "torque")? };
         // SAFETY: null or valid by contract.
         let slices = match unsafe { window.as_ref() } {
             None => None,

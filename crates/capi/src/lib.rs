@@ -30,6 +30,7 @@
 
 mod controller;
 mod report;
+mod scenario;
 mod status;
 
 pub use controller::{
@@ -38,6 +39,11 @@ pub use controller::{
     cesmpc_controller_samples, cesmpc_controller_step, cesmpc_controller_task_dimension, cesmpc_controller_window_len,
 };
 pub use report::CesmpcStepReport;
+pub use scenario::{
+    CesmpcPlant, CesmpcScenario, cesmpc_plant_free, cesmpc_plant_joints, cesmpc_plant_measure, cesmpc_plant_state,
+    cesmpc_plant_step, cesmpc_scenario_controller, cesmpc_scenario_free, cesmpc_scenario_load, cesmpc_scenario_plant,
+    cesmpc_scenario_steps,
+};
 pub use status::{CesmpcStatus, cesmpc_last_error, cesmpc_test_panic};
 
 /// The library's version (`major.minor.patch`), a static string.

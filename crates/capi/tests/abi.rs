@@ -284,3 +284,81 @@ fn a_panic_is_caught_and_reported() {
     assert_eq!(version, env!("CARGO_PKG_VERSION"));
     let _: *const c_char = cesmpc_last_error();
 }
+
+/// The loop a C program writes with a scenario's plant and controller
+/// (measure, step without a window, apply) gives the torques of the
+/// project's own run of that controller, bit for bit.
+struct SameRun<'a> {
+    name: &'a str,
+    torques: Vec<Vec<f64>>,
+}
+
+impl SetupVisitor for SameRun<'_> {
+    type Output = ();
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) {
+        let mut typed = setup.controller(self.name).unwrap().unwrap();
+        let rust = setup.run(&mut typed).unwrap();
+        assert_eq!(rust.log.rows.len(), self.torques.len(), "{}", self.name);
+        for (row, c) in rust.log.rows.iter().zip(&self.torques) {
+            let same = row.tau_command.iter().zip(c).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{} at t = {}: {} != {c:?}", self.name, row.t, row.tau_command);
+        }
+    }
+}
+
+#[test]
+fn a_c_loop_on_the_scenario_plant_is_the_projects_run() {
+    // The last: measurement noise and a mismatched plant. (A scenario's
+    // `[[fault]]` entries are the simulator's, not the plant's: a loop on
+    // the plant runs without them.)
+    let cases = [
+        ("paper-circle.toml", "ces-mpc-dual"),
+        ("paper-urdf.toml", "ces-mpc"),
+        ("lemniscate-mismatch.toml", "ces-mpc"),
+    ];
+    for (file, name) in cases {
+        let path = scenario(file);
+        let (c_path, c_name) = (c(&path.display().to_string()), c(name));
+        let (mut s, mut plant, mut controller) = (null_mut(), null_mut(), null_mut());
+        // SAFETY: NUL-terminated strings, valid out pointers, live handles.
+        unsafe {
+            assert_eq!(cesmpc_scenario_load(c_path.as_ptr(), &mut s), CesmpcStatus::Ok, "{}", last_error());
+            assert_eq!(cesmpc_scenario_plant(s, &mut plant), CesmpcStatus::Ok, "{}", last_error());
+            assert_eq!(cesmpc_scenario_controller(s, c_name.as_ptr(), &mut controller), CesmpcStatus::Ok);
+            assert_eq!(cesmpc_plant_joints(plant), cesmpc_controller_joints(controller));
+        }
+        // SAFETY: a live handle.
+        let (steps, n) = unsafe { (cesmpc_scenario_steps(s), cesmpc_plant_joints(plant)) };
+        let (mut q, mut qd, mut torque, mut applied) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut torques = Vec::with_capacity(steps);
+        for k in 0..steps {
+            // SAFETY: live handles, n-value arrays.
+            unsafe {
+                assert_eq!(cesmpc_plant_measure(plant, q.as_mut_ptr(), qd.as_mut_ptr()), CesmpcStatus::Ok);
+                let status = cesmpc_controller_step(
+                    controller,
+                    k,
+                    q.as_ptr(),
+                    qd.as_ptr(),
+                    null(),
+                    torque.as_mut_ptr(),
+                    null_mut(),
+                );
+                assert_eq!(status, CesmpcStatus::Ok, "{name} step {k}: {}", last_error());
+                assert_eq!(cesmpc_plant_step(plant, torque.as_ptr(), applied.as_mut_ptr()), CesmpcStatus::Ok);
+            }
+            torques.push(torque.clone());
+        }
+        let nan = vec![f64::NAN; n];
+        // SAFETY: live handles, n-value arrays; then freed once.
+        unsafe {
+            assert_eq!(cesmpc_plant_step(plant, nan.as_ptr(), null_mut()), CesmpcStatus::InvalidInput);
+            assert!(last_error().contains("finite"), "{}", last_error());
+            assert_eq!(cesmpc_plant_state(plant, q.as_mut_ptr(), null_mut()), CesmpcStatus::InvalidArgument);
+            cesmpc_controller_free(controller);
+            cesmpc_plant_free(plant);
+            cesmpc_scenario_free(s);
+        }
+        Scenario::load(&path).unwrap().build().unwrap().visit(SameRun { name, torques });
+    }
+}

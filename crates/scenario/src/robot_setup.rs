@@ -5,6 +5,7 @@ use std::any::Any;
 
 use crate::build::{ControllerRun, Setup};
 use crate::erased::{ErasedController, erase};
+use crate::erased_plant::{ErasedPlant, erase_plant};
 use crate::error::{BuildError, ScenarioError};
 use crate::robot::Robot;
 use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
@@ -117,6 +118,21 @@ impl RobotSetup {
             let reference = std::sync::Arc::new(setup.reference.clone());
             Ok(setup.controller(name)?.map(|c| erase(c, Some(reference))))
         })
+    }
+
+    /// A fresh plant of the scenario at its initial state, with its number
+    /// of joints erased (the project's simulation of the arm, as a stand-in
+    /// for the robot in a binding's own loop).
+    ///
+    /// # Errors
+    /// As [`Setup::plant`].
+    pub fn erased_plant(&self) -> Result<Box<dyn ErasedPlant>, ScenarioError> {
+        each_setup!(self, setup => Ok(erase_plant(setup.plant()?)))
+    }
+
+    /// Control steps of the scenario's run.
+    pub fn steps(&self) -> usize {
+        each_setup!(self, setup => setup.steps)
     }
 
     /// The scenario name.

@@ -665,3 +665,37 @@ fn an_erased_controller_steps_as_the_typed_one() {
     let past = own.step(setup.reference.len(), &[0.0; 2], &[0.0; 2], None, &mut torque);
     assert!(matches!(&past, Err(ErasedStepError::Input(m)) if m.contains("past the reference")), "{past:?}");
 }
+
+/// The erased plant is the typed plant: the same measured states (with
+/// noise) and applied torques (saturated) over a run; wrong lengths and a
+/// non-finite torque are errors, not panics.
+#[test]
+fn an_erased_plant_steps_as_the_typed_one() {
+    use cesmpc_scenario::ErasedPlantError;
+    let path = scenario_dir().join("lemniscate-mismatch.toml");
+    let built = Scenario::load(&path).unwrap().build().unwrap();
+    let mut erased = built.erased_plant().unwrap();
+    let RobotSetup::TwoLink(setup) = &built else { panic!("the two-link arm") };
+    let mut typed = setup.plant().unwrap();
+    assert_eq!((erased.joints(), built.steps()), (2, setup.steps));
+    let bits = |t: &[f64]| t.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    let (mut q, mut qd, mut applied) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    let mut saturated = 0;
+    for k in 0..200 {
+        erased.measure(&mut q, &mut qd).unwrap();
+        let (tq, tqd) = typed.measure();
+        assert_eq!((bits(&q), bits(&qd)), (bits(tq.as_slice()), bits(tqd.as_slice())), "measured, step {k}");
+        let torque = [20.0 * (k as f64 * 0.05).sin(), 0.5];
+        erased.step(&torque, &mut applied).unwrap();
+        let expected = typed.step(&nalgebra::Vector2::from(torque)).unwrap();
+        assert_eq!(bits(&applied), bits(expected.as_slice()), "applied, step {k}");
+        saturated += usize::from(bits(&applied) != bits(&torque));
+        erased.state(&mut q, &mut qd).unwrap();
+        assert_eq!(bits(&q), bits(typed.state().0.as_slice()), "state, step {k}");
+    }
+    assert!(saturated > 0, "some torques were saturated at the limits");
+    let short = erased.measure(&mut [0.0], &mut qd);
+    assert!(matches!(&short, Err(ErasedPlantError::Input(m)) if m.contains("q has 1 entries")), "{short:?}");
+    let nan = erased.step(&[f64::NAN, 0.0], &mut applied);
+    assert!(matches!(nan, Err(ErasedPlantError::Model(_))), "{nan:?}");
+}

@@ -1,4 +1,4 @@
-// The C ABI from C++: an RAII wrapper of the controller handle, and a
+// The C ABI from C++ through the RAII wrappers of cesmpc.hpp: a
 // controller shaped like a ros2_control one (on_configure builds and
 // allocates, update runs every period and only steps), without ROS itself.
 // Closes the loop on the paper's arm with a small integrator standing in
@@ -8,52 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <stdexcept>
-#include <string>
 #include <vector>
 
-#include "cesmpc.h"
-
-namespace cesmpc {
-
-// A failed call of the C API as an exception (outside the control loop).
-class Error : public std::runtime_error {
-  public:
-    Error(CesmpcStatus status, const char *message) : std::runtime_error(message), status(status) {}
-    CesmpcStatus status;
-};
-
-// Owns one controller handle; moves, does not copy.
-class Controller {
-  public:
-    static Controller from_toml(const std::string &recipe, const CesmpcJointSamples *reference = nullptr) {
-        CesmpcController *handle = nullptr;
-        CesmpcStatus status = cesmpc_controller_from_toml(recipe.c_str(), reference, &handle);
-        if (status != CESMPC_STATUS_OK) throw Error(status, cesmpc_last_error());
-        return Controller(handle);
-    }
-    static Controller from_scenario(const std::string &path, const std::string &name) {
-        CesmpcController *handle = nullptr;
-        CesmpcStatus status = cesmpc_controller_from_scenario(path.c_str(), name.c_str(), &handle);
-        if (status != CESMPC_STATUS_OK) throw Error(status, cesmpc_last_error());
-        return Controller(handle);
-    }
-    std::size_t joints() const { return cesmpc_controller_joints(handle_.get()); }
-    std::size_t task_dimension() const { return cesmpc_controller_task_dimension(handle_.get()); }
-    std::size_t window_len() const { return cesmpc_controller_window_len(handle_.get()); }
-    const char *name() const { return cesmpc_controller_name(handle_.get()); }
-    // One step; no allocation, no exception: the status says how it went.
-    CesmpcStatus step(std::size_t k, const double *q, const double *qd, const CesmpcWindow *window, double *torque,
-                      CesmpcStepReport *report) noexcept {
-        return cesmpc_controller_step(handle_.get(), k, q, qd, window, torque, report);
-    }
-
-  private:
-    explicit Controller(CesmpcController *handle) : handle_(handle, &cesmpc_controller_free) {}
-    std::unique_ptr<CesmpcController, decltype(&cesmpc_controller_free)> handle_;
-};
-
-}  // namespace cesmpc
+#include "cesmpc.hpp"
 
 namespace {
 
