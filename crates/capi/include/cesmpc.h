@@ -72,6 +72,13 @@ typedef struct CesmpcPlant CesmpcPlant;
 typedef struct CesmpcScenario CesmpcScenario;
 
 /**
+ * The last `rows` reference samples pushed (opaque), oldest first, kept in
+ * arrays laid out as a `CesmpcWindow` reads them. Allocates when made,
+ * never when pushed to.
+ */
+typedef struct CesmpcWindowBuffer CesmpcWindowBuffer;
+
+/**
  * The joint reference a dual- or terminal-mode CES-MPC designs its
  * terminal set over: `rows` samples of `joints` values each, row after
  * row, of `q`, `qd`, `qdd` (rad, rad/s, rad/s²).
@@ -206,21 +213,6 @@ extern "C" {
 const char *cesmpc_version(void);
 
 /**
- * Makes the controller `name` of the scenario file at `path` (the
- * scenario schema of docs/scenarios.md), following the scenario's own
- * reference: step it with `window` null and `k` from 0. Builds the
- * scenario (its reference and terminal sets), so it can take a while;
- * do it before the control loop.
- *
- * # Safety
- * `path` and `name` are NUL-terminated strings; `out` is valid for one
- * pointer write.
- */
-enum CesmpcStatus cesmpc_controller_from_scenario(const char *path,
-                                                  const char *name,
-                                                  struct CesmpcController **out);
-
-/**
  * Makes a controller from a controller recipe in TOML: `arm` (the
  * scenario schema's `[arm]`: the paper's two-link arm, or `model = "urdf"`
  * with `file`, `base`, `tip`), `controller` (a `[controller.<name>]`
@@ -334,6 +326,21 @@ const char *cesmpc_controller_name(const struct CesmpcController *controller);
 void cesmpc_controller_free(struct CesmpcController *controller);
 
 /**
+ * Makes the controller `name` of the scenario file at `path` (the
+ * scenario schema of docs/scenarios.md), following the scenario's own
+ * reference: step it with `window` null and `k` from 0. Builds the
+ * scenario (its reference and terminal sets), so it can take a while;
+ * do it before the control loop.
+ *
+ * # Safety
+ * `path` and `name` are NUL-terminated strings; `out` is valid for one
+ * pointer write.
+ */
+enum CesmpcStatus cesmpc_controller_from_scenario(const char *path,
+                                                  const char *name,
+                                                  struct CesmpcController **out);
+
+/**
  * Loads and builds the scenario file at `path` (docs/scenarios.md), once:
  * make its controllers and plants from it. Building designs the terminal
  * sets, so it can take a while; do it before the control loop.
@@ -443,6 +450,64 @@ const char *cesmpc_last_error(void);
  * its error handling sees a caught panic (with `cesmpc_last_error()`).
  */
 enum CesmpcStatus cesmpc_test_panic(void);
+
+/**
+ * Makes a buffer for `rows` samples (the controller's
+ * `cesmpc_controller_window_len()`) of an arm of `joints` joints and a
+ * path of `task_dimension` coordinates (2 or 3).
+ *
+ * # Safety
+ * `out` is valid for one pointer write.
+ */
+enum CesmpcStatus cesmpc_window_buffer_new(size_t joints,
+                                           size_t task_dimension,
+                                           size_t rows,
+                                           struct CesmpcWindowBuffer **out);
+
+/**
+ * Appends the reference sample `q`, `qd`, `qdd` (`joints` values: rad,
+ * rad/s, rad/s²), `position` and `tangent` (`task_dimension` values: m,
+ * unit); when the buffer holds `rows` samples the oldest is dropped.
+ * Allocates nothing.
+ *
+ * # Safety
+ * `buffer` is a live buffer handle used by this thread only; each array
+ * holds its number of values.
+ */
+enum CesmpcStatus cesmpc_window_buffer_push(struct CesmpcWindowBuffer *buffer,
+                                            const double *q,
+                                            const double *qd,
+                                            const double *qdd,
+                                            const double *position,
+                                            const double *tangent);
+
+/**
+ * Writes the window of the samples held, oldest (the current sample)
+ * first, into `window`: its arrays point into the buffer and stay valid
+ * until the next push. `CESMPC_STATUS_INVALID_INPUT` while the buffer is
+ * empty.
+ *
+ * # Safety
+ * `buffer` is a live buffer handle; `window` is valid for a write.
+ */
+enum CesmpcStatus cesmpc_window_buffer_window(const struct CesmpcWindowBuffer *buffer,
+                                              struct CesmpcWindow *window);
+
+/**
+ * Samples held (at most the `rows` it was made for); 0 for a null handle.
+ *
+ * # Safety
+ * `buffer` is null or a live buffer handle.
+ */
+size_t cesmpc_window_buffer_len(const struct CesmpcWindowBuffer *buffer);
+
+/**
+ * Frees the buffer (null: nothing).
+ *
+ * # Safety
+ * `buffer` is null or a live buffer handle, freed once.
+ */
+void cesmpc_window_buffer_free(struct CesmpcWindowBuffer *buffer);
 
 #ifdef __cplusplus
 }  // extern "C"

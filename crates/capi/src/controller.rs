@@ -1,10 +1,11 @@
 //! The controller handle: made from a scenario file or a controller table,
 //! stepped with plain arrays, freed by the caller.
 
-use std::ffi::{CStr, CString, c_char};
+use std::ffi::{CString, c_char};
 
 use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, JointSamples, WindowSlices};
 
+use crate::ffi::{configuration, live_mut, null_out, numbers, numbers_mut, text};
 use crate::report::CesmpcStepReport;
 use crate::status::{CesmpcStatus, Failure, guard};
 
@@ -56,45 +57,6 @@ pub struct CesmpcJointSamples {
     pub qdd: *const f64,
 }
 
-/// The string at `p`.
-///
-/// # Safety
-/// `p` is null or a NUL-terminated string that outlives the call.
-pub(crate) unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
-    if p.is_null() {
-        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
-    }
-    // SAFETY: non-null and NUL-terminated by the caller's contract.
-    unsafe { CStr::from_ptr(p) }
-        .to_str()
-        .map_err(|_| Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is not UTF-8")))
-}
-
-/// The `len` numbers at `p`.
-///
-/// # Safety
-/// `p` is null or points to `len` numbers that outlive the call.
-pub(crate) unsafe fn numbers<'a>(p: *const f64, len: usize, what: &str) -> Result<&'a [f64], Failure> {
-    if p.is_null() {
-        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
-    }
-    // SAFETY: non-null and `len` values long by the caller's contract.
-    Ok(unsafe { std::slice::from_raw_parts(p, len) })
-}
-
-/// The `len` writable numbers at `p`.
-///
-/// # Safety
-/// `p` is null or points to `len` numbers that nothing else reads or
-/// writes during the call.
-pub(crate) unsafe fn numbers_mut<'a>(p: *mut f64, len: usize, what: &str) -> Result<&'a mut [f64], Failure> {
-    if p.is_null() {
-        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
-    }
-    // SAFETY: non-null, `len` values long and not aliased by the caller's contract.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
-}
-
 /// Stores the new handle at `out`.
 ///
 /// # Safety
@@ -108,17 +70,6 @@ pub(crate) unsafe fn hand_out(
     // SAFETY: checked non-null by the callers before building; valid by contract.
     unsafe { *out = handle };
     Ok(())
-}
-
-pub(crate) fn null_out(out: *mut *mut CesmpcController) -> Result<(), Failure> {
-    if out.is_null() {
-        return Err(Failure::new(CesmpcStatus::InvalidArgument, "`out` is null"));
-    }
-    Ok(())
-}
-
-pub(crate) fn configuration(e: impl std::fmt::Display) -> Failure {
-    Failure::new(CesmpcStatus::InvalidConfiguration, e)
 }
 
 /// The recipe's reference as [`JointSamples`].
@@ -139,31 +90,6 @@ unsafe fn joint_samples<'a>(r: *const CesmpcJointSamples) -> Result<Option<Joint
 fn build_recipe(table: toml::Table, reference: Option<JointSamples<'_>>) -> Result<Box<dyn ErasedController>, Failure> {
     let recipe = ControllerRecipe::from_table(table, "<controller table>").map_err(configuration)?;
     recipe.build_erased(reference).map_err(configuration)
-}
-
-/// Makes the controller `name` of the scenario file at `path` (the
-/// scenario schema of docs/scenarios.md), following the scenario's own
-/// reference: step it with `window` null and `k` from 0. Builds the
-/// scenario (its reference and terminal sets), so it can take a while;
-/// do it before the control loop.
-///
-/// # Safety
-/// `path` and `name` are NUL-terminated strings; `out` is valid for one
-/// pointer write.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn cesmpc_controller_from_scenario(
-    path: *const c_char,
-    name: *const c_char,
-    out: *mut *mut CesmpcController,
-) -> CesmpcStatus {
-    guard(|| {
-        null_out(out)?;
-        // SAFETY: by the caller's contract.
-        let (path, name) = unsafe { (text(path, "path")?, text(name, "name")?) };
-        let controller = crate::scenario::load(path, Some(name))?.controller(name)?;
-        // SAFETY: `out` checked non-null; valid by contract.
-        unsafe { hand_out(out, controller) }
-    })
 }
 
 /// Makes a controller from a controller recipe in TOML: `arm` (the
@@ -265,9 +191,7 @@ pub unsafe extern "C" fn cesmpc_controller_step(
 ) -> CesmpcStatus {
     guard(|| {
         // SAFETY: a live handle, used by this thread only, by contract.
-        let Some(c) = (unsafe { controller.as_mut() }) else {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`controller` is null"));
-        };
+        let c = unsafe { live_mut(controller, "controller")? };
         let (n, d) = (c.inner.joints(), c.inner.task_dimension());
         // SAFETY: `q`, `qd` hold `n` numbers by contract.
         let (q, qd) = unsafe { (numbers(q, n, "q")?, numbers(qd, n, "qd")?) };

@@ -29,22 +29,28 @@
 #![allow(unsafe_code)] // the C boundary: raw pointers from C, each dereference documented
 
 mod controller;
+mod ffi;
 mod report;
 mod scenario;
 mod status;
+mod window;
 
 pub use controller::{
-    CesmpcController, CesmpcJointSamples, CesmpcWindow, cesmpc_controller_free, cesmpc_controller_from_scenario,
-    cesmpc_controller_from_toml, cesmpc_controller_from_urdf, cesmpc_controller_joints, cesmpc_controller_name,
-    cesmpc_controller_samples, cesmpc_controller_step, cesmpc_controller_task_dimension, cesmpc_controller_window_len,
+    CesmpcController, CesmpcJointSamples, CesmpcWindow, cesmpc_controller_free, cesmpc_controller_from_toml,
+    cesmpc_controller_from_urdf, cesmpc_controller_joints, cesmpc_controller_name, cesmpc_controller_samples,
+    cesmpc_controller_step, cesmpc_controller_task_dimension, cesmpc_controller_window_len,
 };
 pub use report::CesmpcStepReport;
 pub use scenario::{
-    CesmpcPlant, CesmpcScenario, cesmpc_plant_free, cesmpc_plant_joints, cesmpc_plant_measure, cesmpc_plant_state,
-    cesmpc_plant_step, cesmpc_scenario_controller, cesmpc_scenario_free, cesmpc_scenario_load, cesmpc_scenario_plant,
-    cesmpc_scenario_steps,
+    CesmpcPlant, CesmpcScenario, cesmpc_controller_from_scenario, cesmpc_plant_free, cesmpc_plant_joints,
+    cesmpc_plant_measure, cesmpc_plant_state, cesmpc_plant_step, cesmpc_scenario_controller, cesmpc_scenario_free,
+    cesmpc_scenario_load, cesmpc_scenario_plant, cesmpc_scenario_steps,
 };
 pub use status::{CesmpcStatus, cesmpc_last_error, cesmpc_test_panic};
+pub use window::{
+    CesmpcWindowBuffer, cesmpc_window_buffer_free, cesmpc_window_buffer_len, cesmpc_window_buffer_new,
+    cesmpc_window_buffer_push, cesmpc_window_buffer_window,
+};
 
 /// The library's version (`major.minor.patch`), a static string.
 #[unsafe(no_mangle)]

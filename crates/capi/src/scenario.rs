@@ -7,7 +7,8 @@ use std::path::Path;
 
 use cesmpc_scenario::{ErasedController, ErasedPlant, ErasedPlantError, RobotSetup, Scenario};
 
-use crate::controller::{CesmpcController, configuration, hand_out, null_out, numbers, numbers_mut, text};
+use crate::controller::{CesmpcController, hand_out};
+use crate::ffi::{configuration, live, live_mut, null_out, numbers, numbers_mut, text};
 use crate::status::{CesmpcStatus, Failure, guard};
 
 /// A scenario file, built (its reference, models and terminal sets), from
@@ -58,6 +59,31 @@ impl CesmpcScenario {
     }
 }
 
+/// Makes the controller `name` of the scenario file at `path` (the
+/// scenario schema of docs/scenarios.md), following the scenario's own
+/// reference: step it with `window` null and `k` from 0. Builds the
+/// scenario (its reference and terminal sets), so it can take a while;
+/// do it before the control loop.
+///
+/// # Safety
+/// `path` and `name` are NUL-terminated strings; `out` is valid for one
+/// pointer write.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn cesmpc_controller_from_scenario(
+    path: *const c_char,
+    name: *const c_char,
+    out: *mut *mut CesmpcController,
+) -> CesmpcStatus {
+    guard(|| {
+        null_out(out)?;
+        // SAFETY: by the caller's contract.
+        let (path, name) = unsafe { (text(path, "path")?, text(name, "name")?) };
+        let controller = load(path, Some(name))?.controller(name)?;
+        // SAFETY: `out` checked non-null; valid by contract.
+        unsafe { hand_out(out, controller) }
+    })
+}
+
 /// Loads and builds the scenario file at `path` (docs/scenarios.md), once:
 /// make its controllers and plants from it. Building designs the terminal
 /// sets, so it can take a while; do it before the control loop.
@@ -67,9 +93,7 @@ impl CesmpcScenario {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_scenario_load(path: *const c_char, out: *mut *mut CesmpcScenario) -> CesmpcStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`out` is null"));
-        }
+        null_out(out)?;
         // SAFETY: by the caller's contract.
         let scenario = load(unsafe { text(path, "path")? }, None)?;
         // SAFETY: checked non-null; valid for a write by contract.
@@ -93,9 +117,7 @@ pub unsafe extern "C" fn cesmpc_scenario_controller(
     guard(|| {
         null_out(out)?;
         // SAFETY: null or live by contract.
-        let Some(s) = (unsafe { scenario.as_ref() }) else {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`scenario` is null"));
-        };
+        let s = unsafe { live(scenario, "scenario")? };
         // SAFETY: by the caller's contract.
         let controller = s.controller(unsafe { text(name, "name")? })?;
         // SAFETY: `out` checked non-null; valid by contract.
@@ -113,13 +135,9 @@ pub unsafe extern "C" fn cesmpc_scenario_plant(
     out: *mut *mut CesmpcPlant,
 ) -> CesmpcStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`out` is null"));
-        }
+        null_out(out)?;
         // SAFETY: null or live by contract.
-        let Some(s) = (unsafe { scenario.as_ref() }) else {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`scenario` is null"));
-        };
+        let s = unsafe { live(scenario, "scenario")? };
         let inner = s.setup.erased_plant().map_err(configuration)?;
         // SAFETY: checked non-null; valid for a write by contract.
         unsafe { *out = Box::into_raw(Box::new(CesmpcPlant { inner })) };
@@ -168,15 +186,6 @@ pub unsafe extern "C" fn cesmpc_plant_joints(plant: *const CesmpcPlant) -> usize
     unsafe { plant.as_ref() }.map_or(0, |p| p.inner.joints())
 }
 
-/// The live plant at `plant`.
-///
-/// # Safety
-/// `plant` is null or a live plant handle used by this thread only.
-unsafe fn live<'a>(plant: *mut CesmpcPlant) -> Result<&'a mut CesmpcPlant, Failure> {
-    // SAFETY: null or live, one thread, by contract.
-    unsafe { plant.as_mut() }.ok_or_else(|| Failure::new(CesmpcStatus::InvalidArgument, "`plant` is null"))
-}
-
 /// Writes the plant's true state, `q` (rad) and `qd` (rad/s).
 ///
 /// # Safety
@@ -186,7 +195,7 @@ unsafe fn live<'a>(plant: *mut CesmpcPlant) -> Result<&'a mut CesmpcPlant, Failu
 pub unsafe extern "C" fn cesmpc_plant_state(plant: *mut CesmpcPlant, q: *mut f64, qd: *mut f64) -> CesmpcStatus {
     guard(|| {
         // SAFETY: by the caller's contract.
-        let p = unsafe { live(plant)? };
+        let p = unsafe { live_mut(plant, "plant")? };
         let n = p.inner.joints();
         // SAFETY: `joints` writable numbers each, by contract.
         let (q, qd) = unsafe { (numbers_mut(q, n, "q")?, numbers_mut(qd, n, "qd")?) };
@@ -204,7 +213,7 @@ pub unsafe extern "C" fn cesmpc_plant_state(plant: *mut CesmpcPlant, q: *mut f64
 pub unsafe extern "C" fn cesmpc_plant_measure(plant: *mut CesmpcPlant, q: *mut f64, qd: *mut f64) -> CesmpcStatus {
     guard(|| {
         // SAFETY: by the caller's contract.
-        let p = unsafe { live(plant)? };
+        let p = unsafe { live_mut(plant, "plant")? };
         let n = p.inner.joints();
         // SAFETY: `joints` writable numbers each, by contract.
         let (q, qd) = unsafe { (numbers_mut(q, n, "q")?, numbers_mut(qd, n, "qd")?) };
@@ -228,7 +237,7 @@ pub unsafe extern "C" fn cesmpc_plant_step(
 ) -> CesmpcStatus {
     guard(|| {
         // SAFETY: by the caller's contract.
-        let p = unsafe { live(plant)? };
+        let p = unsafe { live_mut(plant, "plant")? };
         let n = p.inner.joints();
         // SAFETY: `joints` numbers, by contract.
         let torque = unsafe { numbers(torque, n, "torque")? };

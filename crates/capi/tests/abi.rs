@@ -33,20 +33,42 @@ fn from_scenario(path: &std::path::Path, name: &str) -> Result<*mut CesmpcContro
     }
 }
 
+/// How a [`ViaC`] hands the reference to the C step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Feed {
+    /// The simulator's window copied into C arrays.
+    Copied,
+    /// No window: the handle's own reference.
+    Own,
+    /// Streamed through a `CesmpcWindowBuffer`: the whole first window,
+    /// then one sample (the newest) per step.
+    Streamed,
+}
+
 /// A C handle as a Rust controller: every step goes through
-/// `cesmpc_controller_step`, with the simulator's window copied into C
-/// arrays (or no window: the handle's own reference).
+/// `cesmpc_controller_step`.
 struct ViaC {
     handle: *mut CesmpcController,
-    with_window: bool,
+    feed: Feed,
+    buffer: *mut CesmpcWindowBuffer,
     rows: [Vec<f64>; 5],
     report: CesmpcStepReport,
 }
 
 impl ViaC {
-    fn new(handle: *mut CesmpcController, with_window: bool) -> Self {
+    fn new(handle: *mut CesmpcController, feed: Feed) -> Self {
         let report = CesmpcStepReport::from(&StepReport::default());
-        Self { handle, with_window, rows: Default::default(), report }
+        let mut buffer = null_mut();
+        // SAFETY: a live handle and a valid out pointer.
+        unsafe {
+            let (n, d, rows) = (
+                cesmpc_controller_joints(handle),
+                cesmpc_controller_task_dimension(handle),
+                cesmpc_controller_window_len(handle),
+            );
+            assert_eq!(cesmpc_window_buffer_new(n, d, rows, &mut buffer), CesmpcStatus::Ok);
+        }
+        Self { handle, feed, buffer, rows: Default::default(), report }
     }
 }
 
@@ -57,7 +79,10 @@ unsafe impl Send for ViaC {}
 impl Drop for ViaC {
     fn drop(&mut self) {
         // SAFETY: made by the library, freed once.
-        unsafe { cesmpc_controller_free(self.handle) };
+        unsafe {
+            cesmpc_controller_free(self.handle);
+            cesmpc_window_buffer_free(self.buffer);
+        }
     }
 }
 
@@ -96,7 +121,32 @@ impl<const N: usize, const D: usize> Controller<N, D> for ViaC {
             tangent: tangent.as_ptr(),
         };
         let mut torque = nalgebra::SVector::<f64, N>::zeros();
-        let window = if self.with_window { &w as *const CesmpcWindow } else { null() };
+        let mut streamed = w;
+        let window = match self.feed {
+            Feed::Copied => &w as *const CesmpcWindow,
+            Feed::Own => null(),
+            Feed::Streamed => {
+                let from = if k == 0 { 0 } else { window.len() - 1 };
+                let (n, d) = (N, D);
+                for i in from..window.len() {
+                    // SAFETY: a live buffer; row i of the copied arrays.
+                    let status = unsafe {
+                        cesmpc_window_buffer_push(
+                            self.buffer,
+                            q[i * n..].as_ptr(),
+                            qd[i * n..].as_ptr(),
+                            qdd[i * n..].as_ptr(),
+                            position[i * d..].as_ptr(),
+                            tangent[i * d..].as_ptr(),
+                        )
+                    };
+                    assert_eq!(status, CesmpcStatus::Ok);
+                }
+                // SAFETY: a live buffer and a valid window to write.
+                assert_eq!(unsafe { cesmpc_window_buffer_window(self.buffer, &mut streamed) }, CesmpcStatus::Ok);
+                &streamed as *const CesmpcWindow
+            }
+        };
         // SAFETY: arrays of the window's rows, N-value state and torque.
         let status = unsafe {
             cesmpc_controller_step(
@@ -142,15 +192,15 @@ impl SetupVisitor for SameTorques<'_> {
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) {
         let mut typed = setup.controller(self.name).unwrap().unwrap();
         let rust = setup.run(&mut typed).unwrap();
-        for with_window in [true, false] {
-            let mut via_c = ViaC::new(from_scenario(self.path, self.name).unwrap(), with_window);
+        for feed in [Feed::Copied, Feed::Own, Feed::Streamed] {
+            let mut via_c = ViaC::new(from_scenario(self.path, self.name).unwrap(), feed);
             let run = setup.run(&mut via_c).unwrap();
             assert_eq!(run.log.outcome, rust.log.outcome);
             assert_eq!(run.log.rows.len(), rust.log.rows.len());
             for (a, b) in run.log.rows.iter().zip(&rust.log.rows) {
                 assert!(
                     a.tau_command.iter().zip(b.tau_command.iter()).all(|(x, y)| x.to_bits() == y.to_bits()),
-                    "{} (window given: {with_window}) at t = {}: {} != {}",
+                    "{} ({feed:?}) at t = {}: {} != {}",
                     self.name,
                     a.t,
                     a.tau_command,
@@ -270,6 +320,21 @@ fn bad_step_input_is_refused_and_writes_no_torque() {
             CesmpcStatus::InvalidArgument
         );
         assert_eq!(cesmpc_controller_joints(null()), 0);
+        let mut buffer = null_mut();
+        assert_eq!(cesmpc_window_buffer_new(6, 3, 0, &mut buffer), CesmpcStatus::InvalidArgument);
+        assert_eq!(cesmpc_window_buffer_new(6, 3, 2, &mut buffer), CesmpcStatus::Ok);
+        let mut w = window;
+        assert_eq!(cesmpc_window_buffer_window(buffer, &mut w), CesmpcStatus::InvalidInput, "empty");
+        let (z, p, t) = (qd.as_ptr(), position.as_ptr(), tangent.as_ptr());
+        assert_eq!(cesmpc_window_buffer_push(buffer, nan.as_ptr(), z, z, p, t), CesmpcStatus::InvalidInput);
+        assert_eq!(cesmpc_window_buffer_push(buffer, q.as_ptr(), z, z, p, null()), CesmpcStatus::InvalidArgument);
+        for _ in 0..3 {
+            assert_eq!(cesmpc_window_buffer_push(buffer, q.as_ptr(), z, z, p, t), CesmpcStatus::Ok);
+        }
+        assert_eq!(cesmpc_window_buffer_len(buffer), 2, "at most its rows");
+        assert_eq!(cesmpc_window_buffer_window(buffer, &mut w), CesmpcStatus::Ok);
+        assert_eq!(w.rows, 2);
+        cesmpc_window_buffer_free(buffer);
         cesmpc_controller_free(handle);
         cesmpc_controller_free(null_mut());
     }

@@ -110,4 +110,33 @@ fn a_step_allocates_nothing() {
         tangent: tangent.as_ptr(),
     };
     assert_eq!(allocations_of_steps(handle, Some(&window)), 0, "UR5 MPC with a window");
+
+    // The streaming buffer: a push and a window per step.
+    let mut buffer = null_mut();
+    // SAFETY: a valid out pointer.
+    assert_eq!(unsafe { cesmpc_window_buffer_new(6, 3, rows, &mut buffer) }, CesmpcStatus::Ok);
+    let mut streamed = window;
+    let mut counted = 0;
+    for k in 0..1010 {
+        let before = allocations();
+        // SAFETY: a live buffer, 6- and 3-value rows, a valid window to write.
+        unsafe {
+            let status = cesmpc_window_buffer_push(
+                buffer,
+                q.as_ptr(),
+                zeros.as_ptr(),
+                zeros.as_ptr(),
+                position.as_ptr(),
+                tangent.as_ptr(),
+            );
+            assert_eq!(status, CesmpcStatus::Ok);
+            assert_eq!(cesmpc_window_buffer_window(buffer, &mut streamed), CesmpcStatus::Ok);
+        }
+        if k >= 10 {
+            counted += allocations() - before;
+        }
+    }
+    // SAFETY: made by the library, freed once.
+    unsafe { cesmpc_window_buffer_free(buffer) };
+    assert_eq!(counted, 0, "window buffer pushes");
 }

@@ -1,0 +1,77 @@
+//! Reading what C hands over: strings, arrays and out pointers, each
+//! checked for null, as failures with a status.
+
+use std::ffi::{CStr, c_char};
+
+use crate::status::{CesmpcStatus, Failure};
+
+/// The string at `p`.
+///
+/// # Safety
+/// `p` is null or a NUL-terminated string that outlives the call.
+pub(crate) unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
+    if p.is_null() {
+        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
+    }
+    // SAFETY: non-null and NUL-terminated by the caller's contract.
+    unsafe { CStr::from_ptr(p) }
+        .to_str()
+        .map_err(|_| Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is not UTF-8")))
+}
+
+/// The `len` numbers at `p`.
+///
+/// # Safety
+/// `p` is null or points to `len` numbers that outlive the call.
+pub(crate) unsafe fn numbers<'a>(p: *const f64, len: usize, what: &str) -> Result<&'a [f64], Failure> {
+    if p.is_null() {
+        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
+    }
+    // SAFETY: non-null and `len` values long by the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts(p, len) })
+}
+
+/// The `len` writable numbers at `p`.
+///
+/// # Safety
+/// `p` is null or points to `len` numbers that nothing else reads or
+/// writes during the call.
+pub(crate) unsafe fn numbers_mut<'a>(p: *mut f64, len: usize, what: &str) -> Result<&'a mut [f64], Failure> {
+    if p.is_null() {
+        return Err(Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")));
+    }
+    // SAFETY: non-null, `len` values long and not aliased by the caller's contract.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
+}
+
+/// The live value at `p`, for reading.
+///
+/// # Safety
+/// `p` is null or points to a live value that nothing writes during the call.
+pub(crate) unsafe fn live<'a, T>(p: *const T, what: &str) -> Result<&'a T, Failure> {
+    // SAFETY: null or live by the caller's contract.
+    unsafe { p.as_ref() }.ok_or_else(|| Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")))
+}
+
+/// The live value at `p`, for writing.
+///
+/// # Safety
+/// `p` is null or points to a live value that nothing else reads or writes
+/// during the call (a handle used by one thread at a time).
+pub(crate) unsafe fn live_mut<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T, Failure> {
+    // SAFETY: null or live and unaliased by the caller's contract.
+    unsafe { p.as_mut() }.ok_or_else(|| Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")))
+}
+
+/// Refuses a null out pointer.
+pub(crate) fn null_out<T>(out: *mut *mut T) -> Result<(), Failure> {
+    if out.is_null() {
+        return Err(Failure::new(CesmpcStatus::InvalidArgument, "`out` is null"));
+    }
+    Ok(())
+}
+
+/// A refused configuration, with the refusal as its message.
+pub(crate) fn configuration(e: impl std::fmt::Display) -> Failure {
+    Failure::new(CesmpcStatus::InvalidConfiguration, e)
+}
