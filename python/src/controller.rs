@@ -42,9 +42,11 @@ impl Controller {
     /// efforts by default), `plane` as `[path.plane]` for a two-joint URDF
     /// chain. The dual and terminal modes design their terminal set over
     /// `reference`, the joint reference the controller will follow: a dict
-    /// of `L x N` arrays `q`, `qd`, `qdd` (rad, rad/s, rad/s²).
+    /// of `L x N` arrays `q`, `qd`, `qdd` (rad, rad/s, rad/s²). `guard`, a
+    /// `[guard]` table as a dict, runs the controller in the guard (a bad
+    /// reading or a failed step is replaced, and reported).
     #[staticmethod]
-    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None))]
+    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -55,6 +57,7 @@ impl Controller {
         torque_limit: Option<&Bound<'_, PyAny>>,
         plane: Option<&Bound<'_, PyDict>>,
         reference: Option<&Bound<'_, PyDict>>,
+        guard: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let mut table = toml::Table::new();
         table.insert("arm".into(), to_toml(arm.as_any(), "arm")?);
@@ -70,6 +73,9 @@ impl Controller {
         }
         if let Some(plane) = plane {
             table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
+        }
+        if let Some(guard) = guard {
+            table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
         }
         let recipe = cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)?;
         let joints = reference.map(joint_reference).transpose()?;

@@ -197,6 +197,29 @@ def test_a_guarded_controller_replaces_a_bad_reading_and_a_plain_one_refuses_it(
         plain.step(0, np.array([np.nan, 0.0]), qd[0])
 
 
+def test_a_controller_from_arguments_runs_in_the_guard_it_is_given():
+    arm = {"model": "two-link", "m1": 1.0, "m2": 0.25, "l1": 0.2, "l2": 0.2, "g": 9.8}
+    law = {"kind": "ctc", "kp": 100.0, "kd": 20.0}
+    window = {
+        "q": np.array([[0.5, 1.0]]),
+        "qd": np.zeros((1, 2)),
+        "qdd": np.zeros((1, 2)),
+        "position": np.array([[0.2, 0.3]]),
+        "tangent": np.array([[1.0, 0.0]]),
+    }
+    q, qd, bad = np.array([0.5, 1.0]), np.zeros(2), np.array([np.nan, 1.0])
+    guarded = cesmpc.Controller.new(arm, law, torque_limit=[10.0, 1.0], guard={"backup": "hold"})
+    guarded.step(0, q, qd, window)
+    torque, report = guarded.step(1, bad, qd, window)
+    assert np.all(np.isfinite(torque))
+    assert [v for k, v in report.items() if k.startswith("measurement_fault")] == [1.0], report
+    plain = cesmpc.Controller.new(arm, law, torque_limit=[10.0, 1.0])
+    with pytest.raises(ValueError, match="must be finite"):
+        plain.step(0, bad, qd, window)
+    with pytest.raises(ValueError, match="max_jump"):
+        cesmpc.Controller.new(arm, law, torque_limit=[10.0, 1.0], guard={"max_jump": -1.0})
+
+
 def test_a_controller_behind_the_estimator_from_python():
     """The estimator and the torque-rate weight (issue 21) from Python: a
     controller table with `rate` and `estimator` builds and tracks a reading

@@ -97,8 +97,9 @@ fn build_recipe(table: toml::Table, reference: Option<JointSamples<'_>>) -> Resu
 /// with `file`, `base`, `tip`), `controller` (a `[controller.<name>]`
 /// table: `kind` and its keys, estimator included), and optionally `name`,
 /// `sample_period` (s, default 0.002), `torque_limit` (N m, default the
-/// URDF's) and `plane` (a two-joint URDF chain). It has no reference of its
-/// own: every step is given its window. A dual- or terminal-mode CES-MPC
+/// URDF's), `plane` (a two-joint URDF chain) and `guard` (a scenario's
+/// `[guard]` table: the controller runs in the guard). It has no reference
+/// of its own: every step is given its window. A dual- or terminal-mode CES-MPC
 /// designs its terminal set over `reference`, which it then needs (null
 /// for the others).
 ///

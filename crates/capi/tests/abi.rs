@@ -427,3 +427,47 @@ fn a_c_loop_on_the_scenario_plant_is_the_projects_run() {
         Scenario::load(&path).unwrap().build().unwrap().visit(SameRun { name, torques });
     }
 }
+
+/// A recipe with a `guard` table runs its controller in the guard: a NaN
+/// reading is replaced (and reported) instead of refusing the step.
+#[test]
+fn a_guarded_recipe_replaces_a_bad_reading() {
+    let arm = "torque_limit = [10.0, 1.0]\n[arm]\nmodel = \"two-link\"\nm1 = 1.0\nm2 = 0.25\nl1 = 0.2\nl2 = 0.2\n\
+               g = 9.8\n[controller]\nkind = \"ctc\"\nkp = 100\nkd = 20\n";
+    let (q, qd, zero) = ([0.5, 1.0], [0.0, 0.0], [0.0, 0.0]);
+    let (position, tangent) = ([0.2, 0.3], [1.0, 0.0]);
+    let window = CesmpcWindow {
+        rows: 1,
+        q: q.as_ptr(),
+        qd: zero.as_ptr(),
+        qdd: zero.as_ptr(),
+        position: position.as_ptr(),
+        tangent: tangent.as_ptr(),
+    };
+    let nan = [f64::NAN, 1.0];
+    for (guard, expected) in [("", CesmpcStatus::InvalidInput), ("[guard]\nbackup = \"hold\"\n", CesmpcStatus::Ok)] {
+        let recipe = c(&format!("{arm}{guard}"));
+        let mut handle = null_mut();
+        let mut report = CesmpcStepReport::from(&StepReport::default());
+        let mut torque = [0.0; 2];
+        // SAFETY: a NUL-terminated recipe, a live handle, 2-value arrays.
+        unsafe {
+            assert_eq!(
+                cesmpc_controller_from_toml(recipe.as_ptr(), null(), &mut handle),
+                CesmpcStatus::Ok,
+                "{}",
+                last_error()
+            );
+            let step = |k, q: &[f64; 2], torque: &mut [f64; 2], report: &mut CesmpcStepReport| {
+                cesmpc_controller_step(handle, k, q.as_ptr(), qd.as_ptr(), &window, torque.as_mut_ptr(), report)
+            };
+            assert_eq!(step(0, &q, &mut torque, &mut report), CesmpcStatus::Ok);
+            assert_eq!(step(1, &nan, &mut torque, &mut report), expected, "guard `{guard}`: {}", last_error());
+            cesmpc_controller_free(handle);
+        }
+        if expected == CesmpcStatus::Ok {
+            assert_eq!((report.measurement_fault, report.held), (1, 0), "a non-finite reading, predicted over");
+            assert!(torque.iter().all(|t| t.is_finite()));
+        }
+    }
+}

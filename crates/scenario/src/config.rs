@@ -19,7 +19,7 @@ use crate::FieldPath;
 use crate::error::{BuildError, ScenarioError, field_error};
 use crate::robot::Robot;
 use crate::settings::{estimator_settings, per_joint};
-use crate::spec::{BackupSpec, ControllerSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
+use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
@@ -86,7 +86,8 @@ impl ScenarioSpec {
             .enumerate()
             .map(|(i, f)| f.to_fault(&FieldPath::parse("fault").index(i)))
             .collect::<Result<_, _>>()?;
-        let guard = (self.guard.is_some() || !self.fault.is_empty()).then(|| GuardConfig::new(self, &plant));
+        let guard = (self.guard.is_some() || !self.fault.is_empty())
+            .then(|| GuardConfig::new(self.guard.unwrap_or_default(), &plant));
         let initial_error = per_joint::<N>("run.initial_error", &self.run.initial_error)?;
         Ok(Components { plant, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
     }
@@ -109,10 +110,10 @@ enum Backup<const N: usize> {
 }
 
 impl<const N: usize> GuardConfig<N> {
-    /// `[guard]` (its defaults when absent) for the plant's period, limits
-    /// and encoders: a repeated count of a slow joint is not a stale reading.
-    fn new(spec: &ScenarioSpec, plant: &PlantSettings<N>) -> Result<Self, ScenarioError> {
-        let g = spec.guard.unwrap_or_default();
+    /// The guard table `g` (`[guard]`, or a controller recipe's `guard`)
+    /// for the plant's period, limits and encoders: a repeated count of a
+    /// slow joint is not a stale reading.
+    pub(crate) fn new(g: GuardSpec, plant: &PlantSettings<N>) -> Result<Self, ScenarioError> {
         let settings = GuardSettings {
             max_jump: g.max_jump,
             resolution: plant.sensors.resolution(),

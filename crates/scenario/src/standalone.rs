@@ -9,13 +9,13 @@ use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 
 use crate::FieldPath;
 use crate::arm::ArmFiles;
-use crate::config::{BoxedController, ControllerConfig};
+use crate::config::{BoxedController, ControllerConfig, GuardConfig};
 use crate::erased::{ErasedController, erase};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
 use crate::settings::torque_limits;
-use crate::spec::{ArmSpec, ControllerSpec, PerJoint, PlaneSpec};
+use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, PerJoint, PlaneSpec};
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
@@ -45,6 +45,11 @@ pub struct ControllerRecipe {
     pub torque_limit: Option<PerJoint>,
     /// The controller, chosen by `kind`.
     pub controller: ControllerSpec,
+    /// The supervisor the controller runs in, as a scenario's `[guard]`
+    /// (none when absent): readings checked, a failed step replaced by the
+    /// backup law, the torque clamped to the limits.
+    #[serde(default)]
+    pub guard: Option<GuardSpec>,
 }
 
 fn default_sample_period() -> f64 {
@@ -89,8 +94,8 @@ fn kind_name(spec: &ControllerSpec) -> &'static str {
 
 impl ControllerRecipe {
     /// Parses a recipe from a TOML table (keys `name`, `arm`, `plane`,
-    /// `sample_period`, `torque_limit`, `controller`); `source` names it in
-    /// errors.
+    /// `sample_period`, `torque_limit`, `controller`, `guard`); `source`
+    /// names it in errors.
     ///
     /// # Errors
     /// [`ScenarioError::Parse`] for unknown keys or wrong types.
@@ -225,7 +230,11 @@ impl ControllerRecipe {
             let set = request.design(arm, config.table(), period, &torque_limit, &samples)?;
             config.set_terminal_set(set);
         }
-        config.instantiate(arm)
+        let controller = config.instantiate(arm)?;
+        match self.guard {
+            Some(g) => GuardConfig::new(g, &plant)?.wrap(controller, arm),
+            None => Ok(controller),
+        }
     }
 }
 
