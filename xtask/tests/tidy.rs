@@ -352,3 +352,43 @@ fn the_tests_turn_on_no_feature_of_the_commands_dependencies() {
     assert!(packages.len() > 50, "{packages:?}");
     assert!(extra.is_empty(), "features only the tests turn on (give them to the workspace's dependency): {extra:?}");
 }
+
+/// Words that name a lock or a lazily initialised global (which locks the
+/// first time), in Rust source.
+const LOCKS: [&str; 7] = ["Mutex", "RwLock", "Condvar", "OnceLock", "LazyLock", "Once::", ".lock()"];
+
+/// The locks named in `text`, outside comments.
+fn locks_in(text: &str) -> Vec<&'static str> {
+    let code: String = text.lines().map(|l| l.split("//").next().unwrap_or("")).collect::<Vec<_>>().join("\n");
+    LOCKS.into_iter().filter(|w| code.contains(w)).collect()
+}
+
+/// A control step takes no lock, through every binding (issue 26): the
+/// crates and modules its code runs in name none (the thread-local error
+/// message of the C ABI is per thread; the Python binding's mutex is
+/// Python's, outside this path).
+#[test]
+fn the_step_path_takes_no_lock() {
+    assert_eq!(locks_in("let m = std::sync::Mutex::new(0); // a Mutex in a comment"), ["Mutex"]);
+    assert!(locks_in("// std::sync::Mutex only in a comment").is_empty());
+    let mut files = vec![root().join("crates/scenario/src/erased.rs"), root().join("crates/scenario/src/config.rs")];
+    for dir in ["capi", "control", "mpc", "qp", "model", "contour", "baselines"] {
+        let src = root().join("crates").join(dir).join("src");
+        let mut stack = vec![src];
+        while let Some(d) = stack.pop() {
+            for entry in std::fs::read_dir(&d).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if path.extension().is_some_and(|e| e == "rs") {
+                    files.push(path);
+                }
+            }
+        }
+    }
+    assert!(files.len() > 40, "{} files", files.len());
+    for file in files {
+        let found = locks_in(&read(&file));
+        assert!(found.is_empty(), "{} names {found:?}: a step must not lock", file.display());
+    }
+}
