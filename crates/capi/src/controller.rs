@@ -7,7 +7,7 @@ use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, Joint
 
 use crate::ffi::{configuration, live_mut, null_out, numbers, numbers_mut, text};
 use crate::report::CesmpcStepReport;
-use crate::status::{CesmpcStatus, Failure, guard};
+use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// A controller for one arm (opaque). Made by `cesmpc_controller_from_*`,
 /// freed by `cesmpc_controller_free`. One handle is stepped by one thread
@@ -57,17 +57,19 @@ pub struct CesmpcJointSamples {
     pub qdd: *const f64,
 }
 
-/// Stores the new handle at `out`.
+/// Stores the new handle at `out` (returns `Ok` so that it can end an
+/// entry point's body).
 ///
 /// # Safety
-/// `out` is null or valid for one pointer write.
+/// `out` is non-null (the entry points check it first) and valid for one
+/// pointer write.
 pub(crate) unsafe fn hand_out(
     out: *mut *mut CesmpcController,
     inner: Box<dyn ErasedController>,
 ) -> Result<(), Failure> {
     let name = CString::new(inner.name().replace('\0', "")).unwrap_or_default();
     let handle = Box::into_raw(Box::new(CesmpcController { inner, name }));
-    // SAFETY: checked non-null by the callers before building; valid by contract.
+    // SAFETY: non-null and valid for a write by this function's contract.
     unsafe { *out = handle };
     Ok(())
 }
@@ -234,7 +236,7 @@ pub unsafe extern "C" fn cesmpc_controller_step(
 /// `controller` is null or a live handle.
 unsafe fn read<T>(controller: *const CesmpcController, fallback: T, get: impl FnOnce(&CesmpcController) -> T) -> T {
     // SAFETY: null or live by contract.
-    unsafe { controller.as_ref() }.map_or(fallback, get)
+    getter(fallback, || unsafe { controller.as_ref() }.map(get))
 }
 
 /// The arm's number of joints (the length of `q`, `qd` and `torque`); 0

@@ -9,7 +9,7 @@ use cesmpc_scenario::{ErasedController, ErasedPlant, ErasedPlantError, RobotSetu
 
 use crate::controller::{CesmpcController, hand_out};
 use crate::ffi::{configuration, live, live_mut, null_out, numbers, numbers_mut, text};
-use crate::status::{CesmpcStatus, Failure, guard};
+use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// A scenario file, built (its reference, models and terminal sets), from
 /// which controllers and plants are made (opaque). Freed by
@@ -153,7 +153,7 @@ pub unsafe extern "C" fn cesmpc_scenario_plant(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_scenario_steps(scenario: *const CesmpcScenario) -> usize {
     // SAFETY: null or live by contract.
-    unsafe { scenario.as_ref() }.map_or(0, |s| s.setup.steps())
+    getter(0, || unsafe { scenario.as_ref() }.map(|s| s.setup.steps()))
 }
 
 /// Frees the scenario handle (null: nothing).
@@ -183,7 +183,7 @@ fn plant_failure(e: ErasedPlantError) -> Failure {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_plant_joints(plant: *const CesmpcPlant) -> usize {
     // SAFETY: null or live by contract.
-    unsafe { plant.as_ref() }.map_or(0, |p| p.inner.joints())
+    getter(0, || unsafe { plant.as_ref() }.map(|p| p.inner.joints()))
 }
 
 /// Writes the plant's true state, `q` (rad) and `qd` (rad/s).

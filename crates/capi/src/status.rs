@@ -75,6 +75,13 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<(), Failure>) -> CesmpcStatus 
     }
 }
 
+/// A getter's value from `get` (`None`: a null handle), `fallback` for a
+/// null handle or a caught panic: a getter returns no status, so neither
+/// crosses into C.
+pub(crate) fn getter<T>(fallback: T, get: impl FnOnce() -> Option<T>) -> T {
+    catch_unwind(AssertUnwindSafe(get)).ok().flatten().unwrap_or(fallback)
+}
+
 /// The message of this thread's last failed call (empty before any
 /// failure). The text stays valid until the next failing call on this
 /// thread; copy it to keep it.

@@ -3,7 +3,7 @@
 
 use crate::controller::CesmpcWindow;
 use crate::ffi::{live, live_mut, null_out, numbers};
-use crate::status::{CesmpcStatus, Failure, guard};
+use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// The last `rows` reference samples pushed (opaque), oldest first, kept in
 /// arrays laid out as a `CesmpcWindow` reads them. Allocates when made,
@@ -151,7 +151,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_window_buffer_len(buffer: *const CesmpcWindowBuffer) -> usize {
     // SAFETY: null or live by contract.
-    unsafe { buffer.as_ref() }.map_or(0, |b| b.len)
+    getter(0, || unsafe { buffer.as_ref() }.map(|b| b.len))
 }
 
 /// Frees the buffer (null: nothing).
