@@ -27,6 +27,13 @@ int main(void) {
                                        "l1 = 0.2\nl2 = 0.2\ng = 9.8\n[controller]\nkind = \"ctc\"\nkp = 1\nkd = 1\n",
                                        NULL, &c),
            CESMPC_STATUS_INVALID_CONFIGURATION, "arm.m1");
+    double rows3[9] = {0.5, 1.0, 0.0, 0.5, 1.0, 0.0, 0.5, 1.0, 0.0};
+    CesmpcJointSamples three_joints = {3, 3, rows3, rows3, rows3}; /* the arm has 2 */
+    expect("a reference of the wrong length",
+           cesmpc_controller_from_toml("torque_limit = [10.0, 1.0]\n[arm]\nmodel = \"two-link\"\nm1 = 1.0\n"
+                                       "m2 = 0.25\nl1 = 0.2\nl2 = 0.2\ng = 9.8\n[controller]\nkind = \"ces-mpc\"\n",
+                                       &three_joints, &c),
+           CESMPC_STATUS_INVALID_CONFIGURATION, "reference.q");
     expect("a null out pointer", cesmpc_controller_from_scenario("scenarios/paper-circle.toml", "ctc", NULL),
            CESMPC_STATUS_INVALID_ARGUMENT, "out");
     expect("a forced panic", cesmpc_test_panic(), CESMPC_STATUS_PANIC, "panic");
