@@ -60,13 +60,14 @@ class Controller:
         torque_limit: float | Sequence[float] | None = None,
         plane: dict[str, Any] | None = None,
         reference: dict[str, npt.NDArray[np.float64]] | None = None,
+        guard: dict[str, Any] | None = None,
     ) -> Controller:
         """A controller for a robot without a scenario: `arm` an [arm] table, `controller` a controller table.
 
         `sample_period` in s (default 0.002), `torque_limit` in N m (one value or one per joint;
         default a URDF file's efforts), `plane` as [path.plane] for a two-joint URDF chain. The dual
         and terminal modes design their terminal set over `reference`: arrays q, qd, qdd (L x N).
-        Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
+        `guard` ([guard] as a dict) runs it in the guard. Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
         terminal set cannot be designed.
         """
 
@@ -105,3 +106,45 @@ def sweep(
     One record per row of `cargo xtask sweep`'s results.csv (pandas.DataFrame takes the list).
     `progress(done, total)` is called after each point; an exception it raises stops the sweep.
     """
+
+class Robot:
+    """A robot model (the paper's arm or a URDF chain): its dynamics and kinematics, SI units."""
+
+    @staticmethod
+    def new(arm: dict[str, Any], *, plane: dict[str, Any] | None = None) -> Robot:
+        """The robot of `arm`, an [arm] table (`cesmpc.PAPER_ARM`, or model "urdf" with file, base, tip).
+
+        A two-joint URDF chain moves in `plane` ([path.plane]). ValueError for bad values or files.
+        """
+    @property
+    def joints(self) -> int: ...
+    @property
+    def task_dimension(self) -> int: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def torque_limits(self) -> list[float] | None:
+        """N m, a URDF file's efforts; None for the paper's arm."""
+    @property
+    def position_limits(self) -> list[tuple[float, float]] | None:
+        """(lower, upper) per joint, rad; None for the paper's arm."""
+    def mass_matrix(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """M(q), N x N."""
+    def coriolis_matrix(self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """C(q, qd), N x N, with M' - 2C skew-symmetric."""
+    def gravity(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """G(q), N m."""
+    def inverse_dynamics(
+        self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], qdd: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """M(q) qdd + C(q, qd) qd + G(q), N m."""
+    def forward_dynamics(
+        self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], tau: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """M(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s²."""
+    def position(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The tip position, m (D values)."""
+    def jacobian(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The position Jacobian, D x N."""
+    def jacobian_dot_qd(self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """J'(q, qd) qd, m/s²."""

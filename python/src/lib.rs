@@ -2,13 +2,15 @@
 //! loaded from TOML files, text or dicts, run with the GIL released, their
 //! logs as numpy arrays named as the CSV columns and their metrics as dicts
 //! (the numbers of `cargo xtask run`); a built scenario's controllers,
-//! stepped from the user's own loop with numpy arrays; sweeps. Every error
+//! stepped from the user's own loop with numpy arrays; robot models (their
+//! dynamics and kinematics); sweeps. Every error
 //! of the Rust API becomes a Python exception: `ValueError` for bad input
 //! (the same message), and `cesmpc.CesmpcError` for what fails later (a
 //! build, a run or a step).
 
 mod controller;
 mod convert;
+mod robot;
 mod scenario;
 mod sweep;
 
@@ -18,6 +20,7 @@ use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 
 use controller::Controller;
+use robot::Robot;
 use scenario::{PySetup, Scenario};
 
 create_exception!(cesmpc, CesmpcError, PyException, "A scenario that cannot be built or run.");
@@ -40,6 +43,7 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<PySetup>()?;
     m.add_class::<Controller>()?;
+    m.add_class::<Robot>()?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;
     Ok(())

@@ -11,11 +11,13 @@ use crate::FieldPath;
 use crate::arm::ArmFiles;
 use crate::config::{BoxedController, ControllerConfig, GuardConfig};
 use crate::erased::{ErasedController, erase};
+use crate::erased_robot::{ErasedRobot, Limits, erase_robot};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
 use crate::settings::torque_limits;
 use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, PerJoint, PlaneSpec};
+use cesmpc_urdf::UrdfChain;
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
@@ -153,46 +155,25 @@ impl ControllerRecipe {
         reference: Option<JointSamples<'_>>,
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
-        let files = ArmFiles::read(&self.arm, None)?;
-        if self.plane.is_some() && files.chain().map(|c| c.joint_names.len()) != Some(2) {
-            return Err(ScenarioError::invalid(
-                "plane",
-                "given",
-                "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
-            ));
-        }
-        let Some(chain) = files.chain() else {
-            let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = self.arm else {
-                return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
-            };
-            let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
-            return Ok(visitor.visit(self.controller_for(&arm, None, reference)?));
-        };
-        /// The controller for the chain, typed by its number of joints.
+        /// The recipe's controller on the typed model.
         struct Build<'a, V> {
             recipe: &'a ControllerRecipe,
-            chain: &'a cesmpc_urdf::UrdfChain,
             reference: Option<JointSamples<'a>>,
             visitor: V,
         }
-        impl<V: ControllerVisitor> ChainVisitor for Build<'_, V> {
+        impl<V: ControllerVisitor> ModelVisitor for Build<'_, V> {
             type Output = V::Output;
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
-                task: ChainTask<'_, R, N, D>,
+                model: R,
+                chain: Option<&UrdfChain>,
             ) -> Result<V::Output, ScenarioError> {
-                let model = task.model(&self.chain.description, "arm.file")?;
-                let limits = Some(self.chain.torque_limits.as_slice());
+                let limits = chain.map(|c| c.torque_limits.as_slice());
                 let controller = self.recipe.controller_for::<_, N, D>(&model, limits, self.reference)?;
                 Ok(self.visitor.visit(controller))
             }
         }
-        let plane = || {
-            let missing =
-                || ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`");
-            self.plane.as_ref().ok_or_else(missing)?.plane()
-        };
-        visit_chain(chain.joint_names.len(), plane, Build { recipe: self, chain, reference, visitor })
+        visit_model(&self.arm, self.plane.as_ref(), Build { recipe: self, reference, visitor })
     }
 
     /// The controller for the typed model `arm`, validated first; a URDF
@@ -236,6 +217,94 @@ impl ControllerRecipe {
             None => Ok(controller),
         }
     }
+}
+
+/// Code that takes the typed model of an `[arm]`.
+trait ModelVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with the model and the URDF chain it was made from (`None`
+    /// for the paper's arm).
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        self,
+        model: R,
+        chain: Option<&UrdfChain>,
+    ) -> Result<Self::Output, ScenarioError>;
+}
+
+/// The typed model of `arm`, handed to `visitor`: the paper's two-link arm,
+/// or the URDF chain (two joints: planar, in `plane`, which only such a
+/// chain takes).
+fn visit_model<V: ModelVisitor>(
+    arm: &ArmSpec,
+    plane: Option<&PlaneSpec>,
+    visitor: V,
+) -> Result<V::Output, ScenarioError> {
+    let files = ArmFiles::read(arm, None)?;
+    if plane.is_some() && files.chain().map(|c| c.joint_names.len()) != Some(2) {
+        return Err(ScenarioError::invalid(
+            "plane",
+            "given",
+            "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
+        ));
+    }
+    let Some(chain) = files.chain() else {
+        let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = *arm else {
+            return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
+        };
+        let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
+        return visitor.visit::<_, 2, 2>(arm, None);
+    };
+    /// The chain's model, typed by its number of joints.
+    struct Chain<'a, V> {
+        chain: &'a UrdfChain,
+        visitor: V,
+    }
+    impl<V: ModelVisitor> ChainVisitor for Chain<'_, V> {
+        type Output = V::Output;
+        fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+            self,
+            task: ChainTask<'_, R, N, D>,
+        ) -> Result<V::Output, ScenarioError> {
+            let model = task.model(&self.chain.description, "arm.file")?;
+            self.visitor.visit(model, Some(self.chain))
+        }
+    }
+    let plane = || {
+        let missing = || ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`");
+        plane.ok_or_else(missing)?.plane()
+    };
+    visit_chain(chain.joint_names.len(), plane, Chain { chain, visitor })
+}
+
+/// The robot model of `arm` (the scenario schema's `[arm]`: the paper's
+/// arm, or a URDF chain, planar in `plane` for two joints) with its joint
+/// count and task dimension erased; `source` names it in errors. The
+/// paper's arm has joints `joint1`, `joint2` and no limits.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] for a value out of range or a `plane` where
+/// none belongs; [`ScenarioError::Build`] when the URDF file cannot be read
+/// or its chain is refused.
+pub fn erased_robot(
+    arm: &ArmSpec,
+    plane: Option<&PlaneSpec>,
+    source: &str,
+) -> Result<Box<dyn ErasedRobot>, ScenarioError> {
+    struct Erase;
+    impl ModelVisitor for Erase {
+        type Output = Box<dyn ErasedRobot>;
+        fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+            self,
+            model: R,
+            chain: Option<&UrdfChain>,
+        ) -> Result<Box<dyn ErasedRobot>, ScenarioError> {
+            let names = chain.map_or_else(|| (1..=N).map(|j| format!("joint{j}")).collect(), |c| c.joint_names.clone());
+            let limits = chain.map(|c| Limits { torque: c.torque_limits.clone(), position: c.position_limits.clone() });
+            Ok(erase_robot(model, names, limits))
+        }
+    }
+    visit_model(arm, plane, Erase).map_err(|e| e.in_source(source))
 }
 
 /// The samples of `reference` as vectors of `N` joints, checked.

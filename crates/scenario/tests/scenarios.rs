@@ -699,3 +699,61 @@ fn an_erased_plant_steps_as_the_typed_one() {
     let nan = erased.step(&[f64::NAN, 0.0], &mut applied);
     assert!(matches!(nan, Err(ErasedPlantError::Model(_))), "{nan:?}");
 }
+
+/// The erased robot model is the typed model bit for bit: the UR5 from its
+/// URDF file (a `SerialChain<6>`) and the paper's arm (`TwoLinkArm`), with
+/// the chain's joint names and limits; bad input is an error.
+#[test]
+fn an_erased_robot_is_the_typed_model() {
+    use cesmpc_model::{Dynamics, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
+    use cesmpc_scenario::spec::ArmSpec;
+    use cesmpc_scenario::{ErasedRobotError, erased_robot};
+    use serde::Deserialize;
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    let rows = |m: &[f64], n: usize| -> Vec<f64> {
+        // column-major (nalgebra) to row after row
+        let r = m.len() / n;
+        (0..r).flat_map(|i| (0..n).map(move |j| m[j * r + i])).collect()
+    };
+    let urdf = scenario_dir().join("robots/ur5_robot.urdf");
+    let arm: ArmSpec = ArmSpec::deserialize(toml::Value::Table(
+        format!("model = \"urdf\"\nfile = \"{}\"\nbase = \"world\"\ntip = \"tool0\"", urdf.display()).parse().unwrap(),
+    ))
+    .unwrap();
+    let erased = erased_robot(&arm, None, "<arm>").unwrap();
+    let chain = cesmpc_urdf::read_chain(&urdf, "world", "tool0").unwrap();
+    let typed = SerialChain::<6>::new(&chain.description).unwrap();
+    assert_eq!((erased.joints(), erased.task_dimension()), (6, 3));
+    assert_eq!(erased.joint_names(), chain.joint_names.as_slice());
+    assert_eq!(erased.torque_limits(), Some(chain.torque_limits.as_slice()));
+    let (q, qd, qdd) =
+        ([0.3, -1.2, 1.1, -0.6, 1.4, 0.2], [0.3, 0.4, 0.5, -1.0, -0.2, -0.8], [-0.6, -2.4, 2.8, -1.7, 1.0, -1.2]);
+    let v = nalgebra::SVector::<f64, 6>::from;
+    let (tq, tqd, tqdd) = (v(q), v(qd), v(qdd));
+    assert_eq!(bits(&erased.mass_matrix(&q).unwrap()), bits(&rows(typed.mass_matrix(&tq).as_slice(), 6)));
+    assert_eq!(
+        bits(&erased.coriolis_matrix(&q, &qd).unwrap()),
+        bits(&rows(typed.coriolis_matrix(&tq, &tqd).as_slice(), 6))
+    );
+    assert_eq!(bits(&erased.gravity(&q).unwrap()), bits(typed.gravity(&tq).as_slice()));
+    let tau = typed.inverse_dynamics(&tq, &tqd, &tqdd);
+    assert_eq!(bits(&erased.inverse_dynamics(&q, &qd, &qdd).unwrap()), bits(tau.as_slice()));
+    let fd = typed.forward_dynamics(&tq, &tqd, &tau).unwrap();
+    assert_eq!(bits(&erased.forward_dynamics(&q, &qd, tau.as_slice()).unwrap()), bits(fd.as_slice()));
+    assert_eq!(bits(&erased.position(&q).unwrap()), bits(typed.position(&tq).as_slice()));
+    assert_eq!(bits(&erased.jacobian(&q).unwrap()), bits(&rows(typed.jacobian(&tq).as_slice(), 6)));
+    assert_eq!(bits(&erased.jacobian_dot_qd(&q, &qd).unwrap()), bits(typed.jacobian_dot_qd(&tq, &tqd).as_slice()));
+    assert!(matches!(erased.gravity(&q[..5]), Err(ErasedRobotError::Input(m)) if m.contains("5 entries")));
+    assert!(matches!(erased.position(&[f64::NAN; 6]), Err(ErasedRobotError::Input(m)) if m.contains("finite")));
+
+    let paper: ArmSpec = ArmSpec::deserialize(toml::Value::Table(
+        "model = \"two-link\"\nm1 = 1.0\nm2 = 0.25\nl1 = 0.2\nl2 = 0.2\ng = 9.8".parse().unwrap(),
+    ))
+    .unwrap();
+    let erased = erased_robot(&paper, None, "<arm>").unwrap();
+    let typed = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();
+    let q2 = nalgebra::Vector2::new(0.4, 1.1);
+    assert_eq!(bits(&erased.mass_matrix(q2.as_slice()).unwrap()), bits(&rows(typed.mass_matrix(&q2).as_slice(), 2)));
+    assert_eq!(bits(&erased.position(q2.as_slice()).unwrap()), bits(typed.position(&q2).as_slice()));
+    assert_eq!((erased.joint_names(), erased.torque_limits()), (&["joint1".to_owned(), "joint2".to_owned()][..], None));
+}
