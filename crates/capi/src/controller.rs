@@ -5,7 +5,7 @@ use std::ffi::{CString, c_char};
 
 use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, JointSamples, WindowSlices};
 
-use crate::ffi::{configuration, live_mut, null_out, numbers, numbers_mut, text};
+use crate::ffi::{configuration, free, hand_out, live_mut, null_out, numbers, numbers_mut, text};
 use crate::report::CesmpcStepReport;
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
@@ -57,21 +57,12 @@ pub struct CesmpcJointSamples {
     pub qdd: *const f64,
 }
 
-/// Stores the new handle at `out` (returns `Ok` so that it can end an
-/// entry point's body).
-///
-/// # Safety
-/// `out` is non-null (the entry points check it first) and valid for one
-/// pointer write.
-pub(crate) unsafe fn hand_out(
-    out: *mut *mut CesmpcController,
-    inner: Box<dyn ErasedController>,
-) -> Result<(), Failure> {
-    let name = CString::new(inner.name().replace('\0', "")).unwrap_or_default();
-    let handle = Box::into_raw(Box::new(CesmpcController { inner, name }));
-    // SAFETY: non-null and valid for a write by this function's contract.
-    unsafe { *out = handle };
-    Ok(())
+impl CesmpcController {
+    /// The handle's value: the controller and its name as a C string.
+    pub(crate) fn new(inner: Box<dyn ErasedController>) -> Self {
+        let name = CString::new(inner.name().replace('\0', "")).unwrap_or_default();
+        Self { inner, name }
+    }
 }
 
 /// The recipe's reference as [`JointSamples`].
@@ -122,7 +113,7 @@ pub unsafe extern "C" fn cesmpc_controller_from_toml(
         let table: toml::Table = recipe.parse().map_err(|e| configuration(format!("recipe: {e}")))?;
         let controller = build_recipe(table, reference)?;
         // SAFETY: `out` checked non-null; valid by contract.
-        unsafe { hand_out(out, controller) }
+        unsafe { hand_out(out, CesmpcController::new(controller)) }
     })
 }
 
@@ -167,7 +158,7 @@ pub unsafe extern "C" fn cesmpc_controller_from_urdf(
         table.insert("controller".into(), toml::Value::Table(controller));
         let controller = build_recipe(table, reference)?;
         // SAFETY: `out` checked non-null; valid by contract.
-        unsafe { hand_out(out, controller) }
+        unsafe { hand_out(out, CesmpcController::new(controller)) }
     })
 }
 
@@ -301,9 +292,6 @@ pub unsafe extern "C" fn cesmpc_controller_name(controller: *const CesmpcControl
 /// `controller` is null or a live handle made by this library, freed once.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_controller_free(controller: *mut CesmpcController) {
-    if !controller.is_null() {
-        // SAFETY: made by `Box::into_raw` in `hand_out`, freed once by contract.
-        let handle = unsafe { Box::from_raw(controller) };
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(handle)));
-    }
+    // SAFETY: null or made by `hand_out`, freed once, by contract.
+    unsafe { free(controller) }
 }

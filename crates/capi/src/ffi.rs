@@ -63,6 +63,32 @@ pub(crate) unsafe fn live_mut<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T,
     unsafe { p.as_mut() }.ok_or_else(|| Failure::new(CesmpcStatus::InvalidArgument, format!("`{what}` is null")))
 }
 
+/// Moves `value` to the heap and stores the handle at `out` (returns `Ok`
+/// so that it can end an entry point's body). The handle is freed by
+/// [`free`].
+///
+/// # Safety
+/// `out` is non-null (the entry points check it with [`null_out`] before
+/// their work) and valid for one pointer write.
+pub(crate) unsafe fn hand_out<T>(out: *mut *mut T, value: T) -> Result<(), Failure> {
+    // SAFETY: non-null and valid for a write by this function's contract.
+    unsafe { *out = Box::into_raw(Box::new(value)) };
+    Ok(())
+}
+
+/// Frees a handle made by [`hand_out`] (null: nothing); a panic while
+/// dropping it stays inside.
+///
+/// # Safety
+/// `handle` is null or made by [`hand_out`] and freed once.
+pub(crate) unsafe fn free<T>(handle: *mut T) {
+    if !handle.is_null() {
+        // SAFETY: made by `Box::into_raw` in `hand_out`, freed once by contract.
+        let value = unsafe { Box::from_raw(handle) };
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(value)));
+    }
+}
+
 /// Refuses a null out pointer.
 pub(crate) fn null_out<T>(out: *mut *mut T) -> Result<(), Failure> {
     if out.is_null() {

@@ -7,8 +7,8 @@ use std::path::Path;
 
 use cesmpc_scenario::{ErasedController, ErasedPlant, ErasedPlantError, RobotSetup, Scenario};
 
-use crate::controller::{CesmpcController, hand_out};
-use crate::ffi::{configuration, live, live_mut, null_out, numbers, numbers_mut, text};
+use crate::controller::CesmpcController;
+use crate::ffi::{configuration, free, hand_out, live, live_mut, null_out, numbers, numbers_mut, text};
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// A scenario file, built (its reference, models and terminal sets), from
@@ -34,28 +34,25 @@ pub struct CesmpcPlant {
 pub(crate) fn load(path: &str, wanted: Option<&str>) -> Result<CesmpcScenario, Failure> {
     let scenario = Scenario::load(Path::new(path)).map_err(configuration)?;
     let names: Vec<String> = scenario.spec.controller.0.iter().map(|(n, _)| n.clone()).collect();
-    if let Some(name) = wanted {
-        unknown_controller(path, &names, name)?;
+    if let Some(name) = wanted
+        && !names.iter().any(|n| n == name)
+    {
+        return Err(no_controller(path, &names, name));
     }
     let setup = scenario.build().map_err(configuration)?;
     Ok(CesmpcScenario { path: path.to_owned(), names, setup })
 }
 
-fn unknown_controller(path: &str, names: &[String], name: &str) -> Result<(), Failure> {
-    match names.iter().any(|n| n == name) {
-        true => Ok(()),
-        false => {
-            Err(configuration(format!("scenario `{path}` has no controller `{name}`; it has {}", names.join(", "))))
-        }
-    }
+/// The failure for a controller `name` the scenario at `path` does not have.
+fn no_controller(path: &str, names: &[String], name: &str) -> Failure {
+    configuration(format!("scenario `{path}` has no controller `{name}`; it has {}", names.join(", ")))
 }
 
 impl CesmpcScenario {
     /// Its controller `name`, following the scenario's reference.
     pub(crate) fn controller(&self, name: &str) -> Result<Box<dyn ErasedController>, Failure> {
-        unknown_controller(&self.path, &self.names, name)?;
         let controller = self.setup.erased_controller(name).map_err(configuration)?;
-        controller.ok_or_else(|| configuration(format!("scenario `{}` has no controller `{name}`", self.path)))
+        controller.ok_or_else(|| no_controller(&self.path, &self.names, name))
     }
 }
 
@@ -80,7 +77,7 @@ pub unsafe extern "C" fn cesmpc_controller_from_scenario(
         let (path, name) = unsafe { (text(path, "path")?, text(name, "name")?) };
         let controller = load(path, Some(name))?.controller(name)?;
         // SAFETY: `out` checked non-null; valid by contract.
-        unsafe { hand_out(out, controller) }
+        unsafe { hand_out(out, CesmpcController::new(controller)) }
     })
 }
 
@@ -96,9 +93,8 @@ pub unsafe extern "C" fn cesmpc_scenario_load(path: *const c_char, out: *mut *mu
         null_out(out)?;
         // SAFETY: by the caller's contract.
         let scenario = load(unsafe { text(path, "path")? }, None)?;
-        // SAFETY: checked non-null; valid for a write by contract.
-        unsafe { *out = Box::into_raw(Box::new(scenario)) };
-        Ok(())
+        // SAFETY: `out` checked non-null; valid by contract.
+        unsafe { hand_out(out, scenario) }
     })
 }
 
@@ -121,7 +117,7 @@ pub unsafe extern "C" fn cesmpc_scenario_controller(
         // SAFETY: by the caller's contract.
         let controller = s.controller(unsafe { text(name, "name")? })?;
         // SAFETY: `out` checked non-null; valid by contract.
-        unsafe { hand_out(out, controller) }
+        unsafe { hand_out(out, CesmpcController::new(controller)) }
     })
 }
 
@@ -139,9 +135,8 @@ pub unsafe extern "C" fn cesmpc_scenario_plant(
         // SAFETY: null or live by contract.
         let s = unsafe { live(scenario, "scenario")? };
         let inner = s.setup.erased_plant().map_err(configuration)?;
-        // SAFETY: checked non-null; valid for a write by contract.
-        unsafe { *out = Box::into_raw(Box::new(CesmpcPlant { inner })) };
-        Ok(())
+        // SAFETY: `out` checked non-null; valid by contract.
+        unsafe { hand_out(out, CesmpcPlant { inner }) }
     })
 }
 
@@ -162,11 +157,8 @@ pub unsafe extern "C" fn cesmpc_scenario_steps(scenario: *const CesmpcScenario) 
 /// `scenario` is null or a live scenario handle, freed once.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_scenario_free(scenario: *mut CesmpcScenario) {
-    if !scenario.is_null() {
-        // SAFETY: made by `Box::into_raw` in `cesmpc_scenario_load`, freed once by contract.
-        let handle = unsafe { Box::from_raw(scenario) };
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(handle)));
-    }
+    // SAFETY: null or made by `hand_out`, freed once, by contract.
+    unsafe { free(scenario) }
 }
 
 fn plant_failure(e: ErasedPlantError) -> Failure {
@@ -186,6 +178,25 @@ pub unsafe extern "C" fn cesmpc_plant_joints(plant: *const CesmpcPlant) -> usize
     getter(0, || unsafe { plant.as_ref() }.map(|p| p.inner.joints()))
 }
 
+/// A plant's state read into `q` and `qd`: true or measured.
+type StateRead = fn(&mut dyn ErasedPlant, &mut [f64], &mut [f64]) -> Result<(), ErasedPlantError>;
+
+/// Runs `read` on the live plant with `q` and `qd` as `joints` writable
+/// numbers each.
+///
+/// # Safety
+/// As `cesmpc_plant_state`.
+unsafe fn read_state(plant: *mut CesmpcPlant, q: *mut f64, qd: *mut f64, read: StateRead) -> CesmpcStatus {
+    guard(|| {
+        // SAFETY: by the caller's contract.
+        let p = unsafe { live_mut(plant, "plant")? };
+        let n = p.inner.joints();
+        // SAFETY: `joints` writable numbers each, by contract.
+        let (q, qd) = unsafe { (numbers_mut(q, n, "q")?, numbers_mut(qd, n, "qd")?) };
+        read(&mut *p.inner, q, qd).map_err(plant_failure)
+    })
+}
+
 /// Writes the plant's true state, `q` (rad) and `qd` (rad/s).
 ///
 /// # Safety
@@ -193,14 +204,8 @@ pub unsafe extern "C" fn cesmpc_plant_joints(plant: *const CesmpcPlant) -> usize
 /// numbers.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_plant_state(plant: *mut CesmpcPlant, q: *mut f64, qd: *mut f64) -> CesmpcStatus {
-    guard(|| {
-        // SAFETY: by the caller's contract.
-        let p = unsafe { live_mut(plant, "plant")? };
-        let n = p.inner.joints();
-        // SAFETY: `joints` writable numbers each, by contract.
-        let (q, qd) = unsafe { (numbers_mut(q, n, "q")?, numbers_mut(qd, n, "qd")?) };
-        p.inner.state(q, qd).map_err(plant_failure)
-    })
+    // SAFETY: forwarded contract.
+    unsafe { read_state(plant, q, qd, |p, q, qd| p.state(q, qd)) }
 }
 
 /// Writes what the sensors read at this sample, `q` (rad) and `qd`
@@ -211,14 +216,8 @@ pub unsafe extern "C" fn cesmpc_plant_state(plant: *mut CesmpcPlant, q: *mut f64
 /// As `cesmpc_plant_state`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_plant_measure(plant: *mut CesmpcPlant, q: *mut f64, qd: *mut f64) -> CesmpcStatus {
-    guard(|| {
-        // SAFETY: by the caller's contract.
-        let p = unsafe { live_mut(plant, "plant")? };
-        let n = p.inner.joints();
-        // SAFETY: `joints` writable numbers each, by contract.
-        let (q, qd) = unsafe { (numbers_mut(q, n, "q")?, numbers_mut(qd, n, "qd")?) };
-        p.inner.measure(q, qd).map_err(plant_failure)
-    })
+    // SAFETY: forwarded contract.
+    unsafe { read_state(plant, q, qd, |p, q, qd| p.measure(q, qd)) }
 }
 
 /// Applies `torque` (N m) for one sampling period as the drives do
@@ -257,9 +256,6 @@ pub unsafe extern "C" fn cesmpc_plant_step(
 /// `plant` is null or a live plant handle, freed once.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_plant_free(plant: *mut CesmpcPlant) {
-    if !plant.is_null() {
-        // SAFETY: made by `Box::into_raw` in `cesmpc_scenario_plant`, freed once by contract.
-        let handle = unsafe { Box::from_raw(plant) };
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(handle)));
-    }
+    // SAFETY: null or made by `hand_out`, freed once, by contract.
+    unsafe { free(plant) }
 }

@@ -2,7 +2,7 @@
 //! period, the step reads the latest `rows` samples as a `CesmpcWindow`.
 
 use crate::controller::CesmpcWindow;
-use crate::ffi::{live, live_mut, null_out, numbers};
+use crate::ffi::{free, hand_out, live, live_mut, null_out, numbers};
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// The last `rows` reference samples pushed (opaque), oldest first, kept in
@@ -63,9 +63,8 @@ pub unsafe extern "C" fn cesmpc_window_buffer_new(
         let (n, d) = (rows.saturating_mul(joints), rows.saturating_mul(task_dimension));
         let arrays = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; d], vec![0.0; d]];
         let buffer = CesmpcWindowBuffer { joints, task_dimension, rows, len: 0, arrays };
-        // SAFETY: checked non-null; valid for a write by contract.
-        unsafe { *out = Box::into_raw(Box::new(buffer)) };
-        Ok(())
+        // SAFETY: `out` checked non-null; valid by contract.
+        unsafe { hand_out(out, buffer) }
     })
 }
 
@@ -123,9 +122,8 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
     guard(|| {
         // SAFETY: null or live by contract.
         let b = unsafe { live(buffer, "buffer")? };
-        if window.is_null() {
-            return Err(Failure::new(CesmpcStatus::InvalidArgument, "`window` is null"));
-        }
+        // SAFETY: null or valid for a write by contract.
+        let window = unsafe { live_mut(window, "window")? };
         if b.len == 0 {
             return Err(Failure::new(CesmpcStatus::InvalidInput, "the buffer holds no sample yet: push one first"));
         }
@@ -138,8 +136,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
             position: position.as_ptr(),
             tangent: tangent.as_ptr(),
         };
-        // SAFETY: checked non-null; valid for a write by contract.
-        unsafe { *window = w };
+        *window = w;
         Ok(())
     })
 }
@@ -160,8 +157,6 @@ pub unsafe extern "C" fn cesmpc_window_buffer_len(buffer: *const CesmpcWindowBuf
 /// `buffer` is null or a live buffer handle, freed once.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_window_buffer_free(buffer: *mut CesmpcWindowBuffer) {
-    if !buffer.is_null() {
-        // SAFETY: made by `Box::into_raw` in `cesmpc_window_buffer_new`, freed once by contract.
-        drop(unsafe { Box::from_raw(buffer) });
-    }
+    // SAFETY: null or made by `hand_out`, freed once, by contract.
+    unsafe { free(buffer) }
 }
