@@ -43,6 +43,16 @@ pub enum ErasedStepError {
     Controller(ControllerError),
 }
 
+/// The message for the first of `slices` (its name and length) that does
+/// not hold one value per joint of an `N`-joint arm: the erased
+/// controller's, plant's and robot's one check of their slices.
+pub(crate) fn joint_lengths<const N: usize>(slices: &[(&str, usize)]) -> Result<(), String> {
+    match slices.iter().find(|(_, len)| *len != N) {
+        Some((what, len)) => Err(format!("{what} has {len} entries; the arm has {N} joints")),
+        None => Ok(()),
+    }
+}
+
 /// A controller with `N` and `D` erased.
 pub trait ErasedController: Send {
     /// The name in reports.
@@ -157,11 +167,8 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
     ) -> Result<StepReport, ErasedStepError> {
         // Non-finite readings are the controller's to judge: a plain
         // controller refuses them, a guarded one replaces them.
-        for (what, v) in [("q", q), ("qd", qd), ("torque", &*torque)] {
-            if v.len() != N {
-                return Err(ErasedStepError::Input(format!("{what} has {} entries; the arm has {N} joints", v.len())));
-            }
-        }
+        joint_lengths::<N>(&[("q", q.len()), ("qd", qd.len()), ("torque", torque.len())])
+            .map_err(ErasedStepError::Input)?;
         let state = JointState { q: Vector::<N>::from_column_slice(q), qd: Vector::<N>::from_column_slice(qd) };
         let step = match given {
             Some(w) => {

@@ -4,6 +4,8 @@
 
 use cesmpc_model::{Dynamics, ModelError, Plant, Vector};
 
+use crate::erased::joint_lengths;
+
 /// Why an erased plant call did nothing.
 #[derive(Debug)]
 pub enum ErasedPlantError {
@@ -48,12 +50,9 @@ pub(crate) fn erase_plant<R: Dynamics<N> + Send + 'static, const N: usize>(plant
 
 struct TypedPlant<R, const N: usize>(Plant<R, N>);
 
-/// Checks that each slice holds `N` values.
+/// [`joint_lengths`] as a plant error.
 fn lengths<const N: usize>(slices: [(&str, usize); 2]) -> Result<(), ErasedPlantError> {
-    match slices.iter().find(|(_, len)| *len != N) {
-        Some((what, len)) => Err(ErasedPlantError::Input(format!("{what} has {len} entries; the arm has {N} joints"))),
-        None => Ok(()),
-    }
+    joint_lengths::<N>(&slices).map_err(ErasedPlantError::Input)
 }
 
 /// Copies a state into slices of checked lengths.

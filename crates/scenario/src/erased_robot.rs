@@ -5,6 +5,7 @@
 
 use cesmpc_model::{ModelError, Vector};
 
+use crate::erased::joint_lengths;
 use crate::robot::Robot;
 
 /// Why an erased model call gave no value.
@@ -81,9 +82,7 @@ struct TypedRobot<R, const N: usize, const D: usize> {
 
 /// `v` as a vector of `N` finite numbers.
 fn joint_vector<const N: usize>(what: &str, v: &[f64]) -> Result<Vector<N>, ErasedRobotError> {
-    if v.len() != N {
-        return Err(ErasedRobotError::Input(format!("{what} has {} entries; the arm has {N} joints", v.len())));
-    }
+    joint_lengths::<N>(&[(what, v.len())]).map_err(ErasedRobotError::Input)?;
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
         return Err(ErasedRobotError::Input(format!("{what} must be finite (got {x})")));
     }
