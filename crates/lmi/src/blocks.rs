@@ -87,7 +87,10 @@ fn restricted(problem: &TerminalSetProblem, states: &[usize], inputs: &[usize]) 
 }
 
 /// One SDP per decoupled group ([`decoupled_blocks`]), assembled into the
-/// block-diagonal `S` and `Y` of the whole problem.
+/// block-diagonal `S` and `Y` of the whole problem. A group whose
+/// restricted problem equals an earlier group's (joints with the same
+/// weights and bound) takes that group's solution: the solver is
+/// deterministic, so solving it again would give the same numbers.
 pub(crate) fn solve_blocks(
     problem: &TerminalSetProblem,
     blocks: &[(Vec<usize>, Vec<usize>)],
@@ -97,8 +100,25 @@ pub(crate) fn solve_blocks(
     let mut y = DMatrix::zeros(p, m);
     let mut statuses: Vec<SolverStatus> = Vec::new();
     let (mut iterations, mut time) = (0, 0.0);
+    let mut solved: Vec<(TerminalSetProblem, Solved)> = Vec::new();
     for (states, inputs) in blocks {
-        let part = solve_two_pass(&restricted(problem, states, inputs))?;
+        let group = restricted(problem, states, inputs);
+        let index = match solved.iter().position(|(earlier, _)| *earlier == group) {
+            Some(index) => index,
+            None => {
+                let part = solve_two_pass(&group)?;
+                for &status in &part.info.statuses {
+                    if !statuses.contains(&status) {
+                        statuses.push(status);
+                    }
+                }
+                iterations += part.info.iterations;
+                time += part.info.time;
+                solved.push((group, part));
+                solved.len() - 1
+            }
+        };
+        let part = &solved[index].1;
         for (a, &i) in states.iter().enumerate() {
             for (b, &j) in states.iter().enumerate() {
                 s[(i, j)] = part.s[(a, b)];
@@ -109,13 +129,6 @@ pub(crate) fn solve_blocks(
                 y[(i, j)] = part.y[(a, b)];
             }
         }
-        for status in part.info.statuses {
-            if !statuses.contains(&status) {
-                statuses.push(status);
-            }
-        }
-        iterations += part.info.iterations;
-        time += part.info.time;
     }
     Ok(Solved { s, y, info: SolveInfo { statuses, iterations, time, blocks: blocks.len() } })
 }

@@ -1,4 +1,4 @@
-use cesmpc_model::{Dynamics, Vector};
+use cesmpc_model::{TorqueBounds, Vector};
 
 use crate::LmiError;
 use crate::certificate::TerminalSet;
@@ -11,7 +11,7 @@ use crate::vmax::{OperatingRegion, v_max_from_torque_limits};
 const START_POSITION_MARGIN: f64 = 0.05;
 /// First guess of the velocity half-width of Ω, rad/s.
 const START_VELOCITY_MARGIN: f64 = 1.0;
-/// Fraction of the sampled acceleration bound that is used.
+/// Fraction of the proved acceleration bound that is used.
 const SAFETY: f64 = 0.9;
 
 /// What the terminal ingredients of the dual mode are designed for: the
@@ -66,7 +66,7 @@ pub enum TerminalMethod {
 /// [`LmiError::NoMargin`] when the reference torque alone reaches a limit,
 /// [`LmiError::InvalidParameter`] for bad data, and the synthesis' errors
 /// when the SDP cannot be solved and certified.
-pub fn terminal_ingredients<R: Dynamics<N>, const N: usize>(
+pub fn terminal_ingredients<R: TorqueBounds<N> + Sync, const N: usize>(
     model: &R,
     design: &TerminalDesign<'_, N>,
 ) -> Result<TerminalSet, LmiError> {

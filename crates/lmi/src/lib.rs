@@ -67,7 +67,7 @@ pub use lqr::lqr_terminal_set;
 pub use problem::TerminalSetProblem;
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
 pub use synthesis::synthesize;
-pub use vmax::{ALL_CORNERS_UP_TO, OperatingRegion, SAMPLED_CORNERS, v_max_from_torque_limits};
+pub use vmax::{BLOCK, OperatingRegion, v_max_from_torque_limits};
 
 use cesmpc_model::InvalidParameter;
 use thiserror::Error;
@@ -92,13 +92,13 @@ pub enum LmiError {
     #[error("the terminal set cannot be certified: {0}")]
     Uncertified(Uncertified),
     /// The torque limits leave no room for the local law: on joint `joint`
-    /// (from 0) the torque the reference needs at a corner of the operating
-    /// region, N m, reaches the limit, N m.
+    /// (from 0) the bound of the torque the reference needs over a box of
+    /// the operating region, N m, reaches the limit, N m.
     #[error("no acceleration margin: joint {}: the reference torque {torque:.4} N m reaches the limit {limit} N m", .joint + 1)]
     NoMargin {
         /// The joint, from 0.
         joint: usize,
-        /// The reference torque at the corner, N m.
+        /// The bound of the reference torque over the box, N m.
         torque: f64,
         /// Its limit, N m.
         limit: f64,

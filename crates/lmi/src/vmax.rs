@@ -1,4 +1,5 @@
-use cesmpc_model::{Dynamics, InvalidParameter, Vector};
+use cesmpc_model::{InvalidParameter, TorqueBounds, Vector};
+use rayon::prelude::*;
 
 use crate::LmiError;
 
@@ -8,50 +9,50 @@ use crate::LmiError;
 pub struct OperatingRegion<const N: usize> {
     /// Reference samples `(q, q', q'')`, rad, rad/s, rad/s².
     pub samples: Vec<(Vector<N>, Vector<N>, Vector<N>)>,
-    /// Largest position deviation from the reference inside Ω, rad.
+    /// Largest position deviation from the reference inside Ω (Euclidean
+    /// norm over the joints), rad.
     pub position_margin: f64,
-    /// Largest velocity deviation from the reference inside Ω, rad/s.
+    /// Largest velocity deviation from the reference inside Ω (Euclidean
+    /// norm over the joints), rad/s.
     pub velocity_margin: f64,
-    /// Fraction of the computed bound that is returned (e.g. 0.9), covering
-    /// what the corner sampling below may miss.
+    /// Fraction of the proved bound that is returned (e.g. 0.9), in (0, 1].
     pub safety: f64,
 }
 
-/// Box dimensions (`2N`) up to which [`v_max_from_torque_limits`] visits
-/// every corner at every sample.
-pub const ALL_CORNERS_UP_TO: usize = 10;
-/// Corners visited per sample above [`ALL_CORNERS_UP_TO`].
-pub const SAMPLED_CORNERS: usize = 1024;
-
-/// SplitMix64: a fixed, well-mixed sequence of corner choices.
-fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// Samples per block of the first, coarse pass of
+/// [`v_max_from_torque_limits`].
+pub const BLOCK: usize = 8;
 
 /// A uniform acceleration bound `v_max` for which the local law
 /// `tau = M(q)(q''_r + v) + C(q, q') q' + G(q)` respects `|tau_j| <= limit_j`
-/// over the operating region:
+/// over the whole operating region, proved rather than sampled:
 ///
 /// `|tau_j| <= |(M q''_r + C q' + G)_j| + sum_k |M_jk| |v_k|`, so with
 /// `|v_k| <= α` for all k the limit holds when
 /// `α <= (limit_j - |(M q''_r + C q' + G)_j|) / sum_k |M_jk|`.
-/// The minimum is taken over every sample, at the reference state and at the
-/// corners of the box `q_r ± position_margin`, `q_r' ± velocity_margin`, and
-/// multiplied by `safety`. The box has `2N` dimensions: up to
-/// [`ALL_CORNERS_UP_TO`] (five joints) every corner of it is visited; above,
-/// each sample visits [`SAMPLED_CORNERS`] corners of a fixed pseudo-random
-/// sequence that changes from sample to sample (all 16 384 corners of a
-/// 7-joint arm at each of 1500 samples would take minutes). This is a sampled
-/// bound, not a proof over the continuum; the controller checks the local
-/// torque online and falls back to the MPC.
+/// At every sample, the model's [`TorqueBounds`] bound the torque and the
+/// row sum of `M` from above over every state within `position_margin`
+/// and `velocity_margin` (Euclidean norms over the joints) of the
+/// reference (affine arithmetic, rounding covered), so the minimum over
+/// the samples holds at every such state, not only at visited points. The
+/// result is multiplied by `safety`, margin for what the region leaves out
+/// (the arm between reference samples, a model that differs from the
+/// plant's).
+///
+/// The minimum is found without bounding every sample: a first pass bounds
+/// blocks of [`BLOCK`] consecutive samples at once (the region around the
+/// middle sample grown by the block's spread, the acceleration's spread
+/// added through the row sum), which can only be lower than the bound of
+/// any of their samples; then blocks are bounded sample by sample in
+/// increasing order of their block bound: the lowest block, then every
+/// block whose bound is below what it gave (both in parallel, rayon). The
+/// result equals the minimum over every sample.
 ///
 /// # Errors
-/// [`LmiError::NoMargin`] when the reference torque alone reaches a limit;
-/// [`LmiError::InvalidParameter`] for bad margins or safety.
-pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
+/// [`LmiError::NoMargin`] when the torque the reference needs somewhere in
+/// the region of a sample may reach a limit; [`LmiError::InvalidParameter`]
+/// for bad margins or safety, or no samples.
+pub fn v_max_from_torque_limits<R: TorqueBounds<N> + Sync, const N: usize>(
     model: &R,
     region: &OperatingRegion<N>,
     torque_limit: &Vector<N>,
@@ -64,38 +65,79 @@ pub fn v_max_from_torque_limits<R: Dynamics<N>, const N: usize>(
     if !(region.safety > 0.0 && region.safety <= 1.0) {
         return Err(LmiError::from(InvalidParameter::new("safety", region.safety, "must be in (0, 1]")));
     }
-    let mut alpha = f64::INFINITY;
-    let dims = 2 * N;
-    for (index, (q, qd, qdd)) in region.samples.iter().enumerate() {
-        // `None` is the reference state itself; `Some(bits)` a corner, bit
-        // i set for + on coordinate i (positions, then velocities).
-        let all = (dims <= ALL_CORNERS_UP_TO).then(|| (0..1u64 << dims).map(Some));
-        let sampled = (dims > ALL_CORNERS_UP_TO).then(|| {
-            (0..SAMPLED_CORNERS as u64).map(move |k| Some(splitmix64((index as u64) << 32 | k) & ((1u64 << dims) - 1)))
-        });
-        let corners = std::iter::once(None).chain(all.into_iter().flatten()).chain(sampled.into_iter().flatten());
-        for corner in corners {
-            let sign = |bit: usize| match corner {
-                None => 0.0,
-                Some(bits) if bits >> bit & 1 == 1 => 1.0,
-                Some(_) => -1.0,
-            };
-            let qc = Vector::<N>::from_fn(|i, _| q[i] + sign(i) * region.position_margin);
-            let vc = Vector::<N>::from_fn(|i, _| qd[i] + sign(N + i) * region.velocity_margin);
-            let m = model.mass_matrix(&qc);
-            let bias = m * qdd + model.bias_torque(&qc, &vc);
-            for j in 0..N {
-                let room = torque_limit[j] - bias[j].abs();
-                if room <= 0.0 {
-                    return Err(LmiError::NoMargin { joint: j, torque: bias[j], limit: torque_limit[j] });
-                }
-                let gain: f64 = (0..N).map(|k| m[(j, k)].abs()).sum();
-                alpha = alpha.min(room / gain);
-            }
-        }
-    }
-    if !alpha.is_finite() {
+    if region.samples.is_empty() {
         return Err(LmiError::from(InvalidParameter::new("samples", 0.0, "need at least one sample")));
     }
+    let blocks: Vec<&[(Vector<N>, Vector<N>, Vector<N>)]> = region.samples.chunks(BLOCK).collect();
+    let mut order: Vec<(f64, usize)> =
+        blocks.par_iter().enumerate().map(|(b, block)| (block_bound(model, region, torque_limit, block), b)).collect();
+    order.sort_by(|x, y| x.0.total_cmp(&y.0));
+    // The lowest block sample by sample, then, at once, every block whose
+    // coarse bound is below what it gave: the others cannot lower the
+    // minimum.
+    let first = samples_bound(model, region, torque_limit, &[order[0].1], &blocks)?;
+    let below: Vec<usize> = order[1..].iter().take_while(|(coarse, _)| *coarse < first).map(|&(_, b)| b).collect();
+    let alpha = first.min(samples_bound(model, region, torque_limit, &below, &blocks)?);
     Ok(Vector::<N>::repeat(alpha * region.safety))
+}
+
+/// The minimum of the sample bounds of the blocks `chosen` (in parallel);
+/// the first sample in block order without room is the error.
+fn samples_bound<R: TorqueBounds<N> + Sync, const N: usize>(
+    model: &R,
+    region: &OperatingRegion<N>,
+    limit: &Vector<N>,
+    chosen: &[usize],
+    blocks: &[&[(Vector<N>, Vector<N>, Vector<N>)]],
+) -> Result<f64, LmiError> {
+    let mut chosen = chosen.to_vec();
+    chosen.sort_unstable();
+    let samples: Vec<_> = chosen.iter().flat_map(|&b| blocks[b].iter()).collect();
+    let bounds: Vec<Result<f64, LmiError>> = samples
+        .par_iter()
+        .map(|(q, qd, qdd)| {
+            let bound = model.torque_bound(q, qd, qdd, region.position_margin, region.velocity_margin);
+            room_over_gain(&bound.torque, &bound.gain, limit).map_err(|j| LmiError::NoMargin {
+                joint: j,
+                torque: bound.torque[j],
+                limit: limit[j],
+            })
+        })
+        .collect();
+    bounds.into_iter().try_fold(f64::INFINITY, |alpha, b| Ok(alpha.min(b?)))
+}
+
+/// `min_j (limit_j - torque_j) / gain_j`, rounded down; `Err(j)` when
+/// joint `j` has no room (or the numbers are not finite).
+fn room_over_gain<const N: usize>(torque: &Vector<N>, gain: &Vector<N>, limit: &Vector<N>) -> Result<f64, usize> {
+    let mut alpha = f64::INFINITY;
+    for j in 0..N {
+        let room = (limit[j] - torque[j]).next_down();
+        if room <= 0.0 || room.is_nan() || gain[j].is_nan() {
+            return Err(j);
+        }
+        alpha = alpha.min((room / gain[j]).next_down());
+    }
+    Ok(alpha)
+}
+
+/// A lower bound of the sample bounds of `block`: the region around its
+/// middle sample grown by the largest distance of the block's positions
+/// and velocities from it, and the largest acceleration difference `Δ`
+/// (per joint) added as `gain_j Δ`. `-∞` when it leaves no room.
+fn block_bound<R: TorqueBounds<N>, const N: usize>(
+    model: &R,
+    region: &OperatingRegion<N>,
+    limit: &Vector<N>,
+    block: &[(Vector<N>, Vector<N>, Vector<N>)],
+) -> f64 {
+    let (q, qd, qdd) = &block[block.len() / 2];
+    let spread = |f: &dyn Fn(&(Vector<N>, Vector<N>, Vector<N>)) -> f64| block.iter().map(f).fold(0.0, f64::max);
+    let grown = |margin: f64, d: f64| (margin + d * (1.0 + 1e-12)).next_up();
+    let position_margin = grown(region.position_margin, spread(&|s| (s.0 - q).norm()));
+    let velocity_margin = grown(region.velocity_margin, spread(&|s| (s.1 - qd).norm()));
+    let acceleration = grown(0.0, spread(&|s| (s.2 - qdd).amax()));
+    let bound = model.torque_bound(q, qd, qdd, position_margin, velocity_margin);
+    let torque = bound.torque + bound.gain * acceleration * (1.0 + 1e-12);
+    room_over_gain(&torque, &bound.gain, limit).unwrap_or(f64::NEG_INFINITY)
 }

@@ -48,6 +48,8 @@
 //! # Ok::<(), cesmpc_model::ModelError>(())
 //! ```
 
+mod affine;
+mod bounds;
 mod dynamics;
 mod error;
 mod in_plane;
@@ -56,6 +58,8 @@ mod serial_chain;
 mod taylor;
 mod two_link;
 
+pub use affine::BallAffine;
+pub use bounds::{TorqueBound, TorqueBounds};
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
 pub use error::{InvalidParameter, ModelError};
 pub use in_plane::{InPlane, Plane};

@@ -25,6 +25,8 @@
 //! [`SerialChain::rnea`] is the recursive Newton–Euler inverse dynamics, a
 //! second formulation that the tests hold against `M q'' + C q' + G`.
 
+mod bounds;
+
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 
 use crate::{Dynamics, InvalidParameter, Kinematics, Matrix, Vector};

@@ -95,7 +95,7 @@ fn the_papers_arm_in_a_vertical_plane_seen_in_that_plane_is_the_closed_form() {
     }
 }
 
-const N: usize = 7;
+pub(crate) const N: usize = 7;
 
 fn unit(v: [f64; 3]) -> Vector3<f64> {
     let v = Vector3::from(v);
@@ -138,12 +138,12 @@ prop_compose! {
 }
 
 prop_compose! {
-    fn chain()(d in description()) -> SerialChain<N> {
+    pub(crate) fn chain()(d in description()) -> SerialChain<N> {
         SerialChain::new(&d).unwrap()
     }
 }
 
-fn state() -> impl Strategy<Value = (Vector<N>, Vector<N>, Vector<N>)> {
+pub(crate) fn state() -> impl Strategy<Value = (Vector<N>, Vector<N>, Vector<N>)> {
     let v = |r: f64| prop::array::uniform7(-r..r).prop_map(Vector::<N>::from);
     (v(2.0), v(2.0), v(3.0))
 }

@@ -11,7 +11,7 @@ use cesmpc_control::{
     ModelPrediction, ReferenceWindow, ReportFields, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, InvalidParameter, PlantSettings, Vector, VelocityReading};
+use cesmpc_model::{InvalidParameter, PlantSettings, TorqueBounds, Vector, VelocityReading};
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{Fault, MetricSettings};
 
@@ -351,7 +351,7 @@ impl<const N: usize> TerminalRequest<N> {
     /// # Errors
     /// [`ScenarioError::Build`] at `table` when no acceleration margin
     /// remains or the SDP cannot be solved and certified.
-    pub(crate) fn design<R: Dynamics<N>>(
+    pub(crate) fn design<R: TorqueBounds<N> + Sync>(
         &self,
         model: &R,
         table: &FieldPath,

@@ -440,7 +440,9 @@ fn a_urdf_plant_carries_the_payload_and_the_mass_factor_of_the_mismatch() {
 /// reproduces the built-in closed-form arm of `paper-circle.toml`. The
 /// references agree to the inverse kinematics' tolerance (1e-10 m), so the
 /// runs agree to what that becomes: the contour error over the run to
-/// 1e-5 relative, its settled values (nanometres for the MPCs) to 0.1 µm.
+/// 1e-5 relative, its settled values (nanometres for the MPCs) to 0.1 µm;
+/// the controllers with terminal ingredients to 1e-2 and 1 µm (their proved
+/// v_max depends on the formulation's operations).
 /// The MPC of [33] as printed is excluded: it saturates and wanders
 /// chaotically, so rounding-level differences grow (contour RMS 25.6 mm
 /// against 18.6 mm; neither settles).
@@ -456,13 +458,18 @@ fn the_papers_arm_from_urdf_reproduces_the_closed_form_scenario() {
         if name == "mpc33-printed" {
             continue;
         }
+        // The terminal set's v_max is proved by affine arithmetic on each
+        // formulation's own operations (closed form, body-frame recursion),
+        // whose overestimates differ: 1e-2 relative for its controllers.
+        let (whole, settled) =
+            if name.contains("dual") || name.contains("terminal") { (1e-2, 1e-6) } else { (1e-5, 1e-7) };
         for key in ["contour_rms [m]", "contour_max [m]"] {
             let (x, y) = (value(a, key), value(b, key));
-            assert!((x - y).abs() <= 1e-5 * x.abs(), "{name} {key}: closed form {x}, URDF {y}");
+            assert!((x - y).abs() <= whole * x.abs(), "{name} {key}: closed form {x}, URDF {y}");
         }
         for key in ["contour_rms_settled [m]", "contour_max_settled [m]"] {
             let (x, y) = (value(a, key), value(b, key));
-            assert!((x - y).abs() <= 1e-7, "{name} {key}: closed form {x}, URDF {y}");
+            assert!((x - y).abs() <= settled, "{name} {key}: closed form {x}, URDF {y}");
         }
     }
 }

@@ -17,7 +17,7 @@ use cesmpc_blas as _;
 use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, JointState, Reference};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{Dynamics, InPlane, Kinematics, Plane, Plant, PlantSettings, Sensors, SerialChain, Vector};
+use cesmpc_model::{InPlane, Kinematics, Plane, Plant, PlantSettings, Sensors, SerialChain, TorqueBounds, Vector};
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::simulate;
 use criterion::measurement::WallTime;
@@ -103,7 +103,7 @@ fn controller<R, const N: usize, const D: usize>(
     terminal: bool,
 ) -> impl Fn() -> PredictiveController<R, N>
 where
-    R: Dynamics<N> + Kinematics<N, D> + Clone,
+    R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
     let q1 = Vector::<N>::repeat(10.0);
     let weights = Weights { q1, q2: Vector::zeros(), r: Vector::repeat(1e-8), rate: Vector::zeros(), terminal: None };
@@ -132,7 +132,7 @@ fn closed_loop_states<R, const N: usize, const D: usize>(
     ctrl: &mut PredictiveController<R, N>,
 ) -> Vec<JointState<N>>
 where
-    R: Dynamics<N> + Kinematics<N, D> + Clone,
+    R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
     let settings = PlantSettings {
         period: T,
@@ -156,7 +156,7 @@ fn bench_sequence<R, const N: usize, const D: usize>(
     a: &Arm<R, N, D>,
     make: impl Fn() -> PredictiveController<R, N>,
 ) where
-    R: Dynamics<N> + Kinematics<N, D> + Clone,
+    R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
     let states = closed_loop_states(a, &mut make());
     let mut ctrl = make();
@@ -182,7 +182,7 @@ fn bench_ur5(c: &mut Criterion) {
 
 fn growth<R, const N: usize, const D: usize>(c: &mut Criterion, a: &Arm<R, N, D>)
 where
-    R: Dynamics<N> + Kinematics<N, D> + Clone,
+    R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
     let mut group = c.benchmark_group("growth");
     for z in [5usize, 10, 20, 40] {

@@ -1,7 +1,7 @@
 //! The terminal ingredients of the dual mode for six- and seven-joint arms
-//! from URDF: the acceleration bound that samples corners above five joints
-//! stays within its safety factor of the bound over every corner, and the
-//! UR5's terminal set is synthesised joint by joint and certified.
+//! from URDF: the proved acceleration bound holds at every corner of the
+//! operating region and inside it, and the UR5's terminal set is
+//! synthesised joint by joint and certified.
 
 use cesmpc_blas as _;
 use std::path::PathBuf;
@@ -31,15 +31,18 @@ fn samples<const N: usize>(rest: [f64; N], count: usize) -> Vec<(Vector<N>, Vect
         .collect()
 }
 
-/// The bound of `v_max_from_torque_limits` recomputed over every one of the
-/// `2^(2N)` corners, before the safety factor.
-fn every_corner<const N: usize>(model: &SerialChain<N>, region: &OperatingRegion<N>, limit: &Vector<N>) -> f64 {
+/// The acceleration bound `min (limit_j - |τ_j|) / Σ_k |M_jk|` at given
+/// states around every sample: the largest `v_max` those states allow.
+fn bound_at<const N: usize>(
+    model: &SerialChain<N>,
+    region: &OperatingRegion<N>,
+    limit: &Vector<N>,
+    states: impl Fn(usize) -> Option<(Vector<N>, Vector<N>)>,
+) -> f64 {
     let mut alpha = f64::INFINITY;
     for (q, qd, qdd) in &region.samples {
-        for bits in 0..1u64 << (2 * N) {
-            let s = |i: usize| if bits >> i & 1 == 1 { 1.0 } else { -1.0 };
-            let qc = Vector::<N>::from_fn(|i, _| q[i] + s(i) * region.position_margin);
-            let vc = Vector::<N>::from_fn(|i, _| qd[i] + s(N + i) * region.velocity_margin);
+        for (dq, dqd) in (0..).map_while(&states) {
+            let (qc, vc) = (q + dq * region.position_margin, qd + dqd * region.velocity_margin);
             let m = model.mass_matrix(&qc);
             let tau = m * qdd + model.coriolis_matrix(&qc, &vc) * vc + model.gravity(&qc);
             for j in 0..N {
@@ -51,30 +54,47 @@ fn every_corner<const N: usize>(model: &SerialChain<N>, region: &OperatingRegion
     alpha
 }
 
-fn check_sampled_bound<const N: usize>(model: &SerialChain<N>, limit: &Vector<N>, rest: [f64; N]) {
+/// The proved bound against the states a sampler would visit on the region
+/// `|Δq| <= δ`, `|Δq'| <= ε` around every sample: the `2^(2N)` corners of
+/// the box inscribed in it (every sign pattern, each coordinate `δ/√N`) and
+/// 64 random points of its boundary must allow at least the proved
+/// `v_max`, and the proof must not give away more than the stated fraction
+/// of the bound over those corners.
+fn check_proved_bound<const N: usize>(model: &SerialChain<N>, limit: &Vector<N>, rest: [f64; N], kept: f64) {
     let region =
-        OperatingRegion { samples: samples(rest, 40), position_margin: 0.1, velocity_margin: 1.0, safety: 0.9 };
-    let sampled = v_max_from_torque_limits(model, &region, limit).unwrap()[0];
-    let exact = every_corner(model, &region, limit);
-    eprintln!(
-        "N = {N}: sampled corners {:.4} rad/s² (before safety {:.4}), every corner {exact:.4}",
-        sampled,
-        sampled / 0.9
-    );
-    // Fewer corners can only raise the minimum; the safety factor must cover it.
-    assert!(sampled / 0.9 >= exact * (1.0 - 1e-12), "the sampled bound is below the exact one");
-    assert!(
-        sampled <= exact,
-        "sampled {sampled} > every-corner {exact}: the safety factor does not cover the sampling"
-    );
+        OperatingRegion { samples: samples(rest, 40), position_margin: 0.1, velocity_margin: 1.0, safety: 1.0 };
+    let proved = v_max_from_torque_limits(model, &region, limit).unwrap()[0];
+    let diagonal = 1.0 / (N as f64).sqrt();
+    let sign = |bits: usize, i: usize| if bits >> i & 1 == 1 { diagonal } else { -diagonal };
+    let corner = |bits: usize| {
+        (bits < 1 << (2 * N))
+            .then(|| (Vector::<N>::from_fn(|i, _| sign(bits, i)), Vector::<N>::from_fn(|i, _| sign(bits, N + i))))
+    };
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut direction = || Vector::<N>::from_fn(|_, _| uniform()).normalize();
+    let boundary: Vec<_> = (0..64).map(|_| (direction(), direction())).collect();
+    let corners = bound_at(model, &region, limit, corner);
+    let on_boundary = bound_at(model, &region, limit, |k| boundary.get(k).copied());
+    eprintln!("N = {N}: proved {proved:.4} rad/s², inscribed corners {corners:.4}, boundary points {on_boundary:.4}");
+    assert!(proved <= corners && proved <= on_boundary, "the proved bound {proved} exceeds a visited state's");
+    assert!(proved >= kept * corners, "the proof keeps {:.3} of the corners' bound, below {kept}", proved / corners);
 }
 
 #[test]
-fn the_sampled_corner_bound_of_the_ur5_and_the_panda_is_covered_by_the_safety_factor() {
+fn the_proved_bound_of_the_ur5_and_the_panda_holds_at_the_corners_and_on_the_boundary() {
     let (ur5, ur5_limit) = chain::<6>("ur5_robot.urdf", "world", "tool0");
-    check_sampled_bound(&ur5, &ur5_limit, [0.0, -1.2, 1.6, -0.4, 1.57, 0.0]);
+    check_proved_bound(&ur5, &ur5_limit, [0.0, -1.2, 1.6, -0.4, 1.57, 0.0], 0.5);
     let (panda, panda_limit) = chain::<7>("panda.urdf", "panda_link0", "panda_hand_tcp");
-    check_sampled_bound(&panda, &panda_limit, [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]);
+    // This posture needs about 80 of joint 2's 87 N m: the few newton metres
+    // the proof overestimates take most of the room (measured: it keeps
+    // 0.077 of the corners' bound, the UR5 0.80).
+    check_proved_bound(&panda, &panda_limit, [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8], 0.05);
 }
 
 #[test]

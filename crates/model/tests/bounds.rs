@@ -1,0 +1,138 @@
+//! The guaranteed torque bounds against point evaluations: affine
+//! operations enclose every result of their operands, and the bounds of the
+//! paper's arm and of random 7-joint chains hold at random states of the
+//! region (its boundary and inside), and collapse onto the point value when
+//! the region is a point.
+
+use cesmpc_model::{BallAffine, Dynamics, TorqueBounds, TwoLinkArm, TwoLinkParams, Vector};
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+use crate::serial_chain::{N, chain, state};
+
+/// A form over a 2-joint region with random coefficients, and symbols in
+/// the unit ball: the value the form stands for at those symbols is
+/// `linear_at(e, f) + r` for some `|r| <= err`.
+fn form() -> impl Strategy<Value = BallAffine<2>> {
+    (-5.0..5.0f64, prop::array::uniform2(-1.0..1.0f64), prop::array::uniform2(-1.0..1.0f64), 0.0..0.5f64)
+        .prop_map(|(centre, position, velocity, err)| BallAffine::new(centre, position, velocity, err))
+}
+
+/// Symbols in the unit ball, on its boundary as often as inside.
+fn symbols() -> impl Strategy<Value = ([f64; 2], [f64; 2])> {
+    (unit_ball::<2>(), unit_ball::<2>()).prop_map(|(e, f)| (e.into(), f.into()))
+}
+
+/// Whether `value` is within the form at the symbols.
+fn encloses(x: &BallAffine<2>, (e, f): &([f64; 2], [f64; 2]), value: f64) -> bool {
+    (value - x.linear_at(e, f)).abs() <= x.err() + 1e-13 * (1.0 + value.abs())
+}
+
+/// The point `centre + margin t` (`|t| <= 1`).
+fn inside<const M: usize>(centre: &Vector<M>, margin: f64, t: &Vector<M>) -> Vector<M> {
+    centre + t * margin
+}
+
+fn check_bound<R: TorqueBounds<M>, const M: usize>(
+    model: &R,
+    centre: (&Vector<M>, &Vector<M>, &Vector<M>),
+    margins: (f64, f64),
+    at: (&Vector<M>, &Vector<M>),
+) -> Result<(), TestCaseError> {
+    let (q, qd, qdd) = centre;
+    let bound = model.torque_bound(q, qd, qdd, margins.0, margins.1);
+    let (qp, qdp) = (inside(q, margins.0, at.0), inside(qd, margins.1, at.1));
+    let tau = model.inverse_dynamics(&qp, &qdp, qdd);
+    let m = model.mass_matrix(&qp);
+    for j in 0..M {
+        // The point evaluation's own rounding: a few ulps of its terms.
+        let slack = 1e-12 * (1.0 + bound.torque[j]);
+        prop_assert!(tau[j].abs() <= bound.torque[j] + slack, "joint {j}: |{}| > {}", tau[j], bound.torque[j]);
+        let row: f64 = m.row(j).iter().map(|x| x.abs()).sum();
+        prop_assert!(row <= bound.gain[j] * (1.0 + 1e-12), "joint {j}: row sum {row} > {}", bound.gain[j]);
+    }
+    Ok(())
+}
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+/// A point of the unit ball: a direction scaled to the boundary, or
+/// anywhere inside.
+fn unit_ball<const M: usize>() -> impl Strategy<Value = Vector<M>> {
+    (prop::collection::vec(prop_oneof![Just(-1.0), Just(1.0), -1.0..1.0f64], M), prop::bool::ANY, 0.0..=1.0f64)
+        .prop_map(|(v, boundary, r)| {
+            let v = Vector::<M>::from_column_slice(&v);
+            let n = v.norm();
+            if n > 0.0 { v / n * if boundary { 1.0 } else { r } } else { v }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Each operation's form encloses the operation on the operands'
+    /// values, for any values the operand forms stand for (their error
+    /// terms at any point of their range).
+    #[test]
+    fn affine_operations_enclose_every_result(
+        x in form(), y in form(), at in symbols(), rx in -1.0..=1.0f64, ry in -1.0..=1.0f64, k in -3.0..3.0f64,
+    ) {
+        let (a, b) = (x.linear_at(&at.0, &at.1) + rx * x.err(), y.linear_at(&at.0, &at.1) + ry * y.err());
+        for (name, form, value) in [("+", x + y, a + b), ("-", x - y, a - b), ("*", x * y, a * b), ("neg", -x, -a),
+            ("scale", x.scale(k), a * k), ("cos", x.cos(), a.cos()), ("sin", x.sin(), a.sin())] {
+            prop_assert!(encloses(&form, &at, value), "{name}: {value} not in {form:?} ({x:?}, {y:?})");
+        }
+        prop_assert!(x.magnitude() >= a.abs());
+    }
+
+    #[test]
+    fn the_paper_arms_bound_holds_over_its_region(
+        q in prop::array::uniform2(-3.2..3.2f64), qd in prop::array::uniform2(-3.0..3.0f64),
+        qdd in prop::array::uniform2(-20.0..20.0f64), dq in 0.0..0.5f64, dqd in 0.0..2.0f64,
+        t in unit_ball::<2>(), s in unit_ball::<2>(),
+    ) {
+        let (q, qd, qdd) = (Vector2::from(q), Vector2::from(qd), Vector2::from(qdd));
+        check_bound(&arm(), (&q, &qd, &qdd), (dq, dqd), (&t, &s))?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn a_chains_bound_holds_over_its_region(
+        c in chain(), (q, qd, qdd) in state(), dq in 0.0..0.2f64, dqd in 0.0..1.0f64,
+        t in unit_ball::<N>(), s in unit_ball::<N>(),
+    ) {
+        check_bound(&c, (&q, &qd, &qdd), (dq, dqd), (&t, &s))?;
+    }
+
+    /// With no margin the bound is the point value up to its rounding
+    /// allowance (about 1e-9 N m here): the affine recursion is the same
+    /// recursion, not only a loose cover.
+    #[test]
+    fn a_chains_bound_of_a_point_is_the_point_value(c in chain(), (q, qd, qdd) in state()) {
+        let bound = c.torque_bound(&q, &qd, &qdd, 0.0, 0.0);
+        let (tau, m) = (c.inverse_dynamics(&q, &qd, &qdd), c.mass_matrix(&q));
+        for j in 0..N {
+            let row: f64 = m.row(j).iter().map(|x| x.abs()).sum();
+            prop_assert!((bound.torque[j] - tau[j].abs()).abs() <= 1e-8 * (1.0 + tau[j].abs()), "joint {j}: {} vs {}", bound.torque[j], tau[j]);
+            prop_assert!((bound.gain[j] - row).abs() <= 1e-8 * (1.0 + row), "joint {j}: {} vs {row}", bound.gain[j]);
+        }
+    }
+}
+
+#[test]
+fn the_paper_arms_bound_of_a_point_is_the_point_value() {
+    let arm = arm();
+    let (q, qd, qdd) = (Vector2::new(0.3, 1.2), Vector2::new(0.5, -0.4), Vector2::new(1.0, -2.0));
+    let bound = arm.torque_bound(&q, &qd, &qdd, 0.0, 0.0);
+    let tau = arm.inverse_dynamics(&q, &qd, &qdd);
+    let m = arm.mass_matrix(&q);
+    for j in 0..2 {
+        assert!((bound.torque[j] - tau[j].abs()).abs() <= 1e-12, "{bound:?} vs {tau}");
+        assert!((bound.gain[j] - m[(j, 0)].abs() - m[(j, 1)].abs()).abs() <= 1e-12, "{bound:?} vs {m}");
+    }
+}
