@@ -29,18 +29,23 @@ struct Links<const N: usize> {
     /// Rotation `R_i` (body axes in the parent's).
     rotation: [Mat3<N>; N],
     /// Offset `p_i` of the body frame's origin, in the parent's axes.
-    offset: [Vec3<N>; N],
-    /// The same offset when it is an exact number (a revolute joint), for
-    /// the cheaper exact products.
-    exact_offset: [Option<Vector3<f64>>; N],
+    offset: [Offset<N>; N],
+}
+
+/// A link's offset `p_i`: an exact number for a revolute joint (for the
+/// cheaper exact products), a form of `q_i` for a prismatic one.
+#[derive(Clone, Copy)]
+enum Offset<const N: usize> {
+    Exact(Vector3<f64>),
+    Moving(Vec3<N>),
 }
 
 impl<const N: usize> Links<N> {
     /// `v × p_i`.
     fn cross_offset(&self, v: &Vec3<N>, i: usize) -> Vec3<N> {
-        match &self.exact_offset[i] {
-            Some(p) => v.cross_exact(p),
-            None => v.cross(&self.offset[i]),
+        match &self.offset[i] {
+            Offset::Exact(p) => v.cross_exact(p),
+            Offset::Moving(p) => v.cross(p),
         }
     }
 }
@@ -50,16 +55,16 @@ impl<const N: usize> SerialChain<N> {
     /// `R_i = R_origin`, `p_i = t_origin + R_origin a q_i` (prismatic).
     fn region_links(&self, q: &[BallAffine<N>; N]) -> Links<N> {
         let zero = Mat3::exact(&nalgebra::Matrix3::zeros());
-        let mut links = Links { rotation: [zero; N], offset: [Vec3::zero(); N], exact_offset: [None; N] };
+        let mut links = Links { rotation: [zero; N], offset: [Offset::Exact(Vector3::zeros()); N] };
         for (i, j) in self.joints.iter().enumerate() {
             let origin = *j.origin.rotation.to_rotation_matrix().matrix();
-            let t = Vec3::exact(&j.origin.translation.vector);
-            if j.kind == JointKind::Revolute {
-                links.exact_offset[i] = Some(j.origin.translation.vector);
-            }
+            let t = j.origin.translation.vector;
             (links.rotation[i], links.offset[i]) = match j.kind {
-                JointKind::Revolute => (Mat3::rotation(&j.axis, &q[i]).turned_by(&origin), t),
-                JointKind::Prismatic => (Mat3::exact(&origin), t + Vec3::exact(&(origin * j.axis)).times(&q[i])),
+                JointKind::Revolute => (Mat3::rotation(&j.axis, &q[i]).turned_by(&origin), Offset::Exact(t)),
+                JointKind::Prismatic => (
+                    Mat3::exact(&origin),
+                    Offset::Moving(Vec3::exact(&t) + Vec3::exact(&(origin * j.axis)).times(&q[i])),
+                ),
             };
         }
         links
