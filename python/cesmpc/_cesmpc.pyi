@@ -87,11 +87,14 @@ class Controller:
         q: npt.NDArray[np.float64],
         qd: npt.NDArray[np.float64],
         window: dict[str, npt.NDArray[np.float64]] | None = None,
+        *,
+        hold_last: bool = False,
     ) -> tuple[npt.NDArray[np.float64], dict[str, float]]:
         """The torque (N m) for sample k from the measured q (rad) and qd (rad/s), and the step report.
 
         The reference window is the scenario's at k, or `window`: arrays q, qd, qdd (L x N) and
-        position, tangent (L x D), row 0 at time k T. ValueError for wrong shapes and for input the
+        position, tangent (L x D), row 0 at time k T, `window_len` rows; fewer rows are a
+        ValueError unless `hold_last` (the trajectory stops at the last row). ValueError for wrong shapes and for input the
         controller refuses (a non-finite reading; a guarded controller replaces it instead);
         CesmpcError when the controller fails.
         """

@@ -115,13 +115,14 @@ impl Controller {
     /// dict named as the CSV log's report columns. The reference window is
     /// the scenario's at `k`, or `window`: a dict of arrays `q`, `qd`,
     /// `qdd` (`L x N`; rad, rad/s, rad/s²), `position` and `tangent`
-    /// (`L x D`; m, unit), row 0 at time `k T` (a window shorter than
-    /// `window_len` holds its last row). Call it once per sample, in
+    /// (`L x D`; m, unit), row 0 at time `k T`, `window_len` rows; fewer
+    /// rows are a `ValueError` unless `hold_last` is true (the trajectory
+    /// stops at the last row, which is repeated). Call it once per sample, in
     /// order: a predictive controller warm-starts from its last step.
     /// A non-finite reading is a `ValueError` from a plain controller; a
     /// guarded one (a scenario with `[guard]`) replaces it and says so in
     /// the report.
-    #[pyo3(signature = (k, q, qd, window = None))]
+    #[pyo3(signature = (k, q, qd, window = None, *, hold_last = false))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -129,6 +130,7 @@ impl Controller {
         q: PyReadonlyArray1<'py, f64>,
         qd: PyReadonlyArray1<'py, f64>,
         window: Option<&Bound<'py, PyDict>>,
+        hold_last: bool,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         let mut inner = self.inner();
         let arrays = window.map(window_arrays).transpose()?;
@@ -145,7 +147,7 @@ impl Controller {
             })
         });
         let window = match (&arrays, &rows) {
-            (Some(arrays), Some(rows)) => Some(window_slices(&**inner, arrays, rows)?),
+            (Some(arrays), Some(rows)) => Some(window_slices(&**inner, arrays, rows, hold_last)?),
             _ => None,
         };
         let mut torque = vec![0.0; inner.joints()];
@@ -169,6 +171,7 @@ fn window_slices<'a>(
     controller: &dyn ErasedController,
     arrays: &[numpy::PyReadonlyArray2<'_, f64>; 5],
     rows: &'a [Cow<'_, [f64]>; 5],
+    hold_last: bool,
 ) -> PyResult<WindowSlices<'a>> {
     let (n, d) = (controller.joints(), controller.task_dimension());
     let samples = arrays[0].as_array().nrows();
@@ -181,5 +184,5 @@ fn window_slices<'a>(
         }
     }
     let [q, qd, qdd, position, tangent] = rows;
-    Ok(WindowSlices { rows: samples, q, qd, qdd, position, tangent })
+    Ok(WindowSlices { rows: samples, q, qd, qdd, position, tangent, hold_last })
 }

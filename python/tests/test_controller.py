@@ -118,6 +118,24 @@ def test_a_window_from_python_gives_the_rust_step_and_bad_windows_raise():
             controller.step(0, q[0], qd[0], window=bad)
 
 
+def test_a_short_window_raises_unless_hold_last_is_asked_for():
+    """Fewer rows than window_len are a ValueError naming the length; with
+    hold_last=True the step equals the step with the last row repeated."""
+    built = cesmpc.Scenario.load(ROOT / "scenarios" / "paper-circle.toml").build()
+    reference = built.reference()
+    short, padded = built.controller("ces-mpc"), built.controller("ces-mpc")
+    length = short.window_len
+    k = 100
+    window = {key: values[k : k + 3] for key, values in reference.items()}
+    q, qd = reference["q"][k] + [0.01, -0.01], reference["qd"][k]
+    with pytest.raises(ValueError, match=f"reads {length} samples"):
+        short.step(k, q, qd, window=window)
+    held, _ = short.step(k, q, qd, window=window, hold_last=True)
+    by_hand = {key: np.vstack([values, np.repeat(values[-1:], length - 3, axis=0)]) for key, values in window.items()}
+    full, _ = padded.step(k, q, qd, window=by_hand)
+    assert np.array_equal(held, full)
+
+
 def paper_circle_table():
     with open(ROOT / "scenarios" / "paper-circle.toml", "rb") as f:
         return tomllib.load(f)

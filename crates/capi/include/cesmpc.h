@@ -114,8 +114,8 @@ typedef struct CesmpcJointSamples {
 typedef struct CesmpcWindow {
   /**
    * Number of samples (at least 1; the controller reads
-   * `cesmpc_controller_window_len()` of them, holding the last one when
-   * there are fewer).
+   * `cesmpc_controller_window_len()` of them: fewer only with
+   * `hold_last`).
    */
   size_t rows;
   /**
@@ -138,6 +138,13 @@ typedef struct CesmpcWindow {
    * Unit tangents of the path there.
    */
   const double *tangent;
+  /**
+   * Whether the trajectory stops at the last row (the hold policy): the
+   * controller repeats it when it reads more rows. False (a brace
+   * initialiser that leaves it out): fewer rows than
+   * `cesmpc_controller_window_len()` are `CESMPC_STATUS_INVALID_INPUT`.
+   */
+  bool hold_last;
 } CesmpcWindow;
 
 /**
@@ -485,8 +492,8 @@ enum CesmpcStatus cesmpc_window_buffer_push(struct CesmpcWindowBuffer *buffer,
 /**
  * Writes the window of the samples held, oldest (the current sample)
  * first, into `window`: its arrays point into the buffer and stay valid
- * until the next push. `CESMPC_STATUS_INVALID_INPUT` while the buffer is
- * empty.
+ * until the next push; `hold_last` is false (set it to step with a buffer
+ * not yet full). `CESMPC_STATUS_INVALID_INPUT` while the buffer is empty.
  *
  * # Safety
  * `buffer` is a live buffer handle; `window` is valid for a write.

@@ -24,8 +24,8 @@ pub struct CesmpcController {
 #[derive(Debug, Clone, Copy)]
 pub struct CesmpcWindow {
     /// Number of samples (at least 1; the controller reads
-    /// `cesmpc_controller_window_len()` of them, holding the last one when
-    /// there are fewer).
+    /// `cesmpc_controller_window_len()` of them: fewer only with
+    /// `hold_last`).
     pub rows: usize,
     /// Joint positions, rad.
     pub q: *const f64,
@@ -37,6 +37,11 @@ pub struct CesmpcWindow {
     pub position: *const f64,
     /// Unit tangents of the path there.
     pub tangent: *const f64,
+    /// Whether the trajectory stops at the last row (the hold policy): the
+    /// controller repeats it when it reads more rows. False (a brace
+    /// initialiser that leaves it out): fewer rows than
+    /// `cesmpc_controller_window_len()` are `CESMPC_STATUS_INVALID_INPUT`.
+    pub hold_last: bool,
 }
 
 /// The joint reference a dual- or terminal-mode CES-MPC designs its
@@ -205,6 +210,7 @@ pub unsafe extern "C" fn cesmpc_controller_step(
                         qdd: numbers(w.qdd, rn, "window.qdd")?,
                         position: numbers(w.position, rd, "window.position")?,
                         tangent: numbers(w.tangent, rd, "window.tangent")?,
+                        hold_last: w.hold_last,
                     }
                 })
             }

@@ -109,8 +109,8 @@ pub unsafe extern "C" fn cesmpc_window_buffer_push(
 
 /// Writes the window of the samples held, oldest (the current sample)
 /// first, into `window`: its arrays point into the buffer and stay valid
-/// until the next push. `CESMPC_STATUS_INVALID_INPUT` while the buffer is
-/// empty.
+/// until the next push; `hold_last` is false (set it to step with a buffer
+/// not yet full). `CESMPC_STATUS_INVALID_INPUT` while the buffer is empty.
 ///
 /// # Safety
 /// `buffer` is a live buffer handle; `window` is valid for a write.
@@ -135,6 +135,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
             qdd: qdd.as_ptr(),
             position: position.as_ptr(),
             tangent: tangent.as_ptr(),
+            hold_last: false,
         };
         *window = w;
         Ok(())

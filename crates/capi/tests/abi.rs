@@ -119,6 +119,7 @@ impl<const N: usize, const D: usize> Controller<N, D> for ViaC {
             qdd: qdd.as_ptr(),
             position: position.as_ptr(),
             tangent: tangent.as_ptr(),
+            hold_last: window.holds_last(),
         };
         let mut torque = nalgebra::SVector::<f64, N>::zeros();
         let mut streamed = w;
@@ -292,6 +293,7 @@ fn bad_step_input_is_refused_and_writes_no_torque() {
         qdd: qd.as_ptr(),
         position: position.as_ptr(),
         tangent: tangent.as_ptr(),
+        hold_last: false,
     };
     assert_eq!(step(&q, &window, &mut torque), CesmpcStatus::Ok, "{}", last_error());
     assert!(torque.iter().all(|t| t.is_finite() && t.to_bits() != 7.0_f64.to_bits()));
@@ -443,6 +445,7 @@ fn a_guarded_recipe_replaces_a_bad_reading() {
         qdd: zero.as_ptr(),
         position: position.as_ptr(),
         tangent: tangent.as_ptr(),
+        hold_last: false,
     };
     let nan = [f64::NAN, 1.0];
     for (guard, expected) in [("", CesmpcStatus::InvalidInput), ("[guard]\nbackup = \"hold\"\n", CesmpcStatus::Ok)] {

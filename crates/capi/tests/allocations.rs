@@ -108,6 +108,7 @@ fn a_step_allocates_nothing() {
         qdd: zeros.as_ptr(),
         position: position.as_ptr(),
         tangent: tangent.as_ptr(),
+        hold_last: false,
     };
     assert_eq!(allocations_of_steps(handle, Some(&window)), 0, "UR5 MPC with a window");
 

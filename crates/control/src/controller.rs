@@ -108,7 +108,8 @@ pub trait Controller<const N: usize, const D: usize> {
     }
 
     /// Number of reference samples a step reads (`Z + 1` for horizon `Z`);
-    /// a shorter window holds its last sample.
+    /// a shorter window is an error of the step unless it holds its last
+    /// sample explicitly ([`ReferenceWindow::require`]).
     fn window_len(&self) -> usize {
         1
     }
@@ -143,7 +144,9 @@ pub trait Controller<const N: usize, const D: usize> {
     /// and the reference window (`window.sample(0)` at `k T`).
     ///
     /// # Errors
-    /// [`ControllerError`] when no torque can be computed.
+    /// [`ControllerError`] when no torque can be computed;
+    /// [`ControllerError::InvalidInput`] for a window shorter than
+    /// [`Controller::window_len`] without the hold policy.
     fn step(
         &mut self,
         k: usize,

@@ -307,6 +307,8 @@ where
         state: &JointState<N>,
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
+        // Checked before the filter moves on: a refused window leaves it as it was.
+        window.require(self.window_len())?;
         let velocity = self.settings.velocity_std.is_some();
         InvalidParameter::finite_each("state.q", state.q.as_slice())?;
         if velocity {

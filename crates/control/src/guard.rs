@@ -251,14 +251,18 @@ where
         }
     }
 
-    /// Never fails: every outcome of the wrapped controller becomes a
-    /// finite torque within the limits.
+    /// Every outcome of the wrapped controller becomes a finite torque
+    /// within the limits. Fails only for a window shorter than
+    /// [`Controller::window_len`] without the hold policy: a mistake of the
+    /// caller's loop, not a fault of the arm, so it is not hidden by a
+    /// fallback.
     fn step(
         &mut self,
         k: usize,
         state: &JointState<N>,
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
+        window.require(self.window_len())?;
         let (used, measurement) = self.accept(state);
         let finite = |step: &Step<N>| step.torque.iter().all(|v| v.is_finite());
         let outcome = used.map(|s| self.inner.step(k, &s, window));

@@ -321,12 +321,15 @@ impl<const N: usize, const D: usize> Reference<N, D> {
     }
 
     /// The window of `len` samples from index `k` (`len >= 1`); near the
-    /// end it is shorter and holds the last sample, as [`Reference::at`].
+    /// end it is shorter and holds the last sample, as [`Reference::at`]
+    /// (the hold policy: a run's trajectory stops at its end point).
     pub fn window(&self, k: usize, len: usize) -> ReferenceWindow<'_, N, D> {
         let last = self.samples.len() - 1;
         let start = k.min(last);
         let end = k.saturating_add(len.max(1)).min(self.samples.len()).max(start + 1);
-        ReferenceWindow::unchecked(&self.samples[start..end], &[]).expect("a built reference is never empty")
+        ReferenceWindow::unchecked(&self.samples[start..end], &[])
+            .expect("a built reference is never empty")
+            .holding_last()
     }
 }
 

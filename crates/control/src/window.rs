@@ -54,12 +54,21 @@ impl<const N: usize, const D: usize> ReferenceSample<N, D> {
 /// reads `Z + 1` samples ([`Controller::window_len`](crate::Controller::window_len)).
 ///
 /// The samples may lie in two slices (the two halves of a ring buffer, see
-/// [`ReferenceBuffer`]). A window is never empty; reading beyond its end
-/// holds the last sample (a trajectory that stops at its end point).
+/// [`ReferenceBuffer`]). A window is never empty; [`ReferenceWindow::sample`]
+/// beyond its end gives the last sample.
+///
+/// A window shorter than what a controller reads
+/// ([`Controller::window_len`](crate::Controller::window_len)) is refused by
+/// its step ([`ReferenceWindow::require`]) unless the window says that the
+/// trajectory stops at its last sample ([`ReferenceWindow::holding_last`]):
+/// silently holding a sample that the planner simply did not send yet makes
+/// the prediction stop the arm on the path. [`Reference::window`](crate::Reference::window),
+/// a whole run, holds its end point by definition.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceWindow<'a, const N: usize, const D: usize> {
     head: &'a [ReferenceSample<N, D>],
     tail: &'a [ReferenceSample<N, D>],
+    hold_last: bool,
 }
 
 impl<'a, const N: usize, const D: usize> ReferenceWindow<'a, N, D> {
@@ -91,9 +100,42 @@ impl<'a, const N: usize, const D: usize> ReferenceWindow<'a, N, D> {
     pub(crate) fn unchecked(head: &'a [ReferenceSample<N, D>], tail: &'a [ReferenceSample<N, D>]) -> Option<Self> {
         match (head.is_empty(), tail.is_empty()) {
             (true, true) => None,
-            (true, false) => Some(Self { head: tail, tail: &[] }),
-            _ => Some(Self { head, tail }),
+            (true, false) => Some(Self { head: tail, tail: &[], hold_last: false }),
+            _ => Some(Self { head, tail, hold_last: false }),
         }
+    }
+
+    /// The same window, read as a trajectory that stops at its last sample:
+    /// a controller that reads more samples than it holds repeats the last
+    /// one (the hold policy, asked for explicitly).
+    #[must_use]
+    pub fn holding_last(self) -> Self {
+        Self { hold_last: true, ..self }
+    }
+
+    /// Whether the window holds its last sample beyond its end
+    /// ([`ReferenceWindow::holding_last`]).
+    pub fn holds_last(&self) -> bool {
+        self.hold_last
+    }
+
+    /// Checks that a reader of `len` samples (a controller's
+    /// [`window_len`](crate::Controller::window_len)) finds them: the window
+    /// holds at least `len` samples, or holds its last one explicitly.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] named `window` (its value the samples held) for a
+    /// shorter window without the hold policy.
+    pub fn require(&self, len: usize) -> Result<(), InvalidParameter> {
+        if self.len() >= len || self.hold_last {
+            return Ok(());
+        }
+        Err(InvalidParameter::new(
+            format!("window (the controller reads {len} samples)"),
+            self.len() as f64,
+            "is too short: pass every sample the controller reads, or ask for the hold policy \
+             (ReferenceWindow::holding_last in Rust, hold_last in Python and C)",
+        ))
     }
 
     /// Number of samples (at least 1).
@@ -115,15 +157,17 @@ impl<'a, const N: usize, const D: usize> ReferenceWindow<'a, N, D> {
     }
 
     /// The window from `n` periods ahead on (`skip(n).sample(i) ==
-    /// sample(n + i)`); beyond the end, the last sample alone.
+    /// sample(n + i)`); beyond the end, the last sample alone. The hold
+    /// policy is kept.
     pub fn skip(&self, n: usize) -> Self {
+        let hold_last = self.hold_last;
         if n < self.head.len() {
-            Self { head: &self.head[n..], tail: self.tail }
+            Self { head: &self.head[n..], tail: self.tail, hold_last }
         } else if n - self.head.len() < self.tail.len() {
-            Self { head: &self.tail[n - self.head.len()..], tail: &[] }
+            Self { head: &self.tail[n - self.head.len()..], tail: &[], hold_last }
         } else {
             let last = self.sample(n);
-            Self { head: std::slice::from_ref(last), tail: &[] }
+            Self { head: std::slice::from_ref(last), tail: &[], hold_last }
         }
     }
 
@@ -219,7 +263,9 @@ impl<const N: usize, const D: usize> ReferenceBuffer<N, D> {
         self.start = 0;
     }
 
-    /// The samples, oldest first, as a window.
+    /// The samples, oldest first, as a window (without the hold policy: a
+    /// buffer not yet filled to a controller's `window_len` is refused by
+    /// its step unless the caller adds [`ReferenceWindow::holding_last`]).
     ///
     /// # Errors
     /// [`InvalidParameter`] when the buffer is empty.

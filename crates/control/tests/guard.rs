@@ -18,11 +18,15 @@ struct Scripted {
     outcomes: Vec<Result<Vector<2>, ()>>,
     seen: Vec<JointState<2>>,
     limit: Option<Vector<2>>,
+    reads: usize,
 }
 
 impl Controller<2, 2> for Scripted {
     fn name(&self) -> &str {
         "scripted"
+    }
+    fn window_len(&self) -> usize {
+        self.reads
     }
     fn set_torque_limit(&mut self, limit: &Vector<2>) -> Result<(), ControllerError> {
         self.limit = Some(*limit);
@@ -48,7 +52,7 @@ fn sample() -> ReferenceSample<2, 2> {
 }
 
 fn guarded(outcomes: Vec<Result<Vector<2>, ()>>) -> Guarded<Scripted, 2> {
-    let inner = Scripted { outcomes, seen: Vec::new(), limit: None };
+    let inner = Scripted { outcomes, seen: Vec::new(), limit: None, reads: 1 };
     Guarded::new(inner, GuardSettings::new(T, Vector2::new(10.0, 1.0))).unwrap()
 }
 
@@ -118,7 +122,7 @@ fn a_repeated_count_of_a_slow_arm_is_not_stale() {
     let samples = [sample()];
     let w = ReferenceWindow::new(&samples).unwrap();
     for (qd, stale) in [([0.1, -0.2], false), ([0.1, -0.6], true)] {
-        let inner = Scripted { outcomes: vec![], seen: Vec::new(), limit: None };
+        let inner = Scripted { outcomes: vec![], seen: Vec::new(), limit: None, reads: 1 };
         let mut g = Guarded::new(inner, settings).unwrap();
         let reading = state([0.1, 0.2], qd);
         g.step(0, &reading, &w).unwrap();
@@ -210,4 +214,19 @@ proptest! {
         }
         prop_assert!(g.inner().seen.iter().all(|s| s.validate().is_ok()));
     }
+}
+
+/// A window shorter than the wrapped controller reads is the caller's
+/// mistake: the guard returns the error instead of hiding it behind a
+/// fallback torque, and the inner controller is not stepped.
+#[test]
+fn the_guard_refuses_a_short_window_instead_of_falling_back() {
+    let inner = Scripted { outcomes: vec![], seen: Vec::new(), limit: None, reads: 3 };
+    let mut g = Guarded::new(inner, GuardSettings::new(T, Vector2::new(10.0, 1.0))).unwrap();
+    let samples = [sample(), sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    let e = g.step(0, &state([0.1, 0.2], [0.0, 0.0]), &w).unwrap_err();
+    assert!(e.to_string().contains("reads 3 samples"), "{e}");
+    assert!(g.step(0, &state([0.1, 0.2], [0.0, 0.0]), &w.holding_last()).is_ok());
+    assert_eq!(g.inner().seen.len(), 1, "the refused step did not reach the controller");
 }

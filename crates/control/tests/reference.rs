@@ -95,6 +95,7 @@ fn windows_of_a_precomputed_reference_agree_with_at() {
         for len in [1, 11] {
             let window = reference.window(k, len);
             assert!(window.len() >= 1 && window.len() <= len);
+            assert!(window.holds_last() && window.require(len).is_ok(), "a run stops at its end point");
             for i in 0..len + 3 {
                 assert_eq!(window.sample(i), reference.at(k + i.min(len - 1)), "k {k}, len {len}, i {i}");
             }

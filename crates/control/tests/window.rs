@@ -90,3 +90,25 @@ fn a_skipped_window_is_the_window_from_n_on() {
         }
     }
 }
+
+/// A window shorter than a reader's length is refused unless it holds its
+/// last sample explicitly; `skip` keeps the policy; a whole run's
+/// reference holds its end point, a streamed buffer does not.
+#[test]
+fn a_short_window_is_refused_unless_it_holds_its_last_sample() {
+    let samples: Vec<_> = (0..3).map(sample).collect();
+    let window = ReferenceWindow::new(&samples).unwrap();
+    assert!(!window.holds_last());
+    assert!(window.require(3).is_ok() && window.require(1).is_ok());
+    let e = window.require(4).unwrap_err();
+    assert!(e.to_string().contains("reads 4 samples") && e.to_string().contains("holding_last"), "{e}");
+    assert_eq!(e.value as usize, 3, "the samples held");
+    let held = window.holding_last();
+    assert!(held.holds_last() && held.require(100).is_ok());
+    assert_eq!(tags(&held, 5), [0, 1, 2, 2, 2], "holding repeats the last sample");
+    assert!(held.skip(1).holds_last() && !window.skip(1).holds_last());
+    assert!(window.skip(1).require(3).is_err() && window.skip(1).require(2).is_ok());
+    let mut buffer = ReferenceBuffer::new(4).unwrap();
+    buffer.push(sample(0)).unwrap();
+    assert!(!buffer.window().unwrap().holds_last(), "a buffer not yet full is not a stopped trajectory");
+}

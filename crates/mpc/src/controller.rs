@@ -175,6 +175,7 @@ where
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
         state.validate()?;
+        window.require(self.problem.horizon + 1)?;
         let (q, qd) = (state.q, state.qd);
         let sample = window.current();
         let jacobian = self.model.jacobian(&q);

@@ -182,3 +182,25 @@ fn structured_dual_active_set_traces_the_primal_path_with_r_zero() {
     assert!(worst_p < 1e-9 && worst_tau < 1e-6, "position {worst_p} m, torque {worst_tau} N m");
     assert!(always_optimal(&b), "always optimal");
 }
+
+/// A window shorter than `Z + 1` samples is refused, naming the policy;
+/// with the hold policy asked for, the step equals the step with the last
+/// sample repeated by hand.
+#[test]
+fn a_short_window_is_an_error_unless_the_hold_is_asked_for() {
+    use cesmpc_control::ReferenceWindow;
+    let r = reference(100);
+    let k = 97;
+    let (mut short, mut padded) = (controller(1.0, 1e-8, Backend::Auto), controller(1.0, 1e-8, Backend::Auto));
+    let len = short.window_len();
+    let samples = &r.samples()[k..];
+    assert!(samples.len() < len, "the test needs a short window");
+    let state = JointState { q: r.at(k).q + Vector2::new(0.01, -0.01), qd: r.at(k).qd };
+    let window = ReferenceWindow::new(samples).unwrap();
+    let e = short.step(k, &state, &window).unwrap_err();
+    assert!(e.to_string().contains(&format!("reads {len} samples")), "{e}");
+    let held = short.step(k, &state, &window.holding_last()).unwrap();
+    let by_hand: Vec<_> = (0..len).map(|i| *r.at(k + i)).collect();
+    let full = padded.step(k, &state, &ReferenceWindow::new(&by_hand).unwrap()).unwrap();
+    assert_eq!(held.torque, full.torque);
+}

@@ -30,6 +30,10 @@ pub struct WindowSlices<'a> {
     pub position: &'a [f64],
     /// Unit tangents of the path there.
     pub tangent: &'a [f64],
+    /// Whether the trajectory stops at the last row (the hold policy): a
+    /// controller that reads more rows than given repeats it. Without it,
+    /// fewer rows than the controller's window length is an input error.
+    pub hold_last: bool,
 }
 
 /// Why an erased step gave no torque.
@@ -175,6 +179,7 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
                 self.fill(w)?;
                 let window =
                     ReferenceWindow::new(&self.scratch).map_err(|e| ErasedStepError::Input(format!("window: {e}")))?;
+                let window = if w.hold_last { window.holding_last() } else { window };
                 self.controller.step(k, &state, &window)
             }
             None => {

@@ -659,14 +659,15 @@ fn an_erased_controller_steps_as_the_typed_one() {
         };
         let (wq, wqd, wqdd) = (flat(|s| s.q.as_slice()), flat(|s| s.qd.as_slice()), flat(|s| s.qdd.as_slice()));
         let (wp, wt) = (flat(|s| s.position.as_slice()), flat(|s| s.tangent.as_slice()));
-        let window = WindowSlices { rows: len, q: &wq, qd: &wqd, qdd: &wqdd, position: &wp, tangent: &wt };
+        let window =
+            WindowSlices { rows: len, q: &wq, qd: &wqd, qdd: &wqdd, position: &wp, tangent: &wt, hold_last: false };
         given.step(k, q, qd, Some(&window), &mut torque).unwrap();
         assert_eq!(bits(&torque), bits(expected.as_slice()), "given window, step {k}");
     }
     let mut torque = [0.0; 2];
     let short = own.step(0, &[0.0], &[0.0, 0.0], None, &mut torque);
     assert!(matches!(&short, Err(ErasedStepError::Input(m)) if m.contains("q has 1 entries")), "{short:?}");
-    let empty = WindowSlices { rows: 1, q: &[0.0], qd: &[], qdd: &[], position: &[], tangent: &[] };
+    let empty = WindowSlices { rows: 1, q: &[0.0], qd: &[], qdd: &[], position: &[], tangent: &[], hold_last: false };
     let bad = own.step(0, &[0.0; 2], &[0.0; 2], Some(&empty), &mut torque);
     assert!(matches!(&bad, Err(ErasedStepError::Input(m)) if m.contains("window q has 1 values")), "{bad:?}");
     let past = own.step(setup.reference.len(), &[0.0; 2], &[0.0; 2], None, &mut torque);

@@ -34,7 +34,7 @@ int main(void) {
     double *wqdd = calloc(2 * rows, sizeof(double)), *wp = calloc(2 * rows, sizeof(double));
     double *wt = calloc(2 * rows, sizeof(double));
     if (!wq || !wqd || !wqdd || !wp || !wt) return 1;
-    CesmpcWindow window = {rows, wq, wqd, wqdd, wp, wt};
+    CesmpcWindow window = {rows, wq, wqd, wqdd, wp, wt, false};
 
     double q[2], qd[2] = {0.0, 0.0}, unused[6];
     paper_arm_plan(0.0, q, unused, unused + 2, unused + 4, unused + 4);

@@ -50,10 +50,10 @@ int main(void) {
     expect("a sample past the reference", cesmpc_controller_step(c, 1000000, q, qd, NULL, torque, NULL),
            CESMPC_STATUS_INVALID_INPUT, "past");
     double row[2] = {0.0, 0.0};
-    CesmpcWindow empty = {0, row, row, row, row, row};
+    CesmpcWindow empty = {0, row, row, row, row, row, false};
     expect("a window without samples", cesmpc_controller_step(c, 1, q, qd, &empty, torque, NULL),
            CESMPC_STATUS_INVALID_INPUT, "window");
-    CesmpcWindow no_tangent = {1, row, row, row, row, NULL};
+    CesmpcWindow no_tangent = {1, row, row, row, row, NULL, false};
     expect("a window with a null array", cesmpc_controller_step(c, 1, q, qd, &no_tangent, torque, NULL),
            CESMPC_STATUS_INVALID_ARGUMENT, "window.tangent");
     expect("a null torque", cesmpc_controller_step(c, 1, q, qd, NULL, NULL, NULL), CESMPC_STATUS_INVALID_ARGUMENT,
@@ -66,6 +66,19 @@ int main(void) {
     }
     cesmpc_controller_free(c);
     cesmpc_controller_free(NULL);
+
+    CesmpcController *mpc = NULL;
+    expect("a predictive controller of a scenario",
+           cesmpc_controller_from_scenario("scenarios/paper-circle.toml", "ces-mpc", &mpc), CESMPC_STATUS_OK, NULL);
+    if (mpc == NULL) return 1;
+    double unit[2] = {1.0, 0.0};
+    CesmpcWindow one_row = {1, q, row, row, row, unit, false};
+    expect("a window shorter than window_len", cesmpc_controller_step(mpc, 0, q, qd, &one_row, torque, NULL),
+           CESMPC_STATUS_INVALID_INPUT, "too short");
+    one_row.hold_last = true;
+    expect("the same window with hold_last", cesmpc_controller_step(mpc, 0, q, qd, &one_row, torque, NULL),
+           CESMPC_STATUS_OK, NULL);
+    cesmpc_controller_free(mpc);
     printf("cesmpc %s: %d of the error paths not as documented\n", cesmpc_version(), failures);
     return failures != 0;
 }

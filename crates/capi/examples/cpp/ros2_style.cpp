@@ -55,7 +55,7 @@ class ContourController {
         for (std::size_t i = 0; i < rows_; i++)
             paper_arm_plan(static_cast<double>(k + i) * period_, &wq_[2 * i], &wqd_[2 * i], &wqdd_[2 * i], &wp_[2 * i],
                  &wt_[2 * i]);
-        const CesmpcWindow window{rows_, wq_.data(), wqd_.data(), wqdd_.data(), wp_.data(), wt_.data()};
+        const CesmpcWindow window{rows_, wq_.data(), wqd_.data(), wqdd_.data(), wp_.data(), wt_.data(), false};
         double torque[2];
         if (controller_->step(k, state_q, state_qd, &window, torque, &report_) != CESMPC_STATUS_OK) {
             std::fprintf(stderr, "update %zu: %s (holding the last command)\n", k, cesmpc_last_error());
