@@ -295,6 +295,24 @@ impl<const N: usize, const D: usize> Reference<N, D> {
         Ok(Self { period, samples })
     }
 
+    /// A reference of given samples `T` apart (a user's own planner; e.g. to
+    /// evaluate the metrics of a log against it), each checked with
+    /// [`ReferenceSample::validate`].
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a period that is not finite and positive, no
+    /// samples, or an invalid sample (named by its index).
+    pub fn from_samples(period: f64, samples: Vec<ReferenceSample<N, D>>) -> Result<Self, InvalidParameter> {
+        InvalidParameter::positive("period", period)?;
+        if samples.is_empty() {
+            return Err(InvalidParameter::new("reference", 0.0, "must hold at least one sample"));
+        }
+        for (k, s) in samples.iter().enumerate() {
+            s.validate().map_err(|e| InvalidParameter { name: format!("sample {k}: {}", e.name), ..e })?;
+        }
+        Ok(Self { period, samples })
+    }
+
     /// Sampling period `T`, s.
     pub fn period(&self) -> f64 {
         self.period

@@ -1,9 +1,11 @@
 //! How each robot family builds its part of a setup: the models, the path
 //! and the joint reference.
 
-use cesmpc_contour::Trajectory;
+use std::sync::Arc;
+
+use cesmpc_contour::{Path, Trajectory};
 use cesmpc_control::{IkSettings, Reference};
-use cesmpc_model::{Dynamics, Kinematics, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
 use cesmpc_urdf::UrdfChain;
 use nalgebra::Vector3;
 
@@ -15,7 +17,7 @@ use crate::paths::{planar_path, timing};
 use crate::robot::Robot;
 use crate::robot_setup::RobotSetup;
 use crate::settings::per_joint;
-use crate::spec::{ArmSpec, ScenarioSpec};
+use crate::spec::{ArmSpec, PerJoint, ScenarioSpec};
 
 impl RobotSetup {
     /// Builds the setup of a validated scenario with the arm's files.
@@ -68,21 +70,17 @@ where
     let plant_arm = task.model(&plant_chain, "plant.mismatch")?;
     let r = &spec.run;
     let steps = r.steps();
-    let initial = per_joint::<N>("arm.initial", initial)?;
-    let mut settings = IkSettings::new(initial);
-    settings.posture_gain = *posture_gain;
-    settings.singularity_margin = r.singularity_margin;
-    for (limit, &(lower, upper)) in settings.joint_limits.iter_mut().zip(&chain.position_limits) {
-        *limit = (lower, upper);
-    }
-    let reference = Reference::from_task_space(
-        &Trajectory { path: path.clone(), timing: timing(&spec.timing)? },
+    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
+    let count = steps + 1 + spec.controller.max_horizon();
+    let reference = chain_reference(
         &model,
-        &settings,
+        chain,
+        (initial, *posture_gain),
+        &trajectory,
         r.sample_period,
-        steps + 1 + spec.controller.max_horizon(),
-    )
-    .map_err(ScenarioError::build)?;
+        r.singularity_margin,
+        count,
+    )?;
     Ok(RobotParts { plant_arm, model, path, reference, steps, default_torque_limit: Some(chain.torque_limits.clone()) })
 }
 
@@ -101,15 +99,54 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
     let path = planar_path(&spec.path)?;
     let r = &spec.run;
     let steps = r.steps();
-    let reference = Reference::from_inverse_kinematics(
-        &Trajectory { path: path.clone(), timing: timing(&spec.timing)? },
-        &model,
+    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
+    let count = steps + 1 + spec.controller.max_horizon();
+    let reference = two_link_reference(&model, elbow, &trajectory, r.sample_period, r.singularity_margin, count)?;
+    Ok(RobotParts { model, plant_arm, path, reference, steps, default_torque_limit: None })
+}
+
+/// The joint reference of a URDF chain along `trajectory`: `count` samples
+/// `T` apart by damped least squares with the posture term
+/// ([`Reference::from_task_space`]) from `arm.initial`, with
+/// `arm.posture_gain`, within the file's joint limits and `margin` away from
+/// singularities.
+pub(crate) fn chain_reference<R: Kinematics<N, D>, const N: usize, const D: usize>(
+    model: &R,
+    chain: &UrdfChain,
+    (initial, posture_gain): (&PerJoint, f64),
+    trajectory: &Trajectory<Arc<dyn Path<D>>>,
+    period: f64,
+    margin: f64,
+    count: usize,
+) -> Result<Reference<N, D>, ScenarioError> {
+    let mut settings = IkSettings::new(per_joint::<N>("arm.initial", initial)?);
+    settings.posture_gain = posture_gain;
+    settings.singularity_margin = margin;
+    for (limit, &(lower, upper)) in settings.joint_limits.iter_mut().zip(&chain.position_limits) {
+        *limit = (lower, upper);
+    }
+    Reference::from_task_space(trajectory, model, &settings, period, count).map_err(ScenarioError::build)
+}
+
+/// The joint reference of the paper's arm along `trajectory`: `count`
+/// samples `T` apart by its closed-form inverse kinematics on the `elbow`
+/// branch, `margin` away from singularities.
+pub(crate) fn two_link_reference(
+    model: &TwoLinkArm,
+    elbow: Elbow,
+    trajectory: &Trajectory<Arc<dyn Path<2>>>,
+    period: f64,
+    margin: f64,
+    count: usize,
+) -> Result<Reference<2, 2>, ScenarioError> {
+    Reference::from_inverse_kinematics(
+        trajectory,
+        model,
         |p| model.inverse_kinematics(p, elbow),
         |q| model.singularity_measure(q),
-        r.singularity_margin,
-        r.sample_period,
-        steps + 1 + spec.controller.max_horizon(),
+        margin,
+        period,
+        count,
     )
-    .map_err(ScenarioError::build)?;
-    Ok(RobotParts { model, plant_arm, path, reference, steps, default_torque_limit: None })
+    .map_err(ScenarioError::build)
 }

@@ -12,7 +12,7 @@ use crate::paths::spline_of;
 use crate::robot::Robot;
 use crate::spec::{
     ArmSpec, ControllerSpec, EstimatorSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec,
-    PerJoint, ScenarioSpec, is_file_name,
+    PerJoint, ScenarioSpec, TimingSpec, is_file_name,
 };
 
 /// A spline's waypoints in `D` coordinates, dispatched on their count.
@@ -89,7 +89,167 @@ impl ScenarioSpec {
             return Err(ScenarioError::invalid("plant.mismatch.payload_offset", *x, "must be finite"));
         }
 
-        match &self.path {
+        self.path.validate()?;
+        self.timing.validate(self.path.is_closed())?;
+
+        let r = &self.run;
+        Check::positive("run.sample_period", r.sample_period)?;
+        Check::positive("run.duration", r.duration)?;
+        if r.duration < r.sample_period {
+            return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
+        }
+        if r.duration / r.sample_period > MAX_STEPS as f64 {
+            return Err(ScenarioError::invalid(
+                "run.duration",
+                r.duration,
+                format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
+            ));
+        }
+        Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
+        Check::non_negative("run.singularity_margin", r.singularity_margin)?;
+
+        let mt = &self.metrics;
+        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
+            return Err(ScenarioError::invalid(
+                "metrics.path_resolution",
+                mt.path_resolution,
+                format!("must be 16..={MAX_PATH_RESOLUTION}"),
+            ));
+        }
+
+        if self.controller.0.is_empty() {
+            return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
+        }
+        for (i, f) in self.fault.iter().enumerate() {
+            f.to_fault(&FieldPath::parse("fault").index(i))?;
+        }
+        if let Some(g) = &self.guard {
+            Check::positive("guard.max_jump", g.max_jump)?;
+            Check::positive("guard.backup_kp", g.backup_kp)?;
+            Check::positive("guard.backup_kd", g.backup_kd)?;
+        }
+        for (name, spec) in &self.controller.0 {
+            if !is_file_name(name) {
+                return Err(ScenarioError::invalid(
+                    "controller",
+                    name,
+                    "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
+                ));
+            }
+            spec.check_sizes(&FieldPath::parse("controller").key(name))?;
+        }
+        arm_and_path(&self.arm, &self.path, n)?;
+        let limits = chain.map(|c| c.torque_limits.as_slice());
+        match &self.arm {
+            ArmSpec::TwoLink { .. } => {
+                if !m.is_two_link() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "mass, payload or payload_offset",
+                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
+                    ));
+                }
+                self.validate_components::<2>(None)
+            }
+            ArmSpec::Urdf { .. } => {
+                if !m.is_urdf() {
+                    return Err(ScenarioError::invalid(
+                        "plant.mismatch",
+                        "m1, m2, l1 or l2",
+                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
+                    ));
+                }
+                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
+                impl ChainVisitor for Components<'_> {
+                    type Output = ();
+                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                        self,
+                        _: ChainTask<'_, R, N, D>,
+                    ) -> Result<(), ScenarioError> {
+                        self.0.validate_components::<N>(self.1)
+                    }
+                }
+                let plane = || {
+                    let missing =
+                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
+                    self.path.plane().ok_or_else(missing)?.plane()
+                };
+                visit_chain(n, plane, Components(self, limits))
+            }
+        }
+    }
+
+    /// The checks of the components the scenario builds (plant, metrics,
+    /// faults, guard, controllers): resolving them for `N` joints
+    /// ([`ScenarioSpec::components`]) runs the components' own validation.
+    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
+        self.components::<N>(default_limits).map(drop)
+    }
+}
+
+/// The checks of an `[arm]` (of `n` joints) and the `[path]` it follows
+/// together: the paper's arm is planar and takes no `[path.plane]`; a URDF
+/// arm needs a path in space or a planar shape placed by `[path.plane]`, and
+/// a chain of fewer than 3 joints a planar one; `arm.initial` has one finite
+/// value per joint and `arm.posture_gain` is `>= 0`.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] naming the field.
+pub(crate) fn arm_and_path(arm: &ArmSpec, path: &PathSpec, n: usize) -> Result<(), ScenarioError> {
+    let spatial = path.is_spatial();
+    match arm {
+        ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
+            TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
+                .map_err(|e| model_error("arm", e))?;
+            if spatial {
+                return Err(ScenarioError::invalid("path", "3-D", "the two-link arm is planar: give a planar shape"));
+            }
+            if path.plane().is_some() {
+                return Err(ScenarioError::invalid(
+                    "path.plane",
+                    "given",
+                    "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
+                ));
+            }
+        }
+        ArmSpec::Urdf { initial, posture_gain, .. } => {
+            match (spatial, path.plane()) {
+                (false, None) => {
+                    return Err(ScenarioError::invalid(
+                        "path.plane",
+                        "missing",
+                        "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
+                    ));
+                }
+                (false, Some(plane)) => {
+                    plane.plane()?;
+                }
+                (true, _) if n < 3 => {
+                    return Err(ScenarioError::invalid(
+                        "path",
+                        "3-D",
+                        format!(
+                            "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
+                             the plane it moves in"
+                        ),
+                    ));
+                }
+                (true, _) => {}
+            }
+            Check::joints("arm.initial", initial, n, Check::finite)?;
+            Check::non_negative("arm.posture_gain", *posture_gain)?;
+        }
+    }
+    Ok(())
+}
+
+impl PathSpec {
+    /// Checks the shape's values (`[path]`, each field named).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
+    pub(crate) fn validate(&self) -> Result<(), ScenarioError> {
+        match self {
             PathSpec::Circle { center, radius, start_angle, .. } => {
                 Check::point("path.center", center)?;
                 Check::positive("path.radius", *radius)?;
@@ -139,10 +299,20 @@ impl ScenarioSpec {
                 }
             }
         }
+        Ok(())
+    }
+}
 
-        let t = &self.timing;
+impl TimingSpec {
+    /// Checks the time law (`[timing]`) of a `closed` path (a lap per
+    /// `period`) or an open one (rest to rest in `travel_time`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
+    pub(crate) fn validate(&self, closed: bool) -> Result<(), ScenarioError> {
+        let t = self;
         Check::non_negative("timing.ramp", t.ramp)?;
-        match (self.path.is_closed(), t.period, t.travel_time) {
+        match (closed, t.period, t.travel_time) {
             (true, Some(period), None) => {
                 Check::positive("timing.period", period)?;
             }
@@ -171,140 +341,7 @@ impl ScenarioSpec {
                 ));
             }
         }
-
-        let r = &self.run;
-        Check::positive("run.sample_period", r.sample_period)?;
-        Check::positive("run.duration", r.duration)?;
-        if r.duration < r.sample_period {
-            return Err(ScenarioError::invalid("run.duration", r.duration, "must be at least one sample period"));
-        }
-        if r.duration / r.sample_period > MAX_STEPS as f64 {
-            return Err(ScenarioError::invalid(
-                "run.duration",
-                r.duration,
-                format!("more than {MAX_STEPS} control steps (duration / sample_period)"),
-            ));
-        }
-        Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
-        Check::non_negative("run.singularity_margin", r.singularity_margin)?;
-
-        let mt = &self.metrics;
-        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
-            return Err(ScenarioError::invalid(
-                "metrics.path_resolution",
-                mt.path_resolution,
-                format!("must be 16..={MAX_PATH_RESOLUTION}"),
-            ));
-        }
-
-        if self.controller.0.is_empty() {
-            return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
-        }
-        for (i, f) in self.fault.iter().enumerate() {
-            f.to_fault(&FieldPath::parse("fault").index(i))?;
-        }
-        if let Some(g) = &self.guard {
-            Check::positive("guard.max_jump", g.max_jump)?;
-            Check::positive("guard.backup_kp", g.backup_kp)?;
-            Check::positive("guard.backup_kd", g.backup_kd)?;
-        }
-        for (name, spec) in &self.controller.0 {
-            if !is_file_name(name) {
-                return Err(ScenarioError::invalid(
-                    "controller",
-                    name,
-                    "names use letters, digits, '-', '_' or '.' and start with a letter or digit (they name the log files)",
-                ));
-            }
-            spec.check_sizes(&FieldPath::parse("controller").key(name))?;
-        }
-        let spatial = self.path.is_spatial();
-        let limits = chain.map(|c| c.torque_limits.as_slice());
-        match &self.arm {
-            ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
-                TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
-                    .map_err(|e| model_error("arm", e))?;
-                if spatial {
-                    return Err(ScenarioError::invalid(
-                        "path",
-                        "3-D",
-                        "the two-link arm is planar: give a planar shape",
-                    ));
-                }
-                if self.path.plane().is_some() {
-                    return Err(ScenarioError::invalid(
-                        "path.plane",
-                        "given",
-                        "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
-                    ));
-                }
-                if !m.is_two_link() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "mass, payload or payload_offset",
-                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
-                    ));
-                }
-                self.validate_components::<2>(None)
-            }
-            ArmSpec::Urdf { initial, posture_gain, .. } => {
-                match (spatial, self.path.plane()) {
-                    (false, None) => {
-                        return Err(ScenarioError::invalid(
-                            "path.plane",
-                            "missing",
-                            "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
-                        ));
-                    }
-                    (false, Some(plane)) => {
-                        plane.plane()?;
-                    }
-                    (true, _) if n < 3 => {
-                        return Err(ScenarioError::invalid(
-                            "path",
-                            "3-D",
-                            format!(
-                                "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
-                                 the plane it moves in"
-                            ),
-                        ));
-                    }
-                    (true, _) => {}
-                }
-                if !m.is_urdf() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "m1, m2, l1 or l2",
-                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
-                    ));
-                }
-                Check::joints("arm.initial", initial, n, Check::finite)?;
-                Check::non_negative("arm.posture_gain", *posture_gain)?;
-                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
-                impl ChainVisitor for Components<'_> {
-                    type Output = ();
-                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
-                        self,
-                        _: ChainTask<'_, R, N, D>,
-                    ) -> Result<(), ScenarioError> {
-                        self.0.validate_components::<N>(self.1)
-                    }
-                }
-                let plane = || {
-                    let missing =
-                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
-                    self.path.plane().ok_or_else(missing)?.plane()
-                };
-                visit_chain(n, plane, Components(self, limits))
-            }
-        }
-    }
-
-    /// The checks of the components the scenario builds (plant, metrics,
-    /// faults, guard, controllers): resolving them for `N` joints
-    /// ([`ScenarioSpec::components`]) runs the components' own validation.
-    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
-        self.components::<N>(default_limits).map(drop)
+        Ok(())
     }
 }
 

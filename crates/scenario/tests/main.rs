@@ -4,5 +4,6 @@
 mod deployable;
 mod fuzz;
 mod mutate;
+mod plan;
 mod recipe;
 mod scenarios;

@@ -1,0 +1,310 @@
+//! A desired path and its joint reference for a user's own loop, from the
+//! scenario schema's `[arm]`, `[path]` and `[timing]` tables: no plant, no
+//! controller, no run (the Python package's `cesmpc.Path` and
+//! `cesmpc.reference`). Dimensions are erased: arrays row after row.
+
+use std::sync::Arc;
+
+use cesmpc_contour::{ContourDistance, Path, Trajectory};
+use cesmpc_control::Reference;
+use cesmpc_model::{TwoLinkArm, TwoLinkParams};
+use cesmpc_urdf::UrdfChain;
+use nalgebra::SVector;
+use serde::Deserialize;
+
+use crate::arm::ArmFiles;
+use crate::error::{BuildError, ScenarioError, model_error};
+use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::paths::{planar_path, spatial_path, timing};
+use crate::robot::Robot;
+use crate::robots::{chain_reference, two_link_reference};
+use crate::spec::{ArmSpec, MAX_STEPS, PathSpec, TimingSpec};
+use crate::validate::arm_and_path;
+
+/// A desired path with its task dimension erased.
+#[derive(Clone)]
+pub enum ErasedPath {
+    /// In a plane: a shape of `[path]` without `[path.plane]` (the paper's
+    /// arm, or a two-joint chain in its plane's coordinates).
+    Planar(Arc<dyn Path<2>>),
+    /// In space: a spatial circle, a spline of 3-D waypoints, or a planar
+    /// shape placed by `[path.plane]`.
+    Spatial(Arc<dyn Path<3>>),
+}
+
+impl std::fmt::Debug for ErasedPath {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ErasedPath").field("dimension", &self.dimension()).finish_non_exhaustive()
+    }
+}
+
+/// `f(path)` with the path typed by its dimension.
+macro_rules! typed {
+    ($path:expr, $p:ident => $body:expr) => {
+        match $path {
+            ErasedPath::Planar($p) => $body,
+            ErasedPath::Spatial($p) => $body,
+        }
+    };
+}
+
+impl ErasedPath {
+    /// The path of a `[path]` table (validated): in space when it is
+    /// spatial or placed by `[path.plane]`, in its plane otherwise.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field of a bad value.
+    pub fn from_spec(spec: &PathSpec) -> Result<Self, ScenarioError> {
+        spec.validate()?;
+        if spec.is_spatial() || spec.plane().is_some() {
+            Ok(Self::Spatial(spatial_path(spec)?))
+        } else {
+            Ok(Self::Planar(planar_path(spec)?))
+        }
+    }
+
+    /// Parses and validates a `[path]` table; `source` names it in errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] for unknown keys or wrong types, otherwise as
+    /// [`ErasedPath::from_spec`].
+    pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
+        let spec = PathSpec::deserialize(toml::Value::Table(table))
+            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: format!("path: {e}") })?;
+        Self::from_spec(&spec).map_err(|e| e.in_source(source))
+    }
+
+    /// Task dimension: 2 or 3.
+    pub fn dimension(&self) -> usize {
+        match self {
+            Self::Planar(_) => 2,
+            Self::Spatial(_) => 3,
+        }
+    }
+
+    /// Whether the path is closed (periodic in `s` with period 1).
+    pub fn is_closed(&self) -> bool {
+        typed!(self, p => p.is_closed())
+    }
+
+    /// The points `d(s)` (m) of the parameters `s` (in `[0, 1]`, one lap of
+    /// a closed path), row after row.
+    pub fn points(&self, s: &[f64]) -> Vec<f64> {
+        typed!(self, p => s.iter().flat_map(|&s| p.point(s).iter().copied().collect::<Vec<_>>()).collect())
+    }
+
+    /// The unit tangents at the parameters `s`, row after row.
+    pub fn unit_tangents(&self, s: &[f64]) -> Vec<f64> {
+        typed!(self, p => s.iter().flat_map(|&s| p.unit_tangent(s).iter().copied().collect::<Vec<_>>()).collect())
+    }
+
+    /// The exact contour error of each point of `points` (m, rows of the
+    /// path's dimension, row after row): the distance to the nearest point
+    /// of the whole path and that point's parameter, as `(distances,
+    /// parameters)`; the path is sampled at `resolution` points first (as
+    /// `[metrics] path_resolution`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for a length that is not a multiple of the
+    /// dimension, a non-finite coordinate, or a resolution out of
+    /// `16..=1_000_000`.
+    pub fn nearest(&self, points: &[f64], resolution: usize) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
+        check_resolution(resolution)?;
+        let d = self.dimension();
+        if !points.len().is_multiple_of(d) {
+            return Err(ScenarioError::invalid("points", points.len(), format!("needs rows of {d} coordinates")));
+        }
+        if let Some(x) = points.iter().find(|x| !x.is_finite()) {
+            return Err(ScenarioError::invalid("points", x, "must be finite"));
+        }
+        Ok(typed!(self, p => nearest_of(&**p, points, resolution)))
+    }
+}
+
+fn nearest_of<const D: usize>(path: &dyn Path<D>, points: &[f64], resolution: usize) -> (Vec<f64>, Vec<f64>) {
+    let nearest = ContourDistance::new(path, resolution);
+    points.chunks(D).map(|p| nearest.nearest(&SVector::<f64, D>::from_column_slice(p))).map(|(s, e)| (e, s)).unzip()
+}
+
+fn check_resolution(resolution: usize) -> Result<(), ScenarioError> {
+    if (16..=crate::spec::MAX_PATH_RESOLUTION).contains(&resolution) {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid("path_resolution", resolution, "must be 16..=1000000"))
+    }
+}
+
+/// A reference as arrays, row after row, `t = k T` for row `k`: `q`,
+/// `qd`, `qdd` (`rows x joints`: rad, rad/s, rad/s²), `position` and
+/// `tangent` (`rows x task_dimension`: m, unit).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceArrays {
+    /// Sampling period `T`, s.
+    pub period: f64,
+    /// Values per row of `q`, `qd`, `qdd`.
+    pub joints: usize,
+    /// Values per row of `position`, `tangent`.
+    pub task_dimension: usize,
+    /// Joint positions, rad.
+    pub q: Vec<f64>,
+    /// Joint velocities, rad/s.
+    pub qd: Vec<f64>,
+    /// Joint accelerations, rad/s².
+    pub qdd: Vec<f64>,
+    /// Desired points, m.
+    pub position: Vec<f64>,
+    /// Unit tangents of the path there.
+    pub tangent: Vec<f64>,
+}
+
+impl ReferenceArrays {
+    /// The arrays of a typed reference.
+    pub fn of<const N: usize, const D: usize>(reference: &Reference<N, D>) -> Self {
+        let flat = |f: &dyn Fn(&cesmpc_control::ReferenceSample<N, D>) -> &[f64]| -> Vec<f64> {
+            reference.samples().iter().flat_map(|s| f(s).iter().copied()).collect()
+        };
+        Self {
+            period: reference.period(),
+            joints: N,
+            task_dimension: D,
+            q: flat(&|s| s.q.as_slice()),
+            qd: flat(&|s| s.qd.as_slice()),
+            qdd: flat(&|s| s.qdd.as_slice()),
+            position: flat(&|s| s.position.as_slice()),
+            tangent: flat(&|s| s.tangent.as_slice()),
+        }
+    }
+
+    /// Number of samples.
+    pub fn rows(&self) -> usize {
+        self.q.len().checked_div(self.joints).unwrap_or(0)
+    }
+}
+
+/// A joint reference along a path, with the scenario schema's tables:
+/// `arm` as `[arm]`, `path` as `[path]`, `timing` as `[timing]`, sampled
+/// every `sample_period` over `duration` and `look_ahead` samples beyond it
+/// (a controller's horizon: its `window_len - 1`). The inverse kinematics
+/// is a scenario's: the paper's arm on its `elbow` branch, a URDF chain by
+/// damped least squares with the posture term from `arm.initial`, within
+/// its joint limits.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceRecipe {
+    /// Where it came from, named in errors (e.g. `<dict>`).
+    #[serde(skip)]
+    pub source: String,
+    /// The arm.
+    pub arm: ArmSpec,
+    /// The desired path (a two-joint chain's in the coordinates of
+    /// `[path.plane]`, which it needs).
+    pub path: PathSpec,
+    /// The time law along it.
+    pub timing: TimingSpec,
+    /// Sampling period T, s (default 0.002).
+    #[serde(default = "default_sample_period")]
+    pub sample_period: f64,
+    /// Time covered, s: rows `0..=round(duration / T)`.
+    pub duration: f64,
+    /// Further rows beyond `duration` (default 0).
+    #[serde(default)]
+    pub look_ahead: usize,
+    /// Smallest allowed singularity measure along the reference (as
+    /// `[run] singularity_margin`, default 0.1).
+    #[serde(default = "default_margin")]
+    pub singularity_margin: f64,
+}
+
+fn default_sample_period() -> f64 {
+    0.002
+}
+
+fn default_margin() -> f64 {
+    0.1
+}
+
+impl ReferenceRecipe {
+    /// Parses a recipe from a TOML table; `source` names it in errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] for unknown keys or wrong types.
+    pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
+        let recipe = Self::deserialize(toml::Value::Table(table))
+            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        Ok(Self { source: source.to_owned(), ..recipe })
+    }
+
+    /// Validates the recipe and samples the reference.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field of a bad value;
+    /// [`ScenarioError::Build`] when a URDF file cannot be read or the path
+    /// leaves the arm's reach, limits or singularity margin (with the time).
+    pub fn build(&self) -> Result<ReferenceArrays, ScenarioError> {
+        self.build_typed().map_err(|e| e.in_source(&self.source))
+    }
+
+    fn build_typed(&self) -> Result<ReferenceArrays, ScenarioError> {
+        let (period, duration) = (self.sample_period, self.duration);
+        if !(period.is_finite() && period > 0.0) {
+            return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
+        }
+        if !(duration.is_finite() && duration >= period) {
+            return Err(ScenarioError::invalid("duration", duration, "must be finite and at least sample_period"));
+        }
+        let steps = ((duration / period).round() as usize).max(1);
+        if steps.saturating_add(self.look_ahead) > MAX_STEPS {
+            return Err(ScenarioError::invalid(
+                "look_ahead",
+                self.look_ahead,
+                format!("more than {MAX_STEPS} samples (duration / sample_period + look_ahead)"),
+            ));
+        }
+        if !(self.singularity_margin.is_finite() && self.singularity_margin >= 0.0) {
+            return Err(ScenarioError::invalid(
+                "singularity_margin",
+                self.singularity_margin,
+                "must be finite and >= 0",
+            ));
+        }
+        self.path.validate()?;
+        self.timing.validate(self.path.is_closed())?;
+        let files = ArmFiles::read(&self.arm, None)?;
+        arm_and_path(&self.arm, &self.path, files.joints())?;
+        let count = steps + 1 + self.look_ahead;
+        let Some(chain) = files.chain() else {
+            let ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } = self.arm else {
+                return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
+            };
+            let model = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
+            let trajectory = Trajectory { path: planar_path(&self.path)?, timing: timing(&self.timing)? };
+            let reference = two_link_reference(&model, elbow, &trajectory, period, self.singularity_margin, count)?;
+            return Ok(ReferenceArrays::of(&reference));
+        };
+        /// The chain's reference, typed by its number of joints.
+        struct Build<'a>(&'a ReferenceRecipe, &'a UrdfChain, usize);
+        impl ChainVisitor for Build<'_> {
+            type Output = ReferenceArrays;
+            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                self,
+                task: ChainTask<'_, R, N, D>,
+            ) -> Result<ReferenceArrays, ScenarioError> {
+                let Build(recipe, chain, count) = self;
+                let ArmSpec::Urdf { initial, posture_gain, .. } = &recipe.arm else {
+                    return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
+                };
+                let model = task.model(&chain.description, "arm.file")?;
+                let trajectory = Trajectory { path: (task.path)(&recipe.path)?, timing: timing(&recipe.timing)? };
+                let (period, margin) = (recipe.sample_period, recipe.singularity_margin);
+                let reference =
+                    chain_reference(&model, chain, (initial, *posture_gain), &trajectory, period, margin, count)?;
+                Ok(ReferenceArrays::of(&reference))
+            }
+        }
+        let plane = || {
+            let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
+            self.path.plane().ok_or_else(missing)?.plane()
+        };
+        visit_chain(chain.joint_names.len(), plane, Build(self, chain, count))
+    }
+}
