@@ -151,3 +151,65 @@ class Robot:
         """The position Jacobian, D x N."""
     def jacobian_dot_qd(self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """J'(q, qd) qd, m/s²."""
+
+class Path:
+    """A desired path of the scenario schema ([path]): points, tangents, the exact contour error."""
+
+    @staticmethod
+    def new(path: dict[str, Any]) -> Path:
+        """The path of a [path] dict: planar without `plane`, in space when spatial or placed by `plane`.
+
+        A two-joint URDF chain's tip is in its plane's coordinates: give its shape without `plane`.
+        ValueError for bad values (naming the field).
+        """
+    @property
+    def dimension(self) -> int:
+        """2 or 3."""
+    @property
+    def closed(self) -> bool:
+        """Whether s in [0, 1] is one lap."""
+    def point(self, s: float | npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The points d(s), m, one row per parameter."""
+    def tangent(self, s: float | npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The unit tangents at s, one row per parameter."""
+    def contour_error(self, points: npt.NDArray[np.float64], *, resolution: int = 4096) -> npt.NDArray[np.float64]:
+        """The exact contour error of each row of points (L x D, m): the distance to the whole path, m."""
+    def nearest(
+        self, points: npt.NDArray[np.float64], *, resolution: int = 4096
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(distance, s) of each row of points: the contour error (m) and the nearest point's parameter."""
+
+def reference(
+    arm: dict[str, Any],
+    path: dict[str, Any],
+    timing: dict[str, Any],
+    *,
+    duration: float,
+    sample_period: float = 0.002,
+    look_ahead: int = 0,
+    singularity_margin: float = 0.1,
+) -> dict[str, npt.NDArray[np.float64]]:
+    """The joint reference of `arm` along `path` with `timing` ([arm], [path], [timing] dicts).
+
+    Rows at t = k sample_period over `duration` s and `look_ahead` rows beyond (a controller's
+    window_len - 1): arrays t (s), q, qd, qdd (L x N: rad, rad/s, rad/s²), position, tangent
+    (L x D: m, unit). The project's inverse kinematics (the URDF chain's with the posture term).
+    ValueError for bad values; CesmpcError when the path leaves the arm's reach or limits.
+    """
+
+def metrics(
+    log: dict[str, npt.NDArray[Any]],
+    reference: dict[str, npt.NDArray[np.float64]],
+    path: Path | dict[str, Any],
+    *,
+    sample_period: float = 0.002,
+    settling_window: float = 1.0,
+    contour_tolerance: float = 1e-3,
+    path_resolution: int = 4096,
+) -> dict[str, float]:
+    """The metrics of cargo xtask run (metrics.csv's names, units in brackets) of any log.
+
+    `log`: q (L x N, rad) and position (L x D, m), optionally tau (L x N, N m), saturated (L bools)
+    and step_time (L, s), row k at t = k sample_period; `reference` at least as long, row k at the
+    same time (cesmpc.reference's or Setup.reference()'s dict).
+    """

@@ -69,7 +69,16 @@ pub(crate) fn joint_reference(reference: &Bound<'_, PyDict>) -> PyResult<(usize,
 
 /// The five arrays of a window dict, by key.
 pub(crate) fn window_arrays<'py>(window: &Bound<'py, PyDict>) -> PyResult<[numpy::PyReadonlyArray2<'py, f64>; 5]> {
-    let get = |key| dict_array(window, "window", key, "q, qd, qdd, position, tangent");
+    sample_arrays(window, "window")
+}
+
+/// The five arrays `q`, `qd`, `qdd`, `position`, `tangent` of a dict of
+/// reference samples (`what` names it in errors: a window or a reference).
+pub(crate) fn sample_arrays<'py>(
+    samples: &Bound<'py, PyDict>,
+    what: &str,
+) -> PyResult<[numpy::PyReadonlyArray2<'py, f64>; 5]> {
+    let get = |key| dict_array(samples, what, key, "q, qd, qdd, position, tangent");
     Ok([get("q")?, get("qd")?, get("qdd")?, get("position")?, get("tangent")?])
 }
 

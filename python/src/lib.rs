@@ -3,13 +3,15 @@
 //! logs as numpy arrays named as the CSV columns and their metrics as dicts
 //! (the numbers of `cargo xtask run`); a built scenario's controllers,
 //! stepped from the user's own loop with numpy arrays; robot models (their
-//! dynamics and kinematics); sweeps. Every error
+//! dynamics and kinematics); paths, joint references along them and the
+//! metrics of any log; sweeps. Every error
 //! of the Rust API becomes a Python exception: `ValueError` for bad input
 //! (the same message), and `cesmpc.CesmpcError` for what fails later (a
 //! build, a run or a step).
 
 mod controller;
 mod convert;
+mod plan;
 mod robot;
 mod scenario;
 mod sweep;
@@ -20,6 +22,7 @@ use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 
 use controller::Controller;
+use plan::Path;
 use robot::Robot;
 use scenario::{PySetup, Scenario};
 
@@ -44,6 +47,9 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySetup>()?;
     m.add_class::<Controller>()?;
     m.add_class::<Robot>()?;
+    m.add_class::<Path>()?;
+    m.add_function(wrap_pyfunction!(plan::reference, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;
     Ok(())

@@ -22,4 +22,6 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
     assert (tmp_path / "contour_error.png").stat().st_size > 10_000
     # The loops with the user's own robot track (numbers the text implies).
     assert namespace["swing_error"] < 1e-3, namespace["swing_error"]
+    settled = namespace["ur5_metrics"]["contour_max_settled [m]"]
+    assert settled < 2e-4, settled  # the text says 0.088 mm
     assert os.path.exists(ROOT / "scenarios" / "paper-circle.toml")
