@@ -166,3 +166,11 @@ def test_bad_paths_references_logs_and_buffers_raise_value_error():
     assert len(buffer) == 0
     with pytest.raises(ValueError, match="at least 1"):
         cesmpc.WindowBuffer(0, 2, 2)
+
+
+def test_the_window_buffers_example_runs():
+    import doctest
+
+    import cesmpc.window
+
+    assert doctest.testmod(cesmpc.window).failed == 0

@@ -3,9 +3,9 @@
 
 use approx::assert_relative_eq;
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
-use cesmpc_control::{Reference, ReferenceError};
+use cesmpc_control::{IkSettings, Reference, ReferenceError};
 use cesmpc_model::{Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 fn arm() -> TwoLinkArm {
     TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
@@ -100,5 +100,79 @@ fn windows_of_a_precomputed_reference_agree_with_at() {
                 assert_eq!(window.sample(i), reference.at(k + i.min(len - 1)), "k {k}, len {len}, i {i}");
             }
         }
+    }
+}
+
+/// A planar arm of three unit-mass-free links (N = 3, D = 2): redundant by
+/// one joint, its null space one-dimensional.
+struct ThreeLinks([f64; 3]);
+
+impl Kinematics<3, 2> for ThreeLinks {
+    fn position(&self, q: &Vector3<f64>) -> Vector2<f64> {
+        let mut angle = 0.0;
+        let mut p = Vector2::zeros();
+        for (l, qi) in self.0.iter().zip(q.iter()) {
+            angle += qi;
+            p += Vector2::new(angle.cos(), angle.sin()) * *l;
+        }
+        p
+    }
+    fn jacobian(&self, q: &Vector3<f64>) -> Matrix2x3<f64> {
+        let angles = [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+        Matrix2x3::from_fn(|r, c| {
+            (c..3).map(|i| if r == 0 { -self.0[i] * angles[i].sin() } else { self.0[i] * angles[i].cos() }).sum()
+        })
+    }
+    fn jacobian_dot_qd(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector2<f64> {
+        // d/dt of J q' = sum_i l_i w_i² (-cos, -sin)(angle_i), w_i the absolute rate of link i.
+        let (angles, rates) = ([q[0], q[0] + q[1], q[0] + q[1] + q[2]], [qd[0], qd[0] + qd[1], qd[0] + qd[1] + qd[2]]);
+        (0..3).map(|i| -Vector2::new(angles[i].cos(), angles[i].sin()) * (self.0[i] * rates[i] * rates[i])).sum()
+    }
+}
+
+/// The posture term does what it claims: with the rest posture away from
+/// the start, the distance to it within the null space of `J` shrinks (by
+/// `exp(-k t)` on a slow path), and without the term it does not; the task
+/// point is on the path at every sample and `q'`, `q''` are the time
+/// derivatives of `q` and `q'`.
+#[test]
+fn the_posture_term_pulls_the_null_space_motion_toward_the_rest_posture() {
+    let arm = ThreeLinks([0.3, 0.25, 0.15]);
+    let start = Vector3::new(0.3, 0.9, 0.6);
+    let path =
+        PlanarPath::Circle { center: arm.position(&start) - Vector2::new(0.02, 0.0), radius: 0.02, start_angle: 0.0 };
+    let trajectory = Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.1 } };
+    let null_distance = |q: &Vector3<f64>, rest: &Vector3<f64>| {
+        let j = arm.jacobian(q);
+        let null = Matrix3::identity() - j.transpose() * (j * j.transpose()).try_inverse().unwrap() * j;
+        (null * (q - rest)).norm()
+    };
+    let (period, count) = (0.002, 1001);
+    let run = |gain: f64| {
+        let mut settings = IkSettings::new(start);
+        settings.rest = start + Vector3::new(0.0, -0.3, 0.3);
+        settings.posture_gain = gain;
+        let reference = Reference::from_task_space(&trajectory, &arm, &settings, period, count).unwrap();
+        (reference, settings.rest)
+    };
+    let (reference, rest) = run(2.0);
+    let samples = reference.samples();
+    let (first, last) = (null_distance(&samples[0].q, &rest), null_distance(&samples[count - 1].q, &rest));
+    assert!(first > 0.1, "the rest is away from the start in the null space: {first}");
+    // 2 s at k = 2/s: exp(-4) = 0.018 on a path at rest; the path's motion adds a little.
+    assert!(last < 0.05 * first, "with the posture term: {first} -> {last}");
+    let (free, rest) = run(0.0);
+    let drift = null_distance(&free.samples()[count - 1].q, &rest);
+    assert!(drift > 0.5 * first, "without it: {first} -> {drift}");
+    for (k, s) in samples.iter().enumerate() {
+        let task = trajectory.sample::<2>(k as f64 * period);
+        assert!((arm.position(&s.q) - task.position).norm() < 1e-9, "sample {k} is off the path");
+    }
+    for k in 1..count - 1 {
+        let (before, here, after) = (&samples[k - 1], &samples[k], &samples[k + 1]);
+        let qd = (after.q - before.q) / (2.0 * period);
+        let qdd = (after.qd - before.qd) / (2.0 * period);
+        assert_relative_eq!(qd, here.qd, epsilon = 1e-4, max_relative = 1e-3);
+        assert_relative_eq!(qdd, here.qdd, epsilon = 1e-3, max_relative = 1e-2);
     }
 }
