@@ -14,6 +14,16 @@ See docs/python.md.
 from ._cesmpc import CesmpcError, Controller, Path, Robot, Scenario, Setup, metrics, reference, sweep
 from .window import WindowBuffer
 
+def short_keys(values: dict[str, object]) -> dict[str, object]:
+    """The same dict with each name cut before its unit: "contour_rms [m]" is "contour_rms".
+
+    For a run's metrics and log columns, a sweep record, a step report (or pass
+    `short_keys=True` to `Controller.step` and `metrics`). The units are in the long
+    names and in docs/python.md.
+    """
+    return {key.split(" [", 1)[0]: value for key, value in values.items()}
+
+
 PAPER_ARM = {"model": "two-link", "m1": 1.0, "m2": 0.25, "l1": 0.2, "l2": 0.2, "g": 9.8}
 """The paper's two-link arm as an `[arm]` table (kg, m, m/s²), for `Controller.new` and `Robot.new`."""
 
@@ -28,5 +38,6 @@ __all__ = [
     "WindowBuffer",
     "metrics",
     "reference",
+    "short_keys",
     "sweep",
 ]

@@ -89,12 +89,14 @@ class Controller:
         window: dict[str, npt.NDArray[np.float64]] | None = None,
         *,
         hold_last: bool = False,
+        short_keys: bool = False,
     ) -> tuple[npt.NDArray[np.float64], dict[str, float]]:
         """The torque (N m) for sample k from the measured q (rad) and qd (rad/s), and the step report.
 
         The reference window is the scenario's at k, or `window`: arrays q, qd, qdd (L x N) and
         position, tangent (L x D), row 0 at time k T, `window_len` rows; fewer rows are a
-        ValueError unless `hold_last` (the trajectory stops at the last row). ValueError for wrong shapes and for input the
+        ValueError unless `hold_last` (the trajectory stops at the last row). `short_keys`: report
+        keys without their units (qp_status, qp_time, ...). ValueError for wrong shapes and for input the
         controller refuses (a non-finite reading; a guarded controller replaces it instead);
         CesmpcError when the controller fails.
         """
@@ -206,6 +208,7 @@ def metrics(
     settling_window: float = 1.0,
     contour_tolerance: float = 1e-3,
     path_resolution: int = 4096,
+    short_keys: bool = False,
 ) -> dict[str, float]:
     """The metrics of cargo xtask run (metrics.csv's names, units in brackets) of any log.
 

@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{joint_reference, to_toml, window_arrays};
+use crate::convert::{joint_reference, short_key, to_toml, window_arrays};
 use crate::{CesmpcError, to_py};
 
 /// One controller of a built scenario, stepped from the user's loop.
@@ -121,8 +121,10 @@ impl Controller {
     /// order: a predictive controller warm-starts from its last step.
     /// A non-finite reading is a `ValueError` from a plain controller; a
     /// guarded one (a scenario with `[guard]`) replaces it and says so in
-    /// the report.
-    #[pyo3(signature = (k, q, qd, window = None, *, hold_last = false))]
+    /// the report. With `short_keys`, the report's keys are the names
+    /// without their units (`qp_status`, not `qp_status [0 optimal, ...]`).
+    #[pyo3(signature = (k, q, qd, window = None, *, hold_last = false, short_keys = false))]
+    #[allow(clippy::too_many_arguments, reason = "Python's keyword arguments")]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -131,6 +133,7 @@ impl Controller {
         qd: PyReadonlyArray1<'py, f64>,
         window: Option<&Bound<'py, PyDict>>,
         hold_last: bool,
+        short_keys: bool,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         let mut inner = self.inner();
         let arrays = window.map(window_arrays).transpose()?;
@@ -151,16 +154,26 @@ impl Controller {
             _ => None,
         };
         let mut torque = vec![0.0; inner.joints()];
-        let report = match inner.step(k, q.as_slice()?, qd.as_slice()?, window.as_ref(), &mut torque) {
+        let (q, qd) = (contiguous(&q), contiguous(&qd));
+        let report = match inner.step(k, &q, &qd, window.as_ref(), &mut torque) {
             Ok(report) => report.record(inner.report_fields()),
             Err(ErasedStepError::Input(message)) => return Err(PyValueError::new_err(message)),
             Err(ErasedStepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
         };
         let dict = PyDict::new(py);
         for (k, v) in report {
-            dict.set_item(k, v)?;
+            dict.set_item(if short_keys { short_key(k) } else { k }, v)?;
         }
         Ok((PyArray1::from_vec(py, torque), dict))
+    }
+}
+
+/// A joint array's values, borrowed when contiguous, copied otherwise (a
+/// strided view such as a column of a 2-D array).
+fn contiguous<'a>(v: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
+    match v.as_slice() {
+        Ok(values) => Cow::Borrowed(values),
+        Err(_) => Cow::Owned(v.as_array().iter().copied().collect()),
     }
 }
 

@@ -95,3 +95,9 @@ fn dict_array<'py>(
         .ok_or_else(|| PyValueError::new_err(format!("the {what} has no `{key}` (it needs {needs})")))?;
     value.extract().map_err(|_| PyValueError::new_err(format!("{what} `{key}` must be a 2-D float64 array")))
 }
+
+/// A column or metric name without its unit: the part before ` [`
+/// (`contour_rms [m]` is `contour_rms`).
+pub(crate) fn short_key(name: &str) -> &str {
+    name.split_once(" [").map_or(name, |(short, _)| short)
+}

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{sample_arrays, to_toml};
+use crate::convert::{sample_arrays, short_key, to_toml};
 use crate::to_py;
 
 /// A desired path of the scenario schema (docs/scenarios.md, `[path]`).
@@ -197,9 +197,10 @@ fn optional<T: numpy::Element + Copy>(log: &Bound<'_, PyDict>, key: &str) -> PyR
 /// dict of `cesmpc.reference` (or `Setup.reference()`), at least as long as
 /// the log, row `k` at the log's row `k`; `path` a `cesmpc.Path` or a
 /// `[path]` dict. `settling_window` (s), `contour_tolerance` (m) and
-/// `path_resolution` are those of `[metrics]`.
+/// `path_resolution` are those of `[metrics]`. With `short_keys`, the
+/// names are without their units (`contour_rms`, not `contour_rms [m]`).
 #[pyfunction]
-#[pyo3(signature = (log, reference, path, *, sample_period = 0.002, settling_window = 1.0, contour_tolerance = 1e-3, path_resolution = 4096))]
+#[pyo3(signature = (log, reference, path, *, sample_period = 0.002, settling_window = 1.0, contour_tolerance = 1e-3, path_resolution = 4096, short_keys = false))]
 #[allow(clippy::too_many_arguments, reason = "Python's keyword arguments")]
 pub(crate) fn metrics<'py>(
     py: Python<'py>,
@@ -210,6 +211,7 @@ pub(crate) fn metrics<'py>(
     settling_window: f64,
     contour_tolerance: f64,
     path_resolution: usize,
+    short_keys: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let path = path_of(path)?;
     let [q, qd, qdd, position, tangent] = sample_arrays(reference, "reference")?;
@@ -246,8 +248,8 @@ pub(crate) fn metrics<'py>(
     let settings = MetricSettings { settling_window, contour_tolerance, path_resolution };
     let named = py.detach(|| log_metrics(&arrays_log, &arrays, &path, &settings)).map_err(to_py)?;
     let out = PyDict::new(py);
-    for (name, value) in named {
-        out.set_item(name, value)?;
+    for (name, value) in &named {
+        out.set_item(if short_keys { short_key(name) } else { name }, value)?;
     }
     Ok(out)
 }

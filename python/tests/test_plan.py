@@ -174,3 +174,31 @@ def test_the_window_buffers_example_runs():
     import cesmpc.window
 
     assert doctest.testmod(cesmpc.window).failed == 0
+
+
+def test_short_keys_and_a_strided_state():
+    """short_keys gives the names without units, the same values; a strided
+    state array (a column of a 2-D array) steps as a contiguous one; a URDF
+    scenario dict needs no `plant`."""
+    built = cesmpc.Scenario.load(SCENARIOS / "paper-circle.toml").build()
+    reference = built.reference()
+    long, short = built.controller("ces-mpc"), built.controller("ces-mpc")
+    states = np.stack([reference["q"][0] + 0.01, reference["qd"][0]], axis=1)  # one row per joint
+    q, qd = states[:, 0], states[:, 1]
+    assert q.strides == (16,), "a strided view"
+    torque_long, report_long = long.step(0, q, qd)
+    torque_short, report_short = short.step(0, np.ascontiguousarray(q), np.ascontiguousarray(qd), short_keys=True)
+    assert np.array_equal(torque_long, torque_short)
+    untimed = lambda report: {key: value for key, value in report.items() if key != "qp_time"}
+    assert untimed(report_short) == untimed(cesmpc.short_keys(report_long))  # the wall time differs
+    assert "qp_status" in report_short and "qp_status [0 optimal, 1 iteration limit, 2 failed]" in report_long
+    spec = tables("paper-circle.toml")
+    got = cesmpc.metrics({"q": reference["q"][:100], "position": reference["position"][:100]}, reference, spec["path"],
+                         short_keys=True)
+    assert "contour_rms" in got and "contour_rms [m]" not in got
+    ur5 = tables("ur5-circle.toml")
+    del ur5["plant"]
+    ur5["run"]["duration"] = 0.1
+    ur5["controller"] = {"ctc": {"kp": 300, "kd": 20}}
+    metrics = cesmpc.Scenario.from_dict(ur5).run()["ctc"]["metrics"]
+    assert metrics["completed [0/1]"] == 1.0

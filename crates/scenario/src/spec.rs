@@ -78,7 +78,10 @@ pub struct ScenarioSpec {
     pub description: String,
     /// The controllers' model of the arm (and the nominal plant).
     pub arm: ArmSpec,
-    /// The simulated plant.
+    /// The simulated plant (default: the model with the URDF file's effort
+    /// limits, 10 substeps, ideal sensors; the two-link arm needs its
+    /// `torque_limit`).
+    #[serde(default)]
     pub plant: PlantSpec,
     /// The desired task-space path.
     pub path: PathSpec,
@@ -309,6 +312,19 @@ fn default_disturbance_std() -> PerJoint {
 
 fn default_substeps() -> usize {
     10
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        Self {
+            torque_limit: None,
+            substeps: default_substeps(),
+            friction: None,
+            mismatch: MismatchSpec::default(),
+            noise: None,
+            sensors: None,
+        }
+    }
 }
 
 /// `[plant.friction]`: `tau_f = viscous q' + coulomb tanh(q' / smoothing_velocity)`.

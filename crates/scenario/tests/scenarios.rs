@@ -765,3 +765,32 @@ fn an_erased_robot_is_the_typed_model() {
     assert_eq!(bits(&erased.position(q2.as_slice()).unwrap()), bits(typed.position(&q2).as_slice()));
     assert_eq!((erased.joint_names(), erased.torque_limits()), (&["joint1".to_owned(), "joint2".to_owned()][..], None));
 }
+
+/// `[plant]` may be left out: a URDF arm's scenario builds with the file's
+/// efforts as the limits; the paper's arm, which has none, is refused naming
+/// `plant.torque_limit`.
+#[test]
+fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
+    let without_plant = |file: &str| {
+        let path = scenario_dir().join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut in_plant = false;
+        let kept: Vec<&str> = text
+            .lines()
+            .filter(|line| {
+                if line.starts_with('[') {
+                    in_plant = line.starts_with("[plant");
+                }
+                !in_plant
+            })
+            .collect();
+        assert!(kept.len() < text.lines().count(), "{file} has a [plant] table");
+        Scenario::from_toml(&kept.join("\n"), &path.display().to_string())
+    };
+    let ur5 = without_plant("ur5-circle.toml").unwrap();
+    assert_eq!(ur5.spec.plant.substeps, 10);
+    let RobotSetup::Chain6(setup) = ur5.build().unwrap() else { panic!("the UR5") };
+    assert_eq!(setup.plant_settings.torque_limit.as_slice(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
+    let e = without_plant("paper-circle.toml").unwrap_err();
+    assert!(e.to_string().contains("plant.torque_limit"), "{e}");
+}
