@@ -11,7 +11,18 @@ Manipulator" (CES-MPC) and its baselines, implemented in Rust. From Python:
 See docs/python.md.
 """
 
-from ._cesmpc import CesmpcError, Controller, Path, Robot, Scenario, Setup, metrics, reference, sweep
+from ._cesmpc import (
+    CesmpcError,
+    Controller,
+    Path,
+    Robot,
+    Scenario,
+    Setup,
+    TerminalSet,
+    metrics,
+    reference,
+    sweep,
+)
 from .window import WindowBuffer
 
 def short_keys(values: dict[str, object]) -> dict[str, object]:
@@ -35,6 +46,7 @@ __all__ = [
     "Robot",
     "Scenario",
     "Setup",
+    "TerminalSet",
     "WindowBuffer",
     "metrics",
     "reference",

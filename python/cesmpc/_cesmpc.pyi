@@ -61,13 +61,15 @@ class Controller:
         plane: dict[str, Any] | None = None,
         reference: dict[str, npt.NDArray[np.float64]] | None = None,
         guard: dict[str, Any] | None = None,
+        terminal_set: TerminalSet | None = None,
     ) -> Controller:
         """A controller for a robot without a scenario: `arm` an [arm] table, `controller` a controller table.
 
         `sample_period` in s (default 0.002), `torque_limit` in N m (one value or one per joint;
         default a URDF file's efforts), `plane` as [path.plane] for a two-joint URDF chain. The dual
         and terminal modes design their terminal set over `reference`: arrays q, qd, qdd (L x N).
-        `guard` ([guard] as a dict) runs it in the guard. Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
+        `guard` ([guard] as a dict) runs it in the guard. `terminal_set` (designed before, or
+        loaded) replaces `reference`: no SDP runs. Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
         terminal set cannot be designed.
         """
 
@@ -216,3 +218,42 @@ def metrics(
     and step_time (L, s), row k at t = k sample_period; `reference` at least as long, row k at the
     same time (cesmpc.reference's or Setup.reference()'s dict).
     """
+
+class TerminalSet:
+    """A dual- or terminal-mode CES-MPC's terminal set (P, H) and what it was designed for."""
+
+    @staticmethod
+    def design(
+        arm: dict[str, Any],
+        controller: dict[str, Any],
+        *,
+        reference: dict[str, npt.NDArray[np.float64]],
+        sample_period: float | None = None,
+        torque_limit: float | Sequence[float] | None = None,
+        plane: dict[str, Any] | None = None,
+    ) -> TerminalSet:
+        """The set the controller designs over `reference` (q, qd, qdd, L x N), for Controller.new(terminal_set=...)."""
+    @staticmethod
+    def load(path: str | PathLike[str]) -> TerminalSet:
+        """A set saved by `save` (ValueError if unreadable or malformed)."""
+    @staticmethod
+    def from_json(text: str) -> TerminalSet: ...
+    def save(self, path: str | PathLike[str]) -> None:
+        """Writes the set as JSON (numbers that read back to the same bits)."""
+    def to_json(self) -> str: ...
+    @property
+    def p(self) -> npt.NDArray[np.float64]:
+        """P, 2N x 2N."""
+    @property
+    def h(self) -> npt.NDArray[np.float64]:
+        """H, N x 2N, rad/s² per unit of delta."""
+    @property
+    def joints(self) -> int: ...
+    @property
+    def sample_period(self) -> float: ...
+    @property
+    def torque_limit(self) -> list[float]: ...
+    @property
+    def reference_samples(self) -> int: ...
+    @property
+    def reference_digest(self) -> str: ...

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{joint_reference, short_key, to_toml, window_arrays};
+use crate::terminal_set::TerminalSet;
 use crate::{CesmpcError, to_py};
 
 /// One controller of a built scenario, stepped from the user's loop.
@@ -44,9 +45,11 @@ impl Controller {
     /// `reference`, the joint reference the controller will follow: a dict
     /// of `L x N` arrays `q`, `qd`, `qdd` (rad, rad/s, rad/s²). `guard`, a
     /// `[guard]` table as a dict, runs the controller in the guard (a bad
-    /// reading or a failed step is replaced, and reported).
+    /// reading or a failed step is replaced, and reported). `terminal_set`,
+    /// a `cesmpc.TerminalSet` designed before (or loaded), replaces
+    /// `reference`: no SDP runs.
     #[staticmethod]
-    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None))]
+    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None, terminal_set = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -58,29 +61,19 @@ impl Controller {
         plane: Option<&Bound<'_, PyDict>>,
         reference: Option<&Bound<'_, PyDict>>,
         guard: Option<&Bound<'_, PyDict>>,
+        terminal_set: Option<PyRef<'_, TerminalSet>>,
     ) -> PyResult<Self> {
-        let mut table = toml::Table::new();
-        table.insert("arm".into(), to_toml(arm.as_any(), "arm")?);
-        table.insert("controller".into(), to_toml(controller.as_any(), "controller")?);
-        if let Some(name) = name {
-            table.insert("name".into(), toml::Value::String(name));
+        let parts = RecipeParts { arm, controller, name, sample_period, torque_limit, plane, guard };
+        let recipe = parts.recipe()?;
+        if reference.is_some() && terminal_set.is_some() {
+            return Err(PyValueError::new_err(
+                "give `reference` (to design the terminal set) or `terminal_set` (designed before), not both",
+            ));
         }
-        if let Some(period) = sample_period {
-            table.insert("sample_period".into(), toml::Value::Float(period));
-        }
-        if let Some(limit) = torque_limit {
-            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
-        }
-        if let Some(plane) = plane {
-            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
-        }
-        if let Some(guard) = guard {
-            table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
-        }
-        let recipe = cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)?;
         let joints = reference.map(joint_reference).transpose()?;
         let samples = joints.as_ref().map(|(columns, [q, qd, qdd])| JointSamples { columns: *columns, q, qd, qdd });
-        let inner = py.detach(|| recipe.build_erased(samples)).map_err(to_py)?;
+        let set = terminal_set.as_ref().map(|s| s.inner());
+        let inner = py.detach(|| recipe.build_erased(samples, set)).map_err(to_py)?;
         Ok(Self::of(inner))
     }
 
@@ -174,6 +167,43 @@ fn contiguous<'a>(v: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
     match v.as_slice() {
         Ok(values) => Cow::Borrowed(values),
         Err(_) => Cow::Owned(v.as_array().iter().copied().collect()),
+    }
+}
+
+/// The arguments of `Controller.new` and `TerminalSet.design` that make a
+/// controller recipe: the scenario schema's tables as dicts.
+pub(crate) struct RecipeParts<'a, 'py> {
+    pub(crate) arm: &'a Bound<'py, PyDict>,
+    pub(crate) controller: &'a Bound<'py, PyDict>,
+    pub(crate) name: Option<String>,
+    pub(crate) sample_period: Option<f64>,
+    pub(crate) torque_limit: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) plane: Option<&'a Bound<'py, PyDict>>,
+    pub(crate) guard: Option<&'a Bound<'py, PyDict>>,
+}
+
+impl RecipeParts<'_, '_> {
+    /// The recipe, parsed (`ValueError` for unknown keys or wrong types).
+    pub(crate) fn recipe(self) -> PyResult<cesmpc_scenario::ControllerRecipe> {
+        let mut table = toml::Table::new();
+        table.insert("arm".into(), to_toml(self.arm.as_any(), "arm")?);
+        table.insert("controller".into(), to_toml(self.controller.as_any(), "controller")?);
+        if let Some(name) = self.name {
+            table.insert("name".into(), toml::Value::String(name));
+        }
+        if let Some(period) = self.sample_period {
+            table.insert("sample_period".into(), toml::Value::Float(period));
+        }
+        if let Some(limit) = self.torque_limit {
+            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
+        }
+        if let Some(plane) = self.plane {
+            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
+        }
+        if let Some(guard) = self.guard {
+            table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
+        }
+        cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)
     }
 }
 

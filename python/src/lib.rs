@@ -15,6 +15,7 @@ mod plan;
 mod robot;
 mod scenario;
 mod sweep;
+mod terminal_set;
 
 use cesmpc_scenario::{BuildError, ScenarioError};
 use pyo3::create_exception;
@@ -25,6 +26,7 @@ use controller::Controller;
 use plan::Path;
 use robot::Robot;
 use scenario::{PySetup, Scenario};
+use terminal_set::TerminalSet;
 
 create_exception!(cesmpc, CesmpcError, PyException, "A scenario that cannot be built or run.");
 
@@ -48,6 +50,7 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
     m.add_class::<Robot>()?;
     m.add_class::<Path>()?;
+    m.add_class::<TerminalSet>()?;
     m.add_function(wrap_pyfunction!(plan::reference, m)?)?;
     m.add_function(wrap_pyfunction!(plan::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;

@@ -18,6 +18,7 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
     for block in blocks:
         # Files the tutorial writes go to the temporary folder.
         code = block.replace('"contour_error.png"', repr(str(tmp_path / "contour_error.png")))
+        code = code.replace('"paper_set.json"', repr(str(tmp_path / "paper_set.json")))
         exec(compile(code, "docs/python.md", "exec"), namespace)
     assert (tmp_path / "contour_error.png").stat().st_size > 10_000
     # The loops with the user's own robot track (numbers the text implies).

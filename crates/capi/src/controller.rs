@@ -87,7 +87,7 @@ unsafe fn joint_samples<'a>(r: *const CesmpcJointSamples) -> Result<Option<Joint
 
 fn build_recipe(table: toml::Table, reference: Option<JointSamples<'_>>) -> Result<Box<dyn ErasedController>, Failure> {
     let recipe = ControllerRecipe::from_table(table, "<controller table>").map_err(configuration)?;
-    recipe.build_erased(reference).map_err(configuration)
+    recipe.build_erased(reference, None).map_err(configuration)
 }
 
 /// Makes a controller from a controller recipe in TOML: `arm` (the

@@ -20,6 +20,7 @@ use crate::error::{BuildError, ScenarioError, field_error};
 use crate::robot::Robot;
 use crate::settings::{estimator_settings, per_joint};
 use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
+use crate::terminal_set::TerminalSet;
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
@@ -363,6 +364,23 @@ impl<const N: usize> TerminalRequest<N> {
         let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
         let set = terminal_ingredients(model, &design).map_err(|e| ScenarioError::build_at(table, e))?;
         Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: self.policy })
+    }
+}
+
+impl<const N: usize> TerminalRequest<N> {
+    /// The dual-mode ingredients of a set designed before, for this
+    /// design, the sampling period (s) and the torque limits (N m).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] at `terminal_set.<field>` for a set
+    /// designed for something else, or with malformed matrices.
+    pub(crate) fn take(
+        &self,
+        set: &TerminalSet,
+        period: f64,
+        torque_limit: &Vector<N>,
+    ) -> Result<DualMode, ScenarioError> {
+        set.dual_mode_for(&self.key, period, torque_limit, self.policy, TERMINAL_PENALTY)
     }
 }
 

@@ -87,6 +87,7 @@ mod settings;
 pub mod spec;
 mod standalone;
 mod summary;
+mod terminal_set;
 mod validate;
 
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
@@ -105,6 +106,7 @@ pub use robot_setup::{NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
 pub use spec::ScenarioSpec;
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples, erased_robot};
 pub use summary::RunSummary;
+pub use terminal_set::{TERMINAL_SET_FORMAT, TerminalSet};
 
 use std::path::Path;
 

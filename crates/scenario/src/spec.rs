@@ -777,7 +777,7 @@ pub enum ModeSpec {
 }
 
 /// Design of the terminal cost and local gain.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TerminalDesignSpec {
     /// The SDP that maximises the volume of the terminal set (the paper's).

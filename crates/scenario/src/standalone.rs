@@ -17,6 +17,7 @@ use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
 use crate::settings::torque_limits;
 use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, PerJoint, PlaneSpec};
+use crate::terminal_set::TerminalSet;
 use cesmpc_urdf::UrdfChain;
 
 /// A controller and the robot it is for, with the scenario schema's
@@ -127,18 +128,72 @@ impl ControllerRecipe {
         reference: Option<JointSamples<'_>>,
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
-        self.build_typed(reference, visitor).map_err(|e| e.in_source(&self.source))
+        self.build_typed(Terminal::Design(reference), visitor).map_err(|e| e.in_source(&self.source))
+    }
+
+    /// [`ControllerRecipe::build`] with a terminal set designed before
+    /// ([`ControllerRecipe::design_terminal_set`], or loaded with
+    /// [`TerminalSet::from_json`]) instead of a reference to design one over:
+    /// no SDP runs.
+    ///
+    /// # Errors
+    /// As [`ControllerRecipe::build`]; [`ScenarioError::Invalid`] at
+    /// `terminal_set` for a controller that takes none (not a dual- or
+    /// terminal-mode CES-MPC) or a set designed for other joints, period,
+    /// weights, design or torque limits (the field named).
+    pub fn build_with_terminal_set<V: ControllerVisitor>(
+        &self,
+        terminal_set: &TerminalSet,
+        visitor: V,
+    ) -> Result<V::Output, ScenarioError> {
+        self.build_typed(Terminal::Given(terminal_set), visitor).map_err(|e| e.in_source(&self.source))
+    }
+
+    /// The terminal set the recipe's dual- or terminal-mode CES-MPC designs
+    /// over `reference`, as a value: to give to several controllers of the
+    /// same weights, period and limits (whatever their mode), or to save.
+    ///
+    /// # Errors
+    /// As [`ControllerRecipe::build`]; [`ScenarioError::Invalid`] at
+    /// `controller.mode` for a controller without a terminal set.
+    pub fn design_terminal_set(&self, reference: JointSamples<'_>) -> Result<TerminalSet, ScenarioError> {
+        struct Design<'a>(&'a ControllerRecipe, JointSamples<'a>);
+        impl ModelVisitor for Design<'_> {
+            type Output = TerminalSet;
+            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+                self,
+                model: R,
+                chain: Option<&UrdfChain>,
+            ) -> Result<TerminalSet, ScenarioError> {
+                let (config, plant) = self.0.config_for::<N>(chain.map(|c| c.torque_limits.as_slice()))?;
+                let Some(request) = config.terminal_request() else {
+                    return Err(ScenarioError::invalid(
+                        "controller.mode",
+                        "single",
+                        "only a dual- or terminal-mode CES-MPC has a terminal set",
+                    ));
+                };
+                let samples = joint_samples::<N>(Some(self.1))?;
+                let set = request.design(&model, config.table(), plant.period, &plant.torque_limit, &samples)?;
+                Ok(TerminalSet::new(&request.key, plant.period, &plant.torque_limit, &samples, &set))
+            }
+        }
+        visit_model(&self.arm, self.plane.as_ref(), Design(self, reference)).map_err(|e| e.in_source(&self.source))
     }
 
     /// [`ControllerRecipe::build`] with the controller's joint count and task
     /// dimension erased ([`ErasedController`]); it has no reference of its
-    /// own, so every step is given its window.
+    /// own, so every step is given its window. With `terminal_set`, a dual-
+    /// or terminal-mode CES-MPC takes it instead of designing one over
+    /// `reference` ([`ControllerRecipe::build_with_terminal_set`]).
     ///
     /// # Errors
-    /// As [`ControllerRecipe::build`].
+    /// As [`ControllerRecipe::build`] and
+    /// [`ControllerRecipe::build_with_terminal_set`].
     pub fn build_erased(
         &self,
         reference: Option<JointSamples<'_>>,
+        terminal_set: Option<&TerminalSet>,
     ) -> Result<Box<dyn ErasedController>, ScenarioError> {
         struct Erase;
         impl ControllerVisitor for Erase {
@@ -147,18 +202,21 @@ impl ControllerRecipe {
                 erase(controller, None)
             }
         }
-        self.build(reference, Erase)
+        match terminal_set {
+            Some(set) => self.build_with_terminal_set(set, Erase),
+            None => self.build(reference, Erase),
+        }
     }
 
     fn build_typed<V: ControllerVisitor>(
         &self,
-        reference: Option<JointSamples<'_>>,
+        terminal: Terminal<'_>,
         visitor: V,
     ) -> Result<V::Output, ScenarioError> {
         /// The recipe's controller on the typed model.
         struct Build<'a, V> {
             recipe: &'a ControllerRecipe,
-            reference: Option<JointSamples<'a>>,
+            terminal: Terminal<'a>,
             visitor: V,
         }
         impl<V: ControllerVisitor> ModelVisitor for Build<'_, V> {
@@ -169,21 +227,20 @@ impl ControllerRecipe {
                 chain: Option<&UrdfChain>,
             ) -> Result<V::Output, ScenarioError> {
                 let limits = chain.map(|c| c.torque_limits.as_slice());
-                let controller = self.recipe.controller_for::<_, N, D>(&model, limits, self.reference)?;
+                let controller = self.recipe.controller_for::<_, N, D>(&model, limits, self.terminal)?;
                 Ok(self.visitor.visit(controller))
             }
         }
-        visit_model(&self.arm, self.plane.as_ref(), Build { recipe: self, reference, visitor })
+        visit_model(&self.arm, self.plane.as_ref(), Build { recipe: self, terminal, visitor })
     }
 
-    /// The controller for the typed model `arm`, validated first; a URDF
-    /// file's efforts `default_limits` stand in for a missing torque limit.
-    fn controller_for<R: Robot<N, D>, const N: usize, const D: usize>(
+    /// The recipe's controller configuration for `N` joints and the plant
+    /// settings it was resolved for, validated first; a URDF file's efforts
+    /// `default_limits` stand in for a missing torque limit.
+    fn config_for<const N: usize>(
         &self,
-        arm: &R,
         default_limits: Option<&[f64]>,
-        reference: Option<JointSamples<'_>>,
-    ) -> Result<BoxedController<N, D>, ScenarioError> {
+    ) -> Result<(ControllerConfig<N>, PlantSettings<N>), ScenarioError> {
         let period = self.sample_period;
         if !(period.is_finite() && period > 0.0) {
             return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
@@ -204,12 +261,38 @@ impl ControllerRecipe {
             noise: None,
             sensors: Sensors::default(),
         };
-        let mut config =
+        let config =
             ControllerConfig::resolve(name, &FieldPath::parse("controller"), &self.controller, &plant, usize::MAX)?;
-        if let Some(request) = config.terminal_request() {
-            let samples = joint_samples::<N>(reference)?;
-            let set = request.design(arm, config.table(), period, &torque_limit, &samples)?;
-            config.set_terminal_set(set);
+        Ok((config, plant))
+    }
+
+    /// The controller for the typed model `arm`, its terminal set (if it has
+    /// one) designed over the reference or given.
+    fn controller_for<R: Robot<N, D>, const N: usize, const D: usize>(
+        &self,
+        arm: &R,
+        default_limits: Option<&[f64]>,
+        terminal: Terminal<'_>,
+    ) -> Result<BoxedController<N, D>, ScenarioError> {
+        let (mut config, plant) = self.config_for::<N>(default_limits)?;
+        match (config.terminal_request(), terminal) {
+            (Some(request), Terminal::Design(reference)) => {
+                let samples = joint_samples::<N>(reference)?;
+                let set = request.design(arm, config.table(), plant.period, &plant.torque_limit, &samples)?;
+                config.set_terminal_set(set);
+            }
+            (Some(request), Terminal::Given(given)) => {
+                let set = request.take(given, plant.period, &plant.torque_limit)?;
+                config.set_terminal_set(set);
+            }
+            (None, Terminal::Given(_)) => {
+                return Err(ScenarioError::invalid(
+                    "terminal_set",
+                    "given",
+                    "only a dual- or terminal-mode CES-MPC takes a terminal set",
+                ));
+            }
+            (None, Terminal::Design(_)) => {}
         }
         let controller = config.instantiate(arm)?;
         match self.guard {
@@ -217,6 +300,15 @@ impl ControllerRecipe {
             None => Ok(controller),
         }
     }
+}
+
+/// Where a recipe's dual- or terminal-mode controller gets its terminal set.
+#[derive(Debug, Clone, Copy)]
+enum Terminal<'a> {
+    /// Designed over this joint reference (required for those modes).
+    Design(Option<JointSamples<'a>>),
+    /// Designed before.
+    Given(&'a TerminalSet),
 }
 
 /// Code that takes the typed model of an `[arm]`.

@@ -148,3 +148,99 @@ fn bad_recipes_are_refused_naming_the_field() {
     let e = recipe(&format!("{limit}{PAPER_ARM}[controller]\nkind = \"mpc\"\nhorizn = 3\n")).unwrap_err();
     assert!(matches!(e, ScenarioError::Parse { .. }) && e.to_string().contains("horizn"), "{e}");
 }
+
+/// The paper circle's joint reference as `(q, qd, qdd)` rows.
+fn paper_reference() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let scenario = Scenario::load(&scenario_dir().join("paper-circle.toml")).unwrap();
+    let RobotSetup::TwoLink(setup) = scenario.build().unwrap() else { panic!("two-link") };
+    let flat = |f: fn(&cesmpc_control::ReferenceSample<2, 2>) -> [f64; 2]| -> Vec<f64> {
+        setup.reference.samples().iter().flat_map(f).collect()
+    };
+    (flat(|s| s.q.into()), flat(|s| s.qd.into()), flat(|s| s.qdd.into()))
+}
+
+/// Steps `controller` 300 times from a state off the reference and returns
+/// its torques.
+fn torques(controller: &mut BoxedController<2, 2>, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<[f64; 2]> {
+    use cesmpc_control::{JointState, ReferenceSample, ReferenceWindow};
+    use nalgebra::Vector2;
+    let sample = |k: usize| {
+        let v = |a: &[f64]| Vector2::new(a[2 * k], a[2 * k + 1]);
+        let arm =
+            cesmpc_model::TwoLinkArm::new(cesmpc_model::TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 })
+                .unwrap();
+        ReferenceSample {
+            q: v(q),
+            qd: v(qd),
+            qdd: v(qdd),
+            position: cesmpc_model::Kinematics::position(&arm, &v(q)),
+            tangent: Vector2::new(0.0, 1.0),
+        }
+    };
+    let len = controller.window_len();
+    (0..300)
+        .map(|k| {
+            let window: Vec<_> = (k..k + len).map(sample).collect();
+            let state = JointState { q: sample(k).q + Vector2::new(0.01, -0.01), qd: sample(k).qd };
+            controller.step(k, &state, &ReferenceWindow::new(&window).unwrap()).unwrap().torque.into()
+        })
+        .collect()
+}
+
+/// A terminal set designed once gives the dual- and the terminal-mode
+/// controller the torques of designing it in place, bit for bit, also after
+/// a round trip through JSON; a set designed for something else, a
+/// controller that takes none and a malformed file are refused.
+#[test]
+fn a_designed_terminal_set_is_reused_saved_and_loaded() {
+    use cesmpc_scenario::TerminalSet;
+    let (q, qd, qdd) = paper_reference();
+    let reference = JointSamples { columns: 2, q: &q, qd: &qd, qdd: &qdd };
+    let with = |controller: &str| {
+        recipe(&format!("torque_limit = [10.0, 1.0]\n{PAPER_ARM}[controller]\nkind = \"ces-mpc\"\n{controller}"))
+            .unwrap()
+    };
+    let (terminal, dual) = (with("mode = \"terminal\"\n"), with("mode = \"dual\"\n"));
+    let set = terminal.design_terminal_set(reference).unwrap();
+    assert_eq!((set.joints, set.reference_samples, set.p.len(), set.h.len()), (2, q.len() / 2, 4, 2));
+    let loaded = TerminalSet::from_json(&set.to_json(), "<json>").unwrap();
+    assert_eq!(loaded, set, "JSON gives back the same bits");
+    for recipe in [&terminal, &dual] {
+        let designed = build::<2, 2>(recipe, Some(reference)).unwrap();
+        let given = recipe.build_with_terminal_set(&loaded, Keep).unwrap();
+        let mut given = *given.downcast::<BoxedController<2, 2>>().unwrap();
+        let mut designed = designed;
+        assert_eq!(torques(&mut given, &q, &qd, &qdd), torques(&mut designed, &q, &qd, &qdd));
+    }
+
+    let refused = |recipe: &ControllerRecipe, set: &TerminalSet| match recipe.build_with_terminal_set(set, Keep) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    for (controller, field) in [
+        ("mode = \"dual\"\nq1 = 20.0\n", "terminal_set.q1"),
+        ("mode = \"dual\"\nterminal_design = \"lqr\"\n", "terminal_set.design"),
+        ("mode = \"single\"\n", "`terminal_set`"),
+    ] {
+        let e = refused(&with(controller), &set);
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    let lower =
+        recipe(&format!("torque_limit = [10.0, 0.5]\n{PAPER_ARM}[controller]\nkind = \"ces-mpc\"\nmode = \"dual\"\n"))
+            .unwrap();
+    assert!(refused(&lower, &set).contains("terminal_set.torque_limit"));
+    let e = with("mode = \"single\"\n").design_terminal_set(reference).unwrap_err().to_string();
+    assert!(e.contains("controller.mode"), "{e}");
+
+    let mut not_spd = set.clone();
+    not_spd.p[0][0] = -1.0;
+    let e = TerminalSet::from_json(&not_spd.to_json(), "<json>").unwrap_err().to_string();
+    assert!(e.contains("terminal_set.p") && e.contains("positive definite"), "{e}");
+    let mut short_h = set.clone();
+    short_h.h.pop();
+    assert!(TerminalSet::from_json(&short_h.to_json(), "<json>").unwrap_err().to_string().contains("terminal_set.h"));
+    let future = set.to_json().replace("\"format\": 1", "\"format\": 2");
+    assert!(TerminalSet::from_json(&future, "<json>").unwrap_err().to_string().contains("format 2"));
+    let unknown = set.to_json().replacen('{', "{\"extra\": 1,", 1);
+    assert!(matches!(TerminalSet::from_json(&unknown, "<json>"), Err(ScenarioError::Parse { .. })));
+}
