@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{joint_reference, short_key, to_toml, window_arrays};
+use crate::convert::{contiguous, joint_reference, short_key, to_toml, window_arrays};
 use crate::terminal_set::TerminalSet;
 use crate::{CesmpcError, to_py};
 
@@ -158,15 +158,6 @@ impl Controller {
             dict.set_item(if short_keys { short_key(k) } else { k }, v)?;
         }
         Ok((PyArray1::from_vec(py, torque), dict))
-    }
-}
-
-/// A joint array's values, borrowed when contiguous, copied otherwise (a
-/// strided view such as a column of a 2-D array).
-fn contiguous<'a>(v: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
-    match v.as_slice() {
-        Ok(values) => Cow::Borrowed(values),
-        Err(_) => Cow::Owned(v.as_array().iter().copied().collect()),
     }
 }
 

@@ -101,3 +101,12 @@ fn dict_array<'py>(
 pub(crate) fn short_key(name: &str) -> &str {
     name.split_once(" [").map_or(name, |(short, _)| short)
 }
+
+/// A 1-D array's values, borrowed when contiguous, copied otherwise (a
+/// strided view such as a column of a 2-D array).
+pub(crate) fn contiguous<'a>(v: &'a numpy::PyReadonlyArray1<'_, f64>) -> std::borrow::Cow<'a, [f64]> {
+    match v.as_slice() {
+        Ok(values) => std::borrow::Cow::Borrowed(values),
+        Err(_) => std::borrow::Cow::Owned(v.as_array().iter().copied().collect()),
+    }
+}

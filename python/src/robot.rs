@@ -4,13 +4,16 @@
 
 use cesmpc_scenario::spec::{ArmSpec, PlaneSpec};
 use cesmpc_scenario::{ErasedRobot, ErasedRobotError};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use std::borrow::Cow;
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
-use crate::convert::to_toml;
+use crate::convert::{contiguous, to_toml};
 use crate::{CesmpcError, to_py};
 
 /// A robot model: mass matrix, Coriolis matrix, gravity, inverse and
@@ -20,9 +23,9 @@ pub(crate) struct Robot {
     inner: Box<dyn ErasedRobot>,
 }
 
-/// A joint array as a slice (any memory layout: copied when not contiguous).
-fn values(v: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
-    v.as_array().iter().copied().collect()
+/// A joint array as a slice (borrowed; copied when not contiguous).
+fn values<'a>(v: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
+    contiguous(v)
 }
 
 fn to_err(e: ErasedRobotError) -> PyErr {
@@ -33,17 +36,22 @@ fn to_err(e: ErasedRobotError) -> PyErr {
 }
 
 impl Robot {
+    /// The values as a numpy array (the vector's memory handed over, not copied).
     fn vector<'py>(py: Python<'py>, v: Result<Vec<f64>, ErasedRobotError>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(PyArray1::from_vec(py, v.map_err(to_err)?))
     }
 
+    /// Row-major values as a 2-D numpy array of `columns` columns (not copied).
     fn matrix<'py>(
         py: Python<'py>,
         v: Result<Vec<f64>, ErasedRobotError>,
         columns: usize,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows: Vec<Vec<f64>> = v.map_err(to_err)?.chunks(columns).map(<[f64]>::to_vec).collect();
-        PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
+        let values = v.map_err(to_err)?;
+        let rows = values.len() / columns.max(1);
+        let array =
+            Array2::from_shape_vec((rows, columns), values).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
     }
 }
 
