@@ -131,7 +131,10 @@ class MujocoArm:
         """MuJoCo's M(q), N x N."""
         self.set_state(q, np.zeros(self.joints))
         m = np.zeros((self.model.nv, self.model.nv))
-        self._mujoco.mj_fullM(self.model, self.data, m)
+        if hasattr(self.data, "qM"):  # MuJoCo 3: mj_fullM(model, dst, qM)
+            self._mujoco.mj_fullM(self.model, m, self.data.qM)
+        else:  # MuJoCo 4: mj_fullM(model, data, dst)
+            self._mujoco.mj_fullM(self.model, self.data, m)
         return m
 
     def bias_forces(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> npt.NDArray[np.float64]:

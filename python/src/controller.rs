@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{contiguous, joint_reference, short_key, to_toml, window_arrays};
+use crate::convert::{RecipeParts, contiguous, joint_reference, short_key, window_arrays};
 use crate::terminal_set::TerminalSet;
 use crate::{CesmpcError, to_py};
 
@@ -158,43 +158,6 @@ impl Controller {
             dict.set_item(if short_keys { short_key(k) } else { k }, v)?;
         }
         Ok((PyArray1::from_vec(py, torque), dict))
-    }
-}
-
-/// The arguments of `Controller.new` and `TerminalSet.design` that make a
-/// controller recipe: the scenario schema's tables as dicts.
-pub(crate) struct RecipeParts<'a, 'py> {
-    pub(crate) arm: &'a Bound<'py, PyDict>,
-    pub(crate) controller: &'a Bound<'py, PyDict>,
-    pub(crate) name: Option<String>,
-    pub(crate) sample_period: Option<f64>,
-    pub(crate) torque_limit: Option<&'a Bound<'py, PyAny>>,
-    pub(crate) plane: Option<&'a Bound<'py, PyDict>>,
-    pub(crate) guard: Option<&'a Bound<'py, PyDict>>,
-}
-
-impl RecipeParts<'_, '_> {
-    /// The recipe, parsed (`ValueError` for unknown keys or wrong types).
-    pub(crate) fn recipe(self) -> PyResult<cesmpc_scenario::ControllerRecipe> {
-        let mut table = toml::Table::new();
-        table.insert("arm".into(), to_toml(self.arm.as_any(), "arm")?);
-        table.insert("controller".into(), to_toml(self.controller.as_any(), "controller")?);
-        if let Some(name) = self.name {
-            table.insert("name".into(), toml::Value::String(name));
-        }
-        if let Some(period) = self.sample_period {
-            table.insert("sample_period".into(), toml::Value::Float(period));
-        }
-        if let Some(limit) = self.torque_limit {
-            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
-        }
-        if let Some(plane) = self.plane {
-            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
-        }
-        if let Some(guard) = self.guard {
-            table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
-        }
-        cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)
     }
 }
 

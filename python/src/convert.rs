@@ -1,9 +1,12 @@
-//! Python values as the Rust API takes them: scenario dicts as TOML, and
-//! the arrays of reference and window dicts.
+//! Python values as the Rust API takes them: scenario dicts as TOML, the
+//! tables of a controller recipe, and the arrays of reference and window
+//! dicts.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use crate::to_py;
 
 /// A Python value of a scenario dict as TOML.
 pub(crate) fn to_toml(value: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
@@ -108,5 +111,42 @@ pub(crate) fn contiguous<'a>(v: &'a numpy::PyReadonlyArray1<'_, f64>) -> std::bo
     match v.as_slice() {
         Ok(values) => std::borrow::Cow::Borrowed(values),
         Err(_) => std::borrow::Cow::Owned(v.as_array().iter().copied().collect()),
+    }
+}
+
+/// The arguments of `Controller.new` and `TerminalSet.design` that make a
+/// controller recipe: the scenario schema's tables as dicts.
+pub(crate) struct RecipeParts<'a, 'py> {
+    pub(crate) arm: &'a Bound<'py, PyDict>,
+    pub(crate) controller: &'a Bound<'py, PyDict>,
+    pub(crate) name: Option<String>,
+    pub(crate) sample_period: Option<f64>,
+    pub(crate) torque_limit: Option<&'a Bound<'py, PyAny>>,
+    pub(crate) plane: Option<&'a Bound<'py, PyDict>>,
+    pub(crate) guard: Option<&'a Bound<'py, PyDict>>,
+}
+
+impl RecipeParts<'_, '_> {
+    /// The recipe, parsed (`ValueError` for unknown keys or wrong types).
+    pub(crate) fn recipe(self) -> PyResult<cesmpc_scenario::ControllerRecipe> {
+        let mut table = toml::Table::new();
+        table.insert("arm".into(), to_toml(self.arm.as_any(), "arm")?);
+        table.insert("controller".into(), to_toml(self.controller.as_any(), "controller")?);
+        if let Some(name) = self.name {
+            table.insert("name".into(), toml::Value::String(name));
+        }
+        if let Some(period) = self.sample_period {
+            table.insert("sample_period".into(), toml::Value::Float(period));
+        }
+        if let Some(limit) = self.torque_limit {
+            table.insert("torque_limit".into(), to_toml(limit, "torque_limit")?);
+        }
+        if let Some(plane) = self.plane {
+            table.insert("plane".into(), to_toml(plane.as_any(), "plane")?);
+        }
+        if let Some(guard) = self.guard {
+            table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
+        }
+        cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)
     }
 }

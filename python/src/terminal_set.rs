@@ -7,8 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::controller::RecipeParts;
-use crate::convert::joint_reference;
+use crate::convert::{RecipeParts, joint_reference};
 use crate::to_py;
 
 /// A terminal set `Ω = {δ : δᵀPδ <= 1}` with its local gain `H`, and what

@@ -31,9 +31,12 @@ struct Block<const D: usize> {
 /// Local minima refined per query.
 const CANDIDATES: usize = 3;
 /// Golden-section iterations: the bracket (two grid steps) shrinks by
-/// 0.618^36 ≈ 3e-8, to below 1e-10 in the path parameter for 4096 samples;
-/// the distance is stationary at the minimum, so its error is quadratic in
-/// that (about 1e-20 m for paths of metre size).
+/// 0.618^36 ≈ 3e-8, to below 1e-10 in the path parameter for 4096 samples.
+/// The distance is flat at its minimum, so in floating point the search
+/// finds the parameter only to about the square root of the rounding error
+/// (measured: 2.4e-9 on a circle of 5 cm) and the distance to the rounding
+/// of the squared distances (measured: 2.8e-12 m for points on a circle of
+/// 10 cm, `crates/scenario/tests/plan.rs`).
 const GOLDEN_ITERATIONS: usize = 36;
 /// Samples per block.
 const BLOCK: usize = 64;

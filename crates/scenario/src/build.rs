@@ -6,10 +6,11 @@ use cesmpc_model::{Plant, PlantSettings, Vector};
 use cesmpc_mpc::DualMode;
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
 
-use crate::config::{BoxedController, Components, ControllerConfig, GuardConfig, TerminalKey};
+use crate::config::{BoxedController, Components, ControllerConfig, GuardConfig};
 use crate::error::ScenarioError;
 use crate::robot::Robot;
 use crate::spec::ScenarioSpec;
+use crate::terminal_set::TerminalKey;
 
 /// Everything a run needs, built from a validated scenario, for a robot
 /// model `R` with `N` joints and a `D`-dimensional task space.

@@ -20,7 +20,7 @@ use crate::error::{BuildError, ScenarioError, field_error};
 use crate::robot::Robot;
 use crate::settings::{estimator_settings, per_joint};
 use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
-use crate::terminal_set::TerminalSet;
+use crate::terminal_set::{TerminalKey, TerminalSet};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
 const TERMINAL_PENALTY: f64 = 1e4;
@@ -174,7 +174,6 @@ enum Law<const N: usize> {
 
 /// What a terminal set is designed from: the stage weights `Q1`, `Q2` and
 /// the method. Controllers with equal keys share one design.
-pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
 
 /// The terminal-set design a CES-MPC in the dual or terminal mode needs,
 /// and the policy it runs it with.

@@ -11,9 +11,12 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::FieldPath;
-use crate::config::TerminalKey;
 use crate::error::ScenarioError;
 use crate::spec::TerminalDesignSpec;
+
+/// What a terminal set is designed for besides the period, the limits and
+/// the reference: the stage weights `Q1`, `Q2` and the design method.
+pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
 
 /// The version of the file format [`TerminalSet::to_json`] writes.
 pub const TERMINAL_SET_FORMAT: u32 = 1;
