@@ -172,9 +172,6 @@ enum Law<const N: usize> {
     Predictive { problem: MpcProblem<N>, solver: SolverSettings, terminal: Option<TerminalRequest<N>> },
 }
 
-/// What a terminal set is designed from: the stage weights `Q1`, `Q2` and
-/// the method. Controllers with equal keys share one design.
-
 /// The terminal-set design a CES-MPC in the dual or terminal mode needs,
 /// and the policy it runs it with.
 #[derive(Debug, Clone, Copy, PartialEq)]

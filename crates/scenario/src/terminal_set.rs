@@ -15,7 +15,8 @@ use crate::error::ScenarioError;
 use crate::spec::TerminalDesignSpec;
 
 /// What a terminal set is designed for besides the period, the limits and
-/// the reference: the stage weights `Q1`, `Q2` and the design method.
+/// the reference: the stage weights `Q1`, `Q2` and the design method. A
+/// scenario's controllers with equal keys share one design.
 pub(crate) type TerminalKey<const N: usize> = (Vector<N>, Vector<N>, TerminalMethod);
 
 /// The version of the file format [`TerminalSet::to_json`] writes.
