@@ -50,6 +50,7 @@ mod controller;
 mod dual_mode;
 mod problem;
 mod qp_solver;
+mod structured;
 
 /// The QP solvers (the `cesmpc-qp` crate), for [`Condenser`]'s [`qp::BoxQp`].
 pub use cesmpc_qp as qp;
@@ -58,3 +59,4 @@ pub use controller::PredictiveController;
 pub use problem::{
     Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, SolverSettings, TerminalPolicy,
 };
+pub use structured::StructuredInverse;

@@ -6,3 +6,4 @@ mod condense;
 mod controller;
 mod dual_mode;
 mod estimator;
+mod structured;

@@ -1,0 +1,52 @@
+//! The structured inverse of the condensed Hessian (issue 23) against a
+//! dense Cholesky factorisation of the same `H` (nalgebra), per control
+//! step: `factor` (the step's `M⁻¹`) and one solve. Not run in CI.
+//!
+//! * `structured/<N>x<Z>`, `dense/<N>x<Z>`: `N` joints, horizon `Z`, scalar
+//!   weights (`q1` 10, `r` 1e-8), with a terminal weight (the terminal mode).
+
+use std::hint::black_box;
+
+use cesmpc_model::{TaylorStep, Vector};
+use cesmpc_mpc::qp::BoxQp;
+use cesmpc_mpc::{Condenser, StructuredInverse, Weights};
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{DMatrix, DVector, SMatrix};
+
+fn case<const N: usize>(c: &mut Criterion, z: usize) {
+    let period = 0.002;
+    let a = SMatrix::<f64, N, N>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
+    let mass = a * a.transpose();
+    let p = DMatrix::from_fn(2 * N, 2 * N, |i, j| if i == j { 1e3 } else { 1.0 });
+    let mut weights = Weights::new(Vector::<N>::repeat(10.0), Vector::<N>::zeros(), Vector::<N>::repeat(1e-8));
+    weights.terminal = Some(p);
+    let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
+    let mut structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
+    let condenser = Condenser::new(z, period, weights);
+    let mut qp = BoxQp::zeros(N * z);
+    let zero = Vector::<N>::zeros();
+    condenser.build(&step, &zero, &zero, |_| (zero, zero), &zero, &mut qp);
+    let h = DMatrix::from_fn(N * z, N * z, |r, c| qp.h[(r, c)]);
+    let x: Vec<f64> = (0..N * z).map(|i| (i as f64 * 0.37).sin()).collect();
+    let mut y = vec![0.0; N * z];
+    c.bench_function(&format!("structured/{N}x{z}"), |b| {
+        b.iter(|| {
+            structured.factor(black_box(&step.mass_inverse));
+            structured.solve(black_box(&x), &mut y);
+        })
+    });
+    let xv = DVector::from_column_slice(&x);
+    c.bench_function(&format!("dense/{N}x{z}"), |b| {
+        b.iter(|| black_box(h.clone()).cholesky().map(|l| l.solve(black_box(&xv))))
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    case::<2>(c, 10);
+    case::<6>(c, 10);
+    case::<7>(c, 10);
+    case::<7>(c, 40);
+}
+
+criterion_group!(structured, benches);
+criterion_main!(structured);
