@@ -4,11 +4,16 @@
 //!
 //! * `structured/<N>x<Z>`, `dense/<N>x<Z>`: `N` joints, horizon `Z`, scalar
 //!   weights (`q1` 10, `r` 1e-8), with a terminal weight (the terminal mode).
+//! * `structured-inverse/<N>x<Z>`, `gauss-jordan/<N>x<Z>`: the explicit
+//!   `H⁻¹` the dual active set takes: written from the structure (factor
+//!   included) against its Gauss–Jordan inversion (`SpdInverse`), without
+//!   the terminal weight (the single mode).
 
 use std::hint::black_box;
 
 use cesmpc_model::{TaylorStep, Vector};
 use cesmpc_mpc::qp::BoxQp;
+use cesmpc_mpc::qp::kernels::SpdInverse;
 use cesmpc_mpc::{Condenser, StructuredInverse, Weights};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector, SMatrix};
@@ -41,7 +46,34 @@ fn case<const N: usize>(c: &mut Criterion, z: usize) {
     });
 }
 
+fn inverse<const N: usize>(c: &mut Criterion, z: usize) {
+    let period = 0.002;
+    let a = SMatrix::<f64, N, N>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
+    let mass = a * a.transpose();
+    let weights = Weights::new(Vector::<N>::repeat(10.0), Vector::<N>::zeros(), Vector::<N>::repeat(1e-8));
+    let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
+    let mut structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
+    let condenser = Condenser::new(z, period, weights);
+    let mut qp = BoxQp::zeros(N * z);
+    let zero = Vector::<N>::zeros();
+    condenser.build(&step, &zero, &zero, |_| (zero, zero), &zero, &mut qp);
+    let m = N * z;
+    let scale = vec![1.0; m];
+    let mut out = vec![0.0; m * m];
+    c.bench_function(&format!("structured-inverse/{N}x{z}"), |b| {
+        b.iter(|| {
+            structured.factor(black_box(&step.mass_inverse));
+            structured.write_inverse(&scale, &mut out);
+        })
+    });
+    let mut gauss_jordan = SpdInverse::new(m);
+    c.bench_function(&format!("gauss-jordan/{N}x{z}"), |b| b.iter(|| gauss_jordan.invert(black_box(&qp.h), &mut out)));
+}
+
 fn benches(c: &mut Criterion) {
+    inverse::<2>(c, 10);
+    inverse::<6>(c, 10);
+    inverse::<7>(c, 40);
     case::<2>(c, 10);
     case::<6>(c, 10);
     case::<7>(c, 10);

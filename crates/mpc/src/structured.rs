@@ -47,8 +47,12 @@ pub struct StructuredInverse<const N: usize> {
     terminal: Option<Terminal<N>>,
     /// Per step: `V` (eigenvectors of `M`), `M⁻¹` and `d_ij` (`N x Z`).
     v: DMatrix<f64>,
+    mu: Vector<N>,
     mass_inverse: Matrix<N>,
     d: DMatrix<f64>,
+    /// `T_j = W diag(d_j) Wᵀ` (`Z x Z`, one per mode `j` of `M`), for
+    /// [`StructuredInverse::write_inverse`].
+    modes: Vec<DMatrix<f64>>,
     /// Scratch: two `N x Z` matrices and two `N Z` vectors.
     scratch: DMatrix<f64>,
     scratch2: DMatrix<f64>,
@@ -65,6 +69,9 @@ struct Terminal<const N: usize> {
     c_hat: [DVector<f64>; 2],
     /// Per step: `C⁻¹` (`2N x 2N`).
     capacitance_inverse: DMatrix<f64>,
+    /// `Ŷ = H₀⁻¹ Gᵀ` (`N Z x 2N`, column-major), for
+    /// [`StructuredInverse::write_inverse`].
+    y: Vec<f64>,
 }
 
 /// The one value of `v` if all its entries are equal.
@@ -117,6 +124,7 @@ impl<const N: usize> StructuredInverse<N> {
                     c,
                     c_hat,
                     capacitance_inverse: DMatrix::zeros(2 * N, 2 * N),
+                    y: vec![0.0; N * z * 2 * N],
                 })
             }
         };
@@ -127,8 +135,10 @@ impl<const N: usize> StructuredInverse<N> {
             lambda: eigen.eigenvalues,
             terminal,
             v: DMatrix::zeros(N, N),
+            mu: Vector::<N>::zeros(),
             mass_inverse: Matrix::<N>::zeros(),
             d: DMatrix::zeros(N, z),
+            modes: vec![DMatrix::zeros(z, z); N],
             scratch: DMatrix::zeros(N, z),
             scratch2: DMatrix::zeros(N, z),
             work: vec![0.0; N * z],
@@ -146,6 +156,7 @@ impl<const N: usize> StructuredInverse<N> {
             return false;
         }
         self.v.copy_from(&eigen.eigenvectors);
+        self.mu = Vector::<N>::from_column_slice(mu.as_slice());
         self.mass_inverse = *mass_inverse;
         // M = V Σ Vᵀ with σ_j = 1 / μ_j, μ_j the eigenvalues of M⁻¹.
         for i in 0..self.horizon {
@@ -236,6 +247,73 @@ impl<const N: usize> StructuredInverse<N> {
         Self::apply_h0(parts, (&mut *scratch.0, &mut *scratch.1), &self.work, &mut self.work2);
         for (o, c) in out.iter_mut().zip(&self.work2) {
             *o -= c;
+        }
+    }
+
+    /// Writes `H⁻¹` (`N Z x N Z`, column-major, both triangles) for the last
+    /// [`StructuredInverse::factor`], with rows and columns divided by
+    /// `scale` (the inverse of the equilibrated `diag(scale) H
+    /// diag(scale)`; ones for `H⁻¹` itself). Entry `((a, p), (b, q))` of
+    /// `H₀⁻¹` (steps `a`, `b`, joints `p`, `q`) is `Σ_j V_pj V_qj T_j(a, b)`
+    /// with `T_j = W diag(d_{·j}) Wᵀ`: `O(N Z³ + Z² N³)`; the terminal
+    /// weight subtracts `Ŷ C⁻¹ Ŷᵀ`, `Ŷ = H₀⁻¹ Gᵀ`, in `O(Z² N³)`. Does not
+    /// allocate.
+    pub fn write_inverse(&mut self, scale: &[f64], out: &mut [f64]) {
+        let z = self.horizon;
+        let m = N * z;
+        for (j, t) in self.modes.iter_mut().enumerate() {
+            for a in 0..z {
+                for b in 0..=a {
+                    let v: f64 = (0..z).map(|i| self.w[(a, i)] * self.d[(j, i)] * self.w[(b, i)]).sum();
+                    t[(a, b)] = v;
+                    t[(b, a)] = v;
+                }
+            }
+        }
+        for a in 0..z {
+            for b in 0..=a {
+                for p in 0..N {
+                    for q in 0..N {
+                        let v: f64 = (0..N).map(|j| self.v[(p, j)] * self.v[(q, j)] * self.modes[j][(a, b)]).sum();
+                        let (row, col) = (a * N + p, b * N + q);
+                        out[col * m + row] = v;
+                        out[row * m + col] = v;
+                    }
+                }
+            }
+        }
+        if let Some(terminal) = self.terminal.as_mut() {
+            // Ŷ's column (k, r) = vec(V E Wᵀ), E_ji = μ_j V_rj ĉ_k,i d_ij.
+            for k in 0..2 {
+                for r in 0..N {
+                    for i in 0..z {
+                        for j in 0..N {
+                            self.scratch[(j, i)] = self.mu[j] * self.v[(r, j)] * terminal.c_hat[k][i] * self.d[(j, i)];
+                        }
+                    }
+                    self.scratch2.gemm(1.0, &self.v, &self.scratch, 0.0);
+                    let column = &mut terminal.y[(k * N + r) * m..(k * N + r + 1) * m];
+                    nalgebra::DMatrixViewMut::from_slice(column, N, z).gemm(1.0, &self.scratch2, &self.wt, 0.0);
+                }
+            }
+            // H⁻¹ = H₀⁻¹ - Ŷ C⁻¹ Ŷᵀ, the lower triangle mirrored.
+            let (y, ci) = (&terminal.y, &terminal.capacitance_inverse);
+            for col in 0..m {
+                let t = [0, 1].map(|k| {
+                    Vector::<N>::from_fn(|r, _| (0..2 * N).map(|b| ci[(k * N + r, b)] * y[b * m + col]).sum())
+                });
+                for row in col..m {
+                    let low_rank: f64 = (0..N).map(|a| y[a * m + row] * t[0][a] + y[(N + a) * m + row] * t[1][a]).sum();
+                    let v = out[col * m + row] - low_rank;
+                    out[col * m + row] = v;
+                    out[row * m + col] = v;
+                }
+            }
+        }
+        for col in 0..m {
+            for row in 0..m {
+                out[col * m + row] /= scale[row] * scale[col];
+            }
         }
     }
 }

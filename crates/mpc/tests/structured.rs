@@ -1,5 +1,6 @@
 //! The structured inverse of the condensed Hessian (issue 23) against the
-//! dense Hessian the condenser builds: `H (H⁻¹ x) = x` for random masses,
+//! dense Hessian the condenser builds: `H (H⁻¹ x) = x` and the written
+//! (equilibrated) inverse times `H` is the identity, for random masses,
 //! weights, horizons and terminal weights; `None` where the structure does
 //! not apply.
 
@@ -31,6 +32,23 @@ fn residuals<const N: usize>(mass: &Matrix<N>, z: usize, weights: Weights<N>, x:
     structured.solve(x, &mut y);
     let xv = nalgebra::DVector::from_column_slice(x);
     let residual = (&h * nalgebra::DVector::from_column_slice(&y) - &xv).amax() / xv.amax();
+    // The written inverse, equilibrated by a scale, against the same H.
+    let scale: Vec<f64> = (0..N * z).map(|i| 1.0 + 0.1 * (i % 3) as f64).collect();
+    let mut written = vec![0.0; N * z * N * z];
+    structured.write_inverse(&scale, &mut written);
+    let s = DMatrix::from_column_slice(N * z, N * z, &written);
+    let d = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&scale));
+    let identity = &s * (&d * &h * &d);
+    let inverse_residual = (identity - DMatrix::identity(N * z, N * z)).amax();
+    let dense_inverse_residual =
+        (h.clone().cholesky().unwrap().inverse() * &h - DMatrix::identity(N * z, N * z)).amax();
+    assert!(
+        inverse_residual <= (1e3 * dense_inverse_residual).max(1e-8),
+        "written inverse: {inverse_residual:e}, dense {dense_inverse_residual:e}"
+    );
+    assert!(
+        (0..N * z).all(|i| (0..N * z).all(|j| written[i * N * z + j].to_bits() == written[j * N * z + i].to_bits()))
+    );
     let dense = h.clone().cholesky().unwrap().solve(&xv);
     let dense_residual = (&h * &dense - &xv).amax() / xv.amax();
     Some((residual, dense_residual))
