@@ -91,6 +91,16 @@ impl<const N: usize> Condenser<N> {
         Mat::from_fn(N * z, N * z, |r, c| self.k_blocks[(r / N) * z + c / N][(r % N, c % N)])
     }
 
+    /// The horizon `Z`.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The sampling period `T`, s.
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
     /// Number of decision variables `N Z`.
     pub fn dim(&self) -> usize {
         N * self.horizon

@@ -36,7 +36,7 @@ pub struct PredictiveController<R, const N: usize> {
     solver_settings: SolverSettings,
     condenser: Condenser<N>,
     qp: BoxQp,
-    solver: Solver,
+    solver: Solver<N>,
     scaled: ScaledSolve,
     u: Vec<f64>,
     targets: Vec<(Vector<N>, Vector<N>)>,

@@ -9,9 +9,10 @@ use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpInfo
 
 use crate::condense::{Condenser, Weights};
 use crate::problem::Backend;
+use crate::structured::StructuredInverse;
 
 /// The box QP's solver, without the terminal constraint.
-pub(crate) enum Solver {
+pub(crate) enum Solver<const N: usize> {
     /// Any backend, solving the QP as built.
     Generic(Box<dyn BoxQpSolver + Send>),
     /// The dual active set with `H⁻¹ = (I ⊗ M) K⁻¹ (I ⊗ M)`, valid for
@@ -19,20 +20,22 @@ pub(crate) enum Solver {
     /// coordinates and constant): `K⁻¹` (column-major) is computed once at
     /// set-up instead of inverting `H` every step.
     Structured { dual: Box<DualActiveSet>, k_inverse: Vec<f64> },
+    /// The dual active set with `H⁻¹` written from the Hessian's Kronecker
+    /// structure ([`StructuredInverse`]) instead of inverted: for `R` or a
+    /// rate weight, with weights equal on every joint, when the dual active
+    /// set is asked for.
+    Kronecker { dual: Box<DualActiveSet>, inverse: Box<StructuredInverse<N>> },
 }
 
-impl Solver {
+impl<const N: usize> Solver<N> {
     /// The solver `backend` names for the condensed QP of `condenser` with
     /// `weights`, each solve capped at `cap` iterations. [`Backend::Auto`] takes the
     /// structured dual active set when the weights allow it (no R and no
     /// rate term: then `H = D K D` exactly), the primal active set
-    /// otherwise.
-    pub(crate) fn new<const N: usize>(
-        backend: Backend,
-        condenser: &Condenser<N>,
-        weights: &Weights<N>,
-        cap: usize,
-    ) -> Self {
+    /// otherwise. [`Backend::DualActiveSet`] with `R` or a rate weight
+    /// writes `H⁻¹` from its structure when the weights are equal on every
+    /// joint, and inverts `H` otherwise.
+    pub(crate) fn new(backend: Backend, condenser: &Condenser<N>, weights: &Weights<N>, cap: usize) -> Self {
         let m = condenser.dim();
         let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
         match backend {
@@ -40,8 +43,13 @@ impl Solver {
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
+                let kronecker = (!r_zero && weights.terminal.is_none())
+                    .then(|| StructuredInverse::new(condenser.horizon(), condenser.period(), weights))
+                    .flatten();
                 if r_zero && SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
                     Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
+                } else if let Some(inverse) = kronecker {
+                    Solver::Kronecker { dual: Box::new(DualActiveSet::new(m, cap)), inverse: Box::new(inverse) }
                 } else {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
                 }
@@ -53,7 +61,7 @@ impl Solver {
     /// Solves the equilibrated `qp` (`x = D z`, `D = diag(scale)`) into `z`
     /// (warm start in, solution out); `mass` gives `M(q)` for the structured
     /// inverse.
-    pub(crate) fn solve<const N: usize>(
+    pub(crate) fn solve(
         &mut self,
         qp: &BoxQp,
         scale: &[f64],
@@ -66,6 +74,13 @@ impl Solver {
                 let mass = mass();
                 dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
             }
+            // A mass matrix the structure cannot take: H inverted as built.
+            Solver::Kronecker { dual, inverse } => match mass().try_inverse() {
+                Some(mass_inverse) if inverse.factor(&mass_inverse) => {
+                    dual.solve_with_inverse(qp, |s| inverse.write_inverse(scale, s), z)
+                }
+                _ => dual.solve(qp, z),
+            },
         }
     }
 }

@@ -67,11 +67,57 @@ struct Terminal<const N: usize> {
     c: [DVector<f64>; 2],
     /// `ĉ_k = Wᵀ c_k`.
     c_hat: [DVector<f64>; 2],
-    /// Per step: `C⁻¹` (`2N x 2N`).
+    /// Per step: `C` (its buffer) and `C⁻¹` (`2N x 2N`).
+    capacitance: DMatrix<f64>,
     capacitance_inverse: DMatrix<f64>,
     /// `Ŷ = H₀⁻¹ Gᵀ` (`N Z x 2N`, column-major), for
     /// [`StructuredInverse::write_inverse`].
     y: Vec<f64>,
+}
+
+/// The eigen-decomposition `a = V diag(e) Vᵀ` of a symmetric matrix, as
+/// `(e, V)`, by cyclic Jacobi rotations (allocation-free, for the small
+/// fixed sizes of a joint space): sweeps until the off-diagonal part is
+/// below 1e-15 of `|a|` (quadratic convergence: a few sweeps), at most 64.
+fn symmetric_eigen<const N: usize>(a: &Matrix<N>) -> (Vector<N>, Matrix<N>) {
+    let mut a = *a;
+    let mut v = Matrix::<N>::identity();
+    let norm = a.norm();
+    for _ in 0..64 {
+        let off: f64 = (0..N).flat_map(|p| ((p + 1)..N).map(move |q| (p, q))).map(|(p, q)| a[(p, q)].powi(2)).sum();
+        if off.sqrt() <= 1e-15 * norm {
+            break;
+        }
+        for p in 0..N {
+            for q in (p + 1)..N {
+                let apq = a[(p, q)];
+                if apq.abs() <= f64::MIN_POSITIVE {
+                    continue;
+                }
+                // The rotation that zeroes a_pq: t = tan φ, the smaller root.
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..N {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..N {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+                for k in 0..N {
+                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
+                    v[(k, p)] = c * vkp - s * vkq;
+                    v[(k, q)] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    (a.diagonal(), v)
 }
 
 /// The one value of `v` if all its entries are equal.
@@ -123,6 +169,7 @@ impl<const N: usize> StructuredInverse<N> {
                     p_inverse: p.clone().cholesky()?.inverse(),
                     c,
                     c_hat,
+                    capacitance: DMatrix::zeros(2 * N, 2 * N),
                     capacitance_inverse: DMatrix::zeros(2 * N, 2 * N),
                     y: vec![0.0; N * z * 2 * N],
                 })
@@ -150,13 +197,14 @@ impl<const N: usize> StructuredInverse<N> {
     /// Returns `false` when `M⁻¹` or the terminal capacitance is not
     /// positive definite.
     pub fn factor(&mut self, mass_inverse: &Matrix<N>) -> bool {
-        let eigen = SymmetricEigen::new(DMatrix::from_column_slice(N, N, mass_inverse.as_slice()));
-        let mu = &eigen.eigenvalues;
+        let (mu, vectors) = symmetric_eigen(mass_inverse);
         if mu.iter().any(|&e| !(e > 0.0 && e.is_finite())) {
             return false;
         }
-        self.v.copy_from(&eigen.eigenvectors);
-        self.mu = Vector::<N>::from_column_slice(mu.as_slice());
+        for (i, j) in (0..N).flat_map(|i| (0..N).map(move |j| (i, j))) {
+            self.v[(i, j)] = vectors[(i, j)];
+        }
+        self.mu = mu;
         self.mass_inverse = *mass_inverse;
         // M = V Σ Vᵀ with σ_j = 1 / μ_j, μ_j the eigenvalues of M⁻¹.
         for i in 0..self.horizon {
@@ -167,15 +215,14 @@ impl<const N: usize> StructuredInverse<N> {
         }
         let Some(terminal) = self.terminal.as_mut() else { return true };
         // C = P⁻¹ + G H₀⁻¹ Gᵀ, block (k, l) = V diag(μ_j² Σ_i ĉ_k,i ĉ_l,i d_ij) Vᵀ.
-        let mut c = terminal.p_inverse.clone();
+        let mut c = std::mem::take(&mut terminal.capacitance);
+        c.copy_from(&terminal.p_inverse);
         for (k, l) in [(0, 0), (0, 1), (1, 1)] {
-            let e: Vec<f64> = (0..N)
-                .map(|j| {
-                    let sum: f64 =
-                        (0..self.horizon).map(|i| terminal.c_hat[k][i] * terminal.c_hat[l][i] * self.d[(j, i)]).sum();
-                    mu[j] * mu[j] * sum
-                })
-                .collect();
+            let e = Vector::<N>::from_fn(|j, _| {
+                let sum: f64 =
+                    (0..self.horizon).map(|i| terminal.c_hat[k][i] * terminal.c_hat[l][i] * self.d[(j, i)]).sum();
+                mu[j] * mu[j] * sum
+            });
             for r1 in 0..N {
                 for r2 in 0..N {
                     let block: f64 = (0..N).map(|j| self.v[(r1, j)] * e[j] * self.v[(r2, j)]).sum();
@@ -186,13 +233,15 @@ impl<const N: usize> StructuredInverse<N> {
                 }
             }
         }
-        match c.cholesky() {
-            Some(factor) => {
-                terminal.capacitance_inverse = factor.inverse();
-                true
-            }
-            None => false,
-        }
+        // C⁻¹ by the Cholesky factor, in place (the buffers are reused).
+        let Some(factor) = c.cholesky() else {
+            terminal.capacitance = DMatrix::zeros(2 * N, 2 * N);
+            return false;
+        };
+        terminal.capacitance_inverse.fill_with_identity();
+        factor.solve_mut(&mut terminal.capacitance_inverse);
+        terminal.capacitance = factor.unpack();
+        true
     }
 
     /// `H₀⁻¹ x` (`N Z` values, step after step) into `out`.

@@ -183,6 +183,19 @@ fn structured_dual_active_set_traces_the_primal_path_with_r_zero() {
     assert!(always_optimal(&b), "always optimal");
 }
 
+/// With R = 1e-8 the dual active set takes `H⁻¹` written from the
+/// Hessian's Kronecker structure (`StructuredInverse`, issue 23) instead of
+/// inverting `H`: in closed loop it traces the primal active set's path.
+#[test]
+fn kronecker_dual_active_set_traces_the_primal_path_with_r() {
+    let (a, b) = (closed_loop(1e-8, Backend::ActiveSet), closed_loop(1e-8, Backend::DualActiveSet));
+    let worst_p = a.iter().zip(&b).map(|(x, y)| (x.position - y.position).norm()).fold(0.0, f64::max);
+    let worst_tau = a.iter().zip(&b).map(|(x, y)| (x.tau - y.tau).abs().max()).fold(0.0, f64::max);
+    eprintln!("R = 1e-8: position {worst_p:e} m, torque {worst_tau:e} N m");
+    assert!(worst_p < 1e-9 && worst_tau < 1e-6, "position {worst_p} m, torque {worst_tau} N m");
+    assert!(always_optimal(&b), "always optimal");
+}
+
 /// A window shorter than `Z + 1` samples is refused, naming the policy;
 /// with the hold policy asked for, the step equals the step with the last
 /// sample repeated by hand.

@@ -18,7 +18,7 @@ use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, JointState, Reference};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
 use cesmpc_model::{InPlane, Kinematics, Plane, Plant, PlantSettings, Sensors, SerialChain, TorqueBounds, Vector};
-use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::simulate;
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -105,6 +105,20 @@ fn controller<R, const N: usize, const D: usize>(
 where
     R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
+    controller_on(a, lambda, horizon, terminal, Backend::Auto)
+}
+
+/// [`controller`] with the single mode's QP on `backend`.
+fn controller_on<R, const N: usize, const D: usize>(
+    a: &Arm<R, N, D>,
+    lambda: f64,
+    horizon: usize,
+    terminal: bool,
+    backend: Backend,
+) -> impl Fn() -> PredictiveController<R, N>
+where
+    R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
+{
     let q1 = Vector::<N>::repeat(10.0);
     let weights = Weights { q1, q2: Vector::zeros(), r: Vector::repeat(1e-8), rate: Vector::zeros(), terminal: None };
     let dual_mode = terminal.then(|| {
@@ -121,7 +135,7 @@ where
         DualMode { p: set.p, h: set.h, penalty: 1e4, policy: TerminalPolicy::EveryStep }
     });
     let problem = MpcProblem { lambda, horizon, dual_mode, ..MpcProblem::new(T, a.limits, weights) };
-    let settings = SolverSettings { max_iterations: Some(40 * N * horizon), ..SolverSettings::default() };
+    let settings = SolverSettings { backend, max_iterations: Some(40 * N * horizon) };
     let model = a.model.clone();
     move || PredictiveController::new("ces-mpc", model.clone(), problem.clone(), settings).unwrap()
 }
@@ -191,6 +205,21 @@ where
     group.finish();
 }
 
+/// The single mode's QP on the primal active set (the default) and on the
+/// dual active set with `H⁻¹` written from the Hessian's structure (issue
+/// 23), on the same closed-loop states.
+fn bench_kronecker(c: &mut Criterion) {
+    let (u, p) = (ur5(), panda());
+    let mut group = c.benchmark_group("kronecker");
+    for (name, backend) in [("active-set", Backend::ActiveSet), ("kronecker-dual", Backend::DualActiveSet)] {
+        bench_sequence(&mut group, &format!("ur5-Z10/{name}"), &u, controller_on(&u, 1.0, 10, false, backend));
+        for z in [10usize, 40] {
+            bench_sequence(&mut group, &format!("panda-Z{z}/{name}"), &p, controller_on(&p, 1.0, z, false, backend));
+        }
+    }
+    group.finish();
+}
+
 fn bench_growth(c: &mut Criterion) {
     growth(c, &two_link());
     growth(c, &ur5_arm());
@@ -198,5 +227,5 @@ fn bench_growth(c: &mut Criterion) {
     growth(c, &panda());
 }
 
-criterion_group!(step, bench_ur5, bench_growth);
+criterion_group!(step, bench_ur5, bench_growth, bench_kronecker);
 criterion_main!(step);
