@@ -4,6 +4,8 @@
 //!
 //! * `structured/<N>x<Z>`, `dense/<N>x<Z>`: `N` joints, horizon `Z`, scalar
 //!   weights (`q1` 10, `r` 1e-8), with a terminal weight (the terminal mode).
+//! * `condense/<N>x<Z>`: building the dense `H` and `f` of the condensed QP
+//!   (what every step does before any solver runs).
 //! * `structured-inverse/<N>x<Z>`, `gauss-jordan/<N>x<Z>`: the explicit
 //!   `H⁻¹` the dual active set takes: written from the structure (factor
 //!   included) against its Gauss–Jordan inversion (`SpdInverse`), without
@@ -65,6 +67,9 @@ fn inverse<const N: usize>(c: &mut Criterion, z: usize) {
             structured.factor(black_box(&step.mass_inverse));
             structured.write_inverse(&scale, &mut out);
         })
+    });
+    c.bench_function(&format!("condense/{N}x{z}"), |b| {
+        b.iter(|| condenser.build(black_box(&step), &zero, &zero, |_| (zero, zero), &zero, &mut qp))
     });
     let mut gauss_jordan = SpdInverse::new(m);
     c.bench_function(&format!("gauss-jordan/{N}x{z}"), |b| b.iter(|| gauss_jordan.invert(black_box(&qp.h), &mut out)));
