@@ -123,8 +123,10 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         }
         let targets = &self.targets;
         self.condenser.build(&step, q, qd, |i| targets[i - 1], &previous, &mut self.qp);
-        let (solver, model) = (&mut self.solver, &self.model);
-        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| solver.solve(qp, scale, z, || model.mass_matrix(q));
+        let (solver, model, mass_inverse) = (&mut self.solver, &self.model, step.mass_inverse);
+        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| {
+            solver.solve(qp, scale, z, &mass_inverse, || model.mass_matrix(q))
+        };
         Ok(match self.dual.as_mut() {
             Some(dual) => {
                 dual.constrain(&self.condenser, &step, (q, qd), &self.targets[self.problem.horizon - 1]);

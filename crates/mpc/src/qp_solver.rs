@@ -59,13 +59,15 @@ impl<const N: usize> Solver<N> {
     }
 
     /// Solves the equilibrated `qp` (`x = D z`, `D = diag(scale)`) into `z`
-    /// (warm start in, solution out); `mass` gives `M(q)` for the structured
-    /// inverse.
+    /// (warm start in, solution out); `mass_inverse` is the `M⁻¹` the QP was
+    /// condensed with (for the Kronecker inverse) and `mass` gives `M(q)` for
+    /// the structured inverse of R = 0.
     pub(crate) fn solve(
         &mut self,
         qp: &BoxQp,
         scale: &[f64],
         z: &mut [f64],
+        mass_inverse: &Matrix<N>,
         mass: impl FnOnce() -> Matrix<N>,
     ) -> QpInfo {
         match self {
@@ -75,12 +77,13 @@ impl<const N: usize> Solver<N> {
                 dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
             }
             // A mass matrix the structure cannot take: H inverted as built.
-            Solver::Kronecker { dual, inverse } => match mass().try_inverse() {
-                Some(mass_inverse) if inverse.factor(&mass_inverse) => {
+            Solver::Kronecker { dual, inverse } => {
+                if inverse.factor(mass_inverse) {
                     dual.solve_with_inverse(qp, |s| inverse.write_inverse(scale, s), z)
+                } else {
+                    dual.solve(qp, z)
                 }
-                _ => dual.solve(qp, z),
-            },
+            }
         }
     }
 }
