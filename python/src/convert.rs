@@ -150,3 +150,30 @@ impl RecipeParts<'_, '_> {
         cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)
     }
 }
+
+/// Row-major values as a 2-D numpy array of `columns` columns (the vector
+/// handed to numpy, not copied).
+pub(crate) fn matrix(py: Python<'_>, values: Vec<f64>, columns: usize) -> PyResult<Bound<'_, numpy::PyArray2<f64>>> {
+    use numpy::IntoPyArray;
+    let rows = values.len() / columns.max(1);
+    let array = numpy::ndarray::Array2::from_shape_vec((rows, columns), values)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(array.into_pyarray(py))
+}
+
+/// Puts a reference's arrays into `out` under `q`, `qd`, `qdd` (`L x N`)
+/// and `position`, `tangent` (`L x D`): the dict of `Setup.reference()`
+/// and `cesmpc.reference`.
+pub(crate) fn put_reference(out: &Bound<'_, PyDict>, arrays: cesmpc_scenario::ReferenceArrays) -> PyResult<()> {
+    let (n, d) = (arrays.joints, arrays.task_dimension);
+    for (key, values, columns) in [
+        ("q", arrays.q, n),
+        ("qd", arrays.qd, n),
+        ("qdd", arrays.qdd, n),
+        ("position", arrays.position, d),
+        ("tangent", arrays.tangent, d),
+    ] {
+        out.set_item(key, matrix(out.py(), values, columns)?)?;
+    }
+    Ok(())
+}

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{sample_arrays, short_key, to_toml};
+use crate::convert::{matrix, put_reference, sample_arrays, short_key, to_toml};
 use crate::to_py;
 
 /// A desired path of the scenario schema (docs/scenarios.md, `[path]`).
@@ -21,15 +21,6 @@ pub(crate) struct Path {
 
 /// `(distance, s)` of `Path.nearest`, one value per point each.
 type DistanceAndParameter<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
-
-/// Rows of `columns` values as a 2-D array.
-fn matrix<'py>(py: Python<'py>, values: &[f64], columns: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = values.chunks(columns).map(<[f64]>::to_vec).collect();
-    if rows.is_empty() {
-        return Ok(PyArray2::zeros(py, [0, columns], false));
-    }
-    PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
-}
 
 /// The values of a number, a list of numbers or a 1-D array of parameters.
 fn parameters(s: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
@@ -76,12 +67,12 @@ impl Path {
 
     /// The points `d(s)`, m, one row per parameter `s` (in `[0, 1]`).
     fn point<'py>(&self, py: Python<'py>, s: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix(py, &self.inner.points(&parameters(s)?), self.inner.dimension())
+        matrix(py, self.inner.points(&parameters(s)?), self.inner.dimension())
     }
 
     /// The unit tangents at the parameters `s`, one row each.
     fn tangent<'py>(&self, py: Python<'py>, s: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix(py, &self.inner.unit_tangents(&parameters(s)?), self.inner.dimension())
+        matrix(py, self.inner.unit_tangents(&parameters(s)?), self.inner.dimension())
     }
 
     /// The exact contour error of each row of `points` (`L x D`, m): the
@@ -163,16 +154,7 @@ pub(crate) fn reference<'py>(
     let out = PyDict::new(py);
     let times: Vec<f64> = (0..arrays.rows()).map(|k| k as f64 * arrays.period).collect();
     out.set_item("t", PyArray1::from_vec(py, times))?;
-    let (n, d) = (arrays.joints, arrays.task_dimension);
-    for (key, values, columns) in [
-        ("q", &arrays.q, n),
-        ("qd", &arrays.qd, n),
-        ("qdd", &arrays.qdd, n),
-        ("position", &arrays.position, d),
-        ("tangent", &arrays.tangent, d),
-    ] {
-        out.set_item(key, matrix(py, values, columns)?)?;
-    }
+    put_reference(&out, arrays)?;
     Ok(out)
 }
 

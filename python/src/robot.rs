@@ -6,14 +6,13 @@ use cesmpc_scenario::spec::{ArmSpec, PlaneSpec};
 use cesmpc_scenario::{ErasedRobot, ErasedRobotError};
 use std::borrow::Cow;
 
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
-use crate::convert::{contiguous, to_toml};
+use crate::convert::{contiguous, matrix, to_toml};
 use crate::{CesmpcError, to_py};
 
 /// A robot model: mass matrix, Coriolis matrix, gravity, inverse and
@@ -47,11 +46,7 @@ impl Robot {
         v: Result<Vec<f64>, ErasedRobotError>,
         columns: usize,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let values = v.map_err(to_err)?;
-        let rows = values.len() / columns.max(1);
-        let array =
-            Array2::from_shape_vec((rows, columns), values).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        matrix(py, v.map_err(to_err)?, columns)
     }
 }
 

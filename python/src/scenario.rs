@@ -5,13 +5,13 @@ use std::path::Path;
 use std::sync::Arc;
 
 use cesmpc_scenario::{Robot, RobotSetup, ScenarioError, Setup, SetupVisitor};
-use numpy::{PyArray1, PyArray2};
+use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::controller::Controller;
-use crate::convert::to_toml;
+use crate::convert::{put_reference, to_toml};
 use crate::to_py;
 
 /// One controller's run: name, the log's columns, the metrics.
@@ -52,23 +52,13 @@ impl From<ScenarioError> for RunError {
     }
 }
 
-/// The reference of a setup as arrays: `(q, qd, qdd, position, tangent)`,
-/// one row per sample.
-struct ReferenceArrays;
+/// The reference of a setup as arrays, one row per sample.
+struct ReferenceOf;
 
-impl SetupVisitor for ReferenceArrays {
-    type Output = [Vec<Vec<f64>>; 5];
+impl SetupVisitor for ReferenceOf {
+    type Output = cesmpc_scenario::ReferenceArrays;
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) -> Self::Output {
-        let rows = |f: &dyn Fn(&cesmpc_control::ReferenceSample<N, D>) -> Vec<f64>| {
-            setup.reference.samples().iter().map(f).collect::<Vec<_>>()
-        };
-        [
-            rows(&|s| s.q.as_slice().to_vec()),
-            rows(&|s| s.qd.as_slice().to_vec()),
-            rows(&|s| s.qdd.as_slice().to_vec()),
-            rows(&|s| s.position.as_slice().to_vec()),
-            rows(&|s| s.tangent.as_slice().to_vec()),
-        ]
+        cesmpc_scenario::ReferenceArrays::of(&setup.reference)
     }
 }
 
@@ -181,11 +171,8 @@ impl PySetup {
     /// rad/s²), `position` and `tangent` (the desired task-space point, m,
     /// and the path's unit tangent).
     fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let arrays = self.inner.visit(ReferenceArrays);
         let out = PyDict::new(py);
-        for (key, rows) in ["q", "qd", "qdd", "position", "tangent"].into_iter().zip(arrays) {
-            out.set_item(key, PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))?)?;
-        }
+        put_reference(&out, self.inner.visit(ReferenceOf))?;
         Ok(out)
     }
 

@@ -7,7 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{RecipeParts, joint_reference};
+use crate::convert::{RecipeParts, joint_reference, matrix};
 use crate::to_py;
 
 /// A terminal set `Ω = {δ : δᵀPδ <= 1}` with its local gain `H`, and what
@@ -24,8 +24,9 @@ impl TerminalSet {
     }
 }
 
-fn rows<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    PyArray2::from_vec2(py, rows).map_err(|e| PyValueError::new_err(e.to_string()))
+/// Rows of the file's matrices as a 2-D numpy array (`columns` = `2N`).
+fn rows<'py>(py: Python<'py>, rows: &[Vec<f64>], columns: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    matrix(py, rows.concat(), columns)
 }
 
 #[pymethods]
@@ -85,13 +86,13 @@ impl TerminalSet {
     /// `P`, `2N x 2N`.
     #[getter]
     fn p<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        rows(py, &self.inner.p)
+        rows(py, &self.inner.p, 2 * self.inner.joints)
     }
 
     /// `H`, `N x 2N`, rad/s² per unit of `δ`.
     #[getter]
     fn h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        rows(py, &self.inner.h)
+        rows(py, &self.inner.h, 2 * self.inner.joints)
     }
 
     /// Number of joints.
