@@ -57,6 +57,27 @@ pub(crate) fn joint_lengths<const N: usize>(slices: &[(&str, usize)]) -> Result<
     }
 }
 
+/// Row `r` of row-major values of `M` columns, as a vector.
+pub(crate) fn row<const M: usize>(values: &[f64], r: usize) -> SVector<f64, M> {
+    SVector::<f64, M>::from_column_slice(&values[r * M..(r + 1) * M])
+}
+
+/// Row `r` of a reference's row-major arrays `[q, qd, qdd, position,
+/// tangent]` (`N` values per row for the joints, `D` for the task space)
+/// as a sample.
+pub(crate) fn sample_row<const N: usize, const D: usize>(
+    [q, qd, qdd, position, tangent]: [&[f64]; 5],
+    r: usize,
+) -> ReferenceSample<N, D> {
+    ReferenceSample {
+        q: row(q, r),
+        qd: row(qd, r),
+        qdd: row(qdd, r),
+        position: row(position, r),
+        tangent: row(tangent, r),
+    }
+}
+
 /// A controller with `N` and `D` erased.
 pub trait ErasedController: Send {
     /// The name in reports.
@@ -127,17 +148,8 @@ impl<const N: usize, const D: usize> Typed<N, D> {
             }
         }
         self.scratch.clear();
-        for r in 0..w.rows {
-            let n = |v: &[f64]| Vector::<N>::from_column_slice(&v[r * N..(r + 1) * N]);
-            let d = |v: &[f64]| SVector::<f64, D>::from_column_slice(&v[r * D..(r + 1) * D]);
-            self.scratch.push(ReferenceSample {
-                q: n(w.q),
-                qd: n(w.qd),
-                qdd: n(w.qdd),
-                position: d(w.position),
-                tangent: d(w.tangent),
-            });
-        }
+        let parts = [w.q, w.qd, w.qdd, w.position, w.tangent];
+        self.scratch.extend((0..w.rows).map(|r| sample_row(parts, r)));
         Ok(())
     }
 }

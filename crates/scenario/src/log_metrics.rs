@@ -1,12 +1,12 @@
 //! The metrics of `cargo xtask run` on a log recorded anywhere (a user's
 //! own loop, another simulator): arrays in, the named metrics out.
 
-use cesmpc_control::{Reference, ReferenceSample, ReportFields, StepReport};
+use cesmpc_control::{Reference, ReportFields, StepReport};
 use cesmpc_model::Vector;
 use cesmpc_sim::{LogRow, MetricSettings, Metrics, Outcome, RunLog};
-use nalgebra::SVector;
 
 use crate::FieldPath;
+use crate::erased::{row, sample_row};
 use crate::error::ScenarioError;
 use crate::plan::{ErasedPath, ReferenceArrays};
 
@@ -107,25 +107,16 @@ fn typed<const N: usize, const D: usize>(
     path: &dyn cesmpc_contour::Path<D>,
     settings: &MetricSettings,
 ) -> Result<Vec<(String, f64)>, ScenarioError> {
-    let n = |v: &[f64], k: usize| Vector::<N>::from_column_slice(&v[k * N..(k + 1) * N]);
-    let d = |v: &[f64], k: usize| SVector::<f64, D>::from_column_slice(&v[k * D..(k + 1) * D]);
-    let samples = (0..arrays.rows())
-        .map(|k| ReferenceSample {
-            q: n(&arrays.q, k),
-            qd: n(&arrays.qd, k),
-            qdd: n(&arrays.qdd, k),
-            position: d(&arrays.position, k),
-            tangent: d(&arrays.tangent, k),
-        })
-        .collect();
+    let parts = [&arrays.q[..], &arrays.qd, &arrays.qdd, &arrays.position, &arrays.tangent];
+    let samples = (0..arrays.rows()).map(|k| sample_row(parts, k)).collect();
     let reference = Reference::from_samples(arrays.period, samples).map_err(|e| {
         ScenarioError::invalid(FieldPath::parse("reference"), e.value, format!("{}: {}", e.name, e.reason))
     })?;
     let nan = Vector::<N>::repeat(f64::NAN);
     let rows = (0..rows)
         .map(|k| {
-            let q = n(log.q, k);
-            let tau = log.tau.map_or(nan, |tau| n(tau, k));
+            let q = row::<N>(log.q, k);
+            let tau = log.tau.map_or(nan, |tau| row(tau, k));
             LogRow {
                 t: k as f64 * arrays.period,
                 q,
@@ -134,7 +125,7 @@ fn typed<const N: usize, const D: usize>(
                 tau_command: tau,
                 tau,
                 saturated: log.saturated.is_some_and(|s| s[k]),
-                position: d(log.position, k),
+                position: row(log.position, k),
                 step_time: log.step_time.map_or(f64::NAN, |t| t[k]),
                 report: StepReport::default(),
             }

@@ -19,7 +19,7 @@ use crate::paths::{planar_path, spatial_path, timing};
 use crate::robot::Robot;
 use crate::robots::{chain_reference, two_link_reference};
 use crate::spec::{ArmSpec, MAX_STEPS, PathSpec, TimingSpec};
-use crate::validate::arm_and_path;
+use crate::validate::{arm_and_path, path_resolution};
 
 /// A desired path with its task dimension erased.
 #[derive(Clone)]
@@ -109,7 +109,7 @@ impl ErasedPath {
     /// dimension, a non-finite coordinate, or a resolution out of
     /// `16..=1_000_000`.
     pub fn nearest(&self, points: &[f64], resolution: usize) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
-        check_resolution(resolution)?;
+        path_resolution("path_resolution", resolution)?;
         let d = self.dimension();
         if !points.len().is_multiple_of(d) {
             return Err(ScenarioError::invalid("points", points.len(), format!("needs rows of {d} coordinates")));
@@ -124,14 +124,6 @@ impl ErasedPath {
 fn nearest_of<const D: usize>(path: &dyn Path<D>, points: &[f64], resolution: usize) -> (Vec<f64>, Vec<f64>) {
     let nearest = ContourDistance::new(path, resolution);
     points.chunks(D).map(|p| nearest.nearest(&SVector::<f64, D>::from_column_slice(p))).map(|(s, e)| (e, s)).unzip()
-}
-
-fn check_resolution(resolution: usize) -> Result<(), ScenarioError> {
-    if (16..=crate::spec::MAX_PATH_RESOLUTION).contains(&resolution) {
-        Ok(())
-    } else {
-        Err(ScenarioError::invalid("path_resolution", resolution, "must be 16..=1000000"))
-    }
 }
 
 /// A reference as arrays, row after row, `t = k T` for row `k`: `q`,
@@ -202,7 +194,7 @@ pub struct ReferenceRecipe {
     /// The time law along it.
     pub timing: TimingSpec,
     /// Sampling period T, s (default 0.002).
-    #[serde(default = "default_sample_period")]
+    #[serde(default = "crate::standalone::default_sample_period")]
     pub sample_period: f64,
     /// Time covered, s: rows `0..=round(duration / T)`.
     pub duration: f64,
@@ -211,16 +203,8 @@ pub struct ReferenceRecipe {
     pub look_ahead: usize,
     /// Smallest allowed singularity measure along the reference (as
     /// `[run] singularity_margin`, default 0.1).
-    #[serde(default = "default_margin")]
+    #[serde(default = "crate::spec::default_margin")]
     pub singularity_margin: f64,
-}
-
-fn default_sample_period() -> f64 {
-    0.002
-}
-
-fn default_margin() -> f64 {
-    0.1
 }
 
 impl ReferenceRecipe {

@@ -578,7 +578,7 @@ pub struct RunSpec {
     pub singularity_margin: f64,
 }
 
-fn default_margin() -> f64 {
+pub(crate) fn default_margin() -> f64 {
     0.1
 }
 

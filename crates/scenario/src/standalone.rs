@@ -10,7 +10,7 @@ use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 use crate::FieldPath;
 use crate::arm::ArmFiles;
 use crate::config::{BoxedController, ControllerConfig, GuardConfig};
-use crate::erased::{ErasedController, erase};
+use crate::erased::{ErasedController, erase, row};
 use crate::erased_robot::{ErasedRobot, Limits, erase_robot};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
@@ -55,7 +55,7 @@ pub struct ControllerRecipe {
     pub guard: Option<GuardSpec>,
 }
 
-fn default_sample_period() -> f64 {
+pub(crate) fn default_sample_period() -> f64 {
     0.002
 }
 
@@ -424,6 +424,5 @@ fn joint_samples<const N: usize>(
             return Err(ScenarioError::invalid(FieldPath::parse("reference").key(what), x, "must be finite"));
         }
     }
-    let row = |v: &[f64], k: usize| Vector::<N>::from_column_slice(&v[k * N..(k + 1) * N]);
     Ok((0..rows).map(|k| (row(r.q, k), row(r.qd, k), row(r.qdd, k))).collect())
 }

@@ -24,6 +24,20 @@ fn spline_check(waypoints: &[Vec<f64>], closed: bool) -> Result<(), InvalidParam
     }
 }
 
+/// The check of a path's sampling for the exact contour error (`[metrics]
+/// path_resolution`, or a resolution given from Python): 16 to
+/// [`MAX_PATH_RESOLUTION`] samples.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] at `field`.
+pub(crate) fn path_resolution(field: &str, value: usize) -> Result<(), ScenarioError> {
+    if (16..=MAX_PATH_RESOLUTION).contains(&value) {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(field, value, format!("must be 16..={MAX_PATH_RESOLUTION}")))
+    }
+}
+
 /// Field checks that name the field.
 struct Check;
 
@@ -108,14 +122,7 @@ impl ScenarioSpec {
         Check::joints("run.initial_error", &r.initial_error, n, Check::finite)?;
         Check::non_negative("run.singularity_margin", r.singularity_margin)?;
 
-        let mt = &self.metrics;
-        if !(16..=MAX_PATH_RESOLUTION).contains(&mt.path_resolution) {
-            return Err(ScenarioError::invalid(
-                "metrics.path_resolution",
-                mt.path_resolution,
-                format!("must be 16..={MAX_PATH_RESOLUTION}"),
-            ));
-        }
+        path_resolution("metrics.path_resolution", self.metrics.path_resolution)?;
 
         if self.controller.0.is_empty() {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));
