@@ -20,19 +20,42 @@ use cesmpc_mpc::{Condenser, StructuredInverse, Weights};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector, SMatrix};
 
+/// One benchmarked problem: a mass matrix, the Taylor step, the structured
+/// inverse, the condenser and its QP (built once), for `N` joints and
+/// horizon `z`, scalar weights (`q1` 10, `r` 1e-8), with or without a
+/// terminal weight.
+struct Case<const N: usize> {
+    step: TaylorStep<N>,
+    structured: StructuredInverse<N>,
+    condenser: Condenser<N>,
+    qp: BoxQp,
+}
+
+impl<const N: usize> Case<N> {
+    fn new(z: usize, terminal: bool) -> Self {
+        let period = 0.002;
+        let a =
+            SMatrix::<f64, N, N>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
+        let mass = a * a.transpose();
+        let mut weights = Weights::new(Vector::<N>::repeat(10.0), Vector::<N>::zeros(), Vector::<N>::repeat(1e-8));
+        weights.terminal = terminal.then(|| DMatrix::from_fn(2 * N, 2 * N, |i, j| if i == j { 1e3 } else { 1.0 }));
+        let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
+        let structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
+        let condenser = Condenser::new(z, period, weights);
+        let mut case = Self { step, structured, condenser, qp: BoxQp::zeros(N * z) };
+        case.condense();
+        case
+    }
+
+    /// Builds the QP's `H` and `f` at rest.
+    fn condense(&mut self) {
+        let zero = Vector::<N>::zeros();
+        self.condenser.build(&self.step, &zero, &zero, |_| (zero, zero), &zero, &mut self.qp);
+    }
+}
+
 fn case<const N: usize>(c: &mut Criterion, z: usize) {
-    let period = 0.002;
-    let a = SMatrix::<f64, N, N>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
-    let mass = a * a.transpose();
-    let p = DMatrix::from_fn(2 * N, 2 * N, |i, j| if i == j { 1e3 } else { 1.0 });
-    let mut weights = Weights::new(Vector::<N>::repeat(10.0), Vector::<N>::zeros(), Vector::<N>::repeat(1e-8));
-    weights.terminal = Some(p);
-    let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
-    let mut structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
-    let condenser = Condenser::new(z, period, weights);
-    let mut qp = BoxQp::zeros(N * z);
-    let zero = Vector::<N>::zeros();
-    condenser.build(&step, &zero, &zero, |_| (zero, zero), &zero, &mut qp);
+    let Case { step, mut structured, qp, .. } = Case::<N>::new(z, true);
     let h = DMatrix::from_fn(N * z, N * z, |r, c| qp.h[(r, c)]);
     let x: Vec<f64> = (0..N * z).map(|i| (i as f64 * 0.37).sin()).collect();
     let mut y = vec![0.0; N * z];
@@ -49,30 +72,21 @@ fn case<const N: usize>(c: &mut Criterion, z: usize) {
 }
 
 fn inverse<const N: usize>(c: &mut Criterion, z: usize) {
-    let period = 0.002;
-    let a = SMatrix::<f64, N, N>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
-    let mass = a * a.transpose();
-    let weights = Weights::new(Vector::<N>::repeat(10.0), Vector::<N>::zeros(), Vector::<N>::repeat(1e-8));
-    let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
-    let mut structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
-    let condenser = Condenser::new(z, period, weights);
-    let mut qp = BoxQp::zeros(N * z);
-    let zero = Vector::<N>::zeros();
-    condenser.build(&step, &zero, &zero, |_| (zero, zero), &zero, &mut qp);
+    let mut case = Case::<N>::new(z, false);
     let m = N * z;
     let scale = vec![1.0; m];
     let mut out = vec![0.0; m * m];
     c.bench_function(&format!("structured-inverse/{N}x{z}"), |b| {
         b.iter(|| {
-            structured.factor(black_box(&step.mass_inverse));
-            structured.write_inverse(&scale, &mut out);
+            case.structured.factor(black_box(&case.step.mass_inverse));
+            case.structured.write_inverse(&scale, &mut out);
         })
     });
-    c.bench_function(&format!("condense/{N}x{z}"), |b| {
-        b.iter(|| condenser.build(black_box(&step), &zero, &zero, |_| (zero, zero), &zero, &mut qp))
-    });
+    c.bench_function(&format!("condense/{N}x{z}"), |b| b.iter(|| black_box(&mut case).condense()));
     let mut gauss_jordan = SpdInverse::new(m);
-    c.bench_function(&format!("gauss-jordan/{N}x{z}"), |b| b.iter(|| gauss_jordan.invert(black_box(&qp.h), &mut out)));
+    c.bench_function(&format!("gauss-jordan/{N}x{z}"), |b| {
+        b.iter(|| gauss_jordan.invert(black_box(&case.qp.h), &mut out))
+    });
 }
 
 fn benches(c: &mut Criterion) {
