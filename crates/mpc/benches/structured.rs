@@ -5,11 +5,10 @@
 //! * `structured/<N>x<Z>`, `dense/<N>x<Z>`: `N` joints, horizon `Z`, scalar
 //!   weights (`q1` 10, `r` 1e-8), with a terminal weight (the terminal mode).
 //! * `condense/<N>x<Z>`: building the dense `H` and `f` of the condensed QP
-//!   (what every step does before any solver runs).
-//! * `structured-inverse/<N>x<Z>`, `gauss-jordan/<N>x<Z>`: the explicit
-//!   `H⁻¹` the dual active set takes: written from the structure (factor
-//!   included) against its Gauss–Jordan inversion (`SpdInverse`), without
-//!   the terminal weight (the single mode).
+//!   (what every step of the dense backends does before any solver runs);
+//!   `linear/<N>x<Z>`: `f` alone (what the structured path builds).
+//! * `gauss-jordan/<N>x<Z>`: the explicit `H⁻¹` the dense dual active set
+//!   computes (`SpdInverse`), without the terminal weight (the single mode).
 
 use std::hint::black_box;
 
@@ -74,15 +73,13 @@ fn case<const N: usize>(c: &mut Criterion, z: usize) {
 fn inverse<const N: usize>(c: &mut Criterion, z: usize) {
     let mut case = Case::<N>::new(z, false);
     let m = N * z;
-    let scale = vec![1.0; m];
     let mut out = vec![0.0; m * m];
-    c.bench_function(&format!("structured-inverse/{N}x{z}"), |b| {
-        b.iter(|| {
-            case.structured.factor(black_box(&case.step.mass_inverse));
-            case.structured.write_inverse(&scale, &mut out);
-        })
-    });
     c.bench_function(&format!("condense/{N}x{z}"), |b| b.iter(|| black_box(&mut case).condense()));
+    let zero = Vector::<N>::zeros();
+    let mut f = vec![0.0; m];
+    c.bench_function(&format!("linear/{N}x{z}"), |b| {
+        b.iter(|| case.condenser.linear(black_box(&case.step), &zero, &zero, |_| (zero, zero), &zero, &mut f))
+    });
     let mut gauss_jordan = SpdInverse::new(m);
     c.bench_function(&format!("gauss-jordan/{N}x{z}"), |b| {
         b.iter(|| gauss_jordan.invert(black_box(&case.qp.h), &mut out))

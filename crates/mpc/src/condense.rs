@@ -130,13 +130,27 @@ impl<const N: usize> Condenser<N> {
                 }
             }
         }
-        let zf = z as f64;
-        let rq = q + qd * (zf * t) + step.drift * (0.5 * t * t * zf * zf) - target.0;
-        let rv = qd + step.drift * (zf * t) - target.1;
+        let (rq, rv) = self.terminal_offset(step, q, qd, target);
         for i in 0..N {
             r[i] = rq[i];
             r[N + i] = rv[i];
         }
+    }
+
+    /// `r_Z` of [`Condenser::terminal_map`]: the free response's deviation
+    /// from `target` at `h + Z`, as `(q, q')`.
+    pub fn terminal_offset(
+        &self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        target: &(Vector<N>, Vector<N>),
+    ) -> (Vector<N>, Vector<N>) {
+        let zf = self.horizon as f64;
+        let t = self.period;
+        let rq = q + qd * (zf * t) + step.drift * (0.5 * t * t * zf * zf) - target.0;
+        let rv = qd + step.drift * (zf * t) - target.1;
+        (rq, rv)
     }
 
     /// Fills `qp.h` and `qp.f` for the current state `(q, q')`, the frozen
@@ -158,8 +172,14 @@ impl<const N: usize> Condenser<N> {
         previous: &Vector<N>,
         qp: &mut BoxQp,
     ) {
+        self.hessian(step, qp);
+        let f = qp.f.as_mut().try_as_col_major_mut().expect("an owned column is contiguous").as_slice_mut();
+        self.linear(step, q, qd, reference, previous, f);
+    }
+
+    /// Fills `qp.h` of [`Condenser::build`] for the frozen Taylor model `step`.
+    pub fn hessian(&self, step: &TaylorStep<N>, qp: &mut BoxQp) {
         let z = self.horizon;
-        let t = self.period;
         let minv = &step.mass_inverse;
         for j in 0..z {
             for k in j..z {
@@ -183,6 +203,23 @@ impl<const N: usize> Condenser<N> {
                 }
             }
         }
+    }
+
+    /// Writes `f` of [`Condenser::build`] (`N Z` values) for the state `(q,
+    /// q')`, the Taylor model `step`, the reference and the previous torque:
+    /// `O(Z N²)`, without the Hessian.
+    pub fn linear(
+        &self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        reference: impl Fn(usize) -> (Vector<N>, Vector<N>),
+        previous: &Vector<N>,
+        f: &mut [f64],
+    ) {
+        let z = self.horizon;
+        let t = self.period;
+        let minv = &step.mass_inverse;
         // s_j = sum_{i > j} (a_ij w_i^q + T w_i^v), f_j = M⁻¹ s_j, with w_i
         // the weighted residual of the free response at h + i.
         let mut acc_a = Vector::<N>::zeros(); // sum_{i > j} w_i^q (i - 1/2)
@@ -215,9 +252,7 @@ impl<const N: usize> Condenser<N> {
             if j == 0 {
                 fj -= self.weights.rate.component_mul(previous);
             }
-            for r in 0..N {
-                qp.f[j * N + r] = fj[r];
-            }
+            f[j * N..(j + 1) * N].copy_from_slice(fj.as_slice());
         }
     }
 }

@@ -14,6 +14,7 @@ use crate::condense::Condenser;
 use crate::dual_mode::DualState;
 use crate::problem::{MpcProblem, SolverSettings, TerminalPolicy};
 use crate::qp_solver::{Solver, report_status};
+use crate::structured_qp::FAILED;
 
 /// The condensed predictive controller. With `λ > 0` it tracks the corrected
 /// reference of eq. (13) (CES-MPC, single mode); with `λ = 0` it is the plain
@@ -117,16 +118,29 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let mut step = TaylorStep::at(&self.model, q, qd, self.problem.period)?;
         step.drift += step.mass_inverse * self.disturbance;
         let previous = self.last.unwrap_or_else(|| self.fallback(q));
+        if let Some(structured) = self.solver.operator() {
+            // Only f is built; H is applied from its structure.
+            let targets = &self.targets;
+            self.condenser.linear(&step, q, qd, |i| targets[i - 1], &previous, structured.linear_term());
+            if !structured.prepare(&self.problem.torque_limit, &step.mass_inverse) {
+                return Ok((FAILED, f64::NAN));
+            }
+            return Ok(match self.dual.as_mut() {
+                Some(dual) => {
+                    let last = &self.targets[self.problem.horizon - 1];
+                    dual.solve_structured(structured, &self.condenser, &step, (q, qd), last, &mut self.u)
+                }
+                None => (structured.solve(&mut self.u), f64::NAN),
+            });
+        }
         for i in 0..self.condenser.dim() {
             self.qp.upper[i] = self.problem.torque_limit[i % N];
             self.qp.lower[i] = -self.problem.torque_limit[i % N];
         }
         let targets = &self.targets;
         self.condenser.build(&step, q, qd, |i| targets[i - 1], &previous, &mut self.qp);
-        let (solver, model, mass_inverse) = (&mut self.solver, &self.model, step.mass_inverse);
-        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| {
-            solver.solve(qp, scale, z, &mass_inverse, || model.mass_matrix(q))
-        };
+        let (solver, model) = (&mut self.solver, &self.model);
+        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| solver.solve(qp, scale, z, || model.mass_matrix(q));
         Ok(match self.dual.as_mut() {
             Some(dual) => {
                 dual.constrain(&self.condenser, &step, (q, qd), &self.targets[self.problem.horizon - 1]);

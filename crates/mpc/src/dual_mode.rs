@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::condense::Condenser;
 use crate::problem::{Backend, DualMode, TerminalPolicy};
+use crate::structured_qp::StructuredQp;
 
 /// The dual mode's ingredients and work data, allocated once.
 pub(crate) struct DualState {
@@ -128,6 +129,27 @@ impl DualState {
         condenser.terminal_map(step, q, qd, last, &mut self.g, &mut self.r);
         self.rows.gemm(1.0, &self.lt, &self.g, 0.0);
         self.offset.gemv(1.0, &self.lt, &self.r, 0.0);
+    }
+
+    /// Solves the QP of `structured` (its `f` and step prepared) with the
+    /// terminal constraint `|Lᵀ δ(h+Z)| <= 1 (+ ξ)` for the Taylor `step` at
+    /// `(q, q')` and the last target of the horizon, warm-started from the
+    /// torques `u`. Returns the info and the relaxation `ξ`.
+    pub(crate) fn solve_structured<const N: usize>(
+        &mut self,
+        structured: &mut StructuredQp<N>,
+        condenser: &Condenser<N>,
+        step: &TaylorStep<N>,
+        (q, qd): (&Vector<N>, &Vector<N>),
+        last: &(Vector<N>, Vector<N>),
+        u: &mut [f64],
+    ) -> (QpInfo, f64) {
+        let (rq, rv) = condenser.terminal_offset(step, q, qd, last);
+        for i in 0..N {
+            self.r[i] = rq[i];
+            self.r[N + i] = rv[i];
+        }
+        structured.solve_terminal(self.r.as_slice(), self.penalty, u)
     }
 
     /// Solves the equilibrated QP (`x = D z`, `D = diag(scale)`) with the

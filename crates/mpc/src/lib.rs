@@ -51,6 +51,7 @@ mod dual_mode;
 mod problem;
 mod qp_solver;
 mod structured;
+mod structured_qp;
 
 /// The QP solvers (the `cesmpc-qp` crate), for [`Condenser`]'s [`qp::BoxQp`].
 pub use cesmpc_qp as qp;

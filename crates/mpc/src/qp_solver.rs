@@ -1,6 +1,6 @@
 //! The single mode's QP solver: a backend of `cesmpc-qp` chosen by the
 //! settings, or the dual active set on the structured inverse of the
-//! Hessian when R = 0.
+//! Hessian (in closed form when R = 0, as an operator otherwise).
 
 use cesmpc_control::QpStatus;
 use cesmpc_model::Matrix;
@@ -9,7 +9,7 @@ use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpInfo
 
 use crate::condense::{Condenser, Weights};
 use crate::problem::Backend;
-use crate::structured::StructuredInverse;
+use crate::structured_qp::StructuredQp;
 
 /// The box QP's solver, without the terminal constraint.
 pub(crate) enum Solver<const N: usize> {
@@ -20,11 +20,11 @@ pub(crate) enum Solver<const N: usize> {
     /// coordinates and constant): `K⁻¹` (column-major) is computed once at
     /// set-up instead of inverting `H` every step.
     Structured { dual: Box<DualActiveSet>, k_inverse: Vec<f64> },
-    /// The dual active set with `H⁻¹` written from the Hessian's Kronecker
-    /// structure ([`StructuredInverse`]) instead of inverted: for `R` or a
-    /// rate weight, with weights equal on every joint, when the dual active
-    /// set is asked for.
-    Kronecker { dual: Box<DualActiveSet>, inverse: Box<StructuredInverse<N>> },
+    /// The dual active set on `H⁻¹` applied from the Hessian's Kronecker
+    /// structure ([`StructuredQp`]): for `R` or a rate weight, with weights
+    /// equal on every joint, when the dual active set is asked for. Neither
+    /// `H` nor `H⁻¹` is formed: the controller writes only `f`.
+    Operator(Box<StructuredQp<N>>),
 }
 
 impl<const N: usize> Solver<N> {
@@ -33,8 +33,8 @@ impl<const N: usize> Solver<N> {
     /// structured dual active set when the weights allow it (no R and no
     /// rate term: then `H = D K D` exactly), the primal active set
     /// otherwise. [`Backend::DualActiveSet`] with `R` or a rate weight
-    /// writes `H⁻¹` from its structure when the weights are equal on every
-    /// joint, and inverts `H` otherwise.
+    /// solves on the operator `H⁻¹` of the Hessian's structure when the
+    /// weights are equal on every joint, and inverts `H` otherwise.
     pub(crate) fn new(backend: Backend, condenser: &Condenser<N>, weights: &Weights<N>, cap: usize) -> Self {
         let m = condenser.dim();
         let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
@@ -43,13 +43,13 @@ impl<const N: usize> Solver<N> {
             Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
-                let kronecker = (!r_zero && weights.terminal.is_none())
-                    .then(|| StructuredInverse::new(condenser.horizon(), condenser.period(), weights))
+                let operator = (!r_zero)
+                    .then(|| StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap))
                     .flatten();
                 if r_zero && SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
                     Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
-                } else if let Some(inverse) = kronecker {
-                    Solver::Kronecker { dual: Box::new(DualActiveSet::new(m, cap)), inverse: Box::new(inverse) }
+                } else if let Some(operator) = operator {
+                    Solver::Operator(Box::new(operator))
                 } else {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
                 }
@@ -59,15 +59,14 @@ impl<const N: usize> Solver<N> {
     }
 
     /// Solves the equilibrated `qp` (`x = D z`, `D = diag(scale)`) into `z`
-    /// (warm start in, solution out); `mass_inverse` is the `M⁻¹` the QP was
-    /// condensed with (for the Kronecker inverse) and `mass` gives `M(q)` for
-    /// the structured inverse of R = 0.
+    /// (warm start in, solution out); `mass` gives `M(q)` for the structured
+    /// inverse of R = 0. The operator path does not take this route (see
+    /// [`Solver::operator`]) and reports a failure here.
     pub(crate) fn solve(
         &mut self,
         qp: &BoxQp,
         scale: &[f64],
         z: &mut [f64],
-        mass_inverse: &Matrix<N>,
         mass: impl FnOnce() -> Matrix<N>,
     ) -> QpInfo {
         match self {
@@ -76,14 +75,15 @@ impl<const N: usize> Solver<N> {
                 let mass = mass();
                 dual.solve_with_inverse(qp, |s| structured_inverse(k_inverse, &mass, scale, s), z)
             }
-            // A mass matrix the structure cannot take: H inverted as built.
-            Solver::Kronecker { dual, inverse } => {
-                if inverse.factor(mass_inverse) {
-                    dual.solve_with_inverse(qp, |s| inverse.write_inverse(scale, s), z)
-                } else {
-                    dual.solve(qp, z)
-                }
-            }
+            Solver::Operator(_) => QpInfo { status: SolveStatus::Failed, iterations: 0 },
+        }
+    }
+
+    /// The operator path's solver, if this is it.
+    pub(crate) fn operator(&mut self) -> Option<&mut StructuredQp<N>> {
+        match self {
+            Solver::Operator(operator) => Some(operator),
+            _ => None,
         }
     }
 }

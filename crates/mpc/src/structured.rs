@@ -1,129 +1,159 @@
-//! The condensed Hessian's inverse from its structure (issue 23, first
-//! part): for weights equal on every joint, `H⁻¹` is applied in
-//! `O(N³ + Z N (Z + N))` per step instead of factorising the dense
-//! `N Z x N Z` matrix in `O(Z³ N³)`.
+//! The condensed Hessian's inverse from its structure (issue 23): for
+//! weights equal on every joint, `H⁻¹` is applied in `O(N³ + Z N (Z + N))`
+//! per step instead of factorising the dense `N Z x N Z` matrix in
+//! `O(Z³ N³)`, and never formed.
 //!
 //! In math. With `D = I_Z ⊗ M⁻¹` and scalar weights `q1`, `q2`, `r`, `s`
 //! (the same on every joint) the Hessian of [`crate::Condenser`] is
 //!
-//! `H = K_z ⊗ M⁻² + R_z ⊗ I_N + Gᵀ P G`,
+//! `H = K_z ⊗ M⁻² + R_z ⊗ I_N + σ Gᵀ P G`,
 //!
 //! with `K_z` the `Z x Z` state cost of the stages `1..Z` (of `1..Z-1` with
 //! a terminal weight `P`), `R_z = r I + s L_z` (`L_z` the torque-rate
-//! difference matrix: 2 on the diagonal but 1 last, -1 beside it) and `G =
-//! [a_Z ⊗ I; T 1ᵀ ⊗ I] D` the terminal state's map (`a_Z(j) = T²(Z - j -
-//! 1/2)`; no such term without `P`). The generalised eigenvectors of
-//! `(K_z, R_z)`, `Wᵀ R_z W = I`, `Wᵀ K_z W = Λ`, are computed once; per
-//! step only `M = V Σ Vᵀ` is decomposed. Then `H₀ = K_z ⊗ M⁻² + R_z ⊗ I`
-//! is diagonal in the basis `W ⊗ V`:
+//! difference matrix: 2 on the diagonal but 1 last, -1 beside it), `G =
+//! [c_0ᵀ ⊗ M⁻¹; c_1ᵀ ⊗ M⁻¹]` the terminal state's map (`c_0(j) = T²(Z - j -
+//! 1/2)`, `c_1(j) = T`; no such term without `P`) and `σ = 1` (the
+//! terminal constraint's penalty `μ/2 |Lᵀ(G U + r)|²` with `P = L Lᵀ` makes
+//! it `σ = 1 + μ`, [`StructuredInverse::scale_terminal`]).
 //!
-//! `H₀⁻¹ = (W ⊗ V) diag(σ_j² / (λ_i + σ_j²)) (W ⊗ V)ᵀ`,
+//! The generalised eigenvectors of `(K_z, R_z)`, `Wᵀ R_z W = I`, `Wᵀ K_z W
+//! = Λ`, are computed once; per step only `M⁻¹ = V diag(μ) Vᵀ` is
+//! decomposed. With `Q = W ⊗ V`, `Qᵀ H₀ Q = Λ ⊗ diag(μ²) + I` for `H₀ = K_z
+//! ⊗ M⁻² + R_z ⊗ I`, so
 //!
-//! and the terminal term, of rank `2N`, enters by Woodbury's identity:
-//! `H⁻¹ = H₀⁻¹ - H₀⁻¹ Gᵀ C⁻¹ G H₀⁻¹` with `C = P⁻¹ + G H₀⁻¹ Gᵀ`. The
-//! columns of `Gᵀ` are Kronecker products, `c_k ⊗ M⁻¹ e_r` (`c_0 = a_Z`,
-//! `c_1 = T 1`), so in the basis `W ⊗ V` they are `ĉ_k ⊗ μ ∘ Vᵀ e_r`
-//! (`ĉ_k = Wᵀ c_k`, computed once; `μ_j = 1 / σ_j`) and block `(k, l)` of
-//! `G H₀⁻¹ Gᵀ` is `V diag(μ_j² Σ_i ĉ_k,i ĉ_l,i d_ij) Vᵀ`: `C` costs
-//! `O(Z N + N³)` per step, and a solve two applications of `H₀⁻¹`.
+//! `H₀⁻¹ = Q diag(d) Qᵀ`, `d_ij = 1 / (λ_i μ_j² + 1)`,
+//!
+//! and the terminal term, of rank `2N`, enters by Woodbury's identity in the
+//! same basis: with `Ĝ = G Q = [ĉ_kᵀ ⊗ V diag(μ)]` (`ĉ_k = Wᵀ c_k`,
+//! computed once),
+//!
+//! `H⁻¹ = Q (diag(d) - diag(d) Ĝᵀ C⁻¹ Ĝ diag(d)) Qᵀ`, `C = P⁻¹/σ + Ĝ diag(d) Ĝᵀ`,
+//!
+//! where block `(k, l)` of `Ĝ diag(d) Ĝᵀ` is `V diag(μ_j² Σ_i ĉ_k,i ĉ_l,i
+//! d_ij) Vᵀ`: `C` costs `O(Z N + N³)` per step (and per `σ`), a solve the
+//! two basis changes `Qᵀ` and `Q` (`O(Z N (Z + N))` each) and `O(Z N +
+//! N²)` for the terminal term. A column `H⁻¹ e_i` skips `Qᵀ`: `Qᵀ e_(t, n)
+//! = W_t,· ⊗ V_n,·`.
 
 use cesmpc_model::{Matrix, Vector};
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use cesmpc_qp::InverseHessian;
+use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::condense::Weights;
 
 /// `H⁻¹` of the condensed QP from its structure, for one horizon, period
 /// and set of weights equal on every joint; [`StructuredInverse::factor`]
-/// takes the step's `M⁻¹`, [`StructuredInverse::solve`] applies `H⁻¹`.
+/// takes the step's `M⁻¹`, [`StructuredInverse::solve`] applies `H⁻¹` and
+/// [`StructuredInverse::column`] writes one of its columns.
 #[derive(Debug, Clone)]
 pub struct StructuredInverse<const N: usize> {
     horizon: usize,
-    /// `W` (`Z x Z`): `Wᵀ R_z W = I`, `Wᵀ K_z W = Λ`; and `Wᵀ`.
-    w: DMatrix<f64>,
-    wt: DMatrix<f64>,
+    /// `W` (`Z x Z`) by columns (`w[i Z + t] = W_ti`) and by rows
+    /// (`wt[t Z + i] = W_ti`).
+    w: Vec<f64>,
+    wt: Vec<f64>,
     /// `λ_i`, the generalised eigenvalues of `(K_z, R_z)`.
-    lambda: DVector<f64>,
+    lambda: Vec<f64>,
+    /// The diagonals of `K_z` and `R_z`, for [`StructuredInverse::diagonal`].
+    kz_diagonal: Vec<f64>,
+    rz_diagonal: Vec<f64>,
     /// The terminal weight's part, if there is one.
     terminal: Option<Terminal<N>>,
-    /// Per step: `V` (eigenvectors of `M`), `M⁻¹` and `d_ij` (`N x Z`).
-    v: DMatrix<f64>,
+    /// Per step: `V` (eigenvectors of `M⁻¹`), `μ` (its eigenvalues), `M⁻¹`
+    /// and `d_ij` (`d[i N + j]`).
+    v: Matrix<N>,
     mu: Vector<N>,
     mass_inverse: Matrix<N>,
-    d: DMatrix<f64>,
-    /// `T_j = W diag(d_j) Wᵀ` (`Z x Z`, one per mode `j` of `M`), for
-    /// [`StructuredInverse::write_inverse`].
-    modes: Vec<DMatrix<f64>>,
-    /// Scratch: two `N x Z` matrices and two `N Z` vectors.
-    scratch: DMatrix<f64>,
-    scratch2: DMatrix<f64>,
-    work: Vec<f64>,
-    work2: Vec<f64>,
+    d: Vec<f64>,
+    /// Modal coordinates of a solve (`N Z`).
+    modal: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
 struct Terminal<const N: usize> {
+    /// `P` and `P⁻¹` (`2N x 2N`).
+    p: DMatrix<f64>,
     p_inverse: DMatrix<f64>,
-    /// `c_0 = a_Z` (`a_Z(j) = T²(Z - j - 1/2)`) and `c_1 = T 1`.
-    c: [DVector<f64>; 2],
-    /// `ĉ_k = Wᵀ c_k`.
-    c_hat: [DVector<f64>; 2],
-    /// Per step: `C` (its buffer) and `C⁻¹` (`2N x 2N`).
-    capacitance: DMatrix<f64>,
-    capacitance_inverse: DMatrix<f64>,
-    /// `Ŷ = H₀⁻¹ Gᵀ` (`N Z x 2N`, column-major), for
-    /// [`StructuredInverse::write_inverse`].
-    y: Vec<f64>,
+    /// `c_0`, `c_1` and `ĉ_k = Wᵀ c_k`.
+    c: [Vec<f64>; 2],
+    c_hat: [Vec<f64>; 2],
+    /// Per step: the blocks `(0, 0)`, `(0, 1)`, `(1, 1)` of `Ĝ diag(d) Ĝᵀ`.
+    gdg: [Matrix<N>; 3],
+    /// The lower Cholesky factor of `C` (`2N x 2N`, column-major).
+    factor: Vec<f64>,
+    /// `t = C⁻¹ u` (`2N`).
+    t: Vec<f64>,
 }
 
 /// The eigen-decomposition `a = V diag(e) Vᵀ` of a symmetric matrix, as
 /// `(e, V)`, by cyclic Jacobi rotations (allocation-free, for the small
 /// fixed sizes of a joint space): sweeps until the off-diagonal part is
 /// below 1e-15 of `|a|` (quadratic convergence: a few sweeps), at most 64.
+/// Each rotation updates the two rows and columns it mixes, symmetrically.
+#[allow(clippy::needless_range_loop, reason = "a rotation mixes rows and columns p and q of the same array")]
 fn symmetric_eigen<const N: usize>(a: &Matrix<N>) -> (Vector<N>, Matrix<N>) {
-    let mut a = *a;
-    let mut v = Matrix::<N>::identity();
-    let norm = a.norm();
+    let mut m = [[0.0; N]; N];
+    for (i, row) in m.iter_mut().enumerate() {
+        for (j, value) in row.iter_mut().enumerate() {
+            *value = a[(i, j)];
+        }
+    }
+    // v[k] is column k of V.
+    let mut v = [[0.0; N]; N];
+    for (k, column) in v.iter_mut().enumerate() {
+        column[k] = 1.0;
+    }
+    let limit = (1e-15 * a.norm()).powi(2);
     for _ in 0..64 {
-        let off: f64 = (0..N).flat_map(|p| ((p + 1)..N).map(move |q| (p, q))).map(|(p, q)| a[(p, q)].powi(2)).sum();
-        if off.sqrt() <= 1e-15 * norm {
+        let off: f64 = (0..N).map(|p| ((p + 1)..N).map(|q| m[p][q] * m[p][q]).sum::<f64>()).sum();
+        if off <= limit {
             break;
         }
         for p in 0..N {
             for q in (p + 1)..N {
-                let apq = a[(p, q)];
+                let apq = m[p][q];
                 if apq.abs() <= f64::MIN_POSITIVE {
                     continue;
                 }
                 // The rotation that zeroes a_pq: t = tan φ, the smaller root.
-                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let theta = (m[q][q] - m[p][p]) / (2.0 * apq);
                 let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
                 for k in 0..N {
-                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
-                    a[(k, p)] = c * akp - s * akq;
-                    a[(k, q)] = s * akp + c * akq;
+                    if k != p && k != q {
+                        let (akp, akq) = (m[k][p], m[k][q]);
+                        let (np, nq) = (c * akp - s * akq, s * akp + c * akq);
+                        m[k][p] = np;
+                        m[p][k] = np;
+                        m[k][q] = nq;
+                        m[q][k] = nq;
+                    }
                 }
+                m[p][p] -= t * apq;
+                m[q][q] += t * apq;
+                m[p][q] = 0.0;
+                m[q][p] = 0.0;
+                let (vp, vq) = (v[p], v[q]);
                 for k in 0..N {
-                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
-                    a[(p, k)] = c * apk - s * aqk;
-                    a[(q, k)] = s * apk + c * aqk;
-                }
-                for k in 0..N {
-                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
-                    v[(k, p)] = c * vkp - s * vkq;
-                    v[(k, q)] = s * vkp + c * vkq;
+                    v[p][k] = c * vp[k] - s * vq[k];
+                    v[q][k] = s * vp[k] + c * vq[k];
                 }
             }
         }
     }
-    (a.diagonal(), v)
+    (Vector::<N>::from_fn(|j, _| m[j][j]), Matrix::<N>::from_fn(|k, j| v[j][k]))
 }
 
 /// The one value of `v` if all its entries are equal.
 fn uniform<const N: usize>(v: &Vector<N>) -> Option<f64> {
     let first = v[0];
     v.iter().all(|x| x.to_bits() == first.to_bits()).then_some(first)
+}
+
+/// The `N` values of `x` from `at`, as a vector.
+fn block<const N: usize>(x: &[f64], at: usize) -> Vector<N> {
+    Vector::<N>::from_column_slice(&x[at * N..(at + 1) * N])
 }
 
 impl<const N: usize> StructuredInverse<N> {
@@ -155,214 +185,270 @@ impl<const N: usize> StructuredInverse<N> {
             if j == k { r + s * rate } else { s * rate }
         });
         // Wᵀ R_z W = I, Wᵀ K_z W = Λ: with R_z = C Cᵀ, C⁻¹ K_z C⁻ᵀ = U Λ Uᵀ, W = C⁻ᵀ U.
-        let linv = rz.cholesky()?.l().try_inverse()?;
+        let linv = rz.clone().cholesky()?.l().try_inverse()?;
         let reduced = &linv * &kz * linv.transpose();
         let eigen = SymmetricEigen::new((&reduced + reduced.transpose()) * 0.5);
         let w = linv.transpose() * &eigen.eigenvectors;
-        let wt = w.transpose();
         let terminal = match &weights.terminal {
             None => None,
             Some(p) => {
-                let c = [DVector::from_fn(z, |j, _| a(z, j)), DVector::from_element(z, t)];
-                let c_hat = [&wt * &c[0], &wt * &c[1]];
+                let c = [(0..z).map(|j| a(z, j)).collect::<Vec<_>>(), vec![t; z]];
+                let hat = |c: &[f64]| (0..z).map(|i| (0..z).map(|j| w[(j, i)] * c[j]).sum()).collect::<Vec<f64>>();
+                let c_hat = [hat(&c[0]), hat(&c[1])];
                 Some(Terminal {
+                    p: p.clone(),
                     p_inverse: p.clone().cholesky()?.inverse(),
                     c,
                     c_hat,
-                    capacitance: DMatrix::zeros(2 * N, 2 * N),
-                    capacitance_inverse: DMatrix::zeros(2 * N, 2 * N),
-                    y: vec![0.0; N * z * 2 * N],
+                    gdg: [Matrix::<N>::zeros(); 3],
+                    factor: vec![0.0; 4 * N * N],
+                    t: vec![0.0; 2 * N],
                 })
             }
         };
         Some(Self {
             horizon: z,
-            w,
-            wt,
-            lambda: eigen.eigenvalues,
+            w: w.as_slice().to_vec(),
+            wt: w.transpose().as_slice().to_vec(),
+            lambda: eigen.eigenvalues.as_slice().to_vec(),
+            kz_diagonal: kz.diagonal().as_slice().to_vec(),
+            rz_diagonal: rz.diagonal().as_slice().to_vec(),
             terminal,
-            v: DMatrix::zeros(N, N),
+            v: Matrix::<N>::zeros(),
             mu: Vector::<N>::zeros(),
             mass_inverse: Matrix::<N>::zeros(),
-            d: DMatrix::zeros(N, z),
-            modes: vec![DMatrix::zeros(z, z); N],
-            scratch: DMatrix::zeros(N, z),
-            scratch2: DMatrix::zeros(N, z),
-            work: vec![0.0; N * z],
-            work2: vec![0.0; N * z],
+            d: vec![0.0; N * z],
+            modal: vec![0.0; N * z],
         })
     }
 
-    /// Prepares `H⁻¹` for the step's `M⁻¹` (symmetric positive definite).
-    /// Returns `false` when `M⁻¹` or the terminal capacitance is not
-    /// positive definite.
+    /// Number of variables `N Z`.
+    pub fn dim(&self) -> usize {
+        N * self.horizon
+    }
+
+    /// Prepares `H⁻¹` for the step's `M⁻¹` (symmetric positive definite),
+    /// with the terminal weight as given (`σ = 1`). Returns `false` when
+    /// `M⁻¹` or the terminal capacitance is not positive definite.
     pub fn factor(&mut self, mass_inverse: &Matrix<N>) -> bool {
-        let (mu, vectors) = symmetric_eigen(mass_inverse);
+        let (mu, v) = symmetric_eigen(mass_inverse);
         if mu.iter().any(|&e| !(e > 0.0 && e.is_finite())) {
             return false;
         }
-        for (i, j) in (0..N).flat_map(|i| (0..N).map(move |j| (i, j))) {
-            self.v[(i, j)] = vectors[(i, j)];
-        }
-        self.mu = mu;
-        self.mass_inverse = *mass_inverse;
-        // M = V Σ Vᵀ with σ_j = 1 / μ_j, μ_j the eigenvalues of M⁻¹.
-        for i in 0..self.horizon {
+        (self.v, self.mu, self.mass_inverse) = (v, mu, *mass_inverse);
+        for (i, lambda) in self.lambda.iter().enumerate() {
             for j in 0..N {
-                let sigma2 = 1.0 / (mu[j] * mu[j]);
-                self.d[(j, i)] = sigma2 / (self.lambda[i] + sigma2);
+                self.d[i * N + j] = 1.0 / (lambda * mu[j] * mu[j] + 1.0);
             }
         }
         let Some(terminal) = self.terminal.as_mut() else { return true };
-        // C = P⁻¹ + G H₀⁻¹ Gᵀ, block (k, l) = V diag(μ_j² Σ_i ĉ_k,i ĉ_l,i d_ij) Vᵀ.
-        let mut c = std::mem::take(&mut terminal.capacitance);
-        c.copy_from(&terminal.p_inverse);
-        for (k, l) in [(0, 0), (0, 1), (1, 1)] {
-            let e = Vector::<N>::from_fn(|j, _| {
-                let sum: f64 =
-                    (0..self.horizon).map(|i| terminal.c_hat[k][i] * terminal.c_hat[l][i] * self.d[(j, i)]).sum();
-                mu[j] * mu[j] * sum
-            });
-            for r1 in 0..N {
-                for r2 in 0..N {
-                    let block: f64 = (0..N).map(|j| self.v[(r1, j)] * e[j] * self.v[(r2, j)]).sum();
-                    c[(k * N + r1, l * N + r2)] += block;
-                    if k != l {
-                        c[(l * N + r2, k * N + r1)] += block;
-                    }
+        // Block (k, l) of Ĝ diag(d) Ĝᵀ = V diag(μ_j² Σ_i ĉ_k,i ĉ_l,i d_ij) Vᵀ.
+        for (product, (k, l)) in terminal.gdg.iter_mut().zip([(0, 0), (0, 1), (1, 1)]) {
+            let mut e = Vector::<N>::zeros();
+            for i in 0..self.horizon {
+                e += block::<N>(&self.d, i) * (terminal.c_hat[k][i] * terminal.c_hat[l][i]);
+            }
+            let e = e.component_mul(&mu).component_mul(&mu);
+            *product = v * Matrix::<N>::from_diagonal(&e) * v.transpose();
+        }
+        self.scale_terminal(1.0)
+    }
+
+    /// Scales the terminal weight of the last [`StructuredInverse::factor`]
+    /// to `σ P` (`σ > 0`; the box QP with the terminal penalty
+    /// `μ/2 |Lᵀ(G U + r)|²` has `σ = 1 + μ`): `C = P⁻¹/σ + Ĝ diag(d) Ĝᵀ`
+    /// and its factor.
+    /// Returns `false` when `C` is not positive definite; no effect without
+    /// a terminal weight.
+    pub fn scale_terminal(&mut self, sigma: f64) -> bool {
+        let Some(terminal) = self.terminal.as_mut() else { return true };
+        let n2 = 2 * N;
+        let c = &mut terminal.factor;
+        for col in 0..n2 {
+            for row in col..n2 {
+                let (k, l) = (row / N, col / N);
+                let g = match (k, l) {
+                    (0, 0) => terminal.gdg[0][(row, col)],
+                    (1, 0) => terminal.gdg[1][(col, row - N)],
+                    _ => terminal.gdg[2][(row - N, col - N)],
+                };
+                c[col * n2 + row] = terminal.p_inverse[(row, col)] / sigma + g;
+            }
+        }
+        cholesky_in_place(c, n2)
+    }
+
+    /// `out = Q ŷ` (`ŷ` in `self.modal`, overwritten).
+    fn leave_modal(&mut self, out: &mut [f64]) {
+        let z = self.horizon;
+        if let Some(terminal) = self.terminal.as_mut() {
+            // ŷ -= diag(d) Ĝᵀ C⁻¹ Ĝ ŷ: u_k = V diag(μ) Σ_i ĉ_k,i ŷ_i.
+            let mut u = [Vector::<N>::zeros(); 2];
+            for i in 0..z {
+                let y = block::<N>(&self.modal, i);
+                u[0] += y * terminal.c_hat[0][i];
+                u[1] += y * terminal.c_hat[1][i];
+            }
+            for (k, uk) in u.iter().enumerate() {
+                let uk = self.v * uk.component_mul(&self.mu);
+                terminal.t[k * N..(k + 1) * N].copy_from_slice(uk.as_slice());
+            }
+            cholesky_solve(&terminal.factor, 2 * N, &mut terminal.t);
+            let g = [0, 1].map(|k| (self.v.transpose() * block::<N>(&terminal.t, k)).component_mul(&self.mu));
+            for i in 0..z {
+                let correction =
+                    (g[0] * terminal.c_hat[0][i] + g[1] * terminal.c_hat[1][i]).component_mul(&block::<N>(&self.d, i));
+                for (y, c) in self.modal[i * N..(i + 1) * N].iter_mut().zip(correction.iter()) {
+                    *y -= c;
                 }
             }
         }
-        // C⁻¹ by the Cholesky factor, in place (the buffers are reused).
-        let Some(factor) = c.cholesky() else {
-            terminal.capacitance = DMatrix::zeros(2 * N, 2 * N);
-            return false;
-        };
-        terminal.capacitance_inverse.fill_with_identity();
-        factor.solve_mut(&mut terminal.capacitance_inverse);
-        terminal.capacitance = factor.unpack();
-        true
-    }
-
-    /// `H₀⁻¹ x` (`N Z` values, step after step) into `out`.
-    fn apply_h0(
-        (v, w, wt, d): (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>),
-        (scratch, scratch2): (&mut DMatrix<f64>, &mut DMatrix<f64>),
-        x: &[f64],
-        out: &mut [f64],
-    ) {
-        let z = w.nrows();
-        let x = nalgebra::DMatrixView::from_slice(x, N, z);
-        // vec(V (d ∘ (Vᵀ X W)) Wᵀ).
-        scratch2.gemm_tr(1.0, v, &x, 0.0);
-        scratch.gemm(1.0, scratch2, w, 0.0);
-        scratch.component_mul_assign(d);
-        scratch2.gemm(1.0, v, scratch, 0.0);
-        let mut out = nalgebra::DMatrixViewMut::from_slice(out, N, z);
-        out.gemm(1.0, scratch2, wt, 0.0);
+        // out_t = V Σ_i W_ti ŷ_i.
+        for t in 0..z {
+            let row = &self.wt[t * z..(t + 1) * z];
+            let mut acc = Vector::<N>::zeros();
+            for (i, w) in row.iter().enumerate() {
+                acc += block::<N>(&self.modal, i) * *w;
+            }
+            out[t * N..(t + 1) * N].copy_from_slice((self.v * acc).as_slice());
+        }
     }
 
     /// `H⁻¹ x` into `out` (both `N Z` values, step after step), for the
-    /// `M⁻¹` of the last [`StructuredInverse::factor`]. Does not allocate.
+    /// last [`StructuredInverse::factor`] (and terminal scale). Does not
+    /// allocate.
     pub fn solve(&mut self, x: &[f64], out: &mut [f64]) {
-        let parts = (&self.v, &self.w, &self.wt, &self.d);
-        let scratch = (&mut self.scratch, &mut self.scratch2);
-        Self::apply_h0(parts, (&mut *scratch.0, &mut *scratch.1), x, out);
-        let Some(terminal) = &self.terminal else { return };
-        // u = G y0: u_k = M⁻¹ (Y0 c_k), Y0 = H₀⁻¹ x as N x Z.
         let z = self.horizon;
-        let u = [0, 1].map(|k| {
-            let mut yc = Vector::<N>::zeros();
-            for j in 0..z {
-                for n in 0..N {
-                    yc[n] += out[j * N + n] * terminal.c[k][j];
-                }
-            }
-            self.mass_inverse * yc
-        });
-        // t = C⁻¹ u; v = Gᵀ t = sum_k c_k ⊗ M⁻¹ t_k.
-        let ci = &terminal.capacitance_inverse;
-        let t = [0, 1].map(|k| {
-            Vector::<N>::from_fn(|r, _| {
-                (0..N).map(|c| ci[(k * N + r, c)] * u[0][c] + ci[(k * N + r, N + c)] * u[1][c]).sum()
-            })
-        });
-        let m = t.map(|tk| self.mass_inverse * tk);
-        for (j, block) in self.work.chunks_exact_mut(N).enumerate() {
-            let column = m[0] * terminal.c[0][j] + m[1] * terminal.c[1][j];
-            block.copy_from_slice(column.as_slice());
+        // x̂_i = d_i ∘ Σ_t W_ti Vᵀ x_t, with Vᵀ x_t first (into out).
+        for t in 0..z {
+            let y = self.v.tr_mul(&block::<N>(x, t));
+            out[t * N..(t + 1) * N].copy_from_slice(y.as_slice());
         }
-        // out = y0 - H₀⁻¹ v.
-        Self::apply_h0(parts, (&mut *scratch.0, &mut *scratch.1), &self.work, &mut self.work2);
-        for (o, c) in out.iter_mut().zip(&self.work2) {
-            *o -= c;
+        for i in 0..z {
+            let column = &self.w[i * z..(i + 1) * z];
+            let mut acc = Vector::<N>::zeros();
+            for (t, w) in column.iter().enumerate() {
+                acc += block::<N>(out, t) * *w;
+            }
+            let acc = acc.component_mul(&block::<N>(&self.d, i));
+            self.modal[i * N..(i + 1) * N].copy_from_slice(acc.as_slice());
+        }
+        self.leave_modal(out);
+    }
+
+    /// Column `i` of `H⁻¹` into `out` (`N Z` values), for the last
+    /// [`StructuredInverse::factor`] (and terminal scale): `Qᵀ e_i` in
+    /// closed form, then as [`StructuredInverse::solve`]. Does not allocate.
+    pub fn column(&mut self, i: usize, out: &mut [f64]) {
+        let z = self.horizon;
+        let (t, n) = (i / N, i % N);
+        let vn = self.v.row(n).transpose();
+        for mode in 0..z {
+            let value = (vn * self.wt[t * z + mode]).component_mul(&block::<N>(&self.d, mode));
+            self.modal[mode * N..(mode + 1) * N].copy_from_slice(value.as_slice());
+        }
+        self.leave_modal(out);
+    }
+
+    /// The diagonal of `H` (terminal weight as given, `σ = 1`) for the last
+    /// [`StructuredInverse::factor`], into `out` (`N Z` values): for the
+    /// scale of a Jacobi equilibration. `O(N³ + Z N)`.
+    pub fn diagonal(&self, out: &mut [f64]) {
+        let mi = &self.mass_inverse;
+        let squared = Vector::<N>::from_fn(|n, _| mi.row(n).norm_squared());
+        // diag(M⁻¹ X M⁻¹) for the blocks X of P (q q, q v + v q, v v).
+        let terminal = self.terminal.as_ref().map(|terminal| {
+            let p = |r: usize, c: usize| Matrix::<N>::from_fn(|i, j| terminal.p[(r * N + i, c * N + j)]);
+            let diagonal = |x: Matrix<N>| (mi * x * mi).diagonal();
+            (diagonal(p(0, 0)), diagonal(p(0, 1) + p(1, 0)), diagonal(p(1, 1)), &terminal.c)
+        });
+        for t in 0..self.horizon {
+            let mut value = squared * self.kz_diagonal[t] + Vector::<N>::repeat(self.rz_diagonal[t]);
+            if let Some((qq, qv, vv, c)) = &terminal {
+                let (a, b) = (c[0][t], c[1][t]);
+                value += qq * (a * a) + qv * (a * b) + vv * (b * b);
+            }
+            out[t * N..(t + 1) * N].copy_from_slice(value.as_slice());
         }
     }
 
-    /// Writes `H⁻¹` (`N Z x N Z`, column-major, both triangles) for the last
-    /// [`StructuredInverse::factor`], with rows and columns divided by
-    /// `scale` (the inverse of the equilibrated `diag(scale) H
-    /// diag(scale)`; ones for `H⁻¹` itself). Entry `((a, p), (b, q))` of
-    /// `H₀⁻¹` (steps `a`, `b`, joints `p`, `q`) is `Σ_j V_pj V_qj T_j(a, b)`
-    /// with `T_j = W diag(d_{·j}) Wᵀ`: `O(N Z³ + Z² N³)`; the terminal
-    /// weight subtracts `Ŷ C⁻¹ Ŷᵀ`, `Ŷ = H₀⁻¹ Gᵀ`, in `O(Z² N³)`. Does not
-    /// allocate.
-    pub fn write_inverse(&mut self, scale: &[f64], out: &mut [f64]) {
-        let z = self.horizon;
-        let m = N * z;
-        for (j, t) in self.modes.iter_mut().enumerate() {
-            for a in 0..z {
-                for b in 0..=a {
-                    let v: f64 = (0..z).map(|i| self.w[(a, i)] * self.d[(j, i)] * self.w[(b, i)]).sum();
-                    t[(a, b)] = v;
-                    t[(b, a)] = v;
-                }
-            }
+    /// The weighted norm `|Lᵀ δ| = sqrt(δᵀ P δ)` of the terminal state's
+    /// deviation `δ = G U + r` for torques `u` and offset `r` (`[q; q']`,
+    /// the free response's deviation at `h + Z`); `None` without a terminal
+    /// weight.
+    pub fn terminal_radius(&self, u: &[f64], offset: &[f64]) -> Option<f64> {
+        let terminal = self.terminal.as_ref()?;
+        let mut sums = [Vector::<N>::zeros(); 2];
+        for j in 0..self.horizon {
+            let uj = block::<N>(u, j);
+            sums[0] += uj * terminal.c[0][j];
+            sums[1] += uj * terminal.c[1][j];
         }
-        for a in 0..z {
-            for b in 0..=a {
-                for p in 0..N {
-                    for q in 0..N {
-                        let v: f64 = (0..N).map(|j| self.v[(p, j)] * self.v[(q, j)] * self.modes[j][(a, b)]).sum();
-                        let (row, col) = (a * N + p, b * N + q);
-                        out[col * m + row] = v;
-                        out[row * m + col] = v;
-                    }
-                }
-            }
+        let (dq, dv) = (self.mass_inverse * sums[0], self.mass_inverse * sums[1]);
+        let delta = |i: usize| if i < N { dq[i] + offset[i] } else { dv[i - N] + offset[i] };
+        let p = &terminal.p;
+        let value: f64 = (0..2 * N).map(|r| delta(r) * (0..2 * N).map(|c| p[(r, c)] * delta(c)).sum::<f64>()).sum();
+        Some(value.max(0.0).sqrt())
+    }
+
+    /// `Gᵀ P r` for the terminal offset `r` (`2N`), into `out` (`N Z`): the
+    /// linear term the terminal penalty adds per unit of `μ`. No effect
+    /// without a terminal weight.
+    pub fn terminal_gradient(&self, offset: &[f64], out: &mut [f64]) {
+        let Some(terminal) = self.terminal.as_ref() else { return };
+        let p = &terminal.p;
+        let y = |k: usize| Vector::<N>::from_fn(|r, _| (0..2 * N).map(|c| p[(k * N + r, c)] * offset[c]).sum::<f64>());
+        let (yq, yv) = (self.mass_inverse * y(0), self.mass_inverse * y(1));
+        for j in 0..self.horizon {
+            let value = yq * terminal.c[0][j] + yv * terminal.c[1][j];
+            out[j * N..(j + 1) * N].copy_from_slice(value.as_slice());
         }
-        if let Some(terminal) = self.terminal.as_mut() {
-            // Ŷ's column (k, r) = vec(V E Wᵀ), E_ji = μ_j V_rj ĉ_k,i d_ij.
-            for k in 0..2 {
-                for r in 0..N {
-                    for i in 0..z {
-                        for j in 0..N {
-                            self.scratch[(j, i)] = self.mu[j] * self.v[(r, j)] * terminal.c_hat[k][i] * self.d[(j, i)];
-                        }
-                    }
-                    self.scratch2.gemm(1.0, &self.v, &self.scratch, 0.0);
-                    let column = &mut terminal.y[(k * N + r) * m..(k * N + r + 1) * m];
-                    nalgebra::DMatrixViewMut::from_slice(column, N, z).gemm(1.0, &self.scratch2, &self.wt, 0.0);
-                }
-            }
-            // H⁻¹ = H₀⁻¹ - Ŷ C⁻¹ Ŷᵀ, the lower triangle mirrored.
-            let (y, ci) = (&terminal.y, &terminal.capacitance_inverse);
-            for col in 0..m {
-                let t = [0, 1].map(|k| {
-                    Vector::<N>::from_fn(|r, _| (0..2 * N).map(|b| ci[(k * N + r, b)] * y[b * m + col]).sum())
-                });
-                for row in col..m {
-                    let low_rank: f64 = (0..N).map(|a| y[a * m + row] * t[0][a] + y[(N + a) * m + row] * t[1][a]).sum();
-                    let v = out[col * m + row] - low_rank;
-                    out[col * m + row] = v;
-                    out[row * m + col] = v;
-                }
-            }
+    }
+}
+
+/// The lower Cholesky factor of the symmetric `n x n` matrix whose lower
+/// triangle is in `a` (column-major), in place; `false` when it is not
+/// positive definite.
+fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut pivot = a[j * n + j];
+        for k in 0..j {
+            pivot -= a[k * n + j] * a[k * n + j];
         }
-        for col in 0..m {
-            for row in 0..m {
-                out[col * m + row] /= scale[row] * scale[col];
-            }
+        if !(pivot > 0.0 && pivot.is_finite()) {
+            return false;
         }
+        let pivot = pivot.sqrt();
+        a[j * n + j] = pivot;
+        for i in (j + 1)..n {
+            let mut value = a[j * n + i];
+            for k in 0..j {
+                value -= a[k * n + i] * a[k * n + j];
+            }
+            a[j * n + i] = value / pivot;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place for the factor of [`cholesky_in_place`].
+fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let s = b[i] - (0..i).map(|k| l[k * n + i] * b[k]).sum::<f64>();
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let s = b[i] - ((i + 1)..n).map(|k| l[i * n + k] * b[k]).sum::<f64>();
+        b[i] = s / l[i * n + i];
+    }
+}
+
+impl<const N: usize> InverseHessian for StructuredInverse<N> {
+    fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        self.solve(x, out);
+    }
+
+    fn column(&mut self, i: usize, out: &mut [f64]) {
+        StructuredInverse::column(self, i, out);
     }
 }

@@ -143,7 +143,9 @@ fn unreachable_terminal_set_is_relaxed_not_infeasible() {
 /// 7e-2 N m: with R = 1e-8 the QP is badly conditioned and the interior
 /// point's answer moves along its weak directions at the same objective
 /// (the objectives agree, `tests/qp.rs`); the active-set answer is exact.
-/// Every step stays in the MPC, optimal, within the limits.
+/// The dual active set on the Hessian's structure (issue 23) follows the
+/// primal path to 1e-9 m and 1e-6 N m. Every step stays in the MPC,
+/// optimal, within the limits.
 #[test]
 fn terminal_mode_backends_trace_the_same_path() {
     let run = |backend: Backend| {
@@ -170,7 +172,19 @@ fn terminal_mode_backends_trace_the_same_path() {
     let clarabel = run(Backend::Clarabel);
     let (auto, active_set) = (run(Backend::Auto), run(Backend::ActiveSet));
     assert!(distance(&auto, &active_set) < 1e-12, "Auto and ActiveSet: {} m", distance(&auto, &active_set));
-    for rows in [auto, active_set] {
+    // The dual active set on the Hessian's structure, with the terminal
+    // weight scaled by 1 + μ in the multiplier search, solves the same QPs
+    // exactly: the primal method's path and torques.
+    let operator = run(Backend::DualActiveSet);
+    let torque = operator.iter().zip(&active_set).map(|(a, b)| (a.tau - b.tau).abs().max()).fold(0.0, f64::max);
+    let relaxation = |r: &Row| r.report.dual_mode.unwrap().relaxation;
+    let xi = operator.iter().zip(&active_set).map(|(a, b)| (relaxation(a) - relaxation(b)).abs()).fold(0.0, f64::max);
+    eprintln!(
+        "structured: position {:e} m, torque {torque:e} N m, relaxation {xi:e}",
+        distance(&operator, &active_set)
+    );
+    assert!(distance(&operator, &active_set) < 1e-9 && torque < 1e-6 && xi < 1e-6, "structured: torque {torque}");
+    for rows in [auto, active_set, operator] {
         let worst = distance(&rows, &clarabel);
         assert!(worst < 1e-4, "positions differ from Clarabel's by {worst} m");
         for r in &rows {

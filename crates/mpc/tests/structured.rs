@@ -1,8 +1,8 @@
 //! The structured inverse of the condensed Hessian (issue 23) against the
-//! dense Hessian the condenser builds: `H (H⁻¹ x) = x` and the written
-//! (equilibrated) inverse times `H` is the identity, for random masses,
-//! weights, horizons and terminal weights; `None` where the structure does
-//! not apply.
+//! dense Hessian the condenser builds: `H (H⁻¹ x) = x`, `H (H⁻¹ e_i) = e_i`,
+//! the scaled terminal weight, `diag(H)` and the terminal map, for random
+//! masses, weights, horizons and terminal weights; `None` where the
+//! structure does not apply.
 
 use cesmpc_model::{Matrix, TaylorStep, Vector};
 use cesmpc_mpc::qp::BoxQp;
@@ -16,42 +16,75 @@ fn spd<const N: usize>(root: &[f64], shift: f64) -> SMatrix<f64, N, N> {
     a * a.transpose() + SMatrix::<f64, N, N>::identity() * shift
 }
 
-/// The largest `|H y - x|` relative to `|x|`, with `y` the structured `H⁻¹ x`,
-/// and the dense solve's own residual for comparison.
+/// The dense Hessian of the condensed QP for `weights` at `mass`.
+fn dense_hessian<const N: usize>(step: &TaylorStep<N>, z: usize, weights: Weights<N>) -> DMatrix<f64> {
+    let condenser = Condenser::new(z, step.period, weights);
+    let mut qp = BoxQp::zeros(N * z);
+    condenser.hessian(step, &mut qp);
+    DMatrix::from_fn(N * z, N * z, |r, c| qp.h[(r, c)])
+}
+
+/// `|H y - x| / |x|` (max norms).
+fn residual(h: &DMatrix<f64>, y: &[f64], x: &[f64]) -> f64 {
+    let xv = nalgebra::DVector::from_column_slice(x);
+    (h * nalgebra::DVector::from_column_slice(y) - &xv).amax() / xv.amax()
+}
+
+/// The largest `|H y - x|` relative to `|x|` over the structured `y = H⁻¹
+/// x`, its columns `H⁻¹ e_i` and (with a terminal weight) `H⁻¹` of the
+/// terminal weight scaled by 2.5, each against the dense `H` of the
+/// condenser; and the dense solve's own residual for comparison. Also
+/// checks `diag(H)`, the terminal radius and the terminal gradient against
+/// the dense forms.
 fn residuals<const N: usize>(mass: &Matrix<N>, z: usize, weights: Weights<N>, x: &[f64]) -> Option<(f64, f64)> {
     let period = 0.002;
     let mut structured = StructuredInverse::<N>::new(z, period, &weights)?;
     let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
-    let condenser = Condenser::new(z, period, weights);
-    let mut qp = BoxQp::zeros(N * z);
-    let (q, qd) = (Vector::<N>::zeros(), Vector::<N>::zeros());
-    condenser.build(&step, &q, &qd, |_| (q, qd), &Vector::<N>::zeros(), &mut qp);
-    let h = DMatrix::from_fn(N * z, N * z, |r, c| qp.h[(r, c)]);
+    let h = dense_hessian(&step, z, weights.clone());
+    let m = N * z;
     assert!(structured.factor(&step.mass_inverse));
-    let mut y = vec![0.0; N * z];
+    let mut y = vec![0.0; m];
     structured.solve(x, &mut y);
+    let mut worst = residual(&h, &y, x);
+    for i in 0..m {
+        let e: Vec<f64> = (0..m).map(|j| if i == j { 1.0 } else { 0.0 }).collect();
+        structured.column(i, &mut y);
+        worst = worst.max(residual(&h, &y, &e));
+    }
+    let mut diagonal = vec![0.0; m];
+    structured.diagonal(&mut diagonal);
+    for (i, d) in diagonal.iter().enumerate() {
+        assert!((d - h[(i, i)]).abs() <= 1e-12 * h[(i, i)], "diag {i}: {d} against {}", h[(i, i)]);
+    }
+    if let Some(p) = weights.terminal.clone() {
+        // The terminal map against the condenser's dense G and r.
+        let condenser = Condenser::new(z, period, weights.clone());
+        let (q, qd) = (Vector::<N>::from_fn(|i, _| 0.1 * i as f64), Vector::<N>::repeat(0.3));
+        let target = (Vector::<N>::repeat(0.05), Vector::<N>::zeros());
+        let (mut g, mut r) = (DMatrix::zeros(2 * N, m), nalgebra::DVector::zeros(2 * N));
+        condenser.terminal_map(&step, &q, &qd, &target, &mut g, &mut r);
+        let u = nalgebra::DVector::from_column_slice(x);
+        let delta = &g * &u + &r;
+        let radius = (delta.transpose() * &p * &delta)[(0, 0)].sqrt();
+        let structured_radius = structured.terminal_radius(x, r.as_slice()).unwrap();
+        assert!((radius - structured_radius).abs() <= 1e-12 * radius.max(1e-300), "{radius} {structured_radius}");
+        let gradient = g.transpose() * &p * &r;
+        let mut structured_gradient = vec![0.0; m];
+        structured.terminal_gradient(r.as_slice(), &mut structured_gradient);
+        let gap = (gradient - nalgebra::DVector::from_column_slice(&structured_gradient)).amax();
+        assert!(gap <= 1e-12 * (1.0 + structured_gradient.iter().fold(0.0f64, |a, v| a.max(v.abs()))), "{gap}");
+        // H with the terminal weight scaled: the terminal penalty's Hessian.
+        let mut scaled = weights.clone();
+        scaled.terminal = Some(p * 2.5);
+        let h_scaled = dense_hessian(&step, z, scaled);
+        assert!(structured.scale_terminal(2.5));
+        structured.solve(x, &mut y);
+        worst = worst.max(residual(&h_scaled, &y, x));
+    }
     let xv = nalgebra::DVector::from_column_slice(x);
-    let residual = (&h * nalgebra::DVector::from_column_slice(&y) - &xv).amax() / xv.amax();
-    // The written inverse, equilibrated by a scale, against the same H.
-    let scale: Vec<f64> = (0..N * z).map(|i| 1.0 + 0.1 * (i % 3) as f64).collect();
-    let mut written = vec![0.0; N * z * N * z];
-    structured.write_inverse(&scale, &mut written);
-    let s = DMatrix::from_column_slice(N * z, N * z, &written);
-    let d = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&scale));
-    let identity = &s * (&d * &h * &d);
-    let inverse_residual = (identity - DMatrix::identity(N * z, N * z)).amax();
-    let dense_inverse_residual =
-        (h.clone().cholesky().unwrap().inverse() * &h - DMatrix::identity(N * z, N * z)).amax();
-    assert!(
-        inverse_residual <= (1e3 * dense_inverse_residual).max(1e-8),
-        "written inverse: {inverse_residual:e}, dense {dense_inverse_residual:e}"
-    );
-    assert!(
-        (0..N * z).all(|i| (0..N * z).all(|j| written[i * N * z + j].to_bits() == written[j * N * z + i].to_bits()))
-    );
     let dense = h.clone().cholesky().unwrap().solve(&xv);
     let dense_residual = (&h * &dense - &xv).amax() / xv.amax();
-    Some((residual, dense_residual))
+    Some((worst, dense_residual))
 }
 
 fn weights<const N: usize>(q1: f64, q2: f64, r: f64, s: f64, terminal: Option<DMatrix<f64>>) -> Weights<N> {
@@ -64,9 +97,10 @@ fn weights<const N: usize>(q1: f64, q2: f64, r: f64, s: f64, terminal: Option<DM
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// `H (H⁻¹ x) = x` to the dense solve's accuracy (within 1e3 times its
-    /// residual, and 1e-8 relative), for the 2-DoF and a 6-joint mass,
-    /// with and without torque-rate and terminal weights.
+    /// `H (H⁻¹ x) = x` and `H (H⁻¹ e_i) = e_i` to the dense solve's
+    /// accuracy (within 1e3 times its residual, and 1e-8 relative), for the
+    /// 2-DoF and a 6-joint mass, with and without torque-rate and terminal
+    /// weights.
     #[test]
     fn the_structured_inverse_inverts_the_condensed_hessian(
         root in prop::collection::vec(-1.0..1.0f64, 49),

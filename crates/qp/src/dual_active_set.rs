@@ -4,6 +4,15 @@ use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 use crate::factor::SubmatrixFactor;
 use crate::kernels::{SpdInverse, axpy};
 
+/// `H⁻¹` of a box QP as an operator, for [`DualActiveSet::solve_operator`]:
+/// for Hessians whose inverse is cheap to apply but costly to form.
+pub trait InverseHessian {
+    /// `out = H⁻¹ x`.
+    fn apply(&mut self, x: &[f64], out: &mut [f64]);
+    /// `out = H⁻¹ e_i`, column `i` of `H⁻¹`.
+    fn column(&mut self, i: usize, out: &mut [f64]);
+}
+
 /// Dual active-set method (Goldfarb–Idnani) for strictly convex box QPs.
 ///
 /// With `S = H⁻¹` and the signed bound multipliers `ν = λ_upper - λ_lower`,
@@ -19,7 +28,10 @@ use crate::kernels::{SpdInverse, axpy};
 ///
 /// Per solve: the explicit inverse `S` by Gauss–Jordan sweeps (O(m³), about
 /// m³ flops, [`SpdInverse`]); per working-set change O(k² + m k), with the
-/// factor of `S_WW` kept up to date. A warm start proposes as `W` the bounds
+/// factor of `S_WW` kept up to date. The iterations read `S` only through
+/// its columns of the working set and of the joining bound, and `x*`: with
+/// [`DualActiveSet::solve_operator`] those come from an [`InverseHessian`]
+/// on demand, and `S` is never formed. A warm start proposes as `W` the bounds
 /// on which the projected warm start lies; proposed bounds whose multiplier
 /// has the wrong sign are dropped one at a time (the most wrong first). All
 /// buffers are allocated at construction.
@@ -27,8 +39,10 @@ pub struct DualActiveSet {
     m: usize,
     /// The inversion of `H` and its buffers.
     inverse: SpdInverse,
-    /// `S = H⁻¹`, column-major, both triangles.
+    /// `S = H⁻¹`, column-major, both triangles; only the columns flagged in
+    /// `cached` are valid.
     s: Vec<f64>,
+    cached: Vec<bool>,
     /// Factor of `S_WW`; its indices are the working set.
     factor: SubmatrixFactor,
     /// Side of each working-set member, by variable (`true`: upper bound).
@@ -56,6 +70,7 @@ impl DualActiveSet {
             m,
             inverse: SpdInverse::new(m),
             s: vec![0.0; m * m],
+            cached: vec![false; m],
             factor: SubmatrixFactor::new(m),
             at_upper: vec![false; m],
             in_set: vec![false; m],
@@ -71,17 +86,17 @@ impl DualActiveSet {
     /// `S = H⁻¹` ([`SpdInverse`]); `false` if `H` is not (numerically)
     /// positive definite.
     fn invert(&mut self, qp: &BoxQp) -> bool {
+        self.cached.fill(true);
         self.inverse.invert(&qp.h, &mut self.s)
     }
 
-    /// `x* = -S f`; `false` if it is not finite.
-    fn unconstrained_minimiser(&mut self, qp: &BoxQp) -> bool {
+    /// `x* = -S f` from the whole of `S`.
+    fn unconstrained_minimiser(&mut self, qp: &BoxQp) {
         let m = self.m;
         self.x_star.fill(0.0);
         for j in 0..m {
             axpy(&mut self.x_star, -qp.f[j], &self.s[j * m..(j + 1) * m]);
         }
-        self.x_star.iter().all(|v| v.is_finite())
     }
 
     /// Solves `qp` with `H⁻¹` supplied by the caller instead of computed:
@@ -91,20 +106,55 @@ impl DualActiveSet {
     /// constant `K`); otherwise as [`BoxQpSolver::solve`].
     pub fn solve_with_inverse(&mut self, qp: &BoxQp, inverse: impl FnOnce(&mut [f64]), x: &mut [f64]) -> QpInfo {
         inverse(&mut self.s);
-        self.iterate(qp, x)
+        self.cached.fill(true);
+        self.unconstrained_minimiser(qp);
+        self.iterate(Bounds::of(qp), x, &mut |_, _| {})
+    }
+
+    /// Solves `min 1/2 xᵀHx + fᵀx` over `lower <= x <= upper` with `H⁻¹`
+    /// given as an operator: `x* = -H⁻¹ f` and the columns of `H⁻¹` for the
+    /// bounds that join the working set, one [`InverseHessian::column`]
+    /// each, per solve. `x` holds a warm start on entry (its bounds are
+    /// proposed as the working set, each costing a column) and the solution
+    /// on exit, within the box. Allocation-free if `inverse` is.
+    pub fn solve_operator(
+        &mut self,
+        inverse: &mut impl InverseHessian,
+        f: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+        x: &mut [f64],
+    ) -> QpInfo {
+        let m = self.m;
+        self.cached.fill(false);
+        inverse.apply(&f[..m], &mut self.x_star);
+        for v in self.x_star.iter_mut() {
+            *v = -*v;
+        }
+        let bounds = Bounds { lower: &lower[..m], upper: &upper[..m] };
+        self.iterate(bounds, x, &mut |i, column| inverse.column(i, column))
+    }
+
+    /// Makes column `j` of `S` valid, from `source` if it is not cached.
+    fn ensure(&mut self, j: usize, source: &mut dyn FnMut(usize, &mut [f64])) {
+        if !self.cached[j] {
+            let m = self.m;
+            source(j, &mut self.s[j * m..(j + 1) * m]);
+            self.cached[j] = true;
+        }
     }
 
     /// Bound value of working-set member `i`.
-    fn bound(&self, qp: &BoxQp, i: usize) -> f64 {
-        if self.at_upper[i] { qp.upper[i] } else { qp.lower[i] }
+    fn bound(&self, b: Bounds<'_>, i: usize) -> f64 {
+        if self.at_upper[i] { b.upper[i] } else { b.lower[i] }
     }
 
     /// `ν_W = S_WW⁻¹ (x*_W - b_W)` and `x = x* - S_{:,W} ν_W`.
-    fn solve_multipliers(&mut self, qp: &BoxQp, x: &mut [f64]) {
+    fn solve_multipliers(&mut self, b: Bounds<'_>, x: &mut [f64]) {
         let k = self.factor.indices().len();
         for a in 0..k {
             let i = self.factor.indices()[a];
-            self.nu[a] = self.x_star[i] - self.bound(qp, i);
+            self.nu[a] = self.x_star[i] - self.bound(b, i);
         }
         self.factor.solve_in_place(&mut self.nu[..k]);
         self.primal_from_multipliers(x);
@@ -133,10 +183,10 @@ impl DualActiveSet {
 
     /// Drops proposed members with a multiplier of the wrong sign, the most
     /// wrong first, until the working set is dual feasible.
-    fn make_dual_feasible(&mut self, qp: &BoxQp, x: &mut [f64]) -> usize {
+    fn make_dual_feasible(&mut self, b: Bounds<'_>, x: &mut [f64]) -> usize {
         let mut drops = 0;
         loop {
-            self.solve_multipliers(qp, x);
+            self.solve_multipliers(b, x);
             let mut worst = (0.0, None);
             for (a, &i) in self.factor.indices().iter().enumerate() {
                 let wrong = if self.at_upper[i] { -self.nu[a] } else { self.nu[a] };
@@ -155,13 +205,13 @@ impl DualActiveSet {
     }
 
     /// The most violated bound outside the working set: `(i, upper?)`.
-    fn most_violated(&self, qp: &BoxQp, x: &[f64]) -> Option<(usize, bool)> {
+    fn most_violated(&self, b: Bounds<'_>, x: &[f64]) -> Option<(usize, bool)> {
         let mut worst = (0.0, None);
         for i in 0..self.m {
             if self.in_set[i] {
                 continue;
             }
-            let (l, u) = (qp.lower[i], qp.upper[i]);
+            let (l, u) = (b.lower[i], b.upper[i]);
             let over = x[i] - u - 1e-12 * (1.0 + u.abs());
             let under = l - x[i] - 1e-12 * (1.0 + l.abs());
             if over > worst.0 {
@@ -182,36 +232,56 @@ impl BoxQpSolver for DualActiveSet {
 
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         if !self.invert(qp) {
-            clamp_into(qp, x);
+            clamp_into(Bounds::of(qp), x);
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
-        self.iterate(qp, x)
+        self.unconstrained_minimiser(qp);
+        self.iterate(Bounds::of(qp), x, &mut |_, _| {})
+    }
+}
+
+/// The box `lower <= x <= upper`.
+#[derive(Clone, Copy)]
+struct Bounds<'a> {
+    lower: &'a [f64],
+    upper: &'a [f64],
+}
+
+impl<'a> Bounds<'a> {
+    fn of(qp: &'a BoxQp) -> Self {
+        let slice =
+            |c: &'a faer::Col<f64>| c.as_ref().try_as_col_major().expect("an owned column is contiguous").as_slice();
+        Self { lower: slice(&qp.lower), upper: slice(&qp.upper) }
     }
 }
 
 /// Projects `x` onto the box (non-finite entries to the projection of 0).
-fn clamp_into(qp: &BoxQp, x: &mut [f64]) {
-    for (i, xi) in x.iter_mut().enumerate().take(qp.dim()) {
-        *xi = if xi.is_finite() { *xi } else { 0.0 }.clamp(qp.lower[i], qp.upper[i]);
+fn clamp_into(b: Bounds<'_>, x: &mut [f64]) {
+    for (i, xi) in x.iter_mut().enumerate().take(b.lower.len()) {
+        *xi = if xi.is_finite() { *xi } else { 0.0 }.clamp(b.lower[i], b.upper[i]);
     }
 }
 
 #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
 impl DualActiveSet {
-    /// The iterations from `S`, warm-started from `x`.
-    fn iterate(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
-        let m = qp.dim();
-        let fallback = |x: &mut [f64]| clamp_into(qp, x);
-        if !self.unconstrained_minimiser(qp) {
+    /// The iterations from `x*` and the columns of `S` (those not cached
+    /// from `source`), warm-started from `x`.
+    fn iterate(&mut self, b: Bounds<'_>, x: &mut [f64], source: &mut dyn FnMut(usize, &mut [f64])) -> QpInfo {
+        let m = self.m;
+        let fallback = |x: &mut [f64]| clamp_into(b, x);
+        if !self.x_star.iter().all(|v| v.is_finite()) {
             fallback(x);
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         // Proposed working set: the bounds the projected warm start lies on.
         for i in 0..m {
-            let (l, u) = (qp.lower[i], qp.upper[i]);
+            let (l, u) = (b.lower[i], b.upper[i]);
             let xi = if x[i].is_finite() { x[i].clamp(l, u) } else { f64::NAN };
             self.in_set[i] = xi <= l || xi >= u;
             self.at_upper[i] = xi >= u;
+            if self.in_set[i] {
+                self.ensure(i, source);
+            }
         }
         let in_set = &self.in_set;
         let s = MatRef::from_column_major_slice(&self.s, m, m);
@@ -221,10 +291,11 @@ impl DualActiveSet {
             }
             self.factor.factorise(s, std::iter::empty());
         }
-        let mut iterations = self.make_dual_feasible(qp, x);
-        while let Some((p, upper)) = self.most_violated(qp, x) {
+        let mut iterations = self.make_dual_feasible(b, x);
+        while let Some((p, upper)) = self.most_violated(b, x) {
             let sign = if upper { 1.0 } else { -1.0 };
-            let target = if upper { qp.upper[p] } else { qp.lower[p] };
+            let target = if upper { b.upper[p] } else { b.lower[p] };
+            self.ensure(p, source);
             let mut nu_p = 0.0;
             loop {
                 if iterations >= self.max_iterations {
@@ -296,7 +367,7 @@ impl DualActiveSet {
         // x from the multipliers, free of the rounding the steps piled up.
         self.primal_from_multipliers(x);
         for &i in self.factor.indices() {
-            x[i] = self.bound(qp, i);
+            x[i] = self.bound(b, i);
         }
         fallback(x);
         QpInfo { status: SolveStatus::Optimal, iterations }

@@ -56,5 +56,5 @@ pub use active_set::ActiveSet;
 pub use box_qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve, SolveStatus};
 #[cfg(feature = "clarabel")]
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
-pub use dual_active_set::DualActiveSet;
-pub use terminal_qp::TerminalConstrainedQp;
+pub use dual_active_set::{DualActiveSet, InverseHessian};
+pub use terminal_qp::{MultiplierSearch, TerminalConstrainedQp};

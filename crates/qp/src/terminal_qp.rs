@@ -39,8 +39,7 @@ pub struct TerminalConstrainedQp {
     ctc: Mat<f64>,
     /// `Cᵀc`.
     ctv: Col<f64>,
-    /// The point of the best feasible evaluation so far.
-    kept: Vec<f64>,
+    search: MultiplierSearch,
 }
 
 /// The inner solves of one problem: working-set changes and the worst status.
@@ -64,7 +63,7 @@ impl TerminalConstrainedQp {
             shifted: BoxQp::zeros(m),
             ctc: Mat::zeros(m, m),
             ctv: Col::zeros(m),
-            kept: vec![0.0; m],
+            search: MultiplierSearch::new(m),
         }
     }
 
@@ -91,14 +90,11 @@ impl TerminalConstrainedQp {
         info: QpInfo,
     ) -> (QpInfo, f64) {
         let m = qp.dim();
-        let mut tally = Tally { iterations: info.iterations, status: info.status };
-        let failed = |tally: &Tally| (QpInfo { status: SolveStatus::Failed, iterations: tally.iterations }, f64::NAN);
-        let r0 = self.radius(c_rows, c, x);
-        if !r0.is_finite() || tally.status == SolveStatus::Failed {
-            return failed(&tally);
-        }
-        if r0 <= 1.0 {
-            return (tally.info(), 0.0);
+        let x = &mut x[..m];
+        let r0 = radius(c_rows, c, x);
+        if r0.is_nan() || r0 <= 1.0 || info.status == SolveStatus::Failed {
+            // Answered without a search.
+            return self.search.run(r0, rho, info, x, |_, _| (f64::NAN, info));
         }
         let k = c_rows.nrows();
         for j in 0..m {
@@ -109,7 +105,76 @@ impl TerminalConstrainedQp {
             self.shifted.lower[j] = qp.lower[j];
             self.shifted.upper[j] = qp.upper[j];
         }
-        let r_rho = self.evaluate(qp, c_rows, c, rho, x, &mut tally);
+        let (inner, shifted, ctc, ctv) = (&mut self.inner, &mut self.shifted, &self.ctc, &self.ctv);
+        self.search.run(r0, rho, info, x, |mu, x| {
+            for j in 0..m {
+                for i in 0..m {
+                    shifted.h[(i, j)] = qp.h[(i, j)] + mu * ctc[(i, j)];
+                }
+                shifted.f[j] = qp.f[j] + mu * ctv[j];
+            }
+            let info = inner.solve(shifted, x);
+            (radius(c_rows, c, x), info)
+        })
+    }
+}
+
+/// `r = |C x + c|`.
+fn radius(c_rows: MatRef<'_, f64>, c: &[f64], x: &[f64]) -> f64 {
+    (0..c.len())
+        .map(|i| c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>())
+        .map(|w| w * w)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The 1-D search on the norm multiplier `μ` of [`TerminalConstrainedQp`],
+/// over any exact solver of the box QP with the added penalty `μ/2 |Cx +
+/// c|²`: the same equations, bracket and tolerance, for solvers that apply
+/// the penalty their own way (the structured one of `cesmpc-mpc` scales
+/// its terminal weight). Allocation-free after construction.
+pub struct MultiplierSearch {
+    /// The point of the best feasible evaluation so far.
+    kept: Vec<f64>,
+}
+
+impl MultiplierSearch {
+    /// Buffers for `m` variables.
+    pub fn new(m: usize) -> Self {
+        Self { kept: vec![0.0; m] }
+    }
+
+    /// Given `x`, the box QP's solution without the constraint (reported by
+    /// `info`), and `r0 = |C x + c|` there, finds the `μ` of the problem's
+    /// KKT conditions for the penalty `rho` and leaves its solution in `x`.
+    /// `evaluate(μ, x)` solves the box QP of `μ` warm-started from `x`, in
+    /// place, and returns `r(μ)` and its info. Returns the info (iterations:
+    /// all solves') and the relaxation `ξ` (NaN when a solve failed or a
+    /// radius is not finite).
+    pub fn run(
+        &mut self,
+        r0: f64,
+        rho: f64,
+        info: QpInfo,
+        x: &mut [f64],
+        mut evaluate: impl FnMut(f64, &mut [f64]) -> (f64, QpInfo),
+    ) -> (QpInfo, f64) {
+        let m = x.len();
+        let mut tally = Tally { iterations: info.iterations, status: info.status };
+        let failed = |tally: &Tally| (QpInfo { status: SolveStatus::Failed, iterations: tally.iterations }, f64::NAN);
+        if !r0.is_finite() || tally.status == SolveStatus::Failed {
+            return failed(&tally);
+        }
+        if r0 <= 1.0 {
+            return (tally.info(), 0.0);
+        }
+        let mut evaluate = |mu: f64, x: &mut [f64], tally: &mut Tally| {
+            let (r, info) = evaluate(mu, x);
+            tally.iterations += info.iterations;
+            tally.status = tally.status.worse(info.status);
+            r
+        };
+        let r_rho = evaluate(rho, x, &mut tally);
         if !r_rho.is_finite() || tally.status == SolveStatus::Failed {
             return failed(&tally);
         }
@@ -131,7 +196,7 @@ impl TerminalConstrainedQp {
             if !(mu > lo && mu < hi) {
                 mu = 0.5 * (lo + hi);
             }
-            let r = self.evaluate(qp, c_rows, c, mu, x, &mut tally);
+            let r = evaluate(mu, x, &mut tally);
             let value = g(mu, r);
             if !value.is_finite() || tally.status == SolveStatus::Failed {
                 return failed(&tally);
@@ -160,37 +225,5 @@ impl TerminalConstrainedQp {
         }
         x[..m].copy_from_slice(&self.kept[..m]);
         (tally.info(), (r_answer - 1.0).max(0.0))
-    }
-
-    /// `x(μ)` (warm-started from `x`) and `r(μ)`; the solve is tallied.
-    fn evaluate(
-        &mut self,
-        qp: &BoxQp,
-        c_rows: MatRef<'_, f64>,
-        c: &[f64],
-        mu: f64,
-        x: &mut [f64],
-        tally: &mut Tally,
-    ) -> f64 {
-        let m = qp.dim();
-        for j in 0..m {
-            for i in 0..m {
-                self.shifted.h[(i, j)] = qp.h[(i, j)] + mu * self.ctc[(i, j)];
-            }
-            self.shifted.f[j] = qp.f[j] + mu * self.ctv[j];
-        }
-        let info = self.inner.solve(&self.shifted, x);
-        tally.iterations += info.iterations;
-        tally.status = tally.status.worse(info.status);
-        self.radius(c_rows, c, x)
-    }
-
-    /// `r = |C x + c|`.
-    fn radius(&self, c_rows: MatRef<'_, f64>, c: &[f64], x: &[f64]) -> f64 {
-        (0..c.len())
-            .map(|i| c[i] + x.iter().enumerate().map(|(j, xj)| c_rows[(i, j)] * xj).sum::<f64>())
-            .map(|w| w * w)
-            .sum::<f64>()
-            .sqrt()
     }
 }

@@ -1,7 +1,8 @@
 //! The three QP backends against each other, against the KKT conditions,
 //! and against the shared reference instances.
 
-use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, ScaledSolve, SolveStatus};
+use cesmpc_qp::kernels::SpdInverse;
+use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, InverseHessian, ScaledSolve, SolveStatus};
 use proptest::prelude::*;
 
 mod common;
@@ -54,6 +55,78 @@ proptest! {
             prop_assert!((0..m).all(|i| xa[i] >= qp.lower[i] && xa[i] <= qp.upper[i]), "{name} out of bounds");
         }
         prop_assert!((0..m).all(|i| xc[i] >= qp.lower[i] && xc[i] <= qp.upper[i]), "clarabel out of bounds");
+    }
+}
+
+/// `H⁻¹` of a dense QP as an operator, counting the columns it serves.
+struct DenseInverse {
+    s: Vec<f64>,
+    columns: usize,
+}
+
+impl DenseInverse {
+    fn of(qp: &BoxQp) -> Self {
+        let m = qp.dim();
+        let mut s = vec![0.0; m * m];
+        assert!(SpdInverse::new(m).invert(&qp.h, &mut s));
+        Self { s, columns: 0 }
+    }
+}
+
+impl InverseHessian for DenseInverse {
+    fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        let m = x.len();
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = (0..m).map(|j| self.s[j * m + i] * x[j]).sum();
+        }
+    }
+    fn column(&mut self, i: usize, out: &mut [f64]) {
+        let m = out.len();
+        self.columns += 1;
+        out.copy_from_slice(&self.s[i * m..(i + 1) * m]);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The dual active set on `H⁻¹` as an operator (unscaled, cold or warm
+    /// started anywhere) solves the QP as the dense one does (to the KKT
+    /// conditions, and to the dense dual's point) and asks for at most one
+    /// column per bound it touches: none when no bound binds.
+    #[test]
+    fn dual_active_set_on_an_operator_agrees_with_the_dense_one(
+        m in 2usize..25,
+        seed in proptest::collection::vec(-1.0..1.0f64, 31),
+        warm in proptest::collection::vec(-3.0..3.0f64, 25),
+    ) {
+        let qp = random_qp(m, &seed);
+        let scale = 1.0 + (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
+        let (xd, sd) = solve(&qp, &mut DualActiveSet::new(m, 10 * m));
+        prop_assert_eq!(sd, SolveStatus::Optimal);
+        let column = |c: &faer::Col<f64>| (0..m).map(|i| c[i]).collect::<Vec<_>>();
+        let (f, lower, upper) = (column(&qp.f), column(&qp.lower), column(&qp.upper));
+        let mut operator = DenseInverse::of(&qp);
+        let mut solver = DualActiveSet::new(m, 10 * m);
+        let mut x = warm[..m].to_vec();
+        let info = solver.solve_operator(&mut operator, &f, &lower, &upper, &mut x);
+        prop_assert_eq!(info.status, SolveStatus::Optimal);
+        let kkt = qp.kkt_residual(&x, 1e-12);
+        prop_assert!(kkt <= 1e-9 * scale, "KKT {kkt}");
+        let d = x.iter().zip(&xd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        prop_assert!(d <= 1e-8 * (1.0 + x.iter().fold(0.0f64, |a, v| a.max(v.abs()))), "{d}");
+        prop_assert!(operator.columns <= m, "{} columns", operator.columns);
+        // No bound binds: x* itself, and no column.
+        let free = vec![f64::INFINITY; m];
+        let neg: Vec<f64> = free.iter().map(|v| -v).collect();
+        let mut operator = DenseInverse::of(&qp);
+        let info = solver.solve_operator(&mut operator, &f, &neg, &free, &mut x);
+        prop_assert_eq!((info.status, operator.columns), (SolveStatus::Optimal, 0));
+        let mut unbounded = qp.clone();
+        for i in 0..m {
+            (unbounded.lower[i], unbounded.upper[i]) = (neg[i], free[i]);
+        }
+        prop_assert!(unbounded.kkt_residual(&x, 1e-12) <= 1e-9 * scale);
     }
 }
 

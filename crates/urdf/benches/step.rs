@@ -213,6 +213,7 @@ fn bench_kronecker(c: &mut Criterion) {
     let mut group = c.benchmark_group("kronecker");
     for (name, backend) in [("active-set", Backend::ActiveSet), ("kronecker-dual", Backend::DualActiveSet)] {
         bench_sequence(&mut group, &format!("ur5-Z10/{name}"), &u, controller_on(&u, 1.0, 10, false, backend));
+        bench_sequence(&mut group, &format!("ur5-Z10-terminal/{name}"), &u, controller_on(&u, 1.0, 10, true, backend));
         for z in [10usize, 40] {
             bench_sequence(&mut group, &format!("panda-Z{z}/{name}"), &p, controller_on(&p, 1.0, z, false, backend));
         }
