@@ -101,6 +101,15 @@ impl<const N: usize> BallAffine<N> {
         (m + rounding(N, m)).next_up()
     }
 
+    /// What [`BallAffine::magnitude`] adds to the magnitude of the linear
+    /// part, `|c| + |a| + |b|`: the error bound and the rounding (and one
+    /// ulp of the rounding up); at a point (no symbols), how far the
+    /// magnitude may lie above the point value.
+    pub fn allowance(&self) -> f64 {
+        let m = self.centre.abs() + self.radius();
+        self.err + rounding(N, m) + 2.0 * (m.next_up() - m)
+    }
+
     /// `|a| + |b| + err`: the largest `|x - c|` over the region.
     pub fn radius(&self) -> f64 {
         norm(&self.position) + norm(&self.velocity) + self.err

@@ -20,6 +20,11 @@ pub struct TorqueBound<const N: usize> {
     pub torque: Vector<N>,
     /// Bound of each row's absolute sum of the mass matrix.
     pub gain: Vector<N>,
+    /// The part of `torque` that covers the arithmetic's error terms and
+    /// rounding: at zero margins `torque` lies within `allowance` above the
+    /// exact `|τ|`, so a bound that is the point value "up to rounding" can
+    /// be checked against the rounding the arithmetic itself counted.
+    pub allowance: Vector<N>,
 }
 
 /// Models that can bound their torque over a region of states (by affine
@@ -71,6 +76,7 @@ impl TorqueBounds<2> for TwoLinkArm {
         let tau2 = m12.scale(qdd.x) + m22.scale(qdd.y) + h * w1 * w1 + g12;
         TorqueBound {
             torque: Vector::<2>::new(tau1.magnitude(), tau2.magnitude()),
+            allowance: Vector::<2>::new(tau1.allowance(), tau2.allowance()),
             gain: Vector::<2>::new(
                 (m11.magnitude() + m12.magnitude()).next_up(),
                 (m12.magnitude() + m22.magnitude()).next_up(),

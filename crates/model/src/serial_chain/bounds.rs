@@ -160,6 +160,10 @@ impl<const N: usize> TorqueBounds<N> for SerialChain<N> {
                 gain[j] = (gain[j] + column[j].magnitude()).next_up();
             }
         }
-        TorqueBound { torque: Vector::<N>::from_fn(|j, _| tau[j].magnitude()), gain }
+        TorqueBound {
+            torque: Vector::<N>::from_fn(|j, _| tau[j].magnitude()),
+            gain,
+            allowance: Vector::<N>::from_fn(|j, _| tau[j].allowance()),
+        }
     }
 }
