@@ -61,3 +61,4 @@ pub use problem::{
     Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, SolverSettings, TerminalPolicy,
 };
 pub use structured::StructuredInverse;
+pub use structured_qp::StructuredQp;

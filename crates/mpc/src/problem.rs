@@ -12,14 +12,18 @@ use crate::condense::Weights;
 #[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum Backend {
     /// The fastest exact backend for the weights (measured in
-    /// `docs/performance.md`): [`Backend::DualActiveSet`] when R = 0 (its
-    /// Hessian inverse is then computed once at set-up),
-    /// [`Backend::ActiveSet`] otherwise. The default.
+    /// `docs/performance.md`): [`Backend::DualActiveSet`] on the Hessian's
+    /// structure when the weights allow it (R = 0: its inverse in closed
+    /// form from a set-up-time part; `R` or a rate weight equal on every
+    /// joint: the operator of [`StructuredQp`](crate::StructuredQp), which
+    /// never forms `H`), [`Backend::ActiveSet`] otherwise (weights that
+    /// differ between joints). The default.
     #[default]
     Auto,
     /// The dense primal active-set method ([`ActiveSet`](cesmpc_qp::ActiveSet)): exact, allocation-free.
     ActiveSet,
-    /// The dense dual active-set method ([`DualActiveSet`](cesmpc_qp::DualActiveSet)): exact, allocation-free.
+    /// The dual active-set method ([`DualActiveSet`](cesmpc_qp::DualActiveSet)): exact, allocation-free; on the
+    /// Hessian's structure where the weights allow it (as [`Backend::Auto`]), on the dense `H⁻¹` otherwise.
     DualActiveSet,
     /// Clarabel's interior-point method ([`ClarabelQp`](cesmpc_qp::ClarabelQp)).
     Clarabel,

@@ -29,10 +29,12 @@ pub(crate) enum Solver<const N: usize> {
 
 impl<const N: usize> Solver<N> {
     /// The solver `backend` names for the condensed QP of `condenser` with
-    /// `weights`, each solve capped at `cap` iterations. [`Backend::Auto`] takes the
-    /// structured dual active set when the weights allow it (no R and no
-    /// rate term: then `H = D K D` exactly), the primal active set
-    /// otherwise. [`Backend::DualActiveSet`] with `R` or a rate weight
+    /// `weights`, each solve capped at `cap` iterations. [`Backend::Auto`]
+    /// takes the dual active set on the Hessian's structure when the
+    /// weights allow it (no R and no rate term: `H⁻¹ = D⁻¹ K⁻¹ D⁻¹` in closed
+    /// form; `R` or a rate weight equal on every joint: the operator of
+    /// [`StructuredQp`]), the primal active set otherwise (weights that
+    /// differ between joints). [`Backend::DualActiveSet`] with `R` or a rate weight
     /// solves on the operator `H⁻¹` of the Hessian's structure when the
     /// weights are equal on every joint, and inverts `H` otherwise.
     pub(crate) fn new(backend: Backend, condenser: &Condenser<N>, weights: &Weights<N>, cap: usize) -> Self {
@@ -40,7 +42,12 @@ impl<const N: usize> Solver<N> {
         let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
         match backend {
             Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
-            Backend::Auto if !r_zero => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::Auto if !r_zero => {
+                match StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap) {
+                    Some(operator) => Solver::Operator(Box::new(operator)),
+                    None => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+                }
+            }
             Backend::Auto | Backend::DualActiveSet => {
                 let mut k_inverse = vec![0.0; m * m];
                 let operator = (!r_zero)

@@ -86,24 +86,43 @@ struct Terminal<const N: usize> {
 }
 
 /// The eigen-decomposition `a = V diag(e) Vᵀ` of a symmetric matrix, as
-/// `(e, V)`, by cyclic Jacobi rotations (allocation-free, for the small
-/// fixed sizes of a joint space): sweeps until the off-diagonal part is
-/// below 1e-15 of `|a|` (quadratic convergence: a few sweeps), at most 64.
+/// `(e, V)`, by cyclic Jacobi rotations started from the orthonormal basis
+/// `start` (allocation-free, for the small fixed sizes of a joint space).
+///
+/// `start` is made orthonormal (modified Gram–Schmidt) and the rotations
+/// diagonalise `startᵀ a start`: from the previous step's eigenvectors, that
+/// matrix is nearly diagonal and one or two sweeps suffice where a start
+/// from the identity takes four or five (quadratic convergence either way).
+/// Sweeps stop when the off-diagonal part is below 1e-15 of `|a|` (at most
+/// 64); a rotation whose entry is below its share of that bound is skipped.
 /// Each rotation updates the two rows and columns it mixes, symmetrically.
 #[allow(clippy::needless_range_loop, reason = "a rotation mixes rows and columns p and q of the same array")]
-fn symmetric_eigen<const N: usize>(a: &Matrix<N>) -> (Vector<N>, Matrix<N>) {
+fn symmetric_eigen<const N: usize>(a: &Matrix<N>, start: &Matrix<N>) -> (Vector<N>, Matrix<N>) {
+    // v[k] is column k of V.
+    let mut v = [[0.0; N]; N];
+    for k in 0..N {
+        let mut column = start.column(k).into_owned();
+        for done in &v[..k] {
+            let done = Vector::<N>::from_column_slice(done);
+            column -= done * done.dot(&column);
+        }
+        let norm = column.norm();
+        if norm.is_nan() || norm <= 1e-8 {
+            // A degenerate start: the identity instead.
+            return symmetric_eigen(a, &Matrix::<N>::identity());
+        }
+        v[k].copy_from_slice((column / norm).as_slice());
+    }
+    let basis = Matrix::<N>::from_fn(|r, k| v[k][r]);
+    let rotated = basis.transpose() * a * basis;
     let mut m = [[0.0; N]; N];
     for (i, row) in m.iter_mut().enumerate() {
         for (j, value) in row.iter_mut().enumerate() {
-            *value = a[(i, j)];
+            *value = 0.5 * (rotated[(i, j)] + rotated[(j, i)]);
         }
     }
-    // v[k] is column k of V.
-    let mut v = [[0.0; N]; N];
-    for (k, column) in v.iter_mut().enumerate() {
-        column[k] = 1.0;
-    }
     let limit = (1e-15 * a.norm()).powi(2);
+    let share = limit / (N * N.saturating_sub(1) / 2).max(1) as f64;
     for _ in 0..64 {
         let off: f64 = (0..N).map(|p| ((p + 1)..N).map(|q| m[p][q] * m[p][q]).sum::<f64>()).sum();
         if off <= limit {
@@ -112,13 +131,19 @@ fn symmetric_eigen<const N: usize>(a: &Matrix<N>) -> (Vector<N>, Matrix<N>) {
         for p in 0..N {
             for q in (p + 1)..N {
                 let apq = m[p][q];
-                if apq.abs() <= f64::MIN_POSITIVE {
+                if apq * apq <= share {
                     continue;
                 }
-                // The rotation that zeroes a_pq: t = tan φ, the smaller root.
+                // The rotation that zeroes a_pq: t = tan φ, the smaller root;
+                // for |θ| > 1e8 (the late sweeps) t = 1/(2θ) and c = 1 to
+                // rounding, without the square roots.
                 let theta = (m[q][q] - m[p][p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let c = 1.0 / (t * t + 1.0).sqrt();
+                let (t, c) = if theta.abs() > 1e8 {
+                    (0.5 / theta, 1.0)
+                } else {
+                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                    (t, 1.0 / (t * t + 1.0).sqrt())
+                };
                 let s = t * c;
                 for k in 0..N {
                     if k != p && k != q {
@@ -214,7 +239,7 @@ impl<const N: usize> StructuredInverse<N> {
             kz_diagonal: kz.diagonal().as_slice().to_vec(),
             rz_diagonal: rz.diagonal().as_slice().to_vec(),
             terminal,
-            v: Matrix::<N>::zeros(),
+            v: Matrix::<N>::identity(),
             mu: Vector::<N>::zeros(),
             mass_inverse: Matrix::<N>::zeros(),
             d: vec![0.0; N * z],
@@ -228,11 +253,16 @@ impl<const N: usize> StructuredInverse<N> {
     }
 
     /// Prepares `H⁻¹` for the step's `M⁻¹` (symmetric positive definite),
-    /// with the terminal weight as given (`σ = 1`). Returns `false` when
-    /// `M⁻¹` or the terminal capacitance is not positive definite.
+    /// with the terminal weight as given (`σ = 1`). The eigen-decomposition
+    /// of `M⁻¹` starts from the last step's eigenvectors, so the result
+    /// depends on the previous calls at the level of rounding. Returns
+    /// `false` when `M⁻¹` or the terminal capacitance is not positive
+    /// definite.
     pub fn factor(&mut self, mass_inverse: &Matrix<N>) -> bool {
-        let (mu, v) = symmetric_eigen(mass_inverse);
+        // From the last step's eigenvectors (the identity at first).
+        let (mu, v) = symmetric_eigen(mass_inverse, &self.v);
         if mu.iter().any(|&e| !(e > 0.0 && e.is_finite())) {
+            self.v = Matrix::<N>::identity();
             return false;
         }
         (self.v, self.mu, self.mass_inverse) = (v, mu, *mass_inverse);
@@ -419,13 +449,14 @@ fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
             return false;
         }
         let pivot = pivot.sqrt();
+        let inverse = 1.0 / pivot;
         a[j * n + j] = pivot;
         for i in (j + 1)..n {
             let mut value = a[j * n + i];
             for k in 0..j {
                 value -= a[k * n + i] * a[k * n + j];
             }
-            a[j * n + i] = value / pivot;
+            a[j * n + i] = value * inverse;
         }
     }
     true

@@ -136,9 +136,9 @@ fn unreachable_terminal_set_is_relaxed_not_infeasible() {
 /// The terminal mode (terminal cost and constraint at every step) on the
 /// nonlinear plant from a 0.15 rad error (the constraint active, and relaxed
 /// at the first step), R = 1e-8: the project's multiplier search after the
-/// single mode's solver (Auto and ActiveSet, the same here: identical paths)
-/// and Clarabel's second-order cone trace the same path to 1e-4 m (measured
-/// 2.6e-5 m). Step by step on the same states the two agree to 1e-9 N m
+/// single mode's solver (the primal active set, and Auto: the dual active
+/// set on the Hessian's structure) and Clarabel's second-order cone trace
+/// the same path to 1e-4 m (measured 2.6e-5 m). Step by step on the same states the two agree to 1e-9 N m
 /// while the bounds of the first steps are active, then differ by up to
 /// 7e-2 N m: with R = 1e-8 the QP is badly conditioned and the interior
 /// point's answer moves along its weak directions at the same objective
@@ -170,12 +170,13 @@ fn terminal_mode_backends_trace_the_same_path() {
     let distance =
         |a: &[Row], b: &[Row]| a.iter().zip(b).map(|(a, b)| (a.position - b.position).norm()).fold(0.0, f64::max);
     let clarabel = run(Backend::Clarabel);
-    let (auto, active_set) = (run(Backend::Auto), run(Backend::ActiveSet));
-    assert!(distance(&auto, &active_set) < 1e-12, "Auto and ActiveSet: {} m", distance(&auto, &active_set));
-    // The dual active set on the Hessian's structure, with the terminal
-    // weight scaled by 1 + μ in the multiplier search, solves the same QPs
-    // exactly: the primal method's path and torques.
-    let operator = run(Backend::DualActiveSet);
+    let (auto, active_set, operator) = (run(Backend::Auto), run(Backend::ActiveSet), run(Backend::DualActiveSet));
+    // Auto is the dual active set on the Hessian's structure (with the
+    // terminal weight scaled by 1 + μ in the multiplier search): the same
+    // solver, the same path.
+    assert!(distance(&auto, &operator) < 1e-12, "Auto and DualActiveSet: {} m", distance(&auto, &operator));
+    // It solves the same QPs as the primal method exactly: its path and
+    // torques.
     let torque = operator.iter().zip(&active_set).map(|(a, b)| (a.tau - b.tau).abs().max()).fold(0.0, f64::max);
     let relaxation = |r: &Row| r.report.dual_mode.unwrap().relaxation;
     let xi = operator.iter().zip(&active_set).map(|(a, b)| (relaxation(a) - relaxation(b)).abs()).fold(0.0, f64::max);

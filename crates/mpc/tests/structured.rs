@@ -42,6 +42,10 @@ fn residuals<const N: usize>(mass: &Matrix<N>, z: usize, weights: Weights<N>, x:
     let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
     let h = dense_hessian(&step, z, weights.clone());
     let m = N * z;
+    // Factored at another mass first: the eigen-decomposition starts from
+    // that step's eigenvectors.
+    let other = Matrix::<N>::from_fn(|i, j| if i == j { 2.0 + i as f64 } else { 0.3 / (1.0 + (i + j) as f64) });
+    assert!(structured.factor(&other.try_inverse().unwrap()));
     assert!(structured.factor(&step.mass_inverse));
     let mut y = vec![0.0; m];
     structured.solve(x, &mut y);

@@ -27,8 +27,11 @@ pub trait InverseHessian {
 /// by more than `1e-12 (1 + |b|)`.
 ///
 /// Per solve: the explicit inverse `S` by Gauss–Jordan sweeps (O(m³), about
-/// m³ flops, [`SpdInverse`]); per working-set change O(k² + m k), with the
-/// factor of `S_WW` kept up to date. The iterations read `S` only through
+/// m³ flops, [`SpdInverse`]); per working-set change O(k²), with the factor
+/// of `S_WW` kept up to date and only `x_p` followed along a step; `x` is
+/// recomputed from the multipliers (O(m k)) when a bound joins. The
+/// iterations run in the widest instruction set the CPU offers (`pulp`).
+/// The iterations read `S` only through
 /// its columns of the working set and of the joining bound, and `x*`: with
 /// [`DualActiveSet::solve_operator`] those come from an [`InverseHessian`]
 /// on demand, and `S` is never formed. A warm start proposes as `W` the bounds
@@ -48,6 +51,8 @@ pub struct DualActiveSet {
     /// Side of each working-set member, by variable (`true`: upper bound).
     at_upper: Vec<bool>,
     in_set: Vec<bool>,
+    /// Weights of the violations in the choice of the joining bound.
+    priority: Vec<f64>,
     /// Unconstrained minimiser `x*`.
     x_star: Vec<f64>,
     /// `ν_W`, in factor order.
@@ -56,8 +61,6 @@ pub struct DualActiveSet {
     v: Vec<f64>,
     /// `S_WW⁻¹ S_Wp`, in factor order.
     r: Vec<f64>,
-    /// Primal direction `S_{:,p} - S_{:,W} r`.
-    z: Vec<f64>,
     max_iterations: usize,
 }
 
@@ -74,11 +77,11 @@ impl DualActiveSet {
             factor: SubmatrixFactor::new(m),
             at_upper: vec![false; m],
             in_set: vec![false; m],
+            priority: vec![1.0; m],
             x_star: vec![0.0; m],
             nu: vec![0.0; m],
             v: vec![0.0; m],
             r: vec![0.0; m],
-            z: vec![0.0; m],
             max_iterations,
         }
     }
@@ -87,6 +90,7 @@ impl DualActiveSet {
     /// positive definite.
     fn invert(&mut self, qp: &BoxQp) -> bool {
         self.cached.fill(true);
+        self.priority.fill(1.0);
         self.inverse.invert(&qp.h, &mut self.s)
     }
 
@@ -107,6 +111,7 @@ impl DualActiveSet {
     pub fn solve_with_inverse(&mut self, qp: &BoxQp, inverse: impl FnOnce(&mut [f64]), x: &mut [f64]) -> QpInfo {
         inverse(&mut self.s);
         self.cached.fill(true);
+        self.priority.fill(1.0);
         self.unconstrained_minimiser(qp);
         self.iterate(Bounds::of(qp), x, &mut |_, _| {})
     }
@@ -116,17 +121,22 @@ impl DualActiveSet {
     /// bounds that join the working set, one [`InverseHessian::column`]
     /// each, per solve. `x` holds a warm start on entry (its bounds are
     /// proposed as the working set, each costing a column) and the solution
-    /// on exit, within the box. Allocation-free if `inverse` is.
+    /// on exit, within the box. The joining bound is the one whose
+    /// violation times `priority_i` is largest: `sqrt(H_ii)` compares the
+    /// violations as the Jacobi-equilibrated problem would (the dense
+    /// solves run equilibrated), ones as given. Allocation-free if `inverse`
+    /// is.
     pub fn solve_operator(
         &mut self,
         inverse: &mut impl InverseHessian,
-        f: &[f64],
+        (f, priority): (&[f64], &[f64]),
         lower: &[f64],
         upper: &[f64],
         x: &mut [f64],
     ) -> QpInfo {
         let m = self.m;
         self.cached.fill(false);
+        self.priority.copy_from_slice(&priority[..m]);
         inverse.apply(&f[..m], &mut self.x_star);
         for v in self.x_star.iter_mut() {
             *v = -*v;
@@ -136,6 +146,7 @@ impl DualActiveSet {
     }
 
     /// Makes column `j` of `S` valid, from `source` if it is not cached.
+    #[inline(always)]
     fn ensure(&mut self, j: usize, source: &mut dyn FnMut(usize, &mut [f64])) {
         if !self.cached[j] {
             let m = self.m;
@@ -145,11 +156,13 @@ impl DualActiveSet {
     }
 
     /// Bound value of working-set member `i`.
+    #[inline(always)]
     fn bound(&self, b: Bounds<'_>, i: usize) -> f64 {
         if self.at_upper[i] { b.upper[i] } else { b.lower[i] }
     }
 
     /// `ν_W = S_WW⁻¹ (x*_W - b_W)` and `x = x* - S_{:,W} ν_W`.
+    #[inline(always)]
     fn solve_multipliers(&mut self, b: Bounds<'_>, x: &mut [f64]) {
         let k = self.factor.indices().len();
         for a in 0..k {
@@ -161,6 +174,7 @@ impl DualActiveSet {
     }
 
     /// `x = x* - S_{:,W} ν_W`.
+    #[inline(always)]
     fn primal_from_multipliers(&self, x: &mut [f64]) {
         let m = self.m;
         x[..m].copy_from_slice(&self.x_star);
@@ -173,6 +187,7 @@ impl DualActiveSet {
     }
 
     /// Removes working-set position `a` (its multiplier is dropped).
+    #[inline(always)]
     fn drop_member(&mut self, a: usize) {
         let i = self.factor.indices()[a];
         self.in_set[i] = false;
@@ -183,6 +198,7 @@ impl DualActiveSet {
 
     /// Drops proposed members with a multiplier of the wrong sign, the most
     /// wrong first, until the working set is dual feasible.
+    #[inline(always)]
     fn make_dual_feasible(&mut self, b: Bounds<'_>, x: &mut [f64]) -> usize {
         let mut drops = 0;
         loop {
@@ -205,6 +221,7 @@ impl DualActiveSet {
     }
 
     /// The most violated bound outside the working set: `(i, upper?)`.
+    #[inline(always)]
     fn most_violated(&self, b: Bounds<'_>, x: &[f64]) -> Option<(usize, bool)> {
         let mut worst = (0.0, None);
         for i in 0..self.m {
@@ -212,8 +229,8 @@ impl DualActiveSet {
                 continue;
             }
             let (l, u) = (b.lower[i], b.upper[i]);
-            let over = x[i] - u - 1e-12 * (1.0 + u.abs());
-            let under = l - x[i] - 1e-12 * (1.0 + l.abs());
+            let over = (x[i] - u - 1e-12 * (1.0 + u.abs())) * self.priority[i];
+            let under = (l - x[i] - 1e-12 * (1.0 + l.abs())) * self.priority[i];
             if over > worst.0 {
                 worst = (over, Some((i, true)));
             } else if under > worst.0 {
@@ -265,8 +282,15 @@ fn clamp_into(b: Bounds<'_>, x: &mut [f64]) {
 #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
 impl DualActiveSet {
     /// The iterations from `x*` and the columns of `S` (those not cached
-    /// from `source`), warm-started from `x`.
+    /// from `source`), warm-started from `x`, compiled for the widest
+    /// instruction set the CPU offers (`pulp`, chosen at run time).
     fn iterate(&mut self, b: Bounds<'_>, x: &mut [f64], source: &mut dyn FnMut(usize, &mut [f64])) -> QpInfo {
+        pulp::Arch::new().dispatch(Iterations { solver: self, bounds: b, x, source })
+    }
+
+    /// The body of [`DualActiveSet::iterate`].
+    #[inline(always)]
+    fn iterate_body(&mut self, b: Bounds<'_>, x: &mut [f64], source: &mut dyn FnMut(usize, &mut [f64])) -> QpInfo {
         let m = self.m;
         let fallback = |x: &mut [f64]| clamp_into(b, x);
         if !self.x_star.iter().all(|v| v.is_finite()) {
@@ -299,13 +323,20 @@ impl DualActiveSet {
             let mut nu_p = 0.0;
             loop {
                 if iterations >= self.max_iterations {
+                    // The current iterate: x* - S_{:,W} ν_W - S_{:,p} ν_p.
+                    self.primal_from_multipliers(x);
+                    for (xi, sip) in x.iter_mut().zip(&self.s[p * m..p * m + m]) {
+                        *xi -= sip * nu_p;
+                    }
                     fallback(x);
                     return QpInfo { status: SolveStatus::MaxIterations, iterations };
                 }
                 iterations += 1;
                 // v = L⁻¹ S_Wp (the factor row p would get), r = L⁻ᵀ v =
-                // S_WW⁻¹ S_Wp, θ = S_pp - |v|² > 0 (Schur complement),
-                // z = S_{:,p} - S_{:,W} r.
+                // S_WW⁻¹ S_Wp, θ = S_pp - |v|² > 0 (Schur complement): raising
+                // |ν_p| by t moves x by -sign t z, z = S_{:,p} - S_{:,W} r,
+                // whose entry p is θ; only x_p is followed here, and x is
+                // recomputed from the multipliers when p joins.
                 let k = self.factor.indices().len();
                 for (a, &j) in self.factor.indices().iter().enumerate() {
                     self.v[a] = self.s[p * m + j];
@@ -315,18 +346,11 @@ impl DualActiveSet {
                 let theta = s_pp - self.v[..k].iter().map(|x| x * x).sum::<f64>();
                 self.r[..k].copy_from_slice(&self.v[..k]);
                 self.factor.backward_in_place(&mut self.r[..k]);
-                self.z.copy_from_slice(&self.s[p * m..p * m + m]);
-                for (a, &j) in self.factor.indices().iter().enumerate() {
-                    let ra = self.r[a];
-                    for (zi, sij) in self.z.iter_mut().zip(&self.s[j * m..j * m + m]) {
-                        *zi -= sij * ra;
-                    }
-                }
                 if theta.is_nan() || theta <= 0.0 {
                     fallback(x);
                     return QpInfo { status: SolveStatus::Failed, iterations };
                 }
-                // Raising |ν_p| by t moves x by -sign t z and ν_W by -sign t r.
+                // Raising |ν_p| by t moves x_p by -sign t θ and ν_W by -sign t r.
                 let full = (x[p] - target).abs() / theta;
                 let mut step = (full, None);
                 for (a, &j) in self.factor.indices().iter().enumerate() {
@@ -341,9 +365,7 @@ impl DualActiveSet {
                     }
                 }
                 let t = step.0;
-                for (xi, zi) in x.iter_mut().zip(&self.z) {
-                    *xi -= sign * t * zi;
-                }
+                x[p] -= sign * t * theta;
                 for a in 0..k {
                     self.nu[a] -= sign * t * self.r[a];
                 }
@@ -359,17 +381,33 @@ impl DualActiveSet {
                             return QpInfo { status: SolveStatus::Failed, iterations };
                         }
                         self.nu[k] = nu_p;
+                        self.primal_from_multipliers(x);
                         break;
                     }
                 }
             }
         }
-        // x from the multipliers, free of the rounding the steps piled up.
-        self.primal_from_multipliers(x);
         for &i in self.factor.indices() {
             x[i] = self.bound(b, i);
         }
         fallback(x);
         QpInfo { status: SolveStatus::Optimal, iterations }
+    }
+}
+
+/// [`DualActiveSet::iterate`] as a `pulp` operation.
+struct Iterations<'a, 'b> {
+    solver: &'a mut DualActiveSet,
+    bounds: Bounds<'b>,
+    x: &'a mut [f64],
+    source: &'a mut dyn FnMut(usize, &mut [f64]),
+}
+
+impl pulp::WithSimd for Iterations<'_, '_> {
+    type Output = QpInfo;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> QpInfo {
+        self.solver.iterate_body(self.bounds, self.x, self.source)
     }
 }

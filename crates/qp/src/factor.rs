@@ -77,12 +77,14 @@ impl SubmatrixFactor {
     }
 
     /// Solves `A[I, I] y = b` in place (`b` has length `|I|`).
+    #[inline(always)]
     pub(crate) fn solve_in_place(&self, b: &mut [f64]) {
         self.forward_in_place(b);
         self.backward_in_place(b);
     }
 
     /// Solves `L y = b` in place.
+    #[inline(always)]
     pub(crate) fn forward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for a in 0..k {
@@ -95,6 +97,7 @@ impl SubmatrixFactor {
     }
 
     /// Solves `Lᵀ y = b` in place; each step is a contiguous column of `L`.
+    #[inline(always)]
     pub(crate) fn backward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for a in (0..k).rev() {
@@ -105,6 +108,7 @@ impl SubmatrixFactor {
     }
 
     /// Removes position `p` from `I` and the factor.
+    #[inline(always)]
     pub(crate) fn remove(&mut self, p: usize) {
         let k = self.index.len();
         let tail = k - p - 1;
@@ -160,6 +164,7 @@ impl SubmatrixFactor {
     /// Appends index `i` with its new factor row `v = L⁻¹ A[I, i]` and
     /// squared pivot `d2 = A_ii - |v|²` (the Schur complement), computed by
     /// the caller; `false` as in [`SubmatrixFactor::append`].
+    #[inline(always)]
     pub(crate) fn append_row(&mut self, i: usize, v: &[f64], d2: f64, aii: f64) -> bool {
         let k = self.index.len();
         self.index.push(i);

@@ -106,10 +106,12 @@ proptest! {
         prop_assert_eq!(sd, SolveStatus::Optimal);
         let column = |c: &faer::Col<f64>| (0..m).map(|i| c[i]).collect::<Vec<_>>();
         let (f, lower, upper) = (column(&qp.f), column(&qp.lower), column(&qp.upper));
+        // The violations weighed as the equilibrated problem sees them.
+        let priority: Vec<f64> = (0..m).map(|i| qp.h[(i, i)].sqrt()).collect();
         let mut operator = DenseInverse::of(&qp);
         let mut solver = DualActiveSet::new(m, 10 * m);
         let mut x = warm[..m].to_vec();
-        let info = solver.solve_operator(&mut operator, &f, &lower, &upper, &mut x);
+        let info = solver.solve_operator(&mut operator, (&f, &priority), &lower, &upper, &mut x);
         prop_assert_eq!(info.status, SolveStatus::Optimal);
         let kkt = qp.kkt_residual(&x, 1e-12);
         prop_assert!(kkt <= 1e-9 * scale, "KKT {kkt}");
@@ -120,7 +122,7 @@ proptest! {
         let free = vec![f64::INFINITY; m];
         let neg: Vec<f64> = free.iter().map(|v| -v).collect();
         let mut operator = DenseInverse::of(&qp);
-        let info = solver.solve_operator(&mut operator, &f, &neg, &free, &mut x);
+        let info = solver.solve_operator(&mut operator, (&f, &priority), &neg, &free, &mut x);
         prop_assert_eq!((info.status, operator.columns), (SolveStatus::Optimal, 0));
         let mut unbounded = qp.clone();
         for i in 0..m {

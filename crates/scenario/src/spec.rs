@@ -711,8 +711,9 @@ pub enum ControllerSpec {
         /// Damping μ of J⁺, m (default 1e-4).
         #[serde(default = "default_damping")]
         damping: f64,
-        /// QP solver of the single mode (default auto; the dual mode's
-        /// MPC steps use Clarabel for the terminal cone).
+        /// QP solver (default auto; with `"clarabel"` the terminal and
+        /// dual modes' MPC steps use Clarabel's cone for the terminal
+        /// constraint too).
         #[serde(default)]
         backend: Backend,
         /// Iteration cap of the QP solver (default 10 max(N Z, 20)).

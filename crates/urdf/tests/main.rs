@@ -4,7 +4,9 @@
 mod energy;
 mod errors;
 mod fuzz;
+mod qp_sets;
 mod reference;
 mod task_reference;
 mod terminal_set;
 mod ur5_closed_loop;
+mod ur5_sets;
