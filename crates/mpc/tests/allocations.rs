@@ -130,7 +130,9 @@ fn dual_mode_local_law_allocates_nothing() {
 /// The terminal mode runs the MPC with the terminal constraint every step
 /// (the multiplier search after the single mode's solver): from 0.15 rad
 /// off the reference, so that the constraint is active in the first steps,
-/// nothing is allocated either, for R = 0 (structured dual) and R = 1e-8.
+/// nothing is allocated either, for R = 0 (the closed-form structured
+/// dual) and R = 1e-8 (the dual active set and the multiplier search on the
+/// Hessian's structure).
 #[test]
 fn terminal_mode_step_allocates_nothing() {
     for (backend, r) in [(Backend::Auto, 0.0), (Backend::Auto, 1e-8)] {
