@@ -74,6 +74,8 @@ struct Terminal<const N: usize> {
     /// `P` and `P⁻¹` (`2N x 2N`).
     p: DMatrix<f64>,
     p_inverse: DMatrix<f64>,
+    /// `P`'s blocks `P_qq`, `P_qv + P_vq` and `P_vv`, for the diagonal.
+    p_blocks: [Matrix<N>; 3],
     /// `c_0`, `c_1` and `ĉ_k = Wᵀ c_k`.
     c: [Vec<f64>; 2],
     c_hat: [Vec<f64>; 2],
@@ -220,7 +222,9 @@ impl<const N: usize> StructuredInverse<N> {
                 let c = [(0..z).map(|j| a(z, j)).collect::<Vec<_>>(), vec![t; z]];
                 let hat = |c: &[f64]| (0..z).map(|i| (0..z).map(|j| w[(j, i)] * c[j]).sum()).collect::<Vec<f64>>();
                 let c_hat = [hat(&c[0]), hat(&c[1])];
+                let block = |r: usize, c: usize| Matrix::<N>::from_fn(|i, j| p[(r * N + i, c * N + j)]);
                 Some(Terminal {
+                    p_blocks: [block(0, 0), block(0, 1) + block(1, 0), block(1, 1)],
                     p: p.clone(),
                     p_inverse: p.clone().cholesky()?.inverse(),
                     c,
@@ -386,11 +390,12 @@ impl<const N: usize> StructuredInverse<N> {
     pub fn diagonal(&self, out: &mut [f64]) {
         let mi = &self.mass_inverse;
         let squared = Vector::<N>::from_fn(|n, _| mi.row(n).norm_squared());
-        // diag(M⁻¹ X M⁻¹) for the blocks X of P (q q, q v + v q, v v).
+        // diag(M⁻¹ X M⁻¹)_n = (row n of M⁻¹) X (column n of M⁻¹) for the
+        // blocks X of P (q q, q v + v q, v v).
         let terminal = self.terminal.as_ref().map(|terminal| {
-            let p = |r: usize, c: usize| Matrix::<N>::from_fn(|i, j| terminal.p[(r * N + i, c * N + j)]);
-            let diagonal = |x: Matrix<N>| (mi * x * mi).diagonal();
-            (diagonal(p(0, 0)), diagonal(p(0, 1) + p(1, 0)), diagonal(p(1, 1)), &terminal.c)
+            let diagonal = |x: &Matrix<N>| Vector::<N>::from_fn(|n, _| mi.column(n).dot(&(x * mi.column(n))));
+            let [qq, qv, vv] = &terminal.p_blocks;
+            (diagonal(qq), diagonal(qv), diagonal(vv), &terminal.c)
         });
         for t in 0..self.horizon {
             let mut value = squared * self.kz_diagonal[t] + Vector::<N>::repeat(self.rz_diagonal[t]);
