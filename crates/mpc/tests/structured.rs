@@ -144,3 +144,93 @@ fn the_structure_is_refused_where_it_does_not_apply() {
     let mut ok = StructuredInverse::<2>::new(10, 0.002, &weights::<2>(10.0, 0.0, 1e-8, 0.0, None)).unwrap();
     assert!(!ok.factor(&SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, -1.0)), "an indefinite M⁻¹");
 }
+
+/// The condensed QP of `weights` at `mass` (dense, from the condenser), with
+/// the bounds `|U| <= limit` and the linear term `-H x_target`: its
+/// unconstrained minimiser is `x_target`, so bounds bind where it leaves the box.
+fn dense_qp<const N: usize>(mass: &Matrix<N>, z: usize, weights: &Weights<N>, limit: f64, target: &[f64]) -> BoxQp {
+    let step = TaylorStep { period: 0.002, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
+    let h = dense_hessian(&step, z, weights.clone());
+    let mut qp = BoxQp::zeros(N * z);
+    for i in 0..N * z {
+        for j in 0..N * z {
+            qp.h[(i, j)] = h[(i, j)];
+        }
+        qp.f[i] = -(0..N * z).map(|j| h[(i, j)] * target[j]).sum::<f64>();
+        (qp.lower[i], qp.upper[i]) = (-limit, limit);
+    }
+    qp
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The structured QP (the dual active set on the operator, cold and
+    /// warm started) solves random instances of this structure: the KKT
+    /// conditions of the dense QP hold and the objective is the primal
+    /// active set's (on the equilibrated dense QP) within 1e-9 relative;
+    /// with a terminal weight, the soft terminal constraint's problem gives
+    /// the dense multiplier search's objective `1/2 xᵀHx + fᵀx + ρ ξ` within
+    /// 1e-8 relative.
+    #[test]
+    fn the_structured_qp_solves_random_condensed_qps(
+        root in prop::collection::vec(-1.0..1.0f64, 36),
+        shift in 0.05..2.0f64,
+        z in 1usize..12,
+        q1 in 1.0..100.0f64,
+        r in 1e-6..1e-2f64,
+        s in prop_oneof![Just(0.0), 1e-6..1e-2f64],
+        terminal in any::<bool>(),
+        target in prop::collection::vec(-3.0..3.0f64, 6 * 12),
+        offset in prop::collection::vec(-0.2..0.2f64, 12),
+    ) {
+        use cesmpc_mpc::StructuredQp;
+        use cesmpc_mpc::qp::{ActiveSet, ScaledSolve, SolveStatus, TerminalConstrainedQp};
+        let mass = spd::<6>(&root, shift);
+        let p = DMatrix::from_column_slice(12, 12, spd::<12>(&root, 0.5).as_slice()) * 1e3;
+        let weights = weights::<6>(q1, 0.0, r, s, terminal.then(|| p.clone()));
+        let (m, limit) = (6 * z, 1.0);
+        let qp = dense_qp(&mass, z, &weights, limit, &target[..6 * z]);
+        let mut solver = StructuredQp::<6>::new(z, 0.002, &weights, 40 * m).unwrap();
+        for (f, dense) in solver.linear_term().iter_mut().zip(0..m) {
+            *f = qp.f[dense];
+        }
+        prop_assert!(solver.prepare(&Vector::<6>::repeat(limit), &mass.try_inverse().unwrap()));
+        let scale = 1.0 + (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
+        let mut reference = vec![0.0; m];
+        let mut dense = qp.clone();
+        ScaledSolve::new(m).solve(&mut dense, &mut ActiveSet::new(m, 40 * m), &mut reference);
+        for warm in [vec![0.0; m], target[..m].to_vec()] {
+            let mut u = warm;
+            let info = solver.solve(&mut u);
+            prop_assert_eq!(info.status, SolveStatus::Optimal);
+            let kkt = qp.kkt_residual(&u, 1e-9);
+            prop_assert!(kkt <= 1e-9 * scale, "KKT {:e}", kkt);
+            let (j, j_ref) = (qp.objective(&u), qp.objective(&reference));
+            prop_assert!((j - j_ref).abs() <= 1e-9 * j_ref.abs().max(1.0), "objective {} against {}", j, j_ref);
+        }
+        if terminal {
+            // |Lᵀ(G U + r)| <= 1 + ξ against the dense multiplier search.
+            let l = p.clone().cholesky().unwrap().l();
+            let step = TaylorStep { period: 0.002, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<6>::zeros() };
+            let condenser = Condenser::new(z, 0.002, weights.clone());
+            let (mut g, mut unused) = (DMatrix::zeros(12, m), nalgebra::DVector::zeros(12));
+            condenser.terminal_map(&step, &Vector::<6>::zeros(), &Vector::<6>::zeros(), &(Vector::<6>::zeros(), Vector::<6>::zeros()), &mut g, &mut unused);
+            let r_z = nalgebra::DVector::from_column_slice(&offset);
+            let rows = l.transpose() * &g;
+            let c = l.transpose() * &r_z;
+            let penalty = 1e4;
+            let mut u = vec![0.0; m];
+            let (info, xi) = solver.solve_terminal(r_z.as_slice(), penalty, &mut u);
+            prop_assert_eq!(info.status, SolveStatus::Optimal);
+            let f_max = (0..m).map(|i| qp.f[i].abs() / qp.h[(i, i)].sqrt()).fold(0.0, f64::max);
+            let rho = penalty * (1.0 + f_max);
+            let mut x = vec![0.0; m];
+            let rows_faer = faer::Mat::from_fn(12, m, |i, j| rows[(i, j)]);
+            let (dense_info, dense_xi) = TerminalConstrainedQp::new(m, 40 * m).solve(&qp, rows_faer.as_ref(), c.as_slice(), rho, &mut x);
+            prop_assert_eq!(dense_info.status, SolveStatus::Optimal);
+            let (j, j_ref) = (qp.objective(&u) + rho * xi, qp.objective(&x) + rho * dense_xi);
+            prop_assert!((j - j_ref).abs() <= 1e-8 * j_ref.abs().max(1.0), "terminal objective {} against {}", j, j_ref);
+        }
+    }
+}
