@@ -309,11 +309,32 @@ pub(crate) fn render(
             .map_or_else(|| "–".into(), |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)),
         verdict(ur5_loop.map(|c| c.p50 <= 40.0 && c.p99 <= 100.0))
     ));
+    let terminal_loop = closed_loop.iter().find(|c| c.controller == "ur5-circle/ces-mpc-terminal");
+    r.line(&format!(
+        "| UR5 CES-MPC step, terminal mode, in closed loop (`ur5-circle.toml`): p50 <= 10 µs, p99 <= 25 µs | {} | {} |",
+        terminal_loop
+            .map_or_else(|| "–".into(), |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)),
+        verdict(terminal_loop.map(|c| c.p50 <= 10.0 && c.p99 <= 25.0))
+    ));
+    let growth = growth_points(estimates);
+    let seven = growth.iter().find(|(n, _)| *n == 7).map(|(_, points)| points);
+    let at_40 = seven.and_then(|p| p.iter().find(|(z, _)| (*z - 40.0).abs() < 0.5)).map(|(_, e)| e.median);
+    let from_10: Vec<(f64, Estimate)> =
+        seven.map(|p| p.iter().filter(|(z, _)| *z >= 10.0).cloned().collect()).unwrap_or_default();
+    let exponent = (from_10.len() >= 2).then(|| growth_exponent(&from_10));
+    r.line(&format!(
+        "| N = 7 (Panda) at Z = 40: CES-MPC step <= 100 µs, growing at most linearly in Z from 10 to 40 | {}; \
+         exponent {} | {} |",
+        at_40.map_or_else(|| "–".into(), |t| format!("{} µs", us(t))),
+        exponent.map_or_else(|| "–".into(), |p| format!("{p:.2}")),
+        verdict(at_40.zip(exponent).map(|(t, p)| t <= 100e3 && p <= 1.0))
+    ));
     let ur5_qp = r.best_exact("qp/ur5-z10-r1e-8");
     r.line(&format!(
-        "| UR5 QP sets (an H per instance), cold start: at most half of DAQP's set-up + solve, measured side by side \
-         with `anchors/run.sh` | ur5-z10-r1e-8: {}; ur5-z10-r1e-9: {} | not decided here (DAQP is not run by this \
-         report; docs/performance.md, UR5 section) |",
+        "| UR5 QP sets (an H per instance), cold start: at most half of HPIPM's dense speed mode (set-up + solve), \
+         measured side by side with `anchors/hpipm` | dense backends: ur5-z10-r1e-8: {}; ur5-z10-r1e-9: {} | not \
+         decided here (HPIPM and the structured solve, `cargo bench -p cesmpc-urdf --bench qp_sets`, are not run by \
+         this report; docs/performance.md, issue 23's section) |",
         ur5_qp.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
         r.best_exact("qp/ur5-z10-r1e-9").map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
     ));
