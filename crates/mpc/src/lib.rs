@@ -16,7 +16,11 @@
 //!
 //! solved exactly (ERRATA 9; eq. (20) is only its unconstrained minimiser),
 //! after Jacobi scaling (ERRATA 10). [`Condenser`] builds `H` and `f`; the
-//! solvers of the `cesmpc-qp` crate ([`qp`]) solve it;
+//! solvers of the `cesmpc-qp` crate ([`qp`]) solve it; for weights equal on
+//! every joint with `R` or a rate weight set, [`StructuredQp`] solves it on
+//! the Hessian's Kronecker structure instead ([`StructuredInverse`]: `H⁻¹`
+//! applied, never formed; in torques, its violations weighed as the
+//! equilibrated problem sees them), which is what the default backend takes;
 //! [`PredictiveController`] is the controller (`lambda > 0`: CES-MPC;
 //! `lambda = 0`: plain MPC).
 //!

@@ -11,10 +11,14 @@
 //! - [`ActiveSet`]: the primal active-set method on an updated Cholesky
 //!   factor. [`DualActiveSet`]: the dual (Goldfarb–Idnani) method on an
 //!   explicit inverse, which can be supplied from outside when it is known
-//!   in closed form ([`DualActiveSet::solve_with_inverse`]).
+//!   in closed form ([`DualActiveSet::solve_with_inverse`]), or on `H⁻¹` as
+//!   an operator that is never formed ([`InverseHessian`],
+//!   [`DualActiveSet::solve_operator`]: `H⁻¹ f` and one column per bound
+//!   that joins).
 //! - [`TerminalConstrainedQp`]: the box QP with one soft ellipsoidal
 //!   constraint `|C x + c| <= 1 + ξ` (a dual-mode MPC's terminal set), by the
-//!   primal active set and a 1-D multiplier search.
+//!   primal active set and a 1-D multiplier search ([`MultiplierSearch`],
+//!   which any exact box-QP solver can drive).
 //! - With the `clarabel` feature, [`ClarabelQp`] and [`ClarabelTerminalQp`]:
 //!   Clarabel's interior-point method on the same problems, a cross-check.
 //!
