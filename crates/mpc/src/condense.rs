@@ -130,27 +130,25 @@ impl<const N: usize> Condenser<N> {
                 }
             }
         }
-        let (rq, rv) = self.terminal_offset(step, q, qd, target);
-        for i in 0..N {
-            r[i] = rq[i];
-            r[N + i] = rv[i];
-        }
+        self.terminal_offset(step, q, qd, target, r.as_mut_slice());
     }
 
-    /// `r_Z` of [`Condenser::terminal_map`]: the free response's deviation
-    /// from `target` at `h + Z`, as `(q, q')`.
+    /// `r_Z` of [`Condenser::terminal_map`] into `r` (`2N`, `[q; q']`): the
+    /// free response's deviation from `target` at `h + Z`.
     pub fn terminal_offset(
         &self,
         step: &TaylorStep<N>,
         q: &Vector<N>,
         qd: &Vector<N>,
         target: &(Vector<N>, Vector<N>),
-    ) -> (Vector<N>, Vector<N>) {
+        r: &mut [f64],
+    ) {
         let zf = self.horizon as f64;
         let t = self.period;
         let rq = q + qd * (zf * t) + step.drift * (0.5 * t * t * zf * zf) - target.0;
         let rv = qd + step.drift * (zf * t) - target.1;
-        (rq, rv)
+        r[..N].copy_from_slice(rq.as_slice());
+        r[N..2 * N].copy_from_slice(rv.as_slice());
     }
 
     /// Fills `qp.h` and `qp.f` for the current state `(q, q')`, the frozen

@@ -144,11 +144,7 @@ impl DualState {
         last: &(Vector<N>, Vector<N>),
         u: &mut [f64],
     ) -> (QpInfo, f64) {
-        let (rq, rv) = condenser.terminal_offset(step, q, qd, last);
-        for i in 0..N {
-            self.r[i] = rq[i];
-            self.r[N + i] = rv[i];
-        }
+        condenser.terminal_offset(step, q, qd, last, self.r.as_mut_slice());
         structured.solve_terminal(self.r.as_slice(), self.penalty, u)
     }
 

@@ -42,23 +42,19 @@ impl<const N: usize> Solver<N> {
         let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
         match backend {
             Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
-            Backend::Auto if !r_zero => {
-                match StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap) {
-                    Some(operator) => Solver::Operator(Box::new(operator)),
-                    None => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::Auto | Backend::DualActiveSet if r_zero => {
+                let mut k_inverse = vec![0.0; m * m];
+                if SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
+                    Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
+                } else {
+                    Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
                 }
             }
             Backend::Auto | Backend::DualActiveSet => {
-                let mut k_inverse = vec![0.0; m * m];
-                let operator = (!r_zero)
-                    .then(|| StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap))
-                    .flatten();
-                if r_zero && SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
-                    Solver::Structured { dual: Box::new(DualActiveSet::new(m, cap)), k_inverse }
-                } else if let Some(operator) = operator {
-                    Solver::Operator(Box::new(operator))
-                } else {
-                    Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
+                match StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap) {
+                    Some(operator) => Solver::Operator(Box::new(operator)),
+                    None if backend == Backend::Auto => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+                    None => Solver::Generic(Box::new(DualActiveSet::new(m, cap))),
                 }
             }
             Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new(cap))),

@@ -92,9 +92,8 @@ impl TerminalConstrainedQp {
         let m = qp.dim();
         let x = &mut x[..m];
         let r0 = radius(c_rows, c, x);
-        if r0.is_nan() || r0 <= 1.0 || info.status == SolveStatus::Failed {
-            // Answered without a search.
-            return self.search.run(r0, rho, info, x, |_, _| (f64::NAN, info));
+        if let Some(answer) = MultiplierSearch::settled(r0, info) {
+            return answer;
         }
         let k = c_rows.nrows();
         for j in 0..m {
@@ -144,6 +143,18 @@ impl MultiplierSearch {
         Self { kept: vec![0.0; m] }
     }
 
+    /// The answer of [`MultiplierSearch::run`] when no search is needed,
+    /// from the radius `r0` and the info of the solve without the
+    /// constraint: a failed solve or a radius that is not finite (failed,
+    /// `ξ` NaN), or `r0 <= 1` (the constraint inactive, `ξ = 0`); `None`
+    /// when the search must run.
+    pub fn settled(r0: f64, info: QpInfo) -> Option<(QpInfo, f64)> {
+        if !r0.is_finite() || info.status == SolveStatus::Failed {
+            return Some((QpInfo { status: SolveStatus::Failed, iterations: info.iterations }, f64::NAN));
+        }
+        (r0 <= 1.0).then_some((info, 0.0))
+    }
+
     /// Given `x`, the box QP's solution without the constraint (reported by
     /// `info`), and `r0 = |C x + c|` there, finds the `μ` of the problem's
     /// KKT conditions for the penalty `rho` and leaves its solution in `x`.
@@ -160,14 +171,11 @@ impl MultiplierSearch {
         mut evaluate: impl FnMut(f64, &mut [f64]) -> (f64, QpInfo),
     ) -> (QpInfo, f64) {
         let m = x.len();
+        if let Some(answer) = Self::settled(r0, info) {
+            return answer;
+        }
         let mut tally = Tally { iterations: info.iterations, status: info.status };
         let failed = |tally: &Tally| (QpInfo { status: SolveStatus::Failed, iterations: tally.iterations }, f64::NAN);
-        if !r0.is_finite() || tally.status == SolveStatus::Failed {
-            return failed(&tally);
-        }
-        if r0 <= 1.0 {
-            return (tally.info(), 0.0);
-        }
         let mut evaluate = |mu: f64, x: &mut [f64], tally: &mut Tally| {
             let (r, info) = evaluate(mu, x);
             tally.iterations += info.iterations;
