@@ -67,6 +67,10 @@ pub struct StructuredInverse<const N: usize> {
     d: Vec<f64>,
     /// Modal coordinates of a solve (`N Z`).
     modal: Vec<f64>,
+    /// Without a terminal weight, for the columns of time step `t` (when
+    /// `cached[t]`): `E_t[s, j] = Σ_i W_si W_ti d_ij` at `e[(t Z + s) N + j]`.
+    e: Vec<f64>,
+    cached: Vec<bool>,
 }
 
 #[derive(Debug, Clone)]
@@ -248,6 +252,8 @@ impl<const N: usize> StructuredInverse<N> {
             mass_inverse: Matrix::<N>::zeros(),
             d: vec![0.0; N * z],
             modal: vec![0.0; N * z],
+            e: vec![0.0; N * z * z],
+            cached: vec![false; z],
         })
     }
 
@@ -270,6 +276,7 @@ impl<const N: usize> StructuredInverse<N> {
             return false;
         }
         (self.v, self.mu, self.mass_inverse) = (v, mu, *mass_inverse);
+        self.cached.fill(false);
         for (i, lambda) in self.lambda.iter().enumerate() {
             for j in 0..N {
                 self.d[i * N + j] = 1.0 / (lambda * mu[j] * mu[j] + 1.0);
@@ -371,12 +378,41 @@ impl<const N: usize> StructuredInverse<N> {
     }
 
     /// Column `i` of `H⁻¹` into `out` (`N Z` values), for the last
-    /// [`StructuredInverse::factor`] (and terminal scale): `Qᵀ e_i` in
-    /// closed form, then as [`StructuredInverse::solve`]. Does not allocate.
+    /// [`StructuredInverse::factor`] (and terminal scale). Without a
+    /// terminal weight, block `s` of column `(t, n)` is `V (v_n ∘ E_t[s,:])`
+    /// with `E_t[s, j] = Σ_i W_si W_ti d_ij` computed once per step for the
+    /// `N` columns of time step `t` (`O(Z² N)`, then `O(Z N²)` per column);
+    /// with one, `Qᵀ e_i` in closed form, then as
+    /// [`StructuredInverse::solve`]. Does not allocate.
     pub fn column(&mut self, i: usize, out: &mut [f64]) {
         let z = self.horizon;
         let (t, n) = (i / N, i % N);
         let vn = self.v.row(n).transpose();
+        if self.terminal.is_none() {
+            // Column (t, n) of (W ⊗ V) diag(d) (W ⊗ V)ᵀ: block s is
+            // V (v_n ∘ E_t[s, :]), where E_t is shared by the N columns of
+            // time step t.
+            if !self.cached[t] {
+                let e = &mut self.e[t * z * N..(t + 1) * z * N];
+                e.fill(0.0);
+                for mode in 0..z {
+                    let weight = self.wt[t * z + mode];
+                    let d = block::<N>(&self.d, mode) * weight;
+                    for s in 0..z {
+                        let w = self.wt[s * z + mode];
+                        for (value, dj) in e[s * N..(s + 1) * N].iter_mut().zip(d.iter()) {
+                            *value += w * dj;
+                        }
+                    }
+                }
+                self.cached[t] = true;
+            }
+            for s in 0..z {
+                let e = block::<N>(&self.e[t * z * N..], s);
+                out[s * N..(s + 1) * N].copy_from_slice((self.v * vn.component_mul(&e)).as_slice());
+            }
+            return;
+        }
         for mode in 0..z {
             let value = (vn * self.wt[t * z + mode]).component_mul(&block::<N>(&self.d, mode));
             self.modal[mode * N..(mode + 1) * N].copy_from_slice(value.as_slice());

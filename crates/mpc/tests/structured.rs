@@ -43,11 +43,15 @@ fn residuals<const N: usize>(mass: &Matrix<N>, z: usize, weights: Weights<N>, x:
     let h = dense_hessian(&step, z, weights.clone());
     let m = N * z;
     // Factored at another mass first: the eigen-decomposition starts from
-    // that step's eigenvectors.
+    // that step's eigenvectors, and the columns asked for there (whose
+    // per-step products are kept) must not leak into this step's.
     let other = Matrix::<N>::from_fn(|i, j| if i == j { 2.0 + i as f64 } else { 0.3 / (1.0 + (i + j) as f64) });
     assert!(structured.factor(&other.try_inverse().unwrap()));
-    assert!(structured.factor(&step.mass_inverse));
     let mut y = vec![0.0; m];
+    for i in 0..m {
+        structured.column(i, &mut y);
+    }
+    assert!(structured.factor(&step.mass_inverse));
     structured.solve(x, &mut y);
     let mut worst = residual(&h, &y, x);
     for i in 0..m {

@@ -2,7 +2,7 @@ use faer::MatRef;
 
 use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 use crate::factor::SubmatrixFactor;
-use crate::kernels::{SpdInverse, axpy};
+use crate::kernels::{SpdInverse, axpy, dot};
 
 /// `H⁻¹` of a box QP as an operator, for [`DualActiveSet::solve_operator`]:
 /// for Hessians whose inverse is cheap to apply but costly to form.
@@ -53,6 +53,9 @@ pub struct DualActiveSet {
     in_set: Vec<bool>,
     /// Weights of the violations in the choice of the joining bound.
     priority: Vec<f64>,
+    /// The box widened by the stopping tolerance `1e-12 (1 + |b|)`:
+    /// `(lower, upper)`.
+    tolerated: (Vec<f64>, Vec<f64>),
     /// Unconstrained minimiser `x*`.
     x_star: Vec<f64>,
     /// `ν_W`, in factor order.
@@ -78,6 +81,7 @@ impl DualActiveSet {
             at_upper: vec![false; m],
             in_set: vec![false; m],
             priority: vec![1.0; m],
+            tolerated: (vec![0.0; m], vec![0.0; m]),
             x_star: vec![0.0; m],
             nu: vec![0.0; m],
             v: vec![0.0; m],
@@ -222,22 +226,29 @@ impl DualActiveSet {
 
     /// The most violated bound outside the working set: `(i, upper?)`.
     #[inline(always)]
-    fn most_violated(&self, b: Bounds<'_>, x: &[f64]) -> Option<(usize, bool)> {
-        let mut worst = (0.0, None);
+    fn most_violated(&self, x: &[f64]) -> Option<(usize, bool)> {
+        let (lower, upper) = (&self.tolerated.0, &self.tolerated.1);
+        let mut worst = (0.0, usize::MAX);
+        // Without a branch on the working set, whose pattern the CPU cannot
+        // predict: a member's violation reads as zero.
         for i in 0..self.m {
-            if self.in_set[i] {
-                continue;
-            }
-            let (l, u) = (b.lower[i], b.upper[i]);
-            let over = (x[i] - u - 1e-12 * (1.0 + u.abs())) * self.priority[i];
-            let under = (l - x[i] - 1e-12 * (1.0 + l.abs())) * self.priority[i];
-            if over > worst.0 {
-                worst = (over, Some((i, true)));
-            } else if under > worst.0 {
-                worst = (under, Some((i, false)));
+            let violation = (x[i] - upper[i]).max(lower[i] - x[i]) * self.priority[i];
+            let violation = if self.in_set[i] { 0.0 } else { violation };
+            if violation > worst.0 {
+                worst = (violation, i);
             }
         }
-        worst.1
+        let i = worst.1;
+        (i < self.m).then(|| (i, x[i] > upper[i]))
+    }
+
+    /// The box widened by the stopping tolerance, into `tolerated`.
+    fn widen(&mut self, b: Bounds<'_>) {
+        for i in 0..self.m {
+            let (l, u) = (b.lower[i], b.upper[i]);
+            self.tolerated.0[i] = l - 1e-12 * (1.0 + l.abs());
+            self.tolerated.1[i] = u + 1e-12 * (1.0 + u.abs());
+        }
     }
 }
 
@@ -316,7 +327,8 @@ impl DualActiveSet {
             self.factor.factorise(s, std::iter::empty());
         }
         let mut iterations = self.make_dual_feasible(b, x);
-        while let Some((p, upper)) = self.most_violated(b, x) {
+        self.widen(b);
+        while let Some((p, upper)) = self.most_violated(x) {
             let sign = if upper { 1.0 } else { -1.0 };
             let target = if upper { b.upper[p] } else { b.lower[p] };
             self.ensure(p, source);
@@ -343,7 +355,7 @@ impl DualActiveSet {
                 }
                 self.factor.forward_in_place(&mut self.v[..k]);
                 let s_pp = self.s[p * m + p];
-                let theta = s_pp - self.v[..k].iter().map(|x| x * x).sum::<f64>();
+                let theta = s_pp - dot(&self.v[..k], &self.v[..k]);
                 self.r[..k].copy_from_slice(&self.v[..k]);
                 self.factor.backward_in_place(&mut self.r[..k]);
                 if theta.is_nan() || theta <= 0.0 {

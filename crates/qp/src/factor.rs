@@ -2,6 +2,8 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
 use faer::{MatMut, MatRef, Par};
 
+use crate::kernels::{axpy, dot};
+
 /// Cholesky factor `L Lᵀ = A[I, I]` of a principal submatrix of a symmetric
 /// positive definite `A`, kept up to date as indices join and leave `I`:
 /// a join is an appended row (forward substitution), a leave is a row and
@@ -15,6 +17,9 @@ pub(crate) struct SubmatrixFactor {
     index: Vec<usize>,
     /// Lower-triangular factor, column-major with stride `m`.
     l: Vec<f64>,
+    /// `1 / L_aa`, by factor position: the substitutions multiply instead
+    /// of dividing, which keeps divisions off their dependency chains.
+    reciprocal: Vec<f64>,
     v: Vec<f64>,
     stack: MemBuffer,
 }
@@ -27,6 +32,7 @@ impl SubmatrixFactor {
             m,
             index: Vec::with_capacity(m),
             l: vec![0.0; m * m],
+            reciprocal: vec![0.0; m],
             v: vec![0.0; m],
             stack: MemBuffer::new(cholesky_in_place_scratch::<f64>(m, Par::Seq, Default::default())),
         }
@@ -66,14 +72,18 @@ impl SubmatrixFactor {
             return true;
         }
         let view = MatMut::from_column_major_slice_with_stride_mut(&mut self.l[..(k - 1) * self.m + k], k, k, self.m);
-        cholesky_in_place(
+        let ok = cholesky_in_place(
             view,
             LltRegularization::default(),
             Par::Seq,
             MemStack::new(&mut self.stack),
             Default::default(),
         )
-        .is_ok()
+        .is_ok();
+        for a in 0..k {
+            self.reciprocal[a] = 1.0 / self.at(a, a);
+        }
+        ok
     }
 
     /// Solves `A[I, I] y = b` in place (`b` has length `|I|`).
@@ -83,27 +93,27 @@ impl SubmatrixFactor {
         self.backward_in_place(b);
     }
 
-    /// Solves `L y = b` in place.
+    /// Solves `L y = b` in place, by columns: once `y_c` is known, column
+    /// `c` of `L` below the diagonal is subtracted from the rest of `b`
+    /// (contiguous, vectorised).
     #[inline(always)]
     pub(crate) fn forward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
-        for a in 0..k {
-            let mut s = b[a];
-            for c in 0..a {
-                s -= self.at(a, c) * b[c];
-            }
-            b[a] = s / self.at(a, a);
+        for c in 0..k {
+            let y = b[c] * self.reciprocal[c];
+            b[c] = y;
+            axpy(&mut b[c + 1..k], -y, &self.l[c * self.m + c + 1..c * self.m + k]);
         }
     }
 
-    /// Solves `Lᵀ y = b` in place; each step is a contiguous column of `L`.
+    /// Solves `Lᵀ y = b` in place; each step is a dot product with a
+    /// contiguous column of `L`.
     #[inline(always)]
     pub(crate) fn backward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for a in (0..k).rev() {
             let column = &self.l[a * self.m + a + 1..a * self.m + k];
-            let s = b[a] - column.iter().zip(&b[a + 1..k]).map(|(l, y)| l * y).sum::<f64>();
-            b[a] = s / self.at(a, a);
+            b[a] = (b[a] - dot(column, &b[a + 1..k])) * self.reciprocal[a];
         }
     }
 
@@ -135,6 +145,7 @@ impl SubmatrixFactor {
             let r = d.hypot(self.v[j]);
             let (c, s) = (r / d, self.v[j] / d);
             self.set(p + j, p + j, r);
+            self.reciprocal[p + j] = 1.0 / r;
             for i in (j + 1)..tail {
                 let lij = (self.at(p + i, p + j) + s * self.v[i]) / c;
                 self.v[i] = c * self.v[i] - s * lij;
@@ -174,7 +185,9 @@ impl SubmatrixFactor {
         for (c, &value) in v.iter().enumerate() {
             self.set(k, c, value);
         }
-        self.set(k, k, d2.sqrt());
+        let pivot = d2.sqrt();
+        self.set(k, k, pivot);
+        self.reciprocal[k] = 1.0 / pivot;
         true
     }
 }

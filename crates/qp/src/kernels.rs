@@ -10,6 +10,23 @@ pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     }
 }
 
+/// `xᵀy` over the common length, in four interleaved partial sums so that
+/// the additions do not wait on each other (and vectorise).
+#[inline]
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut partial = [0.0; 4];
+    let (xs, ys) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xs.remainder().iter().zip(ys.remainder()).map(|(a, b)| a * b).sum();
+    for (a, b) in xs.zip(ys) {
+        for lane in 0..4 {
+            partial[lane] += a[lane] * b[lane];
+        }
+    }
+    (partial[0] + partial[2]) + (partial[1] + partial[3]) + tail
+}
+
 /// `S = A⁻¹` of symmetric positive definite `m x m` matrices, with its work
 /// buffer (allocation-free after construction).
 ///
