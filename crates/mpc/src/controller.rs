@@ -36,7 +36,9 @@ pub struct PredictiveController<R, const N: usize> {
     problem: MpcProblem<N>,
     solver_settings: SolverSettings,
     condenser: Condenser<N>,
-    qp: BoxQp,
+    /// The dense QP, built at every step; `None` on the operator path,
+    /// which builds only `f` (and allocates nothing of size `m x m` here).
+    qp: Option<BoxQp>,
     solver: Solver<N>,
     scaled: ScaledSolve,
     u: Vec<f64>,
@@ -67,19 +69,22 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let mut problem = problem;
         let m = N * problem.horizon;
         let cap = solver_settings.iteration_cap(m);
-        let mut dual = None;
         if let Some(d) = &problem.dual_mode {
-            dual = Some(DualState::new(d, N, m, solver_settings.backend, cap)?);
             problem.weights.terminal = Some(d.p.clone());
         }
         let condenser = Condenser::new(problem.horizon, problem.period, problem.weights.clone());
-        let solver = Solver::new(solver_settings.backend, &condenser, &problem.weights, cap);
+        let mut solver = Solver::new(solver_settings.backend, &condenser, &problem.weights, cap);
+        let operator = solver.operator().is_some();
+        let dual = match &problem.dual_mode {
+            Some(d) => Some(DualState::new(d, N, m, (solver_settings.backend, operator), cap)?),
+            None => None,
+        };
         Ok(Self {
             name: name.to_owned(),
             model,
             condenser,
             // Its bounds are set from the current limits at every step.
-            qp: BoxQp::zeros(m),
+            qp: (!operator).then(|| BoxQp::zeros(m)),
             solver,
             scaled: ScaledSolve::new(m),
             u: vec![0.0; m],
@@ -133,20 +138,21 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 None => (structured.solve(&mut self.u), f64::NAN),
             });
         }
+        let Some(dense) = self.qp.as_mut() else { return Ok((FAILED, f64::NAN)) };
         for i in 0..self.condenser.dim() {
-            self.qp.upper[i] = self.problem.torque_limit[i % N];
-            self.qp.lower[i] = -self.problem.torque_limit[i % N];
+            dense.upper[i] = self.problem.torque_limit[i % N];
+            dense.lower[i] = -self.problem.torque_limit[i % N];
         }
         let targets = &self.targets;
-        self.condenser.build(&step, q, qd, |i| targets[i - 1], &previous, &mut self.qp);
+        self.condenser.build(&step, q, qd, |i| targets[i - 1], &previous, dense);
         let (solver, model) = (&mut self.solver, &self.model);
         let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| solver.solve(qp, scale, z, || model.mass_matrix(q));
         Ok(match self.dual.as_mut() {
             Some(dual) => {
                 dual.constrain(&self.condenser, &step, (q, qd), &self.targets[self.problem.horizon - 1]);
-                self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| dual.solve(qp, scale, z, plain))
+                self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| dual.solve(qp, scale, z, plain))
             }
-            None => (self.scaled.solve_with(&mut self.qp, &mut self.u, |qp, scale, z| plain(qp, scale, z)), f64::NAN),
+            None => (self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| plain(qp, scale, z)), f64::NAN),
         })
     }
 }

@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::condense::Condenser;
 use crate::problem::{Backend, DualMode, TerminalPolicy};
-use crate::structured_qp::StructuredQp;
+use crate::structured_qp::{FAILED, StructuredQp};
 
 /// The dual mode's ingredients and work data, allocated once.
 pub(crate) struct DualState {
@@ -34,7 +34,9 @@ pub(crate) struct DualState {
     offset: DVector<f64>,
     /// `δ(h)` at the current sample.
     delta: Vec<f64>,
-    solver: ConeSolver,
+    /// `None` on the operator path, where [`StructuredQp::solve_terminal`]
+    /// solves the constrained QP.
+    solver: Option<ConeSolver>,
 }
 
 /// The solver of the box QP with the terminal constraint.
@@ -47,7 +49,8 @@ enum ConeSolver {
 
 impl DualState {
     /// The run-time state of `dual` for `n` joints and `m = N Z` torques,
-    /// with the cone solved by Clarabel when `backend` is Clarabel and by
+    /// with the cone solved by Clarabel when `backend` is Clarabel, by the
+    /// structured QP when `operator` (nothing dense is allocated then) and by
     /// the active set otherwise, `cap` iterations per solve.
     ///
     /// # Errors
@@ -56,7 +59,7 @@ impl DualState {
         dual: &DualMode,
         n: usize,
         m: usize,
-        backend: Backend,
+        (backend, operator): (Backend, bool),
         cap: usize,
     ) -> Result<Self, InvalidParameter> {
         let Some(cholesky) = dual.p.clone().cholesky() else {
@@ -78,8 +81,9 @@ impl DualState {
             offset: DVector::zeros(2 * n),
             delta: vec![0.0; 2 * n],
             solver: match backend {
-                Backend::Clarabel => ConeSolver::Clarabel(Box::new(ClarabelTerminalQp::new(cap))),
-                _ => ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, cap))),
+                _ if operator => None,
+                Backend::Clarabel => Some(ConeSolver::Clarabel(Box::new(ClarabelTerminalQp::new(cap)))),
+                _ => Some(ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, cap)))),
             },
         })
     }
@@ -167,11 +171,12 @@ impl DualState {
         let rows = MatRef::from_column_major_slice(self.rows.as_slice(), self.rows.nrows(), self.rows.ncols());
         let offset = self.offset.as_slice();
         match &mut self.solver {
-            ConeSolver::ActiveSet(cone) => {
+            Some(ConeSolver::ActiveSet(cone)) => {
                 let info = plain(qp, scale, z);
                 cone.solve_from(qp, rows, offset, rho, z, info)
             }
-            ConeSolver::Clarabel(cone) => cone.solve(qp, rows, offset, rho, z),
+            Some(ConeSolver::Clarabel(cone)) => cone.solve(qp, rows, offset, rho, z),
+            None => (FAILED, f64::NAN),
         }
     }
 }

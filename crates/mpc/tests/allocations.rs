@@ -20,10 +20,15 @@ struct Counting;
 thread_local! {
     /// Allocations made by this thread (tests run in parallel threads).
     static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    /// The bytes allocated by this thread and not yet freed (wrapping: a
+    /// thread may free what another allocated).
+    static LIVE: Cell<usize> = const { Cell::new(0) };
 }
 
-fn count() {
+/// Counts an allocation of `bytes`, in place of `freed` bytes.
+fn count(bytes: usize, freed: usize) {
     ALLOCATIONS.with(|c| c.set(c.get() + 1));
+    LIVE.with(|c| c.set(c.get().wrapping_add(bytes).wrapping_sub(freed)));
 }
 
 fn allocations() -> usize {
@@ -33,16 +38,17 @@ fn allocations() -> usize {
 #[allow(unsafe_code, reason = "a global allocator is an unsafe trait; this one only counts and forwards")]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
+        count(layout.size(), 0);
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.with(|c| c.set(c.get().wrapping_sub(layout.size())));
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
+        count(new_size, layout.size());
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -165,4 +171,37 @@ fn estimated_rate_weighted_terminal_mode_allocates_nothing() {
     let noise = Some(MeasurementNoise { position_std: 5e-5, velocity_std: 0.0, seed: 3 });
     let (allocations, _) = count_run(&mut c, 0.05, sensors, noise);
     assert_eq!(allocations, 0, "heap allocations behind the estimator");
+}
+
+/// On the Hessian's structure (`auto` with R > 0, weights equal on every
+/// joint) the terminal-mode controller keeps no dense QP: beyond what its
+/// condenser and its `StructuredQp` keep, less than a quarter of an `m x m`
+/// matrix (vectors of length `m`), where the dense path keeps at least four
+/// more (`H`, the terminal QP's shifted Hessian, its `CᵀC` and the
+/// factor; `m = 200`).
+#[test]
+fn the_structured_path_keeps_no_dense_qp() {
+    let horizon = 100;
+    let square = (2 * horizon) * (2 * horizon) * std::mem::size_of::<f64>();
+    let problem = || {
+        let dual_mode = Some(DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
+        MpcProblem { horizon, dual_mode, ..paper_problem(1.0, 1e-8) }
+    };
+    // The bytes `build` keeps until its result is dropped.
+    fn kept<T>(build: impl FnOnce() -> T) -> usize {
+        let before = LIVE.with(Cell::get);
+        let value = build();
+        let kept = LIVE.with(Cell::get).wrapping_sub(before);
+        drop(value);
+        kept
+    }
+    let weights = cesmpc_mpc::Weights { terminal: Some(paper_dual_mode().p), ..problem().weights };
+    let condenser = kept(|| cesmpc_mpc::Condenser::new(horizon, T, weights.clone()));
+    let parts = condenser + kept(|| cesmpc_mpc::StructuredQp::<2>::new(horizon, T, &weights, 100).unwrap());
+    let controller =
+        |backend| kept(|| PredictiveController::new("ces-mpc", arm(), problem(), solver(backend)).unwrap());
+    let structured = controller(Backend::Auto);
+    assert!(structured < parts + square / 4, "{structured} bytes, its parts {parts}, m x m = {square}");
+    let dense = controller(Backend::ActiveSet);
+    assert!(dense > condenser + 4 * square, "the dense path: {dense} bytes, m x m = {square}");
 }
