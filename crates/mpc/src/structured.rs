@@ -33,7 +33,10 @@
 //! d_ij) Vᵀ`: `C` costs `O(Z N + N³)` per step (and per `σ`), a solve the
 //! two basis changes `Qᵀ` and `Q` (`O(Z N (Z + N))` each) and `O(Z N +
 //! N²)` for the terminal term. A column `H⁻¹ e_i` skips `Qᵀ`: `Qᵀ e_(t, n)
-//! = W_t,· ⊗ V_n,·`.
+//! = W_t,· ⊗ V_n,·`. Without a terminal weight, block `s` of column
+//! `(t, n)` is `V (V_n,· ∘ E_t[s, ·])` with `E_t[s, j] = Σ_i W_si W_ti d_ij`,
+//! computed once per step for the `N` columns of time step `t`: `O(Z N²)`
+//! per column after an `O(Z² N)` product per time step.
 
 use cesmpc_model::{Matrix, Vector};
 use cesmpc_qp::InverseHessian;
