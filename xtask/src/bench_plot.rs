@@ -16,8 +16,20 @@ fn us(ns: f64) -> f64 {
     ns / 1e3
 }
 
-/// The chart of the step-time figures: log Z with a tick at each Z, log µs.
-type StepChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<WithKeyPoints<LogCoord<f64>>, LogCoord<f64>>>;
+/// The chart of the step-time figures: log Z with a tick at each Z, log µs
+/// with ticks at 1, 2 and 5 times the powers of ten.
+type StepChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>>;
+
+/// The values 1, 2 and 5 times a power of ten in `[lo, hi]` (`0 < lo`).
+fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
+    let mut ticks = Vec::new();
+    let mut decade = 10f64.powf(lo.log10().floor());
+    while decade <= hi {
+        ticks.extend([1.0, 2.0, 5.0].map(|m| m * decade).into_iter().filter(|t| (lo..=hi).contains(t)));
+        decade *= 10.0;
+    }
+    ticks
+}
 
 /// The log-log axes of step time (µs) against the horizon Z over all
 /// `points`, with a tick at each Z and the mesh drawn.
@@ -34,6 +46,7 @@ fn step_chart<'a, 'p, DB: DrawingBackend>(
     let mut zs: Vec<f64> = points.map(|p| p.0).collect();
     zs.sort_by(f64::total_cmp);
     zs.dedup();
+    let (y_lo, y_hi) = (t_lo * 0.7, t_hi * 1.4);
     let mut chart = ChartBuilder::on(root)
         .caption(caption, ("sans-serif", caption_size))
         .margin(15)
@@ -41,7 +54,7 @@ fn step_chart<'a, 'p, DB: DrawingBackend>(
         .y_label_area_size(70)
         .build_cartesian_2d(
             (z_lo * 0.8..z_hi * 1.25).log_scale().with_key_points(zs),
-            (t_lo * 0.7..t_hi * 1.4).log_scale(),
+            (y_lo..y_hi).log_scale().with_key_points(one_two_five(y_lo, y_hi)),
         )?;
     chart
         .configure_mesh()
@@ -145,5 +158,17 @@ impl Figure for StepVsJoints<'_> {
             chart.draw_series(points.iter().map(|(z, e)| Circle::new((*z, us(e.median)), 4, col.filled())))?;
         }
         draw_legend(&mut chart)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::one_two_five;
+
+    #[test]
+    fn log_ticks_are_one_two_five_in_the_range() {
+        assert_eq!(one_two_five(0.7, 56.0), vec![1.0, 2.0, 5.0, 10.0, 20.0, 50.0]);
+        assert_eq!(one_two_five(1.1, 40.0), vec![2.0, 5.0, 10.0, 20.0]);
+        assert_eq!(one_two_five(0.03, 0.3), vec![0.05, 0.1, 0.2]);
     }
 }
