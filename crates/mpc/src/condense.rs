@@ -32,14 +32,17 @@ pub struct Weights<const N: usize> {
 /// With `B = B̄ M⁻¹` frozen, block `(i, j)` of the prediction matrix `G`
 /// (state `x(h+i)`, torque `τ(h+j)`, `j < i`) is `[a_ij I; T I] M⁻¹` with
 /// `a_ij = T² (i - j - 1/2)`. Hence `H = D K D + R̄` with `D = I_Z ⊗ M⁻¹` and a
-/// constant `K` (computed once here), and the free response is
+/// constant `K` (kept once [`Condenser::prepare_hessian`] has computed it:
+/// a condenser that builds only `f` need not hold its `Z² N²` values), and
+/// the free response is
 /// `q + iT q' + T² i²/2 f`, `q' + iT f`.
 #[derive(Debug, Clone)]
 pub struct Condenser<const N: usize> {
     horizon: usize,
     period: f64,
     weights: Weights<N>,
-    /// `K_jk`, row-major over `(j, k)` blocks.
+    /// `K_jk`, row-major over `(j, k)` blocks, once
+    /// [`Condenser::prepare_hessian`] has computed them (empty before).
     k_blocks: Vec<Matrix<N>>,
 }
 
@@ -52,35 +55,53 @@ impl<const N: usize> Weights<N> {
 }
 
 impl<const N: usize> Condenser<N> {
-    /// Precomputes `K` for horizon `Z >= 1` and period `T > 0` (checked by
-    /// the caller, see [`crate::MpcProblem::validate`]).
+    /// The condenser for horizon `Z >= 1` and period `T > 0` (checked by
+    /// the caller, see [`crate::MpcProblem::validate`]). It keeps no `K`
+    /// until [`Condenser::prepare_hessian`].
     pub fn new(horizon: usize, period: f64, weights: Weights<N>) -> Self {
-        let z = horizon;
-        let t = period;
+        Self { horizon, period, weights, k_blocks: Vec::new() }
+    }
+
+    /// Computes and keeps `K` (`Z² N²` values), for [`Condenser::hessian`]
+    /// and [`Condenser::k_matrix`]; without it, each of their calls
+    /// recomputes `K` (`O(Z³ N²)`, without allocating).
+    pub fn prepare_hessian(&mut self) {
+        if self.k_blocks.is_empty() {
+            let z = self.horizon;
+            self.k_blocks = (0..z * z).map(|b| self.compute_k_block(b / z, b % z)).collect();
+        }
+    }
+
+    /// `K_jk`, kept or computed.
+    fn k_block(&self, j: usize, k: usize) -> Matrix<N> {
+        match self.k_blocks.get(j * self.horizon + k) {
+            Some(block) => *block,
+            None => self.compute_k_block(j, k),
+        }
+    }
+
+    /// `K_jk = Σ_{i > max(j, k)} (a_ij a_ik Q1 + T² Q2)`, the last block `i = Z`
+    /// with the terminal weight's blocks instead when there is one.
+    fn compute_k_block(&self, j: usize, k: usize) -> Matrix<N> {
+        let (z, t, weights) = (self.horizon, self.period, &self.weights);
         let a = |i: usize, j: usize| t * t * (i as f64 - j as f64 - 0.5);
         let q1 = Matrix::<N>::from_diagonal(&weights.q1);
         let q2 = Matrix::<N>::from_diagonal(&weights.q2);
         let block = |p: &DMatrix<f64>, r: usize, c: usize| Matrix::<N>::from_fn(|i, j| p[(r * N + i, c * N + j)]);
-        let mut k_blocks = vec![Matrix::<N>::zeros(); z * z];
-        for j in 0..z {
-            for k in 0..z {
-                let mut s = Matrix::<N>::zeros();
-                for i in (j.max(k) + 1)..=z {
-                    let (aj, ak) = (a(i, j), a(i, k));
-                    match (&weights.terminal, i == z) {
-                        (Some(p), true) => {
-                            s += block(p, 0, 0) * (aj * ak)
-                                + block(p, 0, 1) * (aj * t)
-                                + block(p, 1, 0) * (t * ak)
-                                + block(p, 1, 1) * (t * t);
-                        }
-                        _ => s += q1 * (aj * ak) + q2 * (t * t),
-                    }
+        let mut s = Matrix::<N>::zeros();
+        for i in (j.max(k) + 1)..=z {
+            let (aj, ak) = (a(i, j), a(i, k));
+            match (&weights.terminal, i == z) {
+                (Some(p), true) => {
+                    s += block(p, 0, 0) * (aj * ak)
+                        + block(p, 0, 1) * (aj * t)
+                        + block(p, 1, 0) * (t * ak)
+                        + block(p, 1, 1) * (t * t);
                 }
-                k_blocks[j * z + k] = s;
+                _ => s += q1 * (aj * ak) + q2 * (t * t),
             }
         }
-        Self { horizon, period, weights, k_blocks }
+        s
     }
 
     /// The constant `K` of `H = D K D + R̄` (`N Z x N Z`), in which the
@@ -88,7 +109,16 @@ impl<const N: usize> Condenser<N> {
     /// state-independent exactly when `R = 0`.
     pub fn k_matrix(&self) -> Mat<f64> {
         let z = self.horizon;
-        Mat::from_fn(N * z, N * z, |r, c| self.k_blocks[(r / N) * z + c / N][(r % N, c % N)])
+        let mut k = Mat::zeros(N * z, N * z);
+        for j in 0..z {
+            for l in 0..z {
+                let block = self.k_block(j, l);
+                for (r, c) in (0..N).flat_map(|r| (0..N).map(move |c| (r, c))) {
+                    k[(j * N + r, l * N + c)] = block[(r, c)];
+                }
+            }
+        }
+        k
     }
 
     /// The horizon `Z`.
@@ -181,7 +211,7 @@ impl<const N: usize> Condenser<N> {
         let minv = &step.mass_inverse;
         for j in 0..z {
             for k in j..z {
-                let mut b = minv * self.k_blocks[j * z + k] * minv;
+                let mut b = minv * self.k_block(j, k) * minv;
                 let s = &self.weights.rate;
                 if j == k {
                     let rate_blocks = if j + 1 < z { 2.0 } else { 1.0 };

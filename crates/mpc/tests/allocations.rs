@@ -1,8 +1,8 @@
-//! A control step allocates nothing on the heap after set-up: checked with a
-//! counting global allocator over 2000 closed-loop steps, for the
-//! single-mode controller (every exact backend) and the dual mode's local
-//! law, with the reference streamed through a `ReferenceBuffer` (its pushes
-//! and windows are counted too).
+//! A control step allocates nothing on the heap after set-up, the first
+//! step included: checked with a counting global allocator over 2000
+//! closed-loop steps, for the single-mode controller (every exact backend)
+//! and the dual mode's local law, with the reference streamed through a
+//! `ReferenceBuffer` (its pushes and windows are counted too).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -99,9 +99,7 @@ fn count_run<C: Controller<2, 2>>(
         buffer.push(*reference.at(k + len - 1)).unwrap();
         let step = c.step(k, &JointState { q, qd }, &buffer.window().unwrap()).unwrap();
         let after = allocations();
-        if k >= 5 {
-            counted += after - before;
-        }
+        counted += after - before;
         if step.report.dual_mode.is_some_and(|d| d.mode == Mode::LocalLaw) {
             local += 1;
         }
@@ -122,7 +120,7 @@ fn single_mode_step_allocates_nothing() {
     // R = 0 takes the dual active set's structured path (set-up-time K⁻¹).
     for (backend, r) in [(Backend::ActiveSet, 1e-8), (Backend::DualActiveSet, 1e-8), (Backend::DualActiveSet, 0.0)] {
         let (allocations, _) = allocations_per_run(None, backend, r, 0.03);
-        assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in 1995 steps");
+        assert_eq!(allocations, 0, "{backend:?}, R = {r}: heap allocations in 2000 steps");
     }
 }
 
@@ -175,10 +173,10 @@ fn estimated_rate_weighted_terminal_mode_allocates_nothing() {
 
 /// On the Hessian's structure (`auto` with R > 0, weights equal on every
 /// joint) the terminal-mode controller keeps no dense QP: beyond what its
-/// condenser and its `StructuredQp` keep, less than a quarter of an `m x m`
-/// matrix (vectors of length `m`), where the dense path keeps at least four
-/// more (`H`, the terminal QP's shifted Hessian, its `CᵀC` and the
-/// factor; `m = 200`).
+/// `StructuredQp` keeps, less than a quarter of an `m x m` matrix (vectors
+/// of length `m`), where the dense path keeps at least six (`K`, `H`, the
+/// active set's factor, the terminal QP's shifted Hessian, its `CᵀC` and
+/// its factor; `m = 200`).
 #[test]
 fn the_structured_path_keeps_no_dense_qp() {
     let horizon = 100;
@@ -196,12 +194,11 @@ fn the_structured_path_keeps_no_dense_qp() {
         kept
     }
     let weights = cesmpc_mpc::Weights { terminal: Some(paper_dual_mode().p), ..problem().weights };
-    let condenser = kept(|| cesmpc_mpc::Condenser::new(horizon, T, weights.clone()));
-    let parts = condenser + kept(|| cesmpc_mpc::StructuredQp::<2>::new(horizon, T, &weights, 100).unwrap());
+    let parts = kept(|| cesmpc_mpc::StructuredQp::<2>::new(horizon, T, &weights, 100).unwrap());
     let controller =
         |backend| kept(|| PredictiveController::new("ces-mpc", arm(), problem(), solver(backend)).unwrap());
     let structured = controller(Backend::Auto);
-    assert!(structured < parts + square / 4, "{structured} bytes, its parts {parts}, m x m = {square}");
+    assert!(structured < parts + square / 4, "{structured} bytes, its StructuredQp {parts}, m x m = {square}");
     let dense = controller(Backend::ActiveSet);
-    assert!(dense > condenser + 4 * square, "the dense path: {dense} bytes, m x m = {square}");
+    assert!(dense > 6 * square, "the dense path: {dense} bytes, m x m = {square}");
 }

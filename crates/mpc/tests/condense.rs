@@ -260,3 +260,43 @@ proptest! {
         }
     }
 }
+
+/// [`Condenser::prepare_hessian`] keeps `K`; the Hessian and `K` are the
+/// same, bit for bit, with and without it (without, each call recomputes
+/// `K`'s blocks). The terminal weight's off-diagonal block is not
+/// symmetric, so that `K_jk` and `K_kj` differ.
+#[test]
+fn the_kept_k_is_the_recomputed_one() {
+    let z = 7;
+    let mut p = DMatrix::from_fn(4, 4, |i, j| if i == j { 20.0 + i as f64 } else { 0.0 });
+    for (i, j, v) in [(0, 3, 0.5), (1, 2, 0.1), (0, 2, 0.3), (1, 3, -0.2), (0, 1, 0.05)] {
+        p[(i, j)] = v;
+        p[(j, i)] = v;
+    }
+    let weights = Weights {
+        q1: Vector2::new(10.0, 30.0),
+        q2: Vector2::new(0.1, 0.4),
+        r: Vector2::new(1e-6, 3e-6),
+        rate: Vector2::new(1e-3, 2e-3),
+        terminal: Some(p),
+    };
+    let (q, qd) = (Vector2::new(0.3, 1.1), Vector2::new(0.2, -0.1));
+    let step = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
+    let lazy = Condenser::new(z, T, weights.clone());
+    let mut kept = Condenser::new(z, T, weights);
+    kept.prepare_hessian();
+    let (mut a, mut b) = (BoxQp::zeros(2 * z), BoxQp::zeros(2 * z));
+    lazy.hessian(&step, &mut a);
+    kept.hessian(&step, &mut b);
+    let (ka, kb) = (lazy.k_matrix(), kept.k_matrix());
+    for i in 0..2 * z {
+        for j in 0..2 * z {
+            assert_eq!(a.h[(i, j)].to_bits(), b.h[(i, j)].to_bits(), "H ({i}, {j})");
+            assert_eq!(ka[(i, j)].to_bits(), kb[(i, j)].to_bits(), "K ({i}, {j})");
+        }
+    }
+    // Some block K_jk differs from K_kj (as N x N matrices, entry (0, 1)).
+    let asymmetry = (0..z).flat_map(|j| (0..z).map(move |k| (j, k)));
+    let asymmetry = asymmetry.map(|(j, k)| (ka[(2 * j, 2 * k + 1)] - ka[(2 * k, 2 * j + 1)]).abs()).fold(0.0, f64::max);
+    assert!(asymmetry > 1e-9, "{asymmetry}");
+}
