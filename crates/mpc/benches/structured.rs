@@ -40,7 +40,9 @@ impl<const N: usize> Case<N> {
         weights.terminal = terminal.then(|| DMatrix::from_fn(2 * N, 2 * N, |i, j| if i == j { 1e3 } else { 1.0 }));
         let step = TaylorStep { period, mass_inverse: mass.try_inverse().unwrap(), drift: Vector::<N>::zeros() };
         let structured = StructuredInverse::<N>::new(z, period, &weights).unwrap();
-        let condenser = Condenser::new(z, period, weights);
+        let mut condenser = Condenser::new(z, period, weights);
+        // As the controller's dense path: K kept.
+        condenser.prepare_hessian();
         let mut case = Self { step, structured, condenser, qp: BoxQp::zeros(N * z) };
         case.condense();
         case
