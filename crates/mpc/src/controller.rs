@@ -73,11 +73,8 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             problem.weights.terminal = Some(d.p.clone());
         }
         let mut condenser = Condenser::new(problem.horizon, problem.period, problem.weights.clone());
-        let mut solver = Solver::new(solver_settings.backend, &condenser, &problem.weights, cap);
+        let mut solver = Solver::new(solver_settings.backend, &mut condenser, &problem.weights, cap);
         let operator = solver.operator().is_some();
-        if !operator {
-            condenser.prepare_hessian();
-        }
         let dual = match &problem.dual_mode {
             Some(d) => Some(DualState::new(d, N, m, (solver_settings.backend, operator), cap)?),
             None => None,

@@ -36,12 +36,24 @@ impl<const N: usize> Solver<N> {
     /// [`StructuredQp`]), the primal active set otherwise (weights that
     /// differ between joints). [`Backend::DualActiveSet`] with `R` or a rate weight
     /// solves on the operator `H⁻¹` of the Hessian's structure when the
-    /// weights are equal on every joint, and inverts `H` otherwise.
-    pub(crate) fn new(backend: Backend, condenser: &Condenser<N>, weights: &Weights<N>, cap: usize) -> Self {
+    /// weights are equal on every joint, and inverts `H` otherwise. Off
+    /// the operator path, `condenser` is made to keep `K`
+    /// ([`Condenser::prepare_hessian`]): those paths build `H` every step.
+    pub(crate) fn new(backend: Backend, condenser: &mut Condenser<N>, weights: &Weights<N>, cap: usize) -> Self {
         let m = condenser.dim();
         let r_zero = weights.r.iter().chain(weights.rate.iter()).all(|r| *r == 0.0);
+        let operator = match backend {
+            Backend::Auto | Backend::DualActiveSet if !r_zero => {
+                StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap)
+            }
+            _ => None,
+        };
+        if let Some(operator) = operator {
+            return Solver::Operator(Box::new(operator));
+        }
+        // Every other path builds the dense H (or, with R = 0, inverts K): K is kept.
+        condenser.prepare_hessian();
         match backend {
-            Backend::ActiveSet => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
             Backend::Auto | Backend::DualActiveSet if r_zero => {
                 let mut k_inverse = vec![0.0; m * m];
                 if SpdInverse::new(m).invert(&condenser.k_matrix(), &mut k_inverse) {
@@ -50,13 +62,8 @@ impl<const N: usize> Solver<N> {
                     Solver::Generic(Box::new(DualActiveSet::new(m, cap)))
                 }
             }
-            Backend::Auto | Backend::DualActiveSet => {
-                match StructuredQp::new(condenser.horizon(), condenser.period(), weights, cap) {
-                    Some(operator) => Solver::Operator(Box::new(operator)),
-                    None if backend == Backend::Auto => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
-                    None => Solver::Generic(Box::new(DualActiveSet::new(m, cap))),
-                }
-            }
+            Backend::ActiveSet | Backend::Auto => Solver::Generic(Box::new(ActiveSet::new(m, cap))),
+            Backend::DualActiveSet => Solver::Generic(Box::new(DualActiveSet::new(m, cap))),
             Backend::Clarabel => Solver::Generic(Box::new(ClarabelQp::new(cap))),
         }
     }
