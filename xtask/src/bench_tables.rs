@@ -302,19 +302,27 @@ pub(crate) fn render(
         ur5.map_or_else(|| "–".into(), |e| format!("{} µs", us(e.median))),
         verdict(ur5.map(|e| e.median <= 40e3))
     ));
-    let ur5_loop = closed_loop.iter().find(|c| c.controller == "ur5-circle/ces-mpc");
-    r.line(&format!(
-        "| UR5 CES-MPC step in closed loop (`ur5-circle.toml`): median <= 40 µs, p99 <= 100 µs | {} | {} |",
-        ur5_loop
-            .map_or_else(|| "–".into(), |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)),
-        verdict(ur5_loop.map(|c| c.p50 <= 40.0 && c.p99 <= 100.0))
+    // A target on a closed-loop run's p50 and p99 (µs).
+    let closed_loop_row = |target: &str, controller: &str, (p50, p99): (f64, f64)| {
+        let run = closed_loop.iter().find(|c| c.controller == controller);
+        format!(
+            "| {target} | {} | {} |",
+            run.map_or_else(
+                || "–".into(),
+                |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)
+            ),
+            verdict(run.map(|c| c.p50 <= p50 && c.p99 <= p99))
+        )
+    };
+    r.line(&closed_loop_row(
+        "UR5 CES-MPC step in closed loop (`ur5-circle.toml`): median <= 40 µs, p99 <= 100 µs",
+        "ur5-circle/ces-mpc",
+        (40.0, 100.0),
     ));
-    let terminal_loop = closed_loop.iter().find(|c| c.controller == "ur5-circle/ces-mpc-terminal");
-    r.line(&format!(
-        "| UR5 CES-MPC step, terminal mode, in closed loop (`ur5-circle.toml`): p50 <= 10 µs, p99 <= 25 µs | {} | {} |",
-        terminal_loop
-            .map_or_else(|| "–".into(), |c| format!("p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs", c.p50, c.p99, c.max)),
-        verdict(terminal_loop.map(|c| c.p50 <= 10.0 && c.p99 <= 25.0))
+    r.line(&closed_loop_row(
+        "UR5 CES-MPC step, terminal mode, in closed loop (`ur5-circle.toml`): p50 <= 10 µs, p99 <= 25 µs",
+        "ur5-circle/ces-mpc-terminal",
+        (10.0, 25.0),
     ));
     let growth = growth_points(estimates);
     let seven = growth.iter().find(|(n, _)| *n == 7).map(|(_, points)| points);
