@@ -71,7 +71,8 @@ pub struct StructuredInverse<const N: usize> {
     /// Modal coordinates of a solve (`N Z`).
     modal: Vec<f64>,
     /// Without a terminal weight, for the columns of time step `t` (when
-    /// `cached[t]`): `E_t[s, j] = Σ_i W_si W_ti d_ij` at `e[(t Z + s) N + j]`.
+    /// `cached[t]`): `E_t[s, j] = Σ_i W_si W_ti d_ij` at `e[(t Z + s) N + j]`
+    /// (empty with one).
     e: Vec<f64>,
     cached: Vec<bool>,
 }
@@ -242,6 +243,9 @@ impl<const N: usize> StructuredInverse<N> {
                 })
             }
         };
+        // The columns' per-step products serve only the path without a
+        // terminal weight.
+        let e = if terminal.is_none() { vec![0.0; N * z * z] } else { Vec::new() };
         Some(Self {
             horizon: z,
             w: w.as_slice().to_vec(),
@@ -255,7 +259,7 @@ impl<const N: usize> StructuredInverse<N> {
             mass_inverse: Matrix::<N>::zeros(),
             d: vec![0.0; N * z],
             modal: vec![0.0; N * z],
-            e: vec![0.0; N * z * z],
+            e,
             cached: vec![false; z],
         })
     }
