@@ -2,6 +2,7 @@ use faer::MatRef;
 
 use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
 use crate::factor::SubmatrixFactor;
+use crate::free_rows::{FreeRows, Variables};
 use crate::kernels::{SpdInverse, axpy, dot};
 
 /// `H⁻¹` of a box QP as an operator, for [`DualActiveSet::solve_operator`]:
@@ -28,8 +29,9 @@ pub trait InverseHessian {
 ///
 /// Per solve: the explicit inverse `S` by Gauss–Jordan sweeps (O(m³), about
 /// m³ flops, [`SpdInverse`]); per working-set change O(k²), with the factor
-/// of `S_WW` kept up to date and only `x_p` followed along a step; `x` is
-/// recomputed from the multipliers (O(m k)) when a bound joins. The
+/// of `S_WW` kept up to date and only `x_p` followed along a step; `x`
+/// outside the working set is recomputed from the multipliers (O((m - k) k),
+/// on rows kept contiguous) when a bound joins. The
 /// iterations run in the widest instruction set the CPU offers (`pulp`).
 /// The iterations read `S` only through
 /// its columns of the working set and of the joining bound, and `x*`: with
@@ -64,6 +66,8 @@ pub struct DualActiveSet {
     v: Vec<f64>,
     /// `S_WW⁻¹ S_Wp`, in factor order.
     r: Vec<f64>,
+    /// `x` outside the working set, with the rows of `S` it is computed from.
+    free: FreeRows,
     max_iterations: usize,
 }
 
@@ -86,6 +90,7 @@ impl DualActiveSet {
             nu: vec![0.0; m],
             v: vec![0.0; m],
             r: vec![0.0; m],
+            free: FreeRows::new(m),
             max_iterations,
         }
     }
@@ -165,16 +170,15 @@ impl DualActiveSet {
         if self.at_upper[i] { b.upper[i] } else { b.lower[i] }
     }
 
-    /// `ν_W = S_WW⁻¹ (x*_W - b_W)` and `x = x* - S_{:,W} ν_W`.
+    /// `ν_W = S_WW⁻¹ (x*_W - b_W)`.
     #[inline(always)]
-    fn solve_multipliers(&mut self, b: Bounds<'_>, x: &mut [f64]) {
+    fn solve_multipliers(&mut self, b: Bounds<'_>) {
         let k = self.factor.indices().len();
         for a in 0..k {
             let i = self.factor.indices()[a];
             self.nu[a] = self.x_star[i] - self.bound(b, i);
         }
         self.factor.solve_in_place(&mut self.nu[..k]);
-        self.primal_from_multipliers(x);
     }
 
     /// `x = x* - S_{:,W} ν_W`.
@@ -203,10 +207,10 @@ impl DualActiveSet {
     /// Drops proposed members with a multiplier of the wrong sign, the most
     /// wrong first, until the working set is dual feasible.
     #[inline(always)]
-    fn make_dual_feasible(&mut self, b: Bounds<'_>, x: &mut [f64]) -> usize {
+    fn make_dual_feasible(&mut self, b: Bounds<'_>) -> usize {
         let mut drops = 0;
         loop {
-            self.solve_multipliers(b, x);
+            self.solve_multipliers(b);
             let mut worst = (0.0, None);
             for (a, &i) in self.factor.indices().iter().enumerate() {
                 let wrong = if self.at_upper[i] { -self.nu[a] } else { self.nu[a] };
@@ -222,24 +226,6 @@ impl DualActiveSet {
                 None => return drops,
             }
         }
-    }
-
-    /// The most violated bound outside the working set: `(i, upper?)`.
-    #[inline(always)]
-    fn most_violated(&self, x: &[f64]) -> Option<(usize, bool)> {
-        let (lower, upper) = (&self.tolerated.0, &self.tolerated.1);
-        let mut worst = (0.0, usize::MAX);
-        // Without a branch on the working set, whose pattern the CPU cannot
-        // predict: a member's violation reads as zero.
-        for i in 0..self.m {
-            let violation = (x[i] - upper[i]).max(lower[i] - x[i]) * self.priority[i];
-            let violation = if self.in_set[i] { 0.0 } else { violation };
-            if violation > worst.0 {
-                worst = (violation, i);
-            }
-        }
-        let i = worst.1;
-        (i < self.m).then(|| (i, x[i] > upper[i]))
     }
 
     /// The box widened by the stopping tolerance, into `tolerated`.
@@ -326,9 +312,17 @@ impl DualActiveSet {
             }
             self.factor.factorise(s, std::iter::empty());
         }
-        let mut iterations = self.make_dual_feasible(b, x);
+        let mut iterations = self.make_dual_feasible(b);
         self.widen(b);
-        while let Some((p, upper)) = self.most_violated(x) {
+        let data = Variables {
+            x_star: &self.x_star,
+            lower: &self.tolerated.0,
+            upper: &self.tolerated.1,
+            priority: &self.priority,
+        };
+        let k = self.factor.indices().len();
+        self.free.reset(&self.s, self.factor.indices(), &self.in_set, &data, &self.nu[..k]);
+        while let Some((p, upper)) = self.free.most_violated() {
             let sign = if upper { 1.0 } else { -1.0 };
             let target = if upper { b.upper[p] } else { b.lower[p] };
             self.ensure(p, source);
@@ -347,7 +341,7 @@ impl DualActiveSet {
                 // v = L⁻¹ S_Wp (the factor row p would get), r = L⁻ᵀ v =
                 // S_WW⁻¹ S_Wp, θ = S_pp - |v|² > 0 (Schur complement): raising
                 // |ν_p| by t moves x by -sign t z, z = S_{:,p} - S_{:,W} r,
-                // whose entry p is θ; only x_p is followed here, and x is
+                // whose entry p is θ; only x_p is followed here, and x_F is
                 // recomputed from the multipliers when p joins.
                 let k = self.factor.indices().len();
                 for (a, &j) in self.factor.indices().iter().enumerate() {
@@ -363,7 +357,7 @@ impl DualActiveSet {
                     return QpInfo { status: SolveStatus::Failed, iterations };
                 }
                 // Raising |ν_p| by t moves x_p by -sign t θ and ν_W by -sign t r.
-                let full = (x[p] - target).abs() / theta;
+                let full = (*self.free.value(p) - target).abs() / theta;
                 let mut step = (full, None);
                 for (a, &j) in self.factor.indices().iter().enumerate() {
                     let rate = sign * self.r[a];
@@ -377,13 +371,17 @@ impl DualActiveSet {
                     }
                 }
                 let t = step.0;
-                x[p] -= sign * t * theta;
+                *self.free.value(p) -= sign * t * theta;
                 for a in 0..k {
                     self.nu[a] -= sign * t * self.r[a];
                 }
                 nu_p += sign * t;
                 match step.1 {
-                    Some(a) => self.drop_member(a),
+                    Some(a) => {
+                        let i = self.factor.indices()[a];
+                        self.drop_member(a);
+                        self.free.leave(a, i, &self.s, self.factor.indices());
+                    }
                     None => {
                         self.in_set[p] = true;
                         self.at_upper[p] = upper;
@@ -393,12 +391,14 @@ impl DualActiveSet {
                             return QpInfo { status: SolveStatus::Failed, iterations };
                         }
                         self.nu[k] = nu_p;
-                        self.primal_from_multipliers(x);
+                        self.free.join(p, &self.s, self.factor.indices());
+                        self.free.recompute(&self.nu[..k + 1]);
                         break;
                     }
                 }
             }
         }
+        self.free.write(x);
         for &i in self.factor.indices() {
             x[i] = self.bound(b, i);
         }

@@ -53,6 +53,7 @@ mod box_qp;
 mod clarabel_backend;
 mod dual_active_set;
 mod factor;
+mod free_rows;
 pub mod kernels;
 mod terminal_qp;
 

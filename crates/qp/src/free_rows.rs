@@ -1,0 +1,180 @@
+/// The dual active set's primal iterate on the variables outside the
+/// working set `W` (the free set `F`), kept in contiguous rows so that
+/// recomputing it costs `O(|F| k)` instead of `O(m k)`.
+///
+/// Positions `..count` hold the free variables, in an order that changes
+/// by one swap per join or leave; `columns` holds `S_{F,W}` by factor
+/// position, its rows in that order, and the per-variable data (`x*`, the
+/// widened box, the priorities, `x_F`) are kept in the same order. `x_F =
+/// x*_F - S_{F,W} ν_W` is then a sum of contiguous columns, in factor
+/// order (the same operations, in the same order, as on all `m` rows).
+/// Allocation-free after construction.
+pub(crate) struct FreeRows {
+    m: usize,
+    /// The variable at each position.
+    order: Vec<usize>,
+    /// The position of each variable.
+    position: Vec<usize>,
+    /// `|F|`.
+    count: usize,
+    /// `S_{F,W}`: column `a` (factor position) at `a m`, rows by position.
+    columns: Vec<f64>,
+    /// `x*`, by position.
+    x_star: Vec<f64>,
+    /// The widened box and the violations' weights, by position.
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    priority: Vec<f64>,
+    /// `x_F`, by position (positions `count..` are stale).
+    x: Vec<f64>,
+}
+
+/// The data of a variable, by natural index, that [`FreeRows`] permutes.
+pub(crate) struct Variables<'a> {
+    pub(crate) x_star: &'a [f64],
+    pub(crate) lower: &'a [f64],
+    pub(crate) upper: &'a [f64],
+    pub(crate) priority: &'a [f64],
+}
+
+impl FreeRows {
+    /// Buffers for `m` variables.
+    pub(crate) fn new(m: usize) -> Self {
+        Self {
+            m,
+            order: (0..m).collect(),
+            position: (0..m).collect(),
+            count: m,
+            columns: vec![0.0; m * m],
+            x_star: vec![0.0; m],
+            lower: vec![0.0; m],
+            upper: vec![0.0; m],
+            priority: vec![0.0; m],
+            x: vec![0.0; m],
+        }
+    }
+
+    /// Starts from the working set `working` (factor order; `in_set` flags
+    /// it by variable) with its multipliers `nu`: the free variables first,
+    /// in natural order, and `x_F` computed. `s` holds the columns of `S`
+    /// of the working set (column-major, stride `m`).
+    pub(crate) fn reset(&mut self, s: &[f64], working: &[usize], in_set: &[bool], data: &Variables<'_>, nu: &[f64]) {
+        let m = self.m;
+        let mut next = 0;
+        for free in [true, false] {
+            for i in (0..m).filter(|&i| in_set[i] != free) {
+                self.order[next] = i;
+                self.position[i] = next;
+                next += 1;
+            }
+        }
+        self.count = m - working.len();
+        for pos in 0..m {
+            let i = self.order[pos];
+            self.x_star[pos] = data.x_star[i];
+            self.lower[pos] = data.lower[i];
+            self.upper[pos] = data.upper[i];
+            self.priority[pos] = data.priority[i];
+        }
+        for (a, &j) in working.iter().enumerate() {
+            self.gather_column(a, &s[j * m..(j + 1) * m]);
+        }
+        self.recompute(nu);
+    }
+
+    /// Column `a` of `columns` from a column of `S` in natural order.
+    fn gather_column(&mut self, a: usize, column: &[f64]) {
+        let m = self.m;
+        for (value, &i) in self.columns[a * m..a * m + self.count].iter_mut().zip(&self.order) {
+            *value = column[i];
+        }
+    }
+
+    /// `x_F = x*_F - S_{F,W} ν_W`, `nu` in factor order.
+    pub(crate) fn recompute(&mut self, nu: &[f64]) {
+        let (m, count) = (self.m, self.count);
+        self.x[..count].copy_from_slice(&self.x_star[..count]);
+        for (a, &nu_a) in nu.iter().enumerate() {
+            axpy_negated(&mut self.x[..count], nu_a, &self.columns[a * m..a * m + count]);
+        }
+    }
+
+    /// Swaps the data of positions `a` and `b`, leaving `columns` alone.
+    fn swap(&mut self, a: usize, b: usize) {
+        self.order.swap(a, b);
+        self.position[self.order[a]] = a;
+        self.position[self.order[b]] = b;
+        self.x_star.swap(a, b);
+        self.lower.swap(a, b);
+        self.upper.swap(a, b);
+        self.priority.swap(a, b);
+        self.x.swap(a, b);
+    }
+
+    /// Variable `p` has joined the working set `working` (factor order, `p`
+    /// last) and left `F`; `s` holds its column of `S`.
+    pub(crate) fn join(&mut self, p: usize, s: &[f64], working: &[usize]) {
+        let m = self.m;
+        let (at, last) = (self.position[p], self.count - 1);
+        for a in 0..working.len() - 1 {
+            self.columns[a * m + at] = self.columns[a * m + last];
+        }
+        self.swap(at, last);
+        self.count = last;
+        self.gather_column(working.len() - 1, &s[p * m..(p + 1) * m]);
+    }
+
+    /// Variable `i`, at factor position `a`, has left the working set,
+    /// whose remaining members are `working` (factor order), and rejoined
+    /// `F`; `s` holds their columns of `S`. Its `x_i` is stale until the
+    /// next [`FreeRows::recompute`].
+    pub(crate) fn leave(&mut self, a: usize, i: usize, s: &[f64], working: &[usize]) {
+        let (m, count) = (self.m, self.count);
+        for c in a..working.len() {
+            self.columns.copy_within((c + 1) * m..(c + 1) * m + count, c * m);
+        }
+        self.swap(self.position[i], count);
+        self.count = count + 1;
+        for (c, &j) in working.iter().enumerate() {
+            self.columns[c * m + count] = s[j * m + i];
+        }
+    }
+
+    /// `x_p` of a free variable `p`.
+    pub(crate) fn value(&mut self, p: usize) -> &mut f64 {
+        &mut self.x[self.position[p]]
+    }
+
+    /// The free variable whose violation of the widened box, times its
+    /// priority, is largest: `(i, upper?)`.
+    #[inline(always)]
+    pub(crate) fn most_violated(&self) -> Option<(usize, bool)> {
+        let count = self.count;
+        let (x, lower, upper) = (&self.x[..count], &self.lower[..count], &self.upper[..count]);
+        let mut worst = (0.0, usize::MAX);
+        for pos in 0..count {
+            let violation = (x[pos] - upper[pos]).max(lower[pos] - x[pos]) * self.priority[pos];
+            if violation > worst.0 {
+                worst = (violation, pos);
+            }
+        }
+        let pos = worst.1;
+        (pos < count).then(|| (self.order[pos], x[pos] > upper[pos]))
+    }
+
+    /// Writes `x_F` into `x` (natural order).
+    pub(crate) fn write(&self, x: &mut [f64]) {
+        for pos in 0..self.count {
+            x[self.order[pos]] = self.x[pos];
+        }
+    }
+}
+
+/// `y -= a x` over the common length (the same rounding as the dense
+/// recomputation's `y_i -= x_i a`).
+#[inline(always)]
+fn axpy_negated(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi -= xi * a;
+    }
+}
