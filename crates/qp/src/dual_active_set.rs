@@ -1,8 +1,6 @@
-use faer::MatRef;
-
 use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
-use crate::factor::SubmatrixFactor;
 use crate::free_rows::{FreeRows, Variables};
+use crate::inverse_factor::InverseFactor;
 use crate::kernels::{SpdInverse, axpy, dot};
 
 /// `H⁻¹` of a box QP as an operator, for [`DualActiveSet::solve_operator`]:
@@ -48,8 +46,9 @@ pub struct DualActiveSet {
     /// `cached` are valid.
     s: Vec<f64>,
     cached: Vec<bool>,
-    /// Factor of `S_WW`; its indices are the working set.
-    factor: SubmatrixFactor,
+    /// The inverse of the Cholesky factor of `S_WW`; its indices are the
+    /// working set.
+    factor: InverseFactor,
     /// Side of each working-set member, by variable (`true`: upper bound).
     at_upper: Vec<bool>,
     in_set: Vec<bool>,
@@ -62,7 +61,9 @@ pub struct DualActiveSet {
     x_star: Vec<f64>,
     /// `ν_W`, in factor order.
     nu: Vec<f64>,
-    /// `L⁻¹ S_Wp` (the factor row of a joining bound), in factor order.
+    /// `S_Wp` of a joining bound `p`, in factor order.
+    g: Vec<f64>,
+    /// `L⁻¹ S_Wp`, in factor order.
     v: Vec<f64>,
     /// `S_WW⁻¹ S_Wp`, in factor order.
     r: Vec<f64>,
@@ -81,13 +82,14 @@ impl DualActiveSet {
             inverse: SpdInverse::new(m),
             s: vec![0.0; m * m],
             cached: vec![false; m],
-            factor: SubmatrixFactor::new(m),
+            factor: InverseFactor::new(m),
             at_upper: vec![false; m],
             in_set: vec![false; m],
             priority: vec![1.0; m],
             tolerated: (vec![0.0; m], vec![0.0; m]),
             x_star: vec![0.0; m],
             nu: vec![0.0; m],
+            g: vec![0.0; m],
             v: vec![0.0; m],
             r: vec![0.0; m],
             free: FreeRows::new(m),
@@ -305,12 +307,11 @@ impl DualActiveSet {
             }
         }
         let in_set = &self.in_set;
-        let s = MatRef::from_column_major_slice(&self.s, m, m);
-        if !self.factor.factorise(s, (0..m).filter(|&i| in_set[i])) {
+        if !self.factor.factorise(&self.s, (0..m).filter(|&i| in_set[i])) {
             for flag in self.in_set.iter_mut() {
                 *flag = false;
             }
-            self.factor.factorise(s, std::iter::empty());
+            self.factor.factorise(&self.s, std::iter::empty());
         }
         let mut iterations = self.make_dual_feasible(b);
         self.widen(b);
@@ -345,13 +346,12 @@ impl DualActiveSet {
                 // recomputed from the multipliers when p joins.
                 let k = self.factor.indices().len();
                 for (a, &j) in self.factor.indices().iter().enumerate() {
-                    self.v[a] = self.s[p * m + j];
+                    self.g[a] = self.s[p * m + j];
                 }
-                self.factor.forward_in_place(&mut self.v[..k]);
+                self.factor.times(&self.g[..k], &mut self.v[..k]);
                 let s_pp = self.s[p * m + p];
                 let theta = s_pp - dot(&self.v[..k], &self.v[..k]);
-                self.r[..k].copy_from_slice(&self.v[..k]);
-                self.factor.backward_in_place(&mut self.r[..k]);
+                self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
                 if theta.is_nan() || theta <= 0.0 {
                     fallback(x);
                     return QpInfo { status: SolveStatus::Failed, iterations };
@@ -385,8 +385,7 @@ impl DualActiveSet {
                     None => {
                         self.in_set[p] = true;
                         self.at_upper[p] = upper;
-                        let s = MatRef::from_column_major_slice(&self.s, m, m);
-                        if !self.factor.append_row(p, &self.v[..k], theta, s_pp) && !self.factor.refactorise(s) {
+                        if !self.factor.append(p, &self.r[..k], theta, s_pp) && !self.factor.refactorise(&self.s) {
                             fallback(x);
                             return QpInfo { status: SolveStatus::Failed, iterations };
                         }

@@ -8,9 +8,9 @@ use crate::kernels::{axpy, dot};
 /// positive definite `A`, kept up to date as indices join and leave `I`:
 /// a join is an appended row (forward substitution), a leave is a row and
 /// column deletion followed by a rank-one update of the trailing block; both
-/// O(k²) instead of the O(k³) refactorisation. The active-set solvers keep
-/// `H_FF` (primal) or `H⁻¹_WW` (dual) this way. Allocation-free after
-/// construction.
+/// O(k²) instead of the O(k³) refactorisation. The primal active set keeps
+/// `H_FF` this way (the dual one keeps the inverse of the factor of
+/// `H⁻¹_WW` instead, `InverseFactor`). Allocation-free after construction.
 pub(crate) struct SubmatrixFactor {
     m: usize,
     /// The indices `I`, in the order of the factor.
@@ -97,7 +97,7 @@ impl SubmatrixFactor {
     /// `c` of `L` below the diagonal is subtracted from the rest of `b`
     /// (contiguous, vectorised).
     #[inline(always)]
-    pub(crate) fn forward_in_place(&self, b: &mut [f64]) {
+    fn forward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for c in 0..k {
             let y = b[c] * self.reciprocal[c];
@@ -109,7 +109,7 @@ impl SubmatrixFactor {
     /// Solves `Lᵀ y = b` in place; each step is a dot product with a
     /// contiguous column of `L`.
     #[inline(always)]
-    pub(crate) fn backward_in_place(&self, b: &mut [f64]) {
+    fn backward_in_place(&self, b: &mut [f64]) {
         let k = self.index.len();
         for a in (0..k).rev() {
             let column = &self.l[a * self.m + a + 1..a * self.m + k];
@@ -176,7 +176,7 @@ impl SubmatrixFactor {
     /// squared pivot `d2 = A_ii - |v|²` (the Schur complement), computed by
     /// the caller; `false` as in [`SubmatrixFactor::append`].
     #[inline(always)]
-    pub(crate) fn append_row(&mut self, i: usize, v: &[f64], d2: f64, aii: f64) -> bool {
+    fn append_row(&mut self, i: usize, v: &[f64], d2: f64, aii: f64) -> bool {
         let k = self.index.len();
         self.index.push(i);
         if d2.is_nan() || d2 <= 1e-12 * aii.abs() {

@@ -54,6 +54,7 @@ mod clarabel_backend;
 mod dual_active_set;
 mod factor;
 mod free_rows;
+mod inverse_factor;
 pub mod kernels;
 mod terminal_qp;
 
