@@ -391,6 +391,7 @@ impl<const N: usize> StructuredInverse<N> {
     /// `N` columns of time step `t` (`O(Z² N)`, then `O(Z N²)` per column);
     /// with one, `Qᵀ e_i` in closed form, then as
     /// [`StructuredInverse::solve`]. Does not allocate.
+    #[inline(always)]
     pub fn column(&mut self, i: usize, out: &mut [f64]) {
         let z = self.horizon;
         let (t, n) = (i / N, i % N);
@@ -528,6 +529,23 @@ impl<const N: usize> InverseHessian for StructuredInverse<N> {
     }
 
     fn column(&mut self, i: usize, out: &mut [f64]) {
-        StructuredInverse::column(self, i, out);
+        pulp::Arch::new().dispatch(Column { inverse: self, i, out });
+    }
+}
+
+/// [`StructuredInverse::column`] as a `pulp` operation: compiled for the
+/// widest instruction set the CPU offers, chosen at run time.
+struct Column<'a, const N: usize> {
+    inverse: &'a mut StructuredInverse<N>,
+    i: usize,
+    out: &'a mut [f64],
+}
+
+impl<const N: usize> pulp::WithSimd for Column<'_, N> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.inverse.column(self.i, self.out);
     }
 }

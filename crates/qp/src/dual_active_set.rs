@@ -67,6 +67,12 @@ pub struct DualActiveSet {
     v: Vec<f64>,
     /// `S_WW⁻¹ S_Wp`, in factor order.
     r: Vec<f64>,
+    /// The side of each working-set member, `1` (upper bound) or `-1`, in
+    /// factor order.
+    side: Vec<f64>,
+    /// The step at which each `ν_W` reaches zero (`∞` if it grows), in
+    /// factor order.
+    blocking: Vec<f64>,
     /// `x` outside the working set, with the rows of `S` it is computed from.
     free: FreeRows,
     max_iterations: usize,
@@ -92,6 +98,8 @@ impl DualActiveSet {
             g: vec![0.0; m],
             v: vec![0.0; m],
             r: vec![0.0; m],
+            side: vec![0.0; m],
+            blocking: vec![0.0; m],
             free: FreeRows::new(m),
             max_iterations,
         }
@@ -203,6 +211,7 @@ impl DualActiveSet {
         self.in_set[i] = false;
         let k = self.factor.indices().len();
         self.nu.copy_within(a + 1..k, a);
+        self.side.copy_within(a + 1..k, a);
         self.factor.remove(a);
     }
 
@@ -313,6 +322,9 @@ impl DualActiveSet {
             }
             self.factor.factorise(&self.s, std::iter::empty());
         }
+        for (side, &i) in self.side.iter_mut().zip(self.factor.indices()) {
+            *side = if self.at_upper[i] { 1.0 } else { -1.0 };
+        }
         let mut iterations = self.make_dual_feasible(b);
         self.widen(b);
         let data = Variables {
@@ -358,16 +370,19 @@ impl DualActiveSet {
                 }
                 // Raising |ν_p| by t moves x_p by -sign t θ and ν_W by -sign t r.
                 let full = (*self.free.value(p) - target).abs() / theta;
+                // The steps at which the members' multipliers reach zero,
+                // without a branch on their sides (which the CPU cannot
+                // predict), then the first smallest.
+                let members = self.blocking[..k].iter_mut().zip(&self.r[..k]).zip(&self.nu[..k]).zip(&self.side[..k]);
+                for (((blocking, &r), &nu), &side) in members {
+                    let rate = sign * r;
+                    let t = (nu / rate).max(0.0);
+                    *blocking = if side * rate > 0.0 { t } else { f64::INFINITY };
+                }
                 let mut step = (full, None);
-                for (a, &j) in self.factor.indices().iter().enumerate() {
-                    let rate = sign * self.r[a];
-                    let nu = self.nu[a];
-                    let shrinking = if self.at_upper[j] { rate > 0.0 } else { rate < 0.0 };
-                    if shrinking {
-                        let t = (nu / rate).max(0.0);
-                        if t < step.0 {
-                            step = (t, Some(a));
-                        }
+                for (a, &t) in self.blocking[..k].iter().enumerate() {
+                    if t < step.0 {
+                        step = (t, Some(a));
                     }
                 }
                 let t = step.0;
@@ -390,6 +405,7 @@ impl DualActiveSet {
                             return QpInfo { status: SolveStatus::Failed, iterations };
                         }
                         self.nu[k] = nu_p;
+                        self.side[k] = sign;
                         self.free.join(p, &self.s, self.factor.indices());
                         self.free.recompute(&self.nu[..k + 1]);
                         break;

@@ -58,6 +58,7 @@ impl FreeRows {
     /// it by variable) with its multipliers `nu`: the free variables first,
     /// in natural order, and `x_F` computed. `s` holds the columns of `S`
     /// of the working set (column-major, stride `m`).
+    #[inline(always)]
     pub(crate) fn reset(&mut self, s: &[f64], working: &[usize], in_set: &[bool], data: &Variables<'_>, nu: &[f64]) {
         let m = self.m;
         let mut next = 0;
@@ -83,6 +84,7 @@ impl FreeRows {
     }
 
     /// Column `a` of `columns` from a column of `S` in natural order.
+    #[inline(always)]
     fn gather_column(&mut self, a: usize, column: &[f64]) {
         let m = self.m;
         for (value, &i) in self.columns[a * m..a * m + self.count].iter_mut().zip(&self.order) {
@@ -91,15 +93,28 @@ impl FreeRows {
     }
 
     /// `x_F = x*_F - S_{F,W} ν_W`, `nu` in factor order.
+    #[inline(always)]
     pub(crate) fn recompute(&mut self, nu: &[f64]) {
         let (m, count) = (self.m, self.count);
         self.x[..count].copy_from_slice(&self.x_star[..count]);
-        for (a, &nu_a) in nu.iter().enumerate() {
+        let blocks = nu.len() / 4 * 4;
+        for a in (0..blocks).step_by(4) {
+            let (n0, n1, n2, n3) = (nu[a], nu[a + 1], nu[a + 2], nu[a + 3]);
+            let c0 = &self.columns[a * m..a * m + count];
+            let c1 = &self.columns[(a + 1) * m..(a + 1) * m + count];
+            let c2 = &self.columns[(a + 2) * m..(a + 2) * m + count];
+            let c3 = &self.columns[(a + 3) * m..(a + 3) * m + count];
+            for ((((x, s0), s1), s2), s3) in self.x[..count].iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+                *x -= (s0 * n0 + s1 * n1) + (s2 * n2 + s3 * n3);
+            }
+        }
+        for (a, &nu_a) in nu.iter().enumerate().skip(blocks) {
             axpy_negated(&mut self.x[..count], nu_a, &self.columns[a * m..a * m + count]);
         }
     }
 
     /// Swaps the data of positions `a` and `b`, leaving `columns` alone.
+    #[inline(always)]
     fn swap(&mut self, a: usize, b: usize) {
         self.order.swap(a, b);
         self.position[self.order[a]] = a;
@@ -113,6 +128,7 @@ impl FreeRows {
 
     /// Variable `p` has joined the working set `working` (factor order, `p`
     /// last) and left `F`; `s` holds its column of `S`.
+    #[inline(always)]
     pub(crate) fn join(&mut self, p: usize, s: &[f64], working: &[usize]) {
         let m = self.m;
         let (at, last) = (self.position[p], self.count - 1);
@@ -128,6 +144,7 @@ impl FreeRows {
     /// whose remaining members are `working` (factor order), and rejoined
     /// `F`; `s` holds their columns of `S`. Its `x_i` is stale until the
     /// next [`FreeRows::recompute`].
+    #[inline(always)]
     pub(crate) fn leave(&mut self, a: usize, i: usize, s: &[f64], working: &[usize]) {
         let (m, count) = (self.m, self.count);
         for c in a..working.len() {
@@ -141,6 +158,7 @@ impl FreeRows {
     }
 
     /// `x_p` of a free variable `p`.
+    #[inline(always)]
     pub(crate) fn value(&mut self, p: usize) -> &mut f64 {
         &mut self.x[self.position[p]]
     }
@@ -163,6 +181,7 @@ impl FreeRows {
     }
 
     /// Writes `x_F` into `x` (natural order).
+    #[inline(always)]
     pub(crate) fn write(&self, x: &mut [f64]) {
         for pos in 0..self.count {
             x[self.order[pos]] = self.x[pos];

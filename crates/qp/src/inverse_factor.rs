@@ -77,6 +77,7 @@ impl InverseFactor {
     }
 
     /// Solves `A[I, I] y = b` in place: `y = Tᵀ T b`.
+    #[inline(always)]
     pub(crate) fn solve_in_place(&mut self, b: &mut [f64]) {
         let k = self.index.len();
         let mut work = std::mem::take(&mut self.work);
@@ -108,6 +109,7 @@ impl InverseFactor {
     /// Sets `I` to `indices` and builds `T` for `A[I, I]` by appending them
     /// in turn; `a` holds the columns of `A` of `I` (column-major, stride
     /// `m`). `false` if `A[I, I]` is not (numerically) positive definite.
+    #[inline(always)]
     pub(crate) fn factorise(&mut self, a: &[f64], indices: impl IntoIterator<Item = usize>) -> bool {
         self.index.clear();
         let (mut column, mut v) = (std::mem::take(&mut self.column), std::mem::take(&mut self.work));
