@@ -61,6 +61,20 @@ impl FreeRows {
     #[inline(always)]
     pub(crate) fn reset(&mut self, s: &[f64], working: &[usize], in_set: &[bool], data: &Variables<'_>, nu: &[f64]) {
         let m = self.m;
+        if working.is_empty() {
+            // Every variable free, in natural order (a cold start, and most
+            // warm-started steps): plain copies.
+            for (i, (order, position)) in self.order.iter_mut().zip(&mut self.position).enumerate() {
+                (*order, *position) = (i, i);
+            }
+            self.count = m;
+            self.x_star.copy_from_slice(&data.x_star[..m]);
+            self.lower.copy_from_slice(&data.lower[..m]);
+            self.upper.copy_from_slice(&data.upper[..m]);
+            self.priority.copy_from_slice(&data.priority[..m]);
+            self.x.copy_from_slice(&data.x_star[..m]);
+            return;
+        }
         let mut next = 0;
         for free in [true, false] {
             for i in (0..m).filter(|&i| in_set[i] != free) {
