@@ -26,10 +26,14 @@ pub trait InverseHessian {
 /// by more than `1e-12 (1 + |b|)`.
 ///
 /// Per solve: the explicit inverse `S` by Gauss–Jordan sweeps (O(m³), about
-/// m³ flops, [`SpdInverse`]); per working-set change O(k²), with the factor
-/// of `S_WW` kept up to date and only `x_p` followed along a step; `x`
-/// outside the working set is recomputed from the multipliers (O((m - k) k),
-/// on rows kept contiguous) when a bound joins. The
+/// m³ flops, [`SpdInverse`]); per working-set change O(k²), with the
+/// inverse `T = L⁻¹` of the Cholesky factor `L Lᵀ = S_WW` kept up to date (a
+/// join appends a row, a leave rotates the rows), so that `S_WW⁻¹ S_Wp =
+/// Tᵀ T S_Wp` takes two matrix-vector products instead of two triangular
+/// substitutions, and only `x_p` followed along a step; `x` outside the
+/// working set is recomputed from the multipliers (O((m - k) k), on rows
+/// kept contiguous) when a bound joins. The ratio test runs without a branch
+/// on the members' sides. The
 /// iterations run in the widest instruction set the CPU offers (`pulp`).
 /// The iterations read `S` only through
 /// its columns of the working set and of the joining bound, and `x*`: with
