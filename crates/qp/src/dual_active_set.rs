@@ -53,14 +53,12 @@ pub struct DualActiveSet {
     /// The inverse of the Cholesky factor of `S_WW`; its indices are the
     /// working set.
     factor: InverseFactor,
-    /// Side of each working-set member, by variable (`true`: upper bound).
+    /// Side of each bound the warm start proposes, by variable (`true`:
+    /// upper bound); the working set's sides are `side`.
     at_upper: Vec<bool>,
     in_set: Vec<bool>,
     /// Weights of the violations in the choice of the joining bound.
     priority: Vec<f64>,
-    /// The box widened by the stopping tolerance `1e-12 (1 + |b|)`:
-    /// `(lower, upper)`.
-    tolerated: (Vec<f64>, Vec<f64>),
     /// Unconstrained minimiser `x*`.
     x_star: Vec<f64>,
     /// `ν_W`, in factor order.
@@ -96,7 +94,6 @@ impl DualActiveSet {
             at_upper: vec![false; m],
             in_set: vec![false; m],
             priority: vec![1.0; m],
-            tolerated: (vec![0.0; m], vec![0.0; m]),
             x_star: vec![0.0; m],
             nu: vec![0.0; m],
             g: vec![0.0; m],
@@ -178,10 +175,11 @@ impl DualActiveSet {
         }
     }
 
-    /// Bound value of working-set member `i`.
+    /// Bound value of the working-set member at factor position `a`.
     #[inline(always)]
-    fn bound(&self, b: Bounds<'_>, i: usize) -> f64 {
-        if self.at_upper[i] { b.upper[i] } else { b.lower[i] }
+    fn bound(&self, b: Bounds<'_>, a: usize) -> f64 {
+        let i = self.factor.indices()[a];
+        if self.side[a] > 0.0 { b.upper[i] } else { b.lower[i] }
     }
 
     /// `ν_W = S_WW⁻¹ (x*_W - b_W)`.
@@ -190,7 +188,7 @@ impl DualActiveSet {
         let k = self.factor.indices().len();
         for a in 0..k {
             let i = self.factor.indices()[a];
-            self.nu[a] = self.x_star[i] - self.bound(b, i);
+            self.nu[a] = self.x_star[i] - self.bound(b, a);
         }
         self.factor.solve_in_place(&mut self.nu[..k]);
     }
@@ -201,10 +199,7 @@ impl DualActiveSet {
         let m = self.m;
         x[..m].copy_from_slice(&self.x_star);
         for (a, &j) in self.factor.indices().iter().enumerate() {
-            let nu = self.nu[a];
-            for (xi, sij) in x.iter_mut().zip(&self.s[j * m..j * m + m]) {
-                *xi -= sij * nu;
-            }
+            axpy(&mut x[..m], -self.nu[a], &self.s[j * m..j * m + m]);
         }
     }
 
@@ -227,8 +222,8 @@ impl DualActiveSet {
         loop {
             self.solve_multipliers(b);
             let mut worst = (0.0, None);
-            for (a, &i) in self.factor.indices().iter().enumerate() {
-                let wrong = if self.at_upper[i] { -self.nu[a] } else { self.nu[a] };
+            for (a, (&side, &nu)) in self.side.iter().zip(&self.nu).take(self.factor.indices().len()).enumerate() {
+                let wrong = -side * nu;
                 if wrong > worst.0 {
                     worst = (wrong, Some(a));
                 }
@@ -240,15 +235,6 @@ impl DualActiveSet {
                 }
                 None => return drops,
             }
-        }
-    }
-
-    /// The box widened by the stopping tolerance, into `tolerated`.
-    fn widen(&mut self, b: Bounds<'_>) {
-        for i in 0..self.m {
-            let (l, u) = (b.lower[i], b.upper[i]);
-            self.tolerated.0[i] = l - 1e-12 * (1.0 + l.abs());
-            self.tolerated.1[i] = u + 1e-12 * (1.0 + u.abs());
         }
     }
 }
@@ -330,13 +316,7 @@ impl DualActiveSet {
             *side = if self.at_upper[i] { 1.0 } else { -1.0 };
         }
         let mut iterations = self.make_dual_feasible(b);
-        self.widen(b);
-        let data = Variables {
-            x_star: &self.x_star,
-            lower: &self.tolerated.0,
-            upper: &self.tolerated.1,
-            priority: &self.priority,
-        };
+        let data = Variables { x_star: &self.x_star, lower: b.lower, upper: b.upper, priority: &self.priority };
         let k = self.factor.indices().len();
         self.free.reset(&self.s, self.factor.indices(), &self.in_set, &data, &self.nu[..k]);
         while let Some((p, upper)) = self.free.most_violated() {
@@ -348,9 +328,7 @@ impl DualActiveSet {
                 if iterations >= self.max_iterations {
                     // The current iterate: x* - S_{:,W} ν_W - S_{:,p} ν_p.
                     self.primal_from_multipliers(x);
-                    for (xi, sip) in x.iter_mut().zip(&self.s[p * m..p * m + m]) {
-                        *xi -= sip * nu_p;
-                    }
+                    axpy(&mut x[..m], -nu_p, &self.s[p * m..p * m + m]);
                     fallback(x);
                     return QpInfo { status: SolveStatus::MaxIterations, iterations };
                 }
@@ -403,7 +381,6 @@ impl DualActiveSet {
                     }
                     None => {
                         self.in_set[p] = true;
-                        self.at_upper[p] = upper;
                         if !self.factor.append(p, &self.r[..k], theta, s_pp) && !self.factor.refactorise(&self.s) {
                             fallback(x);
                             return QpInfo { status: SolveStatus::Failed, iterations };
@@ -418,8 +395,8 @@ impl DualActiveSet {
             }
         }
         self.free.write(x);
-        for &i in self.factor.indices() {
-            x[i] = self.bound(b, i);
+        for (a, &i) in self.factor.indices().iter().enumerate() {
+            x[i] = self.bound(b, a);
         }
         fallback(x);
         QpInfo { status: SolveStatus::Optimal, iterations }

@@ -1,3 +1,5 @@
+use crate::kernels::axpy;
+
 /// The dual active set's primal iterate on the variables outside the
 /// working set `W` (the free set `F`), kept in contiguous rows so that
 /// recomputing it costs `O(|F| k)` instead of `O(m k)`.
@@ -6,9 +8,8 @@
 /// by one swap per join or leave; `columns` holds `S_{F,W}` by factor
 /// position, its rows in that order, and the per-variable data (`x*`, the
 /// widened box, the priorities, `x_F`) are kept in the same order. `x_F =
-/// x*_F - S_{F,W} ν_W` is then a sum of contiguous columns, in factor
-/// order (the same operations, in the same order, as on all `m` rows).
-/// Allocation-free after construction.
+/// x*_F - S_{F,W} ν_W` is then a sum of contiguous columns, four at a
+/// time in factor order. Allocation-free after construction.
 pub(crate) struct FreeRows {
     m: usize,
     /// The variable at each position.
@@ -21,7 +22,8 @@ pub(crate) struct FreeRows {
     columns: Vec<f64>,
     /// `x*`, by position.
     x_star: Vec<f64>,
-    /// The widened box and the violations' weights, by position.
+    /// The box widened by the stopping tolerance ([`widened`]) and the
+    /// violations' weights, by position.
     lower: Vec<f64>,
     upper: Vec<f64>,
     priority: Vec<f64>,
@@ -29,7 +31,8 @@ pub(crate) struct FreeRows {
     x: Vec<f64>,
 }
 
-/// The data of a variable, by natural index, that [`FreeRows`] permutes.
+/// The data of a variable, by natural index, that [`FreeRows`] permutes
+/// (the box as given: [`FreeRows::reset`] widens it).
 pub(crate) struct Variables<'a> {
     pub(crate) x_star: &'a [f64],
     pub(crate) lower: &'a [f64],
@@ -69,8 +72,9 @@ impl FreeRows {
             }
             self.count = m;
             self.x_star.copy_from_slice(&data.x_star[..m]);
-            self.lower.copy_from_slice(&data.lower[..m]);
-            self.upper.copy_from_slice(&data.upper[..m]);
+            for (i, (lower, upper)) in self.lower.iter_mut().zip(&mut self.upper).enumerate() {
+                (*lower, *upper) = widened(data.lower[i], data.upper[i]);
+            }
             self.priority.copy_from_slice(&data.priority[..m]);
             self.x.copy_from_slice(&data.x_star[..m]);
             return;
@@ -87,8 +91,7 @@ impl FreeRows {
         for pos in 0..m {
             let i = self.order[pos];
             self.x_star[pos] = data.x_star[i];
-            self.lower[pos] = data.lower[i];
-            self.upper[pos] = data.upper[i];
+            (self.lower[pos], self.upper[pos]) = widened(data.lower[i], data.upper[i]);
             self.priority[pos] = data.priority[i];
         }
         for (a, &j) in working.iter().enumerate() {
@@ -123,7 +126,7 @@ impl FreeRows {
             }
         }
         for (a, &nu_a) in nu.iter().enumerate().skip(blocks) {
-            axpy_negated(&mut self.x[..count], nu_a, &self.columns[a * m..a * m + count]);
+            axpy(&mut self.x[..count], -nu_a, &self.columns[a * m..a * m + count]);
         }
     }
 
@@ -203,11 +206,9 @@ impl FreeRows {
     }
 }
 
-/// `y -= a x` over the common length (the same rounding as the dense
-/// recomputation's `y_i -= x_i a`).
+/// The box `[l, u]` widened by the dual active set's stopping tolerance: a
+/// bound counts as violated beyond `1e-12 (1 + |b|)` only.
 #[inline(always)]
-fn axpy_negated(y: &mut [f64], a: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi -= xi * a;
-    }
+fn widened(l: f64, u: f64) -> (f64, f64) {
+    (l - 1e-12 * (1.0 + l.abs()), u + 1e-12 * (1.0 + u.abs()))
 }
