@@ -19,6 +19,10 @@
 //!   constraint `|C x + c| <= 1 + ξ` (a dual-mode MPC's terminal set), by the
 //!   primal active set and a 1-D multiplier search ([`MultiplierSearch`],
 //!   which any exact box-QP solver can drive).
+//! - [`RowQp`]: the box QP with soft two-sided rows `l^g - s <= C x <= u^g +
+//!   s` under an exact penalty on the slacks `s >= 0` (a condensed MPC's
+//!   joint position and velocity limits), by [`RowDualActiveSet`], the dual
+//!   method over general rows.
 //! - With the `clarabel` feature, [`ClarabelQp`] and [`ClarabelTerminalQp`]:
 //!   Clarabel's interior-point method on the same problems, a cross-check.
 //!
@@ -56,6 +60,7 @@ mod factor;
 mod free_rows;
 mod inverse_factor;
 pub mod kernels;
+mod row_qp;
 mod terminal_qp;
 
 pub use active_set::ActiveSet;
@@ -63,4 +68,5 @@ pub use box_qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve, SolveStatus};
 #[cfg(feature = "clarabel")]
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use dual_active_set::{DualActiveSet, InverseHessian};
+pub use row_qp::{RowConstraint, RowDualActiveSet, RowPenalty, RowQp};
 pub use terminal_qp::{MultiplierSearch, TerminalConstrainedQp};

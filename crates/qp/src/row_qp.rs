@@ -1,0 +1,462 @@
+use faer::{Col, Mat};
+
+use crate::box_qp::{QpInfo, SolveStatus};
+use crate::inverse_factor::InverseFactor;
+use crate::kernels::{SpdInverse, axpy, dot};
+
+/// The exact penalty of [`RowQp`]'s soft rows: a group's slack `s >= 0`
+/// costs `linear s + quadratic / 2 s²`.
+///
+/// The penalty is exact: whenever the rows can be met, the solution is the
+/// one with the rows as hard constraints, as long as `linear` exceeds the
+/// sum of the hard problem's row multipliers in each group (`s = 0` is
+/// optimal exactly when the slack's reduced cost `linear - Σ λ_i` is not
+/// negative). `quadratic > 0` keeps the problem strictly convex in the
+/// slacks, and shares a violation that cannot be avoided smoothly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowPenalty {
+    /// Cost per unit of slack (the exact-penalty weight).
+    pub linear: f64,
+    /// Quadratic cost of the slack.
+    pub quadratic: f64,
+}
+
+/// A dense convex QP with hard box bounds and soft two-sided rows:
+///
+/// $$ \min_{x, s} \tfrac12 x^\top H x + f^\top x + \sum_g \big(\rho s_g + \tfrac{\sigma}{2} s_g^2\big)
+///    \quad\text{s.t.}\quad l \le x \le u,\quad
+///    l^g_i - s_{g(i)} \le c_i^\top x \le u^g_i + s_{g(i)},\quad s \ge 0, $$
+///
+/// with `H` symmetric positive definite (both triangles stored), the rows
+/// `c_i` of `C` (`k x m`) grouped (`group[i] = g`): the rows of a group
+/// share one slack `s_g`, so the penalty weighs the group's largest
+/// violation. Infinite row bounds are rows that never bind. Never
+/// infeasible while `l <= u`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowQp {
+    /// Hessian `H` (`m x m`, symmetric).
+    pub h: Mat<f64>,
+    /// Linear term `f`.
+    pub f: Col<f64>,
+    /// Lower bounds `l` of `x` (hard).
+    pub lower: Col<f64>,
+    /// Upper bounds `u` of `x` (hard).
+    pub upper: Col<f64>,
+    /// The rows `C` (`k x m`).
+    pub rows: Mat<f64>,
+    /// Lower row bounds `l^g` (soft).
+    pub row_lower: Col<f64>,
+    /// Upper row bounds `u^g` (soft).
+    pub row_upper: Col<f64>,
+    /// The slack group of each row, `< groups`.
+    pub group: Vec<usize>,
+    /// The number of slack groups.
+    pub groups: usize,
+    /// The slacks' cost.
+    pub penalty: RowPenalty,
+}
+
+impl RowQp {
+    /// A problem of `m` variables and `k` rows in `groups` groups (`group`
+    /// of length `k`), with zero data, an unbounded box, unbounded rows and
+    /// the penalty `penalty`.
+    pub fn zeros(m: usize, group: Vec<usize>, groups: usize, penalty: RowPenalty) -> Self {
+        let k = group.len();
+        Self {
+            h: Mat::zeros(m, m),
+            f: Col::zeros(m),
+            lower: Col::full(m, f64::NEG_INFINITY),
+            upper: Col::full(m, f64::INFINITY),
+            rows: Mat::zeros(k, m),
+            row_lower: Col::full(k, f64::NEG_INFINITY),
+            row_upper: Col::full(k, f64::INFINITY),
+            group,
+            groups,
+            penalty,
+        }
+    }
+
+    /// Number of variables `m`.
+    pub fn dim(&self) -> usize {
+        self.f.nrows()
+    }
+
+    /// Number of rows `k`.
+    pub fn row_count(&self) -> usize {
+        self.group.len()
+    }
+
+    /// Whether the sizes agree, every group index is in range, the data are
+    /// not NaN, `l <= u` and the penalty is finite with `linear >= 0` and
+    /// `quadratic > 0`.
+    fn is_well_formed(&self) -> bool {
+        let (m, k) = (self.dim(), self.row_count());
+        let sizes = self.h.nrows() == m
+            && self.h.ncols() == m
+            && self.lower.nrows() == m
+            && self.upper.nrows() == m
+            && self.rows.nrows() == k
+            && self.rows.ncols() == m
+            && self.row_lower.nrows() == k
+            && self.row_upper.nrows() == k;
+        let p = self.penalty;
+        sizes
+            && self.group.iter().all(|&g| g < self.groups)
+            && p.linear.is_finite()
+            && p.linear >= 0.0
+            && p.quadratic.is_finite()
+            && p.quadratic > 0.0
+            && (0..m).all(|j| self.f[j].is_finite() && self.lower[j] <= self.upper[j])
+            && (0..k).all(|i| !self.row_lower[i].is_nan() && !self.row_upper[i].is_nan())
+            && (0..m)
+                .all(|j| (0..m).all(|i| self.h[(i, j)].is_finite()) && (0..k).all(|i| self.rows[(i, j)].is_finite()))
+    }
+}
+
+/// One one-sided constraint `nᵀ(x, s) <= b` of a [`RowQp`], as the solver
+/// keeps it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RowConstraint {
+    /// `x_j <= u_j`.
+    Upper(usize),
+    /// `x_j >= l_j`.
+    Lower(usize),
+    /// `c_iᵀx - s_g <= u^g_i`.
+    RowUpper(usize),
+    /// `c_iᵀx + s_g >= l^g_i`.
+    RowLower(usize),
+    /// `s_g >= 0`.
+    Slack(usize),
+}
+
+/// Dual active-set method (Goldfarb–Idnani) for [`RowQp`], on the QP in
+/// `(x, s)` with the slacks as variables.
+///
+/// With `S = H⁻¹` extended by `1/σ` on the slacks, `y_i = S n_i` for each
+/// one-sided constraint `n_iᵀ(x, s) <= b_i` and the Gram matrix
+/// `G_WW = N_Wᵀ S N_W` of the working set `W` (factored as
+/// `T = L⁻¹`, kept up to date as constraints join and leave), each
+/// iteration takes the most violated constraint `p` and raises its
+/// multiplier `λ_p` by `t`: `(x, s)` moves by `-t z`,
+/// `z = y_p - Y_W r`, `r = G_WW⁻¹ N_Wᵀ y_p`, the members' multipliers by
+/// `-t r`, and `p`'s violation falls by `t θ`, `θ = n_pᵀ z`. The step is
+/// the smaller of the one that meets `p` (it joins) and the first at
+/// which a member's multiplier reaches zero (it leaves, and the step goes
+/// on). The dual objective rises strictly, so no working set repeats; it
+/// stops when no constraint is violated by more than `1e-10 (1 + |b|)`.
+/// The solve starts from the unconstrained minimiser with the slacks at
+/// zero (their bounds join first) and the joining constraint is the one of
+/// largest violation over `sqrt(n_iᵀ S n_i)` estimated from the diagonal of
+/// `S`, which compares rows and bounds of different units.
+///
+/// Per solve: the explicit `S` by Gauss–Jordan sweeps (O(m³),
+/// [`SpdInverse`]) and `C x` per iteration (O(k m)); per join O(m² + n k)
+/// for `y_p` and `z`. All buffers are allocated at construction.
+pub struct RowDualActiveSet {
+    m: usize,
+    k: usize,
+    groups: usize,
+    inverse: SpdInverse,
+    /// `H⁻¹`, column-major.
+    s: Vec<f64>,
+    /// `(x, s)`.
+    point: Vec<f64>,
+    /// `C x`.
+    cx: Vec<f64>,
+    factor: InverseFactor,
+    /// `y_w = S n_w` of the working set in factor order, stride `m + groups`.
+    y: Vec<f64>,
+    /// `λ_W`, in factor order.
+    lambda: Vec<f64>,
+    /// Whether each constraint (by [`RowDualActiveSet::id`]) is in `W`.
+    member: Vec<bool>,
+    /// `1 / sqrt(n_iᵀ S n_i)` estimated from the diagonal of `S`, by id.
+    weight: Vec<f64>,
+    yp: Vec<f64>,
+    z: Vec<f64>,
+    g: Vec<f64>,
+    v: Vec<f64>,
+    r: Vec<f64>,
+    max_iterations: usize,
+}
+
+impl RowDualActiveSet {
+    /// A solver for `m` variables, `k` rows in `groups` groups; at most
+    /// `max_iterations` working-set changes per solve.
+    pub fn new(m: usize, k: usize, groups: usize, max_iterations: usize) -> Self {
+        let n = m + groups;
+        let ids = 2 * m + 2 * k + groups;
+        Self {
+            m,
+            k,
+            groups,
+            inverse: SpdInverse::new(m),
+            s: vec![0.0; m * m],
+            point: vec![0.0; n],
+            cx: vec![0.0; k],
+            factor: InverseFactor::new(n),
+            y: vec![0.0; n * n],
+            lambda: vec![0.0; n],
+            member: vec![false; ids],
+            weight: vec![1.0; ids],
+            yp: vec![0.0; n],
+            z: vec![0.0; n],
+            g: vec![0.0; n],
+            v: vec![0.0; n],
+            r: vec![0.0; n],
+            max_iterations,
+        }
+    }
+
+    /// The constraint of an id: `0..m` upper bounds, `m..2m` lower bounds,
+    /// then the rows' upper and lower sides, then the slacks.
+    fn constraint(&self, id: usize) -> RowConstraint {
+        let (m, k) = (self.m, self.k);
+        match id {
+            _ if id < m => RowConstraint::Upper(id),
+            _ if id < 2 * m => RowConstraint::Lower(id - m),
+            _ if id < 2 * m + k => RowConstraint::RowUpper(id - 2 * m),
+            _ if id < 2 * m + 2 * k => RowConstraint::RowLower(id - 2 * m - k),
+            _ => RowConstraint::Slack(id - 2 * m - 2 * k),
+        }
+    }
+
+    /// The working set after the last solve with each multiplier (`λ > 0`
+    /// for a constraint that binds; box multipliers in the units of `f`).
+    pub fn working_set(&self) -> impl Iterator<Item = (RowConstraint, f64)> + '_ {
+        self.factor.indices().iter().zip(&self.lambda).map(|(&id, &l)| (self.constraint(id), l))
+    }
+
+    /// The slacks `s` of the last solve.
+    pub fn slacks(&self) -> &[f64] {
+        &self.point[self.m..]
+    }
+
+    /// `b` of constraint `id`.
+    fn bound(&self, qp: &RowQp, id: usize) -> f64 {
+        match self.constraint(id) {
+            RowConstraint::Upper(j) => qp.upper[j],
+            RowConstraint::Lower(j) => -qp.lower[j],
+            RowConstraint::RowUpper(i) => qp.row_upper[i],
+            RowConstraint::RowLower(i) => -qp.row_lower[i],
+            RowConstraint::Slack(_) => 0.0,
+        }
+    }
+
+    /// `nᵀ(x, s)` of constraint `id` at the current point (`C x` kept).
+    fn value(&self, qp: &RowQp, id: usize) -> f64 {
+        let (m, p) = (self.m, &self.point);
+        match self.constraint(id) {
+            RowConstraint::Upper(j) => p[j],
+            RowConstraint::Lower(j) => -p[j],
+            RowConstraint::RowUpper(i) => self.cx[i] - p[m + qp.group[i]],
+            RowConstraint::RowLower(i) => -self.cx[i] - p[m + qp.group[i]],
+            RowConstraint::Slack(g) => -p[m + g],
+        }
+    }
+
+    /// `n_idᵀ w` for an `(x, s)`-vector `w`.
+    fn normal_dot(&self, qp: &RowQp, id: usize, w: &[f64]) -> f64 {
+        let m = self.m;
+        let row = |i: usize| (0..m).map(|j| qp.rows[(i, j)] * w[j]).sum::<f64>();
+        match self.constraint(id) {
+            RowConstraint::Upper(j) => w[j],
+            RowConstraint::Lower(j) => -w[j],
+            RowConstraint::RowUpper(i) => row(i) - w[m + qp.group[i]],
+            RowConstraint::RowLower(i) => -row(i) - w[m + qp.group[i]],
+            RowConstraint::Slack(g) => -w[m + g],
+        }
+    }
+
+    /// `yp = S n_id`.
+    fn apply_inverse(&mut self, qp: &RowQp, id: usize) {
+        let m = self.m;
+        let sigma = qp.penalty.quadratic;
+        let constraint = self.constraint(id);
+        self.yp.fill(0.0);
+        let (s, yp) = (&self.s, &mut self.yp);
+        match constraint {
+            RowConstraint::Upper(j) => yp[..m].copy_from_slice(&s[j * m..(j + 1) * m]),
+            RowConstraint::Lower(j) => axpy(&mut yp[..m], -1.0, &s[j * m..(j + 1) * m]),
+            RowConstraint::RowUpper(i) | RowConstraint::RowLower(i) => {
+                let sign = if matches!(constraint, RowConstraint::RowUpper(_)) { 1.0 } else { -1.0 };
+                for j in 0..m {
+                    axpy(&mut yp[..m], sign * qp.rows[(i, j)], &s[j * m..(j + 1) * m]);
+                }
+                yp[m + qp.group[i]] = -1.0 / sigma;
+            }
+            RowConstraint::Slack(g) => yp[m + g] = -1.0 / sigma,
+        }
+    }
+
+    /// The choice weights `1 / sqrt(n_iᵀ S n_i)`, from the diagonal of `S`.
+    fn set_weights(&mut self, qp: &RowQp) {
+        let (m, k) = (self.m, self.k);
+        let inv_sigma = 1.0 / qp.penalty.quadratic;
+        for j in 0..m {
+            let w = 1.0 / self.s[j * m + j].max(f64::MIN_POSITIVE).sqrt();
+            self.weight[j] = w;
+            self.weight[m + j] = w;
+        }
+        for i in 0..k {
+            let d: f64 = (0..m).map(|j| qp.rows[(i, j)].powi(2) * self.s[j * m + j]).sum::<f64>() + inv_sigma;
+            let w = 1.0 / d.sqrt();
+            self.weight[2 * m + i] = w;
+            self.weight[2 * m + k + i] = w;
+        }
+        for g in 0..self.groups {
+            self.weight[2 * m + 2 * k + g] = inv_sigma.sqrt().recip();
+        }
+    }
+
+    /// `C x` at the current point.
+    fn update_rows(&mut self, qp: &RowQp) {
+        let m = self.m;
+        for i in 0..self.k {
+            self.cx[i] = (0..m).map(|j| qp.rows[(i, j)] * self.point[j]).sum();
+        }
+    }
+
+    /// The most violated constraint outside `W` (weighted), if any beyond
+    /// the tolerance.
+    fn most_violated(&self, qp: &RowQp) -> Option<usize> {
+        let mut best = (0.0, None);
+        for id in 0..self.member.len() {
+            if self.member[id] {
+                continue;
+            }
+            let b = self.bound(qp, id);
+            if b == f64::INFINITY {
+                continue;
+            }
+            let violation = self.value(qp, id) - b;
+            if violation > 1e-10 * (1.0 + b.abs()) {
+                let score = violation * self.weight[id];
+                if score > best.0 {
+                    best = (score, Some(id));
+                }
+            }
+        }
+        best.1
+    }
+
+    /// Removes working-set position `a`.
+    fn drop_member(&mut self, a: usize) {
+        let n = self.m + self.groups;
+        let k = self.factor.indices().len();
+        self.member[self.factor.indices()[a]] = false;
+        self.lambda.copy_within(a + 1..k, a);
+        self.y.copy_within((a + 1) * n..k * n, a * n);
+        self.factor.remove(a);
+    }
+
+    /// Solves `qp`; `x` receives the minimiser (within the box), the slacks
+    /// are [`RowDualActiveSet::slacks`]. A capped solve returns its iterate,
+    /// projected onto the box (rows may be violated beyond their slacks);
+    /// a failed one (`H` not positive definite, malformed data, a breakdown)
+    /// the projection of 0 onto the box.
+    pub fn solve(&mut self, qp: &RowQp, x: &mut [f64]) -> QpInfo {
+        let (m, n) = (self.m, self.m + self.groups);
+        let dims_ok = qp.dim() == m && qp.row_count() == self.k && qp.groups == self.groups && x.len() >= m;
+        let project = |x: &mut [f64], from: &[f64]| {
+            for j in 0..m {
+                let v = if from[j].is_finite() { from[j] } else { 0.0 };
+                x[j] = v.clamp(qp.lower[j], qp.upper[j]);
+            }
+        };
+        let failed = |x: &mut [f64], iterations| {
+            for j in 0..x.len().min(m) {
+                x[j] = if dims_ok { 0.0_f64.clamp(qp.lower[j], qp.upper[j]) } else { 0.0 };
+            }
+            QpInfo { status: SolveStatus::Failed, iterations }
+        };
+        if !dims_ok || !qp.is_well_formed() || !self.inverse.invert(&qp.h, &mut self.s) {
+            return failed(x, 0);
+        }
+        // The unconstrained minimiser: x* = -H⁻¹ f, s* = -ρ/σ.
+        self.point.fill(0.0);
+        for j in 0..m {
+            axpy(&mut self.point[..m], -qp.f[j], &self.s[j * m..(j + 1) * m]);
+        }
+        for g in 0..self.groups {
+            self.point[m + g] = -qp.penalty.linear / qp.penalty.quadratic;
+        }
+        self.factor.factorise(&[], std::iter::empty());
+        self.member.fill(false);
+        self.set_weights(qp);
+        self.update_rows(qp);
+        // The slacks' bounds first (each violated at s* < 0), then the most
+        // violated constraint.
+        let mut slack_ids = 2 * m + 2 * self.k..self.member.len();
+        let mut iterations = 0;
+        let next = |this: &Self, slacks: &mut std::ops::Range<usize>| {
+            slacks.find(|&id| this.value(qp, id) > 0.0).or_else(|| this.most_violated(qp))
+        };
+        while let Some(p) = next(self, &mut slack_ids) {
+            self.apply_inverse(qp, p);
+            let npp = self.normal_dot(qp, p, &self.yp);
+            let mut lambda_p = 0.0;
+            loop {
+                if iterations >= self.max_iterations {
+                    let point = std::mem::take(&mut self.point);
+                    project(x, &point);
+                    self.point = point;
+                    return QpInfo { status: SolveStatus::MaxIterations, iterations };
+                }
+                iterations += 1;
+                let k = self.factor.indices().len();
+                for a in 0..k {
+                    let id = self.factor.indices()[a];
+                    self.g[a] = self.normal_dot(qp, id, &self.yp);
+                }
+                self.factor.times(&self.g[..k], &mut self.v[..k]);
+                let theta = npp - dot(&self.v[..k], &self.v[..k]);
+                self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
+                self.z.copy_from_slice(&self.yp);
+                for a in 0..k {
+                    axpy(&mut self.z, -self.r[a], &self.y[a * n..(a + 1) * n]);
+                }
+                // A θ at rounding level: n_p depends on the working set, no
+                // primal step exists (only members can leave).
+                let dependent = k == n || !(theta > 1e-12 * npp.abs());
+                let violation = self.value(qp, p) - self.bound(qp, p);
+                let full = if dependent { f64::INFINITY } else { violation.max(0.0) / theta };
+                let mut step = (full, None);
+                for a in 0..k {
+                    if self.r[a] > 0.0 {
+                        let t = (self.lambda[a] / self.r[a]).max(0.0);
+                        if t < step.0 {
+                            step = (t, Some(a));
+                        }
+                    }
+                }
+                let t = step.0;
+                if !t.is_finite() {
+                    return failed(x, iterations);
+                }
+                axpy(&mut self.point, -t, &self.z);
+                for a in 0..k {
+                    self.lambda[a] -= t * self.r[a];
+                }
+                lambda_p += t;
+                self.update_rows(qp);
+                match step.1 {
+                    Some(a) => self.drop_member(a),
+                    None => {
+                        if !self.factor.append(p, &self.r[..k], theta, npp) {
+                            return failed(x, iterations);
+                        }
+                        self.member[p] = true;
+                        self.lambda[k] = lambda_p;
+                        self.y[k * n..(k + 1) * n].copy_from_slice(&self.yp);
+                        break;
+                    }
+                }
+            }
+        }
+        let point = std::mem::take(&mut self.point);
+        project(x, &point);
+        self.point = point;
+        QpInfo { status: SolveStatus::Optimal, iterations }
+    }
+}
