@@ -102,7 +102,7 @@ pub(crate) fn utc(t: SystemTime) -> String {
 const STYLE: &str = "body{font-family:sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
 h1{font-size:1.6em}h2{font-size:1.25em;margin-top:2em;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse;margin:1em 0;font-size:0.9em}caption{text-align:left;font-weight:bold;padding:0.3em 0}\
-th,td{border:1px solid #ccc;padding:0.2em 0.6em;text-align:right}tbody th{text-align:left}thead th{background:#f2f2f2}\
+th,td{border:1px solid #ccc;padding:0.2em 0.6em;text-align:right}td.violation{background:#fde0dc;color:#a40000;font-weight:bold}tbody th{text-align:left}thead th{background:#f2f2f2}\
 figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{color:#555;font-size:0.9em}\
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;font-size:0.85em}.stamp{color:#555;font-size:0.9em}";
 

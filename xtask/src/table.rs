@@ -39,7 +39,8 @@ impl Table {
             s.push_str("<tr>");
             for (i, c) in r.iter().enumerate() {
                 let tag = if i == 0 { "th" } else { "td" };
-                let _ = write!(s, "<{tag}>{}</{tag}>", escape(c));
+                let class = if c.contains(VIOLATION) { " class=\"violation\"" } else { "" };
+                let _ = write!(s, "<{tag}{class}>{}</{tag}>", escape(c));
             }
             s.push_str("</tr>\n");
         }
@@ -204,22 +205,41 @@ pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>])
     Table::new("Joint tracking (e = q - q_r) and torque", &header, rows).with_labels(2)
 }
 
-/// The share of steps with a torque at its bound and the step-time
-/// percentiles.
+/// The share of steps with a torque at its bound, the use of the position
+/// and speed limits (the largest ratio, and the steps beyond a limit, marked
+/// as a violation) and the step-time percentiles.
 pub fn step_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
+    let limit = |worst: f64, steps: usize| match steps {
+        0 => format!("{worst:.3}"),
+        n => format!("{worst:.3} {VIOLATION} {n} steps beyond"),
+    };
     let rows = runs
         .iter()
         .map(|r| {
             let m = &r.metrics;
+            let (position, speed) = match &m.limit_use {
+                Some(u) => (limit(u.position_worst, u.position_steps), limit(u.velocity_worst, u.velocity_steps)),
+                None => ("-".to_owned(), "-".to_owned()),
+            };
             vec![
                 r.name.clone(),
                 significant(100.0 * m.saturated_fraction),
+                position,
+                speed,
                 format!("{:.2} / {:.1} / {:.1}", m.step_time_p50 * 1e6, m.step_time_p99 * 1e6, m.step_time_max * 1e6),
             ]
         })
         .collect();
-    Table::new("Torque bounds and step time", &["controller", "saturated [%]", "step p50 / p99 / max [us]"], rows)
+    let header = ["controller", "saturated [%]", "position use [-]", "speed use [-]", "step p50 / p99 / max [us]"];
+    Table::new(
+        "Limits and step time (use: largest |q - centre| / half-range and |q'| / limit; 1 at a limit)",
+        &header,
+        rows,
+    )
 }
+
+/// What marks a cell that reports a limit violation (drawn as one in HTML).
+pub const VIOLATION: &str = "!!";
 
 /// The columns `metrics.csv` adds for a guarded run (from [`FaultSummary`]).
 const GUARD_COLUMNS: [&str; 5] =

@@ -14,6 +14,7 @@ use crate::condense::Condenser;
 use crate::dual_mode::DualState;
 use crate::problem::{MpcProblem, SolverSettings, TerminalPolicy};
 use crate::qp_solver::{Solver, report_status};
+use crate::state_limits::LimitRows;
 use crate::structured_qp::FAILED;
 
 /// The condensed predictive controller. With `λ > 0` it tracks the corrected
@@ -48,6 +49,9 @@ pub struct PredictiveController<R, const N: usize> {
     disturbance: Vector<N>,
     /// The dual mode's ingredients and work data (`None`: single mode).
     dual: Option<DualState>,
+    /// The position and speed rows and their solver (`None`: torque limits
+    /// only).
+    limit_rows: Option<LimitRows<N>>,
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -73,10 +77,19 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             problem.weights.terminal = Some(d.p.clone());
         }
         let mut condenser = Condenser::new(problem.horizon, problem.period, problem.weights.clone());
-        let mut solver = Solver::new(solver_settings.backend, &mut condenser, &problem.weights, cap);
+        // The limit rows are solved on the dense QP, whatever the backend.
+        let limit_rows = problem
+            .state_limits
+            .filter(|l| l.has_state_limits())
+            .map(|l| LimitRows::new(l, problem.horizon, problem.period, cap));
+        let backend = solver_settings.backend;
+        let mut solver = Solver::new(backend, &mut condenser, &problem.weights, cap);
+        if limit_rows.is_some() {
+            condenser.prepare_hessian();
+        }
         let operator = solver.operator().is_some();
         let dual = match &problem.dual_mode {
-            Some(d) => Some(DualState::new(d, N, m, (solver_settings.backend, operator), cap)?),
+            Some(d) => Some(DualState::new(d, N, m, (backend, operator), cap)?),
             None => None,
         };
         Ok(Self {
@@ -84,7 +97,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             model,
             condenser,
             // Its bounds are set from the current limits at every step.
-            qp: (!operator).then(|| BoxQp::zeros(m)),
+            qp: (!operator || limit_rows.is_some()).then(|| BoxQp::zeros(m)),
             solver,
             scaled: ScaledSolve::new(m),
             u: vec![0.0; m],
@@ -92,6 +105,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             last: None,
             disturbance: Vector::zeros(),
             dual,
+            limit_rows,
             problem,
             solver_settings,
         })
@@ -123,36 +137,94 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let mut step = TaylorStep::at(&self.model, q, qd, self.problem.period)?;
         step.drift += step.mass_inverse * self.disturbance;
         let previous = self.last.unwrap_or_else(|| self.fallback(q));
+        let (info, relaxation) = self.solve_torque_limited(&step, q, qd, &previous);
+        // The QP without the limit rows is a relaxation: where its solution
+        // keeps every row, it is the solution with them.
+        match self.limit_rows.as_ref() {
+            Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &self.u) => {
+                let (with_rows, relaxation) = self.solve_with_rows(&step, q, qd, &previous);
+                Ok((QpInfo { iterations: info.iterations + with_rows.iterations, ..with_rows }, relaxation))
+            }
+            _ => Ok((info, relaxation)),
+        }
+    }
+
+    /// The QP with torque limits only (and the terminal constraint in dual
+    /// mode) for the Taylor `step` at `(q, q')`, into `u`.
+    fn solve_torque_limited(
+        &mut self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        previous: &Vector<N>,
+    ) -> (QpInfo, f64) {
         if let Some(structured) = self.solver.operator() {
             // Only f is built; H is applied from its structure.
             let targets = &self.targets;
-            self.condenser.linear(&step, q, qd, |i| targets[i - 1], &previous, structured.linear_term());
+            self.condenser.linear(step, q, qd, |i| targets[i - 1], previous, structured.linear_term());
             if !structured.prepare(&self.problem.torque_limit, &step.mass_inverse) {
-                return Ok((FAILED, f64::NAN));
+                return (FAILED, f64::NAN);
             }
-            return Ok(match self.dual.as_mut() {
+            return match self.dual.as_mut() {
                 Some(dual) => {
                     let last = &self.targets[self.problem.horizon - 1];
-                    dual.solve_structured(structured, &self.condenser, &step, (q, qd), last, &mut self.u)
+                    dual.solve_structured(structured, &self.condenser, step, (q, qd), last, &mut self.u)
                 }
                 None => (structured.solve(&mut self.u), f64::NAN),
-            });
+            };
         }
-        let Some(dense) = self.qp.as_mut() else { return Ok((FAILED, f64::NAN)) };
+        if !self.build_dense(step, q, qd, previous) {
+            return (FAILED, f64::NAN);
+        }
+        let Some(dense) = self.qp.as_mut() else { return (FAILED, f64::NAN) };
+        let (solver, model) = (&mut self.solver, &self.model);
+        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| solver.solve(qp, scale, z, || model.mass_matrix(q));
+        match self.dual.as_mut() {
+            Some(dual) => {
+                dual.constrain(&self.condenser, step, (q, qd), &self.targets[self.problem.horizon - 1]);
+                self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| dual.solve(qp, scale, z, plain))
+            }
+            None => (self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| plain(qp, scale, z)), f64::NAN),
+        }
+    }
+
+    /// Builds the dense QP (torque bounds, `H`, `f`); `false` without one.
+    fn build_dense(&mut self, step: &TaylorStep<N>, q: &Vector<N>, qd: &Vector<N>, previous: &Vector<N>) -> bool {
+        let Some(dense) = self.qp.as_mut() else { return false };
         for i in 0..self.condenser.dim() {
             dense.upper[i] = self.problem.torque_limit[i % N];
             dense.lower[i] = -self.problem.torque_limit[i % N];
         }
         let targets = &self.targets;
-        self.condenser.build(&step, q, qd, |i| targets[i - 1], &previous, dense);
-        let (solver, model) = (&mut self.solver, &self.model);
-        let mut plain = |qp: &BoxQp, scale: &[f64], z: &mut [f64]| solver.solve(qp, scale, z, || model.mass_matrix(q));
-        Ok(match self.dual.as_mut() {
+        self.condenser.build(step, q, qd, |i| targets[i - 1], previous, dense);
+        true
+    }
+
+    /// The QP with the limit rows as well, on the dense QP, into `u`.
+    fn solve_with_rows(
+        &mut self,
+        step: &TaylorStep<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        previous: &Vector<N>,
+    ) -> (QpInfo, f64) {
+        // Built anew: the operator path built none, the dense one's was
+        // equilibrated in place.
+        if !self.build_dense(step, q, qd, previous) {
+            return (FAILED, f64::NAN);
+        }
+        let (Some(dense), Some(rows)) = (self.qp.as_mut(), self.limit_rows.as_mut()) else {
+            return (FAILED, f64::NAN);
+        };
+        let last = &self.targets[self.problem.horizon - 1];
+        let (dual, condenser) = (&mut self.dual, &self.condenser);
+        self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| match dual.as_mut() {
             Some(dual) => {
-                dual.constrain(&self.condenser, &step, (q, qd), &self.targets[self.problem.horizon - 1]);
-                self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| dual.solve(qp, scale, z, plain))
+                dual.constrain(condenser, step, (q, qd), last);
+                let cone = dual.scaled_cone(qp, scale);
+                rows.solve(qp, scale, step, (q, qd), Some(cone), z)
             }
-            None => (self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| plain(qp, scale, z)), f64::NAN),
+            None => rows.solve(qp, scale, step, (q, qd), None, z),
         })
     }
 }
@@ -179,6 +251,9 @@ where
     fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
         InvalidParameter::positive_each("torque_limit", limit.as_slice())?;
         self.problem.torque_limit = *limit;
+        if let Some(limits) = self.problem.state_limits.as_mut() {
+            limits.torque = *limit;
+        }
         Ok(())
     }
 
@@ -214,8 +289,13 @@ where
         let mut terminal_value = f64::NAN;
         if let Some(dual) = self.dual.as_mut() {
             terminal_value = dual.deviation(&q, &qd, sample, &offset);
+            // With state limits, only where its next state keeps them.
+            let admitted = |dual: &DualState| {
+                self.limit_rows.as_ref().is_none_or(|rows| rows.admits(&q, &qd, &dual.local_acceleration(&sample.qdd)))
+            };
             if dual.policy == TerminalPolicy::Switching
                 && terminal_value <= 1.0
+                && admitted(dual)
                 && let Some(tau) = dual.local_law(&self.model, (&q, &qd), &sample.qdd, &self.disturbance, &limit)
             {
                 let local_time = start.elapsed().as_secs_f64();

@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::condense::Condenser;
 use crate::problem::{Backend, DualMode, TerminalPolicy};
+use crate::state_limits::TerminalRows;
 use crate::structured_qp::{FAILED, StructuredQp};
 
 /// The dual mode's ingredients and work data, allocated once.
@@ -115,9 +116,14 @@ impl DualState {
         disturbance: &Vector<N>,
         limit: &Vector<N>,
     ) -> Option<Vector<N>> {
-        let v = Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| self.gain[(j, c)] * self.delta[c]).sum::<f64>());
-        let tau = model.inverse_dynamics(q, qd, &(qdd_ref + v)) - disturbance;
+        let tau = model.inverse_dynamics(q, qd, &self.local_acceleration(qdd_ref)) - disturbance;
         tau.iter().zip(limit.iter()).all(|(t, l)| t.abs() <= *l).then_some(tau)
+    }
+
+    /// The local law's joint acceleration `q''_rc + H δ` at the last
+    /// [`DualState::deviation`].
+    pub(crate) fn local_acceleration<const N: usize>(&self, qdd_ref: &Vector<N>) -> Vector<N> {
+        qdd_ref + Vector::<N>::from_fn(|j, _| (0..2 * N).map(|c| self.gain[(j, c)] * self.delta[c]).sum::<f64>())
     }
 
     /// Sets the terminal constraint `|Lᵀ δ(h+Z)| <= 1 (+ ξ)` of the built
@@ -163,11 +169,7 @@ impl DualState {
         z: &mut [f64],
         plain: impl FnOnce(&BoxQp, &[f64], &mut [f64]) -> QpInfo,
     ) -> (QpInfo, f64) {
-        for (j, s) in scale.iter().enumerate() {
-            self.rows.column_mut(j).scale_mut(*s);
-        }
-        let f_max = (0..qp.dim()).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
-        let rho = self.penalty * (1.0 + f_max);
+        let rho = self.scale_rows(qp, scale);
         let rows = MatRef::from_column_major_slice(self.rows.as_slice(), self.rows.nrows(), self.rows.ncols());
         let offset = self.offset.as_slice();
         match &mut self.solver {
@@ -178,6 +180,26 @@ impl DualState {
             Some(ConeSolver::Clarabel(cone)) => cone.solve(qp, rows, offset, rho, z),
             None => (FAILED, f64::NAN),
         }
+    }
+}
+
+impl DualState {
+    /// Scales the constraint rows in place to the equilibrated QP `qp`
+    /// (`x = D z`, `D = diag(scale)`) and returns the penalty `ρ = penalty
+    /// (1 + |f|∞)` of its relaxation.
+    fn scale_rows(&mut self, qp: &BoxQp, scale: &[f64]) -> f64 {
+        for (j, s) in scale.iter().enumerate() {
+            self.rows.column_mut(j).scale_mut(*s);
+        }
+        let f_max = (0..qp.dim()).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
+        self.penalty * (1.0 + f_max)
+    }
+
+    /// The terminal constraint of the last [`DualState::constrain`] in the
+    /// equilibrated QP `qp` (scale `scale`), for a solver of its own.
+    pub(crate) fn scaled_cone(&mut self, qp: &BoxQp, scale: &[f64]) -> TerminalRows<'_> {
+        let rho = self.scale_rows(qp, scale);
+        TerminalRows { rows: self.rows.as_slice(), offset: self.offset.as_slice(), rho }
     }
 }
 

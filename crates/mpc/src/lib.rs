@@ -54,6 +54,7 @@ mod controller;
 mod dual_mode;
 mod problem;
 mod qp_solver;
+mod state_limits;
 mod structured;
 mod structured_qp;
 
@@ -64,5 +65,6 @@ pub use controller::PredictiveController;
 pub use problem::{
     Backend, DEFAULT_DAMPING, DEFAULT_HORIZON, DEFAULT_LAMBDA, DualMode, MpcProblem, SolverSettings, TerminalPolicy,
 };
+pub use state_limits::LIMIT_PENALTY;
 pub use structured::StructuredInverse;
 pub use structured_qp::StructuredQp;

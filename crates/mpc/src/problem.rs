@@ -1,7 +1,7 @@
 //! What the predictive controller solves: the problem data, the solver
 //! settings and the dual mode's ingredients, each with its checks.
 
-use cesmpc_model::{InvalidParameter, Vector};
+use cesmpc_model::{InvalidParameter, JointLimits, Vector};
 use nalgebra::DMatrix;
 
 use crate::condense::Weights;
@@ -57,6 +57,11 @@ pub struct MpcProblem<const N: usize> {
     /// Dual mode (paper section 3.3): the terminal set and local law. `None`
     /// (the default) is the single-mode controller.
     pub dual_mode: Option<DualMode>,
+    /// Joint position and speed limits kept by the predictions over the
+    /// whole horizon, as soft rows with an exact penalty
+    /// (docs/limits.md); their torque limits must be `torque_limit`.
+    /// `None` (the default): torque limits only.
+    pub state_limits: Option<JointLimits<N>>,
 }
 
 impl<const N: usize> MpcProblem<N> {
@@ -71,6 +76,7 @@ impl<const N: usize> MpcProblem<N> {
             lambda: DEFAULT_LAMBDA,
             damping: DEFAULT_DAMPING,
             dual_mode: None,
+            state_limits: None,
         }
     }
 }
@@ -133,7 +139,9 @@ impl<const N: usize> MpcProblem<N> {
     /// non-finite `λ`, weights (`rate` included) or damping, non-positive
     /// limits or period, a terminal weight of the wrong size, `Q1`, `R` and
     /// `S` all zero on a joint (then the cost does not pin the position and
-    /// `H` may be singular), a malformed dual mode, or a terminal weight
+    /// `H` may be singular), state limits that are not valid
+    /// ([`JointLimits::validate`]) or whose torque limits differ from
+    /// `torque_limit`, a malformed dual mode, or a terminal weight
     /// other than the dual mode's `P` (the dual mode's terminal cost is its
     /// `P`, eq. 21).
     pub fn validate(&self) -> Result<(), InvalidParameter> {
@@ -178,6 +186,12 @@ impl<const N: usize> MpcProblem<N> {
                 p.nrows() as f64,
                 "must be unset (or the dual mode's P) with a dual mode, whose P is the terminal weight",
             );
+        }
+        if let Some(limits) = &self.state_limits {
+            limits.validate()?;
+            if limits.torque != self.torque_limit {
+                return bad("state_limits.torque".into(), limits.torque[0], "must equal torque_limit");
+            }
         }
         if let Some(d) = &self.dual_mode {
             if d.p.shape() != (2 * N, 2 * N) || d.p.clone().cholesky().is_none() {

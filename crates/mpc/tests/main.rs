@@ -6,4 +6,5 @@ mod condense;
 mod controller;
 mod dual_mode;
 mod estimator;
+mod state_limits;
 mod structured;

@@ -144,10 +144,14 @@ pub enum RowConstraint {
 /// which a member's multiplier reaches zero (it leaves, and the step goes
 /// on). The dual objective rises strictly, so no working set repeats; it
 /// stops when no constraint is violated by more than `1e-10 (1 + |b|)`.
-/// The solve starts from the unconstrained minimiser with the slacks at
-/// zero (their bounds join first) and the joining constraint is the one of
-/// largest violation over `sqrt(n_iᵀ S n_i)` estimated from the diagonal of
-/// `S`, which compares rows and bounds of different units.
+/// The solve is warm-started: the slacks' bounds and the box bounds on
+/// which the projected warm start lies are proposed as the working set, and
+/// members whose multiplier has the wrong sign dropped one at a time (the
+/// most negative first); a warm start from the box QP's solution without
+/// the rows thus starts from that solution, and only the rows it violates
+/// join. The joining constraint is the one of largest violation over
+/// `sqrt(n_iᵀ S n_i)` estimated from the diagonal of `S`, which compares
+/// rows and bounds of different units.
 ///
 /// Per solve: the explicit `S` by Gauss–Jordan sweeps (O(m³),
 /// [`SpdInverse`]) and `C x` per iteration (O(k m)); per join O(m² + n k)
@@ -161,6 +165,8 @@ pub struct RowDualActiveSet {
     s: Vec<f64>,
     /// `(x, s)`.
     point: Vec<f64>,
+    /// `C`, row-major (each row contiguous).
+    c: Vec<f64>,
     /// `C x`.
     cx: Vec<f64>,
     factor: InverseFactor,
@@ -193,6 +199,7 @@ impl RowDualActiveSet {
             inverse: SpdInverse::new(m),
             s: vec![0.0; m * m],
             point: vec![0.0; n],
+            c: vec![0.0; k * m],
             cx: vec![0.0; k],
             factor: InverseFactor::new(n),
             y: vec![0.0; n * n],
@@ -258,7 +265,7 @@ impl RowDualActiveSet {
     /// `n_idᵀ w` for an `(x, s)`-vector `w`.
     fn normal_dot(&self, qp: &RowQp, id: usize, w: &[f64]) -> f64 {
         let m = self.m;
-        let row = |i: usize| (0..m).map(|j| qp.rows[(i, j)] * w[j]).sum::<f64>();
+        let row = |i: usize| dot(&self.c[i * m..(i + 1) * m], &w[..m]);
         match self.constraint(id) {
             RowConstraint::Upper(j) => w[j],
             RowConstraint::Lower(j) => -w[j],
@@ -280,8 +287,10 @@ impl RowDualActiveSet {
             RowConstraint::Lower(j) => axpy(&mut yp[..m], -1.0, &s[j * m..(j + 1) * m]),
             RowConstraint::RowUpper(i) | RowConstraint::RowLower(i) => {
                 let sign = if matches!(constraint, RowConstraint::RowUpper(_)) { 1.0 } else { -1.0 };
-                for j in 0..m {
-                    axpy(&mut yp[..m], sign * qp.rows[(i, j)], &s[j * m..(j + 1) * m]);
+                for (j, &cij) in self.c[i * m..(i + 1) * m].iter().enumerate() {
+                    if cij != 0.0 {
+                        axpy(&mut yp[..m], sign * cij, &s[j * m..(j + 1) * m]);
+                    }
                 }
                 yp[m + qp.group[i]] = -1.0 / sigma;
             }
@@ -299,7 +308,8 @@ impl RowDualActiveSet {
             self.weight[m + j] = w;
         }
         for i in 0..k {
-            let d: f64 = (0..m).map(|j| qp.rows[(i, j)].powi(2) * self.s[j * m + j]).sum::<f64>() + inv_sigma;
+            let row = &self.c[i * m..(i + 1) * m];
+            let d: f64 = row.iter().enumerate().map(|(j, c)| c * c * self.s[j * m + j]).sum::<f64>() + inv_sigma;
             let w = 1.0 / d.sqrt();
             self.weight[2 * m + i] = w;
             self.weight[2 * m + k + i] = w;
@@ -310,11 +320,68 @@ impl RowDualActiveSet {
     }
 
     /// `C x` at the current point.
-    fn update_rows(&mut self, qp: &RowQp) {
+    fn update_rows(&mut self) {
         let m = self.m;
         for i in 0..self.k {
-            self.cx[i] = (0..m).map(|j| qp.rows[(i, j)] * self.point[j]).sum();
+            self.cx[i] = dot(&self.c[i * m..(i + 1) * m], &self.point[..m]);
         }
+    }
+
+    /// Appends constraint `id` to the working set as a proposed member (its
+    /// multiplier set later); `false` (and nothing appended) when it depends
+    /// on the members.
+    fn propose(&mut self, qp: &RowQp, id: usize) -> bool {
+        let n = self.m + self.groups;
+        self.apply_inverse(qp, id);
+        let npp = self.normal_dot(qp, id, &self.yp);
+        let k = self.factor.indices().len();
+        if k == n {
+            return false;
+        }
+        for a in 0..k {
+            self.g[a] = self.normal_dot(qp, self.factor.indices()[a], &self.yp);
+        }
+        self.factor.times(&self.g[..k], &mut self.v[..k]);
+        let theta = npp - dot(&self.v[..k], &self.v[..k]);
+        self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
+        if !self.factor.append(id, &self.r[..k], theta, npp) {
+            self.factor.remove(k);
+            return false;
+        }
+        self.member[id] = true;
+        self.y[k * n..(k + 1) * n].copy_from_slice(&self.yp);
+        true
+    }
+
+    /// Sets the proposed members' multipliers from `G_WW λ = N_Wᵀ x* - b_W`
+    /// (the members hold with equality), dropping the most negative one at
+    /// a time until none is; then the point `x* - Y_W λ_W`.
+    fn make_dual_feasible(&mut self, qp: &RowQp, x_star: &[f64]) -> usize {
+        let n = self.m + self.groups;
+        let mut drops = 0;
+        loop {
+            let k = self.factor.indices().len();
+            for a in 0..k {
+                let id = self.factor.indices()[a];
+                self.lambda[a] = self.normal_dot(qp, id, x_star) - self.bound(qp, id);
+            }
+            self.factor.solve_in_place(&mut self.lambda[..k]);
+            let worst =
+                (0..k).filter(|&a| self.lambda[a] < 0.0).min_by(|&a, &b| self.lambda[a].total_cmp(&self.lambda[b]));
+            match worst {
+                Some(a) => {
+                    self.drop_member(a);
+                    drops += 1;
+                }
+                None => break,
+            }
+        }
+        self.point[..n].copy_from_slice(&x_star[..n]);
+        let k = self.factor.indices().len();
+        for a in 0..k {
+            axpy(&mut self.point, -self.lambda[a], &self.y[a * n..(a + 1) * n]);
+        }
+        drops
     }
 
     /// The most violated constraint outside `W` (weighted), if any beyond
@@ -340,6 +407,20 @@ impl RowDualActiveSet {
         best.1
     }
 
+    /// Puts the point exactly on the members that are bounds of one
+    /// variable (box bounds and slacks), which it meets to rounding.
+    fn snap_to_members(&mut self, qp: &RowQp) {
+        let m = self.m;
+        for &id in self.factor.indices() {
+            match self.constraint(id) {
+                RowConstraint::Upper(j) => self.point[j] = qp.upper[j],
+                RowConstraint::Lower(j) => self.point[j] = qp.lower[j],
+                RowConstraint::Slack(g) => self.point[m + g] = 0.0,
+                RowConstraint::RowUpper(_) | RowConstraint::RowLower(_) => {}
+            }
+        }
+    }
+
     /// Removes working-set position `a`.
     fn drop_member(&mut self, a: usize) {
         let n = self.m + self.groups;
@@ -350,7 +431,8 @@ impl RowDualActiveSet {
         self.factor.remove(a);
     }
 
-    /// Solves `qp`; `x` receives the minimiser (within the box), the slacks
+    /// Solves `qp` warm-started from `x` (any point: its bounds are
+    /// proposed as the working set); `x` receives the minimiser (within the box), the slacks
     /// are [`RowDualActiveSet::slacks`]. A capped solve returns its iterate,
     /// projected onto the box (rows may be violated beyond their slacks);
     /// a failed one (`H` not positive definite, malformed data, a breakdown)
@@ -373,26 +455,41 @@ impl RowDualActiveSet {
         if !dims_ok || !qp.is_well_formed() || !self.inverse.invert(&qp.h, &mut self.s) {
             return failed(x, 0);
         }
-        // The unconstrained minimiser: x* = -H⁻¹ f, s* = -ρ/σ.
-        self.point.fill(0.0);
+        for i in 0..self.k {
+            for j in 0..m {
+                self.c[i * m + j] = qp.rows[(i, j)];
+            }
+        }
+        // The unconstrained minimiser: x* = -H⁻¹ f, s* = -ρ/σ (kept in z).
+        self.z.fill(0.0);
         for j in 0..m {
-            axpy(&mut self.point[..m], -qp.f[j], &self.s[j * m..(j + 1) * m]);
+            axpy(&mut self.z[..m], -qp.f[j], &self.s[j * m..(j + 1) * m]);
         }
         for g in 0..self.groups {
-            self.point[m + g] = -qp.penalty.linear / qp.penalty.quadratic;
+            self.z[m + g] = -qp.penalty.linear / qp.penalty.quadratic;
         }
         self.factor.factorise(&[], std::iter::empty());
         self.member.fill(false);
         self.set_weights(qp);
-        self.update_rows(qp);
-        // The slacks' bounds first (each violated at s* < 0), then the most
-        // violated constraint.
-        let mut slack_ids = 2 * m + 2 * self.k..self.member.len();
-        let mut iterations = 0;
-        let next = |this: &Self, slacks: &mut std::ops::Range<usize>| {
-            slacks.find(|&id| this.value(qp, id) > 0.0).or_else(|| this.most_violated(qp))
-        };
-        while let Some(p) = next(self, &mut slack_ids) {
+        // Proposed working set: the slacks' bounds and the box bounds on
+        // which the projected warm start lies.
+        for g in 0..self.groups {
+            self.propose(qp, 2 * m + 2 * self.k + g);
+        }
+        for (j, &xj) in x.iter().enumerate().take(m) {
+            let xj = if xj.is_finite() { xj.clamp(qp.lower[j], qp.upper[j]) } else { f64::NAN };
+            if xj >= qp.upper[j] {
+                self.propose(qp, j);
+            } else if xj <= qp.lower[j] {
+                self.propose(qp, m + j);
+            }
+        }
+        let x_star = std::mem::take(&mut self.z);
+        let mut iterations = self.make_dual_feasible(qp, &x_star);
+        self.z = x_star;
+        self.snap_to_members(qp);
+        self.update_rows();
+        while let Some(p) = self.most_violated(qp) {
             self.apply_inverse(qp, p);
             let npp = self.normal_dot(qp, p, &self.yp);
             let mut lambda_p = 0.0;
@@ -416,11 +513,12 @@ impl RowDualActiveSet {
                 for a in 0..k {
                     axpy(&mut self.z, -self.r[a], &self.y[a * n..(a + 1) * n]);
                 }
-                // A θ at rounding level: n_p depends on the working set, no
-                // primal step exists (only members can leave).
-                let dependent = k == n || !(theta > 1e-12 * npp.abs());
+                // θ at rounding level: n_p depends (numerically) on the
+                // working set. A primal step still exists where θ > 0, but p
+                // cannot join the factor: it is met by the step and left out.
+                let dependent = k == n || theta.is_nan() || theta <= 1e-12 * npp.abs();
                 let violation = self.value(qp, p) - self.bound(qp, p);
-                let full = if dependent { f64::INFINITY } else { violation.max(0.0) / theta };
+                let full = if k < n && theta > 0.0 { violation.max(0.0) / theta } else { f64::INFINITY };
                 let mut step = (full, None);
                 for a in 0..k {
                     if self.r[a] > 0.0 {
@@ -439,9 +537,10 @@ impl RowDualActiveSet {
                     self.lambda[a] -= t * self.r[a];
                 }
                 lambda_p += t;
-                self.update_rows(qp);
+                self.update_rows();
                 match step.1 {
                     Some(a) => self.drop_member(a),
+                    None if dependent => break,
                     None => {
                         if !self.factor.append(p, &self.r[..k], theta, npp) {
                             return failed(x, iterations);
@@ -454,6 +553,7 @@ impl RowDualActiveSet {
                 }
             }
         }
+        self.snap_to_members(qp);
         let point = std::mem::take(&mut self.point);
         project(x, &point);
         self.point = point;

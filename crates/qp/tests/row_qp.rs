@@ -76,8 +76,8 @@ fn kkt_violation(qp: &RowQp, x: &[f64], solver: &RowDualActiveSet) -> f64 {
     for v in grad_x.iter().chain(&grad_s) {
         worst = worst.max(v.abs() / scale);
     }
-    for j in 0..m {
-        worst = worst.max(qp.lower[j] - x[j]).max(x[j] - qp.upper[j]);
+    for (j, &xj) in x.iter().enumerate().take(m) {
+        worst = worst.max(qp.lower[j] - xj).max(xj - qp.upper[j]);
     }
     for i in 0..k {
         let sg = s[qp.group[i]];
@@ -108,6 +108,14 @@ proptest! {
         prop_assert_eq!(info.status, SolveStatus::Optimal);
         let violation = kkt_violation(&qp, &x, &solver);
         prop_assert!(violation < 1e-9, "KKT violated by {violation:e}");
+        // Warm started from the solution, or from any point: the same point.
+        for start in [x.clone(), seed.iter().take(m).map(|v| 3.0 * v).collect()] {
+            let mut y = start;
+            prop_assert_eq!(solver.solve(&qp, &mut y).status, SolveStatus::Optimal);
+            prop_assert!(kkt_violation(&qp, &y, &solver) < 1e-9);
+            let gap = x.iter().zip(&y).fold(0.0_f64, |a, (u, v)| a.max((u - v).abs()));
+            prop_assert!(gap < 1e-7 * (1.0 + x.iter().fold(0.0_f64, |a, v| a.max(v.abs()))), "{gap:e}");
+        }
     }
 
     /// Exactness: rows that the box's centre meets strictly are met exactly
@@ -155,6 +163,10 @@ fn loose_rows_leave_the_box_solution() {
     assert_eq!(DualActiveSet::new(m, 500).solve(&boxed, &mut y).status, SolveStatus::Optimal);
     let gap = x.iter().zip(&y).fold(0.0_f64, |a, (u, v)| a.max((u - v).abs()));
     assert!(gap < 1e-10, "{gap:e}");
+    // From the box solution the working set is already optimal: no change.
+    let mut solver = RowDualActiveSet::new(m, 8, 2, 500);
+    let info = solver.solve(&qp, &mut y);
+    assert_eq!((info.status, info.iterations), (SolveStatus::Optimal, 0));
 }
 
 /// One variable, one row: `min 1/2 (x - 2)²` with `x <= 1` as a soft row
@@ -190,7 +202,7 @@ fn bad_data_fail_cleanly() {
     let mut x = [7.0, 7.0];
     let mut solver = RowDualActiveSet::new(2, 2, 1, 20);
     assert_eq!(solver.solve(&qp, &mut x).status, SolveStatus::Failed);
-    assert_eq!(x, [0.5, 0.0]);
+    assert!(x.iter().zip([0.5_f64, 0.0]).all(|(a, b)| a.to_bits() == b.to_bits()), "{x:?}");
     qp.rows[(0, 0)] = 1.0;
     qp.penalty.quadratic = 0.0;
     assert_eq!(solver.solve(&qp, &mut x).status, SolveStatus::Failed);

@@ -2,13 +2,15 @@ use std::sync::Arc;
 
 use cesmpc_contour::Path;
 use cesmpc_control::{Controller, GuardSettings, Reference};
-use cesmpc_model::{Plant, PlantSettings, Vector};
+use cesmpc_model::{JointLimits, Plant, PlantSettings, Vector};
 use cesmpc_mpc::DualMode;
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
 
+use crate::FieldPath;
 use crate::config::{BoxedController, Components, ControllerConfig, GuardConfig};
 use crate::error::ScenarioError;
 use crate::robot::Robot;
+use crate::settings::ArmLimits;
 use crate::spec::ScenarioSpec;
 use crate::terminal_set::TerminalKey;
 
@@ -24,6 +26,9 @@ pub struct Setup<R, const N: usize, const D: usize> {
     pub plant_arm: R,
     /// Plant settings (period, substeps, limits, friction, noise).
     pub plant_settings: PlantSettings<N>,
+    /// The arm's limits (`[limits]` and the plant's torque limits applied):
+    /// what the predictive controllers keep and the metrics count.
+    pub limits: JointLimits<N>,
     /// The desired path.
     pub path: Arc<dyn Path<D>>,
     /// The sampled reference (with look-ahead beyond the run).
@@ -81,8 +86,8 @@ pub(crate) struct RobotParts<R, const N: usize, const D: usize> {
     pub(crate) path: Arc<dyn Path<D>>,
     pub(crate) reference: Reference<N, D>,
     pub(crate) steps: usize,
-    /// Torque limits when `[plant]` gives none (a URDF file's efforts).
-    pub(crate) default_torque_limit: Option<Vec<f64>>,
+    /// The limits the arm states (a URDF file's `<limit>`s).
+    pub(crate) arm_limits: ArmLimits,
 }
 
 impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
@@ -90,10 +95,23 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// resolved for `N` joints, the initial state and the terminal sets of
     /// the dual- and terminal-mode controllers (one synthesis per design).
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let Components { plant, metrics, faults, guard, initial_error, mut controllers } =
-            spec.components::<N>(parts.default_torque_limit.as_deref())?;
+        let Components { plant, limits, metrics, faults, guard, initial_error, mut controllers } =
+            spec.components::<N>(&parts.arm_limits)?;
         let start = parts.reference.at(0);
         let initial_state = (start.q + initial_error, start.qd);
+        if let Some(j) = (0..N).find(|&j| !limits.position_within(j, initial_state.0[j])) {
+            return Err(ScenarioError::invalid(
+                FieldPath::parse("run.initial_error").index(j),
+                initial_state.0[j],
+                format!(
+                    "starts joint {} at {} rad, outside its position limits [{}, {}] ([limits], margins included)",
+                    j + 1,
+                    initial_state.0[j],
+                    limits.lower[j],
+                    limits.upper[j]
+                ),
+            ));
+        }
         let samples = terminal_samples(&parts.reference);
         let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
         for config in &mut controllers {
@@ -115,6 +133,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             model: parts.model,
             plant_arm: parts.plant_arm,
             plant_settings: plant,
+            limits,
             path: parts.path,
             reference: parts.reference,
             steps: parts.steps,
@@ -178,7 +197,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     pub fn run(&self, controller: &mut (dyn Controller<N, D> + Send)) -> Result<ControllerRun<N, D>, ScenarioError> {
         let mut plant = self.plant()?;
         let log = simulate_with_faults(&mut plant, controller, &self.reference, self.steps, &self.faults);
-        let metrics = Metrics::evaluate(&log, &self.reference, &*self.path, &self.metric_settings);
+        let metrics = Metrics::evaluate(&log, &self.reference, &*self.path, Some(&self.limits), &self.metric_settings);
         Ok(ControllerRun { name: log.controller.clone(), log, metrics })
     }
 

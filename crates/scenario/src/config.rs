@@ -11,14 +11,14 @@ use cesmpc_control::{
     ModelPrediction, ReferenceWindow, ReportFields, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{InvalidParameter, PlantSettings, TorqueBounds, Vector, VelocityReading};
+use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{Fault, MetricSettings};
 
 use crate::FieldPath;
 use crate::error::{BuildError, ScenarioError, field_error};
 use crate::robot::Robot;
-use crate::settings::{estimator_settings, per_joint};
+use crate::settings::{ArmLimits, estimator_settings, per_joint};
 use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
 use crate::terminal_set::{TerminalKey, TerminalSet};
 
@@ -33,6 +33,9 @@ pub type BoxedController<const N: usize, const D: usize> = Box<dyn Controller<N,
 pub(crate) struct Components<const N: usize> {
     /// `[plant]` with the run's period.
     pub(crate) plant: PlantSettings<N>,
+    /// The arm's limits with `[limits]` and the plant's torque limits (the
+    /// controllers keep them tightened by `[limits]`'s margins).
+    pub(crate) limits: JointLimits<N>,
     /// `[metrics]`.
     pub(crate) metrics: MetricSettings,
     /// `[[fault]]`.
@@ -52,12 +55,10 @@ impl ScenarioSpec {
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the first bad field.
-    pub(crate) fn components<const N: usize>(
-        &self,
-        default_limits: Option<&[f64]>,
-    ) -> Result<Components<N>, ScenarioError> {
-        let plant = self.plant_settings::<N>(default_limits)?;
+    pub(crate) fn components<const N: usize>(&self, arm: &ArmLimits) -> Result<Components<N>, ScenarioError> {
+        let plant = self.plant_settings::<N>(arm.torque.as_deref())?;
         plant.validate().map_err(|e| field_error("plant", e))?;
+        let (limits, kept) = arm.resolve::<N>(&self.limits, plant.torque_limit)?;
         let steps = self.run.steps();
         if let Some(s) = &self.plant.sensors
             && s.delay >= steps
@@ -78,7 +79,8 @@ impl ScenarioSpec {
         metrics.validate().map_err(|e| field_error("", e))?;
         let controllers = (self.controller.0.iter())
             .map(|(name, spec)| {
-                ControllerConfig::resolve(name, &FieldPath::parse("controller").key(name), spec, &plant, steps)
+                let table = FieldPath::parse("controller").key(name);
+                ControllerConfig::resolve(name, &table, spec, (&plant, &kept), steps)
             })
             .collect::<Result<_, _>>()?;
         let faults = self
@@ -90,7 +92,7 @@ impl ScenarioSpec {
         let guard = (self.guard.is_some() || !self.fault.is_empty())
             .then(|| GuardConfig::new(self.guard.unwrap_or_default(), &plant));
         let initial_error = per_joint::<N>("run.initial_error", &self.run.initial_error)?;
-        Ok(Components { plant, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
+        Ok(Components { plant, limits, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
     }
 }
 
@@ -182,8 +184,9 @@ pub(crate) struct TerminalRequest<const N: usize> {
 
 impl<const N: usize> ControllerConfig<N> {
     /// The controller `name` of the table at `table` for the plant's period,
-    /// torque limits and sensors (an estimator's defaults derive from them)
-    /// and a run of `steps` control steps.
+    /// torque limits and sensors (an estimator's defaults derive from them),
+    /// the arm's limits (which the predictive controllers keep) and a run
+    /// of `steps` control steps.
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
@@ -191,7 +194,7 @@ impl<const N: usize> ControllerConfig<N> {
         name: &str,
         table: &FieldPath,
         spec: &ControllerSpec,
-        plant: &PlantSettings<N>,
+        (plant, limits): (&PlantSettings<N>, &JointLimits<N>),
         steps: usize,
     ) -> Result<Self, ScenarioError> {
         let (period, torque_limit) = (plant.period, plant.torque_limit);
@@ -225,7 +228,9 @@ impl<const N: usize> ControllerConfig<N> {
                           method: Option<(ModeSpec, _)>| {
             let weights =
                 Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
-            let problem = MpcProblem { horizon, lambda, damping, ..MpcProblem::new(period, torque_limit, weights) };
+            let state_limits = Some(*limits);
+            let problem =
+                MpcProblem { horizon, lambda, damping, state_limits, ..MpcProblem::new(period, torque_limit, weights) };
             problem.validate().map_err(at)?;
             solver.validate().map_err(at)?;
             let terminal = method.and_then(|(mode, method)| {
@@ -436,9 +441,14 @@ mod tests {
         }
     }
 
+    fn limits() -> JointLimits<2> {
+        JointLimits::torque_only(plant().torque_limit)
+    }
+
     fn resolved(table: &str) -> ControllerConfig<2> {
         let spec: ControllerSpec = toml::from_str(table).expect("a controller table");
-        ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, &plant(), 100).expect("valid")
+        ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, (&plant(), &limits()), 100)
+            .expect("valid")
     }
 
     /// A dual- or terminal-mode controller asks for its terminal set and is
@@ -473,7 +483,7 @@ mod tests {
             ("kind = \"ces-mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
         ] {
             let spec: ControllerSpec = toml::from_str(table).expect("a table");
-            match ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, &plant(), 100) {
+            match ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, (&plant(), &limits()), 100) {
                 Err(ScenarioError::Invalid { field, value, .. }) => {
                     assert_eq!(field.to_string(), expected);
                     assert!(value == "0" || field.to_string().ends_with("kp[1]"), "{value}");

@@ -133,5 +133,6 @@ fn typed<const N: usize, const D: usize>(
         .collect();
     let log =
         RunLog { controller: String::new(), report_fields: ReportFields::NONE, rows, outcome: Outcome::Completed };
-    Ok(Metrics::evaluate(&log, &reference, path, settings).named_values())
+    // A log given as arrays has no speeds and no limits: its limit use is NaN.
+    Ok(Metrics::evaluate(&log, &reference, path, None, settings).named_values())
 }

@@ -16,7 +16,7 @@ use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::{planar_path, timing};
 use crate::robot::Robot;
 use crate::robot_setup::RobotSetup;
-use crate::settings::per_joint;
+use crate::settings::{ArmLimits, per_joint};
 use crate::spec::{ArmSpec, PerJoint, ScenarioSpec};
 
 impl RobotSetup {
@@ -81,7 +81,7 @@ where
         r.singularity_margin,
         count,
     )?;
-    Ok(RobotParts { plant_arm, model, path, reference, steps, default_torque_limit: Some(chain.torque_limits.clone()) })
+    Ok(RobotParts { plant_arm, model, path, reference, steps, arm_limits: ArmLimits::of_chain(chain) })
 }
 
 /// The two-link arm's part of a setup: the model and the mismatched plant
@@ -102,7 +102,7 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
     let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
     let count = steps + 1 + spec.controller.max_horizon();
     let reference = two_link_reference(&model, elbow, &trajectory, r.sample_period, r.singularity_margin, count)?;
-    Ok(RobotParts { model, plant_arm, path, reference, steps, default_torque_limit: None })
+    Ok(RobotParts { model, plant_arm, path, reference, steps, arm_limits: ArmLimits::two_link() })
 }
 
 /// The joint reference of a URDF chain along `trajectory`: `count` samples

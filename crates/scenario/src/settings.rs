@@ -188,3 +188,62 @@ impl FaultSpec {
 pub(crate) fn per_joint<const N: usize>(field: impl Into<FieldPath>, v: &PerJoint) -> Result<Vector<N>, ScenarioError> {
     Ok(Vector::<N>::from_column_slice(&v.resolve(field, N)?))
 }
+
+/// The limits the arm itself states, before `[plant]` and `[limits]`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ArmLimits {
+    /// Torque limits when `[plant]` gives none (a URDF file's efforts).
+    pub(crate) torque: Option<Vec<f64>>,
+    /// `(lower, upper)` per joint, rad (infinite: none).
+    pub(crate) position: Vec<(f64, f64)>,
+    /// Speed limits per joint, rad/s (infinite: none).
+    pub(crate) velocity: Vec<f64>,
+}
+
+impl ArmLimits {
+    /// A URDF chain's `<limit>`s.
+    pub(crate) fn of_chain(chain: &cesmpc_urdf::UrdfChain) -> Self {
+        Self {
+            torque: Some(chain.torque_limits.clone()),
+            position: chain.position_limits.clone(),
+            velocity: chain.velocity_limits.clone(),
+        }
+    }
+
+    /// The two-link arm's stated limits: `±π` rad and
+    /// [`TWO_LINK_VELOCITY_LIMIT`](crate::spec::TWO_LINK_VELOCITY_LIMIT) on
+    /// both joints; its torque limits are `[plant]`'s.
+    pub(crate) fn two_link() -> Self {
+        let pi = std::f64::consts::PI;
+        Self { torque: None, position: vec![(-pi, pi); 2], velocity: vec![crate::spec::TWO_LINK_VELOCITY_LIMIT; 2] }
+    }
+
+    /// The limits of the run: these, each `[limits]` key in their place, and
+    /// the plant's torque limits (what the metrics count against); and the
+    /// limits the controllers keep, tightened by `[limits]`'s margins.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] at the `[limits]` key: a wrong length,
+    /// limits that are not valid ([`JointLimits::validate`]), a margin out
+    /// of range or one that empties a joint's range.
+    pub(crate) fn resolve<const N: usize>(
+        &self,
+        spec: &crate::spec::LimitsSpec,
+        torque: Vector<N>,
+    ) -> Result<(cesmpc_model::JointLimits<N>, cesmpc_model::JointLimits<N>), ScenarioError> {
+        let own = |values: Vec<f64>, key: &str, given: &Option<PerJoint>| match given {
+            Some(v) => per_joint::<N>(FieldPath::parse("limits").key(key), v),
+            None => Ok(Vector::<N>::from_fn(|j, _| values.get(j).copied().unwrap_or(f64::NAN))),
+        };
+        let limits = cesmpc_model::JointLimits {
+            lower: own(self.position.iter().map(|p| p.0).collect(), "position_lower", &spec.position_lower)?,
+            upper: own(self.position.iter().map(|p| p.1).collect(), "position_upper", &spec.position_upper)?,
+            velocity: own(self.velocity.clone(), "velocity", &spec.velocity)?,
+            torque,
+        };
+        limits.validate().map_err(|e| field_error("limits", e))?;
+        let kept =
+            limits.tightened(spec.position_margin, spec.velocity_margin).map_err(|e| field_error("limits", e))?;
+        Ok((limits, kept))
+    }
+}

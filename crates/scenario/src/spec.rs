@@ -78,6 +78,11 @@ pub struct ScenarioSpec {
     pub description: String,
     /// The controllers' model of the arm (and the nominal plant).
     pub arm: ArmSpec,
+    /// `[limits]`: the arm's position and speed limits, which the predictive
+    /// controllers keep and the metrics count (default: the URDF file's
+    /// `<limit>`, the two-link arm's stated ones).
+    #[serde(default)]
+    pub limits: LimitsSpec,
     /// The simulated plant (default: the model with the URDF file's effort
     /// limits, 10 substeps, ideal sensors; the two-link arm needs its
     /// `torque_limit`).
@@ -102,6 +107,51 @@ pub struct ScenarioSpec {
     #[serde(default)]
     pub fault: Vec<FaultSpec>,
 }
+
+/// `[limits]`: each key replaces the arm's own limits (the URDF file's
+/// `<limit lower upper velocity>`; for the two-link arm `±π` rad and
+/// [`TWO_LINK_VELOCITY_LIMIT`] rad/s); the metrics count the steps beyond
+/// them, and the predictive controllers keep them tightened by the margins
+/// (which cover the prediction model's error over a step). Units: rad,
+/// rad/s (m, m/s for prismatic joints); `inf` for none.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSpec {
+    /// Lower position limits.
+    pub position_lower: Option<PerJoint>,
+    /// Upper position limits.
+    pub position_upper: Option<PerJoint>,
+    /// Speed limits.
+    pub velocity: Option<PerJoint>,
+    /// Distance the controllers keep from each finite position limit, rad
+    /// (default [`DEFAULT_POSITION_MARGIN`]).
+    pub position_margin: f64,
+    /// Fraction of each speed limit the controllers keep free, in `[0, 1)`
+    /// (default [`DEFAULT_VELOCITY_MARGIN`]).
+    pub velocity_margin: f64,
+}
+
+/// Default `[limits] position_margin`, rad.
+pub const DEFAULT_POSITION_MARGIN: f64 = 0.01;
+/// Default `[limits] velocity_margin`.
+pub const DEFAULT_VELOCITY_MARGIN: f64 = 0.05;
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        Self {
+            position_lower: None,
+            position_upper: None,
+            velocity: None,
+            position_margin: DEFAULT_POSITION_MARGIN,
+            velocity_margin: DEFAULT_VELOCITY_MARGIN,
+        }
+    }
+}
+
+/// The two-link arm's stated speed limit, rad/s, on both joints (the paper
+/// states none; the default scenario's start uses 0.55 of it, the
+/// large-error scenario's start the whole of it).
+pub const TWO_LINK_VELOCITY_LIMIT: f64 = 2.0 * std::f64::consts::PI;
 
 /// `[guard]`: the supervisor's settings (its torque limits are the
 /// plant's, its prediction the controllers' model).

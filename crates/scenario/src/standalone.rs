@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{JointLimits, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 
 use crate::FieldPath;
 use crate::arm::ArmFiles;
@@ -261,8 +261,15 @@ impl ControllerRecipe {
             noise: None,
             sensors: Sensors::default(),
         };
-        let config =
-            ControllerConfig::resolve(name, &FieldPath::parse("controller"), &self.controller, &plant, usize::MAX)?;
+        // A recipe's controller keeps torque limits only (no arm limits are read here yet).
+        let limits = JointLimits::torque_only(torque_limit);
+        let config = ControllerConfig::resolve(
+            name,
+            &FieldPath::parse("controller"),
+            &self.controller,
+            (&plant, &limits),
+            usize::MAX,
+        )?;
         Ok((config, plant))
     }
 

@@ -10,6 +10,7 @@ use crate::error::{ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::spline_of;
 use crate::robot::Robot;
+use crate::settings::ArmLimits;
 use crate::spec::{
     ArmSpec, ControllerSpec, EstimatorSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec,
     PerJoint, ScenarioSpec, TimingSpec, is_file_name,
@@ -146,7 +147,8 @@ impl ScenarioSpec {
             spec.check_sizes(&FieldPath::parse("controller").key(name))?;
         }
         arm_and_path(&self.arm, &self.path, n)?;
-        let limits = chain.map(|c| c.torque_limits.as_slice());
+        // A URDF arm's file is read by now (`chain` is its chain).
+        let limits = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
         match &self.arm {
             ArmSpec::TwoLink { .. } => {
                 if !m.is_two_link() {
@@ -156,7 +158,7 @@ impl ScenarioSpec {
                         "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
                     ));
                 }
-                self.validate_components::<2>(None)
+                self.validate_components::<2>(&ArmLimits::two_link())
             }
             ArmSpec::Urdf { .. } => {
                 if !m.is_urdf() {
@@ -166,7 +168,7 @@ impl ScenarioSpec {
                         "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
                     ));
                 }
-                struct Components<'a>(&'a ScenarioSpec, Option<&'a [f64]>);
+                struct Components<'a>(&'a ScenarioSpec, &'a ArmLimits);
                 impl ChainVisitor for Components<'_> {
                     type Output = ();
                     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
@@ -181,7 +183,7 @@ impl ScenarioSpec {
                         || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
                     self.path.plane().ok_or_else(missing)?.plane()
                 };
-                visit_chain(n, plane, Components(self, limits))
+                visit_chain(n, plane, Components(self, &limits))
             }
         }
     }
@@ -189,8 +191,8 @@ impl ScenarioSpec {
     /// The checks of the components the scenario builds (plant, metrics,
     /// faults, guard, controllers): resolving them for `N` joints
     /// ([`ScenarioSpec::components`]) runs the components' own validation.
-    fn validate_components<const N: usize>(&self, default_limits: Option<&[f64]>) -> Result<(), ScenarioError> {
-        self.components::<N>(default_limits).map(drop)
+    fn validate_components<const N: usize>(&self, arm: &ArmLimits) -> Result<(), ScenarioError> {
+        self.components::<N>(arm).map(drop)
     }
 }
 

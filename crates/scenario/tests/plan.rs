@@ -111,6 +111,11 @@ impl RunsVisitor for FromArrays {
             assert_eq!(got.len(), expected.len());
             for ((name, a), (expected_name, b)) in got.iter().zip(&expected) {
                 assert_eq!(name, expected_name);
+                if name.contains("_limit_") {
+                    // No speeds and no limits come with the arrays.
+                    assert!(a.is_nan(), "{name} = {a}");
+                    continue;
+                }
                 assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{}: {name} {a} != {b}", run.name);
             }
         }

@@ -37,7 +37,7 @@
 //! ```
 //! use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 //! use cesmpc_control::{Controller, ControllerError, JointState, Reference, ReferenceWindow, Step};
-//! use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+//! use cesmpc_model::{Dynamics, Elbow, JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 //! use cesmpc_sim::{MetricSettings, Metrics, simulate};
 //! use nalgebra::Vector2;
 //!
@@ -72,7 +72,9 @@
 //! let mut plant = Plant::new(arm, settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
 //! let log = simulate(&mut plant, &mut Ctc(arm), &reference, steps);
 //! let settle = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 1000 };
-//! let metrics = Metrics::evaluate(&log, &reference, &circle, &settle);
+//! let limits = JointLimits::torque_only(Vector::<2>::new(10.0, 1.0));
+//! let metrics = Metrics::evaluate(&log, &reference, &circle, Some(&limits), &settle);
+//! assert!(metrics.limit_use.is_some_and(|u| u.within()));
 //! assert!(metrics.completed && metrics.contour_max_settled < 1e-4, "{}", metrics.contour_max_settled);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -85,4 +87,4 @@ mod metrics;
 pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
 pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
 pub use log::{ColumnFormat, LogColumn, log_columns, write_csv};
-pub use metrics::{MetricSettings, Metrics, Range, metric_columns};
+pub use metrics::{LimitUse, MetricSettings, Metrics, Range, metric_columns};

@@ -1,6 +1,6 @@
 use cesmpc_contour::{ContourDistance, Path, contour_projection};
 use cesmpc_control::Reference;
-use cesmpc_model::{InvalidParameter, Vector};
+use cesmpc_model::{InvalidParameter, JointLimits, Vector};
 
 use crate::engine::{Outcome, RunLog};
 
@@ -51,6 +51,45 @@ impl Range {
     }
 }
 
+/// How much of the arm's position and speed limits a run used, on the
+/// true state of every logged step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitUse {
+    /// Steps with some joint beyond a position limit.
+    pub position_steps: usize,
+    /// Steps with some joint beyond its speed limit.
+    pub velocity_steps: usize,
+    /// Largest [`JointLimits::position_use`] over joints and steps (1 at a
+    /// limit, above 1 beyond it; 0 without position limits).
+    pub position_worst: f64,
+    /// Largest `|q'| / limit` over joints and steps (0 without speed limits).
+    pub velocity_worst: f64,
+}
+
+impl LimitUse {
+    /// The limit use of `log`'s true states against `limits`.
+    pub fn of<const N: usize, const D: usize>(log: &RunLog<N, D>, limits: &JointLimits<N>) -> Self {
+        let mut out = LimitUse { position_steps: 0, velocity_steps: 0, position_worst: 0.0, velocity_worst: 0.0 };
+        for row in &log.rows {
+            let mut beyond = (false, false);
+            for j in 0..N {
+                beyond.0 |= !limits.position_within(j, row.q[j]);
+                beyond.1 |= row.qd[j].abs() > limits.velocity[j];
+                out.position_worst = out.position_worst.max(limits.position_use(j, row.q[j]));
+                out.velocity_worst = out.velocity_worst.max(limits.velocity_use(j, row.qd[j]));
+            }
+            out.position_steps += usize::from(beyond.0);
+            out.velocity_steps += usize::from(beyond.1);
+        }
+        out
+    }
+
+    /// Whether the run stayed within every position and speed limit.
+    pub fn within(&self) -> bool {
+        self.position_steps == 0 && self.velocity_steps == 0
+    }
+}
+
 /// The numbers that summarise one run. Lengths in m, angles in degrees,
 /// torques in N m, times in s.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,6 +135,9 @@ pub struct Metrics<const N: usize> {
     pub step_time_p99: f64,
     /// Largest controller step wall time, s.
     pub step_time_max: f64,
+    /// Use of the position and speed limits (`None`: no limits were given;
+    /// its columns are NaN).
+    pub limit_use: Option<LimitUse>,
     /// Whether all steps ran.
     pub completed: bool,
 }
@@ -120,11 +162,13 @@ fn max(v: &[f64]) -> f64 {
 }
 
 impl<const N: usize> Metrics<N> {
-    /// Evaluates a run against its reference and desired path.
+    /// Evaluates a run against its reference, desired path and the arm's
+    /// limits (if known).
     pub fn evaluate<P: Path<D> + ?Sized, const D: usize>(
         log: &RunLog<N, D>,
         reference: &Reference<N, D>,
         path: &P,
+        limits: Option<&JointLimits<N>>,
         settings: &MetricSettings,
     ) -> Self {
         let rows = &log.rows;
@@ -175,6 +219,7 @@ impl<const N: usize> Metrics<N> {
             step_time_p50: percentile(&times, 0.5),
             step_time_p99: percentile(&times, 0.99),
             step_time_max: max(&times),
+            limit_use: limits.map(|l| LimitUse::of(log, l)),
             completed: log.outcome == Outcome::Completed,
             contour_error,
             contour_estimate,
@@ -218,6 +263,10 @@ impl<const N: usize> Metrics<N> {
             self.step_time_p99,
             self.step_time_max,
         ]);
+        v.extend(match &self.limit_use {
+            Some(u) => [u.position_steps as f64, u.position_worst, u.velocity_steps as f64, u.velocity_worst],
+            None => [f64::NAN; 4],
+        });
         v
     }
 }
@@ -247,8 +296,18 @@ pub fn metric_columns(joints: usize) -> Vec<String> {
         }
     }
     names.extend(
-        ["saturated_fraction [-]", "step_time_mean [s]", "step_time_p50 [s]", "step_time_p99 [s]", "step_time_max [s]"]
-            .map(String::from),
+        [
+            "saturated_fraction [-]",
+            "step_time_mean [s]",
+            "step_time_p50 [s]",
+            "step_time_p99 [s]",
+            "step_time_max [s]",
+            "position_limit_steps [-]",
+            "position_limit_use [-]",
+            "velocity_limit_steps [-]",
+            "velocity_limit_use [-]",
+        ]
+        .map(String::from),
     );
     names
 }

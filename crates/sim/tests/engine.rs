@@ -5,8 +5,8 @@ use cesmpc_control::{
     Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference,
     ReferenceWindow, ReportFields, Step, StepReport,
 };
-use cesmpc_model::{Dynamics, Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
-use cesmpc_sim::{MetricSettings, Metrics, Outcome, simulate, write_csv};
+use cesmpc_model::{Dynamics, Elbow, JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_sim::{LimitUse, MetricSettings, Metrics, Outcome, simulate, write_csv};
 use nalgebra::Vector2;
 
 const T: f64 = 0.002;
@@ -31,6 +31,11 @@ fn reference(count: usize) -> Reference<2, 2> {
         count,
     )
     .unwrap()
+}
+
+/// The paper's torque limits without position or speed limits.
+fn limits() -> JointLimits<2> {
+    JointLimits::torque_only(Vector::<2>::new(10.0, 1.0))
 }
 
 fn plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
@@ -97,7 +102,7 @@ fn feedforward_from_the_reference_state_tracks_the_path_and_logs_reports() {
     assert_eq!(log.rows[8].report.qp.unwrap().iterations, 8);
     assert_eq!(log.rows[7].report.dual_mode.unwrap().mode, Mode::LocalLaw);
     let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
-    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    let m = Metrics::evaluate(&log, &r, &circle(), Some(&limits()), &settings);
     // Open loop on the exact model: only the zero-order hold separates the
     // plant from the reference; over 0.5 s the drift stays below 1 um
     // (measured 0.2 um; open loop is unstable and reaches 8 mm by 2 s).
@@ -141,7 +146,7 @@ fn settle_time_and_settled_metrics_follow_their_definitions() {
     let mut p = plant(r.at(0).q + Vector2::new(0.02, 0.0));
     let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 1000);
     let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 4096 };
-    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    let m = Metrics::evaluate(&log, &r, &circle(), Some(&limits()), &settings);
     let last_out = m.contour_error.iter().rposition(|&e| e > 1e-3);
     match (last_out, m.settle_time) {
         (Some(k), Some(t)) => assert!((t - log.rows[k + 1].t).abs() < 1e-12),
@@ -163,7 +168,7 @@ fn step_reports_become_csv_columns() {
     let mut p = plant(r.at(0).q);
     let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 10);
     let settings = MetricSettings { settling_window: 1.0, contour_tolerance: 1e-3, path_resolution: 64 };
-    let m = Metrics::evaluate(&log, &r, &circle(), &settings);
+    let m = Metrics::evaluate(&log, &r, &circle(), Some(&limits()), &settings);
     let mut out = Vec::new();
     write_csv(&mut out, &log, &r, &m).unwrap();
     let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(out.as_slice());
@@ -203,4 +208,30 @@ fn step_reports_become_csv_columns() {
             "2.500000000e-1"
         ]
     );
+}
+
+/// The limit use counts the steps whose true state is beyond a limit and
+/// the worst ratio, against a count made here from the log.
+#[test]
+fn limit_use_counts_the_steps_beyond_a_limit() {
+    let r = reference(301);
+    let mut p = plant(r.at(0).q + Vector2::new(0.02, 0.0));
+    let log = simulate(&mut p, &mut Feedforward { fail_at: None }, &r, 300);
+    let peak = log.rows.iter().map(|row| row.qd[1].abs()).fold(0.0, f64::max);
+    let q0 = log.rows.iter().map(|row| row.q[0]).fold(f64::NEG_INFINITY, f64::max);
+    let limits = JointLimits {
+        lower: Vector::<2>::new(f64::NEG_INFINITY, -10.0),
+        upper: Vector::<2>::new(q0 - 1e-3, 10.0),
+        velocity: Vector::<2>::new(f64::INFINITY, 0.5 * peak),
+        ..limits()
+    };
+    let used = LimitUse::of(&log, &limits);
+    let fast = log.rows.iter().filter(|row| row.qd[1].abs() > 0.5 * peak).count();
+    let high = log.rows.iter().filter(|row| row.q[0] > q0 - 1e-3).count();
+    assert!(fast > 0 && high > 0);
+    assert_eq!((used.velocity_steps, used.position_steps), (fast, high));
+    assert!((used.velocity_worst - 2.0).abs() < 1e-12, "{}", used.velocity_worst);
+    assert!((used.position_worst - 1.0 - 1e-3).abs() < 1e-12, "{}", used.position_worst);
+    assert!(!used.within());
+    assert!(LimitUse::of(&log, &self::limits()).within());
 }

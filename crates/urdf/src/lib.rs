@@ -13,8 +13,9 @@
 //!   which are locked at 0: e.g. a gripper's fingers), their masses, centres
 //!   of mass and inertias combined (parallel-axis theorem); links before the
 //!   first moving joint do not move and do not count;
-//! - the torque limits (`<limit effort>`) and position limits (`lower`,
-//!   `upper`; none for `continuous` joints), per moving joint.
+//! - the torque limits (`<limit effort>`), position limits (`lower`,
+//!   `upper`; none for `continuous` joints) and speed limits (`velocity`;
+//!   none where it is absent or 0), per moving joint.
 //!
 //! Position-only contouring is the scope: the tip is a point (the tip link's
 //! origin), its orientation is free.
@@ -24,7 +25,8 @@
 //! with a negative mass, an inertia that is not positive semidefinite or a
 //! non-zero inertia without mass, a moving body with no mass at all (no
 //! `<inertial>` on it or on anything rigidly attached to it), a
-//! non-positive `<limit effort>`, joint limits with `lower > upper`, any
+//! non-positive `<limit effort>`, a negative or non-finite `<limit
+//! velocity>`, joint limits with `lower > upper`, any
 //! number that is not finite or larger than [`MAX_MAGNITUDE`], a malformed
 //! file (the parser's message).
 //! A zero mass with a zero inertia is a massless frame link (`tool0`,
@@ -105,6 +107,10 @@ pub struct UrdfChain {
     /// `(lower, upper)` of each moving joint, rad or m; infinite for a
     /// continuous joint.
     pub position_limits: Vec<(f64, f64)>,
+    /// `<limit velocity>` of each moving joint, rad/s (m/s for prismatic
+    /// joints); infinite where the file gives none or 0 (URDF's default,
+    /// read as "not stated").
+    pub velocity_limits: Vec<f64>,
 }
 
 /// Standard gravity along -z of the base frame, m/s².
@@ -278,6 +284,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
     let mut names = Vec::new();
     let mut torque_limits = Vec::new();
     let mut position_limits = Vec::new();
+    let mut velocity_limits = Vec::new();
     let mut fixed = Isometry3::identity();
     let moving: Vec<usize> =
         (0..path.len()).filter(|&k| !matches!(path[k].joint_type, urdf_rs::JointType::Fixed)).collect();
@@ -334,6 +341,16 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
                 format!("= {} must be finite and > 0", j.limit.effort),
             ));
         }
+        let velocity = match j.limit.velocity {
+            0.0 => f64::INFINITY,
+            v if v.is_finite() && v > 0.0 => v,
+            v => {
+                return Err(tree.invalid(
+                    format!("joint `{}` <limit velocity>", j.name),
+                    format!("= {v} must be finite and > 0 (or absent)"),
+                ));
+            }
+        };
         joints.push(ChainJoint {
             name: j.name.clone(),
             origin: fixed * pose(&j.origin),
@@ -347,6 +364,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         names.push(j.name.clone());
         torque_limits.push(j.limit.effort);
         position_limits.push((lower, upper));
+        velocity_limits.push(velocity);
     }
     if joints.is_empty() {
         return Err(tree.invalid(format!("links `{base}` -> `{tip}`"), "no moving joint between them"));
@@ -356,5 +374,6 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         joint_names: names,
         torque_limits,
         position_limits,
+        velocity_limits,
     })
 }

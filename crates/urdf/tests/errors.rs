@@ -38,6 +38,7 @@ fn the_papers_arm_as_a_urdf_gives_the_closed_form() {
     assert_eq!(chain.torque_limits, [10.0, 1.0]);
     assert_eq!(chain.position_limits[0], (-3.0, 2.5));
     assert!(chain.position_limits[1].0.is_infinite() && chain.position_limits[1].1.is_infinite());
+    assert_eq!(chain.velocity_limits, [5.0, 5.0]);
     chain.description.gravity = Vector3::new(0.0, 0.0, -9.8);
     let model = SerialChain::<2>::new(&chain.description).unwrap();
     let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();

@@ -1,0 +1,201 @@
+//! The limits a real arm enforces on each joint.
+
+use crate::{InvalidParameter, Vector};
+
+/// Per-joint limits of an arm: position `[lower, upper]`, speed `|q'| <=
+/// velocity` and torque `|τ| <= torque`. Units: rad, rad/s, N m (m, m/s,
+/// N for prismatic joints). A continuous joint has the position range
+/// `(-∞, ∞)`, a joint without a speed limit an infinite `velocity`; the
+/// torque limit is always finite.
+///
+/// The one description of the limits for the controllers, the simulator's
+/// metrics and the reference: the controllers keep their predictions
+/// within them, the metrics count the steps beyond them on the true state,
+/// the inverse kinematics refuses a reference outside the positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits<const N: usize> {
+    /// Lower position limits, rad (`-∞`: none).
+    pub lower: Vector<N>,
+    /// Upper position limits, rad (`∞`: none).
+    pub upper: Vector<N>,
+    /// Speed limits, rad/s (`∞`: none).
+    pub velocity: Vector<N>,
+    /// Symmetric torque limits, N m.
+    pub torque: Vector<N>,
+}
+
+impl<const N: usize> JointLimits<N> {
+    /// Torque limits alone: no position or speed limit.
+    pub fn torque_only(torque: Vector<N>) -> Self {
+        Self {
+            lower: Vector::repeat(f64::NEG_INFINITY),
+            upper: Vector::repeat(f64::INFINITY),
+            velocity: Vector::repeat(f64::INFINITY),
+            torque,
+        }
+    }
+
+    /// Checks the limits.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] naming the first bad entry (`position_lower[j]`,
+    /// `position_upper[j]`, `velocity[j]`, `torque_limit[j]`): a NaN
+    /// or a lower limit at `∞` or an upper one at `-∞`, a lower limit above
+    /// the upper one, a speed limit that is not `> 0` (NaN included), a
+    /// torque limit that is not finite and `> 0`.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        for j in 0..N {
+            let (l, u) = (self.lower[j], self.upper[j]);
+            if l.is_nan() || l == f64::INFINITY {
+                return Err(InvalidParameter::new(format!("position_lower[{j}]"), l, "must be a number below ∞"));
+            }
+            if u.is_nan() || u == f64::NEG_INFINITY {
+                return Err(InvalidParameter::new(format!("position_upper[{j}]"), u, "must be a number above -∞"));
+            }
+            if l > u {
+                return Err(InvalidParameter::new(
+                    format!("position_lower[{j}]"),
+                    l,
+                    "must not exceed the upper position limit",
+                ));
+            }
+            let v = self.velocity[j];
+            if v.is_nan() || v <= 0.0 {
+                return Err(InvalidParameter::new(format!("velocity[{j}]"), v, "must be > 0 (or ∞: none)"));
+            }
+        }
+        InvalidParameter::positive_each("torque_limit", self.torque.as_slice())
+    }
+
+    /// The limits tightened by a margin: the position range shrunk by
+    /// `position_margin` at each finite end (rad), the speed limits scaled
+    /// by `1 - velocity_fraction`.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for a negative or non-finite margin, a fraction
+    /// outside `[0, 1)`, or a margin that empties a joint's range
+    /// (`position_margin[j]`).
+    pub fn tightened(&self, position_margin: f64, velocity_fraction: f64) -> Result<Self, InvalidParameter> {
+        InvalidParameter::non_negative("position_margin", position_margin)?;
+        if !(0.0..1.0).contains(&velocity_fraction) {
+            return Err(InvalidParameter::new("velocity_margin", velocity_fraction, "must be in [0, 1)"));
+        }
+        let mut out = *self;
+        for j in 0..N {
+            out.lower[j] += position_margin;
+            out.upper[j] -= position_margin;
+            if out.lower[j] > out.upper[j] {
+                return Err(InvalidParameter::new(
+                    format!("position_margin[{j}]"),
+                    position_margin,
+                    "empties the joint's position range",
+                ));
+            }
+            out.velocity[j] *= 1.0 - velocity_fraction;
+        }
+        Ok(out)
+    }
+
+    /// How much of joint `j`'s position range `q` uses: `|q - c| / w` with
+    /// the range's centre `c` and half-width `w`, so 1 at a limit and above
+    /// 1 beyond it; 0 for a joint with an infinite end (a one-sided range
+    /// counts `(q - u) / 1 + 1` beyond its finite end, rad).
+    pub fn position_use(&self, j: usize, q: f64) -> f64 {
+        let (l, u) = (self.lower[j], self.upper[j]);
+        match (l.is_finite(), u.is_finite()) {
+            (true, true) if u > l => (q - 0.5 * (l + u)).abs() / (0.5 * (u - l)),
+            // A range of one point: at it, or beyond it.
+            (true, true) => {
+                if (q - l).abs() > 0.0 {
+                    f64::INFINITY
+                } else {
+                    1.0
+                }
+            }
+            (true, false) => (1.0 + (l - q)).max(0.0),
+            (false, true) => (1.0 + (q - u)).max(0.0),
+            (false, false) => 0.0,
+        }
+    }
+
+    /// `|q'| / velocity` of joint `j` (0 without a speed limit).
+    pub fn velocity_use(&self, j: usize, qd: f64) -> f64 {
+        qd.abs() / self.velocity[j]
+    }
+
+    /// Whether joint `j`'s position `q` is within its range.
+    pub fn position_within(&self, j: usize, q: f64) -> bool {
+        q >= self.lower[j] && q <= self.upper[j]
+    }
+
+    /// Whether every position lies within its range and every speed within
+    /// its limit.
+    pub fn contains(&self, q: &Vector<N>, qd: &Vector<N>) -> bool {
+        (0..N).all(|j| self.position_within(j, q[j]) && qd[j].abs() <= self.velocity[j])
+    }
+
+    /// Whether any position or speed limit is finite (the controllers add
+    /// rows only then).
+    pub fn has_state_limits(&self) -> bool {
+        (0..N).any(|j| self.lower[j].is_finite() || self.upper[j].is_finite() || self.velocity[j].is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::JointLimits;
+    use crate::Vector;
+
+    fn limits() -> JointLimits<2> {
+        JointLimits {
+            lower: Vector::<2>::new(-1.0, f64::NEG_INFINITY),
+            upper: Vector::<2>::new(3.0, f64::INFINITY),
+            velocity: Vector::<2>::new(2.0, f64::INFINITY),
+            torque: Vector::<2>::new(10.0, 1.0),
+        }
+    }
+
+    #[test]
+    fn use_is_one_at_a_limit_and_above_one_beyond() {
+        let l = limits();
+        assert!((l.position_use(0, 3.0) - 1.0).abs() < 1e-15);
+        assert!((l.position_use(0, -1.0) - 1.0).abs() < 1e-15);
+        assert!((l.position_use(0, 1.0)).abs() < 1e-15);
+        assert!((l.position_use(0, 4.0) - 1.5).abs() < 1e-15);
+        assert!(l.position_use(1, 1e9).abs() < 1e-300);
+        assert!((l.velocity_use(0, -3.0) - 1.5).abs() < 1e-15);
+        assert!(l.velocity_use(1, 1e9).abs() < 1e-300);
+        assert!(l.contains(&Vector::<2>::new(2.9, 50.0), &Vector::<2>::new(-2.0, 1e3)));
+        assert!(!l.contains(&Vector::<2>::new(3.1, 0.0), &Vector::<2>::zeros()));
+        assert!(!l.contains(&Vector::<2>::zeros(), &Vector::<2>::new(2.1, 0.0)));
+        let one_sided = JointLimits { upper: Vector::<2>::new(f64::INFINITY, 0.5), ..l };
+        assert!((one_sided.position_use(0, -1.5) - 1.5).abs() < 1e-15);
+        assert!((one_sided.position_use(1, 0.5) - 1.0).abs() < 1e-15);
+        assert!(one_sided.position_use(1, -3.0).abs() < 1e-300);
+    }
+
+    #[test]
+    fn bad_limits_and_margins_are_named() {
+        assert!(limits().validate().is_ok());
+        let name = |l: JointLimits<2>| l.validate().unwrap_err().name;
+        let mut l = limits();
+        l.lower[0] = 4.0;
+        assert_eq!(name(l), "position_lower[0]");
+        let mut l = limits();
+        l.upper[1] = f64::NAN;
+        assert_eq!(name(l), "position_upper[1]");
+        let mut l = limits();
+        l.velocity[1] = 0.0;
+        assert_eq!(name(l), "velocity[1]");
+        let mut l = limits();
+        l.torque[0] = f64::INFINITY;
+        assert_eq!(name(l), "torque_limit[0]");
+        let tight = limits().tightened(0.5, 0.1).unwrap();
+        let (l0, u0, v0) = (tight.lower[0], tight.upper[0], tight.velocity[0]);
+        assert!((l0 + 0.5).abs() < 1e-15 && (u0 - 2.5).abs() < 1e-15 && (v0 - 1.8).abs() < 1e-15);
+        assert!(tight.lower[1].is_infinite() && tight.velocity[1].is_infinite());
+        assert_eq!(limits().tightened(2.5, 0.0).unwrap_err().name, "position_margin[0]");
+        assert_eq!(limits().tightened(0.0, 1.0).unwrap_err().name, "velocity_margin");
+        assert_eq!(limits().tightened(-0.1, 0.0).unwrap_err().name, "position_margin");
+    }
+}

@@ -1,0 +1,242 @@
+//! The joint position and speed limits over the horizon as soft rows of
+//! the condensed QP, and its solve by the dual method over rows.
+//!
+//! With the Taylor model frozen at the measured state (eq. 4-5) the
+//! predicted joint positions and speeds are affine in the torques (the
+//! condenser's `G`): for `i = 1..=Z`,
+//!
+//! $$ q(h+i) = q + iT\dot q + \tfrac{T^2 i^2}{2} a_0 + \sum_{j<i} T^2 (i - j - \tfrac12) M^{-1} \tau(h+j), $$
+//! $$ \dot q(h+i) = \dot q + iT a_0 + \sum_{j<i} T M^{-1} \tau(h+j), $$
+//!
+//! with the drift `a_0 = M⁻¹(τ_d - C q' - G)`. Each joint's limits
+//! `q_lower <= q(h+i) <= q_upper` and `|q'(h+i)| <= v` are one row each,
+//! lower block-triangular in the horizon. The rows are soft with an exact
+//! penalty ([`RowQp`]): the rows of one joint and one kind (position or
+//! speed) share a slack `s`, the penalty is `ρ s + s²/2` with
+//! `ρ = penalty (1 + |f|∞)` of the
+//! equilibrated QP (as the terminal constraint's), so the solution is the
+//! hard-constrained one whenever that exists and the multipliers stay
+//! below `ρ`, and the QP is never infeasible. The rows are scaled to unit
+//! norm in the equilibrated variables, so that rows and bounds compare by
+//! the same measure.
+
+use cesmpc_model::{JointLimits, TaylorStep, Vector};
+use cesmpc_qp::{BoxQp, MultiplierSearch, QpInfo, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
+use faer::{Col, Mat};
+
+/// Exact-penalty weight of the limit rows, relative to the equilibrated QP
+/// (`ρ = LIMIT_PENALTY (1 + |f|∞)`).
+pub const LIMIT_PENALTY: f64 = 1e4;
+
+/// The quadratic weight `σ` of the slacks in the equilibrated QP, whose
+/// Hessian has a unit diagonal, with rows of unit norm: the linear price
+/// `ρ` dominates a violation up to `ρ / σ` units, so the groups trade
+/// violations at that price, and `1/σ` in `H⁻¹` is of the size of its
+/// other entries.
+const LIMIT_SLACK_CURVATURE: f64 = 1.0;
+
+/// The limit rows of a controller and their solver, allocated once.
+pub(crate) struct LimitRows<const N: usize> {
+    horizon: usize,
+    period: f64,
+    limits: JointLimits<N>,
+    qp: RowQp,
+    solver: RowDualActiveSet,
+    /// The terminal constraint's penalty terms at `μ`: `CᵀC` and `Cᵀc` in
+    /// the equilibrated variables.
+    ctc: Mat<f64>,
+    ctv: Col<f64>,
+    search: MultiplierSearch,
+    /// `H` and `f` of the QP without the terminal term.
+    base_h: Mat<f64>,
+    base_f: Col<f64>,
+    /// The solution without the terminal constraint, while the search runs.
+    without_terminal: Vec<f64>,
+}
+
+/// The terminal constraint `|C z + c| <= 1 + ξ` in the equilibrated
+/// variables, with its penalty.
+pub(crate) struct TerminalRows<'a> {
+    /// `C` (`k x m`), column-major.
+    pub(crate) rows: &'a [f64],
+    /// `c`.
+    pub(crate) offset: &'a [f64],
+    /// The exact-penalty weight `ρ` of the relaxation.
+    pub(crate) rho: f64,
+}
+
+impl<const N: usize> LimitRows<N> {
+    /// The rows of `limits` (positions and speeds; the torque box is the
+    /// caller's) over `horizon` steps of `period`; `cap` iterations per
+    /// solve.
+    pub(crate) fn new(limits: JointLimits<N>, horizon: usize, period: f64, cap: usize) -> Self {
+        let m = N * horizon;
+        let k = 2 * N * horizon;
+        // Row (kind, i, r) at kind * N Z + i * N + r; group kind * N + r.
+        let group = (0..k).map(|row| (row / (N * horizon)) * N + row % N).collect();
+        let penalty = RowPenalty { linear: LIMIT_PENALTY, quadratic: LIMIT_SLACK_CURVATURE };
+        Self {
+            horizon,
+            period,
+            limits,
+            qp: RowQp::zeros(m, group, 2 * N, penalty),
+            solver: RowDualActiveSet::new(m, k, 2 * N, cap),
+            ctc: Mat::zeros(m, m),
+            ctv: Col::zeros(m),
+            search: MultiplierSearch::new(m),
+            base_h: Mat::zeros(m, m),
+            base_f: Col::zeros(m),
+            without_terminal: vec![0.0; m],
+        }
+    }
+
+    /// Writes the rows for the Taylor `step` at `(q, q')` in the
+    /// equilibrated variables (`τ = D z`, `D = diag(scale)`), each scaled to
+    /// unit norm with its bounds.
+    fn write_rows(&mut self, step: &TaylorStep<N>, (q, qd): (&Vector<N>, &Vector<N>), scale: &[f64]) {
+        let (z, t, m) = (self.horizon, self.period, N * self.horizon);
+        let minv = &step.mass_inverse;
+        let l = &self.limits;
+        for kind in 0..2 {
+            for i in 1..=z {
+                let fi = i as f64;
+                let free = if kind == 0 {
+                    q + qd * (fi * t) + step.drift * (0.5 * t * t * fi * fi)
+                } else {
+                    qd + step.drift * (fi * t)
+                };
+                for r in 0..N {
+                    let row = kind * N * z + (i - 1) * N + r;
+                    let mut norm = 0.0;
+                    for j in 0..z {
+                        let a = match (kind, j < i) {
+                            (_, false) => 0.0,
+                            (0, true) => t * t * (fi - j as f64 - 0.5),
+                            _ => t,
+                        };
+                        for c in 0..N {
+                            let v = a * minv[(r, c)] * scale[j * N + c];
+                            self.qp.rows[(row, j * N + c)] = v;
+                            norm += v * v;
+                        }
+                    }
+                    let (lower, upper) =
+                        if kind == 0 { (l.lower[r], l.upper[r]) } else { (-l.velocity[r], l.velocity[r]) };
+                    let norm = norm.sqrt();
+                    let unit = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+                    for col in 0..m {
+                        self.qp.rows[(row, col)] *= unit;
+                    }
+                    // A row with no torque in it (never, for M⁻¹ > 0) cannot be
+                    // changed by the controller: it does not bind.
+                    let (lower, upper) = if norm > 0.0 { (lower, upper) } else { (f64::NEG_INFINITY, f64::INFINITY) };
+                    self.qp.row_lower[row] = (lower - free[r]) * unit;
+                    self.qp.row_upper[row] = (upper - free[r]) * unit;
+                }
+            }
+        }
+    }
+
+    /// Solves the equilibrated box QP `qp` (scale `scale`) with the limit
+    /// rows of the Taylor `step` at `(q, q')` and, if given, the terminal
+    /// constraint, warm-started from `z` (which receives the solution).
+    /// Returns the info and the terminal relaxation `ξ` (NaN without the
+    /// constraint). Where the multiplier search breaks down (a large
+    /// multiplier makes `H + μ CᵀC` too ill-conditioned for the dual
+    /// method), the solution without the terminal constraint, with status
+    /// `MaxIterations` and `ξ` NaN.
+    pub(crate) fn solve(
+        &mut self,
+        qp: &BoxQp,
+        scale: &[f64],
+        step: &TaylorStep<N>,
+        state: (&Vector<N>, &Vector<N>),
+        terminal: Option<TerminalRows<'_>>,
+        z: &mut [f64],
+    ) -> (QpInfo, f64) {
+        let m = qp.dim();
+        self.write_rows(step, state, scale);
+        let f_max = (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
+        let rho = LIMIT_PENALTY * (1.0 + f_max);
+        self.qp.penalty = RowPenalty { linear: rho, quadratic: LIMIT_SLACK_CURVATURE };
+        for j in 0..m {
+            for i in 0..m {
+                self.qp.h[(i, j)] = qp.h[(i, j)];
+            }
+            self.qp.f[j] = qp.f[j];
+            self.qp.lower[j] = qp.lower[j];
+            self.qp.upper[j] = qp.upper[j];
+        }
+        let info = self.solver.solve(&self.qp, z);
+        let Some(terminal) = terminal else { return (info, f64::NAN) };
+        let k = terminal.offset.len();
+        let c = |r: usize, j: usize| terminal.rows[j * k + r];
+        let radius = |z: &[f64]| {
+            (0..k).map(|r| terminal.offset[r] + (0..m).map(|j| c(r, j) * z[j]).sum::<f64>()).map(|w| w * w).sum::<f64>()
+        };
+        let r0 = radius(z).sqrt();
+        if let Some(answer) = MultiplierSearch::settled(r0, info) {
+            return answer;
+        }
+        for j in 0..m {
+            for i in 0..m {
+                self.ctc[(i, j)] = (0..k).map(|r| c(r, i) * c(r, j)).sum();
+                self.base_h[(i, j)] = qp.h[(i, j)];
+            }
+            self.ctv[j] = (0..k).map(|r| c(r, j) * terminal.offset[r]).sum();
+            self.base_f[j] = qp.f[j];
+        }
+        self.without_terminal[..m].copy_from_slice(&z[..m]);
+        let (row_qp, solver, ctc, ctv) = (&mut self.qp, &mut self.solver, &self.ctc, &self.ctv);
+        let (base_h, base_f) = (&self.base_h, &self.base_f);
+        let (info, relaxation) = self.search.run(r0, terminal.rho, info, z, |mu, z| {
+            for j in 0..m {
+                for i in 0..m {
+                    row_qp.h[(i, j)] = base_h[(i, j)] + mu * ctc[(i, j)];
+                }
+                row_qp.f[j] = base_f[j] + mu * ctv[j];
+            }
+            let info = solver.solve(row_qp, z);
+            (radius(z).sqrt(), info)
+        });
+        if info.status == SolveStatus::Failed {
+            // A large multiplier makes H + μ CᵀC too ill-conditioned for the
+            // dual method: the rows' solution without the terminal
+            // constraint, which keeps the limits, is the step's answer.
+            z[..m].copy_from_slice(&self.without_terminal[..m]);
+            return (QpInfo { status: SolveStatus::MaxIterations, iterations: info.iterations }, f64::NAN);
+        }
+        (info, relaxation)
+    }
+
+    /// Whether the torques `u` (`N Z`, N m) take a predicted position or
+    /// speed of the Taylor `step` from `(q, q')` beyond a limit, by more
+    /// than `1e-12 (1 + |limit|)`: the check of the relaxation's solution.
+    pub(crate) fn violated(&self, step: &TaylorStep<N>, (q, qd): (&Vector<N>, &Vector<N>), u: &[f64]) -> bool {
+        let t = self.period;
+        let (mut position, mut speed) = (*q, *qd);
+        let l = &self.limits;
+        let beyond = |v: f64, lower: f64, upper: f64| {
+            !(v >= lower - 1e-12 * (1.0 + lower.abs()) && v <= upper + 1e-12 * (1.0 + upper.abs()))
+        };
+        for i in 0..self.horizon {
+            let tau = Vector::<N>::from_column_slice(&u[i * N..(i + 1) * N]);
+            let acceleration = step.drift + step.mass_inverse * tau;
+            position += speed * t + acceleration * (0.5 * t * t);
+            speed += acceleration * t;
+            if (0..N)
+                .any(|r| beyond(position[r], l.lower[r], l.upper[r]) || beyond(speed[r], -l.velocity[r], l.velocity[r]))
+            {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Whether the local law's acceleration `qdd` held over one period from
+    /// `(q, q')` keeps the next state within the limits.
+    pub(crate) fn admits(&self, q: &Vector<N>, qd: &Vector<N>, qdd: &Vector<N>) -> bool {
+        let t = self.period;
+        self.limits.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
+    }
+}

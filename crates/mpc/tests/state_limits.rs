@@ -1,0 +1,111 @@
+//! The joint position and speed limits kept by the predictive controller:
+//! in closed loop from a start far from the reference, against the same
+//! controller without them, and the limit rows' predictions against a
+//! closed form.
+
+use cesmpc_model::{JointLimits, Plant, PlantSettings, Sensors};
+use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, TerminalPolicy};
+use nalgebra::Vector2;
+
+use crate::common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
+
+const TORQUE: [f64; 2] = [10.0, 1.0];
+
+/// Speed limits that the paper's circle (about 1 rad/s at most) keeps but a
+/// start `0.3 rad` off it does not, and position limits around the start.
+fn limits() -> JointLimits<2> {
+    JointLimits {
+        lower: Vector2::new(-0.7, -3.0),
+        upper: Vector2::new(3.0, 3.0),
+        velocity: Vector2::new(2.0, 3.0),
+        torque: Vector2::from(TORQUE),
+    }
+}
+
+/// `steps` closed-loop steps of the controller of `problem` from the
+/// circle's start with `offset`, on a plant with 10 substeps (RK4).
+fn run(problem: MpcProblem<2>, backend: Backend, offset: Vector2<f64>, steps: usize) -> Vec<Row> {
+    let reference = circle_reference(steps + 20);
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::from(TORQUE),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
+    let mut plant = Plant::new(arm(), settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
+    let mut controller = PredictiveController::new("c", arm(), problem, solver(backend)).unwrap();
+    let (rows, completed) = closed_loop(&mut plant, &mut controller, &reference, steps);
+    assert!(completed);
+    rows
+}
+
+/// Largest `|q'_j| / v_j` and position use over a run.
+fn worst_use(rows: &[Row], limits: &JointLimits<2>) -> (f64, f64) {
+    rows.iter().fold((0.0, 0.0), |(v, p), row| {
+        let speed = (0..2).map(|j| limits.velocity_use(j, row.qd[j])).fold(v, f64::max);
+        let position = (0..2).map(|j| limits.position_use(j, row.q[j])).fold(p, f64::max);
+        (speed, position)
+    })
+}
+
+/// From a start 0.3 rad off the path (0.055 rad inside the first joint's
+/// lower limit), every mode without the limits exceeds the speed limit and
+/// with them keeps both limits (the controllers keep limits 0.005 rad and
+/// 2 % inside the arm's); the same runs on the dense and the structured
+/// paths.
+#[test]
+fn every_mode_keeps_the_limits_from_a_far_start() {
+    let arm_limits = limits();
+    let kept = arm_limits.tightened(0.005, 0.02).unwrap();
+    let offset = Vector2::new(-0.3, 0.3);
+    let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
+    for (name, dual_mode) in
+        [("single", None), ("terminal", dual(TerminalPolicy::EveryStep)), ("dual", dual(TerminalPolicy::Switching))]
+    {
+        for backend in [Backend::Auto, Backend::ActiveSet] {
+            let free = MpcProblem { dual_mode: dual_mode.clone(), ..paper_problem(1.0, 1e-8) };
+            let (speed, _) = worst_use(&run(free.clone(), backend, offset, 600), &arm_limits);
+            assert!(speed > 1.2, "{name} {backend:?}: without limits the start needs {speed} of the speed limit");
+            let limited = MpcProblem { state_limits: Some(kept), ..free };
+            let rows = run(limited, backend, offset, 600);
+            let (speed, position) = worst_use(&rows, &arm_limits);
+            assert!(speed <= 1.0 && position <= 1.0, "{name} {backend:?}: speed use {speed}, position use {position}");
+            // And the arm reaches the path all the same.
+            let last = rows.last().unwrap();
+            let reference = circle_reference(620);
+            let gap = (last.q - reference.at(599).q).norm();
+            assert!(gap < 1e-3, "{name} {backend:?}: {gap:e} rad from the reference at the end");
+        }
+    }
+}
+
+/// Where the limits never bind, a controller with them is the controller
+/// without them, bit for bit (the QP without the rows is a relaxation whose
+/// solution keeps them).
+#[test]
+fn loose_limits_change_nothing() {
+    let loose = JointLimits { velocity: Vector2::new(50.0, 50.0), ..JointLimits::torque_only(Vector2::from(TORQUE)) };
+    let offset = Vector2::new(0.03, -0.03);
+    for backend in [Backend::Auto, Backend::ActiveSet] {
+        let free = run(paper_problem(1.0, 1e-8), backend, offset, 300);
+        let limited = run(MpcProblem { state_limits: Some(loose), ..paper_problem(1.0, 1e-8) }, backend, offset, 300);
+        for (a, b) in free.iter().zip(&limited) {
+            assert_eq!(a.command, b.command, "{backend:?} at {} s", a.t);
+        }
+    }
+}
+
+/// Limits whose torques differ from the problem's, or that are inverted,
+/// are refused by name.
+#[test]
+fn bad_limits_are_refused() {
+    let with = |limits| MpcProblem { state_limits: Some(limits), ..paper_problem(1.0, 1e-8) };
+    let mut other = limits();
+    other.torque[0] = 5.0;
+    assert_eq!(with(other).validate().unwrap_err().name, "state_limits.torque");
+    let mut inverted = limits();
+    inverted.lower[1] = 4.0;
+    assert_eq!(with(inverted).validate().unwrap_err().name, "position_lower[1]");
+}
