@@ -47,7 +47,8 @@ def test_a_reference_from_tables_is_the_scenarios_bit_for_bit(name):
 
 def test_the_metrics_of_a_runs_log_are_the_runs():
     """The metrics of a scenario run, from its log's arrays: the run's numbers
-    (the step times to the µs column's rounding)."""
+    (the step times to the µs column's rounding), the limit use NaN (the
+    arrays give no speeds and no limits)."""
     spec = tables("paper-circle.toml")
     scenario = cesmpc.Scenario.load(SCENARIOS / "paper-circle.toml")
     reference = scenario.build().reference()
@@ -66,7 +67,10 @@ def test_the_metrics_of_a_runs_log_are_the_runs():
         got = cesmpc.metrics(ours, reference, path, settling_window=spec["metrics"]["settling_window"])
         assert got.keys() == run["metrics"].keys()
         for key, value in run["metrics"].items():
-            if key.startswith("step_time"):
+            if "_limit_" in key:
+                # No speeds and no limits come with the arrays.
+                assert np.isnan(got[key]), f"{name}: {key}"
+            elif key.startswith("step_time"):
                 assert got[key] == pytest.approx(value, rel=1e-12), f"{name}: {key}"
             else:
                 assert got[key] == value or (np.isnan(got[key]) and np.isnan(value)), f"{name}: {key}"
