@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{JointLimits, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
 
 use crate::FieldPath;
 use crate::arm::ArmFiles;
@@ -15,8 +15,8 @@ use crate::erased_robot::{ErasedRobot, Limits, erase_robot};
 use crate::error::{BuildError, ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
-use crate::settings::torque_limits;
-use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, PerJoint, PlaneSpec};
+use crate::settings::{ArmLimits, torque_limits};
+use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, LimitsSpec, PerJoint, PlaneSpec};
 use crate::terminal_set::TerminalSet;
 use cesmpc_urdf::UrdfChain;
 
@@ -165,7 +165,7 @@ impl ControllerRecipe {
                 model: R,
                 chain: Option<&UrdfChain>,
             ) -> Result<TerminalSet, ScenarioError> {
-                let (config, plant) = self.0.config_for::<N>(chain.map(|c| c.torque_limits.as_slice()))?;
+                let (config, plant) = self.0.config_for::<N>(chain)?;
                 let Some(request) = config.terminal_request() else {
                     return Err(ScenarioError::invalid(
                         "controller.mode",
@@ -226,8 +226,7 @@ impl ControllerRecipe {
                 model: R,
                 chain: Option<&UrdfChain>,
             ) -> Result<V::Output, ScenarioError> {
-                let limits = chain.map(|c| c.torque_limits.as_slice());
-                let controller = self.recipe.controller_for::<_, N, D>(&model, limits, self.terminal)?;
+                let controller = self.recipe.controller_for::<_, N, D>(&model, chain, self.terminal)?;
                 Ok(self.visitor.visit(controller))
             }
         }
@@ -235,12 +234,15 @@ impl ControllerRecipe {
     }
 
     /// The recipe's controller configuration for `N` joints and the plant
-    /// settings it was resolved for, validated first; a URDF file's efforts
-    /// `default_limits` stand in for a missing torque limit.
+    /// settings it was resolved for, validated first: a URDF `chain`'s
+    /// efforts stand in for a missing torque limit, and its position and
+    /// speed limits (the two-link arm's stated ones without a chain), with
+    /// the default margins, are what a predictive controller keeps.
     fn config_for<const N: usize>(
         &self,
-        default_limits: Option<&[f64]>,
+        chain: Option<&UrdfChain>,
     ) -> Result<(ControllerConfig<N>, PlantSettings<N>), ScenarioError> {
+        let default_limits = chain.map(|c| c.torque_limits.as_slice());
         let period = self.sample_period;
         if !(period.is_finite() && period > 0.0) {
             return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
@@ -261,8 +263,10 @@ impl ControllerRecipe {
             noise: None,
             sensors: Sensors::default(),
         };
-        // A recipe's controller keeps torque limits only (no arm limits are read here yet).
-        let limits = JointLimits::torque_only(torque_limit);
+        // The arm's position and speed limits (the URDF file's, the two-link
+        // arm's stated ones) with the default margins, as a scenario keeps them.
+        let arm = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
+        let (_, limits) = arm.resolve::<N>(&LimitsSpec::default(), torque_limit)?;
         let config = ControllerConfig::resolve(
             name,
             &FieldPath::parse("controller"),
@@ -278,10 +282,10 @@ impl ControllerRecipe {
     fn controller_for<R: Robot<N, D>, const N: usize, const D: usize>(
         &self,
         arm: &R,
-        default_limits: Option<&[f64]>,
+        chain: Option<&UrdfChain>,
         terminal: Terminal<'_>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let (mut config, plant) = self.config_for::<N>(default_limits)?;
+        let (mut config, plant) = self.config_for::<N>(chain)?;
         match (config.terminal_request(), terminal) {
             (Some(request), Terminal::Design(reference)) => {
                 let samples = joint_samples::<N>(reference)?;
