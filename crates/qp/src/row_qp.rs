@@ -144,8 +144,9 @@ pub enum RowConstraint {
 /// which a member's multiplier reaches zero (it leaves, and the step goes
 /// on). The dual objective rises strictly, so no working set repeats; it
 /// stops when no constraint is violated by more than `1e-10 (1 + |b|)`.
-/// The solve is warm-started: the slacks' bounds and the box bounds on
-/// which the projected warm start lies are proposed as the working set, and
+/// The solve is warm-started: the slacks' bounds, the box bounds on which
+/// the projected warm start lies and the rows it meets or violates are
+/// proposed as the working set, and
 /// members whose multiplier has the wrong sign dropped one at a time (the
 /// most negative first); a warm start from the box QP's solution without
 /// the rows thus starts from that solution, and only the rows it violates
@@ -478,10 +479,23 @@ impl RowDualActiveSet {
         }
         for (j, &xj) in x.iter().enumerate().take(m) {
             let xj = if xj.is_finite() { xj.clamp(qp.lower[j], qp.upper[j]) } else { f64::NAN };
+            self.point[j] = if xj.is_nan() { 0.0 } else { xj };
             if xj >= qp.upper[j] {
                 self.propose(qp, j);
             } else if xj <= qp.lower[j] {
                 self.propose(qp, m + j);
+            }
+        }
+        // And the rows the projected warm start meets or violates (a solve
+        // warm-started from a neighbouring problem's solution, as in a
+        // multiplier search, starts from its active rows).
+        self.update_rows();
+        for i in 0..self.k {
+            let (v, l, u) = (self.cx[i], qp.row_lower[i], qp.row_upper[i]);
+            if u.is_finite() && v >= u - 1e-9 * (1.0 + u.abs()) {
+                self.propose(qp, 2 * m + i);
+            } else if l.is_finite() && v <= l + 1e-9 * (1.0 + l.abs()) {
+                self.propose(qp, 2 * m + self.k + i);
             }
         }
         let x_star = std::mem::take(&mut self.z);
