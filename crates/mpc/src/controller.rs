@@ -137,15 +137,29 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         let mut step = TaylorStep::at(&self.model, q, qd, self.problem.period)?;
         step.drift += step.mass_inverse * self.disturbance;
         let previous = self.last.unwrap_or_else(|| self.fallback(q));
+        if let Some(rows) = self.limit_rows.as_mut() {
+            rows.keep_shifted(&self.u);
+        }
         let (info, relaxation) = self.solve_torque_limited(&step, q, qd, &previous);
         // The QP without the limit rows is a relaxation: where its solution
         // keeps every row, it is the solution with them.
-        match self.limit_rows.as_ref() {
+        match self.limit_rows.as_mut() {
             Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &self.u) => {
+                // After a step with the rows, their shifted solution is the
+                // better warm start (its active rows and bounds), else the
+                // relaxation's (the rows it violates).
+                rows.warm_start(&mut self.u);
                 let (with_rows, relaxation) = self.solve_with_rows(&step, q, qd, &previous);
+                if let Some(rows) = self.limit_rows.as_mut() {
+                    rows.solved_with_rows(with_rows.status != SolveStatus::Failed);
+                }
                 Ok((QpInfo { iterations: info.iterations + with_rows.iterations, ..with_rows }, relaxation))
             }
-            _ => Ok((info, relaxation)),
+            Some(rows) => {
+                rows.solved_with_rows(false);
+                Ok((info, relaxation))
+            }
+            None => Ok((info, relaxation)),
         }
     }
 

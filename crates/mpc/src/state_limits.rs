@@ -52,6 +52,10 @@ pub(crate) struct LimitRows<const N: usize> {
     base_f: Col<f64>,
     /// The solution without the terminal constraint, while the search runs.
     without_terminal: Vec<f64>,
+    /// The step's warm start (the last solution shifted), in torques.
+    shifted: Vec<f64>,
+    /// Whether the last step was solved with the rows.
+    last_with_rows: bool,
 }
 
 /// The terminal constraint `|C z + c| <= 1 + ξ` in the equilibrated
@@ -87,6 +91,8 @@ impl<const N: usize> LimitRows<N> {
             base_h: Mat::zeros(m, m),
             base_f: Col::zeros(m),
             without_terminal: vec![0.0; m],
+            shifted: vec![0.0; m],
+            last_with_rows: false,
         }
     }
 
@@ -207,6 +213,24 @@ impl<const N: usize> LimitRows<N> {
             return (QpInfo { status: SolveStatus::MaxIterations, iterations: info.iterations }, f64::NAN);
         }
         (info, relaxation)
+    }
+
+    /// Keeps the step's warm start `u` (the last solution shifted).
+    pub(crate) fn keep_shifted(&mut self, u: &[f64]) {
+        self.shifted.copy_from_slice(u);
+    }
+
+    /// Replaces `u` (the relaxation's solution) by the kept warm start when
+    /// the last step was solved with the rows.
+    pub(crate) fn warm_start(&self, u: &mut [f64]) {
+        if self.last_with_rows {
+            u.copy_from_slice(&self.shifted);
+        }
+    }
+
+    /// Records whether this step was solved with the rows.
+    pub(crate) fn solved_with_rows(&mut self, with_rows: bool) {
+        self.last_with_rows = with_rows;
     }
 
     /// Whether the torques `u` (`N Z`, N m) take a predicted position or
