@@ -280,8 +280,15 @@ impl ReferenceRecipe {
                 let model = task.model(&chain.description, "arm.file")?;
                 let trajectory = Trajectory { path: (task.path)(&recipe.path)?, timing: timing(&recipe.timing)? };
                 let (period, margin) = (recipe.sample_period, recipe.singularity_margin);
-                let reference =
-                    chain_reference(&model, chain, (initial, *posture_gain), &trajectory, period, margin, count)?;
+                let reference = chain_reference(
+                    &model,
+                    &chain.position_limits,
+                    (initial, *posture_gain),
+                    &trajectory,
+                    period,
+                    margin,
+                    count,
+                )?;
                 Ok(ReferenceArrays::of(&reference))
             }
         }

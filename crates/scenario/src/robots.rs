@@ -72,9 +72,14 @@ where
     let steps = r.steps();
     let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
     let count = steps + 1 + spec.controller.max_horizon();
+    // The reference stays within the limits the controllers keep
+    // (`[limits]` and its margins applied).
+    let torque = spec.plant_settings::<N>(Some(&chain.torque_limits))?.torque_limit;
+    let (_, kept) = ArmLimits::of_chain(chain).resolve::<N>(&spec.limits, torque)?;
+    let position: Vec<(f64, f64)> = (0..N).map(|j| (kept.lower[j], kept.upper[j])).collect();
     let reference = chain_reference(
         &model,
-        chain,
+        &position,
         (initial, *posture_gain),
         &trajectory,
         r.sample_period,
@@ -108,11 +113,11 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
 /// The joint reference of a URDF chain along `trajectory`: `count` samples
 /// `T` apart by damped least squares with the posture term
 /// ([`Reference::from_task_space`]) from `arm.initial`, with
-/// `arm.posture_gain`, within the file's joint limits and `margin` away from
-/// singularities.
+/// `arm.posture_gain`, within the position limits `position` (per joint)
+/// and `margin` away from singularities.
 pub(crate) fn chain_reference<R: Kinematics<N, D>, const N: usize, const D: usize>(
     model: &R,
-    chain: &UrdfChain,
+    position: &[(f64, f64)],
     (initial, posture_gain): (&PerJoint, f64),
     trajectory: &Trajectory<Arc<dyn Path<D>>>,
     period: f64,
@@ -122,7 +127,7 @@ pub(crate) fn chain_reference<R: Kinematics<N, D>, const N: usize, const D: usiz
     let mut settings = IkSettings::new(per_joint::<N>("arm.initial", initial)?);
     settings.posture_gain = posture_gain;
     settings.singularity_margin = margin;
-    for (limit, &(lower, upper)) in settings.joint_limits.iter_mut().zip(&chain.position_limits) {
+    for (limit, &(lower, upper)) in settings.joint_limits.iter_mut().zip(position) {
         *limit = (lower, upper);
     }
     Reference::from_task_space(trajectory, model, &settings, period, count).map_err(ScenarioError::build)

@@ -794,3 +794,45 @@ fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
     let e = without_plant("paper-circle.toml").unwrap_err();
     assert!(e.to_string().contains("plant.torque_limit"), "{e}");
 }
+
+/// `[limits]`: its keys replace the arm's limits, the margins tighten what
+/// the controllers keep, and bad values are errors at their key: inverted
+/// or NaN limits, a speed limit that is not > 0, a margin out of range or
+/// one that empties a range, a start outside the limits, a URDF path whose
+/// inverse kinematics leaves the kept position range.
+#[test]
+fn limits_are_checked_at_their_key() {
+    let with = |table: &str| default_text().replace("[path]", &format!("[limits]\n{table}\n\n[path]"));
+    expect_invalid(&with("position_lower = [0.5, -3.0]\nposition_upper = [0.4, 3.0]"), "limits.position_lower[0]");
+    expect_invalid(&with("velocity = [nan, 3.0]"), "limits.velocity[0]");
+    expect_invalid(&with("velocity = 0.0"), "limits.velocity[0]");
+    expect_invalid(&with("velocity = [1.0, 2.0, 3.0]"), "limits.velocity");
+    expect_invalid(&with("velocity_margin = 1.0"), "limits.velocity_margin");
+    expect_invalid(&with("position_margin = -0.1"), "limits.position_margin");
+    expect_invalid(
+        &with("position_lower = -0.1\nposition_upper = 0.1\nposition_margin = 0.2"),
+        "limits.position_margin[0]",
+    );
+    // The default scenario starts near (-0.35, 0.97) rad: a range that
+    // leaves out joint 1's start is refused at the initial error.
+    let start = Scenario::from_toml(&with("position_lower = [0.0, -3.0]"), "test.toml").unwrap().build();
+    let msg = start.map(|_| ()).unwrap_err().to_string();
+    assert!(msg.contains("run.initial_error[0]") && msg.contains("outside its position limits"), "{msg}");
+    // The stated limits and the margins reach the setup.
+    let RobotSetup::TwoLink(setup) =
+        Scenario::from_toml(&with("velocity = 4.0"), "test.toml").unwrap().build().unwrap()
+    else {
+        panic!("the paper's arm")
+    };
+    assert_eq!(setup.limits.velocity, nalgebra::Vector2::new(4.0, 4.0));
+    assert!((setup.limits.upper[1] - std::f64::consts::PI).abs() < 1e-15);
+    // A URDF path whose reference leaves the kept position range.
+    let ur5 = std::fs::read_to_string(scenario_dir().join("ur5-circle.toml")).unwrap();
+    let urdf = scenario_dir().join("robots/ur5_robot.urdf");
+    let narrow = ur5
+        .replace("robots/ur5_robot.urdf", &urdf.to_string_lossy())
+        .replace("[path]", "[limits]\nposition_upper = [6.0, 6.0, 1.62, 6.0, 6.0, 6.0]\n\n[path]");
+    let scenario = Scenario::from_toml(&narrow, "narrow.toml").unwrap_or_else(|e| panic!("{e}"));
+    let msg = scenario.build().map(|_| ()).unwrap_err().to_string();
+    assert!(msg.contains("narrow.toml") && msg.contains("t = ") && msg.contains("joint"), "{msg}");
+}
