@@ -328,6 +328,21 @@ impl RowDualActiveSet {
         }
     }
 
+    /// For `yp = S n_p` (and `npp = n_pᵀ S n_p`) against the working set:
+    /// `g = N_Wᵀ yp`, `v = T g`, `r = Tᵀ v = G_WW⁻¹ g`; returns the Schur
+    /// complement `θ = npp - |v|²`, which is `n_pᵀ z` for the direction
+    /// `z = yp - Y_W r`.
+    fn schur_complement(&mut self, qp: &RowQp, npp: f64) -> f64 {
+        let k = self.factor.indices().len();
+        for a in 0..k {
+            self.g[a] = self.normal_dot(qp, self.factor.indices()[a], &self.yp);
+        }
+        self.factor.times(&self.g[..k], &mut self.v[..k]);
+        let theta = npp - dot(&self.v[..k], &self.v[..k]);
+        self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
+        theta
+    }
+
     /// Appends constraint `id` to the working set as a proposed member (its
     /// multiplier set later); `false` (and nothing appended) when it depends
     /// on the members.
@@ -339,12 +354,7 @@ impl RowDualActiveSet {
         if k == n {
             return false;
         }
-        for a in 0..k {
-            self.g[a] = self.normal_dot(qp, self.factor.indices()[a], &self.yp);
-        }
-        self.factor.times(&self.g[..k], &mut self.v[..k]);
-        let theta = npp - dot(&self.v[..k], &self.v[..k]);
-        self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
+        let theta = self.schur_complement(qp, npp);
         if !self.factor.append(id, &self.r[..k], theta, npp) {
             self.factor.remove(k);
             return false;
@@ -516,13 +526,7 @@ impl RowDualActiveSet {
                 }
                 iterations += 1;
                 let k = self.factor.indices().len();
-                for a in 0..k {
-                    let id = self.factor.indices()[a];
-                    self.g[a] = self.normal_dot(qp, id, &self.yp);
-                }
-                self.factor.times(&self.g[..k], &mut self.v[..k]);
-                let theta = npp - dot(&self.v[..k], &self.v[..k]);
-                self.factor.transposed_times(&self.v[..k], &mut self.r[..k]);
+                let theta = self.schur_complement(qp, npp);
                 self.z.copy_from_slice(&self.yp);
                 for a in 0..k {
                     axpy(&mut self.z, -self.r[a], &self.y[a * n..(a + 1) * n]);
