@@ -82,14 +82,13 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             .state_limits
             .filter(|l| l.has_state_limits())
             .map(|l| LimitRows::new(l, problem.horizon, problem.period, cap));
-        let backend = solver_settings.backend;
-        let mut solver = Solver::new(backend, &mut condenser, &problem.weights, cap);
+        let mut solver = Solver::new(solver_settings.backend, &mut condenser, &problem.weights, cap);
         if limit_rows.is_some() {
             condenser.prepare_hessian();
         }
         let operator = solver.operator().is_some();
         let dual = match &problem.dual_mode {
-            Some(d) => Some(DualState::new(d, N, m, (backend, operator), cap)?),
+            Some(d) => Some(DualState::new(d, N, m, (solver_settings.backend, operator), cap)?),
             None => None,
         };
         Ok(Self {

@@ -47,9 +47,6 @@ pub(crate) struct LimitRows<const N: usize> {
     ctc: Mat<f64>,
     ctv: Col<f64>,
     search: MultiplierSearch,
-    /// `H` and `f` of the QP without the terminal term.
-    base_h: Mat<f64>,
-    base_f: Col<f64>,
     /// The solution without the terminal constraint, while the search runs.
     without_terminal: Vec<f64>,
     /// The step's warm start (the last solution shifted), in torques.
@@ -88,8 +85,6 @@ impl<const N: usize> LimitRows<N> {
             ctc: Mat::zeros(m, m),
             ctv: Col::zeros(m),
             search: MultiplierSearch::new(m),
-            base_h: Mat::zeros(m, m),
-            base_f: Col::zeros(m),
             without_terminal: vec![0.0; m],
             shifted: vec![0.0; m],
             last_with_rows: false,
@@ -187,20 +182,18 @@ impl<const N: usize> LimitRows<N> {
         for j in 0..m {
             for i in 0..m {
                 self.ctc[(i, j)] = (0..k).map(|r| c(r, i) * c(r, j)).sum();
-                self.base_h[(i, j)] = qp.h[(i, j)];
             }
             self.ctv[j] = (0..k).map(|r| c(r, j) * terminal.offset[r]).sum();
-            self.base_f[j] = qp.f[j];
         }
         self.without_terminal[..m].copy_from_slice(&z[..m]);
+        // The row QP's H and f become qp's (kept unchanged) plus the penalty at μ.
         let (row_qp, solver, ctc, ctv) = (&mut self.qp, &mut self.solver, &self.ctc, &self.ctv);
-        let (base_h, base_f) = (&self.base_h, &self.base_f);
         let (info, relaxation) = self.search.run(r0, terminal.rho, info, z, |mu, z| {
             for j in 0..m {
                 for i in 0..m {
-                    row_qp.h[(i, j)] = base_h[(i, j)] + mu * ctc[(i, j)];
+                    row_qp.h[(i, j)] = qp.h[(i, j)] + mu * ctc[(i, j)];
                 }
-                row_qp.f[j] = base_f[j] + mu * ctv[j];
+                row_qp.f[j] = qp.f[j] + mu * ctv[j];
             }
             let info = solver.solve(row_qp, z);
             (radius(z).sqrt(), info)
