@@ -58,6 +58,7 @@
 //! # Ok::<(), cesmpc_model::InvalidParameter>(())
 //! ```
 
+mod approach;
 mod controller;
 mod estimator;
 mod guard;
@@ -66,6 +67,7 @@ mod reference;
 mod report;
 mod window;
 
+pub use approach::ApproachSettings;
 pub use controller::{Breakdown, Controller, ControllerError, JointState, Step};
 pub use estimator::{
     DEFAULT_ACCELERATION_STD, DEFAULT_DISTURBANCE_STD, Estimated, EstimatorSettings, quantisation_std,

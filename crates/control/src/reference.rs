@@ -55,6 +55,21 @@ pub enum ReferenceError {
         /// Upper limit.
         upper: f64,
     },
+    /// No approach duration keeps a joint within its speed or acceleration
+    /// bound (a path whose first sample asks for more than the limits).
+    #[error("no approach keeps the {quantity} of joint {} within {bound} at t = {t:.4} s: {value:.4}", joint + 1)]
+    Approach {
+        /// Time of the sample, s.
+        t: f64,
+        /// Joint index, from 0.
+        joint: usize,
+        /// `"speed"` (rad/s) or `"acceleration"` (rad/s²).
+        quantity: &'static str,
+        /// The approach's value.
+        value: f64,
+        /// The bound it exceeds.
+        bound: f64,
+    },
     /// The path passes through a kinematic singularity: the Jacobian is not
     /// invertible there (possible only with a zero margin).
     #[error("the desired path passes through a kinematic singularity at t = {t:.4} s (the Jacobian is singular)")]
@@ -114,6 +129,9 @@ impl<const N: usize> IkSettings<N> {
 pub struct Reference<const N: usize, const D: usize> {
     period: f64,
     samples: Vec<ReferenceSample<N, D>>,
+    /// Number of leading samples that are a joint-space approach to the
+    /// path ([`Reference::with_approach`]), not the path itself.
+    approach: usize,
 }
 
 impl<const N: usize> Reference<N, N> {
@@ -172,7 +190,7 @@ impl<const N: usize> Reference<N, N> {
         if worst.0 < singularity_margin {
             return Err(ReferenceError::NearSingularity { t: worst.1, measure: worst.0, margin: singularity_margin });
         }
-        Ok(Self { period, samples })
+        Ok(Self { period, samples, approach: 0 })
     }
 }
 
@@ -292,7 +310,7 @@ impl<const N: usize, const D: usize> Reference<N, D> {
             }
             samples.push(ReferenceSample { q, qd, qdd, position: task.position, tangent: task.tangent });
         }
-        Ok(Self { period, samples })
+        Ok(Self { period, samples, approach: 0 })
     }
 
     /// A reference of given samples `T` apart (a user's own planner; e.g. to
@@ -310,7 +328,20 @@ impl<const N: usize, const D: usize> Reference<N, D> {
         for (k, s) in samples.iter().enumerate() {
             s.validate().map_err(|e| InvalidParameter { name: format!("sample {k}: {}", e.name), ..e })?;
         }
-        Ok(Self { period, samples })
+        Ok(Self { period, samples, approach: 0 })
+    }
+
+    /// A reference of samples known to be valid, the first `approach` of
+    /// them an approach to the path.
+    pub(crate) fn with_samples(period: f64, samples: Vec<ReferenceSample<N, D>>, approach: usize) -> Self {
+        Self { period, samples, approach }
+    }
+
+    /// Number of leading samples that approach the path from a resting
+    /// posture ([`Reference::with_approach`]; 0 without one): the path's own
+    /// first sample is `samples()[approach_steps()]`, at `t = approach_steps() T`.
+    pub fn approach_steps(&self) -> usize {
+        self.approach
     }
 
     /// Sampling period `T`, s.

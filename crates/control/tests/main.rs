@@ -1,6 +1,7 @@
 //! The integration tests of `cesmpc-control`, one module per file, in one test
 //! binary: one build and one link instead of one per file.
 
+mod approach;
 mod guard;
 mod kalman;
 mod reference;

@@ -1,0 +1,216 @@
+//! The approach from a resting posture to the path: a quintic in each joint,
+//! as short as the limits allow, continuous into the path, refused where it
+//! cannot be kept within them.
+
+use approx::assert_relative_eq;
+use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_control::{ApproachSettings, Reference, ReferenceError};
+use cesmpc_model::{Elbow, JointLimits, Kinematics, TwoLinkArm, TwoLinkParams};
+use nalgebra::Vector2;
+use proptest::prelude::*;
+
+const PERIOD: f64 = 0.002;
+
+fn arm() -> TwoLinkArm {
+    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
+}
+
+/// The paper's circle from rest (the smoothstep ramp: q_r' = q_r'' = 0 at
+/// the start), 500 samples.
+fn path_reference(arm: &TwoLinkArm) -> Reference<2, 2> {
+    let path = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 };
+    Reference::from_inverse_kinematics(
+        &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+        arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        PERIOD,
+        500,
+    )
+    .unwrap()
+}
+
+fn limits() -> JointLimits<2> {
+    JointLimits {
+        lower: Vector2::new(-3.0, -3.0),
+        upper: Vector2::new(3.0, 3.0),
+        velocity: Vector2::new(2.0, 4.0),
+        torque: Vector2::new(10.0, 10.0),
+    }
+}
+
+/// The rest-to-rest quintic's duration in closed form: the larger of
+/// `15/8 |Δq| / (f v)` and `sqrt(10/√3 |Δq| / a)` over the joints.
+fn closed_form_duration(h: Vector2<f64>, limits: &JointLimits<2>, s: &ApproachSettings) -> f64 {
+    (0..2)
+        .map(|j| {
+            (15.0 / 8.0 * h[j].abs() / (s.speed_fraction * limits.velocity[j]))
+                .max((10.0 / 3f64.sqrt() * h[j].abs() / s.acceleration).sqrt())
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn approach_starts_at_rest_and_joins_the_path_within_its_bounds() {
+    let arm = arm();
+    let reference = path_reference(&arm);
+    let first = reference.samples()[0];
+    let start = first.q + Vector2::new(0.8, -1.1);
+    let settings = ApproachSettings::default();
+    let with = reference.with_approach(&start, &limits(), &settings, &arm).unwrap();
+    let k_a = with.approach_steps();
+    let s = with.samples();
+    // As long as the closed form says (rounded up to a period), no longer.
+    let duration = closed_form_duration(first.q - start, &limits(), &settings);
+    assert_eq!(k_a, (duration / PERIOD).ceil() as usize, "T_a = {duration} s");
+    assert_eq!(&s[k_a..], reference.samples(), "the path follows, unchanged");
+    assert_eq!(s.len(), reference.len() + k_a);
+    assert_eq!((s[0].q, s[0].qd, s[0].qdd), (start, Vector2::zeros(), Vector2::zeros()));
+    // q' and q'' are the derivatives of q and q' (central differences),
+    // across the junction too.
+    for k in 1..k_a + 5 {
+        let qd_fd = (s[k + 1].q - s[k - 1].q) / (2.0 * PERIOD);
+        let qdd_fd = (s[k + 1].qd - s[k - 1].qd) / (2.0 * PERIOD);
+        assert_relative_eq!(qd_fd, s[k].qd, epsilon = 1e-4);
+        assert_relative_eq!(qdd_fd, s[k].qdd, epsilon = 2e-2);
+    }
+    let peak_speed = |j: usize| s[..k_a].iter().map(|x| x.qd[j].abs()).fold(0.0, f64::max);
+    let peak_acceleration = |j: usize| s[..k_a].iter().map(|x| x.qdd[j].abs()).fold(0.0, f64::max);
+    for j in 0..2 {
+        assert!(peak_speed(j) <= settings.speed_fraction * limits().velocity[j] + 1e-12);
+        assert!(peak_acceleration(j) <= settings.acceleration + 1e-12);
+    }
+    // Joint 1's speed sets the duration (15/8 * 0.8 / 1 = 1.5 s): it reaches
+    // its bound; joint 2 (sqrt(10/√3 * 1.1 / 3) = 1.46 s) comes close to its.
+    assert_relative_eq!(peak_speed(0), settings.speed_fraction * limits().velocity[0], max_relative = 1e-4);
+    assert!(peak_acceleration(1) > 0.9 * settings.acceleration, "{}", peak_acceleration(1));
+    for x in &s[..k_a] {
+        assert_relative_eq!(x.position, arm.position(&x.q), epsilon = 1e-15);
+        assert_eq!(x.tangent, first.tangent);
+    }
+}
+
+#[test]
+fn a_slow_limit_sets_the_duration_and_an_approach_is_replaced_not_added() {
+    let arm = arm();
+    let reference = path_reference(&arm);
+    let start = reference.samples()[0].q + Vector2::new(0.4, 0.1);
+    let slow = JointLimits { velocity: Vector2::new(0.2, 4.0), ..limits() };
+    let settings = ApproachSettings { speed_fraction: 0.8, acceleration: 10.0 };
+    let with = reference.with_approach(&start, &slow, &settings, &arm).unwrap();
+    // 15/8 * 0.4 / 0.16 = 4.6875 s: speed-bound.
+    assert_eq!(with.approach_steps(), (4.6875 / PERIOD).ceil() as usize);
+    let peak = with.samples()[..with.approach_steps()].iter().map(|x| x.qd[0].abs()).fold(0.0, f64::max);
+    // The peak of the quintic, slowed by rounding T_a up to whole periods.
+    let rounded = with.approach_steps() as f64 * PERIOD;
+    assert_relative_eq!(peak, 0.16 * 4.6875 / rounded, max_relative = 1e-7);
+    // Again from the same start: the same reference; from the path's own
+    // first sample: the path alone.
+    assert_eq!(with.with_approach(&start, &slow, &settings, &arm).unwrap(), with);
+    let none = with.with_approach(&reference.samples()[0].q, &slow, &settings, &arm).unwrap();
+    assert_eq!((none.approach_steps(), none.samples()), (0, reference.samples()));
+}
+
+#[test]
+fn bad_starts_and_settings_are_refused() {
+    let arm = arm();
+    let reference = path_reference(&arm);
+    let ok = ApproachSettings::default();
+    let q0 = reference.samples()[0].q;
+    let outside = Vector2::new(q0[0], 3.5);
+    match reference.with_approach(&outside, &limits(), &ok, &arm) {
+        Err(ReferenceError::JointLimit { joint: 1, value, .. }) => assert_eq!(value, 3.5),
+        other => panic!("expected JointLimit, got {other:?}"),
+    }
+    let nan = Vector2::new(f64::NAN, 0.0);
+    assert!(matches!(reference.with_approach(&nan, &limits(), &ok, &arm), Err(ReferenceError::InvalidParameter(_))));
+    for bad in [
+        ApproachSettings { speed_fraction: 0.0, ..ok },
+        ApproachSettings { speed_fraction: 1.5, ..ok },
+        ApproachSettings { speed_fraction: f64::NAN, ..ok },
+        ApproachSettings { acceleration: 0.0, ..ok },
+        ApproachSettings { acceleration: f64::INFINITY, ..ok },
+    ] {
+        match reference.with_approach(&q0, &limits(), &bad, &arm) {
+            Err(ReferenceError::InvalidParameter(e)) => assert!(e.name.starts_with("approach."), "{e:?}"),
+            other => panic!("{bad:?}: expected InvalidParameter, got {other:?}"),
+        }
+    }
+    let inverted = JointLimits { lower: Vector2::new(1.0, -3.0), upper: Vector2::new(0.0, 3.0), ..limits() };
+    assert!(matches!(reference.with_approach(&q0, &inverted, &ok, &arm), Err(ReferenceError::InvalidParameter(_))));
+}
+
+/// A path whose first sample moves faster than the approach may: the approach
+/// ends at that speed, and never exceeds it or the fraction of the limit.
+#[test]
+fn an_approach_to_a_moving_start_ends_at_its_speed() {
+    let arm = arm();
+    let path = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 };
+    let ramping = Reference::from_inverse_kinematics(
+        &Trajectory { path, timing: Timing::Cruise { ramp: 0.1, rate: 0.5 } },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        PERIOD,
+        100,
+    )
+    .unwrap();
+    // From the middle of the ramp on: moving and accelerating.
+    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    assert!(reference.samples()[0].qd.norm() > 0.1 && reference.samples()[0].qdd.norm() > 1.0);
+    let first = reference.samples()[0];
+    let start = first.q + Vector2::new(-0.3, 0.2);
+    let settings = ApproachSettings::default();
+    let with = reference.with_approach(&start, &limits(), &settings, &arm).unwrap();
+    let s = with.samples();
+    let k_a = with.approach_steps();
+    for j in 0..2 {
+        let bound = (settings.speed_fraction * limits().velocity[j]).max(first.qd[j].abs());
+        assert!(s[..k_a].iter().all(|x| x.qd[j].abs() <= bound * (1.0 + 1e-9)));
+    }
+    // The last approach interval ends at the path's (q, q', q''): the
+    // trapezoid rule over it (the jerk jumps at the junction, so central
+    // differences across it would not tell).
+    let (a, b) = (s[k_a - 1], s[k_a]);
+    let dq = (a.qd + b.qd) * (0.5 * PERIOD) - (b.qdd - a.qdd) * (PERIOD * PERIOD / 12.0);
+    assert_relative_eq!(b.q - a.q, dq, epsilon = 1e-9);
+    assert_relative_eq!(b.qd - a.qd, (a.qdd + b.qdd) * (0.5 * PERIOD), epsilon = 1e-6);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    /// From any start within the limits: at rest at the start, within every
+    /// bound, and at the path's first sample one period after the last
+    /// approach sample.
+    #[test]
+    fn any_start_within_the_limits_has_an_approach_within_its_bounds(
+        d0 in -2.0f64..2.0, d1 in -2.0f64..2.0, f in 0.05f64..1.0, a in 0.5f64..20.0,
+    ) {
+        let arm = arm();
+        let reference = path_reference(&arm);
+        let first = reference.samples()[0];
+        let lim = limits();
+        let start = (first.q + Vector2::new(d0, d1)).zip_zip_map(&lim.lower, &lim.upper, |q, l, u| q.clamp(l, u));
+        let settings = ApproachSettings { speed_fraction: f, acceleration: a };
+        let with = reference.with_approach(&start, &lim, &settings, &arm).unwrap();
+        let s = with.samples();
+        let k_a = with.approach_steps();
+        prop_assert_eq!(s[0].q, start);
+        prop_assert_eq!(&s[k_a..], reference.samples());
+        for x in &s[..k_a] {
+            prop_assert!(lim.contains(&x.q, &x.qd));
+            for j in 0..2 {
+                prop_assert!(x.qd[j].abs() <= f * lim.velocity[j] * (1.0 + 1e-9));
+                prop_assert!(x.qdd[j].abs() <= a * (1.0 + 1e-9));
+            }
+        }
+        if k_a > 0 {
+            // The quintic one period on from its last sample is the path's first.
+            let last = s[k_a - 1];
+            let predicted = last.q + last.qd * PERIOD + last.qdd * (0.5 * PERIOD * PERIOD);
+            prop_assert!((predicted - first.q).abs().max() < 1e-6 * (1.0 + a));
+        }
+    }
+}
