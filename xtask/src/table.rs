@@ -109,18 +109,29 @@ fn wrap(text: &str, width: usize) -> String {
 }
 
 /// The scenario's name and description (wrapped at 100 characters), the
-/// run's length and the metrics' settings.
+/// run's length (with its approach to the path, if any) and the metrics'
+/// settings.
 pub fn header<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, description: &str) -> String {
     let t = setup.reference.period();
+    let approach = match setup.reference.approach_steps() {
+        0 => String::new(),
+        k => format!(", the first {} s an approach to the path from rest", rounded(k as f64 * t)),
+    };
     format!(
-        "{}\n{} steps of {} ms ({:.2} s); settled = after {} s; settle time = last exit from a {} mm tube",
+        "{}\n{} steps of {} ms ({:.2} s{approach}); settled = after {} s; settle time = last exit from a {} mm tube",
         wrap(&format!("{}: {description}", setup.name), 100),
         setup.steps,
         t * 1e3,
         setup.steps as f64 * t,
-        setup.metric_settings.settling_window,
+        rounded(setup.metric_settings.settling_window),
         setup.metric_settings.contour_tolerance * 1e3,
     )
+}
+
+/// `v` rounded to µs-sized decimals and printed without trailing zeros
+/// (`1`, `1.76`): a time that is a whole number of periods.
+fn rounded(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
 }
 
 /// `v` with at least three significant digits: fixed notation with the

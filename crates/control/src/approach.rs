@@ -168,8 +168,8 @@ fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
     for k in 0..steps {
         let t = k as f64 * period;
         let mut sample = ReferenceSample { q: *start, qd: Vector::zeros(), qdd: Vector::zeros(), ..*end };
-        for j in 0..N {
-            let (dq, qd, qdd) = quintic_at(coefficients[j], t);
+        for (j, &c) in coefficients.iter().enumerate() {
+            let (dq, qd, qdd) = quintic_at(c, t);
             sample.q[j] += dq;
             sample.qd[j] = qd;
             sample.qdd[j] = qdd;

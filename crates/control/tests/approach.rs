@@ -120,7 +120,7 @@ fn bad_starts_and_settings_are_refused() {
     let q0 = reference.samples()[0].q;
     let outside = Vector2::new(q0[0], 3.5);
     match reference.with_approach(&outside, &limits(), &ok, &arm) {
-        Err(ReferenceError::JointLimit { joint: 1, value, .. }) => assert_eq!(value, 3.5),
+        Err(ReferenceError::JointLimit { joint: 1, value, .. }) => assert_eq!(value.to_bits(), 3.5f64.to_bits()),
         other => panic!("expected JointLimit, got {other:?}"),
     }
     let nan = Vector2::new(f64::NAN, 0.0);

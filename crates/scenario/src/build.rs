@@ -1,7 +1,7 @@
 use std::sync::Arc;
 
 use cesmpc_contour::Path;
-use cesmpc_control::{Controller, GuardSettings, Reference};
+use cesmpc_control::{ApproachSettings, Controller, GuardSettings, Reference};
 use cesmpc_model::{JointLimits, Plant, PlantSettings, Vector};
 use cesmpc_mpc::DualMode;
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, MetricSettings, Metrics, RunLog, simulate_with_faults};
@@ -46,6 +46,18 @@ pub struct Setup<R, const N: usize, const D: usize> {
     guard: Option<GuardConfig<N>>,
     /// The controllers, resolved, with their terminal sets designed.
     controllers: Vec<ControllerConfig<N>>,
+    /// `[approach]`, if any.
+    approach: Option<ApproachPlan<N>>,
+}
+
+/// How a setup approaches its path from the start posture.
+#[derive(Debug, Clone)]
+struct ApproachPlan<const N: usize> {
+    settings: ApproachSettings,
+    /// The limits the approach keeps (the controllers' own).
+    kept: JointLimits<N>,
+    /// `[metrics] settling_window` of the path alone, s.
+    settling_window: f64,
 }
 
 impl<R, const N: usize, const D: usize> Setup<R, N, D> {
@@ -95,23 +107,8 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// resolved for `N` joints, the initial state and the terminal sets of
     /// the dual- and terminal-mode controllers (one synthesis per design).
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let Components { plant, limits, metrics, faults, guard, initial_error, mut controllers } =
+        let Components { plant, limits, metrics, faults, guard, initial_error, approach, mut controllers } =
             spec.components::<N>(&parts.arm_limits)?;
-        let start = parts.reference.at(0);
-        let initial_state = (start.q + initial_error, start.qd);
-        if let Some(j) = (0..N).find(|&j| !limits.position_within(j, initial_state.0[j])) {
-            return Err(ScenarioError::invalid(
-                FieldPath::parse("run.initial_error").index(j),
-                initial_state.0[j],
-                format!(
-                    "starts joint {} at {} rad, outside its position limits [{}, {}] ([limits], margins included)",
-                    j + 1,
-                    initial_state.0[j],
-                    limits.lower[j],
-                    limits.upper[j]
-                ),
-            ));
-        }
         let samples = terminal_samples(&parts.reference);
         let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
         for config in &mut controllers {
@@ -128,7 +125,10 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             };
             config.set_terminal_set(set);
         }
-        let setup = Self {
+        let start = parts.reference.at(0).q + initial_error;
+        let approach =
+            approach.map(|(settings, kept)| ApproachPlan { settings, kept, settling_window: metrics.settling_window });
+        let mut setup = Self {
             name: spec.name.clone(),
             model: parts.model,
             plant_arm: parts.plant_arm,
@@ -137,14 +137,73 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             path: parts.path,
             reference: parts.reference,
             steps: parts.steps,
-            initial_state,
+            initial_state: (start, Vector::zeros()),
             metric_settings: metrics,
+            approach,
             faults,
             guard,
             controllers,
         };
+        setup.start_at(start)?;
         setup.plant()?;
         Ok(setup)
+    }
+
+    /// This setup started at rest at the posture `q0` (rad), within the
+    /// position limits: with `[approach]`, the reference's approach now
+    /// starts there (and the run's steps and settled window follow its new
+    /// duration); without, the arm starts at `q0` with the path's first
+    /// velocity, as `run.initial_error = q0 - q_r(0)` would.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] (at `run.initial_error[j]`) for a posture
+    /// outside joint `j`'s position limits, [`ScenarioError::Build`] (at
+    /// `approach`) when the approach cannot be kept within the limits.
+    pub fn starting_at(&self, q0: Vector<N>) -> Result<Self, ScenarioError>
+    where
+        R: Robot<N, D>,
+    {
+        let mut setup = self.clone();
+        setup.start_at(q0)?;
+        Ok(setup)
+    }
+
+    /// Puts the start at `q0`: the initial state, and the approach to the
+    /// path from there.
+    fn start_at(&mut self, q0: Vector<N>) -> Result<(), ScenarioError>
+    where
+        R: Robot<N, D>,
+    {
+        let limits = &self.limits;
+        if let Some(j) = (0..N).find(|&j| !limits.position_within(j, q0[j])) {
+            return Err(ScenarioError::invalid(
+                FieldPath::parse("run.initial_error").index(j),
+                q0[j],
+                format!(
+                    "starts joint {} at {} rad, outside its position limits [{}, {}] ([limits], margins included)",
+                    j + 1,
+                    q0[j],
+                    limits.lower[j],
+                    limits.upper[j]
+                ),
+            ));
+        }
+        let path_steps = self.steps - self.reference.approach_steps();
+        match &self.approach {
+            Some(plan) => {
+                self.reference = self
+                    .reference
+                    .with_approach(&q0, &plan.kept, &plan.settings, &self.model)
+                    .map_err(|e| ScenarioError::build_at("approach", e))?;
+                let k = self.reference.approach_steps();
+                self.steps = path_steps + k;
+                // The settled metrics start their window after the approach.
+                self.metric_settings.settling_window = plan.settling_window + k as f64 * self.reference.period();
+                self.initial_state = (q0, Vector::zeros());
+            }
+            None => self.initial_state = (q0, self.reference.at(0).qd),
+        }
+        Ok(())
     }
 
     /// A fresh plant at the initial state.
@@ -233,10 +292,10 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     }
 }
 
-/// The `(q, q', q'')` of every reference sample, which a terminal set is
-/// designed over.
+/// The `(q, q', q'')` of every sample of the path's reference (an approach
+/// in front of it excluded), which a terminal set is designed over.
 pub(crate) fn terminal_samples<const N: usize, const D: usize>(
     reference: &Reference<N, D>,
 ) -> Vec<(Vector<N>, Vector<N>, Vector<N>)> {
-    reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect()
+    reference.samples()[reference.approach_steps()..].iter().map(|s| (s.q, s.qd, s.qdd)).collect()
 }

@@ -7,8 +7,8 @@
 
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant, validate_ctc_gains, validate_mpc33_weights};
 use cesmpc_control::{
-    Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque, JointState,
-    ModelPrediction, ReferenceWindow, ReportFields, Step,
+    ApproachSettings, Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque,
+    JointState, ModelPrediction, ReferenceWindow, ReportFields, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
 use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
@@ -45,6 +45,8 @@ pub(crate) struct Components<const N: usize> {
     pub(crate) guard: Option<GuardConfig<N>>,
     /// `run.initial_error`, rad.
     pub(crate) initial_error: Vector<N>,
+    /// `[approach]`, with the limits it keeps (the controllers' ones).
+    pub(crate) approach: Option<(ApproachSettings, JointLimits<N>)>,
     /// Every `[controller.<name>]`, in file order.
     pub(crate) controllers: Vec<ControllerConfig<N>>,
 }
@@ -92,7 +94,17 @@ impl ScenarioSpec {
         let guard = (self.guard.is_some() || !self.fault.is_empty())
             .then(|| GuardConfig::new(self.guard.unwrap_or_default(), &plant));
         let initial_error = per_joint::<N>("run.initial_error", &self.run.initial_error)?;
-        Ok(Components { plant, limits, metrics, faults, guard: guard.transpose()?, initial_error, controllers })
+        let approach = self.approach.map(|a| (a.settings(), kept));
+        Ok(Components {
+            plant,
+            limits,
+            metrics,
+            faults,
+            guard: guard.transpose()?,
+            initial_error,
+            approach,
+            controllers,
+        })
     }
 }
 

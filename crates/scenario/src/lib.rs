@@ -103,7 +103,7 @@ pub use log_metrics::{LogArrays, log_metrics};
 pub use plan::{ErasedPath, ReferenceArrays, ReferenceRecipe};
 pub use robot::Robot;
 pub use robot_setup::{NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
-pub use spec::ScenarioSpec;
+pub use spec::{ApproachSpec, ScenarioSpec};
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples, erased_robot};
 pub use summary::RunSummary;
 pub use terminal_set::{TERMINAL_SET_FORMAT, TerminalSet};

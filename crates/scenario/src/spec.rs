@@ -106,6 +106,41 @@ pub struct ScenarioSpec {
     /// `[[fault]]`: faults injected into every controller's run.
     #[serde(default)]
     pub fault: Vec<FaultSpec>,
+    /// `[approach]`: the reference begins with a joint-space approach from
+    /// the start posture, at rest, to the path's start, time-scaled to the
+    /// limits the controllers keep (default: none, the path from `t = 0`).
+    #[serde(default)]
+    pub approach: Option<ApproachSpec>,
+}
+
+/// `[approach]`: the run starts at rest at the path's start plus
+/// `run.initial_error` and the reference first moves each joint on a quintic
+/// to the path's start ([`cesmpc_control::Reference::with_approach`]), as
+/// fast as the kept limits, `speed_fraction` and `acceleration` allow. The
+/// run lasts `run.duration` after the approach; the settled metrics start
+/// `metrics.settling_window` after it, the settle time counts from `t = 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ApproachSpec {
+    /// Fraction of each kept speed limit the approach may use, in `(0, 1]`
+    /// (default 0.5).
+    pub speed_fraction: f64,
+    /// Largest joint acceleration of the approach, rad/s² (default 3).
+    pub acceleration: f64,
+}
+
+impl Default for ApproachSpec {
+    fn default() -> Self {
+        let d = cesmpc_control::ApproachSettings::default();
+        Self { speed_fraction: d.speed_fraction, acceleration: d.acceleration }
+    }
+}
+
+impl ApproachSpec {
+    /// The approach's settings.
+    pub fn settings(&self) -> cesmpc_control::ApproachSettings {
+        cesmpc_control::ApproachSettings { speed_fraction: self.speed_fraction, acceleration: self.acceleration }
+    }
 }
 
 /// `[limits]`: each key replaces the arm's own limits (the URDF file's

@@ -124,6 +124,9 @@ impl ScenarioSpec {
         Check::non_negative("run.singularity_margin", r.singularity_margin)?;
 
         path_resolution("metrics.path_resolution", self.metrics.path_resolution)?;
+        if let Some(a) = &self.approach {
+            a.settings().validate().map_err(|e| field_error("", e))?;
+        }
 
         if self.controller.0.is_empty() {
             return Err(ScenarioError::invalid("controller", "{}", "name at least one controller"));

@@ -7,3 +7,4 @@ mod mutate;
 mod plan;
 mod recipe;
 mod scenarios;
+mod start_anywhere;
