@@ -192,12 +192,18 @@ def reference(
     sample_period: float = 0.002,
     look_ahead: int = 0,
     singularity_margin: float = 0.1,
-) -> dict[str, npt.NDArray[np.float64]]:
+    start: float | Sequence[float] | None = None,
+    approach: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """The joint reference of `arm` along `path` with `timing` ([arm], [path], [timing] dicts).
 
     Rows at t = k sample_period over `duration` s and `look_ahead` rows beyond (a controller's
     window_len - 1): arrays t (s), q, qd, qdd (L x N: rad, rad/s, rad/s²), position, tangent
     (L x D: m, unit). The project's inverse kinematics (the URDF chain's with the posture term).
+    With `start` (rad per joint), the rows begin with an approach from that posture at rest to
+    the path, within the arm's limits (`approach`: speed_fraction, acceleration, as the
+    [approach] table), and the key `approach_steps` (an int, only with a start) is the path's
+    first row.
     ValueError for bad values; CesmpcError when the path leaves the arm's reach or limits.
     """
 

@@ -126,9 +126,13 @@ fn path_of(path: &Bound<'_, PyAny>) -> PyResult<ErasedPath> {
 /// `position` and `tangent` (`L x D`: m, unit). The inverse kinematics is a
 /// scenario's (the paper's arm on its elbow branch; a URDF chain by damped
 /// least squares with the posture term toward `arm["initial"]`, within its
-/// joint limits). The GIL is released while it runs.
+/// joint limits). With `start` (rad per joint) the reference begins with
+/// an approach from that posture, at rest, to the path (`approach`: the
+/// `[approach]` table's `speed_fraction` and `acceleration`), within the
+/// arm's limits and the default margins; then `approach_steps` (an int, the
+/// only key that is not an array) tells the path's first row. The GIL is released while it runs.
 #[pyfunction]
-#[pyo3(signature = (arm, path, timing, *, duration, sample_period = 0.002, look_ahead = 0, singularity_margin = 0.1))]
+#[pyo3(signature = (arm, path, timing, *, duration, sample_period = 0.002, look_ahead = 0, singularity_margin = 0.1, start = None, approach = None))]
 #[allow(clippy::too_many_arguments, reason = "Python's keyword arguments")]
 pub(crate) fn reference<'py>(
     py: Python<'py>,
@@ -139,6 +143,8 @@ pub(crate) fn reference<'py>(
     sample_period: f64,
     look_ahead: usize,
     singularity_margin: f64,
+    start: Option<&Bound<'py, PyAny>>,
+    approach: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut table = toml::Table::new();
     for (key, value) in [("arm", arm), ("path", path), ("timing", timing)] {
@@ -149,11 +155,20 @@ pub(crate) fn reference<'py>(
     let look_ahead = i64::try_from(look_ahead).map_err(|_| PyValueError::new_err("look_ahead is too large"))?;
     table.insert("look_ahead".into(), toml::Value::Integer(look_ahead));
     table.insert("singularity_margin".into(), toml::Value::Float(singularity_margin));
+    if let Some(start) = start {
+        table.insert("start".into(), to_toml(start, "start")?);
+    }
+    if let Some(approach) = approach {
+        table.insert("approach".into(), to_toml(approach.as_any(), "approach")?);
+    }
     let recipe = ReferenceRecipe::from_table(table, "<reference>").map_err(to_py)?;
     let arrays = py.detach(|| recipe.build()).map_err(to_py)?;
     let out = PyDict::new(py);
     let times: Vec<f64> = (0..arrays.rows()).map(|k| k as f64 * arrays.period).collect();
     out.set_item("t", PyArray1::from_vec(py, times))?;
+    if start.is_some() {
+        out.set_item("approach_steps", arrays.approach_steps)?;
+    }
     put_reference(&out, arrays)?;
     Ok(out)
 }
@@ -212,6 +227,7 @@ pub(crate) fn metrics<'py>(
         qdd: rows_of(&qdd),
         position: rows_of(&position),
         tangent: rows_of(&tangent),
+        approach_steps: 0,
     };
     let required = |key: &str| -> PyResult<Vec<f64>> {
         let missing = || PyValueError::new_err(format!("the log has no `{key}` (it needs q and position)"));

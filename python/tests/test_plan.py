@@ -45,6 +45,31 @@ def test_a_reference_from_tables_is_the_scenarios_bit_for_bit(name):
         assert np.array_equal(got[key], expected[key]), key
 
 
+def test_a_reference_with_a_start_approaches_the_path_within_the_limits():
+    """From a start posture at rest, the rows first approach the path (within half the URDF's
+    speed limits with the default 5 % margin), then are the path's reference unchanged."""
+    spec = tables("ur5-circle.toml")
+    kw = dict(duration=1.0, look_ahead=10, singularity_margin=0.01)
+    plain = cesmpc.reference(spec["arm"], spec["path"], spec["timing"], **kw)
+    start = plain["q"][0] + np.array([0.5, -0.4, 0.3, 0.6, -0.5, 0.4])
+    got = cesmpc.reference(spec["arm"], spec["path"], spec["timing"], start=start, **kw)
+    k = got["approach_steps"]
+    assert "approach_steps" not in plain and k > 100
+    assert np.array_equal(got["q"][0], start) and not got["qd"][0].any()
+    for key in KEYS:
+        assert np.array_equal(got[key][k:], plain[key]), key
+    speed_limits = np.array([3.15, 3.15, 3.15, 3.2, 3.2, 3.2])  # ur5_robot.urdf's <limit velocity>
+    assert (np.abs(got["qd"][:k]) <= 0.5 * 0.95 * speed_limits * (1 + 1e-9)).all()
+    slow = cesmpc.reference(spec["arm"], spec["path"], spec["timing"], start=start,
+                            approach={"speed_fraction": 0.2}, **kw)
+    assert slow["approach_steps"] > k
+    with pytest.raises(ValueError, match="speed_fraction"):
+        cesmpc.reference(spec["arm"], spec["path"], spec["timing"], start=start,
+                         approach={"speed_fraction": 1.5}, **kw)
+    with pytest.raises(ValueError, match="start"):
+        cesmpc.reference(spec["arm"], spec["path"], spec["timing"], approach={}, **kw)
+
+
 def test_the_metrics_of_a_runs_log_are_the_runs():
     """The metrics of a scenario run, from its log's arrays: the run's numbers
     (the step times to the µs column's rounding), the limit use NaN (the

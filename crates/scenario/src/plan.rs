@@ -7,18 +7,19 @@ use std::sync::Arc;
 
 use cesmpc_contour::{ContourDistance, Path, Trajectory};
 use cesmpc_control::Reference;
-use cesmpc_model::{TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Kinematics, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_urdf::UrdfChain;
 use nalgebra::SVector;
 use serde::Deserialize;
 
 use crate::arm::ArmFiles;
-use crate::error::{BuildError, ScenarioError, model_error};
+use crate::error::{BuildError, ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::{planar_path, spatial_path, timing};
 use crate::robot::Robot;
 use crate::robots::{chain_reference, two_link_reference};
-use crate::spec::{ArmSpec, MAX_STEPS, PathSpec, TimingSpec};
+use crate::settings::{ArmLimits, per_joint};
+use crate::spec::{ApproachSpec, ArmSpec, LimitsSpec, MAX_STEPS, PathSpec, PerJoint, TimingSpec};
 use crate::validate::{arm_and_path, path_resolution};
 
 /// A desired path with its task dimension erased.
@@ -147,6 +148,9 @@ pub struct ReferenceArrays {
     pub position: Vec<f64>,
     /// Unit tangents of the path there.
     pub tangent: Vec<f64>,
+    /// Leading rows that approach the path from a start posture (0 without
+    /// one): the path's first row is `approach_steps`.
+    pub approach_steps: usize,
 }
 
 impl ReferenceArrays {
@@ -164,6 +168,7 @@ impl ReferenceArrays {
             qdd: flat(&|s| s.qdd.as_slice()),
             position: flat(&|s| s.position.as_slice()),
             tangent: flat(&|s| s.tangent.as_slice()),
+            approach_steps: reference.approach_steps(),
         }
     }
 
@@ -205,6 +210,17 @@ pub struct ReferenceRecipe {
     /// `[run] singularity_margin`, default 0.1).
     #[serde(default = "crate::spec::default_margin")]
     pub singularity_margin: f64,
+    /// A posture to start from at rest, rad per joint: the reference then
+    /// begins with an approach from there to the path
+    /// ([`cesmpc_control::Reference::with_approach`]), within the arm's
+    /// limits tightened by the default margins (as a scenario's
+    /// controllers keep them); `duration` is the path's part.
+    #[serde(default)]
+    pub start: Option<PerJoint>,
+    /// The approach's settings, as `[approach]` (default: its defaults);
+    /// only with `start`.
+    #[serde(default)]
+    pub approach: Option<ApproachSpec>,
 }
 
 impl ReferenceRecipe {
@@ -263,7 +279,7 @@ impl ReferenceRecipe {
             let model = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
             let trajectory = Trajectory { path: planar_path(&self.path)?, timing: timing(&self.timing)? };
             let reference = two_link_reference(&model, elbow, &trajectory, period, self.singularity_margin, count)?;
-            return Ok(ReferenceArrays::of(&reference));
+            return Ok(ReferenceArrays::of(&self.approached(reference, &model, &ArmLimits::two_link())?));
         };
         /// The chain's reference, typed by its number of joints.
         struct Build<'a>(&'a ReferenceRecipe, &'a UrdfChain, usize);
@@ -289,7 +305,7 @@ impl ReferenceRecipe {
                     margin,
                     count,
                 )?;
-                Ok(ReferenceArrays::of(&reference))
+                Ok(ReferenceArrays::of(&recipe.approached(reference, &model, &ArmLimits::of_chain(chain))?))
             }
         }
         let plane = || {
@@ -297,5 +313,28 @@ impl ReferenceRecipe {
             self.path.plane().ok_or_else(missing)?.plane()
         };
         visit_chain(chain.joint_names.len(), plane, Build(self, chain, count))
+    }
+
+    /// `reference` with the approach from `start`, if the recipe has one,
+    /// within the arm's `limits` and the default margins.
+    fn approached<K: Kinematics<N, D>, const N: usize, const D: usize>(
+        &self,
+        reference: Reference<N, D>,
+        model: &K,
+        limits: &ArmLimits,
+    ) -> Result<Reference<N, D>, ScenarioError> {
+        let Some(start) = &self.start else {
+            if self.approach.is_some() {
+                return Err(ScenarioError::invalid("start", "missing", "an approach starts from a posture: give it"));
+            }
+            return Ok(reference);
+        };
+        let start = per_joint::<N>("start", start)?;
+        let settings = self.approach.unwrap_or_default().settings();
+        settings.validate().map_err(|e| field_error("", e))?;
+        // The approach keeps positions and speeds only: any torque limit
+        // passes the limits' check.
+        let (_, kept) = limits.resolve::<N>(&LimitsSpec::default(), Vector::repeat(1.0))?;
+        reference.with_approach(&start, &kept, &settings, model).map_err(|e| ScenarioError::build_at("start", e))
     }
 }

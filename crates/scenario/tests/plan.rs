@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 use cesmpc_scenario::ControllerRun;
+use cesmpc_scenario::spec::{ApproachSpec, PerJoint};
 use cesmpc_scenario::{
     ErasedPath, LogArrays, ReferenceArrays, ReferenceRecipe, Robot, RunsVisitor, Scenario, ScenarioError, Setup,
     SetupVisitor, log_metrics,
@@ -70,6 +71,34 @@ fn a_reference_from_tables_is_the_scenarios_bit_for_bit() {
             ("tangent", &got.tangent, &expected.tangent),
         ] {
             assert_eq!(bits(a), bits(b), "{file}: {name}");
+        }
+    }
+}
+
+/// A recipe's `start` gives the reference of a scenario with `[approach]`
+/// from the same posture, bit for bit; an approach without a start is
+/// refused.
+#[test]
+fn a_reference_with_a_start_is_the_scenarios_approach_bit_for_bit() {
+    for (file, error) in [("paper-circle.toml", 0.4), ("ur5-real.toml", 0.3)] {
+        let mut scenario = Scenario::load(&scenario_dir().join(file)).unwrap();
+        scenario.spec.approach = Some(ApproachSpec { speed_fraction: 0.4, acceleration: 2.0 });
+        scenario.spec.run.initial_error = PerJoint(vec![error]);
+        let (expected, look_ahead) = scenario.build().unwrap().visit(Arrays);
+        assert!(expected.approach_steps > 100, "{file}: {} steps", expected.approach_steps);
+        let n = expected.joints;
+        let first = &expected.q[expected.approach_steps * n..][..n];
+        let start: Vec<toml::Value> = first.iter().map(|q| toml::Value::Float(q + error)).collect();
+        let mut table = recipe_of(file, look_ahead);
+        table.insert("start".into(), toml::Value::Array(start));
+        let approach: toml::Table = toml::from_str("speed_fraction = 0.4\nacceleration = 2.0").unwrap();
+        table.insert("approach".into(), toml::Value::Table(approach.clone()));
+        let got = ReferenceRecipe::from_table(table.clone(), "<test>").unwrap().build().unwrap();
+        assert_eq!(got, expected, "{file}");
+        table.remove("start");
+        match ReferenceRecipe::from_table(table, "<test>").unwrap().build() {
+            Err(ScenarioError::Invalid { field, .. }) => assert_eq!(field.to_string(), "start"),
+            other => panic!("{file}: expected an error at `start`, got {other:?}"),
         }
     }
 }
