@@ -1,5 +1,5 @@
 use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
-use cesmpc_model::{Dynamics, InvalidParameter, Vector};
+use cesmpc_model::{Dynamics, InvalidParameter, JointLimits, Vector};
 
 use crate::non_negative;
 
@@ -12,6 +12,9 @@ pub struct ComputedTorque<R, const N: usize> {
     kd: Vector<N>,
     /// Estimated input disturbance torque, N m, subtracted from the law.
     disturbance: Vector<N>,
+    /// The limits the commanded acceleration is clamped to, and the period
+    /// it is held over, s ([`ComputedTorque::with_limits`]).
+    limits: Option<(JointLimits<N>, f64)>,
 }
 
 impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
@@ -22,8 +25,37 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
     /// [`InvalidParameter`] for a negative or non-finite gain.
     pub fn new(model: R, kp: Vector<N>, kd: Vector<N>) -> Result<Self, InvalidParameter> {
         validate_ctc_gains(&kp, &kd)?;
-        Ok(Self { model, kp, kd, disturbance: Vector::zeros() })
+        Ok(Self { model, kp, kd, disturbance: Vector::zeros(), limits: None })
     }
+
+    /// The same law with its commanded acceleration `v` clamped, joint by
+    /// joint, to what keeps the arm within `limits` one `period` ahead
+    /// (what a user adds to CTC on a real arm):
+    /// `|q' + v T| <= v_max` and `lower <= q + q' T + v T²/2 <= upper`, the
+    /// speed bound winning where the two conflict (a joint already beyond a
+    /// position limit is braked, not thrown back). A joint with infinite
+    /// limits is not clamped, so within the limits the law is unchanged.
+    ///
+    /// # Errors
+    /// [`InvalidParameter`] for limits that do not validate or a period
+    /// that is not finite and `> 0`.
+    pub fn with_limits(self, limits: JointLimits<N>, period: f64) -> Result<Self, InvalidParameter> {
+        limits.validate()?;
+        InvalidParameter::positive("period", period)?;
+        Ok(Self { limits: Some((limits, period)), ..self })
+    }
+}
+
+/// `v` clamped as [`ComputedTorque::with_limits`] says.
+fn clamped<const N: usize>(v: &Vector<N>, state: &JointState<N>, limits: &JointLimits<N>, t: f64) -> Vector<N> {
+    Vector::from_fn(|j, _| {
+        let (q, qd) = (state.q[j], state.qd[j]);
+        let coast = q + qd * t;
+        let position =
+            v[j].max(2.0 * (limits.lower[j] - coast) / (t * t)).min(2.0 * (limits.upper[j] - coast) / (t * t));
+        let vmax = limits.velocity[j];
+        position.max((-vmax - qd) / t).min((vmax - qd) / t)
+    })
 }
 
 /// The checks of [`ComputedTorque::new`] on its gains, without a model.
@@ -58,7 +90,10 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Comput
         let r = window.current();
         let e = r.q - state.q;
         let ed = r.qd - state.qd;
-        let v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
+        let mut v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
+        if let Some((limits, period)) = &self.limits {
+            v = clamped(&v, state, limits, *period);
+        }
         Ok(Step::torque(self.model.inverse_dynamics(&state.q, &state.qd, &v) - self.disturbance))
     }
 }

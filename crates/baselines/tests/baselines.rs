@@ -166,3 +166,51 @@ fn ctc_error_follows_the_closed_form_second_order_response() {
     }
     assert!(worst < 0.03, "largest deviation {worst} of e0");
 }
+
+/// CTC with limits: the commanded acceleration is the closed form of the
+/// one-step clamps where a limit binds, the law itself where none does.
+#[test]
+fn ctc_with_limits_clamps_the_acceleration_one_period_ahead() {
+    use cesmpc_model::{Dynamics, JointLimits};
+    let arm = arm();
+    let limits = JointLimits { lower: v(-1.0, -2.0), upper: v(1.0, 2.0), velocity: v(2.0, 3.0), torque: v(10.0, 1.0) };
+    let gains = (v(300.0, 300.0), v(20.0, 20.0));
+    let mut plain = ComputedTorque::new(arm, gains.0, gains.1).unwrap();
+    let mut limited = ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(limits, T).unwrap();
+    let sample = |q: Vector2<f64>, qd: Vector2<f64>, qdd: Vector2<f64>| cesmpc_control::ReferenceSample {
+        q,
+        qd,
+        qdd,
+        position: Vector2::zeros(),
+        tangent: Vector2::x(),
+    };
+    let torque = |ctc: &mut ComputedTorque<TwoLinkArm, 2>, state: JointState<2>, r| {
+        let reference = Reference::from_samples(T, vec![r]).unwrap();
+        <ComputedTorque<_, 2> as Controller<2, 2>>::step(ctc, 0, &state, &reference.window(0, 1)).unwrap().torque
+    };
+    // Far from every limit: the same torque, bit for bit.
+    let state = JointState { q: v(0.1, 0.2), qd: v(0.3, -0.2) };
+    let r = sample(v(0.12, 0.18), v(0.3, -0.1), v(1.0, -1.0));
+    assert_eq!(torque(&mut plain, state, r), torque(&mut limited, state, r));
+    // Joint 1 at 1.9 rad/s asked to speed up: at 2 rad/s one period on.
+    // Joint 2 0.0001 rad below its upper limit at rest, asked to go on: there
+    // one period on (v = 2 (upper - q) / T²).
+    let state = JointState { q: v(0.0, 2.0 - 1e-4), qd: v(1.9, 0.0) };
+    let r = sample(v(0.5, 2.5), v(3.0, 1.0), v(0.0, 0.0));
+    let expected = v((2.0 - 1.9) / T, 2.0 * 1e-4 / (T * T));
+    assert_relative_eq!(
+        torque(&mut limited, state, r),
+        arm.inverse_dynamics(&state.q, &state.qd, &expected),
+        max_relative = 1e-12
+    );
+    // A joint beyond its speed limit is braked back to it.
+    let state = JointState { q: v(0.0, 0.0), qd: v(-2.5, 0.0) };
+    let r = sample(v(-0.5, 0.0), v(-3.0, 0.0), v(0.0, 0.0));
+    let tau = torque(&mut limited, state, r);
+    let v1 = (-2.0 + 2.5) / T;
+    let v2 = 300.0 * 0.0 + 20.0 * 0.0;
+    assert_relative_eq!(tau, arm.inverse_dynamics(&state.q, &state.qd, &v(v1, v2)), max_relative = 1e-12);
+    let bad = JointLimits { velocity: v(0.0, 1.0), ..limits };
+    assert!(ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(bad, T).is_err());
+    assert!(ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(limits, 0.0).is_err());
+}

@@ -177,8 +177,9 @@ pub(crate) struct ControllerConfig<const N: usize> {
 /// The law of a controller table.
 #[derive(Debug, Clone)]
 enum Law<const N: usize> {
-    /// Computed-torque control, gains 1/s² and 1/s.
-    Ctc { kp: Vector<N>, kd: Vector<N> },
+    /// Computed-torque control, gains 1/s² and 1/s, clamped to the limits
+    /// over the period (s) where they are given.
+    Ctc { kp: Vector<N>, kd: Vector<N>, clamp: Option<(JointLimits<N>, f64)> },
     /// The law of \[33\].
     Mpc33 { variant: Mpc33Variant, q1: Vector<N>, q2: Vector<N>, r: Vector<N>, period: f64 },
     /// CES-MPC or the MPC (λ = 0); a dual or terminal mode asks for its
@@ -256,10 +257,11 @@ impl<const N: usize> ControllerConfig<N> {
             Ok::<_, ScenarioError>(Law::Predictive { problem, solver, terminal })
         };
         let law = match spec {
-            ControllerSpec::Ctc { kp, kd, .. } => {
+            ControllerSpec::Ctc { kp, kd, clamp_to_limits, .. } => {
                 let (kp, kd) = (w("kp", kp)?, w("kd", kd)?);
                 validate_ctc_gains(&kp, &kd).map_err(at)?;
-                Law::Ctc { kp, kd }
+                let clamp = (*clamp_to_limits && limits.has_state_limits()).then_some((*limits, plant.period));
+                Law::Ctc { kp, kd, clamp }
             }
             ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?,
             ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?,
@@ -334,8 +336,11 @@ impl<const N: usize> ControllerConfig<N> {
         let at = |e: BuildError| ScenarioError::build_at(&self.table, e);
         let name = self.name.as_str();
         let law: BoxedController<N, D> = match &self.law {
-            Law::Ctc { kp, kd } => {
-                let ctc = ComputedTorque::new(model.clone(), *kp, *kd).map_err(|e| at(e.into()))?;
+            Law::Ctc { kp, kd, clamp } => {
+                let mut ctc = ComputedTorque::new(model.clone(), *kp, *kd).map_err(|e| at(e.into()))?;
+                if let Some((limits, period)) = clamp {
+                    ctc = ctc.with_limits(*limits, *period).map_err(|e| at(e.into()))?;
+                }
                 Box::new(Named::new(name, ctc))
             }
             Law::Mpc33 { variant, q1, q2, r, period } => {

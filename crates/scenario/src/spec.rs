@@ -749,6 +749,11 @@ pub enum ControllerSpec {
         kp: PerJoint,
         /// Damping Kd, 1/s.
         kd: PerJoint,
+        /// Clamp the commanded acceleration to what keeps the limits one
+        /// period ahead ([`cesmpc_baselines::ComputedTorque::with_limits`];
+        /// default true: what a user adds to CTC on a real arm).
+        #[serde(default = "yes")]
+        clamp_to_limits: bool,
         /// State estimator in front of the law (default: none).
         estimator: Option<EstimatorSpec>,
     },
@@ -881,6 +886,10 @@ fn default_terminal_r() -> f64 {
 fn default_lambda() -> f64 {
     cesmpc_mpc::DEFAULT_LAMBDA
 }
+fn yes() -> bool {
+    true
+}
+
 fn default_horizon() -> usize {
     cesmpc_mpc::DEFAULT_HORIZON
 }
