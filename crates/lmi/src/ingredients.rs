@@ -1,7 +1,7 @@
-use cesmpc_model::{TorqueBounds, Vector};
+use cesmpc_model::{JointLimits, TorqueBounds, Vector};
 
 use crate::LmiError;
-use crate::certificate::TerminalSet;
+use crate::certificate::{TerminalSet, certify_terminal_set};
 use crate::lqr::lqr_terminal_set;
 use crate::problem::TerminalSetProblem;
 use crate::synthesis::synthesize;
@@ -70,6 +70,74 @@ pub fn terminal_ingredients<R: TorqueBounds<N> + Sync, const N: usize>(
     model: &R,
     design: &TerminalDesign<'_, N>,
 ) -> Result<TerminalSet, LmiError> {
+    Ok(designed(model, design)?.0)
+}
+
+/// The terminal ingredients of [`terminal_ingredients`] with `Ω` shrunk to
+/// lie inside the position and speed `limits` around every reference
+/// sample, so that the local law, which keeps `Ω` invariant, keeps the
+/// limits too (the terminal and dual modes stay recursively feasible with
+/// the limit rows).
+///
+/// With the deviation `δ = (q - q_r, q' - q_r')` and `Ω = {δᵀPδ <= 1}`,
+/// `S = P⁻¹`, the largest `|δ_i|` over `Ω` is `sqrt(S_ii)`. The room of
+/// coordinate `i` is `m_i`, the smallest distance over the samples from the
+/// reference to the limit (`min(q_r - lower, upper - q_r)` for a position,
+/// `v - |q_r'|` for a speed). The level set `{δᵀPδ <= c}`,
+/// `c = min(1, min_i m_i² / S_ii)`, is the largest inside the box, and
+/// `P / c` describes it: its decrease matrix
+/// `(A+BH)ᵀ(P/c)(A+BH) - P/c + Q + HᵀRH = (1/c)[(A+BH)ᵀP(A+BH) - P] + Q + HᵀRH
+/// <= (1 - 1/c)(Q + HᵀRH) <= 0` and its inputs are within those of `Ω`, so
+/// it is certified again ([`certify_terminal_set`]) with the same `H`.
+/// Where the limits leave `Ω` inside (`c = 1`) the set is the unshrunk one,
+/// bit for bit.
+///
+/// # Errors
+/// As [`terminal_ingredients`]; [`LmiError::OutsideLimits`] when a
+/// reference sample is at or beyond a limit (no room for any set);
+/// [`LmiError::InvalidParameter`] for limits that do not validate.
+pub fn terminal_ingredients_within<R: TorqueBounds<N> + Sync, const N: usize>(
+    model: &R,
+    design: &TerminalDesign<'_, N>,
+    limits: &JointLimits<N>,
+) -> Result<TerminalSet, LmiError> {
+    limits.validate()?;
+    let room = room_within(limits, design.reference)?;
+    let (set, problem) = designed(model, design)?;
+    let level = (0..2 * N).map(|i| room[i] * room[i] / set.s[(i, i)]).fold(1.0, f64::min);
+    if level >= 1.0 {
+        return Ok(set);
+    }
+    certify_terminal_set(&problem, set.p / level, set.h)
+}
+
+/// The room `m_i` of each coordinate of `δ` within `limits` over the
+/// reference `samples`: positions first, then speeds (∞ without a limit).
+fn room_within<const N: usize>(
+    limits: &JointLimits<N>,
+    samples: &[(Vector<N>, Vector<N>, Vector<N>)],
+) -> Result<Vec<f64>, LmiError> {
+    let mut room = vec![f64::INFINITY; 2 * N];
+    for (k, (q, qd, _)) in samples.iter().enumerate() {
+        for j in 0..N {
+            let position = (q[j] - limits.lower[j]).min(limits.upper[j] - q[j]);
+            let speed = limits.velocity[j] - qd[j].abs();
+            for (i, value, quantity) in [(j, position, "position"), (N + j, speed, "speed")] {
+                if value.is_nan() || value <= 0.0 {
+                    return Err(LmiError::OutsideLimits { joint: j, sample: k, quantity });
+                }
+                room[i] = room[i].min(value);
+            }
+        }
+    }
+    Ok(room)
+}
+
+/// [`terminal_ingredients`] with the problem its set was certified for.
+fn designed<R: TorqueBounds<N> + Sync, const N: usize>(
+    model: &R,
+    design: &TerminalDesign<'_, N>,
+) -> Result<(TerminalSet, TerminalSetProblem), LmiError> {
     let (mut position_margin, mut velocity_margin) = (START_POSITION_MARGIN, START_VELOCITY_MARGIN);
     let samples = design.reference.to_vec();
     let mut pass = 0;
@@ -92,7 +160,7 @@ pub fn terminal_ingredients<R: TorqueBounds<N> + Sync, const N: usize>(
         let velocity_width = widths[N..].iter().copied().fold(0.0, f64::max);
         pass += 1;
         if (position_width <= position_margin && velocity_width <= velocity_margin) || pass == 2 {
-            return Ok(set);
+            return Ok((set, problem));
         }
         position_margin = position_margin.max(position_width);
         velocity_margin = velocity_margin.max(velocity_width);

@@ -62,7 +62,7 @@ mod synthesis;
 mod vmax;
 
 pub use certificate::{CERTIFICATE_TOLERANCE, Diagnostics, MAX_BACK_OFF, TerminalSet, certify_terminal_set};
-pub use ingredients::{TerminalDesign, TerminalMethod, terminal_ingredients};
+pub use ingredients::{TerminalDesign, TerminalMethod, terminal_ingredients, terminal_ingredients_within};
 pub use lqr::lqr_terminal_set;
 pub use problem::TerminalSetProblem;
 pub use svec::{AffineSymmetric, smat, svec, svec_index, svec_len, svec_scale};
@@ -102,6 +102,17 @@ pub enum LmiError {
         torque: f64,
         /// Its limit, N m.
         limit: f64,
+    },
+    /// A reference sample is at or beyond a position or speed limit: no
+    /// terminal set fits inside the limits around it.
+    #[error("no room within the limits: joint {}'s reference {quantity} reaches its limit at sample {sample}", .joint + 1)]
+    OutsideLimits {
+        /// The joint, from 0.
+        joint: usize,
+        /// The reference sample, from 0.
+        sample: usize,
+        /// `"position"` or `"speed"`.
+        quantity: &'static str,
     },
 }
 

@@ -6,3 +6,4 @@ mod fixture;
 mod stability;
 mod synthesis;
 mod vmax;
+mod within_limits;

@@ -109,6 +109,9 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
         let Components { plant, limits, metrics, faults, guard, initial_error, approach, mut controllers } =
             spec.components::<N>(&parts.arm_limits)?;
+        // The start first: a wrong start is the error a user should see.
+        let start = parts.reference.at(0).q + initial_error;
+        check_start(&limits, &start)?;
         let samples = terminal_samples(&parts.reference);
         let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
         for config in &mut controllers {
@@ -118,14 +121,14 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
                 Some((_, set)) => set.clone(),
                 None => {
                     let period = parts.reference.period();
-                    let set = request.design(&parts.model, config.table(), period, &plant.torque_limit, &samples)?;
+                    let (limits, kept) = ((period, &plant.torque_limit), config.kept_limits());
+                    let set = request.design(&parts.model, config.table(), limits, kept, &samples)?;
                     designed.push((request.key, set.clone()));
                     set
                 }
             };
             config.set_terminal_set(set);
         }
-        let start = parts.reference.at(0).q + initial_error;
         let approach =
             approach.map(|(settings, kept)| ApproachPlan { settings, kept, settling_window: metrics.settling_window });
         let mut setup = Self {
@@ -174,20 +177,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     where
         R: Robot<N, D>,
     {
-        let limits = &self.limits;
-        if let Some(j) = (0..N).find(|&j| !limits.position_within(j, q0[j])) {
-            return Err(ScenarioError::invalid(
-                FieldPath::parse("run.initial_error").index(j),
-                q0[j],
-                format!(
-                    "starts joint {} at {} rad, outside its position limits [{}, {}] ([limits], margins included)",
-                    j + 1,
-                    q0[j],
-                    limits.lower[j],
-                    limits.upper[j]
-                ),
-            ));
-        }
+        check_start(&self.limits, &q0)?;
         let path_steps = self.steps - self.reference.approach_steps();
         match &self.approach {
             Some(plan) => {
@@ -289,6 +279,28 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             each(done + 1, total, self.run(controller.as_mut())?)?;
         }
         Ok(())
+    }
+}
+
+/// A start posture `q0` within the position `limits`.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] at `run.initial_error[j]` for the first joint
+/// `j` outside its range.
+fn check_start<const N: usize>(limits: &JointLimits<N>, q0: &Vector<N>) -> Result<(), ScenarioError> {
+    match (0..N).find(|&j| !limits.position_within(j, q0[j])) {
+        None => Ok(()),
+        Some(j) => Err(ScenarioError::invalid(
+            FieldPath::parse("run.initial_error").index(j),
+            q0[j],
+            format!(
+                "starts joint {} at {} rad, outside its position limits [{}, {}] ([limits], margins included)",
+                j + 1,
+                q0[j],
+                limits.lower[j],
+                limits.upper[j]
+            ),
+        )),
     }
 }
 

@@ -10,7 +10,7 @@ use cesmpc_control::{
     ApproachSettings, Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque,
     JointState, ModelPrediction, ReferenceWindow, ReportFields, Step,
 };
-use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
+use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients, terminal_ingredients_within};
 use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
 use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{Fault, MetricSettings};
@@ -314,6 +314,15 @@ impl<const N: usize> ControllerConfig<N> {
         }
     }
 
+    /// The position and speed limits a predictive controller keeps (its
+    /// terminal set is designed inside them); `None` for the others.
+    pub(crate) fn kept_limits(&self) -> Option<&JointLimits<N>> {
+        match &self.law {
+            Law::Predictive { problem, .. } => problem.state_limits.as_ref(),
+            _ => None,
+        }
+    }
+
     /// Gives the controller its designed terminal set (from
     /// [`TerminalRequest::design`]), run with its own policy.
     pub(crate) fn set_terminal_set(&mut self, set: DualMode) {
@@ -365,22 +374,29 @@ impl<const N: usize> ControllerConfig<N> {
 impl<const N: usize> TerminalRequest<N> {
     /// The terminal set for the sampling period (s), the torque limits
     /// (N m) and the reference `samples` `(q, q', q'')` it must hold along
-    /// ([`terminal_ingredients`]); `table` names the controller in errors.
+    /// ([`terminal_ingredients`]), inside the position and speed limits the
+    /// controller keeps, if given ([`terminal_ingredients_within`]); `table`
+    /// names the controller in errors.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] at `table` when no acceleration margin
-    /// remains or the SDP cannot be solved and certified.
+    /// remains, the reference reaches a kept limit, or the SDP cannot be
+    /// solved and certified.
     pub(crate) fn design<R: TorqueBounds<N> + Sync>(
         &self,
         model: &R,
         table: &FieldPath,
-        period: f64,
-        torque_limit: &Vector<N>,
+        (period, torque_limit): (f64, &Vector<N>),
+        kept: Option<&JointLimits<N>>,
         samples: &[(Vector<N>, Vector<N>, Vector<N>)],
     ) -> Result<DualMode, ScenarioError> {
         let (q1, q2, method) = self.key;
         let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
-        let set = terminal_ingredients(model, &design).map_err(|e| ScenarioError::build_at(table, e))?;
+        let set = match kept {
+            Some(limits) => terminal_ingredients_within(model, &design, limits),
+            None => terminal_ingredients(model, &design),
+        }
+        .map_err(|e| ScenarioError::build_at(table, e))?;
         Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: self.policy })
     }
 }

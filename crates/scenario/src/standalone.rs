@@ -174,7 +174,8 @@ impl ControllerRecipe {
                     ));
                 };
                 let samples = joint_samples::<N>(Some(self.1))?;
-                let set = request.design(&model, config.table(), plant.period, &plant.torque_limit, &samples)?;
+                let limits = (plant.period, &plant.torque_limit);
+                let set = request.design(&model, config.table(), limits, config.kept_limits(), &samples)?;
                 Ok(TerminalSet::new(&request.key, plant.period, &plant.torque_limit, &samples, &set))
             }
         }
@@ -289,7 +290,8 @@ impl ControllerRecipe {
         match (config.terminal_request(), terminal) {
             (Some(request), Terminal::Design(reference)) => {
                 let samples = joint_samples::<N>(reference)?;
-                let set = request.design(arm, config.table(), plant.period, &plant.torque_limit, &samples)?;
+                let limits = (plant.period, &plant.torque_limit);
+                let set = request.design(arm, config.table(), limits, config.kept_limits(), &samples)?;
                 config.set_terminal_set(set);
             }
             (Some(request), Terminal::Given(given)) => {

@@ -818,6 +818,11 @@ fn limits_are_checked_at_their_key() {
     let start = Scenario::from_toml(&with("position_lower = [0.0, -3.0]"), "test.toml").unwrap().build();
     let msg = start.map(|_| ()).unwrap_err().to_string();
     assert!(msg.contains("run.initial_error[0]") && msg.contains("outside its position limits"), "{msg}");
+    // A reference faster than a kept speed limit leaves no room for a
+    // terminal set inside the limits: refused at the controller.
+    let slow = Scenario::from_toml(&with("velocity = 0.2"), "test.toml").unwrap().build();
+    let msg = slow.map(|_| ()).unwrap_err().to_string();
+    assert!(msg.contains("controller.") && msg.contains("no room within the limits"), "{msg}");
     // The stated limits and the margins reach the setup.
     let RobotSetup::TwoLink(setup) =
         Scenario::from_toml(&with("velocity = 4.0"), "test.toml").unwrap().build().unwrap()
