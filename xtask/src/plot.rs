@@ -32,6 +32,9 @@ pub fn all<R, const N: usize, const D: usize>(
     if !dual.is_empty() {
         figures.push(drawn(&Mode { scene: &scene, runs: &dual }, out)?);
     }
+    if scene.runs.iter().any(|r| r.limit_use.is_some()) {
+        figures.push(drawn(&LimitUse { scene: &scene }, out)?);
+    }
     Ok(figures)
 }
 
@@ -224,6 +227,63 @@ impl Figure for ContourError<'_> {
             chart.draw_series(LineSeries::new(all[i].iter().copied(), c.stroke_width(2)))?;
             chart.draw_series(DashedLineSeries::new(
                 [(t.start, tol), (t.end, tol)],
+                6,
+                4,
+                BLACK.mix(0.6).stroke_width(1),
+            ))?;
+        }
+        Ok(())
+    }
+}
+
+/// The use of the position and speed limits over time, on the true state:
+/// one panel per controller on shared axes, the largest speed use over the
+/// joints (solid) and the largest position use (light), a dashed line at
+/// the limit.
+struct LimitUse<'a> {
+    scene: &'a Scene,
+}
+
+impl Figure for LimitUse<'_> {
+    fn name(&self) -> &str {
+        "limit_use"
+    }
+    fn size(&self) -> (u32, u32) {
+        let (rows, cols) = grid_shape(self.scene.runs.len());
+        (cols as u32 * 480, rows as u32 * 300 + 50)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let scene = self.scene;
+        let title = format!("{}: limit use, true state (solid: speed, light: position; dashed: the limit)", scene.name);
+        let areas = panels(root, &title, grid_shape(scene.runs.len()))?;
+        let top =
+            scene.runs.iter().flat_map(|r| r.limit_use.iter().flatten()).fold(1.0, |a: f64, &(p, v)| a.max(p).max(v))
+                * 1.1;
+        let t = scene.time.clone();
+        for (run, area) in scene.runs.iter().zip(&areas) {
+            let c = controller_color(&run.name);
+            let Some(uses) = &run.limit_use else { continue };
+            let worst = uses.iter().fold(0.0, |a: f64, &(p, v)| a.max(p).max(v));
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{}: at most {}", run.name, crate::table::significant(worst)),
+                    ("sans-serif", 17).into_font().color(&c),
+                )
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(60)
+                .build_cartesian_2d(t.clone(), 0.0..top)?;
+            small_mesh(&mut chart, "t [s]", "use [-]")?;
+            let series = |pick: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
+                let points: Vec<(f64, f64)> = run.t.iter().zip(uses).map(|(t, u)| (*t, pick(u))).collect();
+                envelope(&points, CONTEXT_BUCKETS)
+            };
+            // Width 1: a wider stroke draws a spike past a sample where the
+            // use jumps within a step (the miter of a very sharp corner).
+            chart.draw_series(LineSeries::new(series(|u| u.0), c.mix(0.35).stroke_width(1)))?;
+            chart.draw_series(LineSeries::new(series(|u| u.1), c.stroke_width(1)))?;
+            chart.draw_series(DashedLineSeries::new(
+                [(t.start, 1.0), (t.end, 1.0)],
                 6,
                 4,
                 BLACK.mix(0.6).stroke_width(1),

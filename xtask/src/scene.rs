@@ -59,6 +59,10 @@ pub(crate) struct RunData {
     /// Per step: in the local law, and the terminal value; `None` without
     /// a dual mode (a step without a report: NaN).
     pub(crate) dual: Option<Vec<(f64, f64)>>,
+    /// Per step, on the true state: the largest position use and the
+    /// largest speed use over the joints (1 at a limit); `None` for an arm
+    /// without position or speed limits.
+    pub(crate) limit_use: Option<Vec<(f64, f64)>>,
 }
 
 impl Scene {
@@ -85,6 +89,7 @@ impl Scene {
         let k = magnification(kept.map(|(r, _)| r.metrics.contour_max_settled).fold(0.0, f64::max), extent);
         let settle = setup.metric_settings.settling_window;
         let nearest = ContourDistance::new(&*setup.path, setup.metric_settings.path_resolution);
+        let limits = &setup.limits;
         let data = runs
             .iter()
             .zip(&diverged)
@@ -127,6 +132,17 @@ impl Scene {
                         .collect(),
                     torque: (0..N).map(|j| rows.iter().map(|r| r.tau[j]).collect()).collect(),
                     dual,
+                    limit_use: limits.has_state_limits().then(|| {
+                        let worst = |f: &dyn Fn(usize) -> f64| (0..N).map(f).fold(0.0, f64::max);
+                        rows.iter()
+                            .map(|r| {
+                                (
+                                    worst(&|j| limits.position_use(j, r.q[j])),
+                                    worst(&|j| limits.velocity_use(j, r.qd[j])),
+                                )
+                            })
+                            .collect()
+                    }),
                 }
             })
             .collect();

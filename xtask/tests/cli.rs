@@ -31,7 +31,7 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     for file in ["ctc.csv", "mpc33-printed.csv", "mpc33-one-step.csv", "mpc.csv", "ces-mpc.csv", "metrics.csv"] {
         assert!(out.join(file).is_file(), "{file}");
     }
-    for fig in ["path", "contour_error", "joint_error", "torque"] {
+    for fig in ["path", "contour_error", "joint_error", "torque", "limit_use"] {
         for ext in ["svg", "png"] {
             let f = out.join(format!("{fig}.{ext}"));
             assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{}", f.display());
@@ -47,7 +47,7 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
         assert!(header.contains(column), "{column} missing in {header}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    check_report(&html, 5, 3);
+    check_report(&html, 6, 3);
     for needle in ["Run of paper-circle", "Contour error (exact", "[controller.ces-mpc-dual]", "commit <code>"] {
         assert!(html.contains(needle), "{needle} missing in report.html");
     }
@@ -426,9 +426,9 @@ fn reproduce_writes_the_runs_the_report_the_tables_and_the_figures() {
     for run in ["simulation", "simulation-recommended", "experiment-like", "experiment-like-recommended"] {
         let folder = out.join(run);
         assert!(folder.join("ces-mpc-dual.csv").is_file() && folder.join("metrics.csv").is_file(), "{run}");
-        check_report(&std::fs::read_to_string(folder.join("report.html")).unwrap(), 5, 3);
+        check_report(&std::fs::read_to_string(folder.join("report.html")).unwrap(), 6, 3);
     }
-    check_report(&std::fs::read_to_string(out.join("report.html")).unwrap(), 20, 5);
+    check_report(&std::fs::read_to_string(out.join("report.html")).unwrap(), 24, 5);
     let text = std::fs::read_to_string(&doc).unwrap();
     assert!(text.starts_with("# kept\n") && text.contains("tail\n") && !text.contains("\nold\n"), "{text}");
     assert!(text.contains("<!-- reproduction-quantities:begin -->") && text.contains("the dual mode is stable"));
