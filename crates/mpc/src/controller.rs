@@ -121,6 +121,16 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         &self.solver_settings
     }
 
+    /// The QP the last step solved with the position and speed rows, in the
+    /// equilibrated variables (torques `τ = D z`), when the last step needed
+    /// them: `None` when its relaxation kept the limits or the problem has
+    /// none. In the terminal mode its `H` and `f` hold the terminal
+    /// penalty at the multiplier the search ended at. For exporting and
+    /// benchmarking the constrained QPs against other solvers.
+    pub fn last_row_qp(&self) -> Option<&cesmpc_qp::RowQp> {
+        self.limit_rows.as_ref().and_then(|rows| rows.last_qp())
+    }
+
     /// The previous torque (or the gravity torque before the first step),
     /// clamped to the limits.
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {

@@ -221,6 +221,11 @@ impl<const N: usize> LimitRows<N> {
         }
     }
 
+    /// The row QP of the last step, if it was solved with the rows.
+    pub(crate) fn last_qp(&self) -> Option<&RowQp> {
+        self.last_with_rows.then_some(&self.qp)
+    }
+
     /// Records whether this step was solved with the rows.
     pub(crate) fn solved_with_rows(&mut self, with_rows: bool) {
         self.last_with_rows = with_rows;
