@@ -62,6 +62,7 @@ class Controller:
         reference: dict[str, npt.NDArray[np.float64]] | None = None,
         guard: dict[str, Any] | None = None,
         terminal_set: TerminalSet | None = None,
+        limits: dict[str, Any] | None = None,
     ) -> Controller:
         """A controller for a robot without a scenario: `arm` an [arm] table, `controller` a controller table.
 
@@ -69,7 +70,8 @@ class Controller:
         default a URDF file's efforts), `plane` as [path.plane] for a two-joint URDF chain. The dual
         and terminal modes design their terminal set over `reference`: arrays q, qd, qdd (L x N).
         `guard` ([guard] as a dict) runs it in the guard. `terminal_set` (designed before, or
-        loaded) replaces `reference`: no SDP runs. Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
+        loaded) replaces `reference`: no SDP runs. `limits` ([limits] as a dict) replaces the
+        arm's position and speed limits and margins the controller keeps. Its steps need `window`. ValueError for bad values (naming the field); CesmpcError when the
         terminal set cannot be designed.
         """
 
@@ -237,6 +239,7 @@ class TerminalSet:
         sample_period: float | None = None,
         torque_limit: float | Sequence[float] | None = None,
         plane: dict[str, Any] | None = None,
+        limits: dict[str, Any] | None = None,
     ) -> TerminalSet:
         """The set the controller designs over `reference` (q, qd, qdd, L x N), for Controller.new(terminal_set=...)."""
     @staticmethod

@@ -47,9 +47,12 @@ impl Controller {
     /// `[guard]` table as a dict, runs the controller in the guard (a bad
     /// reading or a failed step is replaced, and reported). `terminal_set`,
     /// a `cesmpc.TerminalSet` designed before (or loaded), replaces
-    /// `reference`: no SDP runs.
+    /// `reference`: no SDP runs. `limits`, a `[limits]` table as a dict,
+    /// replaces the arm's position and speed limits (and margins) the
+    /// controller keeps (default: the URDF file's, or the two-link arm's
+    /// stated ones, with the default margins).
     #[staticmethod]
-    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None, terminal_set = None))]
+    #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None, terminal_set = None, limits = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -62,8 +65,9 @@ impl Controller {
         reference: Option<&Bound<'_, PyDict>>,
         guard: Option<&Bound<'_, PyDict>>,
         terminal_set: Option<PyRef<'_, TerminalSet>>,
+        limits: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let parts = RecipeParts { arm, controller, name, sample_period, torque_limit, plane, guard };
+        let parts = RecipeParts { arm, controller, name, sample_period, torque_limit, plane, guard, limits };
         let recipe = parts.recipe()?;
         if reference.is_some() && terminal_set.is_some() {
             return Err(PyValueError::new_err(

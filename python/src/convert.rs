@@ -124,6 +124,7 @@ pub(crate) struct RecipeParts<'a, 'py> {
     pub(crate) torque_limit: Option<&'a Bound<'py, PyAny>>,
     pub(crate) plane: Option<&'a Bound<'py, PyDict>>,
     pub(crate) guard: Option<&'a Bound<'py, PyDict>>,
+    pub(crate) limits: Option<&'a Bound<'py, PyDict>>,
 }
 
 impl RecipeParts<'_, '_> {
@@ -146,6 +147,9 @@ impl RecipeParts<'_, '_> {
         }
         if let Some(guard) = self.guard {
             table.insert("guard".into(), to_toml(guard.as_any(), "guard")?);
+        }
+        if let Some(limits) = self.limits {
+            table.insert("limits".into(), to_toml(limits.as_any(), "limits")?);
         }
         cesmpc_scenario::ControllerRecipe::from_table(table, "<controller>").map_err(to_py)
     }

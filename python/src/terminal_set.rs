@@ -38,7 +38,8 @@ impl TerminalSet {
     /// with the same weights, design, period and limits, either mode. The
     /// GIL is released while the SDP runs.
     #[staticmethod]
-    #[pyo3(signature = (arm, controller, *, reference, sample_period = None, torque_limit = None, plane = None))]
+    #[pyo3(signature = (arm, controller, *, reference, sample_period = None, torque_limit = None, plane = None, limits = None))]
+    #[allow(clippy::too_many_arguments, reason = "Python's keyword arguments")]
     fn design(
         py: Python<'_>,
         arm: &Bound<'_, PyDict>,
@@ -47,8 +48,10 @@ impl TerminalSet {
         sample_period: Option<f64>,
         torque_limit: Option<&Bound<'_, PyAny>>,
         plane: Option<&Bound<'_, PyDict>>,
+        limits: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let parts = RecipeParts { arm, controller, name: None, sample_period, torque_limit, plane, guard: None };
+        let parts =
+            RecipeParts { arm, controller, name: None, sample_period, torque_limit, plane, guard: None, limits };
         let recipe = parts.recipe()?;
         let (columns, [q, qd, qdd]) = joint_reference(reference)?;
         let samples = JointSamples { columns, q: &q, qd: &qd, qdd: &qdd };

@@ -259,3 +259,24 @@ def test_a_controller_behind_the_estimator_from_python():
         cesmpc.Controller.new(arm, {"kind": "mpc", "estimator": {}}, torque_limit=10.0)
     with pytest.raises(ValueError, match=r"controller.rate\[1\]"):
         cesmpc.Controller.new(arm, {"kind": "mpc", "rate": [1e-2, -1.0]}, torque_limit=10.0)
+
+
+def test_a_controllers_limits_can_be_overridden():
+    """`limits` ([limits] as a dict) replaces the limits the controller keeps: the two-link arm's
+    stated 2π rad/s give the same torque as without it, 0.05 rad/s another (the rows bind);
+    a bad value raises naming its key."""
+    spec = paper_circle_table()
+    arm, mpc = spec["arm"], {"kind": "mpc", "r": 1e-8}
+    plan = cesmpc.reference(arm, spec["path"], spec["timing"], duration=0.1, look_ahead=10)
+    window = {key: plan[key][:11] for key in ("q", "qd", "qdd", "position", "tangent")}
+    q, qd = plan["q"][0] + np.array([0.05, -0.05]), np.zeros(2)
+
+    def torque(**kw):
+        controller = cesmpc.Controller.new(arm, mpc, torque_limit=[10.0, 1.0], **kw)
+        return controller.step(0, q, qd, window)[0]
+
+    stated = torque()
+    assert np.array_equal(stated, torque(limits={"velocity": 2 * np.pi}))
+    assert not np.array_equal(stated, torque(limits={"velocity": 0.05}))
+    with pytest.raises(ValueError, match="limits.velocity"):
+        torque(limits={"velocity": [1.0, -1.0]})

@@ -46,6 +46,11 @@ pub struct ControllerRecipe {
     /// arm).
     #[serde(default)]
     pub torque_limit: Option<PerJoint>,
+    /// The position and speed limits the predictive controllers keep, as a
+    /// scenario's `[limits]` (default: the URDF file's `<limit>`, the
+    /// two-link arm's stated ones, with the default margins).
+    #[serde(default)]
+    pub limits: LimitsSpec,
     /// The controller, chosen by `kind`.
     pub controller: ControllerSpec,
     /// The supervisor the controller runs in, as a scenario's `[guard]`
@@ -265,9 +270,10 @@ impl ControllerRecipe {
             sensors: Sensors::default(),
         };
         // The arm's position and speed limits (the URDF file's, the two-link
-        // arm's stated ones) with the default margins, as a scenario keeps them.
+        // arm's stated ones) with `[limits]` in their place, tightened by its
+        // margins, as a scenario keeps them.
         let arm = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
-        let (_, limits) = arm.resolve::<N>(&LimitsSpec::default(), torque_limit)?;
+        let (_, limits) = arm.resolve::<N>(&self.limits, torque_limit)?;
         let config = ControllerConfig::resolve(
             name,
             &FieldPath::parse("controller"),

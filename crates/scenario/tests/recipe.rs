@@ -145,8 +145,31 @@ fn bad_recipes_are_refused_naming_the_field() {
     let nan = vec![f64::NAN; 6];
     let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 2, q: &q, qd: &q, qdd: &nan })).err().unwrap();
     assert!(e.to_string().contains("`reference.qdd`") && e.to_string().contains("finite"), "{e}");
+    let e = build::<2, 2>(
+        &recipe(&format!("{limit}{PAPER_ARM}[limits]\nvelocity = [1.0, -1.0]\n[controller]\nkind = \"mpc\"\n"))
+            .unwrap(),
+        None,
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("`limits.velocity[1]`"), "{e}");
     let e = recipe(&format!("{limit}{PAPER_ARM}[controller]\nkind = \"mpc\"\nhorizn = 3\n")).unwrap_err();
     assert!(matches!(e, ScenarioError::Parse { .. }) && e.to_string().contains("horizn"), "{e}");
+}
+
+/// A recipe's `[limits]` replaces the arm's limits the controller keeps:
+/// with the two-link arm's stated 2π rad/s the MPC follows the paper's
+/// circle as without limits; with a speed limit of 0.05 rad/s its torques
+/// change (the rows bind) and its predicted speeds stay within.
+#[test]
+fn a_recipes_limits_are_the_ones_its_controller_keeps() {
+    let (q, qd, qdd) = paper_reference();
+    let text = |limits: &str| format!("torque_limit = [10.0, 1.0]\n{PAPER_ARM}{limits}[controller]\nkind = \"mpc\"\n");
+    let run = |limits: &str| torques(&mut build::<2, 2>(&recipe(&text(limits)).unwrap(), None).unwrap(), &q, &qd, &qdd);
+    let stated = run("");
+    assert_eq!(stated, run("[limits]\nvelocity = 6.283185307179586\n"));
+    assert_eq!(stated, run("[limits]\nposition_lower = -inf\nposition_upper = inf\nvelocity = inf\n"));
+    assert_ne!(stated, run("[limits]\nvelocity = 0.05\n"));
 }
 
 /// The paper circle's joint reference as `(q, qd, qdd)` rows.
