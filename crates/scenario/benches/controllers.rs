@@ -63,7 +63,7 @@ fn bench_scenario(c: &mut Criterion) {
 /// Benchmarks one step of the setup's only controller on the readings of
 /// its own closed-loop run (the measured positions, and their differences
 /// as speeds where the scenario has no speed sensor; the true state
-/// otherwise).
+/// otherwise), in order, from a fresh controller at each pass.
 struct StepOnOwnRun<'a, 'g> {
     group: &'a mut BenchmarkGroup<'g, WallTime>,
     name: String,
@@ -89,14 +89,27 @@ impl SetupVisitor for StepOnOwnRun<'_, '_> {
         } else {
             run.log.rows.iter().map(|r| JointState { q: r.q, qd: r.qd }).collect()
         };
-        let mut controller = setup.controllers().unwrap().remove(0);
+        let fresh = || setup.controllers().unwrap().remove(0);
+        let mut controller = fresh();
         let len = controller.window_len();
         let mut k = 0;
+        // Only the steps are timed; at the end of the run a fresh controller
+        // starts it again (a wrap-around from the last reading to the first
+        // would be a jump no closed loop makes).
         self.group.bench_function(&self.name, |b| {
-            b.iter(|| {
-                let step = controller.step(k, &states[k], &setup.reference.window(k, len)).unwrap();
-                k = (k + 1) % states.len();
-                black_box(step)
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    if k == 0 {
+                        controller = fresh();
+                    }
+                    let clock = std::time::Instant::now();
+                    let step = controller.step(k, &states[k], &setup.reference.window(k, len)).unwrap();
+                    total += clock.elapsed();
+                    black_box(step);
+                    k = (k + 1) % states.len();
+                }
+                total
             })
         });
     }
