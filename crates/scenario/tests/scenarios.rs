@@ -841,3 +841,40 @@ fn limits_are_checked_at_their_key() {
     let msg = scenario.build().map(|_| ()).unwrap_err().to_string();
     assert!(msg.contains("narrow.toml") && msg.contains("t = ") && msg.contains("joint"), "{msg}");
 }
+
+/// `[approach]`: bad settings are errors at their key; with it the run
+/// starts at rest, its reference begins with the approach, the run and the
+/// settled window are longer by the approach, and the header's time adds
+/// up; a start beyond the kept limits is refused at the approach.
+#[test]
+fn an_approach_is_checked_at_its_keys_and_lengthens_the_run() {
+    let with = |table: &str| default_text().replace("[path]", &format!("[approach]\n{table}\n\n[path]"));
+    expect_invalid(&with("speed_fraction = 1.5"), "approach.speed_fraction");
+    expect_invalid(&with("speed_fraction = 0.0"), "approach.speed_fraction");
+    expect_invalid(&with("acceleration = -1.0"), "approach.acceleration");
+    assert!(matches!(Scenario::from_toml(&with("speed = 1.0"), "test.toml"), Err(ScenarioError::Parse { .. })));
+    let RobotSetup::TwoLink(plain) = Scenario::from_toml(&default_text(), "test.toml").unwrap().build().unwrap() else {
+        panic!("the paper's arm")
+    };
+    let RobotSetup::TwoLink(approached) = Scenario::from_toml(&with(""), "test.toml").unwrap().build().unwrap() else {
+        panic!("the paper's arm")
+    };
+    let k = approached.reference.approach_steps();
+    assert!(k > 10, "{k} steps");
+    assert_eq!(approached.steps, plain.steps + k);
+    let t = approached.reference.period();
+    assert!(
+        (approached.metric_settings.settling_window - plain.metric_settings.settling_window - k as f64 * t).abs()
+            < 1e-12
+    );
+    assert_eq!(approached.initial_state.0, plain.initial_state.0);
+    assert_eq!(approached.initial_state.1, nalgebra::Vector2::zeros());
+    assert_eq!(&approached.reference.samples()[k..], plain.reference.samples());
+    // Within the arm's limits but beyond the kept ones (0.01 rad margin).
+    let edge = approached.limits.upper[1] - 0.005;
+    let q0 = nalgebra::Vector2::new(approached.initial_state.0[0], edge);
+    match approached.starting_at(q0) {
+        Err(ScenarioError::Build { .. }) => {}
+        other => panic!("expected a build error at the approach, got {:?}", other.map(|_| ())),
+    }
+}
