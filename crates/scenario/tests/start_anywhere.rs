@@ -14,9 +14,9 @@ use cesmpc_scenario::{ApproachSpec, Robot, Scenario, Setup, SetupVisitor};
 /// The time after the approach's end by which every start is in the 1 mm
 /// tube for good (the settle time), s.
 const SETTLE_AFTER_APPROACH: f64 = 0.1;
-/// The path's part of each run, s: the ramp and most of a lap (shorter than
+/// The path's part of each run, s: the ramp and a second (shorter than
 /// the scenarios' 3 s, to keep the test's time in CI down).
-const PATH_DURATION: f64 = 2.0;
+const PATH_DURATION: f64 = 1.5;
 
 /// Starting postures per arm (`START_ANYWHERE_STARTS` overrides, e.g. for a
 /// longer run by hand).
