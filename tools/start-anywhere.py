@@ -3,7 +3,11 @@
 and summarises their limit use and how soon they reach the path.
 
 Usage (after `cargo build --release -p xtask`, from the repository root):
-    tools/start-anywhere.py scenarios/ur5-real.toml ces-mpc-deployable,mpc-deployable 20 1
+    tools/start-anywhere.py scenarios/ur5-real.toml ces-mpc-deployable,mpc-deployable 20 1 [approach]
+
+With the fifth argument `approach`, the copy gets an `[approach]` table (the
+defaults): the arm starts at rest and the reference first moves it to the
+path, as in crates/scenario/tests/start_anywhere.rs.
 
 Each start offsets the path's start by a random direction (Gaussian, seeded)
 of norm uniform in [0.3, 0.8] rad, written as `run.initial_error` into a copy
@@ -17,6 +21,7 @@ largest settled contour RMS and the largest step time. Results go to
 """
 import csv, math, random, re, subprocess, sys, os
 base, keep, count, seed = sys.argv[1], sys.argv[2].split(','), int(sys.argv[3]), int(sys.argv[4])
+approach = len(sys.argv) > 5 and sys.argv[5] == 'approach'
 src = open(base).read()
 # keep only the named controllers
 heads = [m.start() for m in re.finditer(r'^\[controller\.', src, re.M)]
@@ -31,7 +36,7 @@ for k in range(count):
     norm = math.sqrt(sum(x * x for x in d))
     r = rng.uniform(0.3, 0.8)
     err = [r * x / norm for x in d]
-    text = re.sub(r'^initial_error = .*$', 'initial_error = [%s]' % ', '.join('%.4f' % e for e in err), pre, flags=re.M) + ''.join(blocks)
+    text = re.sub(r'^initial_error = .*$', 'initial_error = [%s]' % ', '.join('%.4f' % e for e in err), pre, flags=re.M) + ('[approach]\n\n' if approach else '') + ''.join(blocks)
     path = os.path.join(os.path.dirname(base), 'tmp-anywhere.toml')
     open(path, 'w').write(text.replace('name = "', 'name = "anywhere-', 1))
     out = '/tmp/anywhere/%d' % k
