@@ -120,9 +120,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
             let set = match designed.iter().find(|(key, _)| *key == request.key) {
                 Some((_, set)) => set.clone(),
                 None => {
-                    let period = parts.reference.period();
-                    let (limits, kept) = ((period, &plant.torque_limit), config.kept_limits());
-                    let set = request.design(&parts.model, config.table(), limits, kept, &samples)?;
+                    let set = request.design(&parts.model, config, &plant, &samples)?;
                     designed.push((request.key, set.clone()));
                     set
                 }
@@ -162,10 +160,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// [`ScenarioError::Invalid`] (at `run.initial_error[j]`) for a posture
     /// outside joint `j`'s position limits, [`ScenarioError::Build`] (at
     /// `approach`) when the approach cannot be kept within the limits.
-    pub fn starting_at(&self, q0: Vector<N>) -> Result<Self, ScenarioError>
-    where
-        R: Robot<N, D>,
-    {
+    pub fn starting_at(&self, q0: Vector<N>) -> Result<Self, ScenarioError> {
         let mut setup = self.clone();
         setup.start_at(q0)?;
         Ok(setup)
@@ -173,10 +168,7 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
 
     /// Puts the start at `q0`: the initial state, and the approach to the
     /// path from there.
-    fn start_at(&mut self, q0: Vector<N>) -> Result<(), ScenarioError>
-    where
-        R: Robot<N, D>,
-    {
+    fn start_at(&mut self, q0: Vector<N>) -> Result<(), ScenarioError> {
         check_start(&self.limits, &q0)?;
         let path_steps = self.steps - self.reference.approach_steps();
         match &self.approach {

@@ -372,31 +372,31 @@ impl<const N: usize> ControllerConfig<N> {
 }
 
 impl<const N: usize> TerminalRequest<N> {
-    /// The terminal set for the sampling period (s), the torque limits
-    /// (N m) and the reference `samples` `(q, q', q'')` it must hold along
+    /// The terminal set of `config` (this request's controller) for the
+    /// plant's sampling period and torque limits and the reference
+    /// `samples` `(q, q', q'')` it must hold along
     /// ([`terminal_ingredients`]), inside the position and speed limits the
-    /// controller keeps, if given ([`terminal_ingredients_within`]); `table`
-    /// names the controller in errors.
+    /// controller keeps, if any ([`terminal_ingredients_within`]).
     ///
     /// # Errors
-    /// [`ScenarioError::Build`] at `table` when no acceleration margin
-    /// remains, the reference reaches a kept limit, or the SDP cannot be
-    /// solved and certified.
+    /// [`ScenarioError::Build`] at the controller's table when no
+    /// acceleration margin remains, the reference reaches a kept limit, or
+    /// the SDP cannot be solved and certified.
     pub(crate) fn design<R: TorqueBounds<N> + Sync>(
         &self,
         model: &R,
-        table: &FieldPath,
-        (period, torque_limit): (f64, &Vector<N>),
-        kept: Option<&JointLimits<N>>,
+        config: &ControllerConfig<N>,
+        plant: &PlantSettings<N>,
         samples: &[(Vector<N>, Vector<N>, Vector<N>)],
     ) -> Result<DualMode, ScenarioError> {
         let (q1, q2, method) = self.key;
-        let design = TerminalDesign { period, q1, q2, torque_limit: *torque_limit, reference: samples, method };
-        let set = match kept {
+        let (period, torque_limit) = (plant.period, plant.torque_limit);
+        let design = TerminalDesign { period, q1, q2, torque_limit, reference: samples, method };
+        let set = match config.kept_limits() {
             Some(limits) => terminal_ingredients_within(model, &design, limits),
             None => terminal_ingredients(model, &design),
         }
-        .map_err(|e| ScenarioError::build_at(table, e))?;
+        .map_err(|e| ScenarioError::build_at(config.table(), e))?;
         Ok(DualMode { p: set.p, h: set.h, penalty: TERMINAL_PENALTY, policy: self.policy })
     }
 }

@@ -179,8 +179,7 @@ impl ControllerRecipe {
                     ));
                 };
                 let samples = joint_samples::<N>(Some(self.1))?;
-                let limits = (plant.period, &plant.torque_limit);
-                let set = request.design(&model, config.table(), limits, config.kept_limits(), &samples)?;
+                let set = request.design(&model, &config, &plant, &samples)?;
                 Ok(TerminalSet::new(&request.key, plant.period, &plant.torque_limit, &samples, &set))
             }
         }
@@ -296,8 +295,7 @@ impl ControllerRecipe {
         match (config.terminal_request(), terminal) {
             (Some(request), Terminal::Design(reference)) => {
                 let samples = joint_samples::<N>(reference)?;
-                let limits = (plant.period, &plant.torque_limit);
-                let set = request.design(arm, config.table(), limits, config.kept_limits(), &samples)?;
+                let set = request.design(arm, &config, &plant, &samples)?;
                 config.set_terminal_set(set);
             }
             (Some(request), Terminal::Given(given)) => {
