@@ -3,24 +3,21 @@
 //! cannot be kept within them.
 
 use approx::assert_relative_eq;
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
+use cesmpc_contour::{Timing, Trajectory};
 use cesmpc_control::{ApproachSettings, Reference, ReferenceError};
-use cesmpc_model::{Elbow, JointLimits, Kinematics, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, JointLimits, Kinematics, TwoLinkArm};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
-const PERIOD: f64 = 0.002;
+use crate::reference::{arm, circle};
 
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
-}
+const PERIOD: f64 = 0.002;
 
 /// The paper's circle from rest (the smoothstep ramp: q_r' = q_r'' = 0 at
 /// the start), 500 samples.
 fn path_reference(arm: &TwoLinkArm) -> Reference<2, 2> {
-    let path = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 };
     Reference::from_inverse_kinematics(
-        &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
         arm,
         |p| arm.inverse_kinematics(p, Elbow::Positive),
         |q| arm.singularity_measure(q),
@@ -146,9 +143,8 @@ fn bad_starts_and_settings_are_refused() {
 #[test]
 fn an_approach_to_a_moving_start_ends_at_its_speed() {
     let arm = arm();
-    let path = PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 };
     let ramping = Reference::from_inverse_kinematics(
-        &Trajectory { path, timing: Timing::Cruise { ramp: 0.1, rate: 0.5 } },
+        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.1, rate: 0.5 } },
         &arm,
         |p| arm.inverse_kinematics(p, Elbow::Positive),
         |q| arm.singularity_measure(q),

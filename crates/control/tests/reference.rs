@@ -7,11 +7,11 @@ use cesmpc_control::{IkSettings, Reference, ReferenceError};
 use cesmpc_model::{Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
 use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
-fn arm() -> TwoLinkArm {
+pub(crate) fn arm() -> TwoLinkArm {
     TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
 }
 
-fn circle() -> PlanarPath {
+pub(crate) fn circle() -> PlanarPath {
     PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 }
 }
 

@@ -6,37 +6,19 @@
 //!
 //! `CESMPC_BLESS=1 cargo test -p cesmpc-lmi --test fixture` rewrites the file.
 
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
-use cesmpc_control::Reference;
 use cesmpc_lmi::{OperatingRegion, TerminalSetProblem, synthesize, v_max_from_torque_limits};
-use cesmpc_model::{Elbow, TwoLinkArm, TwoLinkParams};
 use nalgebra::Vector2;
+
+use crate::paper::{arm, circle_samples};
 
 const T: f64 = 0.002;
 const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../mpc/tests/data/paper_dual_mode.json");
 
 #[test]
 fn the_mpc_fixture_is_the_synthesised_terminal_set() {
-    let arm = TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();
-    let reference = Reference::from_inverse_kinematics(
-        &Trajectory {
-            path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-            timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-        },
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        1100,
-    )
-    .unwrap();
-    let region = OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect(),
-        position_margin: 0.1,
-        velocity_margin: 2.0,
-        safety: 0.9,
-    };
+    let arm = arm();
+    let region =
+        OperatingRegion { samples: circle_samples(T, 1100), position_margin: 0.1, velocity_margin: 2.0, safety: 0.9 };
     let v_max = v_max_from_torque_limits(&arm, &region, &Vector2::new(10.0, 1.0)).unwrap();
     let problem =
         TerminalSetProblem::double_integrator(T, &[10.0, 10.0], &[0.0, 0.0], &[0.0, 0.0], v_max.as_slice()).unwrap();

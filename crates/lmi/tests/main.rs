@@ -3,6 +3,7 @@
 
 mod certificate;
 mod fixture;
+mod paper;
 mod stability;
 mod synthesis;
 mod vmax;

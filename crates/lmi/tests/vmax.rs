@@ -1,37 +1,14 @@
 //! The acceleration bound derived from the torque limits.
 
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
-use cesmpc_control::Reference;
 use cesmpc_lmi::{LmiError, OperatingRegion, v_max_from_torque_limits};
-use cesmpc_model::{Dynamics, Elbow, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::Dynamics;
 use nalgebra::Vector2;
+
+use crate::paper::{arm, circle_samples};
 use proptest::prelude::*;
 
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
-}
-
 fn region(position_margin: f64, velocity_margin: f64) -> OperatingRegion<2> {
-    let arm = arm();
-    let reference = Reference::from_inverse_kinematics(
-        &Trajectory {
-            path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-            timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-        },
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        0.01,
-        551,
-    )
-    .unwrap();
-    OperatingRegion {
-        samples: reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect(),
-        position_margin,
-        velocity_margin,
-        safety: 0.9,
-    }
+    OperatingRegion { samples: circle_samples(0.01, 551), position_margin, velocity_margin, safety: 0.9 }
 }
 
 /// On the paper's arm joint 2 binds: its limit is 1 N m, the gravity torque

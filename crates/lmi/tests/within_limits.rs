@@ -4,41 +4,23 @@
 //! it invariant, its certificate holds by an independent check, and it is
 //! the largest level set that fits; loose limits leave the set unchanged.
 
-use cesmpc_contour::{PlanarPath, Timing, Trajectory};
-use cesmpc_control::Reference;
 use cesmpc_lmi::{
     CERTIFICATE_TOLERANCE, LmiError, TerminalDesign, TerminalMethod, TerminalSet, TerminalSetProblem,
     terminal_ingredients, terminal_ingredients_within,
 };
-use cesmpc_model::{Elbow, JointLimits, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{JointLimits, Vector};
 use nalgebra::{DMatrix, DVector, Vector2};
 use proptest::prelude::*;
+
+use crate::paper::{arm, circle_samples};
 
 const T: f64 = 0.002;
 
 type Samples = Vec<(Vector<2>, Vector<2>, Vector<2>)>;
 
-fn arm() -> TwoLinkArm {
-    TwoLinkArm::new(TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap()
-}
-
 /// The default circle's first 2.2 s.
 fn samples() -> Samples {
-    let arm = arm();
-    let reference = Reference::from_inverse_kinematics(
-        &Trajectory {
-            path: PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-            timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-        },
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        1100,
-    )
-    .unwrap();
-    reference.samples().iter().map(|s| (s.q, s.qd, s.qdd)).collect()
+    circle_samples(T, 1100)
 }
 
 fn design(samples: &Samples) -> TerminalDesign<'_, 2> {
