@@ -241,13 +241,20 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         };
         let last = &self.targets[self.problem.horizon - 1];
         let (dual, condenser) = (&mut self.dual, &self.condenser);
+        // The operator path has prepared H⁻¹ from its structure for this
+        // step. Only the single mode takes it: with the terminal constraint
+        // the two inverses' multiplier searches end up to 3e-4 N m apart
+        // where the constraint cannot be met (docs/performance.md), and the
+        // dense one is the one the terminal mode was validated on.
+        let single = dual.is_none();
+        let structure = self.solver.operator().filter(|_| single).map(|operator| operator.inverse_mut());
         self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| match dual.as_mut() {
             Some(dual) => {
                 dual.constrain(condenser, step, (q, qd), last);
                 let cone = dual.scaled_cone(qp, scale);
-                rows.solve(qp, scale, step, (q, qd), Some(cone), z)
+                rows.solve((qp, scale), step, (q, qd), Some(cone), structure, z)
             }
-            None => rows.solve(qp, scale, step, (q, qd), None, z),
+            None => rows.solve((qp, scale), step, (q, qd), None, structure, z),
         })
     }
 }

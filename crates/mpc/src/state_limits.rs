@@ -20,6 +20,7 @@
 //! norm in the equilibrated variables, so that rows and bounds compare by
 //! the same measure.
 
+use crate::StructuredInverse;
 use cesmpc_model::{JointLimits, TaylorStep, Vector};
 use cesmpc_qp::{BoxQp, MultiplierSearch, QpInfo, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
 use faer::{Col, Mat};
@@ -51,6 +52,8 @@ pub(crate) struct LimitRows<const N: usize> {
     without_terminal: Vec<f64>,
     /// The step's warm start (the last solution shifted), in torques.
     shifted: Vec<f64>,
+    /// Each row's scale to unit norm.
+    unit: Vec<f64>,
     /// Whether the last step was solved with the rows.
     last_with_rows: bool,
 }
@@ -87,6 +90,7 @@ impl<const N: usize> LimitRows<N> {
             search: MultiplierSearch::new(m),
             without_terminal: vec![0.0; m],
             shifted: vec![0.0; m],
+            unit: vec![1.0; k],
             last_with_rows: false,
         }
     }
@@ -95,44 +99,57 @@ impl<const N: usize> LimitRows<N> {
     /// equilibrated variables (`τ = D z`, `D = diag(scale)`), each scaled to
     /// unit norm with its bounds.
     fn write_rows(&mut self, step: &TaylorStep<N>, (q, qd): (&Vector<N>, &Vector<N>), scale: &[f64]) {
-        let (z, t, m) = (self.horizon, self.period, N * self.horizon);
+        let (z, t) = (self.horizon, self.period);
         let minv = &step.mass_inverse;
         let l = &self.limits;
+        // Row (kind, i, r), i = 1..=Z, is Σ_{j<i} a_kind(i, j) (M⁻¹ row r) D_j
+        // with a_0 = T² (i - j - 1/2), a_1 = T; its squared norm is
+        // Σ_{j<i} a² n_jr with n_jr = Σ_c (M⁻¹_rc D_jc)².
+        let coefficient = |kind: usize, i: usize, j: usize| match (kind, j < i) {
+            (_, false) => 0.0,
+            (0, true) => t * t * (i as f64 - j as f64 - 0.5),
+            _ => t,
+        };
+        let unit = &mut self.unit;
         for kind in 0..2 {
             for i in 1..=z {
-                let fi = i as f64;
                 let free = if kind == 0 {
-                    q + qd * (fi * t) + step.drift * (0.5 * t * t * fi * fi)
+                    q + qd * (i as f64 * t) + step.drift * (0.5 * t * t * (i * i) as f64)
                 } else {
-                    qd + step.drift * (fi * t)
+                    qd + step.drift * (i as f64 * t)
                 };
                 for r in 0..N {
                     let row = kind * N * z + (i - 1) * N + r;
-                    let mut norm = 0.0;
-                    for j in 0..z {
-                        let a = match (kind, j < i) {
-                            (_, false) => 0.0,
-                            (0, true) => t * t * (fi - j as f64 - 0.5),
-                            _ => t,
-                        };
-                        for c in 0..N {
-                            let v = a * minv[(r, c)] * scale[j * N + c];
-                            self.qp.rows[(row, j * N + c)] = v;
-                            norm += v * v;
-                        }
-                    }
+                    let norm = (0..i)
+                        .map(|j| {
+                            let n: f64 = (0..N).map(|c| (minv[(r, c)] * scale[j * N + c]).powi(2)).sum();
+                            coefficient(kind, i, j).powi(2) * n
+                        })
+                        .sum::<f64>()
+                        .sqrt();
                     let (lower, upper) =
                         if kind == 0 { (l.lower[r], l.upper[r]) } else { (-l.velocity[r], l.velocity[r]) };
-                    let norm = norm.sqrt();
-                    let unit = if norm > 0.0 { 1.0 / norm } else { 1.0 };
-                    for col in 0..m {
-                        self.qp.rows[(row, col)] *= unit;
-                    }
                     // A row with no torque in it (never, for M⁻¹ > 0) cannot be
                     // changed by the controller: it does not bind.
-                    let (lower, upper) = if norm > 0.0 { (lower, upper) } else { (f64::NEG_INFINITY, f64::INFINITY) };
-                    self.qp.row_lower[row] = (lower - free[r]) * unit;
-                    self.qp.row_upper[row] = (upper - free[r]) * unit;
+                    let (lower, upper, u) =
+                        if norm > 0.0 { (lower, upper, 1.0 / norm) } else { (f64::NEG_INFINITY, f64::INFINITY, 1.0) };
+                    unit[row] = u;
+                    self.qp.row_lower[row] = (lower - free[r]) * u;
+                    self.qp.row_upper[row] = (upper - free[r]) * u;
+                }
+            }
+        }
+        for kind in 0..2 {
+            for i in 1..=z {
+                for r in 0..N {
+                    let row = kind * N * z + (i - 1) * N + r;
+                    let values = self.qp.rows_t.col_as_slice_mut(row);
+                    for j in 0..z {
+                        let a = coefficient(kind, i, j) * unit[row];
+                        for c in 0..N {
+                            values[j * N + c] = a * minv[(r, c)] * scale[j * N + c];
+                        }
+                    }
                 }
             }
         }
@@ -141,6 +158,10 @@ impl<const N: usize> LimitRows<N> {
     /// Solves the equilibrated box QP `qp` (scale `scale`) with the limit
     /// rows of the Taylor `step` at `(q, q')` and, if given, the terminal
     /// constraint, warm-started from `z` (which receives the solution).
+    /// With `structure`, the Hessian's inverse (prepared for this step) is
+    /// taken from it instead of inverting `qp.h` at each solve (in the
+    /// terminal search, at the terminal scale `σ = 1 + μ` that the penalty
+    /// `μ/2 |Lᵀ δ|²` gives the terminal weight `P = L Lᵀ`).
     /// Returns the info and the terminal relaxation `ξ` (NaN without the
     /// constraint). Where the multiplier search breaks down (a large
     /// multiplier makes `H + μ CᵀC` too ill-conditioned for the dual
@@ -148,11 +169,11 @@ impl<const N: usize> LimitRows<N> {
     /// `MaxIterations` and `ξ` NaN.
     pub(crate) fn solve(
         &mut self,
-        qp: &BoxQp,
-        scale: &[f64],
+        (qp, scale): (&BoxQp, &[f64]),
         step: &TaylorStep<N>,
         state: (&Vector<N>, &Vector<N>),
         terminal: Option<TerminalRows<'_>>,
+        mut structure: Option<&mut StructuredInverse<N>>,
         z: &mut [f64],
     ) -> (QpInfo, f64) {
         let m = qp.dim();
@@ -160,15 +181,11 @@ impl<const N: usize> LimitRows<N> {
         let f_max = (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
         let rho = LIMIT_PENALTY * (1.0 + f_max);
         self.qp.penalty = RowPenalty { linear: rho, quadratic: LIMIT_SLACK_CURVATURE };
-        for j in 0..m {
-            for i in 0..m {
-                self.qp.h[(i, j)] = qp.h[(i, j)];
-            }
-            self.qp.f[j] = qp.f[j];
-            self.qp.lower[j] = qp.lower[j];
-            self.qp.upper[j] = qp.upper[j];
-        }
-        let info = self.solver.solve(&self.qp, z);
+        self.qp.h.copy_from(&qp.h);
+        self.qp.f.copy_from(&qp.f);
+        self.qp.lower.copy_from(&qp.lower);
+        self.qp.upper.copy_from(&qp.upper);
+        let info = solve_rows(&mut self.solver, &self.qp, structure.as_deref_mut(), (1.0, scale), z);
         let Some(terminal) = terminal else { return (info, f64::NAN) };
         let k = terminal.offset.len();
         let c = |r: usize, j: usize| terminal.rows[j * k + r];
@@ -179,23 +196,28 @@ impl<const N: usize> LimitRows<N> {
         if let Some(answer) = MultiplierSearch::settled(r0, info) {
             return answer;
         }
+        let column = |j: usize| &terminal.rows[j * k..(j + 1) * k];
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
         for j in 0..m {
-            for i in 0..m {
-                self.ctc[(i, j)] = (0..k).map(|r| c(r, i) * c(r, j)).sum();
+            for i in 0..=j {
+                let v = dot(column(i), column(j));
+                self.ctc[(i, j)] = v;
+                self.ctc[(j, i)] = v;
             }
-            self.ctv[j] = (0..k).map(|r| c(r, j) * terminal.offset[r]).sum();
+            self.ctv[j] = dot(column(j), terminal.offset);
         }
         self.without_terminal[..m].copy_from_slice(&z[..m]);
         // The row QP's H and f become qp's (kept unchanged) plus the penalty at μ.
         let (row_qp, solver, ctc, ctv) = (&mut self.qp, &mut self.solver, &self.ctc, &self.ctv);
         let (info, relaxation) = self.search.run(r0, terminal.rho, info, z, |mu, z| {
             for j in 0..m {
-                for i in 0..m {
-                    row_qp.h[(i, j)] = qp.h[(i, j)] + mu * ctc[(i, j)];
+                let (h, base, penalty) = (row_qp.h.col_as_slice_mut(j), qp.h.col_as_slice(j), ctc.col_as_slice(j));
+                for ((h, b), p) in h.iter_mut().zip(base).zip(penalty) {
+                    *h = b + mu * p;
                 }
                 row_qp.f[j] = qp.f[j] + mu * ctv[j];
             }
-            let info = solver.solve(row_qp, z);
+            let info = solve_rows(solver, row_qp, structure.as_deref_mut(), (1.0 + mu, scale), z);
             (radius(z).sqrt(), info)
         });
         if info.status == SolveStatus::Failed {
@@ -260,5 +282,23 @@ impl<const N: usize> LimitRows<N> {
     pub(crate) fn admits(&self, q: &Vector<N>, qd: &Vector<N>, qdd: &Vector<N>) -> bool {
         let t = self.period;
         self.limits.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
+    }
+}
+
+/// Solves `qp` into `z`, inverting its Hessian or, with `structure`, taking
+/// the equilibrated inverse (scale `scale`) from it at the terminal scale
+/// `sigma`.
+fn solve_rows<const N: usize>(
+    solver: &mut RowDualActiveSet,
+    qp: &RowQp,
+    structure: Option<&mut StructuredInverse<N>>,
+    (sigma, scale): (f64, &[f64]),
+    z: &mut [f64],
+) -> QpInfo {
+    match structure {
+        Some(inverse) => {
+            solver.solve_with_inverse(qp, |s| inverse.scale_terminal(sigma) && inverse.write_equilibrated(scale, s), z)
+        }
+        None => solver.solve(qp, z),
     }
 }

@@ -428,6 +428,24 @@ impl<const N: usize> StructuredInverse<N> {
         self.leave_modal(out);
     }
 
+    /// The inverse `D⁻¹ H⁻¹ D⁻¹` of the equilibrated Hessian `D H D` (`D =
+    /// diag(scale)`, `N Z` values) for the last [`StructuredInverse::factor`]
+    /// (and terminal scale), column-major and whole into `out` (`(N Z)²`),
+    /// one [`StructuredInverse::column`] per column: `O(Z N²)` each without
+    /// a terminal weight, against the `O(Z³ N³)` of inverting `D H D`.
+    /// Returns `false` (and `out` unspecified) when a value is not finite.
+    pub fn write_equilibrated(&mut self, scale: &[f64], out: &mut [f64]) -> bool {
+        let m = self.dim();
+        for (j, column) in out.chunks_exact_mut(m).take(m).enumerate() {
+            InverseHessian::column(self, j, column);
+            let sj = scale[j];
+            for (value, si) in column.iter_mut().zip(scale) {
+                *value /= si * sj;
+            }
+        }
+        out[..m * m].iter().all(|v| v.is_finite())
+    }
+
     /// The diagonal of `H` (terminal weight as given, `σ = 1`) for the last
     /// [`StructuredInverse::factor`], into `out` (`N Z` values): for the
     /// scale of a Jacobi equilibration. `O(N³ + Z N)`.

@@ -103,6 +103,12 @@ impl<const N: usize> StructuredQp<N> {
         true
     }
 
+    /// The structured `H⁻¹` of the last [`StructuredQp::prepare`], for a
+    /// solver of the same QP with more constraints.
+    pub(crate) fn inverse_mut(&mut self) -> &mut StructuredInverse<N> {
+        &mut self.inverse
+    }
+
     /// Solves the box QP warm-started from `u` (`N Z` torques, step after
     /// step; the solution on exit, within the box).
     pub fn solve(&mut self, u: &mut [f64]) -> QpInfo {

@@ -7,6 +7,8 @@ use cesmpc_model::{JointLimits, Plant, PlantSettings, Sensors};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
+use cesmpc_control::{Controller, JointState};
+
 use crate::common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
 
 const TORQUE: [f64; 2] = [10.0, 1.0];
@@ -79,6 +81,33 @@ fn every_mode_keeps_the_limits_from_a_far_start() {
             assert!(gap < 1e-3, "{name} {backend:?}: {gap:e} rad from the reference at the end");
         }
     }
+}
+
+/// Where the rows bind, the structured path (the Hessian's inverse from
+/// its Kronecker structure, taken in the single mode) and the dense one
+/// (the inverse by inversion) solve the same strictly convex QP: on the
+/// states of one closed loop, the same torques to rounding (1.6e-9 N m
+/// here; an inverse 0.1 % off is 4e-4 N m apart).
+#[test]
+fn the_structured_and_dense_row_solves_agree() {
+    let kept = limits().tightened(0.005, 0.02).unwrap();
+    let offset = Vector2::new(-0.3, 0.3);
+    let reference = circle_reference(80);
+    let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
+    let states = run(problem.clone(), Backend::Auto, offset, 40);
+    let controller = |backend| PredictiveController::new("c", arm(), problem.clone(), solver(backend)).unwrap();
+    let (mut structured, mut dense) = (controller(Backend::Auto), controller(Backend::ActiveSet));
+    let len = structured.window_len();
+    let mut with_rows = 0;
+    for (k, row) in states.iter().enumerate() {
+        let state = JointState { q: row.q, qd: row.qd };
+        let a = structured.step(k, &state, &reference.window(k, len)).unwrap();
+        with_rows += usize::from(structured.last_row_qp().is_some());
+        let b = dense.step(k, &state, &reference.window(k, len)).unwrap();
+        let gap = (a.torque - b.torque).abs().max();
+        assert!(gap < 1e-7, "{gap:e} N m apart at {} s", row.t);
+    }
+    assert!(with_rows >= 3, "the rows bind in {with_rows} steps");
 }
 
 /// Where the limits never bind, a controller with them is the controller

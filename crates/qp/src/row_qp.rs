@@ -28,7 +28,7 @@ pub struct RowPenalty {
 ///    l^g_i - s_{g(i)} \le c_i^\top x \le u^g_i + s_{g(i)},\quad s \ge 0, $$
 ///
 /// with `H` symmetric positive definite (both triangles stored), the rows
-/// `c_i` of `C` (`k x m`) grouped (`group[i] = g`): the rows of a group
+/// `c_i` of `C` (`k x m`, stored as `Cᵀ`) grouped (`group[i] = g`): the rows of a group
 /// share one slack `s_g`, so the penalty weighs the group's largest
 /// violation. Infinite row bounds are rows that never bind. Never
 /// infeasible while `l <= u`.
@@ -42,8 +42,9 @@ pub struct RowQp {
     pub lower: Col<f64>,
     /// Upper bounds `u` of `x` (hard).
     pub upper: Col<f64>,
-    /// The rows `C` (`k x m`).
-    pub rows: Mat<f64>,
+    /// The rows as the columns of `Cᵀ` (`m x k`: column `i` is `c_i`, so
+    /// that each row is contiguous).
+    pub rows_t: Mat<f64>,
     /// Lower row bounds `l^g` (soft).
     pub row_lower: Col<f64>,
     /// Upper row bounds `u^g` (soft).
@@ -67,7 +68,7 @@ impl RowQp {
             f: Col::zeros(m),
             lower: Col::full(m, f64::NEG_INFINITY),
             upper: Col::full(m, f64::INFINITY),
-            rows: Mat::zeros(k, m),
+            rows_t: Mat::zeros(m, k),
             row_lower: Col::full(k, f64::NEG_INFINITY),
             row_upper: Col::full(k, f64::INFINITY),
             group,
@@ -95,8 +96,8 @@ impl RowQp {
             && self.h.ncols() == m
             && self.lower.nrows() == m
             && self.upper.nrows() == m
-            && self.rows.nrows() == k
-            && self.rows.ncols() == m
+            && self.rows_t.nrows() == m
+            && self.rows_t.ncols() == k
             && self.row_lower.nrows() == k
             && self.row_upper.nrows() == k;
         let p = self.penalty;
@@ -108,8 +109,6 @@ impl RowQp {
             && p.quadratic > 0.0
             && (0..m).all(|j| self.f[j].is_finite() && self.lower[j] <= self.upper[j])
             && (0..k).all(|i| !self.row_lower[i].is_nan() && !self.row_upper[i].is_nan())
-            && (0..m)
-                .all(|j| (0..m).all(|i| self.h[(i, j)].is_finite()) && (0..k).all(|i| self.rows[(i, j)].is_finite()))
     }
 }
 
@@ -166,10 +165,10 @@ pub struct RowDualActiveSet {
     s: Vec<f64>,
     /// `(x, s)`.
     point: Vec<f64>,
-    /// `C`, row-major (each row contiguous).
-    c: Vec<f64>,
     /// `C x`.
     cx: Vec<f64>,
+    /// The length of each row of `C` up to its last non-zero.
+    row_len: Vec<usize>,
     factor: InverseFactor,
     /// `y_w = S n_w` of the working set in factor order, stride `m + groups`.
     y: Vec<f64>,
@@ -200,8 +199,8 @@ impl RowDualActiveSet {
             inverse: SpdInverse::new(m),
             s: vec![0.0; m * m],
             point: vec![0.0; n],
-            c: vec![0.0; k * m],
             cx: vec![0.0; k],
+            row_len: vec![m; k],
             factor: InverseFactor::new(n),
             y: vec![0.0; n * n],
             lambda: vec![0.0; n],
@@ -218,6 +217,7 @@ impl RowDualActiveSet {
 
     /// The constraint of an id: `0..m` upper bounds, `m..2m` lower bounds,
     /// then the rows' upper and lower sides, then the slacks.
+    #[inline(always)]
     fn constraint(&self, id: usize) -> RowConstraint {
         let (m, k) = (self.m, self.k);
         match id {
@@ -241,6 +241,7 @@ impl RowDualActiveSet {
     }
 
     /// `b` of constraint `id`.
+    #[inline(always)]
     fn bound(&self, qp: &RowQp, id: usize) -> f64 {
         match self.constraint(id) {
             RowConstraint::Upper(j) => qp.upper[j],
@@ -252,6 +253,7 @@ impl RowDualActiveSet {
     }
 
     /// `nᵀ(x, s)` of constraint `id` at the current point (`C x` kept).
+    #[inline(always)]
     fn value(&self, qp: &RowQp, id: usize) -> f64 {
         let (m, p) = (self.m, &self.point);
         match self.constraint(id) {
@@ -264,9 +266,10 @@ impl RowDualActiveSet {
     }
 
     /// `n_idᵀ w` for an `(x, s)`-vector `w`.
+    #[inline(always)]
     fn normal_dot(&self, qp: &RowQp, id: usize, w: &[f64]) -> f64 {
         let m = self.m;
-        let row = |i: usize| dot(&self.c[i * m..(i + 1) * m], &w[..m]);
+        let row = |i: usize| dot(&qp.rows_t.col_as_slice(i)[..self.row_len[i]], &w[..m]);
         match self.constraint(id) {
             RowConstraint::Upper(j) => w[j],
             RowConstraint::Lower(j) => -w[j],
@@ -277,6 +280,7 @@ impl RowDualActiveSet {
     }
 
     /// `yp = S n_id`.
+    #[inline(always)]
     fn apply_inverse(&mut self, qp: &RowQp, id: usize) {
         let m = self.m;
         let sigma = qp.penalty.quadratic;
@@ -288,7 +292,7 @@ impl RowDualActiveSet {
             RowConstraint::Lower(j) => axpy(&mut yp[..m], -1.0, &s[j * m..(j + 1) * m]),
             RowConstraint::RowUpper(i) | RowConstraint::RowLower(i) => {
                 let sign = if matches!(constraint, RowConstraint::RowUpper(_)) { 1.0 } else { -1.0 };
-                for (j, &cij) in self.c[i * m..(i + 1) * m].iter().enumerate() {
+                for (j, &cij) in qp.rows_t.col_as_slice(i)[..self.row_len[i]].iter().enumerate() {
                     if cij != 0.0 {
                         axpy(&mut yp[..m], sign * cij, &s[j * m..(j + 1) * m]);
                     }
@@ -300,6 +304,7 @@ impl RowDualActiveSet {
     }
 
     /// The choice weights `1 / sqrt(n_iᵀ S n_i)`, from the diagonal of `S`.
+    #[inline(always)]
     fn set_weights(&mut self, qp: &RowQp) {
         let (m, k) = (self.m, self.k);
         let inv_sigma = 1.0 / qp.penalty.quadratic;
@@ -309,7 +314,7 @@ impl RowDualActiveSet {
             self.weight[m + j] = w;
         }
         for i in 0..k {
-            let row = &self.c[i * m..(i + 1) * m];
+            let row = &qp.rows_t.col_as_slice(i)[..self.row_len[i]];
             let d: f64 = row.iter().enumerate().map(|(j, c)| c * c * self.s[j * m + j]).sum::<f64>() + inv_sigma;
             let w = 1.0 / d.sqrt();
             self.weight[2 * m + i] = w;
@@ -321,10 +326,11 @@ impl RowDualActiveSet {
     }
 
     /// `C x` at the current point.
-    fn update_rows(&mut self) {
+    #[inline(always)]
+    fn update_rows(&mut self, qp: &RowQp) {
         let m = self.m;
         for i in 0..self.k {
-            self.cx[i] = dot(&self.c[i * m..(i + 1) * m], &self.point[..m]);
+            self.cx[i] = dot(&qp.rows_t.col_as_slice(i)[..self.row_len[i]], &self.point[..m]);
         }
     }
 
@@ -332,6 +338,7 @@ impl RowDualActiveSet {
     /// `g = N_Wᵀ yp`, `v = T g`, `r = Tᵀ v = G_WW⁻¹ g`; returns the Schur
     /// complement `θ = npp - |v|²`, which is `n_pᵀ z` for the direction
     /// `z = yp - Y_W r`.
+    #[inline(always)]
     fn schur_complement(&mut self, qp: &RowQp, npp: f64) -> f64 {
         let k = self.factor.indices().len();
         for a in 0..k {
@@ -346,6 +353,7 @@ impl RowDualActiveSet {
     /// Appends constraint `id` to the working set as a proposed member (its
     /// multiplier set later); `false` (and nothing appended) when it depends
     /// on the members.
+    #[inline(always)]
     fn propose(&mut self, qp: &RowQp, id: usize) -> bool {
         let n = self.m + self.groups;
         self.apply_inverse(qp, id);
@@ -367,6 +375,7 @@ impl RowDualActiveSet {
     /// Sets the proposed members' multipliers from `G_WW λ = N_Wᵀ x* - b_W`
     /// (the members hold with equality), dropping the most negative one at
     /// a time until none is; then the point `x* - Y_W λ_W`.
+    #[inline(always)]
     fn make_dual_feasible(&mut self, qp: &RowQp, x_star: &[f64]) -> usize {
         let n = self.m + self.groups;
         let mut drops = 0;
@@ -397,6 +406,7 @@ impl RowDualActiveSet {
 
     /// The most violated constraint outside `W` (weighted), if any beyond
     /// the tolerance.
+    #[inline(always)]
     fn most_violated(&self, qp: &RowQp) -> Option<usize> {
         let mut best = (0.0, None);
         for id in 0..self.member.len() {
@@ -420,6 +430,7 @@ impl RowDualActiveSet {
 
     /// Puts the point exactly on the members that are bounds of one
     /// variable (box bounds and slacks), which it meets to rounding.
+    #[inline(always)]
     fn snap_to_members(&mut self, qp: &RowQp) {
         let m = self.m;
         for &id in self.factor.indices() {
@@ -433,6 +444,7 @@ impl RowDualActiveSet {
     }
 
     /// Removes working-set position `a`.
+    #[inline(always)]
     fn drop_member(&mut self, a: usize) {
         let n = self.m + self.groups;
         let k = self.factor.indices().len();
@@ -449,8 +461,66 @@ impl RowDualActiveSet {
     /// a failed one (`H` not positive definite, malformed data, a breakdown)
     /// the projection of 0 onto the box.
     pub fn solve(&mut self, qp: &RowQp, x: &mut [f64]) -> QpInfo {
-        let (m, n) = (self.m, self.m + self.groups);
+        let finite = |j: usize| qp.h.col_as_slice(j).iter().all(|v| v.is_finite());
+        self.solve_inverted(qp, x, |inverse, s| (0..qp.h.ncols()).all(finite) && inverse.invert(&qp.h, s))
+    }
+
+    /// Solves `qp` as [`RowDualActiveSet::solve`], with `H⁻¹` supplied by
+    /// the caller instead of computed: `inverse` writes `S = H⁻¹`
+    /// (column-major, both triangles, `m x m`) into the buffer it receives
+    /// and returns `false` when it has none (the solve then fails). For
+    /// Hessians whose inverse the caller knows from their structure at less
+    /// than the `O(m³)` of an inversion; `qp.h` is not read.
+    pub fn solve_with_inverse(
+        &mut self,
+        qp: &RowQp,
+        inverse: impl FnOnce(&mut [f64]) -> bool,
+        x: &mut [f64],
+    ) -> QpInfo {
+        self.solve_inverted(qp, x, |_, s| inverse(s))
+    }
+
+    /// The solve, with `S = H⁻¹` written by `invert`.
+    fn solve_inverted(
+        &mut self,
+        qp: &RowQp,
+        x: &mut [f64],
+        invert: impl FnOnce(&mut SpdInverse, &mut [f64]) -> bool,
+    ) -> QpInfo {
+        let m = self.m;
         let dims_ok = qp.dim() == m && qp.row_count() == self.k && qp.groups == self.groups && x.len() >= m;
+        let failed = |x: &mut [f64], iterations| {
+            for j in 0..x.len().min(m) {
+                x[j] = if dims_ok { 0.0_f64.clamp(qp.lower[j], qp.upper[j]) } else { 0.0 };
+            }
+            QpInfo { status: SolveStatus::Failed, iterations }
+        };
+        if !dims_ok || !qp.is_well_formed() || !self.scan_rows(qp) || !invert(&mut self.inverse, &mut self.s) {
+            return failed(x, 0);
+        }
+        pulp::Arch::new().dispatch(RowIterations { solver: self, qp, x })
+    }
+
+    /// Finds each row's length (up to its last non-zero: the rows of a
+    /// condensed MPC's limits are lower block-triangular in the horizon, so
+    /// about half of `C` is a zero tail that the products skip); `false`
+    /// when a value is not finite.
+    fn scan_rows(&mut self, qp: &RowQp) -> bool {
+        for i in 0..self.k {
+            let row = qp.rows_t.col_as_slice(i);
+            if !row.iter().all(|v| v.is_finite()) {
+                return false;
+            }
+            self.row_len[i] = row.iter().rposition(|v| *v != 0.0).map_or(0, |j| j + 1);
+        }
+        true
+    }
+
+    /// The iterations of a solve after the inversion, compiled for the
+    /// widest instruction set the CPU offers (`pulp`, chosen at run time).
+    #[inline(always)]
+    fn iterate(&mut self, qp: &RowQp, x: &mut [f64]) -> QpInfo {
+        let (m, n) = (self.m, self.m + self.groups);
         let project = |x: &mut [f64], from: &[f64]| {
             for j in 0..m {
                 let v = if from[j].is_finite() { from[j] } else { 0.0 };
@@ -459,18 +529,10 @@ impl RowDualActiveSet {
         };
         let failed = |x: &mut [f64], iterations| {
             for j in 0..x.len().min(m) {
-                x[j] = if dims_ok { 0.0_f64.clamp(qp.lower[j], qp.upper[j]) } else { 0.0 };
+                x[j] = 0.0_f64.clamp(qp.lower[j], qp.upper[j]);
             }
             QpInfo { status: SolveStatus::Failed, iterations }
         };
-        if !dims_ok || !qp.is_well_formed() || !self.inverse.invert(&qp.h, &mut self.s) {
-            return failed(x, 0);
-        }
-        for i in 0..self.k {
-            for j in 0..m {
-                self.c[i * m + j] = qp.rows[(i, j)];
-            }
-        }
         // The unconstrained minimiser: x* = -H⁻¹ f, s* = -ρ/σ (kept in z).
         self.z.fill(0.0);
         for j in 0..m {
@@ -499,7 +561,7 @@ impl RowDualActiveSet {
         // And the rows the projected warm start meets or violates (a solve
         // warm-started from a neighbouring problem's solution, as in a
         // multiplier search, starts from its active rows).
-        self.update_rows();
+        self.update_rows(qp);
         for i in 0..self.k {
             let (v, l, u) = (self.cx[i], qp.row_lower[i], qp.row_upper[i]);
             if u.is_finite() && v >= u - 1e-9 * (1.0 + u.abs()) {
@@ -512,7 +574,7 @@ impl RowDualActiveSet {
         let mut iterations = self.make_dual_feasible(qp, &x_star);
         self.z = x_star;
         self.snap_to_members(qp);
-        self.update_rows();
+        self.update_rows(qp);
         while let Some(p) = self.most_violated(qp) {
             self.apply_inverse(qp, p);
             let npp = self.normal_dot(qp, p, &self.yp);
@@ -555,7 +617,7 @@ impl RowDualActiveSet {
                     self.lambda[a] -= t * self.r[a];
                 }
                 lambda_p += t;
-                self.update_rows();
+                self.update_rows(qp);
                 match step.1 {
                     Some(a) => self.drop_member(a),
                     None if dependent => break,
@@ -576,5 +638,21 @@ impl RowDualActiveSet {
         project(x, &point);
         self.point = point;
         QpInfo { status: SolveStatus::Optimal, iterations }
+    }
+}
+
+/// [`RowDualActiveSet::iterate`] as a `pulp` operation.
+struct RowIterations<'a> {
+    solver: &'a mut RowDualActiveSet,
+    qp: &'a RowQp,
+    x: &'a mut [f64],
+}
+
+impl pulp::WithSimd for RowIterations<'_> {
+    type Output = QpInfo;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> QpInfo {
+        self.solver.iterate(self.qp, self.x)
     }
 }

@@ -23,7 +23,7 @@ fn random_row_qp(m: usize, k: usize, groups: usize, seed: &[f64], penalty: RowPe
     }
     for r in 0..k {
         for j in 0..m {
-            qp.rows[(r, j)] = s(5 * r + 11 * j + 3);
+            qp.rows_t[(j, r)] = s(5 * r + 11 * j + 3);
         }
         let width = 0.2 + s(r + 17).abs();
         qp.row_lower[r] = if r % 4 == 1 { f64::NEG_INFINITY } else { -width };
@@ -39,7 +39,7 @@ fn random_row_qp(m: usize, k: usize, groups: usize, seed: &[f64], penalty: RowPe
 fn kkt_violation(qp: &RowQp, x: &[f64], solver: &RowDualActiveSet) -> f64 {
     let (m, k) = (qp.dim(), qp.row_count());
     let s = solver.slacks();
-    let row = |i: usize| (0..m).map(|j| qp.rows[(i, j)] * x[j]).sum::<f64>();
+    let row = |i: usize| (0..m).map(|j| qp.rows_t[(j, i)] * x[j]).sum::<f64>();
     let mut grad_x: Vec<f64> = (0..m).map(|i| (0..m).map(|j| qp.h[(i, j)] * x[j]).sum::<f64>() + qp.f[i]).collect();
     let mut grad_s: Vec<f64> = s.iter().map(|sg| qp.penalty.linear + qp.penalty.quadratic * sg).collect();
     let scale = 1.0 + grad_x.iter().fold(0.0_f64, |a, g| a.max(g.abs()));
@@ -57,12 +57,12 @@ fn kkt_violation(qp: &RowQp, x: &[f64], solver: &RowDualActiveSet) -> f64 {
                 qp.lower[j] - x[j]
             }
             RowConstraint::RowUpper(i) => {
-                (0..m).for_each(|j| grad_x[j] += lambda * qp.rows[(i, j)]);
+                (0..m).for_each(|j| grad_x[j] += lambda * qp.rows_t[(j, i)]);
                 grad_s[qp.group[i]] -= lambda;
                 row(i) - slack_of(i) - qp.row_upper[i]
             }
             RowConstraint::RowLower(i) => {
-                (0..m).for_each(|j| grad_x[j] -= lambda * qp.rows[(i, j)]);
+                (0..m).for_each(|j| grad_x[j] -= lambda * qp.rows_t[(j, i)]);
                 grad_s[qp.group[i]] -= lambda;
                 qp.row_lower[i] - row(i) - slack_of(i)
             }
@@ -99,9 +99,18 @@ proptest! {
         groups in 1usize..4,
         linear in prop_oneof![Just(0.0), 0.1..10.0f64, Just(1e4)],
         seed in proptest::collection::vec(-1.0..1.0f64, 37),
+        triangular in any::<bool>(),
     ) {
         let penalty = RowPenalty { linear, quadratic: 1.0 };
-        let qp = random_row_qp(m, k, groups, &seed, penalty);
+        let mut qp = random_row_qp(m, k, groups, &seed, penalty);
+        if triangular {
+            // Rows with zero tails of every length, as a condensed MPC's are.
+            for r in 0..k {
+                for j in (r % m + 1)..m {
+                    qp.rows_t[(j, r)] = 0.0;
+                }
+            }
+        }
         let mut solver = RowDualActiveSet::new(m, k, groups, 50 * (m + k + groups));
         let mut x = vec![0.0; m];
         let info = solver.solve(&qp, &mut x);
@@ -139,6 +148,42 @@ proptest! {
         prop_assert!(solver.slacks().iter().all(|&s| s.abs() < 1e-9), "slacks {:?}", solver.slacks());
         prop_assert!(kkt_violation(&qp, &x, &solver) < 1e-9);
     }
+}
+
+/// `H⁻¹` supplied from outside: the exact one (from faer's Cholesky
+/// factor, not the solver's inversion) gives the solver's own solution, a
+/// perturbed one a point that misses the KKT conditions (the supplied
+/// inverse is the one used), and none a failure.
+#[test]
+fn a_supplied_inverse_is_the_one_used() {
+    let seed: Vec<f64> = (0..37).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+    let (m, k) = (10, 14);
+    let qp = random_row_qp(m, k, 3, &seed, RowPenalty { linear: 1e3, quadratic: 1.0 });
+    use faer::linalg::solvers::Solve;
+    let inverse = qp.h.llt(faer::Side::Lower).unwrap().solve(faer::Mat::<f64>::identity(m, m));
+    let supply = |factor: f64| {
+        let inverse = &inverse;
+        move |s: &mut [f64]| {
+            for j in 0..m {
+                for i in 0..m {
+                    s[j * m + i] = inverse[(i, j)] * if i == j { factor } else { 1.0 };
+                }
+            }
+            true
+        }
+    };
+    let mut solver = RowDualActiveSet::new(m, k, 3, 1000);
+    let mut x = vec![0.0; m];
+    assert_eq!(solver.solve(&qp, &mut x).status, SolveStatus::Optimal);
+    let mut y = vec![0.0; m];
+    assert_eq!(solver.solve_with_inverse(&qp, supply(1.0), &mut y).status, SolveStatus::Optimal);
+    assert!(kkt_violation(&qp, &y, &solver) < 1e-9);
+    let gap = x.iter().zip(&y).fold(0.0_f64, |a, (u, v)| a.max((u - v).abs()));
+    assert!(gap < 1e-9, "{gap:e}");
+    let mut z = vec![0.0; m];
+    solver.solve_with_inverse(&qp, supply(1.1), &mut z);
+    assert!(kkt_violation(&qp, &z, &solver) > 1e-4);
+    assert_eq!(solver.solve_with_inverse(&qp, |_| false, &mut z).status, SolveStatus::Failed);
 }
 
 /// With rows that never bind the problem is the box QP: the same point as
@@ -179,7 +224,7 @@ fn the_closed_form_of_one_soft_row() {
         let mut qp = RowQp::zeros(1, vec![0], 1, RowPenalty { linear: rho, quadratic: 1.0 });
         qp.h[(0, 0)] = 1.0;
         qp.f[0] = -2.0;
-        qp.rows[(0, 0)] = 1.0;
+        qp.rows_t[(0, 0)] = 1.0;
         qp.row_upper[0] = 1.0;
         let mut solver = RowDualActiveSet::new(1, 1, 1, 20);
         let mut x = [0.0];
@@ -198,12 +243,12 @@ fn bad_data_fail_cleanly() {
     qp.h[(1, 1)] = 1.0;
     qp.lower[0] = 0.5;
     qp.upper[0] = 2.0;
-    qp.rows[(0, 0)] = f64::NAN;
+    qp.rows_t[(0, 0)] = f64::NAN;
     let mut x = [7.0, 7.0];
     let mut solver = RowDualActiveSet::new(2, 2, 1, 20);
     assert_eq!(solver.solve(&qp, &mut x).status, SolveStatus::Failed);
     assert!(x.iter().zip([0.5_f64, 0.0]).all(|(a, b)| a.to_bits() == b.to_bits()), "{x:?}");
-    qp.rows[(0, 0)] = 1.0;
+    qp.rows_t[(0, 0)] = 1.0;
     qp.penalty.quadratic = 0.0;
     assert_eq!(solver.solve(&qp, &mut x).status, SolveStatus::Failed);
     let mut wrong = RowDualActiveSet::new(3, 2, 1, 20);

@@ -183,7 +183,7 @@ fn instance<const N: usize>(qp: &RowQp, z: &[f64], torque: &Vector<N>) -> Value 
     let d: Vec<f64> = (0..n).map(|i| torque[i % N] / qp.upper[i]).collect();
     let h: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| qp.h[(i, j)] / (d[i] * d[j])).collect()).collect();
     let f: Vec<f64> = (0..n).map(|i| qp.f[i] / d[i]).collect();
-    let c: Vec<Vec<f64>> = (0..qp.row_count()).map(|r| (0..n).map(|j| qp.rows[(r, j)] / d[j]).collect()).collect();
+    let c: Vec<Vec<f64>> = (0..qp.row_count()).map(|r| (0..n).map(|j| qp.rows_t[(j, r)] / d[j]).collect()).collect();
     let bound = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     let lg: Vec<Value> = (0..qp.row_count()).map(|r| bound(qp.row_lower[r])).collect();
     let ug: Vec<Value> = (0..qp.row_count()).map(|r| bound(qp.row_upper[r])).collect();
