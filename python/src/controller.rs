@@ -48,8 +48,8 @@ impl Controller {
     /// reading or a failed step is replaced, and reported). `terminal_set`,
     /// a `cesmpc.TerminalSet` designed before (or loaded), replaces
     /// `reference`: no SDP runs. `limits`, a `[limits]` table as a dict,
-    /// replaces the arm's position and speed limits (and margins) the
-    /// controller keeps (default: the URDF file's, or the two-link arm's
+    /// replaces the arm's position and speed limits (and margins, and adds
+    /// acceleration and torque-rate limits) the controller keeps (default: the URDF file's, or the two-link arm's
     /// stated ones, with the default margins).
     #[staticmethod]
     #[pyo3(signature = (arm, controller, *, name = None, sample_period = None, torque_limit = None, plane = None, reference = None, guard = None, terminal_set = None, limits = None))]

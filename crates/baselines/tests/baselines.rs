@@ -173,7 +173,12 @@ fn ctc_error_follows_the_closed_form_second_order_response() {
 fn ctc_with_limits_clamps_the_acceleration_one_period_ahead() {
     use cesmpc_model::{Dynamics, JointLimits};
     let arm = arm();
-    let limits = JointLimits { lower: v(-1.0, -2.0), upper: v(1.0, 2.0), velocity: v(2.0, 3.0), torque: v(10.0, 1.0) };
+    let limits = JointLimits {
+        lower: v(-1.0, -2.0),
+        upper: v(1.0, 2.0),
+        velocity: v(2.0, 3.0),
+        ..JointLimits::torque_only(v(10.0, 1.0))
+    };
     let gains = (v(300.0, 300.0), v(20.0, 20.0));
     let mut plain = ComputedTorque::new(arm, gains.0, gains.1).unwrap();
     let mut limited = ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(limits, T).unwrap();

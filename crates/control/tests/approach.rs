@@ -33,7 +33,7 @@ fn limits() -> JointLimits<2> {
         lower: Vector2::new(-3.0, -3.0),
         upper: Vector2::new(3.0, 3.0),
         velocity: Vector2::new(2.0, 4.0),
-        torque: Vector2::new(10.0, 10.0),
+        ..JointLimits::torque_only(Vector2::new(10.0, 10.0))
     }
 }
 

@@ -53,7 +53,7 @@ fn limits_around(samples: &Samples, below: [f64; 2], above: [f64; 2], faster: [f
             fold(&|s| s.1[0].abs(), 0.0, f64::max) + faster[0],
             fold(&|s| s.1[1].abs(), 0.0, f64::max) + faster[1],
         ),
-        torque: Vector2::new(10.0, 1.0),
+        ..JointLimits::torque_only(Vector2::new(10.0, 1.0))
     }
 }
 

@@ -3,10 +3,12 @@
 use crate::{InvalidParameter, Vector};
 
 /// Per-joint limits of an arm: position `[lower, upper]`, speed `|q'| <=
-/// velocity` and torque `|τ| <= torque`. Units: rad, rad/s, N m (m, m/s,
-/// N for prismatic joints). A continuous joint has the position range
-/// `(-∞, ∞)`, a joint without a speed limit an infinite `velocity`; the
-/// torque limit is always finite.
+/// velocity`, torque `|τ| <= torque`, and optionally acceleration `|q''| <=
+/// acceleration` and torque rate `|τ(k) - τ(k-1)| <= torque_rate T` per
+/// sample of period `T`. Units: rad, rad/s, N m, rad/s², N m/s (m, m/s, N,
+/// m/s², N/s for prismatic joints). A continuous joint has the position
+/// range `(-∞, ∞)`, a joint without a speed, acceleration or torque-rate
+/// limit an infinite one; the torque limit is always finite.
 ///
 /// The one description of the limits for the controllers, the simulator's
 /// metrics and the reference: the controllers keep their predictions
@@ -22,6 +24,10 @@ pub struct JointLimits<const N: usize> {
     pub velocity: Vector<N>,
     /// Symmetric torque limits, N m.
     pub torque: Vector<N>,
+    /// Acceleration limits, rad/s² (`∞`: none).
+    pub acceleration: Vector<N>,
+    /// Torque-rate limits, N m/s (`∞`: none).
+    pub torque_rate: Vector<N>,
 }
 
 impl<const N: usize> JointLimits<N> {
@@ -32,17 +38,25 @@ impl<const N: usize> JointLimits<N> {
             upper: Vector::repeat(f64::INFINITY),
             velocity: Vector::repeat(f64::INFINITY),
             torque,
+            acceleration: Vector::repeat(f64::INFINITY),
+            torque_rate: Vector::repeat(f64::INFINITY),
         }
+    }
+
+    /// These limits with no acceleration and no torque-rate limit.
+    pub fn without_rates(self) -> Self {
+        Self { acceleration: Vector::repeat(f64::INFINITY), torque_rate: Vector::repeat(f64::INFINITY), ..self }
     }
 
     /// Checks the limits.
     ///
     /// # Errors
     /// [`InvalidParameter`] naming the first bad entry (`position_lower[j]`,
-    /// `position_upper[j]`, `velocity[j]`, `torque_limit[j]`): a NaN
-    /// or a lower limit at `∞` or an upper one at `-∞`, a lower limit above
-    /// the upper one, a speed limit that is not `> 0` (NaN included), a
-    /// torque limit that is not finite and `> 0`.
+    /// `position_upper[j]`, `velocity[j]`, `acceleration[j]`,
+    /// `torque_rate[j]`, `torque_limit[j]`): a NaN or a lower limit at `∞`
+    /// or an upper one at `-∞`, a lower limit above the upper one, a speed,
+    /// acceleration or torque-rate limit that is not `> 0` (NaN included),
+    /// a torque limit that is not finite and `> 0`.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         for j in 0..N {
             let (l, u) = (self.lower[j], self.upper[j]);
@@ -59,9 +73,14 @@ impl<const N: usize> JointLimits<N> {
                     "must not exceed the upper position limit",
                 ));
             }
-            let v = self.velocity[j];
-            if v.is_nan() || v <= 0.0 {
-                return Err(InvalidParameter::new(format!("velocity[{j}]"), v, "must be > 0 (or ∞: none)"));
+            for (name, v) in [
+                ("velocity", self.velocity[j]),
+                ("acceleration", self.acceleration[j]),
+                ("torque_rate", self.torque_rate[j]),
+            ] {
+                if v.is_nan() || v <= 0.0 {
+                    return Err(InvalidParameter::new(format!("{name}[{j}]"), v, "must be > 0 (or ∞: none)"));
+                }
             }
         }
         InvalidParameter::positive_each("torque_limit", self.torque.as_slice())
@@ -69,7 +88,9 @@ impl<const N: usize> JointLimits<N> {
 
     /// The limits tightened by a margin: the position range shrunk by
     /// `position_margin` at each finite end (rad), the speed limits scaled
-    /// by `1 - velocity_fraction`.
+    /// by `1 - velocity_fraction`; the acceleration and torque-rate limits
+    /// as they are (they bound the commands, which the controller sets
+    /// exactly, not a state the plant may carry beyond its prediction).
     ///
     /// # Errors
     /// [`InvalidParameter`] for a negative or non-finite margin, a fraction
@@ -134,10 +155,16 @@ impl<const N: usize> JointLimits<N> {
         (0..N).all(|j| self.position_within(j, q[j]) && qd[j].abs() <= self.velocity[j])
     }
 
-    /// Whether any position or speed limit is finite (the controllers add
-    /// rows only then).
+    /// Whether any position, speed, acceleration or torque-rate limit is
+    /// finite (the controllers add rows only then).
     pub fn has_state_limits(&self) -> bool {
         (0..N).any(|j| self.lower[j].is_finite() || self.upper[j].is_finite() || self.velocity[j].is_finite())
+            || self.has_rate_limits()
+    }
+
+    /// Whether any acceleration or torque-rate limit is finite.
+    pub fn has_rate_limits(&self) -> bool {
+        (0..N).any(|j| self.acceleration[j].is_finite() || self.torque_rate[j].is_finite())
     }
 }
 
@@ -152,6 +179,8 @@ mod tests {
             upper: Vector::<2>::new(3.0, f64::INFINITY),
             velocity: Vector::<2>::new(2.0, f64::INFINITY),
             torque: Vector::<2>::new(10.0, 1.0),
+            acceleration: Vector::<2>::new(f64::INFINITY, 50.0),
+            torque_rate: Vector::<2>::new(500.0, f64::INFINITY),
         }
     }
 
@@ -190,6 +219,14 @@ mod tests {
         let mut l = limits();
         l.torque[0] = f64::INFINITY;
         assert_eq!(name(l), "torque_limit[0]");
+        let mut l = limits();
+        l.acceleration[0] = -1.0;
+        assert_eq!(name(l), "acceleration[0]");
+        let mut l = limits();
+        l.torque_rate[1] = f64::NAN;
+        assert_eq!(name(l), "torque_rate[1]");
+        assert!(limits().has_rate_limits() && !limits().without_rates().has_rate_limits());
+        assert_eq!(limits().tightened(0.5, 0.1).unwrap().torque_rate, limits().torque_rate);
         let tight = limits().tightened(0.5, 0.1).unwrap();
         let (l0, u0, v0) = (tight.lower[0], tight.upper[0], tight.velocity[0]);
         assert!((l0 + 0.5).abs() < 1e-15 && (u0 - 2.5).abs() < 1e-15 && (v0 - 1.8).abs() < 1e-15);

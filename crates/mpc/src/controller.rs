@@ -153,7 +153,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         // The QP without the limit rows is a relaxation: where its solution
         // keeps every row, it is the solution with them.
         match self.limit_rows.as_mut() {
-            Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &self.u) => {
+            Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &previous, &self.u) => {
                 // After a step with the rows, their shifted solution is the
                 // better warm start (its active rows and bounds), else the
                 // relaxation's (the rows it violates).
@@ -252,9 +252,9 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             Some(dual) => {
                 dual.constrain(condenser, step, (q, qd), last);
                 let cone = dual.scaled_cone(qp, scale);
-                rows.solve((qp, scale), step, (q, qd), Some(cone), structure, z)
+                rows.solve((qp, scale), step, ((q, qd), previous), Some(cone), structure, z)
             }
-            None => rows.solve((qp, scale), step, (q, qd), None, structure, z),
+            None => rows.solve((qp, scale), step, ((q, qd), previous), None, structure, z),
         })
     }
 }

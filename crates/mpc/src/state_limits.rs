@@ -41,6 +41,8 @@ pub(crate) struct LimitRows<const N: usize> {
     horizon: usize,
     period: f64,
     limits: JointLimits<N>,
+    /// The kinds of rows, in their order.
+    kinds: Vec<Kind>,
     qp: RowQp,
     solver: RowDualActiveSet,
     /// The terminal constraint's penalty terms at `μ`: `CᵀC` and `Cᵀc` in
@@ -52,10 +54,23 @@ pub(crate) struct LimitRows<const N: usize> {
     without_terminal: Vec<f64>,
     /// The step's warm start (the last solution shifted), in torques.
     shifted: Vec<f64>,
-    /// Each row's scale to unit norm.
-    unit: Vec<f64>,
     /// Whether the last step was solved with the rows.
     last_with_rows: bool,
+}
+
+/// A kind of limit rows, `Z` rows per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// `q_lower <= q(h+i) <= q_upper`, `i = 1..=Z`.
+    Position,
+    /// `|q'(h+i)| <= v`, `i = 1..=Z`.
+    Speed,
+    /// `|a_0 + M⁻¹ τ(h+i)| <= a`, `i = 0..Z-1` (the Taylor model's
+    /// acceleration over each period).
+    Acceleration,
+    /// `|τ(h+i) - τ(h+i-1)| <= r T`, `i = 0..Z-1`, `τ(h-1)` the torque
+    /// applied over the last period.
+    TorqueRate,
 }
 
 /// The terminal constraint `|C z + c| <= 1 + ξ` in the equilibrated
@@ -74,82 +89,102 @@ impl<const N: usize> LimitRows<N> {
     /// caller's) over `horizon` steps of `period`; `cap` iterations per
     /// solve.
     pub(crate) fn new(limits: JointLimits<N>, horizon: usize, period: f64, cap: usize) -> Self {
+        let finite = |v: &Vector<N>| v.iter().any(|x| x.is_finite());
+        let mut kinds = vec![Kind::Position, Kind::Speed];
+        if finite(&limits.acceleration) {
+            kinds.push(Kind::Acceleration);
+        }
+        if finite(&limits.torque_rate) {
+            kinds.push(Kind::TorqueRate);
+        }
         let m = N * horizon;
-        let k = 2 * N * horizon;
+        let k = kinds.len() * N * horizon;
         // Row (kind, i, r) at kind * N Z + i * N + r; group kind * N + r.
         let group = (0..k).map(|row| (row / (N * horizon)) * N + row % N).collect();
+        let groups = kinds.len() * N;
         let penalty = RowPenalty { linear: LIMIT_PENALTY, quadratic: LIMIT_SLACK_CURVATURE };
         Self {
             horizon,
             period,
             limits,
-            qp: RowQp::zeros(m, group, 2 * N, penalty),
-            solver: RowDualActiveSet::new(m, k, 2 * N, cap),
+            kinds,
+            qp: RowQp::zeros(m, group, groups, penalty),
+            solver: RowDualActiveSet::new(m, k, groups, cap),
             ctc: Mat::zeros(m, m),
             ctv: Col::zeros(m),
             search: MultiplierSearch::new(m),
             without_terminal: vec![0.0; m],
             shifted: vec![0.0; m],
-            unit: vec![1.0; k],
             last_with_rows: false,
         }
     }
 
-    /// Writes the rows for the Taylor `step` at `(q, q')` in the
-    /// equilibrated variables (`τ = D z`, `D = diag(scale)`), each scaled to
-    /// unit norm with its bounds.
-    fn write_rows(&mut self, step: &TaylorStep<N>, (q, qd): (&Vector<N>, &Vector<N>), scale: &[f64]) {
+    /// Writes the rows for the Taylor `step` at `(q, q')` after the torque
+    /// `previous` in the equilibrated variables (`τ = D z`, `D =
+    /// diag(scale)`), each scaled to unit norm with its bounds.
+    fn write_rows(
+        &mut self,
+        step: &TaylorStep<N>,
+        (q, qd): (&Vector<N>, &Vector<N>),
+        previous: &Vector<N>,
+        scale: &[f64],
+    ) {
         let (z, t) = (self.horizon, self.period);
         let minv = &step.mass_inverse;
         let l = &self.limits;
-        // Row (kind, i, r), i = 1..=Z, is Σ_{j<i} a_kind(i, j) (M⁻¹ row r) D_j
-        // with a_0 = T² (i - j - 1/2), a_1 = T; its squared norm is
-        // Σ_{j<i} a² n_jr with n_jr = Σ_c (M⁻¹_rc D_jc)².
-        let coefficient = |kind: usize, i: usize, j: usize| match (kind, j < i) {
-            (_, false) => 0.0,
-            (0, true) => t * t * (i as f64 - j as f64 - 0.5),
-            _ => t,
-        };
-        let unit = &mut self.unit;
-        for kind in 0..2 {
-            for i in 1..=z {
-                let free = if kind == 0 {
-                    q + qd * (i as f64 * t) + step.drift * (0.5 * t * t * (i * i) as f64)
-                } else {
-                    qd + step.drift * (i as f64 * t)
+        for (index, kind) in self.kinds.iter().enumerate() {
+            for i in 0..z {
+                // Prediction i + 1 for the positions and speeds; torque i for
+                // the accelerations and the torque rates.
+                let n = (i + 1) as f64;
+                let (free, lower, upper) = match kind {
+                    Kind::Position => (q + qd * (n * t) + step.drift * (0.5 * t * t * n * n), l.lower, l.upper),
+                    Kind::Speed => (qd + step.drift * (n * t), -l.velocity, l.velocity),
+                    Kind::Acceleration => (step.drift, -l.acceleration, l.acceleration),
+                    Kind::TorqueRate => {
+                        let before = if i == 0 { -previous } else { Vector::zeros() };
+                        (before, -l.torque_rate * t, l.torque_rate * t)
+                    }
                 };
                 for r in 0..N {
-                    let row = kind * N * z + (i - 1) * N + r;
-                    let norm = (0..i)
-                        .map(|j| {
-                            let n: f64 = (0..N).map(|c| (minv[(r, c)] * scale[j * N + c]).powi(2)).sum();
-                            coefficient(kind, i, j).powi(2) * n
-                        })
-                        .sum::<f64>()
-                        .sqrt();
-                    let (lower, upper) =
-                        if kind == 0 { (l.lower[r], l.upper[r]) } else { (-l.velocity[r], l.velocity[r]) };
-                    // A row with no torque in it (never, for M⁻¹ > 0) cannot be
-                    // changed by the controller: it does not bind.
-                    let (lower, upper, u) =
-                        if norm > 0.0 { (lower, upper, 1.0 / norm) } else { (f64::NEG_INFINITY, f64::INFINITY, 1.0) };
-                    unit[row] = u;
-                    self.qp.row_lower[row] = (lower - free[r]) * u;
-                    self.qp.row_upper[row] = (upper - free[r]) * u;
-                }
-            }
-        }
-        for kind in 0..2 {
-            for i in 1..=z {
-                for r in 0..N {
-                    let row = kind * N * z + (i - 1) * N + r;
+                    let row = index * N * z + i * N + r;
                     let values = self.qp.rows_t.col_as_slice_mut(row);
-                    for j in 0..z {
-                        let a = coefficient(kind, i, j) * unit[row];
-                        for c in 0..N {
-                            values[j * N + c] = a * minv[(r, c)] * scale[j * N + c];
+                    values.fill(0.0);
+                    match kind {
+                        Kind::Position | Kind::Speed => {
+                            for j in 0..=i {
+                                let a = match kind {
+                                    Kind::Position => t * t * (n - j as f64 - 0.5),
+                                    _ => t,
+                                };
+                                for c in 0..N {
+                                    values[j * N + c] = a * minv[(r, c)] * scale[j * N + c];
+                                }
+                            }
+                        }
+                        Kind::Acceleration => {
+                            for c in 0..N {
+                                values[i * N + c] = minv[(r, c)] * scale[i * N + c];
+                            }
+                        }
+                        Kind::TorqueRate => {
+                            values[i * N + r] = scale[i * N + r];
+                            if i > 0 {
+                                values[(i - 1) * N + r] = -scale[(i - 1) * N + r];
+                            }
                         }
                     }
+                    let norm = values.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    let unit = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+                    for v in values.iter_mut() {
+                        *v *= unit;
+                    }
+                    // A row with no torque in it (never, for M⁻¹ > 0) cannot be
+                    // changed by the controller: it does not bind.
+                    let (lower, upper) =
+                        if norm > 0.0 { (lower[r], upper[r]) } else { (f64::NEG_INFINITY, f64::INFINITY) };
+                    self.qp.row_lower[row] = (lower - free[r]) * unit;
+                    self.qp.row_upper[row] = (upper - free[r]) * unit;
                 }
             }
         }
@@ -171,13 +206,13 @@ impl<const N: usize> LimitRows<N> {
         &mut self,
         (qp, scale): (&BoxQp, &[f64]),
         step: &TaylorStep<N>,
-        state: (&Vector<N>, &Vector<N>),
+        (state, previous): ((&Vector<N>, &Vector<N>), &Vector<N>),
         terminal: Option<TerminalRows<'_>>,
         mut structure: Option<&mut StructuredInverse<N>>,
         z: &mut [f64],
     ) -> (QpInfo, f64) {
         let m = qp.dim();
-        self.write_rows(step, state, scale);
+        self.write_rows(step, state, previous, scale);
         let f_max = (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
         let rho = LIMIT_PENALTY * (1.0 + f_max);
         self.qp.penalty = RowPenalty { linear: rho, quadratic: LIMIT_SLACK_CURVATURE };
@@ -253,12 +288,20 @@ impl<const N: usize> LimitRows<N> {
         self.last_with_rows = with_rows;
     }
 
-    /// Whether the torques `u` (`N Z`, N m) take a predicted position or
-    /// speed of the Taylor `step` from `(q, q')` beyond a limit, by more
-    /// than `1e-12 (1 + |limit|)`: the check of the relaxation's solution.
-    pub(crate) fn violated(&self, step: &TaylorStep<N>, (q, qd): (&Vector<N>, &Vector<N>), u: &[f64]) -> bool {
+    /// Whether the torques `u` (`N Z`, N m) after the torque `previous`
+    /// take a predicted position, speed or acceleration of the Taylor
+    /// `step` from `(q, q')` beyond a limit, or change faster than the
+    /// torque rate, by more than `1e-12 (1 + |limit|)`: the check of the
+    /// relaxation's solution.
+    pub(crate) fn violated(
+        &self,
+        step: &TaylorStep<N>,
+        (q, qd): (&Vector<N>, &Vector<N>),
+        previous: &Vector<N>,
+        u: &[f64],
+    ) -> bool {
         let t = self.period;
-        let (mut position, mut speed) = (*q, *qd);
+        let (mut position, mut speed, mut before) = (*q, *qd, *previous);
         let l = &self.limits;
         let beyond = |v: f64, lower: f64, upper: f64| {
             !(v >= lower - 1e-12 * (1.0 + lower.abs()) && v <= upper + 1e-12 * (1.0 + upper.abs()))
@@ -268,9 +311,14 @@ impl<const N: usize> LimitRows<N> {
             let acceleration = step.drift + step.mass_inverse * tau;
             position += speed * t + acceleration * (0.5 * t * t);
             speed += acceleration * t;
-            if (0..N)
-                .any(|r| beyond(position[r], l.lower[r], l.upper[r]) || beyond(speed[r], -l.velocity[r], l.velocity[r]))
-            {
+            let rate = tau - before;
+            before = tau;
+            if (0..N).any(|r| {
+                beyond(position[r], l.lower[r], l.upper[r])
+                    || beyond(speed[r], -l.velocity[r], l.velocity[r])
+                    || beyond(acceleration[r], -l.acceleration[r], l.acceleration[r])
+                    || beyond(rate[r], -l.torque_rate[r] * t, l.torque_rate[r] * t)
+            }) {
                 return true;
             }
         }
@@ -278,10 +326,14 @@ impl<const N: usize> LimitRows<N> {
     }
 
     /// Whether the local law's acceleration `qdd` held over one period from
-    /// `(q, q')` keeps the next state within the limits.
+    /// `(q, q')` keeps the next state and the acceleration within the
+    /// limits (its torque's rate is not checked: the law's torque depends
+    /// on the model's `M`, `C` and `G` at the state).
     pub(crate) fn admits(&self, q: &Vector<N>, qd: &Vector<N>, qdd: &Vector<N>) -> bool {
         let t = self.period;
-        self.limits.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
+        let l = &self.limits;
+        l.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
+            && (0..N).all(|r| qdd[r].abs() <= l.acceleration[r])
     }
 }
 

@@ -20,7 +20,7 @@ fn limits() -> JointLimits<2> {
         lower: Vector2::new(-0.7, -3.0),
         upper: Vector2::new(3.0, 3.0),
         velocity: Vector2::new(2.0, 3.0),
-        torque: Vector2::from(TORQUE),
+        ..JointLimits::torque_only(Vector2::from(TORQUE))
     }
 }
 
@@ -108,6 +108,62 @@ fn the_structured_and_dense_row_solves_agree() {
         assert!(gap < 1e-7, "{gap:e} N m apart at {} s", row.t);
     }
     assert!(with_rows >= 3, "the rows bind in {with_rows} steps");
+}
+
+/// Largest `|τ(k) - τ(k-1)| / T` of the commands (from the gravity torque
+/// at the start) and `|q'(k+1) - q'(k)| / T` of the arm, per joint.
+fn worst_rates(rows: &[Row]) -> ([f64; 2], [f64; 2]) {
+    use cesmpc_model::Dynamics;
+    let mut before = arm().gravity(&rows[0].q);
+    let (mut rate, mut acceleration) = ([0.0_f64; 2], [0.0_f64; 2]);
+    for (k, row) in rows.iter().enumerate() {
+        for j in 0..2 {
+            rate[j] = rate[j].max((row.command[j] - before[j]).abs() / T);
+            if let Some(next) = rows.get(k + 1) {
+                acceleration[j] = acceleration[j].max((next.qd[j] - row.qd[j]).abs() / T);
+            }
+        }
+        before = row.command;
+    }
+    (rate, acceleration)
+}
+
+/// Acceleration and torque-rate limits: from the far start the controller
+/// with the position and speed limits alone changes its torques by up to
+/// 4900 and 700 N m/s (single mode; 6800 and 790 terminal) and accelerates
+/// the arm at up to 290 and 510 rad/s²; with a torque-rate limit of 300 and
+/// 30 N m/s and an acceleration limit of 60 rad/s² on both joints, every
+/// command keeps the rate (the commands are the controller's: to the
+/// solver's tolerance in the single mode, 3e-9 measured; within 0.3 % in
+/// the terminal mode, whose first steps cannot meet the terminal
+/// constraint and trade it against the soft rows), the arm's acceleration
+/// stays within 2 % of the limit (the Taylor model's acceleration is
+/// constant over a period, the arm's is not; 0.35 % measured), and the arm
+/// still reaches the path.
+#[test]
+fn acceleration_and_torque_rate_limits_are_kept() {
+    let kept = limits().tightened(0.005, 0.02).unwrap();
+    let offset = Vector2::new(-0.3, 0.3);
+    let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
+    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    for (name, dual_mode, rate_tolerance) in
+        [("single", None, 1e-6), ("terminal", dual(TerminalPolicy::EveryStep), 3e-3)]
+    {
+        let problem =
+            |l| MpcProblem { dual_mode: dual_mode.clone(), state_limits: Some(l), ..paper_problem(1.0, 1e-8) };
+        let (rate, acceleration) = worst_rates(&run(problem(kept), Backend::Auto, offset, 600));
+        assert!(rate[0] > 600.0 && acceleration[0] > 90.0, "{name}: without the limits {rate:?}, {acceleration:?}");
+        let rows = run(problem(rated), Backend::Auto, offset, 600);
+        let (rate, acceleration) = worst_rates(&rows);
+        for j in 0..2 {
+            assert!(rate[j] <= rated.torque_rate[j] * (1.0 + rate_tolerance), "{name}: rate {rate:?}");
+            assert!(acceleration[j] <= rated.acceleration[j] * 1.02, "{name}: acceleration {acceleration:?}");
+        }
+        let (speed, position) = worst_use(&rows, &limits());
+        assert!(speed <= 1.0 && position <= 1.0, "{name}: speed use {speed}, position use {position}");
+        let gap = (rows.last().unwrap().q - circle_reference(620).at(599).q).norm();
+        assert!(gap < 1e-3, "{name}: {gap:e} rad from the reference at the end");
+    }
 }
 
 /// Where the limits never bind, a controller with them is the controller

@@ -240,6 +240,8 @@ impl ArmLimits {
             upper: own(self.position.iter().map(|p| p.1).collect(), "position_upper", &spec.position_upper)?,
             velocity: own(self.velocity.clone(), "velocity", &spec.velocity)?,
             torque,
+            acceleration: own(vec![f64::INFINITY; N], "acceleration", &spec.acceleration)?,
+            torque_rate: own(vec![f64::INFINITY; N], "torque_rate", &spec.torque_rate)?,
         };
         limits.validate().map_err(|e| field_error("limits", e))?;
         let kept =

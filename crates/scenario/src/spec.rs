@@ -147,8 +147,10 @@ impl ApproachSpec {
 /// `<limit lower upper velocity>`; for the two-link arm `±π` rad and
 /// [`TWO_LINK_VELOCITY_LIMIT`] rad/s); the metrics count the steps beyond
 /// them, and the predictive controllers keep them tightened by the margins
-/// (which cover the prediction model's error over a step). Units: rad,
-/// rad/s (m, m/s for prismatic joints); `inf` for none.
+/// (which cover the prediction model's error over a step). Acceleration
+/// and torque-rate limits (none in a URDF) are kept by the predictive
+/// controllers as given, on their commands. Units: rad, rad/s, rad/s²,
+/// N m/s (m, m/s, m/s², N/s for prismatic joints); `inf` for none.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LimitsSpec {
@@ -158,6 +160,10 @@ pub struct LimitsSpec {
     pub position_upper: Option<PerJoint>,
     /// Speed limits.
     pub velocity: Option<PerJoint>,
+    /// Acceleration limits (default none).
+    pub acceleration: Option<PerJoint>,
+    /// Torque-rate limits (default none).
+    pub torque_rate: Option<PerJoint>,
     /// Distance the controllers keep from each finite position limit, rad
     /// (default [`DEFAULT_POSITION_MARGIN`]).
     pub position_margin: f64,
@@ -177,6 +183,8 @@ impl Default for LimitsSpec {
             position_lower: None,
             position_upper: None,
             velocity: None,
+            acceleration: None,
+            torque_rate: None,
             position_margin: DEFAULT_POSITION_MARGIN,
             velocity_margin: DEFAULT_VELOCITY_MARGIN,
         }

@@ -797,7 +797,8 @@ fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
 
 /// `[limits]`: its keys replace the arm's limits, the margins tighten what
 /// the controllers keep, and bad values are errors at their key: inverted
-/// or NaN limits, a speed limit that is not > 0, a margin out of range or
+/// or NaN limits, a speed, acceleration or torque-rate limit that is not
+/// positive, a margin out of range or
 /// one that empties a range, a start outside the limits, a URDF path whose
 /// inverse kinematics leaves the kept position range.
 #[test]
@@ -809,6 +810,8 @@ fn limits_are_checked_at_their_key() {
     expect_invalid(&with("velocity = [1.0, 2.0, 3.0]"), "limits.velocity");
     expect_invalid(&with("velocity_margin = 1.0"), "limits.velocity_margin");
     expect_invalid(&with("position_margin = -0.1"), "limits.position_margin");
+    expect_invalid(&with("acceleration = [50.0, -1.0]"), "limits.acceleration[1]");
+    expect_invalid(&with("torque_rate = nan"), "limits.torque_rate[0]");
     expect_invalid(
         &with("position_lower = -0.1\nposition_upper = 0.1\nposition_margin = 0.2"),
         "limits.position_margin[0]",
@@ -830,6 +833,21 @@ fn limits_are_checked_at_their_key() {
         panic!("the paper's arm")
     };
     assert_eq!(setup.limits.velocity, nalgebra::Vector2::new(4.0, 4.0));
+    assert!(setup.limits.torque_rate.iter().chain(&setup.limits.acceleration).all(|v| v.is_infinite()));
+    let RobotSetup::TwoLink(setup) = Scenario::from_toml(
+        &with(
+            "acceleration = 60.0
+torque_rate = [300.0, 30.0]",
+        ),
+        "test.toml",
+    )
+    .unwrap()
+    .build()
+    .unwrap() else {
+        panic!("the paper's arm")
+    };
+    assert_eq!(setup.limits.acceleration, nalgebra::Vector2::new(60.0, 60.0));
+    assert_eq!(setup.limits.torque_rate, nalgebra::Vector2::new(300.0, 30.0));
     assert!((setup.limits.upper[1] - std::f64::consts::PI).abs() < 1e-15);
     // A URDF path whose reference leaves the kept position range.
     let ur5 = std::fs::read_to_string(scenario_dir().join("ur5-circle.toml")).unwrap();

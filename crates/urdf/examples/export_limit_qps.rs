@@ -79,7 +79,7 @@ fn export<const N: usize>(urdf: &std::path::Path, (base, tip): (&str, &str), res
         lower: Vector::from_fn(|j, _| chain.position_limits[j].0),
         upper: Vector::from_fn(|j, _| chain.position_limits[j].1),
         velocity: Vector::from_column_slice(&chain.velocity_limits),
-        torque,
+        ..JointLimits::torque_only(torque)
     };
     let kept = arm_limits.tightened(0.01, 0.05).unwrap();
     let rest = Vector::<N>::from(rest);
