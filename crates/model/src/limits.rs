@@ -155,14 +155,14 @@ impl<const N: usize> JointLimits<N> {
         (0..N).all(|j| self.position_within(j, q[j]) && qd[j].abs() <= self.velocity[j])
     }
 
-    /// Whether any position, speed, acceleration or torque-rate limit is
-    /// finite (the controllers add rows only then).
+    /// Whether any position or speed limit is finite.
     pub fn has_state_limits(&self) -> bool {
         (0..N).any(|j| self.lower[j].is_finite() || self.upper[j].is_finite() || self.velocity[j].is_finite())
-            || self.has_rate_limits()
     }
 
-    /// Whether any acceleration or torque-rate limit is finite.
+    /// Whether any acceleration or torque-rate limit is finite (with
+    /// [`JointLimits::has_state_limits`]: the predictive controllers add
+    /// rows only where one of them holds).
     pub fn has_rate_limits(&self) -> bool {
         (0..N).any(|j| self.acceleration[j].is_finite() || self.torque_rate[j].is_finite())
     }

@@ -80,7 +80,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         // The limit rows are solved on the dense QP, whatever the backend.
         let limit_rows = problem
             .state_limits
-            .filter(|l| l.has_state_limits())
+            .filter(|l| l.has_state_limits() || l.has_rate_limits())
             .map(|l| LimitRows::new(l, problem.horizon, problem.period, cap));
         let mut solver = Solver::new(solver_settings.backend, &mut condenser, &problem.weights, cap);
         if limit_rows.is_some() {
@@ -241,13 +241,8 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         };
         let last = &self.targets[self.problem.horizon - 1];
         let (dual, condenser) = (&mut self.dual, &self.condenser);
-        // The operator path has prepared H⁻¹ from its structure for this
-        // step. Only the single mode takes it: with the terminal constraint
-        // the two inverses' multiplier searches end up to 3e-4 N m apart
-        // where the constraint cannot be met (docs/performance.md), and the
-        // dense one is the one the terminal mode was validated on.
-        let single = dual.is_none();
-        let structure = self.solver.operator().filter(|_| single).map(|operator| operator.inverse_mut());
+        // The operator path has prepared H⁻¹ from its structure for this step.
+        let structure = self.solver.operator().map(|operator| operator.inverse_mut());
         self.scaled.solve_with(dense, &mut self.u, |qp, scale, z| match dual.as_mut() {
             Some(dual) => {
                 dual.constrain(condenser, step, (q, qd), last);

@@ -193,10 +193,12 @@ impl<const N: usize> LimitRows<N> {
     /// Solves the equilibrated box QP `qp` (scale `scale`) with the limit
     /// rows of the Taylor `step` at `(q, q')` and, if given, the terminal
     /// constraint, warm-started from `z` (which receives the solution).
-    /// With `structure`, the Hessian's inverse (prepared for this step) is
-    /// taken from it instead of inverting `qp.h` at each solve (in the
-    /// terminal search, at the terminal scale `σ = 1 + μ` that the penalty
-    /// `μ/2 |Lᵀ δ|²` gives the terminal weight `P = L Lᵀ`).
+    /// Without the terminal constraint and with `structure`, the Hessian's
+    /// inverse (prepared for this step) is taken from it instead of
+    /// inverting `qp.h`. The terminal search inverts `H + μ CᵀC` at each
+    /// multiplier: with the structured inverse at the terminal scale `σ = 1
+    /// + μ` its answers end up to 3e-4 N m from the dense ones where the
+    /// constraint cannot be met (docs/limits.md), not resolved yet.
     /// Returns the info and the terminal relaxation `ξ` (NaN without the
     /// constraint). Where the multiplier search breaks down (a large
     /// multiplier makes `H + μ CᵀC` too ill-conditioned for the dual
@@ -208,7 +210,7 @@ impl<const N: usize> LimitRows<N> {
         step: &TaylorStep<N>,
         (state, previous): ((&Vector<N>, &Vector<N>), &Vector<N>),
         terminal: Option<TerminalRows<'_>>,
-        mut structure: Option<&mut StructuredInverse<N>>,
+        structure: Option<&mut StructuredInverse<N>>,
         z: &mut [f64],
     ) -> (QpInfo, f64) {
         let m = qp.dim();
@@ -220,8 +222,19 @@ impl<const N: usize> LimitRows<N> {
         self.qp.f.copy_from(&qp.f);
         self.qp.lower.copy_from(&qp.lower);
         self.qp.upper.copy_from(&qp.upper);
-        let info = solve_rows(&mut self.solver, &self.qp, structure.as_deref_mut(), (1.0, scale), z);
-        let Some(terminal) = terminal else { return (info, f64::NAN) };
+        let Some(terminal) = terminal else {
+            let info = match structure {
+                // σ = 1: the Hessian as built (a box search may have left another).
+                Some(inverse) => self.solver.solve_with_inverse(
+                    &self.qp,
+                    |s| inverse.scale_terminal(1.0) && inverse.write_equilibrated(scale, s),
+                    z,
+                ),
+                None => self.solver.solve(&self.qp, z),
+            };
+            return (info, f64::NAN);
+        };
+        let info = self.solver.solve(&self.qp, z);
         let k = terminal.offset.len();
         let c = |r: usize, j: usize| terminal.rows[j * k + r];
         let radius = |z: &[f64]| {
@@ -252,7 +265,7 @@ impl<const N: usize> LimitRows<N> {
                 }
                 row_qp.f[j] = qp.f[j] + mu * ctv[j];
             }
-            let info = solve_rows(solver, row_qp, structure.as_deref_mut(), (1.0 + mu, scale), z);
+            let info = solver.solve(row_qp, z);
             (radius(z).sqrt(), info)
         });
         if info.status == SolveStatus::Failed {
@@ -334,23 +347,5 @@ impl<const N: usize> LimitRows<N> {
         let l = &self.limits;
         l.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
             && (0..N).all(|r| qdd[r].abs() <= l.acceleration[r])
-    }
-}
-
-/// Solves `qp` into `z`, inverting its Hessian or, with `structure`, taking
-/// the equilibrated inverse (scale `scale`) from it at the terminal scale
-/// `sigma`.
-fn solve_rows<const N: usize>(
-    solver: &mut RowDualActiveSet,
-    qp: &RowQp,
-    structure: Option<&mut StructuredInverse<N>>,
-    (sigma, scale): (f64, &[f64]),
-    z: &mut [f64],
-) -> QpInfo {
-    match structure {
-        Some(inverse) => {
-            solver.solve_with_inverse(qp, |s| inverse.scale_terminal(sigma) && inverse.write_equilibrated(scale, s), z)
-        }
-        None => solver.solve(qp, z),
     }
 }

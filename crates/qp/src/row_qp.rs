@@ -28,9 +28,9 @@ pub struct RowPenalty {
 ///    l^g_i - s_{g(i)} \le c_i^\top x \le u^g_i + s_{g(i)},\quad s \ge 0, $$
 ///
 /// with `H` symmetric positive definite (both triangles stored), the rows
-/// `c_i` of `C` (`k x m`, stored as `Cᵀ`) grouped (`group[i] = g`): the rows of a group
-/// share one slack `s_g`, so the penalty weighs the group's largest
-/// violation. Infinite row bounds are rows that never bind. Never
+/// `c_i` of `C` (`k x m`, stored as `Cᵀ`) grouped (`group[i] = g`): the
+/// rows of a group share one slack `s_g`, so the penalty weighs the
+/// group's largest violation. Infinite row bounds are rows that never bind. Never
 /// infeasible while `l <= u`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowQp {
@@ -489,14 +489,8 @@ impl RowDualActiveSet {
     ) -> QpInfo {
         let m = self.m;
         let dims_ok = qp.dim() == m && qp.row_count() == self.k && qp.groups == self.groups && x.len() >= m;
-        let failed = |x: &mut [f64], iterations| {
-            for j in 0..x.len().min(m) {
-                x[j] = if dims_ok { 0.0_f64.clamp(qp.lower[j], qp.upper[j]) } else { 0.0 };
-            }
-            QpInfo { status: SolveStatus::Failed, iterations }
-        };
         if !dims_ok || !qp.is_well_formed() || !self.scan_rows(qp) || !invert(&mut self.inverse, &mut self.s) {
-            return failed(x, 0);
+            return failed(dims_ok.then_some(qp), x, m, 0);
         }
         pulp::Arch::new().dispatch(RowIterations { solver: self, qp, x })
     }
@@ -527,12 +521,7 @@ impl RowDualActiveSet {
                 x[j] = v.clamp(qp.lower[j], qp.upper[j]);
             }
         };
-        let failed = |x: &mut [f64], iterations| {
-            for j in 0..x.len().min(m) {
-                x[j] = 0.0_f64.clamp(qp.lower[j], qp.upper[j]);
-            }
-            QpInfo { status: SolveStatus::Failed, iterations }
-        };
+        let failed = |x: &mut [f64], iterations| failed(Some(qp), x, m, iterations);
         // The unconstrained minimiser: x* = -H⁻¹ f, s* = -ρ/σ (kept in z).
         self.z.fill(0.0);
         for j in 0..m {
@@ -639,6 +628,15 @@ impl RowDualActiveSet {
         self.point = point;
         QpInfo { status: SolveStatus::Optimal, iterations }
     }
+}
+
+/// A failed solve's info, with the first `m` values of `x` the projection
+/// of 0 onto the box of `qp` (0 where `qp`'s sizes do not fit the solver).
+fn failed(qp: Option<&RowQp>, x: &mut [f64], m: usize, iterations: usize) -> QpInfo {
+    for (j, xj) in x.iter_mut().enumerate().take(m) {
+        *xj = qp.map_or(0.0, |qp| 0.0_f64.clamp(qp.lower[j], qp.upper[j]));
+    }
+    QpInfo { status: SolveStatus::Failed, iterations }
 }
 
 /// [`RowDualActiveSet::iterate`] as a `pulp` operation.
