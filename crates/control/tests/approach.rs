@@ -3,29 +3,20 @@
 //! cannot be kept within them.
 
 use approx::assert_relative_eq;
-use cesmpc_contour::{Timing, Trajectory};
+use cesmpc_contour::Timing;
 use cesmpc_control::{ApproachSettings, Reference, ReferenceError};
-use cesmpc_model::{Elbow, JointLimits, Kinematics, TwoLinkArm};
+use cesmpc_model::{JointLimits, Kinematics, TwoLinkArm};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
-use crate::reference::{arm, circle};
+use crate::reference::{arm, circle_reference};
 
 const PERIOD: f64 = 0.002;
 
 /// The paper's circle from rest (the smoothstep ramp: q_r' = q_r'' = 0 at
 /// the start), 500 samples.
 fn path_reference(arm: &TwoLinkArm) -> Reference<2, 2> {
-    Reference::from_inverse_kinematics(
-        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
-        arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        PERIOD,
-        500,
-    )
-    .unwrap()
+    circle_reference(arm, Timing::Cruise { ramp: 0.5, rate: 0.2 }, PERIOD, 500)
 }
 
 fn limits() -> JointLimits<2> {
@@ -143,16 +134,7 @@ fn bad_starts_and_settings_are_refused() {
 #[test]
 fn an_approach_to_a_moving_start_ends_at_its_speed() {
     let arm = arm();
-    let ramping = Reference::from_inverse_kinematics(
-        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.1, rate: 0.5 } },
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        PERIOD,
-        100,
-    )
-    .unwrap();
+    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
     // From the middle of the ramp on: moving and accelerating.
     let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
     assert!(reference.samples()[0].qd.norm() > 0.1 && reference.samples()[0].qdd.norm() > 1.0);

@@ -15,23 +15,28 @@ pub(crate) fn circle() -> PlanarPath {
     PlanarPath::Circle { center: Vector2::new(0.25, 0.05), radius: 0.1, start_angle: 0.3 }
 }
 
+/// `count` samples of period `period` on [`circle`] with `timing`, by the
+/// elbow-up inverse kinematics with a singularity margin of 0.1.
+pub(crate) fn circle_reference(arm: &TwoLinkArm, timing: Timing, period: f64, count: usize) -> Reference<2, 2> {
+    Reference::from_inverse_kinematics(
+        &Trajectory { path: circle(), timing },
+        arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        period,
+        count,
+    )
+    .unwrap()
+}
+
 /// The joint reference differentiates correctly in time: q_r' and q_r'' agree
 /// with finite differences of q_r, and the arm at q_r is on the path.
 #[test]
 fn joint_reference_matches_finite_differences_in_time() {
     let arm = arm();
-    let trajectory = Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } };
     let period = 1e-4;
-    let reference = Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        period,
-        30_000,
-    )
-    .unwrap();
+    let reference = circle_reference(&arm, Timing::Cruise { ramp: 0.5, rate: 0.2 }, period, 30_000);
     let s = reference.samples();
     for k in (1..s.len() - 1).step_by(997) {
         let qd_fd = (s[k + 1].q - s[k - 1].q) / (2.0 * period);
@@ -81,16 +86,7 @@ fn unreachable_and_singular_paths_are_refused() {
 #[test]
 fn windows_of_a_precomputed_reference_agree_with_at() {
     let arm = arm();
-    let reference = Reference::from_inverse_kinematics(
-        &Trajectory { path: circle(), timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        0.002,
-        50,
-    )
-    .unwrap();
+    let reference = circle_reference(&arm, Timing::Cruise { ramp: 0.5, rate: 0.2 }, 0.002, 50);
     for k in [0, 10, 45, 49, 50, 80] {
         for len in [1, 11] {
             let window = reference.window(k, len);

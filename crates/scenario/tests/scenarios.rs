@@ -798,9 +798,9 @@ fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
 /// `[limits]`: its keys replace the arm's limits, the margins tighten what
 /// the controllers keep, and bad values are errors at their key: inverted
 /// or NaN limits, a speed, acceleration or torque-rate limit that is not
-/// positive, a margin out of range or
-/// one that empties a range, a start outside the limits, a URDF path whose
-/// inverse kinematics leaves the kept position range.
+/// positive, a margin out of range or one that empties a range, a start
+/// outside the limits, a URDF path whose inverse kinematics leaves the kept
+/// position range.
 #[test]
 fn limits_are_checked_at_their_key() {
     let with = |table: &str| default_text().replace("[path]", &format!("[limits]\n{table}\n\n[path]"));
@@ -827,28 +827,17 @@ fn limits_are_checked_at_their_key() {
     let msg = slow.map(|_| ()).unwrap_err().to_string();
     assert!(msg.contains("controller.") && msg.contains("no room within the limits"), "{msg}");
     // The stated limits and the margins reach the setup.
-    let RobotSetup::TwoLink(setup) =
-        Scenario::from_toml(&with("velocity = 4.0"), "test.toml").unwrap().build().unwrap()
-    else {
-        panic!("the paper's arm")
+    let limits = |table: &str| match Scenario::from_toml(&with(table), "test.toml").unwrap().build().unwrap() {
+        RobotSetup::TwoLink(setup) => setup.limits,
+        _ => panic!("the paper's arm"),
     };
-    assert_eq!(setup.limits.velocity, nalgebra::Vector2::new(4.0, 4.0));
-    assert!(setup.limits.torque_rate.iter().chain(&setup.limits.acceleration).all(|v| v.is_infinite()));
-    let RobotSetup::TwoLink(setup) = Scenario::from_toml(
-        &with(
-            "acceleration = 60.0
-torque_rate = [300.0, 30.0]",
-        ),
-        "test.toml",
-    )
-    .unwrap()
-    .build()
-    .unwrap() else {
-        panic!("the paper's arm")
-    };
-    assert_eq!(setup.limits.acceleration, nalgebra::Vector2::new(60.0, 60.0));
-    assert_eq!(setup.limits.torque_rate, nalgebra::Vector2::new(300.0, 30.0));
-    assert!((setup.limits.upper[1] - std::f64::consts::PI).abs() < 1e-15);
+    let stated = limits("velocity = 4.0");
+    assert_eq!(stated.velocity, nalgebra::Vector2::new(4.0, 4.0));
+    assert!((stated.upper[1] - std::f64::consts::PI).abs() < 1e-15);
+    assert!(stated.torque_rate.iter().chain(&stated.acceleration).all(|v| v.is_infinite()));
+    let rated = limits("acceleration = 60.0\ntorque_rate = [300.0, 30.0]");
+    assert_eq!(rated.acceleration, nalgebra::Vector2::new(60.0, 60.0));
+    assert_eq!(rated.torque_rate, nalgebra::Vector2::new(300.0, 30.0));
     // A URDF path whose reference leaves the kept position range.
     let ur5 = std::fs::read_to_string(scenario_dir().join("ur5-circle.toml")).unwrap();
     let urdf = scenario_dir().join("robots/ur5_robot.urdf");
