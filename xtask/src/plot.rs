@@ -79,6 +79,19 @@ fn square(points: impl Iterator<Item = (f64, f64)> + Clone) -> (std::ops::Range<
     ((cx - span)..(cx + span), (cy - span)..(cy + span))
 }
 
+/// The pixel size of a figure of `n` panels of 480 x 300 in a
+/// [`grid_shape`] under its title.
+fn panel_grid_size(n: usize) -> (u32, u32) {
+    let (rows, cols) = grid_shape(n);
+    (cols as u32 * 480, rows as u32 * 300 + 50)
+}
+
+/// A dashed horizontal line at `y` over the time span `t`: a tolerance or
+/// a limit.
+fn level_line(t: &std::ops::Range<f64>, y: f64) -> DashedLineSeries<std::array::IntoIter<(f64, f64), 2>, i32> {
+    DashedLineSeries::new([(t.start, y), (t.end, y)], 6, 4, BLACK.mix(0.6).stroke_width(1))
+}
+
 /// Axis labels of a small panel.
 fn small_mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<
@@ -185,8 +198,7 @@ impl Figure for ContourError<'_> {
         "contour_error"
     }
     fn size(&self) -> (u32, u32) {
-        let (rows, cols) = grid_shape(self.scene.runs.len());
-        (cols as u32 * 480, rows as u32 * 300 + 50)
+        panel_grid_size(self.scene.runs.len())
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let scene = self.scene;
@@ -225,12 +237,7 @@ impl Figure for ContourError<'_> {
                 chart.draw_series(LineSeries::new(context, RGBColor(215, 215, 215).stroke_width(1)))?;
             }
             chart.draw_series(LineSeries::new(all[i].iter().copied(), c.stroke_width(2)))?;
-            chart.draw_series(DashedLineSeries::new(
-                [(t.start, tol), (t.end, tol)],
-                6,
-                4,
-                BLACK.mix(0.6).stroke_width(1),
-            ))?;
+            chart.draw_series(level_line(&t, tol))?;
         }
         Ok(())
     }
@@ -249,8 +256,7 @@ impl Figure for LimitUse<'_> {
         "limit_use"
     }
     fn size(&self) -> (u32, u32) {
-        let (rows, cols) = grid_shape(self.scene.runs.len());
-        (cols as u32 * 480, rows as u32 * 300 + 50)
+        panel_grid_size(self.scene.runs.len())
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let scene = self.scene;
@@ -282,12 +288,7 @@ impl Figure for LimitUse<'_> {
             // use jumps within a step (the miter of a very sharp corner).
             chart.draw_series(LineSeries::new(series(|u| u.0), c.mix(0.35).stroke_width(1)))?;
             chart.draw_series(LineSeries::new(series(|u| u.1), c.stroke_width(1)))?;
-            chart.draw_series(DashedLineSeries::new(
-                [(t.start, 1.0), (t.end, 1.0)],
-                6,
-                4,
-                BLACK.mix(0.6).stroke_width(1),
-            ))?;
+            chart.draw_series(level_line(&t, 1.0))?;
         }
         Ok(())
     }
@@ -388,12 +389,7 @@ impl Figure for JointPanels<'_> {
                     .y_desc(symbol)
                     .draw()?;
                 for l in limit(j) {
-                    chart.draw_series(DashedLineSeries::new(
-                        [(t.start, l), (t.end, l)],
-                        6,
-                        4,
-                        BLACK.mix(0.6).stroke_width(1),
-                    ))?;
+                    chart.draw_series(level_line(&t, l))?;
                 }
                 chart.draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(1)))?;
             }
