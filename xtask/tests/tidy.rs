@@ -392,3 +392,77 @@ fn the_step_path_takes_no_lock() {
         assert!(found.is_empty(), "{} names {found:?}: a step must not lock", file.display());
     }
 }
+
+/// `name version` -> features of every package that `cargo tree` resolves
+/// for the normal and build edges of `args` (a selection or a manifest) on
+/// this machine's target.
+fn package_features(args: &[&str]) -> std::collections::BTreeMap<String, String> {
+    let output = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "-e", "normal,build", "--prefix", "none", "-f", "{p}|{f}"])
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(
+        output.status.success(),
+        "cargo tree {args:?} (it needs the registry): {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .filter_map(|l| {
+            let (package, features) = l.split_once('|')?;
+            let key = package.split_whitespace().take(2).collect::<Vec<_>>().join(" ");
+            Some((key, features.trim_end_matches(" (*)").trim().to_owned()))
+        })
+        .collect()
+}
+
+/// The `[profile.release*]` tables of a manifest, header -> sorted settings.
+fn release_profiles(manifest: &str) -> std::collections::BTreeMap<String, Vec<String>> {
+    let mut tables = std::collections::BTreeMap::<String, Vec<String>>::new();
+    let mut current = None;
+    for line in manifest.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')) {
+        if line.starts_with('[') {
+            current = line.starts_with("[profile.release").then(|| line.to_owned());
+        } else if let Some(header) = &current {
+            tables.entry(header.clone()).or_default().push(line.to_owned());
+        }
+    }
+    tables.values_mut().for_each(|v| v.sort());
+    tables
+}
+
+/// `pip install ./python`, run in the workspace's target folder after the
+/// README's test command (as CI does), reuses what that command compiled:
+/// the two workspaces resolve every shared package to the same version with
+/// the same features and build it with the same release profile. One
+/// exception cannot be aligned: pyo3's procedural macros turn on syn's
+/// `extra-traits` and `visit-mut`, which (for procedural macros) only
+/// another procedural macro or a build script could turn on in the
+/// workspace, so serde's derive and the crates above serde (the project's
+/// own) are compiled again; the linear algebra (faer, gemm, nalgebra,
+/// Clarabel) is not.
+#[test]
+fn the_python_package_reuses_the_workspaces_dependencies() {
+    let workspace = package_features(&["-p", "xtask"]);
+    let python = package_features(&["--manifest-path", "python/Cargo.toml"]);
+    let names = |m: &std::collections::BTreeMap<String, String>| -> std::collections::BTreeSet<String> {
+        m.keys().map(|k| k.split(' ').next().unwrap_or_default().to_owned()).collect()
+    };
+    let shared = names(&workspace);
+    assert!(shared.contains("faer") && names(&python).contains("pyo3"), "{shared:?}");
+    let differing: Vec<_> = python
+        .iter()
+        .filter(|(k, _)| shared.contains(k.split(' ').next().unwrap_or_default()) && !k.starts_with("syn "))
+        .filter(|(k, f)| workspace.get(*k) != Some(*f))
+        .map(|(k, f)| format!("{k}: python [{f}], workspace [{}]", workspace.get(k).map_or("another version", |s| s)))
+        .collect();
+    assert!(
+        differing.is_empty(),
+        "align python/Cargo.lock, or give the feature to xtask's dependencies: {differing:#?}"
+    );
+    let profiles = release_profiles(&read(&root().join("Cargo.toml")));
+    assert!(profiles.len() > 1, "{profiles:?}");
+    assert_eq!(release_profiles(&read(&root().join("python/Cargo.toml"))), profiles);
+}
