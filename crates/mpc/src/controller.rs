@@ -131,6 +131,17 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         self.limit_rows.as_ref().and_then(|rows| rows.last_qp())
     }
 
+    /// The objective of the QP the last step solved with the limit rows, at
+    /// its answer, when it needed them (as [`Self::last_row_qp`]): in the
+    /// equilibrated variables, `½ zᵀHz + fᵀz` of the QP without the terminal
+    /// penalty, plus each slack group's `ρ s + σ/2 s²` at its largest
+    /// violation, plus `ρ ξ` of the terminal constraint's relaxation `ξ`
+    /// (terminal mode). Lower is better: it compares two solves of one
+    /// step.
+    pub fn last_row_objective(&self) -> Option<f64> {
+        self.limit_rows.as_ref().and_then(|rows| rows.last_objective())
+    }
+
     /// The previous torque (or the gravity torque before the first step),
     /// clamped to the limits.
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {

@@ -29,6 +29,10 @@ use faer::{Col, Mat};
 /// (`ρ = LIMIT_PENALTY (1 + |f|∞)`).
 pub const LIMIT_PENALTY: f64 = 1e4;
 
+/// How many times the terminal constraint's exact-penalty weight the limit
+/// rows' weight is at least, in the terminal and dual modes.
+const LIMIT_PRIORITY: f64 = 100.0;
+
 /// The quadratic weight `σ` of the slacks in the equilibrated QP, whose
 /// Hessian has a unit diagonal, with rows of unit norm: the linear price
 /// `ρ` dominates a violation up to `ρ / σ` units, so the groups trade
@@ -56,6 +60,10 @@ pub(crate) struct LimitRows<const N: usize> {
     shifted: Vec<f64>,
     /// Whether the last step was solved with the rows.
     last_with_rows: bool,
+    /// The objective of the last solve at its answer, penalties included.
+    last_objective: f64,
+    /// Each slack group's largest violation, for the objective.
+    slacks: Vec<f64>,
 }
 
 /// A kind of limit rows, `Z` rows per joint.
@@ -116,6 +124,8 @@ impl<const N: usize> LimitRows<N> {
             without_terminal: vec![0.0; m],
             shifted: vec![0.0; m],
             last_with_rows: false,
+            last_objective: f64::NAN,
+            slacks: vec![0.0; groups],
         }
     }
 
@@ -193,13 +203,12 @@ impl<const N: usize> LimitRows<N> {
     /// Solves the equilibrated box QP `qp` (scale `scale`) with the limit
     /// rows of the Taylor `step` at `(q, q')` and, if given, the terminal
     /// constraint, warm-started from `z` (which receives the solution).
-    /// Without the terminal constraint and with `structure`, the Hessian's
-    /// inverse (prepared for this step) is taken from it instead of
-    /// inverting `qp.h`. The terminal search inverts `H + μ CᵀC` at each
-    /// multiplier: with the structured inverse at the terminal scale `σ = 1
-    /// + μ` its answers end up to 3e-4 N m from the dense ones where the
-    /// constraint cannot be met (docs/limits.md), not resolved yet.
-    /// Returns the info and the terminal relaxation `ξ` (NaN without the
+    /// With `structure`, the Hessian's inverse (prepared for this step) is
+    /// taken from it instead of inverting `qp.h`: the terminal search's
+    /// `H + μ CᵀC` is the Hessian with the terminal weight scaled by `σ = 1
+    /// + μ`. With the terminal constraint, the rows' penalty is at least
+    /// [`LIMIT_PRIORITY`] times its: where both cannot be met, the limits
+    /// come first. Returns the info and the terminal relaxation `ξ` (NaN without the
     /// constraint). Where the multiplier search breaks down (a large
     /// multiplier makes `H + μ CᵀC` too ill-conditioned for the dual
     /// method), the solution without the terminal constraint, with status
@@ -216,25 +225,22 @@ impl<const N: usize> LimitRows<N> {
         let m = qp.dim();
         self.write_rows(step, state, previous, scale);
         let f_max = (0..m).map(|i| qp.f[i].abs()).fold(0.0, f64::max);
-        let rho = LIMIT_PENALTY * (1.0 + f_max);
+        // Where the limits and the terminal constraint cannot both be met,
+        // the limits come first: their price is far above the terminal's.
+        let terminal_rho = terminal.as_ref().map_or(0.0, |t| t.rho);
+        let rho = (LIMIT_PENALTY * (1.0 + f_max)).max(LIMIT_PRIORITY * terminal_rho);
         self.qp.penalty = RowPenalty { linear: rho, quadratic: LIMIT_SLACK_CURVATURE };
         self.qp.h.copy_from(&qp.h);
         self.qp.f.copy_from(&qp.f);
         self.qp.lower.copy_from(&qp.lower);
         self.qp.upper.copy_from(&qp.upper);
+        let mut structure = structure;
+        // σ = 1: the Hessian as built (a box search may have left another).
+        let info = solve_scaled(&mut self.solver, &self.qp, structure.as_deref_mut(), (1.0, scale), z);
         let Some(terminal) = terminal else {
-            let info = match structure {
-                // σ = 1: the Hessian as built (a box search may have left another).
-                Some(inverse) => self.solver.solve_with_inverse(
-                    &self.qp,
-                    |s| inverse.scale_terminal(1.0) && inverse.write_equilibrated(scale, s),
-                    z,
-                ),
-                None => self.solver.solve(&self.qp, z),
-            };
+            self.last_objective = qp.objective(z) + self.row_penalty(z);
             return (info, f64::NAN);
         };
-        let info = self.solver.solve(&self.qp, z);
         let k = terminal.offset.len();
         let c = |r: usize, j: usize| terminal.rows[j * k + r];
         let radius = |z: &[f64]| {
@@ -265,7 +271,8 @@ impl<const N: usize> LimitRows<N> {
                 }
                 row_qp.f[j] = qp.f[j] + mu * ctv[j];
             }
-            let info = solver.solve(row_qp, z);
+            // H + μ CᵀC is the Hessian with the terminal weight scaled by 1 + μ.
+            let info = solve_scaled(solver, row_qp, structure.as_deref_mut(), (1.0 + mu, scale), z);
             (radius(z).sqrt(), info)
         });
         if info.status == SolveStatus::Failed {
@@ -273,9 +280,24 @@ impl<const N: usize> LimitRows<N> {
             // dual method: the rows' solution without the terminal
             // constraint, which keeps the limits, is the step's answer.
             z[..m].copy_from_slice(&self.without_terminal[..m]);
+            self.last_objective =
+                qp.objective(z) + self.row_penalty(z) + terminal.rho * (radius(z).sqrt() - 1.0).max(0.0);
             return (QpInfo { status: SolveStatus::MaxIterations, iterations: info.iterations }, f64::NAN);
         }
+        self.last_objective = qp.objective(z) + self.row_penalty(z) + terminal.rho * (radius(z).sqrt() - 1.0).max(0.0);
         (info, relaxation)
+    }
+
+    /// The rows' slack penalty at `z`: each group's largest violation `s`
+    /// costs `ρ s + σ/2 s²` (the slack that is optimal for `z`).
+    fn row_penalty(&mut self, z: &[f64]) -> f64 {
+        let (qp, slack) = (&self.qp, &mut self.slacks);
+        slack.fill(0.0);
+        for (i, &g) in qp.group.iter().enumerate() {
+            let value: f64 = qp.rows_t.col_as_slice(i).iter().zip(z).map(|(c, z)| c * z).sum();
+            slack[g] = slack[g].max(qp.row_lower[i] - value).max(value - qp.row_upper[i]);
+        }
+        slack.iter().map(|s| qp.penalty.linear * s + qp.penalty.quadratic / 2.0 * s * s).sum()
     }
 
     /// Keeps the step's warm start `u` (the last solution shifted).
@@ -289,6 +311,12 @@ impl<const N: usize> LimitRows<N> {
         if self.last_with_rows {
             u.copy_from_slice(&self.shifted);
         }
+    }
+
+    /// The objective of the last step's QP with the rows at its answer, if
+    /// it was solved with them.
+    pub(crate) fn last_objective(&self) -> Option<f64> {
+        self.last_with_rows.then_some(self.last_objective)
     }
 
     /// The row QP of the last step, if it was solved with the rows.
@@ -347,5 +375,23 @@ impl<const N: usize> LimitRows<N> {
         let l = &self.limits;
         l.contains(&(q + qd * t + qdd * (0.5 * t * t)), &(qd + qdd * t))
             && (0..N).all(|r| qdd[r].abs() <= l.acceleration[r])
+    }
+}
+
+/// Solves the equilibrated row QP `qp` (scale `scale`) with `solver`,
+/// warm-started from `z`: with `structure`, on its `H⁻¹` with the terminal
+/// weight scaled by `sigma` (`qp.h` is not read), else by inverting `qp.h`.
+fn solve_scaled<const N: usize>(
+    solver: &mut RowDualActiveSet,
+    qp: &RowQp,
+    structure: Option<&mut StructuredInverse<N>>,
+    (sigma, scale): (f64, &[f64]),
+    z: &mut [f64],
+) -> QpInfo {
+    match structure {
+        Some(inverse) => {
+            solver.solve_with_inverse(qp, |s| inverse.scale_terminal(sigma) && inverse.write_equilibrated(scale, s), z)
+        }
+        None => solver.solve(qp, z),
     }
 }
