@@ -83,6 +83,7 @@ enum Kind {
 
 /// The terminal constraint `|C z + c| <= 1 + ξ` in the equilibrated
 /// variables, with its penalty.
+#[derive(Clone, Copy)]
 pub(crate) struct TerminalRows<'a> {
     /// `C` (`k x m`), column-major.
     pub(crate) rows: &'a [f64],
@@ -90,6 +91,22 @@ pub(crate) struct TerminalRows<'a> {
     pub(crate) offset: &'a [f64],
     /// The exact-penalty weight `ρ` of the relaxation.
     pub(crate) rho: f64,
+}
+
+impl TerminalRows<'_> {
+    /// `|C z + c|`.
+    fn radius(&self, z: &[f64]) -> f64 {
+        let k = self.offset.len();
+        let row = |r: usize| {
+            self.offset[r] + self.rows.chunks_exact(k).zip(z).map(|(column, zj)| column[r] * zj).sum::<f64>()
+        };
+        (0..k).map(|r| row(r).powi(2)).sum::<f64>().sqrt()
+    }
+
+    /// The relaxation's penalty `ρ max(0, |C z + c| - 1)` at `z`.
+    fn penalty(&self, z: &[f64]) -> f64 {
+        self.rho * (self.radius(z) - 1.0).max(0.0)
+    }
 }
 
 impl<const N: usize> LimitRows<N> {
@@ -208,11 +225,12 @@ impl<const N: usize> LimitRows<N> {
     /// `H + μ CᵀC` is the Hessian with the terminal weight scaled by `σ = 1
     /// + μ`. With the terminal constraint, the rows' penalty is at least
     /// [`LIMIT_PRIORITY`] times its: where both cannot be met, the limits
-    /// come first. Returns the info and the terminal relaxation `ξ` (NaN without the
-    /// constraint). Where the multiplier search breaks down (a large
+    /// come first. Returns the info and the terminal relaxation `ξ` (NaN
+    /// without the constraint). Where the multiplier search breaks down (a large
     /// multiplier makes `H + μ CᵀC` too ill-conditioned for the dual
     /// method), the solution without the terminal constraint, with status
-    /// `MaxIterations` and `ξ` NaN.
+    /// `MaxIterations` and `ξ` NaN. Keeps the objective at the answer, on
+    /// every exit, for [`LimitRows::last_objective`].
     pub(crate) fn solve(
         &mut self,
         (qp, scale): (&BoxQp, &[f64]),
@@ -237,16 +255,27 @@ impl<const N: usize> LimitRows<N> {
         let mut structure = structure;
         // σ = 1: the Hessian as built (a box search may have left another).
         let info = solve_scaled(&mut self.solver, &self.qp, structure.as_deref_mut(), (1.0, scale), z);
-        let Some(terminal) = terminal else {
-            self.last_objective = qp.objective(z) + self.row_penalty(z);
-            return (info, f64::NAN);
+        let answer = match terminal {
+            Some(terminal) => self.search_terminal((qp, scale), terminal, structure, info, z),
+            None => (info, f64::NAN),
         };
-        let k = terminal.offset.len();
-        let c = |r: usize, j: usize| terminal.rows[j * k + r];
-        let radius = |z: &[f64]| {
-            (0..k).map(|r| terminal.offset[r] + (0..m).map(|j| c(r, j) * z[j]).sum::<f64>()).map(|w| w * w).sum::<f64>()
-        };
-        let r0 = radius(z).sqrt();
+        self.last_objective = qp.objective(z) + self.row_penalty(z) + terminal.map_or(0.0, |t| t.penalty(z));
+        answer
+    }
+
+    /// The terminal constraint's multiplier search over the row QP, from
+    /// its solution `z` without the constraint (`info`): the rest of
+    /// [`LimitRows::solve`].
+    fn search_terminal(
+        &mut self,
+        (qp, scale): (&BoxQp, &[f64]),
+        terminal: TerminalRows<'_>,
+        mut structure: Option<&mut StructuredInverse<N>>,
+        info: QpInfo,
+        z: &mut [f64],
+    ) -> (QpInfo, f64) {
+        let (m, k) = (qp.dim(), terminal.offset.len());
+        let r0 = terminal.radius(z);
         if let Some(answer) = MultiplierSearch::settled(r0, info) {
             return answer;
         }
@@ -273,18 +302,15 @@ impl<const N: usize> LimitRows<N> {
             }
             // H + μ CᵀC is the Hessian with the terminal weight scaled by 1 + μ.
             let info = solve_scaled(solver, row_qp, structure.as_deref_mut(), (1.0 + mu, scale), z);
-            (radius(z).sqrt(), info)
+            (terminal.radius(z), info)
         });
         if info.status == SolveStatus::Failed {
             // A large multiplier makes H + μ CᵀC too ill-conditioned for the
             // dual method: the rows' solution without the terminal
             // constraint, which keeps the limits, is the step's answer.
             z[..m].copy_from_slice(&self.without_terminal[..m]);
-            self.last_objective =
-                qp.objective(z) + self.row_penalty(z) + terminal.rho * (radius(z).sqrt() - 1.0).max(0.0);
             return (QpInfo { status: SolveStatus::MaxIterations, iterations: info.iterations }, f64::NAN);
         }
-        self.last_objective = qp.objective(z) + self.row_penalty(z) + terminal.rho * (radius(z).sqrt() - 1.0).max(0.0);
         (info, relaxation)
     }
 

@@ -3,7 +3,7 @@
 //! controller without them, and the limit rows' predictions against a
 //! closed form.
 
-use cesmpc_model::{JointLimits, Plant, PlantSettings, Sensors};
+use cesmpc_model::{JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
@@ -91,23 +91,35 @@ fn every_mode_keeps_the_limits_from_a_far_start() {
 #[test]
 fn the_structured_and_dense_row_solves_agree() {
     let kept = limits().tightened(0.005, 0.02).unwrap();
-    let offset = Vector2::new(-0.3, 0.3);
-    let reference = circle_reference(80);
     let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
-    let states = run(problem.clone(), Backend::Auto, offset, 40);
+    let mut with_rows = 0;
+    on_both_paths(problem, |k, [structured, _], [a, b]| {
+        with_rows += usize::from(structured.last_row_qp().is_some());
+        let gap = (a - b).abs().max();
+        assert!(gap < 1e-7, "{gap:e} N m apart at step {k}");
+    });
+    assert!(with_rows >= 3, "the rows bind in {with_rows} steps");
+}
+
+/// Steps the structured (`Auto`) and the dense (`ActiveSet`) controllers of
+/// `problem` on the states of the structured one's closed loop from 0.3 rad
+/// off the circle (40 steps): `each(step, [structured, dense], [torque of
+/// each])`.
+fn on_both_paths(
+    problem: MpcProblem<2>,
+    mut each: impl FnMut(usize, [&PredictiveController<TwoLinkArm, 2>; 2], [Vector2<f64>; 2]),
+) {
+    let reference = circle_reference(80);
+    let states = run(problem.clone(), Backend::Auto, Vector2::new(-0.3, 0.3), 40);
     let controller = |backend| PredictiveController::new("c", arm(), problem.clone(), solver(backend)).unwrap();
     let (mut structured, mut dense) = (controller(Backend::Auto), controller(Backend::ActiveSet));
     let len = structured.window_len();
-    let mut with_rows = 0;
     for (k, row) in states.iter().enumerate() {
         let state = JointState { q: row.q, qd: row.qd };
-        let a = structured.step(k, &state, &reference.window(k, len)).unwrap();
-        with_rows += usize::from(structured.last_row_qp().is_some());
-        let b = dense.step(k, &state, &reference.window(k, len)).unwrap();
-        let gap = (a.torque - b.torque).abs().max();
-        assert!(gap < 1e-7, "{gap:e} N m apart at {} s", row.t);
+        let a = structured.step(k, &state, &reference.window(k, len)).unwrap().torque;
+        let b = dense.step(k, &state, &reference.window(k, len)).unwrap().torque;
+        each(k, [&structured, &dense], [a, b]);
     }
-    assert!(with_rows >= 3, "the rows bind in {with_rows} steps");
 }
 
 /// In the terminal mode the row solve searches the terminal constraint's
@@ -124,24 +136,16 @@ fn the_structured_and_dense_row_solves_agree() {
 #[test]
 fn the_structured_terminal_row_solve_is_never_worse_than_the_dense() {
     let kept = limits().tightened(0.005, 0.02).unwrap();
-    let reference = circle_reference(80);
     let dual_mode = Some(cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
     let problem = MpcProblem { state_limits: Some(kept), dual_mode, ..paper_problem(1.0, 1e-4) };
-    let states = run(problem.clone(), Backend::Auto, Vector2::new(-0.3, 0.3), 40);
-    let controller = |backend| PredictiveController::new("c", arm(), problem.clone(), solver(backend)).unwrap();
-    let (mut structured, mut dense) = (controller(Backend::Auto), controller(Backend::ActiveSet));
-    let len = structured.window_len();
     let mut compared = 0;
-    for (k, row) in states.iter().enumerate() {
-        let state = JointState { q: row.q, qd: row.qd };
-        let a = structured.step(k, &state, &reference.window(k, len)).unwrap();
-        let b = dense.step(k, &state, &reference.window(k, len)).unwrap();
-        let (Some(s), Some(d)) = (structured.last_row_objective(), dense.last_row_objective()) else { continue };
+    on_both_paths(problem, |k, [structured, dense], [a, b]| {
+        let (Some(s), Some(d)) = (structured.last_row_objective(), dense.last_row_objective()) else { return };
         assert!(s.is_finite() && s <= d + 1e-12 * d.abs(), "step {k}: structured {s:e} above dense {d:e}");
-        let gap = (a.torque - b.torque).abs().max();
+        let gap = (a - b).abs().max();
         assert!(gap < 1e-2, "{gap:e} N m apart at step {k}");
         compared += 1;
-    }
+    });
     assert!(compared >= 30, "the rows bind in {compared} steps");
 }
 
