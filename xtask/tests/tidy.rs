@@ -49,6 +49,36 @@ fn readme_links_point_to_existing_files() {
     }
 }
 
+/// Control characters in a Markdown file (a `\t` or `\r` escape that a
+/// script wrote instead of a TeX `\tau` or `\rho`), as `(line, column)`.
+fn control_characters(text: &str) -> Vec<(usize, usize)> {
+    text.lines()
+        .enumerate()
+        .flat_map(|(i, line)| {
+            line.chars().enumerate().filter(|(_, c)| c.is_control()).map(move |(j, _)| (i + 1, j + 1))
+        })
+        .collect()
+}
+
+#[test]
+fn docs_have_no_control_characters() {
+    assert_eq!(control_characters("a $\\tau$\nb"), vec![]);
+    assert_eq!(control_characters("a \tau\nb \rho"), vec![(1, 3), (2, 3)]);
+    let mut files = vec![root().join("README.md")];
+    for dir in ["docs", "python"] {
+        for entry in std::fs::read_dir(root().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "md") {
+                files.push(path);
+            }
+        }
+    }
+    for path in files {
+        let at = control_characters(&read(&path));
+        assert!(at.is_empty(), "{}: control characters at (line, column) {at:?}", path.display());
+    }
+}
+
 #[test]
 fn readme_gives_the_two_setup_commands_and_ci_runs_the_test_command() {
     let readme = read(&root().join("README.md"));
