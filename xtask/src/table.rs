@@ -4,7 +4,7 @@ use std::fmt::Write;
 
 use cesmpc_control::{DualModeReport, Mode};
 use cesmpc_scenario::{ControllerRun, Setup};
-use cesmpc_sim::{Fault, FaultKind, FaultSummary};
+use cesmpc_sim::{Fault, FaultKind, FaultSummary, format_metric};
 
 /// A table: a title, a header row and rows of cells, printed as text (right-
 /// aligned cells, a rule under the header), HTML or Markdown.
@@ -268,7 +268,7 @@ pub fn metrics_csv<R, const N: usize, const D: usize>(setup: &Setup<R, N, D>, ru
         let _ = writeln!(s, "controller,{}", names.join(","));
     }
     for r in runs {
-        let mut values: Vec<String> = r.metrics.named_values().into_iter().map(|(_, v)| format!("{v:e}")).collect();
+        let mut values: Vec<String> = r.metrics.named_values().into_iter().map(|(n, v)| format_metric(&n, v)).collect();
         if setup.guard().is_some() {
             let f = FaultSummary::evaluate(&r.log, &setup.faults, &setup.plant_settings.torque_limit);
             values.extend([f.measurement, f.fallback, f.held, f.clamped].map(|c| c.to_string()));

@@ -87,4 +87,4 @@ mod metrics;
 pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
 pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
 pub use log::{ColumnFormat, LogColumn, log_columns, write_csv};
-pub use metrics::{LimitUse, MetricSettings, Metrics, Range, metric_columns};
+pub use metrics::{LimitUse, MetricSettings, Metrics, Range, format_metric, metric_columns};

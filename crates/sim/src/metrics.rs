@@ -271,6 +271,19 @@ impl<const N: usize> Metrics<N> {
     }
 }
 
+/// One metric as `metrics.csv` and the sweeps' rows write it: a count (a
+/// column `*_steps [-]` or `completed [0/1]`) as an integer, every other
+/// value in the shortest exponent form that reads back to the same `f64`
+/// (`NaN` for "not measured").
+pub fn format_metric(name: &str, value: f64) -> String {
+    let count = name.ends_with("_steps [-]") || name == "completed [0/1]";
+    if count && value.is_finite() && value.fract() == 0.0 && value.abs() < 1e15 {
+        format!("{value:.0}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
 /// The names (unit in brackets) of [`Metrics::named_values`] for an arm of
 /// `joints` joints, without a run: the one source for summary tables, CSV
 /// files and sweeps.

@@ -6,7 +6,7 @@ use cesmpc_control::{
     ReferenceWindow, ReportFields, Step, StepReport,
 };
 use cesmpc_model::{Dynamics, Elbow, JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
-use cesmpc_sim::{LimitUse, MetricSettings, Metrics, Outcome, simulate, write_csv};
+use cesmpc_sim::{LimitUse, MetricSettings, Metrics, Outcome, format_metric, simulate, write_csv};
 use nalgebra::Vector2;
 
 const T: f64 = 0.002;
@@ -234,4 +234,15 @@ fn limit_use_counts_the_steps_beyond_a_limit() {
     assert!((used.position_worst - 1.0 - 1e-3).abs() < 1e-12, "{}", used.position_worst);
     assert!(!used.within());
     assert!(LimitUse::of(&log, &self::limits()).within());
+}
+
+#[test]
+fn counts_are_written_as_integers_and_other_metrics_read_back_exactly() {
+    assert_eq!(format_metric("velocity_limit_steps [-]", 1106.0), "1106");
+    assert_eq!(format_metric("completed [0/1]", 1.0), "1");
+    assert_eq!(format_metric("velocity_limit_steps [-]", f64::NAN), "NaN");
+    assert_eq!(format_metric("velocity_limit_use [-]", 3.0), "3e0");
+    for v in [0.1, 1.0 / 3.0, 2.2e-5, 1106.0] {
+        assert_eq!(format_metric("contour_rms [m]", v).parse::<f64>().unwrap().to_bits(), v.to_bits());
+    }
 }

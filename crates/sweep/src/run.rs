@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use cesmpc_sim::{Outcome, metric_columns};
+use cesmpc_sim::{Outcome, format_metric, metric_columns};
 use rayon::prelude::*;
 
 use crate::spec::{Point, Sweep};
@@ -61,7 +61,7 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
             };
             let mut r = prefix();
             r.extend([run.name.clone(), status, message.replace(['\n', '\r'], " "), format!("{:.6}", run.wall_time)]);
-            r.extend(run.metrics.iter().map(|(_, v)| format!("{v:e}")));
+            r.extend(run.metrics.iter().map(|(n, v)| format_metric(n, *v)));
             let s = &run.faults;
             r.extend([
                 s.qp_failed.to_string(),
