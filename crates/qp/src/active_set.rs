@@ -1,4 +1,5 @@
 use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
+use crate::budget::Budget;
 use crate::factor::SubmatrixFactor;
 use crate::kernels::axpy;
 
@@ -32,6 +33,7 @@ pub struct ActiveSet {
     /// Work vector (`H_{:,W} x_W`).
     gradient: Vec<f64>,
     max_iterations: usize,
+    budget: Budget,
     multiplier_tolerance: f64,
 }
 
@@ -45,6 +47,7 @@ impl ActiveSet {
             y: vec![0.0; m],
             gradient: vec![0.0; m],
             max_iterations,
+            budget: Budget::unlimited(),
             multiplier_tolerance: 1e-12,
         }
     }
@@ -93,6 +96,13 @@ impl BoxQpSolver for ActiveSet {
         "active-set"
     }
 
+    /// Each working-set change takes one iteration of `budget`; a solve
+    /// past the budget's deadline stops before its factorisation.
+    fn set_budget(&mut self, budget: Budget) -> bool {
+        self.budget = budget;
+        true
+    }
+
     #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working set share the index")]
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         let m = qp.dim();
@@ -107,11 +117,17 @@ impl BoxQpSolver for ActiveSet {
                 Bound::Free
             };
         }
+        if self.budget.past_deadline() {
+            return QpInfo { status: SolveStatus::MaxIterations, iterations: 0 };
+        }
         let bounds = &self.bounds;
         if !self.factor.factorise(qp.h.as_ref(), (0..m).filter(|&i| bounds[i] == Bound::Free)) {
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         for iteration in 0..self.max_iterations {
+            if !self.budget.take() {
+                return QpInfo { status: SolveStatus::MaxIterations, iterations: iteration };
+            }
             self.solve_free(qp, x);
             // Step from x_F towards y until the first bound blocks.
             let mut alpha = 1.0;

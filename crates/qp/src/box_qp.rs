@@ -58,6 +58,11 @@ pub trait BoxQpSolver {
     fn name(&self) -> &'static str;
     /// Solves `qp`, writing the solution into `x`.
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo;
+    /// Shares `budget` ([`crate::Budget`]): each iteration takes one of its
+    /// iterations, and a solve stops with `MaxIterations` when none is left.
+    /// Returns `false` for a solver that cannot be bounded so (Clarabel,
+    /// whose iterations only its own cap bounds).
+    fn set_budget(&mut self, budget: crate::Budget) -> bool;
 }
 
 impl BoxQp {

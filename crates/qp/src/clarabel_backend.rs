@@ -96,6 +96,12 @@ impl BoxQpSolver for ClarabelQp {
         "clarabel"
     }
 
+    /// Not bounded by a budget: only the cap of [`ClarabelQp::new`] bounds
+    /// its interior-point iterations.
+    fn set_budget(&mut self, _budget: crate::Budget) -> bool {
+        false
+    }
+
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
         let m = qp.dim();
         fill_box_data(qp, &mut self.p_values, &mut self.q, &mut self.b);

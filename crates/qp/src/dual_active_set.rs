@@ -1,4 +1,5 @@
 use crate::box_qp::{BoxQp, BoxQpSolver, QpInfo, SolveStatus};
+use crate::budget::Budget;
 use crate::free_rows::{FreeRows, Variables};
 use crate::inverse_factor::InverseFactor;
 use crate::kernels::{SpdInverse, axpy, dot};
@@ -78,6 +79,7 @@ pub struct DualActiveSet {
     /// `x` outside the working set, with the rows of `S` it is computed from.
     free: FreeRows,
     max_iterations: usize,
+    budget: Budget,
 }
 
 #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
@@ -103,6 +105,7 @@ impl DualActiveSet {
             blocking: vec![0.0; m],
             free: FreeRows::new(m),
             max_iterations,
+            budget: Budget::unlimited(),
         }
     }
 
@@ -129,6 +132,9 @@ impl DualActiveSet {
     /// form (the condensed QP with R = 0: `H⁻¹ = (I ⊗ M) K⁻¹ (I ⊗ M)` with a
     /// constant `K`); otherwise as [`BoxQpSolver::solve`].
     pub fn solve_with_inverse(&mut self, qp: &BoxQp, inverse: impl FnOnce(&mut [f64]), x: &mut [f64]) -> QpInfo {
+        if let Some(spent) = self.spent(Bounds::of(qp), x) {
+            return spent;
+        }
         inverse(&mut self.s);
         self.cached.fill(true);
         self.priority.fill(1.0);
@@ -155,6 +161,9 @@ impl DualActiveSet {
         x: &mut [f64],
     ) -> QpInfo {
         let m = self.m;
+        if let Some(spent) = self.spent(Bounds { lower: &lower[..m], upper: &upper[..m] }, x) {
+            return spent;
+        }
         self.cached.fill(false);
         self.priority.copy_from_slice(&priority[..m]);
         inverse.apply(&f[..m], &mut self.x_star);
@@ -163,6 +172,16 @@ impl DualActiveSet {
         }
         let bounds = Bounds { lower: &lower[..m], upper: &upper[..m] };
         self.iterate(bounds, x, &mut |i, column| inverse.column(i, column))
+    }
+
+    /// Past the budget's deadline before the solve starts: `x` projected onto
+    /// the box, status `MaxIterations`.
+    fn spent(&self, b: Bounds<'_>, x: &mut [f64]) -> Option<QpInfo> {
+        if !self.budget.past_deadline() {
+            return None;
+        }
+        clamp_into(b, x);
+        Some(QpInfo { status: SolveStatus::MaxIterations, iterations: 0 })
     }
 
     /// Makes column `j` of `S` valid, from `source` if it is not cached.
@@ -215,9 +234,10 @@ impl DualActiveSet {
     }
 
     /// Drops proposed members with a multiplier of the wrong sign, the most
-    /// wrong first, until the working set is dual feasible.
+    /// wrong first, until the working set is dual feasible (`true`) or the
+    /// budget runs out (`false`); returns the drops too.
     #[inline(always)]
-    fn make_dual_feasible(&mut self, b: Bounds<'_>) -> usize {
+    fn make_dual_feasible(&mut self, b: Bounds<'_>) -> (usize, bool) {
         let mut drops = 0;
         loop {
             self.solve_multipliers(b);
@@ -229,11 +249,12 @@ impl DualActiveSet {
                 }
             }
             match worst.1 {
+                Some(_) if !self.budget.take() => return (drops, false),
                 Some(a) => {
                     self.drop_member(a);
                     drops += 1;
                 }
-                None => return drops,
+                None => return (drops, true),
             }
         }
     }
@@ -245,7 +266,18 @@ impl BoxQpSolver for DualActiveSet {
         "dual-active-set"
     }
 
+    /// Each working-set change takes one iteration of `budget`: the main
+    /// loop's, and the drops that make a warm start dual feasible; a solve
+    /// past the budget's deadline stops before its inversion.
+    fn set_budget(&mut self, budget: Budget) -> bool {
+        self.budget = budget;
+        true
+    }
+
     fn solve(&mut self, qp: &BoxQp, x: &mut [f64]) -> QpInfo {
+        if let Some(spent) = self.spent(Bounds::of(qp), x) {
+            return spent;
+        }
         if !self.invert(qp) {
             clamp_into(Bounds::of(qp), x);
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
@@ -315,7 +347,13 @@ impl DualActiveSet {
         for (side, &i) in self.side.iter_mut().zip(self.factor.indices()) {
             *side = if self.at_upper[i] { 1.0 } else { -1.0 };
         }
-        let mut iterations = self.make_dual_feasible(b);
+        let (mut iterations, dual_feasible) = self.make_dual_feasible(b);
+        if !dual_feasible {
+            // Out of budget while dropping: the iterate of the current set.
+            self.primal_from_multipliers(x);
+            fallback(x);
+            return QpInfo { status: SolveStatus::MaxIterations, iterations };
+        }
         let data = Variables { x_star: &self.x_star, lower: b.lower, upper: b.upper, priority: &self.priority };
         let k = self.factor.indices().len();
         self.free.reset(&self.s, self.factor.indices(), &self.in_set, &data, &self.nu[..k]);
@@ -325,7 +363,7 @@ impl DualActiveSet {
             self.ensure(p, source);
             let mut nu_p = 0.0;
             loop {
-                if iterations >= self.max_iterations {
+                if iterations >= self.max_iterations || !self.budget.take() {
                     // The current iterate: x* - S_{:,W} ν_W - S_{:,p} ν_p.
                     self.primal_from_multipliers(x);
                     axpy(&mut x[..m], -nu_p, &self.s[p * m..p * m + m]);

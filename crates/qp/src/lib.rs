@@ -28,7 +28,9 @@
 //!
 //! Every solver implements [`BoxQpSolver`] (the terminal solvers have their
 //! own `solve`) and reports a [`QpInfo`]: its [`SolveStatus`] and the
-//! iterations taken.
+//! iterations taken. Besides each solver's own cap, a [`Budget`] shared by
+//! several solvers bounds the iterations of all their solves together (a
+//! control step's).
 //!
 //! # Example
 //!
@@ -53,6 +55,7 @@
 
 mod active_set;
 mod box_qp;
+mod budget;
 #[cfg(feature = "clarabel")]
 mod clarabel_backend;
 mod dual_active_set;
@@ -65,6 +68,7 @@ mod terminal_qp;
 
 pub use active_set::ActiveSet;
 pub use box_qp::{BoxQp, BoxQpSolver, QpInfo, ScaledSolve, SolveStatus};
+pub use budget::Budget;
 #[cfg(feature = "clarabel")]
 pub use clarabel_backend::{ClarabelQp, ClarabelTerminalQp};
 pub use dual_active_set::{DualActiveSet, InverseHessian};

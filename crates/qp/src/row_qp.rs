@@ -1,6 +1,7 @@
 use faer::{Col, Mat};
 
 use crate::box_qp::{QpInfo, SolveStatus};
+use crate::budget::Budget;
 use crate::inverse_factor::InverseFactor;
 use crate::kernels::{SpdInverse, axpy, dot};
 
@@ -184,6 +185,7 @@ pub struct RowDualActiveSet {
     v: Vec<f64>,
     r: Vec<f64>,
     max_iterations: usize,
+    budget: Budget,
 }
 
 impl RowDualActiveSet {
@@ -212,7 +214,16 @@ impl RowDualActiveSet {
             v: vec![0.0; n],
             r: vec![0.0; n],
             max_iterations,
+            budget: Budget::unlimited(),
         }
+    }
+
+    /// Shares `budget` (see [`Budget`]): each working-set change (and each
+    /// drop of a warm start's member) takes one of its iterations, and a
+    /// solve stops when none is left (its iterate projected onto the box),
+    /// before its inversion when past the budget's deadline.
+    pub fn set_budget(&mut self, budget: Budget) {
+        self.budget = budget;
     }
 
     /// The constraint of an id: `0..m` upper bounds, `m..2m` lower bounds,
@@ -374,11 +385,12 @@ impl RowDualActiveSet {
 
     /// Sets the proposed members' multipliers from `G_WW λ = N_Wᵀ x* - b_W`
     /// (the members hold with equality), dropping the most negative one at
-    /// a time until none is; then the point `x* - Y_W λ_W`.
+    /// a time until none is (`true`) or the budget runs out (`false`); then
+    /// the point `x* - Y_W λ_W`. Returns the drops too.
     #[inline(always)]
-    fn make_dual_feasible(&mut self, qp: &RowQp, x_star: &[f64]) -> usize {
+    fn make_dual_feasible(&mut self, qp: &RowQp, x_star: &[f64]) -> (usize, bool) {
         let n = self.m + self.groups;
-        let mut drops = 0;
+        let (mut drops, mut complete) = (0, true);
         loop {
             let k = self.factor.indices().len();
             for a in 0..k {
@@ -389,6 +401,10 @@ impl RowDualActiveSet {
             let worst =
                 (0..k).filter(|&a| self.lambda[a] < 0.0).min_by(|&a, &b| self.lambda[a].total_cmp(&self.lambda[b]));
             match worst {
+                Some(_) if !self.budget.take() => {
+                    complete = false;
+                    break;
+                }
                 Some(a) => {
                     self.drop_member(a);
                     drops += 1;
@@ -401,7 +417,7 @@ impl RowDualActiveSet {
         for a in 0..k {
             axpy(&mut self.point, -self.lambda[a], &self.y[a * n..(a + 1) * n]);
         }
-        drops
+        (drops, complete)
     }
 
     /// The most violated constraint outside `W` (weighted), if any beyond
@@ -489,6 +505,12 @@ impl RowDualActiveSet {
     ) -> QpInfo {
         let m = self.m;
         let dims_ok = qp.dim() == m && qp.row_count() == self.k && qp.groups == self.groups && x.len() >= m;
+        if dims_ok && self.budget.past_deadline() {
+            for (j, v) in x[..m].iter_mut().enumerate() {
+                *v = if v.is_finite() { *v } else { 0.0 }.clamp(qp.lower[j], qp.upper[j]);
+            }
+            return QpInfo { status: SolveStatus::MaxIterations, iterations: 0 };
+        }
         if !dims_ok || !qp.is_well_formed() || !self.scan_rows(qp) || !invert(&mut self.inverse, &mut self.s) {
             return failed(dims_ok.then_some(qp), x, m, 0);
         }
@@ -560,8 +582,15 @@ impl RowDualActiveSet {
             }
         }
         let x_star = std::mem::take(&mut self.z);
-        let mut iterations = self.make_dual_feasible(qp, &x_star);
+        let (mut iterations, dual_feasible) = self.make_dual_feasible(qp, &x_star);
         self.z = x_star;
+        if !dual_feasible {
+            // Out of budget while dropping: the point of the current set.
+            let point = std::mem::take(&mut self.point);
+            project(x, &point);
+            self.point = point;
+            return QpInfo { status: SolveStatus::MaxIterations, iterations };
+        }
         self.snap_to_members(qp);
         self.update_rows(qp);
         while let Some(p) = self.most_violated(qp) {
@@ -569,7 +598,7 @@ impl RowDualActiveSet {
             let npp = self.normal_dot(qp, p, &self.yp);
             let mut lambda_p = 0.0;
             loop {
-                if iterations >= self.max_iterations {
+                if iterations >= self.max_iterations || !self.budget.take() {
                     let point = std::mem::take(&mut self.point);
                     project(x, &point);
                     self.point = point;

@@ -67,6 +67,11 @@ impl TerminalConstrainedQp {
         }
     }
 
+    /// Shares `budget` with the inner box-QP solver (see [`crate::Budget`]).
+    pub fn set_budget(&mut self, budget: crate::Budget) {
+        self.inner.set_budget(budget);
+    }
+
     /// Solves the problem for `qp`, the constraint rows `c_rows` (`k x m`),
     /// the offset `c` (`k`) and the penalty `rho`; `x` holds a warm start on
     /// entry and the solution (within the box) on exit. Returns the info
@@ -161,7 +166,9 @@ impl MultiplierSearch {
     /// `evaluate(μ, x)` solves the box QP of `μ` warm-started from `x`, in
     /// place, and returns `r(μ)` and its info. Returns the info (iterations:
     /// all solves') and the relaxation `ξ` (NaN when a solve failed or a
-    /// radius is not finite).
+    /// radius is not finite). A solve that reaches its iteration limit (its
+    /// cap, or a shared [`crate::Budget`]) ends the search with the answer
+    /// so far, status `MaxIterations`.
     pub fn run(
         &mut self,
         r0: f64,
@@ -197,7 +204,7 @@ impl MultiplierSearch {
         let mut r_answer = r_rho;
         let mut side = 0i8;
         for _ in 0..MAX_EVALUATIONS {
-            if g_hi <= TOLERANCE || hi - lo <= 1e-15 * hi {
+            if g_hi <= TOLERANCE || hi - lo <= 1e-15 * hi || tally.status == SolveStatus::MaxIterations {
                 break;
             }
             let mut mu = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
@@ -208,6 +215,10 @@ impl MultiplierSearch {
             let value = g(mu, r);
             if !value.is_finite() || tally.status == SolveStatus::Failed {
                 return failed(&tally);
+            }
+            if tally.status == SolveStatus::MaxIterations {
+                // Out of iterations (a budget): the answer so far stands.
+                break;
             }
             if value < 0.0 {
                 (lo, g_lo) = (mu, value);

@@ -203,6 +203,43 @@ fn dual_active_set_reports_the_iteration_cap() {
     assert!((0..qp.dim()).all(|i| x[i] >= qp.lower[i] && x[i] <= qp.upper[i]));
 }
 
+/// A budget shared by two solvers bounds their iterations together: what
+/// one took, the other cannot; each stops within the box with
+/// `MaxIterations` when none is left, and a reset budget solves exactly.
+#[test]
+fn a_shared_budget_bounds_the_iterations_of_several_solvers() {
+    use cesmpc_qp::Budget;
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 37 % 17) as f64 / 8.5) - 1.0).collect();
+    let qp = random_qp(20, &seed);
+    let (reference, _) = solve(&qp, &mut ActiveSet::new(20, 200));
+    let needed = |solver: &mut dyn BoxQpSolver| {
+        let mut x = vec![0.0; 20];
+        solver.solve(&qp, &mut x).iterations
+    };
+    let (primal_needs, dual_needs) = (needed(&mut ActiveSet::new(20, 200)), needed(&mut DualActiveSet::new(20, 200)));
+    assert!(primal_needs >= 3 && dual_needs >= 3, "{primal_needs} {dual_needs}");
+    let budget = Budget::limited();
+    let mut primal = ActiveSet::new(20, 200);
+    let mut dual = DualActiveSet::new(20, 200);
+    primal.set_budget(budget.clone());
+    dual.set_budget(budget.clone());
+    let total = primal_needs + dual_needs - 2;
+    budget.reset(total);
+    let mut x = vec![0.0; 20];
+    let first = primal.solve(&qp, &mut x);
+    assert_eq!((first.status, first.iterations), (SolveStatus::Optimal, primal_needs));
+    let mut z = vec![0.0; 20];
+    let second = dual.solve(&qp, &mut z);
+    assert_eq!((second.status, second.iterations), (SolveStatus::MaxIterations, dual_needs - 2));
+    assert_eq!(budget.left(), Some(0));
+    assert!((0..20).all(|i| z[i] >= qp.lower[i] && z[i] <= qp.upper[i]));
+    budget.reset(200);
+    let mut z = vec![0.0; 20];
+    assert_eq!(dual.solve(&qp, &mut z).status, SolveStatus::Optimal);
+    let d = z.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-9, "{d}");
+}
+
 #[test]
 fn clarabel_updated_in_place_equals_a_fresh_solver() {
     let seed: Vec<f64> = (0..31).map(|i| ((i * 11 % 19) as f64 / 9.5) - 1.0).collect();

@@ -1,0 +1,123 @@
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// The work that the solves of one control step may still do, shared by
+/// every solver a controller owns (clones share one count): a number of
+/// iterations and, optionally, a deadline.
+///
+/// A control step sets it with [`Budget::reset`] (and
+/// [`Budget::set_deadline`]); each solver that holds a clone
+/// ([`crate::ActiveSet::set_budget`], [`crate::DualActiveSet::set_budget`],
+/// [`crate::RowDualActiveSet::set_budget`]) takes one unit per iteration
+/// (one working-set change, or one drop of a warm start's member) and checks
+/// the deadline before each solve (each factorisation). When none is left,
+/// or the deadline has passed, the solve stops with
+/// [`crate::SolveStatus::MaxIterations`] and its iterate projected onto the
+/// box, as at its own cap; [`crate::MultiplierSearch`] stops at the first
+/// solve that ends so. The deadline is checked at those points only, so a
+/// step can overrun it by the longest piece of work between two checks (one
+/// iteration, or one factorisation). [`Budget::unlimited`] (the default)
+/// costs nothing and never runs out.
+///
+/// ```
+/// use cesmpc_qp::Budget;
+///
+/// let budget = Budget::limited();
+/// let solver_side = budget.clone();
+/// budget.reset(2);
+/// assert!(solver_side.take() && solver_side.take() && !solver_side.take());
+/// assert_eq!(budget.left(), Some(0));
+/// assert!(Budget::unlimited().take());
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct Budget(Option<Arc<Shared>>);
+
+#[derive(Debug)]
+struct Shared {
+    left: AtomicUsize,
+    /// The deadline, ns after `origin` (`u64::MAX`: none).
+    deadline: AtomicU64,
+    origin: Instant,
+}
+
+impl Shared {
+    fn past_deadline(&self) -> bool {
+        let deadline = self.deadline.load(Ordering::Relaxed);
+        deadline != u64::MAX && self.origin.elapsed().as_nanos() > u128::from(deadline)
+    }
+}
+
+impl Budget {
+    /// No bound: [`Budget::take`] always succeeds.
+    pub fn unlimited() -> Self {
+        Self(None)
+    }
+
+    /// A bound shared by its clones, empty until [`Budget::reset`].
+    pub fn limited() -> Self {
+        Self(Some(Arc::new(Shared {
+            left: AtomicUsize::new(0),
+            deadline: AtomicU64::new(u64::MAX),
+            origin: Instant::now(),
+        })))
+    }
+
+    /// Sets the iterations left to `iterations` and clears the deadline (no
+    /// effect when unlimited).
+    pub fn reset(&self, iterations: usize) {
+        if let Some(shared) = &self.0 {
+            shared.left.store(iterations, Ordering::Relaxed);
+            shared.deadline.store(u64::MAX, Ordering::Relaxed);
+        }
+    }
+
+    /// Ends the budget `after` from now, whatever iterations are left (no
+    /// effect when unlimited).
+    pub fn set_deadline(&self, after: Duration) {
+        if let Some(shared) = &self.0 {
+            let at = (shared.origin.elapsed() + after).as_nanos();
+            shared.deadline.store(u64::try_from(at).unwrap_or(u64::MAX - 1), Ordering::Relaxed);
+        }
+    }
+
+    /// Takes one iteration; `false` when none is left or the deadline has
+    /// passed (which empties the budget).
+    pub fn take(&self) -> bool {
+        match &self.0 {
+            None => true,
+            Some(shared) => {
+                // One owner thread at a time steps a controller: a load and
+                // a store, not a read-modify-write, keep the iteration cheap.
+                let n = shared.left.load(Ordering::Relaxed);
+                if n == 0 {
+                    return false;
+                }
+                if shared.past_deadline() {
+                    shared.left.store(0, Ordering::Relaxed);
+                    return false;
+                }
+                shared.left.store(n - 1, Ordering::Relaxed);
+                true
+            }
+        }
+    }
+
+    /// The iterations left, `None` when unlimited.
+    pub fn left(&self) -> Option<usize> {
+        self.0.as_ref().map(|shared| shared.left.load(Ordering::Relaxed))
+    }
+
+    /// Whether the deadline has passed (which empties the budget): what a
+    /// solver checks before it starts, since a solve that needs no
+    /// iteration still costs its factorisation.
+    pub fn past_deadline(&self) -> bool {
+        match &self.0 {
+            Some(shared) if shared.past_deadline() => {
+                shared.left.store(0, Ordering::Relaxed);
+                true
+            }
+            _ => false,
+        }
+    }
+}
