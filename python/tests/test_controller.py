@@ -32,7 +32,7 @@ def test_the_python_step_is_the_rust_step_bit_for_bit(name):
         torque, report = controller.step(k, q[k], qd[k])
         assert np.array_equal(torque, tau[k]), f"step {k}: {torque} != {tau[k]}"
     if name != "ctc":
-        assert "qp_status [0 optimal, 1 iteration limit, 2 failed]" in report
+        assert "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]" in report
 
 
 def test_a_urdf_arm_steps_from_python():
@@ -280,3 +280,30 @@ def test_a_controllers_limits_can_be_overridden():
     assert not np.array_equal(stated, torque(limits={"velocity": 0.05}))
     with pytest.raises(ValueError, match="limits.velocity"):
         torque(limits={"velocity": [1.0, -1.0]})
+
+
+def test_a_budget_and_a_deadline_bound_the_step_from_python():
+    """`budget` (QP iterations per step) and `deadline` (s) of a controller table: a budget of one
+    iteration 0.3 rad off the path runs out and the step says which certified answer it took
+    (qp_status 1, 3 or 4), within the torque limits, where the unbounded step is optimal; a
+    generous deadline changes nothing; a deadline of 0 raises naming its key."""
+    spec = paper_circle_table()
+    arm = spec["arm"]
+    plan = cesmpc.reference(arm, spec["path"], spec["timing"], duration=0.1, look_ahead=10)
+    window = {key: plan[key][:11] for key in ("q", "qd", "qdd", "position", "tangent")}
+    q, qd = plan["q"][0] + np.array([0.3, -0.3]), np.zeros(2)
+    status = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]"
+
+    def step(**table):
+        controller = cesmpc.Controller.new(arm, {"kind": "mpc", "r": 1e-8, **table}, torque_limit=[10.0, 1.0])
+        return controller.step(0, q, qd, window)
+
+    free, free_report = step()
+    assert free_report[status] == 0
+    torque, report = step(budget=1)
+    assert report[status] in (1, 3, 4) and not np.array_equal(torque, free)
+    assert np.all(np.abs(torque) <= [10.0, 1.0])
+    relaxed, relaxed_report = step(deadline=1.0)
+    assert np.array_equal(relaxed, free) and relaxed_report[status] == 0
+    with pytest.raises(ValueError, match="deadline"):
+        step(deadline=0.0)

@@ -218,7 +218,9 @@ pub fn joint_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>])
 
 /// The share of steps with a torque at its bound, the use of the position
 /// and speed limits (the largest ratio, and the steps beyond a limit, marked
-/// as a violation) and the step-time percentiles.
+/// as a violation), the steps whose torque is not a QP's optimum (a
+/// certified answer out of iterations, or a failed solve; `-` for a law
+/// without a QP) and the step-time percentiles.
 pub fn step_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Table {
     let limit = |worst: f64, steps: usize| match steps {
         0 => format!("{worst:.3}"),
@@ -237,11 +239,19 @@ pub fn step_table<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) 
                 significant(100.0 * m.saturated_fraction),
                 position,
                 speed,
+                if r.log.report_fields.qp { m.qp_fallback_steps.to_string() } else { "-".to_owned() },
                 format!("{:.2} / {:.1} / {:.1}", m.step_time_p50 * 1e6, m.step_time_p99 * 1e6, m.step_time_max * 1e6),
             ]
         })
         .collect();
-    let header = ["controller", "saturated [%]", "position use [-]", "speed use [-]", "step p50 / p99 / max [us]"];
+    let header = [
+        "controller",
+        "saturated [%]",
+        "position use [-]",
+        "speed use [-]",
+        "QP fallbacks",
+        "step p50 / p99 / max [us]",
+    ];
     Table::new(
         "Limits and step time (use: largest |q - centre| / half-range and |q'| / limit; 1 at a limit)",
         &header,

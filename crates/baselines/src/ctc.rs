@@ -33,7 +33,9 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
     /// (what a user adds to CTC on a real arm):
     /// `|q' + v T| <= v_max` and `lower <= q + q' T + v T²/2 <= upper`, the
     /// speed bound winning where the two conflict (a joint already beyond a
-    /// position limit is braked, not thrown back). A joint with infinite
+    /// position limit is braked, not thrown back), and `|v| <= a_max` where
+    /// an acceleration limit is given ([`JointLimits::clamp_acceleration`]).
+    /// A joint with infinite
     /// limits is not clamped, so within the limits the law is unchanged.
     ///
     /// # Errors
@@ -44,18 +46,6 @@ impl<R: Dynamics<N>, const N: usize> ComputedTorque<R, N> {
         InvalidParameter::positive("period", period)?;
         Ok(Self { limits: Some((limits, period)), ..self })
     }
-}
-
-/// `v` clamped as [`ComputedTorque::with_limits`] says.
-fn clamped<const N: usize>(v: &Vector<N>, state: &JointState<N>, limits: &JointLimits<N>, t: f64) -> Vector<N> {
-    Vector::from_fn(|j, _| {
-        let (q, qd) = (state.q[j], state.qd[j]);
-        let coast = q + qd * t;
-        let position =
-            v[j].max(2.0 * (limits.lower[j] - coast) / (t * t)).min(2.0 * (limits.upper[j] - coast) / (t * t));
-        let vmax = limits.velocity[j];
-        position.max((-vmax - qd) / t).min((vmax - qd) / t)
-    })
 }
 
 /// The checks of [`ComputedTorque::new`] on its gains, without a model.
@@ -92,7 +82,7 @@ impl<R: Dynamics<N>, const N: usize, const D: usize> Controller<N, D> for Comput
         let ed = r.qd - state.qd;
         let mut v = r.qdd + self.kp.component_mul(&e) + self.kd.component_mul(&ed);
         if let Some((limits, period)) = &self.limits {
-            v = clamped(&v, state, limits, *period);
+            v = limits.clamp_acceleration(&v, &state.q, &state.qd, *period);
         }
         Ok(Step::torque(self.model.inverse_dynamics(&state.q, &state.qd, &v) - self.disturbance))
     }

@@ -153,9 +153,12 @@ typedef struct CesmpcWindow {
  */
 typedef struct CesmpcStepReport {
   /**
-   * How the step's QP ended: 0 optimal, 1 iteration limit (the torque is
-   * feasible, not optimal), 2 failed (the torque is the fallback); -1
-   * when no QP was solved (a law without one, the dual mode's local law).
+   * How the step's QP ended: 0 optimal, 2 failed (the torque is the
+   * fallback); out of iterations (a solve's cap or the step's budget), the
+   * certified torque taken instead: 1 the iterate made feasible, 3 the
+   * local law inside the terminal set, 4 the last certified plan shifted;
+   * -1 when no QP was solved (a law without one, the dual mode's local
+   * law).
    */
   int32_t qp_status;
   /**

@@ -1,22 +1,43 @@
-/// How the QP of a step ended.
+/// How the QP of a step ended, and which answer gave the torque.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum QpStatus {
-    /// Solved to the solver's tolerance.
+    /// Solved to the solver's tolerance: the torque is the optimum's.
     Optimal,
-    /// Iteration limit reached; the returned point is feasible but not optimal.
+    /// Out of iterations (a solve's cap or the step's budget), with no
+    /// certified answer at hand: the torque is the best iterate made
+    /// feasible (within the torque limits, and where the arm has position
+    /// and speed limits, its one-step prediction within them as far as the
+    /// torques allow).
     MaxIterations,
     /// The solver failed (numerical breakdown); the torque is the fallback.
     Failed,
+    /// Out of iterations inside the terminal set: the torque is the dual
+    /// mode's local law, which keeps the state in the set.
+    LocalLaw,
+    /// Out of iterations: the torque is the next one of the last plan that
+    /// was solved to optimality within every limit (and the terminal
+    /// constraint), shifted by the steps since.
+    ShiftedPlan,
 }
 
 impl QpStatus {
-    /// Numeric code for logs: 0 optimal, 1 iteration limit, 2 failed.
+    /// Numeric code for logs: 0 optimal, 1 out of iterations (the iterate
+    /// made feasible), 2 failed, 3 out of iterations (the local law), 4 out
+    /// of iterations (the shifted plan).
     pub fn code(self) -> f64 {
         match self {
             QpStatus::Optimal => 0.0,
             QpStatus::MaxIterations => 1.0,
             QpStatus::Failed => 2.0,
+            QpStatus::LocalLaw => 3.0,
+            QpStatus::ShiftedPlan => 4.0,
         }
+    }
+
+    /// Whether the torque is not the QP's optimum (every status but
+    /// `Optimal`): a step that the metrics count as a fallback.
+    pub fn is_fallback(self) -> bool {
+        self != QpStatus::Optimal
     }
 }
 
@@ -172,8 +193,9 @@ impl Mode {
 }
 
 /// Columns of the QP part of a step report.
-const QP_COLUMNS: [&str; 4] =
-    ["qp_status [0 optimal, 1 iteration limit, 2 failed]", "qp_iterations [-]", "active_bounds [-]", "qp_time [us]"];
+const QP_COLUMNS: [&str; 4] = [QP_STATUS_COLUMN, "qp_iterations [-]", "active_bounds [-]", "qp_time [us]"];
+/// The column of [`QpStatus::code`].
+const QP_STATUS_COLUMN: &str = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]";
 /// Column of the synchronisation error.
 const SYNC_COLUMN: &str = "sync_error_norm [rad]";
 /// Columns of the dual-mode part of a step report.

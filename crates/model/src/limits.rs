@@ -155,6 +155,28 @@ impl<const N: usize> JointLimits<N> {
         (0..N).all(|j| self.position_within(j, q[j]) && qd[j].abs() <= self.velocity[j])
     }
 
+    /// The acceleration nearest to `qdd`, joint by joint, that held over one
+    /// period `t` from `(q, q')` keeps the acceleration limit, the next
+    /// position `q + q' t + qdd t²/2` within its range and the next speed
+    /// `q' + qdd t` within its limit:
+    /// `2 (lower - q - q' t) / t² <= qdd <= 2 (upper - q - q' t) / t²` and
+    /// `(-v - q') / t <= qdd <= (v - q') / t`. Where the bounds conflict
+    /// (a joint already beyond a limit, or too fast to stop within its
+    /// range), the speed bound wins over the position bound, and both over
+    /// the acceleration limit. Infinite limits leave `qdd` unchanged.
+    pub fn clamp_acceleration(&self, qdd: &Vector<N>, q: &Vector<N>, qd: &Vector<N>, t: f64) -> Vector<N> {
+        Vector::from_fn(|j, _| {
+            let a = self.acceleration[j];
+            let coast = q[j] + qd[j] * t;
+            let position = qdd[j]
+                .clamp(-a, a)
+                .max(2.0 * (self.lower[j] - coast) / (t * t))
+                .min(2.0 * (self.upper[j] - coast) / (t * t));
+            let v = self.velocity[j];
+            position.max((-v - qd[j]) / t).min((v - qd[j]) / t)
+        })
+    }
+
     /// Whether any position or speed limit is finite.
     pub fn has_state_limits(&self) -> bool {
         (0..N).any(|j| self.lower[j].is_finite() || self.upper[j].is_finite() || self.velocity[j].is_finite())
@@ -201,6 +223,37 @@ mod tests {
         assert!((one_sided.position_use(0, -1.5) - 1.5).abs() < 1e-15);
         assert!((one_sided.position_use(1, 0.5) - 1.0).abs() < 1e-15);
         assert!(one_sided.position_use(1, -3.0).abs() < 1e-300);
+    }
+
+    /// From states within the limits (and able to stop in range), the
+    /// clamped acceleration keeps the next state within them and moves
+    /// `qdd` no more than needed; beyond a limit the speed bound wins; with
+    /// no finite limit `qdd` is unchanged.
+    #[test]
+    fn the_clamped_acceleration_keeps_the_next_state_within_the_limits() {
+        let l = limits();
+        let t = 0.002;
+        let next = |a: &Vector<2>, q: &Vector<2>, qd: &Vector<2>| (q + qd * t + a * (0.5 * t * t), qd + a * t);
+        for (i, (q0, v0, a0)) in
+            [(0.0, 0.0, 1e4), (2.999, 1.9, 300.0), (-0.999, -1.99, -3e3), (1.0, 1.0, -2.0)].into_iter().enumerate()
+        {
+            let (q, qd, qdd) = (Vector::<2>::new(q0, 1.0), Vector::<2>::new(v0, 7.0), Vector::<2>::new(a0, a0));
+            let a = l.clamp_acceleration(&qdd, &q, &qd, t);
+            let (qn, qdn) = next(&a, &q, &qd);
+            assert!(l.contains(&qn, &qdn) || qn[0] <= 3.0 + 1e-12 && qdn[0].abs() <= 2.0 + 1e-12, "{i}: {qn} {qdn}");
+            assert!(a[1].abs() <= 50.0 && (a[1] - a0.clamp(-50.0, 50.0)).abs() <= 1e-12, "{i}: {a}");
+            if i == 3 {
+                assert_eq!(a, qdd, "nothing binds");
+            }
+        }
+        // Beyond the speed limit, at the end of the range: the position bound
+        // asks for more braking than the speed bound allows, which wins.
+        let a =
+            l.clamp_acceleration(&Vector::<2>::zeros(), &Vector::<2>::new(2.9999, 0.0), &Vector::<2>::new(3.0, 0.0), t);
+        assert!((a[0] - (-2.0 - 3.0) / t).abs() < 1e-9, "{a}");
+        let free = JointLimits::torque_only(Vector::<2>::new(1.0, 1.0));
+        let qdd = Vector::<2>::new(1e6, -1e6);
+        assert_eq!(free.clamp_acceleration(&qdd, &Vector::<2>::new(1e3, 0.0), &Vector::<2>::new(1e3, 0.0), t), qdd);
     }
 
     #[test]

@@ -4,16 +4,16 @@ use std::time::Instant;
 
 use cesmpc_contour::Synchronisation;
 use cesmpc_control::{
-    Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, ReferenceWindow, ReportFields,
-    Step, StepReport,
+    Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, ReferenceWindow,
+    ReportFields, Step, StepReport,
 };
 use cesmpc_model::{Dynamics, InvalidParameter, Kinematics, TaylorStep, Vector};
-use cesmpc_qp::{BoxQp, QpInfo, ScaledSolve, SolveStatus};
+use cesmpc_qp::{BoxQp, Budget, QpInfo, ScaledSolve, SolveStatus};
 
 use crate::condense::Condenser;
 use crate::dual_mode::DualState;
 use crate::problem::{MpcProblem, SolverSettings, TerminalPolicy};
-use crate::qp_solver::{Solver, report_status};
+use crate::qp_solver::Solver;
 use crate::state_limits::LimitRows;
 use crate::structured_qp::FAILED;
 
@@ -27,10 +27,28 @@ use crate::structured_qp::FAILED;
 /// QP is built, equilibrated and solved warm-started from the shifted
 /// previous solution. The first torque is applied.
 ///
-/// Fallback: if the solver fails, the controller returns its previous torque
-/// (or the gravity torque at the first step), clamped to the limits, and logs
-/// status 2. An iteration limit returns the solver's feasible iterate
-/// (status 1). The torque is never NaN and always within the limits.
+/// Out of iterations (a solve's cap, or the step's budget
+/// [`SolverSettings::budget`] or deadline [`SolverSettings::deadline`]), the
+/// step takes a certified answer, in this order, and its report says which
+/// ([`QpStatus`]):
+/// 1. inside the terminal set (dual and terminal modes), the local law
+///    (ERRATA 12), where it keeps the torque limits and its next state the
+///    position and speed limits (status `LocalLaw`);
+/// 2. else the last plan solved to optimality with every limit row and the
+///    terminal constraint kept, shifted by the steps since, while the torques
+///    applied since were that plan's (status `ShiftedPlan`): feasible by
+///    the recursive feasibility of the terminal constraint, its nominal
+///    prediction within the limits;
+/// 3. else the solver's iterate (within the torque box) made feasible: its
+///    joint acceleration clamped so that the next state keeps the position
+///    and speed limits ([`cesmpc_model::JointLimits::clamp_acceleration`]),
+///    clamped again to the torque limits, which win (status
+///    `MaxIterations`).
+///
+/// If the solver fails, the controller returns the local law inside the
+/// terminal set, else its previous torque (or the gravity torque at the
+/// first step), clamped to the limits, and logs status 2. The torque is
+/// never NaN and always within the limits.
 pub struct PredictiveController<R, const N: usize> {
     name: String,
     model: R,
@@ -52,6 +70,19 @@ pub struct PredictiveController<R, const N: usize> {
     /// The position and speed rows and their solver (`None`: torque limits
     /// only).
     limit_rows: Option<LimitRows<N>>,
+    /// The iterations left to this step, shared by every solver (unlimited
+    /// without [`SolverSettings::budget`] or [`SolverSettings::deadline`]).
+    budget: Budget,
+    /// The last certified plan (`N Z` torques) and the steps since it was
+    /// solved; `None` when there is none, or a torque applied since was not
+    /// its.
+    plan: Vec<f64>,
+    plan_age: Option<usize>,
+    /// The step's solution of the QP without the limit rows, where it was
+    /// solved to optimality and the rows were then needed (else `None`):
+    /// the best iterate when the solve with the rows runs out.
+    relaxed: Vec<f64>,
+    relaxed_optimal: bool,
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -87,9 +118,30 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             condenser.prepare_hessian();
         }
         let operator = solver.operator().is_some();
-        let dual = match &problem.dual_mode {
+        let mut dual = match &problem.dual_mode {
             Some(d) => Some(DualState::new(d, N, m, (solver_settings.backend, operator), cap)?),
             None => None,
+        };
+        let mut limit_rows = limit_rows;
+        let bounded_step = solver_settings.budget.or(solver_settings.deadline.map(|_| usize::MAX));
+        let budget = match bounded_step {
+            Some(iterations) => {
+                let budget = Budget::limited();
+                let bounded =
+                    solver.set_budget(budget.clone()) && dual.as_mut().is_none_or(|d| d.set_budget(budget.clone()));
+                if !bounded {
+                    return Err(InvalidParameter::new(
+                        "budget",
+                        iterations as f64,
+                        "this backend cannot be bounded per step",
+                    ));
+                }
+                if let Some(rows) = limit_rows.as_mut() {
+                    rows.set_budget(budget.clone());
+                }
+                budget
+            }
+            None => Budget::unlimited(),
         };
         Ok(Self {
             name: name.to_owned(),
@@ -105,6 +157,11 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             disturbance: Vector::zeros(),
             dual,
             limit_rows,
+            budget,
+            plan: vec![0.0; m],
+            plan_age: None,
+            relaxed: vec![0.0; m],
+            relaxed_optimal: false,
             problem,
             solver_settings,
         })
@@ -142,6 +199,16 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         self.limit_rows.as_ref().and_then(|rows| rows.last_objective())
     }
 
+    /// The last certified plan, `N Z` torques (N m, step by step), and the
+    /// steps since it was solved: the torque it gives now is the one at
+    /// `age N`. `None` when there is none, or a torque applied since was
+    /// not the plan's. A plan is certified when its step was solved to
+    /// optimality with every limit row and the terminal constraint kept
+    /// (what a supervisor can play out when a step is late).
+    pub fn certified_plan(&self) -> Option<(&[f64], usize)> {
+        self.plan_age.map(|age| (self.plan.as_slice(), age))
+    }
+
     /// The previous torque (or the gravity torque before the first step),
     /// clamped to the limits.
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {
@@ -149,14 +216,87 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         tau.zip_map(&self.problem.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })
     }
 
+    /// The dual mode's local law at the last deviation (terminal value
+    /// `terminal_value`), where the state is inside `Ω`, the torque within
+    /// its limits and, with state limits, the law's next state within them.
+    fn local_law(
+        &self,
+        terminal_value: f64,
+        (q, qd): (&Vector<N>, &Vector<N>),
+        qdd_ref: &Vector<N>,
+    ) -> Option<Vector<N>> {
+        let dual = self.dual.as_ref().filter(|_| terminal_value <= 1.0)?;
+        let admitted =
+            self.limit_rows.as_ref().is_none_or(|rows| rows.admits(q, qd, &dual.local_acceleration(qdd_ref)));
+        if !admitted {
+            return None;
+        }
+        dual.local_law(&self.model, (q, qd), qdd_ref, &self.disturbance, &self.problem.torque_limit)
+    }
+
+    /// The torque of a step whose solves ran out of iterations, and its
+    /// status: the local law, the certified plan shifted, or the iterate
+    /// in `u` made feasible (the order of [`PredictiveController`]'s
+    /// documentation).
+    fn certified_answer(
+        &mut self,
+        taylor: &TaylorStep<N>,
+        (q, qd): (&Vector<N>, &Vector<N>),
+        terminal_value: f64,
+        qdd_ref: &Vector<N>,
+    ) -> (Vector<N>, QpStatus) {
+        let limit = self.problem.torque_limit;
+        if let Some(tau) = self.local_law(terminal_value, (q, qd), qdd_ref) {
+            self.plan_age = None;
+            return (tau, QpStatus::LocalLaw);
+        }
+        if let Some(age) = self.plan_age.filter(|age| *age < self.problem.horizon) {
+            let tau = Vector::<N>::from_fn(|j, _| self.plan[age * N + j]).zip_map(&limit, |t, l| t.clamp(-l, l));
+            return (tau, QpStatus::ShiftedPlan);
+        }
+        self.plan_age = None;
+        (self.feasible_iterate(taylor, q, qd), QpStatus::MaxIterations)
+    }
+
+    /// The first torque of the best iterate (of the iterate in `u` and,
+    /// where it was optimal and the solve with the rows then ran out, the
+    /// solution without them, the one whose nominal prediction goes least
+    /// beyond the kept limits, [`LimitRows::excess`]) within the torque
+    /// limits, its
+    /// Taylor acceleration `a = a₀ + M⁻¹ τ` clamped so that the next state
+    /// keeps the position, speed and acceleration limits
+    /// ([`cesmpc_model::JointLimits::clamp_acceleration`]) by `τ + M (a' -
+    /// a)`, then clamped to the torque limits again (which win).
+    fn feasible_iterate(&self, taylor: &TaylorStep<N>, q: &Vector<N>, qd: &Vector<N>) -> Vector<N> {
+        let limit = self.problem.torque_limit;
+        let clamp = |tau: Vector<N>| tau.zip_map(&limit, |t, l| t.clamp(-l, l));
+        let iterate = match self.limit_rows.as_ref() {
+            Some(rows) if self.relaxed_optimal => {
+                let previous = self.last.unwrap_or_else(|| self.fallback(q));
+                let excess = |u: &[f64]| rows.excess(taylor, (q, qd), &previous, u);
+                if excess(&self.relaxed) < excess(&self.u) { &self.relaxed } else { &self.u }
+            }
+            _ => &self.u,
+        };
+        let tau = clamp(Vector::<N>::from_fn(|j, _| iterate[j]));
+        let Some(limits) = self.problem.state_limits.as_ref() else { return tau };
+        let a = taylor.drift + taylor.mass_inverse * tau;
+        let kept = limits.clamp_acceleration(&a, q, qd, self.problem.period);
+        if kept == a {
+            return tau;
+        }
+        clamp(tau + self.model.mass_matrix(q) * (kept - a))
+    }
+
     /// Builds the condensed QP at `(q, q')` for the current targets (with
     /// the terminal constraint in dual mode), solves it warm-started from
-    /// `u` and leaves the sequence in `u`. Returns the info and the
-    /// relaxation `ξ` (NaN in single mode).
-    fn solve_qp(&mut self, q: &Vector<N>, qd: &Vector<N>) -> Result<(QpInfo, f64), ControllerError> {
+    /// `u` and leaves the sequence in `u`. Returns the info, the
+    /// relaxation `ξ` (NaN in single mode) and the Taylor step.
+    fn solve_qp(&mut self, q: &Vector<N>, qd: &Vector<N>) -> Result<(QpInfo, f64, TaylorStep<N>), ControllerError> {
         let mut step = TaylorStep::at(&self.model, q, qd, self.problem.period)?;
         step.drift += step.mass_inverse * self.disturbance;
         let previous = self.last.unwrap_or_else(|| self.fallback(q));
+        self.relaxed_optimal = false;
         if let Some(rows) = self.limit_rows.as_mut() {
             rows.keep_shifted(&self.u);
         }
@@ -168,18 +308,20 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 // After a step with the rows, their shifted solution is the
                 // better warm start (its active rows and bounds), else the
                 // relaxation's (the rows it violates).
+                self.relaxed.copy_from_slice(&self.u);
+                self.relaxed_optimal = info.status == SolveStatus::Optimal;
                 rows.warm_start(&mut self.u);
                 let (with_rows, relaxation) = self.solve_with_rows(&step, q, qd, &previous);
                 if let Some(rows) = self.limit_rows.as_mut() {
                     rows.solved_with_rows(with_rows.status != SolveStatus::Failed);
                 }
-                Ok((QpInfo { iterations: info.iterations + with_rows.iterations, ..with_rows }, relaxation))
+                Ok((QpInfo { iterations: info.iterations + with_rows.iterations, ..with_rows }, relaxation, step))
             }
             Some(rows) => {
                 rows.solved_with_rows(false);
-                Ok((info, relaxation))
+                Ok((info, relaxation, step))
             }
-            None => Ok((info, relaxation)),
+            None => Ok((info, relaxation, step)),
         }
     }
 
@@ -307,6 +449,7 @@ where
         state: &JointState<N>,
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
+        let entered = Instant::now();
         state.validate()?;
         window.require(self.problem.horizon + 1)?;
         let (q, qd) = (state.q, state.qd);
@@ -320,23 +463,27 @@ where
             *target = (r.q + offset, r.qd);
         }
         let start = Instant::now();
-        let limit = self.problem.torque_limit;
+        if let Some(iterations) = self.solver_settings.budget {
+            self.budget.reset(iterations);
+        } else if self.solver_settings.deadline.is_some() {
+            self.budget.reset(usize::MAX);
+        }
+        if let Some(deadline) = self.solver_settings.deadline {
+            // From the step's start: the synchronisation error counts.
+            self.budget.set_deadline(deadline.saturating_sub(entered.elapsed()));
+        }
+        self.plan_age = self.plan_age.map(|age| age + 1);
         // Inside Ω the local law, when it is within the limits (eq. 22).
         let mut terminal_value = f64::NAN;
         if let Some(dual) = self.dual.as_mut() {
             terminal_value = dual.deviation(&q, &qd, sample, &offset);
-            // With state limits, only where its next state keeps them.
-            let admitted = |dual: &DualState| {
-                self.limit_rows.as_ref().is_none_or(|rows| rows.admits(&q, &qd, &dual.local_acceleration(&sample.qdd)))
-            };
             if dual.policy == TerminalPolicy::Switching
-                && terminal_value <= 1.0
-                && admitted(dual)
-                && let Some(tau) = dual.local_law(&self.model, (&q, &qd), &sample.qdd, &self.disturbance, &limit)
+                && let Some(tau) = self.local_law(terminal_value, (&q, &qd), &sample.qdd)
             {
                 let local_time = start.elapsed().as_secs_f64();
                 self.u.copy_within(N.., 0);
                 self.last = Some(tau);
+                self.plan_age = None;
                 let report = StepReport {
                     qp: None,
                     solve_time: Some(local_time),
@@ -347,31 +494,34 @@ where
                 return Ok(Step { torque: tau, report });
             }
         }
-        let (info, relaxation) = self.solve_qp(&q, &qd)?;
-        let qp_time = start.elapsed().as_secs_f64();
-        let tau = if info.status == SolveStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
+        let (info, relaxation, taylor) = self.solve_qp(&q, &qd)?;
+        let (tau, status) = if info.status == SolveStatus::Failed || self.u.iter().any(|v| !v.is_finite()) {
             self.u.fill(0.0);
+            self.plan_age = None;
             // Inside Ω the local law is the certified fallback.
-            let local = match self.dual.as_ref() {
-                Some(dual) if terminal_value <= 1.0 => {
-                    dual.local_law(&self.model, (&q, &qd), &sample.qdd, &self.disturbance, &limit)
-                }
-                _ => None,
-            };
-            local.unwrap_or_else(|| self.fallback(&q))
+            let local = self.local_law(terminal_value, (&q, &qd), &sample.qdd);
+            (local.unwrap_or_else(|| self.fallback(&q)), QpStatus::Failed)
+        } else if info.status == SolveStatus::MaxIterations {
+            self.certified_answer(&taylor, (&q, &qd), terminal_value, &sample.qdd)
         } else {
-            Vector::<N>::from_fn(|j, _| self.u[j])
+            // Optimal: a certified plan where every row and the terminal
+            // constraint hold (ξ is NaN without one).
+            let terminal_kept = relaxation.is_nan() || relaxation <= 1e-9;
+            let kept = terminal_kept && self.limit_rows.as_ref().is_none_or(LimitRows::kept_limits);
+            if kept {
+                self.plan.copy_from_slice(&self.u);
+            }
+            self.plan_age = kept.then_some(0);
+            (Vector::<N>::from_fn(|j, _| self.u[j]), QpStatus::Optimal)
         };
+        let qp_time = start.elapsed().as_secs_f64();
+        let limit = self.problem.torque_limit;
         let active = self.u.iter().enumerate().filter(|(i, u)| u.abs() >= limit[i % N] * (1.0 - 1e-9)).count();
         // Warm start of the next step: the sequence shifted by one sample.
         self.u.copy_within(N.., 0);
         self.last = Some(tau);
         let report = StepReport {
-            qp: Some(QpReport {
-                status: report_status(info.status),
-                iterations: info.iterations,
-                active_bounds: active,
-            }),
+            qp: Some(QpReport { status, iterations: info.iterations, active_bounds: active }),
             solve_time: Some(qp_time),
             sync_error: Some(sync.epsilon.norm()),
             dual_mode: self.dual.as_ref().map(|_| DualModeReport { mode: Mode::Mpc, terminal_value, relaxation }),

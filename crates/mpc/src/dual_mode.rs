@@ -4,7 +4,7 @@
 
 use cesmpc_control::ReferenceSample;
 use cesmpc_model::{Dynamics, InvalidParameter, TaylorStep, Vector};
-use cesmpc_qp::{BoxQp, ClarabelTerminalQp, QpInfo, TerminalConstrainedQp};
+use cesmpc_qp::{BoxQp, Budget, ClarabelTerminalQp, QpInfo, TerminalConstrainedQp};
 use faer::MatRef;
 use nalgebra::{DMatrix, DVector};
 
@@ -87,6 +87,19 @@ impl DualState {
                 _ => Some(ConeSolver::ActiveSet(Box::new(TerminalConstrainedQp::new(m, cap)))),
             },
         })
+    }
+
+    /// Shares the step's `budget` with the cone's solver; `false` where it
+    /// cannot be bounded so (Clarabel).
+    pub(crate) fn set_budget(&mut self, budget: Budget) -> bool {
+        match &mut self.solver {
+            Some(ConeSolver::ActiveSet(cone)) => {
+                cone.set_budget(budget);
+                true
+            }
+            Some(ConeSolver::Clarabel(_)) => false,
+            None => true,
+        }
     }
 
     /// Sets `δ(h) = x - x_rc(h)` (eq. 13: the sample's reference plus the

@@ -93,6 +93,24 @@ pub struct SolverSettings {
     /// capped solve returns its feasible iterate with status
     /// `MaxIterations`. `None` (the default): `10 max(N Z, 20)`.
     pub max_iterations: Option<usize>,
+    /// Budget of one control step: the working-set changes of all its QP
+    /// solves together (the QP without the limit rows, with them, and the
+    /// terminal constraint's multiplier search), each solve also capped by
+    /// `max_iterations`. When it runs out, the step's torque is a certified
+    /// answer instead of the optimum ([`crate::PredictiveController`]: the
+    /// local law inside the terminal set, else the last certified plan
+    /// shifted, else the iterate made feasible), with the status saying
+    /// which. `None` (the default): no bound per step. Not available with
+    /// the Clarabel backend, whose iterations only its own cap bounds.
+    pub budget: Option<usize>,
+    /// Deadline of one control step's solves, from the step's start (wall
+    /// time): checked at every iteration and before every solve, it ends
+    /// the budget as running out of iterations does, with the same
+    /// certified answers. A step can overrun it by the longest work between
+    /// two checks (one factorisation of the QP) plus the fallback's (see
+    /// docs/realtime.md). `None` (the default): none. Not available with the
+    /// Clarabel backend.
+    pub deadline: Option<std::time::Duration>,
 }
 
 impl SolverSettings {
@@ -216,11 +234,25 @@ impl SolverSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`InvalidParameter`] for an iteration cap of 0.
+    /// [`InvalidParameter`] for an iteration cap or a budget of 0, a
+    /// deadline of 0, or a budget or deadline with the Clarabel backend.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         if self.max_iterations == Some(0) {
             return Err(InvalidParameter::new("max_iterations", 0.0, "must be at least 1"));
         }
-        Ok(())
+        if self.deadline == Some(std::time::Duration::ZERO) {
+            return Err(InvalidParameter::new("deadline", 0.0, "must be positive"));
+        }
+        let clarabel = "cannot bound the clarabel backend (only max_iterations does)";
+        match (self.budget, self.deadline) {
+            (Some(0), _) => Err(InvalidParameter::new("budget", 0.0, "must be at least 1")),
+            (Some(b), _) if self.backend == Backend::Clarabel => {
+                Err(InvalidParameter::new("budget", b as f64, clarabel))
+            }
+            (_, Some(d)) if self.backend == Backend::Clarabel => {
+                Err(InvalidParameter::new("deadline", d.as_secs_f64(), clarabel))
+            }
+            _ => Ok(()),
+        }
     }
 }

@@ -2,10 +2,9 @@
 //! settings, or the dual active set on the structured inverse of the
 //! Hessian (in closed form when R = 0, as an operator otherwise).
 
-use cesmpc_control::QpStatus;
 use cesmpc_model::Matrix;
 use cesmpc_qp::kernels::SpdInverse;
-use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, ClarabelQp, DualActiveSet, QpInfo, SolveStatus};
+use cesmpc_qp::{ActiveSet, BoxQp, BoxQpSolver, Budget, ClarabelQp, DualActiveSet, QpInfo, SolveStatus};
 
 use crate::condense::{Condenser, Weights};
 use crate::problem::Backend;
@@ -89,21 +88,22 @@ impl<const N: usize> Solver<N> {
         }
     }
 
+    /// Shares the step's `budget` with the solver; `false` where it cannot
+    /// be bounded so (Clarabel).
+    pub(crate) fn set_budget(&mut self, budget: Budget) -> bool {
+        match self {
+            Solver::Generic(solver) => solver.set_budget(budget),
+            Solver::Structured { dual, .. } => dual.set_budget(budget),
+            Solver::Operator(operator) => operator.set_budget(budget),
+        }
+    }
+
     /// The operator path's solver, if this is it.
     pub(crate) fn operator(&mut self) -> Option<&mut StructuredQp<N>> {
         match self {
             Solver::Operator(operator) => Some(operator),
             _ => None,
         }
-    }
-}
-
-/// The step report's status of a solve.
-pub(crate) fn report_status(status: SolveStatus) -> QpStatus {
-    match status {
-        SolveStatus::Optimal => QpStatus::Optimal,
-        SolveStatus::MaxIterations => QpStatus::MaxIterations,
-        SolveStatus::Failed => QpStatus::Failed,
     }
 }
 

@@ -22,7 +22,7 @@
 
 use crate::StructuredInverse;
 use cesmpc_model::{JointLimits, TaylorStep, Vector};
-use cesmpc_qp::{BoxQp, MultiplierSearch, QpInfo, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
+use cesmpc_qp::{BoxQp, Budget, MultiplierSearch, QpInfo, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
 use faer::{Col, Mat};
 
 /// Exact-penalty weight of the limit rows, relative to the equilibrated QP
@@ -326,6 +326,18 @@ impl<const N: usize> LimitRows<N> {
         slack.iter().map(|s| qp.penalty.linear * s + qp.penalty.quadratic / 2.0 * s * s).sum()
     }
 
+    /// Shares the step's `budget` with the row solver.
+    pub(crate) fn set_budget(&mut self, budget: Budget) {
+        self.solver.set_budget(budget);
+    }
+
+    /// Whether the last step kept every row: it did not need them, or its
+    /// answer with them has no slack (each group's largest violation at
+    /// most `1e-9` in the equilibrated rows, of unit norm).
+    pub(crate) fn kept_limits(&self) -> bool {
+        !self.last_with_rows || self.slacks.iter().all(|s| *s <= 1e-9)
+    }
+
     /// Keeps the step's warm start `u` (the last solution shifted).
     pub(crate) fn keep_shifted(&mut self, u: &[f64]) {
         self.shifted.copy_from_slice(u);
@@ -355,24 +367,43 @@ impl<const N: usize> LimitRows<N> {
         self.last_with_rows = with_rows;
     }
 
-    /// Whether the torques `u` (`N Z`, N m) after the torque `previous`
-    /// take a predicted position, speed or acceleration of the Taylor
-    /// `step` from `(q, q')` beyond a limit, or change faster than the
-    /// torque rate, by more than `1e-12 (1 + |limit|)`: the check of the
-    /// relaxation's solution.
+    /// Whether the nominal prediction of the sequence `u` from `(q, q')`,
+    /// with `previous` the torque before it, leaves a kept limit (beyond
+    /// rounding): [`LimitRows::excess`] above `1e-12`.
     pub(crate) fn violated(
+        &self,
+        step: &TaylorStep<N>,
+        state: (&Vector<N>, &Vector<N>),
+        previous: &Vector<N>,
+        u: &[f64],
+    ) -> bool {
+        self.excess(step, state, previous, u) > 1e-12
+    }
+
+    /// How far the nominal prediction of the sequence `u` from `(q, q')`
+    /// (the Taylor `step` frozen over the horizon), with `previous` the
+    /// torque before it, goes beyond the kept position, speed, acceleration
+    /// and torque-rate limits: the largest excess over the horizon, each
+    /// relative to `1 + |limit|` (0 within them all).
+    pub(crate) fn excess(
         &self,
         step: &TaylorStep<N>,
         (q, qd): (&Vector<N>, &Vector<N>),
         previous: &Vector<N>,
         u: &[f64],
-    ) -> bool {
+    ) -> f64 {
         let t = self.period;
         let (mut position, mut speed, mut before) = (*q, *qd, *previous);
         let l = &self.limits;
+        // An infinite limit is never exceeded (and a NaN prediction is).
+        let side = |excess: f64, limit: f64| if limit.is_finite() { excess / (1.0 + limit.abs()) } else { 0.0 };
         let beyond = |v: f64, lower: f64, upper: f64| {
-            !(v >= lower - 1e-12 * (1.0 + lower.abs()) && v <= upper + 1e-12 * (1.0 + upper.abs()))
+            if v.is_nan() {
+                return f64::INFINITY;
+            }
+            side(lower - v, lower).max(side(v - upper, upper)).max(0.0)
         };
+        let mut worst = 0.0_f64;
         for i in 0..self.horizon {
             let tau = Vector::<N>::from_column_slice(&u[i * N..(i + 1) * N]);
             let acceleration = step.drift + step.mass_inverse * tau;
@@ -380,16 +411,15 @@ impl<const N: usize> LimitRows<N> {
             speed += acceleration * t;
             let rate = tau - before;
             before = tau;
-            if (0..N).any(|r| {
-                beyond(position[r], l.lower[r], l.upper[r])
-                    || beyond(speed[r], -l.velocity[r], l.velocity[r])
-                    || beyond(acceleration[r], -l.acceleration[r], l.acceleration[r])
-                    || beyond(rate[r], -l.torque_rate[r] * t, l.torque_rate[r] * t)
-            }) {
-                return true;
+            for r in 0..N {
+                worst = worst
+                    .max(beyond(position[r], l.lower[r], l.upper[r]))
+                    .max(beyond(speed[r], -l.velocity[r], l.velocity[r]))
+                    .max(beyond(acceleration[r], -l.acceleration[r], l.acceleration[r]))
+                    .max(beyond(rate[r], -l.torque_rate[r] * t, l.torque_rate[r] * t));
             }
         }
-        false
+        worst
     }
 
     /// Whether the local law's acceleration `qdd` held over one period from

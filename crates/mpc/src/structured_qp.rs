@@ -7,7 +7,7 @@
 //! + r)ᵀ P (G U + r)`, the terminal cost's own form).
 
 use cesmpc_model::{Matrix, Vector};
-use cesmpc_qp::{DualActiveSet, MultiplierSearch, QpInfo, SolveStatus};
+use cesmpc_qp::{BoxQpSolver, Budget, DualActiveSet, MultiplierSearch, QpInfo, SolveStatus};
 
 use crate::condense::Weights;
 use crate::structured::StructuredInverse;
@@ -78,6 +78,12 @@ impl<const N: usize> StructuredQp<N> {
     /// Number of variables `N Z`.
     pub fn dim(&self) -> usize {
         self.f.len()
+    }
+
+    /// Shares `budget` ([`Budget`]) with the dual active set: its
+    /// working-set changes over every solve take from it. Returns `true`.
+    pub fn set_budget(&mut self, budget: Budget) -> bool {
+        self.dual.set_budget(budget)
     }
 
     /// The linear term `f` (`N Z`), for the caller to write.

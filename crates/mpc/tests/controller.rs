@@ -138,6 +138,16 @@ fn invalid_settings_are_rejected() {
     assert_eq!(names, ["horizon", "lambda", "period", "torque_limit[1]", "damping", "q1[0]", "terminal"]);
     let capped = SolverSettings { max_iterations: Some(0), ..SolverSettings::default() };
     assert!(PredictiveController::new("x", arm(), good(), capped).is_err());
+    for (backend, budget, refused) in [
+        (Backend::Auto, 0, true),
+        (Backend::Clarabel, 5, true),
+        (Backend::Auto, 1, false),
+        (Backend::ActiveSet, 1, false),
+    ] {
+        let settings = SolverSettings { backend, budget: Some(budget), ..SolverSettings::default() };
+        let built = PredictiveController::new("x", arm(), good(), settings);
+        assert_eq!(built.err().map(|e| e.name), refused.then(|| "budget".to_owned()), "{backend:?} {budget}");
+    }
     assert!(PredictiveController::new("x", arm(), good(), SolverSettings::default()).is_ok());
 }
 
@@ -148,7 +158,7 @@ fn invalid_settings_are_rejected() {
 fn the_iteration_cap_holds_for_every_backend() {
     let r = reference(100);
     for backend in [Backend::ActiveSet, Backend::DualActiveSet, Backend::Clarabel] {
-        let settings = SolverSettings { backend, max_iterations: Some(1) };
+        let settings = SolverSettings { backend, max_iterations: Some(1), budget: None, deadline: None };
         let mut c = PredictiveController::new("x", arm(), paper_problem(1.0, 1e-8), settings).unwrap();
         let q = r.at(0).q + Vector2::new(0.3, -0.3);
         let step = c.step(0, &JointState { q, qd: Vector2::zeros() }, &r.window(0, c.window_len())).unwrap();

@@ -1,6 +1,7 @@
 //! The integration tests of `cesmpc-mpc`, one module per file, in one test
 //! binary: one build and one link instead of one per file.
 
+mod budget;
 mod common;
 mod condense;
 mod controller;

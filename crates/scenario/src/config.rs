@@ -12,7 +12,7 @@ use cesmpc_control::{
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients, terminal_ingredients_within};
 use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
-use cesmpc_mpc::{DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::{Fault, MetricSettings};
 
 use crate::FieldPath;
@@ -184,7 +184,7 @@ enum Law<const N: usize> {
     Mpc33 { variant: Mpc33Variant, q1: Vector<N>, q2: Vector<N>, r: Vector<N>, period: f64 },
     /// CES-MPC or the MPC (λ = 0); a dual or terminal mode asks for its
     /// terminal set, which `problem.dual_mode` holds once designed.
-    Predictive { problem: MpcProblem<N>, solver: SolverSettings, terminal: Option<TerminalRequest<N>> },
+    Predictive { problem: Box<MpcProblem<N>>, solver: SolverSettings, terminal: Option<TerminalRequest<N>> },
 }
 
 /// The terminal-set design a CES-MPC in the dual or terminal mode needs,
@@ -193,6 +193,21 @@ enum Law<const N: usize> {
 pub(crate) struct TerminalRequest<const N: usize> {
     pub(crate) key: TerminalKey<N>,
     policy: TerminalPolicy,
+}
+
+/// The solver settings of a predictive controller's table; a `deadline`
+/// (s) that is not finite and positive is an error naming it.
+fn solver_settings(
+    table: &FieldPath,
+    (backend, max_iterations, budget, deadline): (Backend, Option<usize>, Option<usize>, Option<f64>),
+) -> Result<SolverSettings, ScenarioError> {
+    let deadline = match deadline {
+        Some(d) if !(d.is_finite() && d > 0.0 && d < 1e9) => {
+            return Err(ScenarioError::invalid(table.key("deadline"), d, "must be a positive number of seconds"));
+        }
+        d => d.map(std::time::Duration::from_secs_f64),
+    };
+    Ok(SolverSettings { backend, max_iterations, budget, deadline })
 }
 
 impl<const N: usize> ControllerConfig<N> {
@@ -254,7 +269,7 @@ impl<const N: usize> ControllerConfig<N> {
                 };
                 Some(TerminalRequest { key: (problem.weights.q1, problem.weights.q2, method), policy })
             });
-            Ok::<_, ScenarioError>(Law::Predictive { problem, solver, terminal })
+            Ok::<_, ScenarioError>(Law::Predictive { problem: Box::new(problem), solver, terminal })
         };
         let law = match spec {
             ControllerSpec::Ctc { kp, kd, clamp_to_limits, .. } => {
@@ -275,6 +290,8 @@ impl<const N: usize> ControllerConfig<N> {
                 damping,
                 backend,
                 max_iterations,
+                budget,
+                deadline,
                 mode,
                 terminal_design,
                 terminal_r,
@@ -285,11 +302,11 @@ impl<const N: usize> ControllerConfig<N> {
                     TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
                     TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
                 };
-                let solver = SolverSettings { backend: *backend, max_iterations: *max_iterations };
+                let solver = solver_settings(table, (*backend, *max_iterations, *budget, *deadline))?;
                 predictive(*lambda, *horizon, (q1, q2, r, rate), *damping, solver, Some((*mode, method)))?
             }
-            ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, .. } => {
-                let solver = SolverSettings { backend: *backend, max_iterations: *max_iterations };
+            ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, budget, deadline, .. } => {
+                let solver = solver_settings(table, (*backend, *max_iterations, *budget, *deadline))?;
                 predictive(0.0, *horizon, (q1, q2, r, rate), cesmpc_mpc::DEFAULT_DAMPING, solver, None)?
             }
         };
@@ -360,7 +377,7 @@ impl<const N: usize> ControllerConfig<N> {
                 return Err(at(BuildError::Inconsistent("the terminal set of the dual mode was not designed")));
             }
             Law::Predictive { problem, solver, .. } => {
-                let c = PredictiveController::new(name, model.clone(), problem.clone(), *solver);
+                let c = PredictiveController::new(name, model.clone(), (**problem).clone(), *solver);
                 Box::new(c.map_err(|e| at(e.into()))?)
             }
         };
@@ -510,16 +527,20 @@ mod tests {
     /// A bad value is refused when the table is resolved, at its field.
     #[test]
     fn resolving_names_the_bad_field() {
-        for (table, expected) in [
-            ("kind = \"ctc\"\nkp = [300, -1]\nkd = 20", "controller.c.kp[1]"),
-            ("kind = \"mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
-            ("kind = \"ces-mpc\"\nmax_iterations = 0", "controller.c.max_iterations"),
+        for (table, expected, expected_value) in [
+            ("kind = \"ctc\"\nkp = [300, -1]\nkd = 20", "controller.c.kp[1]", "-1"),
+            ("kind = \"mpc\"\nmax_iterations = 0", "controller.c.max_iterations", "0"),
+            ("kind = \"ces-mpc\"\nmax_iterations = 0", "controller.c.max_iterations", "0"),
+            ("kind = \"mpc\"\nbudget = 0", "controller.c.budget", "0"),
+            ("kind = \"mpc\"\ndeadline = 0.0", "controller.c.deadline", "0"),
+            ("kind = \"ces-mpc\"\ndeadline = -1e-4", "controller.c.deadline", "-0.0001"),
+            ("kind = \"mpc\"\nbackend = \"clarabel\"\ndeadline = 1e-3", "controller.c.deadline", "0.001"),
         ] {
             let spec: ControllerSpec = toml::from_str(table).expect("a table");
             match ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, (&plant(), &limits()), 100) {
                 Err(ScenarioError::Invalid { field, value, .. }) => {
                     assert_eq!(field.to_string(), expected);
-                    assert!(value == "0" || field.to_string().ends_with("kp[1]"), "{value}");
+                    assert_eq!(value, expected_value, "{expected}");
                 }
                 other => panic!("expected the field {expected}, got {other:?}"),
             }

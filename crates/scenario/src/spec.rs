@@ -817,6 +817,16 @@ pub enum ControllerSpec {
         /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
         #[serde(default)]
         max_iterations: Option<usize>,
+        /// Iterations of all the QP solves of one step together, >= 1
+        /// (default: no bound per step); out of them, the step takes a
+        /// certified answer (`cesmpc_mpc::PredictiveController`).
+        #[serde(default)]
+        budget: Option<usize>,
+        /// Deadline of one step's solves from the step's start, s (default:
+        /// none); past it the step takes a certified answer as out of
+        /// `budget`.
+        #[serde(default)]
+        deadline: Option<f64>,
         /// `"terminal"` (default: terminal ingredients at every step),
         /// `"dual"` (the paper's: local law inside the terminal set) or
         /// `"single"`.
@@ -855,6 +865,16 @@ pub enum ControllerSpec {
         /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
         #[serde(default)]
         max_iterations: Option<usize>,
+        /// Iterations of all the QP solves of one step together, >= 1
+        /// (default: no bound per step); out of them, the step takes a
+        /// certified answer (`cesmpc_mpc::PredictiveController`).
+        #[serde(default)]
+        budget: Option<usize>,
+        /// Deadline of one step's solves from the step's start, s (default:
+        /// none); past it the step takes a certified answer as out of
+        /// `budget`.
+        #[serde(default)]
+        deadline: Option<f64>,
     },
 }
 

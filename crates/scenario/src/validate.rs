@@ -374,6 +374,17 @@ impl ControllerSpec {
         Ok(())
     }
 
+    /// The controller's per-step QP iteration budget and deadline (s), if
+    /// it has them.
+    pub fn budget(&self) -> (Option<usize>, Option<f64>) {
+        match self {
+            ControllerSpec::CesMpc { budget, deadline, .. } | ControllerSpec::Mpc { budget, deadline, .. } => {
+                (*budget, *deadline)
+            }
+            _ => (None, None),
+        }
+    }
+
     /// The controller's `estimator` table, if it has one.
     pub(crate) fn estimator(&self) -> Option<&EstimatorSpec> {
         match self {

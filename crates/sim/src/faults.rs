@@ -107,7 +107,8 @@ pub struct FaultSummary {
     pub held: usize,
     /// Steps whose torque the guard clamped.
     pub clamped: usize,
-    /// Steps whose QP hit the iteration cap.
+    /// Steps whose QP ran out of iterations (its cap or the step budget),
+    /// whatever certified answer the step then took.
     pub qp_capped: usize,
     /// Steps whose QP failed.
     pub qp_failed: usize,
@@ -136,8 +137,9 @@ impl FaultSummary {
                 s.clamped += usize::from(f.clamped);
             }
             if let Some(qp) = r.qp {
-                s.qp_capped += usize::from(qp.status == cesmpc_control::QpStatus::MaxIterations);
-                s.qp_failed += usize::from(qp.status == cesmpc_control::QpStatus::Failed);
+                let failed = qp.status == cesmpc_control::QpStatus::Failed;
+                s.qp_capped += usize::from(qp.status.is_fallback() && !failed);
+                s.qp_failed += usize::from(failed);
             }
             s.relaxed += usize::from(r.dual_mode.is_some_and(|d| d.relaxation > 1e-6));
             let limit = torque_limit_at(faults, nominal, row.t);

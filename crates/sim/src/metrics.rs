@@ -138,6 +138,11 @@ pub struct Metrics<const N: usize> {
     /// Use of the position and speed limits (`None`: no limits were given;
     /// its columns are NaN).
     pub limit_use: Option<LimitUse>,
+    /// Steps whose torque is not a QP's optimum: out of iterations (the
+    /// iterate made feasible, the local law or the shifted plan) or a failed
+    /// solve ([`cesmpc_control::QpStatus::is_fallback`]); 0 for a law
+    /// without a QP.
+    pub qp_fallback_steps: usize,
     /// Whether all steps ran.
     pub completed: bool,
 }
@@ -220,6 +225,7 @@ impl<const N: usize> Metrics<N> {
             step_time_p99: percentile(&times, 0.99),
             step_time_max: max(&times),
             limit_use: limits.map(|l| LimitUse::of(log, l)),
+            qp_fallback_steps: rows.iter().filter(|r| r.report.qp.is_some_and(|qp| qp.status.is_fallback())).count(),
             completed: log.outcome == Outcome::Completed,
             contour_error,
             contour_estimate,
@@ -267,6 +273,7 @@ impl<const N: usize> Metrics<N> {
             Some(u) => [u.position_steps as f64, u.position_worst, u.velocity_steps as f64, u.velocity_worst],
             None => [f64::NAN; 4],
         });
+        v.push(self.qp_fallback_steps as f64);
         v
     }
 }
@@ -319,6 +326,7 @@ pub fn metric_columns(joints: usize) -> Vec<String> {
             "position_limit_use [-]",
             "velocity_limit_steps [-]",
             "velocity_limit_use [-]",
+            "qp_fallback_steps [-]",
         ]
         .map(String::from),
     );

@@ -135,7 +135,7 @@ where
         DualMode { p: set.p, h: set.h, penalty: 1e4, policy: TerminalPolicy::EveryStep }
     });
     let problem = MpcProblem { lambda, horizon, dual_mode, ..MpcProblem::new(T, a.limits, weights) };
-    let settings = SolverSettings { backend, max_iterations: Some(40 * N * horizon) };
+    let settings = SolverSettings { backend, max_iterations: Some(40 * N * horizon), budget: None, deadline: None };
     let model = a.model.clone();
     move || PredictiveController::new("ces-mpc", model.clone(), problem.clone(), settings).unwrap()
 }

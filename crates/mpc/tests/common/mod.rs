@@ -78,7 +78,7 @@ pub fn paper_problem(lambda: f64, r: f64) -> MpcProblem<2> {
 
 /// `backend` with a cap of 200 iterations.
 pub fn solver(backend: Backend) -> SolverSettings {
-    SolverSettings { backend, max_iterations: Some(200) }
+    SolverSettings { backend, max_iterations: Some(200), budget: None, deadline: None }
 }
 
 /// One step of a closed loop.

@@ -1,0 +1,192 @@
+//! The per-step iteration budget: when the solves of a step run out of it,
+//! the torque is a certified answer (the local law inside the terminal
+//! set, the last certified plan shifted, or the iterate made feasible), and
+//! each is checked here against an independent computation of it.
+
+use cesmpc_control::{Controller, JointState, Mode, QpStatus};
+use cesmpc_model::{Dynamics, JointLimits, Plant, PlantSettings, Sensors};
+use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy};
+use nalgebra::Vector2;
+
+use crate::common::{T, arm, circle_reference, paper_dual_mode, paper_problem};
+
+const TORQUE: [f64; 2] = [10.0, 1.0];
+
+/// The first of three steps whose readings are 0.1 rad off.
+const GLITCH: usize = 150;
+
+/// The limits of the state-limit tests: a start 0.3 rad off the circle
+/// needs more than the speed limits.
+fn kept_limits() -> JointLimits<2> {
+    JointLimits {
+        lower: Vector2::new(-0.7, -3.0),
+        upper: Vector2::new(3.0, 3.0),
+        velocity: Vector2::new(2.0, 3.0),
+        ..JointLimits::torque_only(Vector2::from(TORQUE))
+    }
+    .tightened(0.005, 0.02)
+    .unwrap()
+}
+
+fn problem(policy: TerminalPolicy) -> MpcProblem<2> {
+    MpcProblem {
+        state_limits: Some(kept_limits()),
+        dual_mode: Some(DualMode { policy, ..paper_dual_mode() }),
+        ..paper_problem(1.0, 1e-4)
+    }
+}
+
+/// Counts of each status over a run.
+#[derive(Debug, Default)]
+struct Counts {
+    optimal: usize,
+    iterate: usize,
+    local: usize,
+    shifted: usize,
+}
+
+/// Runs the terminal mode with a budget of `budget` iterations per step
+/// from 0.3 rad off the circle for `steps` steps on the plant, with three
+/// readings 0.1 rad off from step [`GLITCH`], and checks
+/// every step against an independent computation of its answer:
+/// - a shifted plan's torque is the entry, at the steps since, of the plan
+///   recorded at the last optimal step whose plan was certified;
+/// - a local law's torque is that of a switching dual mode without a
+///   budget at the same state and reference, which takes its local law
+///   there;
+/// - an iterate made feasible keeps the torque limits and takes the next
+///   state (the Taylor model's, frozen at the state) within the position
+///   and speed limits, unless a torque is at its limit.
+fn run_with_budget(budget: usize, steps: usize) -> Counts {
+    let reference = circle_reference(steps + 20);
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::from(TORQUE),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
+    let offset = Vector2::new(-0.3, 0.3);
+    let mut plant = Plant::new(arm(), settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
+    let budgeted = SolverSettings { budget: Some(budget), ..SolverSettings::default() };
+    let mut controller = PredictiveController::new("c", arm(), problem(TerminalPolicy::EveryStep), budgeted).unwrap();
+    let mut switching =
+        PredictiveController::new("s", arm(), problem(TerminalPolicy::Switching), SolverSettings::default()).unwrap();
+    let limits = kept_limits();
+    let model = arm();
+    let mut counts = Counts::default();
+    let mut recorded: Option<(Vec<f64>, usize)> = None;
+    let len = controller.window_len();
+    for k in 0..steps {
+        let (q, qd) = plant.state();
+        // Three glitched readings 0.1 rad off, once the arm is on the path.
+        let q = if (GLITCH..GLITCH + 3).contains(&k) { q + Vector2::new(0.1, -0.1) } else { q };
+        let state = JointState { q, qd };
+        let window = reference.window(k, len);
+        let step = controller.step(k, &state, &window).unwrap();
+        let tau = step.torque;
+        assert!(tau.x.abs() <= TORQUE[0] && tau.y.abs() <= TORQUE[1], "step {k}: {tau}");
+        let qp = step.report.qp.expect("the terminal mode solves a QP at every step");
+        recorded = recorded.map(|(plan, age)| (plan, age + 1));
+        match qp.status {
+            QpStatus::Optimal => {
+                counts.optimal += 1;
+                recorded = controller.certified_plan().map(|(plan, age)| {
+                    assert_eq!(age, 0, "step {k}");
+                    assert_eq!((plan[0], plan[1]), (tau.x, tau.y), "step {k}: the plan's first torque is applied");
+                    (plan.to_vec(), 0)
+                });
+            }
+            QpStatus::ShiftedPlan => {
+                counts.shifted += 1;
+                let (plan, age) = recorded.as_ref().expect("a shifted plan needs a certified one");
+                assert_eq!((tau.x, tau.y), (plan[2 * age], plan[2 * age + 1]), "step {k}: entry {age} of the plan");
+            }
+            QpStatus::LocalLaw => {
+                counts.local += 1;
+                recorded = None;
+                let twin = switching.step(k, &state, &window).unwrap();
+                assert_eq!(twin.report.dual_mode.map(|d| d.mode), Some(Mode::LocalLaw), "step {k}: inside Ω");
+                assert!((twin.torque - tau).abs().max() <= 1e-12, "step {k}: {tau} against {}", twin.torque);
+            }
+            QpStatus::MaxIterations => {
+                counts.iterate += 1;
+                recorded = None;
+                let a = model.mass_matrix(&q).try_inverse().unwrap()
+                    * (tau - model.coriolis_matrix(&q, &qd) * qd - model.gravity(&q));
+                let (q_next, qd_next) = (q + qd * T + a * (0.5 * T * T), qd + a * T);
+                let saturated = (0..2).any(|j| tau[j].abs() >= TORQUE[j] * (1.0 - 1e-12));
+                let slack = JointLimits { velocity: limits.velocity * (1.0 + 1e-9), ..limits };
+                assert!(
+                    saturated || slack.contains(&q_next, &qd_next),
+                    "step {k}: the iterate's next state {q_next} {qd_next} leaves the limits"
+                );
+            }
+            QpStatus::Failed => panic!("step {k}: failed"),
+        }
+        plant.step(&tau).unwrap();
+    }
+    counts
+}
+
+/// A budget of one iteration runs out in the transient from 0.3 rad off
+/// the circle (the iterate made feasible, then the local law once inside
+/// the terminal set) and at the glitched readings (the shifted plan):
+/// every kind of certified answer appears, and each is the one it says.
+/// Measured: 101 iterates, 3 local-law steps, 4 shifted-plan steps (each
+/// drop of a warm start's member takes an iteration too).
+#[test]
+fn a_spent_budget_gives_the_certified_answers() {
+    let counts = run_with_budget(1, 400);
+    assert!(counts.iterate > 0 && counts.shifted >= 3 && counts.local > 0 && counts.optimal > 0, "{counts:?}");
+}
+
+/// The primal active set (the dense path) honours the budget too.
+#[test]
+fn the_budget_bounds_the_dense_path() {
+    let reference = circle_reference(40);
+    let settings = SolverSettings { backend: Backend::ActiveSet, budget: Some(1), ..SolverSettings::default() };
+    let mut c = PredictiveController::new("c", arm(), problem(TerminalPolicy::EveryStep), settings).unwrap();
+    let q = reference.at(0).q + Vector2::new(-0.3, 0.3);
+    let step = c.step(0, &JointState { q, qd: Vector2::zeros() }, &reference.window(0, c.window_len())).unwrap();
+    let qp = step.report.qp.unwrap();
+    assert_eq!(qp.status, QpStatus::MaxIterations);
+    assert!(qp.iterations <= 1, "{}", qp.iterations);
+}
+
+/// Out of iterations with no certified answer (the single mode, the first
+/// step), the iterate is made feasible: from states at 99 % of a kept speed
+/// limit, moving towards a reference 0.3 rad ahead, the first iterate of
+/// the dual method (the unconstrained minimiser clipped to the torque box)
+/// accelerates further, and the step's torque instead keeps the next
+/// state's speed (Taylor model) within the limits, or, where the torque
+/// limits cannot, brakes with all of the joint's torque.
+#[test]
+fn the_iterate_is_made_feasible() {
+    let reference = circle_reference(40);
+    let limits = kept_limits();
+    let model = arm();
+    let settings = SolverSettings { budget: Some(1), ..SolverSettings::default() };
+    let single = MpcProblem { state_limits: Some(limits), ..paper_problem(1.0, 1e-4) };
+    for (j, sign) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)] {
+        let mut c = PredictiveController::new("c", arm(), single.clone(), settings).unwrap();
+        let mut qd = Vector2::zeros();
+        qd[j] = sign * 0.99 * limits.velocity[j];
+        let mut ahead = Vector2::zeros();
+        ahead[j] = -sign * 0.3;
+        let q = reference.at(0).q + ahead;
+        let step = c.step(0, &JointState { q, qd }, &reference.window(0, c.window_len())).unwrap();
+        assert_eq!(step.report.qp.unwrap().status, QpStatus::MaxIterations, "joint {j}, {sign}");
+        let tau = step.torque;
+        let a = model.mass_matrix(&q).try_inverse().unwrap()
+            * (tau - model.coriolis_matrix(&q, &qd) * qd - model.gravity(&q));
+        let next = qd + a * T;
+        let kept = next[j].abs() <= limits.velocity[j] * (1.0 + 1e-9);
+        // The torque limits win: the wrist at 2.9 rad/s cannot be braked
+        // within one period by 1 N m, and then brakes with all of it.
+        let braking_fully = (tau[j] + sign * TORQUE[j]).abs() <= 1e-12;
+        assert!(kept || (j == 1 && braking_fully), "joint {j}, {sign}: {next} after {tau}");
+        assert!(tau.x.abs() <= TORQUE[0] && tau.y.abs() <= TORQUE[1]);
+    }
+}
