@@ -32,7 +32,7 @@ def test_the_python_step_is_the_rust_step_bit_for_bit(name):
         torque, report = controller.step(k, q[k], qd[k])
         assert np.array_equal(torque, tau[k]), f"step {k}: {torque} != {tau[k]}"
     if name != "ctc":
-        assert "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]" in report
+        assert "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan, 5 out of iterations: clamped local law]" in report
 
 
 def test_a_urdf_arm_steps_from_python():
@@ -292,7 +292,7 @@ def test_a_budget_and_a_deadline_bound_the_step_from_python():
     plan = cesmpc.reference(arm, spec["path"], spec["timing"], duration=0.1, look_ahead=10)
     window = {key: plan[key][:11] for key in ("q", "qd", "qdd", "position", "tangent")}
     q, qd = plan["q"][0] + np.array([0.3, -0.3]), np.zeros(2)
-    status = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]"
+    status = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan, 5 out of iterations: clamped local law]"
 
     def step(**table):
         controller = cesmpc.Controller.new(arm, {"kind": "mpc", "r": 1e-8, **table}, torque_limit=[10.0, 1.0])

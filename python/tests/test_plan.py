@@ -220,7 +220,7 @@ def test_short_keys_and_a_strided_state():
     assert np.array_equal(torque_long, torque_short)
     untimed = lambda report: {key: value for key, value in report.items() if key != "qp_time"}
     assert untimed(report_short) == untimed(cesmpc.short_keys(report_long))  # the wall time differs
-    assert "qp_status" in report_short and "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]" in report_long
+    assert "qp_status" in report_short and "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan, 5 out of iterations: clamped local law]" in report_long
     spec = tables("paper-circle.toml")
     got = cesmpc.metrics({"q": reference["q"][:100], "position": reference["position"][:100]}, reference, spec["path"],
                          short_keys=True)

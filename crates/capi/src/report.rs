@@ -8,10 +8,11 @@ use cesmpc_control::StepReport;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CesmpcStepReport {
     /// How the step's QP ended: 0 optimal, 2 failed (the torque is the
-    /// fallback); out of iterations (a solve's cap or the step's budget), the
-    /// certified torque taken instead: 1 the iterate made feasible, 3 the
-    /// local law inside the terminal set, 4 the last certified plan shifted;
-    /// -1 when no QP was solved (a law without one, the dual mode's local
+    /// fallback); out of iterations (a solve's cap, the step's budget or
+    /// deadline), the certified torque taken instead: 1 the iterate made
+    /// feasible, 3 the local law inside the terminal set, 4 the last
+    /// certified plan shifted, 5 the local law outside the terminal set
+    /// clamped to the limits; -1 when no QP was solved (a law without one, the dual mode's local
     /// law).
     pub qp_status: i32,
     /// Iterations of the QP (working-set changes, or interior-point

@@ -18,12 +18,19 @@ pub enum QpStatus {
     /// was solved to optimality within every limit (and the terminal
     /// constraint), shifted by the steps since.
     ShiftedPlan,
+    /// Out of iterations outside the terminal set, with no certified plan:
+    /// the torque is the dual mode's local law, its joint acceleration
+    /// clamped so that the next state keeps the position and speed limits,
+    /// within the torque limits (a stabilising law with a one-step limit
+    /// guarantee, where the iterate has none).
+    ClampedLaw,
 }
 
 impl QpStatus {
     /// Numeric code for logs: 0 optimal, 1 out of iterations (the iterate
     /// made feasible), 2 failed, 3 out of iterations (the local law), 4 out
-    /// of iterations (the shifted plan).
+    /// of iterations (the shifted plan), 5 out of iterations (the local law
+    /// outside the terminal set, clamped to the limits).
     pub fn code(self) -> f64 {
         match self {
             QpStatus::Optimal => 0.0,
@@ -31,6 +38,7 @@ impl QpStatus {
             QpStatus::Failed => 2.0,
             QpStatus::LocalLaw => 3.0,
             QpStatus::ShiftedPlan => 4.0,
+            QpStatus::ClampedLaw => 5.0,
         }
     }
 
@@ -195,7 +203,7 @@ impl Mode {
 /// Columns of the QP part of a step report.
 const QP_COLUMNS: [&str; 4] = [QP_STATUS_COLUMN, "qp_iterations [-]", "active_bounds [-]", "qp_time [us]"];
 /// The column of [`QpStatus::code`].
-const QP_STATUS_COLUMN: &str = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan]";
+const QP_STATUS_COLUMN: &str = "qp_status [0 optimal, 1 out of iterations: iterate, 2 failed, 3 out of iterations: local law, 4 out of iterations: shifted plan, 5 out of iterations: clamped local law]";
 /// Column of the synchronisation error.
 const SYNC_COLUMN: &str = "sync_error_norm [rad]";
 /// Columns of the dual-mode part of a step report.

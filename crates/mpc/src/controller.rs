@@ -39,11 +39,17 @@ use crate::structured_qp::FAILED;
 ///    applied since were that plan's (status `ShiftedPlan`): feasible by
 ///    the recursive feasibility of the terminal constraint, its nominal
 ///    prediction within the limits;
-/// 3. else the solver's iterate (within the torque box) made feasible: its
-///    joint acceleration clamped so that the next state keeps the position
-///    and speed limits ([`cesmpc_model::JointLimits::clamp_acceleration`]),
-///    clamped again to the torque limits, which win (status
-///    `MaxIterations`).
+/// 3. else, in the terminal and dual modes, the local law wherever the
+///    state is, its acceleration clamped so that the next state keeps the
+///    position and speed limits, then to the torque limits (status
+///    `ClampedLaw`): a stabilising law with a one-step limit guarantee
+///    (measured to keep the limits where the iterate does not,
+///    docs/realtime.md);
+/// 4. else (single mode) the solver's best iterate (within the torque box)
+///    made feasible: its joint acceleration clamped so that the next state
+///    keeps the position and speed limits
+///    ([`cesmpc_model::JointLimits::clamp_acceleration`]), clamped again to
+///    the torque limits, which win (status `MaxIterations`).
 ///
 /// If the solver fails, the controller returns the local law inside the
 /// terminal set, else its previous torque (or the gravity torque at the
@@ -255,7 +261,27 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             return (tau, QpStatus::ShiftedPlan);
         }
         self.plan_age = None;
+        if let Some(tau) = self.clamped_law((q, qd), qdd_ref) {
+            return (tau, QpStatus::ClampedLaw);
+        }
         (self.feasible_iterate(taylor, q, qd), QpStatus::MaxIterations)
+    }
+
+    /// The dual mode's local law at the last deviation, wherever the state
+    /// is (terminal and dual modes; `None` in single mode): its joint
+    /// acceleration `q''_rc + H δ` clamped so that the next state keeps the
+    /// position, speed and acceleration limits
+    /// ([`cesmpc_model::JointLimits::clamp_acceleration`]), by inverse
+    /// dynamics, then clamped to the torque limits (which win).
+    fn clamped_law(&self, (q, qd): (&Vector<N>, &Vector<N>), qdd_ref: &Vector<N>) -> Option<Vector<N>> {
+        let dual = self.dual.as_ref()?;
+        let mut a = dual.local_acceleration(qdd_ref);
+        if let Some(limits) = self.problem.state_limits.as_ref() {
+            a = limits.clamp_acceleration(&a, q, qd, self.problem.period);
+        }
+        let tau = self.model.inverse_dynamics(q, qd, &a) - self.disturbance;
+        let limit = self.problem.torque_limit;
+        tau.iter().all(|t| t.is_finite()).then(|| tau.zip_map(&limit, |t, l| t.clamp(-l, l)))
     }
 
     /// The first torque of the best iterate (of the iterate in `u` and,

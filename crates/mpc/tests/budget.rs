@@ -1,6 +1,7 @@
 //! The per-step iteration budget: when the solves of a step run out of it,
 //! the torque is a certified answer (the local law inside the terminal
-//! set, the last certified plan shifted, or the iterate made feasible), and
+//! set, the last certified plan shifted, the local law clamped to the
+//! limits outside it, or in single mode the iterate made feasible), and
 //! each is checked here against an independent computation of it.
 
 use cesmpc_control::{Controller, JointState, Mode, QpStatus};
@@ -40,7 +41,7 @@ fn problem(policy: TerminalPolicy) -> MpcProblem<2> {
 #[derive(Debug, Default)]
 struct Counts {
     optimal: usize,
-    iterate: usize,
+    clamped: usize,
     local: usize,
     shifted: usize,
 }
@@ -54,9 +55,9 @@ struct Counts {
 /// - a local law's torque is that of a switching dual mode without a
 ///   budget at the same state and reference, which takes its local law
 ///   there;
-/// - an iterate made feasible keeps the torque limits and takes the next
-///   state (the Taylor model's, frozen at the state) within the position
-///   and speed limits, unless a torque is at its limit.
+/// - a clamped local law keeps the torque limits and takes the next state
+///   (the Taylor model's, frozen at the state) within the position and
+///   speed limits, unless a torque is at its limit.
 fn run_with_budget(budget: usize, steps: usize) -> Counts {
     let reference = circle_reference(steps + 20);
     let settings = PlantSettings {
@@ -110,8 +111,8 @@ fn run_with_budget(budget: usize, steps: usize) -> Counts {
                 assert_eq!(twin.report.dual_mode.map(|d| d.mode), Some(Mode::LocalLaw), "step {k}: inside Ω");
                 assert!((twin.torque - tau).abs().max() <= 1e-12, "step {k}: {tau} against {}", twin.torque);
             }
-            QpStatus::MaxIterations => {
-                counts.iterate += 1;
+            QpStatus::ClampedLaw => {
+                counts.clamped += 1;
                 recorded = None;
                 let a = model.mass_matrix(&q).try_inverse().unwrap()
                     * (tau - model.coriolis_matrix(&q, &qd) * qd - model.gravity(&q));
@@ -120,9 +121,10 @@ fn run_with_budget(budget: usize, steps: usize) -> Counts {
                 let slack = JointLimits { velocity: limits.velocity * (1.0 + 1e-9), ..limits };
                 assert!(
                     saturated || slack.contains(&q_next, &qd_next),
-                    "step {k}: the iterate's next state {q_next} {qd_next} leaves the limits"
+                    "step {k}: the clamped law's next state {q_next} {qd_next} leaves the limits"
                 );
             }
+            QpStatus::MaxIterations => panic!("step {k}: the terminal mode has a law, not an iterate"),
             QpStatus::Failed => panic!("step {k}: failed"),
         }
         plant.step(&tau).unwrap();
@@ -130,16 +132,19 @@ fn run_with_budget(budget: usize, steps: usize) -> Counts {
     counts
 }
 
-/// A budget of one iteration runs out in the transient from 0.3 rad off
-/// the circle (the iterate made feasible, then the local law once inside
-/// the terminal set) and at the glitched readings (the shifted plan):
-/// every kind of certified answer appears, and each is the one it says.
-/// Measured: 101 iterates, 3 local-law steps, 4 shifted-plan steps (each
-/// drop of a warm start's member takes an iteration too).
+/// A budget of one iteration runs out at every step: in the transient from
+/// 0.3 rad off the circle (the clamped local law) and on the path (the
+/// local law inside the terminal set, also at the glitched readings). One
+/// of 20 leaves the steps on the path optimal, so that the glitched
+/// readings take the shifted plan. Every kind of certified answer appears,
+/// and each is the one it says. Measured: 124 clamped-law and 37 local-law
+/// steps with one iteration; 3 shifted-plan steps with 20.
 #[test]
 fn a_spent_budget_gives_the_certified_answers() {
-    let counts = run_with_budget(1, 400);
-    assert!(counts.iterate > 0 && counts.shifted >= 3 && counts.local > 0 && counts.optimal > 0, "{counts:?}");
+    let tight = run_with_budget(1, 400);
+    assert!(tight.clamped > 0 && tight.local > 0, "{tight:?}");
+    let loose = run_with_budget(20, 400);
+    assert!(loose.shifted >= 3 && loose.optimal > 0, "{loose:?}");
 }
 
 /// The primal active set (the dense path) honours the budget too.
@@ -151,7 +156,7 @@ fn the_budget_bounds_the_dense_path() {
     let q = reference.at(0).q + Vector2::new(-0.3, 0.3);
     let step = c.step(0, &JointState { q, qd: Vector2::zeros() }, &reference.window(0, c.window_len())).unwrap();
     let qp = step.report.qp.unwrap();
-    assert_eq!(qp.status, QpStatus::MaxIterations);
+    assert_eq!(qp.status, QpStatus::ClampedLaw);
     assert!(qp.iterations <= 1, "{}", qp.iterations);
 }
 
