@@ -24,6 +24,7 @@ mod bench_tables;
 mod console;
 mod fault_matrix;
 mod figure;
+mod latency;
 mod output;
 mod plot;
 mod report;
@@ -111,6 +112,33 @@ enum Command {
         #[arg(long, default_value = "docs/img/reproduction")]
         img: PathBuf,
     },
+    /// Measure the tails of each controller's step time (wall and thread CPU time) over
+    /// many steps: the scenario, then episodes from random starts around the path's start.
+    Latency {
+        /// Scenario file, or the name of one in scenarios/.
+        scenario: PathBuf,
+        /// Steps per controller (default: 1e5, and 1e6 where the first 1e5 say that takes under a minute).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Largest start offset from the path's start per joint, rad.
+        #[arg(long, default_value_t = 0.3)]
+        start_error: f64,
+        /// Seed of the random starts.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Pin the measuring thread (and any stress threads) to this core.
+        #[arg(long)]
+        pin: Option<usize>,
+        /// Ask for real-time priority (SCHED_FIFO 80); says so when refused.
+        #[arg(long)]
+        realtime: bool,
+        /// Busy neighbour threads running beside the measurement.
+        #[arg(long, default_value_t = 0)]
+        stress: usize,
+        /// Output folder of the histogram (default: out/latency/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Run the criterion benchmarks and write the tables of docs/performance.md and
     /// docs/img/step_vs_horizon.svg/png (takes about 10 minutes; --quick about 3).
     BenchReport {
@@ -140,6 +168,18 @@ fn main() -> ExitCode {
         Command::FaultMatrix { doc } => fault_matrix::fault_matrix(&doc),
         Command::Reproduce { out, doc, img } => reproduce::with_pinned_blas()
             .and_then(|()| reproduce::reproduce(&reproduce::Options { out: &out, doc: &doc, img: &img })),
+        Command::Latency { scenario, steps, start_error, seed, pin, realtime, stress, out } => {
+            latency::latency(&latency::Options {
+                scenario: &scenario,
+                steps,
+                start_error,
+                seed,
+                pin,
+                realtime,
+                stress,
+                out: out.as_deref(),
+            })
+        }
         Command::BenchReport { quick, from, doc, img } => {
             bench_report::bench_report(&bench_report::Options { quick, from: from.as_deref(), doc: &doc, img: &img })
         }

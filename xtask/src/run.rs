@@ -17,7 +17,7 @@ use crate::{figure, plot, table};
 pub(crate) const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper-circle.toml");
 
 /// Resolves the scenario argument: a file, or a name in `scenarios/`.
-fn load(arg: Option<&Path>) -> Result<Scenario> {
+pub(crate) fn load(arg: Option<&Path>) -> Result<Scenario> {
     let Some(arg) = arg else {
         say!("scenario: built-in default `paper-circle` (scenarios/paper-circle.toml)")?;
         return Ok(Scenario::from_toml(DEFAULT_SCENARIO, "built-in paper-circle")?);

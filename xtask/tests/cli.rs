@@ -496,3 +496,32 @@ fn a_closed_standard_output_is_not_a_failure() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(out.join("metrics.csv").is_file() && out.join("report.html").is_file());
 }
+
+/// `cargo xtask latency`: both tables for every controller, the bound beside
+/// the measured max, the histogram figure, the answer to `--realtime`
+/// (granted or refused, said either way), and a bad option refused.
+#[test]
+fn latency_prints_the_tails_and_the_bound_and_draws_the_histogram() {
+    let out = temp_dir("latency");
+    let args = ["latency", "latency/ur5-deployable", "--steps", "3000", "--realtime", "--out", out.to_str().unwrap()];
+    let o = xtask(&args, &workspace());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    for needle in [
+        "CPU p50 / p99 / p99.9 / p99.99 / max [us]",
+        "bound [us]",
+        "ces-mpc-deployable-budget",
+        "ces-mpc-deployable-deadline-300us",
+        "1000 us",
+        "real-time priority",
+    ] {
+        assert!(stdout.contains(needle), "missing {needle} in\n{stdout}");
+    }
+    for ext in ["svg", "png"] {
+        let f = out.join(format!("latency.{ext}"));
+        assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{}", f.display());
+    }
+    let o = xtask(&["latency", "latency/ur5-deployable", "--start-error", "-1"], &workspace());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("--start-error") && !stderr.contains("panicked"), "{stderr}");
+}

@@ -15,10 +15,13 @@ fn default_text() -> String {
     std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap()
 }
 
+/// Also those of `scenarios/latency/` (`cargo xtask latency`'s).
 #[test]
 fn every_shipped_scenario_parses_validates_and_builds() {
     let mut count = 0;
-    for entry in std::fs::read_dir(scenario_dir()).unwrap() {
+    let entries =
+        std::fs::read_dir(scenario_dir()).unwrap().chain(std::fs::read_dir(scenario_dir().join("latency")).unwrap());
+    for entry in entries {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -28,7 +31,7 @@ fn every_shipped_scenario_parses_validates_and_builds() {
             count += 1;
         }
     }
-    assert!(count >= 5, "found {count} scenarios");
+    assert!(count >= 8, "found {count} scenarios");
 }
 
 #[test]

@@ -139,7 +139,8 @@ pub struct Metrics<const N: usize> {
     /// its columns are NaN).
     pub limit_use: Option<LimitUse>,
     /// Steps whose torque is not a QP's optimum: out of iterations (the
-    /// iterate made feasible, the local law or the shifted plan) or a failed
+    /// local law, the shifted plan, the clamped local law or the iterate
+    /// made feasible) or a failed
     /// solve ([`cesmpc_control::QpStatus::is_fallback`]); 0 for a law
     /// without a QP.
     pub qp_fallback_steps: usize,
