@@ -521,7 +521,7 @@ fn latency_prints_the_tails_and_the_bound_and_draws_the_histogram() {
         let f = out.join(format!("latency.{ext}"));
         assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{}", f.display());
     }
-    let o = xtask(&["latency", "latency/ur5-deployable", "--start-error", "-1"], &workspace());
+    let o = xtask(&["latency", "latency/ur5-deployable", "--start-error=-1"], &workspace());
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("--start-error") && !stderr.contains("panicked"), "{stderr}");
 }
