@@ -45,7 +45,7 @@ def test_run_and_sweep_release_the_gil(tmp_path):
     sweep = tmp_path / "s.toml"
     sweep.write_text(
         f'name = "s"\nbase = "{ROOT / "scenarios" / "paper-circle.toml"}"\ncontrollers = ["ces-mpc"]\n\n'
-        '[[axis]]\nfield = "controller.ces-mpc.lambda"\nvalues = [0.0, 1.0, 2.0, 3.0]\n'
+        '[[axis]]\nfield = "controller.ces-mpc.lambda"\nvalues = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5]\n'
     )
     inside, duration = main_thread_samples_during(lambda: cesmpc.sweep(sweep, threads=1))
     assert duration > 0.1 and inside > 1500, (inside, duration)
