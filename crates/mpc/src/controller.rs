@@ -1,6 +1,6 @@
 //! The condensed predictive controller and its control step.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use cesmpc_contour::Synchronisation;
 use cesmpc_control::{
@@ -89,6 +89,11 @@ pub struct PredictiveController<R, const N: usize> {
     /// the best iterate when the solve with the rows runs out.
     relaxed: Vec<f64>,
     relaxed_optimal: bool,
+    /// The wall time of the last solves with the limit rows (set-up and
+    /// solve), measured where a deadline is set: their least is the
+    /// set-up's time, which no check interrupts (the dense QP and its rows
+    /// built, a few milliseconds at 280 torques).
+    row_times: [Duration; 4],
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -168,6 +173,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             plan_age: None,
             relaxed: vec![0.0; m],
             relaxed_optimal: false,
+            row_times: [Duration::ZERO; 4],
             problem,
             solver_settings,
         })
@@ -331,13 +337,25 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         // keeps every row, it is the solution with them.
         match self.limit_rows.as_mut() {
             Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &previous, &self.u) => {
+                self.relaxed.copy_from_slice(&self.u);
+                self.relaxed_optimal = info.status == SolveStatus::Optimal;
+                // Without the time to build the row QP before the deadline,
+                // the relaxation is the step's iterate.
+                let set_up = self.row_times.iter().copied().min().unwrap_or_default();
+                if !self.budget.affords(set_up) {
+                    rows.solved_with_rows(false);
+                    return Ok((QpInfo { status: SolveStatus::MaxIterations, ..info }, relaxation, step));
+                }
                 // After a step with the rows, their shifted solution is the
                 // better warm start (its active rows and bounds), else the
                 // relaxation's (the rows it violates).
-                self.relaxed.copy_from_slice(&self.u);
-                self.relaxed_optimal = info.status == SolveStatus::Optimal;
                 rows.warm_start(&mut self.u);
+                let timer = self.budget.has_deadline().then(Instant::now);
                 let (with_rows, relaxation) = self.solve_with_rows(&step, q, qd, &previous);
+                if let Some(timer) = timer {
+                    self.row_times.rotate_left(1);
+                    self.row_times[3] = timer.elapsed();
+                }
                 if let Some(rows) = self.limit_rows.as_mut() {
                     rows.solved_with_rows(with_rows.status != SolveStatus::Failed);
                 }

@@ -108,6 +108,28 @@ impl Budget {
         self.0.as_ref().map(|shared| shared.left.load(Ordering::Relaxed))
     }
 
+    /// Whether the time to the deadline is more than `cost` (always without
+    /// a deadline); past the deadline the budget empties. What a caller
+    /// checks before work that no check interrupts (building a QP).
+    pub fn affords(&self, cost: Duration) -> bool {
+        let Some(shared) = &self.0 else { return true };
+        let deadline = shared.deadline.load(Ordering::Relaxed);
+        if deadline == u64::MAX {
+            return true;
+        }
+        let now = shared.origin.elapsed().as_nanos();
+        if now > u128::from(deadline) {
+            shared.left.store(0, Ordering::Relaxed);
+            return false;
+        }
+        u128::from(deadline) - now > cost.as_nanos()
+    }
+
+    /// Whether a deadline is set.
+    pub fn has_deadline(&self) -> bool {
+        self.0.as_ref().is_some_and(|shared| shared.deadline.load(Ordering::Relaxed) != u64::MAX)
+    }
+
     /// Whether the deadline has passed (which empties the budget): what a
     /// solver checks before it starts, since a solve that needs no
     /// iteration still costs its factorisation.
