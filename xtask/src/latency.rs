@@ -422,14 +422,20 @@ impl CostModel {
 }
 
 /// The measured cost of a fallback, s: twice the slowest evaluation of the
-/// model's Taylor step (mass matrix, its inverse and the bias) over the
-/// reference's samples, which bounds the local law (one inverse dynamics)
-/// tried and refused followed by the feasible iterate (one mass matrix);
-/// the shifted plan is a copy.
+/// model's Taylor step (mass matrix, its inverse and the bias) over 200 of
+/// the reference's samples, each after 8 MiB written (so with cold caches,
+/// as a fallback runs after a long solve), which bounds the local law (one
+/// inverse dynamics) tried and refused followed by the clamped law's
+/// inverse dynamics or the feasible iterate's mass matrix; the shifted plan
+/// is a copy.
 fn fallback_cost<R: Robot<N, D>, const N: usize, const D: usize>(setup: &Setup<R, N, D>) -> Result<f64> {
     let mut slowest = 0.0_f64;
-    for k in 0..setup.steps.min(10_000) {
-        let r = setup.reference.at(k);
+    let mut evict = vec![0_u8; 8 << 20];
+    let samples = setup.steps.min(200);
+    for k in 0..samples {
+        evict.iter_mut().step_by(64).for_each(|b| *b = b.wrapping_add(1));
+        std::hint::black_box(&evict);
+        let r = setup.reference.at(k * setup.steps / samples.max(1));
         let cpu = thread_cpu_time();
         let step = TaylorStep::at(&setup.model, &r.q, &r.qd, setup.plant_settings.period)?;
         slowest = slowest.max(thread_cpu_time() - cpu);
@@ -496,7 +502,7 @@ fn bound_table(measured: &[Measured], fallback: f64) -> Table {
     Table::new(
         "The step's work: CPU <= F + c k, the tangent at B (else at the largest k) of the upper hull of the \
          slowest step per iteration count k without a fallback; bound: F + B c, or D + F(0) with a deadline, \
-         plus a fallback's cost T_fb (twice the slowest Taylor step)",
+         plus a fallback's cost T_fb (twice the slowest Taylor step, cold caches)",
         &header,
         rows,
     )

@@ -478,3 +478,27 @@ proptest! {
         );
     }
 }
+
+/// A deadline: work that fits before it is afforded, work that does not is
+/// not, and once it has passed the budget is empty (no iteration is taken).
+/// Without a deadline every cost is afforded.
+#[test]
+fn a_deadline_affords_only_the_work_that_fits_and_then_empties_the_budget() {
+    use cesmpc_qp::Budget;
+    use std::time::Duration;
+    let unlimited = Budget::unlimited();
+    assert!(unlimited.affords(Duration::from_secs(3600)) && !unlimited.has_deadline());
+    let budget = Budget::limited();
+    budget.reset(10);
+    assert!(!budget.has_deadline() && budget.affords(Duration::from_secs(3600)));
+    budget.set_deadline(Duration::from_secs(60));
+    assert!(budget.has_deadline());
+    assert!(budget.affords(Duration::from_millis(1)) && !budget.affords(Duration::from_secs(120)));
+    assert_eq!(budget.left(), Some(10), "affording takes no iteration");
+    budget.set_deadline(Duration::ZERO);
+    std::thread::sleep(Duration::from_millis(2));
+    assert!(!budget.affords(Duration::ZERO) && !budget.take());
+    assert_eq!(budget.left(), Some(0), "past the deadline the budget is empty");
+    budget.reset(3);
+    assert!(!budget.has_deadline() && budget.take(), "a reset clears the deadline");
+}
