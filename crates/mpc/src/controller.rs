@@ -84,9 +84,9 @@ pub struct PredictiveController<R, const N: usize> {
     /// its.
     plan: Vec<f64>,
     plan_age: Option<usize>,
-    /// The step's solution of the QP without the limit rows, where it was
-    /// solved to optimality and the rows were then needed (else `None`):
-    /// the best iterate when the solve with the rows runs out.
+    /// The step's solution of the QP without the limit rows, valid where
+    /// `relaxed_optimal` (it was solved to optimality and the rows were then
+    /// needed): a candidate iterate when the solve with the rows runs out.
     relaxed: Vec<f64>,
     relaxed_optimal: bool,
     /// The wall time of the last solves with the limit rows (set-up and
@@ -134,8 +134,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             None => None,
         };
         let mut limit_rows = limit_rows;
-        let bounded_step = solver_settings.budget.or(solver_settings.deadline.map(|_| usize::MAX));
-        let budget = match bounded_step {
+        let budget = match solver_settings.step_iterations() {
             Some(iterations) => {
                 let budget = Budget::limited();
                 let bounded =
@@ -221,11 +220,15 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         self.plan_age.map(|age| (self.plan.as_slice(), age))
     }
 
+    /// `tau` within the torque limits (a non-finite entry becomes 0).
+    fn within_torque_limits(&self, tau: Vector<N>) -> Vector<N> {
+        tau.zip_map(&self.problem.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })
+    }
+
     /// The previous torque (or the gravity torque before the first step),
     /// clamped to the limits.
     fn fallback(&self, q: &Vector<N>) -> Vector<N> {
-        let tau = self.last.unwrap_or_else(|| self.model.gravity(q));
-        tau.zip_map(&self.problem.torque_limit, |t, l| if t.is_finite() { t.clamp(-l, l) } else { 0.0 })
+        self.within_torque_limits(self.last.unwrap_or_else(|| self.model.gravity(q)))
     }
 
     /// The dual mode's local law at the last deviation (terminal value
@@ -257,13 +260,12 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         terminal_value: f64,
         qdd_ref: &Vector<N>,
     ) -> (Vector<N>, QpStatus) {
-        let limit = self.problem.torque_limit;
         if let Some(tau) = self.local_law(terminal_value, (q, qd), qdd_ref) {
             self.plan_age = None;
             return (tau, QpStatus::LocalLaw);
         }
         if let Some(age) = self.plan_age.filter(|age| *age < self.problem.horizon) {
-            let tau = Vector::<N>::from_fn(|j, _| self.plan[age * N + j]).zip_map(&limit, |t, l| t.clamp(-l, l));
+            let tau = self.within_torque_limits(Vector::<N>::from_fn(|j, _| self.plan[age * N + j]));
             return (tau, QpStatus::ShiftedPlan);
         }
         self.plan_age = None;
@@ -286,8 +288,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             a = limits.clamp_acceleration(&a, q, qd, self.problem.period);
         }
         let tau = self.model.inverse_dynamics(q, qd, &a) - self.disturbance;
-        let limit = self.problem.torque_limit;
-        tau.iter().all(|t| t.is_finite()).then(|| tau.zip_map(&limit, |t, l| t.clamp(-l, l)))
+        tau.iter().all(|t| t.is_finite()).then(|| self.within_torque_limits(tau))
     }
 
     /// The first torque of the best iterate (of the iterate in `u` and,
@@ -300,8 +301,6 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
     /// ([`cesmpc_model::JointLimits::clamp_acceleration`]) by `τ + M (a' -
     /// a)`, then clamped to the torque limits again (which win).
     fn feasible_iterate(&self, taylor: &TaylorStep<N>, q: &Vector<N>, qd: &Vector<N>) -> Vector<N> {
-        let limit = self.problem.torque_limit;
-        let clamp = |tau: Vector<N>| tau.zip_map(&limit, |t, l| t.clamp(-l, l));
         let iterate = match self.limit_rows.as_ref() {
             Some(rows) if self.relaxed_optimal => {
                 let previous = self.last.unwrap_or_else(|| self.fallback(q));
@@ -310,14 +309,14 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             }
             _ => &self.u,
         };
-        let tau = clamp(Vector::<N>::from_fn(|j, _| iterate[j]));
+        let tau = self.within_torque_limits(Vector::<N>::from_fn(|j, _| iterate[j]));
         let Some(limits) = self.problem.state_limits.as_ref() else { return tau };
         let a = taylor.drift + taylor.mass_inverse * tau;
         let kept = limits.clamp_acceleration(&a, q, qd, self.problem.period);
         if kept == a {
             return tau;
         }
-        clamp(tau + self.model.mass_matrix(q) * (kept - a))
+        self.within_torque_limits(tau + self.model.mass_matrix(q) * (kept - a))
     }
 
     /// Builds the condensed QP at `(q, q')` for the current targets (with
@@ -507,10 +506,8 @@ where
             *target = (r.q + offset, r.qd);
         }
         let start = Instant::now();
-        if let Some(iterations) = self.solver_settings.budget {
+        if let Some(iterations) = self.solver_settings.step_iterations() {
             self.budget.reset(iterations);
-        } else if self.solver_settings.deadline.is_some() {
-            self.budget.reset(usize::MAX);
         }
         if let Some(deadline) = self.solver_settings.deadline {
             // From the step's start: the synchronisation error counts.

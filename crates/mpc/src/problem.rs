@@ -114,6 +114,13 @@ pub struct SolverSettings {
 }
 
 impl SolverSettings {
+    /// The iterations one step may take when the step is bounded (by a
+    /// budget, or by a deadline alone: then without a count), `None` when it
+    /// is not.
+    pub fn step_iterations(&self) -> Option<usize> {
+        self.budget.or(self.deadline.map(|_| usize::MAX))
+    }
+
     /// The iteration cap for a QP of `m = N Z` variables.
     pub fn iteration_cap(&self, m: usize) -> usize {
         self.max_iterations.unwrap_or(10 * m.max(20))
