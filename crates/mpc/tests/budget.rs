@@ -5,13 +5,11 @@
 //! each is checked here against an independent computation of it.
 
 use cesmpc_control::{Controller, JointState, Mode, QpStatus};
-use cesmpc_model::{Dynamics, JointLimits, Plant, PlantSettings, Sensors};
+use cesmpc_model::{Dynamics, JointLimits};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy};
 use nalgebra::Vector2;
 
-use crate::common::{T, arm, circle_reference, paper_dual_mode, paper_problem};
-
-const TORQUE: [f64; 2] = [10.0, 1.0];
+use crate::common::{T, TORQUE, arm, circle_reference, paper_dual_mode, paper_plant, paper_problem, start_limits};
 
 /// The first of three steps whose readings are 0.1 rad off.
 const GLITCH: usize = 150;
@@ -19,14 +17,7 @@ const GLITCH: usize = 150;
 /// The limits of the state-limit tests: a start 0.3 rad off the circle
 /// needs more than the speed limits.
 fn kept_limits() -> JointLimits<2> {
-    JointLimits {
-        lower: Vector2::new(-0.7, -3.0),
-        upper: Vector2::new(3.0, 3.0),
-        velocity: Vector2::new(2.0, 3.0),
-        ..JointLimits::torque_only(Vector2::from(TORQUE))
-    }
-    .tightened(0.005, 0.02)
-    .unwrap()
+    start_limits().tightened(0.005, 0.02).unwrap()
 }
 
 fn problem(policy: TerminalPolicy) -> MpcProblem<2> {
@@ -60,16 +51,8 @@ struct Counts {
 ///   speed limits, unless a torque is at its limit.
 fn run_with_budget(budget: usize, steps: usize) -> Counts {
     let reference = circle_reference(steps + 20);
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::from(TORQUE),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
     let offset = Vector2::new(-0.3, 0.3);
-    let mut plant = Plant::new(arm(), settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
+    let mut plant = paper_plant(reference.at(0).q + offset);
     let budgeted = SolverSettings { budget: Some(budget), ..SolverSettings::default() };
     let mut controller = PredictiveController::new("c", arm(), problem(TerminalPolicy::EveryStep), budgeted).unwrap();
     let mut switching =

@@ -3,40 +3,22 @@
 //! controller without them, and the limit rows' predictions against a
 //! closed form.
 
-use cesmpc_model::{JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm};
+use cesmpc_model::{JointLimits, TwoLinkArm};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
 use cesmpc_control::{Controller, JointState};
 
-use crate::common::{Row, T, arm, circle_reference, closed_loop, paper_dual_mode, paper_problem, solver};
-
-const TORQUE: [f64; 2] = [10.0, 1.0];
-
-/// Speed limits that the paper's circle (about 1 rad/s at most) keeps but a
-/// start `0.3 rad` off it does not, and position limits around the start.
-fn limits() -> JointLimits<2> {
-    JointLimits {
-        lower: Vector2::new(-0.7, -3.0),
-        upper: Vector2::new(3.0, 3.0),
-        velocity: Vector2::new(2.0, 3.0),
-        ..JointLimits::torque_only(Vector2::from(TORQUE))
-    }
-}
+use crate::common::{
+    Row, T, TORQUE, arm, circle_reference, closed_loop, paper_dual_mode, paper_plant, paper_problem, solver,
+    start_limits,
+};
 
 /// `steps` closed-loop steps of the controller of `problem` from the
 /// circle's start with `offset`, on a plant with 10 substeps (RK4).
 fn run(problem: MpcProblem<2>, backend: Backend, offset: Vector2<f64>, steps: usize) -> Vec<Row> {
     let reference = circle_reference(steps + 20);
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::from(TORQUE),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
-    let mut plant = Plant::new(arm(), settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
+    let mut plant = paper_plant(reference.at(0).q + offset);
     let mut controller = PredictiveController::new("c", arm(), problem, solver(backend)).unwrap();
     let (rows, completed) = closed_loop(&mut plant, &mut controller, &reference, steps);
     assert!(completed);
@@ -59,7 +41,7 @@ fn worst_use(rows: &[Row], limits: &JointLimits<2>) -> (f64, f64) {
 /// paths.
 #[test]
 fn every_mode_keeps_the_limits_from_a_far_start() {
-    let arm_limits = limits();
+    let arm_limits = start_limits();
     let kept = arm_limits.tightened(0.005, 0.02).unwrap();
     let offset = Vector2::new(-0.3, 0.3);
     let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
@@ -90,7 +72,7 @@ fn every_mode_keeps_the_limits_from_a_far_start() {
 /// here; an inverse 0.1 % off is 4e-4 N m apart).
 #[test]
 fn the_structured_and_dense_row_solves_agree() {
-    let kept = limits().tightened(0.005, 0.02).unwrap();
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
     let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
     let mut with_rows = 0;
     on_both_paths(problem, |k, [structured, _], [a, b]| {
@@ -135,7 +117,7 @@ fn on_both_paths(
 /// is the higher one from step 15.
 #[test]
 fn the_structured_terminal_row_solve_is_never_worse_than_the_dense() {
-    let kept = limits().tightened(0.005, 0.02).unwrap();
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
     let dual_mode = Some(cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
     let problem = MpcProblem { state_limits: Some(kept), dual_mode, ..paper_problem(1.0, 1e-4) };
     let mut compared = 0;
@@ -182,7 +164,7 @@ fn worst_rates(rows: &[Row]) -> ([f64; 2], [f64; 2]) {
 /// still reaches the path.
 #[test]
 fn acceleration_and_torque_rate_limits_are_kept() {
-    let kept = limits().tightened(0.005, 0.02).unwrap();
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
     let offset = Vector2::new(-0.3, 0.3);
     let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
     let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
@@ -199,7 +181,7 @@ fn acceleration_and_torque_rate_limits_are_kept() {
             assert!(rate[j] <= rated.torque_rate[j] * (1.0 + rate_tolerance), "{name}: rate {rate:?}");
             assert!(acceleration[j] <= rated.acceleration[j] * 1.02, "{name}: acceleration {acceleration:?}");
         }
-        let (speed, position) = worst_use(&rows, &limits());
+        let (speed, position) = worst_use(&rows, &start_limits());
         assert!(speed <= 1.0 && position <= 1.0, "{name}: speed use {speed}, position use {position}");
         let gap = (rows.last().unwrap().q - circle_reference(620).at(599).q).norm();
         assert!(gap < 1e-3, "{name}: {gap:e} rad from the reference at the end");
@@ -227,10 +209,10 @@ fn loose_limits_change_nothing() {
 #[test]
 fn bad_limits_are_refused() {
     let with = |limits| MpcProblem { state_limits: Some(limits), ..paper_problem(1.0, 1e-8) };
-    let mut other = limits();
+    let mut other = start_limits();
     other.torque[0] = 5.0;
     assert_eq!(with(other).validate().unwrap_err().name, "state_limits.torque");
-    let mut inverted = limits();
+    let mut inverted = start_limits();
     inverted.lower[1] = 4.0;
     assert_eq!(with(inverted).validate().unwrap_err().name, "position_lower[1]");
 }

@@ -5,12 +5,41 @@
 use cesmpc_blas as _;
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, Reference, StepReport};
-use cesmpc_model::{Elbow, Kinematics, Plant, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, JointLimits, Kinematics, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, SolverSettings, TerminalPolicy, Weights};
 use nalgebra::{DMatrix, Vector2};
 
 /// Sampling period of the paper, s.
 pub const T: f64 = 0.002;
+
+/// The paper's torque limits, N m.
+pub const TORQUE: [f64; 2] = [10.0, 1.0];
+
+/// The arm's limits of the state-limit tests: speed limits that the
+/// paper's circle (about 1 rad/s at most) keeps but a start `0.3 rad` off
+/// it does not, and position limits around the start.
+pub fn start_limits() -> JointLimits<2> {
+    JointLimits {
+        lower: Vector2::new(-0.7, -3.0),
+        upper: Vector2::new(3.0, 3.0),
+        velocity: Vector2::new(2.0, 3.0),
+        ..JointLimits::torque_only(Vector2::from(TORQUE))
+    }
+}
+
+/// The paper's arm as a plant with 10 substeps (RK4) and the paper's torque
+/// limits, at rest at `q0`.
+pub fn paper_plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
+    let settings = PlantSettings {
+        period: T,
+        substeps: 10,
+        torque_limit: Vector2::from(TORQUE),
+        friction: None,
+        noise: None,
+        sensors: Sensors::default(),
+    };
+    Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
+}
 
 /// The paper's arm.
 pub fn arm() -> TwoLinkArm {
