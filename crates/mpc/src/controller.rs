@@ -89,11 +89,9 @@ pub struct PredictiveController<R, const N: usize> {
     /// needed): a candidate iterate when the solve with the rows runs out.
     relaxed: Vec<f64>,
     relaxed_optimal: bool,
-    /// The wall time of the last solves with the limit rows (set-up and
-    /// solve), measured where a deadline is set: their least is the
-    /// set-up's time, which no check interrupts (the dense QP and its rows
-    /// built, a few milliseconds at 280 torques).
-    row_times: [Duration; 4],
+    /// The set-up times of the solve with the limit rows, where a deadline
+    /// is set: without the time for one, the step does not start it.
+    row_set_up: SetUpTimes,
 }
 
 impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
@@ -153,7 +151,7 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             }
             None => Budget::unlimited(),
         };
-        Ok(Self {
+        let mut controller = Self {
             name: name.to_owned(),
             model,
             condenser,
@@ -172,10 +170,47 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             plan_age: None,
             relaxed: vec![0.0; m],
             relaxed_optimal: false,
-            row_times: [Duration::ZERO; 4],
+            row_set_up: SetUpTimes::default(),
             problem,
             solver_settings,
-        })
+        };
+        if controller.solver_settings.deadline.is_some() && controller.limit_rows.is_some() {
+            controller.probe_row_set_up();
+        }
+        Ok(controller)
+    }
+
+    /// Times the set-up of a solve with the limit rows (the dense QP and its
+    /// rows built, `H⁻¹` written) at rest at `q = 0`, three times, and keeps
+    /// the least: the set-up's cost before any step has measured one (its
+    /// work depends on the sizes, not on the state). Each probe solve is
+    /// given one iteration; everything it leaves is reset.
+    fn probe_row_set_up(&mut self) {
+        let (q, qd) = (Vector::<N>::zeros(), Vector::<N>::zeros());
+        let Ok(step) = TaylorStep::at(&self.model, &q, &qd, self.problem.period) else { return };
+        let previous = self.within_torque_limits(self.model.gravity(&q));
+        let mut least: Option<Duration> = None;
+        for _ in 0..3 {
+            if let Some(structured) = self.solver.operator()
+                && !structured.prepare(&self.problem.torque_limit, &step.mass_inverse)
+            {
+                return;
+            }
+            self.budget.reset(1);
+            self.u.fill(0.0);
+            let started = Instant::now();
+            self.solve_with_rows(&step, &q, &qd, &previous);
+            let set_up = self.limit_rows.as_ref().and_then(LimitRows::inverted_at).map(|end| end - started);
+            least = match (least, set_up) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+        }
+        self.u.fill(0.0);
+        if let Some(rows) = self.limit_rows.as_mut() {
+            rows.solved_with_rows(false);
+        }
+        self.row_set_up.probe = least.unwrap_or_default();
     }
 
     /// The problem as solved: with a dual mode, its `P` is also the terminal
@@ -338,10 +373,10 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
             Some(rows) if info.status != SolveStatus::Failed && rows.violated(&step, (q, qd), &previous, &self.u) => {
                 self.relaxed.copy_from_slice(&self.u);
                 self.relaxed_optimal = info.status == SolveStatus::Optimal;
-                // Without the time to build the row QP before the deadline,
-                // the relaxation is the step's iterate.
-                let set_up = self.row_times.iter().copied().min().unwrap_or_default();
-                if !self.budget.affords(set_up) {
+                // Without the time to set the row QP up before the deadline
+                // (past it no check divides the work), the relaxation is the
+                // step's iterate.
+                if !self.budget.affords(self.row_set_up.estimate()) {
                     rows.solved_with_rows(false);
                     return Ok((QpInfo { status: SolveStatus::MaxIterations, ..info }, relaxation, step));
                 }
@@ -349,14 +384,15 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
                 // better warm start (its active rows and bounds), else the
                 // relaxation's (the rows it violates).
                 rows.warm_start(&mut self.u);
-                let timer = self.budget.has_deadline().then(Instant::now);
+                let started = Instant::now();
                 let (with_rows, relaxation) = self.solve_with_rows(&step, q, qd, &previous);
-                if let Some(timer) = timer {
-                    self.row_times.rotate_left(1);
-                    self.row_times[3] = timer.elapsed();
-                }
                 if let Some(rows) = self.limit_rows.as_mut() {
                     rows.solved_with_rows(with_rows.status != SolveStatus::Failed);
+                    if self.budget.has_deadline()
+                        && let Some(end) = rows.inverted_at().filter(|end| *end >= started)
+                    {
+                        self.row_set_up.record(end - started);
+                    }
                 }
                 Ok((QpInfo { iterations: info.iterations + with_rows.iterations, ..with_rows }, relaxation, step))
             }
@@ -569,5 +605,29 @@ where
             faults: None,
         };
         Ok(Step { torque: tau, report })
+    }
+}
+
+/// The set-up times of the solve with the limit rows: the probe's at
+/// construction and the last five measured (zero until measured).
+#[derive(Debug, Default)]
+struct SetUpTimes {
+    probe: Duration,
+    recent: [Duration; 5],
+    next: usize,
+}
+
+impl SetUpTimes {
+    /// The larger of the probe's time and the median of the last five: a
+    /// cold set-up counts, one preempted by the OS does not stay.
+    fn estimate(&self) -> Duration {
+        let mut sorted = self.recent;
+        sorted.sort_unstable();
+        self.probe.max(sorted[2])
+    }
+
+    fn record(&mut self, time: Duration) {
+        self.recent[self.next] = time;
+        self.next = (self.next + 1) % self.recent.len();
     }
 }

@@ -24,6 +24,7 @@ use crate::StructuredInverse;
 use cesmpc_model::{JointLimits, TaylorStep, Vector};
 use cesmpc_qp::{BoxQp, Budget, MultiplierSearch, QpInfo, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
 use faer::{Col, Mat};
+use std::time::Instant;
 
 /// Exact-penalty weight of the limit rows, relative to the equilibrated QP
 /// (`ρ = LIMIT_PENALTY (1 + |f|∞)`).
@@ -64,6 +65,11 @@ pub(crate) struct LimitRows<const N: usize> {
     last_objective: f64,
     /// Each slack group's largest violation, for the objective.
     slacks: Vec<f64>,
+    /// The step's budget, shared with `solver`.
+    budget: Budget,
+    /// When the last step's first solve had written `H⁻¹` (`None`: it
+    /// stopped before, or there was none).
+    inverted: Option<Instant>,
 }
 
 /// A kind of limit rows, `Z` rows per joint.
@@ -143,6 +149,8 @@ impl<const N: usize> LimitRows<N> {
             last_with_rows: false,
             last_objective: f64::NAN,
             slacks: vec![0.0; groups],
+            budget: Budget::unlimited(),
+            inverted: None,
         }
     }
 
@@ -255,6 +263,7 @@ impl<const N: usize> LimitRows<N> {
         let mut structure = structure;
         // σ = 1: the Hessian as built (a box search may have left another).
         let info = solve_scaled(&mut self.solver, &self.qp, structure.as_deref_mut(), (1.0, scale), z);
+        self.inverted = self.solver.inverted_at();
         let answer = match terminal {
             Some(terminal) => self.search_terminal((qp, scale), terminal, structure, info, z),
             None => (info, f64::NAN),
@@ -278,6 +287,11 @@ impl<const N: usize> LimitRows<N> {
         let r0 = terminal.radius(z);
         if let Some(answer) = MultiplierSearch::settled(r0, info) {
             return answer;
+        }
+        if info.status == SolveStatus::MaxIterations && self.budget.exhausted() {
+            // The search would stop at its first solve, which starts with
+            // nothing left: its answer, without building CᵀC.
+            return (info, (r0 - 1.0).max(0.0));
         }
         let column = |j: usize| &terminal.rows[j * k..(j + 1) * k];
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
@@ -326,8 +340,15 @@ impl<const N: usize> LimitRows<N> {
         slack.iter().map(|s| qp.penalty.linear * s + qp.penalty.quadratic / 2.0 * s * s).sum()
     }
 
+    /// When the last solve with the rows had written `H⁻¹` for its first
+    /// QP ([`RowDualActiveSet::inverted_at`]).
+    pub(crate) fn inverted_at(&self) -> Option<Instant> {
+        self.inverted
+    }
+
     /// Shares the step's `budget` with the row solver.
     pub(crate) fn set_budget(&mut self, budget: Budget) {
+        self.budget = budget.clone();
         self.solver.set_budget(budget);
     }
 
@@ -446,7 +467,10 @@ fn solve_scaled<const N: usize>(
 ) -> QpInfo {
     match structure {
         Some(inverse) => {
-            solver.solve_with_inverse(qp, |s| inverse.scale_terminal(sigma) && inverse.write_equilibrated(scale, s), z)
+            let write = |s: &mut [f64], budget: &Budget| {
+                inverse.scale_terminal(sigma) && inverse.write_equilibrated(scale, s, || budget.past_deadline())
+            };
+            solver.solve_with_inverse(qp, write, z)
         }
         None => solver.solve(qp, z),
     }

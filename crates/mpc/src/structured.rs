@@ -433,10 +433,15 @@ impl<const N: usize> StructuredInverse<N> {
     /// (and terminal scale), column-major and whole into `out` (`(N Z)²`),
     /// one [`StructuredInverse::column`] per column: `O(Z N²)` each without
     /// a terminal weight, against the `O(Z³ N³)` of inverting `D H D`.
-    /// Returns `false` (and `out` unspecified) when a value is not finite.
-    pub fn write_equilibrated(&mut self, scale: &[f64], out: &mut [f64]) -> bool {
+    /// Returns `false` (and `out` unspecified) when a value is not finite,
+    /// or as soon as `stop` (asked before each column) says so: a write
+    /// that a deadline can interrupt.
+    pub fn write_equilibrated(&mut self, scale: &[f64], out: &mut [f64], stop: impl Fn() -> bool) -> bool {
         let m = self.dim();
         for (j, column) in out.chunks_exact_mut(m).take(m).enumerate() {
+            if stop() {
+                return false;
+            }
             InverseHessian::column(self, j, column);
             let sj = scale[j];
             for (value, si) in column.iter_mut().zip(scale) {

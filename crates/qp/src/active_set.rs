@@ -117,7 +117,7 @@ impl BoxQpSolver for ActiveSet {
                 Bound::Free
             };
         }
-        if self.budget.past_deadline() {
+        if self.budget.exhausted() {
             return QpInfo { status: SolveStatus::MaxIterations, iterations: 0 };
         }
         let bounds = &self.bounds;

@@ -130,9 +130,16 @@ impl Budget {
         self.0.as_ref().is_some_and(|shared| shared.deadline.load(Ordering::Relaxed) != u64::MAX)
     }
 
+    /// Whether nothing is left: no iteration, or the deadline has passed
+    /// (which empties the budget). What a solver checks before it starts,
+    /// since a solve that needs no iteration still costs its factorisation.
+    pub fn exhausted(&self) -> bool {
+        self.left() == Some(0) || self.past_deadline()
+    }
+
     /// Whether the deadline has passed (which empties the budget): what a
-    /// solver checks before it starts, since a solve that needs no
-    /// iteration still costs its factorisation.
+    /// solver checks between the pieces of work that take no iteration (the
+    /// sweeps of an inversion, the proposals of a warm start).
     pub fn past_deadline(&self) -> bool {
         match &self.0 {
             Some(shared) if shared.past_deadline() => {

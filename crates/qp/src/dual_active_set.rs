@@ -80,6 +80,8 @@ pub struct DualActiveSet {
     free: FreeRows,
     max_iterations: usize,
     budget: Budget,
+    /// The last solve ran out of time while setting up its warm start.
+    cold: bool,
 }
 
 #[allow(clippy::needless_range_loop, reason = "x, the bounds and the working-set flags share the index")]
@@ -106,15 +108,18 @@ impl DualActiveSet {
             free: FreeRows::new(m),
             max_iterations,
             budget: Budget::unlimited(),
+            cold: false,
         }
     }
 
     /// `S = H⁻¹` ([`SpdInverse`]); `false` if `H` is not (numerically)
-    /// positive definite.
+    /// positive definite, or the budget's deadline passed during the
+    /// inversion.
     fn invert(&mut self, qp: &BoxQp) -> bool {
         self.cached.fill(true);
         self.priority.fill(1.0);
-        self.inverse.invert(&qp.h, &mut self.s)
+        let budget = &self.budget;
+        self.inverse.invert_until(&qp.h, &mut self.s, || budget.past_deadline())
     }
 
     /// `x* = -S f` from the whole of `S`.
@@ -174,10 +179,11 @@ impl DualActiveSet {
         self.iterate(bounds, x, &mut |i, column| inverse.column(i, column))
     }
 
-    /// Past the budget's deadline before the solve starts: `x` projected onto
-    /// the box, status `MaxIterations`.
+    /// The budget exhausted ([`Budget::exhausted`]) before the solve starts
+    /// or during its inversion: `x` projected onto the box, status
+    /// `MaxIterations`.
     fn spent(&self, b: Bounds<'_>, x: &mut [f64]) -> Option<QpInfo> {
-        if !self.budget.past_deadline() {
+        if !self.budget.exhausted() {
             return None;
         }
         clamp_into(b, x);
@@ -268,7 +274,7 @@ impl BoxQpSolver for DualActiveSet {
 
     /// Each working-set change takes one iteration of `budget`: the main
     /// loop's, and the drops that make a warm start dual feasible; a solve
-    /// past the budget's deadline stops before its inversion.
+    /// past the budget's deadline stops before its inversion, or during it.
     fn set_budget(&mut self, budget: Budget) -> bool {
         self.budget = budget;
         true
@@ -279,8 +285,10 @@ impl BoxQpSolver for DualActiveSet {
             return spent;
         }
         if !self.invert(qp) {
-            clamp_into(Bounds::of(qp), x);
-            return QpInfo { status: SolveStatus::Failed, iterations: 0 };
+            return self.spent(Bounds::of(qp), x).unwrap_or_else(|| {
+                clamp_into(Bounds::of(qp), x);
+                QpInfo { status: SolveStatus::Failed, iterations: 0 }
+            });
         }
         self.unconstrained_minimiser(qp);
         self.iterate(Bounds::of(qp), x, &mut |_, _| {})
@@ -328,21 +336,40 @@ impl DualActiveSet {
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         // Proposed working set: the bounds the projected warm start lies on.
+        // Their columns of S and their factor are the set-up's work: past
+        // the budget's deadline, between two columns or two members, the
+        // solve stops at the projected warm start.
+        // A warm start whose set-up ran out is not tried again: the next
+        // solve proposes none (else a tight deadline could stop every step
+        // there, at the same warm start).
+        let out_of_time = |x: &mut [f64], cold: &mut bool| {
+            *cold = true;
+            fallback(x);
+            QpInfo { status: SolveStatus::MaxIterations, iterations: 0 }
+        };
+        let warm = !std::mem::take(&mut self.cold);
         for i in 0..m {
             let (l, u) = (b.lower[i], b.upper[i]);
             let xi = if x[i].is_finite() { x[i].clamp(l, u) } else { f64::NAN };
-            self.in_set[i] = xi <= l || xi >= u;
+            self.in_set[i] = warm && (xi <= l || xi >= u);
             self.at_upper[i] = xi >= u;
             if self.in_set[i] {
+                if self.budget.past_deadline() {
+                    return out_of_time(x, &mut self.cold);
+                }
                 self.ensure(i, source);
             }
         }
-        let in_set = &self.in_set;
-        if !self.factor.factorise(&self.s, (0..m).filter(|&i| in_set[i])) {
+        let (in_set, budget) = (&self.in_set, &self.budget);
+        let members = (0..m).filter(|&i| in_set[i]).take_while(|_| !budget.past_deadline());
+        if !self.factor.factorise(&self.s, members) {
             for flag in self.in_set.iter_mut() {
                 *flag = false;
             }
             self.factor.factorise(&self.s, std::iter::empty());
+        }
+        if self.budget.past_deadline() {
+            return out_of_time(x, &mut self.cold);
         }
         for (side, &i) in self.side.iter_mut().zip(self.factor.indices()) {
             *side = if self.at_upper[i] { 1.0 } else { -1.0 };

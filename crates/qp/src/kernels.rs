@@ -59,13 +59,20 @@ impl SpdInverse {
     /// `false` if `A` is not (numerically) positive definite or the inverse
     /// is not finite.
     pub fn invert(&mut self, a: &Mat<f64>, s: &mut [f64]) -> bool {
+        self.invert_until(a, s, || false)
+    }
+
+    /// [`SpdInverse::invert`], asking `stop` before each of its `m` sweeps
+    /// (`O(m²)` each) and returning `false` (`s` unspecified) as soon as it
+    /// says so: an inversion that a deadline can interrupt.
+    pub fn invert_until(&mut self, a: &Mat<f64>, s: &mut [f64], stop: impl Fn() -> bool) -> bool {
         let m = self.m;
         for j in 0..m {
             for (to, from) in s[j * m..(j + 1) * m].iter_mut().zip(a.col_as_slice(j)) {
                 *to = *from;
             }
         }
-        self.arch.dispatch(Sweeps { a: s, m, pivot: &mut self.pivot })
+        self.arch.dispatch(Sweeps { a: s, m, pivot: &mut self.pivot, stop: &stop })
     }
 }
 
@@ -75,6 +82,7 @@ struct Sweeps<'a> {
     a: &'a mut [f64],
     m: usize,
     pivot: &'a mut [f64],
+    stop: &'a dyn Fn() -> bool,
 }
 
 impl pulp::WithSimd for Sweeps<'_> {
@@ -82,13 +90,13 @@ impl pulp::WithSimd for Sweeps<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
-        let Self { a, m, pivot } = self;
+        let Self { a, m, pivot, stop } = self;
         // Sweep k: a_ij -= a_ik a_kj / d (i, j != k), a_ik = a_ik / d,
         // a_kj = a_kj / d, a_kk = -1 / d with d = a_kk; after all m sweeps
         // the buffer holds -A⁻¹.
         for k in 0..m {
             let d = a[k * m + k];
-            if d.is_nan() || d <= 0.0 {
+            if d.is_nan() || d <= 0.0 || stop() {
                 return false;
             }
             let inv = 1.0 / d;

@@ -4,6 +4,7 @@ use crate::box_qp::{QpInfo, SolveStatus};
 use crate::budget::Budget;
 use crate::inverse_factor::InverseFactor;
 use crate::kernels::{SpdInverse, axpy, dot};
+use std::time::Instant;
 
 /// The exact penalty of [`RowQp`]'s soft rows: a group's slack `s >= 0`
 /// costs `linear s + quadratic / 2 s²`.
@@ -186,6 +187,11 @@ pub struct RowDualActiveSet {
     r: Vec<f64>,
     max_iterations: usize,
     budget: Budget,
+    /// When the last solve had written `H⁻¹` (`None`: it stopped before).
+    inverted: Option<Instant>,
+    /// The last solve ran out of time while proposing its warm start's
+    /// bounds and rows.
+    cold: bool,
 }
 
 impl RowDualActiveSet {
@@ -215,15 +221,28 @@ impl RowDualActiveSet {
             r: vec![0.0; n],
             max_iterations,
             budget: Budget::unlimited(),
+            inverted: None,
+            cold: false,
         }
     }
 
     /// Shares `budget` (see [`Budget`]): each working-set change (and each
     /// drop of a warm start's member) takes one of its iterations, and a
-    /// solve stops when none is left (its iterate projected onto the box),
-    /// before its inversion when past the budget's deadline.
+    /// solve stops when none is left (its iterate projected onto the box).
+    /// Past the budget's deadline it stops before its inversion, during it
+    /// (between sweeps, or where a supplied inverse stops) or between the
+    /// proposals of its warm start.
     pub fn set_budget(&mut self, budget: Budget) {
         self.budget = budget;
+    }
+
+    /// When the last solve had written `H⁻¹`, before its first proposal or
+    /// iteration; `None` when it stopped before. With the time its caller
+    /// began building the QP, the time of the set-up, the work before the
+    /// first iteration whose length a caller with a deadline must know
+    /// beforehand.
+    pub fn inverted_at(&self) -> Option<Instant> {
+        self.inverted
     }
 
     /// The constraint of an id: `0..m` upper bounds, `m..2m` lower bounds,
@@ -478,7 +497,9 @@ impl RowDualActiveSet {
     /// the projection of 0 onto the box.
     pub fn solve(&mut self, qp: &RowQp, x: &mut [f64]) -> QpInfo {
         let finite = |j: usize| qp.h.col_as_slice(j).iter().all(|v| v.is_finite());
-        self.solve_inverted(qp, x, |inverse, s| (0..qp.h.ncols()).all(finite) && inverse.invert(&qp.h, s))
+        self.solve_inverted(qp, x, |inverse, s, budget| {
+            (0..qp.h.ncols()).all(finite) && inverse.invert_until(&qp.h, s, || budget.past_deadline())
+        })
     }
 
     /// Solves `qp` as [`RowDualActiveSet::solve`], with `H⁻¹` supplied by
@@ -486,34 +507,44 @@ impl RowDualActiveSet {
     /// (column-major, both triangles, `m x m`) into the buffer it receives
     /// and returns `false` when it has none (the solve then fails). For
     /// Hessians whose inverse the caller knows from their structure at less
-    /// than the `O(m³)` of an inversion; `qp.h` is not read.
+    /// than the `O(m³)` of an inversion; `qp.h` is not read. It also
+    /// receives the solver's [`Budget`]: a long write may stop when
+    /// [`Budget::past_deadline`] and return `false`, and the solve then
+    /// ends with status `MaxIterations` and its warm start projected onto
+    /// the box.
     pub fn solve_with_inverse(
         &mut self,
         qp: &RowQp,
-        inverse: impl FnOnce(&mut [f64]) -> bool,
+        inverse: impl FnOnce(&mut [f64], &Budget) -> bool,
         x: &mut [f64],
     ) -> QpInfo {
-        self.solve_inverted(qp, x, |_, s| inverse(s))
+        self.solve_inverted(qp, x, |_, s, budget| inverse(s, budget))
     }
 
-    /// The solve, with `S = H⁻¹` written by `invert`.
+    /// The solve, with `S = H⁻¹` written by `invert` (which may stop at the
+    /// budget's deadline).
     fn solve_inverted(
         &mut self,
         qp: &RowQp,
         x: &mut [f64],
-        invert: impl FnOnce(&mut SpdInverse, &mut [f64]) -> bool,
+        invert: impl FnOnce(&mut SpdInverse, &mut [f64], &Budget) -> bool,
     ) -> QpInfo {
         let m = self.m;
+        self.inverted = None;
         let dims_ok = qp.dim() == m && qp.row_count() == self.k && qp.groups == self.groups && x.len() >= m;
-        if dims_ok && self.budget.past_deadline() {
-            for (j, v) in x[..m].iter_mut().enumerate() {
-                *v = if v.is_finite() { *v } else { 0.0 }.clamp(qp.lower[j], qp.upper[j]);
-            }
-            return QpInfo { status: SolveStatus::MaxIterations, iterations: 0 };
+        if dims_ok && self.budget.exhausted() {
+            return out_of_time(qp, x, m);
         }
-        if !dims_ok || !qp.is_well_formed() || !self.scan_rows(qp) || !invert(&mut self.inverse, &mut self.s) {
+        if !dims_ok || !qp.is_well_formed() || !self.scan_rows(qp) {
             return failed(dims_ok.then_some(qp), x, m, 0);
         }
+        if !invert(&mut self.inverse, &mut self.s, &self.budget) {
+            if self.budget.past_deadline() {
+                return out_of_time(qp, x, m);
+            }
+            return failed(Some(qp), x, m, 0);
+        }
+        self.inverted = Some(Instant::now());
         pulp::Arch::new().dispatch(RowIterations { solver: self, qp, x })
     }
 
@@ -557,29 +588,51 @@ impl RowDualActiveSet {
         self.set_weights(qp);
         // Proposed working set: the slacks' bounds and the box bounds on
         // which the projected warm start lies.
+        // Each proposal costs a product with S (O(m²) for a row): past the
+        // budget's deadline the solve stops at the projected warm start,
+        // and the next solve proposes none of its bounds or rows (else a
+        // tight deadline could stop every step there, at the same warm
+        // start).
+        let warm = !std::mem::take(&mut self.cold);
         for g in 0..self.groups {
             self.propose(qp, 2 * m + 2 * self.k + g);
         }
-        for (j, &xj) in x.iter().enumerate().take(m) {
-            let xj = if xj.is_finite() { xj.clamp(qp.lower[j], qp.upper[j]) } else { f64::NAN };
+        for j in 0..m {
+            let xj = if x[j].is_finite() { x[j].clamp(qp.lower[j], qp.upper[j]) } else { f64::NAN };
             self.point[j] = if xj.is_nan() { 0.0 } else { xj };
-            if xj >= qp.upper[j] {
-                self.propose(qp, j);
+            let bound = if !warm {
+                continue;
+            } else if xj >= qp.upper[j] {
+                j
             } else if xj <= qp.lower[j] {
-                self.propose(qp, m + j);
+                m + j
+            } else {
+                continue;
+            };
+            if self.budget.past_deadline() {
+                self.cold = true;
+                return out_of_time(qp, x, m);
             }
+            self.propose(qp, bound);
         }
         // And the rows the projected warm start meets or violates (a solve
         // warm-started from a neighbouring problem's solution, as in a
         // multiplier search, starts from its active rows).
         self.update_rows(qp);
-        for i in 0..self.k {
+        for i in (0..self.k).filter(|_| warm) {
             let (v, l, u) = (self.cx[i], qp.row_lower[i], qp.row_upper[i]);
-            if u.is_finite() && v >= u - 1e-9 * (1.0 + u.abs()) {
-                self.propose(qp, 2 * m + i);
+            let row = if u.is_finite() && v >= u - 1e-9 * (1.0 + u.abs()) {
+                2 * m + i
             } else if l.is_finite() && v <= l + 1e-9 * (1.0 + l.abs()) {
-                self.propose(qp, 2 * m + self.k + i);
+                2 * m + self.k + i
+            } else {
+                continue;
+            };
+            if self.budget.past_deadline() {
+                self.cold = true;
+                return out_of_time(qp, x, m);
             }
+            self.propose(qp, row);
         }
         let x_star = std::mem::take(&mut self.z);
         let (mut iterations, dual_feasible) = self.make_dual_feasible(qp, &x_star);
@@ -666,6 +719,16 @@ fn failed(qp: Option<&RowQp>, x: &mut [f64], m: usize, iterations: usize) -> QpI
         *xj = qp.map_or(0.0, |qp| 0.0_f64.clamp(qp.lower[j], qp.upper[j]));
     }
     QpInfo { status: SolveStatus::Failed, iterations }
+}
+
+/// The answer of a solve stopped at the budget's deadline before its first
+/// iteration: the warm start `x` projected onto the box (a value that is
+/// not finite becomes 0 first).
+fn out_of_time(qp: &RowQp, x: &mut [f64], m: usize) -> QpInfo {
+    for (j, v) in x[..m].iter_mut().enumerate() {
+        *v = if v.is_finite() { *v } else { 0.0 }.clamp(qp.lower[j], qp.upper[j]);
+    }
+    QpInfo { status: SolveStatus::MaxIterations, iterations: 0 }
 }
 
 /// [`RowDualActiveSet::iterate`] as a `pulp` operation.

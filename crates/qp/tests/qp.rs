@@ -502,3 +502,64 @@ fn a_deadline_affords_only_the_work_that_fits_and_then_empties_the_budget() {
     budget.reset(3);
     assert!(!budget.has_deadline() && budget.take(), "a reset clears the deadline");
 }
+
+/// A warm start whose set-up runs out of time (the deadline passes while
+/// its bounds' columns are fetched) ends the solve at the projected warm
+/// start with no iteration, and is not proposed again: the next solve
+/// starts cold (more iterations, the same minimiser), and the one after it
+/// warm again (none).
+#[test]
+fn a_warm_start_that_ran_out_of_time_is_not_proposed_again() {
+    use cesmpc_qp::Budget;
+    use std::time::Duration;
+    /// Serves columns as `DenseInverse`, and ends the budget's deadline at
+    /// the first one while `late`.
+    struct Late {
+        inner: DenseInverse,
+        budget: Budget,
+        late: bool,
+    }
+    impl InverseHessian for Late {
+        fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+            self.inner.apply(x, out);
+        }
+        fn column(&mut self, i: usize, out: &mut [f64]) {
+            if self.late {
+                self.budget.set_deadline(Duration::ZERO);
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            self.inner.column(i, out);
+        }
+    }
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+    let m = 12;
+    let qp = random_qp(m, &seed);
+    let column = |c: &faer::Col<f64>| (0..m).map(|i| c[i]).collect::<Vec<_>>();
+    let (f, lower, upper) = (column(&qp.f), column(&qp.lower), column(&qp.upper));
+    let priority = vec![1.0; m];
+    let budget = Budget::limited();
+    let mut operator = Late { inner: DenseInverse::of(&qp), budget: budget.clone(), late: false };
+    let mut solver = DualActiveSet::new(m, 10 * m);
+    solver.set_budget(budget.clone());
+    let mut solve = |operator: &mut Late, x: &mut Vec<f64>| {
+        budget.reset(1000);
+        solver.solve_operator(operator, (&f, &priority), &lower, &upper, x)
+    };
+    let mut optimum = vec![0.0; m];
+    assert_eq!(solve(&mut operator, &mut optimum).status, SolveStatus::Optimal);
+    let active = (0..m).filter(|&i| optimum[i] <= lower[i] || optimum[i] >= upper[i]).count();
+    assert!(active >= 2, "{active} bounds active");
+    operator.late = true;
+    let mut x = optimum.clone();
+    let info = solve(&mut operator, &mut x);
+    assert_eq!((info.status, info.iterations), (SolveStatus::MaxIterations, 0));
+    assert_eq!(x, optimum);
+    operator.late = false;
+    let info = solve(&mut operator, &mut x);
+    assert_eq!(info.status, SolveStatus::Optimal);
+    assert!(info.iterations >= active, "cold: {} iterations for {active} bounds", info.iterations);
+    let gap = x.iter().zip(&optimum).fold(0.0_f64, |a, (u, v)| a.max((u - v).abs()));
+    assert!(gap < 1e-9, "{gap:e}");
+    let info = solve(&mut operator, &mut x);
+    assert_eq!((info.status, info.iterations), (SolveStatus::Optimal, 0));
+}

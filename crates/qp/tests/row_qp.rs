@@ -2,7 +2,9 @@
 //! in `(x, s)`, computed here from the problem data alone, and against the
 //! box solvers where the rows are loose.
 
-use cesmpc_qp::{BoxQp, BoxQpSolver, DualActiveSet, RowConstraint, RowDualActiveSet, RowPenalty, RowQp, SolveStatus};
+use cesmpc_qp::{
+    BoxQp, BoxQpSolver, Budget, DualActiveSet, RowConstraint, RowDualActiveSet, RowPenalty, RowQp, SolveStatus,
+};
 use proptest::prelude::*;
 
 /// A random instance: `H = AᵀA + 0.1 I`, a box `[-b, b]`, `k` rows in
@@ -163,7 +165,7 @@ fn a_supplied_inverse_is_the_one_used() {
     let inverse = qp.h.llt(faer::Side::Lower).unwrap().solve(faer::Mat::<f64>::identity(m, m));
     let supply = |factor: f64| {
         let inverse = &inverse;
-        move |s: &mut [f64]| {
+        move |s: &mut [f64], _: &Budget| {
             for j in 0..m {
                 for i in 0..m {
                     s[j * m + i] = inverse[(i, j)] * if i == j { factor } else { 1.0 };
@@ -183,7 +185,41 @@ fn a_supplied_inverse_is_the_one_used() {
     let mut z = vec![0.0; m];
     solver.solve_with_inverse(&qp, supply(1.1), &mut z);
     assert!(kkt_violation(&qp, &z, &solver) > 1e-4);
-    assert_eq!(solver.solve_with_inverse(&qp, |_| false, &mut z).status, SolveStatus::Failed);
+    assert_eq!(solver.solve_with_inverse(&qp, |_, _| false, &mut z).status, SolveStatus::Failed);
+}
+
+/// An inversion stopped at the deadline ends the solve as out of budget,
+/// not failed, at the warm start projected onto the box; the dense
+/// inversion asks before each sweep and stops at the first yes.
+#[test]
+fn an_inversion_stops_at_the_deadline() {
+    let seed: Vec<f64> = (0..37).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+    let (m, k) = (10, 14);
+    let qp = random_row_qp(m, k, 3, &seed, RowPenalty { linear: 1e3, quadratic: 1.0 });
+    let mut solver = RowDualActiveSet::new(m, k, 3, 1000);
+    let budget = Budget::limited();
+    solver.set_budget(budget.clone());
+    budget.reset(1000);
+    let warm: Vec<f64> = (0..m).map(|j| if j % 2 == 0 { 1e3 } else { 0.01 * j as f64 }).collect();
+    let mut x = warm.clone();
+    let late = |_: &mut [f64], budget: &Budget| {
+        budget.set_deadline(std::time::Duration::ZERO);
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        false
+    };
+    let info = solver.solve_with_inverse(&qp, late, &mut x);
+    assert_eq!(info.status, SolveStatus::MaxIterations);
+    let projected: Vec<f64> = (0..m).map(|j| warm[j].clamp(qp.lower[j], qp.upper[j])).collect();
+    assert_eq!(x, projected);
+    let asked = std::cell::Cell::new(0);
+    let mut s = vec![0.0; m * m];
+    let stop = || {
+        asked.set(asked.get() + 1);
+        asked.get() == 4
+    };
+    assert!(!cesmpc_qp::kernels::SpdInverse::new(m).invert_until(&qp.h, &mut s, stop));
+    assert_eq!(asked.get(), 4);
+    assert!(cesmpc_qp::kernels::SpdInverse::new(m).invert_until(&qp.h, &mut s, || false));
 }
 
 /// With rows that never bind the problem is the box QP: the same point as
