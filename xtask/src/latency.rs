@@ -165,6 +165,9 @@ impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N,
     fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
         self.inner.set_disturbance(torque)
     }
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        self.inner.prepare(state, window)
+    }
     fn step(
         &mut self,
         k: usize,

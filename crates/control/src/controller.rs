@@ -140,6 +140,21 @@ pub trait Controller<const N: usize, const D: usize> {
         Err(ControllerError::Unsupported("a disturbance torque estimate"))
     }
 
+    /// Pays the first step's cold cost before the loop starts: a
+    /// controller that plans solves at `state` (the state the loop starts
+    /// from) and `window` (the first step's) without its per-step budget,
+    /// and keeps the answer as the warm start of its first step; nothing
+    /// else changes (the next step is still the first, and nothing is
+    /// applied). The default does nothing. Call it after construction, out
+    /// of the loop's period; an error here is the first step's error too.
+    ///
+    /// # Errors
+    /// As [`Controller::step`].
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        let _ = (state, window);
+        Ok(())
+    }
+
     /// Torque command for sample `k` (time `k T`) from the measured state
     /// and the reference window (`window.sample(0)` at `k T`).
     ///
@@ -176,6 +191,10 @@ impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N,
 
     fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
         (**self).set_disturbance(torque)
+    }
+
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        (**self).prepare(state, window)
     }
 
     fn step(

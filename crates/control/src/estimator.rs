@@ -301,6 +301,15 @@ where
         Err(ControllerError::Unsupported("a disturbance estimate: the estimator makes its own"))
     }
 
+    /// The inner controller prepares at the measured state (without the
+    /// first step's prediction over the delays: a warm start only) and the
+    /// window its first step will read; the estimator does not move.
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        window.require(self.window_len())?;
+        let qd = if self.settings.velocity_std.is_some() { state.qd } else { Vector::zeros() };
+        self.inner.prepare(&JointState { q: state.q, qd }, &window.skip(self.settings.actuation_delay))
+    }
+
     fn step(
         &mut self,
         k: usize,

@@ -251,6 +251,14 @@ where
         }
     }
 
+    /// The wrapped controller prepares; its failure is not a fault of the
+    /// arm (the first step meets the same state and falls back if it must).
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        window.require(self.window_len())?;
+        let _ = self.inner.prepare(state, window);
+        Ok(())
+    }
+
     /// Every outcome of the wrapped controller becomes a finite torque
     /// within the limits. Fails only for a window shorter than
     /// [`Controller::window_len`] without the hold policy: a mistake of the

@@ -86,7 +86,9 @@ pub struct PredictiveController<R, const N: usize> {
     plan_age: Option<usize>,
     /// The step's solution of the QP without the limit rows, valid where
     /// `relaxed_optimal` (it was solved to optimality and the rows were then
-    /// needed): a candidate iterate when the solve with the rows runs out.
+    /// needed): a candidate iterate when the solve with the rows runs out;
+    /// shifted at the step's end, the next relaxation's warm start after a
+    /// step with the rows.
     relaxed: Vec<f64>,
     relaxed_optimal: bool,
     /// The set-up times of the solve with the limit rows, where a deadline
@@ -365,6 +367,12 @@ impl<R: Dynamics<N>, const N: usize> PredictiveController<R, N> {
         self.relaxed_optimal = false;
         if let Some(rows) = self.limit_rows.as_mut() {
             rows.keep_shifted(&self.u);
+            // After a step with the rows, the relaxation starts from its own
+            // last solution, shifted, rather than from the rows' (from which
+            // it would first have to leave every active row's bounds).
+            if rows.last_with_rows() {
+                self.u.copy_from_slice(&self.relaxed);
+            }
         }
         let (info, relaxation) = self.solve_torque_limited(&step, q, qd, &previous);
         // The QP without the limit rows is a relaxation: where its solution
@@ -522,12 +530,45 @@ where
         Ok(())
     }
 
+    /// Solves the first step's QP at `state` without the step's budget or
+    /// deadline (each solve's own cap still holds) and keeps its sequence
+    /// as the first step's warm start: that step then starts from its
+    /// answer, at the cost of one warm solve. The applied torque, the
+    /// certified plan and the step count are left as they were.
+    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
+        let step = self.advance(state, window, false)?;
+        // Undo the step's shift: the warm start is the sequence from now.
+        let m = self.u.len();
+        self.u.copy_within(..m - N, N);
+        self.u[..N].copy_from_slice(step.torque.as_slice());
+        self.relaxed.copy_within(..m - N, N);
+        self.last = None;
+        self.plan_age = None;
+        Ok(())
+    }
+
     fn step(
         &mut self,
         _k: usize,
         state: &JointState<N>,
         window: &ReferenceWindow<'_, N, D>,
     ) -> Result<Step<N>, ControllerError> {
+        self.advance(state, window, true)
+    }
+}
+
+impl<R, const N: usize> PredictiveController<R, N> {
+    /// The control step ([`Controller::step`]); `bounded`: under the
+    /// step's budget and deadline (else only each solve's own cap).
+    fn advance<const D: usize>(
+        &mut self,
+        state: &JointState<N>,
+        window: &ReferenceWindow<'_, N, D>,
+        bounded: bool,
+    ) -> Result<Step<N>, ControllerError>
+    where
+        R: Dynamics<N> + Kinematics<N, D>,
+    {
         let entered = Instant::now();
         state.validate()?;
         window.require(self.problem.horizon + 1)?;
@@ -543,9 +584,9 @@ where
         }
         let start = Instant::now();
         if let Some(iterations) = self.solver_settings.step_iterations() {
-            self.budget.reset(iterations);
+            self.budget.reset(if bounded { iterations } else { usize::MAX });
         }
-        if let Some(deadline) = self.solver_settings.deadline {
+        if let Some(deadline) = self.solver_settings.deadline.filter(|_| bounded) {
             // From the step's start: the synchronisation error counts.
             self.budget.set_deadline(deadline.saturating_sub(entered.elapsed()));
         }
@@ -559,6 +600,7 @@ where
             {
                 let local_time = start.elapsed().as_secs_f64();
                 self.u.copy_within(N.., 0);
+                self.relaxed.copy_within(N.., 0);
                 self.last = Some(tau);
                 self.plan_age = None;
                 let report = StepReport {
@@ -594,8 +636,9 @@ where
         let qp_time = start.elapsed().as_secs_f64();
         let limit = self.problem.torque_limit;
         let active = self.u.iter().enumerate().filter(|(i, u)| u.abs() >= limit[i % N] * (1.0 - 1e-9)).count();
-        // Warm start of the next step: the sequence shifted by one sample.
+        // Warm start of the next step: the sequences shifted by one sample.
         self.u.copy_within(N.., 0);
+        self.relaxed.copy_within(N.., 0);
         self.last = Some(tau);
         let report = StepReport {
             qp: Some(QpReport { status, iterations: info.iterations, active_bounds: active }),

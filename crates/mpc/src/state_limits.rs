@@ -388,6 +388,11 @@ impl<const N: usize> LimitRows<N> {
         self.last_with_rows = with_rows;
     }
 
+    /// Whether the last step was solved with the rows.
+    pub(crate) fn last_with_rows(&self) -> bool {
+        self.last_with_rows
+    }
+
     /// Whether the nominal prediction of the sequence `u` from `(q, q')`,
     /// with `previous` the torque before it, leaves a kept limit (beyond
     /// rounding): [`LimitRows::excess`] above `1e-12`.

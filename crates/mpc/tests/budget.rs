@@ -178,3 +178,35 @@ fn the_iterate_is_made_feasible() {
         assert!(tau.x.abs() <= TORQUE[0] && tau.y.abs() <= TORQUE[1]);
     }
 }
+
+/// A controller prepared at the start ([`Controller::prepare`]) gives the
+/// first step the torque an unprepared one gives (the QP's minimiser is
+/// unique), from its prepared warm start in fewer iterations, and with a
+/// budget of as many units as the unprepared step's iterations (which
+/// the proposals of a warm start's bounds and rows take from too) still
+/// solves that step to optimality where the unprepared one runs out;
+/// preparing applies nothing (no plan certified, no torque held).
+#[test]
+fn a_prepared_first_step_is_the_unprepared_one_from_its_answer() {
+    let reference = circle_reference(40);
+    let start = reference.at(0).q + Vector2::new(-0.3, 0.3);
+    let state = JointState { q: start, qd: Vector2::zeros() };
+    let single = MpcProblem { state_limits: Some(kept_limits()), ..paper_problem(1.0, 1e-4) };
+    let new = |settings: SolverSettings| PredictiveController::new("c", arm(), single.clone(), settings).unwrap();
+    let mut cold = new(SolverSettings::default());
+    let mut prepared = new(SolverSettings::default());
+    let len = cold.window_len();
+    let window = reference.window(0, len);
+    prepared.prepare(&state, &window).unwrap();
+    assert!(prepared.certified_plan().is_none());
+    let (a, b) = (cold.step(0, &state, &window).unwrap(), prepared.step(0, &state, &window).unwrap());
+    assert!((a.torque - b.torque).amax() <= 1e-9 * (1.0 + a.torque.amax()), "{} against {}", a.torque, b.torque);
+    let iterations = |step: &cesmpc_control::Step<2>| step.report.qp.unwrap().iterations;
+    assert!(iterations(&b) < iterations(&a), "{} against {} iterations", iterations(&b), iterations(&a));
+    let as_many = SolverSettings { budget: Some(iterations(&a)), ..SolverSettings::default() };
+    let (mut cold, mut prepared) = (new(as_many), new(as_many));
+    prepared.prepare(&state, &window).unwrap();
+    let status = |step: cesmpc_control::Step<2>| step.report.qp.unwrap().status;
+    assert_eq!(status(cold.step(0, &state, &window).unwrap()), QpStatus::MaxIterations);
+    assert_eq!(status(prepared.step(0, &state, &window).unwrap()), QpStatus::Optimal);
+}

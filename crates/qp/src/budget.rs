@@ -9,16 +9,19 @@ use std::time::{Duration, Instant};
 /// A control step sets it with [`Budget::reset`] (and
 /// [`Budget::set_deadline`]); each solver that holds a clone
 /// ([`crate::ActiveSet::set_budget`], [`crate::DualActiveSet::set_budget`],
-/// [`crate::RowDualActiveSet::set_budget`]) takes one unit per iteration
-/// (one working-set change, or one drop of a warm start's member) and checks
-/// the deadline before each solve (each factorisation). When none is left,
-/// or the deadline has passed, the solve stops with
-/// [`crate::SolveStatus::MaxIterations`] and its iterate projected onto the
-/// box, as at its own cap; [`crate::MultiplierSearch`] stops at the first
-/// solve that ends so. The deadline is checked at those points only, so a
-/// step can overrun it by the longest piece of work between two checks (one
-/// iteration, or one factorisation). [`Budget::unlimited`] (the default)
-/// costs nothing and never runs out.
+/// [`crate::RowDualActiveSet::set_budget`]) takes one unit per iteration:
+/// one working-set change, whether the solve's own, the proposal of one of
+/// its warm start's bounds or rows, or the drop of one of them. A solve
+/// starts only while some is left ([`Budget::exhausted`]), and checks the
+/// deadline between the pieces of its set-up too (the sweeps of an
+/// inversion, the columns of a supplied inverse, the members of a
+/// factor). When none is left, or the deadline has passed, the solve stops
+/// with [`crate::SolveStatus::MaxIterations`] and its iterate projected
+/// onto the box, as at its own cap; [`crate::MultiplierSearch`] stops at
+/// the first solve that ends so. The deadline is checked at those points
+/// only, so a step can overrun it by the longest piece of work between two
+/// checks. [`Budget::unlimited`] (the default) costs nothing and never runs
+/// out.
 ///
 /// ```
 /// use cesmpc_qp::Budget;

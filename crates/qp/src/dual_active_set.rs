@@ -273,8 +273,9 @@ impl BoxQpSolver for DualActiveSet {
     }
 
     /// Each working-set change takes one iteration of `budget`: the main
-    /// loop's, and the drops that make a warm start dual feasible; a solve
-    /// past the budget's deadline stops before its inversion, or during it.
+    /// loop's, the proposals of a warm start's bounds and the drops that
+    /// make it dual feasible; a solve past the budget's deadline stops
+    /// before its inversion, or during it.
     fn set_budget(&mut self, budget: Budget) -> bool {
         self.budget = budget;
         true
@@ -336,12 +337,12 @@ impl DualActiveSet {
             return QpInfo { status: SolveStatus::Failed, iterations: 0 };
         }
         // Proposed working set: the bounds the projected warm start lies on.
-        // Their columns of S and their factor are the set-up's work: past
-        // the budget's deadline, between two columns or two members, the
-        // solve stops at the projected warm start.
-        // A warm start whose set-up ran out is not tried again: the next
-        // solve proposes none (else a tight deadline could stop every step
-        // there, at the same warm start).
+        // Their columns of S and their factor are the set-up's work: out of
+        // budget (each member proposed takes an iteration; the deadline is
+        // also checked between two members of the factor), the solve stops
+        // at the projected warm start. A warm start whose set-up ran out is
+        // not tried again: the next solve proposes none (else a tight bound
+        // could stop every step there, at the same warm start).
         let out_of_time = |x: &mut [f64], cold: &mut bool| {
             *cold = true;
             fallback(x);
@@ -354,7 +355,8 @@ impl DualActiveSet {
             self.in_set[i] = warm && (xi <= l || xi >= u);
             self.at_upper[i] = xi >= u;
             if self.in_set[i] {
-                if self.budget.past_deadline() {
+                // A proposed member is a working-set change: one iteration.
+                if !self.budget.take() {
                     return out_of_time(x, &mut self.cold);
                 }
                 self.ensure(i, source);

@@ -226,12 +226,12 @@ impl RowDualActiveSet {
         }
     }
 
-    /// Shares `budget` (see [`Budget`]): each working-set change (and each
-    /// drop of a warm start's member) takes one of its iterations, and a
-    /// solve stops when none is left (its iterate projected onto the box).
-    /// Past the budget's deadline it stops before its inversion, during it
-    /// (between sweeps, or where a supplied inverse stops) or between the
-    /// proposals of its warm start.
+    /// Shares `budget` (see [`Budget`]): each working-set change (each
+    /// proposal of a warm start's bound or row, each drop, each iteration)
+    /// takes one of its iterations, and a solve stops when none is left
+    /// (its iterate projected onto the box). Past the budget's deadline it
+    /// also stops before its inversion or during it (between sweeps, or
+    /// where a supplied inverse stops).
     pub fn set_budget(&mut self, budget: Budget) {
         self.budget = budget;
     }
@@ -588,11 +588,11 @@ impl RowDualActiveSet {
         self.set_weights(qp);
         // Proposed working set: the slacks' bounds and the box bounds on
         // which the projected warm start lies.
-        // Each proposal costs a product with S (O(m²) for a row): past the
-        // budget's deadline the solve stops at the projected warm start,
-        // and the next solve proposes none of its bounds or rows (else a
-        // tight deadline could stop every step there, at the same warm
-        // start).
+        // Each proposal is a working-set change (one of the budget's
+        // iterations) and costs a product with S (O(m²) for a row): out of
+        // budget the solve stops at the projected warm start, and the next
+        // solve proposes none of its bounds or rows (else a tight bound
+        // could stop every step there, at the same warm start).
         let warm = !std::mem::take(&mut self.cold);
         for g in 0..self.groups {
             self.propose(qp, 2 * m + 2 * self.k + g);
@@ -609,7 +609,7 @@ impl RowDualActiveSet {
             } else {
                 continue;
             };
-            if self.budget.past_deadline() {
+            if !self.budget.take() {
                 self.cold = true;
                 return out_of_time(qp, x, m);
             }
@@ -628,7 +628,7 @@ impl RowDualActiveSet {
             } else {
                 continue;
             };
-            if self.budget.past_deadline() {
+            if !self.budget.take() {
                 self.cold = true;
                 return out_of_time(qp, x, m);
             }

@@ -503,6 +503,18 @@ fn a_deadline_affords_only_the_work_that_fits_and_then_empties_the_budget() {
     assert!(!budget.has_deadline() && budget.take(), "a reset clears the deadline");
 }
 
+/// The QP of the budget tests on an operator (12 variables, several
+/// bounds active at its minimiser) and its `f`, bounds and unit priority
+/// as slices.
+fn budget_fixture() -> (BoxQp, [Vec<f64>; 4]) {
+    let seed: Vec<f64> = (0..31).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+    let m = 12;
+    let qp = random_qp(m, &seed);
+    let column = |c: &faer::Col<f64>| (0..m).map(|i| c[i]).collect::<Vec<_>>();
+    let columns = [column(&qp.f), column(&qp.lower), column(&qp.upper), vec![1.0; m]];
+    (qp, columns)
+}
+
 /// A warm start whose set-up runs out of time (the deadline passes while
 /// its bounds' columns are fetched) ends the solve at the projected warm
 /// start with no iteration, and is not proposed again: the next solve
@@ -531,12 +543,8 @@ fn a_warm_start_that_ran_out_of_time_is_not_proposed_again() {
             self.inner.column(i, out);
         }
     }
-    let seed: Vec<f64> = (0..31).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
-    let m = 12;
-    let qp = random_qp(m, &seed);
-    let column = |c: &faer::Col<f64>| (0..m).map(|i| c[i]).collect::<Vec<_>>();
-    let (f, lower, upper) = (column(&qp.f), column(&qp.lower), column(&qp.upper));
-    let priority = vec![1.0; m];
+    let (qp, [f, lower, upper, priority]) = budget_fixture();
+    let m = qp.dim();
     let budget = Budget::limited();
     let mut operator = Late { inner: DenseInverse::of(&qp), budget: budget.clone(), late: false };
     let mut solver = DualActiveSet::new(m, 10 * m);
@@ -562,4 +570,31 @@ fn a_warm_start_that_ran_out_of_time_is_not_proposed_again() {
     assert!(gap < 1e-9, "{gap:e}");
     let info = solve(&mut operator, &mut x);
     assert_eq!((info.status, info.iterations), (SolveStatus::Optimal, 0));
+}
+
+/// Each bound of a warm start proposed takes one of the budget's
+/// iterations: from the minimiser (its `k` bounds active), `k` are enough
+/// to solve with no iteration, `k - 1` are not.
+#[test]
+fn a_warm_starts_proposals_take_from_the_budget() {
+    use cesmpc_qp::Budget;
+    let (qp, [f, lower, upper, priority]) = budget_fixture();
+    let m = qp.dim();
+    let mut operator = DenseInverse::of(&qp);
+    let mut solver = DualActiveSet::new(m, 10 * m);
+    let mut optimum = vec![0.0; m];
+    assert_eq!(
+        solver.solve_operator(&mut operator, (&f, &priority), &lower, &upper, &mut optimum).status,
+        SolveStatus::Optimal
+    );
+    let active = (0..m).filter(|&i| optimum[i] <= lower[i] || optimum[i] >= upper[i]).count();
+    assert!(active >= 2, "{active} bounds active");
+    let budget = Budget::limited();
+    solver.set_budget(budget.clone());
+    for (units, status) in [(active, SolveStatus::Optimal), (active - 1, SolveStatus::MaxIterations)] {
+        budget.reset(units);
+        let mut x = optimum.clone();
+        let info = solver.solve_operator(&mut operator, (&f, &priority), &lower, &upper, &mut x);
+        assert_eq!((info.status, info.iterations), (status, 0), "{units} units for {active} bounds");
+    }
 }

@@ -72,7 +72,8 @@ impl<const N: usize, const D: usize> RunLog<N, D> {
 /// Runs `steps` control periods of `controller` on `plant` (sample and hold:
 /// measure at `k T`, compute from the window of
 /// [`Controller::window_len`] samples from `k`, apply the saturated torque
-/// over one period).
+/// over one period), after [`Controller::prepare`] at the start's true
+/// state (not timed, not logged).
 ///
 /// The reference must hold at least `steps` samples. A controller error, a
 /// non-finite torque or a diverging plant stops the run; the log then ends
@@ -114,6 +115,12 @@ where
         outcome: Outcome::Completed,
     };
     let window_len = controller.window_len();
+    if steps.min(reference.len()) > 0 {
+        // The first step's cold solve, paid before the loop at the start's
+        // true state; its error, if any, is the first step's too.
+        let (q, qd) = plant.state();
+        let _ = controller.prepare(&JointState { q, qd }, &reference.window(0, window_len));
+    }
     for k in 0..steps.min(reference.len()) {
         let t = k as f64 * reference.period();
         let (q, qd) = plant.state();
