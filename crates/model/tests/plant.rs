@@ -109,6 +109,28 @@ fn measurement_noise_is_seeded_and_has_the_stated_spread() {
     assert_relative_eq!(var_v.sqrt(), 1e-2, max_relative = 0.05);
 }
 
+/// An encoder reading is the nearest count: a multiple of `2π / counts`
+/// within half a count of the true angle, over angles that sweep every
+/// fraction of a count (rounding down or up instead would be a whole
+/// count off at some of them), on both joints with different counts.
+#[test]
+fn an_encoder_reading_is_within_half_a_count_of_the_true_angle() {
+    let counts = Vector2::new(4096.0, 1000.0);
+    let mut s = settings(0.002, 10);
+    s.sensors = Sensors { counts_per_revolution: Some(counts), ..Sensors::default() };
+    let step = counts.map(|n| std::f64::consts::TAU / n);
+    for i in 0..200 {
+        let q = Vector2::new(-1.3 + 0.0123 * i as f64, 2.1 - 0.0171 * i as f64);
+        let mut plant = Plant::new(paper_arm(), s, q, Vector2::zeros()).unwrap();
+        let (reading, _) = plant.measure();
+        for j in 0..2 {
+            let in_counts = reading[j] / step[j];
+            assert!((in_counts - in_counts.round()).abs() < 1e-9, "joint {j}: {in_counts} counts");
+            assert!((reading[j] - q[j]).abs() <= step[j] / 2.0 + 1e-12, "joint {j}: {} for {}", reading[j], q[j]);
+        }
+    }
+}
+
 /// Eq. (5) in matrix form equals the step `predict` takes.
 #[test]
 fn taylor_matrices_reproduce_the_prediction() {

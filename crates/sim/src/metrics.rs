@@ -333,3 +333,22 @@ pub fn metric_columns(joints: usize) -> Vec<String> {
     );
     names
 }
+
+#[cfg(test)]
+mod tests {
+    use super::percentile;
+
+    /// The nearest-rank quantile of known arrays: `ceil(p n)`-th smallest,
+    /// unsorted input, the ends clamped, NaN when empty.
+    #[test]
+    fn the_percentile_of_a_known_array_is_its_nearest_rank() {
+        let hundred: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+        assert_eq!(percentile(&hundred, 0.5).to_bits(), 50.0_f64.to_bits());
+        assert_eq!(percentile(&hundred, 0.99).to_bits(), 99.0_f64.to_bits());
+        assert_eq!(percentile(&hundred, 0.991).to_bits(), 100.0_f64.to_bits());
+        assert_eq!(percentile(&hundred, 1.0).to_bits(), 100.0_f64.to_bits());
+        assert_eq!(percentile(&hundred, 0.0).to_bits(), 1.0_f64.to_bits());
+        assert_eq!(percentile(&[3.0, 1.0, 2.0], 0.5).to_bits(), 2.0_f64.to_bits());
+        assert!(percentile(&[], 0.5).is_nan());
+    }
+}
