@@ -598,3 +598,27 @@ fn a_warm_starts_proposals_take_from_the_budget() {
         assert_eq!((info.status, info.iterations), (status, 0), "{units} units for {active} bounds");
     }
 }
+
+/// The KKT residual at known points of a known QP (`H = I`, `f = (-1,
+/// 3)`, `-2 <= x1 <= 2`, `0 <= x2 <= 1`; minimiser `(1, 0)`): zero at the
+/// minimiser, else the largest of the bound violation and the wrong-signed
+/// or free gradient, each case once.
+#[test]
+fn the_kkt_residual_of_known_points_is_known() {
+    let mut qp = BoxQp::zeros(2);
+    (qp.h[(0, 0)], qp.h[(1, 1)]) = (1.0, 1.0);
+    (qp.f[0], qp.f[1]) = (-1.0, 3.0);
+    (qp.lower[0], qp.upper[0], qp.lower[1], qp.upper[1]) = (-2.0, 2.0, 0.0, 1.0);
+    let cases = [
+        ([1.0, 0.0], 0.0),  // the minimiser: x1 free with g1 = 0, x2 at its lower bound with g2 = 3 >= 0
+        ([0.5, 0.0], 0.5),  // x1 free, g1 = -0.5
+        ([1.0, 0.5], 3.5),  // x2 free, g2 = 3.5
+        ([1.0, -0.1], 0.1), // x2 0.1 below its bound (g2 = 2.9 >= 0 there)
+        ([2.0, 1.0], 4.0),  // both at their upper bounds, g = (1, 4) > 0
+        ([-2.0, 0.0], 3.0), // x1 at its lower bound with g1 = -3 < 0
+    ];
+    for (x, expected) in cases {
+        let r = qp.kkt_residual(&x, 1e-12);
+        assert!((r - expected).abs() <= 1e-12, "at {x:?}: {r}, expected {expected}");
+    }
+}
