@@ -336,7 +336,31 @@ pub fn metric_columns(joints: usize) -> Vec<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::percentile;
+    use super::{MetricSettings, percentile, rms};
+
+    /// The root mean square of known arrays; NaN when empty.
+    #[test]
+    fn the_rms_of_a_known_array_is_known() {
+        assert!((rms(&[3.0, -4.0]) - 12.5_f64.sqrt()).abs() < 1e-15);
+        assert!((rms(&[1.0, 2.0, 3.0, 4.0]) - 7.5_f64.sqrt()).abs() < 1e-15);
+        assert!(rms(&[]).is_nan());
+    }
+
+    /// Each setting is checked at its edge: a window may be 0 but not
+    /// negative, the tolerance must be positive, the resolution at least 16.
+    #[test]
+    fn the_metric_settings_are_checked_at_each_edge() {
+        let good = MetricSettings { settling_window: 0.0, contour_tolerance: 1e-9, path_resolution: 16 };
+        assert!(good.validate().is_ok());
+        for bad in [
+            MetricSettings { settling_window: -1e-9, ..good },
+            MetricSettings { settling_window: f64::NAN, ..good },
+            MetricSettings { contour_tolerance: 0.0, ..good },
+            MetricSettings { path_resolution: 15, ..good },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?} accepted");
+        }
+    }
 
     /// The nearest-rank quantile of known arrays: `ceil(p n)`-th smallest,
     /// unsorted input, the ends clamped, NaN when empty.

@@ -130,6 +130,20 @@ fn a_noise_burst_has_the_given_spread_and_only_in_its_window() {
     let rms = (in_window.iter().map(|e| e * e).sum::<f64>() / in_window.len() as f64).sqrt();
     // 100 samples: the RMS of N(0, σ) is within 25 % of σ with overwhelming probability.
     assert!((rms / std - 1.0).abs() < 0.25, "rms {rms}");
+    // The velocity readings carry the same spread.
+    let velocity: Vec<f64> =
+        (50..100).flat_map(|k| (0..2).map(move |j| (k, j))).map(|(k, j)| c.seen[k].qd[j] - log.rows[k].qd[j]).collect();
+    let rms = (velocity.iter().map(|e| e * e).sum::<f64>() / velocity.len() as f64).sqrt();
+    assert!((rms / std - 1.0).abs() < 0.25, "velocity rms {rms}");
+}
+
+#[test]
+fn an_unguarded_controller_stops_at_the_first_infinite_reading() {
+    let (log, c, _) = run(FaultKind::InfiniteMeasurement);
+    assert_eq!(c.seen.len(), 50);
+    assert!(
+        matches!(&log.outcome, Outcome::Failed { t, reason } if (*t - START).abs() < 1e-12 && reason.contains("finite"))
+    );
 }
 
 #[test]
@@ -199,4 +213,172 @@ fn the_guard_carries_a_nan_window_on_the_model_prediction() {
     let seen = &guarded.inner().seen;
     let drift = (50..100).map(|k| (seen[k].q - log.rows[k].q).amax()).fold(0.0, f64::max);
     assert!(drift < 1e-6, "drift {drift} rad");
+}
+
+/// A fault's window and parameters are checked, each bound on its own
+/// side: a start before 0, an end not after the start (or NaN), a noise
+/// burst's spread not positive, a limit drop's factor outside (0, 1]; the
+/// values at the edges that are allowed pass.
+#[test]
+fn a_faults_window_and_parameters_are_checked_at_each_edge() {
+    let fault = |kind: FaultKind, start: f64, end: f64| Fault { kind, start, end };
+    let noise = |std: f64| FaultKind::NoiseBurst { std, seed: 1 };
+    let drop = |factor: f64| FaultKind::TorqueLimitDrop { factor };
+    let refused = [
+        fault(FaultKind::FrozenEncoder, -1e-9, 1.0),
+        fault(FaultKind::FrozenEncoder, 0.5, 0.5),
+        fault(FaultKind::FrozenEncoder, 0.5, 0.4),
+        fault(FaultKind::FrozenEncoder, 0.5, f64::NAN),
+        fault(noise(0.0), 0.0, 1.0),
+        fault(noise(-1e-3), 0.0, 1.0),
+        fault(drop(0.0), 0.0, 1.0),
+        fault(drop(-0.5), 0.0, 1.0),
+        fault(drop(1.0 + 1e-12), 0.0, 1.0),
+        fault(drop(f64::NAN), 0.0, 1.0),
+    ];
+    for f in refused {
+        assert!(f.validate().is_err(), "{f:?} accepted");
+    }
+    let accepted = [
+        fault(FaultKind::FrozenEncoder, 0.0, 1e-9),
+        fault(FaultKind::NanMeasurement, 0.5, f64::INFINITY),
+        fault(noise(1e-6), 0.0, 1.0),
+        fault(drop(1.0), 0.0, 1.0),
+        fault(drop(1e-9), 0.0, 1.0),
+    ];
+    for f in accepted {
+        assert!(f.validate().is_ok(), "{f:?} refused");
+    }
+}
+
+/// Around a controller, [`FailingSteps`] is that controller for everything
+/// but the failing steps: its name, report fields, window, limit and
+/// disturbance changes and its preparation reach the inner one.
+#[test]
+fn failing_steps_forward_everything_but_the_failures() {
+    use cesmpc_control::ReportFields;
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    /// What reaches the inner controller.
+    #[derive(Default)]
+    struct Seen {
+        limits: Vec<Vector<2>>,
+        disturbances: Vec<Vector<2>>,
+        prepared: usize,
+    }
+    /// Says who it is and records what reaches it.
+    struct Inner(Rc<RefCell<Seen>>);
+    impl Controller<2, 2> for Inner {
+        fn name(&self) -> &str {
+            "inner"
+        }
+        fn report_fields(&self) -> ReportFields {
+            ReportFields { qp: true, sync_error: false, dual_mode: true, faults: false }
+        }
+        fn window_len(&self) -> usize {
+            7
+        }
+        fn set_torque_limit(&mut self, limit: &Vector<2>) -> Result<(), ControllerError> {
+            self.0.borrow_mut().limits.push(*limit);
+            Err(ControllerError::Unsupported("limits"))
+        }
+        fn set_disturbance(&mut self, torque: &Vector<2>) -> Result<(), ControllerError> {
+            self.0.borrow_mut().disturbances.push(*torque);
+            Err(ControllerError::Unsupported("disturbances"))
+        }
+        fn prepare(&mut self, _: &JointState<2>, _: &ReferenceWindow<'_, 2, 2>) -> Result<(), ControllerError> {
+            self.0.borrow_mut().prepared += 1;
+            Err(ControllerError::Unsupported("preparing"))
+        }
+        fn step(
+            &mut self,
+            _: usize,
+            _: &JointState<2>,
+            _: &ReferenceWindow<'_, 2, 2>,
+        ) -> Result<Step<2>, ControllerError> {
+            Ok(Step::torque(Vector2::new(1.0, 0.1)))
+        }
+    }
+    let r = reference();
+    let seen = Rc::new(RefCell::new(Seen::default()));
+    let solver_error = [Fault { kind: FaultKind::SolverError, start: START, end: END }];
+    let mut failing = FailingSteps::new(Inner(Rc::clone(&seen)), &solver_error, T);
+    assert_eq!(failing.name(), "inner");
+    assert_eq!(failing.report_fields(), ReportFields { qp: true, sync_error: false, dual_mode: true, faults: false });
+    assert_eq!(failing.window_len(), 7);
+    let v = Vector2::new(3.0, 0.5);
+    assert!(matches!(failing.set_torque_limit(&v), Err(ControllerError::Unsupported("limits"))));
+    assert!(matches!(failing.set_disturbance(&v), Err(ControllerError::Unsupported("disturbances"))));
+    let state = JointState { q: r.at(0).q, qd: r.at(0).qd };
+    assert!(matches!(failing.prepare(&state, &r.window(0, 7)), Err(ControllerError::Unsupported("preparing"))));
+    let seen = seen.borrow();
+    assert_eq!((seen.limits.as_slice(), seen.disturbances.as_slice(), seen.prepared), (&[v][..], &[v][..], 1));
+}
+
+/// The fault summary of a hand-made log counts each kind of step once per
+/// step that has it (the guard's readings, fallbacks, holds and clamps; QP
+/// steps out of iterations whatever answer they took, and failed ones
+/// apart; relaxed terminal constraints above 1e-6) and takes the largest
+/// command over the limits of its time (here halved over a drop).
+#[test]
+fn the_fault_summary_of_a_hand_made_log_is_known() {
+    use cesmpc_control::{
+        DualModeReport, Fallback, FaultReport, MeasurementFault, Mode, QpReport, QpStatus, ReportFields, StepReport,
+    };
+    use cesmpc_sim::LogRow;
+    let guard = |measurement: bool, fallback: bool, held: bool, clamped: bool| FaultReport {
+        measurement: measurement.then_some(MeasurementFault::Jump),
+        fallback: fallback.then_some(Fallback::ControllerError),
+        held,
+        clamped,
+        counts: Default::default(),
+    };
+    let qp = |status: QpStatus| QpReport { status, iterations: 3, active_bounds: 0 };
+    let dual = |relaxation: f64| DualModeReport { mode: Mode::Mpc, terminal_value: 2.0, relaxation };
+    let reports = [
+        StepReport {
+            faults: Some(guard(true, true, true, false)),
+            qp: Some(qp(QpStatus::Optimal)),
+            dual_mode: Some(dual(3e-6)),
+            ..Default::default()
+        },
+        StepReport {
+            faults: Some(guard(false, true, false, true)),
+            qp: Some(qp(QpStatus::LocalLaw)),
+            ..Default::default()
+        },
+        StepReport {
+            faults: Some(guard(true, false, false, true)),
+            qp: Some(qp(QpStatus::Failed)),
+            ..Default::default()
+        },
+        StepReport { qp: Some(qp(QpStatus::MaxIterations)), dual_mode: Some(dual(2e-6)), ..Default::default() },
+        StepReport { qp: Some(qp(QpStatus::ShiftedPlan)), dual_mode: Some(dual(1e-6)), ..Default::default() },
+    ];
+    // The limits (10, 1) halve from 0.02 s on: at 0.03 s, 2.4 N m on the first joint is 0.48 of 5.
+    let commands = [(0.0, 5.0, 0.5), (0.01, -8.0, 0.2), (0.02, 1.0, 0.45), (0.03, 2.4, 0.1), (0.04, 0.0, 0.0)];
+    let rows: Vec<LogRow<2, 2>> = reports
+        .iter()
+        .zip(commands)
+        .map(|(report, (t, a, b))| LogRow {
+            t,
+            q: Vector2::zeros(),
+            qd: Vector2::zeros(),
+            q_measured: Vector2::zeros(),
+            tau_command: Vector2::new(a, b),
+            tau: Vector2::new(a, b),
+            saturated: false,
+            position: Vector2::zeros(),
+            step_time: 0.0,
+            report: *report,
+        })
+        .collect();
+    let log =
+        RunLog { controller: "hand".into(), report_fields: ReportFields::NONE, rows, outcome: Outcome::Completed };
+    let drop = [Fault { kind: FaultKind::TorqueLimitDrop { factor: 0.5 }, start: 0.02, end: f64::INFINITY }];
+    let s = FaultSummary::evaluate(&log, &drop, &Vector2::new(10.0, 1.0));
+    let counts = [s.measurement, s.fallback, s.held, s.clamped, s.qp_capped, s.qp_failed, s.relaxed];
+    assert_eq!(counts, [2, 2, 1, 2, 3, 1, 2]);
+    // The largest ratio is 0.45 / 0.5 = 0.9 at 0.02 s (0.45 without the drop; 0.8 before it).
+    assert!((s.max_torque_ratio - 0.9).abs() < 1e-12, "{}", s.max_torque_ratio);
 }
