@@ -219,3 +219,56 @@ fn ctc_with_limits_clamps_the_acceleration_one_period_ahead() {
     assert!(ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(bad, T).is_err());
     assert!(ComputedTorque::new(arm, gains.0, gains.1).unwrap().with_limits(limits, 0.0).is_err());
 }
+
+/// The weights' check at the edge of the law's definition: a joint with
+/// `q1/4 + q2 > 0` or `r > 0` is defined (`q1 = 4` alone, `q2 = 1` alone,
+/// `r` alone), one with all three zero is not.
+#[test]
+fn the_mpc33_weights_are_checked_joint_by_joint() {
+    use cesmpc_baselines::validate_mpc33_weights;
+    let zero = Vector2::zeros();
+    assert!(validate_mpc33_weights(&v(4.0, 4.0), &zero, &zero, T).is_ok());
+    assert!(validate_mpc33_weights(&zero, &v(1.0, 1.0), &zero, T).is_ok());
+    assert!(validate_mpc33_weights(&zero, &zero, &v(1e-8, 1e-8), T).is_ok());
+    let refused = validate_mpc33_weights(&v(4.0, 0.0), &v(1.0, 0.0), &zero, T).expect_err("joint 2 undefined");
+    assert_eq!(refused.name, "q1[1]");
+}
+
+/// Each baseline is named as its tables show it, and CTC cancels a
+/// disturbance estimate as it cancels the modelled dynamics: the torque
+/// moves by exactly `-τ_d`; a non-finite estimate is refused.
+#[test]
+fn the_baselines_are_named_and_ctc_cancels_the_disturbance() {
+    let zero = Vector2::zeros();
+    let mut ctc = ComputedTorque::new(arm(), v(300.0, 300.0), v(20.0, 20.0)).unwrap();
+    assert_eq!(Controller::<2, 2>::name(&ctc), "ctc");
+    for (variant, name) in
+        [(Mpc33Variant::AsPrinted, "mpc33-printed"), (Mpc33Variant::OneStepMinimiser, "mpc33-one-step")]
+    {
+        let mpc = Mpc33::new(arm(), variant, v(1.0, 1.0), zero, zero, T).unwrap();
+        assert_eq!(Controller::<2, 2>::name(&mpc), name);
+    }
+    let arm = arm();
+    let trajectory = Trajectory {
+        path: PlanarPath::Circle { center: v(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+    };
+    let reference = Reference::from_inverse_kinematics(
+        &trajectory,
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        3,
+    )
+    .unwrap();
+    let state = JointState { q: reference.at(0).q + v(0.01, -0.02), qd: v(0.1, 0.0) };
+    let window = reference.window(0, 1);
+    let without = ctc.step(0, &state, &window).unwrap().torque;
+    let d = v(0.7, -0.2);
+    Controller::<2, 2>::set_disturbance(&mut ctc, &d).unwrap();
+    let with = ctc.step(0, &state, &window).unwrap().torque;
+    assert!((with - (without - d)).amax() < 1e-12, "{with} against {}", without - d);
+    assert!(Controller::<2, 2>::set_disturbance(&mut ctc, &v(f64::NAN, 0.0)).is_err());
+}
