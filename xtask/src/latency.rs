@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, ReportFields, Step};
-use cesmpc_model::{TaylorStep, Vector};
+use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
+use cesmpc_model::TaylorStep;
 use cesmpc_scenario::{Robot, Setup, SetupVisitor};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -150,24 +150,8 @@ struct Timed<'a, C: ?Sized> {
 }
 
 impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N, D> for Timed<'_, C> {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-    fn report_fields(&self) -> ReportFields {
-        self.inner.report_fields()
-    }
-    fn window_len(&self) -> usize {
-        self.inner.window_len()
-    }
-    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_torque_limit(limit)
-    }
-    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_disturbance(torque)
-    }
-    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
-        self.inner.prepare(state, window)
-    }
+    cesmpc_control::forward_controller!(inner: name, report_fields, window_len, set_torque_limit, set_disturbance, prepare);
+
     fn step(
         &mut self,
         k: usize,

@@ -170,6 +170,77 @@ pub trait Controller<const N: usize, const D: usize> {
     ) -> Result<Step<N>, ControllerError>;
 }
 
+/// Inside a wrapper's `impl Controller<N, D>` (its const parameters named
+/// `N` and `D`), the listed methods of [`Controller`], passed on unchanged
+/// to the controller in the field `inner`: any of `name`, `report_fields`,
+/// `window_len`, `set_torque_limit`, `set_disturbance` and `prepare`. The
+/// wrapper writes only what it changes, and a method that it should pass
+/// on cannot fall back to the trait's default by omission.
+///
+/// ```
+/// use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
+///
+/// /// Counts the steps of the controller it wraps.
+/// struct Counted<C> {
+///     inner: C,
+///     steps: usize,
+/// }
+///
+/// impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Counted<C> {
+///     cesmpc_control::forward_controller!(inner: name, report_fields, window_len, set_torque_limit, set_disturbance, prepare);
+///
+///     fn step(
+///         &mut self,
+///         k: usize,
+///         state: &JointState<N>,
+///         window: &ReferenceWindow<'_, N, D>,
+///     ) -> Result<Step<N>, ControllerError> {
+///         self.steps += 1;
+///         self.inner.step(k, state, window)
+///     }
+/// }
+/// ```
+#[macro_export]
+macro_rules! forward_controller {
+    ($inner:ident: $($method:ident),+ $(,)?) => {
+        $($crate::forward_controller!(@one $inner $method);)+
+    };
+    (@one $inner:ident name) => {
+        fn name(&self) -> &str {
+            self.$inner.name()
+        }
+    };
+    (@one $inner:ident report_fields) => {
+        fn report_fields(&self) -> $crate::ReportFields {
+            self.$inner.report_fields()
+        }
+    };
+    (@one $inner:ident window_len) => {
+        fn window_len(&self) -> usize {
+            self.$inner.window_len()
+        }
+    };
+    (@one $inner:ident set_torque_limit) => {
+        fn set_torque_limit(&mut self, limit: &$crate::__Vector<N>) -> Result<(), $crate::ControllerError> {
+            self.$inner.set_torque_limit(limit)
+        }
+    };
+    (@one $inner:ident set_disturbance) => {
+        fn set_disturbance(&mut self, torque: &$crate::__Vector<N>) -> Result<(), $crate::ControllerError> {
+            self.$inner.set_disturbance(torque)
+        }
+    };
+    (@one $inner:ident prepare) => {
+        fn prepare(
+            &mut self,
+            state: &$crate::JointState<N>,
+            window: &$crate::ReferenceWindow<'_, N, D>,
+        ) -> Result<(), $crate::ControllerError> {
+            self.$inner.prepare(state, window)
+        }
+    };
+}
+
 /// A boxed controller is a controller (e.g. to wrap one chosen at run time
 /// in a [`crate::Guarded`]).
 impl<C: Controller<N, D> + ?Sized, const N: usize, const D: usize> Controller<N, D> for Box<C> {

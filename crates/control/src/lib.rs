@@ -68,6 +68,9 @@ mod report;
 mod window;
 
 pub use approach::ApproachSettings;
+/// The joint vector type of [`forward_controller!`]'s signatures.
+#[doc(hidden)]
+pub use cesmpc_model::Vector as __Vector;
 pub use controller::{Breakdown, Controller, ControllerError, JointState, Step};
 pub use estimator::{
     DEFAULT_ACCELERATION_STD, DEFAULT_DISTURBANCE_STD, Estimated, EstimatorSettings, quantisation_std,

@@ -8,7 +8,7 @@
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant, validate_ctc_gains, validate_mpc33_weights};
 use cesmpc_control::{
     ApproachSettings, Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque,
-    JointState, ModelPrediction, ReferenceWindow, ReportFields, Step,
+    JointState, ModelPrediction, ReferenceWindow, Step,
 };
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients, terminal_ingredients_within};
 use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
@@ -448,23 +448,10 @@ impl<C> Named<C> {
 }
 
 impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Named<C> {
+    cesmpc_control::forward_controller!(inner: report_fields, window_len, set_torque_limit, set_disturbance, prepare);
+
     fn name(&self) -> &str {
         &self.name
-    }
-    fn report_fields(&self) -> ReportFields {
-        self.inner.report_fields()
-    }
-    fn window_len(&self) -> usize {
-        self.inner.window_len()
-    }
-    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_torque_limit(limit)
-    }
-    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_disturbance(torque)
-    }
-    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
-        self.inner.prepare(state, window)
     }
     fn step(
         &mut self,

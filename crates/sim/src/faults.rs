@@ -6,7 +6,7 @@
 //! solver faults are injected into the controller itself by
 //! [`FailingSteps`], so that a supervisor around it sees them.
 
-use cesmpc_control::{Breakdown, Controller, ControllerError, JointState, ReferenceWindow, ReportFields, Step};
+use cesmpc_control::{Breakdown, Controller, ControllerError, JointState, ReferenceWindow, Step};
 use cesmpc_model::{InvalidParameter, Vector};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -246,29 +246,7 @@ impl<C> FailingSteps<C> {
 }
 
 impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for FailingSteps<C> {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-
-    fn report_fields(&self) -> ReportFields {
-        self.inner.report_fields()
-    }
-
-    fn window_len(&self) -> usize {
-        self.inner.window_len()
-    }
-
-    fn set_torque_limit(&mut self, limit: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_torque_limit(limit)
-    }
-
-    fn set_disturbance(&mut self, torque: &Vector<N>) -> Result<(), ControllerError> {
-        self.inner.set_disturbance(torque)
-    }
-
-    fn prepare(&mut self, state: &JointState<N>, window: &ReferenceWindow<'_, N, D>) -> Result<(), ControllerError> {
-        self.inner.prepare(state, window)
-    }
+    cesmpc_control::forward_controller!(inner: name, report_fields, window_len, set_torque_limit, set_disturbance, prepare);
 
     fn step(
         &mut self,
