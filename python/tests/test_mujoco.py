@@ -11,6 +11,10 @@ import tomllib
 import numpy as np
 import pytest
 
+# MuJoCo is an optional package (the `test` extra): without it these tests
+# are skipped, saying so, rather than failing.
+pytest.importorskip("mujoco", reason="MuJoCo is not installed: pip install './python[test]'")
+
 import cesmpc
 from cesmpc.mujoco_arm import MujocoArm
 

@@ -6,10 +6,16 @@ import os
 import pathlib
 import re
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
+    # The tutorial plots with matplotlib and tabulates with pandas, optional
+    # packages (the `test` extra): without them it is skipped, saying so.
+    for module in ("matplotlib", "pandas"):
+        pytest.importorskip(module, reason=f"{module} is not installed: pip install './python[test]'")
     text = (ROOT / "docs" / "python.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert len(blocks) >= 3

@@ -265,6 +265,14 @@ fn sweep_command_runs_resumes_and_shards() {
     );
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("missing (1 of 3 present)"), "{stderr}");
+    // Shard 0 never started (a task still queued: an empty folder): its
+    // points are named as missing, and its folder as not run.
+    let queued = dir.join("queued");
+    std::fs::create_dir_all(&queued).unwrap();
+    let o = xtask(&["merge", queued.to_str().unwrap(), dir.join("shard1").to_str().unwrap(), "--check"], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("missing (1 of 3 present)"), "{stderr}");
+    assert!(stderr.contains("has not run") && stderr.contains("queued/results.csv"), "{stderr}");
     // --check reports completeness and writes nothing.
     let shard = |k: usize| dir.join(format!("shard{k}")).to_str().unwrap().to_owned();
     let unwritten = dir.join("unwritten");

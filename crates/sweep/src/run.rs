@@ -280,7 +280,14 @@ type Shards = (Option<csv::StringRecord>, BTreeMap<usize, (usize, Vec<csv::Strin
 fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepError) -> Result<Shards, SweepError> {
     let mut head: Option<csv::StringRecord> = None;
     let mut by_point: BTreeMap<usize, (usize, Vec<csv::StringRecord>)> = BTreeMap::new();
+    // A shard that never started (a queued task that never ran) has no
+    // results file: its points are reported missing like a partial shard's.
+    let mut absent = Vec::new();
     for (shard, input) in inputs.iter().enumerate() {
+        if !input.exists() {
+            absent.push(input.display().to_string());
+            continue;
+        }
         let mut reader = csv::Reader::from_path(input).map_err(|e| file_error(input, e))?;
         let h = reader.headers().map_err(|e| file_error(input, e))?.clone();
         match &head {
@@ -302,7 +309,12 @@ fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepErro
         let (n, ranges) = (missing.len(), ranges(&missing));
         let what = if n == 1 { format!("point {ranges} is") } else { format!("{n} points are") };
         let list = if n == 1 { String::new() } else { format!(": {ranges}") };
-        return Err(bad(format!("{what} missing ({} of {total} present){list}", by_point.len())));
+        let never = if absent.is_empty() {
+            String::new()
+        } else {
+            format!("; no results file (the shard has not run) at {}", absent.join(", "))
+        };
+        return Err(bad(format!("{what} missing ({} of {total} present){list}{never}", by_point.len())));
     }
     if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
         return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));

@@ -184,14 +184,21 @@ fn three_shards_merged_equal_the_unsharded_run() {
     assert!(one_shard.contains("4 points are missing (2 of 6 present): 1-2, 4-5"), "{one_shard}");
     let dup = [inputs[0], inputs[0], inputs[1], inputs[2]];
     assert!(merge(&dup, &merged, 6).unwrap_err().to_string().contains("more than one"));
-    // An input that cannot be read is that file's typed error, not text.
+    // A shard with no results file yet (it never started) is its missing
+    // points, like a partial one, and the message names the file.
     let absent = dir.join("absent.csv");
-    match merge(&[inputs[0], &absent], &merged, 6) {
+    let never = merge(&[inputs[0], &absent, inputs[2]], &merged, 6).unwrap_err().to_string();
+    assert!(never.contains("2 points are missing (4 of 6 present): 1, 4"), "{never}");
+    assert!(never.contains(&format!("the shard has not run) at {}", absent.display())), "{never}");
+    // An input that cannot be read is that file's typed error, not text.
+    let unreadable = dir.join("a-folder.csv");
+    std::fs::create_dir_all(&unreadable).unwrap();
+    match merge(&[inputs[0], &unreadable], &merged, 6) {
         Err(SweepError::ResultsFile { file, cause: FileError::Csv(e) }) => {
-            assert_eq!(file, absent.display().to_string());
+            assert_eq!(file, unreadable.display().to_string());
             assert!(e.is_io_error(), "{e}");
         }
-        other => panic!("expected the absent shard's file error, got {other:?}"),
+        other => panic!("expected the unreadable shard's file error, got {other:?}"),
     }
     // A results file that cannot be written (its folder is missing) is the
     // system's error.
