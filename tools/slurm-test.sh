@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The SLURM script of docs/sweeps.md, run for real (issue 25): starts munged,
+# The SLURM script of docs/sweeps.md, run for real: starts munged,
 # slurmctld and slurmd on localhost (a one-node cluster in a temporary
 # folder), submits the script read from the doc as an array of 4 shards,
 # cancels one task while it runs, checks that merge refuses naming that

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Python package as a wheel (issue 22): builds it with pip's PEP 517
+# The Python package as a wheel: builds it with pip's PEP 517
 # build (maturin, the package's build backend; the workspace's target folder,
 # so that it reuses the extension `pip install` just built), installs it into
 # a fresh venv whose PATH has no Rust toolchain (no cargo, no rustc: a

@@ -239,7 +239,7 @@ def test_a_controller_from_arguments_runs_in_the_guard_it_is_given():
 
 
 def test_a_controller_behind_the_estimator_from_python():
-    """The estimator and the torque-rate weight (issue 21) from Python: a
+    """The estimator and the torque-rate weight from Python: a
     controller table with `rate` and `estimator` builds and tracks a reading
     that sits at the reference; bad noise levels and rates raise naming the
     field."""

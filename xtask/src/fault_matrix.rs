@@ -20,8 +20,8 @@ use crate::output::splice;
 /// setting (exact model), the lemniscate with payload mismatch, friction
 /// and measurement noise, and the experiment-like condition with CTC, the
 /// terminal mode reading raw and the deployable CTC and CES-MPC behind the
-/// estimator (issue 21; the deployable MPC, unstable without any fault,
-/// is left out).
+/// estimator (the deployable MPC, unstable without any fault, is left
+/// out).
 const BASES: [(&str, Option<&[&str]>); 3] = [
     ("scenarios/paper-circle.toml", None),
     ("scenarios/lemniscate-mismatch.toml", None),

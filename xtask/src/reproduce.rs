@@ -378,10 +378,10 @@ fn claims(o: &Outcome) -> Vec<(String, String)> {
 }
 
 /// The start transient excluded from the bound count of the deployable
-/// claims, s (issue 21).
+/// claims, s.
 const TRANSIENT: f64 = 0.5;
 
-/// The targets of issue 21 for the deployable CES-MPC, checked in every
+/// The targets of the deployable CES-MPC, checked in every
 /// setting that has the deployable rows: settled contour RMS at most
 /// 0.25 mm, torque variation at most twice CTC's on every joint, a torque at
 /// its bound in at most 1 % of the steps after 0.5 s, and a settled contour
@@ -432,7 +432,7 @@ fn deployable_table(outcomes: &[Outcome]) -> Table {
         })
         .collect();
     side_by_side(
-        "The deployable configuration against the targets of issue 21",
+        "The deployable configuration against its targets",
         "target (ces-mpc-deployable); numbers: CES-MPC vs CTC (raw readings) / deployable MPC",
         &with,
         &per,

@@ -393,7 +393,7 @@ fn locks_in(text: &str) -> Vec<&'static str> {
     LOCKS.into_iter().filter(|w| code.contains(w)).collect()
 }
 
-/// A control step takes no lock, through every binding (issue 26): the
+/// A control step takes no lock, through every binding: the
 /// crates and modules its code runs in name none (the thread-local error
 /// message of the C ABI is per thread; the Python binding's mutex is
 /// Python's, outside this path).

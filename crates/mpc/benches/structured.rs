@@ -1,4 +1,4 @@
-//! The structured inverse of the condensed Hessian (issue 23) against a
+//! The structured inverse of the condensed Hessian against a
 //! dense Cholesky factorisation of the same `H` (nalgebra), per control
 //! step: `factor` (the step's `M⁻¹`) and one solve. Not run in CI.
 //!

@@ -1,4 +1,4 @@
-//! The condensed Hessian's inverse from its structure (issue 23): for
+//! The condensed Hessian's inverse from its structure: for
 //! weights equal on every joint, `H⁻¹` is applied in `O(N³ + Z N (Z + N))`
 //! per step instead of factorising the dense `N Z x N Z` matrix in
 //! `O(Z³ N³)`, and never formed.

@@ -1,4 +1,4 @@
-//! The condensed QP solved on the structure of its Hessian (issue 23): the
+//! The condensed QP solved on the structure of its Hessian: the
 //! dual active set on `H⁻¹` as an operator ([`StructuredInverse`]), so that
 //! neither `H` nor `H⁻¹` is formed; with a terminal constraint, the same
 //! multiplier search as the dense path ([`MultiplierSearch`]), whose box QP

@@ -194,7 +194,7 @@ fn structured_dual_active_set_traces_the_primal_path_with_r_zero() {
 }
 
 /// With R = 1e-8 the dual active set takes `H⁻¹` written from the
-/// Hessian's Kronecker structure (`StructuredInverse`, issue 23) instead of
+/// Hessian's Kronecker structure (`StructuredInverse`) instead of
 /// inverting `H`: in closed loop it traces the primal active set's path.
 #[test]
 fn kronecker_dual_active_set_traces_the_primal_path_with_r() {

@@ -143,7 +143,7 @@ fn unreachable_terminal_set_is_relaxed_not_infeasible() {
 /// 7e-2 N m: with R = 1e-8 the QP is badly conditioned and the interior
 /// point's answer moves along its weak directions at the same objective
 /// (the objectives agree, `tests/qp.rs`); the active-set answer is exact.
-/// The dual active set on the Hessian's structure (issue 23) follows the
+/// The dual active set on the Hessian's structure follows the
 /// primal path to 1e-9 m and 1e-6 N m. Every step stays in the MPC,
 /// optimal, within the limits.
 #[test]

@@ -1,4 +1,4 @@
-//! The structured inverse of the condensed Hessian (issue 23) against the
+//! The structured inverse of the condensed Hessian against the
 //! dense Hessian the condenser builds: `H (H⁻¹ x) = x`, `H (H⁻¹ e_i) = e_i`,
 //! the scaled terminal weight, `diag(H)` and the terminal map, for random
 //! masses, weights, horizons and terminal weights; `None` where the

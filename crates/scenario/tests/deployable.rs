@@ -1,4 +1,4 @@
-//! The deployable configurations of issue 21 meet its targets on both
+//! The deployable configurations meet their targets on both
 //! shipped real-arm conditions (the paper's arm in the experiment-like
 //! condition, the UR5 in `ur5-real`): a settled contour RMS of at most
 //! 0.25 mm, a torque variation of at most twice CTC's on every joint, a

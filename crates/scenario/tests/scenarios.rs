@@ -552,7 +552,7 @@ fn a_spline_through_the_default_circle_reproduces_it_and_bad_waypoints_are_refus
 }
 
 /// The keys of real sensors, the estimator and the torque-rate weight
-/// refuse bad values with the field and its line (issue 21).
+/// refuse bad values with the field and its line.
 #[test]
 fn sensor_estimator_and_rate_keys_refuse_bad_values_at_their_line() {
     let experiment = std::fs::read_to_string(scenario_dir().join("reproduction/experiment-like.toml")).unwrap();

@@ -1,4 +1,4 @@
-//! The shared UR5 QP sets solved on the Hessian's structure (issue 23),
+//! The shared UR5 QP sets solved on the Hessian's structure,
 //! criterion. Not run in CI.
 //!
 //! * `qp-structured/<set>`: per instance, cycling through the 20 instances

@@ -1,4 +1,4 @@
-//! The structured dual active set of `cesmpc-mpc` (issue 23) on the shared
+//! The structured dual active set of `cesmpc-mpc` on the shared
 //! UR5 QP sets (20 of the 100 instances of each, copied into
 //! `crates/qp/tests/data`): each instance's Hessian is the structure's at
 //! its own state (the UR5's `M(q)` from the URDF, weights `q1` 10 and `r`
