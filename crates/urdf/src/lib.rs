@@ -1,6 +1,6 @@
 //! Serial chains from URDF files.
 //!
-//! [`load_chain`] reads a URDF description (with `urdf-rs`) and extracts the
+//! [`load_chain`] reads a URDF description (its XML with `roxmltree`) and extracts the
 //! chain from a base link to a tip link as a
 //! [`cesmpc_model::ChainDescription`], ready for
 //! [`cesmpc_model::SerialChain::new`]:
@@ -27,8 +27,9 @@
 //! `<inertial>` on it or on anything rigidly attached to it), a
 //! non-positive `<limit effort>`, a negative or non-finite `<limit
 //! velocity>`, joint limits with `lower > upper`, any
-//! number that is not finite or larger than [`MAX_MAGNITUDE`], a malformed
-//! file (the parser's message).
+//! number that is not finite or larger than [`MAX_MAGNITUDE`], a link
+//! defined twice, a malformed file ([`ParseError`], with its line and
+//! column).
 //! A zero mass with a zero inertia is a massless frame link (`tool0`,
 //! `panda_link8` in the shipped descriptions) and is accepted, as is a
 //! point mass (a positive mass with a zero inertia).
@@ -57,11 +58,16 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod document;
+
 use std::collections::HashMap;
 
 use cesmpc_model::{ChainDescription, ChainJoint, JointKind, RigidBody};
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
+
+pub use document::ParseError;
+use document::{Joint, JointType, Link, Pose, Robot, Rotation};
 
 /// Errors of URDF loading, each naming the file and the element.
 #[derive(Debug, Error)]
@@ -73,6 +79,7 @@ pub enum UrdfError {
         /// File.
         source_name: String,
         /// The system's error.
+        #[source]
         cause: std::io::Error,
     },
     /// The XML or the URDF schema is malformed.
@@ -80,8 +87,9 @@ pub enum UrdfError {
     Parse {
         /// File.
         source_name: String,
-        /// The parser's error (urdf-rs).
-        cause: Box<urdf_rs::UrdfError>,
+        /// Where and why, located.
+        #[source]
+        cause: ParseError,
     },
     /// An element is invalid.
     #[error("URDF `{source_name}`: {element}: {reason}")]
@@ -116,20 +124,23 @@ pub struct UrdfChain {
 /// Standard gravity along -z of the base frame, m/s².
 pub const GRAVITY: f64 = 9.81;
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = p.xyz.0;
-    let [r, pitch, yaw] = p.rpy.0;
-    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pitch, yaw))
+fn pose(p: &Pose) -> Isometry3<f64> {
+    let [x, y, z] = p.xyz;
+    let rotation = match p.rotation {
+        Rotation::Rpy([roll, pitch, yaw]) => UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+        Rotation::Quaternion([x, y, z, w]) => UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    };
+    Isometry3::from_parts(Translation3::new(x, y, z), rotation)
 }
 
 /// The parsed robot with its links and joints indexed by name.
 struct Tree<'a> {
     source: &'a str,
-    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    links: HashMap<&'a str, &'a Link>,
     /// The joint whose child is the link.
-    parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
+    parent_joint: HashMap<&'a str, &'a Joint>,
     /// Joints whose parent is the link.
-    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    children: HashMap<&'a str, Vec<&'a Joint>>,
 }
 
 impl Tree<'_> {
@@ -138,17 +149,16 @@ impl Tree<'_> {
     }
 
     /// The link's own inertia in its frame, checked; a link without
-    /// `<inertial>` reads as zero mass and inertia (`urdf-rs`'s default): a
-    /// massless frame.
+    /// `<inertial>` reads as zero mass and inertia: a massless frame.
     fn link_inertia(&self, name: &str) -> Result<RigidBody, UrdfError> {
         let i = &self.links[name].inertial;
         let element = format!("link `{name}` <inertial>");
-        let mass = i.mass.value;
+        let mass = i.mass;
         if !(mass.is_finite() && mass >= 0.0) {
             return Err(self.invalid(element, format!("<mass value> = {mass} must be finite and >= 0")));
         }
-        let t = &i.inertia;
-        let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+        let [ixx, ixy, ixz, iyy, iyz, izz] = i.inertia;
+        let tensor = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
         let smallest = tensor.symmetric_eigenvalues().min();
         if !(tensor.iter().all(|v| v.is_finite()) && smallest >= -1e-12 * (1.0 + tensor.amax())) {
             return Err(self.invalid(
@@ -159,7 +169,7 @@ impl Tree<'_> {
         if mass == 0.0 && tensor.amax() > 0.0 {
             return Err(self.invalid(element, "<mass value> = 0 with a non-zero <inertia>: give the mass"));
         }
-        Ok(RigidBody { mass: i.mass.value, com: Vector3::zeros(), about_com: tensor }.moved(&pose(&i.origin)))
+        Ok(RigidBody { mass: i.mass, com: Vector3::zeros(), about_com: tensor }.moved(&pose(&i.origin)))
     }
 
     /// The inertia of `link` and everything hanging from it, except the
@@ -171,7 +181,7 @@ impl Tree<'_> {
             if Some(j.name.as_str()) == stop {
                 continue;
             }
-            total = total.plus(self.rigid_subtree(&j.child.link, None)?.moved(&pose(&j.origin)));
+            total = total.plus(self.rigid_subtree(&j.child, None)?.moved(&pose(&j.origin)));
         }
         Ok(total)
     }
@@ -183,7 +193,7 @@ pub const MAX_MAGNITUDE: f64 = 1e6;
 
 /// Every number of the joints and links: finite and within
 /// [`MAX_MAGNITUDE`]; joint limits ordered.
-fn check_numbers(tree: &Tree<'_>, robot: &urdf_rs::Robot) -> Result<(), UrdfError> {
+fn check_numbers(tree: &Tree<'_>, robot: &Robot) -> Result<(), UrdfError> {
     let bounded = |element: String, what: &str, values: &[f64]| match values
         .iter()
         .find(|v| !(v.is_finite() && v.abs() <= MAX_MAGNITUDE))
@@ -191,12 +201,24 @@ fn check_numbers(tree: &Tree<'_>, robot: &urdf_rs::Robot) -> Result<(), UrdfErro
         Some(v) => Err(tree.invalid(element, format!("{what} = {v:e} must be finite and within ±{MAX_MAGNITUDE:e}"))),
         None => Ok(()),
     };
+    let origin = |element: String, pose: &Pose| {
+        bounded(element.clone(), "<origin xyz>", &pose.xyz)?;
+        match &pose.rotation {
+            Rotation::Rpy(rpy) => bounded(element, "<origin rpy>", rpy),
+            Rotation::Quaternion(q) => {
+                bounded(element.clone(), "<origin quat_xyzw>", q)?;
+                match q.iter().map(|v| v * v).sum::<f64>() > 0.0 {
+                    true => Ok(()),
+                    false => Err(tree.invalid(element, "<origin quat_xyzw> = 0 0 0 0 is no rotation")),
+                }
+            }
+        }
+    };
     for j in &robot.joints {
         let element = || format!("joint `{}`", j.name);
-        bounded(element(), "<origin xyz>", &j.origin.xyz.0)?;
-        bounded(element(), "<origin rpy>", &j.origin.rpy.0)?;
-        bounded(element(), "<axis xyz>", &j.axis.xyz.0)?;
-        if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic) {
+        origin(element(), &j.origin)?;
+        bounded(element(), "<axis xyz>", &j.axis)?;
+        if matches!(j.joint_type, JointType::Revolute | JointType::Prismatic) {
             let (lo, hi) = (j.limit.lower, j.limit.upper);
             if lo.is_nan() || hi.is_nan() || lo > hi {
                 return Err(tree.invalid(
@@ -209,11 +231,9 @@ fn check_numbers(tree: &Tree<'_>, robot: &urdf_rs::Robot) -> Result<(), UrdfErro
     for l in &robot.links {
         let i = &l.inertial;
         let element = || format!("link `{}` <inertial>", l.name);
-        bounded(element(), "<origin xyz>", &i.origin.xyz.0)?;
-        bounded(element(), "<origin rpy>", &i.origin.rpy.0)?;
-        bounded(element(), "<mass value>", &[i.mass.value])?;
-        let t = &i.inertia;
-        bounded(element(), "<inertia>", &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz])?;
+        origin(element(), &i.origin)?;
+        bounded(element(), "<mass value>", &[i.mass])?;
+        bounded(element(), "<inertia>", &i.inertia)?;
     }
     Ok(())
 }
@@ -236,25 +256,24 @@ pub fn read_chain(path: &std::path::Path, base: &str, tip: &str) -> Result<UrdfC
 /// # Errors
 /// [`UrdfError`] naming the element, as listed in the crate documentation.
 pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
-    let robot = urdf_rs::read_from_string(text)
-        .map_err(|e| UrdfError::Parse { source_name: source.to_owned(), cause: Box::new(e) })?;
-    let mut tree = Tree {
-        source,
-        links: robot.links.iter().map(|l| (l.name.as_str(), l)).collect(),
-        parent_joint: HashMap::new(),
-        children: HashMap::new(),
-    };
+    let robot = document::parse(text).map_err(|cause| UrdfError::Parse { source_name: source.to_owned(), cause })?;
+    let mut tree = Tree { source, links: HashMap::new(), parent_joint: HashMap::new(), children: HashMap::new() };
+    for l in &robot.links {
+        if tree.links.insert(l.name.as_str(), l).is_some() {
+            return Err(tree.invalid(format!("link `{}`", l.name), "is defined twice"));
+        }
+    }
     for j in &robot.joints {
-        for link in [&j.parent.link, &j.child.link] {
+        for link in [&j.parent, &j.child] {
             if !tree.links.contains_key(link.as_str()) {
                 return Err(tree
                     .invalid(format!("joint `{}`", j.name), format!("names link `{link}`, which is not in the file")));
             }
         }
-        if tree.parent_joint.insert(j.child.link.as_str(), j).is_some() {
-            return Err(tree.invalid(format!("link `{}`", j.child.link), "is the child of two joints"));
+        if tree.parent_joint.insert(j.child.as_str(), j).is_some() {
+            return Err(tree.invalid(format!("link `{}`", j.child), "is the child of two joints"));
         }
-        tree.children.entry(j.parent.link.as_str()).or_default().push(j);
+        tree.children.entry(j.parent.as_str()).or_default().push(j);
     }
     check_numbers(&tree, &robot)?;
     for name in [base, tip] {
@@ -266,7 +285,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         }
     }
     // The path from the tip up to the base.
-    let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut path: Vec<&Joint> = Vec::new();
     let mut link = tip;
     while link != base {
         let Some(j) = tree.parent_joint.get(link) else {
@@ -276,7 +295,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
             return Err(tree.invalid(format!("link `{tip}`"), "its parents form a cycle"));
         }
         path.push(j);
-        link = &j.parent.link;
+        link = &j.parent;
     }
     path.reverse();
 
@@ -286,17 +305,16 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
     let mut position_limits = Vec::new();
     let mut velocity_limits = Vec::new();
     let mut fixed = Isometry3::identity();
-    let moving: Vec<usize> =
-        (0..path.len()).filter(|&k| !matches!(path[k].joint_type, urdf_rs::JointType::Fixed)).collect();
+    let moving: Vec<usize> = (0..path.len()).filter(|&k| path[k].joint_type != JointType::Fixed).collect();
     for (k, j) in path.iter().enumerate() {
         let kind = match j.joint_type {
-            urdf_rs::JointType::Fixed => {
+            JointType::Fixed => {
                 fixed *= pose(&j.origin);
                 continue;
             }
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            ref other => {
+            JointType::Revolute | JointType::Continuous => JointKind::Revolute,
+            JointType::Prismatic => JointKind::Prismatic,
+            other @ (JointType::Floating | JointType::Planar | JointType::Spherical) => {
                 return Err(tree.invalid(
                     format!("joint `{}`", j.name),
                     format!("type {other:?} is not supported on the chain (revolute, continuous, prismatic or fixed)"),
@@ -304,7 +322,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
             }
         };
         let element = format!("joint `{}`", j.name);
-        let axis = Vector3::from(j.axis.xyz.0);
+        let axis = Vector3::from(j.axis);
         if !(axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-12) {
             return Err(tree.invalid(element, "<axis xyz> must be a finite non-zero vector"));
         }
@@ -313,13 +331,13 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         let end = moving.iter().find(|&&m| m > k).copied().unwrap_or(path.len());
         let mut body = RigidBody::ZERO;
         let mut frame = Isometry3::identity();
-        let mut link = j.child.link.as_str();
+        let mut link = j.child.as_str();
         for seg in k + 1..=end {
             let inertia = tree.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
             body = body.plus(inertia.moved(&frame));
             if seg < end {
                 frame *= pose(&path[seg].origin);
-                link = &path[seg].child.link;
+                link = &path[seg].child;
             }
         }
         if body.mass <= 0.0 && body.about_com.amax() <= 0.0 {
@@ -327,12 +345,12 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
                 element,
                 format!(
                     "moves link `{}`, which (with everything rigidly attached to it) has no <inertial> with mass: its body would be massless",
-                    j.child.link
+                    j.child
                 ),
             ));
         }
         let (lower, upper) = match j.joint_type {
-            urdf_rs::JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+            JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
             _ => (j.limit.lower, j.limit.upper),
         };
         if !(j.limit.effort.is_finite() && j.limit.effort > 0.0) {

@@ -2,7 +2,7 @@
 //! files are refused naming the element.
 
 use cesmpc_model::{Dynamics, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
-use cesmpc_urdf::{UrdfError, load_chain};
+use cesmpc_urdf::{ParseError, UrdfError, load_chain};
 use nalgebra::{Vector2, Vector3};
 
 /// The paper's arm in the x-z plane (gravity along -z), joints about -y so
@@ -86,8 +86,26 @@ fn bad_files_are_refused_naming_the_element() {
     let massless = ARM.replace(r#"<inertial><origin xyz="0.2 0 0"/><mass value="0.25"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#, "");
     refused(&massless, "base", "tip", &["joint `elbow`", "link2", "massless"]);
     refused(&ARM.replace(r#"effort="1""#, r#"effort="0""#), "base", "tip", &["joint `elbow` <limit effort>"]);
-    refused(&ARM.replace(r#"<mass value="1.0"/>"#, r#"<mass value="1.0kg"/>"#), "base", "tip", &["does not parse"]);
-    refused(&ARM[..ARM.len() / 2], "base", "tip", &["does not parse"]);
+    // A malformed number or a cut file: where, by line and column, and the
+    // located error as the source.
+    let kg = ARM.replace(r#"<mass value="1.0"/>"#, r#"<mass value="1.0kg"/>"#);
+    refused(&kg, "base", "tip", &["does not parse", "line 5, column 51", "<mass value> = `1.0kg`"]);
+    let e = load_chain(&kg, "bad.urdf", "base", "tip").unwrap_err();
+    let source = std::error::Error::source(&e).expect("the parse error is the source");
+    assert!(matches!(source.downcast_ref(), Some(ParseError::Schema { line: 5, column: 51, .. })), "{source:?}");
+    refused(&ARM[..ARM.len() / 2], "base", "tip", &["does not parse", "never closed", "line "]);
+    refused(
+        &ARM.replace(r#"<link name="tip"/>"#, r#"<link name="link1"/>"#),
+        "base",
+        "tip",
+        &["link `link1`", "defined twice"],
+    );
+    refused(
+        &ARM.replace(r#"<axis xyz="0 -1 0"/>"#, r#"<axis xyz="0 -1"/>"#),
+        "base",
+        "tip",
+        &["line 12", "<axis xyz> = `0 -1`"],
+    );
     refused(
         &ARM.replace(r#"<child link="tip"/>"#, r#"<child link="nowhere"/>"#),
         "base",
