@@ -1,5 +1,6 @@
 use nalgebra::SVector;
 
+use crate::golden::golden_section;
 use crate::path::Path;
 
 /// The exact contour error: the distance from a point to the nearest point
@@ -126,27 +127,7 @@ impl<'a, P: Path<D> + ?Sized, const D: usize> ContourDistance<'a, P, D> {
         self.nearest(p).1
     }
 
-    fn golden(&self, p: &SVector<f64, D>, mut a: f64, mut b: f64) -> (f64, f64) {
-        let r = 0.5 * (5f64.sqrt() - 1.0);
-        let f = |s: f64| (self.path.point(s) - p).norm_squared();
-        let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
-        let (mut fc, mut fd) = (f(c), f(d));
-        for _ in 0..GOLDEN_ITERATIONS {
-            if fc < fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - r * (b - a);
-                fc = f(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + r * (b - a);
-                fd = f(d);
-            }
-        }
-        let s = 0.5 * (a + b);
-        (s, f(s))
+    fn golden(&self, p: &SVector<f64, D>, a: f64, b: f64) -> (f64, f64) {
+        golden_section(|s| (self.path.point(s) - p).norm_squared(), a, b, GOLDEN_ITERATIONS)
     }
 }

@@ -58,6 +58,7 @@
 //! ```
 
 mod contour_distance;
+mod golden;
 mod path;
 mod spatial;
 mod spline;

@@ -4,6 +4,7 @@
 use cesmpc_model::InvalidParameter;
 use nalgebra::{DMatrix, SVector};
 
+use crate::golden::golden_section;
 use crate::path::Path;
 
 /// Most waypoints of a [`Spline`] (its construction solves a dense system).
@@ -92,21 +93,24 @@ impl<const D: usize> Spline<D> {
         Ok(spline)
     }
 
-    /// Refuses a tangent shorter than 1e-6 of the chord length anywhere
-    /// (sampled densely on every segment).
+    /// Refuses a tangent shorter than 1e-6 of the chord length anywhere: on
+    /// every segment the slowest of 33 samples, refined by golden-section
+    /// search between its neighbours (a spline that turns back on itself
+    /// stops between samples, not at one).
     fn check_regular(&self, length: f64) -> Result<(), InvalidParameter> {
         for i in 0..self.knots.len() - 1 {
             let (s0, s1) = (self.knots[i], self.knots[i + 1]);
-            for k in 0..=32 {
-                let s = s0 + (s1 - s0) * k as f64 / 32.0;
-                let speed = self.evaluate(i, s).1.norm();
-                if speed <= 1e-6 * length {
-                    return Err(InvalidParameter::new(
-                        format!("waypoints[{i}]"),
-                        speed,
-                        "the spline has a cusp after this waypoint: spread the waypoints more evenly",
-                    ));
-                }
+            let speed = |s: f64| self.evaluate(i, s).1.norm();
+            let at = |k: usize| s0 + (s1 - s0) * k as f64 / 32.0;
+            let slowest = (0..=32).min_by(|&a, &b| speed(at(a)).total_cmp(&speed(at(b)))).expect("33 samples");
+            let (_, refined) = golden_section(speed, at(slowest.saturating_sub(1)), at((slowest + 1).min(32)), 40);
+            let least = refined.min(speed(at(slowest)));
+            if least <= 1e-6 * length {
+                return Err(InvalidParameter::new(
+                    format!("waypoints[{i}]"),
+                    least,
+                    "the spline has a cusp after this waypoint: spread the waypoints more evenly",
+                ));
             }
         }
         Ok(())

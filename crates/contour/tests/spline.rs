@@ -4,7 +4,7 @@
 //! finite differences, open ends are natural, and through points of a
 //! circle it converges to the circle at fourth order.
 
-use cesmpc_contour::{ContourDistance, Path, Spline};
+use cesmpc_contour::{ContourDistance, MAX_WAYPOINTS, Path, Spline};
 use nalgebra::{SVector, Vector2, Vector3};
 use proptest::prelude::*;
 
@@ -134,6 +134,15 @@ fn bad_waypoints_are_refused_naming_them() {
     }
 }
 
+#[test]
+fn a_spline_takes_at_most_max_waypoints() {
+    for closed in [false, true] {
+        assert!(Spline::through(&circle_points(MAX_WAYPOINTS, 0.1), closed).is_ok());
+        let e = Spline::through(&circle_points(MAX_WAYPOINTS + 1, 0.1), closed).unwrap_err().to_string();
+        assert!(e.contains("to 1000 waypoints"), "{e}");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
@@ -152,4 +161,40 @@ proptest! {
             Err(e) => prop_assert!(e.to_string().contains("cusp"), "{e}"),
         }
     }
+}
+
+#[test]
+fn a_spline_that_turns_back_on_itself_is_refused() {
+    // Turning back at a waypoint, just before one (a shorter way back) and
+    // inside the next segment (a longer way back: it stops between samples).
+    let p = |x: f64| Vector2::new(x, 0.0);
+    let cases = [
+        vec![p(0.0), p(1.0), p(0.0)],
+        vec![p(0.0), p(2.0), p(1.0)],
+        vec![p(0.0), p(1.0), p(-1.0)],
+        vec![p(0.0), p(1.0), p(0.3), p(0.6)],
+    ];
+    for points in cases {
+        let e = Spline::through(&points, false).unwrap_err().to_string();
+        assert!(e.contains("cusp"), "{points:?}: {e}");
+    }
+}
+
+/// A chord of at most 1e-9 of the path's length joins two waypoints that
+/// coincide; a longer one does not (relative, so alike for any unit).
+#[test]
+fn coincidence_is_relative_to_the_path_length() {
+    for scale in [1e-3, 1.0, 1e3] {
+        let p = |x: f64, y: f64| Vector2::new(x, y) * scale;
+        let near = [p(0.0, 0.0), p(5.0, 0.0), p(5.0, 5.0), p(5.0, 5.0 + 5e-9)];
+        let e = Spline::through(&near, false).unwrap_err().to_string();
+        assert!(e.contains("waypoints[3]") && e.contains("coincides"), "{scale}: {e}");
+        let apart = [p(0.0, 0.0), p(5.0, 0.0), p(5.0, 5.0), p(5.0, 5.0 + 2e-8)];
+        if let Err(e) = Spline::through(&apart, false) {
+            assert!(!e.to_string().contains("coincides"), "{scale}: {e}");
+        }
+    }
+    let open = Spline::through(&circle_points(5, 0.1), false).unwrap();
+    let closed = Spline::through(&circle_points(5, 0.1), true).unwrap();
+    assert!(!open.is_closed() && closed.is_closed());
 }
