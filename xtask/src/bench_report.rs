@@ -1,6 +1,6 @@
 //! `cargo xtask bench-report`: runs the criterion benchmarks, measures the
 //! closed-loop step-time percentiles of the default scenario per QP backend,
-//! and writes the generated part of `docs/performance.md` (between the
+//! and writes the generated part of `docs/benchmarks.md` (between the
 //! `bench-report` markers) and the figure of step time against the horizon.
 
 use std::path::{Path, PathBuf};

@@ -342,7 +342,7 @@ pub(crate) fn render(
         "| UR5 QP sets (an H per instance), cold start: at most half of HPIPM's dense speed mode (set-up + solve), \
          measured side by side with `anchors/hpipm` | dense backends: ur5-z10-r1e-8: {}; ur5-z10-r1e-9: {} | not \
          decided here (HPIPM and the structured solve, `cargo bench -p cesmpc-urdf --bench qp_sets`, are not run by \
-         this report; docs/performance.md, the structured solve's section) |",
+         this report; docs/performance.md, \"Against the anchors\") |",
         ur5_qp.map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
         r.best_exact("qp/ur5-z10-r1e-9").map_or_else(|| "–".into(), |(b, e)| format!("{} µs ({b})", us(e.median))),
     ));

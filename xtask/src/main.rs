@@ -14,7 +14,7 @@
 //! * `cargo xtask fault-matrix [--doc FILE]`: every injected fault on every
 //!   controller of two scenarios, into `docs/fault-matrix.md`.
 //! * `cargo xtask bench-report [--quick] [--from DIR]`: runs the criterion
-//!   benchmarks and writes the tables of `docs/performance.md` and the figure
+//!   benchmarks and writes the tables of `docs/benchmarks.md` and the figure
 //!   of step time against the horizon.
 
 mod bench_plot;
@@ -139,7 +139,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Run the criterion benchmarks and write the tables of docs/performance.md and
+    /// Run the criterion benchmarks and write the tables of docs/benchmarks.md and
     /// docs/img/step_vs_horizon.svg/png (takes about 10 minutes; --quick about 3).
     BenchReport {
         /// Shorter measurements (noisier).
@@ -149,7 +149,7 @@ enum Command {
         #[arg(long)]
         from: Option<PathBuf>,
         /// Markdown file to update between its bench-report markers.
-        #[arg(long, default_value = "docs/performance.md")]
+        #[arg(long, default_value = "docs/benchmarks.md")]
         doc: PathBuf,
         /// Folder of the figure.
         #[arg(long, default_value = "docs/img")]

@@ -314,10 +314,10 @@ fn bench_report_writes_tables_between_the_markers_and_the_figure() {
     for (z, ns) in [(5, 1000.0), (10, 3000.0), (20, 9000.0), (40, 27000.0)] {
         criterion_result(&criterion, "horizon", &format!("Z={z}"), ns);
     }
-    let doc = dir.join("performance.md");
+    let doc = dir.join("benchmarks.md");
     std::fs::write(
         &doc,
-        "# Performance\n\nhand-written text\n\n<!-- bench-report:begin -->\nold\n<!-- bench-report:end -->\n\ntail\n",
+        "# Benchmarks\n\nhand-written text\n\n<!-- bench-report:begin -->\nold\n<!-- bench-report:end -->\n\ntail\n",
     )
     .unwrap();
     let img = dir.join("img");
@@ -334,7 +334,7 @@ fn bench_report_writes_tables_between_the_markers_and_the_figure() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&doc).unwrap();
     assert!(
-        text.starts_with("# Performance\n\nhand-written text\n")
+        text.starts_with("# Benchmarks\n\nhand-written text\n")
             && text.ends_with("<!-- bench-report:end -->\n\ntail\n"),
         "{text}"
     );

@@ -496,3 +496,92 @@ fn the_python_package_reuses_the_workspaces_dependencies() {
     assert!(profiles.len() > 1, "{profiles:?}");
     assert_eq!(release_profiles(&read(&root().join("python/Cargo.toml"))), profiles);
 }
+
+/// The files a reader of the code, scenarios and docs meets (text files
+/// under the repository's own folders; build output, virtual environments
+/// and vendored test data aside).
+fn authored_files() -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if path.is_dir() {
+                if !(name.starts_with('.') && name != ".ci" && name != ".cargo"
+                    || ["target", "data", "__pycache__", "node_modules", "out"].contains(&name.as_str())
+                    || name.ends_with("venv"))
+                {
+                    walk(&path, out);
+                }
+            } else if ["rs", "py", "toml", "sh", "c", "h", "md", "yml", "yaml"]
+                .iter()
+                .any(|e| path.extension().is_some_and(|x| x == *e))
+                || name == "run"
+            {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(&root(), &mut files);
+    files.sort();
+    files
+}
+
+/// Places where `text` cites an issue by number (the word, in any case,
+/// with or without a plural `s`, a space or a `#`, then digits), as
+/// `(line, text)`.
+fn issue_citations(text: &str) -> Vec<(usize, String)> {
+    let mut found = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let lower = line.to_lowercase();
+        let mut rest = lower.as_str();
+        while let Some(at) = rest.find("issue") {
+            let after = rest[at + 5..].trim_start_matches('s').trim_start_matches(' ').trim_start_matches('#');
+            if after.starts_with(|c: char| c.is_ascii_digit()) {
+                found.push((i + 1, line.trim().to_owned()));
+                break;
+            }
+            rest = &rest[at + 5..];
+        }
+    }
+    found
+}
+
+#[test]
+fn the_issue_citation_check_finds_a_citation() {
+    // Built from parts, so that this file does not cite one itself.
+    let word = "iss".to_owned() + "ue";
+    let text =
+        format!("fine\n// the structured solve ({word} 23)\n{word}s #4 and 5\nan {word} to fix\nIs{}UE 7\n", "S");
+    let cited = issue_citations(&text);
+    assert_eq!(cited.iter().map(|(line, _)| *line).collect::<Vec<_>>(), [2, 3, 5]);
+}
+
+/// Code, scenarios and docs say what they mean, not which issue asked for
+/// it: an issue number tells a reader of the code nothing. The dated
+/// history (CHANGELOG.md) may cite them.
+#[test]
+fn no_file_cites_an_issue_number() {
+    let changelog = root().join("CHANGELOG.md");
+    let files = authored_files();
+    assert!(files.len() > 100, "found only {} files", files.len());
+    let cited: Vec<String> = files
+        .iter()
+        .filter(|f| **f != changelog)
+        .flat_map(|f| {
+            let text = std::fs::read_to_string(f).unwrap_or_default();
+            issue_citations(&text).into_iter().map(move |(line, text)| format!("{}:{line}: {text}", f.display()))
+        })
+        .collect();
+    assert!(cited.is_empty(), "issue numbers cited:\n{}", cited.join("\n"));
+}
+
+/// docs/performance.md holds today's numbers, short enough to find them;
+/// the history is CHANGELOG.md's, the generated tables docs/benchmarks.md's.
+#[test]
+fn the_performance_doc_is_todays_numbers() {
+    let doc = read(&root().join("docs/performance.md"));
+    assert!(doc.lines().count() <= 300, "docs/performance.md has {} lines", doc.lines().count());
+    assert!(!doc.contains("bench-report:begin"), "the generated tables belong in docs/benchmarks.md");
+    assert!(read(&root().join("docs/benchmarks.md")).contains("<!-- bench-report:begin -->"));
+}

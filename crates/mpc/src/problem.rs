@@ -12,7 +12,7 @@ use crate::condense::Weights;
 #[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum Backend {
     /// The fastest exact backend for the weights (measured in
-    /// `docs/performance.md`): [`Backend::DualActiveSet`] on the Hessian's
+    /// `docs/benchmarks.md`): [`Backend::DualActiveSet`] on the Hessian's
     /// structure when the weights allow it (R = 0: its inverse in closed
     /// form from a set-up-time part; `R` or a rate weight equal on every
     /// joint: the operator of [`StructuredQp`](crate::StructuredQp), which

@@ -40,7 +40,7 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// instruction set the CPU offers (AVX2 where present, chosen at run time by
 /// `pulp`). `cargo bench -p cesmpc-qp --bench kernels -- inverse`: 1.3 to
 /// 1.6 times faster than the Cholesky route at m = 10, 20 and 40, about even
-/// at m = 80 (docs/performance.md).
+/// at m = 80 (CHANGELOG.md, "Kernels").
 pub struct SpdInverse {
     m: usize,
     /// Row `k` of the matrix before sweep `k`.
