@@ -154,7 +154,7 @@ impl Controller {
         let (q, qd) = (contiguous(&q), contiguous(&qd));
         let report = match inner.step(k, &q, &qd, window.as_ref(), &mut torque) {
             Ok(report) => report.record(inner.report_fields()),
-            Err(ErasedStepError::Input(message)) => return Err(PyValueError::new_err(message)),
+            Err(ErasedStepError::Input(e)) => return Err(PyValueError::new_err(e.to_string())),
             Err(ErasedStepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
         };
         let dict = PyDict::new(py);

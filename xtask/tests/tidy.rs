@@ -585,3 +585,46 @@ fn the_performance_doc_is_todays_numbers() {
     assert!(!doc.contains("bench-report:begin"), "the generated tables belong in docs/benchmarks.md");
     assert!(read(&root().join("docs/benchmarks.md")).contains("<!-- bench-report:begin -->"));
 }
+
+/// The library crates' errors are data: no function returns a bare
+/// message (`Result<_, String>`), and no error variant holds one as its
+/// only content for a bad input (`Input(String)`). Comments aside.
+#[test]
+fn library_errors_are_typed_not_strings() {
+    let mut sources = Vec::new();
+    for dir in crates().into_iter().filter(|d| !d.ends_with("xtask")).chain([root().join("python")]) {
+        sources.extend(authored_files_under(&dir.join("src")));
+    }
+    assert!(sources.len() > 50, "found only {} sources", sources.len());
+    let mut found = Vec::new();
+    for file in &sources {
+        for (i, line) in read(file).lines().enumerate() {
+            let code = line.split("//").next().unwrap_or_default();
+            let bare = code.contains("Result<") && code.contains(", String>");
+            if bare || code.contains("Input(String)") {
+                found.push(format!("{}:{}: {}", file.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "errors as strings:\n{}", found.join("\n"));
+}
+
+/// The Rust sources under `dir` (none when it does not exist).
+fn authored_files_under(dir: &Path) -> Vec<PathBuf> {
+    if !dir.exists() {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|x| x == "rs") {
+                out.push(path);
+            }
+        }
+    }
+    out
+}

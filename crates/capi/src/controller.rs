@@ -216,7 +216,7 @@ pub unsafe extern "C" fn cesmpc_controller_step(
             }
         };
         let step = c.inner.step(k, q, qd, slices.as_ref(), torque).map_err(|e| match e {
-            ErasedStepError::Input(message) => Failure::new(CesmpcStatus::InvalidInput, message),
+            ErasedStepError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, e),
             ErasedStepError::Controller(e) => Failure::new(CesmpcStatus::ControllerFailed, e),
         })?;
         // SAFETY: null or valid for a write by contract.

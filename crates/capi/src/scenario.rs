@@ -163,7 +163,7 @@ pub unsafe extern "C" fn cesmpc_scenario_free(scenario: *mut CesmpcScenario) {
 
 fn plant_failure(e: ErasedPlantError) -> Failure {
     match e {
-        ErasedPlantError::Input(message) => Failure::new(CesmpcStatus::InvalidInput, message),
+        ErasedPlantError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, e),
         ErasedPlantError::Model(e) => Failure::new(CesmpcStatus::InvalidInput, e),
     }
 }

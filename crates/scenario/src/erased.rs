@@ -10,8 +10,10 @@ use cesmpc_control::{
 };
 use cesmpc_model::Vector;
 use nalgebra::SVector;
+use thiserror::Error;
 
 use crate::config::BoxedController;
+use crate::input_error::{InputError, joint_lengths};
 
 /// A reference window as slices: `rows` samples of `q`, `qd`, `qdd`
 /// (`rows x N`: rad, rad/s, rad/s²) and `position`, `tangent` (`rows x D`:
@@ -37,24 +39,16 @@ pub struct WindowSlices<'a> {
 }
 
 /// Why an erased step gave no torque.
-#[derive(Debug)]
+#[derive(Debug, Error)]
 pub enum ErasedStepError {
     /// Bad input: a slice of the wrong length, a window without samples,
     /// a sample past the reference, or what the controller refuses as
     /// input (e.g. a non-finite reading).
-    Input(String),
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The controller failed (a numerical breakdown, an unsupported call).
+    #[error(transparent)]
     Controller(ControllerError),
-}
-
-/// The message for the first of `slices` (its name and length) that does
-/// not hold one value per joint of an `N`-joint arm: the erased
-/// controller's, plant's and robot's one check of their slices.
-pub(crate) fn joint_lengths<const N: usize>(slices: &[(&str, usize)]) -> Result<(), String> {
-    match slices.iter().find(|(_, len)| *len != N) {
-        Some((what, len)) => Err(format!("{what} has {len} entries; the arm has {N} joints")),
-        None => Ok(()),
-    }
 }
 
 /// Row `r` of row-major values of `M` columns, as a vector.
@@ -134,17 +128,13 @@ impl<const N: usize, const D: usize> Typed<N, D> {
     /// Fills `scratch` from a given window, checking the lengths.
     fn fill(&mut self, w: &WindowSlices<'_>) -> Result<(), ErasedStepError> {
         if w.rows == 0 {
-            return Err(ErasedStepError::Input("the window needs at least one sample".into()));
+            return Err(InputError::EmptyWindow.into());
         }
-        for (what, values, cols) in
+        for (what, values, columns) in
             [("q", w.q, N), ("qd", w.qd, N), ("qdd", w.qdd, N), ("position", w.position, D), ("tangent", w.tangent, D)]
         {
-            if values.len() != w.rows * cols {
-                return Err(ErasedStepError::Input(format!(
-                    "window {what} has {} values; it needs {} x {cols}",
-                    values.len(),
-                    w.rows
-                )));
+            if values.len() != w.rows * columns {
+                return Err(InputError::WindowShape { what, len: values.len(), rows: w.rows, columns }.into());
             }
         }
         self.scratch.clear();
@@ -183,34 +173,27 @@ impl<const N: usize, const D: usize> ErasedController for Typed<N, D> {
     ) -> Result<StepReport, ErasedStepError> {
         // Non-finite readings are the controller's to judge: a plain
         // controller refuses them, a guarded one replaces them.
-        joint_lengths::<N>(&[("q", q.len()), ("qd", qd.len()), ("torque", torque.len())])
-            .map_err(ErasedStepError::Input)?;
+        joint_lengths::<N>(&[("q", q.len()), ("qd", qd.len()), ("torque", torque.len())])?;
         let state = JointState { q: Vector::<N>::from_column_slice(q), qd: Vector::<N>::from_column_slice(qd) };
         let step = match given {
             Some(w) => {
                 self.fill(w)?;
-                let window =
-                    ReferenceWindow::new(&self.scratch).map_err(|e| ErasedStepError::Input(format!("window: {e}")))?;
+                let window = ReferenceWindow::new(&self.scratch).map_err(InputError::Refused)?;
                 let window = if w.hold_last { window.holding_last() } else { window };
                 self.controller.step(k, &state, &window)
             }
             None => {
                 let Some(reference) = &self.reference else {
-                    return Err(ErasedStepError::Input(
-                        "a controller built without a scenario has no reference of its own: give `window`".into(),
-                    ));
+                    return Err(InputError::NoReference.into());
                 };
                 if k >= reference.len() {
-                    return Err(ErasedStepError::Input(format!(
-                        "sample {k} is past the reference's {} samples",
-                        reference.len()
-                    )));
+                    return Err(InputError::PastReference { sample: k, samples: reference.len() }.into());
                 }
                 self.controller.step(k, &state, &reference.window(k, self.window_len))
             }
         }
         .map_err(|e| match e {
-            ControllerError::InvalidInput(e) => ErasedStepError::Input(e.to_string()),
+            ControllerError::InvalidInput(e) => ErasedStepError::Input(InputError::Refused(e)),
             other => ErasedStepError::Controller(other),
         })?;
         torque.copy_from_slice(step.torque.as_slice());

@@ -3,15 +3,18 @@
 //! in a binding's own loop (C, C++).
 
 use cesmpc_model::{Dynamics, ModelError, Plant, Vector};
+use thiserror::Error;
 
-use crate::erased::joint_lengths;
+use crate::input_error::{InputError, joint_lengths};
 
 /// Why an erased plant call did nothing.
-#[derive(Debug)]
+#[derive(Debug, Error)]
 pub enum ErasedPlantError {
     /// A slice of the wrong length.
-    Input(String),
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The plant refused the torque (not finite) or its state diverged.
+    #[error(transparent)]
     Model(ModelError),
 }
 
@@ -51,8 +54,8 @@ pub(crate) fn erase_plant<R: Dynamics<N> + Send + 'static, const N: usize>(plant
 struct TypedPlant<R, const N: usize>(Plant<R, N>);
 
 /// [`joint_lengths`] as a plant error.
-fn lengths<const N: usize>(slices: [(&str, usize); 2]) -> Result<(), ErasedPlantError> {
-    joint_lengths::<N>(&slices).map_err(ErasedPlantError::Input)
+fn lengths<const N: usize>(slices: [(&'static str, usize); 2]) -> Result<(), ErasedPlantError> {
+    Ok(joint_lengths::<N>(&slices)?)
 }
 
 /// Copies a state into slices of checked lengths.

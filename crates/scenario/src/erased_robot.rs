@@ -4,16 +4,19 @@
 //! returns a new vector.
 
 use cesmpc_model::{ModelError, Vector};
+use thiserror::Error;
 
-use crate::erased::joint_lengths;
+use crate::input_error::{InputError, joint_lengths};
 use crate::robot::Robot;
 
 /// Why an erased model call gave no value.
-#[derive(Debug)]
+#[derive(Debug, Error)]
 pub enum ErasedRobotError {
     /// A slice of the wrong length or a non-finite entry.
-    Input(String),
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The model refused (a singular mass matrix in the forward dynamics).
+    #[error(transparent)]
     Model(ModelError),
 }
 
@@ -81,10 +84,10 @@ struct TypedRobot<R, const N: usize, const D: usize> {
 }
 
 /// `v` as a vector of `N` finite numbers.
-fn joint_vector<const N: usize>(what: &str, v: &[f64]) -> Result<Vector<N>, ErasedRobotError> {
-    joint_lengths::<N>(&[(what, v.len())]).map_err(ErasedRobotError::Input)?;
-    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(ErasedRobotError::Input(format!("{what} must be finite (got {x})")));
+fn joint_vector<const N: usize>(what: &'static str, v: &[f64]) -> Result<Vector<N>, ErasedRobotError> {
+    joint_lengths::<N>(&[(what, v.len())])?;
+    if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
+        return Err(InputError::NotFinite { what, value }.into());
     }
     Ok(Vector::<N>::from_column_slice(v))
 }

@@ -635,7 +635,7 @@ fn one_controller_is_made_by_name() {
 #[test]
 fn an_erased_controller_steps_as_the_typed_one() {
     use cesmpc_control::{Controller, JointState};
-    use cesmpc_scenario::{ErasedStepError, WindowSlices};
+    use cesmpc_scenario::{ErasedStepError, InputError, WindowSlices};
     let built = Scenario::from_toml(&default_text(), "default.toml").unwrap().build().unwrap();
     let mut own = built.erased_controller("ces-mpc").unwrap().expect("a controller of the scenario");
     let mut given = built.erased_controller("ces-mpc").unwrap().unwrap();
@@ -669,12 +669,17 @@ fn an_erased_controller_steps_as_the_typed_one() {
     }
     let mut torque = [0.0; 2];
     let short = own.step(0, &[0.0], &[0.0, 0.0], None, &mut torque);
-    assert!(matches!(&short, Err(ErasedStepError::Input(m)) if m.contains("q has 1 entries")), "{short:?}");
+    let joint_count = |what, len, joints| InputError::JointCount { what, len, joints };
+    assert!(matches!(&short, Err(ErasedStepError::Input(e)) if *e == joint_count("q", 1, 2)), "{short:?}");
     let empty = WindowSlices { rows: 1, q: &[0.0], qd: &[], qdd: &[], position: &[], tangent: &[], hold_last: false };
     let bad = own.step(0, &[0.0; 2], &[0.0; 2], Some(&empty), &mut torque);
-    assert!(matches!(&bad, Err(ErasedStepError::Input(m)) if m.contains("window q has 1 values")), "{bad:?}");
+    let shape = InputError::WindowShape { what: "q", len: 1, rows: 1, columns: 2 };
+    assert!(matches!(&bad, Err(ErasedStepError::Input(e)) if *e == shape), "{bad:?}");
     let past = own.step(setup.reference.len(), &[0.0; 2], &[0.0; 2], None, &mut torque);
-    assert!(matches!(&past, Err(ErasedStepError::Input(m)) if m.contains("past the reference")), "{past:?}");
+    let samples = setup.reference.len();
+    let beyond = InputError::PastReference { sample: samples, samples };
+    assert!(matches!(&past, Err(ErasedStepError::Input(e)) if *e == beyond), "{past:?}");
+    assert!(past.unwrap_err().to_string().contains("past the reference"));
 }
 
 /// The erased plant is the typed plant: the same measured states (with
@@ -682,7 +687,7 @@ fn an_erased_controller_steps_as_the_typed_one() {
 /// non-finite torque are errors, not panics.
 #[test]
 fn an_erased_plant_steps_as_the_typed_one() {
-    use cesmpc_scenario::ErasedPlantError;
+    use cesmpc_scenario::{ErasedPlantError, InputError};
     let path = scenario_dir().join("lemniscate-mismatch.toml");
     let built = Scenario::load(&path).unwrap().build().unwrap();
     let mut erased = built.erased_plant().unwrap();
@@ -706,7 +711,9 @@ fn an_erased_plant_steps_as_the_typed_one() {
     }
     assert!(saturated > 0, "some torques were saturated at the limits");
     let short = erased.measure(&mut [0.0], &mut qd);
-    assert!(matches!(&short, Err(ErasedPlantError::Input(m)) if m.contains("q has 1 entries")), "{short:?}");
+    let wrong = InputError::JointCount { what: "q", len: 1, joints: 2 };
+    assert!(matches!(&short, Err(ErasedPlantError::Input(e)) if *e == wrong), "{short:?}");
+    assert_eq!(short.unwrap_err().to_string(), "q has 1 entries; the arm has 2 joints");
     let nan = erased.step(&[f64::NAN, 0.0], &mut applied);
     assert!(matches!(nan, Err(ErasedPlantError::Model(_))), "{nan:?}");
 }
@@ -718,7 +725,7 @@ fn an_erased_plant_steps_as_the_typed_one() {
 fn an_erased_robot_is_the_typed_model() {
     use cesmpc_model::{Dynamics, Kinematics, SerialChain, TwoLinkArm, TwoLinkParams};
     use cesmpc_scenario::spec::ArmSpec;
-    use cesmpc_scenario::{ErasedRobotError, erased_robot};
+    use cesmpc_scenario::{ErasedRobotError, InputError, erased_robot};
     use serde::Deserialize;
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
     let rows = |m: &[f64], n: usize| -> Vec<f64> {
@@ -754,8 +761,11 @@ fn an_erased_robot_is_the_typed_model() {
     assert_eq!(bits(&erased.position(&q).unwrap()), bits(typed.position(&tq).as_slice()));
     assert_eq!(bits(&erased.jacobian(&q).unwrap()), bits(&rows(typed.jacobian(&tq).as_slice(), 6)));
     assert_eq!(bits(&erased.jacobian_dot_qd(&q, &qd).unwrap()), bits(typed.jacobian_dot_qd(&tq, &tqd).as_slice()));
-    assert!(matches!(erased.gravity(&q[..5]), Err(ErasedRobotError::Input(m)) if m.contains("5 entries")));
-    assert!(matches!(erased.position(&[f64::NAN; 6]), Err(ErasedRobotError::Input(m)) if m.contains("finite")));
+    let five = InputError::JointCount { what: "q", len: 5, joints: 6 };
+    assert!(matches!(erased.gravity(&q[..5]), Err(ErasedRobotError::Input(e)) if e == five));
+    let nan = erased.position(&[f64::NAN; 6]);
+    assert!(matches!(&nan, Err(ErasedRobotError::Input(InputError::NotFinite { what: "q", value })) if value.is_nan()));
+    assert!(nan.unwrap_err().to_string().contains("q must be finite"));
 
     let paper: ArmSpec = ArmSpec::deserialize(toml::Value::Table(
         "model = \"two-link\"\nm1 = 1.0\nm2 = 0.25\nl1 = 0.2\nl2 = 0.2\ng = 9.8".parse().unwrap(),

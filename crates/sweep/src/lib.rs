@@ -47,7 +47,7 @@ mod run;
 mod spec;
 
 pub use run::{Totals, check_shards, header, merge, resume, run_point, run_points};
-pub use spec::{Axis, Point, Sweep, as_f64, set_field, value_text};
+pub use spec::{Axis, FieldError, Point, Sweep, as_f64, set_field, value_text};
 
 use cesmpc_scenario::ScenarioError;
 use thiserror::Error;

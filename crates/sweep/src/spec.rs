@@ -188,25 +188,43 @@ impl AxisFile {
     }
 }
 
+/// Why an axis's dotted field cannot be set in the base scenario's table.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FieldError {
+    /// A part of the path before the leaf holds a value, not a table.
+    #[error("`{0}` is not a table")]
+    NotATable(String),
+    /// A table on the way is not in the base scenario.
+    #[error("`{0}` is not in the base scenario")]
+    Missing(String),
+    /// The field exists and holds neither a number nor an array.
+    #[error("`{0}` is not a numeric field")]
+    NotNumeric(String),
+}
+
 /// Sets the dotted `field` of `table` to `value`. Every table on the way
 /// must exist in the base scenario; the leaf may be new (a field left at its
 /// default), and the scenario's strict parsing rejects an unknown one.
-pub fn set_field(table: &mut toml::Table, field: &str, value: toml::Value) -> Result<(), String> {
+///
+/// # Errors
+/// [`FieldError`] naming the part of the path at fault.
+pub fn set_field(table: &mut toml::Table, field: &str, value: toml::Value) -> Result<(), FieldError> {
     let parts: Vec<&str> = field.split('.').collect();
-    let (leaf, path) = parts.split_last().ok_or("empty field path")?;
+    let (leaf, path) = parts.split_last().expect("a split yields at least one part");
     let mut t = table;
     for (i, p) in path.iter().enumerate() {
         t = match t.get_mut(*p) {
             Some(toml::Value::Table(next)) => next,
-            Some(_) => return Err(format!("`{}` is not a table", parts[..=i].join("."))),
-            None => return Err(format!("`{}` is not in the base scenario", parts[..=i].join("."))),
+            Some(_) => return Err(FieldError::NotATable(parts[..=i].join("."))),
+            None => return Err(FieldError::Missing(parts[..=i].join("."))),
         };
     }
     if let Some(existing) = t.get(*leaf)
         && as_f64(existing).is_none()
         && !matches!(existing, toml::Value::Array(_))
     {
-        return Err(format!("`{field}` is not a numeric field"));
+        return Err(FieldError::NotNumeric(field.to_owned()));
     }
     t.insert((*leaf).to_owned(), value);
     Ok(())

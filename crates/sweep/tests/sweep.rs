@@ -289,3 +289,18 @@ fn a_sweep_reads_its_urdf_file_once() {
     // Reading it again would fail: the file is gone.
     assert!(cesmpc_scenario::Scenario::load(&dir.join("base.toml")).is_err());
 }
+
+#[test]
+fn a_field_is_set_only_on_the_base_scenarios_tables() {
+    use cesmpc_sweep::{FieldError, set_field};
+    let mut table: toml::Table = toml::from_str("[plant]\nname = \"x\"\ndt = 0.002\n[plant.noise]\nq = 0.0\n").unwrap();
+    set_field(&mut table, "plant.noise.q", toml::Value::Float(1e-4)).unwrap();
+    set_field(&mut table, "plant.noise.qd", toml::Value::Float(1e-3)).unwrap();
+    assert_eq!(table["plant"]["noise"]["q"].as_float(), Some(1e-4));
+    assert_eq!(table["plant"]["noise"]["qd"].as_float(), Some(1e-3), "a leaf left at its default is added");
+    let value = || toml::Value::Float(1.0);
+    assert_eq!(set_field(&mut table, "plant.friction.a", value()), Err(FieldError::Missing("plant.friction".into())));
+    assert_eq!(set_field(&mut table, "plant.dt.x", value()), Err(FieldError::NotATable("plant.dt".into())));
+    assert_eq!(set_field(&mut table, "plant.name", value()), Err(FieldError::NotNumeric("plant.name".into())));
+    assert_eq!(table["plant"]["name"].as_str(), Some("x"), "a refused field is left as it was");
+}
