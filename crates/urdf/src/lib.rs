@@ -257,55 +257,22 @@ pub fn read_chain(path: &std::path::Path, base: &str, tip: &str) -> Result<UrdfC
 /// [`UrdfError`] naming the element, as listed in the crate documentation.
 pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
     let robot = document::parse(text).map_err(|cause| UrdfError::Parse { source_name: source.to_owned(), cause })?;
-    let mut tree = Tree { source, links: HashMap::new(), parent_joint: HashMap::new(), children: HashMap::new() };
-    for l in &robot.links {
-        if tree.links.insert(l.name.as_str(), l).is_some() {
-            return Err(tree.invalid(format!("link `{}`", l.name), "is defined twice"));
-        }
-    }
-    for j in &robot.joints {
-        for link in [&j.parent, &j.child] {
-            if !tree.links.contains_key(link.as_str()) {
-                return Err(tree
-                    .invalid(format!("joint `{}`", j.name), format!("names link `{link}`, which is not in the file")));
-            }
-        }
-        if tree.parent_joint.insert(j.child.as_str(), j).is_some() {
-            return Err(tree.invalid(format!("link `{}`", j.child), "is the child of two joints"));
-        }
-        tree.children.entry(j.parent.as_str()).or_default().push(j);
-    }
+    let tree = Tree::index(source, &robot)?;
     check_numbers(&tree, &robot)?;
-    for name in [base, tip] {
-        if !tree.links.contains_key(name) {
-            let known: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
-            return Err(
-                tree.invalid(format!("link `{name}`"), format!("is not in the file (links: {})", known.join(", ")))
-            );
-        }
-    }
-    // The path from the tip up to the base.
-    let mut path: Vec<&Joint> = Vec::new();
-    let mut link = tip;
-    while link != base {
-        let Some(j) = tree.parent_joint.get(link) else {
-            return Err(tree.invalid(format!("link `{tip}`"), format!("is not below link `{base}`")));
-        };
-        if path.len() > robot.joints.len() {
-            return Err(tree.invalid(format!("link `{tip}`"), "its parents form a cycle"));
-        }
-        path.push(j);
-        link = &j.parent;
-    }
-    path.reverse();
-
-    let mut joints = Vec::new();
-    let mut names = Vec::new();
-    let mut torque_limits = Vec::new();
-    let mut position_limits = Vec::new();
-    let mut velocity_limits = Vec::new();
+    let path = tree.path(&robot, base, tip)?;
+    let mut chain = UrdfChain {
+        description: ChainDescription {
+            joints: Vec::new(),
+            tip: Isometry3::identity(),
+            gravity: Vector3::new(0.0, 0.0, -GRAVITY),
+        },
+        joint_names: Vec::new(),
+        torque_limits: Vec::new(),
+        position_limits: Vec::new(),
+        velocity_limits: Vec::new(),
+    };
+    // Fixed joints compose into the next moving joint's origin, or the tip.
     let mut fixed = Isometry3::identity();
-    let moving: Vec<usize> = (0..path.len()).filter(|&k| path[k].joint_type != JointType::Fixed).collect();
     for (k, j) in path.iter().enumerate() {
         let kind = match j.joint_type {
             JointType::Fixed => {
@@ -321,55 +288,13 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
                 ));
             }
         };
-        let element = format!("joint `{}`", j.name);
         let axis = Vector3::from(j.axis);
         if !(axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-12) {
-            return Err(tree.invalid(element, "<axis xyz> must be a finite non-zero vector"));
+            return Err(tree.invalid(format!("joint `{}`", j.name), "<axis xyz> must be a finite non-zero vector"));
         }
-        // The body: the child link and what is rigidly attached, through
-        // the fixed joints of the path up to the next moving joint.
-        let end = moving.iter().find(|&&m| m > k).copied().unwrap_or(path.len());
-        let mut body = RigidBody::ZERO;
-        let mut frame = Isometry3::identity();
-        let mut link = j.child.as_str();
-        for seg in k + 1..=end {
-            let inertia = tree.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
-            body = body.plus(inertia.moved(&frame));
-            if seg < end {
-                frame *= pose(&path[seg].origin);
-                link = &path[seg].child;
-            }
-        }
-        if body.mass <= 0.0 && body.about_com.amax() <= 0.0 {
-            return Err(tree.invalid(
-                element,
-                format!(
-                    "moves link `{}`, which (with everything rigidly attached to it) has no <inertial> with mass: its body would be massless",
-                    j.child
-                ),
-            ));
-        }
-        let (lower, upper) = match j.joint_type {
-            JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
-            _ => (j.limit.lower, j.limit.upper),
-        };
-        if !(j.limit.effort.is_finite() && j.limit.effort > 0.0) {
-            return Err(tree.invalid(
-                format!("joint `{}` <limit effort>", j.name),
-                format!("= {} must be finite and > 0", j.limit.effort),
-            ));
-        }
-        let velocity = match j.limit.velocity {
-            0.0 => f64::INFINITY,
-            v if v.is_finite() && v > 0.0 => v,
-            v => {
-                return Err(tree.invalid(
-                    format!("joint `{}` <limit velocity>", j.name),
-                    format!("= {v} must be finite and > 0 (or absent)"),
-                ));
-            }
-        };
-        joints.push(ChainJoint {
+        let body = tree.moving_body(&path, k)?;
+        let limits = tree.limits(j)?;
+        chain.description.joints.push(ChainJoint {
             name: j.name.clone(),
             origin: fixed * pose(&j.origin),
             axis: axis.normalize(),
@@ -379,19 +304,132 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
             inertia: body.about_com,
         });
         fixed = Isometry3::identity();
-        names.push(j.name.clone());
-        torque_limits.push(j.limit.effort);
-        position_limits.push((lower, upper));
-        velocity_limits.push(velocity);
+        chain.joint_names.push(j.name.clone());
+        chain.torque_limits.push(limits.effort);
+        chain.position_limits.push(limits.position);
+        chain.velocity_limits.push(limits.velocity);
     }
-    if joints.is_empty() {
+    if chain.description.joints.is_empty() {
         return Err(tree.invalid(format!("links `{base}` -> `{tip}`"), "no moving joint between them"));
     }
-    Ok(UrdfChain {
-        description: ChainDescription { joints, tip: fixed, gravity: Vector3::new(0.0, 0.0, -GRAVITY) },
-        joint_names: names,
-        torque_limits,
-        position_limits,
-        velocity_limits,
-    })
+    chain.description.tip = fixed;
+    Ok(chain)
+}
+
+/// A moving joint's limits, checked.
+struct JointLimits {
+    /// `<limit effort>`, N m or N.
+    effort: f64,
+    /// `(lower, upper)`, infinite for a continuous joint.
+    position: (f64, f64),
+    /// `<limit velocity>`; infinite where not stated (absent or 0).
+    velocity: f64,
+}
+
+impl<'a> Tree<'a> {
+    /// The links and joints of `robot` indexed by name, each joint's links
+    /// checked to exist and each link the child of at most one joint.
+    fn index(source: &'a str, robot: &'a Robot) -> Result<Self, UrdfError> {
+        let mut tree = Tree { source, links: HashMap::new(), parent_joint: HashMap::new(), children: HashMap::new() };
+        for l in &robot.links {
+            if tree.links.insert(l.name.as_str(), l).is_some() {
+                return Err(tree.invalid(format!("link `{}`", l.name), "is defined twice"));
+            }
+        }
+        for j in &robot.joints {
+            for link in [&j.parent, &j.child] {
+                if !tree.links.contains_key(link.as_str()) {
+                    return Err(tree.invalid(
+                        format!("joint `{}`", j.name),
+                        format!("names link `{link}`, which is not in the file"),
+                    ));
+                }
+            }
+            if tree.parent_joint.insert(j.child.as_str(), j).is_some() {
+                return Err(tree.invalid(format!("link `{}`", j.child), "is the child of two joints"));
+            }
+            tree.children.entry(j.parent.as_str()).or_default().push(j);
+        }
+        Ok(tree)
+    }
+
+    /// The joints from link `base` down to link `tip`, in order.
+    fn path(&self, robot: &Robot, base: &str, tip: &str) -> Result<Vec<&'a Joint>, UrdfError> {
+        for name in [base, tip] {
+            if !self.links.contains_key(name) {
+                let known: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+                return Err(
+                    self.invalid(format!("link `{name}`"), format!("is not in the file (links: {})", known.join(", ")))
+                );
+            }
+        }
+        let mut path = Vec::new();
+        let mut link = tip;
+        while link != base {
+            let Some(&j) = self.parent_joint.get(link) else {
+                return Err(self.invalid(format!("link `{tip}`"), format!("is not below link `{base}`")));
+            };
+            if path.len() > robot.joints.len() {
+                return Err(self.invalid(format!("link `{tip}`"), "its parents form a cycle"));
+            }
+            path.push(j);
+            link = &j.parent;
+        }
+        path.reverse();
+        Ok(path)
+    }
+
+    /// The body that moving joint `path[k]` carries, in its frame: its
+    /// child link and what is rigidly attached, through the fixed joints of
+    /// the path up to the next moving joint; refused when massless.
+    fn moving_body(&self, path: &[&Joint], k: usize) -> Result<RigidBody, UrdfError> {
+        let j = path[k];
+        let end = (k + 1..path.len()).find(|&m| path[m].joint_type != JointType::Fixed).unwrap_or(path.len());
+        let mut body = RigidBody::ZERO;
+        let mut frame = Isometry3::identity();
+        let mut link = j.child.as_str();
+        for seg in k + 1..=end {
+            let inertia = self.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
+            body = body.plus(inertia.moved(&frame));
+            if seg < end {
+                frame *= pose(&path[seg].origin);
+                link = &path[seg].child;
+            }
+        }
+        if body.mass <= 0.0 && body.about_com.amax() <= 0.0 {
+            return Err(self.invalid(
+                format!("joint `{}`", j.name),
+                format!(
+                    "moves link `{}`, which (with everything rigidly attached to it) has no <inertial> with mass: its body would be massless",
+                    j.child
+                ),
+            ));
+        }
+        Ok(body)
+    }
+
+    /// The limits of moving joint `j`, checked.
+    fn limits(&self, j: &Joint) -> Result<JointLimits, UrdfError> {
+        let position = match j.joint_type {
+            JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+            _ => (j.limit.lower, j.limit.upper),
+        };
+        if !(j.limit.effort.is_finite() && j.limit.effort > 0.0) {
+            return Err(self.invalid(
+                format!("joint `{}` <limit effort>", j.name),
+                format!("= {} must be finite and > 0", j.limit.effort),
+            ));
+        }
+        let velocity = match j.limit.velocity {
+            0.0 => f64::INFINITY,
+            v if v.is_finite() && v > 0.0 => v,
+            v => {
+                return Err(self.invalid(
+                    format!("joint `{}` <limit velocity>", j.name),
+                    format!("= {v} must be finite and > 0 (or absent)"),
+                ));
+            }
+        };
+        Ok(JointLimits { effort: j.limit.effort, position, velocity })
+    }
 }
