@@ -6,6 +6,7 @@ use cesmpc_model::Vector;
 use cesmpc_sim::{LogRow, MetricSettings, Metrics, Outcome, RunLog};
 
 use crate::FieldPath;
+use crate::arm::{MAX_JOINTS, MIN_JOINTS};
 use crate::erased::{row, sample_row};
 use crate::error::ScenarioError;
 use crate::plan::{ErasedPath, ReferenceArrays};
@@ -88,11 +89,16 @@ pub fn log_metrics(
                     ($n, ErasedPath::Planar(p)) => typed::<$n, 2>(log, rows, reference, &**p, settings),
                     ($n, ErasedPath::Spatial(p)) => typed::<$n, 3>(log, rows, reference, &**p, settings),
                 )*
-                _ => Err(ScenarioError::invalid("reference.q", format!("{n} columns"), "needs 1..=7 joints")),
+                _ => Err(ScenarioError::invalid(
+                    "reference.q",
+                    format!("{n} columns"),
+                    format!("needs {MIN_JOINTS}..={MAX_JOINTS} joints"),
+                )),
             }
         };
     }
-    dispatch!(1 2 3 4 5 6 7)
+    const _: () = assert!(MIN_JOINTS == 2 && MAX_JOINTS == 7, "the dispatch below lists the supported joint counts");
+    dispatch!(2 3 4 5 6 7)
 }
 
 fn log_field(key: &str) -> FieldPath {

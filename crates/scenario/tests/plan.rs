@@ -251,6 +251,13 @@ fn bad_paths_references_and_logs_are_refused_naming_the_field() {
     assert!(message(e).contains(&format!("1 to {rows} rows")));
     let e = log_metrics(&log(q, &position[1..]), &reference, &circle_of_paper(), &settings).unwrap_err();
     assert!(message(e).contains("log.position"));
+    // One joint is not an arm the project builds: refused with the range.
+    let first: Vec<f64> = q.iter().step_by(2).copied().collect();
+    let one =
+        ReferenceArrays { joints: 1, q: first.clone(), qd: first.clone(), qdd: first.clone(), ..reference.clone() };
+    let e = log_metrics(&log(&first, position), &one, &circle_of_paper(), &settings).unwrap_err();
+    let m = message(e);
+    assert!(m.contains("needs 2..=7 joints"), "{m}");
     let spatial = path(
         "shape = \"spatial-circle\"\ncenter = [0.5, 0.0, 0.3]\nnormal = [1.0, 0.0, 0.0]\nradius = 0.1\n\
                         start_direction = [0.0, 0.0, 1.0]\n",
