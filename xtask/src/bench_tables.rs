@@ -210,6 +210,18 @@ pub(crate) fn render(
     quick: bool,
 ) -> String {
     let mut r = Report { e: estimates, out: String::new() };
+    header(&mut r, machine, invocation, quick);
+    targets(&mut r, closed_loop);
+    step_and_solver_tables(&mut r, closed_loop);
+    horizon_table(&mut r);
+    ur5_tables(&mut r);
+    growth_table(&mut r);
+    scenario_and_kernel_tables(&mut r);
+    r.out
+}
+
+/// Where, when and how the report was made.
+fn header(r: &mut Report<'_>, machine: &Machine, invocation: &str, quick: bool) {
     r.line("## Measured by `cargo xtask bench-report`\n");
     r.line("Generated; edit the code in `xtask/src/bench_tables.rs`, not this section.\n");
     r.line(&format!(
@@ -234,8 +246,11 @@ pub(crate) fn render(
          machine is a shared virtual machine whose speed drifts by up to about 1.8x between minutes for the same \
          binary: compare rows of one report, and use the Cholesky kernel rows at the end as a speed reference.\n",
     );
+}
 
-    // Targets.
+/// The performance targets, each with its measurement and verdict: the
+/// paper's arm's step and dual mode here, then the solvers' and the robots'.
+fn targets(r: &mut Report<'_>, closed_loop: &[ClosedLoop]) {
     r.line("### Targets of the performance issue\n");
     r.line("| target | measured | verdict |");
     r.line("| --- | --- | --- |");
@@ -270,6 +285,14 @@ pub(crate) fn render(
         "| Dual mode outside Ω (MPC with the terminal cone): report | {} | reported |",
         cone.map_or_else(|| "–".into(), |e| format!("{} µs", us(e.median)))
     ));
+    solver_targets(r);
+    robot_targets(r, closed_loop);
+}
+
+/// The targets on the shared QP instances, the horizon and the whole
+/// default scenario.
+fn solver_targets(r: &mut Report<'_>) {
+    let estimates = r.e;
     for (file, reference) in C_REFERENCE_US {
         let best = r.best_exact(&format!("qp/{file}"));
         let clarabel = r.get(&format!("qp/{file}/clarabel")).copied();
@@ -296,6 +319,11 @@ pub(crate) fn render(
         scenario.map_or_else(|| "–".into(), |e| format!("{:.0} ms", e.median / 1e6)),
         verdict(scenario.map(|e| e.median <= 0.5e9))
     ));
+}
+
+/// The targets on the UR5 and the Panda, and on allocations.
+fn robot_targets(r: &mut Report<'_>, closed_loop: &[ClosedLoop]) {
+    let estimates = r.e;
     let ur5 = r.get("ur5-step/ces-mpc").copied();
     r.line(&format!(
         "| UR5 from URDF (Z = 10, 60 torque variables): CES-MPC step median <= 40 µs | {} | {} |",
@@ -350,7 +378,11 @@ pub(crate) fn render(
         "| Zero heap allocations per control step | checked by `crates/mpc/tests/allocations.rs` (both exact \
          backends and the local law) and `crates/urdf/tests/allocations.rs` (the UR5), not a benchmark | tested |\n",
     );
+}
 
+/// The control step per backend, the closed loop's percentiles, the shared
+/// QP instances, the dual mode and every controller's step.
+fn step_and_solver_tables(r: &mut Report<'_>, closed_loop: &[ClosedLoop]) {
     r.line("### Control step, single mode (CES-MPC, Z = 10, n = 2)\n");
     r.line(
         "One `PredictiveController::step` (synchronisation error, condensed QP, equilibration, solve) on the 2750 \
@@ -385,7 +417,11 @@ pub(crate) fn render(
     r.line("\n### One step of every controller of the default scenario\n");
     r.line("On the states of that controller's own closed-loop run, in order.\n");
     r.simple_table("controller", "controller-step/");
+}
 
+/// The step time against the horizon, with local and fitted exponents.
+fn horizon_table(r: &mut Report<'_>) {
+    let points = horizon_points(r.e);
     r.line("\n### Step time against the horizon (single mode, R = 1e-8, active set)\n");
     r.line("| Z | median [µs] | 95 % CI [µs] | local exponent |");
     r.line("| --- | --- | --- | --- |");
@@ -404,7 +440,10 @@ pub(crate) fn render(
             growth_exponent(&points)
         ));
     }
+}
 
+/// The UR5's control step and its QP sets.
+fn ur5_tables(r: &mut Report<'_>) {
     r.line("\n### UR5 from URDF: control step (Z = 10, 60 torque variables)\n");
     r.line(
         "One step on the states of the controller's own closed-loop run on the circle of `ur5-circle.toml`, in \
@@ -418,7 +457,11 @@ pub(crate) fn render(
          equilibrates and factorises its own H.\n",
     );
     r.backend_table(&[("qp/ur5-z10-r1e-8", "ur5-z10-r1e-8"), ("qp/ur5-z10-r1e-9", "ur5-z10-r1e-9")], &[]);
+}
 
+/// The step time against the joint count and the horizon.
+fn growth_table(r: &mut Report<'_>) {
+    let estimates = r.e;
     let growth = growth_points(estimates);
     r.line("\n### Step time against the joint count and the horizon (CES-MPC, single mode, R = 1e-8)\n");
     r.line(
@@ -458,7 +501,10 @@ pub(crate) fn render(
     if !growth.is_empty() {
         r.line("\n![step time against the joint count and the horizon](img/step_vs_joints.png)");
     }
+}
 
+/// The whole default scenario, the SDP, and the kernels.
+fn scenario_and_kernel_tables(r: &mut Report<'_>) {
     r.line("\n### Whole default scenario, terminal-set synthesis\n");
     r.line("| what | median [ms] | 95 % CI [ms] |");
     r.line("| --- | --- | --- |");
@@ -480,5 +526,4 @@ pub(crate) fn render(
 
     r.line("\n### Cholesky kernel (speed reference)\n");
     r.simple_table("variant / k", "cholesky/");
-    r.out
 }
