@@ -183,3 +183,33 @@ fn six_and_seven_joints_are_solved_joint_by_joint_and_certified() {
         }
     }
 }
+
+/// A synthesis split joint by joint reports every block it solved: its
+/// iterations are about the sum of the one-joint problems' (each block is
+/// that problem up to rounding, which moves a solve by a few iterations),
+/// a block repeated is solved once, and the solve time adds up to a
+/// positive time.
+#[test]
+fn a_split_synthesis_reports_the_sum_of_its_blocks_solves() {
+    let one = |q1: f64, v_max: f64| {
+        synthesize(&TerminalSetProblem::double_integrator(0.002, &[q1], &[0.0], &[0.0], &[v_max]).unwrap())
+            .unwrap()
+            .diagnostics
+    };
+    let (q1, v_max) = ([10.0, 25.0, 40.0], [20.0, 50.0, 80.0]);
+    let whole = synthesize(&TerminalSetProblem::double_integrator(0.002, &q1, &[0.0; 3], &[0.0; 3], &v_max).unwrap())
+        .unwrap()
+        .diagnostics;
+    let parts: Vec<_> = (0..3).map(|j| one(q1[j], v_max[j])).collect();
+    assert_eq!(whole.blocks, 3, "{whole:?}");
+    let sum: u32 = parts.iter().map(|d| d.iterations).sum();
+    assert!(whole.iterations.abs_diff(sum) * 10 <= sum, "{} iterations, the blocks alone {sum}", whole.iterations);
+    assert!(whole.solve_time > 0.0 && parts.iter().all(|d| d.solve_time > 0.0), "{whole:?}");
+    let same = synthesize(
+        &TerminalSetProblem::double_integrator(0.002, &[10.0; 3], &[0.0; 3], &[0.0; 3], &[20.0; 3]).unwrap(),
+    )
+    .unwrap()
+    .diagnostics;
+    let alone = parts[0].iterations;
+    assert!(same.iterations.abs_diff(alone) * 10 <= alone, "three equal blocks are solved once: {same:?}");
+}
