@@ -213,3 +213,78 @@ fn a_split_synthesis_reports_the_sum_of_its_blocks_solves() {
     let alone = parts[0].iterations;
     assert!(same.iterations.abs_diff(alone) * 10 <= alone, "three equal blocks are solved once: {same:?}");
 }
+
+/// `A = [[I, T I], [0, I]]`, `B̄ = [T²/2 I; T I]`, `Q = diag(q1, q2)`,
+/// `R = diag(r)`, and the scaling to `T = 1` and a largest position weight
+/// of 1, entry by entry for two joints.
+#[test]
+fn the_double_integrator_is_its_closed_form() {
+    let t = 0.002;
+    let p = TerminalSetProblem::double_integrator(t, &[10.0, 4.0], &[1e-6, 2e-4], &[0.5, 0.0], &[30.0, 60.0]).unwrap();
+    let a =
+        DMatrix::from_row_slice(4, 4, &[1.0, 0.0, t, 0.0, 0.0, 1.0, 0.0, t, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let h = 0.5 * t * t;
+    let b = DMatrix::from_row_slice(4, 2, &[h, 0.0, 0.0, h, t, 0.0, 0.0, t]);
+    assert_eq!((p.a, p.b), (a, b));
+    assert_eq!(p.q, DMatrix::from_diagonal(&DVector::from_row_slice(&[10.0, 4.0, 1e-6, 2e-4])));
+    assert_eq!(p.r, DMatrix::from_diagonal(&DVector::from_row_slice(&[0.5, 0.0])));
+    assert_eq!(p.v_max.as_slice(), [30.0, 60.0]);
+    // The largest of q1 and q2 / T² is 2e-4 / 4e-6 = 50.
+    let position = 1.0 / 50f64.sqrt();
+    for (got, want) in p.state_scale.iter().zip([position, position, position / t, position / t]) {
+        assert_relative_eq!(*got, want, max_relative = 1e-15);
+    }
+    for got in &p.input_scale {
+        assert_relative_eq!(*got, position / (t * t), max_relative = 1e-15);
+    }
+}
+
+/// Every bad input is refused naming it, at each edge of its rule, by the
+/// constructor and by the synthesis' check of a problem built by hand.
+#[test]
+fn bad_problems_are_refused_naming_the_part() {
+    let refused = |e: Result<TerminalSetProblem, cesmpc_lmi::LmiError>, name: &str| {
+        let m = e.unwrap_err().to_string();
+        assert!(m.contains(name), "{name}: {m}");
+    };
+    let ok = [1.0, 2.0];
+    let di =
+        |t: f64, q1: &[f64], q2: &[f64], r: &[f64], v: &[f64]| TerminalSetProblem::double_integrator(t, q1, q2, r, v);
+    for t in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        refused(di(t, &ok, &ok, &ok, &ok), "period");
+    }
+    refused(di(0.002, &[], &[], &[], &[]), "weights");
+    refused(di(0.002, &ok, &[1.0], &ok, &ok), "weights");
+    refused(di(0.002, &ok, &ok, &[1.0], &ok), "weights");
+    refused(di(0.002, &ok, &ok, &ok, &[1.0]), "weights");
+    refused(di(0.002, &[-1.0, 1.0], &ok, &ok, &ok), "q1");
+    refused(di(0.002, &ok, &[1.0, f64::INFINITY], &ok, &ok), "q2");
+    refused(di(0.002, &ok, &ok, &[f64::NAN, 1.0], &ok), "r");
+    for v in [0.0, -1.0, f64::NAN] {
+        refused(di(0.002, &ok, &ok, &ok, &[1.0, v]), "v_max");
+    }
+    assert!(di(0.002, &[0.0, 1.0], &[0.0; 2], &[0.0; 2], &ok).is_ok(), "zero weights are allowed");
+
+    let good = di(0.002, &[10.0], &[0.0], &[0.0], &[50.0]).unwrap();
+    assert!(synthesize(&good).is_ok());
+    let check = |change: &dyn Fn(&mut TerminalSetProblem), name: &str| {
+        let mut p = good.clone();
+        change(&mut p);
+        let m = synthesize(&p).unwrap_err().to_string();
+        assert!(m.contains(name), "{name}: {m}");
+    };
+    check(&|p| p.a = DMatrix::identity(2, 3), "dimensions");
+    check(&|p| p.b = DMatrix::zeros(3, 1), "dimensions");
+    check(&|p| p.q = DMatrix::identity(3, 3), "dimensions");
+    check(&|p| p.r = DMatrix::identity(2, 2), "dimensions");
+    check(&|p| p.v_max = DVector::from_element(2, 1.0), "dimensions");
+    check(&|p| p.state_scale = DVector::from_element(3, 1.0), "dimensions");
+    check(&|p| p.input_scale = DVector::from_element(2, 1.0), "dimensions");
+    check(&|p| p.a[(0, 1)] = f64::NAN, "finite");
+    check(&|p| p.b[(0, 0)] = f64::INFINITY, "finite");
+    check(&|p| p.q[(1, 1)] = f64::NAN, "finite");
+    check(&|p| p.r[(0, 0)] = f64::NAN, "finite");
+    check(&|p| p.v_max[0] = 0.0, "v_max");
+    check(&|p| p.state_scale[1] = -1.0, "state_scale");
+    check(&|p| p.input_scale[0] = f64::NAN, "input_scale");
+}
