@@ -20,6 +20,25 @@ fn v(a: f64, b: f64) -> Vector2<f64> {
     Vector2::new(a, b)
 }
 
+/// `samples` samples of the 10 cm circle about (0.25, 0.05) at 0.2 laps/s
+/// after a 0.5 s ramp, by the arm's inverse kinematics (elbow positive).
+fn circle_reference(arm: &TwoLinkArm, samples: usize) -> Reference<2, 2> {
+    let trajectory = Trajectory {
+        path: PlanarPath::Circle { center: v(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
+        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
+    };
+    Reference::from_inverse_kinematics(
+        &trajectory,
+        arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        T,
+        samples,
+    )
+    .unwrap()
+}
+
 /// Minimises `1/2 [e1'Q1 e1 + T² e2'Q2 e2 + tau'R tau]` at h+1 on the Taylor
 /// model by assembling the quadratic from `TaylorStep::predict` and solving
 /// its normal equations.
@@ -116,20 +135,7 @@ fn invalid_weights_are_rejected() {
 #[test]
 fn ctc_error_follows_the_closed_form_second_order_response() {
     let arm = arm();
-    let trajectory = Trajectory {
-        path: PlanarPath::Circle { center: v(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-    };
-    let reference = Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        500,
-    )
-    .unwrap();
+    let reference = circle_reference(&arm, 500);
     let offset = v(0.03, -0.03);
     let settings = PlantSettings {
         period: T,
@@ -249,20 +255,7 @@ fn the_baselines_are_named_and_ctc_cancels_the_disturbance() {
         assert_eq!(Controller::<2, 2>::name(&mpc), name);
     }
     let arm = arm();
-    let trajectory = Trajectory {
-        path: PlanarPath::Circle { center: v(0.25, 0.05), radius: 0.1, start_angle: 0.0 },
-        timing: Timing::Cruise { ramp: 0.5, rate: 0.2 },
-    };
-    let reference = Reference::from_inverse_kinematics(
-        &trajectory,
-        &arm,
-        |p| arm.inverse_kinematics(p, Elbow::Positive),
-        |q| arm.singularity_measure(q),
-        0.1,
-        T,
-        3,
-    )
-    .unwrap();
+    let reference = circle_reference(&arm, 3);
     let state = JointState { q: reference.at(0).q + v(0.01, -0.02), qd: v(0.1, 0.0) };
     let window = reference.window(0, 1);
     let without = ctc.step(0, &state, &window).unwrap().torque;
