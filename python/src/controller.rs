@@ -154,8 +154,8 @@ impl Controller {
         let (q, qd) = (contiguous(&q), contiguous(&qd));
         let report = match inner.step(k, &q, &qd, window.as_ref(), &mut torque) {
             Ok(report) => report.record(inner.report_fields()),
-            Err(ErasedStepError::Input(e)) => return Err(PyValueError::new_err(e.to_string())),
-            Err(ErasedStepError::Controller(e)) => return Err(CesmpcError::new_err(e.to_string())),
+            Err(ErasedStepError::Input(e)) => return Err(PyValueError::new_err(crate::message(&e))),
+            Err(ErasedStepError::Controller(e)) => return Err(CesmpcError::new_err(crate::message(&e))),
         };
         let dict = PyDict::new(py);
         for (k, v) in report {

@@ -33,13 +33,18 @@ create_exception!(cesmpc, CesmpcError, PyException, "A scenario that cannot be b
 /// Bad input (unreadable, unparsable or invalid scenarios, and a URDF file
 /// that cannot be read or parsed or whose chain is refused, e.g. an unknown
 /// link) is a `ValueError`; a scenario that is valid but cannot be built is
-/// a `CesmpcError`. The message is the Rust error's.
+/// a `CesmpcError`. The message is the Rust error's with its causes.
 pub(crate) fn to_py(e: ScenarioError) -> PyErr {
     match e {
-        ScenarioError::Build { cause: BuildError::Urdf(_), .. } => PyValueError::new_err(e.to_string()),
-        ScenarioError::Build { .. } => CesmpcError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        ScenarioError::Build { cause: BuildError::Urdf(_), .. } => PyValueError::new_err(message(&e)),
+        ScenarioError::Build { .. } => CesmpcError::new_err(message(&e)),
+        _ => PyValueError::new_err(message(&e)),
     }
+}
+
+/// A Rust error as an exception's message: it and its causes.
+pub(crate) fn message(e: &(dyn std::error::Error + 'static)) -> String {
+    cesmpc_scenario::ErrorChain(e).to_string()
 }
 
 /// The native module.

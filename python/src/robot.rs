@@ -29,8 +29,8 @@ fn values<'a>(v: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
 
 fn to_err(e: ErasedRobotError) -> PyErr {
     match e {
-        ErasedRobotError::Input(e) => PyValueError::new_err(e.to_string()),
-        ErasedRobotError::Model(e) => CesmpcError::new_err(e.to_string()),
+        ErasedRobotError::Input(e) => PyValueError::new_err(crate::message(&e)),
+        ErasedRobotError::Model(e) => CesmpcError::new_err(crate::message(&e)),
     }
 }
 

@@ -23,7 +23,7 @@ pub(crate) fn sweep<'py>(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     use rayon::prelude::*;
-    let sweep = cesmpc_sweep::Sweep::load(&path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let sweep = cesmpc_sweep::Sweep::load(&path).map_err(|e| PyValueError::new_err(crate::message(&e)))?;
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads must be at least 1"));
     }

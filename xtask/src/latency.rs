@@ -258,7 +258,7 @@ impl SetupVisitor for Episodes<'_> {
                         Err(e) => {
                             refused += 1;
                             if refused >= 1000 {
-                                bail!("1000 starts refused; the last: {e}");
+                                return Err(anyhow::Error::new(e).context("1000 starts refused; the last"));
                             }
                             continue;
                         }

@@ -609,6 +609,62 @@ fn library_errors_are_typed_not_strings() {
     assert!(found.is_empty(), "errors as strings:\n{}", found.join("\n"));
 }
 
+/// The places in `text` where an error repeats the error it wraps: a
+/// message that prints `{cause}`, `{source}` or the `{0}` of a variant
+/// holding an `…Error`, and a field `cause` that is not marked `#[source]`.
+/// `(line, text)`, lines from 1.
+fn repeated_sources(text: &str) -> Vec<(usize, String)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut found = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let code = line.trim();
+        let message = code.strip_prefix("#[error(\"").map(|m| m.split("\")").next().unwrap_or(m));
+        let holds_error = || {
+            let variant = lines[i + 1..].iter().find(|l| !l.trim().starts_with("//") && !l.trim().starts_with("#["));
+            variant.is_some_and(|v| v.contains("Error)") || v.contains("Error>)"))
+        };
+        let repeats = message.is_some_and(|m| {
+            ["{cause}", "{cause:", "{source}", "{source:"].iter().any(|p| m.contains(p))
+                || (m.contains("{0}") && holds_error())
+        });
+        let unmarked = code.starts_with("cause:") && !lines[..i].last().is_some_and(|l| l.trim() == "#[source]");
+        if repeats || unmarked {
+            found.push((i + 1, code.to_owned()));
+        }
+    }
+    found
+}
+
+/// The check finds each kind of repetition in a probe, and passes the
+/// convention.
+#[test]
+fn the_repeated_source_check_finds_repetitions() {
+    let probe = "#[error(\"cannot read `{source_name}`: {cause}\")]\nIo {\n#[source]\ncause: io::Error },\n\
+        #[error(\"model: {0}\")]\nModel(#[from] ModelError),\n\
+        #[error(\"`{0}` is not a table\")]\nNotATable(String),\n\
+        #[error(\"results `{source_name}`\")]\nResults {\ncause: Problem },\n\
+        #[error(\"kept\")]\nKept {\n#[source]\ncause: Problem },\n";
+    let lines: Vec<usize> = repeated_sources(probe).into_iter().map(|(line, _)| line).collect();
+    assert_eq!(lines, [1, 5, 11]);
+}
+
+/// An error that wraps another keeps it as its `source` and does not
+/// print it: the chain reads each message once.
+#[test]
+fn wrapped_errors_are_sources_not_repeated() {
+    let mut sources = Vec::new();
+    for dir in crates().into_iter().chain([root().join("python")]) {
+        sources.extend(authored_files_under(&dir.join("src")));
+    }
+    let found: Vec<String> = sources
+        .iter()
+        .flat_map(|f| {
+            repeated_sources(&read(f)).into_iter().map(move |(line, text)| format!("{}:{line}: {text}", f.display()))
+        })
+        .collect();
+    assert!(found.is_empty(), "errors that repeat their source:\n{}", found.join("\n"));
+}
+
 /// The Rust sources under `dir` (none when it does not exist).
 fn authored_files_under(dir: &Path) -> Vec<PathBuf> {
     if !dir.exists() {

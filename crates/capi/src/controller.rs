@@ -3,9 +3,9 @@
 
 use std::ffi::{CString, c_char};
 
-use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, JointSamples, WindowSlices};
+use cesmpc_scenario::{ControllerRecipe, ErasedController, ErasedStepError, ErrorChain, JointSamples, WindowSlices};
 
-use crate::ffi::{configuration, free, hand_out, live_mut, null_out, numbers, numbers_mut, text};
+use crate::ffi::{configuration, free, hand_out, live_mut, null_out, numbers, numbers_mut, refused, text};
 use crate::report::CesmpcStepReport;
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
@@ -86,8 +86,8 @@ unsafe fn joint_samples<'a>(r: *const CesmpcJointSamples) -> Result<Option<Joint
 }
 
 fn build_recipe(table: toml::Table, reference: Option<JointSamples<'_>>) -> Result<Box<dyn ErasedController>, Failure> {
-    let recipe = ControllerRecipe::from_table(table, "<controller table>").map_err(configuration)?;
-    recipe.build_erased(reference, None).map_err(configuration)
+    let recipe = ControllerRecipe::from_table(table, "<controller table>").map_err(refused)?;
+    recipe.build_erased(reference, None).map_err(refused)
 }
 
 /// Makes a controller from a controller recipe in TOML: `arm` (the
@@ -216,8 +216,8 @@ pub unsafe extern "C" fn cesmpc_controller_step(
             }
         };
         let step = c.inner.step(k, q, qd, slices.as_ref(), torque).map_err(|e| match e {
-            ErasedStepError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, e),
-            ErasedStepError::Controller(e) => Failure::new(CesmpcStatus::ControllerFailed, e),
+            ErasedStepError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, ErrorChain(&e)),
+            ErasedStepError::Controller(e) => Failure::new(CesmpcStatus::ControllerFailed, ErrorChain(&e)),
         })?;
         // SAFETY: null or valid for a write by contract.
         if let Some(report) = unsafe { report.as_mut() } {

@@ -101,3 +101,9 @@ pub(crate) fn null_out<T>(out: *mut *mut T) -> Result<(), Failure> {
 pub(crate) fn configuration(e: impl std::fmt::Display) -> Failure {
     Failure::new(CesmpcStatus::InvalidConfiguration, e)
 }
+
+/// A configuration refused with error `e`, its message the whole chain of
+/// causes.
+pub(crate) fn refused(e: impl std::error::Error + 'static) -> Failure {
+    configuration(cesmpc_scenario::ErrorChain(&e))
+}

@@ -5,10 +5,10 @@
 use std::ffi::c_char;
 use std::path::Path;
 
-use cesmpc_scenario::{ErasedController, ErasedPlant, ErasedPlantError, RobotSetup, Scenario};
+use cesmpc_scenario::{ErasedController, ErasedPlant, ErasedPlantError, ErrorChain, RobotSetup, Scenario};
 
 use crate::controller::CesmpcController;
-use crate::ffi::{configuration, free, hand_out, live, live_mut, null_out, numbers, numbers_mut, text};
+use crate::ffi::{configuration, free, hand_out, live, live_mut, null_out, numbers, numbers_mut, refused, text};
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// A scenario file, built (its reference, models and terminal sets), from
@@ -32,14 +32,14 @@ pub struct CesmpcPlant {
 /// checks that it has that controller (before the build, which may take
 /// seconds).
 pub(crate) fn load(path: &str, wanted: Option<&str>) -> Result<CesmpcScenario, Failure> {
-    let scenario = Scenario::load(Path::new(path)).map_err(configuration)?;
+    let scenario = Scenario::load(Path::new(path)).map_err(refused)?;
     let names: Vec<String> = scenario.spec.controller.0.iter().map(|(n, _)| n.clone()).collect();
     if let Some(name) = wanted
         && !names.iter().any(|n| n == name)
     {
         return Err(no_controller(path, &names, name));
     }
-    let setup = scenario.build().map_err(configuration)?;
+    let setup = scenario.build().map_err(refused)?;
     Ok(CesmpcScenario { path: path.to_owned(), names, setup })
 }
 
@@ -51,7 +51,7 @@ fn no_controller(path: &str, names: &[String], name: &str) -> Failure {
 impl CesmpcScenario {
     /// Its controller `name`, following the scenario's reference.
     pub(crate) fn controller(&self, name: &str) -> Result<Box<dyn ErasedController>, Failure> {
-        let controller = self.setup.erased_controller(name).map_err(configuration)?;
+        let controller = self.setup.erased_controller(name).map_err(refused)?;
         controller.ok_or_else(|| no_controller(&self.path, &self.names, name))
     }
 }
@@ -134,7 +134,7 @@ pub unsafe extern "C" fn cesmpc_scenario_plant(
         null_out(out)?;
         // SAFETY: null or live by contract.
         let s = unsafe { live(scenario, "scenario")? };
-        let inner = s.setup.erased_plant().map_err(configuration)?;
+        let inner = s.setup.erased_plant().map_err(refused)?;
         // SAFETY: `out` checked non-null; valid by contract.
         unsafe { hand_out(out, CesmpcPlant { inner }) }
     })
@@ -163,8 +163,8 @@ pub unsafe extern "C" fn cesmpc_scenario_free(scenario: *mut CesmpcScenario) {
 
 fn plant_failure(e: ErasedPlantError) -> Failure {
     match e {
-        ErasedPlantError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, e),
-        ErasedPlantError::Model(e) => Failure::new(CesmpcStatus::InvalidInput, e),
+        ErasedPlantError::Input(e) => Failure::new(CesmpcStatus::InvalidInput, ErrorChain(&e)),
+        ErasedPlantError::Model(e) => Failure::new(CesmpcStatus::InvalidInput, ErrorChain(&e)),
     }
 }
 

@@ -80,11 +80,11 @@ pub enum ControllerError {
     #[error(transparent)]
     InvalidInput(#[from] InvalidParameter),
     /// The controller's model broke down.
-    #[error("model error: {0}")]
+    #[error("model error")]
     Model(#[from] ModelError),
     /// A numerical breakdown inside the controller.
-    #[error("numerical breakdown: {0}")]
-    Numerical(Breakdown),
+    #[error("numerical breakdown")]
+    Numerical(#[source] Breakdown),
     /// The controller cannot do what was asked (e.g. take a disturbance
     /// estimate).
     #[error("not supported by this controller: {0}")]

@@ -13,7 +13,7 @@ pub enum ReferenceError {
     #[error(transparent)]
     InvalidParameter(#[from] InvalidParameter),
     /// The desired path leaves the reachable workspace.
-    #[error("the desired path leaves the reachable workspace at t = {t:.4} s: {source}")]
+    #[error("the desired path leaves the reachable workspace at t = {t:.4} s")]
     Unreachable {
         /// Time of the first unreachable sample, s.
         t: f64,

@@ -83,14 +83,14 @@ pub enum LmiError {
     #[error("the SDP solver failed: Clarabel status {0:?}")]
     Solver(clarabel::solver::SolverStatus),
     /// Clarabel refused the SDP's data.
-    #[error("the SDP solver failed: {0}")]
-    SolverSetup(Box<clarabel::solver::SolverError>),
+    #[error("the SDP solver failed")]
+    SolverSetup(#[source] Box<clarabel::solver::SolverError>),
     /// Clarabel refused its settings.
-    #[error("the SDP solver failed: settings: {0}")]
-    SolverSettings(Box<clarabel::solver::DefaultSettingsBuilderError>),
+    #[error("the SDP solver failed: settings")]
+    SolverSettings(#[source] Box<clarabel::solver::DefaultSettingsBuilderError>),
     /// The answer could not be certified.
-    #[error("the terminal set cannot be certified: {0}")]
-    Uncertified(Uncertified),
+    #[error("the terminal set cannot be certified")]
+    Uncertified(#[source] Uncertified),
     /// The torque limits leave no room for the local law: on joint `joint`
     /// (from 0) the bound of the torque the reference needs over a box of
     /// the operating region, N m, reaches the limit, N m.

@@ -1,5 +1,34 @@
 use thiserror::Error;
 
+/// An error and its causes as one line: each message of the
+/// [`std::error::Error::source`] chain, joined by `": "`, as anyhow's
+/// `{:#}` prints it.
+///
+/// The workspace's errors follow one convention: an error that wraps
+/// another keeps it as its `source` and does not repeat its message, so this
+/// (or `{:#}`) is how a user reads the whole of one.
+///
+/// ```
+/// use cesmpc_model::{ErrorChain, InvalidParameter, ModelError};
+///
+/// let e = ModelError::from(InvalidParameter::new("m1", -1.0, "must be > 0"));
+/// assert_eq!(ErrorChain(&e).to_string(), "invalid parameter `m1` = -1: must be > 0");
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct ErrorChain<'a>(pub &'a (dyn std::error::Error + 'static));
+
+impl std::fmt::Display for ErrorChain<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)?;
+        let mut cause = self.0.source();
+        while let Some(e) = cause {
+            write!(f, ": {e}")?;
+            cause = e.source();
+        }
+        Ok(())
+    }
+}
+
 /// A parameter, setting or dimension out of its valid range.
 ///
 /// The one such error of the workspace: every crate's error type wraps it
@@ -115,4 +144,24 @@ pub(crate) fn positive(name: &str, value: f64) -> Result<f64, ModelError> {
 /// Checks that `value` is finite and non-negative.
 pub(crate) fn non_negative(name: &str, value: f64) -> Result<f64, ModelError> {
     Ok(InvalidParameter::non_negative(name, value)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Error)]
+    #[error("outer")]
+    struct Outer(#[source] Middle);
+
+    #[derive(Debug, Error)]
+    #[error("middle")]
+    struct Middle(#[source] InvalidParameter);
+
+    /// Every message of the chain, outermost first, each once.
+    #[test]
+    fn a_chain_prints_every_cause_once_outermost_first() {
+        let e = Outer(Middle(InvalidParameter::new("k", 2.0, "must be < 1")));
+        assert_eq!(ErrorChain(&e).to_string(), "outer: middle: invalid parameter `k` = 2: must be < 1");
+    }
 }

@@ -62,7 +62,7 @@ mod two_link;
 pub use affine::BallAffine;
 pub use bounds::{TorqueBound, TorqueBounds};
 pub use dynamics::{Dynamics, Kinematics, Matrix, Vector};
-pub use error::{InvalidParameter, ModelError};
+pub use error::{ErrorChain, InvalidParameter, ModelError};
 pub use in_plane::{InPlane, Plane};
 pub use limits::JointLimits;
 pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, Sensors, VelocityReading, rk4_step};

@@ -6,9 +6,7 @@ use thiserror::Error;
 use crate::field::{FieldPath, Segment};
 
 /// Why a valid scenario could not be built: the typed error of the component
-/// that refused, kept as the `cause` of [`ScenarioError::Build`] (its
-/// message is part of that error's message, so it is not repeated as the
-/// error's `source`).
+/// that refused, the source of [`ScenarioError::Build`].
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum BuildError {
@@ -23,7 +21,7 @@ pub enum BuildError {
     #[error(transparent)]
     Reference(#[from] ReferenceError),
     /// The terminal set of a dual-mode controller cannot be synthesised and certified.
-    #[error("terminal set: {0}")]
+    #[error("terminal set")]
     TerminalSet(#[from] LmiError),
     /// The URDF file of the arm cannot be read or its chain is refused
     /// (boxed: the error carries the file and the element).
@@ -51,9 +49,36 @@ impl From<cesmpc_urdf::UrdfError> for BuildError {
     }
 }
 
-/// `"context (line L, column C): "`, or nothing for an empty context.
-fn prefix(context: &FieldPath, location: &Option<Location>) -> String {
-    if context.is_empty() { String::new() } else { format!("{context}{}: ", at(location)) }
+/// The parser's refusal of a scenario, a recipe or a terminal set.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum SyntaxError {
+    /// Malformed TOML, an unknown key, a wrongly typed or missing value
+    /// (with the line and column when read from text).
+    #[error(transparent)]
+    Toml(Box<toml::de::Error>),
+    /// Malformed JSON or a wrongly typed value (a terminal set).
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// A terminal set written in another format version.
+    #[error("terminal set format {found} (this version reads {expected})")]
+    Format {
+        /// The file's format.
+        found: u32,
+        /// The format this version reads.
+        expected: u32,
+    },
+}
+
+impl From<toml::de::Error> for SyntaxError {
+    fn from(e: toml::de::Error) -> Self {
+        Self::Toml(Box::new(e))
+    }
+}
+
+/// `": context (line L, column C)"`, or nothing for an empty context.
+fn within(context: &FieldPath, location: &Option<Location>) -> String {
+    if context.is_empty() { String::new() } else { format!(": {context}{}", at(location)) }
 }
 
 /// `" (line L, column C)"`, or nothing.
@@ -77,25 +102,36 @@ impl std::fmt::Display for Location {
 }
 
 /// Errors of scenario loading, validation and building. Every message names
-/// the scenario source.
+/// the scenario source; an error of the parser or of a component is the
+/// [`std::error::Error::source`], which the message does not repeat (print
+/// the chain with [`cesmpc_model::ErrorChain`] or anyhow's `{:#}`).
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("cannot read scenario `{source_name}`: {cause}")]
+    #[error("cannot read scenario `{source_name}`")]
     Io {
         /// File name.
         source_name: String,
         /// The operating system's error.
+        #[source]
         cause: std::io::Error,
     },
     /// The TOML is malformed, has an unknown key or a wrongly typed value.
-    #[error("scenario `{source_name}` does not parse: {message}")]
+    #[error("scenario `{source_name}` does not parse{}", within(context, location))]
     Parse {
         /// File name.
         source_name: String,
-        /// The parser's message (with line and column).
-        message: String,
+        /// Where the key or table at fault is in the file, when the
+        /// parser's error does not say it (in a controller table, or for a
+        /// scenario given as a table).
+        location: Option<Location>,
+        /// The key or table at fault, when the parser's error does not name
+        /// it; empty otherwise.
+        context: FieldPath,
+        /// The parser's error.
+        #[source]
+        cause: SyntaxError,
     },
     /// A value is out of range.
     #[error("scenario `{source_name}`: invalid `{field}` = {value}{}: {reason}", at(location))]
@@ -113,7 +149,7 @@ pub enum ScenarioError {
         reason: String,
     },
     /// The scenario is well formed but cannot be built (e.g. unreachable path).
-    #[error("scenario `{source_name}` cannot be built: {}{cause}", prefix(context, location))]
+    #[error("scenario `{source_name}` cannot be built{}", within(context, location))]
     Build {
         /// File name.
         source_name: String,
@@ -124,6 +160,7 @@ pub enum ScenarioError {
         /// scenario as a whole.
         context: FieldPath,
         /// The component's typed error.
+        #[source]
         cause: BuildError,
     },
 }
@@ -144,6 +181,12 @@ impl ScenarioError {
         }
     }
 
+    /// A parse error at `context` (empty when the parser's error locates
+    /// itself), without a source yet.
+    pub(crate) fn parse(context: FieldPath, cause: impl Into<SyntaxError>) -> Self {
+        Self::Parse { source_name: String::new(), location: None, context, cause: cause.into() }
+    }
+
     /// A build error of the scenario as a whole, without a source yet.
     pub(crate) fn build(cause: impl Into<BuildError>) -> Self {
         Self::Build { source_name: String::new(), location: None, context: FieldPath::root(), cause: cause.into() }
@@ -158,7 +201,9 @@ impl ScenarioError {
     /// `text`: line and column of the value, or of the nearest enclosing
     /// key or table that is written.
     pub(crate) fn located(mut self, text: &str) -> Self {
-        if let Self::Invalid { field: path, location, .. } | Self::Build { context: path, location, .. } = &mut self
+        if let Self::Invalid { field: path, location, .. }
+        | Self::Build { context: path, location, .. }
+        | Self::Parse { context: path, location, .. } = &mut self
             && let Some((line, column)) = crate::locate::position(text, path)
         {
             let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);

@@ -70,6 +70,7 @@
 mod arm;
 mod build;
 mod config;
+mod culprit;
 mod erased;
 mod erased_plant;
 mod erased_robot;
@@ -93,11 +94,12 @@ mod validate;
 
 pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
 pub use build::{ControllerRun, Setup};
+pub use cesmpc_model::ErrorChain;
 pub use config::BoxedController;
 pub use erased::{ErasedController, ErasedStepError, WindowSlices, erase};
 pub use erased_plant::{ErasedPlant, ErasedPlantError};
 pub use erased_robot::{ErasedRobot, ErasedRobotError};
-pub use error::{BuildError, Location, ScenarioError};
+pub use error::{BuildError, Location, ScenarioError, SyntaxError};
 pub use field::{FieldPath, Segment};
 pub use input_error::InputError;
 pub use locate::position as locate;
@@ -110,6 +112,7 @@ pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples, erased_r
 pub use summary::RunSummary;
 pub use terminal_set::{TERMINAL_SET_FORMAT, TerminalSet};
 
+use serde::Deserialize;
 use std::path::Path;
 
 /// A parsed and validated scenario.
@@ -132,10 +135,8 @@ impl Scenario {
     /// [`ScenarioError::Parse`] for bad TOML, unknown keys or wrong types,
     /// [`ScenarioError::Invalid`] for values out of range.
     pub fn from_toml(text: &str, source: &str) -> Result<Self, ScenarioError> {
-        let mut spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            source_name: source.to_owned(),
-            message: locate_controller_error(text, e.message()).unwrap_or_else(|| e.to_string()),
-        })?;
+        let mut spec: ScenarioSpec =
+            toml::from_str(text).map_err(|e| parse_error(text, e).in_source(source).located(text))?;
         // A URDF file is found next to the scenario file.
         if let (spec::ArmSpec::Urdf { file, .. }, Some(folder)) =
             (&mut spec.arm, Path::new(source).parent().filter(|_| Path::new(source).is_file()))
@@ -169,9 +170,13 @@ impl Scenario {
     }
 
     fn from_table_with(table: toml::Table, source: &str, known: Option<&ArmFiles>) -> Result<Self, ScenarioError> {
-        use serde::Deserialize;
-        let spec = ScenarioSpec::deserialize(toml::Value::Table(table))
-            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+        let spec = match ScenarioSpec::deserialize(toml::Value::Table(table.clone())) {
+            Ok(spec) => spec,
+            Err(e) => {
+                let context = culprit::culprit(&table, None).unwrap_or_default();
+                return Err(ScenarioError::parse(context, e).in_source(source));
+            }
+        };
         let files = ArmFiles::read(&spec.arm, known).map_err(|e| e.in_source(source))?;
         spec.validate(&files).map_err(|e| e.in_source(source))?;
         Ok(Self { source: source.to_owned(), spec, text: None, files })
@@ -217,31 +222,16 @@ impl Scenario {
     }
 }
 
-/// An error inside one `[controller.<name>]` table, located at the
-/// offending key (an unknown field) or at the table's header: the TOML
-/// parser can only place it at the first controller table, because the
-/// tables are read whole before the kind of each is known. `None` when the
-/// message is not about one controller table or the text does not parse.
-fn locate_controller_error(text: &str, message: &str) -> Option<String> {
-    let rest = message.strip_prefix("controller.")?;
-    let (name, detail) = rest.split_once(": ")?;
-    let document = toml::de::DeTable::parse(text).ok()?;
-    let controllers = document.get_ref().iter().find(|(k, _)| k.get_ref() == "controller")?.1.get_ref().as_table()?;
-    let (header, table) = controllers.iter().find(|(k, _)| k.get_ref() == name)?;
-    let unknown = detail.strip_prefix("unknown field `").and_then(|d| d.split('`').next());
-    let span = unknown
-        .and_then(|key| table.get_ref().as_table()?.iter().find(|(k, _)| k.get_ref() == key).map(|(k, _)| k.span()))
-        .unwrap_or_else(|| header.span());
-    let line = text[..span.start].matches('\n').count();
-    let line_start = text[..span.start].rfind('\n').map_or(0, |i| i + 1);
-    let column = text[line_start..span.start].chars().count();
-    let content = text.lines().nth(line).unwrap_or("");
-    let width = text[span.clone()].chars().count().clamp(1, content.chars().count().saturating_sub(column).max(1));
-    let (l, c) = (line + 1, column + 1);
-    let gutter = " ".repeat(l.to_string().len());
-    Some(format!(
-        "TOML parse error at line {l}, column {c}\n{gutter} |\n{l} | {content}\n{gutter} | {}{}\ncontroller.{name}: {detail}\n",
-        " ".repeat(column),
-        "^".repeat(width)
-    ))
+/// The parser's refusal of scenario text: as the parser locates it, except
+/// in a controller table, which the parser reads whole and can only place
+/// at the first one: there, the key or table at fault.
+fn parse_error(text: &str, e: toml::de::Error) -> ScenarioError {
+    let Ok(table) = toml::from_str::<toml::Table>(text) else { return ScenarioError::parse(FieldPath::root(), e) };
+    match culprit::culprit(&table, Some("controller")) {
+        Some(context) => {
+            let unplaced = ScenarioSpec::deserialize(toml::Value::Table(table)).err().unwrap_or(e);
+            ScenarioError::parse(context, unplaced)
+        }
+        None => ScenarioError::parse(FieldPath::root(), e),
+    }
 }

@@ -12,6 +12,7 @@ use cesmpc_urdf::UrdfChain;
 use nalgebra::SVector;
 use serde::Deserialize;
 
+use crate::FieldPath;
 use crate::arm::ArmFiles;
 use crate::error::{BuildError, ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
@@ -71,7 +72,7 @@ impl ErasedPath {
     /// [`ErasedPath::from_spec`].
     pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
         let spec = PathSpec::deserialize(toml::Value::Table(table))
-            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: format!("path: {e}") })?;
+            .map_err(|e| ScenarioError::parse(FieldPath::parse("path"), e).in_source(source))?;
         Self::from_spec(&spec).map_err(|e| e.in_source(source))
     }
 
@@ -230,7 +231,7 @@ impl ReferenceRecipe {
     /// [`ScenarioError::Parse`] for unknown keys or wrong types.
     pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
         let recipe = Self::deserialize(toml::Value::Table(table))
-            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+            .map_err(|e| ScenarioError::parse(FieldPath::root(), e).in_source(source))?;
         Ok(Self { source: source.to_owned(), ..recipe })
     }
 

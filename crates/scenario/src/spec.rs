@@ -719,8 +719,8 @@ impl<'de> Deserialize<'de> for ControllerSpecs {
             if !entry.contains_key("kind") {
                 entry.insert("kind".into(), toml::Value::String(name.clone()));
             }
-            let spec = ControllerSpec::deserialize(toml::Value::Table(entry))
-                .map_err(|e| de::Error::custom(format!("controller.{name}: {}", e.message())))?;
+            let spec =
+                ControllerSpec::deserialize(toml::Value::Table(entry)).map_err(|e| de::Error::custom(e.message()))?;
             out.push((name, spec));
         }
         Ok(Self(out))

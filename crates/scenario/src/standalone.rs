@@ -109,7 +109,7 @@ impl ControllerRecipe {
     /// [`ScenarioError::Parse`] for unknown keys or wrong types.
     pub fn from_table(table: toml::Table, source: &str) -> Result<Self, ScenarioError> {
         let recipe = Self::deserialize(toml::Value::Table(table))
-            .map_err(|e| ScenarioError::Parse { source_name: source.to_owned(), message: e.to_string() })?;
+            .map_err(|e| ScenarioError::parse(FieldPath::root(), e).in_source(source))?;
         Ok(Self { source: source.to_owned(), ..recipe })
     }
 

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::FieldPath;
 use crate::error::ScenarioError;
+use crate::error::SyntaxError;
 use crate::spec::TerminalDesignSpec;
 
 /// What a terminal set is designed for besides the period, the limits and
@@ -210,13 +211,10 @@ impl TerminalSet {
     /// format; [`ScenarioError::Invalid`] for matrices of the wrong size,
     /// non-finite values or a `P` that is not symmetric positive definite.
     pub fn from_json(text: &str, source: &str) -> Result<Self, ScenarioError> {
-        let parse = |message: String| ScenarioError::Parse { source_name: source.to_owned(), message };
-        let set: Self = serde_json::from_str(text).map_err(|e| parse(e.to_string()))?;
+        let parse = |cause: SyntaxError| ScenarioError::parse(FieldPath::root(), cause).in_source(source);
+        let set: Self = serde_json::from_str(text).map_err(|e| parse(e.into()))?;
         if set.format != TERMINAL_SET_FORMAT {
-            return Err(parse(format!(
-                "terminal set format {} (this version reads {TERMINAL_SET_FORMAT})",
-                set.format
-            )));
+            return Err(parse(SyntaxError::Format { found: set.format, expected: TERMINAL_SET_FORMAT }));
         }
         set.matrices().map_err(|e| e.in_source(source))?;
         Ok(set)

@@ -14,7 +14,8 @@
 //! Accepted mutations are built too (inverse kinematics, terminal-set SDP,
 //! controllers), which is what makes a case cost up to 0.1 s.
 
-use cesmpc_scenario::{Scenario, ScenarioError};
+use crate::Message;
+use cesmpc_scenario::{Scenario, ScenarioError, SyntaxError};
 use proptest::prelude::*;
 
 use crate::mutate;
@@ -36,10 +37,12 @@ proptest! {
         match Scenario::from_toml(&mutated, &source).and_then(|s| s.build().map(|_| ())) {
             Ok(()) => {}
             Err(e) => {
-                prop_assert!(e.to_string().contains(&source), "{m:?} on {name}: {e}");
+                prop_assert!(e.message().contains(&source), "{m:?} on {name}: {e}");
                 // The place: line and column of the key (or of its table).
                 let located = match &e {
-                    ScenarioError::Parse { message, .. } => message.contains(" line "),
+                    ScenarioError::Parse { location, cause, .. } => {
+                        location.is_some() || matches!(cause, SyntaxError::Toml(e) if e.span().is_some())
+                    }
                     ScenarioError::Invalid { location, .. } => location.is_some(),
                     ScenarioError::Build { context, location, .. } => context.is_empty() || location.is_some(),
                     _ => true,

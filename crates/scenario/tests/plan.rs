@@ -3,6 +3,7 @@
 //! arrays are the run's; the exact contour error of a circle is its closed
 //! form; bad input is refused with the field named.
 
+use crate::Message;
 use std::path::PathBuf;
 
 use cesmpc_scenario::ControllerRun;
@@ -209,7 +210,7 @@ fn the_contour_error_of_a_circle_is_its_closed_form() {
 
 #[test]
 fn bad_paths_references_and_logs_are_refused_naming_the_field() {
-    let message = |e: ScenarioError| e.to_string();
+    let message = |e: ScenarioError| e.message();
     assert!(
         message(path("shape = \"circle\"\ncenter = [0.3, 0.1]\nradius = -1.0\n").err().unwrap())
             .contains("path.radius")

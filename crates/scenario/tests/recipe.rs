@@ -2,6 +2,7 @@
 //! scenario) is the scenario's controller: the same torques, step for step;
 //! bad recipes are refused with the field named.
 
+use crate::Message;
 use std::any::Any;
 use std::path::PathBuf;
 
@@ -104,7 +105,7 @@ fn a_urdf_recipe_takes_the_files_efforts_and_two_joint_chains_need_a_plane() {
         "[arm]\nmodel = \"urdf\"\nfile = \"{two}\"\nbase = \"base\"\ntip = \"tip\"\n\
          [controller]\nkind = \"ctc\"\nkp = 300\nkd = 20\n"
     );
-    let e = build::<2, 2>(&recipe(&planar).unwrap(), None).err().unwrap().to_string();
+    let e = build::<2, 2>(&recipe(&planar).unwrap(), None).err().unwrap().message();
     assert!(e.contains("`plane`") && e.contains("<test>"), "{e}");
     let with_plane = format!("{planar}[plane]\norigin = [0, 0, 0]\nnormal = [0, 0, 1]\nx_direction = [1, 0, 0]\n");
     build::<2, 2>(&recipe(&with_plane).unwrap(), None).unwrap();
@@ -133,18 +134,18 @@ fn bad_recipes_are_refused_naming_the_field() {
     for (text, needle) in cases {
         let e = build::<2, 2>(&recipe(&text).unwrap(), None).err().unwrap_or_else(|| panic!("{needle} accepted"));
         assert!(matches!(e, ScenarioError::Invalid { .. }), "{needle}: {e}");
-        let msg = e.to_string();
+        let msg = e.message();
         assert!(msg.contains(needle) && msg.contains("<test>"), "{needle}: {msg}");
     }
     let recipe_dual = recipe(&format!("{limit}{PAPER_ARM}{dual}")).unwrap();
     let (q, short) = (vec![0.5; 6], vec![0.0; 5]);
     let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 2, q: &q, qd: &short, qdd: &q })).err().unwrap();
-    assert!(e.to_string().contains("`reference.qd`"), "{e}");
+    assert!(e.message().contains("`reference.qd`"), "{e}");
     let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 3, q: &q, qd: &q, qdd: &q })).err().unwrap();
-    assert!(e.to_string().contains("`reference.q`"), "{e}");
+    assert!(e.message().contains("`reference.q`"), "{e}");
     let nan = vec![f64::NAN; 6];
     let e = build::<2, 2>(&recipe_dual, Some(JointSamples { columns: 2, q: &q, qd: &q, qdd: &nan })).err().unwrap();
-    assert!(e.to_string().contains("`reference.qdd`") && e.to_string().contains("finite"), "{e}");
+    assert!(e.message().contains("`reference.qdd`") && e.message().contains("finite"), "{e}");
     let e = build::<2, 2>(
         &recipe(&format!("{limit}{PAPER_ARM}[limits]\nvelocity = [1.0, -1.0]\n[controller]\nkind = \"mpc\"\n"))
             .unwrap(),
@@ -152,9 +153,9 @@ fn bad_recipes_are_refused_naming_the_field() {
     )
     .err()
     .unwrap();
-    assert!(e.to_string().contains("`limits.velocity[1]`"), "{e}");
+    assert!(e.message().contains("`limits.velocity[1]`"), "{e}");
     let e = recipe(&format!("{limit}{PAPER_ARM}[controller]\nkind = \"mpc\"\nhorizn = 3\n")).unwrap_err();
-    assert!(matches!(e, ScenarioError::Parse { .. }) && e.to_string().contains("horizn"), "{e}");
+    assert!(matches!(e, ScenarioError::Parse { .. }) && e.message().contains("horizn"), "{e}");
 }
 
 /// A recipe's `[limits]` replaces the arm's limits the controller keeps:
@@ -238,7 +239,7 @@ fn a_designed_terminal_set_is_reused_saved_and_loaded() {
 
     let refused = |recipe: &ControllerRecipe, set: &TerminalSet| match recipe.build_with_terminal_set(set, Keep) {
         Ok(_) => panic!("accepted"),
-        Err(e) => e.to_string(),
+        Err(e) => e.message(),
     };
     for (controller, field) in [
         ("mode = \"dual\"\nq1 = 20.0\n", "terminal_set.q1"),
@@ -252,18 +253,18 @@ fn a_designed_terminal_set_is_reused_saved_and_loaded() {
         recipe(&format!("torque_limit = [10.0, 0.5]\n{PAPER_ARM}[controller]\nkind = \"ces-mpc\"\nmode = \"dual\"\n"))
             .unwrap();
     assert!(refused(&lower, &set).contains("terminal_set.torque_limit"));
-    let e = with("mode = \"single\"\n").design_terminal_set(reference).unwrap_err().to_string();
+    let e = with("mode = \"single\"\n").design_terminal_set(reference).unwrap_err().message();
     assert!(e.contains("controller.mode"), "{e}");
 
     let mut not_spd = set.clone();
     not_spd.p[0][0] = -1.0;
-    let e = TerminalSet::from_json(&not_spd.to_json(), "<json>").unwrap_err().to_string();
+    let e = TerminalSet::from_json(&not_spd.to_json(), "<json>").unwrap_err().message();
     assert!(e.contains("terminal_set.p") && e.contains("positive definite"), "{e}");
     let mut short_h = set.clone();
     short_h.h.pop();
-    assert!(TerminalSet::from_json(&short_h.to_json(), "<json>").unwrap_err().to_string().contains("terminal_set.h"));
+    assert!(TerminalSet::from_json(&short_h.to_json(), "<json>").unwrap_err().message().contains("terminal_set.h"));
     let future = set.to_json().replace("\"format\": 1", "\"format\": 2");
-    assert!(TerminalSet::from_json(&future, "<json>").unwrap_err().to_string().contains("format 2"));
+    assert!(TerminalSet::from_json(&future, "<json>").unwrap_err().message().contains("format 2"));
     let unknown = set.to_json().replacen('{', "{\"extra\": 1,", 1);
     assert!(matches!(TerminalSet::from_json(&unknown, "<json>"), Err(ScenarioError::Parse { .. })));
 }

@@ -1,6 +1,7 @@
 //! Repository rule and input checks: every shipped scenario parses, validates
 //! and builds; bad input gives an error that names the problem.
 
+use crate::Message;
 use std::path::PathBuf;
 
 use cesmpc_control::ReferenceError;
@@ -11,7 +12,7 @@ fn scenario_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
 }
 
-fn default_text() -> String {
+pub(crate) fn default_text() -> String {
     std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap()
 }
 
@@ -47,7 +48,7 @@ fn paper_circle_is_the_papers_setting() {
 fn expect_invalid(text: &str, field: &str) -> ScenarioError {
     match Scenario::from_toml(text, "test.toml") {
         Err(e @ ScenarioError::Invalid { .. }) => {
-            let msg = e.to_string();
+            let msg = e.message();
             assert!(msg.contains(field) && msg.contains("test.toml"), "{msg}");
             e
         }
@@ -59,20 +60,20 @@ fn expect_invalid(text: &str, field: &str) -> ScenarioError {
 fn unknown_key_is_an_error_naming_key_and_file() {
     let text = default_text().replace("substeps = 10", "substeps = 10\nsubstep = 5");
     let err = Scenario::from_toml(&text, "typo.toml").unwrap_err();
-    let msg = err.to_string();
+    let msg = err.message();
     assert!(matches!(err, ScenarioError::Parse { .. }));
     assert!(msg.contains("substep") && msg.contains("typo.toml") && msg.contains("unknown field"), "{msg}");
     // Also inside a tagged table and for controller names.
     let text = default_text().replace("radius = 0.1 ", "radius = 0.1\nradus = 2 ");
-    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().to_string().contains("radus"));
+    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().message().contains("radus"));
     let text = default_text().replace("[controller.ctc]", "[controller.ctcc]");
-    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().to_string().contains("ctcc"));
+    assert!(Scenario::from_toml(&text, "t.toml").unwrap_err().message().contains("ctcc"));
 }
 
 #[test]
 fn out_of_range_values_name_field_value_and_reason() {
     let e = expect_invalid(&default_text().replace("m1 = 1.0 ", "m1 = -1.0 "), "arm.m1");
-    assert!(e.to_string().contains("-1") && e.to_string().contains("> 0"), "{e}");
+    assert!(e.message().contains("-1") && e.message().contains("> 0"), "{e}");
     expect_invalid(&default_text().replace("sample_period = 0.002", "sample_period = 0.0"), "run.sample_period");
     expect_invalid(
         &default_text().replace("torque_limit = [10.0, 1.0]", "torque_limit = [10.0, -1.0]"),
@@ -114,7 +115,7 @@ fn unreachable_circle_is_a_build_error() {
     let text = default_text().replace("radius = 0.1 ", "radius = 0.2 ");
     let s = Scenario::from_toml(&text, "far.toml").unwrap();
     let err = s.build().unwrap_err();
-    let msg = err.to_string();
+    let msg = err.message();
     assert!(msg.contains("far.toml") && msg.contains("out of reach") && msg.contains("t = "), "{msg}");
     // The typed cause is kept.
     match &err {
@@ -140,7 +141,7 @@ fn a_refused_controller_is_a_typed_build_error_at_its_table() {
         }
         other => panic!("expected a terminal-set error, got {other:?}"),
     }
-    let msg = err.to_string();
+    let msg = err.message();
     let located = "scenario `weak.toml` cannot be built: controller.ces-mpc (line 65, column 1): terminal set: ";
     assert!(msg.starts_with(located), "{msg}");
 }
@@ -150,7 +151,7 @@ fn a_path_near_a_singularity_is_refused_with_the_measure() {
     let text = default_text()
         .replace("center = [0.25, 0.05]", "center = [0.295, 0.0]")
         .replace("initial_error = [0.03, -0.03]", "initial_error = [0.03, -0.03]\nsingularity_margin = 0.35");
-    let msg = Scenario::from_toml(&text, "edge.toml").unwrap().build().unwrap_err().to_string();
+    let msg = Scenario::from_toml(&text, "edge.toml").unwrap().build().unwrap_err().message();
     assert!(msg.contains("singularity measure 0.311"), "{msg}");
 }
 
@@ -234,22 +235,20 @@ fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
 #[test]
 fn controller_tables_are_strict() {
     let with = |extra: &str| format!("{}\n{extra}\n", default_text());
-    let msg = Scenario::from_toml(&with("[controller.fancy]\nr = 1"), "t.toml").unwrap_err().to_string();
+    let msg = Scenario::from_toml(&with("[controller.fancy]\nr = 1"), "t.toml").unwrap_err().message();
     assert!(msg.contains("controller.fancy") && msg.contains("unknown variant"), "{msg}");
-    let msg =
-        Scenario::from_toml(&with("[controller.x]\nkind = \"mpc\"\nlambda = 1"), "t.toml").unwrap_err().to_string();
+    let msg = Scenario::from_toml(&with("[controller.x]\nkind = \"mpc\"\nlambda = 1"), "t.toml").unwrap_err().message();
     assert!(msg.contains("controller.x") && msg.contains("lambda"), "{msg}");
-    let msg = Scenario::from_toml(&with("[controller.y]\nkind = \"ces-mpc\"\nhorizon = 0"), "t.toml")
-        .unwrap_err()
-        .to_string();
+    let msg =
+        Scenario::from_toml(&with("[controller.y]\nkind = \"ces-mpc\"\nhorizon = 0"), "t.toml").unwrap_err().message();
     assert!(msg.contains("controller.y.horizon"), "{msg}");
     let msg = Scenario::from_toml(&with("[controller.z]\nkind = \"ces-mpc\"\nq1 = 0\nr = 0"), "t.toml")
         .unwrap_err()
-        .to_string();
+        .message();
     assert!(msg.contains("controller.z.q1[0]"), "{msg}");
     let msg = Scenario::from_toml(&with("[controller.w]\nkind = \"ces-mpc\"\nbackend = \"qpoases\""), "t.toml")
         .unwrap_err()
-        .to_string();
+        .message();
     assert!(msg.contains("qpoases"), "{msg}");
 }
 
@@ -271,20 +270,20 @@ fn terminal_mode_runs_the_mpc_with_the_terminal_ingredients_every_step() {
 }
 
 /// An unknown key inside one controller table is reported at that key
-/// (line and column of the key), not at the first controller table; a
-/// wrongly typed value at its own table's header.
+/// (line and column of its value), not at the first controller table, and
+/// so is a wrongly typed optional value.
 #[test]
 fn an_unknown_controller_key_is_located_at_the_key() {
     let text =
         default_text().replacen("[controller.mpc]\nhorizon = 10", "[controller.mpc]\nhorizon = 10\nlambdaa = 3", 1);
     let line = text.lines().position(|l| l == "lambdaa = 3").unwrap() + 1;
-    let msg = Scenario::from_toml(&text, "typo.toml").unwrap_err().to_string();
-    assert!(msg.contains(&format!("at line {line}, column 1")), "{msg}");
-    assert!(msg.contains("controller.mpc: unknown field `lambdaa`"), "{msg}");
+    let msg = Scenario::from_toml(&text, "typo.toml").unwrap_err().message();
+    assert!(msg.contains(&format!("controller.mpc.lambdaa (line {line}, column ")), "{msg}");
+    assert!(msg.contains("unknown field `lambdaa`"), "{msg}");
     let text = default_text().replacen("[controller.mpc]\nhorizon = 10", "[controller.mpc]\nhorizon = \"ten\"", 1);
-    let header = text.lines().position(|l| l == "[controller.mpc]").unwrap() + 1;
-    let msg = Scenario::from_toml(&text, "type.toml").unwrap_err().to_string();
-    assert!(msg.contains(&format!("at line {header}, column")), "{msg}");
+    let line = text.lines().position(|l| l == "horizon = \"ten\"").unwrap() + 1;
+    let msg = Scenario::from_toml(&text, "type.toml").unwrap_err().message();
+    assert!(msg.contains(&format!("controller.mpc.horizon (line {line}, column ")), "{msg}");
 }
 
 /// A name that is not a plain file name (`.`, `..`, hidden, a path) is
@@ -294,11 +293,11 @@ fn an_unknown_controller_key_is_located_at_the_key() {
 fn names_that_would_leave_the_output_folder_are_refused() {
     for bad in [".", "..", ".hidden", "../up", "a/b", ""] {
         let text = default_text().replacen("name = \"paper-circle\"", &format!("name = {bad:?}"), 1);
-        let err = Scenario::from_toml(&text, "n.toml").unwrap_err().to_string();
+        let err = Scenario::from_toml(&text, "n.toml").unwrap_err().message();
         assert!(err.contains("`name`"), "{bad:?}: {err}");
     }
     let text = default_text().replacen("[controller.ctc]", "[controller.\"..\"]\nkind = \"ctc\"", 1);
-    assert!(Scenario::from_toml(&text, "c.toml").unwrap_err().to_string().contains("controller"));
+    assert!(Scenario::from_toml(&text, "c.toml").unwrap_err().message().contains("controller"));
     for good in ["paper-circle", "a.b_c-1", "9lives"] {
         assert!(cesmpc_scenario::spec::is_file_name(good), "{good}");
     }
@@ -323,7 +322,7 @@ fn nonsense_values_are_refused_or_run_bounded() {
         let text = default_text().replacen(from, to, 1);
         assert_ne!(text, default_text(), "{from} not found");
         let err = Scenario::from_toml(&text, "nonsense.toml").and_then(|s| s.build().map(|_| ()));
-        let msg = err.expect_err(to).to_string();
+        let msg = err.expect_err(to).message();
         assert!(msg.contains(needle) && msg.contains("nonsense.toml"), "{to}: {msg}");
     }
     for (from, to) in [("lambda = 1\n", "lambda = 1e12\n"), ("sample_period = 0.002", "sample_period = 0.2")] {
@@ -352,11 +351,11 @@ fn fault_entries_are_checked_and_put_every_controller_in_the_guard() {
         ("[guard]\nbackup_kp = -1.0", "guard.backup_kp"),
     ];
     for (extra, field) in bad {
-        let msg = Scenario::from_toml(&with(extra), "faults.toml").map(|_| ()).expect_err(extra).to_string();
+        let msg = Scenario::from_toml(&with(extra), "faults.toml").map(|_| ()).expect_err(extra).message();
         assert!(msg.contains(field) && msg.contains("faults.toml"), "{extra}: {msg}");
     }
     let msg = Scenario::from_toml(&with("[[fault]]\nkind = \"meteor\"\nstart = 1.0"), "faults.toml").unwrap_err();
-    assert!(msg.to_string().contains("meteor"), "{msg}");
+    assert!(msg.message().contains("meteor"), "{msg}");
     let text =
         with("[[fault]]\nkind = \"solver-error\"\nstart = 1.0\nend = 1.1").replace("duration = 5.5", "duration = 1.5");
     let RobotSetup::TwoLink(setup) = Scenario::from_toml(&text, "faults.toml").unwrap().build().unwrap() else {
@@ -400,7 +399,7 @@ fn the_ur5_scenario_runs_and_bad_urdf_arms_are_refused() {
         (text.replace("robots/ur5_robot.urdf", "robots/missing.urdf"), "cannot read URDF"),
     ];
     for (bad, needle) in cases {
-        let e = Scenario::from_toml(&bad, "bad-ur5.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        let e = Scenario::from_toml(&bad, "bad-ur5.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().message();
         assert!(e.contains(needle) && e.contains("bad-ur5.toml"), "{needle}: {e}");
     }
 }
@@ -428,13 +427,13 @@ fn a_urdf_plant_carries_the_payload_and_the_mass_factor_of_the_mismatch() {
     eprintln!("CTC settled max: exact {exact:.3e}, 3 kg payload {payload:.3e}, masses x 1.2 {heavier:.3e} m");
     assert!(payload > 10.0 * exact && heavier > 10.0 * exact, "{exact} {payload} {heavier}");
     for (bad, needle) in [("m1 = 1.2", "two-link"), ("payload = -1.0", "payload"), ("mass = 0.0", "mass")] {
-        let e = Scenario::from_toml(&format!("{text}\n[plant.mismatch]\n{bad}\n"), "bad.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml(&format!("{text}\n[plant.mismatch]\n{bad}\n"), "bad.toml").unwrap_err().message();
         assert!(e.contains("plant.mismatch") && e.contains(needle), "{bad}: {e}");
     }
     let two_link = std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap();
     let e = Scenario::from_toml(&format!("{two_link}\n[plant.mismatch]\npayload = 1.0\n"), "bad.toml")
         .unwrap_err()
-        .to_string();
+        .message();
     assert!(e.contains("plant.mismatch") && e.contains("URDF"), "{e}");
 }
 
@@ -499,12 +498,12 @@ fn a_planar_shape_needs_its_plane_on_a_urdf_arm_and_only_there() {
         (text.replace("gravity = [0.0, 0.0, -9.8]", "gravity = [0.0, 0.0, inf]"), "arm.gravity", "finite"),
     ];
     for (bad, key, needle) in cases {
-        let e = Scenario::from_toml(&bad, "plane.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        let e = Scenario::from_toml(&bad, "plane.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().message();
         assert!(e.contains(key) && e.contains(needle), "{key}: {e}");
     }
     let two_link = std::fs::read_to_string(scenario_dir().join("paper-circle.toml")).unwrap();
     let with_plane = two_link.replace("[timing]", &format!("{plane}[timing]"));
-    let e = Scenario::from_toml(&with_plane, "plane.toml").unwrap_err().to_string();
+    let e = Scenario::from_toml(&with_plane, "plane.toml").unwrap_err().message();
     assert!(e.contains("path.plane") && e.contains("two-link arm moves in its own"), "{e}");
 }
 
@@ -546,7 +545,7 @@ fn a_spline_through_the_default_circle_reproduces_it_and_bad_waypoints_are_refus
         (with_path("waypoints = [[0.3, 0.05], [0.25, 0.1]]"), "3 to 1000"),
     ];
     for (bad, needle) in cases {
-        let e = Scenario::from_toml(&bad, "spline.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().to_string();
+        let e = Scenario::from_toml(&bad, "spline.toml").and_then(|s| s.build().map(|_| ())).unwrap_err().message();
         assert!(e.contains(needle), "{needle}: {e}");
     }
 }
@@ -559,7 +558,7 @@ fn sensor_estimator_and_rate_keys_refuse_bad_values_at_their_line() {
     let located = |text: &str, field: &str, key_line: &str| {
         let e = expect_invalid(text, field);
         let line = text.lines().position(|l| l.contains(key_line)).unwrap() + 1;
-        assert!(e.to_string().contains(&format!("line {line}")), "{field}: expected line {line}: {e}");
+        assert!(e.message().contains(&format!("line {line}")), "{field}: expected line {line}: {e}");
     };
     let deployable = "[controller.ces-mpc-deployable]";
     let with = |old: &str, new: &str| {
@@ -679,7 +678,7 @@ fn an_erased_controller_steps_as_the_typed_one() {
     let samples = setup.reference.len();
     let beyond = InputError::PastReference { sample: samples, samples };
     assert!(matches!(&past, Err(ErasedStepError::Input(e)) if *e == beyond), "{past:?}");
-    assert!(past.unwrap_err().to_string().contains("past the reference"));
+    assert!(past.unwrap_err().message().contains("past the reference"));
 }
 
 /// The erased plant is the typed plant: the same measured states (with
@@ -713,7 +712,7 @@ fn an_erased_plant_steps_as_the_typed_one() {
     let short = erased.measure(&mut [0.0], &mut qd);
     let wrong = InputError::JointCount { what: "q", len: 1, joints: 2 };
     assert!(matches!(&short, Err(ErasedPlantError::Input(e)) if *e == wrong), "{short:?}");
-    assert_eq!(short.unwrap_err().to_string(), "q has 1 entries; the arm has 2 joints");
+    assert_eq!(short.unwrap_err().message(), "q has 1 entries; the arm has 2 joints");
     let nan = erased.step(&[f64::NAN, 0.0], &mut applied);
     assert!(matches!(nan, Err(ErasedPlantError::Model(_))), "{nan:?}");
 }
@@ -765,7 +764,7 @@ fn an_erased_robot_is_the_typed_model() {
     assert!(matches!(erased.gravity(&q[..5]), Err(ErasedRobotError::Input(e)) if e == five));
     let nan = erased.position(&[f64::NAN; 6]);
     assert!(matches!(&nan, Err(ErasedRobotError::Input(InputError::NotFinite { what: "q", value })) if value.is_nan()));
-    assert!(nan.unwrap_err().to_string().contains("q must be finite"));
+    assert!(nan.unwrap_err().message().contains("q must be finite"));
 
     let paper: ArmSpec = ArmSpec::deserialize(toml::Value::Table(
         "model = \"two-link\"\nm1 = 1.0\nm2 = 0.25\nl1 = 0.2\nl2 = 0.2\ng = 9.8".parse().unwrap(),
@@ -805,7 +804,7 @@ fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
     let RobotSetup::Chain6(setup) = ur5.build().unwrap() else { panic!("the UR5") };
     assert_eq!(setup.plant_settings.torque_limit.as_slice(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
     let e = without_plant("paper-circle.toml").unwrap_err();
-    assert!(e.to_string().contains("plant.torque_limit"), "{e}");
+    assert!(e.message().contains("plant.torque_limit"), "{e}");
 }
 
 /// `[limits]`: its keys replace the arm's limits, the margins tighten what
@@ -832,12 +831,12 @@ fn limits_are_checked_at_their_key() {
     // The default scenario starts near (-0.35, 0.97) rad: a range that
     // leaves out joint 1's start is refused at the initial error.
     let start = Scenario::from_toml(&with("position_lower = [0.0, -3.0]"), "test.toml").unwrap().build();
-    let msg = start.map(|_| ()).unwrap_err().to_string();
+    let msg = start.map(|_| ()).unwrap_err().message();
     assert!(msg.contains("run.initial_error[0]") && msg.contains("outside its position limits"), "{msg}");
     // A reference faster than a kept speed limit leaves no room for a
     // terminal set inside the limits: refused at the controller.
     let slow = Scenario::from_toml(&with("velocity = 0.2"), "test.toml").unwrap().build();
-    let msg = slow.map(|_| ()).unwrap_err().to_string();
+    let msg = slow.map(|_| ()).unwrap_err().message();
     assert!(msg.contains("controller.") && msg.contains("no room within the limits"), "{msg}");
     // The stated limits and the margins reach the setup.
     let limits = |table: &str| match Scenario::from_toml(&with(table), "test.toml").unwrap().build().unwrap() {
@@ -858,7 +857,7 @@ fn limits_are_checked_at_their_key() {
         .replace("robots/ur5_robot.urdf", &urdf.to_string_lossy())
         .replace("[path]", "[limits]\nposition_upper = [6.0, 6.0, 1.62, 6.0, 6.0, 6.0]\n\n[path]");
     let scenario = Scenario::from_toml(&narrow, "narrow.toml").unwrap_or_else(|e| panic!("{e}"));
-    let msg = scenario.build().map(|_| ()).unwrap_err().to_string();
+    let msg = scenario.build().map(|_| ()).unwrap_err().message();
     assert!(msg.contains("narrow.toml") && msg.contains("t = ") && msg.contains("joint"), "{msg}");
 }
 

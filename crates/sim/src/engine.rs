@@ -1,7 +1,7 @@
 use std::time::Instant;
 
 use cesmpc_control::{Controller, ControllerError, JointState, Mode, Reference, ReportFields, StepReport};
-use cesmpc_model::{Dynamics, Kinematics, Plant, Vector};
+use cesmpc_model::{Dynamics, ErrorChain, Kinematics, Plant, Vector};
 use nalgebra::SVector;
 
 use crate::faults::{Fault, Injector};
@@ -130,7 +130,7 @@ where
         if limit != plant.settings().torque_limit {
             let changed = plant.set_torque_limit(&limit).map_err(ControllerError::from);
             if let Err(e) = changed.and_then(|()| controller.set_torque_limit(&limit)) {
-                log.outcome = Outcome::Failed { t, reason: format!("torque limit change: {e}") };
+                log.outcome = Outcome::Failed { t, reason: format!("torque limit change: {}", ErrorChain(&e)) };
                 break;
             }
         }
@@ -141,7 +141,7 @@ where
         let (tau_command, report) = match result {
             Ok(step) => (step.torque, step.report),
             Err(e) => {
-                log.outcome = Outcome::Failed { t, reason: format!("controller error: {e}") };
+                log.outcome = Outcome::Failed { t, reason: format!("controller error: {}", ErrorChain(&e)) };
                 break;
             }
         };
@@ -149,7 +149,7 @@ where
         let tau = match plant.step(&asked) {
             Ok(tau) => tau,
             Err(e) => {
-                log.outcome = Outcome::Failed { t, reason: format!("plant: {e}") };
+                log.outcome = Outcome::Failed { t, reason: format!("plant: {}", ErrorChain(&e)) };
                 break;
             }
         };

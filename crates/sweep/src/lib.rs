@@ -43,95 +43,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod error;
 mod run;
 mod spec;
 
+pub use error::{FileError, PointError, ResultsProblem, SweepError, SweepFileError};
 pub use run::{Totals, check_shards, header, merge, resume, run_point, run_points};
 pub use spec::{Axis, FieldError, Point, Sweep, as_f64, set_field, value_text};
-
-use cesmpc_scenario::ScenarioError;
-use thiserror::Error;
-
-/// Errors of sweeps.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum SweepError {
-    /// A file cannot be read.
-    #[error("cannot read `{file}`: {cause}")]
-    Io {
-        /// File.
-        file: String,
-        /// The system's error.
-        cause: std::io::Error,
-    },
-    /// The sweep file does not parse.
-    #[error("sweep `{file}` does not parse: {message}")]
-    Parse {
-        /// File.
-        file: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// An axis is malformed.
-    #[error("sweep `{file}`: axis `{field}`{location}: {reason}")]
-    Axis {
-        /// File.
-        file: String,
-        /// `" (line L, column C)"` of the axis in the file, or empty.
-        location: String,
-        /// The axis's field.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// A point's scenario is invalid.
-    #[error("sweep `{file}`: point {point} ({values}){location}: {reason}")]
-    Point {
-        /// File.
-        file: String,
-        /// `" (line L, column C)"` of the axis that made the point invalid,
-        /// when one did, or empty.
-        location: String,
-        /// Point index.
-        point: usize,
-        /// The point's values.
-        values: String,
-        /// Why.
-        reason: String,
-        /// The scenario's typed error, when the scenario refused the point
-        /// (its message is the reason).
-        scenario: Option<Box<ScenarioError>>,
-    },
-    /// A scenario could not be built.
-    #[error(transparent)]
-    Scenario(#[from] ScenarioError),
-    /// A results file's content is not this sweep's, or shards do not
-    /// merge (a header, a point index, a missing or duplicated point).
-    #[error("results `{file}`: {message}")]
-    Results {
-        /// File.
-        file: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A results file cannot be read or written.
-    #[error("results `{file}`: {cause}")]
-    ResultsFile {
-        /// File.
-        file: String,
-        /// The system's or the CSV reader's error.
-        cause: FileError,
-    },
-}
-
-/// Why a results file cannot be read or written.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum FileError {
-    /// The system's error.
-    #[error(transparent)]
-    Io(#[from] std::io::Error),
-    /// The CSV reader's or writer's error.
-    #[error(transparent)]
-    Csv(#[from] csv::Error),
-}

@@ -7,11 +7,12 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
+use cesmpc_scenario::ErrorChain;
 use cesmpc_sim::{Outcome, format_metric, metric_columns};
 use rayon::prelude::*;
 
 use crate::spec::{Point, Sweep};
-use crate::{FileError, SweepError};
+use crate::{FileError, ResultsProblem, SweepError};
 
 /// Summaries of the step reports added to each row.
 const EXTRA: [&str; 6] = [
@@ -51,7 +52,7 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
     let runs = sweep.scenario(point).and_then(|s| Ok(s.build()?.run_summaries()?));
     let runs = match runs {
         Ok(runs) => runs,
-        Err(e) => return vec![error_row(e.to_string(), start.elapsed().as_secs_f64())],
+        Err(e) => return vec![error_row(ErrorChain(&e).to_string(), start.elapsed().as_secs_f64())],
     };
     runs.iter()
         .map(|run| {
@@ -87,7 +88,7 @@ pub fn run_point(sweep: &Sweep, point: &Point) -> Vec<Vec<String>> {
 /// [`SweepError::Results`] when the file has another sweep's header,
 /// [`SweepError::ResultsFile`] when it cannot be replaced.
 pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
-    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let bad = |problem: ResultsProblem| SweepError::Results { file: path.display().to_string(), problem };
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
     let complete_lines = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
     let head = header(sweep);
@@ -96,7 +97,7 @@ pub fn resume(path: &Path, sweep: &Sweep) -> Result<Vec<usize>, SweepError> {
     if let Some(found) = records.next() {
         let found = found.map_err(|e| file_error(path, e))?;
         if found.iter().ne(head.iter().map(String::as_str)) {
-            return Err(bad("its header does not match this sweep (different axes or version)".into()));
+            return Err(bad(ResultsProblem::OtherSweep));
         }
     }
     let expected = sweep.controllers.as_ref().map(Vec::len);
@@ -191,7 +192,7 @@ pub fn run_points(
     path: &Path,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Totals, SweepError> {
-    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let bad = |problem: ResultsProblem| SweepError::Results { file: path.display().to_string(), problem };
     let exists = path.exists() && std::fs::metadata(path).map(|m| m.len() > 0).unwrap_or(false);
     let mut file = OpenOptions::new().create(true).append(true).open(path).map_err(|e| file_error(path, e))?;
     if !exists {
@@ -214,7 +215,7 @@ pub fn run_points(
         }
         let bytes = w.into_inner().map_err(|e| file_error(path, e.into_error()))?;
         {
-            let mut f = file.lock().map_err(|_| bad("writer poisoned".into()))?;
+            let mut f = file.lock().map_err(|_| bad(ResultsProblem::Poisoned))?;
             f.write_all(&bytes).and_then(|_| f.flush()).map_err(|e| file_error(path, e))?;
         }
         let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
@@ -229,13 +230,13 @@ pub fn run_points(
 /// Rewrites the results file `path` with its rows in point order (a stable
 /// sort: a point's rows keep their order), whole or not at all.
 fn sort_by_point(path: &Path) -> Result<(), SweepError> {
-    let bad = |message: String| SweepError::Results { file: path.display().to_string(), message };
+    let bad = |problem: ResultsProblem| SweepError::Results { file: path.display().to_string(), problem };
     let mut reader = csv::Reader::from_path(path).map_err(|e| file_error(path, e))?;
     let head = reader.headers().map_err(|e| file_error(path, e))?.clone();
     let mut rows = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| file_error(path, e))?;
-        let point: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
+        let point: usize = record[0].parse().map_err(|_| bad(ResultsProblem::BadPointIndex(record[0].to_owned())))?;
         rows.push((point, record));
     }
     if rows.windows(2).all(|w| w[0].0 <= w[1].0) {
@@ -253,7 +254,7 @@ fn sort_by_point(path: &Path) -> Result<(), SweepError> {
 /// As [`check_shards`]; [`SweepError::ResultsFile`] when `out` cannot be
 /// written.
 pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepError> {
-    let bad = |message: String| SweepError::Results { file: out.display().to_string(), message };
+    let bad = |problem: ResultsProblem| SweepError::Results { file: out.display().to_string(), problem };
     let (head, by_point) = read_shards(inputs, total, &bad)?;
     replace_with_rows(out, head.as_ref(), by_point.values().flat_map(|(_, rows)| rows))
         .map_err(|e| file_error(out, e))?;
@@ -270,14 +271,18 @@ pub fn merge(inputs: &[&Path], out: &Path, total: usize) -> Result<usize, SweepE
 /// [`SweepError::ResultsFile`] for an unreadable file.
 pub fn check_shards(inputs: &[&Path], total: usize) -> Result<usize, SweepError> {
     let first = inputs.first().map_or_else(String::new, |p| p.display().to_string());
-    read_shards(inputs, total, &|message| SweepError::Results { file: first.clone(), message })?;
+    read_shards(inputs, total, &|problem| SweepError::Results { file: first.clone(), problem })?;
     Ok(total)
 }
 
 /// The header and the rows by point of shard result files, checked.
 type Shards = (Option<csv::StringRecord>, BTreeMap<usize, (usize, Vec<csv::StringRecord>)>);
 
-fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepError) -> Result<Shards, SweepError> {
+fn read_shards(
+    inputs: &[&Path],
+    total: usize,
+    bad: &dyn Fn(ResultsProblem) -> SweepError,
+) -> Result<Shards, SweepError> {
     let mut head: Option<csv::StringRecord> = None;
     let mut by_point: BTreeMap<usize, (usize, Vec<csv::StringRecord>)> = BTreeMap::new();
     // A shard that never started (a queued task that never ran) has no
@@ -291,48 +296,27 @@ fn read_shards(inputs: &[&Path], total: usize, bad: &dyn Fn(String) -> SweepErro
         let mut reader = csv::Reader::from_path(input).map_err(|e| file_error(input, e))?;
         let h = reader.headers().map_err(|e| file_error(input, e))?.clone();
         match &head {
-            Some(existing) if *existing != h => return Err(bad(format!("{} has a different header", input.display()))),
+            Some(existing) if *existing != h => {
+                return Err(bad(ResultsProblem::DifferentHeader(input.display().to_string())));
+            }
             _ => head = Some(h),
         }
         for record in reader.records() {
             let record = record.map_err(|e| file_error(input, e))?;
-            let p: usize = record[0].parse().map_err(|_| bad(format!("bad point index `{}`", &record[0])))?;
+            let p: usize = record[0].parse().map_err(|_| bad(ResultsProblem::BadPointIndex(record[0].to_owned())))?;
             let entry = by_point.entry(p).or_insert((shard, Vec::new()));
             if entry.0 != shard {
-                return Err(bad(format!("point {p} appears in more than one input")));
+                return Err(bad(ResultsProblem::Duplicated(p)));
             }
             entry.1.push(record);
         }
     }
     let missing: Vec<usize> = (0..total).filter(|p| !by_point.contains_key(p)).collect();
     if !missing.is_empty() {
-        let (n, ranges) = (missing.len(), ranges(&missing));
-        let what = if n == 1 { format!("point {ranges} is") } else { format!("{n} points are") };
-        let list = if n == 1 { String::new() } else { format!(": {ranges}") };
-        let never = if absent.is_empty() {
-            String::new()
-        } else {
-            format!("; no results file (the shard has not run) at {}", absent.join(", "))
-        };
-        return Err(bad(format!("{what} missing ({} of {total} present){list}{never}", by_point.len())));
+        return Err(bad(ResultsProblem::Missing { missing, present: by_point.len(), total, absent }));
     }
     if let Some(extra) = by_point.keys().find(|&&p| p >= total) {
-        return Err(bad(format!("point {extra} is beyond the sweep's {total} points")));
+        return Err(bad(ResultsProblem::Beyond { point: *extra, total }));
     }
     Ok((head, by_point))
-}
-
-/// Sorted indices as ranges: `3, 7-9, 12`.
-fn ranges(sorted: &[usize]) -> String {
-    let mut parts: Vec<String> = Vec::new();
-    let mut i = 0;
-    while i < sorted.len() {
-        let mut j = i;
-        while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
-            j += 1;
-        }
-        parts.push(if i == j { sorted[i].to_string() } else { format!("{}-{}", sorted[i], sorted[j]) });
-        i = j + 1;
-    }
-    parts.join(", ")
 }

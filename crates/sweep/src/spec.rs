@@ -2,12 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
-use cesmpc_scenario::{FieldPath, Scenario, ScenarioError};
+use cesmpc_scenario::{FieldPath, Location, Scenario, ScenarioError};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 
-use crate::SweepError;
+use crate::{PointError, SweepError, SweepFileError};
 
 /// A sweep file (TOML), strictly parsed.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -130,7 +130,7 @@ impl AxisFile {
     fn values(&self, file: &str) -> Result<Vec<toml::Value>, SweepError> {
         let bad = |reason: String| SweepError::Axis {
             file: file.to_owned(),
-            location: String::new(),
+            location: None,
             field: self.field.clone(),
             reason,
         };
@@ -252,19 +252,16 @@ impl Sweep {
 
     fn parse(text: &str, path: &Path) -> Result<Self, SweepError> {
         let file = path.display().to_string();
-        let spec: SweepFile =
-            toml::from_str(text).map_err(|e| SweepError::Parse { file: file.clone(), message: e.to_string() })?;
+        let refused = |cause: SweepFileError| SweepError::Parse { file: file.clone(), location: None, cause };
+        let spec: SweepFile = toml::from_str(text).map_err(|e| refused(e.into()))?;
         let base = match (&spec.base, &spec.scenario) {
             (Some(b), None) => {
                 let base_path = path.parent().unwrap_or(Path::new(".")).join(b);
-                let text = std::fs::read_to_string(&base_path).map_err(|e| SweepError::Parse {
-                    file: file.clone(),
-                    message: format!("cannot read its base scenario `{}`: {e}", base_path.display()),
-                })?;
-                let mut table = toml::from_str::<toml::Table>(&text).map_err(|e| SweepError::Parse {
-                    file: file.clone(),
-                    message: format!("its base scenario `{}` does not parse: {e}", base_path.display()),
-                })?;
+                let path_text = || base_path.display().to_string();
+                let text = std::fs::read_to_string(&base_path)
+                    .map_err(|cause| refused(SweepFileError::BaseUnreadable { path: path_text(), cause }))?;
+                let mut table = toml::from_str::<toml::Table>(&text)
+                    .map_err(|e| refused(SweepFileError::BaseSyntax { path: path_text(), cause: Box::new(e) }))?;
                 // A URDF file is found next to the base scenario.
                 let arm = table.get_mut("arm").and_then(|a| a.as_table_mut());
                 if let Some(toml::Value::String(urdf)) = arm.and_then(|a| a.get_mut("file"))
@@ -275,24 +272,13 @@ impl Sweep {
                 table
             }
             (None, Some(t)) => t.clone(),
-            _ => {
-                return Err(SweepError::Parse {
-                    file,
-                    message: "give exactly one of `base` (a scenario file) and `[scenario]` (inline)".into(),
-                });
-            }
+            _ => return Err(refused(SweepFileError::NoScenario)),
         };
         if spec.axis.is_empty() {
-            return Err(SweepError::Parse { file, message: "a sweep needs at least one [[axis]]".into() });
+            return Err(refused(SweepFileError::NoAxis));
         }
         if !cesmpc_scenario::spec::is_file_name(&spec.name) {
-            return Err(SweepError::Parse {
-                file,
-                message: format!(
-                    "`name` = {:?}: must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
-                    spec.name
-                ),
-            });
+            return Err(refused(SweepFileError::Name(spec.name)));
         }
         let mut axes = Vec::new();
         for a in &spec.axis {
@@ -313,21 +299,18 @@ impl Sweep {
         if let Some(names) = &sweep.controllers {
             let table = sweep.base.get("controller").and_then(|c| c.as_table());
             if let Some(missing) = names.iter().find(|n| table.is_none_or(|t| !t.contains_key(n.as_str()))) {
-                return Err(SweepError::Parse {
-                    file,
-                    message: format!("controller `{missing}` is not in the base scenario"),
-                });
+                return Err(refused(SweepFileError::UnknownController(missing.clone())));
             }
         }
         for point in &sweep.points {
             let scenario = sweep.scenario(point).map_err(|e| match e {
-                SweepError::Point { reason, scenario, .. } => SweepError::Point {
+                SweepError::Point { cause, axis, .. } => SweepError::Point {
                     file: file.clone(),
-                    location: String::new(),
+                    location: None,
                     point: point.index,
                     values: sweep.describe(point),
-                    reason,
-                    scenario,
+                    axis,
+                    cause,
                 },
                 other => other,
             })?;
@@ -355,19 +338,18 @@ impl Sweep {
     /// [`SweepError::Point`] when a field path is wrong or the resulting
     /// scenario is invalid.
     pub fn scenario(&self, point: &Point) -> Result<Scenario, SweepError> {
-        let fail_with = |reason: String, scenario: Option<Box<ScenarioError>>| SweepError::Point {
+        let fail = |cause: PointError, axis: Option<&Axis>| SweepError::Point {
             file: self.source.display().to_string(),
-            location: String::new(),
+            location: None,
             point: point.index,
             values: self.describe(point),
-            reason,
-            scenario,
+            axis: axis.map(|a| a.field.clone()),
+            cause,
         };
-        let fail = |reason: String| fail_with(reason, None);
         let mut table = self.base.clone();
         for (axis, value) in self.axes.iter().zip(&point.values) {
             set_field(&mut table, &axis.field, value.clone())
-                .map_err(|r| fail(format!("axis `{}`: {r}", axis.field)))?;
+                .map_err(|e| fail(PointError::Field(Box::new(e)), Some(axis)))?;
         }
         if let Some(names) = &self.controllers
             && let Some(toml::Value::Table(c)) = table.get_mut("controller")
@@ -379,7 +361,33 @@ impl Sweep {
             Some(first) => Scenario::from_table_reusing(table, &source, first),
             None => Scenario::from_table(table, &source),
         }
-        .map_err(|e| fail_with(e.to_string(), Some(Box::new(e))))
+        .map_err(|e| {
+            let axis = self.axis_at_fault(&e, point);
+            fail(PointError::Scenario(Box::new(e)), axis)
+        })
+    }
+
+    /// The axis that made `point`'s scenario refuse with `e`: the first
+    /// axis at or under the field the error names, else the first whose
+    /// value alone the base scenario does not deserialize with.
+    fn axis_at_fault(&self, e: &ScenarioError, point: &Point) -> Option<&Axis> {
+        let named = match e {
+            ScenarioError::Invalid { field, .. } => Some(field),
+            ScenarioError::Parse { context, .. } if !context.is_empty() => Some(context),
+            _ => None,
+        }
+        .map(ToString::to_string);
+        let by_name = named.and_then(|named| {
+            self.axes.iter().find(|a| named.starts_with(a.field.as_str()) || a.field.starts_with(named.as_str()))
+        });
+        by_name.or_else(|| {
+            self.axes.iter().zip(&point.values).find_map(|(axis, value)| {
+                let mut table = self.base.clone();
+                set_field(&mut table, &axis.field, value.clone()).ok()?;
+                let spec = cesmpc_scenario::ScenarioSpec::deserialize(toml::Value::Table(table));
+                spec.is_err().then_some(axis)
+            })
+        })
     }
 
     /// The points of shard `k` of `n` (0-based): those with `index % n == k`.
@@ -389,53 +397,32 @@ impl Sweep {
 }
 
 /// Fills in where an error is in the sweep text: the `[[axis]]` entry of
-/// the field (for a point: the first axis whose field its message names),
-/// or the sweep's own key (`name`, `controllers`, `base`).
+/// the field (for a point: of the axis at fault, or the sweep's
+/// `controllers` when no controller is left), or the sweep's own key
+/// (`name`, `controllers`, `base`).
 fn located(mut e: SweepError, text: &str) -> SweepError {
     let Ok(file) = toml::from_str::<SweepFile>(text) else { return e };
-    let axis_of = |pick: &dyn Fn(&str) -> bool| {
-        let i = file.axis.iter().position(|a| pick(&a.field))?;
-        let (line, column) = cesmpc_scenario::locate(text, &FieldPath::parse("axis").index(i).key("field"))?;
-        Some(format!(" (line {line}, column {column})"))
+    let at = |path: &FieldPath| {
+        let (line, column) = cesmpc_scenario::locate(text, path)?;
+        let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+        Some(Location { line: clamp(line), column: clamp(column) })
+    };
+    let axis_of = |field: &str| {
+        let i = file.axis.iter().position(|a| a.field == field)?;
+        at(&FieldPath::parse("axis").index(i).key("field"))
     };
     match &mut e {
-        SweepError::Axis { field, location, .. } => {
-            *location = axis_of(&|f| f == field).unwrap_or_default();
+        SweepError::Axis { field, location, .. } => *location = axis_of(field),
+        SweepError::Point { axis, cause, location, .. } => {
+            let none_left = matches!(cause, PointError::Scenario(s)
+                if matches!(s.as_ref(), ScenarioError::Invalid { field, .. } if *field == FieldPath::parse("controller")));
+            *location = axis
+                .as_deref()
+                .and_then(axis_of)
+                .or_else(|| none_left.then(|| at(&FieldPath::parse("controllers")))?);
         }
-        SweepError::Point { reason, scenario, location, .. } => {
-            let named = |f: &str| {
-                let in_scenario = scenario.as_deref().is_some_and(|s| match s {
-                    ScenarioError::Invalid { field, .. } => field.to_string().starts_with(f),
-                    _ => false,
-                });
-                in_scenario || reason.contains(&format!("`{f}`"))
-            };
-            // Else an axis in the table the message names (a wrongly typed
-            // value is reported at its table).
-            let in_table = |f: &str| f.rsplit_once('.').is_some_and(|(table, _)| reason.contains(&format!("{table}:")));
-            // Else the sweep's `controllers` when no controller is left.
-            let controllers = || {
-                let none_left = matches!(scenario.as_deref(), Some(ScenarioError::Invalid { field, .. }) if *field == FieldPath::parse("controller"));
-                let (line, column) =
-                    cesmpc_scenario::locate(text, &FieldPath::parse("controllers")).filter(|_| none_left)?;
-                Some(format!(" (line {line}, column {column})"))
-            };
-            *location = axis_of(&named).or_else(|| axis_of(&in_table)).or_else(controllers).unwrap_or_default();
-        }
-        // The sweep file's own keys.
-        SweepError::Parse { message, .. } if !message.contains(" line ") && !message.contains("(line ") => {
-            let key = if message.starts_with("`name`") {
-                "name"
-            } else if message.starts_with("controller `") {
-                "controllers"
-            } else if message.contains("base scenario") {
-                "base"
-            } else {
-                return e;
-            };
-            if let Some((line, column)) = cesmpc_scenario::locate(text, &FieldPath::parse(key)) {
-                message.push_str(&format!(" (line {line}, column {column})"));
-            }
+        SweepError::Parse { cause, location, .. } => {
+            *location = cause.key().and_then(|key| at(&FieldPath::parse(key)));
         }
         _ => {}
     }
@@ -459,7 +446,7 @@ fn grid(axes: &[Axis], file: &str) -> Result<Vec<Point>, SweepError> {
         if let Some(&bad) = members.iter().find(|&&m| axes[m].values.len() != n) {
             return Err(SweepError::Axis {
                 file: file.to_owned(),
-                location: String::new(),
+                location: None,
                 field: axes[bad].field.clone(),
                 reason: format!("zipped axes need the same number of values ({} vs {n})", axes[bad].values.len()),
             });

@@ -24,7 +24,7 @@ proptest! {
         let mutated = apply(text, &m);
         if let Err(e) = Sweep::from_toml(&mutated, path) {
             let name = path.file_name().unwrap().to_string_lossy().into_owned();
-            let message = e.to_string();
+            let message = cesmpc_scenario::ErrorChain(&e).to_string();
             prop_assert!(message.contains(&name), "{m:?} on {name}: {message}");
             // The place, where there is one: an axis, a key of the sweep, or
             // the parser's line and column. Only a missing part has none.

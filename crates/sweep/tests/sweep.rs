@@ -1,9 +1,13 @@
 //! Sweeps end to end on a small inline scenario: results, resume after an
 //! interruption, shards merged, and clear errors for bad sweep files.
 
+use crate::Message;
 use std::path::{Path, PathBuf};
 
-use cesmpc_sweep::{FileError, Point, Sweep, SweepError, merge, resume, run_points};
+use cesmpc_scenario::ScenarioError;
+use cesmpc_sweep::{
+    FieldError, FileError, Point, PointError, Sweep, SweepError, SweepFileError, merge, resume, run_points,
+};
 
 const SWEEP: &str = r#"
 name = "small"
@@ -178,16 +182,16 @@ fn three_shards_merged_equal_the_unsharded_run() {
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&full));
     // A missing shard or a duplicated one is refused.
     // Shard 2 of 3 holds points 2 and 5: both named.
-    let missing = merge(&inputs[..2], &merged, 6).unwrap_err().to_string();
+    let missing = merge(&inputs[..2], &merged, 6).unwrap_err().message();
     assert!(missing.contains("2 points are missing (4 of 6 present): 2, 5"), "{missing}");
-    let one_shard = merge(&inputs[..1], &merged, 6).unwrap_err().to_string();
+    let one_shard = merge(&inputs[..1], &merged, 6).unwrap_err().message();
     assert!(one_shard.contains("4 points are missing (2 of 6 present): 1-2, 4-5"), "{one_shard}");
     let dup = [inputs[0], inputs[0], inputs[1], inputs[2]];
-    assert!(merge(&dup, &merged, 6).unwrap_err().to_string().contains("more than one"));
+    assert!(merge(&dup, &merged, 6).unwrap_err().message().contains("more than one"));
     // A shard with no results file yet (it never started) is its missing
     // points, like a partial one, and the message names the file.
     let absent = dir.join("absent.csv");
-    let never = merge(&[inputs[0], &absent, inputs[2]], &merged, 6).unwrap_err().to_string();
+    let never = merge(&[inputs[0], &absent, inputs[2]], &merged, 6).unwrap_err().message();
     assert!(never.contains("2 points are missing (4 of 6 present): 1, 4"), "{never}");
     assert!(never.contains(&format!("the shard has not run) at {}", absent.display())), "{never}");
     // An input that cannot be read is that file's typed error, not text.
@@ -215,7 +219,7 @@ fn three_shards_merged_equal_the_unsharded_run() {
 fn error(text: &str) -> String {
     let e = Sweep::from_toml(text, Path::new("bad.toml")).unwrap_err();
     assert!(!matches!(e, SweepError::Io { .. }));
-    e.to_string()
+    e.message()
 }
 
 #[test]
@@ -249,6 +253,53 @@ fn invalid_sweep_files_are_reported_before_anything_runs() {
         let m = error(&with("name = \"small\"", &format!("name = {bad:?}")));
         assert!(m.contains("`name`") && m.contains("output folder"), "{bad}: {m}");
     }
+}
+
+/// The causes are kept as data: the axis at fault, the point's scenario
+/// error, the base scenario's io error, each reached by `Error::source()`
+/// and located in the sweep file.
+#[test]
+fn a_refused_sweep_keeps_its_causes() {
+    use std::error::Error;
+    let with = |from: &str, to: &str| SWEEP.replacen(from, to, 1);
+    let refused = |text: &str| Sweep::from_toml(text, Path::new("bad.toml")).unwrap_err();
+    let axis_line =
+        |text: &str, field: &str| text.lines().position(|l| l == format!("field = \"{field}\"")).unwrap() + 1;
+    // A value the scenario refuses: the point names its axis; its source is
+    // the scenario's typed error.
+    let text = with("values = [100, 300]", "values = [100, -300]");
+    match refused(&text) {
+        SweepError::Point { point: 3, axis: Some(axis), location, cause: PointError::Scenario(e), .. } => {
+            assert_eq!(axis, "controller.ctc.kp");
+            assert_eq!(location.map(|l| l.line), Some(axis_line(&text, "controller.ctc.kp") as u32));
+            assert!(matches!(*e, ScenarioError::Invalid { .. }), "{e:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A wrongly typed value (a horizon of 2.5) is found at its axis too.
+    let text = with("field = \"controller.ces.lambda\"", "field = \"controller.ces.horizon\"");
+    match refused(&text) {
+        SweepError::Point { axis: Some(axis), cause: PointError::Scenario(e), location, .. } => {
+            assert_eq!(axis, "controller.ces.horizon");
+            assert!(location.is_some());
+            assert!(matches!(*e, ScenarioError::Parse { .. }), "{e:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A path that is not in the base scenario.
+    let text = with("field = \"controller.ctc.kp\"", "field = \"controller.ctcc.kp\"");
+    let e = refused(&text);
+    let SweepError::Point { cause: PointError::Field(field), axis, .. } = &e else { panic!("{e:?}") };
+    assert!(matches!(**field, FieldError::Missing(_)) && axis.as_deref() == Some("controller.ctcc.kp"), "{e:?}");
+    assert!(e.source().is_some_and(|s| s.downcast_ref::<PointError>().is_some()));
+    // A base scenario that cannot be read: the chain ends at the io error.
+    let e = refused("name = \"b\"\nbase = \"missing.toml\"\n[[axis]]\nfield = \"run.duration\"\nvalues = [1.0]\n");
+    let mut last: &dyn Error = &e;
+    while let Some(next) = last.source() {
+        last = next;
+    }
+    assert!(last.downcast_ref::<std::io::Error>().is_some(), "{}", e.message());
+    assert!(matches!(&e, SweepError::Parse { cause: SweepFileError::BaseUnreadable { .. }, .. }), "{e:?}");
 }
 
 #[test]

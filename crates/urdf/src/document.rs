@@ -18,7 +18,7 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum ParseError {
     /// The text is not well-formed XML (the XML parser's error).
-    #[error("line {row}, column {col}: {0}", row = .0.pos().row, col = .0.pos().col)]
+    #[error("line {row}, column {col}", row = .0.pos().row, col = .0.pos().col)]
     Xml(#[source] roxmltree::Error),
     /// An element or attribute of the URDF format is missing or malformed.
     #[error("line {line}, column {column}: {message}")]

@@ -74,7 +74,7 @@ use document::{Joint, JointType, Link, Pose, Robot, Rotation};
 #[non_exhaustive]
 pub enum UrdfError {
     /// The file cannot be read.
-    #[error("cannot read URDF `{source_name}`: {cause}")]
+    #[error("cannot read URDF `{source_name}`")]
     Io {
         /// File.
         source_name: String,
@@ -83,7 +83,7 @@ pub enum UrdfError {
         cause: std::io::Error,
     },
     /// The XML or the URDF schema is malformed.
-    #[error("URDF `{source_name}` does not parse: {cause}")]
+    #[error("URDF `{source_name}` does not parse")]
     Parse {
         /// File.
         source_name: String,

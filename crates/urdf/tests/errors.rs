@@ -54,7 +54,7 @@ fn the_papers_arm_as_a_urdf_gives_the_closed_form() {
 
 fn refused(text: &str, base: &str, tip: &str, needles: &[&str]) {
     let e = load_chain(text, "bad.urdf", base, tip).unwrap_err();
-    let m = e.to_string();
+    let m = cesmpc_model::ErrorChain(&e).to_string();
     assert!(m.contains("bad.urdf"), "{m}");
     for n in needles {
         assert!(m.contains(n), "missing `{n}` in: {m}");
