@@ -601,12 +601,14 @@ fn library_errors_are_typed_not_strings() {
         for (i, line) in read(file).lines().enumerate() {
             let code = line.split("//").next().unwrap_or_default();
             let bare = code.contains("Result<") && code.contains(", String>");
-            if bare || code.contains("Input(String)") {
+            // A "cannot happen" variant: a second pass re-deriving what the
+            // first already knew.
+            if bare || code.contains("Input(String)") || code.contains("Inconsistent(") {
                 found.push(format!("{}:{}: {}", file.display(), i + 1, line.trim()));
             }
         }
     }
-    assert!(found.is_empty(), "errors as strings:\n{}", found.join("\n"));
+    assert!(found.is_empty(), "errors as strings or impossible states:\n{}", found.join("\n"));
 }
 
 /// The places in `text` where an error repeats the error it wraps: a
@@ -627,7 +629,7 @@ fn repeated_sources(text: &str) -> Vec<(usize, String)> {
             ["{cause}", "{cause:", "{source}", "{source:"].iter().any(|p| m.contains(p))
                 || (m.contains("{0}") && holds_error())
         });
-        let unmarked = code.starts_with("cause:") && !lines[..i].last().is_some_and(|l| l.trim() == "#[source]");
+        let unmarked = code.starts_with("cause:") && lines[..i].last().is_none_or(|l| l.trim() != "#[source]");
         if repeats || unmarked {
             found.push((i + 1, code.to_owned()));
         }

@@ -1,11 +1,13 @@
-//! `[arm]` resolved: its URDF file read once.
+//! `[arm]` resolved: the two-link arm's parameters, or a URDF file's chain
+//! read once with the settings of its inverse kinematics.
 
 use std::sync::Arc;
 
+use cesmpc_model::{Elbow, TwoLinkParams};
 use cesmpc_urdf::UrdfChain;
 
 use crate::error::ScenarioError;
-use crate::spec::ArmSpec;
+use crate::spec::{ArmSpec, PerJoint};
 
 /// Largest number of joints of a URDF chain.
 pub const MAX_JOINTS: usize = 7;
@@ -13,24 +15,33 @@ pub const MAX_JOINTS: usize = 7;
 /// Fewest joints of a URDF chain: a contour needs two task coordinates.
 pub const MIN_JOINTS: usize = 2;
 
-/// The files `[arm]` names, read: nothing for the two-link arm, the URDF
-/// chain (with the arm's `gravity`) for `model = "urdf"`. A scenario reads
-/// them once, when it is loaded; the scenarios derived from it (a sweep's
-/// points) share them ([`crate::Scenario::from_table_reusing`]).
+/// `[arm]` resolved: the paper's two-link arm, or the URDF chain (with the
+/// arm's `gravity`) for `model = "urdf"`. A scenario reads the file once,
+/// when it is loaded; the scenarios derived from it (a sweep's points)
+/// share the chain ([`crate::Scenario::from_table_reusing`]).
 #[derive(Debug, Clone, PartialEq)]
-pub enum ArmFiles {
-    /// `model = "two-link"`: no file.
-    TwoLink,
+pub enum ResolvedArm {
+    /// `model = "two-link"`.
+    TwoLink {
+        /// Masses, lengths and gravity (checked when the model is made).
+        params: TwoLinkParams,
+        /// The inverse kinematics' branch.
+        elbow: Elbow,
+    },
     /// `model = "urdf"`: the chain from `base` to `tip` of `file`.
     Urdf {
         /// The file, base and tip link it was read from.
         key: (String, String, String),
         /// The chain, with the arm's gravity.
         chain: Arc<UrdfChain>,
+        /// Where the inverse kinematics starts, and the posture's rest, rad.
+        initial: PerJoint,
+        /// Gain of the posture term, 1/s.
+        posture_gain: f64,
     },
 }
 
-impl ArmFiles {
+impl ResolvedArm {
     /// Reads the files of `arm`, or takes them from `known` when it read the
     /// same file, base and tip (only the gravity may differ).
     ///
@@ -38,15 +49,23 @@ impl ArmFiles {
     /// [`ScenarioError::Invalid`] at `arm.gravity` for a gravity that is not
     /// finite or beyond 1e6 m/s²; [`ScenarioError::Build`] at `arm.file`
     /// when the file cannot be read or the chain is refused.
-    pub(crate) fn read(arm: &ArmSpec, known: Option<&ArmFiles>) -> Result<Self, ScenarioError> {
-        let ArmSpec::Urdf { file, base, tip, gravity, .. } = arm else { return Ok(Self::TwoLink) };
+    pub(crate) fn read(arm: &ArmSpec, known: Option<&ResolvedArm>) -> Result<Self, ScenarioError> {
+        let (file, base, tip, gravity, initial, posture_gain) = match arm {
+            ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } => {
+                let params = TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g };
+                return Ok(Self::TwoLink { params, elbow: *elbow });
+            }
+            ArmSpec::Urdf { file, base, tip, gravity, initial, posture_gain } => {
+                (file, base, tip, gravity, initial, *posture_gain)
+            }
+        };
         if let Some(g) = gravity.iter().find(|g| !(g.is_finite() && g.abs() <= cesmpc_urdf::MAX_MAGNITUDE)) {
             return Err(ScenarioError::invalid("arm.gravity", *g, "must be finite and within 1e6 m/s²"));
         }
         let key = (file.clone(), base.clone(), tip.clone());
         let gravity = nalgebra::Vector3::from(*gravity);
         let chain = match known {
-            Some(Self::Urdf { key: k, chain }) if *k == key => {
+            Some(Self::Urdf { key: k, chain, .. }) if *k == key => {
                 if chain.description.gravity == gravity {
                     chain.clone()
                 } else {
@@ -62,13 +81,13 @@ impl ArmFiles {
                 Arc::new(chain)
             }
         };
-        Ok(Self::Urdf { key, chain })
+        Ok(Self::Urdf { key, chain, initial: initial.clone(), posture_gain })
     }
 
     /// The URDF chain, or `None` for the two-link arm.
     pub fn chain(&self) -> Option<&UrdfChain> {
         match self {
-            Self::TwoLink => None,
+            Self::TwoLink { .. } => None,
             Self::Urdf { chain, .. } => Some(chain),
         }
     }

@@ -107,25 +107,28 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
     /// resolved for `N` joints, the initial state and the terminal sets of
     /// the dual- and terminal-mode controllers (one synthesis per design).
     pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let Components { plant, limits, metrics, faults, guard, initial_error, approach, mut controllers } =
+        let Components { plant, limits, metrics, faults, guard, initial_error, approach, controllers: resolved } =
             spec.components::<N>(&parts.arm_limits)?;
         // The start first: a wrong start is the error a user should see.
         let start = parts.reference.at(0).q + initial_error;
         check_start(&limits, &start)?;
         let samples = terminal_samples(&parts.reference);
         let mut designed: Vec<(TerminalKey<N>, DualMode)> = Vec::new();
-        for config in &mut controllers {
-            let Some(request) = config.terminal_request() else { continue };
-            // Controllers with the same design share one synthesis.
-            let set = match designed.iter().find(|(key, _)| *key == request.key) {
-                Some((_, set)) => set.clone(),
-                None => {
-                    let set = request.design(&parts.model, config, &plant, &samples)?;
-                    designed.push((request.key, set.clone()));
-                    set
-                }
-            };
-            config.set_terminal_set(set);
+        let mut controllers = Vec::with_capacity(resolved.len());
+        for (mut config, request) in resolved {
+            if let Some(request) = request {
+                // Controllers with the same design share one synthesis.
+                let set = match designed.iter().find(|(key, _)| *key == request.key) {
+                    Some((_, set)) => set.clone(),
+                    None => {
+                        let set = request.design(&parts.model, &config, &plant, &samples)?;
+                        designed.push((request.key, set.clone()));
+                        set
+                    }
+                };
+                request.apply(&mut config, set);
+            }
+            controllers.push(config);
         }
         let approach =
             approach.map(|(settings, kept)| ApproachPlan { settings, kept, settling_window: metrics.settling_window });

@@ -47,8 +47,9 @@ pub(crate) struct Components<const N: usize> {
     pub(crate) initial_error: Vector<N>,
     /// `[approach]`, with the limits it keeps (the controllers' ones).
     pub(crate) approach: Option<(ApproachSettings, JointLimits<N>)>,
-    /// Every `[controller.<name>]`, in file order.
-    pub(crate) controllers: Vec<ControllerConfig<N>>,
+    /// Every `[controller.<name>]`, in file order, with the terminal set it
+    /// needs designed, if any.
+    pub(crate) controllers: Vec<(ControllerConfig<N>, Option<TerminalRequest<N>>)>,
 }
 
 impl ScenarioSpec {
@@ -182,9 +183,10 @@ enum Law<const N: usize> {
     Ctc { kp: Vector<N>, kd: Vector<N>, clamp: Option<(JointLimits<N>, f64)> },
     /// The law of \[33\].
     Mpc33 { variant: Mpc33Variant, q1: Vector<N>, q2: Vector<N>, r: Vector<N>, period: f64 },
-    /// CES-MPC or the MPC (λ = 0); a dual or terminal mode asks for its
-    /// terminal set, which `problem.dual_mode` holds once designed.
-    Predictive { problem: Box<MpcProblem<N>>, solver: SolverSettings, terminal: Option<TerminalRequest<N>> },
+    /// CES-MPC or the MPC (λ = 0); `problem.dual_mode` holds the terminal
+    /// set of a dual or terminal mode once designed
+    /// ([`TerminalRequest::apply`]).
+    Predictive { problem: Box<MpcProblem<N>>, solver: SolverSettings },
 }
 
 /// The terminal-set design a CES-MPC in the dual or terminal mode needs,
@@ -214,7 +216,9 @@ impl<const N: usize> ControllerConfig<N> {
     /// The controller `name` of the table at `table` for the plant's period,
     /// torque limits and sensors (an estimator's defaults derive from them),
     /// the arm's limits (which the predictive controllers keep) and a run
-    /// of `steps` control steps.
+    /// of `steps` control steps, with the terminal set a dual or terminal
+    /// mode needs designed (and [applied](TerminalRequest::apply) before
+    /// the controller is instantiated).
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
@@ -224,7 +228,7 @@ impl<const N: usize> ControllerConfig<N> {
         spec: &ControllerSpec,
         (plant, limits): (&PlantSettings<N>, &JointLimits<N>),
         steps: usize,
-    ) -> Result<Self, ScenarioError> {
+    ) -> Result<(Self, Option<TerminalRequest<N>>), ScenarioError> {
         let (period, torque_limit) = (plant.period, plant.torque_limit);
         let estimator = match spec.estimator() {
             None => None,
@@ -269,17 +273,17 @@ impl<const N: usize> ControllerConfig<N> {
                 };
                 Some(TerminalRequest { key: (problem.weights.q1, problem.weights.q2, method), policy })
             });
-            Ok::<_, ScenarioError>(Law::Predictive { problem: Box::new(problem), solver, terminal })
+            Ok::<_, ScenarioError>((Law::Predictive { problem: Box::new(problem), solver }, terminal))
         };
-        let law = match spec {
+        let (law, terminal) = match spec {
             ControllerSpec::Ctc { kp, kd, clamp_to_limits, .. } => {
                 let (kp, kd) = (w("kp", kp)?, w("kd", kd)?);
                 validate_ctc_gains(&kp, &kd).map_err(at)?;
                 let clamp = (*clamp_to_limits && limits.has_state_limits()).then_some((*limits, plant.period));
-                Law::Ctc { kp, kd, clamp }
+                (Law::Ctc { kp, kd, clamp }, None)
             }
-            ControllerSpec::Mpc33Printed { q1, q2, r } => mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?,
-            ControllerSpec::Mpc33OneStep { q1, q2, r } => mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?,
+            ControllerSpec::Mpc33Printed { q1, q2, r } => (mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?, None),
+            ControllerSpec::Mpc33OneStep { q1, q2, r } => (mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?, None),
             ControllerSpec::CesMpc {
                 lambda,
                 horizon,
@@ -310,7 +314,7 @@ impl<const N: usize> ControllerConfig<N> {
                 predictive(0.0, *horizon, (q1, q2, r, rate), cesmpc_mpc::DEFAULT_DAMPING, solver, None)?
             }
         };
-        Ok(Self { name: name.to_owned(), table: table.clone(), law, estimator })
+        Ok((Self { name: name.to_owned(), table: table.clone(), law, estimator }, terminal))
     }
 
     /// The name in reports.
@@ -323,14 +327,6 @@ impl<const N: usize> ControllerConfig<N> {
         &self.table
     }
 
-    /// The terminal set it needs designed, if any.
-    pub(crate) fn terminal_request(&self) -> Option<&TerminalRequest<N>> {
-        match &self.law {
-            Law::Predictive { terminal, .. } => terminal.as_ref(),
-            _ => None,
-        }
-    }
-
     /// The position and speed limits a predictive controller keeps (its
     /// terminal set is designed inside them); `None` for the others.
     pub(crate) fn kept_limits(&self) -> Option<&JointLimits<N>> {
@@ -340,21 +336,13 @@ impl<const N: usize> ControllerConfig<N> {
         }
     }
 
-    /// Gives the controller its designed terminal set (from
-    /// [`TerminalRequest::design`]), run with its own policy.
-    pub(crate) fn set_terminal_set(&mut self, set: DualMode) {
-        if let Law::Predictive { problem, terminal: Some(request), .. } = &mut self.law {
-            problem.dual_mode = Some(DualMode { policy: request.policy, ..set });
-        }
-    }
-
     /// The controller on the controllers' `model` of the arm, behind its
     /// estimator if it has one.
     ///
     /// # Errors
     /// [`ScenarioError::Build`] at the controller's table when a part
     /// refuses (a numerical breakdown: the parameters were checked when
-    /// resolved), or when its terminal set was not designed.
+    /// resolved).
     pub(crate) fn instantiate<R: Robot<N, D>, const D: usize>(
         &self,
         model: &R,
@@ -373,10 +361,7 @@ impl<const N: usize> ControllerConfig<N> {
                 let law = Mpc33::new(model.clone(), *variant, *q1, *q2, *r, *period).map_err(|e| at(e.into()))?;
                 Box::new(Named::new(name, law))
             }
-            Law::Predictive { problem, terminal: Some(_), .. } if problem.dual_mode.is_none() => {
-                return Err(at(BuildError::Inconsistent("the terminal set of the dual mode was not designed")));
-            }
-            Law::Predictive { problem, solver, .. } => {
+            Law::Predictive { problem, solver } => {
                 let c = PredictiveController::new(name, model.clone(), (**problem).clone(), *solver);
                 Box::new(c.map_err(|e| at(e.into()))?)
             }
@@ -389,6 +374,15 @@ impl<const N: usize> ControllerConfig<N> {
 }
 
 impl<const N: usize> TerminalRequest<N> {
+    /// Gives `config` (this request's controller) its designed terminal
+    /// set (from [`TerminalRequest::design`]), run with the request's
+    /// policy.
+    pub(crate) fn apply(&self, config: &mut ControllerConfig<N>, set: DualMode) {
+        if let Law::Predictive { problem, .. } = &mut config.law {
+            problem.dual_mode = Some(DualMode { policy: self.policy, ..set });
+        }
+    }
+
     /// The terminal set of `config` (this request's controller) for the
     /// plant's sampling period and torque limits and the reference
     /// `samples` `(q, q', q'')` it must hold along
@@ -485,32 +479,45 @@ mod tests {
         JointLimits::torque_only(plant().torque_limit)
     }
 
-    fn resolved(table: &str) -> ControllerConfig<2> {
+    fn resolved(table: &str) -> (ControllerConfig<2>, Option<TerminalRequest<2>>) {
         let spec: ControllerSpec = toml::from_str(table).expect("a controller table");
         ControllerConfig::resolve("c", &FieldPath::parse("controller.c"), &spec, (&plant(), &limits()), 100)
             .expect("valid")
     }
 
-    /// A dual- or terminal-mode controller asks for its terminal set and is
-    /// not instantiated without it (it would silently be a single-mode MPC);
-    /// the single mode asks for none.
+    /// The policy of the terminal set `config` runs with, if it has one.
+    fn policy(config: &ControllerConfig<2>) -> Option<TerminalPolicy> {
+        match &config.law {
+            Law::Predictive { problem, .. } => problem.dual_mode.as_ref().map(|d| d.policy),
+            _ => None,
+        }
+    }
+
+    /// A dual- or terminal-mode controller asks for its terminal set, which
+    /// its request gives it with the mode's policy (whatever the designed
+    /// set's); the single mode asks for none.
     #[test]
-    fn the_terminal_modes_need_their_designed_set() {
+    fn the_terminal_modes_ask_for_their_set() {
         let params = TwoLinkParams { m1: 1.0, m2: 0.25, l1: 0.2, l2: 0.2, g: 9.8 };
         let arm = TwoLinkArm::new(params).expect("the paper's arm");
-        for mode in ["terminal", "dual"] {
-            let config = resolved(&format!("kind = \"ces-mpc\"\nmode = \"{mode}\""));
-            assert!(config.terminal_request().is_some(), "{mode}");
-            match config.instantiate::<_, 2>(&arm) {
-                Err(ScenarioError::Build { cause: BuildError::Inconsistent(_), context, .. }) => {
-                    assert_eq!(context.to_string(), "controller.c");
-                }
-                Err(e) => panic!("{mode}: {e}"),
-                Ok(_) => panic!("{mode}: built without its terminal set"),
-            }
+        let designed = || DualMode {
+            p: nalgebra::DMatrix::identity(4, 4),
+            h: nalgebra::DMatrix::zeros(2, 4),
+            penalty: 1e4,
+            policy: TerminalPolicy::default(),
+        };
+        for (mode, expected) in [("terminal", TerminalPolicy::EveryStep), ("dual", TerminalPolicy::Switching)] {
+            let (mut config, request) = resolved(&format!("kind = \"ces-mpc\"\nmode = \"{mode}\""));
+            let request = request.unwrap_or_else(|| panic!("{mode} asks for a terminal set"));
+            assert_eq!(policy(&config), None, "{mode}: no set before it is designed");
+            request.apply(&mut config, DualMode { policy: TerminalPolicy::EveryStep, ..designed() });
+            request.apply(&mut config, DualMode { policy: TerminalPolicy::Switching, ..designed() });
+            assert_eq!(policy(&config), Some(expected), "{mode}");
+            assert!(config.instantiate::<_, 2>(&arm).is_ok(), "{mode}");
         }
-        let single = resolved("kind = \"ces-mpc\"\nmode = \"single\"");
-        assert!(single.terminal_request().is_none());
+        let (single, request) = resolved("kind = \"ces-mpc\"\nmode = \"single\"");
+        assert!(request.is_none());
+        assert_eq!(policy(&single), None);
         assert!(single.instantiate::<_, 2>(&arm).is_ok());
     }
 

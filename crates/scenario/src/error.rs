@@ -32,9 +32,6 @@ pub enum BuildError {
     /// large).
     #[error(transparent)]
     Controller(Box<ControllerError>),
-    /// The scenario's parts do not fit together.
-    #[error("{0}")]
-    Inconsistent(&'static str),
 }
 
 impl From<ControllerError> for BuildError {

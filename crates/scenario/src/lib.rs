@@ -92,7 +92,7 @@ mod summary;
 mod terminal_set;
 mod validate;
 
-pub use arm::{ArmFiles, MAX_JOINTS, MIN_JOINTS};
+pub use arm::{MAX_JOINTS, MIN_JOINTS, ResolvedArm};
 pub use build::{ControllerRun, Setup};
 pub use cesmpc_model::ErrorChain;
 pub use config::BoxedController;
@@ -124,8 +124,8 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// The text it was parsed from, to locate build errors in it.
     text: Option<String>,
-    /// The files `[arm]` names, read once.
-    files: ArmFiles,
+    /// `[arm]` resolved, its file read once.
+    files: ResolvedArm,
 }
 
 impl Scenario {
@@ -145,7 +145,7 @@ impl Scenario {
             *file = folder.join(file.as_str()).display().to_string();
         }
         let located = |e: ScenarioError| e.in_source(source).located(text);
-        let files = ArmFiles::read(&spec.arm, None).map_err(located)?;
+        let files = ResolvedArm::read(&spec.arm, None).map_err(located)?;
         spec.validate(&files).map_err(located)?;
         Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()), files })
     }
@@ -169,7 +169,7 @@ impl Scenario {
         Self::from_table_with(table, source, Some(&known.files))
     }
 
-    fn from_table_with(table: toml::Table, source: &str, known: Option<&ArmFiles>) -> Result<Self, ScenarioError> {
+    fn from_table_with(table: toml::Table, source: &str, known: Option<&ResolvedArm>) -> Result<Self, ScenarioError> {
         let spec = match ScenarioSpec::deserialize(toml::Value::Table(table.clone())) {
             Ok(spec) => spec,
             Err(e) => {
@@ -177,7 +177,7 @@ impl Scenario {
                 return Err(ScenarioError::parse(context, e).in_source(source));
             }
         };
-        let files = ArmFiles::read(&spec.arm, known).map_err(|e| e.in_source(source))?;
+        let files = ResolvedArm::read(&spec.arm, known).map_err(|e| e.in_source(source))?;
         spec.validate(&files).map_err(|e| e.in_source(source))?;
         Ok(Self { source: source.to_owned(), spec, text: None, files })
     }
@@ -194,8 +194,8 @@ impl Scenario {
         Self::from_toml(&text, &source)
     }
 
-    /// The files `[arm]` names, as read when the scenario was loaded.
-    pub fn arm_files(&self) -> &ArmFiles {
+    /// `[arm]` resolved, its file read when the scenario was loaded.
+    pub fn arm(&self) -> &ResolvedArm {
         &self.files
     }
 

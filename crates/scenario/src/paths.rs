@@ -6,7 +6,7 @@ use cesmpc_contour::{Path, PlanarPath, SpatialPath, Spline, Timing};
 use cesmpc_model::InvalidParameter;
 use nalgebra::{Vector2, Vector3};
 
-use crate::error::{BuildError, ScenarioError};
+use crate::error::ScenarioError;
 use crate::spec::{PathSpec, TimingSpec};
 
 /// The spline of `[path] shape = "spline"` in `D` coordinates (validated:
@@ -35,15 +35,12 @@ fn v2(a: [f64; 2]) -> Vector2<f64> {
     Vector2::new(a[0], a[1])
 }
 
-/// The time law of `[timing]`.
-pub(crate) fn timing(t: &TimingSpec) -> Result<Timing, ScenarioError> {
-    match (t.period, t.travel_time) {
-        (Some(period), _) => Ok(Timing::Cruise { ramp: t.ramp, rate: 1.0 / period }),
-        (None, Some(duration)) => Ok(Timing::RestToRest { ramp: t.ramp, duration }),
-        (None, None) => {
-            Err(ScenarioError::build(BuildError::Inconsistent("timing has neither period nor travel_time")))
-        }
-    }
+/// The time law of `[timing]` along `path`.
+///
+/// # Errors
+/// As [`TimingSpec::resolve`].
+pub(crate) fn timing(t: &TimingSpec, path: &PathSpec) -> Result<Timing, ScenarioError> {
+    t.resolve(path.is_closed())
 }
 
 /// The spatial path of `[path]`: a spatial circle, a spline of 3-D
@@ -69,12 +66,13 @@ pub(crate) fn spatial_path(path: &PathSpec) -> Result<Arc<dyn Path<3>>, Scenario
             let placed: Vec<Vector3<f64>> = waypoint_vectors::<2>(waypoints).iter().map(|p| plane.point(p)).collect();
             Arc::new(Spline::through(&placed, *closed).map_err(at)?)
         }
-        (_, Some(plane)) => Arc::new(SpatialPath::placed(planar_shape(path)?, plane.plane()?)),
-        _ => {
-            return Err(ScenarioError::build(BuildError::Inconsistent(
-                "a URDF arm needs a spatial path or [path.plane]",
-            )));
-        }
+        (shape, plane) => match (planar_shape(shape), plane) {
+            (Some(shape), Some(plane)) => Arc::new(SpatialPath::placed(shape, plane.plane()?)),
+            _ => {
+                let reason = "a planar shape on a spatial arm needs `[path.plane]` to place it";
+                return Err(ScenarioError::invalid("path.plane", "missing", reason));
+            }
+        },
     })
 }
 
@@ -85,13 +83,15 @@ pub(crate) fn planar_path(path: &PathSpec) -> Result<Arc<dyn Path<2>>, ScenarioE
         PathSpec::Spline { waypoints, closed, .. } => {
             Arc::new(spline_of::<2>(waypoints, *closed).map_err(|e| ScenarioError::build_at("path", e))?)
         }
-        other => Arc::new(planar_shape(other)?),
+        other => Arc::new(planar_shape(other).ok_or_else(|| {
+            ScenarioError::invalid("path.shape", "spatial-circle", "a planar arm follows a planar shape")
+        })?),
     })
 }
 
-/// A planar shape of `[path]`.
-fn planar_shape(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
-    Ok(match *path {
+/// The planar shape of `[path]`; `None` for a spatial circle or a spline.
+fn planar_shape(path: &PathSpec) -> Option<PlanarPath> {
+    Some(match *path {
         PathSpec::Circle { center, radius, start_angle, .. } => {
             PlanarPath::Circle { center: v2(center), radius, start_angle }
         }
@@ -102,8 +102,6 @@ fn planar_shape(path: &PathSpec) -> Result<PlanarPath, ScenarioError> {
             PlanarPath::Lemniscate { center: v2(center), half_width, half_height }
         }
         PathSpec::Line { start, end, .. } => PlanarPath::Line { start: v2(start), end: v2(end) },
-        PathSpec::SpatialCircle { .. } | PathSpec::Spline { .. } => {
-            return Err(ScenarioError::build(BuildError::Inconsistent("not a planar shape")));
-        }
+        PathSpec::SpatialCircle { .. } | PathSpec::Spline { .. } => return None,
     })
 }

@@ -5,18 +5,18 @@
 
 use std::sync::Arc;
 
-use cesmpc_contour::{ContourDistance, Path, Trajectory};
+use cesmpc_contour::{ContourDistance, Path, Timing, Trajectory};
 use cesmpc_control::Reference;
-use cesmpc_model::{Kinematics, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{Kinematics, TwoLinkArm, Vector};
 use cesmpc_urdf::UrdfChain;
 use nalgebra::SVector;
 use serde::Deserialize;
 
 use crate::FieldPath;
-use crate::arm::ArmFiles;
-use crate::error::{BuildError, ScenarioError, field_error, model_error};
+use crate::arm::ResolvedArm;
+use crate::error::{ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
-use crate::paths::{planar_path, spatial_path, timing};
+use crate::paths::{planar_path, spatial_path};
 use crate::robot::Robot;
 use crate::robots::{chain_reference, two_link_reference};
 use crate::settings::{ArmLimits, per_joint};
@@ -269,43 +269,35 @@ impl ReferenceRecipe {
             ));
         }
         self.path.validate()?;
-        self.timing.validate(self.path.is_closed())?;
-        let files = ArmFiles::read(&self.arm, None)?;
+        let timing = self.timing.resolve(self.path.is_closed())?;
+        let files = ResolvedArm::read(&self.arm, None)?;
         arm_and_path(&self.arm, &self.path, files.joints())?;
         let count = steps + 1 + self.look_ahead;
-        let Some(chain) = files.chain() else {
-            let ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } = self.arm else {
-                return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
-            };
-            let model = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
-            let trajectory = Trajectory { path: planar_path(&self.path)?, timing: timing(&self.timing)? };
-            let reference = two_link_reference(&model, elbow, &trajectory, period, self.singularity_margin, count)?;
-            return Ok(ReferenceArrays::of(&self.approached(reference, &model, &ArmLimits::two_link())?));
+        let (chain, initial, posture_gain) = match &files {
+            ResolvedArm::Urdf { chain, initial, posture_gain, .. } => (chain, initial, *posture_gain),
+            ResolvedArm::TwoLink { params, elbow } => {
+                let (params, elbow) = (*params, *elbow);
+                let model = TwoLinkArm::new(params).map_err(|e| model_error("arm", e))?;
+                let trajectory = Trajectory { path: planar_path(&self.path)?, timing };
+                let margin = self.singularity_margin;
+                let reference = two_link_reference(&model, elbow, &trajectory, period, margin, count)?;
+                return Ok(ReferenceArrays::of(&self.approached(reference, &model, &ArmLimits::two_link())?));
+            }
         };
         /// The chain's reference, typed by its number of joints.
-        struct Build<'a>(&'a ReferenceRecipe, &'a UrdfChain, usize);
+        struct Build<'a>(&'a ReferenceRecipe, &'a UrdfChain, usize, Timing, (&'a PerJoint, f64));
         impl ChainVisitor for Build<'_> {
             type Output = ReferenceArrays;
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
                 task: ChainTask<'_, R, N, D>,
             ) -> Result<ReferenceArrays, ScenarioError> {
-                let Build(recipe, chain, count) = self;
-                let ArmSpec::Urdf { initial, posture_gain, .. } = &recipe.arm else {
-                    return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
-                };
+                let Build(recipe, chain, count, timing, ik) = self;
                 let model = task.model(&chain.description, "arm.file")?;
-                let trajectory = Trajectory { path: (task.path)(&recipe.path)?, timing: timing(&recipe.timing)? };
+                let trajectory = Trajectory { path: (task.path)(&recipe.path)?, timing };
                 let (period, margin) = (recipe.sample_period, recipe.singularity_margin);
-                let reference = chain_reference(
-                    &model,
-                    &chain.position_limits,
-                    (initial, *posture_gain),
-                    &trajectory,
-                    period,
-                    margin,
-                    count,
-                )?;
+                let reference =
+                    chain_reference(&model, &chain.position_limits, ik, &trajectory, period, margin, count)?;
                 Ok(ReferenceArrays::of(&recipe.approached(reference, &model, &ArmLimits::of_chain(chain))?))
             }
         }
@@ -313,7 +305,7 @@ impl ReferenceRecipe {
             let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
             self.path.plane().ok_or_else(missing)?.plane()
         };
-        visit_chain(chain.joint_names.len(), plane, Build(self, chain, count))
+        visit_chain(chain.joint_names.len(), plane, Build(self, chain, count, timing, (initial, posture_gain)))
     }
 
     /// `reference` with the approach from `start`, if the recipe has one,

@@ -1,12 +1,10 @@
 //! A built scenario of any robot, and code written once for every robot
 //! type (`SetupVisitor`).
 
-use std::any::Any;
-
 use crate::build::{ControllerRun, Setup};
 use crate::erased::{ErasedController, erase};
 use crate::erased_plant::{ErasedPlant, erase_plant};
-use crate::error::{BuildError, ScenarioError};
+use crate::error::ScenarioError;
 use crate::robot::Robot;
 use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
 
@@ -56,14 +54,33 @@ pub trait RunsVisitor {
     ) -> Self::Output;
 }
 
-/// The runs of `any` as the runs of `setup`'s robot.
-fn typed_runs<'a, R, const N: usize, const D: usize>(
-    _: &Setup<R, N, D>,
-    any: &'a dyn Any,
-) -> Result<&'a [ControllerRun<N, D>], ScenarioError> {
-    any.downcast_ref::<Vec<ControllerRun<N, D>>>()
-        .map(Vec::as_slice)
-        .ok_or(ScenarioError::build(BuildError::Inconsistent("the runs are of another robot")))
+/// [`Setup::run_all`] of one robot type, compiled once, in this crate: the
+/// method of a trait implemented for a concrete type is not generic, so
+/// the crates that call it (through [`RobotSetup::run_all_visit`]) do not
+/// compile the simulation again.
+trait RunAllCompiled<const N: usize, const D: usize> {
+    fn run_all_compiled(&self) -> Result<Vec<ControllerRun<N, D>>, ScenarioError>;
+}
+
+/// [`RunAllCompiled`] for the setup of each robot type of [`RobotSetup`].
+macro_rules! run_all_compiled {
+    ($($robot:ty, $n:literal, $d:literal;)*) => {$(
+        impl RunAllCompiled<$n, $d> for Setup<$robot, $n, $d> {
+            fn run_all_compiled(&self) -> Result<Vec<ControllerRun<$n, $d>>, ScenarioError> {
+                self.run_all()
+            }
+        }
+    )*};
+}
+
+run_all_compiled! {
+    TwoLinkArm, 2, 2;
+    InPlane<SerialChain<2>>, 2, 2;
+    SerialChain<3>, 3, 3;
+    SerialChain<4>, 4, 3;
+    SerialChain<5>, 5, 3;
+    SerialChain<6>, 6, 3;
+    SerialChain<7>, 7, 3;
 }
 
 /// `$body` with `$s` bound to the typed setup of every variant.
@@ -96,15 +113,7 @@ impl RobotSetup {
     /// # Errors
     /// As [`Setup::run_all`].
     pub fn run_all_visit<V: RunsVisitor>(&self, visitor: V) -> Result<V::Output, ScenarioError> {
-        let runs = self.run_all_erased()?;
-        each_setup!(self, setup => Ok(visitor.visit(setup, typed_runs(setup, &*runs)?)))
-    }
-
-    /// [`Setup::run_all`] of the typed setup, its runs behind `dyn Any` (a
-    /// function that is not generic, so that its callers do not compile the
-    /// simulation again).
-    fn run_all_erased(&self) -> Result<Box<dyn Any>, ScenarioError> {
-        each_setup!(self, setup => Ok(Box::new(setup.run_all()?) as Box<dyn Any>))
+        each_setup!(self, setup => Ok(visitor.visit(setup, &setup.run_all_compiled()?)))
     }
 
     /// The scenario's controller `name` with its joint count and task

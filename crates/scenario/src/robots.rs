@@ -9,39 +9,42 @@ use cesmpc_model::{Dynamics, Elbow, Kinematics, TwoLinkArm, TwoLinkParams};
 use cesmpc_urdf::UrdfChain;
 use nalgebra::Vector3;
 
-use crate::arm::ArmFiles;
+use crate::arm::ResolvedArm;
 use crate::build::{RobotParts, Setup};
-use crate::error::{BuildError, ScenarioError};
+use crate::error::ScenarioError;
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::{planar_path, timing};
 use crate::robot::Robot;
 use crate::robot_setup::RobotSetup;
 use crate::settings::{ArmLimits, per_joint};
-use crate::spec::{ArmSpec, PerJoint, ScenarioSpec};
+use crate::spec::{PerJoint, ScenarioSpec};
 
 impl RobotSetup {
     /// Builds the setup of a validated scenario with the arm's files.
-    pub(crate) fn new(spec: &ScenarioSpec, files: &ArmFiles) -> Result<Self, ScenarioError> {
-        let Some(chain) = files.chain() else {
-            return Ok(Self::TwoLink(Box::new(Setup::assemble(spec, two_link(spec)?)?)));
+    pub(crate) fn new(spec: &ScenarioSpec, files: &ResolvedArm) -> Result<Self, ScenarioError> {
+        let (chain, initial, posture_gain) = match files {
+            ResolvedArm::TwoLink { params, elbow } => {
+                return Ok(Self::TwoLink(Box::new(Setup::assemble(spec, two_link(spec, *params, *elbow)?)?)));
+            }
+            ResolvedArm::Urdf { chain, initial, posture_gain, .. } => (chain, initial, *posture_gain),
         };
         /// The setup of a chain, in the variant of its number of joints.
-        struct Build<'a>(&'a ScenarioSpec, &'a UrdfChain);
+        struct Build<'a>(&'a ScenarioSpec, &'a UrdfChain, (&'a PerJoint, f64));
         impl ChainVisitor for Build<'_> {
             type Output = RobotSetup;
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
                 task: ChainTask<'_, R, N, D>,
             ) -> Result<RobotSetup, ScenarioError> {
-                let setup = Setup::assemble(self.0, urdf_parts(self.0, self.1, &task)?)?;
+                let setup = Setup::assemble(self.0, urdf_parts(self.0, self.1, self.2, &task)?)?;
                 Ok((task.setup)(Box::new(setup)))
             }
         }
         let plane = || {
-            let missing = || ScenarioError::build(BuildError::Inconsistent("a two-joint chain needs [path.plane]"));
+            let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
             spec.path.plane().ok_or_else(missing)?.plane()
         };
-        visit_chain(chain.joint_names.len(), plane, Build(spec, chain))
+        visit_chain(chain.joint_names.len(), plane, Build(spec, chain, (initial, posture_gain)))
     }
 }
 
@@ -53,15 +56,13 @@ impl RobotSetup {
 fn urdf_parts<R, const N: usize, const D: usize>(
     spec: &ScenarioSpec,
     chain: &UrdfChain,
+    (initial, posture_gain): (&PerJoint, f64),
     task: &ChainTask<'_, R, N, D>,
 ) -> Result<RobotParts<R, N, D>, ScenarioError>
 where
     R: Dynamics<N> + Kinematics<N, D>,
 {
     let path = (task.path)(&spec.path)?;
-    let ArmSpec::Urdf { initial, posture_gain, .. } = &spec.arm else {
-        return Err(ScenarioError::build(BuildError::Inconsistent("not a URDF arm")));
-    };
     let model = task.model(&chain.description, "arm.file")?;
     let mm = &spec.plant.mismatch;
     let plant_chain = (chain.description.clone().with_mass_factor(mm.mass))
@@ -70,7 +71,7 @@ where
     let plant_arm = task.model(&plant_chain, "plant.mismatch")?;
     let r = &spec.run;
     let steps = r.steps();
-    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
+    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing, &spec.path)? };
     let count = steps + 1 + spec.controller.max_horizon();
     // The reference stays within the limits the controllers keep
     // (`[limits]` and its margins applied).
@@ -80,7 +81,7 @@ where
     let reference = chain_reference(
         &model,
         &position,
-        (initial, *posture_gain),
+        (initial, posture_gain),
         &trajectory,
         r.sample_period,
         r.singularity_margin,
@@ -92,11 +93,13 @@ where
 /// The two-link arm's part of a setup: the model and the mismatched plant
 /// arm, the planar path, and the joint reference by its closed-form inverse
 /// kinematics on the chosen elbow branch.
-fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, ScenarioError> {
-    let ArmSpec::TwoLink { m1, m2, l1, l2, g, elbow } = spec.arm else {
-        return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
-    };
-    let model = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(ScenarioError::build)?;
+fn two_link(
+    spec: &ScenarioSpec,
+    params: TwoLinkParams,
+    elbow: Elbow,
+) -> Result<RobotParts<TwoLinkArm, 2, 2>, ScenarioError> {
+    let model = TwoLinkArm::new(params).map_err(ScenarioError::build)?;
+    let TwoLinkParams { m1, m2, l1, l2, g } = params;
     let mm = &spec.plant.mismatch;
     let plant_arm =
         TwoLinkArm::new(TwoLinkParams { m1: m1 * mm.m1, m2: m2 * mm.m2, l1: l1 * mm.l1, l2: l2 * mm.l2, g })
@@ -104,7 +107,7 @@ fn two_link(spec: &ScenarioSpec) -> Result<RobotParts<TwoLinkArm, 2, 2>, Scenari
     let path = planar_path(&spec.path)?;
     let r = &spec.run;
     let steps = r.steps();
-    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing)? };
+    let trajectory = Trajectory { path: path.clone(), timing: timing(&spec.timing, &spec.path)? };
     let count = steps + 1 + spec.controller.max_horizon();
     let reference = two_link_reference(&model, elbow, &trajectory, r.sample_period, r.singularity_margin, count)?;
     Ok(RobotParts { model, plant_arm, path, reference, steps, arm_limits: ArmLimits::two_link() })

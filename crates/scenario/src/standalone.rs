@@ -5,14 +5,14 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, Vector};
 
 use crate::FieldPath;
-use crate::arm::ArmFiles;
-use crate::config::{BoxedController, ControllerConfig, GuardConfig};
+use crate::arm::ResolvedArm;
+use crate::config::{BoxedController, ControllerConfig, GuardConfig, TerminalRequest};
 use crate::erased::{ErasedController, erase, row};
 use crate::erased_robot::{ErasedRobot, Limits, erase_robot};
-use crate::error::{BuildError, ScenarioError, model_error};
+use crate::error::{ScenarioError, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
 use crate::settings::{ArmLimits, torque_limits};
@@ -170,8 +170,8 @@ impl ControllerRecipe {
                 model: R,
                 chain: Option<&UrdfChain>,
             ) -> Result<TerminalSet, ScenarioError> {
-                let (config, plant) = self.0.config_for::<N>(chain)?;
-                let Some(request) = config.terminal_request() else {
+                let (config, request, plant) = self.0.config_for::<N>(chain)?;
+                let Some(request) = request else {
                     return Err(ScenarioError::invalid(
                         "controller.mode",
                         "single",
@@ -238,15 +238,16 @@ impl ControllerRecipe {
         visit_model(&self.arm, self.plane.as_ref(), Build { recipe: self, terminal, visitor })
     }
 
-    /// The recipe's controller configuration for `N` joints and the plant
-    /// settings it was resolved for, validated first: a URDF `chain`'s
+    /// The recipe's controller configuration for `N` joints, the terminal
+    /// set it needs designed (if any) and the plant settings it was
+    /// resolved for, validated first: a URDF `chain`'s
     /// efforts stand in for a missing torque limit, and its position and
     /// speed limits (the two-link arm's stated ones without a chain), with
     /// the default margins, are what a predictive controller keeps.
     fn config_for<const N: usize>(
         &self,
         chain: Option<&UrdfChain>,
-    ) -> Result<(ControllerConfig<N>, PlantSettings<N>), ScenarioError> {
+    ) -> Result<(ControllerConfig<N>, Option<TerminalRequest<N>>, PlantSettings<N>), ScenarioError> {
         let default_limits = chain.map(|c| c.torque_limits.as_slice());
         let period = self.sample_period;
         if !(period.is_finite() && period > 0.0) {
@@ -273,14 +274,14 @@ impl ControllerRecipe {
         // margins, as a scenario keeps them.
         let arm = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
         let (_, limits) = arm.resolve::<N>(&self.limits, torque_limit)?;
-        let config = ControllerConfig::resolve(
+        let (config, request) = ControllerConfig::resolve(
             name,
             &FieldPath::parse("controller"),
             &self.controller,
             (&plant, &limits),
             usize::MAX,
         )?;
-        Ok((config, plant))
+        Ok((config, request, plant))
     }
 
     /// The controller for the typed model `arm`, its terminal set (if it has
@@ -291,16 +292,16 @@ impl ControllerRecipe {
         chain: Option<&UrdfChain>,
         terminal: Terminal<'_>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let (mut config, plant) = self.config_for::<N>(chain)?;
-        match (config.terminal_request(), terminal) {
+        let (mut config, request, plant) = self.config_for::<N>(chain)?;
+        match (request, terminal) {
             (Some(request), Terminal::Design(reference)) => {
                 let samples = joint_samples::<N>(reference)?;
                 let set = request.design(arm, &config, &plant, &samples)?;
-                config.set_terminal_set(set);
+                request.apply(&mut config, set);
             }
             (Some(request), Terminal::Given(given)) => {
                 let set = request.take(given, plant.period, &plant.torque_limit)?;
-                config.set_terminal_set(set);
+                request.apply(&mut config, set);
             }
             (None, Terminal::Given(_)) => {
                 return Err(ScenarioError::invalid(
@@ -349,7 +350,7 @@ fn visit_model<V: ModelVisitor>(
     plane: Option<&PlaneSpec>,
     visitor: V,
 ) -> Result<V::Output, ScenarioError> {
-    let files = ArmFiles::read(arm, None)?;
+    let files = ResolvedArm::read(arm, None)?;
     if plane.is_some() && files.chain().map(|c| c.joint_names.len()) != Some(2) {
         return Err(ScenarioError::invalid(
             "plane",
@@ -357,12 +358,12 @@ fn visit_model<V: ModelVisitor>(
             "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
         ));
     }
-    let Some(chain) = files.chain() else {
-        let ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } = *arm else {
-            return Err(ScenarioError::build(BuildError::Inconsistent("not the two-link arm")));
-        };
-        let arm = TwoLinkArm::new(TwoLinkParams { m1, m2, l1, l2, g }).map_err(|e| model_error("arm", e))?;
-        return visitor.visit::<_, 2, 2>(arm, None);
+    let chain = match &files {
+        ResolvedArm::TwoLink { params, .. } => {
+            let arm = TwoLinkArm::new(*params).map_err(|e| model_error("arm", e))?;
+            return visitor.visit::<_, 2, 2>(arm, None);
+        }
+        ResolvedArm::Urdf { chain, .. } => chain,
     };
     /// The chain's model, typed by its number of joints.
     struct Chain<'a, V> {

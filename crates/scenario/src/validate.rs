@@ -2,10 +2,11 @@
 //! path named; the components' own rules run through their validation
 //! (written once, in the crate that owns each rule).
 
+use cesmpc_contour::Timing;
 use cesmpc_model::{InvalidParameter, TwoLinkArm, TwoLinkParams};
 
 use crate::FieldPath;
-use crate::arm::ArmFiles;
+use crate::arm::ResolvedArm;
 use crate::error::{ScenarioError, field_error, model_error};
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::paths::spline_of;
@@ -79,7 +80,7 @@ impl ScenarioSpec {
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
-    pub fn validate(&self, files: &ArmFiles) -> Result<(), ScenarioError> {
+    pub fn validate(&self, files: &ResolvedArm) -> Result<(), ScenarioError> {
         if !is_file_name(&self.name) {
             return Err(ScenarioError::invalid(
                 "name",
@@ -105,7 +106,7 @@ impl ScenarioSpec {
         }
 
         self.path.validate()?;
-        self.timing.validate(self.path.is_closed())?;
+        self.timing.resolve(self.path.is_closed())?;
 
         let r = &self.run;
         Check::positive("run.sample_period", r.sample_period)?;
@@ -316,17 +317,18 @@ impl PathSpec {
 }
 
 impl TimingSpec {
-    /// Checks the time law (`[timing]`) of a `closed` path (a lap per
-    /// `period`) or an open one (rest to rest in `travel_time`).
+    /// The time law (`[timing]`) of a `closed` path (a lap per `period`)
+    /// or an open one (rest to rest in `travel_time`), checked.
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
-    pub(crate) fn validate(&self, closed: bool) -> Result<(), ScenarioError> {
+    pub(crate) fn resolve(&self, closed: bool) -> Result<Timing, ScenarioError> {
         let t = self;
         Check::non_negative("timing.ramp", t.ramp)?;
         match (closed, t.period, t.travel_time) {
             (true, Some(period), None) => {
                 Check::positive("timing.period", period)?;
+                Ok(Timing::Cruise { ramp: t.ramp, rate: 1.0 / period })
             }
             (false, None, Some(travel)) => {
                 Check::positive("timing.travel_time", travel)?;
@@ -337,23 +339,19 @@ impl TimingSpec {
                         "must be at least twice timing.ramp",
                     ));
                 }
+                Ok(Timing::RestToRest { ramp: t.ramp, duration: travel })
             }
-            (true, _, _) => {
-                return Err(ScenarioError::invalid(
-                    "timing",
-                    "(period, travel_time)",
-                    "a closed path needs `period` (time per lap) and no `travel_time`",
-                ));
-            }
-            (false, _, _) => {
-                return Err(ScenarioError::invalid(
-                    "timing",
-                    "(period, travel_time)",
-                    "a line needs `travel_time` (rest to rest) and no `period`",
-                ));
-            }
+            (true, _, _) => Err(ScenarioError::invalid(
+                "timing",
+                "(period, travel_time)",
+                "a closed path needs `period` (time per lap) and no `travel_time`",
+            )),
+            (false, _, _) => Err(ScenarioError::invalid(
+                "timing",
+                "(period, travel_time)",
+                "a line needs `travel_time` (rest to rest) and no `period`",
+            )),
         }
-        Ok(())
     }
 }
 

@@ -315,7 +315,7 @@ impl Sweep {
                 other => other,
             })?;
             if sweep.first.is_none() {
-                sweep.joints = scenario.arm_files().joints();
+                sweep.joints = scenario.arm().joints();
                 sweep.first = Some(Box::new(scenario));
             }
         }
