@@ -266,3 +266,23 @@ class TerminalSet:
     def reference_samples(self) -> int: ...
     @property
     def reference_digest(self) -> str: ...
+
+class WindowArrays:
+    """The control crate's streamed window: the last `rows` samples, oldest first (`cesmpc.WindowBuffer` wraps it)."""
+
+    def __init__(self, rows: int, joints: int, task_dimension: int) -> None: ...
+    def push(
+        self,
+        q: npt.NDArray[np.float64],
+        qd: npt.NDArray[np.float64],
+        qdd: npt.NDArray[np.float64],
+        position: npt.NDArray[np.float64],
+        tangent: npt.NDArray[np.float64],
+    ) -> None: ...
+    def arrays(self) -> list[npt.NDArray[np.float64]]:
+        """q, qd, qdd (len x joints), position, tangent (len x task_dimension), new arrays."""
+    def __len__(self) -> int: ...
+    @property
+    def rows(self) -> int: ...
+    @property
+    def full(self) -> bool: ...

@@ -16,6 +16,7 @@ mod robot;
 mod scenario;
 mod sweep;
 mod terminal_set;
+mod window;
 
 use cesmpc_scenario::{BuildError, ScenarioError};
 use pyo3::create_exception;
@@ -56,6 +57,7 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Robot>()?;
     m.add_class::<Path>()?;
     m.add_class::<TerminalSet>()?;
+    m.add_class::<window::WindowArrays>()?;
     m.add_function(wrap_pyfunction!(plan::reference, m)?)?;
     m.add_function(wrap_pyfunction!(plan::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;

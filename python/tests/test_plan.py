@@ -188,13 +188,15 @@ def test_bad_paths_references_logs_and_buffers_raise_value_error():
     buffer = cesmpc.WindowBuffer(3, 2, 2)
     with pytest.raises(ValueError, match="push one first"):
         buffer.window()
-    with pytest.raises(ValueError, match=r"`qd` has shape \(3,\)"):
+    with pytest.raises(ValueError, match=r"`qd` = 3: has the wrong number of values"):
         buffer.push([0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0])
     with pytest.raises(ValueError, match="finite"):
         buffer.push([np.nan, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0])
     assert len(buffer) == 0
     with pytest.raises(ValueError, match="at least 1"):
         cesmpc.WindowBuffer(0, 2, 2)
+    with pytest.raises(ValueError, match="one value per joint"):
+        buffer.push([[0.0, 0.0]], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0])
 
 
 def test_the_window_buffers_example_runs():

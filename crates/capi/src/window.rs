@@ -1,43 +1,16 @@
 //! A streaming reference window for C: the planner pushes one sample per
 //! period, the step reads the latest `rows` samples as a `CesmpcWindow`.
 
+use cesmpc_control::WindowArrays;
+
 use crate::controller::CesmpcWindow;
 use crate::ffi::{free, hand_out, live, live_mut, null_out, numbers};
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
-/// The last `rows` reference samples pushed (opaque), oldest first, kept in
-/// arrays laid out as a `CesmpcWindow` reads them. Allocates when made,
-/// never when pushed to.
-pub struct CesmpcWindowBuffer {
-    joints: usize,
-    task_dimension: usize,
-    rows: usize,
-    len: usize,
-    /// `q`, `qd`, `qdd` (`rows x joints`), `position`, `tangent`
-    /// (`rows x task_dimension`).
-    arrays: [Vec<f64>; 5],
-}
-
-impl CesmpcWindowBuffer {
-    fn widths(&self) -> [usize; 5] {
-        let (n, d) = (self.joints, self.task_dimension);
-        [n, n, n, d, d]
-    }
-
-    /// Appends one sample (its five parts), dropping the oldest when full.
-    fn push(&mut self, parts: [&[f64]; 5]) {
-        let full = self.len == self.rows;
-        let widths = self.widths();
-        for ((array, part), width) in self.arrays.iter_mut().zip(parts).zip(widths) {
-            if full {
-                array.copy_within(width.., 0);
-            }
-            let row = if full { self.rows - 1 } else { self.len };
-            array[row * width..(row + 1) * width].copy_from_slice(part);
-        }
-        self.len = (self.len + 1).min(self.rows);
-    }
-}
+/// The last `rows` reference samples pushed (opaque), oldest first: the
+/// control crate's [`WindowArrays`], whose arrays a `CesmpcWindow` points
+/// into. Allocates when made, never when pushed to.
+pub struct CesmpcWindowBuffer(WindowArrays);
 
 /// Makes a buffer for `rows` samples (the controller's
 /// `cesmpc_controller_window_len()`) of an arm of `joints` joints and a
@@ -54,15 +27,10 @@ pub unsafe extern "C" fn cesmpc_window_buffer_new(
 ) -> CesmpcStatus {
     guard(|| {
         null_out(out)?;
-        if joints == 0 || task_dimension == 0 || rows == 0 {
-            return Err(Failure::new(
-                CesmpcStatus::InvalidArgument,
-                format!("joints ({joints}), task_dimension ({task_dimension}) and rows ({rows}) must be at least 1"),
-            ));
-        }
-        let (n, d) = (rows.saturating_mul(joints), rows.saturating_mul(task_dimension));
-        let arrays = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; d], vec![0.0; d]];
-        let buffer = CesmpcWindowBuffer { joints, task_dimension, rows, len: 0, arrays };
+        let buffer = CesmpcWindowBuffer(
+            WindowArrays::new(rows, joints, task_dimension)
+                .map_err(|e| Failure::new(CesmpcStatus::InvalidArgument, e))?,
+        );
         // SAFETY: `out` checked non-null; valid by contract.
         unsafe { hand_out(out, buffer) }
     })
@@ -88,7 +56,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_push(
     guard(|| {
         // SAFETY: null or live, one thread, by contract.
         let b = unsafe { live_mut(buffer, "buffer")? };
-        let (n, d) = (b.joints, b.task_dimension);
+        let (n, d) = (b.0.joints(), b.0.task_dimension());
         // SAFETY: each array holds its width of values by contract.
         let parts = unsafe {
             [
@@ -99,11 +67,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_push(
                 numbers(tangent, d, "tangent")?,
             ]
         };
-        if parts.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
-            return Err(Failure::new(CesmpcStatus::InvalidInput, "a reference sample must be finite"));
-        }
-        b.push(parts);
-        Ok(())
+        b.0.push(parts).map_err(|e| Failure::new(CesmpcStatus::InvalidInput, e))
     })
 }
 
@@ -124,12 +88,12 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
         let b = unsafe { live(buffer, "buffer")? };
         // SAFETY: null or valid for a write by contract.
         let window = unsafe { live_mut(window, "window")? };
-        if b.len == 0 {
+        if b.0.is_empty() {
             return Err(Failure::new(CesmpcStatus::InvalidInput, "the buffer holds no sample yet: push one first"));
         }
-        let [q, qd, qdd, position, tangent] = &b.arrays;
+        let [q, qd, qdd, position, tangent] = b.0.arrays();
         let w = CesmpcWindow {
-            rows: b.len,
+            rows: b.0.len(),
             q: q.as_ptr(),
             qd: qd.as_ptr(),
             qdd: qdd.as_ptr(),
@@ -149,7 +113,7 @@ pub unsafe extern "C" fn cesmpc_window_buffer_window(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn cesmpc_window_buffer_len(buffer: *const CesmpcWindowBuffer) -> usize {
     // SAFETY: null or live by contract.
-    getter(0, || unsafe { buffer.as_ref() }.map(|b| b.len))
+    getter(0, || unsafe { buffer.as_ref() }.map(|b| b.0.len()))
 }
 
 /// Frees the buffer (null: nothing).

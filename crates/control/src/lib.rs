@@ -66,6 +66,7 @@ mod kalman;
 mod reference;
 mod report;
 mod window;
+mod window_arrays;
 
 pub use approach::ApproachSettings;
 /// The joint vector type of [`forward_controller!`]'s signatures.
@@ -86,3 +87,4 @@ pub use report::{
     StepReport,
 };
 pub use window::{ReferenceBuffer, ReferenceSample, ReferenceWindow, TANGENT_TOLERANCE};
+pub use window_arrays::{WINDOW_PARTS, WindowArrays};
