@@ -21,6 +21,7 @@ from ._cesmpc import (
     TerminalSet,
     metrics,
     reference,
+    step_time_tails,
     sweep,
 )
 from .window import WindowBuffer
@@ -51,5 +52,6 @@ __all__ = [
     "metrics",
     "reference",
     "short_keys",
+    "step_time_tails",
     "sweep",
 ]

@@ -286,3 +286,6 @@ class WindowArrays:
     def rows(self) -> int: ...
     @property
     def full(self) -> bool: ...
+
+def step_time_tails(values: npt.NDArray[np.float64]) -> dict[str, float]:
+    """Nearest-rank p50, p99, p999, p9999, the max and the count of `values` (NaN for none)."""

@@ -14,6 +14,7 @@ mod convert;
 mod plan;
 mod robot;
 mod scenario;
+mod statistics;
 mod sweep;
 mod terminal_set;
 mod window;
@@ -61,6 +62,7 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::reference, m)?)?;
     m.add_function(wrap_pyfunction!(plan::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(statistics::step_time_tails, m)?)?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;
     Ok(())
 }

@@ -233,3 +233,16 @@ def test_short_keys_and_a_strided_state():
     ur5["controller"] = {"ctc": {"kp": 300, "kd": 20}}
     metrics = cesmpc.Scenario.from_dict(ur5).run()["ctc"]["metrics"]
     assert metrics["completed [0/1]"] == 1.0
+
+
+def test_step_time_tails_are_numpys_nearest_rank_quantiles():
+    """The library's tails are numpy's inverted-CDF quantiles (nearest rank) and the max."""
+    rng = np.random.default_rng(7)
+    for values in (rng.lognormal(-9.0, 0.5, 12_345), np.arange(1.0, 101.0)[::-1].copy(), np.array([3.0])):
+        tails = cesmpc.step_time_tails(values)
+        assert tails["count"] == len(values)
+        for key, p in (("p50", 0.5), ("p99", 0.99), ("p999", 0.999), ("p9999", 0.9999)):
+            assert tails[key] == np.quantile(values, p, method="inverted_cdf"), key
+        assert tails["max"] == values.max()
+    empty = cesmpc.step_time_tails(np.array([]))
+    assert empty["count"] == 0 and all(np.isnan(empty[key]) for key in ("p50", "p99", "p999", "p9999", "max"))

@@ -13,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use cesmpc_control::{Controller, ControllerError, JointState, ReferenceWindow, Step};
 use cesmpc_model::TaylorStep;
 use cesmpc_scenario::{Robot, Setup, SetupVisitor};
+use cesmpc_sim::{StepTimeTails, quantile};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -300,42 +301,27 @@ impl SetupVisitor for Episodes<'_> {
     }
 }
 
-/// The `p`-quantile of sorted values (nearest rank).
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
-
-const QUANTILES: [f64; 4] = [0.5, 0.99, 0.999, 0.9999];
-
-fn tails(mut values: Vec<f64>) -> String {
-    values.sort_by(f64::total_cmp);
-    let mut parts: Vec<String> = QUANTILES.iter().map(|p| significant(quantile(&values, *p) * 1e6)).collect();
-    parts.push(significant(values.last().copied().unwrap_or(f64::NAN) * 1e6));
-    parts.join(" / ")
+/// "p50 / p99 / p99.9 / p99.99 / max" of step times in s, shown in us.
+fn tails(values: &[f64]) -> String {
+    StepTimeTails::of(values).values().map(|v| significant(v * 1e6)).join(" / ")
 }
 
 fn table(measured: &[Measured]) -> Table {
     let rows = measured
         .iter()
         .map(|m| {
-            let mut contour = m.contour.clone();
-            contour.sort_by(f64::total_cmp);
             let first = m.first_steps.iter().copied().fold(f64::NAN, f64::max);
             vec![
                 m.name.clone(),
                 format!("{} / {}", m.times.len(), m.episodes),
-                tails(m.times.iter().map(|t| t.wall).collect()),
-                tails(m.times.iter().map(|t| t.cpu).collect()),
+                tails(&m.times.iter().map(|t| t.wall).collect::<Vec<_>>()),
+                tails(&m.times.iter().map(|t| t.cpu).collect::<Vec<_>>()),
                 significant(first * 1e6),
                 m.fallbacks.to_string(),
                 m.beyond_limits.to_string(),
                 format!("{} / {}", significant(m.limit_worst.0), significant(m.limit_worst.1)),
                 significant(m.torque_ratio),
-                significant(quantile(&contour, 0.5) * 1e3),
+                significant(quantile(&m.contour, 0.5) * 1e3),
             ]
         })
         .collect();

@@ -72,9 +72,9 @@ typedef struct CesmpcPlant CesmpcPlant;
 typedef struct CesmpcScenario CesmpcScenario;
 
 /**
- * The last `rows` reference samples pushed (opaque), oldest first, kept in
- * arrays laid out as a `CesmpcWindow` reads them. Allocates when made,
- * never when pushed to.
+ * The last `rows` reference samples pushed (opaque), oldest first: the
+ * control crate's `WindowArrays`, whose arrays a `CesmpcWindow` points
+ * into. Allocates when made, never when pushed to.
  */
 typedef struct CesmpcWindowBuffer CesmpcWindowBuffer;
 
@@ -213,6 +213,38 @@ typedef struct CesmpcStepReport {
    */
   int32_t clamped;
 } CesmpcStepReport;
+
+/**
+ * Nearest-rank quantiles and the maximum of `count` values (step times in
+ * s, or any values in their unit): the smallest value with at least a
+ * fraction p of the values at or below it. NaN for no values.
+ */
+typedef struct CesmpcStepTimeTails {
+  /**
+   * Number of values.
+   */
+  size_t count;
+  /**
+   * Median.
+   */
+  double p50;
+  /**
+   * 99th percentile.
+   */
+  double p99;
+  /**
+   * 99.9th percentile.
+   */
+  double p999;
+  /**
+   * 99.99th percentile.
+   */
+  double p9999;
+  /**
+   * Largest value.
+   */
+  double max;
+} CesmpcStepTimeTails;
 
 #ifdef __cplusplus
 extern "C" {
@@ -448,6 +480,17 @@ enum CesmpcStatus cesmpc_plant_step(struct CesmpcPlant *plant,
  * `plant` is null or a live plant handle, freed once.
  */
 void cesmpc_plant_free(struct CesmpcPlant *plant);
+
+/**
+ * Writes the tails of the `count` values at `values` (any order; not
+ * changed) to `out`. Allocates a sorted copy.
+ *
+ * # Safety
+ * `values` points to `count` numbers; `out` is valid for a write.
+ */
+enum CesmpcStatus cesmpc_step_time_tails(const double *values,
+                                         size_t count,
+                                         struct CesmpcStepTimeTails *out);
 
 /**
  * The message of this thread's last failed call (empty before any

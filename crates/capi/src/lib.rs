@@ -32,6 +32,7 @@ mod controller;
 mod ffi;
 mod report;
 mod scenario;
+mod statistics;
 mod status;
 mod window;
 
@@ -46,6 +47,7 @@ pub use scenario::{
     cesmpc_plant_measure, cesmpc_plant_state, cesmpc_plant_step, cesmpc_scenario_controller, cesmpc_scenario_free,
     cesmpc_scenario_load, cesmpc_scenario_plant, cesmpc_scenario_steps,
 };
+pub use statistics::{CesmpcStepTimeTails, cesmpc_step_time_tails};
 pub use status::{CesmpcStatus, cesmpc_last_error, cesmpc_test_panic};
 pub use window::{
     CesmpcWindowBuffer, cesmpc_window_buffer_free, cesmpc_window_buffer_len, cesmpc_window_buffer_new,

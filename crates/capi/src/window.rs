@@ -8,7 +8,7 @@ use crate::ffi::{free, hand_out, live, live_mut, null_out, numbers};
 use crate::status::{CesmpcStatus, Failure, getter, guard};
 
 /// The last `rows` reference samples pushed (opaque), oldest first: the
-/// control crate's [`WindowArrays`], whose arrays a `CesmpcWindow` points
+/// control crate's `WindowArrays`, whose arrays a `CesmpcWindow` points
 /// into. Allocates when made, never when pushed to.
 pub struct CesmpcWindowBuffer(WindowArrays);
 

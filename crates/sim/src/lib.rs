@@ -83,8 +83,10 @@ mod engine;
 mod faults;
 mod log;
 mod metrics;
+mod statistics;
 
 pub use engine::{LogRow, Outcome, RunLog, simulate, simulate_with_faults};
 pub use faults::{FailingSteps, Fault, FaultKind, FaultSummary, torque_limit_at};
 pub use log::{ColumnFormat, LogColumn, log_columns, write_csv};
 pub use metrics::{LimitUse, MetricSettings, Metrics, Range, format_metric, metric_columns};
+pub use statistics::{StepTimeTails, quantile, quantile_sorted};

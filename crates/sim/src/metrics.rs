@@ -3,6 +3,7 @@ use cesmpc_control::Reference;
 use cesmpc_model::{InvalidParameter, JointLimits, Vector};
 
 use crate::engine::{Outcome, RunLog};
+use crate::statistics::quantile;
 
 /// Settings of the metrics.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,17 +153,6 @@ fn rms(v: &[f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
 }
 
-/// The `p`-quantile (nearest rank) of `v`; NaN when empty.
-fn percentile(v: &[f64], p: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut sorted = v.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let rank = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
-
 fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::NAN, f64::max)
 }
@@ -222,8 +212,8 @@ impl<const N: usize> Metrics<N> {
             torque_variation,
             saturated_fraction: saturated as f64 / count,
             step_time_mean: times.iter().sum::<f64>() / count,
-            step_time_p50: percentile(&times, 0.5),
-            step_time_p99: percentile(&times, 0.99),
+            step_time_p50: quantile(&times, 0.5),
+            step_time_p99: quantile(&times, 0.99),
             step_time_max: max(&times),
             limit_use: limits.map(|l| LimitUse::of(log, l)),
             qp_fallback_steps: rows.iter().filter(|r| r.report.qp.is_some_and(|qp| qp.status.is_fallback())).count(),
@@ -336,7 +326,7 @@ pub fn metric_columns(joints: usize) -> Vec<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{MetricSettings, percentile, rms};
+    use super::{MetricSettings, rms};
 
     /// The root mean square of known arrays; NaN when empty.
     #[test]
@@ -360,19 +350,5 @@ mod tests {
         ] {
             assert!(bad.validate().is_err(), "{bad:?} accepted");
         }
-    }
-
-    /// The nearest-rank quantile of known arrays: `ceil(p n)`-th smallest,
-    /// unsorted input, the ends clamped, NaN when empty.
-    #[test]
-    fn the_percentile_of_a_known_array_is_its_nearest_rank() {
-        let hundred: Vec<f64> = (1..=100).rev().map(f64::from).collect();
-        assert_eq!(percentile(&hundred, 0.5).to_bits(), 50.0_f64.to_bits());
-        assert_eq!(percentile(&hundred, 0.99).to_bits(), 99.0_f64.to_bits());
-        assert_eq!(percentile(&hundred, 0.991).to_bits(), 100.0_f64.to_bits());
-        assert_eq!(percentile(&hundred, 1.0).to_bits(), 100.0_f64.to_bits());
-        assert_eq!(percentile(&hundred, 0.0).to_bits(), 1.0_f64.to_bits());
-        assert_eq!(percentile(&[3.0, 1.0, 2.0], 0.5).to_bits(), 2.0_f64.to_bits());
-        assert!(percentile(&[], 0.5).is_nan());
     }
 }

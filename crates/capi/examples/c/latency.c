@@ -30,21 +30,16 @@ static double seconds(clockid_t clock) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int by_value(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* "p50 / p99 / p99.9 / p99.99 / max" of n values (sorted in place), us. */
-static void print_tails(const char *what, double *v, size_t n) {
-    static const double p[4] = {0.5, 0.99, 0.999, 0.9999};
-    qsort(v, n, sizeof(double), by_value);
-    printf("  %s [us]:", what);
-    for (int i = 0; i < 4; i++) {
-        size_t rank = (size_t)ceil(p[i] * (double)n);
-        printf(" %.3g /", 1e6 * v[(rank < 1 ? 1 : rank) - 1]);
+/* "p50 / p99 / p99.9 / p99.99 / max" of n values, us: the library's
+ * nearest-rank tails, as `cargo xtask latency` prints them. */
+static void print_tails(const char *what, const double *v, size_t n) {
+    CesmpcStepTimeTails t;
+    if (cesmpc_step_time_tails(v, n, &t) != CESMPC_STATUS_OK) {
+        fprintf(stderr, "cannot compute the tails: %s\n", cesmpc_last_error());
+        return;
     }
-    printf(" %.3g\n", 1e6 * v[n - 1]);
+    printf("  %s [us]: %.3g / %.3g / %.3g / %.3g / %.3g\n", what, 1e6 * t.p50, 1e6 * t.p99, 1e6 * t.p999,
+           1e6 * t.p9999, 1e6 * t.max);
 }
 
 /* Runs the recipe over every episode; 0 on success. */

@@ -33,10 +33,11 @@ int main() {
             if (static_cast<double>(k) >= 0.5 * static_cast<double>(steps))
                 settled_sync = std::max(settled_sync, report.sync_error);
         }
-        std::sort(times.begin(), times.end());
+        CesmpcStepTimeTails tails{};
+        cesmpc::check(cesmpc_step_time_tails(times.data(), times.size(), &tails));
         std::printf("%s on a %zu-joint UR5 from C++, %zu steps: step p50 %.1f us, p99 %.1f us; "
                     "synchronisation error over the second half at most %.3g rad\n",
-                    controller.name(), n, steps, 1e6 * times[steps / 2], 1e6 * times[steps * 99 / 100], settled_sync);
+                    controller.name(), n, steps, 1e6 * tails.p50, 1e6 * tails.p99, settled_sync);
         return settled_sync < 1e-3 ? 0 : 1;
     } catch (const cesmpc::Error &e) {
         std::fprintf(stderr, "status %d: %s\n", static_cast<int>(e.status), e.what());
