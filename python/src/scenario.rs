@@ -97,13 +97,13 @@ impl Scenario {
     /// The scenario's name.
     #[getter]
     fn name(&self) -> &str {
-        &self.inner.spec.name
+        self.inner.name()
     }
 
     /// The controllers' names, in run order.
     #[getter]
     fn controller_names(&self) -> Vec<String> {
-        self.inner.spec.controller.0.iter().map(|(name, _)| name.clone()).collect()
+        self.inner.controller_names().into_iter().map(str::to_owned).collect()
     }
 
     /// Builds and runs every controller (with the GIL released): a dict
@@ -153,7 +153,7 @@ impl Scenario {
     }
 
     fn __repr__(&self) -> String {
-        format!("Scenario({:?} from {:?})", self.inner.spec.name, self.inner.source)
+        format!("Scenario({:?} from {:?})", self.inner.name(), self.inner.source)
     }
 }
 

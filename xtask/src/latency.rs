@@ -556,7 +556,7 @@ pub fn latency(o: &Options<'_>) -> Result<()> {
     if o.stress > 0 {
         say!("{} busy neighbour thread(s){}", o.stress, o.pin.map_or(String::new(), |c| format!(" on core {c}")))?;
     }
-    let budgets = scenario.spec.controller.0.iter().map(|(name, c)| (name.clone(), c.budget())).collect();
+    let budgets = scenario.spec().controller.0.iter().map(|(name, c)| (name.clone(), c.budget())).collect();
     figure::register_font();
     let (measured, fallback) = setup.visit(Episodes { options: o, budgets })?;
     drop(stress);

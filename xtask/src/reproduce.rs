@@ -590,8 +590,8 @@ mod tests {
         assert_eq!(condition, "simulation");
         let paper = Setting { condition, text, weights: Weights::Paper }.scenario().unwrap();
         let recommended = Setting { condition, text, weights: Weights::Recommended }.scenario().unwrap();
-        assert_eq!(recommended.spec.name, "simulation-recommended");
-        let (a, b) = (&paper.spec.controller.0, &recommended.spec.controller.0);
+        assert_eq!(recommended.name(), "simulation-recommended");
+        let (a, b) = (&paper.spec().controller.0, &recommended.spec().controller.0);
         assert_eq!(a.len(), b.len());
         let mut changed = 0;
         for ((name, x), (_, y)) in a.iter().zip(b) {

@@ -64,7 +64,7 @@ impl RunsVisitor for Outputs<'_> {
         setup: &Setup<R, N, D>,
         runs: &[ControllerRun<N, D>],
     ) -> Result<()> {
-        say!("{}", table::header(setup, &self.scenario.spec.description))?;
+        say!("{}", table::header(setup, self.scenario.description()))?;
         for t in tables(setup, runs) {
             say!("{t}")?;
         }
@@ -116,13 +116,13 @@ pub(crate) fn write_folder<R, const N: usize, const D: usize>(
         write_logs(setup, runs, folder)?;
         folder.write_bytes("metrics.csv", table::metrics_csv(setup, runs).as_bytes())?;
         let figures = plot::all(setup, runs, folder)?;
-        let mut blocks = vec![Block::Paragraph(table::header(setup, &scenario.spec.description))];
+        let mut blocks = vec![Block::Paragraph(table::header(setup, scenario.description()))];
         blocks.extend(notes(runs).into_iter().map(Block::Paragraph));
         blocks.push(Block::Heading("Tables".into()));
         blocks.extend(tables(setup, runs).into_iter().map(Block::Table));
         blocks.push(Block::Heading("Figures".into()));
         blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
-        let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec), str::to_owned);
+        let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec()), str::to_owned);
         blocks.push(Block::Text { title: format!("Scenario ({})", scenario.source), text });
         let page = report::page(&format!("Run of {}", setup.name), &blocks, &Stamp::here());
         folder.write_bytes("report.html", page.as_bytes())?;

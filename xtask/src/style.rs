@@ -124,16 +124,10 @@ mod tests {
         let mut checked = 0;
         for path in files.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
             let scenario = cesmpc_scenario::Scenario::load(path).unwrap();
-            let colours: Vec<RGBColor> = scenario.spec.controller.0.iter().map(|(n, _)| controller_color(n)).collect();
+            let colours: Vec<RGBColor> = scenario.controller_names().into_iter().map(controller_color).collect();
             for (i, c) in colours.iter().enumerate() {
                 let first = colours.iter().position(|x| x == c).unwrap();
-                assert_eq!(
-                    first,
-                    i,
-                    "{}: {:?}",
-                    path.display(),
-                    scenario.spec.controller.0.iter().map(|(n, _)| n).collect::<Vec<_>>()
-                );
+                assert_eq!(first, i, "{}: {:?}", path.display(), scenario.controller_names());
             }
             checked += 1;
         }

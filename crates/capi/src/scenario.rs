@@ -33,7 +33,7 @@ pub struct CesmpcPlant {
 /// seconds).
 pub(crate) fn load(path: &str, wanted: Option<&str>) -> Result<CesmpcScenario, Failure> {
     let scenario = Scenario::load(Path::new(path)).map_err(refused)?;
-    let names: Vec<String> = scenario.spec.controller.0.iter().map(|(n, _)| n.clone()).collect();
+    let names: Vec<String> = scenario.controller_names().into_iter().map(str::to_owned).collect();
     if let Some(name) = wanted
         && !names.iter().any(|n| n == name)
     {

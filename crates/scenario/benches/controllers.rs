@@ -21,7 +21,7 @@
 use std::hint::black_box;
 
 use cesmpc_control::JointState;
-use cesmpc_scenario::spec::{ControllerSpec, PerJoint};
+use cesmpc_scenario::spec::{ControllerSpec, PerJoint, ScenarioSpec};
 use cesmpc_scenario::{Robot, RobotSetup, Scenario, Setup, SetupVisitor};
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -126,18 +126,20 @@ fn bench_limits(c: &mut Criterion) {
     ];
     for (file, name, horizon, start, readings) in cases {
         for rows in [true, false] {
-            let mut scenario = Scenario::load(&dir.join(format!("{file}.toml"))).unwrap();
-            scenario.spec.controller.0.retain(|(n, _)| n == name);
-            scenario.spec.run.initial_error = PerJoint(vec![start]);
-            if let (Some(z), ControllerSpec::CesMpc { horizon, .. }) = (horizon, &mut scenario.spec.controller.0[0].1) {
-                *horizon = z;
-            }
-            if !rows {
-                let limits = &mut scenario.spec.limits;
-                limits.position_lower = Some(PerJoint(vec![f64::NEG_INFINITY]));
-                limits.position_upper = Some(PerJoint(vec![f64::INFINITY]));
-                limits.velocity = Some(PerJoint(vec![f64::INFINITY]));
-            }
+            let edit = |spec: &mut ScenarioSpec| {
+                spec.controller.0.retain(|(n, _)| n == name);
+                spec.run.initial_error = PerJoint(vec![start]);
+                if let (Some(z), ControllerSpec::CesMpc { horizon, .. }) = (horizon, &mut spec.controller.0[0].1) {
+                    *horizon = z;
+                }
+                if !rows {
+                    let limits = &mut spec.limits;
+                    limits.position_lower = Some(PerJoint(vec![f64::NEG_INFINITY]));
+                    limits.position_upper = Some(PerJoint(vec![f64::INFINITY]));
+                    limits.velocity = Some(PerJoint(vec![f64::INFINITY]));
+                }
+            };
+            let scenario = Scenario::load(&dir.join(format!("{file}.toml"))).unwrap().edited(edit).unwrap();
             let z = horizon.map_or(String::new(), |z| format!("-Z{z}"));
             let from = if start > 0.1 { format!("-from-{start}rad") } else { String::new() };
             let label = format!("{file}-{name}{z}{from}/{}", if rows { "rows" } else { "none" });

@@ -120,8 +120,9 @@ use std::path::Path;
 pub struct Scenario {
     /// Where it came from (file name, or a label for built-in text).
     pub source: String,
-    /// The parsed content.
-    pub spec: ScenarioSpec,
+    /// The parsed and validated content (read it with [`Scenario::spec`],
+    /// change it with [`Scenario::edited`], which validates again).
+    spec: ScenarioSpec,
     /// The text it was parsed from, to locate build errors in it.
     text: Option<String>,
     /// `[arm]` resolved, its file read once.
@@ -192,6 +193,42 @@ impl Scenario {
         let text =
             std::fs::read_to_string(path).map_err(|cause| ScenarioError::Io { source_name: source.clone(), cause })?;
         Self::from_toml(&text, &source)
+    }
+
+    /// The scenario's `name` (its output folder is `out/<name>/`).
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// What the scenario is for.
+    pub fn description(&self) -> &str {
+        &self.spec.description
+    }
+
+    /// The names of its controllers, in file order.
+    pub fn controller_names(&self) -> Vec<&str> {
+        self.spec.controller.0.iter().map(|(name, _)| name.as_str()).collect()
+    }
+
+    /// The schema as parsed and validated, to read; [`Scenario::edited`]
+    /// changes it.
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+
+    /// The scenario with `edit` applied to its schema, validated again (a
+    /// URDF file is read again only when `[arm]` names another file, base
+    /// or tip). The edited scenario has no text: its errors name fields
+    /// without their line.
+    ///
+    /// # Errors
+    /// As [`Scenario::from_toml`] for the edited content.
+    pub fn edited(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Self, ScenarioError> {
+        let mut spec = self.spec.clone();
+        edit(&mut spec);
+        let files = ResolvedArm::read(&spec.arm, Some(&self.files)).map_err(|e| e.in_source(&self.source))?;
+        spec.validate(&files).map_err(|e| e.in_source(&self.source))?;
+        Ok(Self { source: self.source.clone(), spec, text: None, files })
     }
 
     /// `[arm]` resolved, its file read when the scenario was loaded.

@@ -43,8 +43,10 @@ impl SetupVisitor for Outcomes {
 /// Runs the controllers `keep` of the scenario file `file`.
 fn outcomes(file: &str, keep: &[&str]) -> Vec<Outcome> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(file);
-    let mut scenario = Scenario::load(&path).unwrap();
-    scenario.spec.controller.0.retain(|(name, _)| keep.contains(&name.as_str()));
+    let scenario = Scenario::load(&path)
+        .unwrap()
+        .edited(|spec| spec.controller.0.retain(|(name, _)| keep.contains(&name.as_str())))
+        .unwrap();
     scenario.build().unwrap().visit(Outcomes)
 }
 

@@ -82,9 +82,13 @@ fn a_reference_from_tables_is_the_scenarios_bit_for_bit() {
 #[test]
 fn a_reference_with_a_start_is_the_scenarios_approach_bit_for_bit() {
     for (file, error) in [("paper-circle.toml", 0.4), ("ur5-real.toml", 0.3)] {
-        let mut scenario = Scenario::load(&scenario_dir().join(file)).unwrap();
-        scenario.spec.approach = Some(ApproachSpec { speed_fraction: 0.4, acceleration: 2.0 });
-        scenario.spec.run.initial_error = PerJoint(vec![error]);
+        let scenario = Scenario::load(&scenario_dir().join(file))
+            .unwrap()
+            .edited(|spec| {
+                spec.approach = Some(ApproachSpec { speed_fraction: 0.4, acceleration: 2.0 });
+                spec.run.initial_error = PerJoint(vec![error]);
+            })
+            .unwrap();
         let (expected, look_ahead) = scenario.build().unwrap().visit(Arrays);
         assert!(expected.approach_steps > 100, "{file}: {} steps", expected.approach_steps);
         let n = expected.joints;

@@ -64,7 +64,7 @@ fn a_recipe_builds_the_scenarios_controller() {
     let reference = JointSamples { columns: 2, q: &q, qd: &qd, qdd: &qdd };
     let mut compared = Vec::new();
     for (name, mut from_scenario) in
-        scenario.spec.controller.0.iter().map(|(n, _)| n.clone()).zip(setup.controllers().unwrap())
+        scenario.controller_names().into_iter().map(str::to_owned).zip(setup.controllers().unwrap())
     {
         let mut controller = controllers[&name].as_table().unwrap().clone();
         controller.entry("kind").or_insert_with(|| toml::Value::String(name.clone()));

@@ -27,7 +27,7 @@ fn every_shipped_scenario_parses_validates_and_builds() {
         if path.extension().is_some_and(|e| e == "toml") {
             let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
             let file_stem = path.file_stem().unwrap().to_string_lossy().into_owned();
-            assert_eq!(scenario.spec.name, file_stem, "name must match the file name");
+            assert_eq!(scenario.name(), file_stem, "name must match the file name");
             scenario.build().unwrap_or_else(|e| panic!("{e}"));
             count += 1;
         }
@@ -212,7 +212,7 @@ mod no_panic {
 #[test]
 fn controllers_run_in_file_order_with_kinds_defaulting_to_names() {
     let s = Scenario::from_toml(&default_text(), "paper-circle.toml").unwrap();
-    let names: Vec<&str> = s.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<&str> = s.controller_names();
     assert_eq!(
         names,
         [
@@ -800,7 +800,7 @@ fn a_scenario_without_a_plant_table_takes_the_urdf_limits() {
         Scenario::from_toml(&kept.join("\n"), &path.display().to_string())
     };
     let ur5 = without_plant("ur5-circle.toml").unwrap();
-    assert_eq!(ur5.spec.plant.substeps, 10);
+    assert_eq!(ur5.spec().plant.substeps, 10);
     let RobotSetup::Chain6(setup) = ur5.build().unwrap() else { panic!("the UR5") };
     assert_eq!(setup.plant_settings.torque_limit.as_slice(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
     let e = without_plant("paper-circle.toml").unwrap_err();

@@ -90,10 +90,14 @@ impl SetupVisitor for Starts {
 
 fn check(file: &str, seed: u64) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(file);
-    let mut scenario = Scenario::load(&path).unwrap();
-    scenario.spec.controller.0.retain(|(name, _)| name == "ces-mpc-deployable");
-    scenario.spec.approach = Some(ApproachSpec::default());
-    scenario.spec.run.duration = PATH_DURATION;
+    let scenario = Scenario::load(&path)
+        .unwrap()
+        .edited(|spec| {
+            spec.controller.0.retain(|(name, _)| name == "ces-mpc-deployable");
+            spec.approach = Some(ApproachSpec::default());
+            spec.run.duration = PATH_DURATION;
+        })
+        .unwrap();
     let count = starts();
     let runs = scenario.build().unwrap().visit(Starts { count, seed });
     assert_eq!(runs.len(), count);

@@ -39,7 +39,7 @@
 //! let sweep = Sweep::from_toml(text, &file)?;
 //! assert_eq!(sweep.points.len(), 3 * 2);
 //! let scenario = sweep.scenario(&sweep.points[5])?; // λ = 5, Z = 10
-//! assert_eq!(scenario.spec.name, "paper-circle");
+//! assert_eq!(scenario.name(), "paper-circle");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -93,7 +93,7 @@ fn grid_points_are_the_cartesian_product_in_a_fixed_order() {
     assert_eq!(text[5], "controller.ctc.kp = 300, controller.ces.lambda = 2");
     // The point's scenario carries its values and only the chosen controllers.
     let scenario = s.scenario(&s.points[5]).unwrap();
-    let names: Vec<&str> = scenario.spec.controller.0.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<&str> = scenario.controller_names();
     assert_eq!(names, ["ctc", "ces"]);
 }
 
