@@ -6,7 +6,7 @@ use approx::assert_relative_eq;
 use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant};
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, Reference};
-use cesmpc_model::{Elbow, Plant, PlantSettings, Sensors, TaylorStep, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, Plant, PlantSettings, TaylorStep, TwoLinkArm, TwoLinkParams};
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
@@ -137,14 +137,7 @@ fn ctc_error_follows_the_closed_form_second_order_response() {
     let arm = arm();
     let reference = circle_reference(&arm, 500);
     let offset = v(0.03, -0.03);
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: v(1e3, 1e3),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 10, v(1e3, 1e3));
     let mut plant = Plant::new(arm, settings, reference.at(0).q + offset, Vector2::zeros()).unwrap();
     let mut ctc = ComputedTorque::new(arm, v(300.0, 300.0), v(20.0, 20.0)).unwrap();
     let mut rows = Vec::new();

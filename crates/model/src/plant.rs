@@ -101,6 +101,15 @@ pub struct PlantSettings<const N: usize> {
 }
 
 impl<const N: usize> PlantSettings<N> {
+    /// An ideal plant: torques held over `period` (s), integrated by RK4 in
+    /// `substeps` steps and clamped to `torque_limit` (N m), without
+    /// friction or noise, read by ideal sensors. Add the rest with struct
+    /// update syntax: `PlantSettings { friction: Some(f), ..PlantSettings::new(T, 10, limit) }`.
+    /// Not checked: [`PlantSettings::validate`] is.
+    pub fn new(period: f64, substeps: usize, torque_limit: Vector<N>) -> Self {
+        Self { period, substeps, torque_limit, friction: None, noise: None, sensors: Sensors::default() }
+    }
+
     /// Checks the settings.
     ///
     /// # Errors

@@ -13,14 +13,7 @@ fn paper_arm() -> TwoLinkArm {
 }
 
 fn settings(period: f64, substeps: usize) -> PlantSettings<2> {
-    PlantSettings {
-        period,
-        substeps,
-        torque_limit: Vector2::new(1e6, 1e6),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    }
+    PlantSettings::new(period, substeps, Vector2::new(1e6, 1e6))
 }
 
 fn energy(arm: &TwoLinkArm, q: &Vector2<f64>, qd: &Vector2<f64>) -> f64 {

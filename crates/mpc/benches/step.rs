@@ -19,7 +19,7 @@
 use std::hint::black_box;
 
 use cesmpc_control::{Controller, JointState, Mode, Reference};
-use cesmpc_model::{Plant, PlantSettings, Sensors, TwoLinkArm};
+use cesmpc_model::{Plant, PlantSettings, TwoLinkArm};
 use cesmpc_mpc::{Backend, PredictiveController};
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -36,14 +36,7 @@ fn controller(r: f64, backend: Backend) -> PredictiveController<TwoLinkArm, 2> {
 /// The states of a closed-loop run of the default scenario (2750 steps), in
 /// order, so that a benchmark sees the warm starts of closed loop.
 fn closed_loop_states(reference: &Reference<2, 2>, r: f64) -> Vec<JointState<2>> {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::new(10.0, 1.0),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 10, Vector2::new(10.0, 1.0));
     let mut plant =
         Plant::new(arm(), settings, reference.at(0).q + Vector2::new(0.03, -0.03), Vector2::zeros()).unwrap();
     let (rows, _) = closed_loop(&mut plant, &mut controller(r, Backend::ActiveSet), reference, 2750);
@@ -149,16 +142,13 @@ fn bench_horizon(c: &mut Criterion) {
 fn noisy_readings(reference: &Reference<2, 2>, steps: usize) -> Vec<JointState<2>> {
     let heavier = TwoLinkArm::new(cesmpc_model::TwoLinkParams { m1: 1.05, m2: 0.3, l1: 0.2, l2: 0.2, g: 9.8 }).unwrap();
     let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::new(10.0, 1.0),
         friction: Some(cesmpc_model::Friction {
             viscous: Vector2::new(0.05, 0.01),
             coulomb: Vector2::new(0.1, 0.02),
             smoothing_velocity: 0.01,
         }),
         noise: Some(cesmpc_model::MeasurementNoise { position_std: 5e-5, velocity_std: 5e-3, seed: 7 }),
-        sensors: Sensors::default(),
+        ..PlantSettings::new(T, 10, Vector2::new(10.0, 1.0))
     };
     let mut plant =
         Plant::new(heavier, settings, reference.at(0).q + Vector2::new(0.05, -0.05), Vector2::zeros()).unwrap();

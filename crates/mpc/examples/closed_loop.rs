@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, ReferenceBuffer, ReferenceSample};
-use cesmpc_model::{Elbow, Kinematics, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, Kinematics, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, SolverSettings, Weights};
 use nalgebra::Vector2;
 
@@ -84,14 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // The plant stand-in, started 0.03 rad off the reference.
     let start = planner.sample(0)?;
-    let plant_settings = PlantSettings {
-        period: PERIOD,
-        substeps: 10,
-        torque_limit: limits,
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let plant_settings = PlantSettings::new(PERIOD, 10, limits);
     let mut plant = Plant::new(arm, plant_settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
 
     let mut times = Vec::with_capacity(STEPS);

@@ -76,14 +76,7 @@ fn count_run<C: Controller<2, 2>>(
     noise: Option<MeasurementNoise>,
 ) -> (usize, usize) {
     let reference = circle_reference(2100);
-    let plant_settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::new(10.0, 1.0),
-        friction: None,
-        noise,
-        sensors,
-    };
+    let plant_settings = PlantSettings { noise, sensors, ..PlantSettings::new(T, 10, Vector2::new(10.0, 1.0)) };
     let start = reference.at(0);
     let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(offset, -offset), start.qd).unwrap();
     let len = c.window_len();

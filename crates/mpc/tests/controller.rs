@@ -3,7 +3,7 @@
 
 use cesmpc_contour::Synchronisation;
 use cesmpc_control::{Controller, JointState, QpStatus};
-use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, Sensors, TaylorStep};
+use cesmpc_model::{Dynamics, Kinematics, Plant, PlantSettings, TaylorStep};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, SolverSettings, Weights};
 use nalgebra::Vector2;
 use proptest::prelude::*;
@@ -71,14 +71,7 @@ proptest! {
 /// scenario's start, 0.03 rad off the reference.
 fn closed_loop(r: f64, backend: Backend) -> Vec<Row> {
     let reference = reference(520);
-    let plant_settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::new(10.0, 1.0),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let plant_settings = PlantSettings::new(T, 10, Vector2::new(10.0, 1.0));
     let start = reference.at(0).q + Vector2::new(0.03, -0.03);
     let mut plant = Plant::new(arm(), plant_settings, start, Vector2::zeros()).unwrap();
     let (rows, completed) = run_loop(&mut plant, &mut controller(1.0, r, backend), &reference, 500);

@@ -3,7 +3,7 @@
 //! and an unreachable terminal set is relaxed, not infeasible.
 
 use cesmpc_control::{Mode, StepReport};
-use cesmpc_model::{Plant, PlantSettings, Sensors};
+use cesmpc_model::{Plant, PlantSettings};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, TerminalPolicy};
 use nalgebra::Vector2;
 
@@ -24,14 +24,7 @@ fn run(lambda: f64, offset: Vector2<f64>, velocity: Vector2<f64>, steps: usize) 
     let dual = paper_dual_mode();
     let problem = MpcProblem { dual_mode: Some(dual.clone()), ..paper_problem(lambda, 0.0) };
     let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(Backend::ActiveSet)).unwrap();
-    let plant_settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::from(LIMITS),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let plant_settings = PlantSettings::new(T, 10, Vector2::from(LIMITS));
     let start = reference.at(0);
     let mut plant = Plant::new(arm(), plant_settings, start.q + offset, start.qd + velocity).unwrap();
     let (rows, completed) = closed_loop(&mut plant, &mut c, &reference, steps);
@@ -153,14 +146,7 @@ fn terminal_mode_backends_trace_the_same_path() {
         let dual = DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() };
         let problem = MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, R_TEST) };
         let mut c = PredictiveController::new("ces-mpc", arm(), problem, solver(backend)).unwrap();
-        let plant_settings = PlantSettings {
-            period: T,
-            substeps: 10,
-            torque_limit: Vector2::from(LIMITS),
-            friction: None,
-            noise: None,
-            sensors: Sensors::default(),
-        };
+        let plant_settings = PlantSettings::new(T, 10, Vector2::from(LIMITS));
         let start = reference.at(0);
         let mut plant = Plant::new(arm(), plant_settings, start.q + Vector2::new(0.15, -0.15), start.qd).unwrap();
         let (rows, completed) = closed_loop(&mut plant, &mut c, &reference, 300);

@@ -17,7 +17,7 @@ use proptest::prelude::*;
 fn plant_settings(sensors: Sensors<2>) -> PlantSettings<2> {
     // Wide plant limits: the disturbance is added to the command outside
     // the controller's limits.
-    PlantSettings { period: T, substeps: 10, torque_limit: Vector2::repeat(1e3), friction: None, noise: None, sensors }
+    PlantSettings { sensors, ..PlantSettings::new(T, 10, Vector2::repeat(1e3)) }
 }
 
 /// The MPC (λ = 0) with a torque-rate weight and no torque weight (which

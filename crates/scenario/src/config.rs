@@ -459,20 +459,13 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for N
 
 #[cfg(test)]
 mod tests {
-    use cesmpc_model::{Sensors, TwoLinkArm, TwoLinkParams};
+    use cesmpc_model::{TwoLinkArm, TwoLinkParams};
 
     use super::*;
 
     fn plant() -> PlantSettings<2> {
         let torque_limit = Vector::<2>::new(10.0, 1.0);
-        PlantSettings {
-            period: 0.002,
-            substeps: 1,
-            torque_limit,
-            friction: None,
-            noise: None,
-            sensors: Sensors::default(),
-        }
+        PlantSettings::new(0.002, 1, torque_limit)
     }
 
     fn limits() -> JointLimits<2> {

@@ -5,7 +5,7 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{PlantSettings, Sensors, TwoLinkArm, Vector};
+use cesmpc_model::{PlantSettings, TwoLinkArm, Vector};
 
 use crate::FieldPath;
 use crate::arm::ResolvedArm;
@@ -261,14 +261,7 @@ impl ControllerRecipe {
         self.controller.check_sizes(&FieldPath::parse("controller"))?;
         // No plant: the sensors are the user's, so an estimator's noise
         // levels are given in its table (ideal sensors give no defaults).
-        let plant = PlantSettings {
-            period,
-            substeps: 1,
-            torque_limit,
-            friction: None,
-            noise: None,
-            sensors: Sensors::default(),
-        };
+        let plant = PlantSettings::new(period, 1, torque_limit);
         // The arm's position and speed limits (the URDF file's, the two-link
         // arm's stated ones) with `[limits]` in their place, tightened by its
         // margins, as a scenario keeps them.

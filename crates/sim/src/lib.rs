@@ -67,7 +67,7 @@
 //!     period,
 //!     steps + 1,
 //! )?;
-//! let settings = PlantSettings { period, substeps: 10, torque_limit: Vector::<2>::new(10.0, 1.0), friction: None, noise: None, sensors: Sensors::default() };
+//! let settings = PlantSettings::new(period, 10, Vector::<2>::new(10.0, 1.0));
 //! let start = reference.at(0);
 //! let mut plant = Plant::new(arm, settings, start.q + Vector2::new(0.03, -0.03), start.qd)?;
 //! let log = simulate(&mut plant, &mut Ctc(arm), &reference, steps);

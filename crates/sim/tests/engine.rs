@@ -5,7 +5,7 @@ use cesmpc_control::{
     Breakdown, Controller, ControllerError, DualModeReport, JointState, Mode, QpReport, QpStatus, Reference,
     ReferenceWindow, ReportFields, Step, StepReport,
 };
-use cesmpc_model::{Dynamics, Elbow, JointLimits, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{Dynamics, Elbow, JointLimits, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_sim::{LimitUse, MetricSettings, Metrics, Outcome, format_metric, simulate, write_csv};
 use nalgebra::Vector2;
 
@@ -39,14 +39,7 @@ fn limits() -> JointLimits<2> {
 }
 
 fn plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::new(10.0, 1.0),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 10, Vector2::new(10.0, 1.0));
     Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
 }
 

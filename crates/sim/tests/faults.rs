@@ -5,7 +5,7 @@ use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{
     Controller, ControllerError, GuardSettings, Guarded, JointState, ModelPrediction, Reference, ReferenceWindow, Step,
 };
-use cesmpc_model::{Elbow, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams, Vector};
+use cesmpc_model::{Elbow, Plant, PlantSettings, TwoLinkArm, TwoLinkParams, Vector};
 use cesmpc_sim::{FailingSteps, Fault, FaultKind, FaultSummary, Outcome, RunLog, simulate, simulate_with_faults};
 use nalgebra::Vector2;
 
@@ -35,14 +35,7 @@ fn reference() -> Reference<2, 2> {
 }
 
 fn plant() -> Plant<TwoLinkArm, 2> {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 4,
-        torque_limit: Vector2::new(10.0, 1.0),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 4, Vector2::new(10.0, 1.0));
     let r = reference();
     Plant::new(arm(), settings, r.at(0).q, r.at(0).qd).unwrap()
 }

@@ -17,7 +17,7 @@ use cesmpc_blas as _;
 use cesmpc_contour::{Path, PlanarPath, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, JointState, Reference};
 use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients};
-use cesmpc_model::{InPlane, Kinematics, Plane, Plant, PlantSettings, Sensors, SerialChain, TorqueBounds, Vector};
+use cesmpc_model::{InPlane, Kinematics, Plane, Plant, PlantSettings, SerialChain, TorqueBounds, Vector};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
 use cesmpc_sim::simulate;
 use criterion::measurement::WallTime;
@@ -148,14 +148,7 @@ fn closed_loop_states<R, const N: usize, const D: usize>(
 where
     R: TorqueBounds<N> + Sync + Kinematics<N, D> + Clone,
 {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 4,
-        torque_limit: a.limits,
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 4, a.limits);
     let start = a.reference.at(0);
     let mut plant = Plant::new(a.model.clone(), settings, start.q + Vector::<N>::repeat(0.02), start.qd).unwrap();
     let log = simulate(&mut plant, ctrl, &a.reference, STEPS);

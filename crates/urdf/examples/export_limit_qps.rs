@@ -24,7 +24,7 @@ use std::time::Instant;
 use cesmpc_blas as _;
 use cesmpc_contour::{SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, JointState, Reference};
-use cesmpc_model::{JointLimits, Kinematics, Plant, PlantSettings, Sensors, SerialChain, Vector};
+use cesmpc_model::{JointLimits, Kinematics, Plant, PlantSettings, SerialChain, Vector};
 use cesmpc_mpc::qp::{RowDualActiveSet, RowQp};
 use cesmpc_mpc::{MpcProblem, PredictiveController, SolverSettings, Weights};
 use nalgebra::Vector3;
@@ -91,14 +91,7 @@ fn export<const N: usize>(urdf: &std::path::Path, (base, tip): (&str, &str), res
     let reference = Reference::from_task_space(&trajectory, &model, &ik, T, STEPS + HORIZON + 1).unwrap();
     let weights = Weights::new(Vector::repeat(10.0), Vector::zeros(), Vector::repeat(1e-8));
     let problem = MpcProblem { horizon: HORIZON, state_limits: Some(kept), ..MpcProblem::new(T, torque, weights) };
-    let plant_settings = PlantSettings {
-        period: T,
-        substeps: 4,
-        torque_limit: torque,
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let plant_settings = PlantSettings::new(T, 4, torque);
     let mut instances: Vec<Value> = Vec::new();
     let mut times: Vec<f64> = Vec::new();
     let mut iterations = 0;

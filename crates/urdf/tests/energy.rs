@@ -20,14 +20,8 @@ fn energy<const N: usize>(m: &SerialChain<N>, q: &Vector<N>, qd: &Vector<N>) -> 
 /// 2 ms, 10 RK4 substeps), relative to the energy scale: the potential
 /// swing `m_total g 1 m` plus the work done.
 fn balance<const N: usize>(m: &SerialChain<N>, q0: Vector<N>, tau: Vector<N>) -> f64 {
-    let settings = PlantSettings {
-        period: 0.002,
-        substeps: 10,
-        torque_limit: Vector::<N>::repeat(1e3),
-        friction: None,
-        noise: None,
-        sensors: Default::default(),
-    };
+    let settings =
+        PlantSettings { sensors: Default::default(), ..PlantSettings::new(0.002, 10, Vector::<N>::repeat(1e3)) };
     let qd0 = Vector::<N>::from_fn(|i, _| 0.3 * (i as f64 - 2.0));
     let mut plant = Plant::new(m.clone(), settings, q0, qd0).unwrap();
     let e0 = energy(m, &q0, &qd0);

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use cesmpc_baselines::ComputedTorque;
 use cesmpc_contour::{ContourDistance, SpatialPath, Timing, Trajectory};
 use cesmpc_control::{Controller, IkSettings, Reference};
-use cesmpc_model::{Plant, PlantSettings, Sensors, SerialChain, Vector};
+use cesmpc_model::{Plant, PlantSettings, SerialChain, Vector};
 use cesmpc_mpc::{MpcProblem, PredictiveController, SolverSettings, Weights};
 use cesmpc_sim::{Outcome, simulate};
 use nalgebra::Vector3;
@@ -40,14 +40,7 @@ fn ur5() -> Ur5 {
 /// Runs `controller` from an initial error of 0.02 rad on every joint and
 /// returns the settled (after 1 s) maximum contour error, m.
 fn run(u: &Ur5, controller: &mut dyn Controller<6, 3>) -> f64 {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 4,
-        torque_limit: u.limits,
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 4, u.limits);
     let start = u.reference.at(0);
     let mut plant = Plant::new(u.model.clone(), settings, start.q + Vector::<6>::repeat(0.02), start.qd).unwrap();
     let log = simulate(&mut plant, controller, &u.reference, STEPS);

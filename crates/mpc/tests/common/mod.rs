@@ -5,7 +5,7 @@
 use cesmpc_blas as _;
 use cesmpc_contour::{PlanarPath, Timing, Trajectory};
 use cesmpc_control::{Controller, JointState, Reference, StepReport};
-use cesmpc_model::{Elbow, JointLimits, Kinematics, Plant, PlantSettings, Sensors, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Elbow, JointLimits, Kinematics, Plant, PlantSettings, TwoLinkArm, TwoLinkParams};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, SolverSettings, TerminalPolicy, Weights};
 use nalgebra::{DMatrix, Vector2};
 
@@ -30,14 +30,7 @@ pub fn start_limits() -> JointLimits<2> {
 /// The paper's arm as a plant with 10 substeps (RK4) and the paper's torque
 /// limits, at rest at `q0`.
 pub fn paper_plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
-    let settings = PlantSettings {
-        period: T,
-        substeps: 10,
-        torque_limit: Vector2::from(TORQUE),
-        friction: None,
-        noise: None,
-        sensors: Sensors::default(),
-    };
+    let settings = PlantSettings::new(T, 10, Vector2::from(TORQUE));
     Plant::new(arm(), settings, q0, Vector2::zeros()).unwrap()
 }
 
