@@ -47,3 +47,46 @@ proptest! {
         prop_assert!(tau.x.abs() <= limits.x && tau.y.abs() <= limits.y, "{tau}");
     }
 }
+
+/// The bound of every sample on its own: `min_j (limit_j - torque_j) /
+/// gain_j` of the model's torque bound over the sample's region.
+fn brute_force(arm: &cesmpc_model::TwoLinkArm, region: &OperatingRegion<2>, limits: &Vector2<f64>) -> f64 {
+    use cesmpc_model::TorqueBounds;
+    let mut alpha = f64::INFINITY;
+    for (q, qd, qdd) in &region.samples {
+        let b = arm.torque_bound(q, qd, qdd, region.position_margin, region.velocity_margin);
+        for j in 0..2 {
+            alpha = alpha.min((limits[j] - b.torque[j]) / b.gain[j]);
+        }
+    }
+    alpha
+}
+
+/// `count` samples at rest that creep towards more gravity torque.
+fn creeping(count: u32) -> Vec<(Vector2<f64>, Vector2<f64>, Vector2<f64>)> {
+    (0..count).map(|k| (Vector2::new(0.3 - 0.0002 * f64::from(k), 0.5), Vector2::zeros(), Vector2::zeros())).collect()
+}
+
+/// The blocks skip work, never a sample: the bound equals the minimum over
+/// every sample bound alone (up to the rounding down of each quotient),
+/// times the safety factor. Checked on the circle, and on a reference that
+/// creeps towards more gravity torque so that the binding sample is in the
+/// last block, under limits 0.02 N m above its torque that leave under
+/// 1 rad/s² in the first block too (a block bound that is not a lower
+/// bound, or a pruning that stops after the first block, then gives too
+/// large a v_max).
+#[test]
+fn the_bound_is_the_minimum_over_every_sample() {
+    use cesmpc_model::TorqueBounds;
+    let arm = arm();
+    let at_rest = |samples| OperatingRegion { samples, position_margin: 0.0, velocity_margin: 0.0, safety: 0.9 };
+    let creep = at_rest(creeping(100));
+    let (q, qd, qdd) = creep.samples[99];
+    let tight = arm.torque_bound(&q, &qd, &qdd, 0.0, 0.0).torque + Vector2::repeat(0.02);
+    assert!(brute_force(&arm, &at_rest(creeping(cesmpc_lmi::BLOCK as u32)), &tight) < 1.0);
+    for (region, limits) in [(region(0.1, 0.5), Vector2::new(10.0, 1.0)), (creep, tight)] {
+        let v = v_max_from_torque_limits(&arm, &region, &limits).unwrap();
+        let expected = brute_force(&arm, &region, &limits) * region.safety;
+        assert!((v.x - expected).abs() <= 1e-12 * expected, "{} vs {expected}", v.x);
+    }
+}
