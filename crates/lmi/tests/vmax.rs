@@ -90,3 +90,59 @@ fn the_bound_is_the_minimum_over_every_sample() {
         assert!((v.x - expected).abs() <= 1e-12 * expected, "{} vs {expected}", v.x);
     }
 }
+
+/// A block's coarse bound covers every sample of the block, not only the
+/// region around its middle one: one heavy sample (the arm horizontal,
+/// q1 = 0) at the start of the sixth block among light ones (q1 = 1.2)
+/// binds, while the first block (q1 = 0.6) gives the lowest bound of the
+/// others; then one sample heavy by its acceleration alone (25 rad/s²). A
+/// block bound from a region grown by less than the block's spread of
+/// positions or accelerations would leave the sixth block unrefined and
+/// give the first's.
+#[test]
+fn a_binding_sample_away_from_its_blocks_middle_is_found() {
+    use cesmpc_model::TorqueBounds;
+    let arm = arm();
+    let sample = |q1: f64, qdd: f64| (Vector2::new(q1, 0.3), Vector2::zeros(), Vector2::new(qdd, 0.0));
+    let first_block = |k: usize| if k < cesmpc_lmi::BLOCK { 0.6 } else { 1.2 };
+    let heavy = 5 * cesmpc_lmi::BLOCK;
+    // Heavy by its position (the spread of q in its block), then by its
+    // acceleration alone (the spread of q'').
+    for heavy_sample in [sample(0.0, 0.5), sample(1.2, 25.0)] {
+        let mut samples: Vec<_> =
+            (0..64).map(|k| sample(first_block(k), if k % 2 == 0 { 0.5 } else { -0.5 })).collect();
+        samples[heavy] = heavy_sample;
+        let (q, qd, qdd) = heavy_sample;
+        let limits = arm.torque_bound(&q, &qd, &qdd, 0.02, 0.1).torque + Vector2::repeat(0.05);
+        for (position_margin, velocity_margin) in [(0.0, 0.0), (0.02, 0.1)] {
+            let region = OperatingRegion { samples: samples.clone(), position_margin, velocity_margin, safety: 1.0 };
+            let v = v_max_from_torque_limits(&arm, &region, &limits).unwrap();
+            let expected = brute_force(&arm, &region, &limits);
+            assert!((v.x - expected).abs() <= 1e-12 * expected, "{} vs {expected}", v.x);
+        }
+    }
+}
+
+/// A region that cannot be used is refused naming the field: a margin that
+/// is negative or not finite, a safety factor outside (0, 1], no samples.
+#[test]
+fn bad_regions_are_refused_naming_the_field() {
+    let limits = Vector2::new(10.0, 1.0);
+    let refused = |edit: &dyn Fn(&mut OperatingRegion<2>)| {
+        let mut region = region(0.1, 0.5);
+        edit(&mut region);
+        match v_max_from_torque_limits(&arm(), &region, &limits) {
+            Err(LmiError::InvalidParameter(e)) => e.name,
+            other => panic!("{other:?}"),
+        }
+    };
+    assert_eq!(refused(&|r| r.position_margin = -0.1), "position_margin");
+    assert_eq!(refused(&|r| r.velocity_margin = f64::NAN), "velocity_margin");
+    for safety in [0.0, 1.5, f64::NAN] {
+        assert_eq!(refused(&|r| r.safety = safety), "safety", "{safety}");
+    }
+    assert_eq!(refused(&|r| r.samples.clear()), "samples");
+    let mut region = region(0.1, 0.5);
+    region.safety = 1.0;
+    assert!(v_max_from_torque_limits(&arm(), &region, &limits).is_ok(), "a safety of 1 is allowed");
+}
