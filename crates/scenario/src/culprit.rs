@@ -85,8 +85,9 @@ mod tests {
         culprit(&table, None).map(|p| p.to_string())
     }
 
-    /// An unknown key and a wrongly typed optional key are found; a
-    /// required key missing or wrongly typed is its table.
+    /// An unknown key and a wrongly typed optional key are found, a table
+    /// that does not parse as a whole is the table; a required key of a
+    /// required table has no culprit.
     #[test]
     fn the_key_at_fault_is_found_by_its_removal() {
         assert!(parses(&toml::from_str(BASE).expect("TOML")), "the base parses");

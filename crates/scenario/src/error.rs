@@ -92,6 +92,17 @@ pub struct Location {
     pub column: u32,
 }
 
+impl Location {
+    /// Where `path` is written in the scenario (or sweep) text `text`: the
+    /// value, or the nearest enclosing key or table that is written
+    /// ([`crate::locate`]); `None` when nothing of it is.
+    pub fn of(text: &str, path: &FieldPath) -> Option<Self> {
+        let (line, column) = crate::locate::position(text, path)?;
+        let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+        Some(Self { line: clamp(line), column: clamp(column) })
+    }
+}
+
 impl std::fmt::Display for Location {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "line {}, column {}", self.line, self.column)
@@ -201,10 +212,9 @@ impl ScenarioError {
         if let Self::Invalid { field: path, location, .. }
         | Self::Build { context: path, location, .. }
         | Self::Parse { context: path, location, .. } = &mut self
-            && let Some((line, column)) = crate::locate::position(text, path)
+            && let Some(found) = Location::of(text, path)
         {
-            let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
-            *location = Some(Location { line: clamp(line), column: clamp(column) });
+            *location = Some(found);
         }
         self
     }

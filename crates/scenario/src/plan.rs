@@ -301,10 +301,7 @@ impl ReferenceRecipe {
                 Ok(ReferenceArrays::of(&recipe.approached(reference, &model, &ArmLimits::of_chain(chain))?))
             }
         }
-        let plane = || {
-            let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
-            self.path.plane().ok_or_else(missing)?.plane()
-        };
+        let plane = || self.path.chain_plane();
         visit_chain(chain.joint_names.len(), plane, Build(self, chain, count, timing, (initial, posture_gain)))
     }
 

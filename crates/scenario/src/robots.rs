@@ -40,10 +40,7 @@ impl RobotSetup {
                 Ok((task.setup)(Box::new(setup)))
             }
         }
-        let plane = || {
-            let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
-            spec.path.plane().ok_or_else(missing)?.plane()
-        };
+        let plane = || spec.path.chain_plane();
         visit_chain(chain.joint_names.len(), plane, Build(spec, chain, (initial, posture_gain)))
     }
 }

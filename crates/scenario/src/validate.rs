@@ -182,11 +182,7 @@ impl ScenarioSpec {
                         self.0.validate_components::<N>(self.1)
                     }
                 }
-                let plane = || {
-                    let missing =
-                        || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
-                    self.path.plane().ok_or_else(missing)?.plane()
-                };
+                let plane = || self.path.chain_plane();
                 visit_chain(n, plane, Components(self, &limits))
             }
         }
@@ -257,6 +253,17 @@ pub(crate) fn arm_and_path(arm: &ArmSpec, path: &PathSpec, n: usize) -> Result<(
 }
 
 impl PathSpec {
+    /// The plane of a two-joint chain's task: `[path.plane]`, which such a
+    /// chain needs.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] at `path.plane` when it is missing or
+    /// malformed.
+    pub(crate) fn chain_plane(&self) -> Result<cesmpc_model::Plane, ScenarioError> {
+        let missing = || ScenarioError::invalid("path.plane", "missing", "a two-joint chain moves in a plane");
+        self.plane().ok_or_else(missing)?.plane()
+    }
+
     /// Checks the shape's values (`[path]`, each field named).
     ///
     /// # Errors

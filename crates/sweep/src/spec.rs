@@ -402,11 +402,7 @@ impl Sweep {
 /// (`name`, `controllers`, `base`).
 fn located(mut e: SweepError, text: &str) -> SweepError {
     let Ok(file) = toml::from_str::<SweepFile>(text) else { return e };
-    let at = |path: &FieldPath| {
-        let (line, column) = cesmpc_scenario::locate(text, path)?;
-        let clamp = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
-        Some(Location { line: clamp(line), column: clamp(column) })
-    };
+    let at = |path: &FieldPath| Location::of(text, path);
     let axis_of = |field: &str| {
         let i = file.axis.iter().position(|a| a.field == field)?;
         at(&FieldPath::parse("axis").index(i).key("field"))
