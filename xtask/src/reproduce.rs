@@ -596,8 +596,12 @@ mod tests {
         let mut changed = 0;
         for ((name, x), (_, y)) in a.iter().zip(b) {
             use cesmpc_scenario::spec::ControllerSpec::{CesMpc, Mpc};
+            use cesmpc_scenario::spec::{CesMpcSpec, MpcSpec};
             match (x, y) {
-                (CesMpc { r, .. } | Mpc { r, .. }, CesMpc { r: r2, .. } | Mpc { r: r2, .. }) => {
+                (
+                    CesMpc(CesMpcSpec { r, .. }) | Mpc(MpcSpec { r, .. }),
+                    CesMpc(CesMpcSpec { r: r2, .. }) | Mpc(MpcSpec { r: r2, .. }),
+                ) => {
                     assert_eq!(
                         (r.0.as_slice(), r2.0.as_slice()),
                         ([0.0].as_slice(), [RECOMMENDED_R].as_slice()),

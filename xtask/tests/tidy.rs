@@ -686,3 +686,38 @@ fn authored_files_under(dir: &Path) -> Vec<PathBuf> {
     }
     out
 }
+
+/// The lines of `text` that name a variant of `ControllerSpec` (a match
+/// on the controller kinds), comments aside; lines from 1.
+fn kind_variants(text: &str) -> Vec<usize> {
+    let named = |code: &str| {
+        code.match_indices("ControllerSpec::")
+            .any(|(i, p)| code[i + p.len()..].chars().next().is_some_and(|c| c.is_ascii_uppercase()))
+    };
+    let lines = text.lines().enumerate();
+    lines.filter(|(_, l)| named(l.split("//").next().unwrap_or_default())).map(|(i, _)| i + 1).collect()
+}
+
+/// The check finds a variant, and not the type or its methods.
+#[test]
+fn the_kind_variant_check_finds_a_variant() {
+    let probe = "use spec::ControllerSpec;\nControllerSpec::CesMpc(s) => s.horizon,\nspec.kind() // ControllerSpec::Ctc\n\
+        let s = ControllerSpec::deserialize(v)?;\n";
+    assert_eq!(kind_variants(probe), [2]);
+}
+
+/// The controller kinds are dispatched in one place, the registry of
+/// `crates/scenario/src/kinds`: no other library source names a variant
+/// of `ControllerSpec`.
+#[test]
+fn controller_kinds_are_dispatched_by_the_registry_only() {
+    let registry = root().join("crates/scenario/src/kinds");
+    let mut sources = Vec::new();
+    for dir in crates().into_iter().filter(|d| !d.ends_with("xtask")).chain([root().join("python")]) {
+        sources.extend(authored_files_under(&dir.join("src")).into_iter().filter(|f| !f.starts_with(&registry)));
+    }
+    let found: Vec<String> = (sources.iter())
+        .flat_map(|f| kind_variants(&read(f)).into_iter().map(move |line| format!("{}:{line}", f.display())))
+        .collect();
+    assert!(found.is_empty(), "a dispatch on the controller kinds outside the registry:\n{}", found.join("\n"));
+}

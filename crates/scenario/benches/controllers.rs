@@ -21,7 +21,7 @@
 use std::hint::black_box;
 
 use cesmpc_control::JointState;
-use cesmpc_scenario::spec::{ControllerSpec, PerJoint, ScenarioSpec};
+use cesmpc_scenario::spec::{CesMpcSpec, ControllerSpec, PerJoint, ScenarioSpec};
 use cesmpc_scenario::{Robot, RobotSetup, Scenario, Setup, SetupVisitor};
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -129,7 +129,9 @@ fn bench_limits(c: &mut Criterion) {
             let edit = |spec: &mut ScenarioSpec| {
                 spec.controller.0.retain(|(n, _)| n == name);
                 spec.run.initial_error = PerJoint(vec![start]);
-                if let (Some(z), ControllerSpec::CesMpc { horizon, .. }) = (horizon, &mut spec.controller.0[0].1) {
+                if let (Some(z), ControllerSpec::CesMpc(CesMpcSpec { horizon, .. })) =
+                    (horizon, &mut spec.controller.0[0].1)
+                {
                     *horizon = z;
                 }
                 if !rows {

@@ -5,21 +5,21 @@
 //! their path. Validation resolves it; a [`Setup`](crate::Setup) keeps it,
 //! and a controller is then only instantiated from it.
 
-use cesmpc_baselines::{ComputedTorque, Mpc33, Mpc33Variant, validate_ctc_gains, validate_mpc33_weights};
+use cesmpc_baselines::ComputedTorque;
 use cesmpc_control::{
-    ApproachSettings, Controller, ControllerError, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque,
-    JointState, ModelPrediction, ReferenceWindow, Step,
+    ApproachSettings, Controller, Estimated, EstimatorSettings, GuardSettings, Guarded, HoldTorque, ModelPrediction,
 };
-use cesmpc_lmi::{TerminalDesign, TerminalMethod, terminal_ingredients, terminal_ingredients_within};
+use cesmpc_lmi::{TerminalDesign, terminal_ingredients, terminal_ingredients_within};
 use cesmpc_model::{InvalidParameter, JointLimits, PlantSettings, TorqueBounds, Vector, VelocityReading};
-use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy, Weights};
+use cesmpc_mpc::{DualMode, TerminalPolicy};
 use cesmpc_sim::{Fault, MetricSettings};
 
 use crate::FieldPath;
 use crate::error::{BuildError, ScenarioError, field_error};
+use crate::kinds::{KindContext, KindLaw, Law};
 use crate::robot::Robot;
 use crate::settings::{ArmLimits, estimator_settings, per_joint};
-use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ModeSpec, PerJoint, ScenarioSpec, TerminalDesignSpec};
+use crate::spec::{BackupSpec, ControllerSpec, GuardSpec, ScenarioSpec};
 use crate::terminal_set::{TerminalKey, TerminalSet};
 
 /// Exact-penalty weight of the terminal-constraint relaxation (equilibrated units).
@@ -175,41 +175,12 @@ pub(crate) struct ControllerConfig<const N: usize> {
     estimator: Option<EstimatorSettings<N>>,
 }
 
-/// The law of a controller table.
-#[derive(Debug, Clone)]
-enum Law<const N: usize> {
-    /// Computed-torque control, gains 1/s² and 1/s, clamped to the limits
-    /// over the period (s) where they are given.
-    Ctc { kp: Vector<N>, kd: Vector<N>, clamp: Option<(JointLimits<N>, f64)> },
-    /// The law of \[33\].
-    Mpc33 { variant: Mpc33Variant, q1: Vector<N>, q2: Vector<N>, r: Vector<N>, period: f64 },
-    /// CES-MPC or the MPC (λ = 0); `problem.dual_mode` holds the terminal
-    /// set of a dual or terminal mode once designed
-    /// ([`TerminalRequest::apply`]).
-    Predictive { problem: Box<MpcProblem<N>>, solver: SolverSettings },
-}
-
 /// The terminal-set design a CES-MPC in the dual or terminal mode needs,
 /// and the policy it runs it with.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct TerminalRequest<const N: usize> {
     pub(crate) key: TerminalKey<N>,
     policy: TerminalPolicy,
-}
-
-/// The solver settings of a predictive controller's table; a `deadline`
-/// (s) that is not finite and positive is an error naming it.
-fn solver_settings(
-    table: &FieldPath,
-    (backend, max_iterations, budget, deadline): (Backend, Option<usize>, Option<usize>, Option<f64>),
-) -> Result<SolverSettings, ScenarioError> {
-    let deadline = match deadline {
-        Some(d) if !(d.is_finite() && d > 0.0 && d < 1e9) => {
-            return Err(ScenarioError::invalid(table.key("deadline"), d, "must be a positive number of seconds"));
-        }
-        d => d.map(std::time::Duration::from_secs_f64),
-    };
-    Ok(SolverSettings { backend, max_iterations, budget, deadline })
 }
 
 impl<const N: usize> ControllerConfig<N> {
@@ -229,7 +200,6 @@ impl<const N: usize> ControllerConfig<N> {
         (plant, limits): (&PlantSettings<N>, &JointLimits<N>),
         steps: usize,
     ) -> Result<(Self, Option<TerminalRequest<N>>), ScenarioError> {
-        let (period, torque_limit) = (plant.period, plant.torque_limit);
         let estimator = match spec.estimator() {
             None => None,
             Some(e) => {
@@ -245,75 +215,7 @@ impl<const N: usize> ControllerConfig<N> {
                 Some(settings)
             }
         };
-        let w = |f: &str, v: &PerJoint| per_joint::<N>(table.key(f), v);
-        let at = |e: InvalidParameter| field_error(table, e);
-        let mpc33 = |variant, q1, q2, r| {
-            let (q1, q2, r) = (w("q1", q1)?, w("q2", q2)?, w("r", r)?);
-            validate_mpc33_weights(&q1, &q2, &r, period).map_err(at)?;
-            Ok::<_, ScenarioError>(Law::Mpc33 { variant, q1, q2, r, period })
-        };
-        let predictive = |lambda,
-                          horizon,
-                          (q1, q2, r, rate),
-                          damping,
-                          solver: SolverSettings,
-                          method: Option<(ModeSpec, _)>| {
-            let weights =
-                Weights { q1: w("q1", q1)?, q2: w("q2", q2)?, r: w("r", r)?, rate: w("rate", rate)?, terminal: None };
-            let state_limits = Some(*limits);
-            let problem =
-                MpcProblem { horizon, lambda, damping, state_limits, ..MpcProblem::new(period, torque_limit, weights) };
-            problem.validate().map_err(at)?;
-            solver.validate().map_err(at)?;
-            let terminal = method.and_then(|(mode, method)| {
-                let policy = match mode {
-                    ModeSpec::Terminal => TerminalPolicy::EveryStep,
-                    ModeSpec::Dual => TerminalPolicy::Switching,
-                    ModeSpec::Single => return None,
-                };
-                Some(TerminalRequest { key: (problem.weights.q1, problem.weights.q2, method), policy })
-            });
-            Ok::<_, ScenarioError>((Law::Predictive { problem: Box::new(problem), solver }, terminal))
-        };
-        let (law, terminal) = match spec {
-            ControllerSpec::Ctc { kp, kd, clamp_to_limits, .. } => {
-                let (kp, kd) = (w("kp", kp)?, w("kd", kd)?);
-                validate_ctc_gains(&kp, &kd).map_err(at)?;
-                let clamp = (*clamp_to_limits && limits.has_state_limits()).then_some((*limits, plant.period));
-                (Law::Ctc { kp, kd, clamp }, None)
-            }
-            ControllerSpec::Mpc33Printed { q1, q2, r } => (mpc33(Mpc33Variant::AsPrinted, q1, q2, r)?, None),
-            ControllerSpec::Mpc33OneStep { q1, q2, r } => (mpc33(Mpc33Variant::OneStepMinimiser, q1, q2, r)?, None),
-            ControllerSpec::CesMpc {
-                lambda,
-                horizon,
-                q1,
-                q2,
-                r,
-                rate,
-                damping,
-                backend,
-                max_iterations,
-                budget,
-                deadline,
-                mode,
-                terminal_design,
-                terminal_r,
-                ..
-            } => {
-                InvalidParameter::positive("terminal_r", *terminal_r).map_err(at)?;
-                let method = match terminal_design {
-                    TerminalDesignSpec::MaxVolume => TerminalMethod::MaxVolume,
-                    TerminalDesignSpec::Lqr => TerminalMethod::Lqr { r: *terminal_r },
-                };
-                let solver = solver_settings(table, (*backend, *max_iterations, *budget, *deadline))?;
-                predictive(*lambda, *horizon, (q1, q2, r, rate), *damping, solver, Some((*mode, method)))?
-            }
-            ControllerSpec::Mpc { horizon, q1, q2, r, rate, backend, max_iterations, budget, deadline, .. } => {
-                let solver = solver_settings(table, (*backend, *max_iterations, *budget, *deadline))?;
-                predictive(0.0, *horizon, (q1, q2, r, rate), cesmpc_mpc::DEFAULT_DAMPING, solver, None)?
-            }
-        };
+        let (law, terminal) = spec.resolve(&KindContext { table, plant, limits })?;
         Ok((Self { name: name.to_owned(), table: table.clone(), law, estimator }, terminal))
     }
 
@@ -330,10 +232,7 @@ impl<const N: usize> ControllerConfig<N> {
     /// The position and speed limits a predictive controller keeps (its
     /// terminal set is designed inside them); `None` for the others.
     pub(crate) fn kept_limits(&self) -> Option<&JointLimits<N>> {
-        match &self.law {
-            Law::Predictive { problem, .. } => problem.state_limits.as_ref(),
-            _ => None,
-        }
+        self.law.kept_limits()
     }
 
     /// The controller on the controllers' `model` of the arm, behind its
@@ -347,25 +246,7 @@ impl<const N: usize> ControllerConfig<N> {
         &self,
         model: &R,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let at = |e: BuildError| ScenarioError::build_at(&self.table, e);
-        let name = self.name.as_str();
-        let law: BoxedController<N, D> = match &self.law {
-            Law::Ctc { kp, kd, clamp } => {
-                let mut ctc = ComputedTorque::new(model.clone(), *kp, *kd).map_err(|e| at(e.into()))?;
-                if let Some((limits, period)) = clamp {
-                    ctc = ctc.with_limits(*limits, *period).map_err(|e| at(e.into()))?;
-                }
-                Box::new(Named::new(name, ctc))
-            }
-            Law::Mpc33 { variant, q1, q2, r, period } => {
-                let law = Mpc33::new(model.clone(), *variant, *q1, *q2, *r, *period).map_err(|e| at(e.into()))?;
-                Box::new(Named::new(name, law))
-            }
-            Law::Predictive { problem, solver } => {
-                let c = PredictiveController::new(name, model.clone(), (**problem).clone(), *solver);
-                Box::new(c.map_err(|e| at(e.into()))?)
-            }
-        };
+        let law = self.law.instantiate(&self.name, model).map_err(|e| ScenarioError::build_at(&self.table, e))?;
         let Some(settings) = self.estimator else { return Ok(law) };
         let estimated = Estimated::new(law, model.clone(), settings)
             .map_err(|e| ScenarioError::build_at(self.table.key("estimator"), BuildError::from(e)))?;
@@ -374,13 +255,17 @@ impl<const N: usize> ControllerConfig<N> {
 }
 
 impl<const N: usize> TerminalRequest<N> {
+    /// The design `key` (the stage weights Q1, Q2 and the method), run
+    /// with `policy` once designed.
+    pub(crate) fn new(key: TerminalKey<N>, policy: TerminalPolicy) -> Self {
+        Self { key, policy }
+    }
+
     /// Gives `config` (this request's controller) its designed terminal
     /// set (from [`TerminalRequest::design`]), run with the request's
     /// policy.
     pub(crate) fn apply(&self, config: &mut ControllerConfig<N>, set: DualMode) {
-        if let Law::Predictive { problem, .. } = &mut config.law {
-            problem.dual_mode = Some(DualMode { policy: self.policy, ..set });
-        }
+        config.law.set_terminal(DualMode { policy: self.policy, ..set });
     }
 
     /// The terminal set of `config` (this request's controller) for the
@@ -429,34 +314,6 @@ impl<const N: usize> TerminalRequest<N> {
     }
 }
 
-/// A controller shown under the scenario's name for it.
-struct Named<C> {
-    name: String,
-    inner: C,
-}
-
-impl<C> Named<C> {
-    fn new(name: &str, inner: C) -> Self {
-        Self { name: name.to_owned(), inner }
-    }
-}
-
-impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for Named<C> {
-    cesmpc_control::forward_controller!(inner: report_fields, window_len, set_torque_limit, set_disturbance, prepare);
-
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn step(
-        &mut self,
-        k: usize,
-        state: &JointState<N>,
-        window: &ReferenceWindow<'_, N, D>,
-    ) -> Result<Step<N>, ControllerError> {
-        self.inner.step(k, state, window)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use cesmpc_model::{TwoLinkArm, TwoLinkParams};
@@ -481,7 +338,7 @@ mod tests {
     /// The policy of the terminal set `config` runs with, if it has one.
     fn policy(config: &ControllerConfig<2>) -> Option<TerminalPolicy> {
         match &config.law {
-            Law::Predictive { problem, .. } => problem.dual_mode.as_ref().map(|d| d.policy),
+            Law::CesMpc(law) => law.problem.dual_mode.as_ref().map(|d| d.policy),
             _ => None,
         }
     }

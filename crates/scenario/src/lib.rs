@@ -78,6 +78,7 @@ mod error;
 mod field;
 mod input_error;
 mod joints;
+mod kinds;
 mod locate;
 mod log_metrics;
 mod paths;

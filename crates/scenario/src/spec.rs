@@ -1,12 +1,12 @@
 //! The scenario schema. Units: SI (kg, m, s, rad, N m).
 
 use cesmpc_model::{Elbow, VelocityReading};
-use cesmpc_mpc::Backend;
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::FieldPath;
 use crate::error::ScenarioError;
+pub use crate::kinds::{CesMpcSpec, ControllerSpec, CtcSpec, Mpc33OneStepSpec, Mpc33PrintedSpec, MpcSpec};
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
 pub const MAX_STEPS: usize = 2_000_000;
@@ -736,146 +736,11 @@ impl ControllerSpecs {
             .iter()
             .map(|(_, c)| {
                 let delay = c.estimator().map_or(0, |e| e.actuation_delay);
-                delay
-                    + match c {
-                        ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } => *horizon,
-                        _ => 0,
-                    }
+                delay + c.horizon()
             })
             .max()
             .unwrap_or(0)
     }
-}
-
-/// One controller, chosen by `kind`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum ControllerSpec {
-    /// Computed-torque control.
-    Ctc {
-        /// Stiffness Kp, 1/s².
-        kp: PerJoint,
-        /// Damping Kd, 1/s.
-        kd: PerJoint,
-        /// Clamp the commanded acceleration to what keeps the limits one
-        /// period ahead ([`cesmpc_baselines::ComputedTorque::with_limits`];
-        /// default true: what a user adds to CTC on a real arm).
-        #[serde(default = "yes")]
-        clamp_to_limits: bool,
-        /// State estimator in front of the law (default: none).
-        estimator: Option<EstimatorSpec>,
-    },
-    /// The law of \[33\] as printed.
-    Mpc33Printed {
-        /// Position weight Q1.
-        q1: PerJoint,
-        /// Velocity weight Q2 (as the paper prints it).
-        q2: PerJoint,
-        /// Torque weight R.
-        r: PerJoint,
-    },
-    /// The exact one-step minimiser of the law of \[33\].
-    Mpc33OneStep {
-        /// Position weight Q1.
-        q1: PerJoint,
-        /// Velocity weight Q2 (as the paper prints it).
-        q2: PerJoint,
-        /// Torque weight R.
-        r: PerJoint,
-    },
-    /// CES-MPC (single mode): the condensed MPC tracking the corrected
-    /// reference of eq. (13).
-    CesMpc {
-        /// Coupling coefficient λ (default 1, the paper's).
-        #[serde(default = "default_lambda")]
-        lambda: f64,
-        /// Horizon Z (default 10, the paper's).
-        #[serde(default = "default_horizon")]
-        horizon: usize,
-        /// Position weight Q1, 1/rad² (default 10, the paper's).
-        #[serde(default = "default_q1")]
-        q1: PerJoint,
-        /// Velocity weight Q2, s²/rad² (default 0, the paper's).
-        #[serde(default = "default_zero")]
-        q2: PerJoint,
-        /// Torque weight R, 1/(N m)² (default 1e-8: recommended; the paper's is 0).
-        #[serde(default = "default_r")]
-        r: PerJoint,
-        /// Torque-rate weight S, 1/(N m)² per sample (default 0, the paper's).
-        #[serde(default = "default_zero")]
-        rate: PerJoint,
-        /// State estimator in front of the controller (default: none).
-        estimator: Option<EstimatorSpec>,
-        /// Damping μ of J⁺, m (default 1e-4).
-        #[serde(default = "default_damping")]
-        damping: f64,
-        /// QP solver (default auto; with `"clarabel"` the terminal and
-        /// dual modes' MPC steps use Clarabel's cone for the terminal
-        /// constraint too).
-        #[serde(default)]
-        backend: Backend,
-        /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
-        #[serde(default)]
-        max_iterations: Option<usize>,
-        /// Iterations of all the QP solves of one step together, >= 1
-        /// (default: no bound per step); out of them, the step takes a
-        /// certified answer (`cesmpc_mpc::PredictiveController`).
-        #[serde(default)]
-        budget: Option<usize>,
-        /// Deadline of one step's solves from the step's start, s (default:
-        /// none); past it the step takes a certified answer as out of
-        /// `budget`.
-        #[serde(default)]
-        deadline: Option<f64>,
-        /// `"terminal"` (default: terminal ingredients at every step),
-        /// `"dual"` (the paper's: local law inside the terminal set) or
-        /// `"single"`.
-        #[serde(default)]
-        mode: ModeSpec,
-        /// Design of the terminal ingredients (dual and terminal modes):
-        /// `"max-volume"` (default, the paper's SDP) or `"lqr"`.
-        #[serde(default)]
-        terminal_design: TerminalDesignSpec,
-        /// Acceleration weight of the `"lqr"` design, (rad/s²)⁻² (default 1e-6).
-        #[serde(default = "default_terminal_r")]
-        terminal_r: f64,
-    },
-    /// The same condensed MPC with λ = 0 (tracks x_r).
-    Mpc {
-        /// Horizon Z (default 10).
-        #[serde(default = "default_horizon")]
-        horizon: usize,
-        /// Position weight Q1 (default 10).
-        #[serde(default = "default_q1")]
-        q1: PerJoint,
-        /// Velocity weight Q2 (default 0).
-        #[serde(default = "default_zero")]
-        q2: PerJoint,
-        /// Torque weight R (default 1e-8).
-        #[serde(default = "default_r")]
-        r: PerJoint,
-        /// Torque-rate weight S, 1/(N m)² per sample (default 0).
-        #[serde(default = "default_zero")]
-        rate: PerJoint,
-        /// State estimator in front of the controller (default: none).
-        estimator: Option<EstimatorSpec>,
-        /// QP solver (default auto).
-        #[serde(default)]
-        backend: Backend,
-        /// Iteration cap of the QP solver (default 10 max(N Z, 20)).
-        #[serde(default)]
-        max_iterations: Option<usize>,
-        /// Iterations of all the QP solves of one step together, >= 1
-        /// (default: no bound per step); out of them, the step takes a
-        /// certified answer (`cesmpc_mpc::PredictiveController`).
-        #[serde(default)]
-        budget: Option<usize>,
-        /// Deadline of one step's solves from the step's start, s (default:
-        /// none); past it the step takes a certified answer as out of
-        /// `budget`.
-        #[serde(default)]
-        deadline: Option<f64>,
-    },
 }
 
 /// How CES-MPC uses terminal ingredients.
@@ -907,31 +772,12 @@ pub enum TerminalDesignSpec {
     Lqr,
 }
 
-fn default_terminal_r() -> f64 {
-    1e-6
-}
-
-fn default_lambda() -> f64 {
-    cesmpc_mpc::DEFAULT_LAMBDA
-}
-fn yes() -> bool {
+pub(crate) fn yes() -> bool {
     true
 }
 
-fn default_horizon() -> usize {
-    cesmpc_mpc::DEFAULT_HORIZON
-}
-fn default_q1() -> PerJoint {
-    PerJoint(vec![10.0])
-}
-fn default_zero() -> PerJoint {
+pub(crate) fn default_zero() -> PerJoint {
     PerJoint(vec![0.0])
-}
-fn default_r() -> PerJoint {
-    PerJoint(vec![1e-8])
-}
-fn default_damping() -> f64 {
-    cesmpc_mpc::DEFAULT_DAMPING
 }
 
 /// Whether `name` is safe as a file or folder name inside an output folder:

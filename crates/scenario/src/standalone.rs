@@ -89,17 +89,6 @@ pub trait ControllerVisitor {
     fn visit<const N: usize, const D: usize>(self, controller: BoxedController<N, D>) -> Self::Output;
 }
 
-/// The name a controller of kind `spec` has when the recipe gives none.
-fn kind_name(spec: &ControllerSpec) -> &'static str {
-    match spec {
-        ControllerSpec::Ctc { .. } => "ctc",
-        ControllerSpec::Mpc33Printed { .. } => "mpc33-printed",
-        ControllerSpec::Mpc33OneStep { .. } => "mpc33-one-step",
-        ControllerSpec::CesMpc { .. } => "ces-mpc",
-        ControllerSpec::Mpc { .. } => "mpc",
-    }
-}
-
 impl ControllerRecipe {
     /// Parses a recipe from a TOML table (keys `name`, `arm`, `plane`,
     /// `sample_period`, `torque_limit`, `controller`, `guard`); `source`
@@ -115,7 +104,7 @@ impl ControllerRecipe {
 
     /// The controller's name.
     pub fn controller_name(&self) -> &str {
-        self.name.as_deref().unwrap_or_else(|| kind_name(&self.controller))
+        self.name.as_deref().unwrap_or_else(|| self.controller.kind())
     }
 
     /// Validates the recipe and builds its controller, which `visitor`

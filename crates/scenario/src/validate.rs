@@ -13,8 +13,8 @@ use crate::paths::spline_of;
 use crate::robot::Robot;
 use crate::settings::ArmLimits;
 use crate::spec::{
-    ArmSpec, ControllerSpec, EstimatorSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec,
-    PerJoint, ScenarioSpec, TimingSpec, is_file_name,
+    ArmSpec, ControllerSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec, PerJoint,
+    ScenarioSpec, TimingSpec, is_file_name,
 };
 
 /// A spline's waypoints in `D` coordinates, dispatched on their count.
@@ -371,32 +371,10 @@ impl ControllerSpec {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field.
     pub(crate) fn check_sizes(&self, table: &FieldPath) -> Result<(), ScenarioError> {
-        if let ControllerSpec::CesMpc { horizon, .. } | ControllerSpec::Mpc { horizon, .. } = self
-            && *horizon > MAX_HORIZON
-        {
+        let horizon = self.horizon();
+        if horizon > MAX_HORIZON {
             return Err(ScenarioError::invalid(table.key("horizon"), horizon, format!("must be 1..={MAX_HORIZON}")));
         }
         Ok(())
-    }
-
-    /// The controller's per-step QP iteration budget and deadline (s), if
-    /// it has them.
-    pub fn budget(&self) -> (Option<usize>, Option<f64>) {
-        match self {
-            ControllerSpec::CesMpc { budget, deadline, .. } | ControllerSpec::Mpc { budget, deadline, .. } => {
-                (*budget, *deadline)
-            }
-            _ => (None, None),
-        }
-    }
-
-    /// The controller's `estimator` table, if it has one.
-    pub(crate) fn estimator(&self) -> Option<&EstimatorSpec> {
-        match self {
-            ControllerSpec::Ctc { estimator, .. }
-            | ControllerSpec::CesMpc { estimator, .. }
-            | ControllerSpec::Mpc { estimator, .. } => estimator.as_ref(),
-            ControllerSpec::Mpc33Printed { .. } | ControllerSpec::Mpc33OneStep { .. } => None,
-        }
     }
 }
