@@ -9,12 +9,6 @@ use cesmpc_urdf::UrdfChain;
 use crate::error::ScenarioError;
 use crate::spec::{ArmSpec, PerJoint};
 
-/// Largest number of joints of a URDF chain.
-pub const MAX_JOINTS: usize = 7;
-
-/// Fewest joints of a URDF chain: a contour needs two task coordinates.
-pub const MIN_JOINTS: usize = 2;
-
 /// `[arm]` resolved: the paper's two-link arm, or the URDF chain (with the
 /// arm's `gravity`) for `model = "urdf"`. A scenario reads the file once,
 /// when it is loaded; the scenarios derived from it (a sweep's points)

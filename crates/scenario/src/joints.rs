@@ -5,12 +5,12 @@ use std::sync::Arc;
 use cesmpc_contour::Path;
 use cesmpc_model::{ChainDescription, InPlane, Plane, SerialChain};
 
-use crate::arm::{MAX_JOINTS, MIN_JOINTS};
 use crate::build::Setup;
 use crate::error::ScenarioError;
 use crate::paths::{planar_path, spatial_path};
 use crate::robot::Robot;
-use crate::robot_setup::RobotSetup;
+use crate::robot_setup::{MAX_JOINTS, MIN_JOINTS};
+use crate::robot_setup::{RobotSetup, chain_joints, robots};
 
 /// The error for a URDF chain of `n` moving joints outside
 /// `MIN_JOINTS..=MAX_JOINTS`.
@@ -56,9 +56,47 @@ pub(crate) trait ChainVisitor {
     ) -> Result<Self::Output, ScenarioError>;
 }
 
-/// The one dispatch on the number of moving joints of a URDF chain: two
-/// joints are a planar task in the plane that `plane` gives (called only
-/// then), three to seven a task in 3-D.
+/// A URDF chain of `N` joints as a robot with a `D`-dimensional task: in
+/// a plane (`D = 2`) or in space (`D = 3`).
+trait ChainRobot<const N: usize, const D: usize>: Robot<N, D> {
+    /// The chain in its task coordinates; `plane` gives the plane of a
+    /// planar task and is called only then.
+    fn robot(
+        plane: impl FnOnce() -> Result<Plane, ScenarioError>,
+    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError>;
+
+    /// The path of `[path]` in the task coordinates.
+    fn path(spec: &crate::spec::PathSpec) -> Result<Arc<dyn Path<D>>, ScenarioError>;
+}
+
+impl<const N: usize> ChainRobot<N, 2> for InPlane<SerialChain<N>> {
+    fn robot(
+        plane: impl FnOnce() -> Result<Plane, ScenarioError>,
+    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError> {
+        let plane = plane()?;
+        Ok(move |c| InPlane::new(c, plane))
+    }
+
+    fn path(spec: &crate::spec::PathSpec) -> Result<Arc<dyn Path<2>>, ScenarioError> {
+        planar_path(spec)
+    }
+}
+
+impl<const N: usize> ChainRobot<N, 3> for SerialChain<N> {
+    fn robot(
+        _: impl FnOnce() -> Result<Plane, ScenarioError>,
+    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError> {
+        Ok(|c| c)
+    }
+
+    fn path(spec: &crate::spec::PathSpec) -> Result<Arc<dyn Path<3>>, ScenarioError> {
+        spatial_path(spec)
+    }
+}
+
+/// The one dispatch on the number of moving joints of a URDF chain, over
+/// the chains of [`robots!`]: two joints are a planar task in the plane
+/// that `plane` gives (called only then), three to seven a task in 3-D.
 ///
 /// # Errors
 /// [`ScenarioError::Invalid`] at `arm` for another number of joints, the
@@ -68,23 +106,19 @@ pub(crate) fn visit_chain<V: ChainVisitor>(
     plane: impl FnOnce() -> Result<Plane, ScenarioError>,
     visitor: V,
 ) -> Result<V::Output, ScenarioError> {
-    macro_rules! spatial {
-        ($($n:literal => $variant:ident),*) => {
+    macro_rules! dispatch {
+        ($($(#[doc = $doc:expr])* $variant:ident: $robot:ty, $n:literal, $d:literal $(, $chain:ident)?;)*) => {
             match joints {
-                2 => {
-                    let plane = plane()?;
-                    let robot = move |c| InPlane::new(c, plane);
-                    visitor.visit(ChainTask { robot: &robot, path: planar_path, setup: RobotSetup::Chain2 })
-                }
-                $($n => {
-                    let robot = |c: SerialChain<$n>| c;
-                    visitor.visit(ChainTask { robot: &robot, path: spatial_path, setup: RobotSetup::$variant })
-                })*
+                $($(chain_joints!($chain $n) => {
+                    let robot = <$robot as ChainRobot<$n, $d>>::robot(plane)?;
+                    let path = <$robot as ChainRobot<$n, $d>>::path;
+                    visitor.visit(ChainTask { robot: &robot, path, setup: RobotSetup::$variant })
+                })?)*
                 n => Err(unsupported_joints(n)),
             }
         };
     }
-    spatial!(3 => Chain3, 4 => Chain4, 5 => Chain5, 6 => Chain6, 7 => Chain7)
+    robots!(dispatch)
 }
 
 #[cfg(test)]

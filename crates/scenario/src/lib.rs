@@ -93,7 +93,7 @@ mod summary;
 mod terminal_set;
 mod validate;
 
-pub use arm::{MAX_JOINTS, MIN_JOINTS, ResolvedArm};
+pub use arm::ResolvedArm;
 pub use build::{ControllerRun, Setup};
 pub use cesmpc_model::ErrorChain;
 pub use config::BoxedController;
@@ -107,7 +107,7 @@ pub use locate::position as locate;
 pub use log_metrics::{LogArrays, log_metrics};
 pub use plan::{ErasedPath, ReferenceArrays, ReferenceRecipe};
 pub use robot::Robot;
-pub use robot_setup::{NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
+pub use robot_setup::{MAX_JOINTS, MIN_JOINTS, NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
 pub use spec::{ApproachSpec, ScenarioSpec};
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples, erased_robot};
 pub use summary::RunSummary;

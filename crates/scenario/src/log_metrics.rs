@@ -6,10 +6,10 @@ use cesmpc_model::Vector;
 use cesmpc_sim::{LogRow, MetricSettings, Metrics, Outcome, RunLog};
 
 use crate::FieldPath;
-use crate::arm::{MAX_JOINTS, MIN_JOINTS};
 use crate::erased::{row, sample_row};
 use crate::error::ScenarioError;
 use crate::plan::{ErasedPath, ReferenceArrays};
+use crate::robot_setup::{MAX_JOINTS, MIN_JOINTS, chain_joints, robots};
 
 /// A log as arrays, one row per control step at `t = k T`, row after row.
 #[derive(Debug, Clone, Copy)]
@@ -82,13 +82,14 @@ pub fn log_metrics(
             return Err(ScenarioError::invalid(log_field(key), x, "must be finite"));
         }
     }
+    // Over the joint counts of the URDF chains of `robots!`.
     macro_rules! dispatch {
-        ($($n:literal)*) => {
+        ($($(#[doc = $doc:expr])* $variant:ident: $robot:ty, $n:literal, $d:literal $(, $chain:ident)?;)*) => {
             match (n, path) {
-                $(
-                    ($n, ErasedPath::Planar(p)) => typed::<$n, 2>(log, rows, reference, &**p, settings),
-                    ($n, ErasedPath::Spatial(p)) => typed::<$n, 3>(log, rows, reference, &**p, settings),
-                )*
+                $($(
+                    (chain_joints!($chain $n), ErasedPath::Planar(p)) => typed::<$n, 2>(log, rows, reference, &**p, settings),
+                    (chain_joints!($chain $n), ErasedPath::Spatial(p)) => typed::<$n, 3>(log, rows, reference, &**p, settings),
+                )?)*
                 _ => Err(ScenarioError::invalid(
                     "reference.q",
                     format!("{n} columns"),
@@ -97,8 +98,7 @@ pub fn log_metrics(
             }
         };
     }
-    const _: () = assert!(MIN_JOINTS == 2 && MAX_JOINTS == 7, "the dispatch below lists the supported joint counts");
-    dispatch!(2 3 4 5 6 7)
+    robots!(dispatch)
 }
 
 fn log_field(key: &str) -> FieldPath {
