@@ -687,11 +687,12 @@ fn authored_files_under(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The lines of `text` that name a variant of `ControllerSpec` (a match
-/// on the controller kinds), comments aside; lines from 1.
-fn kind_variants(text: &str) -> Vec<usize> {
+/// The lines of `text` that name a variant of the enum `name` (a match on
+/// them), comments aside; lines from 1.
+fn variants_named(text: &str, name: &str) -> Vec<usize> {
+    let prefix = format!("{name}::");
     let named = |code: &str| {
-        code.match_indices("ControllerSpec::")
+        code.match_indices(&prefix)
             .any(|(i, p)| code[i + p.len()..].chars().next().is_some_and(|c| c.is_ascii_uppercase()))
     };
     let lines = text.lines().enumerate();
@@ -700,24 +701,33 @@ fn kind_variants(text: &str) -> Vec<usize> {
 
 /// The check finds a variant, and not the type or its methods.
 #[test]
-fn the_kind_variant_check_finds_a_variant() {
+fn the_variant_check_finds_a_variant() {
     let probe = "use spec::ControllerSpec;\nControllerSpec::CesMpc(s) => s.horizon,\nspec.kind() // ControllerSpec::Ctc\n\
-        let s = ControllerSpec::deserialize(v)?;\n";
-    assert_eq!(kind_variants(probe), [2]);
+        let s = ControllerSpec::deserialize(v)?;\nArmSpec::Urdf(u) => u.file,\n";
+    assert_eq!(variants_named(probe, "ControllerSpec"), [2]);
+    assert_eq!(variants_named(probe, "ArmSpec"), [5]);
 }
 
-/// The controller kinds are dispatched in one place, the registry of
-/// `crates/scenario/src/kinds`: no other library source names a variant
-/// of `ControllerSpec`.
+/// The controller kinds and the robot families are each dispatched in one
+/// place, their registry (`crates/scenario/src/kinds`,
+/// `crates/scenario/src/families`): no other library source names a
+/// variant of `ControllerSpec`, `ArmSpec` or `ResolvedArm`.
 #[test]
-fn controller_kinds_are_dispatched_by_the_registry_only() {
-    let registry = root().join("crates/scenario/src/kinds");
+fn kinds_and_families_are_dispatched_by_their_registry_only() {
     let mut sources = Vec::new();
     for dir in crates().into_iter().filter(|d| !d.ends_with("xtask")).chain([root().join("python")]) {
-        sources.extend(authored_files_under(&dir.join("src")).into_iter().filter(|f| !f.starts_with(&registry)));
+        sources.extend(authored_files_under(&dir.join("src")));
     }
-    let found: Vec<String> = (sources.iter())
-        .flat_map(|f| kind_variants(&read(f)).into_iter().map(move |line| format!("{}:{line}", f.display())))
-        .collect();
-    assert!(found.is_empty(), "a dispatch on the controller kinds outside the registry:\n{}", found.join("\n"));
+    let mut found = Vec::new();
+    for (registry, names) in [("kinds", &["ControllerSpec"][..]), ("families", &["ArmSpec", "ResolvedArm"])] {
+        let registry = root().join("crates/scenario/src").join(registry);
+        for file in sources.iter().filter(|f| !f.starts_with(&registry)) {
+            let text = read(file);
+            for name in names {
+                found
+                    .extend(variants_named(&text, name).into_iter().map(|l| format!("{}:{l}: {name}", file.display())));
+            }
+        }
+    }
+    assert!(found.is_empty(), "a dispatch outside its registry:\n{}", found.join("\n"));
 }

@@ -67,7 +67,6 @@
 //! # Ok::<(), cesmpc_scenario::ScenarioError>(())
 //! ```
 
-mod arm;
 mod build;
 mod config;
 mod culprit;
@@ -75,6 +74,7 @@ mod erased;
 mod erased_plant;
 mod erased_robot;
 mod error;
+mod families;
 mod field;
 mod input_error;
 mod joints;
@@ -93,7 +93,6 @@ mod summary;
 mod terminal_set;
 mod validate;
 
-pub use arm::ResolvedArm;
 pub use build::{ControllerRun, Setup};
 pub use cesmpc_model::ErrorChain;
 pub use config::BoxedController;
@@ -101,6 +100,7 @@ pub use erased::{ErasedController, ErasedStepError, WindowSlices, erase};
 pub use erased_plant::{ErasedPlant, ErasedPlantError};
 pub use erased_robot::{ErasedRobot, ErasedRobotError};
 pub use error::{BuildError, Location, ScenarioError, SyntaxError};
+pub use families::{ResolvedArm, TwoLink, Urdf};
 pub use field::{FieldPath, Segment};
 pub use input_error::InputError;
 pub use locate::position as locate;
@@ -140,14 +140,14 @@ impl Scenario {
         let mut spec: ScenarioSpec =
             toml::from_str(text).map_err(|e| parse_error(text, e).in_source(source).located(text))?;
         // A URDF file is found next to the scenario file.
-        if let (spec::ArmSpec::Urdf { file, .. }, Some(folder)) =
-            (&mut spec.arm, Path::new(source).parent().filter(|_| Path::new(source).is_file()))
+        if let (Some(file), Some(folder)) =
+            (spec.arm.file_mut(), Path::new(source).parent().filter(|_| Path::new(source).is_file()))
             && Path::new(file.as_str()).is_relative()
         {
             *file = folder.join(file.as_str()).display().to_string();
         }
         let located = |e: ScenarioError| e.in_source(source).located(text);
-        let files = ResolvedArm::read(&spec.arm, None).map_err(located)?;
+        let files = spec.arm.read(None).map_err(located)?;
         spec.validate(&files).map_err(located)?;
         Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()), files })
     }
@@ -179,7 +179,7 @@ impl Scenario {
                 return Err(ScenarioError::parse(context, e).in_source(source));
             }
         };
-        let files = ResolvedArm::read(&spec.arm, known).map_err(|e| e.in_source(source))?;
+        let files = spec.arm.read(known).map_err(|e| e.in_source(source))?;
         spec.validate(&files).map_err(|e| e.in_source(source))?;
         Ok(Self { source: source.to_owned(), spec, text: None, files })
     }
@@ -227,7 +227,7 @@ impl Scenario {
     pub fn edited(&self, edit: impl FnOnce(&mut ScenarioSpec)) -> Result<Self, ScenarioError> {
         let mut spec = self.spec.clone();
         edit(&mut spec);
-        let files = ResolvedArm::read(&spec.arm, Some(&self.files)).map_err(|e| e.in_source(&self.source))?;
+        let files = spec.arm.read(Some(&self.files)).map_err(|e| e.in_source(&self.source))?;
         spec.validate(&files).map_err(|e| e.in_source(&self.source))?;
         Ok(Self { source: self.source.clone(), spec, text: None, files })
     }

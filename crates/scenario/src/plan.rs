@@ -7,21 +7,18 @@ use std::sync::Arc;
 
 use cesmpc_contour::{ContourDistance, Path, Timing, Trajectory};
 use cesmpc_control::Reference;
-use cesmpc_model::{Kinematics, TwoLinkArm, Vector};
-use cesmpc_urdf::UrdfChain;
+use cesmpc_model::{Kinematics, Vector};
 use nalgebra::SVector;
 use serde::Deserialize;
 
 use crate::FieldPath;
-use crate::arm::ResolvedArm;
-use crate::error::{ScenarioError, field_error, model_error};
-use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::error::{ScenarioError, field_error};
+use crate::families::{ArmVisitor, ResolvedArm, TypedArm};
 use crate::paths::{planar_path, spatial_path};
 use crate::robot::Robot;
-use crate::robots::{chain_reference, two_link_reference};
 use crate::settings::{ArmLimits, per_joint};
-use crate::spec::{ApproachSpec, ArmSpec, LimitsSpec, MAX_STEPS, PathSpec, PerJoint, TimingSpec};
-use crate::validate::{arm_and_path, path_resolution};
+use crate::spec::{ApproachSpec, ArmSpec, LimitsSpec, MAX_STEPS, MismatchSpec, PathSpec, PerJoint, TimingSpec};
+use crate::validate::path_resolution;
 
 /// A desired path with its task dimension erased.
 #[derive(Clone)]
@@ -270,39 +267,27 @@ impl ReferenceRecipe {
         }
         self.path.validate()?;
         let timing = self.timing.resolve(self.path.is_closed())?;
-        let files = ResolvedArm::read(&self.arm, None)?;
-        arm_and_path(&self.arm, &self.path, files.joints())?;
+        let resolved = self.arm.read(None)?;
+        self.arm.check(&self.path, &MismatchSpec::default(), resolved.joints())?;
         let count = steps + 1 + self.look_ahead;
-        let (chain, initial, posture_gain) = match &files {
-            ResolvedArm::Urdf { chain, initial, posture_gain, .. } => (chain, initial, *posture_gain),
-            ResolvedArm::TwoLink { params, elbow } => {
-                let (params, elbow) = (*params, *elbow);
-                let model = TwoLinkArm::new(params).map_err(|e| model_error("arm", e))?;
-                let trajectory = Trajectory { path: planar_path(&self.path)?, timing };
-                let margin = self.singularity_margin;
-                let reference = two_link_reference(&model, elbow, &trajectory, period, margin, count)?;
-                return Ok(ReferenceArrays::of(&self.approached(reference, &model, &ArmLimits::two_link())?));
-            }
-        };
-        /// The chain's reference, typed by its number of joints.
-        struct Build<'a>(&'a ReferenceRecipe, &'a UrdfChain, usize, Timing, (&'a PerJoint, f64));
-        impl ChainVisitor for Build<'_> {
+        /// The arm's reference, typed.
+        struct Build<'a>(&'a ReferenceRecipe, &'a ResolvedArm, usize, Timing);
+        impl ArmVisitor for Build<'_> {
             type Output = ReferenceArrays;
-            fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+            fn visit<A: TypedArm<R, N, D>, R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
-                task: ChainTask<'_, R, N, D>,
+                arm: &A,
             ) -> Result<ReferenceArrays, ScenarioError> {
-                let Build(recipe, chain, count, timing, ik) = self;
-                let model = task.model(&chain.description, "arm.file")?;
-                let trajectory = Trajectory { path: (task.path)(&recipe.path)?, timing };
+                let Build(recipe, resolved, count, timing) = self;
+                let model = arm.model()?;
+                let trajectory = Trajectory { path: arm.path(&recipe.path)?, timing };
                 let (period, margin) = (recipe.sample_period, recipe.singularity_margin);
-                let reference =
-                    chain_reference(&model, &chain.position_limits, ik, &trajectory, period, margin, count)?;
-                Ok(ReferenceArrays::of(&recipe.approached(reference, &model, &ArmLimits::of_chain(chain))?))
+                let limits = resolved.limits();
+                let reference = arm.reference(&model, &trajectory, (period, margin, count), &limits.position)?;
+                Ok(ReferenceArrays::of(&recipe.approached(reference, &model, &limits)?))
             }
         }
-        let plane = || self.path.chain_plane();
-        visit_chain(chain.joint_names.len(), plane, Build(self, chain, count, timing, (initial, posture_gain)))
+        resolved.visit(|| self.path.chain_plane(), Build(self, &resolved, count, timing))
     }
 
     /// `reference` with the approach from `start`, if the recipe has one,

@@ -1,11 +1,12 @@
 //! The scenario schema. Units: SI (kg, m, s, rad, N m).
 
-use cesmpc_model::{Elbow, VelocityReading};
+use cesmpc_model::VelocityReading;
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::FieldPath;
 use crate::error::ScenarioError;
+pub use crate::families::{ArmSpec, TwoLinkSpec, UrdfSpec};
 pub use crate::kinds::{CesMpcSpec, ControllerSpec, CtcSpec, Mpc33OneStepSpec, Mpc33PrintedSpec, MpcSpec};
 
 /// Largest number of control steps of a run (memory: about 0.5 kB per step).
@@ -267,63 +268,6 @@ pub struct FaultSpec {
     pub seed: Option<u64>,
     /// Fraction of the torque limit left (`torque-limit-drop` only).
     pub factor: Option<f64>,
-}
-
-/// `[arm]`: the arm as the controllers know it, chosen by `model`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum ArmSpec {
-    /// `model = "two-link"`: the paper's planar two-link arm with point
-    /// masses at the link tips (two joints, planar task space).
-    TwoLink {
-        /// Tip mass of link 1, kg.
-        m1: f64,
-        /// Tip mass of link 2, kg.
-        m2: f64,
-        /// Length of link 1, m.
-        l1: f64,
-        /// Length of link 2, m.
-        l2: f64,
-        /// Gravity, m/s², along -y.
-        g: f64,
-        /// Inverse-kinematics branch used for the joint reference (default
-        /// positive).
-        #[serde(default)]
-        elbow: Elbow,
-    },
-    /// `model = "urdf"`: the serial chain from `base` to `tip` of a URDF
-    /// file (2 to 7 moving joints; task space: the position of the tip
-    /// link's origin in the base frame, gravity along -z).
-    Urdf {
-        /// The URDF file; a relative path is taken from the scenario file's
-        /// folder.
-        file: String,
-        /// Base link.
-        base: String,
-        /// Tip link.
-        tip: String,
-        /// Configuration the inverse kinematics starts from, and the rest
-        /// configuration of the posture term, rad (default 0 for every
-        /// joint).
-        #[serde(default = "default_zero")]
-        initial: PerJoint,
-        /// Gain of the posture term in the null space, 1/s (default 1).
-        #[serde(default = "default_posture_gain")]
-        posture_gain: f64,
-        /// Gravity in the base frame, m/s² (default `[0, 0, -9.81]`, the
-        /// URDF convention; e.g. a wall-mounted arm has it along another
-        /// axis).
-        #[serde(default = "default_gravity")]
-        gravity: [f64; 3],
-    },
-}
-
-fn default_gravity() -> [f64; 3] {
-    [0.0, 0.0, -cesmpc_urdf::GRAVITY]
-}
-
-fn default_posture_gain() -> f64 {
-    1.0
 }
 
 /// `[plant]`: the simulated arm.

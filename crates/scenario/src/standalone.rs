@@ -5,20 +5,18 @@
 
 use serde::Deserialize;
 
-use cesmpc_model::{PlantSettings, TwoLinkArm, Vector};
+use cesmpc_model::{PlantSettings, Vector};
 
 use crate::FieldPath;
-use crate::arm::ResolvedArm;
 use crate::config::{BoxedController, ControllerConfig, GuardConfig, TerminalRequest};
 use crate::erased::{ErasedController, erase, row};
-use crate::erased_robot::{ErasedRobot, Limits, erase_robot};
-use crate::error::{ScenarioError, model_error};
-use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::erased_robot::{ErasedRobot, erase_robot};
+use crate::error::ScenarioError;
+use crate::families::{ArmVisitor, ResolvedArm, TypedArm};
 use crate::robot::Robot;
-use crate::settings::{ArmLimits, torque_limits};
+use crate::settings::torque_limits;
 use crate::spec::{ArmSpec, ControllerSpec, GuardSpec, LimitsSpec, PerJoint, PlaneSpec};
 use crate::terminal_set::TerminalSet;
-use cesmpc_urdf::UrdfChain;
 
 /// A controller and the robot it is for, with the scenario schema's
 /// tables: `arm` as `[arm]` and `controller` as a `[controller.<name>]`
@@ -157,9 +155,9 @@ impl ControllerRecipe {
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
                 model: R,
-                chain: Option<&UrdfChain>,
+                arm: &ResolvedArm,
             ) -> Result<TerminalSet, ScenarioError> {
-                let (config, request, plant) = self.0.config_for::<N>(chain)?;
+                let (config, request, plant) = self.0.config_for::<N>(arm)?;
                 let Some(request) = request else {
                     return Err(ScenarioError::invalid(
                         "controller.mode",
@@ -218,9 +216,9 @@ impl ControllerRecipe {
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
                 model: R,
-                chain: Option<&UrdfChain>,
+                arm: &ResolvedArm,
             ) -> Result<V::Output, ScenarioError> {
-                let controller = self.recipe.controller_for::<_, N, D>(&model, chain, self.terminal)?;
+                let controller = self.recipe.controller_for::<_, N, D>(&model, arm, self.terminal)?;
                 Ok(self.visitor.visit(controller))
             }
         }
@@ -229,15 +227,16 @@ impl ControllerRecipe {
 
     /// The recipe's controller configuration for `N` joints, the terminal
     /// set it needs designed (if any) and the plant settings it was
-    /// resolved for, validated first: a URDF `chain`'s
-    /// efforts stand in for a missing torque limit, and its position and
-    /// speed limits (the two-link arm's stated ones without a chain), with
-    /// the default margins, are what a predictive controller keeps.
+    /// resolved for, validated first: the limits the `arm` states (a URDF
+    /// file's efforts) stand in for a missing torque limit, and its
+    /// position and speed limits, with `limits` and its margins, are what a
+    /// predictive controller keeps.
     fn config_for<const N: usize>(
         &self,
-        chain: Option<&UrdfChain>,
+        arm: &ResolvedArm,
     ) -> Result<(ControllerConfig<N>, Option<TerminalRequest<N>>, PlantSettings<N>), ScenarioError> {
-        let default_limits = chain.map(|c| c.torque_limits.as_slice());
+        let arm = arm.limits();
+        let default_limits = arm.torque.as_deref();
         let period = self.sample_period;
         if !(period.is_finite() && period > 0.0) {
             return Err(ScenarioError::invalid("sample_period", period, "must be finite and > 0"));
@@ -254,7 +253,6 @@ impl ControllerRecipe {
         // The arm's position and speed limits (the URDF file's, the two-link
         // arm's stated ones) with `[limits]` in their place, tightened by its
         // margins, as a scenario keeps them.
-        let arm = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
         let (_, limits) = arm.resolve::<N>(&self.limits, torque_limit)?;
         let (config, request) = ControllerConfig::resolve(
             name,
@@ -270,15 +268,15 @@ impl ControllerRecipe {
     /// one) designed over the reference or given.
     fn controller_for<R: Robot<N, D>, const N: usize, const D: usize>(
         &self,
-        arm: &R,
-        chain: Option<&UrdfChain>,
+        model: &R,
+        arm: &ResolvedArm,
         terminal: Terminal<'_>,
     ) -> Result<BoxedController<N, D>, ScenarioError> {
-        let (mut config, request, plant) = self.config_for::<N>(chain)?;
+        let (mut config, request, plant) = self.config_for::<N>(arm)?;
         match (request, terminal) {
             (Some(request), Terminal::Design(reference)) => {
                 let samples = joint_samples::<N>(reference)?;
-                let set = request.design(arm, &config, &plant, &samples)?;
+                let set = request.design(model, &config, &plant, &samples)?;
                 request.apply(&mut config, set);
             }
             (Some(request), Terminal::Given(given)) => {
@@ -294,9 +292,9 @@ impl ControllerRecipe {
             }
             (None, Terminal::Design(_)) => {}
         }
-        let controller = config.instantiate(arm)?;
+        let controller = config.instantiate(model)?;
         match self.guard {
-            Some(g) => GuardConfig::new(g, &plant)?.wrap(controller, arm),
+            Some(g) => GuardConfig::new(g, &plant)?.wrap(controller, model),
             None => Ok(controller),
         }
     }
@@ -315,12 +313,11 @@ enum Terminal<'a> {
 trait ModelVisitor {
     /// What the visit returns.
     type Output;
-    /// Called with the model and the URDF chain it was made from (`None`
-    /// for the paper's arm).
+    /// Called with the model and the arm it was made from.
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
         self,
         model: R,
-        chain: Option<&UrdfChain>,
+        arm: &ResolvedArm,
     ) -> Result<Self::Output, ScenarioError>;
 }
 
@@ -332,41 +329,30 @@ fn visit_model<V: ModelVisitor>(
     plane: Option<&PlaneSpec>,
     visitor: V,
 ) -> Result<V::Output, ScenarioError> {
-    let files = ResolvedArm::read(arm, None)?;
-    if plane.is_some() && files.chain().map(|c| c.joint_names.len()) != Some(2) {
+    let resolved = arm.read(None)?;
+    if plane.is_some() && !resolved.takes_plane() {
         return Err(ScenarioError::invalid(
             "plane",
             "given",
             "only a two-joint URDF chain takes a plane (its task coordinates); the others move in their own task space",
         ));
     }
-    let chain = match &files {
-        ResolvedArm::TwoLink { params, .. } => {
-            let arm = TwoLinkArm::new(*params).map_err(|e| model_error("arm", e))?;
-            return visitor.visit::<_, 2, 2>(arm, None);
-        }
-        ResolvedArm::Urdf { chain, .. } => chain,
-    };
-    /// The chain's model, typed by its number of joints.
-    struct Chain<'a, V> {
-        chain: &'a UrdfChain,
-        visitor: V,
-    }
-    impl<V: ModelVisitor> ChainVisitor for Chain<'_, V> {
+    /// The arm's model, typed.
+    struct Model<'a, V>(&'a ResolvedArm, V);
+    impl<V: ModelVisitor> ArmVisitor for Model<'_, V> {
         type Output = V::Output;
-        fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
+        fn visit<A: TypedArm<R, N, D>, R: Robot<N, D>, const N: usize, const D: usize>(
             self,
-            task: ChainTask<'_, R, N, D>,
+            arm: &A,
         ) -> Result<V::Output, ScenarioError> {
-            let model = task.model(&self.chain.description, "arm.file")?;
-            self.visitor.visit(model, Some(self.chain))
+            self.1.visit(arm.model()?, self.0)
         }
     }
     let plane = || {
         let missing = || ScenarioError::invalid("plane", "missing", "a two-joint chain moves in a plane: give `plane`");
         plane.ok_or_else(missing)?.plane()
     };
-    visit_chain(chain.joint_names.len(), plane, Chain { chain, visitor })
+    resolved.visit(plane, Model(&resolved, visitor))
 }
 
 /// The robot model of `arm` (the scenario schema's `[arm]`: the paper's
@@ -389,11 +375,9 @@ pub fn erased_robot(
         fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
             self,
             model: R,
-            chain: Option<&UrdfChain>,
+            arm: &ResolvedArm,
         ) -> Result<Box<dyn ErasedRobot>, ScenarioError> {
-            let names = chain.map_or_else(|| (1..=N).map(|j| format!("joint{j}")).collect(), |c| c.joint_names.clone());
-            let limits = chain.map(|c| Limits { torque: c.torque_limits.clone(), position: c.position_limits.clone() });
-            Ok(erase_robot(model, names, limits))
+            Ok(erase_robot(model, arm.joint_names(), arm.stated_limits()))
         }
     }
     visit_model(arm, plane, Erase).map_err(|e| e.in_source(source))

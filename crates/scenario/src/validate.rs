@@ -3,18 +3,17 @@
 //! (written once, in the crate that owns each rule).
 
 use cesmpc_contour::Timing;
-use cesmpc_model::{InvalidParameter, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::InvalidParameter;
 
 use crate::FieldPath;
-use crate::arm::ResolvedArm;
-use crate::error::{ScenarioError, field_error, model_error};
-use crate::joints::{ChainTask, ChainVisitor, visit_chain};
+use crate::error::{ScenarioError, field_error};
+use crate::families::{ArmVisitor, ResolvedArm, TypedArm};
 use crate::paths::spline_of;
 use crate::robot::Robot;
 use crate::settings::ArmLimits;
 use crate::spec::{
-    ArmSpec, ControllerSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec, PerJoint,
-    ScenarioSpec, TimingSpec, is_file_name,
+    ControllerSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec, PerJoint, ScenarioSpec,
+    TimingSpec, is_file_name,
 };
 
 /// A spline's waypoints in `D` coordinates, dispatched on their count.
@@ -41,19 +40,19 @@ pub(crate) fn path_resolution(field: &str, value: usize) -> Result<(), ScenarioE
 }
 
 /// Field checks that name the field.
-struct Check;
+pub(crate) struct Check;
 
 impl Check {
-    fn finite(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
+    pub(crate) fn finite(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be a finite number")) }
     }
     fn positive(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() && v > 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and > 0")) }
     }
-    fn non_negative(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
+    pub(crate) fn non_negative(field: impl Into<FieldPath>, v: f64) -> Result<f64, ScenarioError> {
         if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(ScenarioError::invalid(field, v, "must be finite and >= 0")) }
     }
-    fn joints(
+    pub(crate) fn joints(
         field: &str,
         v: &PerJoint,
         joints: usize,
@@ -88,7 +87,6 @@ impl ScenarioSpec {
                 "must be letters, digits, '-', '_' or '.', start with a letter or digit (it names the output folder)",
             ));
         }
-        let chain = files.chain();
         let n = files.joints();
         let p = &self.plant;
         if !(1..=MAX_SUBSTEPS).contains(&p.substeps) {
@@ -150,42 +148,19 @@ impl ScenarioSpec {
             }
             spec.check_sizes(&FieldPath::parse("controller").key(name))?;
         }
-        arm_and_path(&self.arm, &self.path, n)?;
-        // A URDF arm's file is read by now (`chain` is its chain).
-        let limits = chain.map_or_else(ArmLimits::two_link, ArmLimits::of_chain);
-        match &self.arm {
-            ArmSpec::TwoLink { .. } => {
-                if !m.is_two_link() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "mass, payload or payload_offset",
-                        "these are a URDF arm's; the two-link arm takes the factors m1, m2, l1, l2",
-                    ));
-                }
-                self.validate_components::<2>(&ArmLimits::two_link())
-            }
-            ArmSpec::Urdf { .. } => {
-                if !m.is_urdf() {
-                    return Err(ScenarioError::invalid(
-                        "plant.mismatch",
-                        "m1, m2, l1 or l2",
-                        "these factors are the two-link arm's; a URDF arm takes mass, payload and payload_offset",
-                    ));
-                }
-                struct Components<'a>(&'a ScenarioSpec, &'a ArmLimits);
-                impl ChainVisitor for Components<'_> {
-                    type Output = ();
-                    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
-                        self,
-                        _: ChainTask<'_, R, N, D>,
-                    ) -> Result<(), ScenarioError> {
-                        self.0.validate_components::<N>(self.1)
-                    }
-                }
-                let plane = || self.path.chain_plane();
-                visit_chain(n, plane, Components(self, &limits))
+        self.arm.check(&self.path, &self.plant.mismatch, n)?;
+        /// The components' checks for the arm's joint count.
+        struct Components<'a>(&'a ScenarioSpec, &'a ArmLimits);
+        impl ArmVisitor for Components<'_> {
+            type Output = ();
+            fn visit<A: TypedArm<R, N, D>, R: Robot<N, D>, const N: usize, const D: usize>(
+                self,
+                _: &A,
+            ) -> Result<(), ScenarioError> {
+                self.0.validate_components::<N>(self.1)
             }
         }
+        files.visit(|| self.path.chain_plane(), Components(self, &files.limits()))
     }
 
     /// The checks of the components the scenario builds (plant, metrics,
@@ -194,62 +169,6 @@ impl ScenarioSpec {
     fn validate_components<const N: usize>(&self, arm: &ArmLimits) -> Result<(), ScenarioError> {
         self.components::<N>(arm).map(drop)
     }
-}
-
-/// The checks of an `[arm]` (of `n` joints) and the `[path]` it follows
-/// together: the paper's arm is planar and takes no `[path.plane]`; a URDF
-/// arm needs a path in space or a planar shape placed by `[path.plane]`, and
-/// a chain of fewer than 3 joints a planar one; `arm.initial` has one finite
-/// value per joint and `arm.posture_gain` is `>= 0`.
-///
-/// # Errors
-/// [`ScenarioError::Invalid`] naming the field.
-pub(crate) fn arm_and_path(arm: &ArmSpec, path: &PathSpec, n: usize) -> Result<(), ScenarioError> {
-    let spatial = path.is_spatial();
-    match arm {
-        ArmSpec::TwoLink { m1, m2, l1, l2, g, .. } => {
-            TwoLinkArm::new(TwoLinkParams { m1: *m1, m2: *m2, l1: *l1, l2: *l2, g: *g })
-                .map_err(|e| model_error("arm", e))?;
-            if spatial {
-                return Err(ScenarioError::invalid("path", "3-D", "the two-link arm is planar: give a planar shape"));
-            }
-            if path.plane().is_some() {
-                return Err(ScenarioError::invalid(
-                    "path.plane",
-                    "given",
-                    "the two-link arm moves in its own x-y plane; [path.plane] places a shape for a URDF arm",
-                ));
-            }
-        }
-        ArmSpec::Urdf { initial, posture_gain, .. } => {
-            match (spatial, path.plane()) {
-                (false, None) => {
-                    return Err(ScenarioError::invalid(
-                        "path.plane",
-                        "missing",
-                        "a URDF arm needs [path.plane] to place a planar shape in space (or shape = \"spatial-circle\")",
-                    ));
-                }
-                (false, Some(plane)) => {
-                    plane.plane()?;
-                }
-                (true, _) if n < 3 => {
-                    return Err(ScenarioError::invalid(
-                        "path",
-                        "3-D",
-                        format!(
-                            "a chain of {n} joints cannot follow a path in 3-D: give a planar shape and [path.plane], \
-                             the plane it moves in"
-                        ),
-                    ));
-                }
-                (true, _) => {}
-            }
-            Check::joints("arm.initial", initial, n, Check::finite)?;
-            Check::non_negative("arm.posture_gain", *posture_gain)?;
-        }
-    }
-    Ok(())
 }
 
 impl PathSpec {
