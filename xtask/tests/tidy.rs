@@ -731,3 +731,23 @@ fn kinds_and_families_are_dispatched_by_their_registry_only() {
     }
     assert!(found.is_empty(), "a dispatch outside its registry:\n{}", found.join("\n"));
 }
+
+/// A scenario's components are resolved in one pass: validation calls
+/// `ScenarioSpec::components` once and keeps the result, which the build
+/// uses.
+#[test]
+fn components_are_resolved_in_one_place() {
+    let calls: Vec<String> = authored_files_under(&root().join("crates/scenario/src"))
+        .iter()
+        .flat_map(|f| {
+            let text = read(f);
+            let lines: Vec<(usize, String)> = (text.lines().enumerate())
+                .filter(|(_, l)| l.split("//").next().unwrap_or_default().contains(".components::<"))
+                .map(|(i, _)| (i + 1, f.display().to_string()))
+                .collect();
+            lines.into_iter().map(|(line, file)| format!("{file}:{line}"))
+        })
+        .collect();
+    assert_eq!(calls.len(), 1, "{calls:?}");
+    assert!(calls[0].contains("validate.rs"), "{calls:?}");
+}

@@ -10,7 +10,6 @@ use crate::FieldPath;
 use crate::config::{BoxedController, Components, ControllerConfig, GuardConfig};
 use crate::error::ScenarioError;
 use crate::robot::Robot;
-use crate::settings::ArmLimits;
 use crate::spec::ScenarioSpec;
 use crate::terminal_set::TerminalKey;
 
@@ -98,17 +97,21 @@ pub(crate) struct RobotParts<R, const N: usize, const D: usize> {
     pub(crate) path: Arc<dyn Path<D>>,
     pub(crate) reference: Reference<N, D>,
     pub(crate) steps: usize,
-    /// The limits the arm states (a URDF file's `<limit>`s).
-    pub(crate) arm_limits: ArmLimits,
 }
 
 impl<R: Robot<N, D>, const N: usize, const D: usize> Setup<R, N, D> {
-    /// The robot-independent part of building: the scenario's components
-    /// resolved for `N` joints, the initial state and the terminal sets of
-    /// the dual- and terminal-mode controllers (one synthesis per design).
-    pub(crate) fn assemble(spec: &ScenarioSpec, parts: RobotParts<R, N, D>) -> Result<Self, ScenarioError> {
-        let Components { plant, limits, metrics, faults, guard, initial_error, approach, controllers: resolved } =
-            spec.components::<N>(&parts.arm_limits)?;
+    /// The robot-independent part of building, from the scenario's
+    /// `components` resolved for `N` joints: the initial state and the
+    /// terminal sets of the dual- and terminal-mode controllers (one
+    /// synthesis per design).
+    pub(crate) fn assemble(
+        spec: &ScenarioSpec,
+        parts: RobotParts<R, N, D>,
+        components: Components<N>,
+    ) -> Result<Self, ScenarioError> {
+        let Components {
+            plant, limits, metrics, faults, guard, initial_error, approach, controllers: resolved, ..
+        } = components;
         // The start first: a wrong start is the error a user should see.
         let start = parts.reference.at(0).q + initial_error;
         check_start(&limits, &start)?;

@@ -30,12 +30,16 @@ pub type BoxedController<const N: usize, const D: usize> = Box<dyn Controller<N,
 
 /// Everything of a scenario that a setup needs besides the robot, resolved
 /// for `N` joints.
+#[derive(Debug, Clone)]
 pub(crate) struct Components<const N: usize> {
     /// `[plant]` with the run's period.
     pub(crate) plant: PlantSettings<N>,
     /// The arm's limits with `[limits]` and the plant's torque limits (the
     /// controllers keep them tightened by `[limits]`'s margins).
     pub(crate) limits: JointLimits<N>,
+    /// The limits the controllers keep: `limits` tightened by `[limits]`'s
+    /// margins.
+    pub(crate) kept: JointLimits<N>,
     /// `[metrics]`.
     pub(crate) metrics: MetricSettings,
     /// `[[fault]]`.
@@ -99,6 +103,7 @@ impl ScenarioSpec {
         Ok(Components {
             plant,
             limits,
+            kept,
             metrics,
             faults,
             guard: guard.transpose()?,

@@ -5,12 +5,12 @@ use std::sync::Arc;
 use cesmpc_contour::Path;
 use cesmpc_model::{ChainDescription, InPlane, Plane, SerialChain};
 
-use crate::build::Setup;
 use crate::error::ScenarioError;
 use crate::paths::{planar_path, spatial_path};
 use crate::robot::Robot;
+use crate::robot_setup::{CheckedArm, chain_joints, robots};
 use crate::robot_setup::{MAX_JOINTS, MIN_JOINTS};
-use crate::robot_setup::{RobotSetup, chain_joints, robots};
+use crate::robots::Checked;
 
 /// The error for a URDF chain of `n` moving joints outside
 /// `MIN_JOINTS..=MAX_JOINTS`.
@@ -24,16 +24,22 @@ fn unsupported_joints(n: usize) -> ScenarioError {
 
 /// What a chain of `N` joints is as a robot with a `D`-dimensional task:
 /// the task coordinates of its tip and the paths it can follow.
-pub(crate) struct ChainTask<'a, R, const N: usize, const D: usize> {
+pub(crate) struct ChainTask<R, const N: usize, const D: usize> {
     /// The chain seen in its task coordinates (itself, or in a plane).
-    pub(crate) robot: &'a dyn Fn(SerialChain<N>) -> R,
+    robot: Arc<dyn Fn(SerialChain<N>) -> R + Send + Sync>,
     /// The path of `[path]` in those coordinates.
     pub(crate) path: fn(&crate::spec::PathSpec) -> Result<Arc<dyn Path<D>>, ScenarioError>,
-    /// The variant of [`RobotSetup`] that holds its setup.
-    pub(crate) setup: fn(Box<Setup<R, N, D>>) -> RobotSetup,
+    /// The variant of [`CheckedArm`] that holds its checked scenario.
+    pub(crate) checked: fn(Box<Checked<R, N, D>>) -> CheckedArm,
 }
 
-impl<R, const N: usize, const D: usize> ChainTask<'_, R, N, D> {
+impl<R, const N: usize, const D: usize> Clone for ChainTask<R, N, D> {
+    fn clone(&self) -> Self {
+        Self { robot: self.robot.clone(), path: self.path, checked: self.checked }
+    }
+}
+
+impl<R, const N: usize, const D: usize> ChainTask<R, N, D> {
     /// The chain `description` (of `N` moving joints) as this task's robot.
     ///
     /// # Errors
@@ -52,7 +58,7 @@ pub(crate) trait ChainVisitor {
     /// Called with the chain's task for its number of joints `N`.
     fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
         self,
-        task: ChainTask<'_, R, N, D>,
+        task: ChainTask<R, N, D>,
     ) -> Result<Self::Output, ScenarioError>;
 }
 
@@ -63,7 +69,7 @@ trait ChainRobot<const N: usize, const D: usize>: Robot<N, D> {
     /// planar task and is called only then.
     fn robot(
         plane: impl FnOnce() -> Result<Plane, ScenarioError>,
-    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError>;
+    ) -> Result<impl Fn(SerialChain<N>) -> Self + Send + Sync + 'static, ScenarioError>;
 
     /// The path of `[path]` in the task coordinates.
     fn path(spec: &crate::spec::PathSpec) -> Result<Arc<dyn Path<D>>, ScenarioError>;
@@ -72,7 +78,7 @@ trait ChainRobot<const N: usize, const D: usize>: Robot<N, D> {
 impl<const N: usize> ChainRobot<N, 2> for InPlane<SerialChain<N>> {
     fn robot(
         plane: impl FnOnce() -> Result<Plane, ScenarioError>,
-    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError> {
+    ) -> Result<impl Fn(SerialChain<N>) -> Self + Send + Sync + 'static, ScenarioError> {
         let plane = plane()?;
         Ok(move |c| InPlane::new(c, plane))
     }
@@ -85,7 +91,7 @@ impl<const N: usize> ChainRobot<N, 2> for InPlane<SerialChain<N>> {
 impl<const N: usize> ChainRobot<N, 3> for SerialChain<N> {
     fn robot(
         _: impl FnOnce() -> Result<Plane, ScenarioError>,
-    ) -> Result<impl Fn(SerialChain<N>) -> Self, ScenarioError> {
+    ) -> Result<impl Fn(SerialChain<N>) -> Self + Send + Sync + 'static, ScenarioError> {
         Ok(|c| c)
     }
 
@@ -110,9 +116,9 @@ pub(crate) fn visit_chain<V: ChainVisitor>(
         ($($(#[doc = $doc:expr])* $variant:ident: $robot:ty, $n:literal, $d:literal $(, $chain:ident)?;)*) => {
             match joints {
                 $($(chain_joints!($chain $n) => {
-                    let robot = <$robot as ChainRobot<$n, $d>>::robot(plane)?;
+                    let robot = Arc::new(<$robot as ChainRobot<$n, $d>>::robot(plane)?);
                     let path = <$robot as ChainRobot<$n, $d>>::path;
-                    visitor.visit(ChainTask { robot: &robot, path, setup: RobotSetup::$variant })
+                    visitor.visit(ChainTask { robot, path, checked: CheckedArm::$variant })
                 })?)*
                 n => Err(unsupported_joints(n)),
             }
@@ -135,7 +141,7 @@ mod tests {
             type Output = (usize, usize);
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
-                _: ChainTask<'_, R, N, D>,
+                _: ChainTask<R, N, D>,
             ) -> Result<(usize, usize), ScenarioError> {
                 Ok((N, D))
             }

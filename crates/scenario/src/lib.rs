@@ -107,6 +107,7 @@ pub use locate::position as locate;
 pub use log_metrics::{LogArrays, log_metrics};
 pub use plan::{ErasedPath, ReferenceArrays, ReferenceRecipe};
 pub use robot::Robot;
+use robot_setup::CheckedArm;
 pub use robot_setup::{MAX_JOINTS, MIN_JOINTS, NamedMetrics, RobotSetup, RunsVisitor, SetupVisitor};
 pub use spec::{ApproachSpec, ScenarioSpec};
 pub use standalone::{ControllerRecipe, ControllerVisitor, JointSamples, erased_robot};
@@ -117,7 +118,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// A parsed and validated scenario.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Scenario {
     /// Where it came from (file name, or a label for built-in text).
     pub source: String,
@@ -128,6 +129,17 @@ pub struct Scenario {
     text: Option<String>,
     /// `[arm]` resolved, its file read once.
     files: ResolvedArm,
+    /// What validation resolved: the arm typed by its robot type and the
+    /// components for its joints, from which [`Scenario::build`] builds.
+    checked: CheckedArm,
+}
+
+/// Two scenarios are equal when they came from the same place with the
+/// same content (what validation resolved follows from it).
+impl PartialEq for Scenario {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.source, &self.spec, &self.text, &self.files) == (&other.source, &other.spec, &other.text, &other.files)
+    }
 }
 
 impl Scenario {
@@ -148,8 +160,8 @@ impl Scenario {
         }
         let located = |e: ScenarioError| e.in_source(source).located(text);
         let files = spec.arm.read(None).map_err(located)?;
-        spec.validate(&files).map_err(located)?;
-        Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()), files })
+        let checked = spec.check(&files).map_err(located)?;
+        Ok(Self { source: source.to_owned(), spec, text: Some(text.to_owned()), files, checked })
     }
 
     /// Parses and validates a scenario given as a TOML table (e.g. a base
@@ -180,8 +192,8 @@ impl Scenario {
             }
         };
         let files = spec.arm.read(known).map_err(|e| e.in_source(source))?;
-        spec.validate(&files).map_err(|e| e.in_source(source))?;
-        Ok(Self { source: source.to_owned(), spec, text: None, files })
+        let checked = spec.check(&files).map_err(|e| e.in_source(source))?;
+        Ok(Self { source: source.to_owned(), spec, text: None, files, checked })
     }
 
     /// Reads, parses and validates a scenario file.
@@ -228,8 +240,8 @@ impl Scenario {
         let mut spec = self.spec.clone();
         edit(&mut spec);
         let files = spec.arm.read(Some(&self.files)).map_err(|e| e.in_source(&self.source))?;
-        spec.validate(&files).map_err(|e| e.in_source(&self.source))?;
-        Ok(Self { source: self.source.clone(), spec, text: None, files })
+        let checked = spec.check(&files).map_err(|e| e.in_source(&self.source))?;
+        Ok(Self { source: self.source.clone(), spec, text: None, files, checked })
     }
 
     /// `[arm]` resolved, its file read when the scenario was loaded.
@@ -250,7 +262,7 @@ impl Scenario {
     /// [`ScenarioError::Build`] when the path is unreachable or passes too
     /// close to a singularity, or a component rejects its parameters.
     pub fn build(&self) -> Result<RobotSetup, ScenarioError> {
-        RobotSetup::new(&self.spec, &self.files).map_err(|e| {
+        self.checked.build(&self.spec).map_err(|e| {
             let e = e.in_source(&self.source);
             match &self.text {
                 Some(text) => e.located(text),

@@ -6,6 +6,8 @@ use crate::erased::{ErasedController, erase};
 use crate::erased_plant::{ErasedPlant, erase_plant};
 use crate::error::ScenarioError;
 use crate::robot::Robot;
+use crate::robots::Checked;
+use crate::spec::ScenarioSpec;
 use cesmpc_model::{InPlane, SerialChain, TwoLinkArm};
 
 /// The robot types this build supports, the one list of them: per variant
@@ -51,6 +53,21 @@ macro_rules! robot_setup {
         #[non_exhaustive]
         pub enum RobotSetup {
             $($(#[doc = $doc])* $variant(Box<Setup<$robot, $n, $d>>),)*
+        }
+
+        /// A validated scenario, resolved for whichever robot its `[arm]`
+        /// describes, one variant per [`RobotSetup`] variant.
+        #[derive(Debug, Clone)]
+        pub(crate) enum CheckedArm {
+            $($variant(Box<Checked<$robot, $n, $d>>),)*
+        }
+
+        impl CheckedArm {
+            /// The setup of `spec` (the scenario this was checked from), in
+            /// its variant.
+            pub(crate) fn build(&self, spec: &ScenarioSpec) -> Result<RobotSetup, ScenarioError> {
+                match self { $(Self::$variant(checked) => Ok(RobotSetup::$variant(Box::new(checked.build(spec)?))),)* }
+            }
         }
 
         $(impl RunAllCompiled<$n, $d> for Setup<$robot, $n, $d> {

@@ -10,6 +10,7 @@ use crate::error::{ScenarioError, field_error};
 use crate::families::{ArmVisitor, ResolvedArm, TypedArm};
 use crate::paths::spline_of;
 use crate::robot::Robot;
+use crate::robot_setup::CheckedArm;
 use crate::settings::ArmLimits;
 use crate::spec::{
     ControllerSpec, MAX_HORIZON, MAX_PATH_RESOLUTION, MAX_STEPS, MAX_SUBSTEPS, PathSpec, PerJoint, ScenarioSpec,
@@ -80,6 +81,14 @@ impl ScenarioSpec {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the field, the value and the reason.
     pub fn validate(&self, files: &ResolvedArm) -> Result<(), ScenarioError> {
+        self.check(files).map(drop)
+    }
+
+    /// [`ScenarioSpec::validate`], keeping what it resolved: the arm typed
+    /// by its robot type and the components resolved for its joints
+    /// ([`ScenarioSpec::components`], which runs the components' own
+    /// validation), from which the scenario is built.
+    pub(crate) fn check(&self, files: &ResolvedArm) -> Result<CheckedArm, ScenarioError> {
         if !is_file_name(&self.name) {
             return Err(ScenarioError::invalid(
                 "name",
@@ -149,25 +158,18 @@ impl ScenarioSpec {
             spec.check_sizes(&FieldPath::parse("controller").key(name))?;
         }
         self.arm.check(&self.path, &self.plant.mismatch, n)?;
-        /// The components' checks for the arm's joint count.
+        /// The components resolved for the arm's joint count.
         struct Components<'a>(&'a ScenarioSpec, &'a ArmLimits);
         impl ArmVisitor for Components<'_> {
-            type Output = ();
+            type Output = CheckedArm;
             fn visit<A: TypedArm<R, N, D>, R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
-                _: &A,
-            ) -> Result<(), ScenarioError> {
-                self.0.validate_components::<N>(self.1)
+                arm: &A,
+            ) -> Result<CheckedArm, ScenarioError> {
+                Ok(arm.checked(self.0.components::<N>(self.1)?))
             }
         }
         files.visit(|| self.path.chain_plane(), Components(self, &files.limits()))
-    }
-
-    /// The checks of the components the scenario builds (plant, metrics,
-    /// faults, guard, controllers): resolving them for `N` joints
-    /// ([`ScenarioSpec::components`]) runs the components' own validation.
-    fn validate_components<const N: usize>(&self, arm: &ArmLimits) -> Result<(), ScenarioError> {
-        self.components::<N>(arm).map(drop)
     }
 }
 

@@ -16,11 +16,11 @@ use cesmpc_control::Reference;
 use cesmpc_model::Plane;
 use serde::Deserialize;
 
-use crate::build::Setup;
+use crate::config::Components;
 use crate::erased_robot::Limits;
 use crate::error::ScenarioError;
 use crate::robot::Robot;
-use crate::robot_setup::RobotSetup;
+use crate::robot_setup::CheckedArm;
 use crate::settings::ArmLimits;
 use crate::spec::{MismatchSpec, PathSpec};
 
@@ -136,8 +136,9 @@ pub(crate) trait TypedArm<R, const N: usize, const D: usize> {
         position: &[(f64, f64)],
     ) -> Result<Reference<N, D>, ScenarioError>;
 
-    /// The setup in its [`RobotSetup`] variant.
-    fn setup(&self, setup: Box<Setup<R, N, D>>) -> RobotSetup;
+    /// The validated scenario of this arm and its `components`, in its
+    /// [`CheckedArm`] variant.
+    fn checked(&self, components: Components<N>) -> CheckedArm;
 }
 
 /// The schema's [`ArmSpec`], the resolved [`ResolvedArm`] and their

@@ -9,10 +9,11 @@ use cesmpc_model::{Elbow, Plane, TwoLinkArm, TwoLinkParams};
 use serde::Deserialize;
 
 use super::{ArmFamily, ArmVisitor, ResolvedFamily, TypedArm};
-use crate::build::Setup;
+use crate::config::Components;
 use crate::error::{ScenarioError, model_error};
 use crate::paths::planar_path;
-use crate::robot_setup::RobotSetup;
+use crate::robot_setup::CheckedArm;
+use crate::robots::Checked;
 use crate::settings::ArmLimits;
 use crate::spec::{MismatchSpec, PathSpec};
 
@@ -139,7 +140,7 @@ impl TypedArm<TwoLinkArm, 2, 2> for TwoLink {
         .map_err(ScenarioError::build)
     }
 
-    fn setup(&self, setup: Box<Setup<TwoLinkArm, 2, 2>>) -> RobotSetup {
-        RobotSetup::TwoLink(setup)
+    fn checked(&self, components: Components<2>) -> CheckedArm {
+        CheckedArm::TwoLink(Box::new(Checked { arm: Arc::new(*self), components }))
     }
 }

@@ -6,18 +6,19 @@ use std::sync::Arc;
 
 use cesmpc_contour::{Path, Trajectory};
 use cesmpc_control::{IkSettings, Reference};
-use cesmpc_model::{Dynamics, Kinematics, Plane};
+use cesmpc_model::Plane;
 use cesmpc_urdf::UrdfChain;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
 use super::{ArmFamily, ArmVisitor, ResolvedFamily, TypedArm};
-use crate::build::Setup;
+use crate::config::Components;
 use crate::erased_robot::Limits;
 use crate::error::ScenarioError;
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
-use crate::robot_setup::RobotSetup;
+use crate::robot_setup::CheckedArm;
+use crate::robots::Checked;
 use crate::settings::{ArmLimits, per_joint};
 use crate::spec::{MismatchSpec, PathSpec, PerJoint, default_zero};
 use crate::validate::Check;
@@ -181,9 +182,9 @@ impl ResolvedFamily for Urdf {
             type Output = V::Output;
             fn visit<R: Robot<N, D>, const N: usize, const D: usize>(
                 self,
-                task: ChainTask<'_, R, N, D>,
+                task: ChainTask<R, N, D>,
             ) -> Result<V::Output, ScenarioError> {
-                self.1.visit(&TypedChain { arm: self.0, task })
+                self.1.visit(&TypedChain { arm: self.0.clone(), task })
             }
         }
         visit_chain(self.joints(), plane, Typed(self, visitor))
@@ -191,15 +192,18 @@ impl ResolvedFamily for Urdf {
 }
 
 /// A URDF arm as the robot type of its task.
-struct TypedChain<'a, R, const N: usize, const D: usize> {
-    arm: &'a Urdf,
-    task: ChainTask<'a, R, N, D>,
+struct TypedChain<R, const N: usize, const D: usize> {
+    arm: Urdf,
+    task: ChainTask<R, N, D>,
 }
 
-impl<R, const N: usize, const D: usize> TypedArm<R, N, D> for TypedChain<'_, R, N, D>
-where
-    R: Dynamics<N> + Kinematics<N, D>,
-{
+impl<R, const N: usize, const D: usize> Clone for TypedChain<R, N, D> {
+    fn clone(&self) -> Self {
+        Self { arm: self.arm.clone(), task: self.task.clone() }
+    }
+}
+
+impl<R: Robot<N, D>, const N: usize, const D: usize> TypedArm<R, N, D> for TypedChain<R, N, D> {
     fn model(&self) -> Result<R, ScenarioError> {
         self.task.model(&self.arm.chain.description, "arm.file")
     }
@@ -235,7 +239,7 @@ where
         Reference::from_task_space(trajectory, model, &settings, period, count).map_err(ScenarioError::build)
     }
 
-    fn setup(&self, setup: Box<Setup<R, N, D>>) -> RobotSetup {
-        (self.task.setup)(setup)
+    fn checked(&self, components: Components<N>) -> CheckedArm {
+        (self.task.checked)(Box::new(Checked { arm: Arc::new(self.clone()), components }))
     }
 }
