@@ -622,3 +622,48 @@ fn the_kkt_residual_of_known_points_is_known() {
         assert!((r - expected).abs() <= 1e-12, "at {x:?}: {r}, expected {expected}");
     }
 }
+
+/// A solve made of several has the status of its worst part: failed over
+/// capped over optimal, whatever the order.
+#[test]
+fn the_worse_status_is_the_most_severe() {
+    use SolveStatus::{Failed, MaxIterations, Optimal};
+    let severity = |s: SolveStatus| [Optimal, MaxIterations, Failed].iter().position(|&t| t == s);
+    for a in [Optimal, MaxIterations, Failed] {
+        for b in [Optimal, MaxIterations, Failed] {
+            let expected = if severity(a) >= severity(b) { a } else { b };
+            assert_eq!(a.worse(b), expected, "{a:?} and {b:?}");
+        }
+    }
+}
+
+/// Equilibration scales by `1/sqrt(H_ii)` where that diagonal is positive
+/// and finite, and leaves the other variables unscaled: `x = D z` maps the
+/// scaled problem's data back exactly.
+#[test]
+fn equilibration_scales_only_positive_finite_diagonals() {
+    let mut qp = BoxQp::zeros(3);
+    (qp.h[(0, 0)], qp.h[(1, 1)], qp.h[(2, 2)]) = (4.0, 0.0, f64::INFINITY);
+    (qp.f[0], qp.f[1], qp.f[2]) = (1.0, 2.0, 3.0);
+    (qp.lower[0], qp.upper[0]) = (-1.0, 2.0);
+    let mut scale = [0.0; 3];
+    qp.equilibrate(&mut scale);
+    assert_eq!(scale.map(f64::to_bits), [0.5f64, 1.0, 1.0].map(f64::to_bits));
+    assert_eq!((qp.h[(0, 0)], qp.f[0], qp.lower[0], qp.upper[0]), (1.0, 0.5, -2.0, 4.0));
+    assert_eq!((qp.f[1], qp.f[2]), (2.0, 3.0));
+}
+
+/// A minimiser on a bound whose multiplier is positive but below the
+/// primal active set's tolerance (1e-12) is optimal at once: the bound is
+/// not freed (freeing it would only block again, step after step).
+#[test]
+fn a_bound_with_a_tiny_positive_multiplier_stays_active() {
+    for (f, lower, upper) in [(1e-13, 0.0, 1.0), (-1e-13, -1.0, 0.0)] {
+        let mut qp = BoxQp::zeros(1);
+        qp.h[(0, 0)] = 1.0;
+        (qp.f[0], qp.lower[0], qp.upper[0]) = (f, lower, upper);
+        let mut x = [0.0];
+        let info = ActiveSet::new(1, 10).solve(&qp, &mut x);
+        assert_eq!((info.status, info.iterations, x[0]), (SolveStatus::Optimal, 1, 0.0), "f = {f}");
+    }
+}
