@@ -141,3 +141,43 @@ fn the_paper_arms_bound_of_a_point_is_the_point_value() {
         assert!((bound.gain[j] - m[(j, 0)].abs() - m[(j, 1)].abs()).abs() <= 1e-12, "{bound:?} vs {m}");
     }
 }
+
+/// The linear part of a known form at known symbols is its known value.
+#[test]
+fn the_linear_part_at_known_symbols_is_known() {
+    let x = BallAffine::<2>::new(1.5, [2.0, -1.0], [0.5, 4.0], 0.25);
+    assert_eq!(x.linear_at(&[0.5, 1.0], &[-1.0, 0.25]), 1.5 + 1.0 - 1.0 - 0.5 + 1.0);
+    assert_eq!(x.err(), 0.25);
+}
+
+/// Each part of a product's error bound is reached: at the symbols where
+/// the product of two forms deviates most from its linear part, the
+/// deviation is within the error and at least the part's exact size
+/// (`e₁²` and `f₁²` deviate by 1/2 from their midpoint, `e₁ f₁` by 1, an
+/// error of 0.5 times `e₁` by 0.5), so a product that drops or shrinks a
+/// part of its error fails here, where sampled symbols rarely reach; and
+/// the error is no larger than the peak (to rounding): the bound is tight.
+#[test]
+fn a_products_error_covers_each_of_its_parts_where_they_peak() {
+    let e1 = BallAffine::<2>::position_of(0, 0.0, 1.0);
+    let f1 = BallAffine::<2>::velocity_of(0, 0.0, 1.0);
+    let blurred = BallAffine::<2>::new(1.0, [0.0; 2], [0.0; 2], 0.5);
+    let (e, f) = ([1.0, 0.0], [1.0, 0.0]);
+    // (x, y, the value x y at the peak, the deviation that must be covered)
+    let cases = [
+        ("e1 e1", e1, e1, 1.0, 0.5),
+        ("f1 f1", f1, f1, 1.0, 0.5),
+        ("e1 f1", e1, f1, 1.0, 1.0),
+        ("f1 e1", f1, e1, 1.0, 1.0),
+        ("(1 ± 0.5) e1", blurred, e1, 1.5, 0.5),
+        ("e1 (1 ± 0.5)", e1, blurred, 1.5, 0.5),
+        ("(1 ± 0.5) f1", blurred, f1, 1.5, 0.5),
+    ];
+    for (name, x, y, value, deviation) in cases {
+        let p = x * y;
+        let off = (value - p.linear_at(&e, &f)).abs();
+        assert!(off >= deviation - 1e-15, "{name}: the peak deviates by {off}, expected {deviation}");
+        assert!(off <= p.err(), "{name}: the peak deviates by {off}, beyond the error {}", p.err());
+        assert!(p.err() <= deviation + 1e-12, "{name}: error {} above the peak's {deviation}", p.err());
+    }
+}

@@ -55,7 +55,7 @@ fn the_papers_arm_as_a_chain_gives_the_closed_form() {
 /// seen in that plane (`InPlane`, normal -y, first axis x: the plane's
 /// (x, y) is the base frame's (x, z)) is the closed-form arm, kinematics
 /// included. A plane that is tilted and offset gives the rotated and
-/// shifted coordinates.
+/// shifted coordinates, and its points map back to their coordinates.
 #[test]
 fn the_papers_arm_in_a_vertical_plane_seen_in_that_plane_is_the_closed_form() {
     let (m1, m2, l1, l2, g) = (1.0, 0.25, 0.2, 0.2, 9.8);
@@ -92,6 +92,17 @@ fn the_papers_arm_in_a_vertical_plane_seen_in_that_plane_is_the_closed_form() {
         assert!((Kinematics::<2, 2>::position(&tilted, &q) - shifted).amax() < 1e-15);
         assert!((Kinematics::<2, 2>::jacobian(&tilted, &q) - rotation * j).amax() < 1e-15);
         assert!((tilted.plane().height(&Kinematics::<2, 3>::position(seen.robot(), &q)) - 0.3).abs() < 1e-15);
+        assert!((seen.potential_energy(&q) - arm.potential_energy(&q)).abs() < 1e-14);
+    }
+    // The plane's points and directions: coordinates back, on the plane,
+    // lengths kept (u and v orthonormal).
+    let plane = tilted.plane();
+    for p in [Vector2::new(0.5, -1.0), Vector2::new(-0.25, 2.0)] {
+        let point = plane.point(&p);
+        assert!((plane.coordinates(&point) - p).amax() < 1e-15, "{p:?}");
+        assert!(plane.height(&point).abs() < 1e-15);
+        assert!((point - plane.origin() - plane.direction(&p)).amax() < 1e-15);
+        assert!((plane.direction(&p).norm() - p.norm()).abs() < 1e-15);
     }
 }
 
