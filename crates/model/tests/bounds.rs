@@ -146,8 +146,8 @@ fn the_paper_arms_bound_of_a_point_is_the_point_value() {
 #[test]
 fn the_linear_part_at_known_symbols_is_known() {
     let x = BallAffine::<2>::new(1.5, [2.0, -1.0], [0.5, 4.0], 0.25);
-    assert_eq!(x.linear_at(&[0.5, 1.0], &[-1.0, 0.25]), 1.5 + 1.0 - 1.0 - 0.5 + 1.0);
-    assert_eq!(x.err(), 0.25);
+    assert_eq!(x.linear_at(&[0.5, 1.0], &[-1.0, 0.25]).to_bits(), 2.0f64.to_bits());
+    assert_eq!(x.err().to_bits(), 0.25f64.to_bits());
 }
 
 /// Each part of a product's error bound is reached: at the symbols where
