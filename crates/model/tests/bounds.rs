@@ -154,7 +154,7 @@ fn the_linear_part_at_known_symbols_is_known() {
 /// the product of two forms deviates most from its linear part, the
 /// deviation is within the error and at least the part's exact size
 /// (`e₁²` and `f₁²` deviate by 1/2 from their midpoint, `e₁ f₁` by 1, an
-/// error of 0.5 times `e₁` by 0.5), so a product that drops or shrinks a
+/// error of 0.5 times `e₁` by 0.5, `(1 ± 0.5)²` by 1.25), so a product that drops or shrinks a
 /// part of its error fails here, where sampled symbols rarely reach; and
 /// the error is no larger than the peak (to rounding): the bound is tight.
 #[test]
@@ -172,6 +172,7 @@ fn a_products_error_covers_each_of_its_parts_where_they_peak() {
         ("(1 ± 0.5) e1", blurred, e1, 1.5, 0.5),
         ("e1 (1 ± 0.5)", e1, blurred, 1.5, 0.5),
         ("(1 ± 0.5) f1", blurred, f1, 1.5, 0.5),
+        ("(1 ± 0.5)²", blurred, blurred, 2.25, 1.25),
     ];
     for (name, x, y, value, deviation) in cases {
         let p = x * y;
