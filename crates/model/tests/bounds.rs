@@ -172,6 +172,7 @@ fn a_products_error_covers_each_of_its_parts_where_they_peak() {
         ("(1 ± 0.5) e1", blurred, e1, 1.5, 0.5),
         ("e1 (1 ± 0.5)", e1, blurred, 1.5, 0.5),
         ("(1 ± 0.5) f1", blurred, f1, 1.5, 0.5),
+        ("f1 (1 ± 0.5)", f1, blurred, 1.5, 0.5),
         ("(1 ± 0.5)²", blurred, blurred, 2.25, 1.25),
     ];
     for (name, x, y, value, deviation) in cases {
