@@ -3,7 +3,7 @@
 //! read once), what that table resolves to ([`ResolvedFamily`]: the arm's
 //! joint count, limits and names) and its typed parts for the robot type
 //! of its joint count ([`TypedArm`]: the models, the path, the joint
-//! reference and the [`RobotSetup`] variant). The list at the end of this
+//! reference and its [`CheckedArm`] variant). The list at the end of this
 //! file is the one place the families are named; from it come the schema's
 //! [`ArmSpec`] (one variant per family, chosen by `model`), the resolved
 //! [`ResolvedArm`] and their dispatch. The robot types themselves are
@@ -61,11 +61,6 @@ pub(crate) trait ResolvedFamily: std::fmt::Debug + Clone + PartialEq {
 
     /// The joints' names.
     fn joint_names(&self) -> Vec<String>;
-
-    /// The torque and position limits the arm's file states, if it has one.
-    fn stated_limits(&self) -> Option<Limits> {
-        None
-    }
 
     /// Whether the arm's task is a plane placed in space, which a plane
     /// (`[path.plane]`, a recipe's `plane`) gives.
@@ -212,11 +207,6 @@ macro_rules! registry {
                 match self { $($(#[cfg($when)])? Self::$variant(r) => r.limits(),)* }
             }
 
-            /// [`ResolvedFamily::stated_limits`].
-            pub(crate) fn stated_limits(&self) -> Option<Limits> {
-                match self { $($(#[cfg($when)])? Self::$variant(r) => r.stated_limits(),)* }
-            }
-
             /// [`ResolvedFamily::takes_plane`].
             pub(crate) fn takes_plane(&self) -> bool {
                 match self { $($(#[cfg($when)])? Self::$variant(r) => r.takes_plane(),)* }
@@ -232,6 +222,16 @@ macro_rules! registry {
             }
         }
     };
+}
+
+impl ResolvedArm {
+    /// The torque and position limits the arm's file states, if it has
+    /// one: those of [`ResolvedFamily::limits`] when they include torque
+    /// limits (a file's efforts).
+    pub(crate) fn stated_limits(&self) -> Option<Limits> {
+        let ArmLimits { torque, position, .. } = self.limits();
+        torque.map(|torque| Limits { torque, position })
+    }
 }
 
 registry! {

@@ -13,7 +13,6 @@ use serde::Deserialize;
 
 use super::{ArmFamily, ArmVisitor, ResolvedFamily, TypedArm};
 use crate::config::Components;
-use crate::erased_robot::Limits;
 use crate::error::ScenarioError;
 use crate::joints::{ChainTask, ChainVisitor, visit_chain};
 use crate::robot::Robot;
@@ -161,10 +160,6 @@ impl ResolvedFamily for Urdf {
 
     fn joint_names(&self) -> Vec<String> {
         self.chain.joint_names.clone()
-    }
-
-    fn stated_limits(&self) -> Option<Limits> {
-        Some(Limits { torque: self.chain.torque_limits.clone(), position: self.chain.position_limits.clone() })
     }
 
     fn takes_plane(&self) -> bool {
