@@ -256,6 +256,51 @@ mod tests {
         assert_eq!(free.clamp_acceleration(&qdd, &Vector::<2>::new(1e3, 0.0), &Vector::<2>::new(1e3, 0.0), t), qdd);
     }
 
+    /// Where one bound binds, the clamped acceleration is that bound's:
+    /// the next position on the limit it would cross, the next speed at
+    /// its limit, the acceleration at its limit.
+    #[test]
+    fn the_clamped_acceleration_is_the_binding_bounds() {
+        let l = limits();
+        let t = 0.002;
+        let clamp = |q: f64, qd: f64, qdd: f64| {
+            let (q, qd) = (Vector::<2>::new(q, 0.0), Vector::<2>::new(qd, 0.0));
+            let a = l.clamp_acceleration(&Vector::<2>::new(qdd, qdd), &q, &qd, t);
+            (a, q[0] + qd[0] * t + a[0] * 0.5 * t * t, qd[0] + a[0] * t)
+        };
+        let (_, next_q, _) = clamp(-0.999, -1.99, -3e3);
+        assert!((next_q + 1.0).abs() < 1e-12, "onto the lower limit: {next_q}");
+        let (_, next_q, _) = clamp(2.999, 1.9, 300.0);
+        assert!((next_q - 3.0).abs() < 1e-12, "onto the upper limit: {next_q}");
+        let (a, _, next_qd) = clamp(0.0, 1.99, 1e4);
+        assert!((next_qd - 2.0).abs() < 1e-12 && (a[0] - 5.0).abs() < 1e-9, "onto the speed limit: {next_qd}");
+        assert!((a[1] - 50.0).abs() < 1e-300, "at the acceleration limit: {a}");
+    }
+
+    #[test]
+    fn a_range_of_one_point_is_used_fully_at_it_and_infinitely_beyond() {
+        let point = JointLimits { lower: Vector::<2>::new(0.5, 0.0), upper: Vector::<2>::new(0.5, 0.0), ..limits() };
+        assert!((point.position_use(0, 0.5) - 1.0).abs() < 1e-300);
+        assert!(point.position_use(0, 0.6).is_infinite() && point.position_use(1, -1e-9).is_infinite());
+    }
+
+    #[test]
+    fn state_limits_are_any_finite_position_or_speed_limit() {
+        let free = JointLimits::torque_only(Vector::<2>::new(1.0, 1.0));
+        assert!(!free.has_state_limits() && !free.has_rate_limits());
+        assert!(limits().has_state_limits());
+        let rates_only =
+            JointLimits { acceleration: Vector::<2>::new(1.0, 1.0), torque_rate: Vector::<2>::new(1.0, 1.0), ..free };
+        assert!(!rates_only.has_state_limits() && rates_only.has_rate_limits());
+        let mut lower = free;
+        lower.lower[1] = -1.0;
+        let mut upper = free;
+        upper.upper[1] = 1.0;
+        let mut speed = free;
+        speed.velocity[1] = 1.0;
+        assert!(lower.has_state_limits() && upper.has_state_limits() && speed.has_state_limits());
+    }
+
     #[test]
     fn bad_limits_and_margins_are_named() {
         assert!(limits().validate().is_ok());

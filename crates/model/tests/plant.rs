@@ -63,6 +63,19 @@ fn friction_dissipates_energy() {
     }
 }
 
+/// The friction law at known speeds: `b q' + c tanh(q' / v_s)`, odd in the
+/// speed, `b q' ± c` far beyond the smoothing speed.
+#[test]
+fn friction_is_viscous_plus_smoothed_coulomb_at_known_speeds() {
+    let f = Friction { viscous: Vector2::new(0.5, 0.0), coulomb: Vector2::new(2.0, 0.3), smoothing_velocity: 0.1 };
+    let at_smoothing = f.torque(&Vector2::new(0.1, -0.1));
+    assert!((at_smoothing[0] - (0.05 + 2.0 * 1f64.tanh())).abs() < 1e-15, "{at_smoothing}");
+    assert!((at_smoothing[1] + 0.3 * 1f64.tanh()).abs() < 1e-15, "{at_smoothing}");
+    let fast = f.torque(&Vector2::new(-10.0, 10.0));
+    assert!((fast[0] - (-5.0 - 2.0)).abs() < 1e-12 && (fast[1] - 0.3).abs() < 1e-12, "{fast}");
+    assert_eq!(f.torque(&Vector2::zeros()), Vector2::zeros());
+}
+
 #[test]
 fn torque_is_saturated_and_bad_commands_are_errors() {
     let mut s = settings(0.002, 10);

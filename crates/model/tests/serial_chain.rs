@@ -6,8 +6,8 @@
 //! joints.
 
 use cesmpc_model::{
-    ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, SerialChain, TwoLinkArm,
-    TwoLinkParams, Vector,
+    ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, RigidBody, SerialChain,
+    TwoLinkArm, TwoLinkParams, Vector,
 };
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
 use proptest::prelude::*;
@@ -246,6 +246,43 @@ proptest! {
         let jd = (c.jacobian(&(q + qd * h)) - c.jacobian(&(q - qd * h))) / (2.0 * h) * qd;
         prop_assert!((jd - c.jacobian_dot_qd(&q, &qd)).amax() < 1e-6 * (1.0 + jd.amax()));
     }
+}
+
+/// Bodies combine by the parallel-axis theorem: two point masses `m1` at
+/// `a` and `m2` at `b` are `m1 + m2` at their weighted mean with inertia
+/// `μ (|d|² I - d dᵀ)`, `μ = m1 m2 / (m1 + m2)`, `d = a - b`; a body of
+/// point masses moved to another frame is its moved points combined; the
+/// inertias of massless bodies add.
+#[test]
+fn rigid_bodies_combine_by_the_parallel_axis_theorem() {
+    let (a, b) = (Vector3::new(0.3, -0.1, 0.2), Vector3::new(-0.2, 0.4, 0.1));
+    let pair = RigidBody::point(2.0, a).plus(RigidBody::point(3.0, b));
+    let d = a - b;
+    let closed_form = (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * (2.0 * 3.0 / 5.0);
+    assert!((pair.mass - 5.0).abs() < 1e-15);
+    assert!((pair.com - (a * 2.0 + b * 3.0) / 5.0).norm() < 1e-15, "{}", pair.com);
+    assert!((pair.about_com - closed_form).amax() < 1e-15, "{}", pair.about_com);
+
+    let points = [
+        RigidBody::point(1.0, Vector3::new(0.1, 0.0, 0.0)),
+        RigidBody::point(0.5, Vector3::new(0.0, 0.3, 0.0)),
+        RigidBody::point(2.0, Vector3::new(0.0, -0.1, 0.2)),
+        RigidBody::point(0.7, Vector3::new(-0.2, 0.1, -0.3)),
+    ];
+    let t =
+        Isometry3::from_parts(Translation3::new(0.5, -1.0, 0.25), UnitQuaternion::from_euler_angles(0.4, -1.1, 2.0));
+    let combine = |bodies: &mut dyn Iterator<Item = RigidBody>| bodies.fold(RigidBody::ZERO, RigidBody::plus);
+    let moved_body = combine(&mut points.iter().copied()).moved(&t);
+    let moved_points = combine(&mut points.iter().map(|p| p.moved(&t)));
+    assert!((moved_body.mass - moved_points.mass).abs() < 1e-15);
+    assert!((moved_body.com - moved_points.com).norm() < 1e-15, "{} {}", moved_body.com, moved_points.com);
+    let inertia = moved_body.about_com;
+    assert!((inertia - moved_points.about_com).amax() < 1e-14, "{inertia} {}", moved_points.about_com);
+    assert!(inertia.amax() > 0.1, "an extended body: {inertia}");
+
+    let spinning = |k: f64| RigidBody { about_com: Matrix3::from_diagonal_element(k), ..RigidBody::ZERO };
+    let massless = spinning(0.2).plus(spinning(0.3));
+    assert!(massless.mass.abs() < 1e-300 && (massless.about_com - Matrix3::from_diagonal_element(0.5)).amax() < 1e-15);
 }
 
 #[test]

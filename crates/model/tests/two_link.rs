@@ -57,6 +57,28 @@ fn inverse_kinematics_refuses_unreachable_points() {
     }
 }
 
+/// `q1` is in `(-pi, pi]` on a ring of targets all round the base, on both
+/// branches, where `atan2(y, x)` minus the elbow's angle leaves that range
+/// (below the negative x axis), and at `q1 = pi` itself (the arm stretched
+/// along the negative x axis).
+#[test]
+fn inverse_kinematics_gives_q1_in_minus_pi_to_pi() {
+    let arm = paper_arm();
+    let pi = std::f64::consts::PI;
+    let mut targets: Vec<_> = (0..24)
+        .map(|k| f64::from(k) * pi / 12.0 + 0.01)
+        .map(|phi| Vector2::new(0.3 * phi.cos(), 0.3 * phi.sin()))
+        .collect();
+    targets.push(Vector2::new(-0.4, 0.0));
+    for p in targets {
+        for elbow in [Elbow::Positive, Elbow::Negative] {
+            let q = arm.inverse_kinematics(&p, elbow).unwrap();
+            assert!(q.x > -pi && q.x <= pi, "{p:?} {elbow:?}: q1 = {}", q.x);
+            assert!((arm.position(&q) - p).norm() < 1e-12, "{p:?} {elbow:?}");
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -123,6 +145,7 @@ proptest! {
         let elbow = if positive { Elbow::Positive } else { Elbow::Negative };
         let q = arm.inverse_kinematics(&p, elbow).unwrap();
         prop_assert!((arm.position(&q) - p).norm() < 1e-12);
+        prop_assert!(q.x > -std::f64::consts::PI && q.x <= std::f64::consts::PI, "q1 = {}", q.x);
         prop_assert_eq!(q.y >= 0.0, positive);
         let det = arm.jacobian(&q).determinant();
         prop_assert!((det.abs() - 0.04 * arm.singularity_measure(&q)).abs() < 1e-14);
