@@ -1,4 +1,5 @@
 use cesmpc_model::{JointLimits, TorqueBounds, Vector};
+use nalgebra::DMatrix;
 
 use crate::LmiError;
 use crate::certificate::{TerminalSet, certify_terminal_set};
@@ -13,6 +14,9 @@ const START_POSITION_MARGIN: f64 = 0.05;
 const START_VELOCITY_MARGIN: f64 = 1.0;
 /// Fraction of the proved acceleration bound that is used.
 const SAFETY: f64 = 0.9;
+/// Passes of the design after which a set whose extent still leaves the
+/// region of its acceleration bound is an error.
+const MAX_DESIGN_PASSES: usize = 4;
 
 /// What the terminal ingredients of the dual mode are designed for: the
 /// stage weights of the MPC, the torque limits and the reference the arm
@@ -55,17 +59,18 @@ pub enum TerminalMethod {
 /// design: the procedure that the scenarios run.
 ///
 /// The acceleration bound `v_max` comes from the torque limits over the
-/// reference ([`v_max_from_torque_limits`], safety 0.9) with margins equal
-/// to Ω's own half-widths: from 0.05 rad and 1 rad/s, one fixed-point pass
-/// (margins grown to the first solution's half-widths and solved again when
-/// it did not fit). The design is the maximum-volume SDP with the stage
+/// reference ([`v_max_from_torque_limits`], safety 0.9) with margins
+/// that hold Ω: from 0.05 rad and 1 rad/s, grown to the extent of Ω and
+/// solved again until Ω lies within them (the second pass on every design
+/// tried). The design is the maximum-volume SDP with the stage
 /// weights and `R = 0` on the acceleration, or the LQR of the same weights
 /// ([`TerminalMethod`]); either is certified.
 ///
 /// # Errors
 /// [`LmiError::NoMargin`] when the reference torque alone reaches a limit,
-/// [`LmiError::InvalidParameter`] for bad data, and the synthesis' errors
-/// when the SDP cannot be solved and certified.
+/// [`LmiError::Unsettled`] when Ω still leaves the region after four
+/// passes, [`LmiError::InvalidParameter`] for bad data, and the synthesis'
+/// errors when the SDP cannot be solved and certified.
 pub fn terminal_ingredients<R: TorqueBounds<N> + Sync, const N: usize>(
     model: &R,
     design: &TerminalDesign<'_, N>,
@@ -134,14 +139,24 @@ fn room_within<const N: usize>(
 }
 
 /// [`terminal_ingredients`] with the problem its set was certified for.
+///
+/// `v_max` is proved over the states within `position_margin` and
+/// `velocity_margin` (Euclidean norms over the joints) of the reference,
+/// so the set is accepted only when its own extent lies within them: the
+/// largest Euclidean norm over Ω of its position part, `sqrt(λ_max)` of
+/// `S`'s position block, and of its velocity part. The margins start at
+/// 0.05 rad and 1 rad/s and grow to the extent of each pass's set; larger
+/// margins give a smaller `v_max` and a smaller set, so the second pass
+/// fits on every design tried (the paper's circle with weights 0.01 to
+/// 1000 and torque limits 1 to 100 times the paper's).
 fn designed<R: TorqueBounds<N> + Sync, const N: usize>(
     model: &R,
     design: &TerminalDesign<'_, N>,
 ) -> Result<(TerminalSet, TerminalSetProblem), LmiError> {
     let (mut position_margin, mut velocity_margin) = (START_POSITION_MARGIN, START_VELOCITY_MARGIN);
     let samples = design.reference.to_vec();
-    let mut pass = 0;
-    loop {
+    let mut extent = (f64::NAN, f64::NAN);
+    for _ in 0..MAX_DESIGN_PASSES {
         let region = OperatingRegion { samples: samples.clone(), position_margin, velocity_margin, safety: SAFETY };
         let v_max = v_max_from_torque_limits(model, &region, &design.torque_limit)?;
         let problem = TerminalSetProblem::double_integrator(
@@ -155,14 +170,23 @@ fn designed<R: TorqueBounds<N> + Sync, const N: usize>(
             TerminalMethod::MaxVolume => synthesize(&problem)?,
             TerminalMethod::Lqr { r } => lqr_terminal_set(&problem, &[r; N])?,
         };
-        let widths = &set.diagnostics.half_widths;
-        let position_width = widths[..N].iter().copied().fold(0.0, f64::max);
-        let velocity_width = widths[N..].iter().copied().fold(0.0, f64::max);
-        pass += 1;
-        if (position_width <= position_margin && velocity_width <= velocity_margin) || pass == 2 {
+        extent = (block_extent(&set.s, 0, N), block_extent(&set.s, N, N));
+        if extent.0 <= position_margin && extent.1 <= velocity_margin {
             return Ok((set, problem));
         }
-        position_margin = position_margin.max(position_width);
-        velocity_margin = velocity_margin.max(velocity_width);
+        position_margin = position_margin.max(extent.0);
+        velocity_margin = velocity_margin.max(extent.1);
     }
+    Err(LmiError::Unsettled { passes: MAX_DESIGN_PASSES, position_extent: extent.0, velocity_extent: extent.1 })
+}
+
+/// The largest Euclidean norm of the coordinates `start..start + len` of
+/// `δ` over `{δᵀ S⁻¹ δ <= 1}`: `sqrt(λ_max)` of that diagonal block of `S`
+/// (∞ when not finite).
+fn block_extent(s: &DMatrix<f64>, start: usize, len: usize) -> f64 {
+    let block = s.view((start, start), (len, len)).into_owned();
+    if !block.iter().all(|v| v.is_finite()) {
+        return f64::INFINITY;
+    }
+    block.symmetric_eigenvalues().iter().fold(0.0f64, |a, &b| a.max(b)).sqrt()
 }

@@ -103,6 +103,19 @@ pub enum LmiError {
         /// Its limit, N m.
         limit: f64,
     },
+    /// The terminal set's extent still leaves the region over which its
+    /// acceleration bound was proved after `passes` passes of the design.
+    #[error(
+        "the terminal set does not settle: after {passes} passes it reaches {position_extent:.4} rad and {velocity_extent:.4} rad/s from the reference, beyond the region its acceleration bound holds in"
+    )]
+    Unsettled {
+        /// Passes of the design.
+        passes: usize,
+        /// Largest position deviation over the last set, rad.
+        position_extent: f64,
+        /// Largest velocity deviation over the last set, rad/s.
+        velocity_extent: f64,
+    },
     /// A reference sample is at or beyond a position or speed limit: no
     /// terminal set fits inside the limits around it.
     #[error("no room within the limits: joint {}'s reference {quantity} reaches its limit at sample {sample}", .joint + 1)]

@@ -22,9 +22,16 @@ fn svec_is_clarabels_upper_triangle_with_sqrt2_and_preserves_the_inner_product()
     m.add_constant(1, 1, 2.0);
     m.add_term(0, 2, 0, 3.0);
     m.add_term(2, 0, 1, -1.0);
+    m.add_term(1, 2, 1, 0.0);
+    m.add_constant(2, 1, 0.25);
     let expected =
-        DMatrix::from_row_slice(3, 3, &[0.0, 0.0, 3.0 * 0.5 - 4.0, 0.0, 2.0, 0.0, 3.0 * 0.5 - 4.0, 0.0, 0.0]);
+        DMatrix::from_row_slice(3, 3, &[0.0, 0.0, 3.0 * 0.5 - 4.0, 0.0, 2.0, 0.25, 3.0 * 0.5 - 4.0, 0.25, 0.0]);
     assert_relative_eq!(m.evaluate(&[0.5, 4.0]), expected, epsilon = 1e-15);
+    // Clarabel's rows: `s = b - A x` is `svec(M(x))`.
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    m.append_to(&mut a, &mut b, 2);
+    let s: Vec<f64> = a.iter().zip(&b).map(|(row, b)| b - row[0] * 0.5 - row[1] * 4.0).collect();
+    assert_relative_eq!(DVector::from_vec(s), DVector::from_vec(svec(&expected)), epsilon = 1e-15);
 }
 
 /// ERRATA 14: Q = diag(10 I, 0), R = 0, T = 2 ms, v_max = 50 rad/s²: per
@@ -56,6 +63,28 @@ fn reproduces_the_reference_values_of_errata_14() {
     printed(d.spectral_radius, 0.978, 0.001);
     assert!(d.decrease_eigenvalues.iter().all(|&e| e <= 1e-9 * set.p.max()), "{:?}", d.decrease_eigenvalues);
     assert!(d.max_input.iter().all(|&v| v <= 50.0 * (1.0 + 1e-9)));
+    assert!(d.back_off >= 1.0 && d.back_off < 1.0 + 1e-6, "back-off {}", d.back_off);
+}
+
+/// The input weight `R` enters the SDP through its factor's rows: with the
+/// joints coupled by `Q` (one block, two inputs, both rows of `R`'s factor
+/// used) the solver's answer satisfies the decrease inequality with `HᵀRH`
+/// as it is certified, so the certificate backs `P` off by no more than
+/// the solver's accuracy. `R`'s rows misplaced in the SDP leave a
+/// violation of 0.05 or an infeasible SDP. (With `R` 0.5 and 0.3 instead,
+/// the coupled SDP ends `AlmostSolved` with a violation of 0.69 that no
+/// back-off removes: an error, never a silent set; the decoupled joints of
+/// the double integrator are solved block by block and certify.)
+#[test]
+fn an_input_weight_is_in_the_sdp_as_it_is_certified() {
+    let mut problem =
+        TerminalSetProblem::double_integrator(0.002, &[10.0, 4.0], &[1e-3, 1e-3], &[1e-4, 2e-4], &[30.0, 60.0])
+            .unwrap();
+    problem.q[(0, 1)] = 1.0;
+    problem.q[(1, 0)] = 1.0;
+    let set = synthesize(&problem).unwrap();
+    let d = &set.diagnostics;
+    assert_eq!(d.blocks, 1, "{d:?}");
     assert!(d.back_off >= 1.0 && d.back_off < 1.0 + 1e-6, "back-off {}", d.back_off);
 }
 
@@ -202,6 +231,9 @@ fn a_split_synthesis_reports_the_sum_of_its_blocks_solves() {
         .diagnostics;
     let parts: Vec<_> = (0..3).map(|j| one(q1[j], v_max[j])).collect();
     assert_eq!(whole.blocks, 3, "{whole:?}");
+    let weighted_inputs =
+        synthesize(&TerminalSetProblem::double_integrator(0.002, &q1, &[0.0; 3], &[1e-3; 3], &v_max).unwrap()).unwrap();
+    assert_eq!(weighted_inputs.diagnostics.blocks, 3, "an input weight couples nothing: {weighted_inputs:?}");
     let sum: u32 = parts.iter().map(|d| d.iterations).sum();
     assert!(whole.iterations.abs_diff(sum) * 10 <= sum, "{} iterations, the blocks alone {sum}", whole.iterations);
     assert!(whole.solve_time > 0.0 && parts.iter().all(|d| d.solve_time > 0.0), "{whole:?}");

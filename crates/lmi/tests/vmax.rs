@@ -1,8 +1,10 @@
 //! The acceleration bound derived from the torque limits.
 
-use cesmpc_lmi::{LmiError, OperatingRegion, v_max_from_torque_limits};
+use cesmpc_lmi::{
+    LmiError, OperatingRegion, TerminalDesign, TerminalMethod, terminal_ingredients, v_max_from_torque_limits,
+};
 use cesmpc_model::Dynamics;
-use nalgebra::Vector2;
+use nalgebra::{DMatrix, Vector2};
 
 use crate::paper::{arm, circle_samples};
 use proptest::prelude::*;
@@ -24,6 +26,58 @@ fn paper_arm_bound_is_set_by_joint_two() {
     let msg = e.to_string();
     let (start, end) = ("no acceleration margin: joint 2: the reference torque ", " N m reaches the limit 0.3 N m");
     assert!(msg.starts_with(start) && msg.ends_with(end), "{msg}");
+}
+
+/// The largest Euclidean norm of `(δ_i, δ_j)` over `{δᵀ S⁻¹ δ <= 1}`: the
+/// square root of the larger eigenvalue of that 2 x 2 block of `S`, in
+/// closed form.
+fn extent(s: &DMatrix<f64>, i: usize, j: usize) -> f64 {
+    let (a, b, d) = (s[(i, i)], s[(i, j)], s[(j, j)]);
+    (0.5 * (a + d) + (0.25 * (a - d).powi(2) + b * b).sqrt()).sqrt()
+}
+
+/// The local law's largest input over the designed set is within the
+/// acceleration bound proved over the set's own extent, by the
+/// maximum-volume SDP and the LQR, for designs whose set from the first
+/// guess of the extent (0.05 rad, 1 rad/s) reaches beyond it in position
+/// and speed (weights 10 and 1e-3), in position only (0.1 and 1: that set
+/// takes inputs of 19.17 rad/s² where 18.80 are proved), in speed only
+/// (1000 and 1e-3, torque limits 100 and 10 N m), or in neither (1000
+/// and 1): the bound holds wherever the local law acts.
+#[test]
+fn the_local_laws_inputs_are_within_the_bound_proved_over_the_sets_extent() {
+    let samples = circle_samples(0.002, 200);
+    let designs =
+        [(10.0, 1e-3, [10.0, 1.0]), (0.1, 1.0, [10.0, 1.0]), (1000.0, 1e-3, [100.0, 10.0]), (1000.0, 1.0, [10.0, 1.0])];
+    for (q1, q2, torque_limit) in designs {
+        for method in [TerminalMethod::MaxVolume, TerminalMethod::Lqr { r: 1e-4 }] {
+            let design = TerminalDesign {
+                period: 0.002,
+                q1: Vector2::repeat(q1),
+                q2: Vector2::repeat(q2),
+                torque_limit: Vector2::from(torque_limit),
+                reference: &samples,
+                method,
+            };
+            let set = terminal_ingredients(&arm(), &design).unwrap();
+            let (position, velocity) = (extent(&set.s, 0, 1), extent(&set.s, 2, 3));
+            let region = OperatingRegion {
+                samples: samples.clone(),
+                position_margin: position,
+                velocity_margin: velocity,
+                safety: 0.9,
+            };
+            let proved = v_max_from_torque_limits(&arm(), &region, &design.torque_limit).unwrap();
+            let inputs = &set.diagnostics.max_input;
+            let context = format!(
+                "q1 {q1}, q2 {q2}, limits {torque_limit:?}, {method:?}: extent {position} rad, {velocity} rad/s"
+            );
+            assert!(
+                (0..2).all(|j| inputs[j] <= proved[j] * (1.0 + 1e-9)),
+                "{context}: inputs {inputs:?}, bound {proved}"
+            );
+        }
+    }
 }
 
 proptest! {
