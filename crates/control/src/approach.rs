@@ -150,7 +150,8 @@ impl<const N: usize, const D: usize> Reference<N, D> {
 
 /// The `steps` samples of the approach over `T_a = steps T` (the first at
 /// `start`, the last one period before the path's first sample), or the
-/// first sample that leaves a bound.
+/// first sample that leaves a bound (the samples after it are not made: a
+/// duration that fails early costs little).
 fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
     start: &Vector<N>,
     end: &ReferenceSample<N, D>,
@@ -164,7 +165,6 @@ fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
     let coefficients: [[f64; 3]; N] =
         std::array::from_fn(|j| quintic(end.q[j] - start[j], end.qd[j], end.qdd[j], duration));
     let mut samples = Vec::with_capacity(steps);
-    let mut first_excess = None;
     for k in 0..steps {
         let t = k as f64 * period;
         let mut sample = ReferenceSample { q: *start, qd: Vector::zeros(), qdd: Vector::zeros(), ..*end };
@@ -173,13 +173,10 @@ fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
             sample.q[j] += dq;
             sample.qd[j] = qd;
             sample.qdd[j] = qdd;
-            if first_excess.is_some() {
-                continue;
-            }
             let speed = (settings.speed_fraction * limits.velocity[j]).max(end.qd[j].abs());
             let acceleration = settings.acceleration.max(end.qdd[j].abs());
             if !limits.position_within(j, sample.q[j]) {
-                first_excess = Some(ReferenceError::JointLimit {
+                return Err(ReferenceError::JointLimit {
                     t,
                     joint: j,
                     value: sample.q[j],
@@ -187,10 +184,9 @@ fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
                     upper: limits.upper[j],
                 });
             } else if qd.abs() > speed * (1.0 + 1e-9) {
-                first_excess =
-                    Some(ReferenceError::Approach { t, joint: j, quantity: "speed", value: qd, bound: speed });
+                return Err(ReferenceError::Approach { t, joint: j, quantity: "speed", value: qd, bound: speed });
             } else if qdd.abs() > acceleration * (1.0 + 1e-9) {
-                first_excess = Some(ReferenceError::Approach {
+                return Err(ReferenceError::Approach {
                     t,
                     joint: j,
                     quantity: "acceleration",
@@ -202,8 +198,5 @@ fn approach_samples<const N: usize, const D: usize, K: Kinematics<N, D>>(
         sample.position = kinematics.position(&sample.q);
         samples.push(sample);
     }
-    match first_excess {
-        Some(e) => Err(e),
-        None => Ok(samples),
-    }
+    Ok(samples)
 }

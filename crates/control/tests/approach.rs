@@ -157,6 +157,39 @@ fn an_approach_to_a_moving_start_ends_at_its_speed() {
     assert_relative_eq!(b.qd - a.qd, (a.qdd + b.qdd) * (0.5 * PERIOD), epsilon = 1e-6);
 }
 
+/// Where no duration keeps the approach within a limit, it is refused
+/// naming that limit, and the durations tried (200 lengthenings, to 17 000
+/// times the first) cost little: each stops at its first sample beyond
+/// the limit. A joint starts above the path's first sample, which moves
+/// up and accelerates: the quintic comes down past it and turns, and
+/// leaves the range just below and 1 rad above that sample further the
+/// longer it takes (its excursions grow with `q_r' T_a` and
+/// `q_r'' T_a²`).
+#[test]
+fn an_approach_that_no_duration_keeps_within_a_limit_is_refused_quickly() {
+    let arm = arm();
+    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
+    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    let first = reference.samples()[0];
+    let j = if first.qd[0] > 0.0 { 0 } else { 1 };
+    assert!(first.qd[j] > 0.1, "{}", first.qd);
+    let mut tight = limits();
+    tight.lower[j] = first.q[j] - 1e-4;
+    tight.upper[j] = first.q[j] + 1.0;
+    let mut start = first.q;
+    start[j] += 0.2;
+    let clock = std::time::Instant::now();
+    let refused = reference.with_approach(&start, &tight, &ApproachSettings::default(), &arm);
+    let elapsed = clock.elapsed().as_secs_f64();
+    match refused {
+        Err(ReferenceError::JointLimit { joint, value, lower, upper, .. }) => {
+            assert!(joint == j && !(lower..=upper).contains(&value), "joint {joint}: {value} in [{lower}, {upper}]");
+        }
+        other => panic!("expected the lower limit of joint {j}, got {other:?}"),
+    }
+    assert!(elapsed < 1.0, "{elapsed} s");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
     /// From any start within the limits: at rest at the start, within every
