@@ -190,6 +190,94 @@ fn an_approach_that_no_duration_keeps_within_a_limit_is_refused_quickly() {
     assert!(elapsed < 1.0, "{elapsed} s");
 }
 
+/// Where the acceleration bound sets the duration (a joint moving 0.8 rad
+/// at 0.5 rad/s², its speed limits far), it is the rest-to-rest quintic's:
+/// `sqrt(10/√3 |Δq| / a)`, 3.04 s, rounded up to a period.
+#[test]
+fn the_acceleration_bound_sets_the_duration_where_it_binds() {
+    let arm = arm();
+    let reference = path_reference(&arm);
+    let first = reference.samples()[0];
+    let start = first.q + Vector2::new(0.8, 0.1);
+    let fast = JointLimits { velocity: Vector2::new(50.0, 50.0), ..limits() };
+    let settings = ApproachSettings { speed_fraction: 0.8, acceleration: 0.5 };
+    let with = reference.with_approach(&start, &fast, &settings, &arm).unwrap();
+    let duration = closed_form_duration(first.q - start, &fast, &settings);
+    assert_relative_eq!(duration, (10.0 / 3f64.sqrt() * 0.8 / 0.5f64).sqrt(), max_relative = 1e-15);
+    assert_eq!(with.approach_steps(), (duration / PERIOD).ceil() as usize, "T_a = {duration} s");
+}
+
+/// The quintic from `(q0, 0, 0)` to `(q1, v1, a1)` over `t1`, from its six
+/// boundary conditions solved as a linear system (a second formulation of
+/// the closed form): `(q, q', q'')` at `t`.
+fn quintic_by_solve(q0: f64, (q1, v1, a1): (f64, f64, f64), t1: f64, t: f64) -> (f64, f64, f64) {
+    let m = nalgebra::Matrix3::new(
+        t1.powi(3),
+        t1.powi(4),
+        t1.powi(5),
+        3.0 * t1.powi(2),
+        4.0 * t1.powi(3),
+        5.0 * t1.powi(4),
+        6.0 * t1,
+        12.0 * t1.powi(2),
+        20.0 * t1.powi(3),
+    );
+    let c = m.lu().solve(&nalgebra::Vector3::new(q1 - q0, v1, a1)).unwrap();
+    (
+        q0 + c[0] * t.powi(3) + c[1] * t.powi(4) + c[2] * t.powi(5),
+        3.0 * c[0] * t.powi(2) + 4.0 * c[1] * t.powi(3) + 5.0 * c[2] * t.powi(4),
+        6.0 * c[0] * t + 12.0 * c[1] * t.powi(2) + 20.0 * c[2] * t.powi(3),
+    )
+}
+
+/// To a moving start close by the rest-to-rest bound is too short for the
+/// acceleration (85 periods, 0.01 rad away) or the speed (71 periods,
+/// 0.03 rad ahead of a path moving at 0.36 and 0.16 rad/s, with no
+/// acceleration bound to speak of) it must reach: the approach
+/// lengthens the duration by 5 % at a time (`k ← ⌈1.05 k⌉ + 1` periods)
+/// and takes the first that keeps every sample within the position range,
+/// the speed bound `max(f v, |q_r'|)` and the acceleration bound
+/// `max(a, |q_r''|)`: the same as a search over that sequence with the
+/// quintic solved from its boundary conditions.
+#[test]
+fn the_approach_takes_the_first_lengthened_duration_within_its_bounds() {
+    let arm = arm();
+    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
+    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    let first = reference.samples()[0];
+    let cases = [
+        (Vector2::new(0.01, -0.01), ApproachSettings { speed_fraction: 0.5, acceleration: 2.0 }),
+        (Vector2::new(0.03, 0.03), ApproachSettings { speed_fraction: 0.2, acceleration: 1e3 }),
+    ];
+    for (offset, settings) in cases {
+        let start = first.q + offset;
+        let lim = limits();
+        let within = |steps: usize| {
+            let t1 = steps as f64 * PERIOD;
+            (0..steps).all(|k| {
+                (0..2).all(|j| {
+                    let (q, qd, qdd) =
+                        quintic_by_solve(start[j], (first.q[j], first.qd[j], first.qdd[j]), t1, k as f64 * PERIOD);
+                    let speed = (settings.speed_fraction * lim.velocity[j]).max(first.qd[j].abs());
+                    let acceleration = settings.acceleration.max(first.qdd[j].abs());
+                    lim.position_within(j, q)
+                        && qd.abs() <= speed * (1.0 + 1e-9)
+                        && qdd.abs() <= acceleration * (1.0 + 1e-9)
+                })
+            })
+        };
+        let bound = closed_form_duration(first.q - start, &lim, &settings);
+        let shortest = ((bound / PERIOD) * (1.0 - 1e-12)).ceil() as usize;
+        let mut expected = shortest;
+        while !within(expected) {
+            expected = (expected as f64 * 1.05).ceil() as usize + 1;
+        }
+        assert!(expected > shortest, "the case needs a lengthening ({shortest} periods fit)");
+        let with = reference.with_approach(&start, &lim, &settings, &arm).unwrap();
+        assert_eq!(with.approach_steps(), expected, "the rest-to-rest bound is {shortest} periods");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
     /// From any start within the limits: at rest at the start, within every

@@ -3,7 +3,7 @@
 //! Riccati recursion iterated to its fixed point, and the equation's
 //! residual; the estimator's gains are that solution for its model.
 
-use cesmpc_control::{EstimatorSettings, SteadyStateKalman};
+use cesmpc_control::{EstimatorSettings, SteadyStateKalman, quantisation_std};
 use nalgebra::{DMatrix, Vector2};
 use proptest::prelude::*;
 
@@ -40,6 +40,56 @@ fn a_scalar_random_walk_has_the_closed_form_covariance() {
         let gain = p / (p + r);
         assert!((filter.gain[(0, 0)] - gain).abs() <= 1e-12, "{} vs {gain}", filter.gain[(0, 0)]);
     }
+}
+
+/// The quantisation of an encoder is uniform over one count `Δ = 2π /
+/// counts`: its standard deviation is that of the rounding error over a
+/// fine grid of angles, `Δ / √12`.
+#[test]
+fn the_quantisation_std_is_that_of_the_rounding_error() {
+    for counts in [4096.0, 1000.0, 2.0f64.powi(20)] {
+        let step = std::f64::consts::TAU / counts;
+        let n = 100_000;
+        let mean_square = (0..n)
+            .map(|k| 10.0 * step * f64::from(k) / f64::from(n))
+            .map(|x| (x - (x / step).round() * step).powi(2))
+            .sum::<f64>()
+            / f64::from(n);
+        let std = quantisation_std(counts);
+        assert!((std - mean_square.sqrt()).abs() <= 1e-4 * std, "{counts}: {std} vs {}", mean_square.sqrt());
+    }
+}
+
+/// The filter's model of a joint over one period `t`: constant
+/// acceleration `d` (`q⁺ = q + q' t + d t²/2`, `q'⁺ = q' + d t`), a white
+/// acceleration of spread `σ_a` held over the period (`Q` from
+/// `g = [t²/2, t, 0]`) and a random-walk `d` of spread `σ_d`; the reading
+/// is the position (and velocity) with its own variance.
+#[test]
+fn the_joint_model_is_constant_acceleration_over_a_period() {
+    let t = 0.004;
+    let mut settings = EstimatorSettings::new(t, Vector2::repeat(10.0), Vector2::new(1e-4, 3e-4));
+    settings.acceleration_std = Vector2::new(2.0, 5.0);
+    settings.disturbance_std = Vector2::new(0.1, 0.7);
+    let (a, c, q, r) = settings.joint_model(1);
+    let x = nalgebra::DVector::from_column_slice(&[0.3, -1.2, 4.0]);
+    let next = &a * &x;
+    let expected = [0.3 - 1.2 * t + 4.0 * t * t / 2.0, -1.2 + 4.0 * t, 4.0];
+    assert!((0..3).all(|i| (next[i] - expected[i]).abs() < 1e-15), "{next}");
+    let (sa, sd) = (5.0f64.powi(2), 0.7f64.powi(2));
+    let q_expected = DMatrix::from_row_slice(
+        3,
+        3,
+        &[t.powi(4) / 4.0 * sa, t.powi(3) / 2.0 * sa, 0.0, t.powi(3) / 2.0 * sa, t * t * sa, 0.0, 0.0, 0.0, sd],
+    );
+    assert!((&q - &q_expected).amax() < 1e-18, "{q}");
+    assert_eq!(c, DMatrix::from_row_slice(1, 3, &[1.0, 0.0, 0.0]));
+    assert!((r[(0, 0)] - 9e-8).abs() < 1e-22, "{r}");
+    settings.velocity_std = Some(Vector2::new(1e-2, 2e-2));
+    let (_, c, _, r) = settings.joint_model(1);
+    assert_eq!(c, DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]));
+    let r_expected = DMatrix::from_row_slice(2, 2, &[9e-8, 0.0, 0.0, 4e-4]);
+    assert!((&r - &r_expected).amax() < 1e-18, "{r}");
 }
 
 proptest! {

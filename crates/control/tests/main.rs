@@ -2,6 +2,8 @@
 //! binary: one build and one link instead of one per file.
 
 mod approach;
+mod controller;
+mod estimator;
 mod guard;
 mod kalman;
 mod reference;
