@@ -161,6 +161,7 @@ mod tests {
     #[test]
     fn the_held_rows_are_the_last_pushed_oldest_first() {
         let mut buffer = WindowArrays::new(3, 3, 2).expect("a buffer");
+        assert_eq!((buffer.rows(), buffer.joints(), buffer.task_dimension()), (3, 3, 2));
         for pushed in 1..=7 {
             push(&mut buffer, pushed - 1);
             let held = pushed.min(3);

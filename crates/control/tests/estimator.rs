@@ -23,9 +23,10 @@ fn plant_settings(sensors: Sensors<2>) -> PlantSettings<2> {
 }
 
 /// A PD law about a swinging set point on the states it is given, which it
-/// records.
+/// records; its steps in `failing` fail.
 struct Probe {
     states: Vec<JointState<2>>,
+    failing: std::ops::Range<usize>,
 }
 
 impl Controller<2, 2> for Probe {
@@ -44,6 +45,9 @@ impl Controller<2, 2> for Probe {
         _: &ReferenceWindow<'_, 2, 2>,
     ) -> Result<Step<2>, ControllerError> {
         self.states.push(*state);
+        if self.failing.contains(&k) {
+            return Err(ControllerError::Numerical(cesmpc_control::Breakdown::Injected { step: k }));
+        }
         let t = k as f64 * T;
         let set_point = Vector2::new(0.4 + 0.2 * (3.0 * t).sin(), 1.3 + 0.2 * (5.0 * t).cos());
         let v = (set_point - state.q) * 100.0 - state.qd * 20.0;
@@ -54,8 +58,9 @@ impl Controller<2, 2> for Probe {
 /// The largest distance of the state the probe is given at step k from the
 /// true state at k + a, over 1.5 s with readings `m` samples late and
 /// commands acting `a` samples late, when the estimator is told the delays
-/// `(told_m, told_a)`.
-fn prediction_error(m: usize, a: usize, told: (usize, usize)) -> f64 {
+/// `(told_m, told_a)`; where a step of the probe fails, the drives hold the
+/// last command.
+fn prediction_error(m: usize, a: usize, told: (usize, usize), failing: std::ops::Range<usize>) -> f64 {
     let sensors = Sensors { delay: m, ..Sensors::default() };
     let start = Vector2::new(0.4, 1.3);
     let mut plant = Plant::new(arm(), plant_settings(sensors), start, Vector2::zeros()).unwrap();
@@ -65,7 +70,7 @@ fn prediction_error(m: usize, a: usize, told: (usize, usize)) -> f64 {
         actuation_delay: told.1,
         ..EstimatorSettings::new(T, Vector2::new(10.0, 1.0), Vector2::repeat(1e-5))
     };
-    let mut estimated = Estimated::new(Probe { states: Vec::new() }, arm(), settings).unwrap();
+    let mut estimated = Estimated::new(Probe { states: Vec::new(), failing }, arm(), settings).unwrap();
     let rest = ReferenceSample {
         q: start,
         qd: Vector2::zeros(),
@@ -80,8 +85,8 @@ fn prediction_error(m: usize, a: usize, told: (usize, usize)) -> f64 {
     for k in 0..750 {
         truth.push(plant.state());
         let (q, qd) = plant.measure();
-        let step = estimated.step(k, &JointState { q, qd }, &window).unwrap();
-        commands.push(step.torque);
+        let held = commands.last().copied().unwrap_or_else(|| arm().gravity(&start));
+        commands.push(estimated.step(k, &JointState { q, qd }, &window).map_or(held, |step| step.torque));
         // The drives apply the command of `a` samples ago (the first one before that).
         plant.step(&commands[k.saturating_sub(a)]).unwrap();
     }
@@ -91,14 +96,27 @@ fn prediction_error(m: usize, a: usize, told: (usize, usize)) -> f64 {
 
 #[test]
 fn delay_compensation_gives_the_state_at_the_instant_the_command_acts() {
-    let compensated = prediction_error(2, 1, (2, 1));
-    let ignored = prediction_error(2, 1, (0, 0));
-    let none = prediction_error(0, 0, (0, 0));
+    let compensated = prediction_error(2, 1, (2, 1), 0..0);
+    let ignored = prediction_error(2, 1, (0, 0), 0..0);
+    let none = prediction_error(0, 0, (0, 0), 0..0);
     // Measured: 1.8e-7 rad compensated, 1.0e-7 without delays (the Taylor
     // model against RK4), 4.9e-3 rad with the delays ignored.
     assert!(compensated <= 1e-6, "compensated: {compensated:e} rad");
     assert!(none <= 1e-6, "no delay: {none:e} rad");
     assert!(ignored >= 100.0 * compensated, "delays ignored: {ignored:e} rad, compensated {compensated:e}");
+}
+
+/// Where the controller's step fails, the estimator takes the last command
+/// to be held (what a guard does), so the state it predicts stays that of
+/// the instant the command acts, with and without delays (measured: 2.2e-7,
+/// 9.9e-8 and 3.1e-7 rad; 1.4e-6 and 4.6e-6 rad when the command of a
+/// failed step is taken from the wrong slot).
+#[test]
+fn a_failed_step_is_taken_to_hold_the_last_command() {
+    for (m, a) in [(2, 1), (0, 0), (1, 3)] {
+        let error = prediction_error(m, a, (m, a), 300..340);
+        assert!(error <= 1e-6, "delays {m}, {a}: {error:e} rad");
+    }
 }
 
 #[test]

@@ -4,10 +4,11 @@
 //! sensors do.
 
 use cesmpc_control::{
-    Breakdown, Controller, ControllerError, Fallback, GuardSettings, Guarded, JointState, MAX_REJECTED_JUMPS,
-    MeasurementFault, ReferenceSample, ReferenceWindow, Step,
+    Breakdown, ConstantVelocity, Controller, ControllerError, Fallback, GuardSettings, Guarded, HoldTorque, JointState,
+    MAX_REJECTED_JUMPS, MeasurementFault, ModelPrediction, Predictor, ReferenceSample, ReferenceWindow, ReportFields,
+    Step,
 };
-use cesmpc_model::Vector;
+use cesmpc_model::{Dynamics, Matrix, Vector, rk4_step};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
@@ -168,6 +169,7 @@ fn a_failed_step_holds_the_last_torque_and_torques_are_clamped() {
     assert_eq!(torques[3], Vector2::new(10.0, -0.5));
     assert!(reports[3].clamped && reports[3].fallback.is_none());
     assert_eq!((reports[3].counts.fallback, reports[3].counts.clamped), (2, 1));
+    assert_eq!(g.counts(), reports[3].counts, "the counts since the start are the last report's");
     // A lower limit from the drive: passed on to the controller and clamped to.
     let low = Vector2::new(5.0, 0.2);
     Controller::<2, 2>::set_torque_limit(&mut g, &low).unwrap();
@@ -229,4 +231,76 @@ fn the_guard_refuses_a_short_window_instead_of_falling_back() {
     assert!(e.to_string().contains("reads 3 samples"), "{e}");
     assert!(g.step(0, &state([0.1, 0.2], [0.0, 0.0]), &w.holding_last()).is_ok());
     assert_eq!(g.inner().seen.len(), 1, "the refused step did not reach the controller");
+}
+
+/// Records `prepare` and refuses it.
+struct Preparing {
+    prepared: usize,
+}
+
+impl Controller<2, 2> for Preparing {
+    fn name(&self) -> &str {
+        "preparing"
+    }
+    fn report_fields(&self) -> ReportFields {
+        ReportFields { qp: true, ..ReportFields::NONE }
+    }
+    fn prepare(&mut self, _: &JointState<2>, _: &ReferenceWindow<'_, 2, 2>) -> Result<(), ControllerError> {
+        self.prepared += 1;
+        Err(ControllerError::Numerical(Breakdown::NoLaw))
+    }
+    fn step(&mut self, _: usize, _: &JointState<2>, _: &ReferenceWindow<'_, 2, 2>) -> Result<Step<2>, ControllerError> {
+        Ok(Step::torque(Vector2::zeros()))
+    }
+}
+
+/// The guard keeps the controller's name, adds its fault report to the
+/// controller's fields, and has it prepare (a failure there is not the
+/// arm's fault: the first step meets it and falls back); without a backup
+/// law it holds the torque (`hold`, whose own step always fails).
+#[test]
+fn the_guard_passes_on_the_name_fields_and_preparation() {
+    let mut g = Guarded::new(Preparing { prepared: 0 }, GuardSettings::new(T, Vector2::new(10.0, 1.0))).unwrap();
+    assert_eq!(g.name(), "preparing");
+    assert_eq!(g.report_fields(), ReportFields { qp: true, faults: true, ..ReportFields::NONE });
+    let samples = [sample()];
+    let w = ReferenceWindow::new(&samples).unwrap();
+    assert!(g.prepare(&state([0.0, 0.0], [0.0, 0.0]), &w).is_ok());
+    assert_eq!(g.inner().prepared, 1);
+    let mut hold = HoldTorque;
+    assert_eq!(Controller::<2, 2>::name(&hold), "hold");
+    assert!(Controller::<2, 2>::step(&mut hold, 0, &state([0.0, 0.0], [0.0, 0.0]), &w).is_err());
+}
+
+/// A unit point mass per joint under the largest finite gravity: each RK4
+/// stage is finite, their sum is not.
+struct Overflowing;
+
+impl Dynamics<2> for Overflowing {
+    fn mass_matrix(&self, _: &Vector<2>) -> Matrix<2> {
+        Matrix::<2>::identity()
+    }
+    fn coriolis_matrix(&self, _: &Vector<2>, _: &Vector<2>) -> Matrix<2> {
+        Matrix::<2>::zeros()
+    }
+    fn gravity(&self, _: &Vector<2>) -> Vector<2> {
+        Vector2::new(f64::MAX, 0.0)
+    }
+    fn potential_energy(&self, _: &Vector<2>) -> f64 {
+        0.0
+    }
+}
+
+/// The model's prediction is RK4 over the period where it stays finite,
+/// and the constant-velocity prediction where it does not.
+#[test]
+fn the_model_prediction_falls_back_to_constant_velocity_where_it_overflows() {
+    let arm = crate::reference::arm();
+    let tau = Vector2::new(0.5, -0.1);
+    let calm = state([0.3, 0.8], [1.0, -2.0]);
+    let f = |q: &Vector<2>, qd: &Vector<2>| arm.forward_dynamics(q, qd, &tau);
+    let (q, qd) = rk4_step(f, &calm.q, &calm.qd, T).unwrap();
+    assert_eq!(ModelPrediction(arm).predict(&calm, &tau, T), JointState { q, qd });
+    let next = ModelPrediction(Overflowing).predict(&calm, &tau, T);
+    assert_eq!(next, ConstantVelocity.predict(&calm, &tau, T), "{next:?}");
 }

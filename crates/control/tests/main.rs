@@ -7,4 +7,5 @@ mod estimator;
 mod guard;
 mod kalman;
 mod reference;
+mod report;
 mod window;

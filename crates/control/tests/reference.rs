@@ -172,3 +172,75 @@ fn the_posture_term_pulls_the_null_space_motion_toward_the_rest_posture() {
         assert_relative_eq!(qdd, here.qdd, epsilon = 1e-3, max_relative = 1e-2);
     }
 }
+
+/// The task-space reference is refused where the arm cannot follow: a
+/// circle beyond its reach (no iteration converges), one that passes
+/// within 5 mm of the stretched arm (the smallest singular value of `J`
+/// below the margin), and settings with no samples or no iterations.
+#[test]
+fn task_space_references_are_refused_where_the_arm_cannot_follow() {
+    let arm = arm();
+    let settings = IkSettings::new(Vector2::new(0.3, 1.2));
+    let build = |center: [f64; 2], radius: f64, settings: &IkSettings<2>, count: usize| {
+        let path = PlanarPath::Circle { center: Vector2::from(center), radius, start_angle: 0.0 };
+        Reference::from_task_space(
+            &Trajectory { path, timing: Timing::Cruise { ramp: 0.1, rate: 0.5 } },
+            &arm,
+            settings,
+            0.002,
+            count,
+        )
+    };
+    assert!(build([0.25, 0.05], 0.1, &settings, 500).is_ok());
+    let far = build([0.5, 0.0], 0.05, &settings, 500);
+    assert!(matches!(far, Err(ReferenceError::NoConvergence { .. })), "{far:?}");
+    let stretched = build([0.3, 0.0], 0.095, &IkSettings { singularity_margin: 0.05, ..settings }, 2000);
+    assert!(matches!(stretched, Err(ReferenceError::NearSingularity { .. })), "{stretched:?}");
+    assert!(matches!(build([0.25, 0.05], 0.1, &settings, 0), Err(ReferenceError::InvalidParameter(_))));
+    let no_iterations = IkSettings { max_iterations: 0, ..settings };
+    assert!(matches!(build([0.25, 0.05], 0.1, &no_iterations, 500), Err(ReferenceError::InvalidParameter(_))));
+    // The elbow's angle on that circle, then limits on either side of it.
+    let free = build([0.25, 0.05], 0.1, &settings, 500).unwrap();
+    let elbow = free
+        .samples()
+        .iter()
+        .map(|s| s.q[1])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q), hi.max(q)));
+    for (limit, below) in [((elbow.0 - 0.01, elbow.1 - 0.01), false), ((elbow.0 + 0.01, elbow.1 + 0.01), true)] {
+        let limited = IkSettings { joint_limits: [(f64::NEG_INFINITY, f64::INFINITY), limit], ..settings };
+        match build([0.25, 0.05], 0.1, &limited, 500) {
+            Err(ReferenceError::JointLimit { joint: 1, value, lower, upper, .. }) => {
+                assert!(if below { value < lower } else { value > upper }, "{value} in [{lower}, {upper}]");
+            }
+            other => panic!("expected joint 2's limit {limit:?}, got {other:?}"),
+        }
+    }
+    assert!(!free.is_empty() && free.len() == 500);
+}
+
+/// On a circle around the base the shoulder turns a whole lap: each
+/// sample's angles are taken within π of the previous one's, so the
+/// reference is continuous and the shoulder gains 2π (the inverse
+/// kinematics alone gives it in `(-π, π]`, with a jump of 2π).
+#[test]
+fn a_path_around_the_base_is_unwrapped_into_a_continuous_reference() {
+    let arm = arm();
+    let path = PlanarPath::Circle { center: Vector2::zeros(), radius: 0.3, start_angle: 0.0 };
+    // One lap per 5 s after a 0.5 s ramp: 6 s covers it.
+    let reference = Reference::from_inverse_kinematics(
+        &Trajectory { path, timing: Timing::Cruise { ramp: 0.5, rate: 0.2 } },
+        &arm,
+        |p| arm.inverse_kinematics(p, Elbow::Positive),
+        |q| arm.singularity_measure(q),
+        0.1,
+        0.002,
+        3000,
+    )
+    .unwrap();
+    let s = reference.samples();
+    for w in s.windows(2) {
+        assert!((w[1].q - w[0].q).amax() < 0.01, "a jump from {} to {}", w[0].q, w[1].q);
+    }
+    let turned = s[s.len() - 1].q[0] - s[0].q[0];
+    assert!(turned > std::f64::consts::PI, "the shoulder turned {turned} rad");
+}

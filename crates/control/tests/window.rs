@@ -63,6 +63,16 @@ fn invalid_samples_and_empty_windows_are_errors() {
     let window = ReferenceWindow::from_parts(&samples[..0], &samples[..1]).unwrap();
     assert_eq!(window.len(), 1);
     assert_eq!(tags(&window, 2), [0, 0]);
+    assert_eq!(window.current().q[0].to_bits(), 0f64.to_bits(), "the tail alone is the window");
+    // The buffer's count: each push until it is full, then its capacity.
+    for k in 0..6 {
+        buffer.push(sample(k)).unwrap();
+        assert_eq!((buffer.len(), buffer.is_empty()), ((k + 1).min(4), false));
+    }
+    assert_eq!(buffer.capacity(), 4);
+    buffer.clear();
+    assert_eq!((buffer.len(), buffer.is_empty()), (0, true));
+    assert!(buffer.window().is_err(), "nothing is held after clearing");
 }
 
 /// `skip(n)` is the window from `n` periods ahead: its samples are the
