@@ -125,10 +125,23 @@ fn invalid_settings_are_rejected() {
             ..good()
         },
         MpcProblem { weights: Weights { terminal: Some(nalgebra::DMatrix::zeros(3, 3)), ..good().weights }, ..good() },
+        MpcProblem { weights: Weights { terminal: Some(nalgebra::DMatrix::zeros(4, 5)), ..good().weights }, ..good() },
+        MpcProblem {
+            weights: Weights { terminal: Some(nalgebra::DMatrix::from_element(4, 4, f64::NAN)), ..good().weights },
+            ..good()
+        },
     ] {
         names.push(PredictiveController::new("x", arm(), p, SolverSettings::default()).err().expect("refused").name);
     }
-    assert_eq!(names, ["horizon", "lambda", "period", "torque_limit[1]", "damping", "q1[0]", "terminal"]);
+    assert_eq!(
+        names,
+        ["horizon", "lambda", "period", "torque_limit[1]", "damping", "q1[0]", "terminal", "terminal", "terminal"]
+    );
+    // A position weight alone is a weight on every joint.
+    let position_only = Weights { r: Vector2::zeros(), rate: Vector2::zeros(), terminal: None, ..good().weights };
+    assert!(position_only.q1.iter().all(|&w| w > 0.0));
+    let problem = MpcProblem { weights: position_only, ..good() };
+    assert!(PredictiveController::new("x", arm(), problem, SolverSettings::default()).is_ok());
     let capped = SolverSettings { max_iterations: Some(0), ..SolverSettings::default() };
     assert!(PredictiveController::new("x", arm(), good(), capped).is_err());
     for (backend, budget, refused) in [
@@ -140,6 +153,17 @@ fn invalid_settings_are_rejected() {
         let settings = SolverSettings { backend, budget: Some(budget), ..SolverSettings::default() };
         let built = PredictiveController::new("x", arm(), good(), settings);
         assert_eq!(built.err().map(|e| e.name), refused.then(|| "budget".to_owned()), "{backend:?} {budget}");
+    }
+    // The settings refuse a budget for Clarabel themselves, before a
+    // controller's solver would.
+    let bounded_clarabel = SolverSettings { backend: Backend::Clarabel, budget: Some(5), ..SolverSettings::default() };
+    assert_eq!(bounded_clarabel.validate().unwrap_err().name, "budget");
+    // A deadline bounds the active-set backends, not Clarabel.
+    for (backend, refused) in [(Backend::Clarabel, true), (Backend::ActiveSet, false)] {
+        let deadline = Some(std::time::Duration::from_micros(500));
+        let settings = SolverSettings { backend, deadline, ..SolverSettings::default() };
+        let built = PredictiveController::new("x", arm(), good(), settings);
+        assert_eq!(built.err().map(|e| e.name), refused.then(|| "deadline".to_owned()), "{backend:?}");
     }
     assert!(PredictiveController::new("x", arm(), good(), SolverSettings::default()).is_ok());
 }
