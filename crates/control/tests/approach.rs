@@ -19,6 +19,13 @@ fn path_reference(arm: &TwoLinkArm) -> Reference<2, 2> {
     circle_reference(arm, Timing::Cruise { ramp: 0.5, rate: 0.2 }, PERIOD, 500)
 }
 
+/// A circle from the middle of a fast ramp on: its first sample moving and
+/// accelerating.
+fn moving_reference(arm: &TwoLinkArm) -> Reference<2, 2> {
+    let ramping = circle_reference(arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
+    Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap()
+}
+
 fn limits() -> JointLimits<2> {
     JointLimits {
         lower: Vector2::new(-3.0, -3.0),
@@ -134,9 +141,7 @@ fn bad_starts_and_settings_are_refused() {
 #[test]
 fn an_approach_to_a_moving_start_ends_at_its_speed() {
     let arm = arm();
-    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
-    // From the middle of the ramp on: moving and accelerating.
-    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    let reference = moving_reference(&arm);
     assert!(reference.samples()[0].qd.norm() > 0.1 && reference.samples()[0].qdd.norm() > 1.0);
     let first = reference.samples()[0];
     let start = first.q + Vector2::new(-0.3, 0.2);
@@ -168,8 +173,7 @@ fn an_approach_to_a_moving_start_ends_at_its_speed() {
 #[test]
 fn an_approach_that_no_duration_keeps_within_a_limit_is_refused_quickly() {
     let arm = arm();
-    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
-    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    let reference = moving_reference(&arm);
     let first = reference.samples()[0];
     let j = if first.qd[0] > 0.0 { 0 } else { 1 };
     assert!(first.qd[j] > 0.1, "{}", first.qd);
@@ -242,8 +246,7 @@ fn quintic_by_solve(q0: f64, (q1, v1, a1): (f64, f64, f64), t1: f64, t: f64) -> 
 #[test]
 fn the_approach_takes_the_first_lengthened_duration_within_its_bounds() {
     let arm = arm();
-    let ramping = circle_reference(&arm, Timing::Cruise { ramp: 0.1, rate: 0.5 }, PERIOD, 100);
-    let reference = Reference::from_samples(PERIOD, ramping.samples()[25..].to_vec()).unwrap();
+    let reference = moving_reference(&arm);
     let first = reference.samples()[0];
     let cases = [
         (Vector2::new(0.01, -0.01), ApproachSettings { speed_fraction: 0.5, acceleration: 2.0 }),

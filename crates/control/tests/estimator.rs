@@ -22,6 +22,17 @@ fn plant_settings(sensors: Sensors<2>) -> PlantSettings<2> {
     PlantSettings { sensors, ..PlantSettings::new(T, 10, Vector2::repeat(1e3)) }
 }
 
+/// A reference sample at rest at `q`.
+fn rest_at(q: Vector<2>) -> ReferenceSample<2, 2> {
+    ReferenceSample {
+        q,
+        qd: Vector2::zeros(),
+        qdd: Vector2::zeros(),
+        position: arm().position(&q),
+        tangent: Vector2::new(0.0, 1.0),
+    }
+}
+
 /// A PD law about a swinging set point on the states it is given, which it
 /// records; its steps in `failing` fail.
 struct Probe {
@@ -71,13 +82,7 @@ fn prediction_error(m: usize, a: usize, told: (usize, usize), failing: std::ops:
         ..EstimatorSettings::new(T, Vector2::new(10.0, 1.0), Vector2::repeat(1e-5))
     };
     let mut estimated = Estimated::new(Probe { states: Vec::new(), failing }, arm(), settings).unwrap();
-    let rest = ReferenceSample {
-        q: start,
-        qd: Vector2::zeros(),
-        qdd: Vector2::zeros(),
-        position: arm().position(&start),
-        tangent: Vector2::new(0.0, 1.0),
-    };
+    let rest = rest_at(start);
     let samples = vec![rest; 4];
     let window = ReferenceWindow::new(&samples).unwrap();
     let mut commands = Vec::new();
@@ -177,13 +182,7 @@ impl Controller<2, 2> for Cancelling {
 fn a_constant_disturbance_is_estimated_and_cancelled() {
     let set_point = Vector2::new(0.4, 1.3);
     let tau_d = Vector2::new(0.8, -0.15);
-    let rest = ReferenceSample {
-        q: set_point,
-        qd: Vector2::zeros(),
-        qdd: Vector2::zeros(),
-        position: arm().position(&set_point),
-        tangent: Vector2::new(0.0, 1.0),
-    };
+    let rest = rest_at(set_point);
     let samples = [rest];
     let window = ReferenceWindow::new(&samples).unwrap();
     let held = |controller: &mut dyn Controller<2, 2>| {
