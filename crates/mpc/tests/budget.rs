@@ -8,6 +8,7 @@ use cesmpc_control::{Controller, JointState, Mode, QpStatus};
 use cesmpc_model::{Dynamics, JointLimits};
 use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSettings, TerminalPolicy};
 use nalgebra::Vector2;
+use std::time::Duration;
 
 use crate::common::{T, TORQUE, arm, circle_reference, paper_dual_mode, paper_plant, paper_problem, start_limits};
 
@@ -181,7 +182,8 @@ fn the_iterate_is_made_feasible() {
 
 /// A controller prepared at the start ([`Controller::prepare`]) gives the
 /// first step the torque an unprepared one gives (the QP's minimiser is
-/// unique), from its prepared warm start in fewer iterations, and with a
+/// unique), from its prepared warm start, which is that answer, in no
+/// iteration (the unprepared step takes 55), and with a
 /// budget of as many units as the unprepared step's iterations (which
 /// the proposals of a warm start's bounds and rows take from too) still
 /// solves that step to optimality where the unprepared one runs out;
@@ -202,11 +204,106 @@ fn a_prepared_first_step_is_the_unprepared_one_from_its_answer() {
     let (a, b) = (cold.step(0, &state, &window).unwrap(), prepared.step(0, &state, &window).unwrap());
     assert!((a.torque - b.torque).amax() <= 1e-9 * (1.0 + a.torque.amax()), "{} against {}", a.torque, b.torque);
     let iterations = |step: &cesmpc_control::Step<2>| step.report.qp.unwrap().iterations;
-    assert!(iterations(&b) < iterations(&a), "{} against {} iterations", iterations(&b), iterations(&a));
+    assert!(iterations(&a) > 0 && iterations(&b) == 0, "{} against {} iterations", iterations(&b), iterations(&a));
     let as_many = SolverSettings { budget: Some(iterations(&a)), ..SolverSettings::default() };
     let (mut cold, mut prepared) = (new(as_many), new(as_many));
     prepared.prepare(&state, &window).unwrap();
     let status = |step: cesmpc_control::Step<2>| step.report.qp.unwrap().status;
     assert_eq!(status(cold.step(0, &state, &window).unwrap()), QpStatus::MaxIterations);
     assert_eq!(status(prepared.step(0, &state, &window).unwrap()), QpStatus::Optimal);
+}
+
+/// A plan is played out to its end and no further: in single mode with a
+/// budget of two iterations, the steps on the path are optimal and certify
+/// their plans; fifteen readings 0.3 rad off run the budget out, and the
+/// next `Z - 1 = 9` steps take the last certified plan's entries one by
+/// one, the tenth (no entry left) the iterate made feasible.
+#[test]
+fn a_certified_plan_is_played_out_to_its_end() {
+    let steps = 200;
+    let reference = circle_reference(steps + 20);
+    let mut plant = paper_plant(reference.at(0).q + Vector2::new(0.01, -0.01));
+    let single = MpcProblem { state_limits: Some(kept_limits()), ..paper_problem(1.0, 1e-4) };
+    let horizon = single.horizon;
+    let settings = SolverSettings { budget: Some(2), ..SolverSettings::default() };
+    let mut c = PredictiveController::new("c", arm(), single, settings).unwrap();
+    let glitch = 150..165;
+    let mut plan: Option<Vec<f64>> = None;
+    let mut statuses = Vec::new();
+    for k in 0..steps {
+        let (q, qd) = plant.state();
+        let q = if glitch.contains(&k) { q + Vector2::new(0.3, -0.3) } else { q };
+        let step = c.step(k, &JointState { q, qd }, &reference.window(k, c.window_len())).unwrap();
+        let (tau, status) = (step.torque, step.report.qp.unwrap().status);
+        assert!(tau.x.abs() <= TORQUE[0] && tau.y.abs() <= TORQUE[1], "step {k}: {tau}");
+        if k >= glitch.start {
+            statuses.push(status);
+        }
+        match status {
+            QpStatus::Optimal => plan = c.certified_plan().map(|(p, _)| p.to_vec()),
+            QpStatus::ShiftedPlan => {
+                let age = k + 1 - glitch.start;
+                let plan = plan.as_ref().expect("a shifted plan needs a certified one");
+                assert_eq!((tau.x, tau.y), (plan[2 * age], plan[2 * age + 1]), "step {k}: entry {age} of the plan");
+                assert_eq!(c.certified_plan().map(|(_, a)| a), Some(age));
+            }
+            _ => assert!(k >= glitch.start, "step {k}: {status:?} before the glitch"),
+        }
+        plant.step(&tau).unwrap();
+    }
+    let shifted = statuses.iter().take_while(|s| **s == QpStatus::ShiftedPlan).count();
+    assert_eq!(shifted, horizon - 1, "{statuses:?}");
+    assert_eq!(statuses[shifted], QpStatus::MaxIterations, "{statuses:?}");
+}
+
+/// A step's iterations count both of its solves: where the rows bind, the
+/// first step's solve without them is the one a controller without state
+/// limits makes (the same QP from the same start), and the step reports
+/// more iterations than it (the solve with the rows takes at least one).
+/// Measured: 55, 45 and 14 against 18, 14 and 8.
+#[test]
+fn a_steps_iterations_count_both_solves() {
+    let reference = circle_reference(40);
+    let single = MpcProblem { state_limits: Some(kept_limits()), ..paper_problem(1.0, 1e-4) };
+    for offset in [0.3, 0.1, 0.05] {
+        let state = JointState { q: reference.at(0).q + Vector2::new(-offset, offset), qd: Vector2::zeros() };
+        let new = |p: MpcProblem<2>| PredictiveController::new("c", arm(), p, SolverSettings::default()).unwrap();
+        let (mut limited, mut free) = (new(single.clone()), new(paper_problem(1.0, 1e-4)));
+        let window = reference.window(0, limited.window_len());
+        let iterations = |c: &mut PredictiveController<_, 2>| c.step(0, &state, &window).unwrap().report.qp.unwrap();
+        let (with_rows, without) = (iterations(&mut limited), iterations(&mut free));
+        assert!(limited.last_row_qp().is_some(), "{offset}: the rows bind");
+        assert!(with_rows.iterations > without.iterations, "{offset}: {with_rows:?} against {without:?}");
+    }
+}
+
+/// A deadline that never binds changes nothing: from 0.3 rad off the circle
+/// with the limit rows binding, 40 steps with a deadline of one second (the
+/// set-up of the rows' solve timed at each) give the torques without one,
+/// bit for bit, in both modes and on both paths.
+#[test]
+fn a_deadline_that_never_binds_changes_nothing() {
+    let reference = circle_reference(60);
+    let dual = Some(DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
+    let single = MpcProblem { state_limits: Some(kept_limits()), ..paper_problem(1.0, 1e-4) };
+    for problem in [single.clone(), MpcProblem { dual_mode: dual, ..single }] {
+        for backend in [Backend::Auto, Backend::ActiveSet] {
+            let settings = |deadline| SolverSettings { backend, deadline, ..SolverSettings::default() };
+            let new = |s| PredictiveController::new("c", arm(), problem.clone(), s).unwrap();
+            let (mut timed, mut untimed) = (new(settings(Some(Duration::from_secs(1)))), new(settings(None)));
+            let mut plant = paper_plant(reference.at(0).q + Vector2::new(-0.3, 0.3));
+            let mut with_rows = 0;
+            for k in 0..40 {
+                let (q, qd) = plant.state();
+                let (state, window) = (JointState { q, qd }, reference.window(k, timed.window_len()));
+                let a = timed.step(k, &state, &window).unwrap();
+                let b = untimed.step(k, &state, &window).unwrap();
+                with_rows += usize::from(timed.last_row_qp().is_some());
+                let bits = |t: Vector2<f64>| [t.x.to_bits(), t.y.to_bits()];
+                assert_eq!(bits(a.torque), bits(b.torque), "{backend:?} step {k}");
+                plant.step(&a.torque).unwrap();
+            }
+            assert!(with_rows >= 3, "{backend:?}: the rows bind in {with_rows} steps");
+        }
+    }
 }

@@ -137,11 +137,17 @@ fn invalid_settings_are_rejected() {
         names,
         ["horizon", "lambda", "period", "torque_limit[1]", "damping", "q1[0]", "terminal", "terminal", "terminal"]
     );
-    // A position weight alone is a weight on every joint.
-    let position_only = Weights { r: Vector2::zeros(), rate: Vector2::zeros(), terminal: None, ..good().weights };
-    assert!(position_only.q1.iter().all(|&w| w > 0.0));
-    let problem = MpcProblem { weights: position_only, ..good() };
-    assert!(PredictiveController::new("x", arm(), problem, SolverSettings::default()).is_ok());
+    // A position weight, a torque weight or a rate weight alone is a weight
+    // on a joint.
+    let zero = Weights { q1: Vector2::zeros(), r: Vector2::zeros(), rate: Vector2::zeros(), ..good().weights };
+    let one = Vector2::new(1.0, 1.0);
+    for alone in
+        [Weights { q1: one, ..zero.clone() }, Weights { r: one, ..zero.clone() }, Weights { rate: one, ..zero }]
+    {
+        let problem = MpcProblem { weights: alone.clone(), ..good() };
+        let built = PredictiveController::new("x", arm(), problem, SolverSettings::default());
+        assert!(built.is_ok(), "{alone:?}: {:?}", built.err());
+    }
     let capped = SolverSettings { max_iterations: Some(0), ..SolverSettings::default() };
     assert!(PredictiveController::new("x", arm(), good(), capped).is_err());
     for (backend, budget, refused) in [
@@ -243,4 +249,49 @@ fn a_short_window_is_an_error_unless_the_hold_is_asked_for() {
     let by_hand: Vec<_> = (0..len).map(|i| *r.at(k + i)).collect();
     let full = padded.step(k, &state, &ReferenceWindow::new(&by_hand).unwrap()).unwrap();
     assert_eq!(held.torque, full.torque);
+}
+
+/// A lowered torque limit holds from the next step: from 0.3 rad off the
+/// circle the paper's limits (10, 1 N m) give torques beyond half of them,
+/// and with half of them set every torque keeps the new limits and some
+/// reach them; a limit that is not positive is refused and leaves the
+/// limits as they were.
+#[test]
+fn a_lowered_torque_limit_holds_from_the_next_step() {
+    let r = reference(100);
+    let mut c = controller(1.0, 1e-4, Backend::Auto);
+    let state = JointState { q: r.at(0).q + Vector2::new(-0.3, 0.3), qd: Vector2::zeros() };
+    let len = c.window_len();
+    let half = Vector2::new(5.0, 0.5);
+    let full = c.step(0, &state, &r.window(0, len)).unwrap().torque;
+    assert!(full.x.abs() > half.x || full.y.abs() > half.y, "{full}");
+    let e = c.set_torque_limit(&Vector2::new(-1.0, 1.0)).unwrap_err();
+    assert!(e.to_string().contains("torque_limit[0]"), "{e}");
+    assert_eq!(c.problem().torque_limit, Vector2::new(10.0, 1.0));
+    c.set_torque_limit(&half).unwrap();
+    assert_eq!(c.problem().torque_limit, half);
+    let lowered = c.step(1, &state, &r.window(1, len)).unwrap().torque;
+    assert!(lowered.x.abs() <= half.x && lowered.y.abs() <= half.y, "{lowered}");
+    assert!((0..2).any(|j| lowered[j].abs() >= half[j] * (1.0 - 1e-9)), "{lowered}: no torque at the new limits");
+}
+
+/// The report's active bounds are the planned torques at their limits
+/// (within 1e-9 of them, the equilibrated solve's rounding): from 0.3 rad
+/// off the circle the certified plan of an optimal single-mode step has
+/// some, counted here from the plan itself.
+#[test]
+fn the_active_bounds_are_the_planned_torques_at_their_limits() {
+    let r = reference(100);
+    for backend in [Backend::Auto, Backend::ActiveSet] {
+        let mut c = controller(1.0, 1e-4, backend);
+        let state = JointState { q: r.at(0).q + Vector2::new(-0.3, 0.3), qd: Vector2::zeros() };
+        let qp = c.step(0, &state, &r.window(0, c.window_len())).unwrap().report.qp.unwrap();
+        assert_eq!(qp.status, QpStatus::Optimal);
+        let (plan, _) = c.certified_plan().expect("an optimal step without rows certifies its plan");
+        let limit = [10.0, 1.0];
+        let at_limits = plan.iter().enumerate().filter(|(i, u)| (u.abs() - limit[i % 2]).abs() <= 1e-9 * limit[i % 2]);
+        let counted = at_limits.count();
+        assert!(counted > 0, "{backend:?}: no bound active");
+        assert_eq!(qp.active_bounds, counted, "{backend:?}");
+    }
 }
