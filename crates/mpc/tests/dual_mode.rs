@@ -201,3 +201,32 @@ fn a_terminal_weight_other_than_the_dual_modes_p_is_refused() {
     assert_eq!(built.problem().weights.terminal.as_ref(), Some(&dual.p));
     assert!(with(built.problem().weights.terminal.clone()).is_ok());
 }
+
+/// The terminal relaxation's penalty is relative to the equilibrated QP on
+/// every path (`ρ = penalty (1 + |f|∞)` of the equilibrated QP, which the
+/// structured solver writes as `max_i |f_i| / sqrt(H_ii)`): with a penalty
+/// of 0.01, low enough that `ξ` trades against the cost, the first step
+/// from 0.15 rad off the circle gives the same `ξ` on the primal active set
+/// as on the Hessian's structure (to 1e-8; measured 4e-12), and the same
+/// torque, and a `ξ` larger than at the default penalty of 1e4 by more than
+/// 5e-5 (measured: 0.0061898 against 0.0061291; a penalty of 1 gives
+/// 0.0061359).
+#[test]
+fn the_terminal_penalty_is_the_same_on_every_path() {
+    let reference = circle_reference(40);
+    let first_step = |backend, penalty| {
+        let dual = DualMode { policy: TerminalPolicy::EveryStep, penalty, ..paper_dual_mode() };
+        let problem = MpcProblem { dual_mode: Some(dual), ..paper_problem(1.0, R_TEST) };
+        let mut c = PredictiveController::new("c", arm(), problem, solver(backend)).unwrap();
+        let start = reference.at(0);
+        let state = cesmpc_control::JointState { q: start.q + Vector2::new(0.15, -0.15), qd: start.qd };
+        let step = cesmpc_control::Controller::step(&mut c, 0, &state, &reference.window(0, 11)).unwrap();
+        (step.torque, step.report.dual_mode.unwrap().relaxation)
+    };
+    let (dense, xi_dense) = first_step(Backend::ActiveSet, 0.01);
+    let (structured, xi_structured) = first_step(Backend::Auto, 0.01);
+    let (_, xi_default) = first_step(Backend::ActiveSet, 1e4);
+    assert!(xi_dense > xi_default + 5e-5, "ξ {xi_dense} at a penalty of 0.01, {xi_default} at 1e4");
+    assert!((xi_dense - xi_structured).abs() <= 1e-8, "ξ {xi_dense} against {xi_structured}");
+    assert!((dense - structured).amax() <= 1e-6, "{dense} against {structured}");
+}

@@ -3,8 +3,9 @@
 //! controller without them, and the limit rows' predictions against a
 //! closed form.
 
-use cesmpc_model::{JointLimits, TwoLinkArm};
+use cesmpc_model::{Dynamics, JointLimits, TaylorStep, TwoLinkArm};
 use cesmpc_mpc::{Backend, MpcProblem, PredictiveController, TerminalPolicy};
+use cesmpc_qp::{RowDualActiveSet, RowQp, SolveStatus};
 use nalgebra::Vector2;
 
 use cesmpc_control::{Controller, JointState};
@@ -81,6 +82,105 @@ fn the_structured_and_dense_row_solves_agree() {
         assert!(gap < 1e-7, "{gap:e} N m apart at step {k}");
     });
     assert!(with_rows >= 3, "the rows bind in {with_rows} steps");
+}
+
+/// The objective a row solve reports is its QP's objective at its answer,
+/// and that QP's minimum: in single mode, on the states of one closed loop
+/// and on both paths, the definition (`½ zᵀHz + fᵀz` plus each group's
+/// `ρ s + σ/2 s²` at its largest violation), computed here at the
+/// certified plan in the exported QP's variables (`z = τ / D`, the box
+/// `±τ_max / D`), is the reported value to rounding; and the exported QP
+/// solved again from zero by a fresh dual active set has the same
+/// objective, to what rows met to the solver's tolerance (`1e-10 (1 +
+/// |b|)`) cost at `ρ` (about 4e4 here: measured gaps up to 1.1e-6).
+#[test]
+fn the_row_objective_is_the_row_qps_minimum() {
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
+    let (mut minima, mut answers) = (0, 0);
+    on_both_paths(problem, |k, controllers, _| {
+        for c in controllers {
+            let Some(qp) = c.last_row_qp() else {
+                assert!(c.last_row_objective().is_none(), "step {k}: an objective without a row solve");
+                continue;
+            };
+            assert_penalty_is_relative(qp);
+            let reported = c.last_row_objective().unwrap();
+            if let Some((plan, 0)) = c.certified_plan() {
+                let z: Vec<f64> = (0..qp.dim()).map(|j| plan[j] * qp.upper[j] / TORQUE[j % 2]).collect();
+                let at = row_objective(qp, &z);
+                assert!((at - reported).abs() <= 1e-12 * (1.0 + at.abs()), "step {k}: {reported} against {at}");
+                answers += 1;
+            }
+            let mut solver = RowDualActiveSet::new(qp.dim(), qp.row_count(), qp.groups, 500);
+            let mut x = vec![0.0; qp.dim()];
+            assert_eq!(solver.solve(qp, &mut x).status, SolveStatus::Optimal, "step {k}");
+            let minimum = row_objective(qp, &x);
+            let bound = (0..qp.row_count())
+                .flat_map(|i| [qp.row_lower[i], qp.row_upper[i]])
+                .filter(|b| b.is_finite())
+                .fold(0.0_f64, |a, b| a.max(b.abs()));
+            let rounding = 1e-9 * (1.0 + minimum.abs()) + 2.0 * qp.penalty.linear * 1e-10 * (1.0 + bound);
+            assert!((minimum - reported).abs() <= rounding, "step {k}: {reported} against {minimum}");
+            minima += 1;
+        }
+    });
+    assert!(minima >= 6 && answers >= 6, "the rows bind in {minima} solves, {answers} with a certified plan");
+}
+
+/// Where the rows cannot be met (a start at 1.2 times a speed limit that
+/// an acceleration limit of 20 rad/s² cannot brake within the horizon),
+/// the slacks are positive and their quadratic cost counts: the objective
+/// reported is again the minimum of the exported QP solved afresh.
+#[test]
+fn the_row_objective_counts_the_slacks_where_the_rows_cannot_be_met() {
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let braking = JointLimits { acceleration: Vector2::new(20.0, 20.0), ..kept };
+    let problem = MpcProblem { state_limits: Some(braking), ..paper_problem(1.0, 1e-4) };
+    let reference = circle_reference(40);
+    let mut slacks = 0.0_f64;
+    for backend in [Backend::Auto, Backend::ActiveSet] {
+        let mut c = PredictiveController::new("c", arm(), problem.clone(), solver(backend)).unwrap();
+        let state = JointState { q: reference.at(0).q, qd: Vector2::new(1.2 * kept.velocity.x, 0.0) };
+        c.step(0, &state, &reference.window(0, c.window_len())).unwrap();
+        let qp = c.last_row_qp().expect("the rows bind");
+        assert_penalty_is_relative(qp);
+        let mut solver = RowDualActiveSet::new(qp.dim(), qp.row_count(), qp.groups, 500);
+        let mut x = vec![0.0; qp.dim()];
+        assert_eq!(solver.solve(qp, &mut x).status, SolveStatus::Optimal);
+        slacks = slacks.max(solver.slacks().iter().fold(0.0, |a: f64, s| a.max(*s)));
+        let (minimum, reported) = (row_objective(qp, &x), c.last_row_objective().unwrap());
+        assert!(
+            (minimum - reported).abs() <= 1e-9 * (1.0 + minimum.abs()),
+            "{backend:?}: {reported} against {minimum}"
+        );
+    }
+    assert!(slacks > 1e-3, "the largest slack is {slacks:e}");
+}
+
+/// The rows' exact-penalty weight is relative to the equilibrated QP (`ρ =
+/// LIMIT_PENALTY (1 + |f|∞)` in the single mode), their slack curvature 1.
+fn assert_penalty_is_relative(qp: &RowQp) {
+    let f_max = (0..qp.dim()).map(|j| qp.f[j].abs()).fold(0.0, f64::max);
+    let rho = cesmpc_mpc::LIMIT_PENALTY * (1.0 + f_max);
+    assert!((qp.penalty.linear - rho).abs() <= 1e-12 * rho, "ρ = {} against {rho}", qp.penalty.linear);
+    assert_eq!(qp.penalty.quadratic.to_bits(), 1.0_f64.to_bits());
+}
+
+/// `½ xᵀHx + fᵀx + Σ_g (ρ s_g + σ/2 s_g²)` of a [`RowQp`] at `x`, with
+/// `s_g` the largest violation of group `g`'s rows.
+fn row_objective(qp: &RowQp, x: &[f64]) -> f64 {
+    let m = qp.dim();
+    let quadratic: f64 =
+        (0..m).map(|i| x[i] * (0.5 * (0..m).map(|j| qp.h[(i, j)] * x[j]).sum::<f64>() + qp.f[i])).sum();
+    let mut slack = vec![0.0_f64; qp.groups];
+    for i in 0..qp.row_count() {
+        let c: f64 = (0..m).map(|j| qp.rows_t[(j, i)] * x[j]).sum();
+        let violation = (qp.row_lower[i] - c).max(c - qp.row_upper[i]).max(0.0);
+        slack[qp.group[i]] = slack[qp.group[i]].max(violation);
+    }
+    let penalty = qp.penalty;
+    quadratic + slack.iter().map(|s| penalty.linear * s + 0.5 * penalty.quadratic * s * s).sum::<f64>()
 }
 
 /// Steps the structured (`Auto`) and the dense (`ActiveSet`) controllers of
@@ -215,4 +315,236 @@ fn bad_limits_are_refused() {
     let mut inverted = start_limits();
     inverted.lower[1] = 4.0;
     assert_eq!(with(inverted).validate().unwrap_err().name, "position_lower[1]");
+}
+
+/// The limit rows are the Taylor model's predictions (eq. 4-5, frozen at
+/// the step's state): for a torque sequence (any: the rows are linear in
+/// it), each row's place in its band, `(c z - l) / (u - l)`, is the
+/// prediction's place in the limit's band, computed here step by step:
+/// positions `q_{i+1} = q_i + T q'_i + T²/2 a_i` and speeds `q'_{i+1} =
+/// q'_i + T a_i` with `a_i = f + M⁻¹ τ_i`, the accelerations `a_i`, and the
+/// torque rates `τ_i - τ_{i-1}` from the last applied torque (the gravity
+/// torque before the first step). The rows come kind by kind (positions,
+/// speeds, accelerations, rates), each step by step, joint by joint.
+#[test]
+fn the_limit_rows_are_the_taylor_predictions() {
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    let problem = MpcProblem { state_limits: Some(rated), ..paper_problem(1.0, 1e-4) };
+    let (horizon, model) = (problem.horizon, arm());
+    let reference = circle_reference(60);
+    let mut controller = PredictiveController::new("c", arm(), problem, solver(Backend::Auto)).unwrap();
+    let mut plant = paper_plant(reference.at(0).q + Vector2::new(-0.3, 0.3));
+    let mut previous = model.gravity(&plant.state().0);
+    let torques: Vec<Vector2<f64>> =
+        (0..horizon).map(|i| Vector2::new(7.0 * (0.7 * i as f64).sin(), 0.8 * (1.3 * i as f64).cos())).collect();
+    let mut checked = 0;
+    for k in 0..20 {
+        let (q, qd) = plant.state();
+        let step = controller.step(k, &JointState { q, qd }, &reference.window(k, controller.window_len())).unwrap();
+        if let Some(qp) = controller.last_row_qp() {
+            let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
+            let (mut position, mut speed) = (q, qd);
+            let mut predicted: [Vec<Vector2<f64>>; 4] = Default::default();
+            for (i, tau) in torques.iter().enumerate() {
+                let a = taylor.drift + taylor.mass_inverse * tau;
+                position += speed * T + a * (0.5 * T * T);
+                speed += a * T;
+                let before = if i == 0 { previous } else { torques[i - 1] };
+                for (kind, value) in [position, speed, a, tau - before].into_iter().enumerate() {
+                    predicted[kind].push(value);
+                }
+            }
+            let bands = [
+                (rated.lower, rated.upper),
+                (-rated.velocity, rated.velocity),
+                (-rated.acceleration, rated.acceleration),
+                (-rated.torque_rate * T, rated.torque_rate * T),
+            ];
+            let z: Vec<f64> = (0..qp.dim()).map(|j| torques[j / 2][j % 2] * qp.upper[j] / TORQUE[j % 2]).collect();
+            assert_eq!(qp.row_count(), 4 * 2 * horizon);
+            for row in 0..qp.row_count() {
+                let norm = (0..qp.dim()).map(|j| qp.rows_t[(j, row)].powi(2)).sum::<f64>().sqrt();
+                assert!((norm - 1.0).abs() <= 1e-12, "step {k}, row {row}: norm {norm}");
+            }
+            for (kind, (lower, upper)) in bands.iter().enumerate() {
+                for (i, value) in predicted[kind].iter().enumerate() {
+                    for r in 0..2 {
+                        let row = kind * 2 * horizon + i * 2 + r;
+                        let cz: f64 = (0..qp.dim()).map(|j| qp.rows_t[(j, row)] * z[j]).sum();
+                        let in_row = (cz - qp.row_lower[row]) / (qp.row_upper[row] - qp.row_lower[row]);
+                        let in_band = (value[r] - lower[r]) / (upper[r] - lower[r]);
+                        assert!(
+                            (in_row - in_band).abs() <= 1e-9 * (1.0 + in_band.abs()),
+                            "step {k}, kind {kind}, prediction {i}, joint {r}: {in_row} against {in_band}"
+                        );
+                    }
+                }
+            }
+            checked += 1;
+        }
+        previous = step.torque;
+        plant.step(&step.torque).unwrap();
+    }
+    assert!(checked >= 3, "the rows bind in {checked} steps");
+}
+
+/// A terminal-mode plan certified where the limit rows bind ends inside
+/// `Ω`: its last predicted state (the Taylor model frozen at the step's
+/// state, as the prediction) deviates from the reference's last sample of
+/// the window (no synchronisation offset: `λ = 0`) by a `δ` with `δᵀPδ <=
+/// 1` (to 1e-6).
+#[test]
+fn a_certified_terminal_plan_with_rows_ends_in_the_terminal_set() {
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let dual_mode = cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() };
+    let p = dual_mode.p.clone();
+    let problem = MpcProblem { state_limits: Some(kept), dual_mode: Some(dual_mode), ..paper_problem(0.0, 1e-4) };
+    let (horizon, model) = (problem.horizon, arm());
+    let reference = circle_reference(200);
+    let mut controller = PredictiveController::new("c", arm(), problem, solver(Backend::Auto)).unwrap();
+    let mut plant = paper_plant(reference.at(0).q + Vector2::new(-0.3, 0.3));
+    let mut checked = 0;
+    for k in 0..120 {
+        let (q, qd) = plant.state();
+        let step = controller.step(k, &JointState { q, qd }, &reference.window(k, controller.window_len())).unwrap();
+        if let (Some(_), Some((plan, 0))) = (controller.last_row_qp(), controller.certified_plan()) {
+            let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
+            let (mut position, mut speed) = (q, qd);
+            for tau in plan.chunks_exact(2) {
+                let a = taylor.drift + taylor.mass_inverse * Vector2::new(tau[0], tau[1]);
+                position += speed * T + a * (0.5 * T * T);
+                speed += a * T;
+            }
+            let last = reference.at(k + horizon);
+            let delta = nalgebra::DVector::from_column_slice(&[
+                position.x - last.q.x,
+                position.y - last.q.y,
+                speed.x - last.qd.x,
+                speed.y - last.qd.y,
+            ]);
+            let value = (delta.transpose() * &p * &delta)[(0, 0)];
+            assert!(value <= 1.0 + 1e-6, "step {k}: the plan ends at δᵀPδ = {value}");
+            checked += 1;
+        }
+        plant.step(&step.torque).unwrap();
+    }
+    assert!(checked >= 3, "certified plans with binding rows in {checked} steps");
+}
+
+/// The solve with the rows runs exactly where the relaxation's solution
+/// (the QP without the rows, the same minimiser as a controller without
+/// state limits at the same state) leaves the limits in its prediction
+/// (the Taylor model frozen at the state, computed here step by step, each
+/// excess relative to `1 + |limit|`): on the closed loop from 0.3 rad off
+/// the circle (and from the opposite side) with position, speed,
+/// acceleration and torque-rate limits, and with torque-rate limits alone,
+/// each with two readings 0.3 rad off (one to each side) on the path.
+/// Steps within 1e-6 of a limit are not judged.
+#[test]
+fn the_rows_are_solved_where_the_relaxation_leaves_the_limits() {
+    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    // Torque rates alone (300 and 30 N m/s) from an offset of the first
+    // joint alone: only they decide.
+    let rates_only =
+        JointLimits { torque_rate: Vector2::new(300.0, 30.0), ..JointLimits::torque_only(Vector2::from(TORQUE)) };
+    for (limits, offset) in [(rated, Vector2::new(-0.3, 0.3)), (rates_only, Vector2::new(0.3, 0.0))] {
+        for sign in [1.0, -1.0] {
+            rows_where_the_relaxation_leaves(limits, offset * sign);
+        }
+    }
+}
+
+/// [`the_rows_are_solved_where_the_relaxation_leaves_the_limits`] for
+/// `rated`, from `offset` off the circle.
+fn rows_where_the_relaxation_leaves(rated: JointLimits<2>, offset: Vector2<f64>) {
+    let free = paper_problem(1.0, 1e-4);
+    let limited = MpcProblem { state_limits: Some(rated), ..free.clone() };
+    let (horizon, model) = (free.horizon, arm());
+    let reference = circle_reference(140);
+    let new = |p: MpcProblem<2>| PredictiveController::new("c", arm(), p, solver(Backend::Auto)).unwrap();
+    let (mut with_limits, mut without) = (new(limited), new(free));
+    let mut plant = paper_plant(reference.at(0).q + offset);
+    let mut previous = model.gravity(&plant.state().0);
+    let (mut solved, mut skipped) = (0, 0);
+    for k in 0..120 {
+        let (q, qd) = plant.state();
+        // Two readings off, one to each side: the steps after them jump
+        // back, the first torque's rate beyond one side of its limit only.
+        let q = match k {
+            60 => q + offset,
+            90 => q - offset,
+            _ => q,
+        };
+        let (state, window) = (JointState { q, qd }, reference.window(k, with_limits.window_len()));
+        without.step(k, &state, &window).unwrap();
+        let (relaxation, _) = without.certified_plan().expect("an optimal step without rows");
+        let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
+        let (mut position, mut speed, mut before) = (q, qd, previous);
+        let mut worst = f64::NEG_INFINITY;
+        let mut beyond = |v: f64, lower: f64, upper: f64| {
+            worst = worst.max((v - upper) / (1.0 + upper.abs())).max((lower - v) / (1.0 + lower.abs()));
+        };
+        for tau in relaxation.chunks_exact(2).take(horizon).map(|t| Vector2::new(t[0], t[1])) {
+            let a = taylor.drift + taylor.mass_inverse * tau;
+            position += speed * T + a * (0.5 * T * T);
+            speed += a * T;
+            for r in 0..2 {
+                beyond(position[r], rated.lower[r], rated.upper[r]);
+                beyond(speed[r], -rated.velocity[r], rated.velocity[r]);
+                beyond(a[r], -rated.acceleration[r], rated.acceleration[r]);
+                beyond(tau[r] - before[r], -rated.torque_rate[r] * T, rated.torque_rate[r] * T);
+            }
+            before = tau;
+        }
+        let step = with_limits.step(k, &state, &window).unwrap();
+        let rows = with_limits.last_row_qp().is_some();
+        if worst.abs() <= 1e-6 {
+            skipped += 1;
+        } else {
+            assert_eq!(rows, worst > 0.0, "{rated:?}, step {k}: the relaxation's worst excess is {worst:e}");
+            solved += usize::from(rows);
+        }
+        previous = step.torque;
+        plant.step(&step.torque).unwrap();
+    }
+    assert!(solved >= 10 && skipped <= 20, "{rated:?}: {solved} steps with the rows, {skipped} not judged");
+}
+
+/// The dual mode takes its local law inside `Ω` only where the law's next
+/// state keeps the limits: on the circle's samples (`δ = 0`, so the law's
+/// acceleration is the reference's), with a position limit, a speed limit
+/// and an acceleration limit each below the circle's peak, the step is the
+/// local law exactly where `q + T q' + T²/2 q''_r` and `q' + T q''_r` are
+/// within the limits, `q''_r` within its limit and the law's torque
+/// `M q''_r + C q' + G` within the torque limits.
+#[test]
+fn the_local_law_is_taken_only_where_its_next_state_keeps_the_limits() {
+    let reference = circle_reference(500);
+    let samples: Vec<_> = (0..480).map(|k| *reference.at(k)).collect();
+    let peak = |f: &dyn Fn(&cesmpc_control::ReferenceSample<2, 2>) -> f64| samples.iter().map(f).fold(0.0, f64::max);
+    let limits = JointLimits {
+        upper: Vector2::new(peak(&|s| s.q.x) - 0.02, 3.0),
+        velocity: Vector2::new(0.8 * peak(&|s| s.qd.x.abs()), 3.0),
+        acceleration: Vector2::new(0.8 * peak(&|s| s.qdd.x.abs()), f64::INFINITY),
+        ..start_limits()
+    };
+    let dual_mode = Some(cesmpc_mpc::DualMode { policy: TerminalPolicy::Switching, ..paper_dual_mode() });
+    let problem = MpcProblem { state_limits: Some(limits), dual_mode, ..paper_problem(1.0, 1e-4) };
+    let mut c = PredictiveController::new("c", arm(), problem, solver(Backend::Auto)).unwrap();
+    let model = arm();
+    let (mut local, mut refused) = (0, 0);
+    for (k, sample) in samples.iter().enumerate() {
+        let (q, qd, a) = (sample.q, sample.qd, sample.qdd);
+        let step = c.step(k, &JointState { q, qd }, &reference.window(k, c.window_len())).unwrap();
+        let tau = model.inverse_dynamics(&q, &qd, &a);
+        let kept = limits.contains(&(q + qd * T + a * (0.5 * T * T)), &(qd + a * T))
+            && (0..2).all(|r| a[r].abs() <= limits.acceleration[r] && tau[r].abs() <= TORQUE[r]);
+        let mode = step.report.dual_mode.unwrap().mode;
+        assert_eq!(mode == cesmpc_control::Mode::LocalLaw, kept, "sample {k}: {mode:?}, {q} {qd} {a}");
+        local += usize::from(kept);
+        refused += usize::from(!kept);
+    }
+    assert!(local >= 50 && refused >= 50, "{local} local-law steps, {refused} refused");
 }
