@@ -463,6 +463,15 @@ impl<const N: usize> Dynamics<N> for SerialChain<N> {
     }
 }
 
+/// The base origin, each joint frame's origin `o_i` and the tip.
+impl<const N: usize> crate::Skeleton<N> for SerialChain<N> {
+    fn skeleton(&self, q: &Vector<N>) -> Vec<Vector3<f64>> {
+        let f = self.frames(q, &Vector::zeros());
+        let tip = (f.last * self.tip).translation.vector;
+        std::iter::once(Vector3::zeros()).chain(f.o).chain(std::iter::once(tip)).collect()
+    }
+}
+
 impl<const N: usize> Kinematics<N, 3> for SerialChain<N> {
     fn position(&self, q: &Vector<N>) -> SVector<f64, 3> {
         let f = self.frames(q, &Vector::zeros());

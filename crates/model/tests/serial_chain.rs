@@ -7,7 +7,7 @@
 
 use cesmpc_model::{
     ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, RigidBody, SerialChain,
-    TwoLinkArm, TwoLinkParams, Vector,
+    Skeleton, TwoLinkArm, TwoLinkParams, Vector,
 };
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
 use proptest::prelude::*;
@@ -195,6 +195,32 @@ proptest! {
     }
 
     /// The recursive Newton–Euler formulation equals M q'' + C q' + G.
+    /// The skeleton is the base, each joint frame's origin and the tip,
+    /// composed here from the description's poses (each joint's origin,
+    /// then its rotation about or slide along its axis by `q_i`); its last
+    /// point is the position, and the planar view of the chain has the
+    /// chain's points.
+    #[test]
+    fn the_skeleton_is_the_composed_joint_frames(d in description(), (q, _, _) in state()) {
+        let chain = SerialChain::<N>::new(&d).unwrap();
+        let points = chain.skeleton(&q);
+        prop_assert_eq!(points.len(), N + 2);
+        prop_assert_eq!(points[0], Vector3::zeros());
+        let mut pose = Isometry3::identity();
+        for (i, joint) in d.joints.iter().enumerate() {
+            let motion = match joint.kind {
+                JointKind::Revolute => Isometry3::rotation(joint.axis * q[i]),
+                JointKind::Prismatic => Isometry3::from_parts(Translation3::from(joint.axis * q[i]), UnitQuaternion::identity()),
+            };
+            pose = pose * joint.origin * motion;
+            prop_assert!((points[i + 1] - pose.translation.vector).norm() < 1e-12, "joint {}", i);
+        }
+        prop_assert!((points[N + 1] - (pose * d.tip).translation.vector).norm() < 1e-12);
+        prop_assert!((points[N + 1] - chain.position(&q)).norm() < 1e-12);
+        let plane = Plane::new(Vector3::new(0.1, 0.0, 0.0), Vector3::y(), Vector3::x()).unwrap();
+        prop_assert_eq!(InPlane::new(chain, plane).skeleton(&q), points);
+    }
+
     #[test]
     fn rnea_equals_m_qdd_plus_c_qd_plus_g(c in chain(), (q, qd, qdd) in state()) {
         let lagrange = c.mass_matrix(&q) * qdd + c.coriolis_matrix(&q, &qd) * qd + c.gravity(&q);

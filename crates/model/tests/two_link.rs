@@ -2,7 +2,7 @@
 //! values (ERRATA 3), finite differences, the Lagrangian identities.
 
 use approx::assert_relative_eq;
-use cesmpc_model::{Dynamics, Elbow, Kinematics, ModelError, TwoLinkArm, TwoLinkParams};
+use cesmpc_model::{Dynamics, Elbow, Kinematics, ModelError, Skeleton, TwoLinkArm, TwoLinkParams};
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
@@ -81,6 +81,22 @@ fn inverse_kinematics_gives_q1_in_minus_pi_to_pi() {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The skeleton: the base and the shoulder at the origin, the elbow at
+    /// `l1` from it at the angle `q1`, the tip at the position, `l2` from
+    /// the elbow, all in `z = 0`.
+    #[test]
+    fn the_skeleton_is_the_base_the_elbow_and_the_tip(q in angles()) {
+        let arm = paper_arm();
+        let points = arm.skeleton(&q);
+        prop_assert_eq!(points.len(), 4);
+        prop_assert!(points[0].norm() + points[1].norm() == 0.0);
+        let elbow = nalgebra::Vector3::new(0.2 * q.x.cos(), 0.2 * q.x.sin(), 0.0);
+        prop_assert!((points[2] - elbow).norm() < 1e-15);
+        let tip = arm.position(&q);
+        prop_assert!((points[3] - nalgebra::Vector3::new(tip.x, tip.y, 0.0)).norm() < 1e-15);
+        prop_assert!(((points[3] - points[2]).norm() - 0.2).abs() < 1e-15);
+    }
 
     #[test]
     fn mass_matrix_is_symmetric_positive_definite(q in angles()) {
