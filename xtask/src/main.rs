@@ -27,6 +27,7 @@ mod figure;
 mod latency;
 mod output;
 mod plot;
+mod replay;
 mod report;
 mod reproduce;
 mod run;
@@ -60,6 +61,9 @@ enum Command {
         /// Overwrite the results of an earlier run in the output folder.
         #[arg(long)]
         force: bool,
+        /// Leave the 3-D replay of the runs out of report.html.
+        #[arg(long)]
+        no_replay: bool,
     },
     /// Run a parameter sweep (scenarios/sweeps/*.toml) in parallel.
     Sweep {
@@ -160,7 +164,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out, force } => run::run(scenario.as_deref(), out.as_deref(), force),
+        Command::Run { scenario, out, force, no_replay } => {
+            run::run(scenario.as_deref(), out.as_deref(), force, !no_replay)
+        }
         Command::Sweep { file, threads, out, resume, shard } => {
             sweep::sweep(sweep::Options { file: &file, threads, out: out.as_deref(), resume, shard: shard.as_deref() })
         }

@@ -21,6 +21,8 @@ pub enum Block<'a> {
     Figure { name: &'a str, svg: &'a str },
     /// Preformatted text under a heading (e.g. the scenario file).
     Text { title: String, text: String },
+    /// The replay's section, written whole ([`crate::replay::section`]).
+    Replay(String),
 }
 
 /// Where and when an output was made.
@@ -140,6 +142,7 @@ pub fn page(title: &str, blocks: &[Block<'_>], stamp: &Stamp) -> String {
             Block::Text { title, text } => {
                 let _ = writeln!(s, "<h2>{}</h2>\n<pre>{}</pre>", escape(title), escape(text));
             }
+            Block::Replay(section) => s.push_str(section),
         }
     }
     s.push_str("</body>\n</html>\n");

@@ -203,7 +203,7 @@ impl RunsVisitor for RunSetting<'_> {
         runs: &[ControllerRun<N, D>],
     ) -> Self::Output {
         let figures = match self.out {
-            Some(out) => crate::run::write_folder(setup, runs, self.scenario, out)?,
+            Some(out) => crate::run::write_folder(setup, runs, self.scenario, out, true)?,
             None => Vec::new(),
         };
         let limit = setup.plant_settings.torque_limit;

@@ -28,12 +28,13 @@ pub(crate) fn load(arg: Option<&Path>) -> Result<Scenario> {
     Ok(Scenario::load(&path)?)
 }
 
-pub fn run(scenario: Option<&Path>, out: Option<&Path>, force: bool) -> Result<()> {
+/// `replay`: report.html has the 3-D replay of the runs.
+pub fn run(scenario: Option<&Path>, out: Option<&Path>, force: bool, replay: bool) -> Result<()> {
     let scenario = load(scenario)?;
     let setup = scenario.build()?;
     let out: PathBuf = out.map_or_else(|| Path::new("out").join(setup.name()), Path::to_path_buf);
     refuse_to_overwrite(&out, force)?;
-    setup.run_all_visit(Outputs { scenario: &scenario, out: &out })?
+    setup.run_all_visit(Outputs { scenario: &scenario, out: &out, replay })?
 }
 
 /// Existing results are never overwritten silently: an output folder that
@@ -54,6 +55,7 @@ fn refuse_to_overwrite(out: &Path, force: bool) -> Result<()> {
 struct Outputs<'a> {
     scenario: &'a Scenario,
     out: &'a Path,
+    replay: bool,
 }
 
 impl RunsVisitor for Outputs<'_> {
@@ -71,7 +73,7 @@ impl RunsVisitor for Outputs<'_> {
         for note in notes(runs) {
             say!("{note}")?;
         }
-        let figures = write_folder(setup, runs, self.scenario, self.out)?.len();
+        let figures = write_folder(setup, runs, self.scenario, self.out, self.replay)?.len();
         say!(
             "\nwrote {} CSV logs, metrics.csv, {figures} figures (SVG and PNG) and report.html to {}",
             runs.len(),
@@ -105,12 +107,14 @@ fn notes<const N: usize, const D: usize>(runs: &[ControllerRun<N, D>]) -> Vec<St
 }
 
 /// Writes a run's folder whole: the CSV logs, `metrics.csv`, the figures and
-/// `report.html`; returns the figures.
-pub(crate) fn write_folder<R, const N: usize, const D: usize>(
+/// `report.html` (with the runs' replay when `replay`); returns the
+/// figures.
+pub(crate) fn write_folder<R: Robot<N, D>, const N: usize, const D: usize>(
     setup: &Setup<R, N, D>,
     runs: &[ControllerRun<N, D>],
     scenario: &Scenario,
     out: &Path,
+    replay: bool,
 ) -> Result<Vec<figure::Drawn>> {
     with_output_folder(out, |folder| {
         write_logs(setup, runs, folder)?;
@@ -122,6 +126,10 @@ pub(crate) fn write_folder<R, const N: usize, const D: usize>(
         blocks.extend(tables(setup, runs).into_iter().map(Block::Table));
         blocks.push(Block::Heading("Figures".into()));
         blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
+        if replay {
+            blocks.push(Block::Heading("Replay".into()));
+            blocks.push(Block::Replay(crate::replay::section(setup, runs)));
+        }
         let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec()), str::to_owned);
         blocks.push(Block::Text { title: format!("Scenario ({})", scenario.source), text });
         let page = report::page(&format!("Run of {}", setup.name), &blocks, &Stamp::here());

@@ -51,6 +51,16 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     for needle in ["Run of paper-circle", "Contour error (exact", "[controller.ces-mpc-dual]", "commit <code>"] {
         assert!(html.contains(needle), "{needle} missing in report.html");
     }
+    // The replay is there (its nine runs' data), and left out on request.
+    assert!(html.contains("<h2>Replay</h2>") && html.matches("\"error_um\":").count() == 9);
+    replay_frames_are_the_logged_poses(&html, &std::fs::read_to_string(out.join("ctc.csv")).unwrap());
+    let bare = temp_dir("no-replay");
+    let o = xtask(&["run", "--out", bare.to_str().unwrap(), "--no-replay"], &workspace());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let without = std::fs::read_to_string(bare.join("report.html")).unwrap();
+    check_report(&without, 6, 3);
+    assert!(!without.contains("<h2>Replay</h2>") && !without.contains("<script"));
+    let _ = std::fs::remove_dir_all(&bare);
     // A second run into the same folder is refused, unless --force.
     let before = std::fs::read(out.join("metrics.csv")).unwrap();
     let o = xtask(&["run", "--out", out.to_str().unwrap()], &workspace());
@@ -62,10 +72,55 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The replay's frames of `ctc` are its logged poses (`csv`, the run's log):
+/// at each frame's time, the shoulder at the base, the elbow at `l1 (cos q1,
+/// sin q1)` of the logged `q1` (a joint order reversed puts it at `q2`'s
+/// angle) and the tip at the logged `x, y`, to the page's 0.1 mm; the first
+/// 25 steps are frames one by one.
+fn replay_frames_are_the_logged_poses(html: &str, csv: &str) {
+    let start = html.find("id=\"replay-data\">").expect("the replay's data") + "id=\"replay-data\">".len();
+    let json = &html[start..start + html[start..].find("</script>").unwrap()];
+    let data: serde_json::Value = serde_json::from_str(json).unwrap();
+    let run = data["runs"].as_array().unwrap().iter().find(|r| r["name"] == "ctc").expect("ctc's frames");
+    let unit = data["unit"].as_f64().unwrap();
+    let values = |key: &str| -> Vec<f64> { run[key].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect() };
+    let (t, points) = (values("t"), values("points"));
+    let rows: Vec<Vec<f64>> =
+        csv.lines().skip(1).map(|l| l.split(',').take(19).map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(points.len(), t.len() * 4 * 3);
+    assert!(t.len() > 300 && t.len() <= 400, "{} frames", t.len());
+    for (f, ms) in t.iter().enumerate() {
+        let row = rows.iter().find(|r| (r[0] * 1e3 - ms).abs() < 0.5).expect("a logged step at each frame");
+        if f < 25 {
+            assert!((row[0] - 0.002 * f as f64).abs() < 1e-9, "frame {f} at {} s", row[0]);
+        }
+        let point = |i: usize| [0, 1, 2].map(|c| points[(f * 4 + i) * 3 + c] * unit);
+        let near = |a: [f64; 3], b: [f64; 3]| (0..3).all(|c| (a[c] - b[c]).abs() <= 0.6 * unit);
+        let elbow = [0.2 * row[1].cos(), 0.2 * row[1].sin(), 0.0];
+        assert!(near(point(0), [0.0; 3]) && near(point(1), [0.0; 3]), "frame {f}: the base");
+        assert!(near(point(2), elbow), "frame {f}: elbow {:?} against {elbow:?}", point(2));
+        assert!(near(point(3), [row[17], row[18], 0.0]), "frame {f}: tip {:?}", point(3));
+    }
+}
+
 /// The structure of a `report.html`: a whole HTML page with the stamp,
 /// `figures` inline SVG figures and at least `tables` tables, balanced
-/// tags, and nothing it would load from elsewhere.
+/// tags, and nothing it would load from elsewhere: no script but the
+/// replay's two (its data and its code, inline).
 fn check_report(html: &str, figures: usize, tables: usize) {
+    let html = &match html.split_once("<section id=\"replay\">") {
+        Some((before, rest)) => {
+            let (section, after) = rest.split_once("</section>").expect("the replay's section is closed");
+            assert_eq!(section.matches("<script").count(), 2, "the replay's scripts");
+            assert_eq!(section.matches("</script>").count(), 2, "the replay's scripts");
+            assert!(section.contains("<script type=\"application/json\" id=\"replay-data\">"));
+            for external in ["src=", "href=", "http://", "https://", "fetch(", "import("] {
+                assert!(!section.contains(external), "the replay refers elsewhere: {external}");
+            }
+            format!("{before}{after}")
+        }
+        None => html.to_owned(),
+    };
     assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
     assert!(html.contains("id=\"stamp\""));
     for (open, close) in [("<table>", "</table>"), ("<figure", "</figure>"), ("<svg", "</svg>"), ("<pre>", "</pre>")] {

@@ -1,0 +1,203 @@
+// The replay of report.html: every controller's arm at the logged frames,
+// the desired path and the tip's trace, on a 2-D canvas with an orbiting
+// perspective camera. Nothing is fetched. window.cesmpcReplay exposes the
+// frame, the camera's projection and the data (for tests of the page).
+(function () {
+  "use strict";
+  const data = JSON.parse(document.getElementById("replay-data").textContent);
+  const canvas = document.getElementById("replay-canvas");
+  const ctx = canvas.getContext("2d");
+  const slider = document.getElementById("replay-frame");
+  const play = document.getElementById("replay-play");
+  const speed = document.getElementById("replay-speed");
+  const label = document.getElementById("replay-time");
+  const count = data.joints + 2;
+  const frames = Math.max(...data.runs.map((r) => r.t.length), 1);
+  const shown = data.runs.map(() => true);
+
+  // The scene's centre and size, m.
+  const lo = [Infinity, Infinity, Infinity];
+  const hi = [-Infinity, -Infinity, -Infinity];
+  const grow = (a) => {
+    for (let i = 0; i + 2 < a.length; i += 3) {
+      for (let c = 0; c < 3; c++) {
+        const v = a[i + c] * data.unit;
+        lo[c] = Math.min(lo[c], v);
+        hi[c] = Math.max(hi[c], v);
+      }
+    }
+  };
+  grow(data.path);
+  data.runs.forEach((r) => grow(r.points));
+  const centre = [0, 1, 2].map((c) => (lo[c] + hi[c]) / 2);
+  const size = Math.max(1e-3, ...[0, 1, 2].map((c) => hi[c] - lo[c]));
+
+  // The camera looks at the centre from the direction of azimuth `yaw` and
+  // elevation `pitch` (z up); a planar arm is seen from above, x to the
+  // right and y up.
+  const camera = data.planar
+    ? { yaw: -Math.PI / 2, pitch: Math.PI / 2, zoom: 1 }
+    : { yaw: -Math.PI / 2 + 0.6, pitch: 0.45, zoom: 1 };
+
+  /** Canvas pixel [x, y] of the point p (m, base frame). */
+  function project(p) {
+    const d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+    const cy = Math.cos(camera.yaw), sy = Math.sin(camera.yaw);
+    const cp = Math.cos(camera.pitch), sp = Math.sin(camera.pitch);
+    const right = [-sy, cy, 0];
+    const up = [-sp * cy, -sp * sy, cp];
+    const toward = [cp * cy, cp * sy, sp];
+    const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    const distance = 3 * size;
+    const perspective = distance / Math.max(distance - dot(d, toward), 1e-9);
+    const scale = (0.8 * Math.min(canvas.width, canvas.height) / size) * camera.zoom * perspective;
+    return [canvas.width / 2 + scale * dot(d, right), canvas.height / 2 - scale * dot(d, up)];
+  }
+
+  const point = (a, i) => [a[3 * i] * data.unit, a[3 * i + 1] * data.unit, a[3 * i + 2] * data.unit];
+
+  /** The colour of a contour error: green below the tolerance, red at ten times it. */
+  function errorColour(um) {
+    const x = Math.min(Math.max(Math.log10(Math.max(um, 1e-3) / data.tolerance_um), 0), 1);
+    return "rgb(" + Math.round(40 + 200 * x) + "," + Math.round(170 - 130 * x) + ",60)";
+  }
+
+  let frame = 0;
+
+  function draw() {
+    ctx.fillStyle = "#ffffff";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    ctx.lineWidth = 1;
+    ctx.strokeStyle = "#999999";
+    ctx.beginPath();
+    for (let i = 0; 3 * i + 2 < data.path.length; i++) {
+      const [x, y] = project(point(data.path, i));
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    }
+    ctx.stroke();
+    data.runs.forEach((run, r) => {
+      if (!shown[r] || run.t.length === 0) return;
+      const f = Math.min(frame, run.t.length - 1);
+      const tip = (k) => project(point(run.points, k * count + count - 1));
+      ctx.lineWidth = 2;
+      for (let k = 1; k <= f; k++) {
+        ctx.strokeStyle = errorColour(run.error_um[k]);
+        ctx.beginPath();
+        ctx.moveTo(...tip(k - 1));
+        ctx.lineTo(...tip(k));
+        ctx.stroke();
+      }
+      const at = (i) => project(point(run.points, f * count + i));
+      ctx.lineWidth = 5;
+      ctx.lineCap = "round";
+      ctx.strokeStyle = run.color;
+      ctx.beginPath();
+      for (let i = 0; i < count; i++) {
+        const [x, y] = at(i);
+        if (i === 0) ctx.moveTo(x, y);
+        else ctx.lineTo(x, y);
+      }
+      ctx.stroke();
+      for (let j = 0; j < data.joints; j++) {
+        const [x, y] = at(j + 1);
+        const beyond = (run.beyond[f] >> j) & 1;
+        ctx.fillStyle = "#222222";
+        ctx.beginPath();
+        ctx.arc(x, y, 3.5, 0, 2 * Math.PI);
+        ctx.fill();
+        if (beyond) {
+          ctx.strokeStyle = "#e00000";
+          ctx.lineWidth = 2.5;
+          ctx.beginPath();
+          ctx.arc(x, y, 8, 0, 2 * Math.PI);
+          ctx.stroke();
+        }
+      }
+      const [x, y] = at(count - 1);
+      ctx.fillStyle = run.color;
+      ctx.fillRect(x - 4, y - 4, 8, 8);
+    });
+    const first = data.runs.find((r) => r.t.length > 0);
+    label.textContent = first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "";
+  }
+
+  function setFrame(k) {
+    frame = Math.min(Math.max(Math.round(k), 0), frames - 1);
+    slider.value = String(frame);
+    draw();
+  }
+
+  // Playback at the chosen speed, in the runs' own time.
+  let playing = false;
+  let last = 0;
+  let clock = 0;
+  function tick(now) {
+    if (!playing) return;
+    const run = data.runs.find((r) => r.t.length === frames) || data.runs[0];
+    clock += ((now - last) * Number(speed.value));
+    last = now;
+    let k = frame;
+    while (k + 1 < frames && run.t[k + 1] <= clock) k++;
+    setFrame(k);
+    if (k + 1 >= frames) {
+      playing = false;
+      play.textContent = "Play";
+      return;
+    }
+    requestAnimationFrame(tick);
+  }
+  play.addEventListener("click", () => {
+    playing = !playing;
+    play.textContent = playing ? "Pause" : "Play";
+    if (playing) {
+      const run = data.runs.find((r) => r.t.length === frames) || data.runs[0];
+      if (frame + 1 >= frames) setFrame(0);
+      clock = run.t[frame];
+      last = performance.now();
+      requestAnimationFrame(tick);
+    }
+  });
+  slider.max = String(frames - 1);
+  slider.addEventListener("input", () => setFrame(Number(slider.value)));
+
+  // Orbit by dragging, zoom by the wheel.
+  let drag = null;
+  canvas.addEventListener("pointerdown", (e) => {
+    drag = [e.clientX, e.clientY];
+    canvas.setPointerCapture(e.pointerId);
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    camera.yaw -= (e.clientX - drag[0]) * 0.01;
+    camera.pitch = Math.min(Math.max(camera.pitch + (e.clientY - drag[1]) * 0.01, -Math.PI / 2), Math.PI / 2);
+    drag = [e.clientX, e.clientY];
+    draw();
+  });
+  canvas.addEventListener("pointerup", () => (drag = null));
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    camera.zoom *= Math.exp(-e.deltaY * 0.001);
+    draw();
+  }, { passive: false });
+
+  // One checkbox per controller.
+  const list = document.getElementById("replay-runs");
+  data.runs.forEach((run, r) => {
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.checked = true;
+    box.addEventListener("change", () => {
+      shown[r] = box.checked;
+      draw();
+    });
+    const name = document.createElement("label");
+    name.style.color = run.color;
+    name.style.marginRight = "1em";
+    name.append(box, " " + run.name);
+    list.append(name);
+  });
+
+  window.cesmpcReplay = { setFrame, frame: () => frame, frames, project, camera, data };
+  setFrame(0);
+})();
