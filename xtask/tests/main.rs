@@ -3,6 +3,7 @@
 
 mod cli;
 mod kill_resume;
+mod replay_browser;
 mod reproduction;
 mod system_library;
 mod tidy;

@@ -1,0 +1,140 @@
+//! The replay of report.html in a real browser (Debian's headless
+//! Chromium, with the network disabled): the page's own script draws the
+//! canvas, the tip's square is where the camera projects the logged tip
+//! position (the simulator's forward kinematics, from the CSV log), and
+//! scrubbing changes the pose. Skipped, saying so, where Chromium is not
+//! installed (`.ci/run` installs it).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// The test's part of the page: shows `ctc` alone, and for each frame of
+/// `FRAMES` finds the tip's 8 x 8 square in the canvas's pixels (the only
+/// place a 7 x 7 block of the run's colour fits: links are 5 px wide), and
+/// writes each frame's projection of `EXPECTED`, the square's centre, the
+/// count of drawn pixels and a hash of the pixels into `#replay-test`.
+const HARNESS: &str = r##"<script>
+(function () {
+  const R = window.cesmpcReplay;
+  const canvas = document.getElementById("replay-canvas");
+  const ctx = canvas.getContext("2d");
+  document.querySelectorAll("#replay-runs input").forEach((box, i) => {
+    if (R.data.runs[i].name !== "ctc") box.click();
+  });
+  const run = R.data.runs.find((r) => r.name === "ctc");
+  const colour = [1, 3, 5].map((i) => parseInt(run.color.slice(i, i + 2), 16));
+  const results = EXPECTED.map(([frame, x, y, z]) => {
+    R.setFrame(frame);
+    const [px, py] = R.project([x, y, z]);
+    const { width, height } = canvas;
+    const pixels = ctx.getImageData(0, 0, width, height).data;
+    const ours = (u, v) => {
+      const i = 4 * (v * width + u);
+      return [0, 1, 2].every((c) => Math.abs(pixels[i + c] - colour[c]) <= 2);
+    };
+    let found = null;
+    for (let v = 3; v < height - 3 && !found; v++) {
+      for (let u = 3; u < width - 3 && !found; u++) {
+        let block = true;
+        for (let dv = -3; dv <= 3 && block; dv++) for (let du = -3; du <= 3 && block; du++) block = ours(u + du, v + dv);
+        if (block) found = [u, v];
+      }
+    }
+    let drawn = 0, hash = 0;
+    for (let i = 0; i < pixels.length; i += 4) {
+      if (pixels[i] < 250 || pixels[i + 1] < 250 || pixels[i + 2] < 250) drawn++;
+      hash = (hash * 31 + pixels[i] + 7 * pixels[i + 1] + 13 * pixels[i + 2]) >>> 0;
+    }
+    return { frame, projected: [px, py], found, drawn, hash };
+  });
+  const out = document.createElement("pre");
+  out.id = "replay-test";
+  out.textContent = JSON.stringify(results);
+  document.body.append(out);
+})();
+</script>"##;
+
+#[test]
+fn the_replay_draws_the_logged_tip_where_the_camera_projects_it() {
+    if !Path::new(CHROMIUM).is_file() {
+        eprintln!("SKIPPED: {CHROMIUM} is not installed (Debian's chromium package; .ci/run installs it)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("cesmpc-replay-browser-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("run");
+    let workspace = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let run = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["run", "--out", out.to_str().unwrap()])
+        .current_dir(&workspace)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let csv = std::fs::read_to_string(out.join("ctc.csv")).unwrap();
+    // The frames' times, from the page's data; the logged tip at each.
+    let start = html.find("id=\"replay-data\">").unwrap() + "id=\"replay-data\">".len();
+    let data: serde_json::Value =
+        serde_json::from_str(&html[start..start + html[start..].find("</script>").unwrap()]).unwrap();
+    let ctc = data["runs"].as_array().unwrap().iter().find(|r| r["name"] == "ctc").unwrap();
+    let times: Vec<f64> = ctc["t"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap() / 1e3).collect();
+    let rows: Vec<Vec<f64>> =
+        csv.lines().skip(1).map(|l| l.split(',').take(19).map(|v| v.parse().unwrap()).collect()).collect();
+    let frames = [0, 10, 100, times.len() - 1];
+    let expected: Vec<[f64; 4]> = frames
+        .iter()
+        .map(|&f| {
+            let row = rows.iter().find(|r| (r[0] - times[f]).abs() < 5e-4).unwrap();
+            [f as f64, row[17], row[18], 0.0]
+        })
+        .collect();
+    let page = html.replace("</body>", &format!("{}\n</body>", HARNESS.replace("EXPECTED", &format!("{expected:?}"))));
+    let file = dir.join("replay-test.html");
+    std::fs::write(&file, page).unwrap();
+    let browser = Command::new(CHROMIUM)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--proxy-server=127.0.0.1:9",
+            "--host-resolver-rules=MAP * ~NOTFOUND",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--window-size=1300,1000",
+        ])
+        .arg(format!("--user-data-dir={}", dir.join("profile").display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", file.display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&browser.stdout);
+    let log = String::from_utf8_lossy(&browser.stderr);
+    // Nothing logged, but Chromium's hint about the harness's own repeated
+    // pixel readbacks.
+    let console: Vec<&str> =
+        log.lines().filter(|l| l.contains(":CONSOLE") && !l.contains("willReadFrequently")).collect();
+    assert!(console.is_empty(), "the page logged: {console:#?}");
+    let start = dom.find("<pre id=\"replay-test\">").expect("the harness ran") + "<pre id=\"replay-test\">".len();
+    let results: serde_json::Value = serde_json::from_str(&dom[start..start + dom[start..].find("</pre>").unwrap()])
+        .unwrap_or_else(|e| panic!("{e}: {}", &dom[start..]));
+    let mut hashes = Vec::new();
+    for (r, frame) in results.as_array().unwrap().iter().zip(frames) {
+        let at = |key: &str, i: usize| r[key][i].as_f64().unwrap_or(f64::NAN);
+        assert!(r["drawn"].as_f64().unwrap() > 2000.0, "frame {frame}: {r}");
+        let gap = (at("found", 0) - at("projected", 0)).hypot(at("found", 1) - at("projected", 1));
+        assert!(gap <= 3.0, "frame {frame}: the tip's square {} px from the logged tip's projection: {r}", gap);
+        hashes.push(r["hash"].as_u64().unwrap());
+    }
+    // Scrubbing changes the pose: every frame's pixels differ.
+    hashes.sort_unstable();
+    hashes.dedup();
+    assert_eq!(hashes.len(), frames.len(), "{results}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
