@@ -23,6 +23,9 @@ pub(crate) const FIRST_STEPS: usize = 25;
 /// Metres per unit of the coordinates in the page: 0.1 mm.
 const UNIT: f64 = 1e-4;
 
+/// The contour error a frame shows for a non-finite one, µm (1 km).
+const DIVERGED_UM: i64 = 1_000_000_000;
+
 /// At most this many points of the desired path.
 const PATH_POINTS: usize = 600;
 
@@ -100,7 +103,10 @@ fn data<R: Skeleton<N>, const N: usize, const D: usize>(
             let row = &rows[k];
             points.extend(setup.model.skeleton(&row.q).iter().flat_map(|p| p.iter().map(|v| unit(*v))));
             t.push((row.t * 1e3).round() as i64);
-            error.push((nearest.distance(&row.position) * 1e6).round() as i64);
+            // A non-finite error (a diverged run) is drawn as far beyond the
+            // tolerance, not as 0.
+            let e = nearest.distance(&row.position) * 1e6;
+            error.push(if e.is_finite() { e.round() as i64 } else { DIVERGED_UM });
             let mask = (0..N)
                 .filter(|&j| {
                     setup.limits.position_use(j, row.q[j]) >= 1.0 || setup.limits.velocity_use(j, row.qd[j]) >= 1.0
