@@ -343,13 +343,9 @@ fn the_limit_rows_are_the_taylor_predictions() {
         let (q, qd) = plant.state();
         let step = controller.step(k, &JointState { q, qd }, &reference.window(k, controller.window_len())).unwrap();
         if let Some(qp) = controller.last_row_qp() {
-            let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
-            let (mut position, mut speed) = (q, qd);
             let mut predicted: [Vec<Vector2<f64>>; 4] = Default::default();
-            for (i, tau) in torques.iter().enumerate() {
-                let a = taylor.drift + taylor.mass_inverse * tau;
-                position += speed * T + a * (0.5 * T * T);
-                speed += a * T;
+            let prediction = taylor_prediction((q, qd), torques.iter().copied());
+            for (i, (tau, (position, speed, a))) in torques.iter().zip(prediction).enumerate() {
                 let before = if i == 0 { previous } else { torques[i - 1] };
                 for (kind, value) in [position, speed, a, tau - before].into_iter().enumerate() {
                     predicted[kind].push(value);
@@ -400,7 +396,7 @@ fn a_certified_terminal_plan_with_rows_ends_in_the_terminal_set() {
     let dual_mode = cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() };
     let p = dual_mode.p.clone();
     let problem = MpcProblem { state_limits: Some(kept), dual_mode: Some(dual_mode), ..paper_problem(0.0, 1e-4) };
-    let (horizon, model) = (problem.horizon, arm());
+    let horizon = problem.horizon;
     let reference = circle_reference(200);
     let mut controller = PredictiveController::new("c", arm(), problem, solver(Backend::Auto)).unwrap();
     let mut plant = paper_plant(reference.at(0).q + Vector2::new(-0.3, 0.3));
@@ -409,13 +405,8 @@ fn a_certified_terminal_plan_with_rows_ends_in_the_terminal_set() {
         let (q, qd) = plant.state();
         let step = controller.step(k, &JointState { q, qd }, &reference.window(k, controller.window_len())).unwrap();
         if let (Some(_), Some((plan, 0))) = (controller.last_row_qp(), controller.certified_plan()) {
-            let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
-            let (mut position, mut speed) = (q, qd);
-            for tau in plan.chunks_exact(2) {
-                let a = taylor.drift + taylor.mass_inverse * Vector2::new(tau[0], tau[1]);
-                position += speed * T + a * (0.5 * T * T);
-                speed += a * T;
-            }
+            let torques = plan.chunks_exact(2).map(|t| Vector2::new(t[0], t[1]));
+            let (position, speed, _) = *taylor_prediction((q, qd), torques).last().unwrap();
             let last = reference.at(k + horizon);
             let delta = nalgebra::DVector::from_column_slice(&[
                 position.x - last.q.x,
@@ -480,16 +471,13 @@ fn rows_where_the_relaxation_leaves(rated: JointLimits<2>, offset: Vector2<f64>)
         let (state, window) = (JointState { q, qd }, reference.window(k, with_limits.window_len()));
         without.step(k, &state, &window).unwrap();
         let (relaxation, _) = without.certified_plan().expect("an optimal step without rows");
-        let taylor = TaylorStep::at(&model, &q, &qd, T).unwrap();
-        let (mut position, mut speed, mut before) = (q, qd, previous);
+        let mut before = previous;
         let mut worst = f64::NEG_INFINITY;
         let mut beyond = |v: f64, lower: f64, upper: f64| {
             worst = worst.max((v - upper) / (1.0 + upper.abs())).max((lower - v) / (1.0 + lower.abs()));
         };
-        for tau in relaxation.chunks_exact(2).take(horizon).map(|t| Vector2::new(t[0], t[1])) {
-            let a = taylor.drift + taylor.mass_inverse * tau;
-            position += speed * T + a * (0.5 * T * T);
-            speed += a * T;
+        let torques: Vec<_> = relaxation.chunks_exact(2).take(horizon).map(|t| Vector2::new(t[0], t[1])).collect();
+        for (&tau, (position, speed, a)) in torques.iter().zip(taylor_prediction((q, qd), torques.iter().copied())) {
             for r in 0..2 {
                 beyond(position[r], rated.lower[r], rated.upper[r]);
                 beyond(speed[r], -rated.velocity[r], rated.velocity[r]);
@@ -547,4 +535,25 @@ fn the_local_law_is_taken_only_where_its_next_state_keeps_the_limits() {
         refused += usize::from(!kept);
     }
     assert!(local >= 50 && refused >= 50, "{local} local-law steps, {refused} refused");
+}
+
+/// The Taylor model frozen at `(q, q')` (eq. 4-5, the prediction's): after
+/// each torque of `torques` in turn, the position `q_{i+1} = q_i + T q'_i +
+/// T²/2 a_i`, the speed `q'_{i+1} = q'_i + T a_i` and the acceleration
+/// `a_i = f + M⁻¹ τ_i`, computed step by step.
+fn taylor_prediction(
+    (q, qd): (Vector2<f64>, Vector2<f64>),
+    torques: impl IntoIterator<Item = Vector2<f64>>,
+) -> Vec<(Vector2<f64>, Vector2<f64>, Vector2<f64>)> {
+    let taylor = TaylorStep::at(&arm(), &q, &qd, T).unwrap();
+    let (mut position, mut speed) = (q, qd);
+    torques
+        .into_iter()
+        .map(|tau| {
+            let a = taylor.drift + taylor.mass_inverse * tau;
+            position += speed * T + a * (0.5 * T * T);
+            speed += a * T;
+            (position, speed, a)
+        })
+        .collect()
 }
