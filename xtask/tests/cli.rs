@@ -78,15 +78,12 @@ fn default_run_prints_the_table_and_writes_logs_and_figures() {
 /// angle) and the tip at the logged `x, y`, to the page's 0.1 mm; the first
 /// 25 steps are frames one by one.
 fn replay_frames_are_the_logged_poses(html: &str, csv: &str) {
-    let start = html.find("id=\"replay-data\">").expect("the replay's data") + "id=\"replay-data\">".len();
-    let json = &html[start..start + html[start..].find("</script>").unwrap()];
-    let data: serde_json::Value = serde_json::from_str(json).unwrap();
+    let data = replay_data(html);
     let run = data["runs"].as_array().unwrap().iter().find(|r| r["name"] == "ctc").expect("ctc's frames");
     let unit = data["unit"].as_f64().unwrap();
     let values = |key: &str| -> Vec<f64> { run[key].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect() };
     let (t, points) = (values("t"), values("points"));
-    let rows: Vec<Vec<f64>> =
-        csv.lines().skip(1).map(|l| l.split(',').take(19).map(|v| v.parse().unwrap()).collect()).collect();
+    let rows = log_rows(csv);
     assert_eq!(points.len(), t.len() * 4 * 3);
     assert!(t.len() > 300 && t.len() <= 400, "{} frames", t.len());
     for (f, ms) in t.iter().enumerate() {
@@ -101,6 +98,18 @@ fn replay_frames_are_the_logged_poses(html: &str, csv: &str) {
         assert!(near(point(2), elbow), "frame {f}: elbow {:?} against {elbow:?}", point(2));
         assert!(near(point(3), [row[17], row[18], 0.0]), "frame {f}: tip {:?}", point(3));
     }
+}
+
+/// The replay's data in a `report.html`.
+pub(crate) fn replay_data(html: &str) -> serde_json::Value {
+    let start = html.find("id=\"replay-data\">").expect("the replay's data") + "id=\"replay-data\">".len();
+    serde_json::from_str(&html[start..start + html[start..].find("</script>").unwrap()]).unwrap()
+}
+
+/// The first 19 columns of a two-joint run's CSV log (time to `y`), row by
+/// row.
+pub(crate) fn log_rows(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines().skip(1).map(|l| l.split(',').take(19).map(|v| v.parse().unwrap()).collect()).collect()
 }
 
 /// The structure of a `report.html`: a whole HTML page with the stamp,

@@ -75,13 +75,10 @@ fn the_replay_draws_the_logged_tip_where_the_camera_projects_it() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let csv = std::fs::read_to_string(out.join("ctc.csv")).unwrap();
     // The frames' times, from the page's data; the logged tip at each.
-    let start = html.find("id=\"replay-data\">").unwrap() + "id=\"replay-data\">".len();
-    let data: serde_json::Value =
-        serde_json::from_str(&html[start..start + html[start..].find("</script>").unwrap()]).unwrap();
+    let data = crate::cli::replay_data(&html);
     let ctc = data["runs"].as_array().unwrap().iter().find(|r| r["name"] == "ctc").unwrap();
     let times: Vec<f64> = ctc["t"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap() / 1e3).collect();
-    let rows: Vec<Vec<f64>> =
-        csv.lines().skip(1).map(|l| l.split(',').take(19).map(|v| v.parse().unwrap()).collect()).collect();
+    let rows = crate::cli::log_rows(&csv);
     let frames = [0, 10, 100, times.len() - 1];
     let expected: Vec<[f64; 4]> = frames
         .iter()
