@@ -76,6 +76,21 @@
       else ctx.lineTo(x, y);
     }
     ctx.stroke();
+    // The base frame's axes, a tenth of the scene long: x red, y green, z blue.
+    const origin = project([0, 0, 0]);
+    ["#d62728", "#2ca02c", "#1f5fd6"].forEach((colour, c) => {
+      const end = [0, 0, 0];
+      end[c] = 0.1 * size;
+      const [x, y] = project(end);
+      ctx.strokeStyle = colour;
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      ctx.moveTo(...origin);
+      ctx.lineTo(x, y);
+      ctx.stroke();
+      ctx.fillStyle = colour;
+      ctx.fillText("xyz"[c], x + 3, y - 3);
+    });
     data.runs.forEach((run, r) => {
       if (!shown[r] || run.t.length === 0) return;
       const f = Math.min(frame, run.t.length - 1);

@@ -57,8 +57,8 @@ pub(crate) fn section<R: Skeleton<N>, const N: usize, const D: usize>(
         s,
         "<section id=\"replay\">\n<p>The arm's joints and links (forward kinematics of the logged joint positions), \
          the desired path (grey) and the tip's trace coloured by its contour error (green below the tolerance, red at \
-         ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red. Drag to turn, \
-         wheel to zoom.</p>\n<canvas id=\"replay-canvas\" width=\"720\" height=\"540\" \
+         ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
+         axes x, y, z in red, green and blue. Drag to turn, wheel to zoom.</p>\n<canvas id=\"replay-canvas\" width=\"720\" height=\"540\" \
          style=\"border:1px solid #ccc;touch-action:none\"></canvas>\n<div>\
          <button id=\"replay-play\" type=\"button\">Play</button> \
          <input id=\"replay-frame\" type=\"range\" min=\"0\" value=\"0\" style=\"width:420px\"> \
