@@ -10,16 +10,10 @@ use cesmpc_mpc::{Backend, DualMode, MpcProblem, PredictiveController, SolverSett
 use nalgebra::Vector2;
 use std::time::Duration;
 
-use crate::common::{T, TORQUE, arm, circle_reference, paper_dual_mode, paper_plant, paper_problem, start_limits};
+use crate::common::{T, TORQUE, arm, circle_reference, kept_limits, paper_dual_mode, paper_plant, paper_problem};
 
 /// The first of three steps whose readings are 0.1 rad off.
 const GLITCH: usize = 150;
-
-/// The limits of the state-limit tests: a start 0.3 rad off the circle
-/// needs more than the speed limits.
-fn kept_limits() -> JointLimits<2> {
-    start_limits().tightened(0.005, 0.02).unwrap()
-}
 
 fn problem(policy: TerminalPolicy) -> MpcProblem<2> {
     MpcProblem {

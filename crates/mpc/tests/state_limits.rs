@@ -11,8 +11,8 @@ use nalgebra::Vector2;
 use cesmpc_control::{Controller, JointState};
 
 use crate::common::{
-    Row, T, TORQUE, arm, circle_reference, closed_loop, paper_dual_mode, paper_plant, paper_problem, solver,
-    start_limits,
+    Row, T, TORQUE, arm, circle_reference, closed_loop, kept_limits, paper_dual_mode, paper_plant, paper_problem,
+    rated_limits, solver, start_limits,
 };
 
 /// `steps` closed-loop steps of the controller of `problem` from the
@@ -43,7 +43,7 @@ fn worst_use(rows: &[Row], limits: &JointLimits<2>) -> (f64, f64) {
 #[test]
 fn every_mode_keeps_the_limits_from_a_far_start() {
     let arm_limits = start_limits();
-    let kept = arm_limits.tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let offset = Vector2::new(-0.3, 0.3);
     let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
     for (name, dual_mode) in
@@ -73,7 +73,7 @@ fn every_mode_keeps_the_limits_from_a_far_start() {
 /// here; an inverse 0.1 % off is 4e-4 N m apart).
 #[test]
 fn the_structured_and_dense_row_solves_agree() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
     let mut with_rows = 0;
     on_both_paths(problem, |k, [structured, _], [a, b]| {
@@ -95,7 +95,7 @@ fn the_structured_and_dense_row_solves_agree() {
 /// |b|)`) cost at `ρ` (about 4e4 here: measured gaps up to 1.1e-6).
 #[test]
 fn the_row_objective_is_the_row_qps_minimum() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let problem = MpcProblem { state_limits: Some(kept), ..paper_problem(1.0, 1e-4) };
     let (mut minima, mut answers) = (0, 0);
     on_both_paths(problem, |k, controllers, _| {
@@ -134,7 +134,7 @@ fn the_row_objective_is_the_row_qps_minimum() {
 /// reported is again the minimum of the exported QP solved afresh.
 #[test]
 fn the_row_objective_counts_the_slacks_where_the_rows_cannot_be_met() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let braking = JointLimits { acceleration: Vector2::new(20.0, 20.0), ..kept };
     let problem = MpcProblem { state_limits: Some(braking), ..paper_problem(1.0, 1e-4) };
     let reference = circle_reference(40);
@@ -217,7 +217,7 @@ fn on_both_paths(
 /// is the higher one from step 15.
 #[test]
 fn the_structured_terminal_row_solve_is_never_worse_than_the_dense() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let dual_mode = Some(cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() });
     let problem = MpcProblem { state_limits: Some(kept), dual_mode, ..paper_problem(1.0, 1e-4) };
     let mut compared = 0;
@@ -264,10 +264,10 @@ fn worst_rates(rows: &[Row]) -> ([f64; 2], [f64; 2]) {
 /// still reaches the path.
 #[test]
 fn acceleration_and_torque_rate_limits_are_kept() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let offset = Vector2::new(-0.3, 0.3);
     let dual = |policy| Some(cesmpc_mpc::DualMode { policy, ..paper_dual_mode() });
-    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    let rated = rated_limits();
     for (name, dual_mode, rate_tolerance) in
         [("single", None, 1e-6), ("terminal", dual(TerminalPolicy::EveryStep), 1e-2)]
     {
@@ -328,8 +328,7 @@ fn bad_limits_are_refused() {
 /// speeds, accelerations, rates), each step by step, joint by joint.
 #[test]
 fn the_limit_rows_are_the_taylor_predictions() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
-    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    let rated = rated_limits();
     let problem = MpcProblem { state_limits: Some(rated), ..paper_problem(1.0, 1e-4) };
     let (horizon, model) = (problem.horizon, arm());
     let reference = circle_reference(60);
@@ -392,7 +391,7 @@ fn the_limit_rows_are_the_taylor_predictions() {
 /// 1` (to 1e-6).
 #[test]
 fn a_certified_terminal_plan_with_rows_ends_in_the_terminal_set() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
+    let kept = kept_limits();
     let dual_mode = cesmpc_mpc::DualMode { policy: TerminalPolicy::EveryStep, ..paper_dual_mode() };
     let p = dual_mode.p.clone();
     let problem = MpcProblem { state_limits: Some(kept), dual_mode: Some(dual_mode), ..paper_problem(0.0, 1e-4) };
@@ -434,8 +433,7 @@ fn a_certified_terminal_plan_with_rows_ends_in_the_terminal_set() {
 /// Steps within 1e-6 of a limit are not judged.
 #[test]
 fn the_rows_are_solved_where_the_relaxation_leaves_the_limits() {
-    let kept = start_limits().tightened(0.005, 0.02).unwrap();
-    let rated = JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept };
+    let rated = rated_limits();
     // Torque rates alone (300 and 30 N m/s) from an offset of the first
     // joint alone: only they decide.
     let rates_only =

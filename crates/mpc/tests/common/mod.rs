@@ -27,6 +27,18 @@ pub fn start_limits() -> JointLimits<2> {
     }
 }
 
+/// The limits the state-limit tests' controllers keep: [`start_limits`]
+/// 0.005 rad and 2 % inside.
+pub fn kept_limits() -> JointLimits<2> {
+    start_limits().tightened(0.005, 0.02).unwrap()
+}
+
+/// [`kept_limits`] with an acceleration limit of 60 rad/s² on both joints
+/// and torque-rate limits of 300 and 30 N m/s.
+pub fn rated_limits() -> JointLimits<2> {
+    JointLimits { acceleration: Vector2::new(60.0, 60.0), torque_rate: Vector2::new(300.0, 30.0), ..kept_limits() }
+}
+
 /// The paper's arm as a plant with 10 substeps (RK4) and the paper's torque
 /// limits, at rest at `q0`.
 pub fn paper_plant(q0: Vector2<f64>) -> Plant<TwoLinkArm, 2> {
