@@ -144,16 +144,17 @@
   }
 
   // Playback at the chosen speed, in the runs' own time.
+  // The clock runs on the times of a run with every frame.
+  const timed = data.runs.find((r) => r.t.length === frames) || data.runs[0];
   let playing = false;
   let last = 0;
   let clock = 0;
   function tick(now) {
     if (!playing) return;
-    const run = data.runs.find((r) => r.t.length === frames) || data.runs[0];
-    clock += ((now - last) * Number(speed.value));
+    clock += (now - last) * Number(speed.value);
     last = now;
     let k = frame;
-    while (k + 1 < frames && run.t[k + 1] <= clock) k++;
+    while (k + 1 < frames && timed.t[k + 1] <= clock) k++;
     setFrame(k);
     if (k + 1 >= frames) {
       playing = false;
@@ -166,9 +167,8 @@
     playing = !playing;
     play.textContent = playing ? "Pause" : "Play";
     if (playing) {
-      const run = data.runs.find((r) => r.t.length === frames) || data.runs[0];
       if (frame + 1 >= frames) setFrame(0);
-      clock = run.t[frame];
+      clock = timed.t[frame];
       last = performance.now();
       requestAnimationFrame(tick);
     }

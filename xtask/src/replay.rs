@@ -1,12 +1,12 @@
 //! The replay of a run in report.html: the arm as its skeleton
 //! ([`Skeleton`]) at decimated frames of every controller's run, the
-//! desired path, and the tip's trace coloured by the exact contour error,
+//! desired path, and the tip's trace coloured by the exact contour error
+//! (the run's metrics have it per logged step),
 //! drawn on a canvas by a script embedded in the page (nothing is fetched;
 //! the page stays one file). Only [`section`] is generic in the robot.
 
 use std::fmt::Write as _;
 
-use cesmpc_contour::ContourDistance;
 use cesmpc_model::Skeleton;
 use cesmpc_scenario::{ControllerRun, Setup};
 
@@ -52,9 +52,7 @@ pub(crate) fn section<R: Skeleton<N>, const N: usize, const D: usize>(
     runs: &[ControllerRun<N, D>],
 ) -> String {
     let json = data(setup, runs);
-    let mut s = String::new();
-    let _ = write!(
-        s,
+    format!(
         "<section id=\"replay\">\n<p>The arm's joints and links (forward kinematics of the logged joint positions), \
          the desired path (grey) and the tip's trace coloured by its contour error (green below the tolerance, red at \
          ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
@@ -67,8 +65,7 @@ pub(crate) fn section<R: Skeleton<N>, const N: usize, const D: usize>(
          <span id=\"replay-time\"></span></div>\n<div id=\"replay-runs\"></div>\n\
          <script type=\"application/json\" id=\"replay-data\">{json}</script>\n<script>{}</script>\n</section>\n",
         SCRIPT
-    );
-    s
+    )
 }
 
 /// The replay's data as JSON: coordinates in units of [`UNIT`], times in
@@ -86,7 +83,6 @@ fn data<R: Skeleton<N>, const N: usize, const D: usize>(
         let tip = *setup.model.skeleton(&sample.q).last().expect("a skeleton has its tip");
         path.extend(tip.iter().map(|v| unit(*v)));
     }
-    let nearest = ContourDistance::new(&*setup.path, setup.metric_settings.path_resolution);
     let longest = runs.iter().map(|r| r.log.rows.len()).max().unwrap_or(0);
     let kept = frames(longest);
     let mut out = format!(
@@ -105,7 +101,7 @@ fn data<R: Skeleton<N>, const N: usize, const D: usize>(
             t.push((row.t * 1e3).round() as i64);
             // A non-finite error (a diverged run) is drawn as far beyond the
             // tolerance, not as 0.
-            let e = nearest.distance(&row.position) * 1e6;
+            let e = run.metrics.contour_error[k] * 1e6;
             error.push(if e.is_finite() { e.round() as i64 } else { DIVERGED_UM });
             let mask = (0..N)
                 .filter(|&j| {

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::{InPlane, TwoLinkArm, Vector};
+use crate::{InPlane, Kinematics, TwoLinkArm, Vector};
 
 /// The points that a drawing of an arm joins by straight links, in the
 /// base frame, m: the base origin, the origin of each joint's frame in
@@ -20,12 +20,10 @@ pub trait Skeleton<const N: usize> {
 /// elbow `l1 (cos q1, sin q1)` and the tip.
 impl Skeleton<2> for TwoLinkArm {
     fn skeleton(&self, q: &Vector<2>) -> Vec<Vector3<f64>> {
-        let p = self.params();
+        let l1 = self.params().l1;
         let (s1, c1) = q.x.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
-        let elbow = Vector3::new(p.l1 * c1, p.l1 * s1, 0.0);
-        let tip = elbow + Vector3::new(p.l2 * c12, p.l2 * s12, 0.0);
-        vec![Vector3::zeros(), Vector3::zeros(), elbow, tip]
+        let tip = self.position(q);
+        vec![Vector3::zeros(), Vector3::zeros(), Vector3::new(l1 * c1, l1 * s1, 0.0), Vector3::new(tip.x, tip.y, 0.0)]
     }
 }
 
