@@ -24,6 +24,7 @@ from ._cesmpc import (
     step_time_tails,
     sweep,
 )
+from .replay import replay_html, write_replay
 from .window import WindowBuffer
 
 def short_keys(values: dict[str, object]) -> dict[str, object]:
@@ -51,7 +52,9 @@ __all__ = [
     "WindowBuffer",
     "metrics",
     "reference",
+    "replay_html",
     "short_keys",
     "step_time_tails",
     "sweep",
+    "write_replay",
 ]

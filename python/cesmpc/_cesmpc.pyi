@@ -289,3 +289,18 @@ class WindowArrays:
 
 def step_time_tails(values: npt.NDArray[np.float64]) -> dict[str, float]:
     """Nearest-rank p50, p99, p999, p9999, the max and the count of `values` (NaN for none)."""
+
+def _replay_page(
+    setup: Setup,
+    runs: Sequence[
+        tuple[
+            str,
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64] | None,
+        ]
+    ],
+    title: str,
+) -> str:
+    """The replay page of (name, t, q, qd flattened row by row, contour error or None) runs; see `cesmpc.replay_html`."""

@@ -4,7 +4,7 @@
 //! (the numbers of `cargo xtask run`); a built scenario's controllers,
 //! stepped from the user's own loop with numpy arrays; robot models (their
 //! dynamics and kinematics); paths, joint references along them and the
-//! metrics of any log; sweeps. Every error
+//! metrics of any log; sweeps; the 3-D replay of runs. Every error
 //! of the Rust API becomes a Python exception: `ValueError` for bad input
 //! (the same message), and `cesmpc.CesmpcError` for what fails later (a
 //! build, a run or a step).
@@ -12,6 +12,7 @@
 mod controller;
 mod convert;
 mod plan;
+mod replay;
 mod robot;
 mod scenario;
 mod statistics;
@@ -63,6 +64,7 @@ fn _cesmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(statistics::step_time_tails, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::replay_page, m)?)?;
     m.add("CesmpcError", m.py().get_type::<CesmpcError>())?;
     Ok(())
 }

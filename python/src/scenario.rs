@@ -161,7 +161,7 @@ impl Scenario {
 /// settings, the reference and the controllers, ready to step from Python.
 #[pyclass(name = "Setup", module = "cesmpc", frozen)]
 pub(crate) struct PySetup {
-    inner: Arc<RobotSetup>,
+    pub(crate) inner: Arc<RobotSetup>,
 }
 
 #[pymethods]

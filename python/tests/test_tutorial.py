@@ -25,8 +25,11 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
         # Files the tutorial writes go to the temporary folder.
         code = block.replace('"contour_error.png"', repr(str(tmp_path / "contour_error.png")))
         code = code.replace('"paper_set.json"', repr(str(tmp_path / "paper_set.json")))
+        code = code.replace('"replay.html"', repr(str(tmp_path / "replay.html")))
         exec(compile(code, "docs/python.md", "exec"), namespace)
     assert (tmp_path / "contour_error.png").stat().st_size > 10_000
+    assert '<canvas id="replay-canvas"' in (tmp_path / "replay.html").read_text()
+    assert 'id="replay-data">' in namespace["html"]
     # The loops with the user's own robot track (numbers the text implies).
     assert namespace["swing_error"] < 1e-3, namespace["swing_error"]
     settled = namespace["ur5_metrics"]["contour_max_settled [m]"]

@@ -27,7 +27,6 @@ mod figure;
 mod latency;
 mod output;
 mod plot;
-mod replay;
 mod report;
 mod reproduce;
 mod run;

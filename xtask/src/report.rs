@@ -21,7 +21,7 @@ pub enum Block<'a> {
     Figure { name: &'a str, svg: &'a str },
     /// Preformatted text under a heading (e.g. the scenario file).
     Text { title: String, text: String },
-    /// The replay's section, written whole ([`crate::replay::section`]).
+    /// The replay's section, written whole ([`cesmpc_replay::section`]).
     Replay(String),
 }
 

@@ -128,7 +128,8 @@ pub(crate) fn write_folder<R: Robot<N, D>, const N: usize, const D: usize>(
         blocks.extend(figures.iter().map(|(name, svg)| Block::Figure { name, svg }));
         if replay {
             blocks.push(Block::Heading("Replay".into()));
-            blocks.push(Block::Replay(crate::replay::section(setup, runs)));
+            let runs: Vec<cesmpc_replay::Run> = runs.iter().map(cesmpc_replay::Run::of).collect();
+            blocks.push(Block::Replay(cesmpc_replay::section(setup, &runs)?));
         }
         let text = scenario.text().map_or_else(|| format!("{:#?}", scenario.spec()), str::to_owned);
         blocks.push(Block::Text { title: format!("Scenario ({})", scenario.source), text });

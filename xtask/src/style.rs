@@ -6,53 +6,17 @@ use plotters::prelude::*;
 
 use crate::figure::DrawResult;
 
-const PALETTE: [RGBColor; 16] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(0, 0, 128),
-    RGBColor(0, 128, 128),
-    RGBColor(204, 153, 0),
-    RGBColor(128, 0, 64),
-    RGBColor(85, 107, 47),
-    RGBColor(60, 60, 60),
-];
+/// The palette's colour `i` (cycling), as [`cesmpc_replay::PALETTE`].
 pub(crate) fn color(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
+    let [r, g, b] = cesmpc_replay::PALETTE[i % cesmpc_replay::PALETTE.len()];
+    RGBColor(r, g, b)
 }
 
-/// The colour of a controller, by its name: fixed for the shipped names,
-/// otherwise chosen by a hash of the name, so that a controller has the same
-/// colour in every figure of every run.
+/// The colour of a controller in every figure and replay
+/// ([`cesmpc_replay::controller_color`]).
 pub(crate) fn controller_color(name: &str) -> RGBColor {
-    let fixed = match name {
-        "ctc" => Some(0),
-        "ces-mpc" => Some(1),
-        "ces-mpc-single" => Some(2),
-        "ces-mpc-dual" => Some(3),
-        "mpc" => Some(4),
-        "mpc33-one-step" => Some(6),
-        "mpc33-printed" => Some(8),
-        "ces-mpc-terminal" => Some(13),
-        "mpc-r1e-8" => Some(5),
-        "ces-mpc-r1e-8" => Some(7),
-        "ctc-deployable" => Some(9),
-        "mpc-deployable" => Some(10),
-        "ces-mpc-deployable" => Some(11),
-        _ => None,
-    };
-    // FNV-1a: stable across platforms and releases (unlike std's hasher).
-    let hash =
-        || name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
-    let spare = [9, 10, 11, 12, 14, 15];
-    color(fixed.unwrap_or_else(|| spare[(hash() % spare.len() as u64) as usize]))
+    let [r, g, b] = cesmpc_replay::controller_color(name);
+    RGBColor(r, g, b)
 }
 
 pub(crate) fn legend_entry(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {

@@ -1,24 +1,17 @@
-//! The replay of a run in report.html: the arm as its skeleton
-//! ([`Skeleton`]) at decimated frames of every controller's run, the
-//! desired path, and the tip's trace coloured by the exact contour error
-//! (the run's metrics have it per logged step),
-//! drawn on a canvas by a script embedded in the page (nothing is fetched;
-//! the page stays one file). Only [`section`] is generic in the robot.
+//! The replay's data, as the JSON its script reads: the decimated frames of
+//! every run, in integer units so that the page stays small.
 
 use std::fmt::Write as _;
 
-use cesmpc_model::Skeleton;
-use cesmpc_scenario::{ControllerRun, Setup};
-
-use crate::style::controller_color;
+use crate::{ReplayError, Run, Scene};
 
 /// At most this many frames per run: a 6-joint, 5-controller run then adds
 /// about 0.3 MB to the page.
-pub(crate) const MAX_FRAMES: usize = 400;
+pub const MAX_FRAMES: usize = 400;
 
 /// The first steps are kept one by one (the transients where a wrist whips
 /// are in them), the rest decimated evenly.
-pub(crate) const FIRST_STEPS: usize = 25;
+pub const FIRST_STEPS: usize = 25;
 
 /// Metres per unit of the coordinates in the page: 0.1 mm.
 const UNIT: f64 = 1e-4;
@@ -32,7 +25,8 @@ const PATH_POINTS: usize = 600;
 /// The logged steps a replay of `len` steps shows: every one of the first
 /// [`FIRST_STEPS`], then evenly spaced ones up to the last, at most
 /// [`MAX_FRAMES`] in all, increasing.
-pub(crate) fn frames(len: usize) -> Vec<usize> {
+#[must_use]
+pub fn frames(len: usize) -> Vec<usize> {
     if len <= MAX_FRAMES {
         return (0..len).collect();
     }
@@ -45,80 +39,74 @@ pub(crate) fn frames(len: usize) -> Vec<usize> {
     kept
 }
 
-/// The replay's section of report.html: its canvas, its controls, its data
-/// (JSON) and its script.
-pub(crate) fn section<R: Skeleton<N>, const N: usize, const D: usize>(
-    setup: &Setup<R, N, D>,
-    runs: &[ControllerRun<N, D>],
-) -> String {
-    let json = data(setup, runs);
-    format!(
-        "<section id=\"replay\">\n<p>The arm's joints and links (forward kinematics of the logged joint positions), \
-         the desired path (grey) and the tip's trace coloured by its contour error (green below the tolerance, red at \
-         ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
-         axes x, y, z in red, green and blue. Drag to turn, wheel to zoom.</p>\n<canvas id=\"replay-canvas\" width=\"720\" height=\"540\" \
-         style=\"border:1px solid #ccc;touch-action:none\"></canvas>\n<div>\
-         <button id=\"replay-play\" type=\"button\">Play</button> \
-         <input id=\"replay-frame\" type=\"range\" min=\"0\" value=\"0\" style=\"width:420px\"> \
-         <label>speed <select id=\"replay-speed\"><option>0.1</option><option>0.25</option>\
-         <option selected>1</option><option>2</option></select></label> \
-         <span id=\"replay-time\"></span></div>\n<div id=\"replay-runs\"></div>\n\
-         <script type=\"application/json\" id=\"replay-data\">{json}</script>\n<script>{}</script>\n</section>\n",
-        SCRIPT
-    )
+/// Checks that a run has one value (one row) per step and finite times.
+fn check(run: &Run, joints: usize) -> Result<(), ReplayError> {
+    let steps = run.t.len();
+    let columns = [
+        ("q", run.q.len(), steps * joints),
+        ("qd", run.qd.len(), steps * joints),
+        ("contour_error", run.contour_error.as_ref().map_or(steps, Vec::len), steps),
+    ];
+    for (column, found, expected) in columns {
+        if found != expected {
+            return Err(ReplayError::Length { run: run.name.clone(), column, found, steps, joints, expected });
+        }
+    }
+    match run.t.iter().position(|t| !t.is_finite()) {
+        Some(step) => Err(ReplayError::Time { run: run.name.clone(), step }),
+        None => Ok(()),
+    }
 }
 
 /// The replay's data as JSON: coordinates in units of [`UNIT`], times in
 /// ms, contour errors in µm, and per frame a bit per joint at or beyond a
 /// limit.
-fn data<R: Skeleton<N>, const N: usize, const D: usize>(
-    setup: &Setup<R, N, D>,
-    runs: &[ControllerRun<N, D>],
-) -> String {
+pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
+    let n = scene.joints();
+    for run in runs {
+        check(run, n)?;
+    }
     let unit = |v: f64| (v / UNIT).round() as i64;
     let mut path = Vec::new();
-    let samples = setup.reference.samples();
-    let stride = samples.len().div_ceil(PATH_POINTS).max(1);
-    for sample in samples.iter().step_by(stride).chain(samples.last()) {
-        let tip = *setup.model.skeleton(&sample.q).last().expect("a skeleton has its tip");
-        path.extend(tip.iter().map(|v| unit(*v)));
+    let points = scene.path();
+    let stride = points.len().div_ceil(PATH_POINTS).max(1);
+    for point in points.iter().step_by(stride).chain(points.last()) {
+        path.extend(point.iter().map(|v| unit(*v)));
     }
-    let longest = runs.iter().map(|r| r.log.rows.len()).max().unwrap_or(0);
+    let longest = runs.iter().map(|r| r.t.len()).max().unwrap_or(0);
     let kept = frames(longest);
     let mut out = format!(
-        "{{\"joints\":{N},\"unit\":{UNIT},\"planar\":{},\"tolerance_um\":{},\"path\":{},\"runs\":[",
-        D == 2,
-        (setup.metric_settings.contour_tolerance * 1e6).round(),
+        "{{\"joints\":{n},\"unit\":{UNIT},\"planar\":{},\"tolerance_um\":{},\"path\":{},\"runs\":[",
+        scene.planar(),
+        (scene.tolerance() * 1e6).round(),
         list(&path)
     );
     for (i, run) in runs.iter().enumerate() {
-        let rows = &run.log.rows;
-        let shown: Vec<usize> = kept.iter().copied().filter(|&k| k < rows.len()).collect();
+        let shown: Vec<usize> = kept.iter().copied().filter(|&k| k < run.t.len()).collect();
+        let row = |k: usize| &run.q[k * n..(k + 1) * n];
+        let errors = match &run.contour_error {
+            Some(e) => shown.iter().map(|&k| e[k]).collect(),
+            None => scene.contour_errors(&shown.iter().flat_map(|&k| row(k).iter().copied()).collect::<Vec<_>>()),
+        };
         let (mut points, mut t, mut error, mut beyond) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for &k in &shown {
-            let row = &rows[k];
-            points.extend(setup.model.skeleton(&row.q).iter().flat_map(|p| p.iter().map(|v| unit(*v))));
-            t.push((row.t * 1e3).round() as i64);
+        for (&k, e) in shown.iter().zip(errors) {
+            points.extend(scene.skeleton(row(k)).iter().flat_map(|p| p.iter().map(|v| unit(*v))));
+            t.push((run.t[k] * 1e3).round() as i64);
             // A non-finite error (a diverged run) is drawn as far beyond the
             // tolerance, not as 0.
-            let e = run.metrics.contour_error[k] * 1e6;
+            let e = e * 1e6;
             error.push(if e.is_finite() { e.round() as i64 } else { DIVERGED_UM });
-            let mask = (0..N)
-                .filter(|&j| {
-                    setup.limits.position_use(j, row.q[j]) >= 1.0 || setup.limits.velocity_use(j, row.qd[j]) >= 1.0
-                })
+            let mask = (0..n)
+                .filter(|&j| scene.at_limit(j, run.q[k * n + j], run.qd[k * n + j]))
                 .fold(0_i64, |m, j| m | 1 << j);
             beyond.push(mask);
         }
-        let c = controller_color(&run.name);
+        let [r, g, b] = run.color;
         let _ = write!(
             out,
-            "{}{{\"name\":{},\"color\":\"#{:02x}{:02x}{:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{}}}",
+            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{}}}",
             if i > 0 { "," } else { "" },
             json_string(&run.name),
-            c.0,
-            c.1,
-            c.2,
             list(&t),
             list(&points),
             list(&error),
@@ -126,7 +114,7 @@ fn data<R: Skeleton<N>, const N: usize, const D: usize>(
         );
     }
     out.push_str("]}");
-    out
+    Ok(out)
 }
 
 /// `[a,b,...]`.
@@ -149,10 +137,6 @@ fn list(values: &[i64]) -> String {
 fn json_string(name: &str) -> String {
     serde_json::to_string(name).unwrap_or_else(|_| "\"\"".into()).replace('<', "\\u003c")
 }
-
-/// The drawing script: reads the data, draws a frame, and drives the
-/// controls.
-const SCRIPT: &str = include_str!("replay.js");
 
 #[cfg(test)]
 mod tests {

@@ -1,0 +1,183 @@
+//! A 3-D replay of logged manipulator runs, as HTML: the arm as its
+//! skeleton (the links between joint origins from the forward kinematics)
+//! at decimated frames of every run, the desired path, and the tip's trace
+//! coloured by the exact contour error, drawn on a canvas by a script
+//! embedded in the page. Nothing is fetched: the section (or the page)
+//! works offline and stays one file.
+//!
+//! What is drawn comes from a [`Scene`] (the arm, its limits and its path;
+//! a built scenario's [`cesmpc_scenario::Setup`] is one) and the logged
+//! [`Run`]s. [`section`] is the part of a larger page (the report of
+//! `cargo xtask run`); [`page`] is a whole HTML document.
+//!
+//! ```
+//! use cesmpc_replay::{Run, Scene};
+//!
+//! /// A one-joint arm of 1 m turning about z, limited to |q'| < 1 rad/s.
+//! struct Pendulum;
+//! impl Scene for Pendulum {
+//!     fn joints(&self) -> usize { 1 }
+//!     fn planar(&self) -> bool { true }
+//!     fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+//!         vec![[0.0; 3], [0.0; 3], [q[0].cos(), q[0].sin(), 0.0]]
+//!     }
+//!     fn path(&self) -> Vec<[f64; 3]> {
+//!         (0..=100).map(|i| self.skeleton(&[f64::from(i) * 0.01])[2]).collect()
+//!     }
+//!     fn tolerance(&self) -> f64 { 1e-3 }
+//!     fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> bool { qd.abs() >= 1.0 }
+//!     fn contour_errors(&self, q: &[f64]) -> Vec<f64> { vec![0.0; q.len()] }
+//! }
+//!
+//! let t: Vec<f64> = (0..50).map(|k| f64::from(k) * 0.002).collect();
+//! let run = Run {
+//!     name: "ctc".into(),
+//!     color: cesmpc_replay::controller_color("ctc"),
+//!     q: t.iter().map(|t| 0.5 * t).collect(),
+//!     qd: vec![0.5; t.len()],
+//!     contour_error: None,
+//!     t,
+//! };
+//! let html = cesmpc_replay::page("A pendulum", &Pendulum, &[run])?;
+//! assert!(html.contains("<canvas id=\"replay-canvas\""));
+//! # Ok::<(), cesmpc_replay::ReplayError>(())
+//! ```
+
+mod data;
+mod palette;
+mod setup;
+
+pub use data::{FIRST_STEPS, MAX_FRAMES, frames};
+pub use palette::{PALETTE, controller_color};
+
+/// What a replay draws besides the runs: the arm, its limits, its path.
+pub trait Scene {
+    /// The number of joints `N`.
+    fn joints(&self) -> usize;
+    /// Whether the task is planar: the view then starts from above the
+    /// plane `z = 0`.
+    fn planar(&self) -> bool;
+    /// The points that the drawing joins by straight links at the joint
+    /// positions `q` (rad or m, `N` values), in the base frame, m: the base
+    /// origin, each joint's frame origin, the tip
+    /// ([`cesmpc_model::Skeleton`]); `N + 2` points.
+    fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]>;
+    /// Points along the desired path, m, in the base frame.
+    fn path(&self) -> Vec<[f64; 3]>;
+    /// The contour tolerance, m: errors below it are drawn green, ten times
+    /// it and beyond red.
+    fn tolerance(&self) -> f64;
+    /// Whether joint `joint` at position `q` and speed `qd` is at or beyond
+    /// one of its limits.
+    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> bool;
+    /// The exact contour error, m, of the tip at each of the joint
+    /// positions `q` (row-major, `N` values per row); for the runs whose
+    /// log has none.
+    fn contour_errors(&self, q: &[f64]) -> Vec<f64>;
+}
+
+/// One controller's logged run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// The controller's name (any text).
+    pub name: String,
+    /// Its colour, RGB.
+    pub color: [u8; 3],
+    /// The time of each logged step, s.
+    pub t: Vec<f64>,
+    /// The joint positions, rad (m for a prismatic joint), row-major: `N`
+    /// values per step.
+    pub q: Vec<f64>,
+    /// The joint speeds, rad/s (m/s), row-major as `q`.
+    pub qd: Vec<f64>,
+    /// The exact contour error at each step, m; when `None`, the scene's
+    /// [`Scene::contour_errors`] at the shown steps.
+    pub contour_error: Option<Vec<f64>>,
+}
+
+/// Why no replay can be made of the runs.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReplayError {
+    /// A run's columns do not have one value (one row of `N`) per step.
+    #[error("run `{run}`: {column} has {found} values, for {steps} steps of {joints} joints ({expected} expected)")]
+    Length {
+        /// The run's name.
+        run: String,
+        /// The column: `q`, `qd` or `contour_error`.
+        column: &'static str,
+        /// Its number of values.
+        found: usize,
+        /// The run's steps (the length of `t`).
+        steps: usize,
+        /// The scene's joints.
+        joints: usize,
+        /// The number of values it should have.
+        expected: usize,
+    },
+    /// A time is not finite.
+    #[error("run `{run}`: the time at step {step} is not finite")]
+    Time {
+        /// The run's name.
+        run: String,
+        /// The step, from 0.
+        step: usize,
+    },
+}
+
+/// The replay's section of a page: its canvas, its controls (play, pause,
+/// a frame slider, speed, one checkbox per run; drag to orbit, wheel to
+/// zoom), its data (inline JSON) and its script (inline).
+///
+/// # Errors
+/// A run whose columns do not match its steps and the scene's joints, or
+/// a non-finite time.
+pub fn section(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
+    let json = data::json(scene, runs)?;
+    Ok(format!(
+        "<section id=\"replay\">\n<p>The arm's joints and links (forward kinematics of the logged joint positions), \
+         the desired path (grey) and the tip's trace coloured by its contour error (green below the tolerance, red at \
+         ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
+         axes x, y, z in red, green and blue. Drag to turn, wheel to zoom.</p>\n<canvas id=\"replay-canvas\" width=\"720\" height=\"540\" \
+         style=\"border:1px solid #ccc;touch-action:none\"></canvas>\n<div>\
+         <button id=\"replay-play\" type=\"button\">Play</button> \
+         <input id=\"replay-frame\" type=\"range\" min=\"0\" value=\"0\" style=\"width:420px\"> \
+         <label>speed <select id=\"replay-speed\"><option>0.1</option><option>0.25</option>\
+         <option selected>1</option><option>2</option></select></label> \
+         <span id=\"replay-time\"></span></div>\n<div id=\"replay-runs\"></div>\n\
+         <script type=\"application/json\" id=\"replay-data\">{json}</script>\n<script>{SCRIPT}</script>\n</section>\n"
+    ))
+}
+
+/// A whole HTML document with `title` as its heading and the replay
+/// ([`section`]) below it.
+///
+/// # Errors
+/// As [`section`].
+pub fn page(title: &str, scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
+    let title = escape(title);
+    Ok(format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{title}</title>\n\
+         <style>body{{font-family:sans-serif;margin:1.5em}}</style>\n</head>\n<body>\n<h1>{title}</h1>\n{}</body>\n</html>\n",
+        section(scene, runs)?
+    ))
+}
+
+/// Text with `&`, `<`, `>` and `"` written as HTML entities.
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The drawing script: reads the data, draws a frame, and drives the
+/// controls.
+const SCRIPT: &str = include_str!("replay.js");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A title cannot open an element.
+    #[test]
+    fn a_title_is_escaped() {
+        assert_eq!(escape("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
+    }
+}

@@ -1,0 +1,184 @@
+//! The replay's data against the scene and the runs it was made of.
+
+use cesmpc_replay::{ReplayError, Run, Scene};
+use cesmpc_scenario::{Robot, Scenario, Setup, SetupVisitor};
+use serde_json::Value;
+
+/// A one-joint arm of 1 m turning about z; a joint is at its limit beyond
+/// 1 rad/s; the contour error is the joint angle in mm (to tell it apart).
+struct Pendulum;
+
+impl Scene for Pendulum {
+    fn joints(&self) -> usize {
+        1
+    }
+    fn planar(&self) -> bool {
+        true
+    }
+    fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        vec![[0.0; 3], [0.0; 3], [q[0].cos(), q[0].sin(), 0.0]]
+    }
+    fn path(&self) -> Vec<[f64; 3]> {
+        (0..=1000).map(|i| self.skeleton(&[f64::from(i) * 1e-3])[2]).collect()
+    }
+    fn tolerance(&self) -> f64 {
+        2e-3
+    }
+    fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> bool {
+        qd.abs() >= 1.0
+    }
+    fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
+        q.iter().map(|q| q * 1e-3).collect()
+    }
+}
+
+/// A pendulum's run of `steps` at 2 ms, `q = t`, speeding up from 0.
+fn swing(steps: usize, contour_error: Option<Vec<f64>>) -> Run {
+    let t: Vec<f64> = (0..steps).map(|k| k as f64 * 0.002).collect();
+    Run {
+        name: "swing".into(),
+        color: [1, 2, 3],
+        q: t.clone(),
+        qd: t.iter().map(|t| 2.0 * t).collect(),
+        contour_error,
+        t,
+    }
+}
+
+/// The JSON data of a replay's HTML.
+fn data(html: &str) -> Value {
+    let start = html.find("id=\"replay-data\">").expect("the replay's data") + "id=\"replay-data\">".len();
+    let end = start + html[start..].find("</script>").expect("the data's end");
+    serde_json::from_str(&html[start..end]).expect("the data is JSON")
+}
+
+fn integers(v: &Value) -> Vec<i64> {
+    v.as_array().expect("an array").iter().map(|x| x.as_i64().expect("an integer")).collect()
+}
+
+/// Each frame is the run's logged step: its time, the scene's skeleton of
+/// its joint positions, its errors (the run's own, or the scene's where the
+/// run has none), and a bit for a joint at its limit.
+#[test]
+fn the_frames_are_the_logged_steps_of_the_scene() {
+    let steps = 1000;
+    let own: Vec<f64> = (0..steps).map(|k| k as f64 * 1e-6).collect();
+    for errors in [Some(own.clone()), None] {
+        let html = cesmpc_replay::section(&Pendulum, &[swing(steps, errors.clone())]).unwrap();
+        let data = data(&html);
+        let run = &data["runs"][0];
+        let (kept, unit) = (cesmpc_replay::frames(steps), data["unit"].as_f64().unwrap());
+        assert_eq!(run["name"], "swing");
+        assert_eq!(run["color"], "#010203");
+        assert_eq!(integers(&run["t"]), kept.iter().map(|&k| 2 * k as i64).collect::<Vec<_>>());
+        let points = integers(&run["points"]);
+        assert_eq!(points.len(), kept.len() * 3 * 3);
+        for (f, &k) in kept.iter().enumerate() {
+            let q = k as f64 * 0.002;
+            let tip = &points[f * 9 + 6..f * 9 + 9];
+            assert!((tip[0] as f64 * unit - q.cos()).abs() <= unit, "frame {f}");
+            assert!((tip[1] as f64 * unit - q.sin()).abs() <= unit, "frame {f}");
+            let error_m = errors.as_ref().map_or(q * 1e-3, |e| e[k]);
+            assert_eq!(run["error_um"][f].as_i64().unwrap(), (error_m * 1e6).round() as i64, "frame {f}");
+            let beyond = if 2.0 * q >= 1.0 { 1 } else { 0 };
+            assert_eq!(run["beyond"][f].as_i64().unwrap(), beyond, "frame {f}");
+        }
+        assert_eq!(data["joints"], 1);
+        assert_eq!(data["planar"], true);
+        assert_eq!(data["tolerance_um"], 2000);
+        // The path, decimated, keeps its last point.
+        let path = integers(&data["path"]);
+        assert_eq!(path[path.len() - 3..], [(1f64.cos() / unit).round() as i64, (1f64.sin() / unit).round() as i64, 0]);
+    }
+}
+
+/// Columns that do not match the steps, or a time that is not finite, are
+/// refused with the run and the column named.
+#[test]
+fn a_run_of_wrong_columns_is_refused_by_name() {
+    let mut short = swing(10, None);
+    short.qd.pop();
+    let e = cesmpc_replay::section(&Pendulum, &[short]).unwrap_err();
+    assert_eq!(
+        e,
+        ReplayError::Length { run: "swing".into(), column: "qd", found: 9, steps: 10, joints: 1, expected: 10 }
+    );
+    assert!(e.to_string().contains("run `swing`: qd has 9 values"), "{e}");
+    let e = cesmpc_replay::section(&Pendulum, &[swing(10, Some(vec![0.0; 11]))]).unwrap_err();
+    assert!(matches!(e, ReplayError::Length { column: "contour_error", found: 11, .. }), "{e}");
+    let mut wide = swing(10, None);
+    wide.q.push(0.0);
+    assert!(matches!(cesmpc_replay::section(&Pendulum, &[wide]), Err(ReplayError::Length { column: "q", .. })));
+    let mut late = swing(10, None);
+    late.t[4] = f64::NAN;
+    assert_eq!(
+        cesmpc_replay::section(&Pendulum, &[late]).unwrap_err(),
+        ReplayError::Time { run: "swing".into(), step: 4 }
+    );
+}
+
+/// A page is a whole document with the title (escaped) and the section.
+#[test]
+fn a_page_is_a_document_around_the_section() {
+    let runs = [swing(30, None)];
+    let page = cesmpc_replay::page("a <b>", &Pendulum, &runs).unwrap();
+    let section = cesmpc_replay::section(&Pendulum, &runs).unwrap();
+    assert!(page.starts_with("<!DOCTYPE html>"));
+    assert!(page.contains("<h1>a &lt;b&gt;</h1>"));
+    assert!(page.contains(&section));
+    assert!(page.trim_end().ends_with("</html>"));
+}
+
+/// A shipped scenario with its `ctc` only, run for `duration` seconds.
+fn scenario(file: &str, duration: f64) -> Scenario {
+    Scenario::load(std::path::Path::new(&format!("../../scenarios/{file}")))
+        .unwrap()
+        .edited(|spec| {
+            spec.controller.0.retain(|(name, _)| name == "ctc");
+            spec.run.duration = duration;
+        })
+        .unwrap()
+}
+
+/// The ctc run of a scenario's setup, with its run as the replay's.
+struct Check;
+
+impl SetupVisitor for Check {
+    type Output = ();
+    fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) {
+        let runs = setup.run_all().unwrap();
+        let run = Run::of(&runs[0]);
+        assert_eq!(run.name, "ctc");
+        assert_eq!(run.color, cesmpc_replay::controller_color("ctc"));
+        let rows = &runs[0].log.rows;
+        let with = data(&cesmpc_replay::section(setup, std::slice::from_ref(&run)).unwrap());
+        let without = data(&cesmpc_replay::section(setup, &[Run { contour_error: None, ..run.clone() }]).unwrap());
+        let unit = with["unit"].as_f64().unwrap();
+        let points = integers(&with["runs"][0]["points"]);
+        let kept = cesmpc_replay::frames(rows.len());
+        for (f, &k) in kept.iter().enumerate() {
+            // The skeleton's tip is the model's position of the logged pose.
+            let tip = setup.model.position(&rows[k].q);
+            let p = &points[(f * (N + 2) + N + 1) * 3..][..3];
+            for i in 0..D {
+                assert!((p[i] as f64 * unit - tip[i]).abs() <= unit, "frame {f}, coordinate {i}");
+            }
+            // The scene measures the same exact contour error as the run's
+            // metrics (within the page's 1 µm).
+            let (a, b) = (&with["runs"][0]["error_um"][f], &without["runs"][0]["error_um"][f]);
+            assert!((a.as_i64().unwrap() - b.as_i64().unwrap()).abs() <= 1, "frame {f}: {a} and {b}");
+        }
+        assert_eq!(with["planar"], D == 2);
+        assert_eq!(with["joints"], N);
+    }
+}
+
+/// On a built scenario (the paper's arm in its plane, and the UR5 in 3-D),
+/// the frames show the model's forward kinematics of the logged poses, and
+/// a run without errors gets the metrics' exact contour errors.
+#[test]
+fn a_scenario_is_a_scene_of_its_model_and_its_metrics() {
+    for (file, duration) in [("paper-circle.toml", 0.9), ("ur5-circle.toml", 0.9)] {
+        scenario(file, duration).build().unwrap().visit(Check);
+    }
+}
