@@ -14,7 +14,7 @@ const CHROMIUM: &str = "/usr/bin/chromium";
 /// `FRAMES` finds the tip's 8 x 8 square in the canvas's pixels (the only
 /// place a 7 x 7 block of the run's colour fits: links are 5 px wide), and
 /// writes each frame's projection of `EXPECTED`, the square's centre, the
-/// count of drawn pixels and a hash of the pixels into `#replay-test`.
+/// count of drawn pixels and a hash of the pixels.
 const HARNESS: &str = r##"<script>
 (function () {
   const R = window.cesmpcReplay;
@@ -49,29 +49,16 @@ const HARNESS: &str = r##"<script>
     }
     return { frame, projected: [px, py], found, drawn, hash };
   });
-  const out = document.createElement("pre");
-  out.id = "replay-test";
-  out.textContent = JSON.stringify(results);
-  document.body.append(out);
+  publish(results);
 })();
 </script>"##;
 
 #[test]
 fn the_replay_draws_the_logged_tip_where_the_camera_projects_it() {
-    if !Path::new(CHROMIUM).is_file() {
-        eprintln!("SKIPPED: {CHROMIUM} is not installed (Debian's chromium package; .ci/run installs it)");
+    if chromium_missing() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("cesmpc-replay-browser-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = dir.join("run");
-    let workspace = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let run = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(["run", "--out", out.to_str().unwrap()])
-        .current_dir(&workspace)
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let (dir, out) = report("browser", &[]);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let csv = std::fs::read_to_string(out.join("ctc.csv")).unwrap();
     // The frames' times, from the page's data; the logged tip at each.
@@ -87,9 +74,126 @@ fn the_replay_draws_the_logged_tip_where_the_camera_projects_it() {
             [f as f64, row[17], row[18], 0.0]
         })
         .collect();
-    let page = html.replace("</body>", &format!("{}\n</body>", HARNESS.replace("EXPECTED", &format!("{expected:?}"))));
+    let results = render(&html, &HARNESS.replace("EXPECTED", &format!("{expected:?}")), &dir);
+    let mut hashes = Vec::new();
+    for (r, frame) in results.as_array().unwrap().iter().zip(frames) {
+        let at = |key: &str, i: usize| r[key][i].as_f64().unwrap_or(f64::NAN);
+        assert!(r["drawn"].as_f64().unwrap() > 2000.0, "frame {frame}: {r}");
+        let gap = (at("found", 0) - at("projected", 0)).hypot(at("found", 1) - at("projected", 1));
+        assert!(gap <= 3.0, "frame {frame}: the tip's square {} px from the logged tip's projection: {r}", gap);
+        hashes.push(r["hash"].as_u64().unwrap());
+    }
+    // Scrubbing changes the pose: every frame's pixels differ.
+    hashes.sort_unstable();
+    hashes.dedup();
+    assert_eq!(hashes.len(), frames.len(), "{results}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Whether Chromium is missing (the test is then skipped, saying so).
+fn chromium_missing() -> bool {
+    let missing = !Path::new(CHROMIUM).is_file();
+    if missing {
+        eprintln!("SKIPPED: {CHROMIUM} is not installed (Debian's chromium package; .ci/run installs it)");
+    }
+    missing
+}
+
+/// What every harness has: `publish(value)` writes its results as JSON
+/// into `#replay-test`, for [`render`] to read back.
+const PUBLISH: &str = r#"<script>
+function publish(value) {
+  const out = document.createElement("pre");
+  out.id = "replay-test";
+  out.textContent = JSON.stringify(value);
+  document.body.append(out);
+}
+</script>"#;
+
+/// A fresh folder for a test (`cesmpc-replay-NAME-PID` in the temporary
+/// folder) and the output folder of `cargo xtask run ARGS` in it.
+fn report(name: &str, args: &[&str]) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("cesmpc-replay-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("run");
+    let workspace = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let run = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .arg("run")
+        .args(args)
+        .args(["--out", out.to_str().unwrap()])
+        .current_dir(&workspace)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    (dir, out)
+}
+
+/// The test's part of the page of paper-urdf: shows `ctc` alone, and at
+/// each frame of `FRAMES` reads the pixel 6 px to the side of the middle
+/// of the second link (the skeleton's line is 5 px wide, the link's
+/// cylinder about 19 px), with the shapes and then without them.
+const SOLIDS: &str = r##"<script>
+(function () {
+  const R = window.cesmpcReplay;
+  const canvas = document.getElementById("replay-canvas");
+  const ctx = canvas.getContext("2d");
+  document.querySelectorAll("#replay-runs input").forEach((box, i) => {
+    if (R.data.runs[i].name !== "ctc") box.click();
+  });
+  const run = R.data.runs.find((r) => r.name === "ctc");
+  const count = R.data.joints + 2;
+  const point = (f, i) => [0, 1, 2].map((c) => run.points[3 * (f * count + i) + c] * R.data.unit);
+  const side = (f) => {
+    const [a, b] = [R.project(point(f, count - 2)), R.project(point(f, count - 1))];
+    const length = Math.hypot(b[0] - a[0], b[1] - a[1]);
+    const normal = [-(b[1] - a[1]) / length, (b[0] - a[0]) / length];
+    return [0, 1].map((c) => Math.round((a[c] + b[c]) / 2 + 6 * normal[c]));
+  };
+  const read = (f) => {
+    R.setFrame(f);
+    const [u, v] = side(f);
+    return Array.from(ctx.getImageData(u, v, 1, 1).data.slice(0, 3));
+  };
+  const shapes = FRAMES.map(read);
+  R.data.shapes.length = 0;
+  const bare = FRAMES.map(read);
+  publish({ colour: run.color, shapes, bare });
+})();
+</script>"##;
+
+/// The URDF's cylinders are drawn where the links are, turned with them:
+/// beside the second link's line, the pixel is tinted by the cylinder in
+/// the run's colour, and white once the shapes are taken away.
+#[test]
+fn the_urdf_solids_are_drawn_on_their_links() {
+    if chromium_missing() {
+        return;
+    }
+    let (dir, out) = report("solids", &["scenarios/paper-urdf.toml"]);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let frames = [0, 10, 100, 300];
+    let results = render(&html, &SOLIDS.replace("FRAMES", &format!("{frames:?}")), &dir);
+    let colour = results["colour"].as_str().unwrap();
+    let rgb: Vec<i64> = (0..3).map(|c| i64::from_str_radix(&colour[1 + 2 * c..3 + 2 * c], 16).unwrap()).collect();
+    for (i, frame) in frames.iter().enumerate() {
+        let pixel = |key: &str| -> Vec<i64> { (0..3).map(|c| results[key][i][c].as_i64().unwrap()).collect() };
+        let (with, without) = (pixel("shapes"), pixel("bare"));
+        // Three tenths of the run's colour over white.
+        let tint: Vec<f64> = rgb.iter().map(|&c| 255.0 - 0.3 * (255.0 - c as f64)).collect();
+        let off = (0..3).map(|c| (with[c] as f64 - tint[c]).abs()).fold(0.0, f64::max);
+        assert!(off <= 4.0, "frame {frame}: {with:?} beside the link, the cylinder's tint is {tint:?}");
+        assert_eq!(without, [255, 255, 255], "frame {frame}: without the shapes");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Renders `html` with `harness` at the end of its body in headless
+/// Chromium with the network closed (written into `dir`) and returns what
+/// the harness published, checking that the page logged nothing to the
+/// console.
+fn render(html: &str, harness: &str, dir: &Path) -> serde_json::Value {
     let file = dir.join("replay-test.html");
-    std::fs::write(&file, page).unwrap();
+    std::fs::write(&file, html.replace("</body>", &format!("{PUBLISH}\n{harness}\n</body>"))).unwrap();
     let browser = Command::new(CHROMIUM)
         .args([
             "--headless",
@@ -119,19 +223,6 @@ fn the_replay_draws_the_logged_tip_where_the_camera_projects_it() {
         log.lines().filter(|l| l.contains(":CONSOLE") && !l.contains("willReadFrequently")).collect();
     assert!(console.is_empty(), "the page logged: {console:#?}");
     let start = dom.find("<pre id=\"replay-test\">").expect("the harness ran") + "<pre id=\"replay-test\">".len();
-    let results: serde_json::Value = serde_json::from_str(&dom[start..start + dom[start..].find("</pre>").unwrap()])
-        .unwrap_or_else(|e| panic!("{e}: {}", &dom[start..]));
-    let mut hashes = Vec::new();
-    for (r, frame) in results.as_array().unwrap().iter().zip(frames) {
-        let at = |key: &str, i: usize| r[key][i].as_f64().unwrap_or(f64::NAN);
-        assert!(r["drawn"].as_f64().unwrap() > 2000.0, "frame {frame}: {r}");
-        let gap = (at("found", 0) - at("projected", 0)).hypot(at("found", 1) - at("projected", 1));
-        assert!(gap <= 3.0, "frame {frame}: the tip's square {} px from the logged tip's projection: {r}", gap);
-        hashes.push(r["hash"].as_u64().unwrap());
-    }
-    // Scrubbing changes the pose: every frame's pixels differ.
-    hashes.sort_unstable();
-    hashes.dedup();
-    assert_eq!(hashes.len(), frames.len(), "{results}");
-    let _ = std::fs::remove_dir_all(&dir);
+    serde_json::from_str(&dom[start..start + dom[start..].find("</pre>").unwrap()])
+        .unwrap_or_else(|e| panic!("{e}: {}", &dom[start..]))
 }

@@ -68,6 +68,6 @@ pub use in_plane::{InPlane, Plane};
 pub use limits::JointLimits;
 pub use plant::{Friction, MeasurementNoise, Plant, PlantSettings, Sensors, VelocityReading, rk4_step};
 pub use serial_chain::{ChainDescription, ChainJoint, JointKind, RigidBody, SerialChain};
-pub use skeleton::Skeleton;
+pub use skeleton::{BodyShape, Primitive, Skeleton};
 pub use taylor::TaylorStep;
 pub use two_link::{Elbow, TwoLinkArm, TwoLinkParams};

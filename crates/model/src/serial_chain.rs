@@ -29,7 +29,7 @@ mod bounds;
 
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 
-use crate::{Dynamics, InvalidParameter, Kinematics, Matrix, Vector};
+use crate::{BodyShape, Dynamics, InvalidParameter, Kinematics, Matrix, Vector};
 
 /// How a joint moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,6 +70,9 @@ pub struct ChainDescription {
     pub tip: Isometry3<f64>,
     /// Gravity acceleration in the base frame, m/s² (e.g. `(0, 0, -9.81)`).
     pub gravity: Vector3<f64>,
+    /// Primitive solids on the bodies, for drawings of the arm only (the
+    /// dynamics do not read them); may be empty.
+    pub shapes: Vec<BodyShape>,
 }
 
 /// Mass, centre of mass and inertia about the centre of mass of a rigid
@@ -137,6 +140,20 @@ impl ChainJoint {
         self.com = body.com;
         self.inertia = body.about_com;
     }
+
+    /// The joint's motion at `q` (rad or m) in its frame: a turn about the
+    /// axis, or a slide along it (the axis a unit vector, as a chain keeps it).
+    fn motion(&self, q: f64) -> Isometry3<f64> {
+        match self.kind {
+            JointKind::Revolute => Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_unchecked(self.axis), q),
+            ),
+            JointKind::Prismatic => {
+                Isometry3::from_parts(Translation3::from(self.axis * q), UnitQuaternion::identity())
+            }
+        }
+    }
 }
 
 impl ChainDescription {
@@ -181,6 +198,7 @@ pub struct SerialChain<const N: usize> {
     joints: [ChainJoint; N],
     tip: Isometry3<f64>,
     gravity: Vector3<f64>,
+    shapes: Vec<BodyShape>,
 }
 
 /// The kinematic state of every body at `(q, q')`, in the base frame.
@@ -252,8 +270,24 @@ impl<const N: usize> SerialChain<N> {
         if !finite_pose(&description.tip) || !description.gravity.iter().all(|v| v.is_finite()) {
             return Err(InvalidParameter::new("tip or gravity", f64::NAN, "must be finite"));
         }
+        for shape in &description.shapes {
+            if shape.body.is_some_and(|b| b >= N) {
+                let body = shape.body.map_or(0.0, |b| b as f64);
+                return Err(InvalidParameter::new(
+                    format!("{} body", shape.name),
+                    body,
+                    "must be a joint of the chain",
+                ));
+            }
+            if !finite_pose(&shape.pose) {
+                return Err(InvalidParameter::new(format!("{} origin", shape.name), f64::NAN, "must be finite"));
+            }
+            for d in shape.primitive.dimensions() {
+                InvalidParameter::positive(&format!("{} size", shape.name), d)?;
+            }
+        }
         let joints: [ChainJoint; N] = joints.try_into().map_err(|_| InvalidParameter::new("joints", 0.0, "count"))?;
-        Ok(Self { joints, tip: description.tip, gravity: description.gravity })
+        Ok(Self { joints, tip: description.tip, gravity: description.gravity, shapes: description.shapes.clone() })
     }
 
     /// The joints from the base.
@@ -283,16 +317,7 @@ impl<const N: usize> SerialChain<N> {
         for (i, j) in self.joints.iter().enumerate() {
             let frame = pose * j.origin;
             let z = frame.rotation * j.axis;
-            let motion = match j.kind {
-                JointKind::Revolute => Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_unchecked(j.axis), q[i]),
-                ),
-                JointKind::Prismatic => {
-                    Isometry3::from_parts(Translation3::from(j.axis * q[i]), UnitQuaternion::identity())
-                }
-            };
-            pose = frame * motion;
+            pose = frame * j.motion(q[i]);
             let o = pose.translation.vector;
             match j.kind {
                 JointKind::Revolute => {
@@ -469,6 +494,22 @@ impl<const N: usize> crate::Skeleton<N> for SerialChain<N> {
         let f = self.frames(q, &Vector::zeros());
         let tip = (f.last * self.tip).translation.vector;
         std::iter::once(Vector3::zeros()).chain(f.o).chain(std::iter::once(tip)).collect()
+    }
+
+    fn shapes(&self) -> &[BodyShape] {
+        &self.shapes
+    }
+
+    fn body_frames(&self, q: &Vector<N>) -> Vec<Isometry3<f64>> {
+        let mut pose = Isometry3::identity();
+        self.joints
+            .iter()
+            .zip(q.iter())
+            .map(|(j, &qj)| {
+                pose = pose * j.origin * j.motion(qj);
+                pose
+            })
+            .collect()
     }
 }
 

@@ -6,8 +6,8 @@
 //! joints.
 
 use cesmpc_model::{
-    ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, RigidBody, SerialChain,
-    Skeleton, TwoLinkArm, TwoLinkParams, Vector,
+    BodyShape, ChainDescription, ChainJoint, Dynamics, InPlane, JointKind, Kinematics, Matrix, Plane, Primitive,
+    RigidBody, SerialChain, Skeleton, TwoLinkArm, TwoLinkParams, Vector,
 };
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
 use proptest::prelude::*;
@@ -35,6 +35,7 @@ fn the_papers_arm_as_a_chain_gives_the_closed_form() {
         ],
         tip: Isometry3::translation(l2, 0.0, 0.0),
         gravity: Vector3::new(0.0, -g, 0.0),
+        shapes: Vec::new(),
     })
     .unwrap();
     for (q, qd) in [([0.3, 1.1], [0.7, -1.3]), ([-2.0, 0.4], [2.5, 0.1]), ([1.0, -2.5], [-0.4, 3.0])] {
@@ -68,6 +69,7 @@ fn the_papers_arm_in_a_vertical_plane_seen_in_that_plane_is_the_closed_form() {
         joints: vec![about_minus_y("j1", Vector3::zeros(), m1), about_minus_y("j2", Vector3::new(l1, 0.0, 0.0), m2)],
         tip: Isometry3::translation(l2, 0.0, 0.0),
         gravity: Vector3::new(0.0, 0.0, -g),
+        shapes: Vec::new(),
     })
     .unwrap();
     let plane = Plane::new(Vector3::zeros(), -Vector3::y(), Vector3::x()).unwrap();
@@ -144,6 +146,7 @@ prop_compose! {
             joints,
             tip: Isometry3::translation(tip[0], tip[1], tip[2]),
             gravity: Vector3::new(0.0, 0.0, -9.81),
+            shapes: Vec::new(),
         }
     }
 }
@@ -214,11 +217,17 @@ proptest! {
             };
             pose = pose * joint.origin * motion;
             prop_assert!((points[i + 1] - pose.translation.vector).norm() < 1e-12, "joint {}", i);
+            // The body's frame, rotation included, is the composed pose.
+            let frame = chain.body_frames(&q)[i];
+            prop_assert!((frame.to_homogeneous() - pose.to_homogeneous()).amax() < 1e-12, "joint {}", i);
         }
         prop_assert!((points[N + 1] - (pose * d.tip).translation.vector).norm() < 1e-12);
         prop_assert!((points[N + 1] - chain.position(&q)).norm() < 1e-12);
         let plane = Plane::new(Vector3::new(0.1, 0.0, 0.0), Vector3::y(), Vector3::x()).unwrap();
-        prop_assert_eq!(InPlane::new(chain, plane).skeleton(&q), points);
+        let frames = chain.body_frames(&q);
+        let in_plane = InPlane::new(chain, plane);
+        prop_assert_eq!(in_plane.skeleton(&q), points);
+        prop_assert_eq!(in_plane.body_frames(&q), frames);
     }
 
     #[test]
@@ -319,6 +328,7 @@ fn bad_descriptions_are_refused_naming_the_joint() {
             joints: vec![j],
             tip: Isometry3::identity(),
             gravity: Vector3::zeros(),
+            shapes: Vec::new(),
         })
     };
     assert!(chain(good.clone()).is_ok());
@@ -334,6 +344,39 @@ fn bad_descriptions_are_refused_naming_the_joint() {
         joints: vec![good],
         tip: Isometry3::identity(),
         gravity: Vector3::zeros(),
+        shapes: Vec::new(),
     });
     assert!(two.is_err());
+}
+
+/// A shape on a body the chain does not have, of a size that is not
+/// positive, or at a pose that is not finite is refused, naming it; a good
+/// one is kept as given.
+#[test]
+fn bad_shapes_are_refused_naming_them() {
+    let joint = point_mass("elbow", Vector3::zeros(), 1.0, Vector3::x());
+    let good = BodyShape {
+        body: Some(0),
+        pose: Isometry3::translation(0.1, 0.0, 0.0),
+        primitive: Primitive::Cylinder { radius: 0.01, length: 0.2 },
+        name: "link `upper` <visual>".into(),
+    };
+    let chain = |shape: BodyShape| {
+        SerialChain::<1>::new(&ChainDescription {
+            joints: vec![joint.clone()],
+            tip: Isometry3::identity(),
+            gravity: Vector3::zeros(),
+            shapes: vec![shape],
+        })
+    };
+    assert_eq!(chain(good.clone()).unwrap().shapes(), std::slice::from_ref(&good));
+    assert!(chain(BodyShape { body: None, ..good.clone() }).is_ok());
+    let e = chain(BodyShape { body: Some(1), ..good.clone() }).unwrap_err().to_string();
+    assert!(e.contains("link `upper` <visual> body") && e.contains("joint of the chain"), "{e}");
+    let flat = BodyShape { primitive: Primitive::Box { size: Vector3::new(0.1, 0.0, 0.1) }, ..good.clone() };
+    let e = chain(flat).unwrap_err().to_string();
+    assert!(e.contains("link `upper` <visual> size"), "{e}");
+    let nowhere = BodyShape { pose: Isometry3::translation(f64::NAN, 0.0, 0.0), ..good.clone() };
+    assert!(chain(nowhere).unwrap_err().to_string().contains("<visual> origin"));
+    assert!(chain(BodyShape { primitive: Primitive::Sphere { radius: f64::INFINITY }, ..good }).is_err());
 }

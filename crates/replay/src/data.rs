@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::{ReplayError, Run, Scene};
+use crate::{ReplayError, Run, Scene, Shape, Solid};
 
 /// At most this many frames per run: a 6-joint, 5-controller run then adds
 /// about 0.3 MB to the page.
@@ -15,6 +15,9 @@ pub const FIRST_STEPS: usize = 25;
 
 /// Metres per unit of the coordinates in the page: 0.1 mm.
 const UNIT: f64 = 1e-4;
+
+/// Units of a quaternion's components in the page.
+const QUATERNION_UNITS: f64 = 1e4;
 
 /// The contour error a frame shows for a non-finite one, µm (1 km).
 const DIVERGED_UM: i64 = 1_000_000_000;
@@ -75,11 +78,18 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
     }
     let longest = runs.iter().map(|r| r.t.len()).max().unwrap_or(0);
     let kept = frames(longest);
+    let shapes = scene.shapes();
+    // The moving bodies that carry a shape: their rotations go with each frame.
+    let mut bodies: Vec<usize> = shapes.iter().filter_map(|s| s.body).filter(|&b| b < n).collect();
+    bodies.sort_unstable();
+    bodies.dedup();
     let mut out = format!(
-        "{{\"joints\":{n},\"unit\":{UNIT},\"planar\":{},\"tolerance_um\":{},\"path\":{},\"runs\":[",
-        scene.planar(),
+        "{{\"joints\":{n},\"unit\":{UNIT},\"normal\":{},\"tolerance_um\":{},\"path\":{},\"shapes\":{},\"bodies\":{},\"runs\":[",
+        scene.plane_normal().map_or_else(|| "null".to_owned(), |n| format!("[{},{},{}]", n[0], n[1], n[2])),
         (scene.tolerance() * 1e6).round(),
-        list(&path)
+        list(&path),
+        shapes_json(&shapes, n),
+        list(&bodies.iter().map(|&b| b as i64).collect::<Vec<_>>())
     );
     for (i, run) in runs.iter().enumerate() {
         let shown: Vec<usize> = kept.iter().copied().filter(|&k| k < run.t.len()).collect();
@@ -89,8 +99,16 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
             None => scene.contour_errors(&shown.iter().flat_map(|&k| row(k).iter().copied()).collect::<Vec<_>>()),
         };
         let (mut points, mut t, mut error, mut beyond) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut rotations = Vec::new();
         for (&k, e) in shown.iter().zip(errors) {
             points.extend(scene.skeleton(row(k)).iter().flat_map(|p| p.iter().map(|v| unit(*v))));
+            if !bodies.is_empty() {
+                let turned = scene.body_rotations(row(k));
+                for &b in &bodies {
+                    let r = turned.get(b).copied().unwrap_or([1.0, 0.0, 0.0, 0.0]);
+                    rotations.extend(r.iter().map(|c| (c * QUATERNION_UNITS).round() as i64));
+                }
+            }
             t.push((run.t[k] * 1e3).round() as i64);
             // A non-finite error (a diverged run) is drawn as far beyond the
             // tolerance, not as 0.
@@ -104,17 +122,44 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
         let [r, g, b] = run.color;
         let _ = write!(
             out,
-            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{}}}",
+            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{},\"rotations\":{}}}",
             if i > 0 { "," } else { "" },
             json_string(&run.name),
             list(&t),
             list(&points),
             list(&error),
-            list(&beyond)
+            list(&beyond),
+            list(&rotations)
         );
     }
     out.push_str("]}");
     Ok(out)
+}
+
+/// The shapes as JSON: per shape its body (-1 for the base), its kind, its
+/// points in the body's frame and its radius, in units of [`UNIT`]. A
+/// shape on a body the arm does not have is left out.
+fn shapes_json(shapes: &[Shape], joints: usize) -> String {
+    let unit = |v: f64| (v / UNIT).round() as i64;
+    let mut out = String::from("[");
+    for shape in shapes.iter().filter(|s| s.body.is_none_or(|b| b < joints)) {
+        let (kind, points, radius): (&str, Vec<[f64; 3]>, f64) = match shape.solid {
+            Solid::Box { corners } => ("box", corners.to_vec(), 0.0),
+            Solid::Cylinder { ends, radius } => ("cylinder", ends.to_vec(), radius),
+            Solid::Sphere { centre, radius } => ("sphere", vec![centre], radius),
+        };
+        let flat: Vec<i64> = points.iter().flat_map(|p| p.iter().map(|v| unit(*v))).collect();
+        let _ = write!(
+            out,
+            "{}{{\"body\":{},\"kind\":\"{kind}\",\"points\":{},\"radius\":{}}}",
+            if out.len() > 1 { "," } else { "" },
+            shape.body.map_or(-1, |b| b as i64),
+            list(&flat),
+            unit(radius)
+        );
+    }
+    out.push(']');
+    out
 }
 
 /// `[a,b,...]`.

@@ -17,7 +17,7 @@
 //! struct Pendulum;
 //! impl Scene for Pendulum {
 //!     fn joints(&self) -> usize { 1 }
-//!     fn planar(&self) -> bool { true }
+//!     fn plane_normal(&self) -> Option<[f64; 3]> { Some([0.0, 0.0, 1.0]) }
 //!     fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
 //!         vec![[0.0; 3], [0.0; 3], [q[0].cos(), q[0].sin(), 0.0]]
 //!     }
@@ -49,14 +49,16 @@ mod setup;
 
 pub use data::{FIRST_STEPS, MAX_FRAMES, frames};
 pub use palette::{PALETTE, controller_color};
+pub use setup::solid;
 
 /// What a replay draws besides the runs: the arm, its limits, its path.
 pub trait Scene {
     /// The number of joints `N`.
     fn joints(&self) -> usize;
-    /// Whether the task is planar: the view then starts from above the
-    /// plane `z = 0`.
-    fn planar(&self) -> bool;
+    /// The normal of the plane a planar arm works in (base frame), which
+    /// the view then starts looking along (from the side it points to);
+    /// `None` for an arm in 3-D, seen from the side and above.
+    fn plane_normal(&self) -> Option<[f64; 3]>;
     /// The points that the drawing joins by straight links at the joint
     /// positions `q` (rad or m, `N` values), in the base frame, m: the base
     /// origin, each joint's frame origin, the tip
@@ -74,6 +76,54 @@ pub trait Scene {
     /// positions `q` (row-major, `N` values per row); for the runs whose
     /// log has none.
     fn contour_errors(&self, q: &[f64]) -> Vec<f64>;
+    /// The primitive solids drawn on the arm's bodies; none by default.
+    fn shapes(&self) -> Vec<Shape> {
+        Vec::new()
+    }
+    /// The rotation of each moving body's frame at `q` (joint `j`'s frame
+    /// after its motion; its origin is the skeleton's point `j + 1`) in the
+    /// base frame, as a unit quaternion `[w, x, y, z]`: what the shapes on
+    /// the bodies turn with. Only asked for when there are shapes (none by
+    /// default).
+    fn body_rotations(&self, q: &[f64]) -> Vec<[f64; 4]> {
+        let _ = q;
+        Vec::new()
+    }
+}
+
+/// A primitive solid rigid with a body of the arm, in the body's frame, m.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shape {
+    /// The body: `None` for the base (what does not move), `Some(j)` for
+    /// moving joint `j`'s body (from 0).
+    pub body: Option<usize>,
+    /// The solid.
+    pub solid: Solid,
+}
+
+/// A solid as the replay draws it, by its points in the body's frame, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Solid {
+    /// A box by its eight corners: corner `i` is at the `+` end of x, y, z
+    /// where bit 0, 1, 2 of `i` is set.
+    Box {
+        /// The corners.
+        corners: [[f64; 3]; 8],
+    },
+    /// A cylinder by the centres of its two ends and its radius.
+    Cylinder {
+        /// The ends' centres.
+        ends: [[f64; 3]; 2],
+        /// Radius.
+        radius: f64,
+    },
+    /// A sphere by its centre and radius.
+    Sphere {
+        /// Centre.
+        centre: [f64; 3],
+        /// Radius.
+        radius: f64,
+    },
 }
 
 /// One controller's logged run.
@@ -136,7 +186,8 @@ pub fn section(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
     Ok(format!(
         "<section id=\"replay\">\n<p>The arm's joints and links (forward kinematics of the logged joint positions), \
          the desired path (grey) and the tip's trace coloured by its contour error (green below the tolerance, red at \
-         ten times it and beyond); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
+         ten times it and beyond); the URDF's boxes, cylinders and spheres, where it gives them, in the run's colour \
+         (the base's in grey); a joint at or beyond a position or speed limit is ringed in red; the base frame's \
          axes x, y, z in red, green and blue. Drag to turn, wheel to zoom.</p>\n<canvas id=\"replay-canvas\" width=\"720\" height=\"540\" \
          style=\"border:1px solid #ccc;touch-action:none\"></canvas>\n<div>\
          <button id=\"replay-play\" type=\"button\">Play</button> \

@@ -33,11 +33,14 @@
   const size = Math.max(1e-3, ...[0, 1, 2].map((c) => hi[c] - lo[c]));
 
   // The camera looks at the centre from the direction of azimuth `yaw` and
-  // elevation `pitch` (z up); a planar arm is seen from above, x to the
-  // right and y up.
-  const camera = data.planar
-    ? { yaw: -Math.PI / 2, pitch: Math.PI / 2, zoom: 1 }
-    : { yaw: -Math.PI / 2 + 0.6, pitch: 0.45, zoom: 1 };
+  // elevation `pitch` (z up); a planar arm is seen along its plane's
+  // normal (from above the plane z = 0: x to the right and y up).
+  function along(n) {
+    const level = Math.hypot(n[0], n[1]);
+    const yaw = level < 1e-9 ? -Math.PI / 2 : Math.atan2(n[1], n[0]);
+    return { yaw, pitch: Math.atan2(n[2], level), zoom: 1 };
+  }
+  const camera = data.normal ? along(data.normal) : { yaw: -Math.PI / 2 + 0.6, pitch: 0.45, zoom: 1 };
 
   /** Canvas pixel [x, y] of the point p (m, base frame). */
   function project(p) {
@@ -60,6 +63,80 @@
   function errorColour(um) {
     const x = Math.min(Math.max(Math.log10(Math.max(um, 1e-3) / data.tolerance_um), 0), 1);
     return "rgb(" + Math.round(40 + 200 * x) + "," + Math.round(170 - 130 * x) + ",60)";
+  }
+
+  // The pixels per metre at point p, for the radii of cylinders and spheres.
+  function pixelsPerMetre(p) {
+    const right = [-Math.sin(camera.yaw), Math.cos(camera.yaw), 0];
+    const a = project(p);
+    const b = project([p[0] + 0.01 * right[0], p[1] + 0.01 * right[1], p[2]]);
+    return Math.hypot(b[0] - a[0], b[1] - a[1]) / 0.01;
+  }
+
+  const shapes = data.shapes || [];
+  const bodies = data.bodies || [];
+
+  /** Point p of a body's frame (m) in the base frame at frame f of run; the base's as it is. */
+  function placed(run, f, body, p) {
+    if (body < 0) return p;
+    const o = point(run.points, f * count + body + 1);
+    const at = 4 * (f * bodies.length + bodies.indexOf(body));
+    const [w, x, y, z] = run.rotations.slice(at, at + 4).map((c) => c / 1e4);
+    const n = Math.hypot(w, x, y, z) || 1;
+    const [qw, qx, qy, qz] = [w / n, x / n, y / n, z / n];
+    // v + 2 w (u x v) + 2 u x (u x v), u = (qx, qy, qz).
+    const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    const u = [qx, qy, qz];
+    const t = cross(u, p).map((c) => 2 * c);
+    const r = cross(u, t);
+    return [0, 1, 2].map((c) => o[c] + p[c] + qw * t[c] + r[c]);
+  }
+
+  // A box's faces by corner (bit 0, 1, 2 of a corner: +x, +y, +z).
+  const FACES = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]];
+
+  /** Draws the shapes of `which` bodies (a predicate) of run at frame f in colour. */
+  function drawShapes(run, f, which, colour) {
+    ctx.save();
+    ctx.fillStyle = colour;
+    ctx.strokeStyle = colour;
+    shapes.forEach((shape) => {
+      if (!which(shape.body)) return;
+      const at = (i) => placed(run, f, shape.body, point(shape.points, i));
+      const radius = shape.radius * data.unit;
+      if (shape.kind === "box") {
+        const corners = [0, 1, 2, 3, 4, 5, 6, 7].map((i) => project(at(i)));
+        ctx.globalAlpha = 0.18;
+        ctx.lineWidth = 1;
+        FACES.forEach((face) => {
+          ctx.beginPath();
+          face.forEach((c, i) => (i === 0 ? ctx.moveTo(...corners[c]) : ctx.lineTo(...corners[c])));
+          ctx.closePath();
+          ctx.fill();
+          ctx.globalAlpha = 0.5;
+          ctx.stroke();
+          ctx.globalAlpha = 0.18;
+        });
+      } else if (shape.kind === "cylinder") {
+        const [a, b] = [at(0), at(1)];
+        const middle = [0, 1, 2].map((c) => (a[c] + b[c]) / 2);
+        ctx.globalAlpha = 0.3;
+        ctx.lineCap = "butt";
+        ctx.lineWidth = Math.max(1, 2 * radius * pixelsPerMetre(middle));
+        ctx.beginPath();
+        ctx.moveTo(...project(a));
+        ctx.lineTo(...project(b));
+        ctx.stroke();
+      } else if (shape.kind === "sphere") {
+        const c = at(0);
+        const [x, y] = project(c);
+        ctx.globalAlpha = 0.3;
+        ctx.beginPath();
+        ctx.arc(x, y, Math.max(1, radius * pixelsPerMetre(c)), 0, 2 * Math.PI);
+        ctx.fill();
+      }
+    });
+    ctx.restore();
   }
 
   let frame = 0;
@@ -91,9 +168,12 @@
       ctx.fillStyle = colour;
       ctx.fillText("xyz"[c], x + 3, y - 3);
     });
+    // The base's shapes do not move: drawn once, in grey.
+    if (data.runs.length > 0) drawShapes(data.runs[0], 0, (body) => body < 0, "#888888");
     data.runs.forEach((run, r) => {
       if (!shown[r] || run.t.length === 0) return;
       const f = Math.min(frame, run.t.length - 1);
+      drawShapes(run, f, (body) => body >= 0, run.color);
       const tip = (k) => project(point(run.points, k * count + count - 1));
       ctx.lineWidth = 2;
       for (let k = 1; k <= f; k++) {

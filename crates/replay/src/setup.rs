@@ -2,10 +2,33 @@
 //! replay's runs.
 
 use cesmpc_contour::ContourDistance;
-use cesmpc_model::{Kinematics, Skeleton, Vector};
+use cesmpc_model::{Kinematics, Primitive, Skeleton, Vector};
 use cesmpc_scenario::{ControllerRun, Setup};
+use nalgebra::{Isometry3, Point3};
 
-use crate::{Run, Scene};
+use crate::{Run, Scene, Shape, Solid};
+
+/// A model's primitive placed at `pose` (in its body's frame) as the
+/// replay draws it: a box's corners, a cylinder's ends (its axis the
+/// pose's z), a sphere's centre.
+#[must_use]
+pub fn solid(primitive: &Primitive, pose: &Isometry3<f64>) -> Solid {
+    let at = |x: f64, y: f64, z: f64| {
+        let p = pose * Point3::new(x, y, z);
+        [p.x, p.y, p.z]
+    };
+    match *primitive {
+        Primitive::Box { size } => {
+            let h = size / 2.0;
+            let sign = |i: usize, bit: usize| if i >> bit & 1 == 1 { 1.0 } else { -1.0 };
+            Solid::Box { corners: std::array::from_fn(|i| at(sign(i, 0) * h.x, sign(i, 1) * h.y, sign(i, 2) * h.z)) }
+        }
+        Primitive::Cylinder { radius, length } => {
+            Solid::Cylinder { ends: [at(0.0, 0.0, -length / 2.0), at(0.0, 0.0, length / 2.0)], radius }
+        }
+        Primitive::Sphere { radius } => Solid::Sphere { centre: at(0.0, 0.0, 0.0), radius },
+    }
+}
 
 /// The scenario's model arm, its joint limits, and its path as the tip's
 /// positions along the reference's joint samples (so that a planar task
@@ -15,8 +38,8 @@ impl<R: Kinematics<N, D> + Skeleton<N>, const N: usize, const D: usize> Scene fo
         N
     }
 
-    fn planar(&self) -> bool {
-        D == 2
+    fn plane_normal(&self) -> Option<[f64; 3]> {
+        self.model.plane_normal().map(|n| [n.x, n.y, n.z])
     }
 
     fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
@@ -39,6 +62,15 @@ impl<R: Kinematics<N, D> + Skeleton<N>, const N: usize, const D: usize> Scene fo
     fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
         let nearest = ContourDistance::new(&*self.path, self.metric_settings.path_resolution);
         q.chunks_exact(N).map(|q| nearest.distance(&self.model.position(&Vector::<N>::from_column_slice(q)))).collect()
+    }
+
+    fn shapes(&self) -> Vec<Shape> {
+        self.model.shapes().iter().map(|s| Shape { body: s.body, solid: solid(&s.primitive, &s.pose) }).collect()
+    }
+
+    fn body_rotations(&self, q: &[f64]) -> Vec<[f64; 4]> {
+        let frames = self.model.body_frames(&Vector::<N>::from_column_slice(q));
+        frames.iter().map(|f| f.rotation.coords).map(|c| [c.w, c.x, c.y, c.z]).collect()
     }
 }
 

@@ -12,8 +12,8 @@ impl Scene for Pendulum {
     fn joints(&self) -> usize {
         1
     }
-    fn planar(&self) -> bool {
-        true
+    fn plane_normal(&self) -> Option<[f64; 3]> {
+        Some([0.0, 0.0, 1.0])
     }
     fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
         vec![[0.0; 3], [0.0; 3], [q[0].cos(), q[0].sin(), 0.0]]
@@ -84,7 +84,7 @@ fn the_frames_are_the_logged_steps_of_the_scene() {
             assert_eq!(run["beyond"][f].as_i64().unwrap(), beyond, "frame {f}");
         }
         assert_eq!(data["joints"], 1);
-        assert_eq!(data["planar"], true);
+        assert_eq!(data["normal"], serde_json::json!([0, 0, 1]));
         assert_eq!(data["tolerance_um"], 2000);
         // The path, decimated, keeps its last point.
         let path = integers(&data["path"]);
@@ -168,7 +168,8 @@ impl SetupVisitor for Check {
             let (a, b) = (&with["runs"][0]["error_um"][f], &without["runs"][0]["error_um"][f]);
             assert!((a.as_i64().unwrap() - b.as_i64().unwrap()).abs() <= 1, "frame {f}: {a} and {b}");
         }
-        assert_eq!(with["planar"], D == 2);
+        // The paper's arm is seen from above its plane, the UR5 from the side.
+        assert_eq!(with["normal"], if D == 2 { serde_json::json!([0, 0, 1]) } else { Value::Null });
         assert_eq!(with["joints"], N);
     }
 }
@@ -181,4 +182,73 @@ fn a_scenario_is_a_scene_of_its_model_and_its_metrics() {
     for (file, duration) in [("paper-circle.toml", 0.9), ("ur5-circle.toml", 0.9)] {
         scenario(file, duration).build().unwrap().visit(Check);
     }
+}
+
+/// `p` of a body's frame placed by the page's data at frame `f` of `run`:
+/// the body's origin (skeleton point `body + 1`) plus `p` turned by the
+/// body's quaternion, m.
+fn placed(data: &Value, run: &Value, f: usize, body: usize, p: [f64; 3]) -> [f64; 3] {
+    let unit = data["unit"].as_f64().unwrap();
+    let joints = data["joints"].as_u64().unwrap() as usize;
+    let bodies = integers(&data["bodies"]);
+    let b = bodies.iter().position(|&x| x == body as i64).expect("the body carries a shape");
+    let points = integers(&run["points"]);
+    let rotations = integers(&run["rotations"]);
+    let at = 4 * (f * bodies.len() + b);
+    let q: Vec<f64> = rotations[at..at + 4].iter().map(|&c| c as f64 / 1e4).collect();
+    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let o = &points[(f * (joints + 2) + body + 1) * 3..][..3];
+    let turned = rotation * nalgebra::Vector3::from(p);
+    [0, 1, 2].map(|c| o[c] as f64 * unit + turned[c])
+}
+
+/// The paper's arm from its URDF: its cylinders, sphere and box are in the
+/// page, each link's cylinder from its joint to the next, the sphere on the
+/// tip, turned with their bodies at every frame (placed by the page's data,
+/// they meet the forward kinematics of the logged pose), and the view
+/// looks along the normal of the arm's plane (-y: the joints turn about
+/// -y).
+#[test]
+fn the_urdf_solids_turn_with_their_bodies() {
+    struct Solids;
+    impl SetupVisitor for Solids {
+        type Output = ();
+        fn visit<R: Robot<N, D>, const N: usize, const D: usize>(self, setup: &Setup<R, N, D>) {
+            let runs = setup.run_all().unwrap();
+            let rows = &runs[0].log.rows;
+            let data = data(&cesmpc_replay::section(setup, &[Run::of(&runs[0])]).unwrap());
+            assert_eq!(data["normal"], serde_json::json!([0, -1, 0]));
+            let shapes = data["shapes"].as_array().unwrap();
+            let kinds: Vec<(&str, i64)> =
+                shapes.iter().map(|s| (s["kind"].as_str().unwrap(), s["body"].as_i64().unwrap())).collect();
+            assert_eq!(kinds, [("box", -1), ("cylinder", 0), ("cylinder", 1), ("sphere", 1)]);
+            assert_eq!(integers(&data["bodies"]), [0, 1]);
+            let unit = data["unit"].as_f64().unwrap();
+            let in_body = |s: usize, i: usize| -> [f64; 3] {
+                let p = integers(&shapes[s]["points"]);
+                [0, 1, 2].map(|c| p[3 * i + c] as f64 * unit)
+            };
+            let run = &data["runs"][0];
+            let skeleton = integers(&run["points"]);
+            for (f, &k) in cesmpc_replay::frames(rows.len()).iter().enumerate() {
+                let near = |a: [f64; 3], b: [f64; 3], what: &str| {
+                    let gap = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>().sqrt();
+                    assert!(gap < 3.0 * unit, "frame {f}, {what}: {a:?} and {b:?}");
+                };
+                let elbow = [0, 1, 2].map(|c| skeleton[(f * (N + 2) + 2) * 3 + c] as f64 * unit);
+                let tip = setup.model.position(&rows[k].q);
+                let tip = [tip[0], 0.0, tip[1]];
+                // Link 1's cylinder runs from the shoulder to the elbow,
+                // link 2's from the elbow to the tip; the sphere is on the tip.
+                near(placed(&data, run, f, 0, in_body(1, 0)), [0.0; 3], "link 1 at the shoulder");
+                near(placed(&data, run, f, 0, in_body(1, 1)), elbow, "link 1 at the elbow");
+                near(placed(&data, run, f, 1, in_body(2, 0)), elbow, "link 2 at the elbow");
+                near(placed(&data, run, f, 1, in_body(2, 1)), tip, "link 2 at the tip");
+                near(placed(&data, run, f, 1, in_body(3, 0)), tip, "the tip's sphere");
+            }
+            assert_eq!(shapes[1]["radius"], 100);
+            assert_eq!(shapes[3]["radius"], 120);
+        }
+    }
+    scenario("paper-urdf.toml", 0.3).build().unwrap().visit(Solids);
 }

@@ -1,8 +1,9 @@
 //! The part of a URDF file the chain needs, read from its XML (roxmltree):
-//! every link's name and `<inertial>`, every joint's name, type, `<origin>`,
-//! `<parent>`, `<child>`, `<axis>` and `<limit>`. Other elements
-//! (`<visual>`, `<collision>`, `<material>`, `<transmission>`, `<gazebo>`,
-//! ...) are skipped. Defaults as the URDF specification gives them: an
+//! every link's name, `<inertial>` and the primitive geometry (box,
+//! cylinder, sphere) of its `<visual>` and `<collision>` elements, every
+//! joint's name, type, `<origin>`, `<parent>`, `<child>`, `<axis>` and
+//! `<limit>`. Other elements (meshes, `<material>`, `<transmission>`,
+//! `<gazebo>`, ...) are skipped. Defaults as the URDF specification gives them: an
 //! absent `<origin>` is the identity, an absent `<axis>` is `1 0 0`, an
 //! absent `<inertial>` is a massless frame, absent limits are 0 (from
 //! version 1.2 of the format, `lower` and `upper` are unbounded), an absent
@@ -41,6 +42,26 @@ pub(crate) struct Robot {
 pub(crate) struct Link {
     pub name: String,
     pub inertial: Inertial,
+    /// The primitive solids of its `<visual>` elements, in file order.
+    pub visuals: Vec<Solid>,
+    /// The primitive solids of its `<collision>` elements, in file order.
+    pub collisions: Vec<Solid>,
+}
+
+/// A `<visual>` or `<collision>` whose `<geometry>` is a box, a cylinder or
+/// a sphere, its dimensions positive (m).
+pub(crate) struct Solid {
+    pub origin: Pose,
+    pub geometry: Geometry,
+}
+
+pub(crate) enum Geometry {
+    /// `<box size>`: x, y, z edges.
+    Box([f64; 3]),
+    /// `<cylinder radius length>`, along z.
+    Cylinder { radius: f64, length: f64 },
+    /// `<sphere radius>`.
+    Sphere(f64),
 }
 
 /// `<inertial>`: zero (a massless frame) when absent.
@@ -225,7 +246,53 @@ impl Locator<'_, '_> {
                 Inertial { origin, mass, inertia }
             }
         };
-        Ok(Link { name, inertial })
+        let solids = |tag: &str| -> Result<Vec<Solid>, ParseError> {
+            let mut solids = Vec::new();
+            for element in node.children().filter(|c| c.has_tag_name(tag)) {
+                if let Some(geometry) = self.geometry(self.required_child(element, "geometry")?)? {
+                    solids.push(Solid { origin: self.origin(element)?, geometry });
+                }
+            }
+            Ok(solids)
+        };
+        Ok(Link { name, inertial, visuals: solids("visual")?, collisions: solids("collision")? })
+    }
+
+    /// A `<geometry>`'s box, cylinder or sphere, its dimensions checked
+    /// positive and finite; `None` for a mesh (or another shape), which a
+    /// drawing of the chain leaves out.
+    fn geometry(&self, node: Node<'_, '_>) -> Result<Option<Geometry>, ParseError> {
+        let Some(shape) = node.children().find(Node::is_element) else {
+            return Err(self.error(node.range().start, "<geometry> has no shape".into()));
+        };
+        let geometry = match shape.tag_name().name() {
+            "box" => {
+                self.required_attribute(shape, "size")?;
+                Geometry::Box(self.numbers::<3>(shape, "size")?.expect("the attribute is present"))
+            }
+            "cylinder" => Geometry::Cylinder {
+                radius: self.required_number(shape, "radius")?,
+                length: self.required_number(shape, "length")?,
+            },
+            "sphere" => Geometry::Sphere(self.required_number(shape, "radius")?),
+            _ => return Ok(None),
+        };
+        let dimensions = match &geometry {
+            Geometry::Box(size) => size.to_vec(),
+            Geometry::Cylinder { radius, length } => vec![*radius, *length],
+            Geometry::Sphere(radius) => vec![*radius],
+        };
+        if let Some(bad) = dimensions.iter().find(|d| !(d.is_finite() && **d > 0.0 && **d <= crate::MAX_MAGNITUDE)) {
+            return Err(self.error(
+                shape.range().start,
+                format!(
+                    "<{}> has a dimension of {bad}: each must be finite, > 0 and at most {:e} m",
+                    shape.tag_name().name(),
+                    crate::MAX_MAGNITUDE
+                ),
+            ));
+        }
+        Ok(Some(geometry))
     }
 
     fn joint(&self, node: Node<'_, '_>, unbounded_default: bool) -> Result<Joint, ParseError> {

@@ -15,7 +15,12 @@
 //!   first moving joint do not move and do not count;
 //! - the torque limits (`<limit effort>`), position limits (`lower`,
 //!   `upper`; none for `continuous` joints) and speed limits (`velocity`;
-//!   none where it is absent or 0), per moving joint.
+//!   none where it is absent or 0), per moving joint;
+//! - for drawings only, the primitive solids (box, cylinder, sphere) of
+//!   each link's `<visual>` elements, or of its `<collision>` elements
+//!   where it has no primitive visual (meshes are left out), each in the
+//!   frame of the body the link is rigid with
+//!   ([`cesmpc_model::ChainDescription::shapes`]).
 //!
 //! Position-only contouring is the scope: the tip is a point (the tip link's
 //! origin), its orientation is free.
@@ -62,12 +67,12 @@ mod document;
 
 use std::collections::HashMap;
 
-use cesmpc_model::{ChainDescription, ChainJoint, JointKind, RigidBody};
+use cesmpc_model::{BodyShape, ChainDescription, ChainJoint, JointKind, Primitive, RigidBody};
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
 pub use document::ParseError;
-use document::{Joint, JointType, Link, Pose, Robot, Rotation};
+use document::{Geometry, Joint, JointType, Link, Pose, Robot, Rotation, Solid};
 
 /// Errors of URDF loading, each naming the file and the element.
 #[derive(Debug, Error)]
@@ -229,6 +234,11 @@ fn check_numbers(tree: &Tree<'_>, robot: &Robot) -> Result<(), UrdfError> {
         }
     }
     for l in &robot.links {
+        for (tag, solids) in [("visual", &l.visuals), ("collision", &l.collisions)] {
+            for solid in solids {
+                origin(format!("link `{}` <{tag}>", l.name), &solid.origin)?;
+            }
+        }
         let i = &l.inertial;
         let element = || format!("link `{}` <inertial>", l.name);
         origin(element(), &i.origin)?;
@@ -265,6 +275,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
             joints: Vec::new(),
             tip: Isometry3::identity(),
             gravity: Vector3::new(0.0, 0.0, -GRAVITY),
+            shapes: Vec::new(),
         },
         joint_names: Vec::new(),
         torque_limits: Vec::new(),
@@ -313,6 +324,7 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
         return Err(tree.invalid(format!("links `{base}` -> `{tip}`"), "no moving joint between them"));
     }
     chain.description.tip = fixed;
+    chain.description.shapes = tree.shapes(&path, base);
     Ok(chain)
 }
 
@@ -406,6 +418,74 @@ impl<'a> Tree<'a> {
             ));
         }
         Ok(body)
+    }
+
+    /// The primitive solids of the chain's bodies, for drawings: each
+    /// link's `<visual>` solids, or its `<collision>` solids where it has
+    /// no primitive visual, in the frame of the body the link is rigid
+    /// with (the base for the links before the first moving joint).
+    fn shapes<'p>(&self, path: &[&'p Joint], base: &'p str) -> Vec<BodyShape> {
+        let moving: Vec<usize> = (0..path.len()).filter(|&k| path[k].joint_type != JointType::Fixed).collect();
+        let end_after = |k: usize| moving.iter().copied().find(|&m| m > k).unwrap_or(path.len());
+        let first = moving.first().copied().unwrap_or(path.len());
+        let mut shapes = Vec::new();
+        self.body_solids(path, base, 0, first, None, &mut shapes);
+        for (body, &k) in moving.iter().enumerate() {
+            self.body_solids(path, &path[k].child, k + 1, end_after(k), Some(body), &mut shapes);
+        }
+        shapes
+    }
+
+    /// The solids rigid with `link` (in its frame): its own, those of
+    /// everything hanging from it off the path, and through the fixed path
+    /// joints `path[from..end]`, down to the moving joint `path[end]`.
+    fn body_solids<'p>(
+        &self,
+        path: &[&'p Joint],
+        mut link: &'p str,
+        from: usize,
+        end: usize,
+        body: Option<usize>,
+        out: &mut Vec<BodyShape>,
+    ) {
+        let mut frame = Isometry3::identity();
+        for seg in from..=end {
+            self.subtree_solids(link, path.get(seg).map(|p| p.name.as_str()), frame, body, out);
+            if seg < end {
+                frame *= pose(&path[seg].origin);
+                link = &path[seg].child;
+            }
+        }
+    }
+
+    /// The solids of `link` and its subtree except through joint `stop`,
+    /// `frame` being `link`'s pose in the body's frame; off-path joints are
+    /// locked at 0.
+    fn subtree_solids(
+        &self,
+        link: &str,
+        stop: Option<&str>,
+        frame: Isometry3<f64>,
+        body: Option<usize>,
+        out: &mut Vec<BodyShape>,
+    ) {
+        let l = self.links[link];
+        let (tag, solids) = if l.visuals.is_empty() { ("collision", &l.collisions) } else { ("visual", &l.visuals) };
+        out.extend(solids.iter().map(|s: &Solid| BodyShape {
+            body,
+            pose: frame * pose(&s.origin),
+            primitive: match s.geometry {
+                Geometry::Box([x, y, z]) => Primitive::Box { size: Vector3::new(x, y, z) },
+                Geometry::Cylinder { radius, length } => Primitive::Cylinder { radius, length },
+                Geometry::Sphere(radius) => Primitive::Sphere { radius },
+            },
+            name: format!("link `{link}` <{tag}>"),
+        }));
+        for j in self.children.get(link).into_iter().flatten() {
+            if Some(j.name.as_str()) != stop {
+                self.subtree_solids(&j.child, None, frame * pose(&j.origin), body, out);
+            }
+        }
     }
 
     /// The limits of moving joint `j`, checked.

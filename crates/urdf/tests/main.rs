@@ -6,6 +6,7 @@ mod errors;
 mod fuzz;
 mod qp_sets;
 mod reference;
+mod shapes;
 mod task_reference;
 mod terminal_set;
 mod ur5_closed_loop;
