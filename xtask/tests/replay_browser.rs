@@ -17,13 +17,7 @@ const CHROMIUM: &str = "/usr/bin/chromium";
 /// count of drawn pixels and a hash of the pixels.
 const HARNESS: &str = r##"<script>
 (function () {
-  const R = window.cesmpcReplay;
-  const canvas = document.getElementById("replay-canvas");
-  const ctx = canvas.getContext("2d");
-  document.querySelectorAll("#replay-runs input").forEach((box, i) => {
-    if (R.data.runs[i].name !== "ctc") box.click();
-  });
-  const run = R.data.runs.find((r) => r.name === "ctc");
+  const { R, canvas, ctx, run } = ctcAlone();
   const colour = [1, 3, 5].map((i) => parseInt(run.color.slice(i, i + 2), 16));
   const results = EXPECTED.map(([frame, x, y, z]) => {
     R.setFrame(frame);
@@ -99,16 +93,26 @@ fn chromium_missing() -> bool {
     missing
 }
 
-/// What every harness has: `publish(value)` writes its results as JSON
-/// into `#replay-test`, for [`render`] to read back.
-const PUBLISH: &str = r#"<script>
+/// What every harness has: `ctcAlone()` unticks every run but `ctc` and
+/// gives the replay, its canvas, the canvas's context and `ctc`'s data;
+/// `publish(value)` writes the results as JSON into `#replay-test`, for
+/// [`render`] to read back.
+const PUBLISH: &str = r##"<script>
+function ctcAlone() {
+  const R = window.cesmpcReplay;
+  document.querySelectorAll("#replay-runs input").forEach((box, i) => {
+    if (R.data.runs[i].name !== "ctc") box.click();
+  });
+  const canvas = document.getElementById("replay-canvas");
+  return { R, canvas, ctx: canvas.getContext("2d"), run: R.data.runs.find((r) => r.name === "ctc") };
+}
 function publish(value) {
   const out = document.createElement("pre");
   out.id = "replay-test";
   out.textContent = JSON.stringify(value);
   document.body.append(out);
 }
-</script>"#;
+</script>"##;
 
 /// A fresh folder for a test (`cesmpc-replay-NAME-PID` in the temporary
 /// folder) and the output folder of `cargo xtask run ARGS` in it.
@@ -134,13 +138,7 @@ fn report(name: &str, args: &[&str]) -> (PathBuf, PathBuf) {
 /// cylinder about 19 px), with the shapes and then without them.
 const SOLIDS: &str = r##"<script>
 (function () {
-  const R = window.cesmpcReplay;
-  const canvas = document.getElementById("replay-canvas");
-  const ctx = canvas.getContext("2d");
-  document.querySelectorAll("#replay-runs input").forEach((box, i) => {
-    if (R.data.runs[i].name !== "ctc") box.click();
-  });
-  const run = R.data.runs.find((r) => r.name === "ctc");
+  const { R, canvas, ctx, run } = ctcAlone();
   const count = R.data.joints + 2;
   const point = (f, i) => [0, 1, 2].map((c) => run.points[3 * (f * count + i) + c] * R.data.unit);
   const side = (f) => {
