@@ -83,8 +83,8 @@ pub trait Scene {
     /// The rotation of each moving body's frame at `q` (joint `j`'s frame
     /// after its motion; its origin is the skeleton's point `j + 1`) in the
     /// base frame, as a unit quaternion `[w, x, y, z]`: what the shapes on
-    /// the bodies turn with. Only asked for when there are shapes (none by
-    /// default).
+    /// the bodies turn with (a body left out is drawn unturned). Only asked
+    /// for when there are shapes (none by default).
     fn body_rotations(&self, q: &[f64]) -> Vec<[f64; 4]> {
         let _ = q;
         Vec::new()
