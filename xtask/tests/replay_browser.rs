@@ -135,7 +135,9 @@ fn report(name: &str, args: &[&str]) -> (PathBuf, PathBuf) {
 /// The test's part of the page of paper-urdf: shows `ctc` alone, and at
 /// each frame of `FRAMES` reads the pixel 6 px to the side of the middle
 /// of the second link (the skeleton's line is 5 px wide, the link's
-/// cylinder about 19 px), with the shapes and then without them.
+/// cylinder about 19 px), with the shapes and then without them; and the
+/// pixel and the label at frame `LOST`, which the page's data lists as
+/// lost (a pose that is not finite).
 const SOLIDS: &str = r##"<script>
 (function () {
   const { R, canvas, ctx, run } = ctcAlone();
@@ -153,15 +155,18 @@ const SOLIDS: &str = r##"<script>
     return Array.from(ctx.getImageData(u, v, 1, 1).data.slice(0, 3));
   };
   const shapes = FRAMES.map(read);
+  const lostPixel = read(LOST);
+  const lostLabel = document.getElementById("replay-time").textContent;
   R.data.shapes.length = 0;
   const bare = FRAMES.map(read);
-  publish({ colour: run.color, shapes, bare });
+  publish({ colour: run.color, shapes, bare, lostPixel, lostLabel });
 })();
 </script>"##;
 
 /// The URDF's cylinders are drawn where the links are, turned with them:
 /// beside the second link's line, the pixel is tinted by the cylinder in
-/// the run's colour, and white once the shapes are taken away.
+/// the run's colour, and white once the shapes are taken away; a lost
+/// frame draws nothing there and names the run under the canvas.
 #[test]
 fn the_urdf_solids_are_drawn_on_their_links() {
     if chromium_missing() {
@@ -170,7 +175,12 @@ fn the_urdf_solids_are_drawn_on_their_links() {
     let (dir, out) = report("solids", &["scenarios/paper-urdf.toml"]);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let frames = [0, 10, 100, 300];
-    let results = render(&html, &SOLIDS.replace("FRAMES", &format!("{frames:?}")), &dir);
+    // ctc (the first run) has its frame 200 marked lost, as a diverged
+    // run's pose would be.
+    assert!(html.contains("\"name\":\"ctc\""));
+    let html = html.replacen("\"lost\":[]", "\"lost\":[200]", 1);
+    let harness = SOLIDS.replace("FRAMES", &format!("{frames:?}")).replace("LOST", "200");
+    let results = render(&html, &harness, &dir);
     let colour = results["colour"].as_str().unwrap();
     let rgb: Vec<i64> = (0..3).map(|c| i64::from_str_radix(&colour[1 + 2 * c..3 + 2 * c], 16).unwrap()).collect();
     for (i, frame) in frames.iter().enumerate() {
@@ -182,6 +192,9 @@ fn the_urdf_solids_are_drawn_on_their_links() {
         assert!(off <= 4.0, "frame {frame}: {with:?} beside the link, the cylinder's tint is {tint:?}");
         assert_eq!(without, [255, 255, 255], "frame {frame}: without the shapes");
     }
+    // A lost frame draws no arm (nor its shapes), and the label says so.
+    assert_eq!(results["lostPixel"], serde_json::json!([255, 255, 255]), "{results}");
+    assert!(results["lostLabel"].as_str().unwrap().ends_with("pose not finite: ctc"), "{results}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -99,14 +99,22 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
             None => scene.contour_errors(&shown.iter().flat_map(|&k| row(k).iter().copied()).collect::<Vec<_>>()),
         };
         let (mut points, mut t, mut error, mut beyond) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut rotations = Vec::new();
-        for (&k, e) in shown.iter().zip(errors) {
-            points.extend(scene.skeleton(row(k)).iter().flat_map(|p| p.iter().map(|v| unit(*v))));
+        let (mut rotations, mut lost) = (Vec::new(), Vec::new());
+        for (f, (&k, e)) in shown.iter().zip(errors).enumerate() {
+            // A pose that is not finite (a diverged run) is not drawn: its
+            // points are written as 0 and the frame is listed as lost.
+            let skeleton = scene.skeleton(row(k));
+            let finite = skeleton.iter().flatten().all(|v| v.is_finite());
+            if !finite {
+                lost.push(f as i64);
+            }
+            points.extend(skeleton.iter().flat_map(|p| p.iter().map(|v| if finite { unit(*v) } else { 0 })));
             if !bodies.is_empty() {
                 let turned = scene.body_rotations(row(k));
                 for &b in &bodies {
                     let r = turned.get(b).copied().unwrap_or([1.0, 0.0, 0.0, 0.0]);
-                    rotations.extend(r.iter().map(|c| (c * QUATERNION_UNITS).round() as i64));
+                    let finite = finite && r.iter().all(|c| c.is_finite());
+                    rotations.extend(r.iter().map(|c| if finite { (c * QUATERNION_UNITS).round() as i64 } else { 0 }));
                 }
             }
             t.push((run.t[k] * 1e3).round() as i64);
@@ -122,14 +130,15 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
         let [r, g, b] = run.color;
         let _ = write!(
             out,
-            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{},\"rotations\":{}}}",
+            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{},\"rotations\":{},\"lost\":{}}}",
             if i > 0 { "," } else { "" },
             json_string(&run.name),
             list(&t),
             list(&points),
             list(&error),
             list(&beyond),
-            list(&rotations)
+            list(&rotations),
+            list(&lost)
         );
     }
     out.push_str("]}");

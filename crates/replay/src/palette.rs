@@ -48,3 +48,38 @@ pub fn controller_color(name: &str) -> [u8; 3] {
     let spare = [9, 10, 11, 12, 14, 15];
     PALETTE[fixed.unwrap_or_else(|| spare[(hash() % spare.len() as u64) as usize])]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped controllers keep their colours from release to release
+    /// (figures and replays of old and new runs compare at a glance), and
+    /// another name takes one of the spare colours, the same every time.
+    #[test]
+    fn the_shipped_names_keep_their_colours() {
+        let shipped = [
+            ("ctc", 0),
+            ("ces-mpc", 1),
+            ("ces-mpc-single", 2),
+            ("ces-mpc-dual", 3),
+            ("mpc", 4),
+            ("mpc-r1e-8", 5),
+            ("mpc33-one-step", 6),
+            ("ces-mpc-r1e-8", 7),
+            ("mpc33-printed", 8),
+            ("ctc-deployable", 9),
+            ("mpc-deployable", 10),
+            ("ces-mpc-deployable", 11),
+            ("ces-mpc-terminal", 13),
+        ];
+        for (name, index) in shipped {
+            assert_eq!(controller_color(name), PALETTE[index], "{name}");
+        }
+        // FNV-1a of "my-controller" is 0xaf65_48c8_e0f4_c5a2 (computed in
+        // Python), 4 modulo 6: the fifth spare colour.
+        let spare = controller_color("my-controller");
+        assert_eq!(spare, PALETTE[14]);
+        assert_eq!(controller_color("my-controller"), spare);
+    }
+}

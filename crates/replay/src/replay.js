@@ -74,6 +74,7 @@
   }
 
   const shapes = data.shapes || [];
+  const lostFrames = data.runs.map((run) => new Set(run.lost || []));
   const bodies = data.bodies || [];
 
   /** Point p of a body's frame (m) in the base frame at frame f of run; the base's as it is. */
@@ -170,19 +171,27 @@
     });
     // The base's shapes do not move: drawn once, in grey.
     if (data.runs.length > 0) drawShapes(data.runs[0], 0, (body) => body < 0, "#888888");
+    const gone = [];
     data.runs.forEach((run, r) => {
       if (!shown[r] || run.t.length === 0) return;
       const f = Math.min(frame, run.t.length - 1);
-      drawShapes(run, f, (body) => body >= 0, run.color);
+      const lost = lostFrames[r];
       const tip = (k) => project(point(run.points, k * count + count - 1));
       ctx.lineWidth = 2;
       for (let k = 1; k <= f; k++) {
+        if (lost.has(k - 1) || lost.has(k)) continue;
         ctx.strokeStyle = errorColour(run.error_um[k]);
         ctx.beginPath();
         ctx.moveTo(...tip(k - 1));
         ctx.lineTo(...tip(k));
         ctx.stroke();
       }
+      // A pose that is not finite is not drawn; the label says so.
+      if (lost.has(f)) {
+        gone.push(run.name);
+        return;
+      }
+      drawShapes(run, f, (body) => body >= 0, run.color);
       const at = (i) => project(point(run.points, f * count + i));
       ctx.lineWidth = 5;
       ctx.lineCap = "round";
@@ -214,7 +223,9 @@
       ctx.fillRect(x - 4, y - 4, 8, 8);
     });
     const first = data.runs.find((r) => r.t.length > 0);
-    label.textContent = first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "";
+    label.textContent =
+      (first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "") +
+      (gone.length > 0 ? "; pose not finite: " + gone.join(", ") : "");
   }
 
   function setFrame(k) {

@@ -171,6 +171,9 @@ impl SetupVisitor for Check {
         // The paper's arm is seen from above its plane, the UR5 from the side.
         assert_eq!(with["normal"], if D == 2 { serde_json::json!([0, 0, 1]) } else { Value::Null });
         assert_eq!(with["joints"], N);
+        let tolerance_um = (setup.metric_settings.contour_tolerance * 1e6).round() as i64;
+        assert!(tolerance_um > 1);
+        assert_eq!(with["tolerance_um"], tolerance_um);
     }
 }
 
@@ -251,4 +254,98 @@ fn the_urdf_solids_turn_with_their_bodies() {
         }
     }
     scenario("paper-urdf.toml", 0.3).build().unwrap().visit(Solids);
+}
+
+/// A pose that is not finite (a diverged run) is listed as lost, its
+/// points written as 0 (not as the largest integer), its error as far
+/// beyond the tolerance; the other frames are as logged.
+#[test]
+fn a_pose_that_is_not_finite_is_lost_not_drawn_at_the_base() {
+    let mut run = swing(10, None);
+    run.q[3] = f64::NAN;
+    run.q[5] = f64::INFINITY;
+    let page = data(&cesmpc_replay::section(&Pendulum, std::slice::from_ref(&run)).unwrap());
+    let drawn = &page["runs"][0];
+    assert_eq!(integers(&drawn["lost"]), [3, 5]);
+    let points = integers(&drawn["points"]);
+    for f in 0..10 {
+        let tip = &points[f * 9 + 6..f * 9 + 9];
+        if f == 3 || f == 5 {
+            assert_eq!(tip, [0, 0, 0], "frame {f}");
+            assert_eq!(drawn["error_um"][f], 1_000_000_000, "frame {f}");
+        } else {
+            let q = f as f64 * 0.002;
+            assert_eq!(tip[0], (q.cos() * 1e4).round() as i64, "frame {f}");
+        }
+    }
+    let fine = data(&cesmpc_replay::section(&Pendulum, &[swing(10, None)]).unwrap());
+    assert_eq!(integers(&fine["runs"][0]["lost"]), Vec::<i64>::new());
+}
+
+/// Three joints in a row along x, each at its limit beyond 1 rad: a frame's
+/// mask has bit `j` for joint `j` at its limit.
+struct Row;
+
+impl Scene for Row {
+    fn joints(&self) -> usize {
+        3
+    }
+    fn plane_normal(&self) -> Option<[f64; 3]> {
+        None
+    }
+    fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        (0..5).map(|i| [i as f64 * 0.1 + q[0] * 1e-3, 0.0, 0.0]).collect()
+    }
+    fn path(&self) -> Vec<[f64; 3]> {
+        vec![[0.0; 3], [0.5, 0.0, 0.0]]
+    }
+    fn tolerance(&self) -> f64 {
+        1e-3
+    }
+    fn at_limit(&self, _joint: usize, q: f64, _qd: f64) -> bool {
+        q >= 1.0
+    }
+    fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
+        vec![0.0; q.len() / 3]
+    }
+}
+
+#[test]
+fn each_joint_at_its_limit_has_its_bit() {
+    // Step k has joint k % 3 at 2 rad, the others at 0; step 3 all three.
+    let mut q: Vec<f64> = (0..6).flat_map(|k| (0..3).map(move |j| if j == k % 3 { 2.0 } else { 0.0 })).collect();
+    q[9..12].fill(2.0);
+    let run = Run { name: "row".into(), color: [0; 3], t: vec![0.0; 6], qd: vec![0.0; 18], q, contour_error: None };
+    let page = data(&cesmpc_replay::section(&Row, &[run]).unwrap());
+    assert_eq!(integers(&page["runs"][0]["beyond"]), [1, 2, 4, 7, 2, 4]);
+    assert_eq!(page["normal"], Value::Null);
+}
+
+/// A box's corners, a cylinder's ends and a sphere's centre placed by the
+/// pose: corner `i` at `+` half an edge along x, y, z where bit 0, 1, 2 of
+/// `i` is set; a cylinder's ends half its length along the pose's z.
+#[test]
+fn a_solid_is_its_primitive_at_its_pose() {
+    use cesmpc_model::Primitive;
+    use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+    let pose =
+        Isometry3::from_parts(Translation3::new(0.1, -0.2, 0.3), UnitQuaternion::from_euler_angles(0.4, -0.5, 1.2));
+    let near = |a: [f64; 3], b: Point3<f64>| (Vector3::from(a) - b.coords).norm() < 1e-12;
+    let size = Vector3::new(0.2, 0.4, 0.6);
+    let cesmpc_replay::Solid::Box { corners } = cesmpc_replay::solid(&Primitive::Box { size }, &pose) else {
+        panic!("a box")
+    };
+    for (i, corner) in corners.iter().enumerate() {
+        let sign = |bit: usize| if i >> bit & 1 == 1 { 0.5 } else { -0.5 };
+        let local = Point3::new(sign(0) * size.x, sign(1) * size.y, sign(2) * size.z);
+        assert!(near(*corner, pose * local), "corner {i}");
+    }
+    let cylinder = cesmpc_replay::solid(&Primitive::Cylinder { radius: 0.05, length: 0.8 }, &pose);
+    let cesmpc_replay::Solid::Cylinder { ends, radius } = cylinder else { panic!("a cylinder") };
+    assert!(near(ends[0], pose * Point3::new(0.0, 0.0, -0.4)) && near(ends[1], pose * Point3::new(0.0, 0.0, 0.4)));
+    assert_eq!(radius.to_bits(), 0.05_f64.to_bits());
+    let sphere = cesmpc_replay::solid(&Primitive::Sphere { radius: 0.07 }, &pose);
+    let cesmpc_replay::Solid::Sphere { centre, radius } = sphere else { panic!("a sphere") };
+    assert!(near(centre, pose * Point3::origin()));
+    assert_eq!(radius.to_bits(), 0.07_f64.to_bits());
 }
