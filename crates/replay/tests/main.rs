@@ -171,6 +171,31 @@ impl SetupVisitor for Check {
         // The paper's arm is seen from above its plane, the UR5 from the side.
         assert_eq!(with["normal"], if D == 2 { serde_json::json!([0, 0, 1]) } else { Value::Null });
         assert_eq!(with["joints"], N);
+        // The path: the tip along the reference's joint samples, from its
+        // first sample to its last (decimated in between).
+        let path = integers(&with["path"]);
+        let samples = setup.reference.samples();
+        for (at, sample) in [(0, &samples[0]), (path.len() / 3 - 1, &samples[samples.len() - 1])] {
+            for i in 0..D {
+                let p = path[3 * at + i] as f64 * unit;
+                assert!((p - sample.position[i]).abs() <= unit, "path point {at}, coordinate {i}");
+            }
+        }
+        assert!(path.len() / 3 > 100, "{} path points", path.len() / 3);
+        // A joint is at its limit when its position or its speed is.
+        let limits = &setup.limits;
+        for j in 0..N {
+            let (inside, slow) = (0.5 * (limits.lower[j] + limits.upper[j]), 0.5 * limits.velocity[j]);
+            let (inside, slow) =
+                (if inside.is_finite() { inside } else { 0.0 }, if slow.is_finite() { slow } else { 0.0 });
+            assert!(!setup.at_limit(j, inside, slow), "joint {j}");
+            if limits.upper[j].is_finite() {
+                assert!(setup.at_limit(j, limits.upper[j] + 0.01, slow), "joint {j} beyond its position limit");
+            }
+            if limits.velocity[j].is_finite() {
+                assert!(setup.at_limit(j, inside, -1.01 * limits.velocity[j]), "joint {j} beyond its speed limit");
+            }
+        }
         let tolerance_um = (setup.metric_settings.contour_tolerance * 1e6).round() as i64;
         assert!(tolerance_um > 1);
         assert_eq!(with["tolerance_um"], tolerance_um);
