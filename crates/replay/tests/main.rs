@@ -374,3 +374,44 @@ fn a_solid_is_its_primitive_at_its_pose() {
     assert!(near(centre, pose * Point3::origin()));
     assert_eq!(radius.to_bits(), 0.07_f64.to_bits());
 }
+
+/// The pendulum with a sphere on its body but no rotations of its own:
+/// the sphere is drawn unturned (the identity quaternion at every frame).
+struct Unturned;
+
+impl Scene for Unturned {
+    fn joints(&self) -> usize {
+        Pendulum.joints()
+    }
+    fn plane_normal(&self) -> Option<[f64; 3]> {
+        Pendulum.plane_normal()
+    }
+    fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
+        Pendulum.skeleton(q)
+    }
+    fn path(&self) -> Vec<[f64; 3]> {
+        Pendulum.path()
+    }
+    fn tolerance(&self) -> f64 {
+        Pendulum.tolerance()
+    }
+    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> bool {
+        Pendulum.at_limit(joint, q, qd)
+    }
+    fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
+        Pendulum.contour_errors(q)
+    }
+    fn shapes(&self) -> Vec<cesmpc_replay::Shape> {
+        let solid = cesmpc_replay::Solid::Sphere { centre: [0.5, 0.0, 0.0], radius: 0.05 };
+        vec![cesmpc_replay::Shape { body: Some(0), solid }]
+    }
+}
+
+#[test]
+fn a_body_without_its_rotation_is_drawn_unturned() {
+    let page = data(&cesmpc_replay::section(&Unturned, &[swing(4, None)]).unwrap());
+    assert_eq!(integers(&page["bodies"]), [0]);
+    assert_eq!(integers(&page["runs"][0]["rotations"]), [10_000, 0, 0, 0].repeat(4));
+    assert_eq!(page["shapes"][0]["points"], serde_json::json!([5000, 0, 0]));
+    assert_eq!(page["shapes"][0]["radius"], 500);
+}
