@@ -488,12 +488,16 @@ impl<const N: usize> Dynamics<N> for SerialChain<N> {
     }
 }
 
-/// The base origin, each joint frame's origin `o_i` and the tip.
+/// The base origin, each body frame's origin `o_i` and the tip.
 impl<const N: usize> crate::Skeleton<N> for SerialChain<N> {
     fn skeleton(&self, q: &Vector<N>) -> Vec<Vector3<f64>> {
-        let f = self.frames(q, &Vector::zeros());
-        let tip = (f.last * self.tip).translation.vector;
-        std::iter::once(Vector3::zeros()).chain(f.o).chain(std::iter::once(tip)).collect()
+        let frames = crate::Skeleton::body_frames(self, q);
+        let last = frames.last().copied().unwrap_or_else(Isometry3::identity);
+        let tip = (last * self.tip).translation.vector;
+        std::iter::once(Vector3::zeros())
+            .chain(frames.iter().map(|f| f.translation.vector))
+            .chain(std::iter::once(tip))
+            .collect()
     }
 
     fn shapes(&self) -> &[BodyShape] {

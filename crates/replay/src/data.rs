@@ -69,7 +69,6 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
     for run in runs {
         check(run, n)?;
     }
-    let unit = |v: f64| (v / UNIT).round() as i64;
     let mut path = Vec::new();
     let points = scene.path();
     let stride = points.len().div_ceil(PATH_POINTS).max(1);
@@ -78,9 +77,10 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
     }
     let longest = runs.iter().map(|r| r.t.len()).max().unwrap_or(0);
     let kept = frames(longest);
-    let shapes = scene.shapes();
+    // A shape on a body the arm does not have is left out.
+    let shapes: Vec<Shape> = scene.shapes().into_iter().filter(|s| s.body.is_none_or(|b| b < n)).collect();
     // The moving bodies that carry a shape: their rotations go with each frame.
-    let mut bodies: Vec<usize> = shapes.iter().filter_map(|s| s.body).filter(|&b| b < n).collect();
+    let mut bodies: Vec<usize> = shapes.iter().filter_map(|s| s.body).collect();
     bodies.sort_unstable();
     bodies.dedup();
     let mut out = format!(
@@ -88,7 +88,7 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
         scene.plane_normal().map_or_else(|| "null".to_owned(), |n| format!("[{},{},{}]", n[0], n[1], n[2])),
         (scene.tolerance() * 1e6).round(),
         list(&path),
-        shapes_json(&shapes, n),
+        shapes_json(&shapes),
         list(&bodies.iter().map(|&b| b as i64).collect::<Vec<_>>())
     );
     for (i, run) in runs.iter().enumerate() {
@@ -146,12 +146,10 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
 }
 
 /// The shapes as JSON: per shape its body (-1 for the base), its kind, its
-/// points in the body's frame and its radius, in units of [`UNIT`]. A
-/// shape on a body the arm does not have is left out.
-fn shapes_json(shapes: &[Shape], joints: usize) -> String {
-    let unit = |v: f64| (v / UNIT).round() as i64;
+/// points in the body's frame and its radius, in units of [`UNIT`].
+fn shapes_json(shapes: &[Shape]) -> String {
     let mut out = String::from("[");
-    for shape in shapes.iter().filter(|s| s.body.is_none_or(|b| b < joints)) {
+    for shape in shapes {
         let (kind, points, radius): (&str, Vec<[f64; 3]>, f64) = match shape.solid {
             Solid::Box { corners } => ("box", corners.to_vec(), 0.0),
             Solid::Cylinder { ends, radius } => ("cylinder", ends.to_vec(), radius),
@@ -169,6 +167,11 @@ fn shapes_json(shapes: &[Shape], joints: usize) -> String {
     }
     out.push(']');
     out
+}
+
+/// A length in the page's units ([`UNIT`]).
+fn unit(v: f64) -> i64 {
+    (v / UNIT).round() as i64
 }
 
 /// `[a,b,...]`.

@@ -11,6 +11,7 @@
 //!
 //! Every error has the line and column (from 1) of what is wrong.
 
+use cesmpc_model::Primitive;
 use roxmltree::Node;
 use thiserror::Error;
 
@@ -48,20 +49,12 @@ pub(crate) struct Link {
     pub collisions: Vec<Solid>,
 }
 
-/// A `<visual>` or `<collision>` whose `<geometry>` is a box, a cylinder or
-/// a sphere, its dimensions positive (m).
+/// A `<visual>` or `<collision>` whose `<geometry>` is a box (`size`), a
+/// cylinder (`radius`, `length`, along z) or a sphere (`radius`), its
+/// dimensions positive (m).
 pub(crate) struct Solid {
     pub origin: Pose,
-    pub geometry: Geometry,
-}
-
-pub(crate) enum Geometry {
-    /// `<box size>`: x, y, z edges.
-    Box([f64; 3]),
-    /// `<cylinder radius length>`, along z.
-    Cylinder { radius: f64, length: f64 },
-    /// `<sphere radius>`.
-    Sphere(f64),
+    pub primitive: Primitive,
 }
 
 /// `<inertial>`: zero (a massless frame) when absent.
@@ -249,8 +242,8 @@ impl Locator<'_, '_> {
         let solids = |tag: &str| -> Result<Vec<Solid>, ParseError> {
             let mut solids = Vec::new();
             for element in node.children().filter(|c| c.has_tag_name(tag)) {
-                if let Some(geometry) = self.geometry(self.required_child(element, "geometry")?)? {
-                    solids.push(Solid { origin: self.origin(element)?, geometry });
+                if let Some(primitive) = self.geometry(self.required_child(element, "geometry")?)? {
+                    solids.push(Solid { origin: self.origin(element)?, primitive });
                 }
             }
             Ok(solids)
@@ -261,27 +254,24 @@ impl Locator<'_, '_> {
     /// A `<geometry>`'s box, cylinder or sphere, its dimensions checked
     /// positive and finite; `None` for a mesh (or another shape), which a
     /// drawing of the chain leaves out.
-    fn geometry(&self, node: Node<'_, '_>) -> Result<Option<Geometry>, ParseError> {
+    fn geometry(&self, node: Node<'_, '_>) -> Result<Option<Primitive>, ParseError> {
         let Some(shape) = node.children().find(Node::is_element) else {
             return Err(self.error(node.range().start, "<geometry> has no shape".into()));
         };
-        let geometry = match shape.tag_name().name() {
+        let primitive = match shape.tag_name().name() {
             "box" => {
                 self.required_attribute(shape, "size")?;
-                Geometry::Box(self.numbers::<3>(shape, "size")?.expect("the attribute is present"))
+                let size = self.numbers::<3>(shape, "size")?.expect("the attribute is present");
+                Primitive::Box { size: size.into() }
             }
-            "cylinder" => Geometry::Cylinder {
+            "cylinder" => Primitive::Cylinder {
                 radius: self.required_number(shape, "radius")?,
                 length: self.required_number(shape, "length")?,
             },
-            "sphere" => Geometry::Sphere(self.required_number(shape, "radius")?),
+            "sphere" => Primitive::Sphere { radius: self.required_number(shape, "radius")? },
             _ => return Ok(None),
         };
-        let dimensions = match &geometry {
-            Geometry::Box(size) => size.to_vec(),
-            Geometry::Cylinder { radius, length } => vec![*radius, *length],
-            Geometry::Sphere(radius) => vec![*radius],
-        };
+        let dimensions = primitive.dimensions();
         if let Some(bad) = dimensions.iter().find(|d| !(d.is_finite() && **d > 0.0 && **d <= crate::MAX_MAGNITUDE)) {
             return Err(self.error(
                 shape.range().start,
@@ -292,7 +282,7 @@ impl Locator<'_, '_> {
                 ),
             ));
         }
-        Ok(Some(geometry))
+        Ok(Some(primitive))
     }
 
     fn joint(&self, node: Node<'_, '_>, unbounded_default: bool) -> Result<Joint, ParseError> {

@@ -67,12 +67,12 @@ mod document;
 
 use std::collections::HashMap;
 
-use cesmpc_model::{BodyShape, ChainDescription, ChainJoint, JointKind, Primitive, RigidBody};
+use cesmpc_model::{BodyShape, ChainDescription, ChainJoint, JointKind, RigidBody};
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
 pub use document::ParseError;
-use document::{Geometry, Joint, JointType, Link, Pose, Robot, Rotation, Solid};
+use document::{Joint, JointType, Link, Pose, Robot, Rotation, Solid};
 
 /// Errors of URDF loading, each naming the file and the element.
 #[derive(Debug, Error)]
@@ -328,6 +328,35 @@ pub fn load_chain(text: &str, source: &str, base: &str, tip: &str) -> Result<Urd
     Ok(chain)
 }
 
+/// The first moving joint of `path` from index `from` on (`path.len()`
+/// when only fixed joints follow).
+fn next_moving(path: &[&Joint], from: usize) -> usize {
+    (from..path.len()).find(|&m| path[m].joint_type != JointType::Fixed).unwrap_or(path.len())
+}
+
+/// Walks what is rigid with `link` through the fixed path joints
+/// `path[from..end]`, down to the moving joint `path[end]`: calls
+/// `visit(link, stop, frame)` for `link` and each fixed joint's child, with
+/// the path joint that leaves it (`stop`, none past the tip) and its pose in
+/// `link`'s frame.
+fn rigid_segments<'p, E>(
+    path: &[&'p Joint],
+    mut link: &'p str,
+    from: usize,
+    end: usize,
+    mut visit: impl FnMut(&'p str, Option<&'p str>, &Isometry3<f64>) -> Result<(), E>,
+) -> Result<(), E> {
+    let mut frame = Isometry3::identity();
+    for seg in from..=end {
+        visit(link, path.get(seg).map(|p| p.name.as_str()), &frame)?;
+        if seg < end {
+            frame *= pose(&path[seg].origin);
+            link = &path[seg].child;
+        }
+    }
+    Ok(())
+}
+
 /// A moving joint's limits, checked.
 struct JointLimits {
     /// `<limit effort>`, N m or N.
@@ -396,18 +425,11 @@ impl<'a> Tree<'a> {
     /// the path up to the next moving joint; refused when massless.
     fn moving_body(&self, path: &[&Joint], k: usize) -> Result<RigidBody, UrdfError> {
         let j = path[k];
-        let end = (k + 1..path.len()).find(|&m| path[m].joint_type != JointType::Fixed).unwrap_or(path.len());
         let mut body = RigidBody::ZERO;
-        let mut frame = Isometry3::identity();
-        let mut link = j.child.as_str();
-        for seg in k + 1..=end {
-            let inertia = self.rigid_subtree(link, path.get(seg).map(|p| p.name.as_str()))?;
-            body = body.plus(inertia.moved(&frame));
-            if seg < end {
-                frame *= pose(&path[seg].origin);
-                link = &path[seg].child;
-            }
-        }
+        rigid_segments(path, &j.child, k + 1, next_moving(path, k + 1), |link, stop, frame| {
+            body = body.plus(self.rigid_subtree(link, stop)?.moved(frame));
+            Ok(())
+        })?;
         if body.mass <= 0.0 && body.about_com.amax() <= 0.0 {
             return Err(self.invalid(
                 format!("joint `{}`", j.name),
@@ -425,37 +447,19 @@ impl<'a> Tree<'a> {
     /// no primitive visual, in the frame of the body the link is rigid
     /// with (the base for the links before the first moving joint).
     fn shapes<'p>(&self, path: &[&'p Joint], base: &'p str) -> Vec<BodyShape> {
-        let moving: Vec<usize> = (0..path.len()).filter(|&k| path[k].joint_type != JointType::Fixed).collect();
-        let end_after = |k: usize| moving.iter().copied().find(|&m| m > k).unwrap_or(path.len());
-        let first = moving.first().copied().unwrap_or(path.len());
+        let moving = (0..path.len()).filter(|&k| path[k].joint_type != JointType::Fixed);
         let mut shapes = Vec::new();
-        self.body_solids(path, base, 0, first, None, &mut shapes);
-        for (body, &k) in moving.iter().enumerate() {
-            self.body_solids(path, &path[k].child, k + 1, end_after(k), Some(body), &mut shapes);
+        let bodies = std::iter::once((base, 0, None))
+            .chain(moving.enumerate().map(|(body, k)| (path[k].child.as_str(), k + 1, Some(body))));
+        for (link, from, body) in bodies {
+            let end = next_moving(path, from);
+            rigid_segments::<std::convert::Infallible>(path, link, from, end, |link, stop, frame| {
+                self.subtree_solids(link, stop, *frame, body, &mut shapes);
+                Ok(())
+            })
+            .unwrap_or_else(|never| match never {});
         }
         shapes
-    }
-
-    /// The solids rigid with `link` (in its frame): its own, those of
-    /// everything hanging from it off the path, and through the fixed path
-    /// joints `path[from..end]`, down to the moving joint `path[end]`.
-    fn body_solids<'p>(
-        &self,
-        path: &[&'p Joint],
-        mut link: &'p str,
-        from: usize,
-        end: usize,
-        body: Option<usize>,
-        out: &mut Vec<BodyShape>,
-    ) {
-        let mut frame = Isometry3::identity();
-        for seg in from..=end {
-            self.subtree_solids(link, path.get(seg).map(|p| p.name.as_str()), frame, body, out);
-            if seg < end {
-                frame *= pose(&path[seg].origin);
-                link = &path[seg].child;
-            }
-        }
     }
 
     /// The solids of `link` and its subtree except through joint `stop`,
@@ -474,11 +478,7 @@ impl<'a> Tree<'a> {
         out.extend(solids.iter().map(|s: &Solid| BodyShape {
             body,
             pose: frame * pose(&s.origin),
-            primitive: match s.geometry {
-                Geometry::Box([x, y, z]) => Primitive::Box { size: Vector3::new(x, y, z) },
-                Geometry::Cylinder { radius, length } => Primitive::Cylinder { radius, length },
-                Geometry::Sphere(radius) => Primitive::Sphere { radius },
-            },
+            primitive: s.primitive,
             name: format!("link `{link}` <{tag}>"),
         }));
         for j in self.children.get(link).into_iter().flatten() {
