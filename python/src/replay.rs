@@ -38,12 +38,7 @@ impl SetupVisitor for Page<'_> {
 /// the GIL released.
 #[pyfunction]
 #[pyo3(name = "_replay_page")]
-pub(crate) fn replay_page(
-    py: Python<'_>,
-    setup: &PySetup,
-    runs: Vec<RunArrays<'_>>,
-    title: &str,
-) -> PyResult<String> {
+pub(crate) fn replay_page(py: Python<'_>, setup: &PySetup, runs: Vec<RunArrays<'_>>, title: &str) -> PyResult<String> {
     let runs: Vec<cesmpc_replay::Run> = runs
         .iter()
         .map(|(name, t, q, qd, error)| cesmpc_replay::Run {
@@ -56,6 +51,5 @@ pub(crate) fn replay_page(
         })
         .collect();
     let setup = setup.inner.clone();
-    py.detach(|| setup.visit(Page { title, runs: &runs }))
-        .map_err(|e| PyValueError::new_err(crate::message(&e)))
+    py.detach(|| setup.visit(Page { title, runs: &runs })).map_err(|e| PyValueError::new_err(crate::message(&e)))
 }
