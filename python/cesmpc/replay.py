@@ -92,7 +92,8 @@ def replay_html(
     against the scenario's path is measured (as `cesmpc.metrics` does). Each
     run takes its controller's colour (the same as in report.html).
 
-    Raises ValueError for a missing column or a wrong shape, naming the run.
+    Raises ValueError for a missing column, a wrong shape, or times that are
+    not finite or go back, naming the run; and for no runs.
     """
     if isinstance(setup, _cesmpc.Scenario):
         title = title if title is not None else f"Replay of {setup.name}"

@@ -81,3 +81,7 @@ def test_a_bad_log_is_refused_by_name():
         cesmpc.replay_html(setup, {"mine": {**good, "t": np.where(np.arange(10) == 3, np.nan, t)}})
     with pytest.raises(ValueError, match=r"run `mine`: `contour_error` has shape \(4,\)"):
         cesmpc.replay_html(setup, {"mine": {**good, "contour_error": np.zeros(4)}})
+    with pytest.raises(ValueError, match=r"run `mine`: the time at step 5 is before step 4's"):
+        cesmpc.replay_html(setup, {"mine": {**good, "t": np.where(np.arange(10) == 5, 0.0, t)}})
+    with pytest.raises(ValueError, match=r"^no runs to replay$"):
+        cesmpc.replay_html(setup, {})

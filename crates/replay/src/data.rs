@@ -42,7 +42,8 @@ pub fn frames(len: usize) -> Vec<usize> {
     kept
 }
 
-/// Checks that a run has one value (one row) per step and finite times.
+/// Checks that a run has one value (one row) per step and finite times
+/// that never decrease (the playback's clock follows them).
 fn check(run: &Run, joints: usize) -> Result<(), ReplayError> {
     let steps = run.t.len();
     let columns = [
@@ -55,8 +56,11 @@ fn check(run: &Run, joints: usize) -> Result<(), ReplayError> {
             return Err(ReplayError::Length { run: run.name.clone(), column, found, steps, joints, expected });
         }
     }
-    match run.t.iter().position(|t| !t.is_finite()) {
-        Some(step) => Err(ReplayError::Time { run: run.name.clone(), step }),
+    if let Some(step) = run.t.iter().position(|t| !t.is_finite()) {
+        return Err(ReplayError::Time { run: run.name.clone(), step });
+    }
+    match run.t.windows(2).position(|w| w[1] < w[0]) {
+        Some(k) => Err(ReplayError::TimeBack { run: run.name.clone(), step: k + 1 }),
         None => Ok(()),
     }
 }
@@ -66,6 +70,9 @@ fn check(run: &Run, joints: usize) -> Result<(), ReplayError> {
 /// limit.
 pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
     let n = scene.joints();
+    if runs.is_empty() {
+        return Err(ReplayError::NoRuns);
+    }
     for run in runs {
         check(run, n)?;
     }

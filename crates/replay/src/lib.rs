@@ -172,6 +172,17 @@ pub enum ReplayError {
         /// The step, from 0.
         step: usize,
     },
+    /// A time is before the previous step's: a log's times never decrease.
+    #[error("run `{run}`: the time at step {step} is before step {}'s (a log's times never decrease)", step - 1)]
+    TimeBack {
+        /// The run's name.
+        run: String,
+        /// The step, from 1.
+        step: usize,
+    },
+    /// There are no runs to replay.
+    #[error("no runs to replay")]
+    NoRuns,
 }
 
 /// The replay's section of a page: its canvas, its controls (play, pause,
@@ -179,8 +190,8 @@ pub enum ReplayError {
 /// zoom), its data (inline JSON) and its script (inline).
 ///
 /// # Errors
-/// A run whose columns do not match its steps and the scene's joints, or
-/// a non-finite time.
+/// No runs, a run whose columns do not match its steps and the scene's
+/// joints, or a time that is not finite or before its previous step's.
 pub fn section(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
     let json = data::json(scene, runs)?;
     Ok(format!(

@@ -92,8 +92,8 @@ fn the_frames_are_the_logged_steps_of_the_scene() {
     }
 }
 
-/// Columns that do not match the steps, or a time that is not finite, are
-/// refused with the run and the column named.
+/// Columns that do not match the steps, a time that is not finite or goes
+/// back, are refused with the run and the column named; so is no run.
 #[test]
 fn a_run_of_wrong_columns_is_refused_by_name() {
     let mut short = swing(10, None);
@@ -115,6 +115,23 @@ fn a_run_of_wrong_columns_is_refused_by_name() {
         cesmpc_replay::section(&Pendulum, &[late]).unwrap_err(),
         ReplayError::Time { run: "swing".into(), step: 4 }
     );
+    // The playback's clock follows the times: one that goes back is
+    // refused; one equal to its previous step's (a repeated row) is kept.
+    let mut back = swing(10, None);
+    back.t[7] = back.t[6] - 1e-9;
+    let e = cesmpc_replay::section(&Pendulum, &[back]).unwrap_err();
+    assert_eq!(e, ReplayError::TimeBack { run: "swing".into(), step: 7 });
+    assert_eq!(e.to_string(), "run `swing`: the time at step 7 is before step 6's (a log's times never decrease)");
+    let mut first = swing(10, None);
+    first.t[0] = first.t[1] + 1.0;
+    assert_eq!(
+        cesmpc_replay::section(&Pendulum, &[first]).unwrap_err(),
+        ReplayError::TimeBack { run: "swing".into(), step: 1 }
+    );
+    let mut repeated = swing(10, None);
+    repeated.t[9] = repeated.t[8];
+    assert!(cesmpc_replay::section(&Pendulum, &[repeated]).is_ok());
+    assert_eq!(cesmpc_replay::section(&Pendulum, &[]).unwrap_err(), ReplayError::NoRuns);
 }
 
 /// A page is a whole document with the title (escaped) and the section.
