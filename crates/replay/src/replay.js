@@ -172,6 +172,7 @@
     // The base's shapes do not move: drawn once, in grey.
     if (data.runs.length > 0) drawShapes(data.runs[0], 0, (body) => body < 0, "#888888");
     const gone = [];
+    const limited = [];
     data.runs.forEach((run, r) => {
       if (!shown[r] || run.t.length === 0) return;
       const f = Math.min(frame, run.t.length - 1);
@@ -203,6 +204,7 @@
         else ctx.lineTo(x, y);
       }
       ctx.stroke();
+      const ringed = [];
       for (let j = 0; j < data.joints; j++) {
         const [x, y] = at(j + 1);
         const beyond = (run.beyond[f] >> j) & 1;
@@ -211,6 +213,7 @@
         ctx.arc(x, y, 3.5, 0, 2 * Math.PI);
         ctx.fill();
         if (beyond) {
+          ringed.push(j + 1);
           ctx.strokeStyle = "#e00000";
           ctx.lineWidth = 2.5;
           ctx.beginPath();
@@ -221,11 +224,14 @@
       const [x, y] = at(count - 1);
       ctx.fillStyle = run.color;
       ctx.fillRect(x - 4, y - 4, 8, 8);
+      // Overlaid arms' rings can coincide: the label names whose they are.
+      if (ringed.length > 0) limited.push(run.name + " (joint" + (ringed.length > 1 ? "s " : " ") + ringed.join(", ") + ")");
     });
     const first = data.runs.find((r) => r.t.length > 0);
     label.textContent =
       (first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "") +
-      (gone.length > 0 ? "; pose not finite: " + gone.join(", ") : "");
+      (gone.length > 0 ? "; pose not finite: " + gone.join(", ") : "") +
+      (limited.length > 0 ? "; at or beyond a limit: " + limited.join(", ") : "");
   }
 
   function setFrame(k) {
