@@ -51,17 +51,17 @@ def test_own_arrays_give_the_same_frames():
     own = data(cesmpc.replay_html(setup, {"ctc": {"t": log["t [s]"], "q": q, "qd": qd}}))["runs"][0]
     short = data(cesmpc.replay_html(setup, {"ctc": cesmpc.short_keys(log)}))["runs"][0]
     assert short == logged
-    for key in ("name", "color", "t", "points", "beyond"):
+    for key in ("name", "color", "t", "points", "limits"):
         assert own[key] == logged[key], key
     assert np.max(np.abs(np.subtract(own["error_um"], logged["error_um"]))) <= 1
     # ctc keeps the Panda's limits; at a step where every joint turns at
-    # 100 rad/s (beyond every speed limit), every joint is ringed.
-    assert not any(logged["beyond"])
+    # 100 rad/s (beyond every speed limit), every joint is listed at its
+    # speed limit (frame, joint, code 2), and nothing else.
+    assert logged["limits"] == []
     fast = qd.copy()
     fast[3] = 100.0
     whip = data(cesmpc.replay_html(setup, {"ctc": {"t": log["t [s]"], "q": q, "qd": fast}}))["runs"][0]
-    assert whip["beyond"][3] == 2**joints - 1
-    assert whip["beyond"][:3] + whip["beyond"][4:] == logged["beyond"][:3] + logged["beyond"][4:]
+    assert whip["limits"] == [v for j in range(joints) for v in (3, j, 2)]
 
 
 def test_a_bad_log_is_refused_by_name():

@@ -137,8 +137,9 @@ fn report(name: &str, args: &[&str]) -> (PathBuf, PathBuf) {
 /// of the second link (the skeleton's line is 5 px wide, the link's
 /// cylinder about 19 px), with the shapes and then without them; and the
 /// pixel and the label at frame `LOST`, which the page's data lists as
-/// lost (a pose that is not finite); and at frame `RING`, with the elbow
-/// marked at a limit and then not, the pixel on its ring and the label.
+/// lost (a pose that is not finite); and at frame `RING`, where the data
+/// list the elbow at its speed limit, and at the next, where they do not,
+/// the pixel on its ring and the label.
 const SOLIDS: &str = r##"<script>
 (function () {
   const { R, canvas, ctx, run } = ctcAlone();
@@ -157,11 +158,10 @@ const SOLIDS: &str = r##"<script>
   };
   const shapes = FRAMES.map(read);
   const lostPixel = read(LOST);
-  const lostLabel = document.getElementById("replay-time").textContent;
-  // The elbow (joint 2) marked at a limit, or not: the pixel 8 px from it
-  // (the ring's radius) away from both its links, and the label.
-  const ring = (f, bits) => {
-    run.beyond[f] = bits;
+  const lostLabel = document.getElementById("replay-marks").textContent;
+  // The pixel 8 px from the elbow (the ring's radius) away from both its
+  // links, and the label.
+  const ring = (f) => {
     R.setFrame(f);
     const [a, e, b] = [1, 2, 3].map((i) => R.project(point(f, i)));
     const away = [0, 1].map((c) => 2 * e[c] - a[c] - b[c]);
@@ -169,11 +169,11 @@ const SOLIDS: &str = r##"<script>
     const [u, v] = [0, 1].map((c) => Math.round(e[c] + (8 * away[c]) / length));
     return {
       pixel: Array.from(ctx.getImageData(u, v, 1, 1).data.slice(0, 3)),
-      label: document.getElementById("replay-time").textContent,
+      label: document.getElementById("replay-marks").textContent,
     };
   };
-  const ringed = ring(RING, 2);
-  const plain = ring(RING, 0);
+  const ringed = ring(RING);
+  const plain = ring(RING + 1);
   R.data.shapes.length = 0;
   const bare = FRAMES.map(read);
   publish({ colour: run.color, shapes, bare, lostPixel, lostLabel, ringed, plain });
@@ -194,9 +194,9 @@ fn the_urdf_solids_lost_poses_and_limit_rings_are_drawn() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let frames = [0, 10, 100, 300];
     // ctc (the first run) has its frame 200 marked lost, as a diverged
-    // run's pose would be.
+    // run's pose would be, and its elbow at its speed limit at frame 150.
     assert!(html.contains("\"name\":\"ctc\""));
-    let html = html.replacen("\"lost\":[]", "\"lost\":[200]", 1);
+    let html = html.replacen("\"lost\":[]", "\"lost\":[200]", 1).replacen("\"limits\":[]", "\"limits\":[150,1,2]", 1);
     let harness = SOLIDS.replace("FRAMES", &format!("{frames:?}")).replace("LOST", "200").replace("RING", "150");
     let results = render(&html, &harness, &dir);
     let colour = results["colour"].as_str().unwrap();
@@ -212,17 +212,17 @@ fn the_urdf_solids_lost_poses_and_limit_rings_are_drawn() {
     }
     // A lost frame draws no arm (nor its shapes), and the label says so.
     assert_eq!(results["lostPixel"], serde_json::json!([255, 255, 255]), "{results}");
-    assert!(results["lostLabel"].as_str().unwrap().ends_with("pose not finite: ctc"), "{results}");
+    assert_eq!(results["lostLabel"], "pose not finite: ctc", "{results}");
     // A joint at a limit is ringed in red (#e00000; the pixel is on the
     // ring's antialiased stroke, measured 226, 20, 20), and the label
     // names the run and the joint; without the mark, neither.
     let ringed = &results["ringed"];
     let red: Vec<i64> = (0..3).map(|c| ringed["pixel"][c].as_i64().unwrap()).collect();
     assert!(red[0] >= 200 && red[1] <= 40 && red[2] <= 40, "the ring: {results}");
-    assert!(ringed["label"].as_str().unwrap().ends_with("; at or beyond a limit: ctc (joint 2)"), "{results}");
+    assert_eq!(ringed["label"], "at or beyond a limit: ctc (joint 2 speed)", "{results}");
     let plain = &results["plain"];
     assert!(plain["pixel"][1].as_i64().unwrap() > 100, "no ring: {results}");
-    assert!(!plain["label"].as_str().unwrap().contains("limit"), "{results}");
+    assert_eq!(plain["label"], "", "{results}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -66,8 +66,9 @@ fn check(run: &Run, joints: usize) -> Result<(), ReplayError> {
 }
 
 /// The replay's data as JSON: coordinates in units of [`UNIT`], times in
-/// ms, contour errors in µm, and per frame a bit per joint at or beyond a
-/// limit.
+/// ms, contour errors in µm, and per run the joints at or beyond a limit
+/// as flat triples `frame, joint, code` ([`crate::AtLimit::code`]), only
+/// where there is one (any number of joints fits).
 pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
     let n = scene.joints();
     if runs.is_empty() {
@@ -105,7 +106,7 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
             Some(e) => shown.iter().map(|&k| e[k]).collect(),
             None => scene.contour_errors(&shown.iter().flat_map(|&k| row(k).iter().copied()).collect::<Vec<_>>()),
         };
-        let (mut points, mut t, mut error, mut beyond) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut points, mut t, mut error, mut limits) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut rotations, mut lost) = (Vec::new(), Vec::new());
         for (f, (&k, e)) in shown.iter().zip(errors).enumerate() {
             // A pose that is not finite (a diverged run) is not drawn: its
@@ -129,21 +130,23 @@ pub(crate) fn json(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayErro
             // tolerance, not as 0.
             let e = e * 1e6;
             error.push(if e.is_finite() { e.round() as i64 } else { DIVERGED_UM });
-            let mask = (0..n)
-                .filter(|&j| scene.at_limit(j, run.q[k * n + j], run.qd[k * n + j]))
-                .fold(0_i64, |m, j| m | 1 << j);
-            beyond.push(mask);
+            for j in 0..n {
+                let code = scene.at_limit(j, run.q[k * n + j], run.qd[k * n + j]).code();
+                if code != 0 {
+                    limits.extend([f as i64, j as i64, code]);
+                }
+            }
         }
         let [r, g, b] = run.color;
         let _ = write!(
             out,
-            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"beyond\":{},\"rotations\":{},\"lost\":{}}}",
+            "{}{{\"name\":{},\"color\":\"#{r:02x}{g:02x}{b:02x}\",\"t\":{},\"points\":{},\"error_um\":{},\"limits\":{},\"rotations\":{},\"lost\":{}}}",
             if i > 0 { "," } else { "" },
             json_string(&run.name),
             list(&t),
             list(&points),
             list(&error),
-            list(&beyond),
+            list(&limits),
             list(&rotations),
             list(&lost)
         );

@@ -11,7 +11,7 @@
 //! `cargo xtask run`); [`page`] is a whole HTML document.
 //!
 //! ```
-//! use cesmpc_replay::{Run, Scene};
+//! use cesmpc_replay::{AtLimit, Run, Scene};
 //!
 //! /// A one-joint arm of 1 m turning about z, limited to |q'| < 1 rad/s.
 //! struct Pendulum;
@@ -25,7 +25,9 @@
 //!         (0..=100).map(|i| self.skeleton(&[f64::from(i) * 0.01])[2]).collect()
 //!     }
 //!     fn tolerance(&self) -> f64 { 1e-3 }
-//!     fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> bool { qd.abs() >= 1.0 }
+//!     fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> AtLimit {
+//!         AtLimit { position: false, speed: qd.abs() >= 1.0 }
+//!     }
 //!     fn contour_errors(&self, q: &[f64]) -> Vec<f64> { vec![0.0; q.len()] }
 //! }
 //!
@@ -69,9 +71,9 @@ pub trait Scene {
     /// The contour tolerance, m: errors below it are drawn green, ten times
     /// it and beyond red.
     fn tolerance(&self) -> f64;
-    /// Whether joint `joint` at position `q` and speed `qd` is at or beyond
-    /// one of its limits.
-    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> bool;
+    /// Which limits joint `joint` at position `q` and speed `qd` is at or
+    /// beyond.
+    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> AtLimit;
     /// The exact contour error, m, of the tip at each of the joint
     /// positions `q` (row-major, `N` values per row); for the runs whose
     /// log has none.
@@ -88,6 +90,24 @@ pub trait Scene {
     fn body_rotations(&self, q: &[f64]) -> Vec<[f64; 4]> {
         let _ = q;
         Vec::new()
+    }
+}
+
+/// Which of a joint's limits it is at or beyond: a ring on the joint, and
+/// the kind named under the canvas.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AtLimit {
+    /// At or beyond its lower or upper position limit.
+    pub position: bool,
+    /// At or beyond its speed limit.
+    pub speed: bool,
+}
+
+impl AtLimit {
+    /// The code in the replay's data: 1 position, 2 speed, 3 both, 0 none.
+    #[must_use]
+    pub fn code(self) -> i64 {
+        i64::from(self.position) | i64::from(self.speed) << 1
     }
 }
 
@@ -205,7 +225,8 @@ pub fn section(scene: &dyn Scene, runs: &[Run]) -> Result<String, ReplayError> {
          <input id=\"replay-frame\" type=\"range\" min=\"0\" value=\"0\" style=\"width:420px\"> \
          <label>speed <select id=\"replay-speed\"><option>0.1</option><option>0.25</option>\
          <option selected>1</option><option>2</option></select></label> \
-         <span id=\"replay-time\"></span></div>\n<div id=\"replay-runs\"></div>\n\
+         <span id=\"replay-time\"></span></div>\n\
+         <div id=\"replay-marks\" style=\"min-height:2.6em;color:#b00000\"></div>\n<div id=\"replay-runs\"></div>\n\
          <script type=\"application/json\" id=\"replay-data\">{json}</script>\n<script>{SCRIPT}</script>\n</section>\n"
     ))
 }

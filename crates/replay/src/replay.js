@@ -11,6 +11,7 @@
   const play = document.getElementById("replay-play");
   const speed = document.getElementById("replay-speed");
   const label = document.getElementById("replay-time");
+  const marks = document.getElementById("replay-marks");
   const count = data.joints + 2;
   const frames = Math.max(...data.runs.map((r) => r.t.length), 1);
   const shown = data.runs.map(() => true);
@@ -75,6 +76,18 @@
 
   const shapes = data.shapes || [];
   const lostFrames = data.runs.map((run) => new Set(run.lost || []));
+  // Per run, frame -> [[joint, code], ...] of the joints at or beyond a
+  // limit (code 1 position, 2 speed, 3 both).
+  const limitsAt = data.runs.map((run) => {
+    const at = new Map();
+    for (let i = 0; i + 2 < run.limits.length; i += 3) {
+      const f = run.limits[i];
+      if (!at.has(f)) at.set(f, []);
+      at.get(f).push([run.limits[i + 1], run.limits[i + 2]]);
+    }
+    return at;
+  });
+  const limitKinds = ["", "position", "speed", "position and speed"];
   const bodies = data.bodies || [];
 
   /** Point p of a body's frame (m) in the base frame at frame f of run; the base's as it is. */
@@ -204,34 +217,39 @@
         else ctx.lineTo(x, y);
       }
       ctx.stroke();
-      const ringed = [];
       for (let j = 0; j < data.joints; j++) {
         const [x, y] = at(j + 1);
-        const beyond = (run.beyond[f] >> j) & 1;
         ctx.fillStyle = "#222222";
         ctx.beginPath();
         ctx.arc(x, y, 3.5, 0, 2 * Math.PI);
         ctx.fill();
-        if (beyond) {
-          ringed.push(j + 1);
-          ctx.strokeStyle = "#e00000";
-          ctx.lineWidth = 2.5;
-          ctx.beginPath();
-          ctx.arc(x, y, 8, 0, 2 * Math.PI);
-          ctx.stroke();
-        }
       }
+      const ringed = limitsAt[r].get(f) || [];
+      ringed.forEach(([j]) => {
+        const [x, y] = at(j + 1);
+        ctx.strokeStyle = "#e00000";
+        ctx.lineWidth = 2.5;
+        ctx.beginPath();
+        ctx.arc(x, y, 8, 0, 2 * Math.PI);
+        ctx.stroke();
+      });
       const [x, y] = at(count - 1);
       ctx.fillStyle = run.color;
       ctx.fillRect(x - 4, y - 4, 8, 8);
-      // Overlaid arms' rings can coincide: the label names whose they are.
-      if (ringed.length > 0) limited.push(run.name + " (joint" + (ringed.length > 1 ? "s " : " ") + ringed.join(", ") + ")");
+      // Overlaid arms' rings can coincide: the label names whose they are,
+      // and which limit.
+      if (ringed.length > 0) {
+        limited.push(run.name + " (" + ringed.map(([j, code]) => "joint " + (j + 1) + " " + limitKinds[code]).join(", ") + ")");
+      }
     });
     const first = data.runs.find((r) => r.t.length > 0);
-    label.textContent =
-      (first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "") +
-      (gone.length > 0 ? "; pose not finite: " + gone.join(", ") : "") +
-      (limited.length > 0 ? "; at or beyond a limit: " + limited.join(", ") : "");
+    label.textContent = first ? "t = " + (first.t[Math.min(frame, first.t.length - 1)] / 1000).toFixed(3) + " s" : "";
+    marks.textContent = [
+      gone.length > 0 ? "pose not finite: " + gone.join(", ") : "",
+      limited.length > 0 ? "at or beyond a limit: " + limited.join(", ") : "",
+    ]
+      .filter((m) => m !== "")
+      .join("; ");
   }
 
   function setFrame(k) {

@@ -6,7 +6,7 @@ use cesmpc_model::{Kinematics, Primitive, Skeleton, Vector};
 use cesmpc_scenario::{ControllerRun, Setup};
 use nalgebra::{Isometry3, Point3};
 
-use crate::{Run, Scene, Shape, Solid};
+use crate::{AtLimit, Run, Scene, Shape, Solid};
 
 /// A model's primitive placed at `pose` (in its body's frame) as the
 /// replay draws it: a box's corners, a cylinder's ends (its axis the
@@ -55,8 +55,11 @@ impl<R: Kinematics<N, D> + Skeleton<N>, const N: usize, const D: usize> Scene fo
         self.metric_settings.contour_tolerance
     }
 
-    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> bool {
-        self.limits.position_use(joint, q) >= 1.0 || self.limits.velocity_use(joint, qd) >= 1.0
+    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> AtLimit {
+        AtLimit {
+            position: self.limits.position_use(joint, q) >= 1.0,
+            speed: self.limits.velocity_use(joint, qd) >= 1.0,
+        }
     }
 
     fn contour_errors(&self, q: &[f64]) -> Vec<f64> {

@@ -1,6 +1,6 @@
 //! The replay's data against the scene and the runs it was made of.
 
-use cesmpc_replay::{ReplayError, Run, Scene};
+use cesmpc_replay::{AtLimit, ReplayError, Run, Scene};
 use cesmpc_scenario::{Robot, Scenario, Setup, SetupVisitor};
 use serde_json::Value;
 
@@ -24,8 +24,8 @@ impl Scene for Pendulum {
     fn tolerance(&self) -> f64 {
         2e-3
     }
-    fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> bool {
-        qd.abs() >= 1.0
+    fn at_limit(&self, _joint: usize, _q: f64, qd: f64) -> AtLimit {
+        AtLimit { position: false, speed: qd.abs() >= 1.0 }
     }
     fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
         q.iter().map(|q| q * 1e-3).collect()
@@ -73,6 +73,7 @@ fn the_frames_are_the_logged_steps_of_the_scene() {
         assert_eq!(integers(&run["t"]), kept.iter().map(|&k| 2 * k as i64).collect::<Vec<_>>());
         let points = integers(&run["points"]);
         assert_eq!(points.len(), kept.len() * 3 * 3);
+        let mut limits = Vec::new();
         for (f, &k) in kept.iter().enumerate() {
             let q = k as f64 * 0.002;
             let tip = &points[f * 9 + 6..f * 9 + 9];
@@ -80,9 +81,12 @@ fn the_frames_are_the_logged_steps_of_the_scene() {
             assert!((tip[1] as f64 * unit - q.sin()).abs() <= unit, "frame {f}");
             let error_m = errors.as_ref().map_or(q * 1e-3, |e| e[k]);
             assert_eq!(run["error_um"][f].as_i64().unwrap(), (error_m * 1e6).round() as i64, "frame {f}");
-            let beyond = if 2.0 * q >= 1.0 { 1 } else { 0 };
-            assert_eq!(run["beyond"][f].as_i64().unwrap(), beyond, "frame {f}");
+            if 2.0 * q >= 1.0 {
+                limits.extend([f as i64, 0, 2]);
+            }
         }
+        assert!(!limits.is_empty());
+        assert_eq!(integers(&run["limits"]), limits);
         assert_eq!(data["joints"], 1);
         assert_eq!(data["normal"], serde_json::json!([0, 0, 1]));
         assert_eq!(data["tolerance_um"], 2000);
@@ -205,12 +209,27 @@ impl SetupVisitor for Check {
             let (inside, slow) = (0.5 * (limits.lower[j] + limits.upper[j]), 0.5 * limits.velocity[j]);
             let (inside, slow) =
                 (if inside.is_finite() { inside } else { 0.0 }, if slow.is_finite() { slow } else { 0.0 });
-            assert!(!setup.at_limit(j, inside, slow), "joint {j}");
+            let (position, speed) =
+                (AtLimit { position: true, speed: false }, AtLimit { position: false, speed: true });
+            assert_eq!(setup.at_limit(j, inside, slow), AtLimit::default(), "joint {j}");
             if limits.upper[j].is_finite() {
-                assert!(setup.at_limit(j, limits.upper[j] + 0.01, slow), "joint {j} beyond its position limit");
+                assert_eq!(
+                    setup.at_limit(j, limits.upper[j] + 0.01, slow),
+                    position,
+                    "joint {j} beyond its upper limit"
+                );
+                assert_eq!(setup.at_limit(j, limits.lower[j], slow), position, "joint {j} at its lower limit");
             }
             if limits.velocity[j].is_finite() {
-                assert!(setup.at_limit(j, inside, -1.01 * limits.velocity[j]), "joint {j} beyond its speed limit");
+                assert_eq!(
+                    setup.at_limit(j, inside, -1.01 * limits.velocity[j]),
+                    speed,
+                    "joint {j} beyond its speed limit"
+                );
+            }
+            if limits.upper[j].is_finite() && limits.velocity[j].is_finite() {
+                let both = setup.at_limit(j, limits.lower[j] - 0.01, limits.velocity[j]);
+                assert_eq!(both, AtLimit { position: true, speed: true }, "joint {j}");
             }
         }
         let tolerance_um = (setup.metric_settings.contour_tolerance * 1e6).round() as i64;
@@ -324,19 +343,19 @@ fn a_pose_that_is_not_finite_is_lost_not_drawn_at_the_base() {
     assert_eq!(integers(&fine["runs"][0]["lost"]), Vec::<i64>::new());
 }
 
-/// Three joints in a row along x, each at its limit beyond 1 rad: a frame's
-/// mask has bit `j` for joint `j` at its limit.
-struct Row;
+/// `n` joints in a row along x, each at its position limit from 1 rad and
+/// at its speed limit from 1 rad/s.
+struct Row(usize);
 
 impl Scene for Row {
     fn joints(&self) -> usize {
-        3
+        self.0
     }
     fn plane_normal(&self) -> Option<[f64; 3]> {
         None
     }
     fn skeleton(&self, q: &[f64]) -> Vec<[f64; 3]> {
-        (0..5).map(|i| [i as f64 * 0.1 + q[0] * 1e-3, 0.0, 0.0]).collect()
+        (0..self.0 + 2).map(|i| [i as f64 * 0.1 + q[0] * 1e-3, 0.0, 0.0]).collect()
     }
     fn path(&self) -> Vec<[f64; 3]> {
         vec![[0.0; 3], [0.5, 0.0, 0.0]]
@@ -344,23 +363,37 @@ impl Scene for Row {
     fn tolerance(&self) -> f64 {
         1e-3
     }
-    fn at_limit(&self, _joint: usize, q: f64, _qd: f64) -> bool {
-        q >= 1.0
+    fn at_limit(&self, _joint: usize, q: f64, qd: f64) -> AtLimit {
+        AtLimit { position: q >= 1.0, speed: qd >= 1.0 }
     }
     fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
-        vec![0.0; q.len() / 3]
+        vec![0.0; q.len() / self.0]
     }
 }
 
+/// Each joint at a limit is listed as `frame, joint, code` (1 position, 2
+/// speed, 3 both), for any number of joints.
 #[test]
-fn each_joint_at_its_limit_has_its_bit() {
-    // Step k has joint k % 3 at 2 rad, the others at 0; step 3 all three.
+fn each_joint_at_a_limit_is_listed_with_its_kind() {
+    // Step k has joint k % 3 at 2 rad, the others at 0; step 3 all three;
+    // at step 4 joint 1 (at 2 rad) and at step 5 joint 0 (at 0 rad) turn at
+    // 2 rad/s.
     let mut q: Vec<f64> = (0..6).flat_map(|k| (0..3).map(move |j| if j == k % 3 { 2.0 } else { 0.0 })).collect();
     q[9..12].fill(2.0);
-    let run = Run { name: "row".into(), color: [0; 3], t: vec![0.0; 6], qd: vec![0.0; 18], q, contour_error: None };
-    let page = data(&cesmpc_replay::section(&Row, &[run]).unwrap());
-    assert_eq!(integers(&page["runs"][0]["beyond"]), [1, 2, 4, 7, 2, 4]);
+    let mut qd = vec![0.0; 18];
+    qd[4 * 3 + 1] = 2.0;
+    qd[5 * 3] = 2.0;
+    let run = Run { name: "row".into(), color: [0; 3], t: vec![0.0; 6], qd, q, contour_error: None };
+    let page = data(&cesmpc_replay::section(&Row(3), &[run]).unwrap());
+    let listed = [[0, 0, 1], [1, 1, 1], [2, 2, 1], [3, 0, 1], [3, 1, 1], [3, 2, 1], [4, 1, 3], [5, 0, 2], [5, 2, 1]];
+    assert_eq!(integers(&page["runs"][0]["limits"]), listed.concat());
     assert_eq!(page["normal"], Value::Null);
+    // A 40-joint arm's last joint, past any 32- or 64-bit mask.
+    let mut qd = vec![0.0; 40];
+    qd[39] = 2.0;
+    let run = Run { name: "snake".into(), color: [0; 3], t: vec![0.0], q: vec![0.0; 40], qd, contour_error: None };
+    let page = data(&cesmpc_replay::section(&Row(40), &[run]).unwrap());
+    assert_eq!(integers(&page["runs"][0]["limits"]), [0, 39, 2]);
 }
 
 /// A box's corners, a cylinder's ends and a sphere's centre placed by the
@@ -412,7 +445,7 @@ impl Scene for Unturned {
     fn tolerance(&self) -> f64 {
         Pendulum.tolerance()
     }
-    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> bool {
+    fn at_limit(&self, joint: usize, q: f64, qd: f64) -> AtLimit {
         Pendulum.at_limit(joint, q, qd)
     }
     fn contour_errors(&self, q: &[f64]) -> Vec<f64> {
