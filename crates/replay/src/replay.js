@@ -236,8 +236,8 @@
       const [x, y] = at(count - 1);
       ctx.fillStyle = run.color;
       ctx.fillRect(x - 4, y - 4, 8, 8);
-      // Overlaid arms' rings can coincide: the label names whose they are,
-      // and which limit.
+      // Overlaid arms' rings can coincide: the marks' line names whose they
+      // are, and which limit.
       if (ringed.length > 0) {
         limited.push(run.name + " (" + ringed.map(([j, code]) => "joint " + (j + 1) + " " + limitKinds[code]).join(", ") + ")");
       }
