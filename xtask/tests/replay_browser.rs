@@ -136,10 +136,10 @@ fn report(name: &str, args: &[&str]) -> (PathBuf, PathBuf) {
 /// each frame of `FRAMES` reads the pixel 6 px to the side of the middle
 /// of the second link (the skeleton's line is 5 px wide, the link's
 /// cylinder about 19 px), with the shapes and then without them; and the
-/// pixel and the label at frame `LOST`, which the page's data lists as
+/// pixel and the marks' line at frame `LOST`, which the page's data lists as
 /// lost (a pose that is not finite); and at frame `RING`, where the data
 /// list the elbow at its speed limit, and at the next, where they do not,
-/// the pixel on its ring and the label.
+/// the pixel on its ring and the marks' line.
 const SOLIDS: &str = r##"<script>
 (function () {
   const { R, canvas, ctx, run } = ctcAlone();
@@ -160,7 +160,7 @@ const SOLIDS: &str = r##"<script>
   const lostPixel = read(LOST);
   const lostLabel = document.getElementById("replay-marks").textContent;
   // The pixel 8 px from the elbow (the ring's radius) away from both its
-  // links, and the label.
+  // links, and the marks' line.
   const ring = (f) => {
     R.setFrame(f);
     const [a, e, b] = [1, 2, 3].map((i) => R.project(point(f, i)));
@@ -183,8 +183,8 @@ const SOLIDS: &str = r##"<script>
 /// The URDF's cylinders are drawn where the links are, turned with them:
 /// beside the second link's line, the pixel is tinted by the cylinder in
 /// the run's colour, and white once the shapes are taken away; a lost
-/// frame draws nothing there and names the run under the canvas; a joint
-/// marked at a limit is ringed in red and named there.
+/// frame draws nothing there and names the run in the line under the
+/// controls; a joint listed at a limit is ringed in red and named there.
 #[test]
 fn the_urdf_solids_lost_poses_and_limit_rings_are_drawn() {
     if chromium_missing() {
@@ -210,12 +210,12 @@ fn the_urdf_solids_lost_poses_and_limit_rings_are_drawn() {
         assert!(off <= 4.0, "frame {frame}: {with:?} beside the link, the cylinder's tint is {tint:?}");
         assert_eq!(without, [255, 255, 255], "frame {frame}: without the shapes");
     }
-    // A lost frame draws no arm (nor its shapes), and the label says so.
+    // A lost frame draws no arm (nor its shapes), and the marks' line says so.
     assert_eq!(results["lostPixel"], serde_json::json!([255, 255, 255]), "{results}");
     assert_eq!(results["lostLabel"], "pose not finite: ctc", "{results}");
     // A joint at a limit is ringed in red (#e00000; the pixel is on the
-    // ring's antialiased stroke, measured 226, 20, 20), and the label
-    // names the run and the joint; without the mark, neither.
+    // ring's antialiased stroke, measured 226, 20, 20), and the marks'
+    // line names the run, the joint and the limit; unlisted, neither.
     let ringed = &results["ringed"];
     let red: Vec<i64> = (0..3).map(|c| ringed["pixel"][c].as_i64().unwrap()).collect();
     assert!(red[0] >= 200 && red[1] <= 40 && red[2] <= 40, "the ring: {results}");

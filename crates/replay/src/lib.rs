@@ -94,7 +94,7 @@ pub trait Scene {
 }
 
 /// Which of a joint's limits it is at or beyond: a ring on the joint, and
-/// the kind named under the canvas.
+/// the kind named in the line under the controls.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct AtLimit {
     /// At or beyond its lower or upper position limit.
@@ -193,7 +193,7 @@ pub enum ReplayError {
         step: usize,
     },
     /// A time is before the previous step's: a log's times never decrease.
-    #[error("run `{run}`: the time at step {step} is before step {}'s (a log's times never decrease)", step - 1)]
+    #[error("run `{run}`: the time at step {step} is before step {}'s (a log's times never decrease)", step.saturating_sub(1))]
     TimeBack {
         /// The run's name.
         run: String,
